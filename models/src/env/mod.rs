@@ -1,0 +1,381 @@
+//! Rust implementations of gymnasium's MuJoCo locomotion environments (v5).
+//!
+//! Each environment file is the spec of one environment, as gymnasium's own files are:
+//! [`half_cheetah`], [`walker2d`], [`hopper`]. They share one engine, [`Env`], which follows
+//! gymnasium's `MujocoEnv` call for call, so that the same state and action give the same
+//! next state bit for bit (tested against gymnasium in `tests/`):
+//!
+//! * **reset**: `mj_resetData`, then qpos = `qpos0` + noise, qvel = 0 + noise (distribution
+//!   per environment), then `mj_forward`. The random streams differ from numpy's; the
+//!   distributions and scales are the same.
+//! * **step**: `ctrl ← action` (unclipped: MuJoCo clamps to `ctrlrange` internally, the
+//!   control cost uses the action as given), `frame_skip` × `mj_step`, then the observation,
+//!   reward terms and episode end. gymnasium also calls `mj_rnePostConstraint` after
+//!   stepping; that fills only derived force quantities (`cacc`, `cfrc_*`) that no observation
+//!   of these robots reads and that never feed back into the dynamics, so it is skipped.
+//! * **truncation** at [`MAX_EPISODE_STEPS`] steps (gymnasium's `TimeLimit` from `make`).
+//! * **divergence**: MuJoCo silently resets a simulation whose accelerations blow up and only
+//!   bumps a warning counter; [`Env::step`] checks the counters after every physics step and
+//!   returns [`Error::Diverged`] instead of carrying on with a reset state.
+use crate::error::Error;
+use crate::graph::RobotGraph;
+use crate::robot::Robot;
+use mujoco_rs::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
+use rand_pcg::Pcg64;
+use std::sync::Arc;
+
+pub mod half_cheetah;
+pub mod hopper;
+pub mod walker2d;
+
+/// Episode length limit (gymnasium's `max_episode_steps` for all three environments).
+pub const MAX_EPISODE_STEPS: usize = 1000;
+
+/// Distribution of the reset noise added to `qvel`.
+#[derive(Clone, Copy, Debug)]
+pub enum VelNoise {
+    /// `scale · N(0, 1)` (HalfCheetah).
+    Normal,
+    /// `U(−scale, scale)` (Walker2d, Hopper).
+    Uniform,
+}
+
+/// The "healthy" condition of the robots that can fall. All comparisons are strict, as in
+/// gymnasium's code (`min < x < max`).
+#[derive(Clone, Copy, Debug)]
+pub struct Health {
+    /// Reward per step while healthy.
+    pub healthy_reward: f64,
+    /// Open interval for the torso height `qpos[1]`.
+    pub z_range: (f64, f64),
+    /// Open interval for the torso angle `qpos[2]`.
+    pub angle_range: (f64, f64),
+    /// Open interval for every element of `[qpos[2..], qvel]` (unclipped), Hopper only.
+    pub state_range: Option<(f64, f64)>,
+}
+
+/// Constants of one environment.
+#[derive(Clone, Copy, Debug)]
+pub struct Task {
+    /// Which robot.
+    pub robot: Robot,
+    /// MuJoCo steps per environment step.
+    pub frame_skip: usize,
+    /// Weight of the forward-velocity reward.
+    pub forward_reward_weight: f64,
+    /// Weight of the control cost `Σ a²`.
+    pub ctrl_cost_weight: f64,
+    /// Scale of the reset noise.
+    pub reset_noise_scale: f64,
+    /// Distribution of the qvel reset noise (qpos noise is always uniform).
+    pub vel_noise: VelNoise,
+    /// Healthy condition, for robots that terminate when they fall.
+    pub health: Option<Health>,
+}
+
+impl Task {
+    /// The task of an environment gnrel implements.
+    pub fn of(robot: Robot) -> Result<&'static Task, Error> {
+        match robot.require_env()? {
+            Robot::HalfCheetah => Ok(&half_cheetah::TASK),
+            Robot::Walker2d => Ok(&walker2d::TASK),
+            Robot::Hopper => Ok(&hopper::TASK),
+            Robot::Ant => Err(Error::NoEnvironment { name: "Ant-v5", valid: String::new() }),
+        }
+    }
+}
+
+/// The reward of one step, term by term (gymnasium's `info["reward_*"]`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct RewardTerms {
+    /// `forward_reward_weight · Δx / dt`.
+    pub reward_forward: f64,
+    /// `healthy_reward` while healthy, else 0 (robots that can fall; `None` otherwise).
+    pub reward_survive: Option<f64>,
+    /// `−ctrl_cost_weight · Σ a²`.
+    pub reward_ctrl: f64,
+}
+
+impl RewardTerms {
+    /// The step reward: the terms summed in gymnasium's order, `(forward + survive) + ctrl`,
+    /// so that it equals gymnasium's `rewards − costs` exactly.
+    pub fn total(&self) -> f64 {
+        match self.reward_survive {
+            Some(s) => (self.reward_forward + s) + self.reward_ctrl,
+            None => self.reward_forward + self.reward_ctrl,
+        }
+    }
+}
+
+/// What one environment step returns.
+#[derive(Clone, Debug)]
+pub struct Step {
+    /// Observation after the step.
+    pub obs: Vec<f64>,
+    /// Reward ([`RewardTerms::total`]).
+    pub reward: f64,
+    /// The reward's terms.
+    pub terms: RewardTerms,
+    /// The robot fell (unhealthy); the episode ended inside the MDP.
+    pub terminated: bool,
+    /// The time limit was reached; the episode was cut, not ended.
+    pub truncated: bool,
+    /// Forward velocity of the torso `Δx / dt`.
+    pub x_velocity: f64,
+}
+
+/// numpy's `np.sum` for a contiguous float64 vector: a plain loop below 8 elements, eight
+/// interleaved partial sums up to 128, pairwise above. Reproduced so that the control cost is
+/// gymnasium's to the last bit.
+fn numpy_sum(a: &[f64]) -> f64 {
+    if a.len() < 8 {
+        let mut s = 0.0;
+        for &x in a {
+            s += x;
+        }
+        s
+    } else if a.len() <= 128 {
+        let mut r = [0.0; 8];
+        r.copy_from_slice(&a[..8]);
+        let mut i = 8;
+        while i + 8 <= a.len() {
+            for k in 0..8 {
+                r[k] += a[i + k];
+            }
+            i += 8;
+        }
+        let mut s = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for &x in &a[i..] {
+            s += x;
+        }
+        s
+    } else {
+        let half = a.len() / 2;
+        let half = half - half % 8;
+        numpy_sum(&a[..half]) + numpy_sum(&a[half..])
+    }
+}
+
+/// A simulated environment (see the module docs).
+pub struct Env {
+    task: &'static Task,
+    graph: Arc<RobotGraph>,
+    data: MjData<Arc<MjModel>>,
+    rng: Pcg64,
+    init_qpos: Vec<f64>,
+    dt: f64,
+    steps: usize,
+    warnings_seen: i64,
+}
+
+const DIVERGENCE_WARNINGS: [(MjtWarning, &str); 3] = [
+    (MjtWarning::mjWARN_BADQACC, "mjWARN_BADQACC (NaN/Inf/huge acceleration)"),
+    (MjtWarning::mjWARN_BADQVEL, "mjWARN_BADQVEL (NaN/Inf/huge velocity)"),
+    (MjtWarning::mjWARN_BADQPOS, "mjWARN_BADQPOS (NaN/Inf/huge position)"),
+];
+
+impl Env {
+    /// Creates the environment of `robot`, loading its MJCF from the installed gymnasium
+    /// assets; `seed` seeds the reset noise. Call [`Env::reset`] before stepping.
+    pub fn new(robot: Robot, seed: u64) -> Result<Self, Error> {
+        let task = Task::of(robot)?;
+        let model = crate::sim::load_robot(robot)?;
+        let graph = Arc::new(RobotGraph::from_model(&model, robot.id(), robot.spec().obs)?);
+        let dt = model.ffi().opt.timestep * task.frame_skip as f64;
+        let data = MjData::new(model);
+        let init_qpos = data.qpos().to_vec();
+        let mut env = Env { task, graph, data, rng: Pcg64::seed_from_u64(seed), init_qpos, dt, steps: 0, warnings_seen: 0 };
+        env.warnings_seen = env.warning_count();
+        Ok(env)
+    }
+
+    /// The environment's constants.
+    pub fn task(&self) -> &'static Task {
+        self.task
+    }
+    /// The robot's graph (components, observation and action maps).
+    pub fn graph(&self) -> &Arc<RobotGraph> {
+        &self.graph
+    }
+    /// Observation length.
+    pub fn obs_dim(&self) -> usize {
+        self.graph.obs.len()
+    }
+    /// Action length.
+    pub fn action_dim(&self) -> usize {
+        self.graph.actions.len()
+    }
+    /// Time between actions, `timestep · frame_skip`.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Steps taken since the last reset.
+    pub fn elapsed_steps(&self) -> usize {
+        self.steps
+    }
+    /// Current `qpos`.
+    pub fn qpos(&self) -> &[f64] {
+        self.data.qpos()
+    }
+    /// Current `qvel`.
+    pub fn qvel(&self) -> &[f64] {
+        self.data.qvel()
+    }
+
+    fn warning_count(&self) -> i64 {
+        let w = self.data.warning();
+        DIVERGENCE_WARNINGS.iter().map(|(k, _)| i64::from(w[*k as usize].number)).sum()
+    }
+
+    /// Resets to `qpos0` plus noise of the environment's distribution; returns the observation.
+    pub fn reset(&mut self) -> Vec<f64> {
+        let scale = self.task.reset_noise_scale;
+        let qpos: Vec<f64> =
+            self.init_qpos.iter().map(|q| q + self.rng.random_range(-scale..=scale)).collect();
+        let nv = self.data.qvel().len();
+        let qvel: Vec<f64> = (0..nv)
+            .map(|_| match self.task.vel_noise {
+                VelNoise::Normal => { let n: f64 = StandardNormal.sample(&mut self.rng); scale * n },
+                VelNoise::Uniform => self.rng.random_range(-scale..=scale),
+            })
+            .collect();
+        // Lengths come from the model itself, so this cannot fail.
+        self.reset_to(&qpos, &qvel).unwrap_or_default()
+    }
+
+    /// Resets to the given state exactly (`mj_resetData`, set, `mj_forward`); returns the
+    /// observation. This is gymnasium's `reset` followed by `set_state`.
+    pub fn reset_to(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<Vec<f64>, Error> {
+        let (nq, nv) = (self.data.qpos().len(), self.data.qvel().len());
+        if qpos.len() != nq || qvel.len() != nv {
+            return Err(Error::BadState(format!(
+                "expected qpos of {nq} and qvel of {nv} values, got {} and {}",
+                qpos.len(),
+                qvel.len()
+            )));
+        }
+        self.data.reset();
+        self.data.qpos_mut().copy_from_slice(qpos);
+        self.data.qvel_mut().copy_from_slice(qvel);
+        self.data.forward();
+        self.steps = 0;
+        self.warnings_seen = self.warning_count();
+        Ok(self.observe())
+    }
+
+    /// The current observation (gymnasium's `_get_obs`).
+    pub fn observe(&self) -> Vec<f64> {
+        let layout = self.task.robot.spec().obs;
+        let mut obs = Vec::with_capacity(self.obs_dim());
+        obs.extend_from_slice(&self.data.qpos()[layout.qpos_skip..]);
+        match layout.qvel_clip {
+            Some(c) => obs.extend(self.data.qvel().iter().map(|v| v.clamp(-c, c))),
+            None => obs.extend_from_slice(self.data.qvel()),
+        }
+        obs
+    }
+
+    fn is_healthy(&self, h: &Health) -> bool {
+        let q = self.data.qpos();
+        let (z, angle) = (q[1], q[2]);
+        let inside = |x: f64, (lo, hi): (f64, f64)| lo < x && x < hi;
+        let state_ok = h.state_range.is_none_or(|r| {
+            q[2..].iter().chain(self.data.qvel()).all(|&x| inside(x, r))
+        });
+        state_ok && inside(z, h.z_range) && inside(angle, h.angle_range)
+    }
+
+    /// Applies `action` for one environment step.
+    pub fn step(&mut self, action: &[f64]) -> Result<Step, Error> {
+        if action.len() != self.action_dim() {
+            return Err(Error::BadAction(format!(
+                "expected {} values, got {}",
+                self.action_dim(),
+                action.len()
+            )));
+        }
+        if let Some(i) = action.iter().position(|a| !a.is_finite()) {
+            return Err(Error::BadAction(format!("element {i} is {} (must be finite)", action[i])));
+        }
+        let x_before = self.data.qpos()[0];
+        self.data.ctrl_mut().copy_from_slice(action);
+        for _ in 0..self.task.frame_skip {
+            self.data.step();
+            let count = self.warning_count();
+            if count != self.warnings_seen {
+                self.warnings_seen = count;
+                let w = self.data.warning();
+                let warning = DIVERGENCE_WARNINGS
+                    .iter()
+                    .find(|(k, _)| w[*k as usize].number > 0)
+                    .map_or("a divergence warning", |(_, name)| name);
+                return Err(Error::Diverged { step: self.steps, time: self.data.ffi().time, warning });
+            }
+        }
+        self.steps += 1;
+        let x_after = self.data.qpos()[0];
+        let x_velocity = (x_after - x_before) / self.dt;
+        let squares: Vec<f64> = action.iter().map(|a| a * a).collect();
+        let ctrl_cost = self.task.ctrl_cost_weight * numpy_sum(&squares);
+        let healthy = self.task.health.map(|h| (h, self.is_healthy(&h)));
+        let terms = RewardTerms {
+            reward_forward: self.task.forward_reward_weight * x_velocity,
+            reward_survive: healthy.map(|(h, ok)| if ok { h.healthy_reward } else { 0.0 }),
+            reward_ctrl: -ctrl_cost,
+        };
+        Ok(Step {
+            obs: self.observe(),
+            reward: terms.total(),
+            terms,
+            terminated: healthy.is_some_and(|(_, ok)| !ok),
+            truncated: self.steps >= MAX_EPISODE_STEPS,
+            x_velocity,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::numpy_sum;
+
+    #[test]
+    fn numpy_sum_orders() {
+        let a: Vec<f64> = (0..300).map(|i| 0.1 * i as f64 + 1e-3).collect();
+        for n in [0, 1, 6, 8, 13, 128, 129, 300] {
+            let exact: f64 = a[..n].iter().sum();
+            assert!((numpy_sum(&a[..n]) - exact).abs() < 1e-9, "{n}");
+        }
+        // Below 8 it is the plain left-to-right loop.
+        assert_eq!(numpy_sum(&a[..6]), a[..6].iter().fold(0.0, |s, x| s + x));
+    }
+}
+
+#[cfg(test)]
+mod divergence_tests {
+    use super::*;
+
+    #[test]
+    fn a_diverging_simulation_is_reported_not_silently_reset() {
+        let mut env = Env::new(Robot::HalfCheetah, 0).expect("env");
+        env.reset();
+        let qpos = env.qpos().to_vec();
+        let qvel = vec![1e30; env.qvel().len()];
+        env.reset_to(&qpos, &qvel).expect("state");
+        let err = env.step(&[0.0; 6]).expect_err("must diverge");
+        assert!(matches!(err, Error::Diverged { .. }), "{err}");
+        assert!(err.to_string().contains("mjWARN_BAD"), "{err}");
+        // After a fresh reset the environment is usable again.
+        env.reset();
+        env.step(&[0.0; 6]).expect("steps after reset");
+    }
+
+    #[test]
+    fn bad_actions_are_typed_errors() {
+        let mut env = Env::new(Robot::Walker2d, 0).expect("env");
+        env.reset();
+        assert!(matches!(env.step(&[0.0; 5]), Err(Error::BadAction(_))));
+        assert!(matches!(env.step(&[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0]), Err(Error::BadAction(_))));
+    }
+}

@@ -1,0 +1,87 @@
+//! Typed errors of the robot-model crate. Every message names what was wrong and what is
+//! accepted or how to fix it.
+use std::path::PathBuf;
+
+/// Everything that can go wrong while loading, describing or simulating a robot.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The name matches no supported robot.
+    #[error("unknown environment '{name}'; valid names: {valid}")]
+    UnknownRobot {
+        /// What the user asked for.
+        name: String,
+        /// The accepted names, comma separated.
+        valid: String,
+    },
+    /// The robot's graph exists but gnrel has no environment (dynamics/reward) for it.
+    #[error("'{name}' has a robot graph but no gnrel environment; environments exist for: {valid}")]
+    NoEnvironment {
+        /// The robot's gymnasium id.
+        name: &'static str,
+        /// The ids that have environments.
+        valid: String,
+    },
+    /// A component (body) name that the robot does not have.
+    #[error("unknown component '{name}' of {robot}; valid components: {valid}")]
+    UnknownComponent {
+        /// The robot's gymnasium id.
+        robot: &'static str,
+        /// What the user asked for.
+        name: String,
+        /// The valid names, comma separated.
+        valid: String,
+    },
+    /// An actuator name that the robot does not have.
+    #[error("unknown actuator '{name}' of {robot}; valid actuators: {valid}")]
+    UnknownActuator {
+        /// The robot's gymnasium id.
+        robot: &'static str,
+        /// What the user asked for.
+        name: String,
+        /// The valid names, comma separated.
+        valid: String,
+    },
+    /// A fault specification that does not parse.
+    #[error("invalid fault '{spec}': expected sensor:COMPONENT or actuator:ACTUATOR")]
+    BadFaultSpec {
+        /// The text given.
+        spec: String,
+    },
+    /// The repo-local set-up (venv, MuJoCo link directory, assets) is missing or broken.
+    #[error("gnrel set-up is missing or broken: {what}. Run `scripts/setup.sh` to fix it")]
+    Setup {
+        /// What was found missing.
+        what: String,
+    },
+    /// MuJoCo refused the model file; `message` is MuJoCo's own error text.
+    #[error("MuJoCo could not load {path}: {message}")]
+    ModelLoad {
+        /// The MJCF file.
+        path: PathBuf,
+        /// MuJoCo's error text.
+        message: String,
+    },
+    /// The compiled model has a feature the graph builder does not support.
+    #[error("unsupported model structure: {0}")]
+    UnsupportedModel(String),
+    /// An action of the wrong length, or with a non-finite element.
+    #[error("invalid action: {0}")]
+    BadAction(String),
+    /// A state (qpos/qvel) of the wrong length.
+    #[error("invalid state: {0}")]
+    BadState(String),
+    /// MuJoCo flagged the simulation as unstable (its `mjWARN_BADQACC` warning) and reset it.
+    #[error(
+        "simulation diverged at step {step} (t = {time:.4} s): MuJoCo reported {warning} and reset \
+         the state; the episode is invalid"
+    )]
+    Diverged {
+        /// Environment step at which it happened.
+        step: usize,
+        /// Simulation time.
+        time: f64,
+        /// Which MuJoCo warning fired.
+        warning: &'static str,
+    },
+}

@@ -1,0 +1,458 @@
+//! [`RobotGraph`]: the graph view of a compiled MuJoCo model.
+//!
+//! # Construction
+//! Built from the *compiled* [`MjModel`] (body tree, joint types, qpos/qvel addresses,
+//! actuator transmissions), so MJCF defaults, includes and `childclass` are already resolved.
+//!
+//! * **Nodes**: every body, the world (node 0) included; node `i` is body `i`.
+//! * **Edges**: one per non-world body `b`, directed parent → child (sender = parent node,
+//!   receiver = `b`); edge `b − 1` belongs to body `b`. Its features are the qpos and qvel of
+//!   `b`'s joints; a body without joints is *welded* to its parent and its edge carries zeros.
+//! * **Components** (what relevance and faults are reported for): every non-world body with its
+//!   joints; component `b − 1` is body `b`, named from the MJCF (an unnamed body takes the
+//!   name of its single joint, else `body<id>`). The torso component owns the root joints.
+//!
+//! # Edge feature layout, padding and masking
+//! All edges share one feature width `F = Q + V`, where `Q` is the largest number of qpos
+//! coordinates and `V` the largest number of qvel coordinates of any one body's joints
+//! (HalfCheetah/Walker2d/Hopper: the torso's rootx/rootz/rooty, so `Q = V = 3`, `F = 6`).
+//! Slots `0..Q` hold the body's qpos coordinates and slots `Q..F` its qvel coordinates, each
+//! in joint order then coordinate order; unused slots are **padding** (always 0). A qpos
+//! coordinate that the observation leaves out (rootx with
+//! `exclude_current_positions_from_observation`) keeps its slot but is **masked** (always 0),
+//! so a slot means the same coordinate on every step. Welded edges are all padding.
+//!
+//! Node features are the body's entries of the observation other than joint state: for Ant-v5
+//! the six `cfrc_ext` contact-force values of every body but the world; none for the planar
+//! robots (node width 0).
+//!
+//! # Maps
+//! [`RobotGraph::obs`] maps every observation index to exactly one component and one graph
+//! slot (edge or node feature); [`RobotGraph::actions`] maps every action index to its
+//! actuator, the joint it drives and that joint's component.
+use crate::error::Error;
+use crate::robot::{ObsLayout, Robot};
+use mujoco_rs::prelude::*;
+use serde::Serialize;
+
+/// A body.
+#[derive(Clone, Debug, Serialize)]
+pub struct Node {
+    /// MuJoCo body id (equal to the node index).
+    pub body: usize,
+    /// Body name (see the module docs for unnamed bodies).
+    pub name: String,
+    /// Component index of this body; `None` for the world.
+    pub component: Option<usize>,
+}
+
+/// The kind of a joint, with its qpos/qvel sizes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum JointKind {
+    /// 7 qpos (position, quaternion), 6 qvel.
+    Free,
+    /// 4 qpos (quaternion), 3 qvel.
+    Ball,
+    /// 1 qpos, 1 qvel.
+    Slide,
+    /// 1 qpos, 1 qvel.
+    Hinge,
+}
+
+impl JointKind {
+    /// Number of qpos coordinates.
+    pub fn nq(self) -> usize {
+        match self {
+            JointKind::Free => 7,
+            JointKind::Ball => 4,
+            JointKind::Slide | JointKind::Hinge => 1,
+        }
+    }
+    /// Number of qvel coordinates.
+    pub fn nv(self) -> usize {
+        match self {
+            JointKind::Free => 6,
+            JointKind::Ball => 3,
+            JointKind::Slide | JointKind::Hinge => 1,
+        }
+    }
+    fn qpos_suffix(self, k: usize) -> &'static str {
+        const FREE: [&str; 7] = [":x", ":y", ":z", ":qw", ":qx", ":qy", ":qz"];
+        const BALL: [&str; 4] = [":qw", ":qx", ":qy", ":qz"];
+        match self {
+            JointKind::Free => FREE[k],
+            JointKind::Ball => BALL[k],
+            JointKind::Slide | JointKind::Hinge => "",
+        }
+    }
+    fn qvel_suffix(self, k: usize) -> &'static str {
+        const FREE: [&str; 6] = [":vx", ":vy", ":vz", ":wx", ":wy", ":wz"];
+        const BALL: [&str; 3] = [":wx", ":wy", ":wz"];
+        match self {
+            JointKind::Free => FREE[k],
+            JointKind::Ball => BALL[k],
+            JointKind::Slide | JointKind::Hinge => "",
+        }
+    }
+}
+
+/// A joint of the model.
+#[derive(Clone, Debug, Serialize)]
+pub struct Joint {
+    /// MuJoCo joint id.
+    pub id: usize,
+    /// Joint name (`joint<id>` if unnamed).
+    pub name: String,
+    /// Joint type.
+    pub kind: JointKind,
+    /// First qpos address.
+    pub qpos_adr: usize,
+    /// First qvel (dof) address.
+    pub qvel_adr: usize,
+}
+
+/// A parent → child link.
+#[derive(Clone, Debug, Serialize)]
+pub struct Edge {
+    /// Sender node (the parent body).
+    pub sender: usize,
+    /// Receiver node (the child body).
+    pub receiver: usize,
+    /// The child's joints; empty for a welded link.
+    pub joints: Vec<Joint>,
+}
+
+impl Edge {
+    /// Whether the child is welded to its parent (no joints, all-zero features).
+    pub fn welded(&self) -> bool {
+        self.joints.is_empty()
+    }
+}
+
+/// What relevance and faults are reported for: a body with its joints.
+#[derive(Clone, Debug, Serialize)]
+pub struct Component {
+    /// Component name.
+    pub name: String,
+    /// Its node (body id).
+    pub node: usize,
+    /// Observation indices that belong to this component, ascending.
+    pub obs: Vec<usize>,
+}
+
+/// Where an observation element comes from in the simulation state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum ObsSource {
+    /// `qpos[adr]`.
+    Qpos(usize),
+    /// `qvel[adr]` (clipped where the environment clips).
+    Qvel(usize),
+    /// `cfrc_ext[body][k]`.
+    CfrcExt {
+        /// Body id.
+        body: usize,
+        /// Index 0..6.
+        k: usize,
+    },
+}
+
+/// Where an observation element goes in the graph's input features.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub enum Slot {
+    /// Feature `slot` of edge `edge`.
+    Edge {
+        /// Edge index.
+        edge: usize,
+        /// Feature slot.
+        slot: usize,
+    },
+    /// Feature `slot` of node `node`.
+    Node {
+        /// Node index.
+        node: usize,
+        /// Feature slot.
+        slot: usize,
+    },
+}
+
+/// One observation element.
+#[derive(Clone, Debug, Serialize)]
+pub struct ObsFeature {
+    /// Human-readable label, e.g. `bthigh` or `torso/rootz`, `torso/rooty(vel)`.
+    pub label: String,
+    /// The component it belongs to.
+    pub component: usize,
+    /// Its source in the simulation state.
+    pub source: ObsSource,
+    /// Its place in the graph.
+    pub slot: Slot,
+}
+
+/// One action element.
+#[derive(Clone, Debug, Serialize)]
+pub struct ActionMap {
+    /// Actuator name (the driven joint's name if the actuator is unnamed).
+    pub actuator: String,
+    /// Name of the joint it drives.
+    pub joint: String,
+    /// Component of that joint.
+    pub component: usize,
+    /// Control range `[lo, hi]`.
+    pub ctrl_range: [f64; 2],
+    /// Actuator gear (torque per unit control).
+    pub gear: f64,
+}
+
+/// The graph view of a robot (see the module docs).
+#[derive(Clone, Debug, Serialize)]
+pub struct RobotGraph {
+    /// The gymnasium id of the robot.
+    pub robot: &'static str,
+    /// Nodes, indexed by body id.
+    pub nodes: Vec<Node>,
+    /// Edges; edge `e` leads to node `e + 1`.
+    pub edges: Vec<Edge>,
+    /// Components; component `c` is node `c + 1`.
+    pub components: Vec<Component>,
+    /// Observation index → feature.
+    pub obs: Vec<ObsFeature>,
+    /// Action index → actuator.
+    pub actions: Vec<ActionMap>,
+    /// Qpos slots per edge (`Q`).
+    pub edge_qpos_slots: usize,
+    /// Feature width of every edge (`F = Q + V`).
+    pub edge_width: usize,
+    /// Feature width of every node.
+    pub node_width: usize,
+}
+
+fn name_or(model: &MjModel, kind: MjtObjBase, id: usize, fallback: impl FnOnce() -> String) -> String {
+    match model.id_to_name(kind, id) {
+        Some(n) if !n.is_empty() => n.to_owned(),
+        _ => fallback(),
+    }
+}
+
+impl RobotGraph {
+    /// Loads the robot's model from the installed assets and builds its graph.
+    pub fn for_robot(robot: Robot) -> Result<Self, Error> {
+        let model = crate::sim::load_robot(robot)?;
+        Self::from_model(&model, robot.id(), robot.spec().obs)
+    }
+
+    /// Builds the graph of a compiled model whose observation follows `layout`.
+    pub fn from_model(model: &MjModel, robot: &'static str, layout: ObsLayout) -> Result<Self, Error> {
+        let m = model.ffi();
+        let (nbody, nq, nv) = (m.nbody as usize, m.nq as usize, m.nv as usize);
+        if nbody < 2 {
+            return Err(Error::UnsupportedModel("the model has no body besides the world".into()));
+        }
+        if layout.qpos_skip > nq {
+            return Err(Error::UnsupportedModel(format!("qpos_skip {} > nq {nq}", layout.qpos_skip)));
+        }
+        let parent = model.body_parentid();
+        let (jnt_adr, jnt_num) = (model.body_jntadr(), model.body_jntnum());
+        let (jnt_type, qpos_adr, dof_adr) = (model.jnt_type(), model.jnt_qposadr(), model.jnt_dofadr());
+
+        let joint = |j: usize| -> Joint {
+            let kind = match jnt_type[j] {
+                MjtJoint::mjJNT_FREE => JointKind::Free,
+                MjtJoint::mjJNT_BALL => JointKind::Ball,
+                MjtJoint::mjJNT_SLIDE => JointKind::Slide,
+                MjtJoint::mjJNT_HINGE => JointKind::Hinge,
+            };
+            Joint {
+                id: j,
+                name: name_or(model, MjtObjBase::mjOBJ_JOINT, j, || format!("joint{j}")),
+                kind,
+                qpos_adr: qpos_adr[j] as usize,
+                qvel_adr: dof_adr[j] as usize,
+            }
+        };
+
+        let mut nodes = Vec::with_capacity(nbody);
+        let mut edges = Vec::with_capacity(nbody - 1);
+        for b in 0..nbody {
+            let joints: Vec<Joint> = if jnt_num[b] > 0 {
+                (jnt_adr[b] as usize..(jnt_adr[b] + jnt_num[b]) as usize).map(joint).collect()
+            } else {
+                Vec::new()
+            };
+            let name = name_or(model, MjtObjBase::mjOBJ_BODY, b, || match joints.as_slice() {
+                [only] => only.name.clone(),
+                _ => format!("body{b}"),
+            });
+            nodes.push(Node { body: b, name, component: (b > 0).then(|| b - 1) });
+            if b > 0 {
+                let p = parent[b] as usize;
+                if p >= b {
+                    return Err(Error::UnsupportedModel(format!("body {b} has parent {p} >= {b}")));
+                }
+                edges.push(Edge { sender: p, receiver: b, joints });
+            } else if !joints.is_empty() {
+                return Err(Error::UnsupportedModel("the world body has joints".into()));
+            }
+        }
+
+        let q_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nq()).sum::<usize>()).max();
+        let v_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nv()).sum::<usize>()).max();
+        let (q_slots, v_slots) = (q_slots.unwrap_or(0), v_slots.unwrap_or(0));
+
+        // Observation index of every source, in gymnasium's order.
+        let n_qpos_obs = nq - layout.qpos_skip;
+        let obs_len = n_qpos_obs + nv + if layout.cfrc_ext { 6 * (nbody - 1) } else { 0 };
+        let mut obs: Vec<Option<ObsFeature>> = vec![None; obs_len];
+        let mut place = |idx: usize, feature: ObsFeature| -> Result<(), Error> {
+            match obs.get_mut(idx) {
+                Some(slot @ None) => {
+                    *slot = Some(feature);
+                    Ok(())
+                }
+                _ => Err(Error::UnsupportedModel(format!("observation index {idx} mapped twice or out of range"))),
+            }
+        };
+        for (e, edge) in edges.iter().enumerate() {
+            let component = e;
+            let body = &nodes[edge.receiver].name;
+            let (mut qs, mut vs) = (0, q_slots);
+            for j in &edge.joints {
+                for k in 0..j.kind.nq() {
+                    let adr = j.qpos_adr + k;
+                    if adr >= layout.qpos_skip {
+                        place(adr - layout.qpos_skip, ObsFeature {
+                            label: format!("{body}/{}{}", j.name, j.kind.qpos_suffix(k)),
+                            component,
+                            source: ObsSource::Qpos(adr),
+                            slot: Slot::Edge { edge: e, slot: qs },
+                        })?;
+                    }
+                    qs += 1;
+                }
+                for k in 0..j.kind.nv() {
+                    let adr = j.qvel_adr + k;
+                    place(n_qpos_obs + adr, ObsFeature {
+                        label: format!("{body}/{}{}(vel)", j.name, j.kind.qvel_suffix(k)),
+                        component,
+                        source: ObsSource::Qvel(adr),
+                        slot: Slot::Edge { edge: e, slot: vs },
+                    })?;
+                    vs += 1;
+                }
+            }
+        }
+        let node_width = if layout.cfrc_ext { 6 } else { 0 };
+        if layout.cfrc_ext {
+            for b in 1..nbody {
+                for k in 0..6 {
+                    place(n_qpos_obs + nv + 6 * (b - 1) + k, ObsFeature {
+                        label: format!("{}/cfrc_ext[{k}]", nodes[b].name),
+                        component: b - 1,
+                        source: ObsSource::CfrcExt { body: b, k },
+                        slot: Slot::Node { node: b, slot: k },
+                    })?;
+                }
+            }
+        }
+        let obs: Vec<ObsFeature> = obs
+            .into_iter()
+            .enumerate()
+            .map(|(i, f)| f.ok_or_else(|| Error::UnsupportedModel(format!("observation index {i} has no source"))))
+            .collect::<Result<_, _>>()?;
+
+        let components = nodes[1..]
+            .iter()
+            .map(|n| Component {
+                name: n.name.clone(),
+                node: n.body,
+                obs: obs.iter().enumerate().filter(|(_, f)| f.component + 1 == n.body).map(|(i, _)| i).collect(),
+            })
+            .collect();
+
+        let nu = m.nu as usize;
+        let (trn_type, trn_id) = (model.actuator_trntype(), model.actuator_trnid());
+        let (ctrl_range, gear) = (model.actuator_ctrlrange(), model.actuator_gear());
+        let jnt_body = model.jnt_bodyid();
+        let mut actions = Vec::with_capacity(nu);
+        for u in 0..nu {
+            if trn_type[u] != MjtTrn::mjTRN_JOINT {
+                return Err(Error::UnsupportedModel(format!("actuator {u} does not drive a joint")));
+            }
+            let j = trn_id[u][0] as usize;
+            let joint_name = name_or(model, MjtObjBase::mjOBJ_JOINT, j, || format!("joint{j}"));
+            let body = jnt_body[j] as usize;
+            actions.push(ActionMap {
+                actuator: name_or(model, MjtObjBase::mjOBJ_ACTUATOR, u, || joint_name.clone()),
+                joint: joint_name,
+                component: body - 1,
+                ctrl_range: ctrl_range[u],
+                gear: gear[u][0],
+            });
+        }
+
+        Ok(RobotGraph {
+            robot,
+            nodes,
+            edges,
+            components,
+            obs,
+            actions,
+            edge_qpos_slots: q_slots,
+            edge_width: q_slots + v_slots,
+            node_width,
+        })
+    }
+
+    /// Index of a component by name.
+    pub fn component(&self, name: &str) -> Result<usize, Error> {
+        self.components.iter().position(|c| c.name == name).ok_or_else(|| Error::UnknownComponent {
+            robot: self.robot,
+            name: name.to_owned(),
+            valid: self.components.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// Index of an action element by actuator (or joint) name.
+    pub fn actuator(&self, name: &str) -> Result<usize, Error> {
+        self.actions.iter().position(|a| a.actuator == name || a.joint == name).ok_or_else(|| {
+            Error::UnknownActuator {
+                robot: self.robot,
+                name: name.to_owned(),
+                valid: self.actions.iter().map(|a| a.actuator.as_str()).collect::<Vec<_>>().join(", "),
+            }
+        })
+    }
+
+    /// Scatters a flat observation into edge and node feature matrices (row-major,
+    /// `edges × edge_width` and `nodes × node_width`), zero in padding and masked slots.
+    pub fn scatter(&self, obs: &[f64], edge_feats: &mut Vec<f64>, node_feats: &mut Vec<f64>) {
+        edge_feats.clear();
+        edge_feats.resize(self.edges.len() * self.edge_width, 0.0);
+        node_feats.clear();
+        node_feats.resize(self.nodes.len() * self.node_width, 0.0);
+        for (f, &x) in self.obs.iter().zip(obs) {
+            match f.slot {
+                Slot::Edge { edge, slot } => edge_feats[edge * self.edge_width + slot] = x,
+                Slot::Node { node, slot } => node_feats[node * self.node_width + slot] = x,
+            }
+        }
+    }
+
+    /// Graphviz DOT text: nodes labelled with their names, edges with their joints.
+    pub fn to_dot(&self) -> String {
+        let mut s = format!("digraph \"{}\" {{\n  rankdir=TB;\n  node [shape=box, style=rounded];\n", self.robot);
+        for n in &self.nodes {
+            let shape = if n.component.is_none() { ", shape=ellipse" } else { "" };
+            s += &format!("  n{} [label=\"{}\"{shape}];\n", n.body, n.name);
+        }
+        for e in &self.edges {
+            let label = if e.welded() {
+                "welded".to_owned()
+            } else {
+                e.joints.iter().map(|j| format!("{} ({:?})", j.name, j.kind).to_lowercase()).collect::<Vec<_>>().join("\\n")
+            };
+            let style = if e.welded() { ", style=dashed" } else { "" };
+            s += &format!("  n{} -> n{} [label=\"{label}\"{style}];\n", e.sender, e.receiver);
+        }
+        s + "}\n"
+    }
+}

@@ -1,0 +1,80 @@
+//! Loading compiled MuJoCo models, and MuJoCo's log output.
+//!
+//! MJCF files are read from the gymnasium package installed by `scripts/setup.sh`
+//! (`.mujoco/assets`, a link into the venv), never from copies in this repository. The
+//! directory is `$GNREL_ASSETS_DIR` at run time if set, else the one baked in at build time.
+//!
+//! MuJoCo messages go through [`install_log_handler`]: warnings and errors are written to
+//! stderr, prefixed `MuJoCo warning:` / `MuJoCo error:`. mujoco-rs ends the process after an
+//! error message (MuJoCo cannot continue after one), so the text is printed before that
+//! happens and the user always sees what was wrong. Errors returned by MuJoCo (for example a
+//! malformed MJCF file) come back as [`Error::ModelLoad`] with MuJoCo's own text instead.
+use crate::error::Error;
+use crate::robot::Robot;
+use mujoco_rs::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Once};
+
+/// Directory holding gymnasium's MJCF assets.
+pub fn assets_dir() -> Result<PathBuf, Error> {
+    let dir = std::env::var_os("GNREL_ASSETS_DIR")
+        .map(PathBuf::from)
+        .or_else(|| option_env!("GNREL_ASSETS_DIR").map(PathBuf::from))
+        .ok_or_else(|| Error::Setup { what: "GNREL_ASSETS_DIR is not set".into() })?;
+    if dir.join("half_cheetah.xml").is_file() {
+        Ok(dir)
+    } else {
+        Err(Error::Setup {
+            what: format!("gymnasium's MJCF assets are not at {}", dir.display()),
+        })
+    }
+}
+
+/// Path of a robot's MJCF file.
+pub fn model_path(robot: Robot) -> Result<PathBuf, Error> {
+    Ok(assets_dir()?.join(robot.spec().xml))
+}
+
+/// Loads and compiles an MJCF file; MuJoCo's error text is returned on failure.
+pub fn load_xml(path: &Path) -> Result<Arc<MjModel>, Error> {
+    install_log_handler();
+    if !path.is_file() {
+        return Err(Error::ModelLoad { path: path.to_owned(), message: "no such file".into() });
+    }
+    MjModel::from_xml(path).map(Arc::new).map_err(|e| Error::ModelLoad {
+        path: path.to_owned(),
+        message: match e {
+            MjModelError::LoadFailed(text) => text,
+            other => other.to_string(),
+        },
+    })
+}
+
+/// Loads a robot's model from the installed gymnasium assets.
+pub fn load_robot(robot: Robot) -> Result<Arc<MjModel>, Error> {
+    load_xml(&model_path(robot)?)
+}
+
+static HOOK: Once = Once::new();
+
+/// Routes MuJoCo's warnings and errors to stderr (idempotent; called by every loader).
+pub fn install_log_handler() {
+    HOOK.call_once(|| {
+        // SAFETY: `Once` runs this before any model of this process exists, so no other
+        // thread uses MuJoCo yet; the handler is thread-safe (it only writes to stderr).
+        unsafe { set_log_handler(print_message) }
+    });
+}
+
+fn print_message(message: &MjLogMessage) {
+    let level = match message.level() {
+        MjtLogLevel::mjLOG_DEBUG | MjtLogLevel::mjLOG_INFO => return,
+        MjtLogLevel::mjLOG_WARNING => "warning",
+        MjtLogLevel::mjLOG_ERROR => "error",
+    };
+    let body = message.body().map(|b| format!("\n{b}")).unwrap_or_default();
+    eprintln!("MuJoCo {level}: {}{body}", message.subject());
+    if level == "error" {
+        eprintln!("gnrel: MuJoCo cannot continue after this error; exiting with status 1");
+    }
+}

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# One-time, idempotent, repo-local set-up for gnrel.
+#
+#  * .venv/           Python venv with the pinned mujoco + gymnasium (scripts/requirements.txt)
+#  * .mujoco/lib/     libmujoco.so (unversioned, for mujoco-rs) and libmujoco.so.3.17.0 (its
+#                     SONAME, found at run time through the rpath the build sets), both
+#                     symlinks into the wheel
+#  * .mujoco/assets   symlink to gymnasium's MJCF assets (the XML is read from the installed
+#                     package, never copied into the repository)
+#  * graphviz `dot`   for `gnrel graph` PNGs, installed through apt when possible (optional)
+#
+# Every step checks before it acts, so a second run costs well under a second.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+stamp=.mujoco/setup.stamp
+want="$(sha256sum scripts/requirements.txt scripts/setup.sh | sha256sum | cut -c1-16)"
+
+if [[ -f $stamp && "$(cat "$stamp")" == "$want" && -e .mujoco/lib/libmujoco.so && -e .mujoco/assets/half_cheetah.xml ]]; then
+  exit 0
+fi
+
+echo "gnrel set-up: creating the repo-local Python venv and MuJoCo link directory" >&2
+py="${GNREL_BOOTSTRAP_PYTHON:-python3}"
+if [[ ! -x .venv/bin/python ]]; then
+  "$py" -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -r scripts/requirements.txt
+
+site="$(.venv/bin/python -c 'import mujoco, os; print(os.path.dirname(mujoco.__file__))')"
+lib="$site/libmujoco.so.3.17.0"
+if [[ ! -f $lib ]]; then
+  echo "error: $lib not found: the mujoco wheel does not ship libmujoco.so.3.17.0" >&2
+  exit 1
+fi
+mkdir -p .mujoco/lib
+ln -sfn "$lib" .mujoco/lib/libmujoco.so
+ln -sfn "$lib" .mujoco/lib/libmujoco.so.3.17.0
+assets="$(.venv/bin/python -c 'import gymnasium.envs.mujoco as m, os; print(os.path.join(os.path.dirname(m.__file__), "assets"))')"
+ln -sfn "$assets" .mujoco/assets
+
+if ! command -v dot >/dev/null 2>&1; then
+  if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null 2>&1; then
+    echo "gnrel set-up: installing graphviz (for PNG graph pictures)" >&2
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq graphviz >/dev/null) \
+      || echo "warning: graphviz could not be installed; 'gnrel graph' will write DOT only" >&2
+  else
+    echo "note: graphviz 'dot' not found; 'gnrel graph' will write DOT only" >&2
+  fi
+fi
+
+echo "$want" > "$stamp"
+echo "gnrel set-up: done (MuJoCo $(.venv/bin/python -c 'import mujoco; print(mujoco.__version__)'))" >&2

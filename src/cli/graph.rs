@@ -1,0 +1,77 @@
+//! `gnrel graph --env NAME [--out FILE.dot] [--json]`.
+use anyhow::{Context, Result};
+use gnrel_models::{RobotGraph, robot::Robot};
+use std::path::PathBuf;
+use std::process::Command;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Robot, e.g. half-cheetah or HalfCheetah-v5 (also walker2d, hopper, ant).
+    #[arg(long)]
+    env: String,
+    /// Read the MJCF from this file instead of gymnasium's (e.g. a modified robot); the
+    /// observation layout of --env applies.
+    #[arg(long)]
+    xml: Option<PathBuf>,
+    /// Where to write the DOT picture; the PNG goes beside it. Default: graphs/<alias>.dot.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print the graph as JSON instead of tables.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let robot = Robot::from_name(&args.env)?;
+    let g = match &args.xml {
+        Some(path) => RobotGraph::from_model(&*gnrel_models::sim::load_xml(path)?, robot.id(), robot.spec().obs)?,
+        None => RobotGraph::for_robot(robot)?,
+    };
+    let text = if args.json { serde_json::to_string_pretty(&g)? + "\n" } else { tables(&g) };
+    super::print_stdout(&text)?;
+    let dot = args.out.unwrap_or_else(|| PathBuf::from(format!("graphs/{}.dot", robot.spec().alias)));
+    if let Some(dir) = dot.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(&dot, g.to_dot()).with_context(|| format!("writing {}", dot.display()))?;
+    let png = dot.with_extension("png");
+    match Command::new("dot").arg("-Tpng").arg(&dot).arg("-o").arg(&png).status() {
+        Ok(s) if s.success() => eprintln!("wrote {} and {}", dot.display(), png.display()),
+        Ok(s) => eprintln!("wrote {} (Graphviz dot failed with {s}; no PNG)", dot.display()),
+        Err(_) => eprintln!("wrote {} (Graphviz dot not installed; no PNG)", dot.display()),
+    }
+    Ok(())
+}
+
+fn tables(g: &RobotGraph) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "{}: {} nodes, {} edges, {} components, obs {}, actions {}", g.robot, g.nodes.len(), g.edges.len(), g.components.len(), g.obs.len(), g.actions.len());
+    let _ = writeln!(s, "edge features: {} (qpos slots 0..{}, qvel slots {}..{}); node features: {}", g.edge_width, g.edge_qpos_slots, g.edge_qpos_slots, g.edge_width, g.node_width);
+    let _ = writeln!(s, "\nnodes\n  {:>4}  {:<18} component", "id", "body");
+    for n in &g.nodes {
+        let _ = writeln!(s, "  {:>4}  {:<18} {}", n.body, n.name, n.component.map_or("- (world)".into(), |c| c.to_string()));
+    }
+    let _ = writeln!(s, "\nedges (sender -> receiver: joints)");
+    for (i, e) in g.edges.iter().enumerate() {
+        let joints = if e.welded() {
+            "welded (zero features)".to_owned()
+        } else {
+            e.joints.iter().map(|j| format!("{} {:?} qpos@{} qvel@{}", j.name, j.kind, j.qpos_adr, j.qvel_adr)).collect::<Vec<_>>().join(", ")
+        };
+        let _ = writeln!(s, "  {:>3}  {} -> {}: {joints}", i, g.nodes[e.sender].name, g.nodes[e.receiver].name);
+    }
+    let _ = writeln!(s, "\ncomponents\n  {:>4}  {:<18} obs indices", "id", "name");
+    for (i, c) in g.components.iter().enumerate() {
+        let _ = writeln!(s, "  {:>4}  {:<18} {:?}", i, c.name, c.obs);
+    }
+    let _ = writeln!(s, "\nobservation map (index -> component, graph slot, source)");
+    for (i, f) in g.obs.iter().enumerate() {
+        let _ = writeln!(s, "  {:>4}  {:<12} {:<26} {:?}  {:?}", i, g.components[f.component].name, f.label, f.slot, f.source);
+    }
+    let _ = writeln!(s, "\naction map (index -> actuator, joint, component, ctrl range, gear)");
+    for (i, a) in g.actions.iter().enumerate() {
+        let _ = writeln!(s, "  {:>4}  {:<18} {:<18} {:<12} [{}, {}]  {}", i, a.actuator, a.joint, g.components[a.component].name, a.ctrl_range[0], a.ctrl_range[1], a.gear);
+    }
+    s
+}

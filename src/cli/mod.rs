@@ -1,0 +1,40 @@
+//! Subcommands of `gnrel`, one file each.
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+mod graph;
+mod trace;
+
+/// gnrel: explainable graph-network policies for MuJoCo robots.
+#[derive(Parser, Debug)]
+#[command(name = "gnrel", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print a robot's graph (nodes, edges, components, observation and action maps) and
+    /// write a picture of it (DOT, and PNG when Graphviz `dot` is installed).
+    Graph(graph::Args),
+    /// Run a policy closed-loop and write one JSON line per step (schema: docs/trace.md).
+    Trace(trace::Args),
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Graph(a) => graph::run(a),
+        Command::Trace(a) => trace::run(a),
+    }
+}
+
+/// Writes `text` to stdout; a closed pipe (`gnrel graph … | head`) is not an error.
+pub fn print_stdout(text: &str) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
+}

@@ -1,0 +1,20 @@
+//! `gnrel`: the host-side command line of gnrel.
+//!
+//! Raw arguments are parsed by clap into [`cli::Cli`], validated into each command's own
+//! configuration, and run; every error is printed once with its cause chain and maps to exit
+//! status 2 (bad input) or 1 (failure while running).
+use clap::Parser;
+use std::process::ExitCode;
+
+mod cli;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    match cli::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(if e.is::<gnrel_models::Error>() { 2 } else { 1 })
+        }
+    }
+}

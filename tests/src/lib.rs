@@ -1,0 +1,38 @@
+//! Helpers shared by the workspace's integration tests (in `tests/tests/`).
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+
+/// The repo-local venv's Python (from `.cargo/config.toml`), checked to exist.
+pub fn python() -> PathBuf {
+    let p = PathBuf::from(std::env::var("GNREL_PYTHON").unwrap_or_else(|_| env!("GNREL_PYTHON").to_owned()));
+    assert!(p.exists(), "{} missing: run scripts/setup.sh", p.display());
+    p
+}
+
+/// Path of a helper script in `tests/python/`.
+pub fn script(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python").join(name)
+}
+
+/// Runs `tests/python/<name>` with `input` on stdin and parses its stdout as JSON.
+pub fn run_python(name: &str, input: &serde_json::Value) -> serde_json::Value {
+    let mut child = Command::new(python())
+        .arg(script(name))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start python");
+    child.stdin.take().expect("stdin").write_all(input.to_string().as_bytes()).expect("write stdin");
+    let out = child.wait_with_output().expect("python output");
+    assert!(out.status.success(), "{name} failed: {}", out.status);
+    serde_json::from_slice(&out.stdout).expect("python JSON")
+}
+
+/// The `gnrel` binary built by cargo for this test run.
+pub fn gnrel() -> Command {
+    let exe = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target").join(if cfg!(debug_assertions) { "debug" } else { "release" }).join("gnrel");
+    assert!(exe.exists(), "{} missing: build it first (cargo build)", exe.display());
+    Command::new(exe)
+}
