@@ -1,0 +1,50 @@
+//! gnrel's runtime: a graph-network policy that computes, every control step, the action
+//! **and** the relevance of every robot component to it — `no_std`, no allocation, no panics.
+//!
+//! ```
+//! # fn main() -> Result<(), Box<dyn core::error::Error>> {
+//! # let blob: &'static [u8] = include_bytes!("../testdata/tiny.gnrl");
+//! use gnrel_runtime::{Policy, Relevance, Rule, Workspace};
+//! // Capacities are compile-time: nodes, edges, width, input features, actions.
+//! type P<'a> = Policy<'a, 4, 3, 8, 2, 2>;
+//! let policy = P::parse(blob)?;                       // borrows the blob (e.g. in flash)
+//! let mut ws = Workspace::<4, 3, 8, 2, 2>::new();     // caller-owned, may be `static`
+//! let mut rel = Relevance::<4, 3, 2, 2>::new();
+//! let obs = [0.1, -0.2, 0.3, 0.4, 0.5];
+//! let action = policy.act(&obs, &mut ws)?;
+//! assert_eq!(action.len(), 2);
+//! policy.relevance(&mut ws, Rule::Epsilon(policy.epsilon()), &mut rel)?;
+//! let r = rel.get(0, 1);                              // relevance of component 1 to action 0
+//! # let _ = r; Ok(()) }
+//! ```
+//!
+//! * [`blob`]: the `.gnrl` format (spec and version history) and [`write`] its writer.
+//! * [`Policy`]: a parsed, validated, borrowing view of a blob ([`policy`]).
+//! * [`Workspace`], [`Policy::act`]: the forward pass ([`forward`]).
+//! * [`Relevance`], [`Policy::relevance`], [`Rule`]: LRP ([`lrp`]).
+//! * [`Accumulator`], [`Readout`], [`Severity`]: running mean, heatmap and fault severity
+//!   ([`severity`]).
+//! * [`error`]: typed errors.
+//!
+//! Why: constant time and memory per step, no allocator to fail, and every malformed blob or
+//! bad observation is a typed error, never a panic.
+#![cfg_attr(not(test), no_std)]
+#![deny(missing_docs)]
+
+pub mod blob;
+mod crc;
+pub mod error;
+pub mod forward;
+mod kernel;
+pub mod lrp;
+pub mod policy;
+pub mod severity;
+pub mod write;
+
+pub use blob::{Aggregation, Dims};
+pub use crc::crc32;
+pub use error::{BlobError, ObsError, RunError};
+pub use forward::Workspace;
+pub use lrp::{Relevance, Rule};
+pub use policy::{ActionInfo, Policy};
+pub use severity::{Accumulator, Fault, Level, Readout, Severity};

@@ -1,0 +1,278 @@
+//! [`Policy`]: a parsed, validated view of a blob, borrowing everything from it.
+use crate::blob::{self, Aggregation, Dims, LAYER_NAMES, Reader, U16Table};
+use crate::error::BlobError;
+use heapless::Vec;
+
+/// One layer's parameters, borrowed from the blob.
+#[derive(Clone, Copy, Debug)]
+pub struct Layer<'a> {
+    /// `rows × cols` weights, row-major, `f32` little-endian.
+    pub(crate) w: &'a [u8],
+    /// `bias_rows × cols` biases.
+    pub(crate) b: &'a [u8],
+    /// Input width.
+    pub rows: usize,
+    /// Output width.
+    pub cols: usize,
+}
+
+impl<'a> Layer<'a> {
+    /// Bias row `item` (row 0 for single-row biases).
+    #[inline]
+    pub(crate) fn bias(&self, item: usize) -> &'a [u8] {
+        let n = 4 * self.cols;
+        self.b.get(item * n..item * n + n).unwrap_or(&[])
+    }
+}
+
+/// One action element.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActionInfo<'a> {
+    /// Actuator name.
+    pub actuator: &'a str,
+    /// Joint it drives.
+    pub joint: &'a str,
+    /// Component of that joint.
+    pub component: usize,
+    /// Control range `[lo, hi]`.
+    pub ctrl: [f32; 2],
+}
+
+/// A policy loaded from a blob, with compile-time capacities: at most `N` nodes, `E` edges,
+/// hidden width `W`, `F` input features per edge or node, and `A` action elements.
+///
+/// It holds only borrowed slices and small index tables (`size_of` is a few hundred bytes);
+/// the weights stay where the blob is.
+#[derive(Clone, Debug)]
+pub struct Policy<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
+    pub(crate) robot: &'a str,
+    pub(crate) aggregation: Aggregation,
+    pub(crate) dims: Dims,
+    pub(crate) senders: [u16; E],
+    pub(crate) receivers: [u16; E],
+    pub(crate) obs_slot: U16Table<'a>,
+    pub(crate) obs_component: U16Table<'a>,
+    pub(crate) components: Vec<&'a str, N>,
+    pub(crate) actions: Vec<ActionInfo<'a>, A>,
+    pub(crate) thresholds: [f32; 3],
+    pub(crate) epsilon: f32,
+    pub(crate) layers: [Layer<'a>; 8],
+}
+
+fn cap(what: &'static str, value: usize, capacity: usize) -> Result<usize, BlobError> {
+    if value > capacity { Err(BlobError::OverCapacity { what, value, capacity }) } else { Ok(value) }
+}
+
+fn positive(what: &'static str, value: usize) -> Result<usize, BlobError> {
+    if value == 0 { Err(BlobError::BadValue { what, value }) } else { Ok(value) }
+}
+
+impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Policy<'a, N, E, W, F, A> {
+    /// Parses and validates a blob. Every malformed blob is refused with a typed error;
+    /// nothing panics, whatever the bytes.
+    pub fn parse(blob: &'a [u8]) -> Result<Self, BlobError> {
+        let (header, weights) = blob::frame(blob)?;
+        let mut r = Reader::new(header);
+        let robot: &'a str = r.take("robot")?;
+        let aggregation = match r.take::<u8>("aggregation")? {
+            0 => Aggregation::Sum,
+            1 => Aggregation::Mean,
+            2 => Aggregation::Max,
+            v => return Err(BlobError::BadValue { what: "aggregation", value: v.into() }),
+        };
+        let nodes = cap("nodes", positive("nodes", r.u16("nodes")?)?, N)?;
+        let edges = cap("edges", r.u16("edges")?, E)?;
+        let edge_in = cap("edge_in", r.u16("edge_in")?, F)?;
+        let node_in = cap("node_in", r.u16("node_in")?, F)?;
+        let width = cap("width", positive("width", r.u16("width")?)?, W)?;
+        let actions = cap("actions", positive("actions", r.u16("actions")?)?, A)?;
+        let obs = positive("obs", r.u16("obs")?)?;
+        let n_components = cap("components", positive("components", r.u16("components")?)?, N)?;
+        let dims = Dims { nodes, edges, edge_in, node_in, width, actions, obs, components: n_components };
+
+        let send_t = r.u16_table("senders", edges)?;
+        let recv_t = r.u16_table("receivers", edges)?;
+        let (mut senders, mut receivers) = ([0u16; E], [0u16; E]);
+        for k in 0..edges {
+            let (s, t) = (send_t.get(k), recv_t.get(k));
+            if s >= nodes || t >= nodes {
+                return Err(BlobError::InconsistentTopology { what: "edge endpoint is not a node", index: k });
+            }
+            if s == t {
+                return Err(BlobError::InconsistentTopology { what: "edge is a self-loop", index: k });
+            }
+            // Both came from u16 values.
+            senders[k] = s as u16;
+            receivers[k] = t as u16;
+        }
+
+        let obs_slot = r.u16_table("obs_slot", obs)?;
+        let obs_component = r.u16_table("obs_component", obs)?;
+        let slots = dims.input_slots();
+        for i in 0..obs {
+            let s = obs_slot.get(i);
+            if s >= slots {
+                return Err(BlobError::InconsistentTopology { what: "observation slot out of range", index: i });
+            }
+            // Duplicates: a quadratic scan keeps memory constant (obs is at most a few hundred).
+            if (0..i).any(|j| obs_slot.get(j) == s) {
+                return Err(BlobError::InconsistentTopology { what: "two observation elements share a slot", index: i });
+            }
+            if obs_component.get(i) >= n_components {
+                return Err(BlobError::InconsistentTopology { what: "observation component out of range", index: i });
+            }
+        }
+
+        let mut components = Vec::new();
+        for _ in 0..n_components {
+            // Capacity was checked above, so the push cannot fail.
+            let _ = components.push(r.take::<&'a str>("component name")?);
+        }
+        let mut action_list = Vec::new();
+        for i in 0..actions {
+            let actuator: &'a str = r.take("actuator name")?;
+            let joint: &'a str = r.take("joint name")?;
+            let component = r.u16("action component")?;
+            let lo: f32 = r.take("ctrl_lo")?;
+            let hi: f32 = r.take("ctrl_hi")?;
+            if component >= n_components {
+                return Err(BlobError::InconsistentTopology { what: "action component out of range", index: i });
+            }
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(BlobError::BadParameter { what: "ctrl range" });
+            }
+            let _ = action_list.push(ActionInfo { actuator, joint, component, ctrl: [lo, hi] });
+        }
+        let thresholds: [f32; 3] = [r.take("thresholds")?, r.take("thresholds")?, r.take("thresholds")?];
+        let ordered = thresholds.iter().all(|t| (0.0..=1.0).contains(t)) && thresholds[0] <= thresholds[1] && thresholds[1] <= thresholds[2];
+        if !ordered {
+            return Err(BlobError::BadParameter { what: "thresholds" });
+        }
+        let epsilon: f32 = r.take("epsilon")?;
+        if !(epsilon.is_finite() && epsilon > 0.0) {
+            return Err(BlobError::BadParameter { what: "epsilon" });
+        }
+
+        let shapes = dims.layer_shapes();
+        let mut empty = Layer { w: &[], b: &[], rows: 0, cols: 0 };
+        let mut layers = [empty; 8];
+        let mut expected_len = 0usize;
+        for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
+            let found = [r.u16("layer shape")?, r.u16("layer shape")?, r.u16("layer shape")?];
+            if found != [rows, cols, bias_rows] {
+                let narrow = |v: [usize; 3]| v.map(|x| u16::try_from(x).unwrap_or(u16::MAX));
+                return Err(BlobError::ShapeMismatch { layer: LAYER_NAMES[l], expected: narrow([rows, cols, bias_rows]), found: narrow(found) });
+            }
+            empty.rows = rows;
+            empty.cols = cols;
+            layers[l] = empty;
+            expected_len += 4 * (rows + bias_rows) * cols;
+        }
+        let weights_len: u32 = r.take("weights_len")?;
+        if !r.is_empty() {
+            return Err(BlobError::Malformed { field: "header end" });
+        }
+        if weights_len as usize != expected_len {
+            return Err(BlobError::WeightLength { expected: expected_len, actual: weights_len as usize });
+        }
+        if weights.len() != expected_len {
+            return if weights.len() > expected_len {
+                Err(BlobError::TrailingBytes { count: weights.len() - expected_len })
+            } else {
+                Err(BlobError::WeightLength { expected: expected_len, actual: weights.len() })
+            };
+        }
+        let mut at = 0;
+        for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
+            let (wn, bn) = (4 * rows * cols, 4 * bias_rows * cols);
+            let w = &weights[at..at + wn];
+            let b = &weights[at + wn..at + wn + bn];
+            at += wn + bn;
+            let bad = w.chunks_exact(4).chain(b.chunks_exact(4)).position(|c| !f32::from_le_bytes([c[0], c[1], c[2], c[3]]).is_finite());
+            if let Some(index) = bad {
+                return Err(BlobError::NonFiniteWeight { layer: LAYER_NAMES[l], index });
+            }
+            layers[l] = Layer { w, b, rows, cols };
+        }
+
+        Ok(Policy {
+            robot,
+            aggregation,
+            dims,
+            senders,
+            receivers,
+            obs_slot,
+            obs_component,
+            components,
+            actions: action_list,
+            thresholds,
+            epsilon,
+            layers,
+        })
+    }
+
+    /// Gymnasium id of the environment the policy was trained on.
+    pub fn robot(&self) -> &'a str {
+        self.robot
+    }
+    /// The network's dimensions.
+    pub fn dims(&self) -> &Dims {
+        &self.dims
+    }
+    /// The aggregation of every layer.
+    pub fn aggregation(&self) -> Aggregation {
+        self.aggregation
+    }
+    /// Component names.
+    pub fn components(&self) -> &[&'a str] {
+        &self.components
+    }
+    /// Action elements.
+    pub fn actions(&self) -> &[ActionInfo<'a>] {
+        &self.actions
+    }
+    /// Severity thresholds (minor, major, critical).
+    pub fn thresholds(&self) -> [f32; 3] {
+        self.thresholds
+    }
+    /// Default ε of the LRP ε-rule.
+    pub fn epsilon(&self) -> f32 {
+        self.epsilon
+    }
+    /// Component of observation element `i` (`None` out of range).
+    pub fn obs_component(&self, i: usize) -> Option<usize> {
+        (i < self.dims.obs).then(|| self.obs_component.get(i))
+    }
+    /// Input slot of observation element `i` (`None` out of range).
+    pub fn obs_slot(&self, i: usize) -> Option<usize> {
+        (i < self.dims.obs).then(|| self.obs_slot.get(i))
+    }
+    /// Sender and receiver of edge `k`.
+    pub fn edge(&self, k: usize) -> Option<(usize, usize)> {
+        (k < self.dims.edges).then(|| (usize::from(self.senders[k]), usize::from(self.receivers[k])))
+    }
+    /// A layer (0..8, blob order).
+    pub fn layer(&self, l: usize) -> Option<&Layer<'a>> {
+        self.layers.get(l)
+    }
+    /// The action to apply when no valid action can be computed (bad observation): zero
+    /// control, clamped into each control range (so zero torque where the range allows it).
+    pub fn safe_action(&self, out: &mut [f32; A]) {
+        *out = [0.0; A];
+        for (o, a) in out.iter_mut().zip(self.actions.iter()) {
+            *o = 0.0f32.clamp(a.ctrl[0], a.ctrl[1]);
+        }
+    }
+}
+
+/// Layer index constants, blob order.
+pub(crate) mod id {
+    pub const EDGE1: usize = 0;
+    pub const NODE1: usize = 1;
+    pub const GLOBAL1: usize = 2;
+    pub const EDGE2: usize = 3;
+    pub const NODE2: usize = 4;
+    pub const GLOBAL2: usize = 5;
+    pub const MEAN: usize = 6;
+    pub const LOG_STD: usize = 7;
+}
