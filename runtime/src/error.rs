@@ -132,6 +132,9 @@ pub enum ObsError {
         /// The first offending element.
         index: usize,
     },
+    /// Every element is finite, but so large that the network overflowed (μ is not finite);
+    /// treated like [`ObsError::NonFinite`].
+    Overflow,
 }
 
 impl fmt::Display for ObsError {
@@ -139,6 +142,7 @@ impl fmt::Display for ObsError {
         match *self {
             ObsError::WrongLength { expected, actual } => write!(f, "observation has {actual} elements, the policy needs {expected}"),
             ObsError::NonFinite { index } => write!(f, "observation element {index} is NaN or infinite"),
+            ObsError::Overflow => write!(f, "observation is finite but overflows the network (non-finite mean)"),
         }
     }
 }

@@ -144,7 +144,8 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
     /// `ws`; returns the torques-to-be, `action_i = centre_i + half_i · tanh(μ_i)`.
     ///
     /// A NaN or ±∞ element is refused with [`ObsError::NonFinite`] before anything is
-    /// computed, so NaN never reaches the torques; the caller then applies
+    /// computed, and a finite observation so large that the network overflows is refused with
+    /// [`ObsError::Overflow`]; so NaN never reaches the torques. The caller then applies
     /// [`Policy::safe_action`] (or holds its last action) and raises a sensor fault.
     pub fn act<'w>(&self, obs: &[f32], ws: &'w mut Workspace<N, E, W, F, A>) -> Result<&'w [f32], RunError> {
         let d = self.dims;
@@ -222,6 +223,9 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         // Mean head and squashing.
         let l = &self.layers[id::MEAN];
         dense(l.w, l.bias(0), d.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], &mut ws.mu);
+        if ws.mu[..d.actions].iter().any(|m| !m.is_finite()) {
+            return Err(ObsError::Overflow.into());
+        }
         ws.action = [0.0; A];
         for ((a, m), info) in ws.action.iter_mut().zip(ws.mu.iter()).zip(self.actions.iter()) {
             let [lo, hi] = info.ctrl;

@@ -1,0 +1,82 @@
+//! Accumulator (Algorithm 4), the thesis read-out, and fault severity.
+mod common;
+use common::{Net, leak};
+use gnrel_runtime::{Accumulator, Aggregation, Fault, Level, Policy, Relevance, RunError, Rule, Workspace};
+
+type P = Policy<'static, 9, 8, 16, 5, 4>;
+
+#[test]
+fn accumulator_is_the_running_mean_and_readout_follows_the_thesis() {
+    let net = Net::random(5, 6, 3, 0, 12, 3, Aggregation::Sum, 0.2);
+    let p = P::parse(leak(net.blob())).expect("parse");
+    let (mut ws, mut rel, mut acc) = (Workspace::new(), Relevance::new(), Accumulator::new());
+    assert_eq!(acc.readout().map(|_| ()), Err(RunError::EmptyAccumulator));
+    let mut sum = vec![vec![0.0f64; 5]; 3];
+    for step in 0..50 {
+        p.act(&net.random_obs(step), &mut ws).expect("act");
+        p.relevance(&mut ws, Rule::Epsilon(1e-6), &mut rel).expect("relevance");
+        acc.add(&rel);
+        for (a, row) in sum.iter_mut().enumerate() {
+            for (c, s) in row.iter_mut().enumerate() {
+                *s += f64::from(rel.get(a, c));
+            }
+        }
+    }
+    assert_eq!(acc.steps(), 50);
+    for a in 0..3 {
+        for c in 0..5 {
+            let want = sum[a][c] / 50.0;
+            assert!((f64::from(acc.mean(a, c)) - want).abs() <= 1e-4 * want.abs().max(1.0), "mean[{a}][{c}]");
+        }
+    }
+    let r = acc.readout().expect("readout");
+    for a in 0..3 {
+        let max = (0..5).map(|c| acc.mean(a, c).abs()).fold(0.0, f32::max);
+        for c in 0..5 {
+            assert!((r.heat(a, c) - acc.mean(a, c).abs() / max).abs() < 1e-6);
+        }
+        assert!((0..5).any(|c| r.heat(a, c) == 1.0), "each row's maximum is 1");
+    }
+    for c in 0..5 {
+        let want: f32 = (0..3).map(|a| r.heat(a, c)).sum::<f32>() / 3.0;
+        assert!((r.entity_importance()[c] - want).abs() < 1e-6);
+    }
+    for a in 0..3 {
+        let want: f32 = (0..5).map(|c| r.heat(a, c)).sum::<f32>() / 5.0;
+        assert!((r.joint_importance()[a] - want).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn severity_scores_ranks_and_levels() {
+    let net = Net::random(9, 5, 2, 0, 8, 2, Aggregation::Mean, 0.1);
+    let p = P::parse(leak(net.blob())).expect("parse");
+    let (mut ws, mut rel, mut acc) = (Workspace::new(), Relevance::new(), Accumulator::new());
+    for step in 0..20 {
+        p.act(&net.random_obs(step), &mut ws).expect("act");
+        p.relevance(&mut ws, Rule::Epsilon(1e-6), &mut rel).expect("relevance");
+        acc.add(&rel);
+    }
+    let r = acc.readout().expect("readout");
+    let imp = r.entity_importance().to_vec();
+    let mut ranks = Vec::new();
+    for c in 0..4 {
+        let s = p.severity(&acc, Fault::Sensor(c)).expect("severity");
+        assert_eq!(s.score, imp[c]);
+        assert!((0.0..=1.0).contains(&s.score));
+        assert_eq!(s.of, 4);
+        let [minor, major, critical] = p.thresholds();
+        let want = if s.score >= critical { Level::Critical } else if s.score >= major { Level::Major } else if s.score >= minor { Level::Minor } else { Level::Negligible };
+        assert_eq!(s.level, want);
+        ranks.push(s.rank);
+    }
+    ranks.sort_unstable();
+    assert_eq!(ranks, [1, 2, 3, 4], "ranks are a permutation");
+    let top = (0..4).max_by(|&a, &b| imp[a].total_cmp(&imp[b]).then(b.cmp(&a))).expect("max");
+    assert_eq!(p.severity(&acc, Fault::Sensor(top)).expect("severity").rank, 1);
+    let s = p.severity(&acc, Fault::Actuator(1)).expect("severity");
+    assert_eq!(s.score, r.joint_importance()[1]);
+    assert_eq!(p.severity(&acc, Fault::Actuator(2)).map(|_| ()), Err(RunError::UnknownIndex { what: "action", index: 2, count: 2 }));
+    assert!(matches!(p.severity(&acc, Fault::Sensor(4)), Err(RunError::UnknownIndex { what: "component", .. })));
+    assert_eq!(Level::Critical.name(), "critical");
+}
