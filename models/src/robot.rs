@@ -153,7 +153,7 @@ mod tests {
 
     #[test]
     fn unknown_name_lists_the_valid_ones() {
-        let err = Robot::from_name("humanoid").unwrap_err().to_string();
+        let err = Robot::from_name("humanoid").expect_err("must be refused").to_string();
         assert!(err.contains("humanoid") && err.contains("half-cheetah (HalfCheetah-v5)"), "{err}");
     }
 

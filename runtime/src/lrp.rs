@@ -135,6 +135,10 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
     }
 }
 
+/// The per-unit factor buffers of one layer: `s` (ε, or αβ's positive side), αβ's negative
+/// side, and αβ's `z⁺`, `z⁻`.
+type Scratch<'s, const W: usize, const A: usize> = (&'s mut [[f32; W]; A], &'s mut [[f32; W]; A], &'s mut [f32; W], &'s mut [f32; W]);
+
 fn sign1(z: f32) -> f32 {
     if z < 0.0 { -1.0 } else { 1.0 }
 }
@@ -150,7 +154,7 @@ fn back<const W: usize, const A: usize>(
     z: impl Fn(usize) -> f32,
     r: impl Fn(usize, usize) -> f32,
     na: usize,
-    scratch: (&mut [[f32; W]; A], &mut [[f32; W]; A], &mut [f32; W], &mut [f32; W]),
+    scratch: Scratch<'_, W, A>,
     absorbed: &mut [[f32; 2]; A],
     sink: impl FnMut(usize, f32, &[f32; A]),
 ) {

@@ -206,7 +206,7 @@ fn write_all(spec: &BlobSpec<'_>, out: Option<&mut [u8]>) -> Result<usize, Encod
     s.put(&u32::try_from(header_len).map_err(|_| EncodeError::TooLarge { what: "header" })?.to_le_bytes());
     header(spec, &mut s)?;
     debug_assert_eq!(s.at, PREFIX_LEN + header_len);
-    while s.at % 4 != 0 {
+    while !s.at.is_multiple_of(4) {
         s.put(&[0]);
     }
     for layer in spec.layers {

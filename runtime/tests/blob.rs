@@ -79,7 +79,7 @@ fn independent_blob(n: &Net, edit: impl FnOnce(&mut Header<'_>)) -> Vec<u8> {
     blob.extend(FORMAT_VERSION.to_le_bytes());
     blob.extend((header.len() as u32).to_le_bytes());
     blob.extend(&header);
-    while blob.len() % 4 != 0 {
+    while !blob.len().is_multiple_of(4) {
         blob.push(0);
     }
     blob.extend(weights);

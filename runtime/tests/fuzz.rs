@@ -41,7 +41,7 @@ proptest! {
         let mut framed = b"GNRL\x01\x00".to_vec();
         framed.extend((bytes.len() as u32).to_le_bytes());
         framed.extend(&bytes);
-        while framed.len() % 4 != 0 { framed.push(0); }
+        while !framed.len().is_multiple_of(4) { framed.push(0); }
         let crc = crc32(&framed);
         framed.extend(crc.to_le_bytes());
         exercise(framed, &obs);

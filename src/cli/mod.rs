@@ -2,6 +2,7 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+mod demo;
 mod graph;
 mod trace;
 
@@ -15,6 +16,9 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// The main job: run a GN policy closed-loop in MuJoCo on the no_std runtime and print
+    /// its return, relevance heatmap and fault-severity rankings.
+    Demo(demo::Args),
     /// Print a robot's graph (nodes, edges, components, observation and action maps) and
     /// write a picture of it (DOT, and PNG when Graphviz `dot` is installed).
     Graph(graph::Args),
@@ -25,6 +29,7 @@ enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Demo(a) => demo::run(a),
         Command::Graph(a) => graph::run(a),
         Command::Trace(a) => trace::run(a),
     }

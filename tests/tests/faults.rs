@@ -46,10 +46,10 @@ fn actuator_fault_blocks_that_control() {
 #[test]
 fn unknown_names_list_the_valid_ones() {
     let env = Env::new(Robot::HalfCheetah, 0).expect("env");
-    let e = Fault::parse("sensor:tail", env.graph()).unwrap_err().to_string();
+    let e = Fault::parse("sensor:tail", env.graph()).expect_err("must be refused").to_string();
     assert!(e.contains("tail") && e.contains("torso, bthigh"), "{e}");
-    let e = Fault::parse("actuator:tail", env.graph()).unwrap_err().to_string();
+    let e = Fault::parse("actuator:tail", env.graph()).expect_err("must be refused").to_string();
     assert!(e.contains("valid actuators: bthigh"), "{e}");
-    let e = Fault::parse("motor:bthigh", env.graph()).unwrap_err().to_string();
+    let e = Fault::parse("motor:bthigh", env.graph()).expect_err("must be refused").to_string();
     assert!(e.contains("sensor:COMPONENT or actuator:ACTUATOR"), "{e}");
 }

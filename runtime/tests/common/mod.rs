@@ -25,6 +25,7 @@ pub struct Net {
 
 impl Net {
     /// A random tree network. `bias` scales the biases (0 → none).
+    #[allow(clippy::too_many_arguments)]
     pub fn random(seed: u64, nodes: usize, edge_in: usize, node_in: usize, width: usize, actions: usize, agg: Aggregation, bias: f32) -> Net {
         let mut rng = Pcg64::seed_from_u64(seed);
         let edges = nodes - 1;

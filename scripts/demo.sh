@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# The main job on a fresh machine: set-up (first use only), build, and run `gnrel demo` on
+# the shipped default (HalfCheetah-v5). Extra arguments go to `gnrel demo`.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+./scripts/setup.sh
+cargo build --release --quiet --bin gnrel
+exec ./target/release/gnrel demo "$@"
