@@ -13,7 +13,8 @@ use crate::error::Error;
 use crate::robot::Robot;
 use mujoco_rs::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Once};
+use std::collections::BTreeSet;
+use std::sync::{Arc, Mutex, Once};
 
 /// Directory holding gymnasium's MJCF assets.
 pub fn assets_dir() -> Result<PathBuf, Error> {
@@ -66,12 +67,22 @@ pub fn install_log_handler() {
     });
 }
 
+/// Warning texts already printed: a warning that every model load repeats (gymnasium's
+/// assets use a deprecated compiler attribute) is printed once per process.
+static SEEN: Mutex<BTreeSet<String>> = Mutex::new(BTreeSet::new());
+
 fn print_message(message: &MjLogMessage) {
     let level = match message.level() {
         MjtLogLevel::mjLOG_DEBUG | MjtLogLevel::mjLOG_INFO => return,
         MjtLogLevel::mjLOG_WARNING => "warning",
         MjtLogLevel::mjLOG_ERROR => "error",
     };
+    if level == "warning"
+        && let Ok(mut seen) = SEEN.lock()
+        && !seen.insert(message.subject().to_owned())
+    {
+        return;
+    }
     let body = message.body().map(|b| format!("\n{b}")).unwrap_or_default();
     eprintln!("MuJoCo {level}: {}{body}", message.subject());
     if level == "error" {

@@ -18,7 +18,7 @@ use crate::policy::{Policy, id};
 
 /// Forward activations of one step, and the scratch of the relevance pass, for a policy of
 /// capacity `<N, E, W, F, A>`. The caller owns it (it may be a `static`); nothing else is
-/// allocated. RAM: [`Workspace::BYTES`] = `4·(F·(E+N) + W·(6N + 4E + 6 + A(E+N) + 6A) + 4A)`
+/// allocated. RAM: [`Workspace::BYTES`] = `4·(F·(E+N) + W·(6N + 4E + 6 + A(E+N) + 7A + A + 1) + A·F + 4A)`
 /// bytes plus a few words — 41 KiB for HalfCheetah at width 64 (`<8, 7, 64, 6, 6>`).
 #[derive(Clone)]
 pub struct Workspace<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
@@ -42,11 +42,10 @@ pub struct Workspace<const N: usize, const E: usize, const W: usize, const F: us
     pub(crate) ce: [[[f32; W]; E]; A],
     pub(crate) cv: [[[f32; W]; N]; A],
     pub(crate) cu: [[f32; W]; A],
-    pub(crate) tmp: [[[f32; W]; 3]; A],
-    pub(crate) s: [[f32; W]; A],
-    pub(crate) sn: [[f32; W]; A],
-    pub(crate) zp: [f32; W],
-    pub(crate) zn: [f32; W],
+    /// The transposed product's output, per input segment of a layer.
+    pub(crate) tmp: [[[f32; W]; A]; 3],
+    pub(crate) raw: [[f32; F]; A],
+    pub(crate) scratch: crate::lrp::Scratch<W, A>,
     pub(crate) valid: bool,
     pub(crate) dims_key: (usize, usize, usize, usize),
 }
@@ -81,11 +80,9 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             ce: [[[0.0; W]; E]; A],
             cv: [[[0.0; W]; N]; A],
             cu: [[0.0; W]; A],
-            tmp: [[[0.0; W]; 3]; A],
-            s: [[0.0; W]; A],
-            sn: [[0.0; W]; A],
-            zp: [0.0; W],
-            zn: [0.0; W],
+            tmp: [[[0.0; W]; A]; 3],
+            raw: [[0.0; F]; A],
+            scratch: crate::lrp::Scratch::new(),
             valid: false,
             dims_key: (0, 0, 0, 0),
         }
@@ -175,7 +172,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         // Block 1.
         let l = &self.layers[id::EDGE1];
         for k in 0..ne {
-            dense(l.w, l.bias(k), w, &[&ws.xe[k][..fe]], &mut ws.e1[k]);
+            dense(l.w, l.bias(k), l.rows, w, &[&ws.xe[k][..fe]], &mut ws.e1[k]);
             relu(&mut ws.e1[k][..w]);
         }
         for i in 0..nn {
@@ -186,20 +183,20 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let l = &self.layers[id::NODE1];
         for i in 0..nn {
             let [inc, out] = &ws.agg1[i];
-            dense(l.w, l.bias(i), w, &[&inc[..w], &out[..w], &ws.xv[i][..fv]], &mut ws.v1[i]);
+            dense(l.w, l.bias(i), l.rows, w, &[&inc[..w], &out[..w], &ws.xv[i][..fv]], &mut ws.v1[i]);
             relu(&mut ws.v1[i][..w]);
         }
         let [ge, gv] = &mut ws.gagg1;
         aggregate(agg, &ws.e1[..ne], w, |_| true, ge);
         aggregate(agg, &ws.v1[..nn], w, |_| true, gv);
         let l = &self.layers[id::GLOBAL1];
-        dense(l.w, l.bias(0), w, &[&ws.gagg1[0][..w], &ws.gagg1[1][..w]], &mut ws.u1);
+        dense(l.w, l.bias(0), l.rows, w, &[&ws.gagg1[0][..w], &ws.gagg1[1][..w]], &mut ws.u1);
         relu(&mut ws.u1[..w]);
 
         // Block 2.
         let l = &self.layers[id::EDGE2];
         for k in 0..ne {
-            dense(l.w, l.bias(k), w, &[&ws.e1[k][..w]], &mut ws.e2[k]);
+            dense(l.w, l.bias(k), l.rows, w, &[&ws.e1[k][..w]], &mut ws.e2[k]);
             relu(&mut ws.e2[k][..w]);
         }
         for i in 0..nn {
@@ -210,19 +207,19 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let l = &self.layers[id::NODE2];
         for i in 0..nn {
             let [inc, out] = &ws.agg2[i];
-            dense(l.w, l.bias(i), w, &[&inc[..w], &out[..w], &ws.v1[i][..w]], &mut ws.v2[i]);
+            dense(l.w, l.bias(i), l.rows, w, &[&inc[..w], &out[..w], &ws.v1[i][..w]], &mut ws.v2[i]);
             relu(&mut ws.v2[i][..w]);
         }
         let [ge, gv] = &mut ws.gagg2;
         aggregate(agg, &ws.e2[..ne], w, |_| true, ge);
         aggregate(agg, &ws.v2[..nn], w, |_| true, gv);
         let l = &self.layers[id::GLOBAL2];
-        dense(l.w, l.bias(0), w, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]], &mut ws.u2);
+        dense(l.w, l.bias(0), l.rows, w, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]], &mut ws.u2);
         relu(&mut ws.u2[..w]);
 
         // Mean head and squashing.
         let l = &self.layers[id::MEAN];
-        dense(l.w, l.bias(0), d.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], &mut ws.mu);
+        dense(l.w, l.bias(0), l.rows, d.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], &mut ws.mu);
         if ws.mu[..d.actions].iter().any(|m| !m.is_finite()) {
             return Err(ObsError::Overflow.into());
         }
@@ -242,7 +239,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         self.check_ws(ws)?;
         let w = self.dims.width;
         let l = &self.layers[id::LOG_STD];
-        dense(l.w, l.bias(0), self.dims.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], out);
+        dense(l.w, l.bias(0), l.rows, self.dims.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], out);
         Ok(())
     }
 

@@ -1,17 +1,21 @@
 //! The dense kernels every layer runs on, written so the compiler vectorises them.
 //!
-//! Weights are read straight from the blob's little-endian bytes (no copy into RAM).
+//! Weights are read straight from the blob's little-endian bytes (no copy into RAM), stored
+//! input-major: row `i` holds input `i`'s weights to every output, so that both passes run
+//! as broadcast-multiply-add over contiguous memory, which the compiler vectorises reliably
+//! (dot-product forms reduce horizontally and vectorise poorly; measured).
 //!
 //! * [`dense`]: `y = b + Σ_i x_i · W[i, :]` over concatenated input segments. The output is
 //!   processed in tiles of 32 (then 8, then 1) columns held in a local accumulator array,
 //!   which the compiler keeps in vector registers across the whole row loop; rows whose input
 //!   is exactly 0 (ReLU-inactive units, padding) are skipped, which is exact.
 //! * [`dense_t`]: the transposed product for all action seeds at once,
-//!   `c[a][i] = Σ_j W[i, j] · s[a][j]`, for the rows `i` whose input is non-zero (a zero
-//!   input gets zero relevance whatever `c` is). Each weight row is loaded once and used for
-//!   every action, with 8-lane partial sums per action.
-//! * [`dense_pm`] / [`dense_t_pm`]: the same with the weights split into positive and negative
-//!   parts, as the αβ rule needs.
+//!   `c[a][i] = Σ_{j active} W[i, j] · s[a][j]`, with the actions as the vector lanes: each
+//!   weight is broadcast against the active outputs' factors, stored side by side
+//!   (`compact[n][a]`). Inactive outputs (ReLU-off units: `s = 0` for every action) are never
+//!   visited, and rows whose input is 0 are skipped (their relevance is `x · c = 0`).
+//! * [`dense_pm`] / [`dense_t_pm`]: the same with contributions split into positive and
+//!   negative parts, as the αβ rule needs.
 use crate::blob::f32_at;
 
 #[inline(always)]
@@ -47,10 +51,10 @@ fn tile<const T: usize>(w: &[u8], cols: usize, j0: usize, xs: &[&[f32]], y: &mut
     }
 }
 
-/// `y[..cols] = bias + Σ_i x_i W[i, :]`, where `x` is the concatenation of `xs` and `W` is
-/// `rows × cols` row-major (`rows` = total input length).
+/// `y[..cols] = bias + Σ_i x_i W[i, :]`, where `x` is the concatenation of `xs` (`rows`
+/// values in all).
 #[inline]
-pub(crate) fn dense(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+pub(crate) fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
     let y = match y.get_mut(..cols) {
         Some(y) => y,
         None => return,
@@ -73,59 +77,32 @@ pub(crate) fn dense(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &mut [
     }
 }
 
-/// Dot products of one weight row with every action's seed row, 8 lanes at a time.
-#[inline(always)]
-fn row_dots<const W: usize, const A: usize>(row: &[u8], s: &[[f32; W]; A], cols: usize, out: &mut [f32; A]) {
-    let mut acc = [[0.0f32; 8]; A];
-    let full = cols / 8 * 8;
-    let (head, tail) = row.split_at(4 * full.min(row.len() / 4));
-    for (blk, wb) in head.chunks_exact(32).enumerate() {
-        let mut wv = [0.0f32; 8];
-        for (v, c) in wv.iter_mut().zip(wb.chunks_exact(4)) {
-            *v = w4(c);
-        }
-        let j = 8 * blk;
-        for (acc_a, s_a) in acc.iter_mut().zip(s.iter()) {
-            if let Some(sv) = s_a.get(j..j + 8) {
-                for l in 0..8 {
-                    acc_a[l] += wv[l] * sv[l];
+/// `c[a][i] = Σ_n W[off + i, j_n] · compact[n][a]` for the inputs `i` of the segment `x` (at
+/// row offset `off`) with `x_i ≠ 0`; 0 for the others. `j_n = active[n]`.
+#[inline]
+pub(crate) fn dense_t<const A: usize, const L: usize>(
+    w: &[u8],
+    cols: usize,
+    off: usize,
+    x: &[f32],
+    (active, compact): (&[u16], &[[f32; A]]),
+    c: &mut [[f32; L]; A],
+) {
+    let stride = 4 * cols;
+    for (i, &xi) in x.iter().enumerate().take(L) {
+        let mut acc = [0.0f32; A];
+        if xi != 0.0
+            && let Some(row) = w.get((off + i) * stride..(off + i + 1) * stride)
+        {
+            for (&j, sj) in active.iter().zip(compact) {
+                let wv = f32_at(row, usize::from(j));
+                for (o, s) in acc.iter_mut().zip(sj) {
+                    *o += wv * s;
                 }
             }
         }
-    }
-    for (o, acc_a) in out.iter_mut().zip(acc.iter()) {
-        *o = ((acc_a[0] + acc_a[4]) + (acc_a[1] + acc_a[5])) + ((acc_a[2] + acc_a[6]) + (acc_a[3] + acc_a[7]));
-    }
-    for (t, c) in tail.chunks_exact(4).enumerate() {
-        let wv = w4(c);
-        for (o, s_a) in out.iter_mut().zip(s.iter()) {
-            *o += wv * s_a.get(full + t).copied().unwrap_or(0.0);
-        }
-    }
-}
-
-/// For every input row `r` of the concatenated `xs` with `x_r ≠ 0`, calls
-/// `sink(r, x_r, c)` with `c[a] = Σ_j W[r, j] s[a][j]`.
-#[inline]
-pub(crate) fn dense_t<const W: usize, const A: usize>(
-    w: &[u8],
-    cols: usize,
-    s: &[[f32; W]; A],
-    xs: &[&[f32]],
-    mut sink: impl FnMut(usize, f32, &[f32; A]),
-) {
-    let stride = 4 * cols;
-    let mut r = 0;
-    let mut c = [0.0f32; A];
-    for x in xs {
-        for &xi in *x {
-            if xi != 0.0
-                && let Some(row) = w.get(r * stride..(r + 1) * stride)
-            {
-                row_dots(row, s, cols, &mut c);
-                sink(r, xi, &c);
-            }
-            r += 1;
+        for (c_a, v) in c.iter_mut().zip(acc) {
+            c_a[i] = v;
         }
     }
 }
@@ -156,35 +133,35 @@ pub(crate) fn dense_pm(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], zp: &m
     }
 }
 
-/// The αβ transposed product: for each row `r` with `x_r ≠ 0`, `c[a] = Σ_j (W⁺ sp[a][j] −
-/// W⁻ sn[a][j])` for `x_r > 0`, and with `W⁺`, `W⁻` swapped for `x_r < 0` (where
-/// `(x w)⁺ = x w⁻`); then `sink(r, x_r, c)`.
-pub(crate) fn dense_t_pm<const W: usize, const A: usize>(
+/// The αβ transposed product over one input segment `x` (at row offset `off`): for `x_i > 0`,
+/// `c[a][i] = Σ_j W⁺[i,j] sp[a][j] − W⁻[i,j] sn[a][j]`; for `x_i < 0` the parts swap (there
+/// `(x w)⁺ = x w⁻`); zero inputs get 0.
+pub(crate) fn dense_t_pm<const W: usize, const A: usize, const L: usize>(
     w: &[u8],
     cols: usize,
-    sp: &[[f32; W]; A],
-    sn: &[[f32; W]; A],
-    xs: &[&[f32]],
-    mut sink: impl FnMut(usize, f32, &[f32; A]),
+    off: usize,
+    x: &[f32],
+    (sp, sn): (&[[f32; W]; A], &[[f32; W]; A]),
+    active: &[u16],
+    c: &mut [[f32; L]; A],
 ) {
     let stride = 4 * cols;
-    let mut r = 0;
-    for x in xs {
-        for &xi in *x {
-            if xi != 0.0
-                && let Some(row) = w.get(r * stride..(r + 1) * stride)
-            {
-                let mut c = [0.0f32; A];
-                for (j, cw) in row.chunks_exact(4).enumerate() {
-                    let wv = w4(cw);
-                    let (pos, neg) = if xi > 0.0 { (wv.max(0.0), wv.min(0.0)) } else { (wv.min(0.0), wv.max(0.0)) };
-                    for (a, ca) in c.iter_mut().enumerate() {
-                        *ca += pos * sp[a].get(j).copied().unwrap_or(0.0) - neg * sn[a].get(j).copied().unwrap_or(0.0);
-                    }
+    for (i, &xi) in x.iter().enumerate().take(L) {
+        let mut acc = [0.0f32; A];
+        if xi != 0.0
+            && let Some(row) = w.get((off + i) * stride..(off + i + 1) * stride)
+        {
+            for &j in active {
+                let j = usize::from(j);
+                let wv = f32_at(row, j);
+                let (pos, neg) = if xi > 0.0 { (wv.max(0.0), wv.min(0.0)) } else { (wv.min(0.0), wv.max(0.0)) };
+                for (a, o) in acc.iter_mut().enumerate() {
+                    *o += pos * sp[a].get(j).copied().unwrap_or(0.0) - neg * sn[a].get(j).copied().unwrap_or(0.0);
                 }
-                sink(r, xi, &c);
             }
-            r += 1;
+        }
+        for (c_a, v) in c.iter_mut().zip(acc) {
+            c_a[i] = v;
         }
     }
 }

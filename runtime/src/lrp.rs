@@ -135,68 +135,117 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
     }
 }
 
-/// The per-unit factor buffers of one layer: `s` (ε, or αβ's positive side), αβ's negative
-/// side, and αβ's `z⁺`, `z⁻`.
-type Scratch<'s, const W: usize, const A: usize> = (&'s mut [[f32; W]; A], &'s mut [[f32; W]; A], &'s mut [f32; W], &'s mut [f32; W]);
+/// Per-layer scratch of the relevance pass: the per-unit factors (ε: `s`; αβ: `s` for the
+/// positive side, `sn` for the negative), αβ's `z⁺`/`z⁻`, and the active units with their
+/// factors side by side.
+#[derive(Clone)]
+pub(crate) struct Scratch<const W: usize, const A: usize> {
+    s: [[f32; W]; A],
+    sn: [[f32; W]; A],
+    zp: [f32; W],
+    zn: [f32; W],
+    active: [u16; W],
+    compact: [[f32; A]; W],
+    n_active: usize,
+}
+
+impl<const W: usize, const A: usize> Scratch<W, A> {
+    pub(crate) const fn new() -> Self {
+        Scratch { s: [[0.0; W]; A], sn: [[0.0; W]; A], zp: [0.0; W], zn: [0.0; W], active: [0; W], compact: [[0.0; A]; W], n_active: 0 }
+    }
+}
 
 fn sign1(z: f32) -> f32 {
     if z < 0.0 { -1.0 } else { 1.0 }
 }
 
-/// Turns the relevance `r(a, j)` of a layer's `cols` outputs into the per-unit factors of the
-/// rule, runs the transposed product over the layer's inputs `xs`, and books what is absorbed.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn back<const W: usize, const A: usize>(
+/// One layer's backward step: its weights, bias row, shapes and the rule.
+#[derive(Clone, Copy)]
+struct Back<'l> {
     rule: Rule,
-    (w, bias, cols): (&[u8], &[u8], usize),
-    xs: &[&[f32]],
-    z: impl Fn(usize) -> f32,
-    r: impl Fn(usize, usize) -> f32,
-    na: usize,
-    scratch: Scratch<'_, W, A>,
-    absorbed: &mut [[f32; 2]; A],
-    sink: impl FnMut(usize, f32, &[f32; A]),
-) {
-    let (s, sn, zp, zn) = scratch;
-    let cols = cols.min(W);
-    match rule {
-        Rule::Epsilon(eps) => {
-            for (a, (s_a, ab)) in s.iter_mut().zip(absorbed.iter_mut()).enumerate() {
-                for j in 0..cols {
-                    let rj = if a < na { r(a, j) } else { 0.0 };
-                    if rj == 0.0 {
-                        s_a[j] = 0.0;
-                        continue;
+    w: &'l [u8],
+    bias: &'l [u8],
+    cols: usize,
+}
+
+impl<'l> Back<'l> {
+    fn new(rule: Rule, l: &crate::policy::Layer<'l>, item: usize, cols: usize) -> Self {
+        Back { rule, w: l.w, bias: l.bias(item), cols }
+    }
+
+    /// Turns the relevance `r(a, j)` of the outputs (pre-activation `z(j)`, inputs `xs`) into
+    /// the rule's per-unit factors, and books what the bias and stabiliser absorb.
+    #[inline]
+    fn seeds<const W: usize, const A: usize>(
+        &self,
+        xs: &[&[f32]],
+        z: impl Fn(usize) -> f32,
+        r: impl Fn(usize, usize) -> f32,
+        na: usize,
+        sc: &mut Scratch<W, A>,
+        absorbed: &mut [[f32; 2]; A],
+    ) {
+        let cols = self.cols.min(W);
+        match self.rule {
+            Rule::Epsilon(eps) => {
+                for (a, (s_a, ab)) in sc.s.iter_mut().zip(absorbed.iter_mut()).enumerate() {
+                    for j in 0..cols {
+                        let rj = if a < na { r(a, j) } else { 0.0 };
+                        if rj == 0.0 {
+                            s_a[j] = 0.0;
+                            continue;
+                        }
+                        let zj = z(j);
+                        let sj = rj / (zj + eps * sign1(zj));
+                        s_a[j] = sj;
+                        ab[0] += crate::blob::f32_at(self.bias, j) * sj;
+                        ab[1] += rj - zj * sj;
                     }
-                    let zj = z(j);
-                    let sj = rj / (zj + eps * sign1(zj));
-                    let bj = crate::blob::f32_at(bias, j);
-                    s_a[j] = sj;
-                    ab[0] += bj * sj;
-                    ab[1] += rj - zj * sj;
                 }
             }
-            dense_t(w, cols, s, xs, sink);
+            Rule::AlphaBeta { alpha, beta } => {
+                dense_pm(self.w, self.bias, cols, xs, &mut sc.zp, &mut sc.zn);
+                for (a, ((sp_a, sn_a), ab)) in sc.s.iter_mut().zip(sc.sn.iter_mut()).zip(absorbed.iter_mut()).enumerate() {
+                    for j in 0..cols {
+                        let rj = if a < na { r(a, j) } else { 0.0 };
+                        let (zp, zn) = (sc.zp[j], sc.zn[j]);
+                        let sp = if zp > 0.0 { alpha * rj / zp } else { 0.0 };
+                        let sm = if zn < 0.0 { beta * rj / zn } else { 0.0 };
+                        sp_a[j] = sp;
+                        sn_a[j] = sm;
+                        if rj != 0.0 {
+                            let bj = crate::blob::f32_at(self.bias, j);
+                            ab[0] += sp * bj.max(0.0) - sm * bj.min(0.0);
+                            ab[1] += rj - sp * zp + sm * zn;
+                        }
+                    }
+                }
+            }
         }
-        Rule::AlphaBeta { alpha, beta } => {
-            dense_pm(w, bias, cols, xs, zp, zn);
-            for (a, ((sp_a, sn_a), ab)) in s.iter_mut().zip(sn.iter_mut()).zip(absorbed.iter_mut()).enumerate() {
-                for j in 0..cols {
-                    let rj = if a < na { r(a, j) } else { 0.0 };
-                    let sp = if zp[j] > 0.0 { alpha * rj / zp[j] } else { 0.0 };
-                    let sm = if zn[j] < 0.0 { beta * rj / zn[j] } else { 0.0 };
-                    sp_a[j] = sp;
-                    sn_a[j] = sm;
-                    if rj != 0.0 {
-                        let bj = crate::blob::f32_at(bias, j);
-                        let bias_part = sp * bj.max(0.0) - sm * bj.min(0.0);
-                        ab[0] += bias_part;
-                        ab[1] += rj - sp * zp[j] + sm * zn[j];
-                    }
+        // A unit takes part if any action gives it a factor (for αβ, on either side; the αβ
+        // product reads `s` and `sn` itself, the compact factors serve the ε product).
+        let two_sided = matches!(self.rule, Rule::AlphaBeta { .. });
+        sc.n_active = 0;
+        for j in 0..cols {
+            let on = sc.s.iter().any(|s_a| s_a[j] != 0.0) || (two_sided && sc.sn.iter().any(|n_a| n_a[j] != 0.0));
+            if on {
+                sc.active[sc.n_active] = j as u16;
+                for (c, s_a) in sc.compact[sc.n_active].iter_mut().zip(sc.s.iter()) {
+                    *c = s_a[j];
                 }
+                sc.n_active += 1;
             }
-            dense_t_pm(w, cols, s, sn, xs, sink);
+        }
+    }
+
+    /// The transposed product over the input segment `x` at offset `off` into `out[a][..]`:
+    /// `out[a][i] = c[a][off + i]`, with `R_input = x · c`.
+    #[inline]
+    fn segment<const W: usize, const A: usize, const L: usize>(&self, sc: &Scratch<W, A>, off: usize, x: &[f32], out: &mut [[f32; L]; A]) {
+        let n = sc.n_active.min(W);
+        match self.rule {
+            Rule::Epsilon(_) => dense_t(self.w, self.cols, off, x, (&sc.active[..n], &sc.compact[..n]), out),
+            Rule::AlphaBeta { .. } => dense_t_pm(self.w, self.cols, off, x, (&sc.s, &sc.sn), &sc.active[..n], out),
         }
     }
 }
@@ -207,8 +256,7 @@ fn back<const W: usize, const A: usize>(
 #[inline]
 fn distribute<const W: usize, const A: usize, const M: usize>(
     agg: Aggregation,
-    c: &[[[f32; W]; 3]; A],
-    seg: usize,
+    c: &[[f32; W]; A],
     rows: &[[f32; W]],
     value: &[f32; W],
     pick: impl Fn(usize) -> bool,
@@ -217,12 +265,12 @@ fn distribute<const W: usize, const A: usize, const M: usize>(
 ) {
     match agg {
         Aggregation::Sum | Aggregation::Mean => {
-            let n = rows.iter().enumerate().filter(|(k, _)| pick(*k)).count();
+            let n = (0..rows.len()).filter(|k| pick(*k)).count();
             let g = if agg == Aggregation::Mean && n > 0 { 1.0 / n as f32 } else { 1.0 };
             for k in (0..rows.len()).filter(|k| pick(*k)) {
                 for (dst_a, c_a) in dst.iter_mut().zip(c.iter()) {
                     if let Some(d) = dst_a.get_mut(k) {
-                        for (o, v) in d[..w].iter_mut().zip(&c_a[seg][..w]) {
+                        for (o, v) in d[..w].iter_mut().zip(&c_a[..w]) {
                             *o += g * v;
                         }
                     }
@@ -237,7 +285,7 @@ fn distribute<const W: usize, const A: usize, const M: usize>(
                 if let Some(k) = (0..rows.len()).find(|&k| pick(k) && rows[k][j] == value[j]) {
                     for (dst_a, c_a) in dst.iter_mut().zip(c.iter()) {
                         if let Some(d) = dst_a.get_mut(k) {
-                            d[j] += c_a[seg][j];
+                            d[j] += c_a[j];
                         }
                     }
                 }
@@ -263,126 +311,113 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         out.components = d.components;
         ws.ce = [[[0.0; W]; E]; A];
         ws.cv = [[[0.0; W]; N]; A];
-        ws.cu = [[0.0; W]; A];
         let ws = &mut *ws;
-        macro_rules! scratch {
-            () => {
-                (&mut ws.s, &mut ws.sn, &mut ws.zp, &mut ws.zn)
-            };
-        }
-        // The sink of layers whose inputs are W-wide segments: c goes to `tmp[a][seg]`.
-        macro_rules! to_tmp {
-            ($tmp:expr) => {
-                |r: usize, _x: f32, c: &[f32; A]| {
-                    let (seg, j) = (r / w, r % w);
-                    for (t, cv) in $tmp.iter_mut().zip(c.iter()) {
-                        if let Some(row) = t.get_mut(seg) {
-                            row[j] = *cv;
-                        }
-                    }
-                }
-            };
-        }
+        let ab = &mut out.absorbed;
 
         // Mean head: seed μ_a on output a only.
-        let l = &self.layers[id::MEAN];
-        ws.tmp = [[[0.0; W]; 3]; A];
+        let b = Back::new(rule, &self.layers[id::MEAN], 0, na);
         let mu = ws.mu;
-        back(rule, (l.w, l.bias(0), na), &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], |j| mu[j], |a, j| if a == j { mu[a] } else { 0.0 }, na, scratch!(), &mut out.absorbed, to_tmp!(ws.tmp));
-        distribute(agg, &ws.tmp, 0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut ws.ce);
-        distribute(agg, &ws.tmp, 1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut ws.cv);
-        for (cu, t) in ws.cu.iter_mut().zip(ws.tmp.iter()) {
-            *cu = t[2];
-        }
+        let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]];
+        b.seeds(&xs, |j| mu[j], |a, j| if a == j { mu[a] } else { 0.0 }, na, &mut ws.scratch, ab);
+        let [t0, t1, t2] = &mut ws.tmp;
+        b.segment(&ws.scratch, 0, xs[0], t0);
+        b.segment(&ws.scratch, w, xs[1], t1);
+        b.segment(&ws.scratch, 2 * w, xs[2], t2);
+        distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut ws.ce);
+        distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut ws.cv);
+        ws.cu = *t2;
 
         // global2: R(u²_j) = u²_j · cu_j.
-        let l = &self.layers[id::GLOBAL2];
-        ws.tmp = [[[0.0; W]; 3]; A];
+        let b = Back::new(rule, &self.layers[id::GLOBAL2], 0, w);
         let (u2, cu) = (&ws.u2, &ws.cu);
-        back(rule, (l.w, l.bias(0), w), &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]], |j| u2[j], |a, j| u2[j] * cu[a][j], na, scratch!(), &mut out.absorbed, to_tmp!(ws.tmp));
-        distribute(agg, &ws.tmp, 0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut ws.ce);
-        distribute(agg, &ws.tmp, 1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut ws.cv);
-        for (cu, t) in ws.cu.iter_mut().zip(ws.tmp.iter()) {
-            *cu = t[2];
-        }
+        let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]];
+        b.seeds(&xs, |j| u2[j], |a, j| u2[j] * cu[a][j], na, &mut ws.scratch, ab);
+        let [t0, t1, t2] = &mut ws.tmp;
+        b.segment(&ws.scratch, 0, xs[0], t0);
+        b.segment(&ws.scratch, w, xs[1], t1);
+        b.segment(&ws.scratch, 2 * w, xs[2], t2);
+        distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut ws.ce);
+        distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut ws.cv);
+        ws.cu = *t2;
 
         // node2, node by node: c of v¹_i replaces the consumed c of v²_i in place.
         let l = &self.layers[id::NODE2];
         for i in 0..nn {
-            ws.tmp = [[[0.0; W]; 3]; A];
+            let b = Back::new(rule, l, i, w);
             let (v2, cv) = (&ws.v2[i], &ws.cv);
-            back(rule, (l.w, l.bias(i), w), &[&ws.agg2[i][0][..w], &ws.agg2[i][1][..w], &ws.v1[i][..w]], |j| v2[j], |a, j| v2[j] * cv[a][i][j], na, scratch!(), &mut out.absorbed, to_tmp!(ws.tmp));
-            distribute(agg, &ws.tmp, 0, &ws.e2[..ne], &ws.agg2[i][0], |k| usize::from(recv[k]) == i, w, &mut ws.ce);
-            distribute(agg, &ws.tmp, 1, &ws.e2[..ne], &ws.agg2[i][1], |k| usize::from(send[k]) == i, w, &mut ws.ce);
-            for (cv, t) in ws.cv.iter_mut().zip(ws.tmp.iter()) {
-                cv[i] = t[2];
+            let xs: [&[f32]; 3] = [&ws.agg2[i][0][..w], &ws.agg2[i][1][..w], &ws.v1[i][..w]];
+            b.seeds(&xs, |j| v2[j], |a, j| v2[j] * cv[a][i][j], na, &mut ws.scratch, ab);
+            let [t0, t1, t2] = &mut ws.tmp;
+            b.segment(&ws.scratch, 0, xs[0], t0);
+            b.segment(&ws.scratch, w, xs[1], t1);
+            b.segment(&ws.scratch, 2 * w, xs[2], t2);
+            distribute(agg, t0, &ws.e2[..ne], &ws.agg2[i][0], |k| usize::from(recv[k]) == i, w, &mut ws.ce);
+            distribute(agg, t1, &ws.e2[..ne], &ws.agg2[i][1], |k| usize::from(send[k]) == i, w, &mut ws.ce);
+            for (cv, t) in ws.cv.iter_mut().zip(t2.iter()) {
+                cv[i] = *t;
             }
         }
 
         // edge2, edge by edge: c of e¹_k replaces the consumed c of e²_k.
         let l = &self.layers[id::EDGE2];
         for k in 0..ne {
-            ws.tmp = [[[0.0; W]; 3]; A];
+            let b = Back::new(rule, l, k, w);
             let (e2, ce) = (&ws.e2[k], &ws.ce);
-            back(rule, (l.w, l.bias(k), w), &[&ws.e1[k][..w]], |j| e2[j], |a, j| e2[j] * ce[a][k][j], na, scratch!(), &mut out.absorbed, to_tmp!(ws.tmp));
-            for (ce, t) in ws.ce.iter_mut().zip(ws.tmp.iter()) {
-                ce[k] = t[0];
+            let xs: [&[f32]; 1] = [&ws.e1[k][..w]];
+            b.seeds(&xs, |j| e2[j], |a, j| e2[j] * ce[a][k][j], na, &mut ws.scratch, ab);
+            let [t0, ..] = &mut ws.tmp;
+            b.segment(&ws.scratch, 0, xs[0], t0);
+            for (ce, t) in ws.ce.iter_mut().zip(t0.iter()) {
+                ce[k] = *t;
             }
         }
 
         // global1.
-        let l = &self.layers[id::GLOBAL1];
-        ws.tmp = [[[0.0; W]; 3]; A];
+        let b = Back::new(rule, &self.layers[id::GLOBAL1], 0, w);
         let (u1, cu) = (&ws.u1, &ws.cu);
-        back(rule, (l.w, l.bias(0), w), &[&ws.gagg1[0][..w], &ws.gagg1[1][..w]], |j| u1[j], |a, j| u1[j] * cu[a][j], na, scratch!(), &mut out.absorbed, to_tmp!(ws.tmp));
-        distribute(agg, &ws.tmp, 0, &ws.e1[..ne], &ws.gagg1[0], |_| true, w, &mut ws.ce);
-        distribute(agg, &ws.tmp, 1, &ws.v1[..nn], &ws.gagg1[1], |_| true, w, &mut ws.cv);
+        let xs: [&[f32]; 2] = [&ws.gagg1[0][..w], &ws.gagg1[1][..w]];
+        b.seeds(&xs, |j| u1[j], |a, j| u1[j] * cu[a][j], na, &mut ws.scratch, ab);
+        let [t0, t1, _] = &mut ws.tmp;
+        b.segment(&ws.scratch, 0, xs[0], t0);
+        b.segment(&ws.scratch, w, xs[1], t1);
+        distribute(agg, t0, &ws.e1[..ne], &ws.gagg1[0], |_| true, w, &mut ws.ce);
+        distribute(agg, t1, &ws.v1[..nn], &ws.gagg1[1], |_| true, w, &mut ws.cv);
 
         // node1: its third input segment is the node's raw features.
         let l = &self.layers[id::NODE1];
         for i in 0..nn {
-            ws.tmp = [[[0.0; W]; 3]; A];
+            let b = Back::new(rule, l, i, w);
             let (v1, cv) = (&ws.v1[i], &ws.cv);
-            let (tmp, xv_out) = (&mut ws.tmp, &mut out.xv);
-            back(
-                rule,
-                (l.w, l.bias(i), w),
-                &[&ws.agg1[i][0][..w], &ws.agg1[i][1][..w], &ws.xv[i][..fv]],
-                |j| v1[j],
-                |a, j| v1[j] * cv[a][i][j],
-                na,
-                scratch!(),
-                &mut out.absorbed,
-                |r: usize, x: f32, c: &[f32; A]| {
-                    if r < 2 * w {
-                        for (t, cv) in tmp.iter_mut().zip(c.iter()) {
-                            t[r / w][r % w] = *cv;
-                        }
-                    } else {
-                        for (o, cv) in xv_out.iter_mut().zip(c.iter()) {
-                            if let Some(slot) = o[i].get_mut(r - 2 * w) {
-                                *slot = x * cv;
-                            }
-                        }
+            let xs: [&[f32]; 3] = [&ws.agg1[i][0][..w], &ws.agg1[i][1][..w], &ws.xv[i][..fv]];
+            b.seeds(&xs, |j| v1[j], |a, j| v1[j] * cv[a][i][j], na, &mut ws.scratch, ab);
+            let [t0, t1, _] = &mut ws.tmp;
+            b.segment(&ws.scratch, 0, xs[0], t0);
+            b.segment(&ws.scratch, w, xs[1], t1);
+            distribute(agg, t0, &ws.e1[..ne], &ws.agg1[i][0], |k| usize::from(recv[k]) == i, w, &mut ws.ce);
+            distribute(agg, t1, &ws.e1[..ne], &ws.agg1[i][1], |k| usize::from(send[k]) == i, w, &mut ws.ce);
+            if fv > 0 {
+                b.segment(&ws.scratch, 2 * w, xs[2], &mut ws.raw);
+                for (o, c) in out.xv.iter_mut().zip(ws.raw.iter()) {
+                    for f in 0..fv {
+                        o[i][f] = ws.xv[i][f] * c[f];
                     }
-                },
-            );
-            distribute(agg, &ws.tmp, 0, &ws.e1[..ne], &ws.agg1[i][0], |k| usize::from(recv[k]) == i, w, &mut ws.ce);
-            distribute(agg, &ws.tmp, 1, &ws.e1[..ne], &ws.agg1[i][1], |k| usize::from(send[k]) == i, w, &mut ws.ce);
+                }
+            }
         }
 
         // edge1: relevance of the raw edge features.
         let l = &self.layers[id::EDGE1];
         for k in 0..ne {
+            let b = Back::new(rule, l, k, w);
             let (e1, ce) = (&ws.e1[k], &ws.ce);
-            let xe_out = &mut out.xe;
-            back(rule, (l.w, l.bias(k), w), &[&ws.xe[k][..fe]], |j| e1[j], |a, j| e1[j] * ce[a][k][j], na, scratch!(), &mut out.absorbed, |r: usize, x: f32, c: &[f32; A]| {
-                for (o, cv) in xe_out.iter_mut().zip(c.iter()) {
-                    if let Some(slot) = o[k].get_mut(r) {
-                        *slot = x * cv;
-                    }
+            let xs: [&[f32]; 1] = [&ws.xe[k][..fe]];
+            b.seeds(&xs, |j| e1[j], |a, j| e1[j] * ce[a][k][j], na, &mut ws.scratch, ab);
+            b.segment(&ws.scratch, 0, xs[0], &mut ws.raw);
+            for (o, c) in out.xe.iter_mut().zip(ws.raw.iter()) {
+                for f in 0..fe {
+                    o[k][f] = ws.xe[k][f] * c[f];
                 }
-            });
+            }
         }
 
         // Per-component sums over each component's observation features.

@@ -1,0 +1,52 @@
+//! Instruction-count harness for callgrind: `instr OP ROBOT WIDTH ITERS` runs OP ITERS times
+//! after set-up. `benches/instructions.sh` runs it under callgrind at two ITERS and divides
+//! the difference, so set-up cost cancels. OP: load | act | relevance_eps | relevance_zplus
+//! | act_relevance_eps (act then relevance).
+use gnrel_benches::setup;
+use gnrel_models::robot::Robot;
+use gnrel_runtime::{Policy, Relevance, Rule, Workspace};
+use std::hint::black_box;
+
+fn run<const W: usize>(op: &str, robot: Robot, iters: usize) -> f32 {
+    let (blob, obs, _) = setup(robot, W, 1);
+    let p = Policy::<8, 7, W, 6, 6>::parse(blob).expect("parse");
+    let mut ws = Box::new(Workspace::<8, 7, W, 6, 6>::new());
+    let mut rel = Box::new(Relevance::<8, 7, 6, 6>::new());
+    let mut sink = 0.0f32;
+    // One forward pass outside the counted loop, so relevance alone can be counted.
+    let _ = p.act(&obs[0], &mut ws);
+    for i in 0..iters {
+        let o = &obs[i % obs.len()];
+        match op {
+            "load" => sink += Policy::<8, 7, W, 6, 6>::parse(black_box(blob)).map(|q| q.epsilon()).unwrap_or(0.0),
+            "act" => sink += p.act(black_box(o), &mut ws).map(|a| a[0]).unwrap_or(0.0),
+            "relevance_eps" => {
+                let _ = p.relevance(&mut ws, black_box(Rule::Epsilon(1e-6)), &mut rel);
+                sink += rel.get(0, 0);
+            }
+            "relevance_zplus" => {
+                let _ = p.relevance(&mut ws, black_box(Rule::Z_PLUS), &mut rel);
+                sink += rel.get(0, 0);
+            }
+            other => panic!("unknown op {other}"),
+        }
+    }
+    sink
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.len() != 5 {
+        eprintln!("usage: instr OP ROBOT WIDTH ITERS");
+        std::process::exit(2);
+    }
+    let robot = Robot::from_name(&args[2]).expect("robot");
+    let iters: usize = args[4].parse().expect("iters");
+    let s = match args[3].as_str() {
+        "32" => run::<32>(&args[1], robot, iters),
+        "64" => run::<64>(&args[1], robot, iters),
+        "128" => run::<128>(&args[1], robot, iters),
+        w => panic!("unsupported width {w} (32, 64, 128)"),
+    };
+    println!("{s}");
+}

@@ -1,0 +1,34 @@
+//! Shared set-up of the benchmarks: randomly initialised GN policies on real robot graphs.
+use gnrel_exporter::{GraphTables, PolicyWeights};
+use gnrel_models::RobotGraph;
+use gnrel_models::robot::Robot;
+use gnrel_runtime::{Aggregation, Dims};
+
+/// A randomly initialised policy blob for `robot` at `width`, and a batch of observations
+/// from the robot's own reset distribution (so ReLU activity is realistic).
+pub fn setup(robot: Robot, width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>, Dims) {
+    let graph = RobotGraph::for_robot(robot).expect("robot graph (run scripts/setup.sh)");
+    let weights = PolicyWeights::random(GraphTables::from_graph(&graph), width, Aggregation::Sum, seed);
+    let dims = weights.dims();
+    let blob: &'static [u8] = Box::leak(weights.to_blob().expect("blob").into_boxed_slice());
+    let mut env = gnrel_models::env::Env::new(robot, seed).expect("env");
+    let mut obs = Vec::new();
+    let mut o = env.reset();
+    let zero = vec![0.1; env.action_dim()];
+    for _ in 0..64 {
+        obs.push(o.iter().map(|&x| x as f32).collect());
+        let s = env.step(&zero).expect("step");
+        o = if s.terminated { env.reset() } else { s.obs };
+    }
+    (blob, obs, dims)
+}
+
+/// Dense multiply-accumulates of the relevance matrix for all actions, counted from the
+/// shapes the way the ε-rule pass runs them: every layer's transposed product once per action
+/// (the mean head's is a column read, counted as such), plus the raw-input layer.
+pub fn relevance_macs(d: &Dims) -> usize {
+    let s = d.layer_shapes();
+    let items = [d.edges, d.nodes, 1, d.edges, d.nodes, 1];
+    let hidden: usize = s[..6].iter().zip(items).map(|([r, c, _], n)| r * c * n).sum();
+    d.actions * (hidden + s[6][0])
+}
