@@ -1,3 +1,4 @@
+#![allow(missing_docs)] // criterion_group! generates undocumented items.
 //! criterion: blob load, act, and the full relevance matrix (ε and z⁺), at HalfCheetah- and
 //! Walker2d-sized configurations, widths 32 / 64 / 128. `cargo bench -p gnrel-benches`.
 use criterion::{BenchmarkId, Criterion, black_box, criterion_group, criterion_main};
