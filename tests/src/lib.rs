@@ -36,3 +36,27 @@ pub fn gnrel() -> Command {
     assert!(exe.exists(), "{} missing: build it first (cargo build)", exe.display());
     Command::new(exe)
 }
+
+/// The host model (f64) of an exported policy: the same weights, topology and maps.
+pub fn host_model(p: &gnrel_exporter::PolicyWeights) -> gnrel_trainer::GnPolicy {
+    use gnrel_runtime::Aggregation as A;
+    let t = &p.tables;
+    gnrel_trainer::GnPolicy {
+        nodes: t.nodes,
+        edges: t.senders.iter().zip(&t.receivers).map(|(&s, &r)| (usize::from(s), usize::from(r))).collect(),
+        edge_in: t.edge_in,
+        node_in: t.node_in,
+        width: p.width,
+        actions: t.actions.len(),
+        obs_slot: t.obs_slot.iter().map(|&s| usize::from(s)).collect(),
+        obs_component: t.obs_component.iter().map(|&c| usize::from(c)).collect(),
+        components: t.components.len(),
+        ctrl: t.actions.iter().map(|a| [f64::from(a.3), f64::from(a.4)]).collect(),
+        aggregation: match p.aggregation {
+            A::Sum => gnrel_trainer::Aggregation::Sum,
+            A::Mean => gnrel_trainer::Aggregation::Mean,
+            A::Max => gnrel_trainer::Aggregation::Max,
+        },
+        layers: p.layers.clone().map(|l| l.into_iter().map(f64::from).collect()),
+    }
+}
