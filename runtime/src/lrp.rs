@@ -18,13 +18,13 @@
 //! * Per-component relevance is the sum over that component's observation features.
 //!
 //! # Cost
-//! All action seeds go down together: each layer first turns the relevance of its outputs into
-//! per-unit factors `s[a][j]` (ε: `R_j / (z_j ± ε)`), then one transposed product gives
-//! `c[a][i] = Σ_j w_ij s[a][j]` for every action, reading each weight row once; the relevance
-//! of input `i` is `x_i · c[a][i]`. Forward activations are reused (a ReLU unit's `z_j` is its
-//! output), and inputs that are exactly 0 are skipped (their relevance is 0). With the ε-rule
-//! this is, per action, the work of one backward pass — see `benches/README.md` for the
-//! measured multiple of one `act`.
+//! All action seeds go down together, and the forward activations are reused (a ReLU unit's
+//! `z_j` is its output). Each layer first turns the relevance of its outputs into per-unit
+//! factors `s[a][j]` (ε: `R_j / (z_j ± ε)`) and lists the units with a non-zero factor; then
+//! one transposed product gives `c[a][i] = Σ_j w_ij s[a][j]` for every action at once (the
+//! actions are the vector lanes), visiting only active outputs and non-zero inputs; the
+//! relevance of input `i` is `x_i · c[a][i]`. With the ε-rule this is per action about one
+//! backward pass; `benches/README.md` has the measured multiple of one `act`.
 use crate::blob::Aggregation;
 use crate::error::RunError;
 use crate::forward::Workspace;
@@ -51,7 +51,8 @@ impl Rule {
 }
 
 /// The output of one relevance call, for a policy of capacity `<N, E, _, F, A>`: RAM
-/// [`Relevance::BYTES`] = `4·A·(N + F·(E + N) + 3)` bytes + 2 words (2.3 KiB for HalfCheetah).
+/// [`Relevance::BYTES`] = `4·A·(N + F·(E + N) + 3)` bytes + 2 words (2,440 bytes for
+/// HalfCheetah).
 #[derive(Clone, Debug)]
 pub struct Relevance<const N: usize, const E: usize, const F: usize, const A: usize> {
     pub(crate) matrix: [[f32; N]; A],

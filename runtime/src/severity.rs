@@ -20,7 +20,7 @@ use crate::lrp::Relevance;
 use crate::policy::Policy;
 
 /// Running mean of relevance matrices over steps, in fixed memory: RAM
-/// [`Accumulator::BYTES`] = `4·A·N + 8` bytes.
+/// [`Accumulator::BYTES`] = `4·A·N` bytes plus 24 (216 bytes for HalfCheetah).
 #[derive(Clone, Debug)]
 pub struct Accumulator<const N: usize, const A: usize> {
     mean: [[f32; N]; A],
