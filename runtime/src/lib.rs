@@ -28,7 +28,7 @@
 //!
 //! Why: constant time and memory per step, no allocator to fail, and every malformed blob or
 //! bad observation is a typed error, never a panic.
-#![cfg_attr(not(test), no_std)]
+#![no_std]
 #![deny(missing_docs)]
 
 pub mod blob;

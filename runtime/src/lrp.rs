@@ -251,6 +251,18 @@ impl<'l> Back<'l> {
     }
 }
 
+impl Back<'_> {
+    /// [`Back::segment`] for each W-wide input segment of `xs` in turn, into `tmp[0..]`.
+    #[inline]
+    fn segments<const W: usize, const A: usize>(&self, sc: &Scratch<W, A>, xs: &[&[f32]], tmp: &mut [[[f32; W]; A]; 3]) {
+        let mut off = 0;
+        for (x, t) in xs.iter().zip(tmp.iter_mut()) {
+            self.segment(sc, off, x, t);
+            off += x.len();
+        }
+    }
+}
+
 /// Adds the aggregate's `c` (per action, `w` units) to the members `pick`ed among `rows`:
 /// all of it for sum, `1/n` for mean, all to the first maximal member per unit for max.
 #[allow(clippy::too_many_arguments)]
@@ -320,10 +332,8 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let mu = ws.mu;
         let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]];
         b.seeds(&xs, |j| mu[j], |a, j| if a == j { mu[a] } else { 0.0 }, na, &mut ws.scratch, ab);
-        let [t0, t1, t2] = &mut ws.tmp;
-        b.segment(&ws.scratch, 0, xs[0], t0);
-        b.segment(&ws.scratch, w, xs[1], t1);
-        b.segment(&ws.scratch, 2 * w, xs[2], t2);
+        b.segments(&ws.scratch, &xs, &mut ws.tmp);
+        let [t0, t1, t2] = &ws.tmp;
         distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut ws.ce);
         distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut ws.cv);
         ws.cu = *t2;
@@ -333,10 +343,8 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let (u2, cu) = (&ws.u2, &ws.cu);
         let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]];
         b.seeds(&xs, |j| u2[j], |a, j| u2[j] * cu[a][j], na, &mut ws.scratch, ab);
-        let [t0, t1, t2] = &mut ws.tmp;
-        b.segment(&ws.scratch, 0, xs[0], t0);
-        b.segment(&ws.scratch, w, xs[1], t1);
-        b.segment(&ws.scratch, 2 * w, xs[2], t2);
+        b.segments(&ws.scratch, &xs, &mut ws.tmp);
+        let [t0, t1, t2] = &ws.tmp;
         distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut ws.ce);
         distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut ws.cv);
         ws.cu = *t2;
@@ -348,10 +356,8 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             let (v2, cv) = (&ws.v2[i], &ws.cv);
             let xs: [&[f32]; 3] = [&ws.agg2[i][0][..w], &ws.agg2[i][1][..w], &ws.v1[i][..w]];
             b.seeds(&xs, |j| v2[j], |a, j| v2[j] * cv[a][i][j], na, &mut ws.scratch, ab);
-            let [t0, t1, t2] = &mut ws.tmp;
-            b.segment(&ws.scratch, 0, xs[0], t0);
-            b.segment(&ws.scratch, w, xs[1], t1);
-            b.segment(&ws.scratch, 2 * w, xs[2], t2);
+            b.segments(&ws.scratch, &xs, &mut ws.tmp);
+            let [t0, t1, t2] = &ws.tmp;
             distribute(agg, t0, &ws.e2[..ne], &ws.agg2[i][0], |k| usize::from(recv[k]) == i, w, &mut ws.ce);
             distribute(agg, t1, &ws.e2[..ne], &ws.agg2[i][1], |k| usize::from(send[k]) == i, w, &mut ws.ce);
             for (cv, t) in ws.cv.iter_mut().zip(t2.iter()) {
@@ -366,8 +372,8 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             let (e2, ce) = (&ws.e2[k], &ws.ce);
             let xs: [&[f32]; 1] = [&ws.e1[k][..w]];
             b.seeds(&xs, |j| e2[j], |a, j| e2[j] * ce[a][k][j], na, &mut ws.scratch, ab);
-            let [t0, ..] = &mut ws.tmp;
-            b.segment(&ws.scratch, 0, xs[0], t0);
+            b.segments(&ws.scratch, &xs, &mut ws.tmp);
+            let [t0, ..] = &ws.tmp;
             for (ce, t) in ws.ce.iter_mut().zip(t0.iter()) {
                 ce[k] = *t;
             }
@@ -378,9 +384,8 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let (u1, cu) = (&ws.u1, &ws.cu);
         let xs: [&[f32]; 2] = [&ws.gagg1[0][..w], &ws.gagg1[1][..w]];
         b.seeds(&xs, |j| u1[j], |a, j| u1[j] * cu[a][j], na, &mut ws.scratch, ab);
-        let [t0, t1, _] = &mut ws.tmp;
-        b.segment(&ws.scratch, 0, xs[0], t0);
-        b.segment(&ws.scratch, w, xs[1], t1);
+        b.segments(&ws.scratch, &xs, &mut ws.tmp);
+        let [t0, t1, _] = &ws.tmp;
         distribute(agg, t0, &ws.e1[..ne], &ws.gagg1[0], |_| true, w, &mut ws.ce);
         distribute(agg, t1, &ws.v1[..nn], &ws.gagg1[1], |_| true, w, &mut ws.cv);
 
@@ -391,9 +396,8 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             let (v1, cv) = (&ws.v1[i], &ws.cv);
             let xs: [&[f32]; 3] = [&ws.agg1[i][0][..w], &ws.agg1[i][1][..w], &ws.xv[i][..fv]];
             b.seeds(&xs, |j| v1[j], |a, j| v1[j] * cv[a][i][j], na, &mut ws.scratch, ab);
-            let [t0, t1, _] = &mut ws.tmp;
-            b.segment(&ws.scratch, 0, xs[0], t0);
-            b.segment(&ws.scratch, w, xs[1], t1);
+            b.segments(&ws.scratch, &xs[..2], &mut ws.tmp);
+            let [t0, t1, _] = &ws.tmp;
             distribute(agg, t0, &ws.e1[..ne], &ws.agg1[i][0], |k| usize::from(recv[k]) == i, w, &mut ws.ce);
             distribute(agg, t1, &ws.e1[..ne], &ws.agg1[i][1], |k| usize::from(send[k]) == i, w, &mut ws.ce);
             if fv > 0 {
