@@ -14,7 +14,8 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(if e.is::<gnrel_models::Error>() { 2 } else { 1 })
+            let bad_input = e.is::<gnrel_models::Error>() || e.is::<cli::BadBlob>();
+            ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }
 }

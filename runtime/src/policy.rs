@@ -17,6 +17,18 @@ pub struct Layer<'a> {
 }
 
 impl<'a> Layer<'a> {
+    /// Weight from input `i` to output `j` (0 out of range).
+    pub fn weight(&self, i: usize, j: usize) -> f32 {
+        if i < self.rows && j < self.cols { crate::blob::f32_at(self.w, i * self.cols + j) } else { 0.0 }
+    }
+    /// Bias of output `j` for item `item` (0 out of range).
+    pub fn bias_value(&self, item: usize, j: usize) -> f32 {
+        if j < self.cols { crate::blob::f32_at(self.bias(item), j) } else { 0.0 }
+    }
+    /// Number of bias rows.
+    pub fn bias_rows(&self) -> usize {
+        self.b.len() / (4 * self.cols.max(1))
+    }
     /// Bias row `item` (row 0 for single-row biases).
     #[inline]
     pub(crate) fn bias(&self, item: usize) -> &'a [u8] {

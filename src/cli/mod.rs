@@ -3,8 +3,11 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 mod demo;
+mod eval;
 mod graph;
 mod trace;
+
+pub use eval::BadBlob;
 
 /// gnrel: explainable graph-network policies for MuJoCo robots.
 #[derive(Parser, Debug)]
@@ -19,6 +22,8 @@ enum Command {
     /// The main job: run a GN policy closed-loop in MuJoCo on the no_std runtime and print
     /// its return, relevance heatmap and fault-severity rankings.
     Demo(demo::Args),
+    /// Evaluate a .gnrl policy closed-loop: per-episode returns, mean and std.
+    Eval(eval::Args),
     /// Print a robot's graph (nodes, edges, components, observation and action maps) and
     /// write a picture of it (DOT, and PNG when Graphviz `dot` is installed).
     Graph(graph::Args),
@@ -30,6 +35,7 @@ enum Command {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo(a) => demo::run(a),
+        Command::Eval(a) => eval::run(a),
         Command::Graph(a) => graph::run(a),
         Command::Trace(a) => trace::run(a),
     }

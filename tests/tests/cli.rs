@@ -85,3 +85,60 @@ fn missing_setup_names_the_fixing_command() {
     assert_eq!(out.status.code(), Some(2));
     assert!(err.contains("scripts/setup.sh"), "{err}");
 }
+
+/// A randomly initialised HalfCheetah policy blob written to a file.
+fn random_blob_file(name: &str) -> std::path::PathBuf {
+    let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::HalfCheetah, 0).expect("env");
+    let tables = gnrel_exporter::GraphTables::from_graph(env.graph());
+    let blob = gnrel_exporter::PolicyWeights::random(tables, 32, gnrel_runtime::Aggregation::Sum, 5).to_blob().expect("blob");
+    let path = tmp(name);
+    std::fs::write(&path, blob).expect("write blob");
+    path
+}
+
+#[test]
+fn eval_runs_a_blob_on_both_engines() {
+    let blob = random_blob_file("eval.gnrl");
+    let p = blob.to_str().expect("utf8");
+    let mut means = Vec::new();
+    for engine in ["runtime", "host"] {
+        let (code, out, err) = run(&["eval", "--policy", p, "--episodes", "2", "--seed", "3", "--engine", engine, "--json"]);
+        assert_eq!(code, 0, "{err}");
+        let v: Value = serde_json::from_str(&out).expect("json");
+        assert_eq!(v["episodes"], 2);
+        assert_eq!(v["env"], "HalfCheetah-v5");
+        assert_eq!(v["returns"].as_array().expect("returns").len(), 2);
+        means.push(v["mean"].as_f64().expect("mean"));
+    }
+    assert!((means[0] - means[1]).abs() <= 0.01 * means[1].abs().max(1.0), "engines disagree: {means:?}");
+    let (code, out, _) = run(&["eval", "--policy", p, "--episodes", "1", "--fault", "actuator:bthigh"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("fault actuator:bthigh") && out.contains("mean"), "{out}");
+}
+
+#[test]
+fn eval_refuses_corrupt_blobs_with_the_typed_error() {
+    let good = std::fs::read(random_blob_file("good.gnrl")).expect("read");
+    let mut cases: Vec<(&str, Vec<u8>, &str)> = Vec::new();
+    cases.push(("truncated", good[..good.len() / 3].to_vec(), "truncated"));
+    cases.push(("empty", Vec::new(), "truncated"));
+    let mut flipped = good.clone();
+    flipped[good.len() / 2] ^= 0x10;
+    cases.push(("flipped", flipped, "CRC mismatch"));
+    let mut version = good.clone();
+    version[4] = 9;
+    cases.push(("version", version, "unsupported blob format version 9"));
+    let mut magic = good.clone();
+    magic[..4].copy_from_slice(b"ZIP!");
+    cases.push(("magic", magic, "not a gnrel blob"));
+    for (name, bytes, want) in cases {
+        let path = tmp(&format!("bad-{name}.gnrl"));
+        std::fs::write(&path, bytes).expect("write");
+        let (code, _, err) = run(&["eval", "--policy", path.to_str().expect("utf8"), "--episodes", "1"]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(want) && !err.contains("panicked"), "{name}: {err}");
+    }
+    let (code, _, err) = run(&["eval", "--policy", "/nonexistent.gnrl"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("reading policy /nonexistent.gnrl"), "{err}");
+}
