@@ -10,10 +10,14 @@ cd "$root"
 echo "== cargo build (binaries the CLI tests run)"
 cargo build --workspace --bins --release --quiet
 echo "== cargo test (workspace)"
-cargo test --workspace --release
+log="$(mktemp)"
+trap 'rm -f "$log"' EXIT
+cargo test --workspace --release 2>&1 | tee "$log"
 echo "== no_std proof binary (no std, no alloc, panic = abort)"
 cargo build --release --quiet --manifest-path runtime/nostd-proof/Cargo.toml
 ./runtime/nostd-proof/target/release/gnrel-nostd-proof
 echo "== clippy"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
-echo "all tests passed"
+passed=$(sed -n 's/^test result: ok\. \([0-9]*\) passed.*/\1/p' "$log" | awk '{s += $1} END {print s + 0}')
+echo "all tests passed (workspace tests, no_std proof binary, clippy)"
+echo "test: ${passed} passed, 0 failed"
