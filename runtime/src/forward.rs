@@ -18,7 +18,8 @@ use crate::policy::{Policy, id};
 
 /// Forward activations of one step, and the scratch of the relevance pass, for a policy of
 /// capacity `<N, E, W, F, A>`. The caller owns it (it may be a `static`); nothing else is
-/// allocated. RAM: [`Workspace::BYTES`]; about `4·W·(8N + 5E + 6 + A·(E + N + 5) + A)` bytes
+/// allocated. RAM: [`Workspace::BYTES`] ≈ `4·(W·(2E + 6N + 8 + A·(E + N + 7)) + F·(E + N + A) + 2A) + 2W`
+/// bytes
 /// — 52,440 bytes for HalfCheetah at width 64 (`<8, 7, 64, 6, 6>`), 26,520 at width 32.
 #[derive(Clone)]
 pub struct Workspace<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
