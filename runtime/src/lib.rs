@@ -18,7 +18,7 @@
 //! # let _ = r; Ok(()) }
 //! ```
 //!
-//! * [`blob`]: the `.gnrl` format (spec and version history) and [`write`] its writer.
+//! * [`blob`]: the `.gnrl` format (spec and version history) and [`mod@write`] its writer.
 //! * [`Policy`]: a parsed, validated, borrowing view of a blob ([`policy`]).
 //! * [`Workspace`], [`Policy::act`]: the forward pass ([`forward`]).
 //! * [`Relevance`], [`Policy::relevance`], [`Rule`]: LRP ([`lrp`]).
