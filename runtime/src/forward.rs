@@ -14,7 +14,7 @@
 use crate::blob::Aggregation;
 use crate::error::{ObsError, RunError};
 use crate::kernel::dense;
-use crate::policy::{Policy, id};
+use crate::policy::{Layer, Policy, id};
 
 /// Forward activations of one step, and the scratch of the relevance pass, for a policy of
 /// capacity `<N, E, W, F, A>`. The caller owns it (it may be a `static`); nothing else is
@@ -106,6 +106,13 @@ fn relu(v: &mut [f32]) {
     }
 }
 
+/// `y = ReLU(W·x + b_item)` for one edge, node or the global vector.
+#[inline]
+fn dense_relu<const W: usize>(l: &Layer<'_>, item: usize, w: usize, xs: &[&[f32]], y: &mut [f32; W]) {
+    dense(l.w, l.bias(item), l.rows, w, xs, y);
+    relu(&mut y[..w]);
+}
+
 /// Aggregates rows `items` (selected by `pick`) into `out[..w]`.
 #[inline]
 fn aggregate<const W: usize>(agg: Aggregation, rows: &[[f32; W]], w: usize, mut pick: impl FnMut(usize) -> bool, out: &mut [f32; W]) {
@@ -168,55 +175,38 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             }
         }
         let agg = self.aggregation;
-        let (send, recv) = (&self.senders, &self.receivers);
 
         // Block 1.
         let l = &self.layers[id::EDGE1];
         for k in 0..ne {
-            dense(l.w, l.bias(k), l.rows, w, &[&ws.xe[k][..fe]], &mut ws.e1[k]);
-            relu(&mut ws.e1[k][..w]);
+            dense_relu(l, k, w, &[&ws.xe[k][..fe]], &mut ws.e1[k]);
         }
-        for i in 0..nn {
-            let [inc, out] = &mut ws.agg1[i];
-            aggregate(agg, &ws.e1[..ne], w, |k| usize::from(recv[k]) == i, inc);
-            aggregate(agg, &ws.e1[..ne], w, |k| usize::from(send[k]) == i, out);
-        }
+        self.node_aggregates(&ws.e1[..ne], w, &mut ws.agg1[..nn]);
         let l = &self.layers[id::NODE1];
         for i in 0..nn {
             let [inc, out] = &ws.agg1[i];
-            dense(l.w, l.bias(i), l.rows, w, &[&inc[..w], &out[..w], &ws.xv[i][..fv]], &mut ws.v1[i]);
-            relu(&mut ws.v1[i][..w]);
+            dense_relu(l, i, w, &[&inc[..w], &out[..w], &ws.xv[i][..fv]], &mut ws.v1[i]);
         }
         let [ge, gv] = &mut ws.gagg1;
         aggregate(agg, &ws.e1[..ne], w, |_| true, ge);
         aggregate(agg, &ws.v1[..nn], w, |_| true, gv);
-        let l = &self.layers[id::GLOBAL1];
-        dense(l.w, l.bias(0), l.rows, w, &[&ws.gagg1[0][..w], &ws.gagg1[1][..w]], &mut ws.u1);
-        relu(&mut ws.u1[..w]);
+        dense_relu(&self.layers[id::GLOBAL1], 0, w, &[&ws.gagg1[0][..w], &ws.gagg1[1][..w]], &mut ws.u1);
 
         // Block 2.
         let l = &self.layers[id::EDGE2];
         for k in 0..ne {
-            dense(l.w, l.bias(k), l.rows, w, &[&ws.e1[k][..w]], &mut ws.e2[k]);
-            relu(&mut ws.e2[k][..w]);
+            dense_relu(l, k, w, &[&ws.e1[k][..w]], &mut ws.e2[k]);
         }
-        for i in 0..nn {
-            let [inc, out] = &mut ws.agg2[i];
-            aggregate(agg, &ws.e2[..ne], w, |k| usize::from(recv[k]) == i, inc);
-            aggregate(agg, &ws.e2[..ne], w, |k| usize::from(send[k]) == i, out);
-        }
+        self.node_aggregates(&ws.e2[..ne], w, &mut ws.agg2[..nn]);
         let l = &self.layers[id::NODE2];
         for i in 0..nn {
             let [inc, out] = &ws.agg2[i];
-            dense(l.w, l.bias(i), l.rows, w, &[&inc[..w], &out[..w], &ws.v1[i][..w]], &mut ws.v2[i]);
-            relu(&mut ws.v2[i][..w]);
+            dense_relu(l, i, w, &[&inc[..w], &out[..w], &ws.v1[i][..w]], &mut ws.v2[i]);
         }
         let [ge, gv] = &mut ws.gagg2;
         aggregate(agg, &ws.e2[..ne], w, |_| true, ge);
         aggregate(agg, &ws.v2[..nn], w, |_| true, gv);
-        let l = &self.layers[id::GLOBAL2];
-        dense(l.w, l.bias(0), l.rows, w, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]], &mut ws.u2);
-        relu(&mut ws.u2[..w]);
+        dense_relu(&self.layers[id::GLOBAL2], 0, w, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]], &mut ws.u2);
 
         // Mean head and squashing.
         let l = &self.layers[id::MEAN];
@@ -242,6 +232,15 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let l = &self.layers[id::LOG_STD];
         dense(l.w, l.bias(0), l.rows, self.dims.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], out);
         Ok(())
+    }
+
+    /// Per node, the aggregate of its incoming and of its outgoing edges' rows.
+    fn node_aggregates(&self, edges: &[[f32; W]], w: usize, out: &mut [[[f32; W]; 2]]) {
+        let (send, recv) = (&self.senders, &self.receivers);
+        for (i, [inc, outg]) in out.iter_mut().enumerate() {
+            aggregate(self.aggregation, edges, w, |k| usize::from(recv[k]) == i, inc);
+            aggregate(self.aggregation, edges, w, |k| usize::from(send[k]) == i, outg);
+        }
     }
 
     pub(crate) fn check_ws(&self, ws: &Workspace<N, E, W, F, A>) -> Result<(), RunError> {

@@ -308,6 +308,14 @@ fn distribute<const W: usize, const A: usize, const M: usize>(
 }
 
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Policy<'_, N, E, W, F, A> {
+    /// Hands node `i`'s incoming- and outgoing-aggregate `c` back to those edges.
+    #[inline]
+    fn distribute_node(&self, i: usize, (c_in, c_out): (&[[f32; W]; A], &[[f32; W]; A]), edges: &[[f32; W]], aggs: &[[f32; W]; 2], ce: &mut [[[f32; W]; E]; A]) {
+        let (send, recv, w) = (&self.senders, &self.receivers, self.dims.width);
+        distribute(self.aggregation, c_in, edges, &aggs[0], |k| usize::from(recv[k]) == i, w, ce);
+        distribute(self.aggregation, c_out, edges, &aggs[1], |k| usize::from(send[k]) == i, w, ce);
+    }
+
     /// Computes the relevance of every component to every action for the observation of the
     /// last successful [`Policy::act`] on `ws`, with `rule`, into `out`.
     pub fn relevance(&self, ws: &mut Workspace<N, E, W, F, A>, rule: Rule, out: &mut Relevance<N, E, F, A>) -> Result<(), RunError> {
@@ -315,7 +323,6 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let d = self.dims;
         let (ne, nn, w, na, fe, fv) = (d.edges, d.nodes, d.width, d.actions, d.edge_in, d.node_in);
         let agg = self.aggregation;
-        let (send, recv) = (&self.senders, &self.receivers);
         out.xe = [[[0.0; F]; E]; A];
         out.xv = [[[0.0; F]; N]; A];
         out.absorbed = [[0.0; 2]; A];
@@ -358,8 +365,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             b.seeds(&xs, |j| v2[j], |a, j| v2[j] * cv[a][i][j], na, &mut ws.scratch, ab);
             b.segments(&ws.scratch, &xs, &mut ws.tmp);
             let [t0, t1, t2] = &ws.tmp;
-            distribute(agg, t0, &ws.e2[..ne], &ws.agg2[i][0], |k| usize::from(recv[k]) == i, w, &mut ws.ce);
-            distribute(agg, t1, &ws.e2[..ne], &ws.agg2[i][1], |k| usize::from(send[k]) == i, w, &mut ws.ce);
+            self.distribute_node(i, (t0, t1), &ws.e2[..ne], &ws.agg2[i], &mut ws.ce);
             for (cv, t) in ws.cv.iter_mut().zip(t2.iter()) {
                 cv[i] = *t;
             }
@@ -398,8 +404,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             b.seeds(&xs, |j| v1[j], |a, j| v1[j] * cv[a][i][j], na, &mut ws.scratch, ab);
             b.segments(&ws.scratch, &xs[..2], &mut ws.tmp);
             let [t0, t1, _] = &ws.tmp;
-            distribute(agg, t0, &ws.e1[..ne], &ws.agg1[i][0], |k| usize::from(recv[k]) == i, w, &mut ws.ce);
-            distribute(agg, t1, &ws.e1[..ne], &ws.agg1[i][1], |k| usize::from(send[k]) == i, w, &mut ws.ce);
+            self.distribute_node(i, (t0, t1), &ws.e1[..ne], &ws.agg1[i], &mut ws.ce);
             if fv > 0 {
                 b.segment(&ws.scratch, 2 * w, xs[2], &mut ws.raw);
                 for (o, c) in out.xv.iter_mut().zip(ws.raw.iter()) {
