@@ -14,7 +14,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            let bad_input = e.is::<gnrel_models::Error>() || e.is::<cli::BadBlob>();
+            let bad_input = e.is::<gnrel_models::Error>()
+                || e.is::<cli::BadBlob>()
+                || e.downcast_ref::<gnrel_trainer::TrainError>().is_some_and(|t| t.is_bad_input());
             ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }

@@ -4,9 +4,12 @@
 //!   observation map, names and action table.
 //! * [`PolicyWeights`]: the eight layers of a GN policy, written with [`PolicyWeights::to_blob`].
 //! * [`PolicyWeights::random`]: a randomly initialised policy (PyTorch's default
-//!   `Linear` initialisation), for demos and benchmarks until trained policies exist.
+//!   `Linear` initialisation), for demos and benchmarks.
+//! * [`manifest`]: the blob's manifest (shapes, sizes, CRC, SHA-256, provenance) and the open
+//!   JSON dump of its topology and weights.
 #![deny(missing_docs)]
 
+pub mod manifest;
 pub mod tables;
 mod weights;
 

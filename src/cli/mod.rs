@@ -4,8 +4,10 @@ use clap::{Parser, Subcommand};
 
 mod demo;
 mod eval;
+mod export;
 mod graph;
 mod trace;
+mod train;
 
 pub use eval::BadBlob;
 
@@ -24,11 +26,15 @@ enum Command {
     Demo(demo::Args),
     /// Evaluate a .gnrl policy closed-loop: per-episode returns, mean and std.
     Eval(eval::Args),
+    /// Export a training checkpoint's GN actor as a .gnrl blob with its manifest (and JSON).
+    Export(export::Args),
     /// Print a robot's graph (nodes, edges, components, observation and action maps) and
     /// write a picture of it (DOT, and PNG when Graphviz `dot` is installed).
     Graph(graph::Args),
     /// Run a policy closed-loop and write one JSON line per step (schema: docs/trace.md).
     Trace(trace::Args),
+    /// Train a policy with Soft Actor-Critic (GN or MLP actor); resumable (--resume).
+    Train(train::Args),
 }
 
 /// Runs the parsed command line.
@@ -36,8 +42,10 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo(a) => demo::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Export(a) => export::run(a),
         Command::Graph(a) => graph::run(a),
         Command::Trace(a) => trace::run(a),
+        Command::Train(a) => train::run(a),
     }
 }
 

@@ -6,7 +6,7 @@
 //! (`w[i * cols + j]` from input `i` to output `j`), then `bias_rows × cols` biases.
 
 /// Aggregation of edge/node sets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Aggregation {
     /// Sum.
     Sum,

@@ -229,6 +229,12 @@ impl Env {
         DIVERGENCE_WARNINGS.iter().map(|(k, _)| i64::from(w[*k as usize].number)).sum()
     }
 
+    /// Re-seeds the reset noise (the trainer seeds each episode on its own, so that a run can
+    /// resume at an episode boundary without the generator's state).
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = Pcg64::seed_from_u64(seed);
+    }
+
     /// Resets to `qpos0` plus noise of the environment's distribution; returns the observation.
     pub fn reset(&mut self) -> Vec<f64> {
         let scale = self.task.reset_noise_scale;

@@ -1,0 +1,120 @@
+//! `gnrel export CHECKPOINT --out FILE.gnrl [--json FILE.json] [--best]`: the trained GN actor
+//! of a checkpoint as a runtime blob, with `FILE.manifest.json` beside it (format version,
+//! environment, graph, shapes, parameter count, bytes, CRC-32, SHA-256, provenance) and, with
+//! `--json`, the open dump of topology and weights (schema: docs/policy-json.md).
+//!
+//! The manifest's evaluation return is measured on the written blob itself: it is parsed by the
+//! no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes.
+use anyhow::{Context, Result, bail};
+use gnrel_exporter::manifest::{json_dump, manifest};
+use gnrel_models::env::Env;
+use gnrel_models::robot::Robot;
+use gnrel_runtime::Workspace;
+use gnrel_trainer::run::{load_checkpoint, policy_weights};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+use super::demo::HostPolicy;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A training checkpoint (runs/NAME/checkpoint.bin) or its run directory.
+    checkpoint: PathBuf,
+    /// The blob to write (.gnrl); the manifest goes to the same name with .manifest.json.
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write the open JSON dump of topology and weights here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Export the best periodically evaluated actor instead of the latest.
+    #[arg(long)]
+    best: bool,
+    /// Deterministic episodes run on the written blob for the manifest's evaluation return.
+    #[arg(long, default_value_t = 10)]
+    eval_episodes: usize,
+    /// Seed of the first evaluation episode (episode k uses seed + k, as `gnrel eval`).
+    #[arg(long, default_value_t = 0)]
+    eval_seed: u64,
+}
+
+/// The manifest path of a blob: `FILE.gnrl` → `FILE.manifest.json`.
+pub fn manifest_path(blob: &Path) -> PathBuf {
+    blob.with_extension("manifest.json")
+}
+
+/// Mean and std of the deterministic return of `blob` on the runtime, as `gnrel eval`.
+pub fn runtime_returns(blob: &[u8], robot: Robot, episodes: usize, seed: u64) -> Result<Vec<f64>> {
+    let policy = HostPolicy::parse(blob).map_err(|e| anyhow::anyhow!("the exported blob does not parse: {e}"))?;
+    let mut ws = Workspace::new();
+    let mut out = Vec::new();
+    for k in 0..episodes {
+        let mut env = Env::new(robot, seed + k as u64)?;
+        let mut obs: Vec<f32> = env.reset().iter().map(|&x| x as f32).collect();
+        let mut ret = 0.0;
+        loop {
+            let a: Vec<f64> = policy.act(&obs, &mut ws).map_err(|e| anyhow::anyhow!("runtime: {e}"))?.iter().map(|&x| f64::from(x)).collect();
+            let st = env.step(&a)?;
+            ret += st.reward;
+            obs = st.obs.iter().map(|&x| x as f32).collect();
+            if st.terminated || st.truncated {
+                break;
+            }
+        }
+        out.push(ret);
+    }
+    Ok(out)
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let ckpt = if a.checkpoint.is_dir() { a.checkpoint.join("checkpoint.bin") } else { a.checkpoint.clone() };
+    let state = load_checkpoint(&ckpt)?;
+    let cfg = &state.config;
+    let robot = Robot::from_name(&cfg.env)?.require_env()?;
+    let env = Env::new(robot, 0)?;
+    let (params, which) = match (&state.best, a.best) {
+        (Some((step, mean, p)), true) => (p.as_slice(), json!({"actor": "best periodic evaluation", "step": step, "eval_return_mean": mean})),
+        (None, true) => bail!("{}: the run has no periodic evaluation yet, so there is no best actor; export without --best", ckpt.display()),
+        (_, false) => (state.sac.actor_p.as_slice(), json!({"actor": "latest", "step": state.step})),
+    };
+    let Some(weights) = policy_weights(cfg, &state.sac, env.graph(), params) else {
+        bail!("{}: the actor is an MLP ({:?}); only GN actors have a blob format", ckpt.display(), cfg.arch);
+    };
+    let blob = weights.to_blob()?;
+    std::fs::write(&a.out, &blob).with_context(|| format!("writing {}", a.out.display()))?;
+
+    let returns = runtime_returns(&blob, robot, a.eval_episodes, a.eval_seed)?;
+    let n = returns.len().max(1) as f64;
+    let mean = returns.iter().sum::<f64>() / n;
+    let std = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let summary = std::fs::read_to_string(ckpt.with_file_name("summary.json")).ok().and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok());
+    let provenance = json!({
+        "checkpoint": ckpt.display().to_string(),
+        "exported": which,
+        "arch": cfg.arch,
+        "critic": cfg.critic,
+        "steps": state.step,
+        "updates": state.sac.updates,
+        "seed": cfg.seed,
+        "config": cfg,
+        "evaluation": {"engine": "runtime", "episodes": returns.len(), "seed": a.eval_seed, "return_mean": mean, "return_std": std, "returns": returns},
+        "training_final_eval": summary.as_ref().map(|s| s["final_eval"].clone()),
+    });
+    let m = manifest(&weights, &blob, provenance);
+    let mp = manifest_path(&a.out);
+    std::fs::write(&mp, serde_json::to_string_pretty(&m)? + "\n").with_context(|| format!("writing {}", mp.display()))?;
+    if let Some(j) = &a.json {
+        std::fs::write(j, serde_json::to_string(&json_dump(&weights))? + "\n").with_context(|| format!("writing {}", j.display()))?;
+    }
+    super::print_stdout(&format!(
+        "{}: {} bytes ({} parameters), CRC-32 {}, from {} at step {}\nruntime evaluation: {mean:.1} ± {std:.1} over {} episodes\nmanifest: {}\n{}",
+        a.out.display(),
+        blob.len(),
+        m["parameters"],
+        m["crc32"].as_str().unwrap_or(""),
+        ckpt.display(),
+        state.step,
+        returns.len(),
+        mp.display(),
+        a.json.as_ref().map_or(String::new(), |j| format!("json: {}\n", j.display())),
+    ))
+}

@@ -1,0 +1,201 @@
+//! `gnrel train --env half-cheetah --arch gn --steps N --seed S --out runs/NAME`: Soft
+//! Actor-Critic on a MuJoCo robot. Every hyper-parameter is a flag (defaults: CleanRL /
+//! Stable-Baselines3, see `docs/train.md`); the run directory's files are described in
+//! `trainer/src/run.rs`. `--resume` continues from the last checkpoint (also after `kill -9`),
+//! `--force` replaces an existing run; without either an existing run is never touched.
+use anyhow::Result;
+use gnrel_trainer::run::{Progress, Start};
+use gnrel_trainer::{Aggregation, Arch, TrainConfig};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+fn arch(s: &str) -> Result<Arch, String> {
+    match s {
+        "gn" => Ok(Arch::Gn),
+        "mlp" => Ok(Arch::Mlp),
+        _ => Err(format!("unknown architecture {s:?}; valid: gn, mlp")),
+    }
+}
+
+fn aggregation(s: &str) -> Result<Aggregation, String> {
+    match s {
+        "sum" => Ok(Aggregation::Sum),
+        "mean" => Ok(Aggregation::Mean),
+        "max" => Ok(Aggregation::Max),
+        _ => Err(format!("unknown aggregation {s:?}; valid: sum, mean, max")),
+    }
+}
+
+/// Hidden layer widths, written `256,256`.
+#[derive(Clone, Debug)]
+struct Layers(Vec<usize>);
+
+fn layers(s: &str) -> Result<Layers, String> {
+    s.split(',').map(|p| p.trim().parse::<usize>().map_err(|e| format!("{p:?} in {s:?}: {e} (expected e.g. 256,256)"))).collect::<Result<_, _>>().map(Layers)
+}
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Environment (half-cheetah, walker2d, hopper, or the gymnasium id).
+    #[arg(long)]
+    env: String,
+    /// Actor architecture: gn (the thesis's graph network) or mlp.
+    #[arg(long, default_value = "gn", value_parser = arch)]
+    arch: Arch,
+    /// Critic architecture: mlp (default, chosen by measurement: docs/train.md) or gn.
+    #[arg(long, default_value = "mlp", value_parser = arch)]
+    critic: Arch,
+    /// Environment steps.
+    #[arg(long)]
+    steps: u64,
+    /// Seed of everything (initialisation, exploration, minibatches, reset noise).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Run directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue the run in --out from its last checkpoint.
+    #[arg(long, conflicts_with = "force")]
+    resume: bool,
+    /// Replace whatever run --out holds.
+    #[arg(long)]
+    force: bool,
+    /// GN hidden width.
+    #[arg(long, default_value_t = 64)]
+    width: usize,
+    /// GN aggregation: sum, mean or max.
+    #[arg(long, default_value = "sum", value_parser = aggregation)]
+    aggregation: Aggregation,
+    /// MLP actor hidden layers.
+    #[arg(long, default_value = "256,256", value_parser = layers)]
+    actor_hidden: Layers,
+    /// MLP critic hidden layers.
+    #[arg(long, default_value = "256,256", value_parser = layers)]
+    critic_hidden: Layers,
+    /// Replay buffer capacity (transitions).
+    #[arg(long, default_value_t = 1_000_000)]
+    buffer_size: usize,
+    /// Steps of uniformly random actions before the first update.
+    #[arg(long, default_value_t = 5_000)]
+    learning_starts: u64,
+    /// Gradient updates per environment step.
+    #[arg(long, default_value_t = 1)]
+    updates_per_step: u32,
+    /// Minibatch size.
+    #[arg(long, default_value_t = 256)]
+    batch_size: usize,
+    /// Discount γ.
+    #[arg(long, default_value_t = 0.99)]
+    gamma: f32,
+    /// Target smoothing τ.
+    #[arg(long, default_value_t = 0.005)]
+    tau: f32,
+    /// Actor learning rate.
+    #[arg(long, default_value_t = 3e-4)]
+    actor_lr: f32,
+    /// Critic learning rate.
+    #[arg(long, default_value_t = 3e-4)]
+    critic_lr: f32,
+    /// Temperature learning rate.
+    #[arg(long, default_value_t = 3e-4)]
+    alpha_lr: f32,
+    /// Initial (or, with --no-autotune, fixed) entropy temperature α.
+    #[arg(long, default_value_t = 1.0)]
+    alpha: f32,
+    /// Keep α fixed instead of tuning it towards the target entropy.
+    #[arg(long)]
+    no_autotune: bool,
+    /// Target entropy (default −|A|).
+    #[arg(long)]
+    target_entropy: Option<f32>,
+    /// Deterministic evaluation every this many steps (0: only the final one).
+    #[arg(long, default_value_t = 10_000)]
+    eval_every: u64,
+    /// Episodes per periodic evaluation.
+    #[arg(long, default_value_t = 5)]
+    eval_episodes: usize,
+    /// Episodes of the final evaluation.
+    #[arg(long, default_value_t = 10)]
+    final_eval_episodes: usize,
+    /// Checkpoint at the first episode end after every this many steps.
+    #[arg(long, default_value_t = 25_000)]
+    checkpoint_every: u64,
+    /// Losses and steps/s are logged every this many steps.
+    #[arg(long, default_value_t = 1_000)]
+    log_every: u64,
+}
+
+struct Bar {
+    bar: ProgressBar,
+    plain: bool,
+    last: u64,
+}
+
+impl Progress for Bar {
+    fn step(&mut self, step: u64, total: u64, sps: f64, recent: Option<f64>) {
+        let ret = recent.map_or("–".into(), |r| format!("{r:.1}"));
+        if self.plain {
+            // Not a terminal (a log file): one line every 10,000 steps.
+            if step / 10_000 > self.last / 10_000 || step == total {
+                eprintln!("step {step}/{total}  {sps:.0} steps/s  recent return {ret}");
+            }
+        } else if step.is_multiple_of(100) || step == total {
+            self.bar.set_position(step);
+            self.bar.set_message(format!("{sps:.0} steps/s  recent return {ret}"));
+        }
+        self.last = step;
+    }
+    fn line(&mut self, text: &str) {
+        if self.plain {
+            eprintln!("{text}");
+        } else {
+            self.bar.println(text);
+        }
+    }
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let mut cfg = TrainConfig::new(&a.env, a.arch, a.steps, a.seed);
+    cfg.critic = a.critic;
+    cfg.width = a.width;
+    cfg.aggregation = a.aggregation;
+    cfg.actor_hidden = a.actor_hidden.0;
+    cfg.critic_hidden = a.critic_hidden.0;
+    cfg.buffer_size = a.buffer_size;
+    cfg.learning_starts = a.learning_starts;
+    cfg.updates_per_step = a.updates_per_step;
+    cfg.sac.batch = a.batch_size;
+    cfg.sac.gamma = a.gamma;
+    cfg.sac.tau = a.tau;
+    cfg.sac.actor_lr = a.actor_lr;
+    cfg.sac.critic_lr = a.critic_lr;
+    cfg.sac.alpha_lr = a.alpha_lr;
+    cfg.sac.alpha = a.alpha;
+    cfg.sac.autotune = !a.no_autotune;
+    cfg.sac.target_entropy = a.target_entropy;
+    cfg.eval_every = a.eval_every;
+    cfg.eval_episodes = a.eval_episodes;
+    cfg.final_eval_episodes = a.final_eval_episodes;
+    cfg.checkpoint_every = a.checkpoint_every;
+    cfg.log_every = a.log_every;
+    let start = if a.resume { Start::Resume } else if a.force { Start::Force } else { Start::Fresh };
+    let plain = !std::io::stderr().is_terminal();
+    let bar = if plain { ProgressBar::hidden() } else { ProgressBar::new(a.steps) };
+    bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let mut progress = Bar { bar, plain, last: 0 };
+    let summary = gnrel_trainer::train(&cfg, &a.out, start, &mut progress)?;
+    progress.bar.finish_and_clear();
+    let fe = &summary["final_eval"];
+    super::print_stdout(&format!(
+        "{}: {} steps in {:.0} s ({:.0} steps/s); final deterministic evaluation {:.1} ± {:.1} over {} episodes\nrun directory: {}\n",
+        summary["env"].as_str().unwrap_or(""),
+        summary["steps"],
+        summary["train_seconds"].as_f64().unwrap_or(0.0),
+        summary["steps_per_second"].as_f64().unwrap_or(0.0),
+        fe["return_mean"].as_f64().unwrap_or(f64::NAN),
+        fe["return_std"].as_f64().unwrap_or(f64::NAN),
+        fe["episodes"],
+        a.out.display()
+    ))
+}

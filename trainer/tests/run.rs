@@ -1,0 +1,179 @@
+//! Training runs in-process: the smoke run reaches the gradient updates, runs are
+//! deterministic, a crashed run resumes to exactly the uninterrupted curve, checkpoints and
+//! run directories are guarded, and a short run learns something measurable.
+use gnrel_models::env::Env;
+use gnrel_models::robot::Robot;
+use gnrel_trainer::run::{Progress, Quiet, Start, TrainError, initial_learner, load_checkpoint, save_checkpoint};
+use gnrel_trainer::{Arch, TrainConfig, train};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gnrel-train-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A small, fast configuration that still exercises every part of the loop.
+fn small(env: &str, steps: u64) -> TrainConfig {
+    let mut c = TrainConfig::new(env, Arch::Gn, steps, 7);
+    c.width = 8;
+    c.critic_hidden = vec![32, 32];
+    c.buffer_size = 5_000;
+    c.learning_starts = 200;
+    c.sac.batch = 32;
+    c.eval_every = 500;
+    c.eval_episodes = 1;
+    c.final_eval_episodes = 1;
+    c.checkpoint_every = 300;
+    c.log_every = 100;
+    c
+}
+
+fn curve(dir: &Path) -> Vec<Value> {
+    std::fs::read_to_string(dir.join("curve.jsonl"))
+        .expect("curve")
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).expect("json line"))
+        .map(|mut v| {
+            // Wall-clock, the only metric allowed to differ between identical runs.
+            v.as_object_mut().expect("object").remove("charts/SPS");
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn smoke_run_reaches_the_updates_and_changes_the_parameters() {
+    let dir = tmp("smoke");
+    let cfg = small("walker2d", 700);
+    let summary = train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");
+    assert_eq!(summary["updates"], 500, "{summary}");
+    let lines = curve(&dir);
+    let losses: Vec<&Value> = lines.iter().filter(|l| l.get("losses/qf1").is_some()).collect();
+    assert!(losses.len() >= 4, "loss lines: {}", losses.len());
+    for l in &losses {
+        for k in ["losses/qf1", "losses/qf2", "losses/actor", "losses/alpha", "losses/alpha_loss"] {
+            assert!(l[k].as_f64().is_some_and(f64::is_finite), "{k} not finite in {l}");
+        }
+    }
+    // α moved from its initial 1.0, and every network moved from its initialisation.
+    assert!(losses.last().and_then(|l| l["losses/alpha"].as_f64()).is_some_and(|a| a < 0.99));
+    let state = load_checkpoint(&dir.join("checkpoint.bin")).expect("checkpoint");
+    let init = initial_learner(&cfg, &Env::new(Robot::Walker2d, 0).expect("env"));
+    let moved = |a: &[f32], b: &[f32]| a.iter().zip(b).filter(|(x, y)| x != y).count() as f64 / a.len() as f64;
+    assert!(moved(&state.sac.actor_p, &init.actor_p) > 0.5, "actor parameters barely changed");
+    for i in 0..2 {
+        assert!(moved(&state.sac.q_p[i], &init.q_p[i]) > 0.5, "critic {i} parameters barely changed");
+        assert!(moved(&state.sac.q_target[i], &init.q_target[i]) > 0.5, "target {i} did not follow");
+    }
+    assert!(lines.iter().any(|l| l.get("charts/episodic_return").is_some()));
+    assert!(lines.iter().any(|l| l.get("eval/return_mean").is_some()));
+    for f in ["config.json", "curve.png", "policy.gnrl", "summary.json"] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+}
+
+#[test]
+fn same_seed_same_curve_and_a_crash_resumes_to_the_same_curve() {
+    let cfg = small("walker2d", 900);
+    let a = tmp("det-a");
+    train(&cfg, &a, Start::Fresh, &mut Quiet).expect("train a");
+    let b = tmp("det-b");
+    train(&cfg, &b, Start::Fresh, &mut Quiet).expect("train b");
+    assert_eq!(curve(&a), curve(&b), "same seed, different curves");
+
+    // A crash at step 750 (after checkpoints at the first episode ends past 300 and 600).
+    struct Crash;
+    impl Progress for Crash {
+        fn step(&mut self, step: u64, _: u64, _: f64, _: Option<f64>) {
+            assert!(step < 750, "simulated crash");
+        }
+        fn line(&mut self, _: &str) {}
+    }
+    let c = tmp("det-c");
+    let crashed = std::panic::catch_unwind(|| train(&cfg, &c, Start::Fresh, &mut Crash));
+    assert!(crashed.is_err(), "the crash did not happen");
+    let saved = load_checkpoint(&c.join("checkpoint.bin")).expect("checkpoint survives the crash");
+    assert!((300..750).contains(&saved.step), "checkpoint at {}", saved.step);
+    train(&cfg, &c, Start::Resume, &mut Quiet).expect("resume");
+    assert_eq!(curve(&a), curve(&c), "resumed curve differs from the uninterrupted one");
+    let (sa, sc) = (load_checkpoint(&a.join("checkpoint.bin")).expect("a"), load_checkpoint(&c.join("checkpoint.bin")).expect("c"));
+    assert_eq!(sa.sac.actor_p, sc.sac.actor_p);
+    assert_eq!(sa.replay, sc.replay);
+}
+
+#[test]
+fn run_directories_and_checkpoints_are_guarded() {
+    let cfg = small("walker2d", 400);
+    let dir = tmp("guard");
+    train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");
+    // An existing run is never overwritten without --resume or --force.
+    let e = train(&cfg, &dir, Start::Fresh, &mut Quiet).expect_err("overwrote");
+    assert!(matches!(e, TrainError::Exists(_)), "{e}");
+    assert!(e.to_string().contains("--resume") && e.to_string().contains("--force"), "{e}");
+    // A different configuration cannot resume it.
+    let mut other = cfg.clone();
+    other.width = 16;
+    let e = train(&other, &dir, Start::Resume, &mut Quiet).expect_err("mismatch accepted");
+    assert!(matches!(e, TrainError::Mismatch(ref m) if m.contains("width")), "{e}");
+    // Resuming where no checkpoint exists is an error, never a fresh start.
+    let e = train(&cfg, &tmp("empty"), Start::Resume, &mut Quiet).expect_err("resumed nothing");
+    assert!(matches!(e, TrainError::NoCheckpoint { .. }), "{e}");
+    // Corruption: a flipped byte, truncation, another version, not a checkpoint at all.
+    let path = dir.join("checkpoint.bin");
+    let good = std::fs::read(&path).expect("read");
+    let mut flipped = good.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x10;
+    let mut version = good.clone();
+    version[4] = 99;
+    for (what, bytes, needle) in [
+        ("flipped", flipped, "CRC-32"),
+        ("truncated", good[..good.len() - 100].to_vec(), "truncated"),
+        ("version", version, "version 99"),
+        ("garbage", b"hello".to_vec(), "not a gnrel checkpoint"),
+    ] {
+        std::fs::write(&path, &bytes).expect("write");
+        let e = train(&cfg, &dir, Start::Resume, &mut Quiet).expect_err(what);
+        assert!(matches!(e, TrainError::Corrupt { .. }) && e.to_string().contains(needle), "{what}: {e}");
+    }
+    // --force replaces the run.
+    std::fs::write(&path, &good).expect("restore");
+    let state = load_checkpoint(&path).expect("load");
+    save_checkpoint(&path, &state).expect("save");
+    assert_eq!(std::fs::read(&path).expect("read"), good, "save(load(x)) != x");
+    train(&cfg, &dir, Start::Force, &mut Quiet).expect("force");
+    // Bad values are refused before anything is written.
+    let mut bad = cfg.clone();
+    bad.sac.tau = 1.5;
+    let e = train(&bad, &tmp("bad"), Start::Fresh, &mut Quiet).expect_err("tau 1.5");
+    assert!(e.to_string().contains("--tau"), "{e}");
+    let mut bad = cfg.clone();
+    bad.env = "pendulum".into();
+    let e = train(&bad, &tmp("bad2"), Start::Fresh, &mut Quiet).expect_err("pendulum");
+    assert!(e.to_string().contains("half-cheetah"), "{e}");
+}
+
+/// Hopper, 5,000 steps: the deterministic evaluation return must rise by more than 100 over
+/// the untrained policy's (which falls over at once).
+#[test]
+fn a_short_run_learns() {
+    let mut cfg = small("hopper", 5_000);
+    cfg.width = 16;
+    cfg.critic_hidden = vec![64, 64];
+    cfg.sac.batch = 64;
+    cfg.learning_starts = 1_000;
+    cfg.eval_every = 0;
+    cfg.final_eval_episodes = 2;
+    cfg.checkpoint_every = 0;
+    cfg.buffer_size = 10_000;
+    let dir = tmp("learn");
+    let env = Env::new(Robot::Hopper, 0).expect("env");
+    let mut init = initial_learner(&cfg, &env);
+    let (before, _, _) = gnrel_trainer::run::evaluate(&mut init, Robot::Hopper, cfg.seed, u64::MAX >> 8, 2).expect("eval");
+    let summary = train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");
+    let after = summary["final_eval"]["return_mean"].as_f64().expect("mean");
+    eprintln!("hopper, 5,000 steps: deterministic return {before:.1} → {after:.1}");
+    assert!(after > before + 100.0, "no learning: {before:.1} → {after:.1}");
+}
