@@ -292,6 +292,13 @@ impl Sac {
         (0..self.actions()).map(|j| self.centre[j] + self.half[j] * self.s.actor.out[j].tanh()).collect()
     }
 
+    /// The actor's heads for one observation: (μ, raw log-std head), before squashing.
+    pub fn actor_heads(&mut self, obs: &[f32]) -> (Vec<f32>, Vec<f32>) {
+        self.actor.forward(&self.actor_p, obs, 1, &mut self.s.actor);
+        let a = self.actions();
+        (self.s.actor.out[..a].to_vec(), self.s.actor.out[a..2 * a].to_vec())
+    }
+
     /// A stochastic action for one observation.
     pub fn act_stochastic(&mut self, obs: &[f32], rng: &mut impl Rng) -> Vec<f32> {
         self.actor.forward(&self.actor_p, obs, 1, &mut self.s.actor);

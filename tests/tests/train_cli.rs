@@ -1,0 +1,188 @@
+//! `gnrel train` and `gnrel export` from the outside: bad input, resume after `kill -9`, and the
+//! exported blob, manifest and JSON dump (read back by numpy, by the runtime and by
+//! `gnrel eval`).
+use gnrel_tests::{gnrel, run_python};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Output;
+use std::time::{Duration, Instant};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gnrel-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A small, fast run on Walker2d (short random episodes, so checkpoints come often).
+const SMALL: [&str; 23] = [
+    "train", "--env", "walker2d", "--seed", "3", "--width", "8", "--critic-hidden", "32,32", "--batch-size", "32",
+    "--learning-starts", "200", "--eval-every", "500", "--eval-episodes", "1", "--final-eval-episodes", "1",
+    "--checkpoint-every", "200", "--log-every", "100",
+];
+
+fn train(steps: u64, out: &Path, extra: &[&str]) -> Output {
+    gnrel().args(SMALL).args(["--steps", &steps.to_string(), "--out"]).arg(out).args(extra).output().expect("run gnrel")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn curve(dir: &Path) -> Vec<Value> {
+    std::fs::read_to_string(dir.join("curve.jsonl"))
+        .expect("curve")
+        .lines()
+        .map(|l| {
+            let mut v: Value = serde_json::from_str(l).expect("json line");
+            v.as_object_mut().expect("object").remove("charts/SPS");
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn bad_train_input_is_refused_with_exit_2() {
+    let out = tmp("bad");
+    for (args, needle) in [
+        (vec!["train", "--env", "walker2d", "--steps", "10", "--bogus"], "--bogus"),
+        (vec!["train", "--env", "walker2d", "--steps", "10", "--arch", "cnn"], "valid: gn, mlp"),
+        (vec!["train", "--env", "walker2d", "--steps", "ten"], "ten"),
+        (vec!["train", "--env", "walker2d", "--steps", "10", "--critic-hidden", "256,x"], "256,256"),
+        (vec!["train", "--env", "pendulum", "--steps", "10"], "half-cheetah"),
+        (vec!["train", "--env", "walker2d", "--steps", "10", "--gamma", "1.5"], "--gamma"),
+        (vec!["train", "--env", "walker2d", "--steps", "10", "--resume", "--force"], "cannot be used with"),
+    ] {
+        let o = gnrel().args(&args).arg("--out").arg(&out).output().expect("run");
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
+    }
+    let o = gnrel().args(["train", "--env", "walker2d", "--steps", "10", "--resume", "--out"]).arg(&out).output().expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no checkpoint"), "{}", stderr(&o));
+}
+
+#[test]
+fn resume_after_kill_9_loses_nothing_beyond_the_checkpoint() {
+    let full = tmp("full");
+    let o = train(1500, &full, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Without --resume or --force an existing run is refused and left alone.
+    let before = std::fs::read(full.join("curve.jsonl")).expect("curve");
+    let o = train(1500, &full, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--resume") && stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(full.join("curve.jsonl")).expect("curve"), before);
+
+    let killed = tmp("killed");
+    let mut child = gnrel().args(SMALL).args(["--steps", "1500", "--out"]).arg(&killed).stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    let ckpt = killed.join("checkpoint.bin");
+    let t0 = Instant::now();
+    // Kill once a checkpoint past step 600 exists (the run keeps going meanwhile).
+    loop {
+        if let Ok(s) = gnrel_trainer::run::load_checkpoint(&ckpt)
+            && s.step >= 600
+        {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint past step 600");
+        assert!(child.try_wait().expect("wait").is_none(), "finished before it could be killed");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().expect("SIGKILL");
+    child.wait().expect("reap");
+    let o = train(1500, &killed, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(curve(&full), curve(&killed), "the resumed curve differs from the uninterrupted run's");
+
+    // Export both: same weights, same bytes.
+    let (a, b) = (full.join("p.gnrl"), killed.join("p.gnrl"));
+    for (dir, blob) in [(&full, &a), (&killed, &b)] {
+        let o = gnrel().arg("export").arg(dir.join("checkpoint.bin")).arg("--out").arg(blob).args(["--eval-episodes", "2"]).output().expect("export");
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
+}
+
+#[test]
+fn export_writes_blob_manifest_and_a_json_dump_numpy_can_run() {
+    let dir = tmp("export");
+    let o = train(700, &dir, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let blob_path = dir.join("walker.gnrl");
+    let json_path = dir.join("walker.json");
+    let o = gnrel().arg("export").arg(&dir).arg("--out").arg(&blob_path).arg("--json").arg(&json_path).args(["--eval-episodes", "3"]).output().expect("export");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let blob = std::fs::read(&blob_path).expect("blob");
+    let m: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("walker.manifest.json")).expect("manifest")).expect("json");
+    assert_eq!(m["format_version"], 1);
+    assert_eq!(m["environment"], "Walker2d-v5");
+    assert_eq!(m["bytes"], blob.len());
+    assert_eq!(m["graph"]["nodes"], 8);
+    assert_eq!(m["layers"].as_array().map(Vec::len), Some(8));
+    let params = m["parameters"].as_u64().expect("parameters") as usize;
+    assert!(blob.len() <= 4 * params + 512, "{} bytes for {params} parameters", blob.len());
+    let crc = u32::from_le_bytes(blob[blob.len() - 4..].try_into().expect("crc"));
+    assert_eq!(m["crc32"], format!("{crc:08x}"));
+    assert_eq!(m["sha256"].as_str().map(str::len), Some(64));
+    let p = &m["provenance"];
+    assert_eq!(p["steps"], 700);
+    assert_eq!(p["seed"], 3);
+    assert_eq!(p["evaluation"]["episodes"], 3);
+    assert_eq!(p["evaluation"]["engine"], "runtime");
+
+    // The manifest's evaluation is what `gnrel eval` measures on the blob.
+    let o = gnrel().args(["eval", "--episodes", "3", "--seed", "0", "--json", "--policy"]).arg(&blob_path).output().expect("eval");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e: Value = serde_json::from_slice(&o.stdout).expect("eval json");
+    let (em, pm) = (e["mean"].as_f64().expect("mean"), p["evaluation"]["return_mean"].as_f64().expect("mean"));
+    assert!((em - pm).abs() <= 1e-9 * em.abs().max(1.0), "eval {em} vs manifest {pm}");
+
+    // numpy, from the JSON dump alone, computes the runtime's actions.
+    type P<'a> = gnrel_runtime::Policy<'a, 8, 7, 32, 6, 6>;
+    let policy = P::parse(&blob).expect("parse");
+    let mut env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::Walker2d, 5).expect("env");
+    let mut ws = Box::new(gnrel_runtime::Workspace::new());
+    let mut obs = vec![];
+    let mut actions = vec![];
+    let mut o = env.reset();
+    for _ in 0..20 {
+        let o32: Vec<f32> = o.iter().map(|&x| x as f32).collect();
+        let a: Vec<f64> = policy.act(&o32, &mut ws).expect("act").iter().map(|&x| f64::from(x)).collect();
+        obs.push(o32.iter().map(|&x| f64::from(x)).collect::<Vec<_>>());
+        actions.push(a.clone());
+        let s = env.step(&a).expect("step");
+        if s.terminated {
+            break;
+        }
+        o = s.obs;
+    }
+    let r = run_python("json_forward.py", &serde_json::json!({"dump": json_path, "obs": obs}));
+    let np_actions = r["action"].as_array().expect("actions");
+    let mut worst = 0.0f64;
+    for (a, b) in actions.iter().zip(np_actions) {
+        for (x, y) in a.iter().zip(b.as_array().expect("row")) {
+            worst = worst.max((x - y.as_f64().expect("f64")).abs());
+        }
+    }
+    assert_eq!(np_actions.len(), actions.len());
+    assert!(worst <= 1e-5, "numpy from the JSON dump vs runtime: {worst}");
+
+    // Export refuses what it cannot export, with exit 2.
+    let o = gnrel().arg("export").arg(dir.join("missing.bin")).arg("--out").arg(dir.join("x.gnrl")).output().expect("export");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let mut bytes = std::fs::read(dir.join("checkpoint.bin")).expect("ckpt");
+    let n = bytes.len();
+    bytes[n - 7] ^= 1;
+    std::fs::write(dir.join("bad.bin"), &bytes).expect("write");
+    let o = gnrel().arg("export").arg(dir.join("bad.bin")).arg("--out").arg(dir.join("x.gnrl")).output().expect("export");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("corrupt checkpoint"), "{}", stderr(&o));
+
+    let mlp = tmp("mlp");
+    let o = train(300, &mlp, &["--arch", "mlp"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = gnrel().arg("export").arg(&mlp).arg("--out").arg(mlp.join("x.gnrl")).output().expect("export");
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("MLP"), "{}", stderr(&o));
+}
