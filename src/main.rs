@@ -16,6 +16,7 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             let bad_input = e.is::<gnrel_models::Error>()
                 || e.is::<cli::BadBlob>()
+                || e.is::<cli::BadInput>()
                 || e.downcast_ref::<gnrel_trainer::TrainError>().is_some_and(|t| t.is_bad_input());
             ExitCode::from(if bad_input { 2 } else { 1 })
         }

@@ -1,10 +1,12 @@
-//! `gnrel demo`: the main job. Runs a GN policy closed-loop in MuJoCo on the no_std runtime,
-//! prints the episode return, the relevance heatmap (thesis read-out) and the fault-severity
-//! rankings.
+//! `gnrel demo`: the main job. Runs the shipped, trained HalfCheetah GN policy
+//! (`models/half_cheetah.gnrl`) closed-loop in MuJoCo on the no_std runtime, prints the episode
+//! return, the relevance heatmap (thesis read-out) as a table and as a PNG it names, and the
+//! fault-severity rankings.
 //!
-//! Until trained policies ship (models/*.gnrl), the policy is **randomly initialised**, and
-//! every line of output says so.
+//! `--policy FILE.gnrl` runs another blob; `--policy random` a randomly initialised GN, and
+//! every line of its output says so.
 use anyhow::{Context, Result};
+use std::path::PathBuf;
 use gnrel_exporter::{GraphTables, PolicyWeights};
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
@@ -18,34 +20,55 @@ type HostAccumulator = Accumulator<16, 8>;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Environment.
+    /// The policy: a .gnrl blob (default: the shipped HalfCheetah policy), or `random`.
+    #[arg(long)]
+    policy: Option<String>,
+    /// Environment of `--policy random` (a blob names its own).
     #[arg(long, default_value = "half-cheetah")]
     env: String,
-    /// Environment steps (one episode, cut short).
-    #[arg(long, default_value_t = 300)]
+    /// Environment steps (at most one episode).
+    #[arg(long, default_value_t = 1000)]
     steps: usize,
-    /// Seed of the reset noise and of the random initialisation.
+    /// Seed of the reset noise (and of the random initialisation).
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Hidden width of the randomly initialised GN policy.
+    /// Hidden width of `--policy random`.
     #[arg(long, default_value_t = 64)]
     width: usize,
+    /// Where to write the heatmap PNG.
+    #[arg(long, default_value = "gnrel-heatmap.png")]
+    heatmap: PathBuf,
+}
+
+/// The shipped HalfCheetah policy.
+pub fn shipped_half_cheetah() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models").join("half_cheetah.gnrl")
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let robot = Robot::from_name(&args.env)?.require_env()?;
-    anyhow::ensure!((1..=256).contains(&args.width), "--width must be in 1..=256, got {}", args.width);
+    let (policy, label, name) = match args.policy.as_deref() {
+        Some("random") => {
+            let robot = Robot::from_name(&args.env)?.require_env()?;
+            if !(1..=256).contains(&args.width) {
+                super::bad_input!("--width must be in 1..=256, got {}", args.width);
+            }
+            let env = Env::new(robot, args.seed)?;
+            let weights = PolicyWeights::random(GraphTables::from_graph(env.graph()), args.width, Aggregation::Sum, args.seed);
+            let blob: &'static [u8] = Box::leak(weights.to_blob()?.into_boxed_slice());
+            let policy = HostPolicy::parse(blob).context("the runtime refused the generated blob")?;
+            (policy, " [RANDOMLY INITIALISED policy, untrained]", format!("random GN width {}", args.width))
+        }
+        other => {
+            let path = other.map_or_else(shipped_half_cheetah, PathBuf::from);
+            (super::eval::load(&path)?, "", path.display().to_string())
+        }
+    };
+    let robot = Robot::from_name(policy.robot())?.require_env()?;
     let mut env = Env::new(robot, args.seed)?;
-    let tables = GraphTables::from_graph(env.graph());
-    let weights = PolicyWeights::random(tables, args.width, Aggregation::Sum, args.seed);
-    let blob: &'static [u8] = Box::leak(weights.to_blob()?.into_boxed_slice());
-    let policy = HostPolicy::parse(blob).context("the runtime refused the generated blob")?;
     let mut ws = Box::new(HostWorkspace::new());
     let mut rel = Box::new(HostRelevance::new());
     let mut acc = Box::new(HostAccumulator::new());
-
-    let label = "RANDOMLY INITIALISED policy (untrained; trained policies come with the trainer)";
-    println!("gnrel demo: {} — GN width {} on the no_std runtime — {label}", robot.id(), args.width);
+    println!("gnrel demo: {} — {name} (GN width {}, {:?} aggregation) on the no_std runtime{label}", robot.id(), policy.dims().width, policy.aggregation());
     let mut obs = env.reset();
     let (mut ret, mut steps) = (0.0, 0);
     let mut obs32 = Vec::with_capacity(obs.len());
@@ -66,7 +89,7 @@ pub fn run(args: Args) -> Result<()> {
             break;
         }
     }
-    println!("episode: {steps} steps, return {ret:.2}  [{label}]");
+    println!("episode: {steps} steps, return {ret:.2}{label}");
 
     let readout = acc.readout()?;
     let comps = policy.components();
@@ -97,6 +120,12 @@ pub fn run(args: Args) -> Result<()> {
     for (a, s) in rank(Fault::Actuator, acts.len())? {
         println!("  {:>2}. {:<14} score {:.3}  {}", s.rank, acts[a].actuator, s.score, s.level.name());
     }
-    println!("\n[{label}]");
+    let names: Vec<&str> = acts.iter().map(|a| a.actuator).collect();
+    let values: Vec<Vec<f64>> = (0..acts.len()).map(|a| (0..comps.len()).map(|c| f64::from(readout.heat(a, c))).collect()).collect();
+    let title = format!("{} relevance heatmap (ε-LRP, {steps} steps; row / max |R|){label}", robot.id());
+    match gnrel_trainer::plot::heatmap(&args.heatmap, &title, &names, comps, &values) {
+        Ok(()) => println!("\nheatmap PNG: {}{label}", args.heatmap.display()),
+        Err(e) => println!("\nheatmap PNG not written ({}: {e})", args.heatmap.display()),
+    }
     Ok(())
 }

@@ -46,32 +46,7 @@ pub struct BadBlob {
 
 /// The f64 host model of a parsed blob.
 pub fn host_model(p: &HostPolicy<'_>) -> gnrel_trainer::GnPolicy {
-    let d = p.dims();
-    let layers: [Vec<f64>; 8] = std::array::from_fn(|l| {
-        let layer = p.layer(l).expect("eight layers");
-        let (rows, cols) = (layer.rows, layer.cols);
-        let mut v: Vec<f64> = (0..rows).flat_map(|i| (0..cols).map(move |j| f64::from(layer.weight(i, j)))).collect();
-        v.extend((0..layer.bias_rows()).flat_map(|k| (0..cols).map(move |j| f64::from(layer.bias_value(k, j)))));
-        v
-    });
-    gnrel_trainer::GnPolicy {
-        nodes: d.nodes,
-        edges: (0..d.edges).filter_map(|k| p.edge(k)).collect(),
-        edge_in: d.edge_in,
-        node_in: d.node_in,
-        width: d.width,
-        actions: d.actions,
-        obs_slot: (0..d.obs).filter_map(|i| p.obs_slot(i)).collect(),
-        obs_component: (0..d.obs).filter_map(|i| p.obs_component(i)).collect(),
-        components: d.components,
-        ctrl: p.actions().iter().map(|a| [f64::from(a.ctrl[0]), f64::from(a.ctrl[1])]).collect(),
-        aggregation: match p.aggregation() {
-            gnrel_runtime::Aggregation::Sum => gnrel_trainer::Aggregation::Sum,
-            gnrel_runtime::Aggregation::Mean => gnrel_trainer::Aggregation::Mean,
-            gnrel_runtime::Aggregation::Max => gnrel_trainer::Aggregation::Max,
-        },
-        layers,
-    }
+    gnrel_trainer::GnPolicy::from_runtime(p)
 }
 
 /// Reads and parses a blob file with the host CLI's capacities.
@@ -81,19 +56,19 @@ pub fn load(path: &PathBuf) -> Result<HostPolicy<'static>> {
     HostPolicy::parse(blob).map_err(|error| BadBlob { path: path.display().to_string(), error }.into())
 }
 
-pub fn run(args: Args) -> Result<()> {
-    let policy = load(&args.policy)?;
+/// Deterministic returns of `episodes` episodes (episode k: reset seed `seed + k`) of `policy`
+/// on the runtime, or on its f64 host model when `host` is given; with an optional fault.
+/// Returns the returns and the fault's description.
+pub fn returns(policy: &HostPolicy<'_>, name: &str, host: Option<&gnrel_trainer::GnPolicy>, episodes: usize, seed: u64, fault: Option<&str>) -> Result<(Vec<f64>, Option<String>)> {
     let robot = Robot::from_name(policy.robot())?.require_env()?;
-    let host = (args.engine == "host").then(|| host_model(&policy));
     let mut ws = Box::new(Workspace::new());
-    let mut returns = Vec::with_capacity(args.episodes);
+    let mut returns = Vec::with_capacity(episodes);
     let mut fault_name = None;
-    for ep in 0..args.episodes {
-        let env = Env::new(robot, args.seed + ep as u64)?;
+    for ep in 0..episodes {
+        let env = Env::new(robot, seed + ep as u64)?;
         if env.obs_dim() != policy.dims().obs || env.action_dim() != policy.dims().actions {
             bail!(
-                "{} was exported for {} with {} observations and {} actions; the environment has {} and {}",
-                args.policy.display(),
+                "{name} was exported for {} with {} observations and {} actions; the environment has {} and {}",
                 policy.robot(),
                 policy.dims().obs,
                 policy.dims().actions,
@@ -101,13 +76,13 @@ pub fn run(args: Args) -> Result<()> {
                 env.action_dim()
             );
         }
-        let fault = args.fault.as_deref().map(|f| Fault::parse(f, env.graph())).transpose()?;
+        let fault = fault.map(|f| Fault::parse(f, env.graph())).transpose()?;
         fault_name = fault.map(|f| f.describe(env.graph()));
         let mut env = FaultyEnv::new(env, fault);
         let (mut obs, mut ret) = (env.reset(), 0.0);
         let mut obs32 = Vec::new();
         loop {
-            let action: Vec<f64> = match &host {
+            let action: Vec<f64> = match host {
                 Some(h) => h.forward(&obs).action,
                 None => {
                     obs32.clear();
@@ -124,6 +99,15 @@ pub fn run(args: Args) -> Result<()> {
         }
         returns.push(ret);
     }
+    Ok((returns, fault_name))
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let policy = load(&args.policy)?;
+    let robot = Robot::from_name(policy.robot())?.require_env()?;
+    let host = (args.engine == "host").then(|| host_model(&policy));
+    let name = args.policy.display().to_string();
+    let (returns, fault_name) = returns(&policy, &name, host.as_ref(), args.episodes, args.seed, args.fault.as_deref())?;
     let n = returns.len().max(1) as f64;
     let mean = returns.iter().sum::<f64>() / n;
     let std = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt();

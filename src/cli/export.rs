@@ -5,11 +5,10 @@
 //!
 //! The manifest's evaluation return is measured on the written blob itself: it is parsed by the
 //! no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes.
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use gnrel_exporter::manifest::{json_dump, manifest};
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
-use gnrel_runtime::Workspace;
 use gnrel_trainer::run::{load_checkpoint, policy_weights};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -42,29 +41,6 @@ pub fn manifest_path(blob: &Path) -> PathBuf {
     blob.with_extension("manifest.json")
 }
 
-/// Mean and std of the deterministic return of `blob` on the runtime, as `gnrel eval`.
-pub fn runtime_returns(blob: &[u8], robot: Robot, episodes: usize, seed: u64) -> Result<Vec<f64>> {
-    let policy = HostPolicy::parse(blob).map_err(|e| anyhow::anyhow!("the exported blob does not parse: {e}"))?;
-    let mut ws = Workspace::new();
-    let mut out = Vec::new();
-    for k in 0..episodes {
-        let mut env = Env::new(robot, seed + k as u64)?;
-        let mut obs: Vec<f32> = env.reset().iter().map(|&x| x as f32).collect();
-        let mut ret = 0.0;
-        loop {
-            let a: Vec<f64> = policy.act(&obs, &mut ws).map_err(|e| anyhow::anyhow!("runtime: {e}"))?.iter().map(|&x| f64::from(x)).collect();
-            let st = env.step(&a)?;
-            ret += st.reward;
-            obs = st.obs.iter().map(|&x| x as f32).collect();
-            if st.terminated || st.truncated {
-                break;
-            }
-        }
-        out.push(ret);
-    }
-    Ok(out)
-}
-
 pub fn run(a: Args) -> Result<()> {
     let ckpt = if a.checkpoint.is_dir() { a.checkpoint.join("checkpoint.bin") } else { a.checkpoint.clone() };
     let state = load_checkpoint(&ckpt)?;
@@ -73,16 +49,17 @@ pub fn run(a: Args) -> Result<()> {
     let env = Env::new(robot, 0)?;
     let (params, which) = match (&state.best, a.best) {
         (Some((step, mean, p)), true) => (p.as_slice(), json!({"actor": "best periodic evaluation", "step": step, "eval_return_mean": mean})),
-        (None, true) => bail!("{}: the run has no periodic evaluation yet, so there is no best actor; export without --best", ckpt.display()),
+        (None, true) => super::bad_input!("{}: the run has no periodic evaluation yet, so there is no best actor; export without --best", ckpt.display()),
         (_, false) => (state.sac.actor_p.as_slice(), json!({"actor": "latest", "step": state.step})),
     };
     let Some(weights) = policy_weights(cfg, &state.sac, env.graph(), params) else {
-        bail!("{}: the actor is an MLP ({:?}); only GN actors have a blob format", ckpt.display(), cfg.arch);
+        super::bad_input!("{}: the actor is an MLP ({:?}); only GN actors have a blob format", ckpt.display(), cfg.arch);
     };
     let blob = weights.to_blob()?;
     std::fs::write(&a.out, &blob).with_context(|| format!("writing {}", a.out.display()))?;
 
-    let returns = runtime_returns(&blob, robot, a.eval_episodes, a.eval_seed)?;
+    let policy = HostPolicy::parse(&blob).map_err(|e| anyhow::anyhow!("the exported blob does not parse: {e}"))?;
+    let (returns, _) = super::eval::returns(&policy, &a.out.display().to_string(), None, a.eval_episodes, a.eval_seed, None)?;
     let n = returns.len().max(1) as f64;
     let mean = returns.iter().sum::<f64>() / n;
     let std = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt();

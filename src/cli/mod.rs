@@ -11,6 +11,17 @@ mod train;
 
 pub use eval::BadBlob;
 
+/// A command-line value that cannot be used (exit status 2), with what is accepted.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// Returns early with a [`BadInput`] error.
+macro_rules! bad_input {
+    ($($t:tt)*) => { return Err($crate::cli::BadInput(format!($($t)*)).into()) };
+}
+pub(crate) use bad_input;
+
 /// gnrel: explainable graph-network policies for MuJoCo robots.
 #[derive(Parser, Debug)]
 #[command(name = "gnrel", version, about)]

@@ -81,6 +81,37 @@ pub struct HostRelevance {
 }
 
 impl GnPolicy {
+    /// The host model of a blob parsed by the runtime: the same weights (widened to f64),
+    /// topology, maps and control ranges.
+    pub fn from_runtime<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(p: &gnrel_runtime::Policy<'_, N, E, W, F, A>) -> Self {
+        let d = p.dims();
+        let layers: [Vec<f64>; 8] = std::array::from_fn(|l| {
+            let layer = p.layer(l).expect("eight layers");
+            let (rows, cols) = (layer.rows, layer.cols);
+            let mut v: Vec<f64> = (0..rows).flat_map(|i| (0..cols).map(move |j| f64::from(layer.weight(i, j)))).collect();
+            v.extend((0..layer.bias_rows()).flat_map(|k| (0..cols).map(move |j| f64::from(layer.bias_value(k, j)))));
+            v
+        });
+        GnPolicy {
+            nodes: d.nodes,
+            edges: (0..d.edges).filter_map(|k| p.edge(k)).collect(),
+            edge_in: d.edge_in,
+            node_in: d.node_in,
+            width: d.width,
+            actions: d.actions,
+            obs_slot: (0..d.obs).filter_map(|i| p.obs_slot(i)).collect(),
+            obs_component: (0..d.obs).filter_map(|i| p.obs_component(i)).collect(),
+            components: d.components,
+            ctrl: p.actions().iter().map(|a| [f64::from(a.ctrl[0]), f64::from(a.ctrl[1])]).collect(),
+            aggregation: match p.aggregation() {
+                gnrel_runtime::Aggregation::Sum => Aggregation::Sum,
+                gnrel_runtime::Aggregation::Mean => Aggregation::Mean,
+                gnrel_runtime::Aggregation::Max => Aggregation::Max,
+            },
+            layers,
+        }
+    }
+
     /// `[rows, cols, bias_rows]` per layer.
     pub fn shapes(&self) -> [[usize; 3]; 8] {
         let (w, e, n, a) = (self.width, self.edges.len(), self.nodes, self.actions);
