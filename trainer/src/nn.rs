@@ -76,11 +76,13 @@ impl Dense {
         let (w, b) = self.split();
         let (c, b) = (self.cols, &params[b]);
         z.resize(m * c, 0.0);
+        gemm(m, c, self.rows, x, false, &params[w], false, 0.0, z);
         for (r, row) in z.chunks_exact_mut(c).enumerate() {
             let item = r % self.bias_rows;
-            row.copy_from_slice(&b[item * c..(item + 1) * c]);
+            for (z, b) in row.iter_mut().zip(&b[item * c..(item + 1) * c]) {
+                *z += b;
+            }
         }
-        gemm(m, c, self.rows, x, false, &params[w], false, 1.0, z);
     }
 
     /// Accumulates `∂L/∂W += xᵀ·dz` and `∂L/∂b[item] += Σ dz` into `grads`.
@@ -107,10 +109,9 @@ impl Dense {
 
 /// In place: `d ← d ⊙ [y > 0]` (ReLU's derivative taken from its output `y`).
 pub(crate) fn relu_mask(d: &mut [f32], y: &[f32]) {
+    // A select, not a conditional store, so that it vectorises.
     for (d, y) in d.iter_mut().zip(y) {
-        if *y <= 0.0 {
-            *d = 0.0;
-        }
+        *d = if *y > 0.0 { *d } else { 0.0 };
     }
 }
 
