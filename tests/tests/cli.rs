@@ -142,3 +142,49 @@ fn eval_refuses_corrupt_blobs_with_the_typed_error() {
     assert_eq!(code, 1);
     assert!(err.contains("reading policy /nonexistent.gnrl"), "{err}");
 }
+
+#[test]
+fn trace_with_a_blob_adds_both_engines_mu_and_conserved_relevance() {
+    let blob = gnrel_tests::shipped(gnrel_models::robot::Robot::HalfCheetah);
+    let (code, out, err) = run(&["trace", "--policy", blob.to_str().expect("utf-8"), "--steps", "30", "--seed", "2"]);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).expect("json")).collect();
+    assert_eq!(lines.len(), 30);
+    for l in &lines {
+        assert_eq!(l["schema"], 2);
+        assert_eq!(l["env"], "HalfCheetah-v5");
+        assert_eq!(l["action"], l["runtime_action"]);
+        let f = |k: &str| -> Vec<f64> { l[k].as_array().expect(k).iter().map(|x| x.as_f64().expect("number")).collect() };
+        let (rt, host, mu, host_mu, absorbed) = (f("runtime_action"), f("host_action"), f("mu"), f("host_mu"), f("relevance_absorbed"));
+        for j in 0..6 {
+            assert!((rt[j] - host[j]).abs() <= 1e-5, "engines differ: {} vs {}", rt[j], host[j]);
+            assert!((mu[j] - host_mu[j]).abs() <= 1e-4 * host_mu[j].abs().max(1.0));
+            let row: f64 = l["relevance"][j].as_array().expect("row").iter().map(|x| x.as_f64().expect("r")).sum();
+            assert_eq!(l["relevance"][j].as_array().map(Vec::len), Some(7), "one column per component");
+            assert!((row + absorbed[j] - mu[j]).abs() <= 1e-4 * mu[j].abs().max(1.0), "Σ R + absorbed = {} ≠ μ = {}", row + absorbed[j], mu[j]);
+        }
+    }
+    // A blob of another robot than --env, and a missing file, are refused with exit 2.
+    let (code, _, err) = run(&["trace", "--env", "walker2d", "--policy", blob.to_str().expect("utf-8"), "--steps", "3"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("HalfCheetah-v5 policy"), "{err}");
+    let (code, _, err) = run(&["trace", "--policy", "no/such.gnrl", "--steps", "3"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("accepted: random"), "{err}");
+}
+
+#[test]
+fn demo_runs_the_shipped_policy_and_names_its_heatmap() {
+    let png = tmp("heat").with_extension("png");
+    let (code, out, err) = run(&["demo", "--steps", "200", "--heatmap", png.to_str().expect("utf-8")]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("half_cheetah.gnrl") && !out.contains("RANDOMLY"), "{out}");
+    assert!(out.contains("episode: 200 steps, return"), "{out}");
+    assert!(out.contains("relevance heatmap") && out.contains("fault severity"), "{out}");
+    assert!(out.contains(&format!("heatmap PNG: {}", png.display())), "{out}");
+    let bytes = std::fs::read(&png).expect("png written");
+    assert_eq!(&bytes[1..4], b"PNG");
+    let (code, out, _) = run(&["demo", "--policy", "random", "--steps", "20", "--heatmap", png.to_str().expect("utf-8")]);
+    assert_eq!(code, 0);
+    assert!(out.lines().filter(|l| !l.trim().is_empty() && !l.starts_with(' ') && !l.contains("action \\")).all(|l| l.contains("RANDOMLY") || l.contains("severity") || l.contains("heatmap")), "{out}");
+}
