@@ -94,6 +94,25 @@ pub struct GnCache {
 
 const NONE: u32 = u32::MAX;
 
+/// The member lists as the aggregation functions take them.
+struct GroupSlices<'a> {
+    inc: Vec<&'a [usize]>,
+    out: Vec<&'a [usize]>,
+    all_e: [&'a [usize]; 1],
+    all_v: [&'a [usize]; 1],
+}
+
+impl Groups {
+    fn slices(&self) -> GroupSlices<'_> {
+        GroupSlices {
+            inc: self.node.iter().map(|g| g[0].as_slice()).collect(),
+            out: self.node.iter().map(|g| g[1].as_slice()).collect(),
+            all_e: [self.edges.as_slice()],
+            all_v: [self.nodes.as_slice()],
+        }
+    }
+}
+
 /// Where an aggregation writes: row-major `[rows × cols]`, columns `off..off + w`.
 #[derive(Clone, Copy)]
 struct Cols {
@@ -246,11 +265,7 @@ impl Gn {
             }
         }
         let l = &self.layers;
-        let node_groups: Vec<[&[usize]; 2]> = self.groups.node.iter().map(|[a, o]| [a.as_slice(), o.as_slice()]).collect();
-        let inc: Vec<&[usize]> = node_groups.iter().map(|g| g[0]).collect();
-        let out: Vec<&[usize]> = node_groups.iter().map(|g| g[1]).collect();
-        let all_e = [self.groups.edges.as_slice()];
-        let all_v = [self.groups.nodes.as_slice()];
+        let GroupSlices { inc, out, all_e, all_v } = self.groups.slices();
         let [a_in1, a_out1, a_ge1, a_gv1, a_in2, a_out2, a_ge2, a_gv2] = &mut c.arg;
 
         // Block 1.
@@ -311,11 +326,7 @@ impl Gn {
         let (w, ne, nn, ein, nin) = (s.width, s.senders.len(), s.nodes, s.edge_in, s.node_in);
         let b = c.b;
         let l = &self.layers;
-        let node_groups: Vec<[&[usize]; 2]> = self.groups.node.iter().map(|[a, o]| [a.as_slice(), o.as_slice()]).collect();
-        let inc: Vec<&[usize]> = node_groups.iter().map(|g| g[0]).collect();
-        let out: Vec<&[usize]> = node_groups.iter().map(|g| g[1]).collect();
-        let all_e = [self.groups.edges.as_slice()];
-        let all_v = [self.groups.nodes.as_slice()];
+        let GroupSlices { inc, out, all_e, all_v } = self.groups.slices();
         let [a_in1, a_out1, a_ge1, a_gv1, a_in2, a_out2, a_ge2, a_gv2] = &c.arg;
         let [dxh, dz, dxg2, de2, dv2, dxn2, dv1, dxg1, de1, dxn1, dxe, tmp] = &mut c.d;
         let mut pgrad = |d: &Dense, x: &[f32], dz: &[f32], m: usize| {

@@ -31,6 +31,15 @@ fn check_h(name: &str, analytic: &[f32], mut f: impl FnMut(usize, f32) -> f64, n
     assert!(bad.len() * 100 <= n, "{name}: {} of {n} elements off, e.g. {:?}", bad.len(), bad.iter().take(3).map(|&i| (i, analytic[i], fd[i])).collect::<Vec<_>>());
 }
 
+/// `f` of `v` with `v[i]` moved by `h` (restored afterwards).
+fn perturbed(v: &mut [f32], i: usize, h: f32, f: impl FnOnce(&[f32]) -> f64) -> f64 {
+    let old = v[i];
+    v[i] += h;
+    let y = f(v);
+    v[i] = old;
+    y
+}
+
 fn randn(rng: &mut Pcg64, n: usize, scale: f32) -> Vec<f32> {
     (0..n).map(|_| rng.random_range(-scale..scale)).collect()
 }
@@ -53,24 +62,15 @@ fn mlp_parameters_and_inputs() {
         let mut g = vec![0.0; p.len()];
         let mut dx = Vec::new();
         mlp.backward(&p, &mut cache, &c, Some(&mut g), Some(&mut dx));
+        let eval = |p: &[f32], x: &[f32]| {
+            let mut cc = MlpCache::default();
+            mlp.forward(p, x, b, &mut cc);
+            dot(&c, cc.output())
+        };
         let n = p.len();
-        check(&format!("mlp {hidden:?} params"), &g, |i, h| {
-            let old = p[i];
-            p[i] += h;
-            let mut cc = MlpCache::default();
-            mlp.forward(&p, &x, b, &mut cc);
-            p[i] = old;
-            dot(&c, cc.output())
-        }, n);
+        check(&format!("mlp {hidden:?} params"), &g, |i, h| perturbed(&mut p, i, h, |p| eval(p, &x)), n);
         let nx = x.len();
-        check(&format!("mlp {hidden:?} inputs"), &dx, |i, h| {
-            let old = x[i];
-            x[i] += h;
-            let mut cc = MlpCache::default();
-            mlp.forward(&p, &x, b, &mut cc);
-            x[i] = old;
-            dot(&c, cc.output())
-        }, nx);
+        check(&format!("mlp {hidden:?} inputs"), &dx, |i, h| perturbed(&mut x, i, h, |x| eval(&p, x)), nx);
     }
 }
 
@@ -100,27 +100,18 @@ fn graph_network_parameters_and_inputs() {
         let mut g = vec![0.0; p.len()];
         let mut dx = Vec::new();
         net.backward(&p, &mut cache, &c, Some(&mut g), Some(&mut dx));
+        let eval = |p: &[f32], x: &[f32]| {
+            let mut cc = Default::default();
+            net.forward(p, x, b, &mut cc);
+            dot(&c, &cc.out)
+        };
         let n = p.len();
         // Max switches its winner when two members come within ±h: a smaller step keeps the
         // difference on one side of the switch.
         let step = if aggregation == Aggregation::Max { 2e-4 } else { H };
-        check_h(&format!("gn {aggregation:?} params"), &g, |i, h| {
-            let old = p[i];
-            p[i] += h;
-            let mut cc = Default::default();
-            net.forward(&p, &x, b, &mut cc);
-            p[i] = old;
-            dot(&c, &cc.out)
-        }, n, step);
+        check_h(&format!("gn {aggregation:?} params"), &g, |i, h| perturbed(&mut p, i, h, |p| eval(p, &x)), n, step);
         let nx = x.len();
-        check_h(&format!("gn {aggregation:?} inputs"), &dx, |i, h| {
-            let old = x[i];
-            x[i] += h;
-            let mut cc = Default::default();
-            net.forward(&p, &x, b, &mut cc);
-            x[i] = old;
-            dot(&c, &cc.out)
-        }, nx, step);
+        check_h(&format!("gn {aggregation:?} inputs"), &dx, |i, h| perturbed(&mut x, i, h, |x| eval(&p, x)), nx, step);
     }
 }
 
