@@ -72,7 +72,7 @@ pub fn run(a: Args) -> Result<()> {
         "steps": state.step,
         "updates": state.sac.updates,
         "seed": cfg.seed,
-        "config": cfg,
+        "config": gnrel_trainer::run::config_value(cfg),
         "evaluation": {"engine": "runtime", "episodes": returns.len(), "seed": a.eval_seed, "return_mean": mean, "return_std": std, "returns": returns},
         "training_final_eval": summary.as_ref().map(|s| s["final_eval"].clone()),
     });

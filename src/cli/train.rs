@@ -137,7 +137,7 @@ impl Progress for Bar {
         let ret = recent.map_or("–".into(), |r| format!("{r:.1}"));
         if self.plain {
             // Not a terminal (a log file): one line every 10,000 steps.
-            if step / 10_000 > self.last / 10_000 || step == total {
+            if (step / 10_000 > self.last / 10_000 && sps > 0.0) || step == total {
                 eprintln!("step {step}/{total}  {sps:.0} steps/s  recent return {ret}");
             }
         } else if step.is_multiple_of(100) || step == total {

@@ -23,7 +23,7 @@ use crate::gn::{Gn, GnSpec};
 use crate::model::Aggregation;
 use crate::nn::Mlp;
 use crate::replay::{Batch, Replay};
-use crate::sac::{Losses, Net, Sac, SacConfig};
+use crate::sac::{Net, Sac, SacConfig};
 use gnrel_exporter::{GraphTables, PolicyWeights};
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
@@ -232,6 +232,11 @@ pub fn learner(cfg: &TrainConfig, env: &Env, rng: &mut impl Rng) -> Sac {
     };
     let ctrl: Vec<[f32; 2]> = g.actions.iter().map(|a| [a.ctrl_range[0] as f32, a.ctrl_range[1] as f32]).collect();
     Sac::new(cfg.sac.clone(), actor, critic, &ctrl, rng)
+}
+
+/// `cfg` as JSON with its f32 fields in their shortest form (0.99, not 0.9900000095367432).
+pub fn config_value(cfg: &TrainConfig) -> Value {
+    serde_json::to_string(cfg).ok().and_then(|s| serde_json::from_str(&s).ok()).unwrap_or(Value::Null)
 }
 
 /// The learner a fresh run of `cfg` starts from (initialised from the run's seed).
@@ -489,7 +494,7 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
             let sac = initial_learner(cfg, &env);
             let replay = Replay::new(cfg.buffer_size, env.obs_dim(), env.action_dim());
             let config_json = serde_json::to_string_pretty(&json!({
-                "config": cfg,
+                "config": config_value(cfg),
                 "actor_params": sac.actor_p.len(),
                 "critic_params": sac.q_p[0].len(),
                 "target_entropy": sac.target_entropy(),
@@ -533,7 +538,6 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
     let mut obs: Vec<f32> = env.reset().iter().map(|&x| x as f32).collect();
     let (mut ep_return, mut ep_len) = (0.0f64, 0u64);
     let mut batch = Batch::default();
-    let mut losses = Losses::default();
     let t0 = Instant::now();
     let seconds0 = state.seconds;
     let mut window = (Instant::now(), state.step);
@@ -570,8 +574,7 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
         if step >= cfg.learning_starts {
             for _ in 0..cfg.updates_per_step {
                 state.replay.sample(cfg.sac.batch, &mut state.rng_update, &mut batch);
-                losses = state.sac.update(&batch, &mut state.rng_update);
-                let l = &losses;
+                let l = state.sac.update(&batch, &mut state.rng_update);
                 for (acc, v) in state.loss_sum.iter_mut().zip([l.qf1, l.qf2, l.qf1_values, l.qf2_values, l.actor, l.alpha, l.alpha_loss, l.log_pi]) {
                     *acc += f64::from(v);
                 }
@@ -632,7 +635,6 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
         let rr = (!recent.is_empty()).then(|| recent.iter().sum::<f64>() / recent.len() as f64);
         progress.step(now, cfg.steps, sps, rr);
     }
-    let _ = losses;
 
     // The final state, saved before the final evaluation's lines so that extending the run
     // (`--resume --steps M`) drops them. If the run ended mid-episode, the extension starts a

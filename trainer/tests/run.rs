@@ -177,3 +177,28 @@ fn a_short_run_learns() {
     eprintln!("hopper, 5,000 steps: deterministic return {before:.1} → {after:.1}");
     assert!(after > before + 100.0, "no learning: {before:.1} → {after:.1}");
 }
+
+/// Every actor/critic pairing and aggregation runs end to end (the smoke test above covers the
+/// default GN actor with MLP critics).
+#[test]
+fn every_architecture_pairing_trains() {
+    for (arch, critic, agg) in [(Arch::Mlp, Arch::Mlp, "sum"), (Arch::Mlp, Arch::Gn, "mean"), (Arch::Gn, Arch::Gn, "max")] {
+        let mut cfg = small("half-cheetah", 400);
+        cfg.arch = arch;
+        cfg.critic = critic;
+        cfg.actor_hidden = vec![16, 16];
+        cfg.aggregation = match agg {
+            "mean" => gnrel_trainer::Aggregation::Mean,
+            "max" => gnrel_trainer::Aggregation::Max,
+            _ => gnrel_trainer::Aggregation::Sum,
+        };
+        cfg.eval_every = 0;
+        let dir = tmp(&format!("pair-{arch:?}-{critic:?}"));
+        let s = train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");
+        assert_eq!(s["updates"], 200, "{arch:?}/{critic:?}: {s}");
+        assert!(s["final_eval"]["return_mean"].as_f64().is_some_and(f64::is_finite));
+        assert_eq!(dir.join("policy.gnrl").exists(), arch == Arch::Gn, "blobs only for GN actors");
+        let losses = curve(&dir).into_iter().filter(|l| l.get("losses/qf1").is_some()).count();
+        assert!(losses >= 2);
+    }
+}
