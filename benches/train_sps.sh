@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Training throughput side by side, alternating A B A B … so that a shared machine's drift hits
+# both: `gnrel train` (one gradient step per environment step, batch 256) with the GN actor and
+# with the MLP actor, and — when a Python with torch and stable-baselines3 is given in
+# SB3_PYTHON (installed outside the project's set-up) — Stable-Baselines3's SAC (MLP 256x256,
+# PyTorch CPU) on the same task, and the same SAC update in PyTorch (benches/python).
+#
+# usage: benches/train_sps.sh [ROUNDS] [STEPS]      (defaults 3 rounds of 3,000 steps)
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+rounds="${1:-3}"
+steps="${2:-3000}"
+starts=1000
+cargo build --release --quiet --bin gnrel -p gnrel --bin sac_update -p gnrel-benches
+out="$(mktemp -d)"
+sps() { # median charts/SPS after learning starts of a run directory
+  python3 -c "import json,sys; v=sorted(json.loads(l)['charts/SPS'] for l in open(sys.argv[1]) if 'charts/SPS' in l and json.loads(l)['step'] > $starts + 250); print(f'{v[len(v)//2]:.1f}')" "$1/curve.jsonl"
+}
+for r in $(seq "$rounds"); do
+  for arch in gn mlp; do
+    ./target/release/gnrel train --env half-cheetah --arch "$arch" --width 32 --steps "$steps" --learning-starts "$starts" \
+      --eval-every 0 --final-eval-episodes 1 --checkpoint-every 0 --log-every 250 --out "$out/$arch-$r" >/dev/null 2>&1
+    echo "round $r gnrel train --arch $arch: $(sps "$out/$arch-$r") env steps/s"
+  done
+  if [ -n "${SB3_PYTHON:-}" ]; then
+    for t in 1 2; do echo "round $r $("$SB3_PYTHON" benches/python/sb3_sps.py HalfCheetah-v5 "$steps" "$starts" "$t" 2>/dev/null)"; done
+    "$SB3_PYTHON" benches/python/torch_sac_update.py models/half_cheetah.json --rounds 3 --updates 10 | sed "s/^/round $r /"
+    ./target/release/sac_update half-cheetah 3 10 0,4 2>/dev/null | sed "s/^/round $r /"
+  fi
+done
+rm -rf "$out"
