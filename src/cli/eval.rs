@@ -108,9 +108,7 @@ pub fn run(args: Args) -> Result<()> {
     let host = (args.engine == "host").then(|| host_model(&policy));
     let name = args.policy.display().to_string();
     let (returns, fault_name) = returns(&policy, &name, host.as_ref(), args.episodes, args.seed, args.fault.as_deref())?;
-    let n = returns.len().max(1) as f64;
-    let mean = returns.iter().sum::<f64>() / n;
-    let std = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let (mean, std) = gnrel_trainer::run::mean_std(&returns);
     if args.json {
         let out = json!({
             "policy": args.policy.display().to_string(),

@@ -3,8 +3,9 @@
 //! environment, graph, shapes, parameter count, bytes, CRC-32, SHA-256, provenance) and, with
 //! `--json`, the open dump of topology and weights (schema: docs/policy-json.md).
 //!
-//! The manifest's evaluation return is measured on the written blob itself: it is parsed by the
-//! no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes.
+//! The manifest's evaluation returns are measured on the written blob itself: it is parsed by
+//! the no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes, on the
+//! runtime and on the f64 host model built from it (the same seeds as `gnrel eval`).
 use anyhow::{Context, Result};
 use gnrel_exporter::manifest::{json_dump, manifest};
 use gnrel_models::env::Env;
@@ -60,9 +61,10 @@ pub fn run(a: Args) -> Result<()> {
 
     let policy = HostPolicy::parse(&blob).map_err(|e| anyhow::anyhow!("the exported blob does not parse: {e}"))?;
     let (returns, _) = super::eval::returns(&policy, &a.out.display().to_string(), None, a.eval_episodes, a.eval_seed, None)?;
-    let n = returns.len().max(1) as f64;
-    let mean = returns.iter().sum::<f64>() / n;
-    let std = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let (mean, std) = gnrel_trainer::run::mean_std(&returns);
+    let host = gnrel_trainer::GnPolicy::from_runtime(&policy);
+    let (host_returns, _) = super::eval::returns(&policy, &a.out.display().to_string(), Some(&host), a.eval_episodes, a.eval_seed, None)?;
+    let (host_mean, host_std) = gnrel_trainer::run::mean_std(&host_returns);
     let summary = std::fs::read_to_string(ckpt.with_file_name("summary.json")).ok().and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok());
     let provenance = json!({
         "checkpoint": ckpt.display().to_string(),
@@ -74,6 +76,7 @@ pub fn run(a: Args) -> Result<()> {
         "seed": cfg.seed,
         "config": gnrel_trainer::run::config_value(cfg),
         "evaluation": {"engine": "runtime", "episodes": returns.len(), "seed": a.eval_seed, "return_mean": mean, "return_std": std, "returns": returns},
+        "evaluation_host": {"engine": "host", "episodes": host_returns.len(), "seed": a.eval_seed, "return_mean": host_mean, "return_std": host_std, "returns": host_returns},
         "training_final_eval": summary.as_ref().map(|s| s["final_eval"].clone()),
     });
     let m = manifest(&weights, &blob, provenance);
@@ -83,7 +86,7 @@ pub fn run(a: Args) -> Result<()> {
         std::fs::write(j, serde_json::to_string(&json_dump(&weights))? + "\n").with_context(|| format!("writing {}", j.display()))?;
     }
     super::print_stdout(&format!(
-        "{}: {} bytes ({} parameters), CRC-32 {}, from {} at step {}\nruntime evaluation: {mean:.1} ± {std:.1} over {} episodes\nmanifest: {}\n{}",
+        "{}: {} bytes ({} parameters), CRC-32 {}, from {} at step {}\nevaluation over {} episodes: runtime {mean:.1} ± {std:.1}, host model {host_mean:.1} ± {host_std:.1}\nmanifest: {}\n{}",
         a.out.display(),
         blob.len(),
         m["parameters"],

@@ -377,6 +377,13 @@ pub enum Start {
     Resume,
 }
 
+/// Mean and (population) standard deviation; (0, 0) for no values.
+pub fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    (mean, (v.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt())
+}
+
 /// Mean return of `episodes` deterministic (mean-action) episodes; episode `k` of
 /// evaluation `index` is seeded from `(seed, index, k)`.
 pub fn evaluate(sac: &mut Sac, robot: Robot, seed: u64, index: u64, episodes: usize) -> Result<(f64, f64, Vec<f64>), TrainError> {
@@ -401,9 +408,7 @@ pub fn evaluate(sac: &mut Sac, robot: Robot, seed: u64, index: u64, episodes: us
         }
         returns.push(ret);
     }
-    let n = returns.len().max(1) as f64;
-    let mean = returns.iter().sum::<f64>() / n;
-    let std = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let (mean, std) = mean_std(&returns);
     Ok((mean, std, returns))
 }
 
