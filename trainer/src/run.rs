@@ -244,6 +244,13 @@ pub fn initial_learner(cfg: &TrainConfig, env: &Env) -> Sac {
     learner(cfg, env, &mut Pcg64::seed_from_u64(mix(cfg.seed, 0, 0)))
 }
 
+/// The default ε-rule stabiliser written into trained blobs. Trained networks have hidden
+/// units with pre-activations near zero, where `x·w / (z + ε)` amplifies f32 rounding: measured
+/// on the shipped Walker2d policy (1000 steps, every 5th), the runtime's relevance differs from
+/// the f64 host model's by 2.1e-4 × max |R| at ε = 1e-6, 7.2e-5 at 1e-4 and 3.9e-5 at 1e-2.
+/// 1e-2 is still small against the units' typical |z| of 0.1–10.
+pub const TRAINED_EPSILON: f32 = 1e-2;
+
 /// The actor of a GN learner as blob weights.
 pub fn policy_weights(cfg: &TrainConfig, sac: &Sac, graph: &RobotGraph, params: &[f32]) -> Option<PolicyWeights> {
     let Net::Gn(gn) = &sac.actor else { return None };
@@ -253,7 +260,9 @@ pub fn policy_weights(cfg: &TrainConfig, sac: &Sac, graph: &RobotGraph, params: 
         Aggregation::Mean => gnrel_runtime::Aggregation::Mean,
         Aggregation::Max => gnrel_runtime::Aggregation::Max,
     };
-    Some(PolicyWeights { tables: GraphTables::from_graph(graph), width: cfg.width, aggregation, layers })
+    let mut tables = GraphTables::from_graph(graph);
+    tables.epsilon = TRAINED_EPSILON;
+    Some(PolicyWeights { tables, width: cfg.width, aggregation, layers })
 }
 
 /// Everything a resumed run needs (see the module docs).
