@@ -15,7 +15,8 @@ use gnrel_runtime::{Accumulator, Aggregation, Fault, Policy, Relevance, Rule, Wo
 /// Capacities of the host CLI's runtime: every supported planar robot at width ≤ 256.
 pub type HostPolicy<'a> = Policy<'a, 16, 16, 256, 16, 8>;
 type HostWorkspace = Workspace<16, 16, 256, 16, 8>;
-type HostRelevance = Relevance<16, 16, 16, 8>;
+/// Relevance storage for [`HostPolicy`].
+pub type HostRelevance = Relevance<16, 16, 16, 8>;
 type HostAccumulator = Accumulator<16, 8>;
 
 #[derive(clap::Args, Debug)]

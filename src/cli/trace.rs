@@ -14,7 +14,7 @@ use serde_json::json;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
-type HostRelevance = gnrel_runtime::Relevance<16, 16, 16, 8>;
+use super::demo::HostRelevance;
 
 /// Version of the trace line schema (docs/trace.md).
 pub const TRACE_SCHEMA: u32 = 2;

@@ -57,13 +57,17 @@ pub struct Gn {
     groups: Groups,
 }
 
-/// Member lists of every aggregation.
+/// Member lists of every aggregation, one list per output row, built once per network.
 #[derive(Clone, Debug, Default, PartialEq)]
 struct Groups {
-    /// Per node, (incoming edges, outgoing edges).
-    node: Vec<[Vec<usize>; 2]>,
-    edges: Vec<usize>,
-    nodes: Vec<usize>,
+    /// Per node, its incoming edges.
+    inc: Vec<Vec<usize>>,
+    /// Per node, its outgoing edges.
+    out: Vec<Vec<usize>>,
+    /// One group: every edge.
+    all_e: Vec<Vec<usize>>,
+    /// One group: every node.
+    all_v: Vec<Vec<usize>>,
 }
 
 /// The activations of one batched forward pass.
@@ -93,25 +97,6 @@ pub struct GnCache {
 }
 
 const NONE: u32 = u32::MAX;
-
-/// The member lists as the aggregation functions take them.
-struct GroupSlices<'a> {
-    inc: Vec<&'a [usize]>,
-    out: Vec<&'a [usize]>,
-    all_e: [&'a [usize]; 1],
-    all_v: [&'a [usize]; 1],
-}
-
-impl Groups {
-    fn slices(&self) -> GroupSlices<'_> {
-        GroupSlices {
-            inc: self.node.iter().map(|g| g[0].as_slice()).collect(),
-            out: self.node.iter().map(|g| g[1].as_slice()).collect(),
-            all_e: [self.edges.as_slice()],
-            all_v: [self.nodes.as_slice()],
-        }
-    }
-}
 
 /// Where an aggregation writes: row-major `[rows × cols]`, columns `off..off + w`.
 #[derive(Clone, Copy)]
@@ -150,15 +135,13 @@ impl Gn {
     /// Rebuilds the derived member lists (after deserialising).
     pub fn build_groups(&mut self) {
         let s = &self.spec;
-        let node = (0..s.nodes)
-            .map(|i| {
-                [
-                    (0..s.receivers.len()).filter(|&k| s.receivers[k] == i).collect(),
-                    (0..s.senders.len()).filter(|&k| s.senders[k] == i).collect(),
-                ]
-            })
-            .collect();
-        self.groups = Groups { node, edges: (0..s.senders.len()).collect(), nodes: (0..s.nodes).collect() };
+        let members = |ends: &[usize], i: usize| (0..ends.len()).filter(|&k| ends[k] == i).collect();
+        self.groups = Groups {
+            inc: (0..s.nodes).map(|i| members(&s.receivers, i)).collect(),
+            out: (0..s.nodes).map(|i| members(&s.senders, i)).collect(),
+            all_e: vec![(0..s.senders.len()).collect()],
+            all_v: vec![(0..s.nodes).collect()],
+        };
     }
 
     /// Parameter count.
@@ -175,7 +158,7 @@ impl Gn {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn aggregate(&self, src: &[f32], per: usize, groups: &[&[usize]], b: usize, dst: &mut [f32], at: Cols, arg: &mut Vec<u32>) {
+    fn aggregate(&self, src: &[f32], per: usize, groups: &[Vec<usize>], b: usize, dst: &mut [f32], at: Cols, arg: &mut Vec<u32>) {
         let w = self.spec.width;
         let g = groups.len();
         let max = self.spec.aggregation == Aggregation::Max;
@@ -214,7 +197,7 @@ impl Gn {
 
     /// Adds the gradient `d` of an aggregation's output (laid out as `at`) to `dsrc`.
     #[allow(clippy::too_many_arguments)]
-    fn aggregate_back(&self, d: &[f32], at: Cols, per: usize, groups: &[&[usize]], b: usize, arg: &[u32], dsrc: &mut [f32]) {
+    fn aggregate_back(&self, d: &[f32], at: Cols, per: usize, groups: &[Vec<usize>], b: usize, arg: &[u32], dsrc: &mut [f32]) {
         let w = self.spec.width;
         let g = groups.len();
         for s in 0..b {
@@ -265,7 +248,7 @@ impl Gn {
             }
         }
         let l = &self.layers;
-        let GroupSlices { inc, out, all_e, all_v } = self.groups.slices();
+        let Groups { inc, out, all_e, all_v } = &self.groups;
         let [a_in1, a_out1, a_ge1, a_gv1, a_in2, a_out2, a_ge2, a_gv2] = &mut c.arg;
 
         // Block 1.
@@ -273,16 +256,16 @@ impl Gn {
         relu(&mut c.e1);
         let k1 = 2 * w + nin;
         c.xn1.resize(b * nn * k1, 0.0);
-        self.aggregate(&c.e1, ne, &inc, b, &mut c.xn1, Cols { cols: k1, off: 0 }, a_in1);
-        self.aggregate(&c.e1, ne, &out, b, &mut c.xn1, Cols { cols: k1, off: w }, a_out1);
+        self.aggregate(&c.e1, ne, inc, b, &mut c.xn1, Cols { cols: k1, off: 0 }, a_in1);
+        self.aggregate(&c.e1, ne, out, b, &mut c.xn1, Cols { cols: k1, off: w }, a_out1);
         for r in 0..b * nn {
             c.xn1[r * k1 + 2 * w..(r + 1) * k1].copy_from_slice(&c.xv[r * nin..(r + 1) * nin]);
         }
         l[1].forward(params, &c.xn1, b * nn, &mut c.v1);
         relu(&mut c.v1);
         c.xg1.resize(b * 2 * w, 0.0);
-        self.aggregate(&c.e1, ne, &all_e, b, &mut c.xg1, Cols { cols: 2 * w, off: 0 }, a_ge1);
-        self.aggregate(&c.v1, nn, &all_v, b, &mut c.xg1, Cols { cols: 2 * w, off: w }, a_gv1);
+        self.aggregate(&c.e1, ne, all_e, b, &mut c.xg1, Cols { cols: 2 * w, off: 0 }, a_ge1);
+        self.aggregate(&c.v1, nn, all_v, b, &mut c.xg1, Cols { cols: 2 * w, off: w }, a_gv1);
         l[2].forward(params, &c.xg1, b, &mut c.u1);
         relu(&mut c.u1);
 
@@ -290,16 +273,16 @@ impl Gn {
         l[3].forward(params, &c.e1, b * ne, &mut c.e2);
         relu(&mut c.e2);
         c.xn2.resize(b * nn * 3 * w, 0.0);
-        self.aggregate(&c.e2, ne, &inc, b, &mut c.xn2, Cols { cols: 3 * w, off: 0 }, a_in2);
-        self.aggregate(&c.e2, ne, &out, b, &mut c.xn2, Cols { cols: 3 * w, off: w }, a_out2);
+        self.aggregate(&c.e2, ne, inc, b, &mut c.xn2, Cols { cols: 3 * w, off: 0 }, a_in2);
+        self.aggregate(&c.e2, ne, out, b, &mut c.xn2, Cols { cols: 3 * w, off: w }, a_out2);
         for r in 0..b * nn {
             c.xn2[r * 3 * w + 2 * w..(r + 1) * 3 * w].copy_from_slice(&c.v1[r * w..(r + 1) * w]);
         }
         l[4].forward(params, &c.xn2, b * nn, &mut c.v2);
         relu(&mut c.v2);
         c.xg2.resize(b * 3 * w, 0.0);
-        self.aggregate(&c.e2, ne, &all_e, b, &mut c.xg2, Cols { cols: 3 * w, off: 0 }, a_ge2);
-        self.aggregate(&c.v2, nn, &all_v, b, &mut c.xg2, Cols { cols: 3 * w, off: w }, a_gv2);
+        self.aggregate(&c.e2, ne, all_e, b, &mut c.xg2, Cols { cols: 3 * w, off: 0 }, a_ge2);
+        self.aggregate(&c.v2, nn, all_v, b, &mut c.xg2, Cols { cols: 3 * w, off: w }, a_gv2);
         for r in 0..b {
             c.xg2[r * 3 * w + 2 * w..(r + 1) * 3 * w].copy_from_slice(&c.u1[r * w..(r + 1) * w]);
         }
@@ -326,7 +309,7 @@ impl Gn {
         let (w, ne, nn, ein, nin) = (s.width, s.senders.len(), s.nodes, s.edge_in, s.node_in);
         let b = c.b;
         let l = &self.layers;
-        let GroupSlices { inc, out, all_e, all_v } = self.groups.slices();
+        let Groups { inc, out, all_e, all_v } = &self.groups;
         let [a_in1, a_out1, a_ge1, a_gv1, a_in2, a_out2, a_ge2, a_gv2] = &c.arg;
         let [dxh, dz, dxg2, de2, dv2, dxn2, dv1, dxg1, de1, dxn1, dxe, tmp] = &mut c.d;
         let mut pgrad = |d: &Dense, x: &[f32], dz: &[f32], m: usize| {
@@ -358,14 +341,14 @@ impl Gn {
         de2.resize(b * ne * w, 0.0);
         dv2.clear();
         dv2.resize(b * nn * w, 0.0);
-        self.aggregate_back(dxg2, Cols { cols: 3 * w, off: 0 }, ne, &all_e, b, a_ge2, de2);
-        self.aggregate_back(dxg2, Cols { cols: 3 * w, off: w }, nn, &all_v, b, a_gv2, dv2);
+        self.aggregate_back(dxg2, Cols { cols: 3 * w, off: 0 }, ne, all_e, b, a_ge2, de2);
+        self.aggregate_back(dxg2, Cols { cols: 3 * w, off: w }, nn, all_v, b, a_gv2, dv2);
         // Node 2.
         relu_mask(dv2, &c.v2);
         pgrad(&l[4], &c.xn2, dv2, b * nn);
         l[4].backward_input(params, dv2, b * nn, 0.0, dxn2);
-        self.aggregate_back(dxn2, Cols { cols: 3 * w, off: 0 }, ne, &inc, b, a_in2, de2);
-        self.aggregate_back(dxn2, Cols { cols: 3 * w, off: w }, ne, &out, b, a_out2, de2);
+        self.aggregate_back(dxn2, Cols { cols: 3 * w, off: 0 }, ne, inc, b, a_in2, de2);
+        self.aggregate_back(dxn2, Cols { cols: 3 * w, off: w }, ne, out, b, a_out2, de2);
         dv1.clear();
         dv1.extend((0..b * nn).flat_map(|r| dxn2[r * 3 * w + 2 * w..(r + 1) * 3 * w].iter().copied()));
         // Global 1 (its output u¹ feeds global 2).
@@ -378,15 +361,15 @@ impl Gn {
         relu_mask(de2, &c.e2);
         pgrad(&l[3], &c.e1, de2, b * ne);
         l[3].backward_input(params, de2, b * ne, 0.0, de1);
-        self.aggregate_back(dxg1, Cols { cols: 2 * w, off: 0 }, ne, &all_e, b, a_ge1, de1);
-        self.aggregate_back(dxg1, Cols { cols: 2 * w, off: w }, nn, &all_v, b, a_gv1, dv1);
+        self.aggregate_back(dxg1, Cols { cols: 2 * w, off: 0 }, ne, all_e, b, a_ge1, de1);
+        self.aggregate_back(dxg1, Cols { cols: 2 * w, off: w }, nn, all_v, b, a_gv1, dv1);
         // Node 1.
         relu_mask(dv1, &c.v1);
         pgrad(&l[1], &c.xn1, dv1, b * nn);
         l[1].backward_input(params, dv1, b * nn, 0.0, dxn1);
         let k1 = 2 * w + nin;
-        self.aggregate_back(dxn1, Cols { cols: k1, off: 0 }, ne, &inc, b, a_in1, de1);
-        self.aggregate_back(dxn1, Cols { cols: k1, off: w }, ne, &out, b, a_out1, de1);
+        self.aggregate_back(dxn1, Cols { cols: k1, off: 0 }, ne, inc, b, a_in1, de1);
+        self.aggregate_back(dxn1, Cols { cols: k1, off: w }, ne, out, b, a_out1, de1);
         // Edge 1.
         relu_mask(de1, &c.e1);
         pgrad(&l[0], &c.xe, de1, b * ne);
