@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The whole test suite on a fresh machine: set-up (first use only), the workspace's tests
+# The whole test suite on a fresh machine: set-up (first use only), the format check, the
+# workspace's tests
 # (unit, integration with MuJoCo and gymnasium, property and fuzz tests, doc tests), clippy,
 # and the no_std proof binary (built with no allocator and panic = "abort", then run).
 set -euo pipefail
@@ -7,6 +8,9 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 ./scripts/setup.sh
 
+echo "== cargo fmt --check (style: rustfmt.toml)"
+cargo fmt --all --check
+cargo fmt --check --manifest-path runtime/nostd-proof/Cargo.toml
 echo "== cargo build (binaries the CLI tests run)"
 cargo build --workspace --bins --release --quiet
 echo "== cargo test (workspace)"

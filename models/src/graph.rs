@@ -273,11 +273,8 @@ impl RobotGraph {
         let mut nodes = Vec::with_capacity(nbody);
         let mut edges = Vec::with_capacity(nbody - 1);
         for b in 0..nbody {
-            let joints: Vec<Joint> = if jnt_num[b] > 0 {
-                (jnt_adr[b] as usize..(jnt_adr[b] + jnt_num[b]) as usize).map(joint).collect()
-            } else {
-                Vec::new()
-            };
+            let joints: Vec<Joint> =
+                if jnt_num[b] > 0 { (jnt_adr[b] as usize..(jnt_adr[b] + jnt_num[b]) as usize).map(joint).collect() } else { Vec::new() };
             let name = name_or(model, MjtObjBase::mjOBJ_BODY, b, || match joints.as_slice() {
                 [only] => only.name.clone(),
                 _ => format!("body{b}"),
@@ -319,23 +316,29 @@ impl RobotGraph {
                 for k in 0..j.kind.nq() {
                     let adr = j.qpos_adr + k;
                     if adr >= layout.qpos_skip {
-                        place(adr - layout.qpos_skip, ObsFeature {
-                            label: format!("{body}/{}{}", j.name, j.kind.qpos_suffix(k)),
-                            component,
-                            source: ObsSource::Qpos(adr),
-                            slot: Slot::Edge { edge: e, slot: qs },
-                        })?;
+                        place(
+                            adr - layout.qpos_skip,
+                            ObsFeature {
+                                label: format!("{body}/{}{}", j.name, j.kind.qpos_suffix(k)),
+                                component,
+                                source: ObsSource::Qpos(adr),
+                                slot: Slot::Edge { edge: e, slot: qs },
+                            },
+                        )?;
                     }
                     qs += 1;
                 }
                 for k in 0..j.kind.nv() {
                     let adr = j.qvel_adr + k;
-                    place(n_qpos_obs + adr, ObsFeature {
-                        label: format!("{body}/{}{}(vel)", j.name, j.kind.qvel_suffix(k)),
-                        component,
-                        source: ObsSource::Qvel(adr),
-                        slot: Slot::Edge { edge: e, slot: vs },
-                    })?;
+                    place(
+                        n_qpos_obs + adr,
+                        ObsFeature {
+                            label: format!("{body}/{}{}(vel)", j.name, j.kind.qvel_suffix(k)),
+                            component,
+                            source: ObsSource::Qvel(adr),
+                            slot: Slot::Edge { edge: e, slot: vs },
+                        },
+                    )?;
                     vs += 1;
                 }
             }
@@ -344,12 +347,15 @@ impl RobotGraph {
         if layout.cfrc_ext {
             for b in 1..nbody {
                 for k in 0..6 {
-                    place(n_qpos_obs + nv + 6 * (b - 1) + k, ObsFeature {
-                        label: format!("{}/cfrc_ext[{k}]", nodes[b].name),
-                        component: b - 1,
-                        source: ObsSource::CfrcExt { body: b, k },
-                        slot: Slot::Node { node: b, slot: k },
-                    })?;
+                    place(
+                        n_qpos_obs + nv + 6 * (b - 1) + k,
+                        ObsFeature {
+                            label: format!("{}/cfrc_ext[{k}]", nodes[b].name),
+                            component: b - 1,
+                            source: ObsSource::CfrcExt { body: b, k },
+                            slot: Slot::Node { node: b, slot: k },
+                        },
+                    )?;
                 }
             }
         }
@@ -413,12 +419,10 @@ impl RobotGraph {
 
     /// Index of an action element by actuator (or joint) name.
     pub fn actuator(&self, name: &str) -> Result<usize, Error> {
-        self.actions.iter().position(|a| a.actuator == name || a.joint == name).ok_or_else(|| {
-            Error::UnknownActuator {
-                robot: self.robot,
-                name: name.to_owned(),
-                valid: self.actions.iter().map(|a| a.actuator.as_str()).collect::<Vec<_>>().join(", "),
-            }
+        self.actions.iter().position(|a| a.actuator == name || a.joint == name).ok_or_else(|| Error::UnknownActuator {
+            robot: self.robot,
+            name: name.to_owned(),
+            valid: self.actions.iter().map(|a| a.actuator.as_str()).collect::<Vec<_>>().join(", "),
         })
     }
 

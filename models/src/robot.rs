@@ -83,8 +83,7 @@ const SPECS: [RobotSpec; 4] = [
 ];
 
 fn normalize(name: &str) -> String {
-    let flat: String =
-        name.chars().filter(|c| *c != '-' && *c != '_').flat_map(char::to_lowercase).collect();
+    let flat: String = name.chars().filter(|c| *c != '-' && *c != '_').flat_map(char::to_lowercase).collect();
     flat.strip_suffix("v5").map(str::to_owned).unwrap_or(flat)
 }
 
@@ -115,11 +114,7 @@ impl Robot {
 
     /// Returns `self` if gnrel implements its environment, else a typed error.
     pub fn require_env(self) -> Result<Self, Error> {
-        if self.spec().has_env {
-            Ok(self)
-        } else {
-            Err(Error::NoEnvironment { name: self.id(), valid: env_names() })
-        }
+        if self.spec().has_env { Ok(self) } else { Err(Error::NoEnvironment { name: self.id(), valid: env_names() }) }
     }
 }
 

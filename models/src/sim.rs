@@ -12,8 +12,8 @@
 use crate::error::Error;
 use crate::robot::Robot;
 use mujoco_rs::prelude::*;
-use std::path::{Path, PathBuf};
 use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, Once};
 
 /// Directory holding gymnasium's MJCF assets.
@@ -25,9 +25,7 @@ pub fn assets_dir() -> Result<PathBuf, Error> {
     if dir.join("half_cheetah.xml").is_file() {
         Ok(dir)
     } else {
-        Err(Error::Setup {
-            what: format!("gymnasium's MJCF assets are not at {}", dir.display()),
-        })
+        Err(Error::Setup { what: format!("gymnasium's MJCF assets are not at {}", dir.display()) })
     }
 }
 

@@ -21,9 +21,8 @@ fn main() {
     obs_slot.extend((1..7).map(|e| e * 6 + 3));
     let obs_component: Vec<u16> = obs_slot.iter().map(|s| s / 6).collect();
     let names = ["torso", "bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot"];
-    let actions: Vec<ActionSpec<'_>> = (1..7)
-        .map(|c| ActionSpec { actuator: names[c], joint: names[c], component: c as u16, ctrl_lo: -1.0, ctrl_hi: 1.0 })
-        .collect();
+    let actions: Vec<ActionSpec<'_>> =
+        (1..7).map(|c| ActionSpec { actuator: names[c], joint: names[c], component: c as u16, ctrl_lo: -1.0, ctrl_hi: 1.0 }).collect();
     let mut state = 0x2545_F491_4F6C_DD1Du64;
     let layers: Vec<Vec<f32>> = dims
         .layer_shapes()

@@ -100,14 +100,22 @@ impl fmt::Display for BlobError {
         match *self {
             BlobError::Truncated { needed, actual } => write!(f, "blob truncated: needs at least {needed} bytes, has {actual}"),
             BlobError::BadMagic { found } => write!(f, "not a gnrel blob: magic {found:02x?}, expected \"GNRL\""),
-            BlobError::UnsupportedVersion { found, supported } => write!(f, "unsupported blob format version {found}; this runtime reads version {supported}"),
-            BlobError::CrcMismatch { stored, computed } => write!(f, "blob CRC mismatch: stored {stored:#010x}, computed {computed:#010x} (corrupted)"),
+            BlobError::UnsupportedVersion { found, supported } => {
+                write!(f, "unsupported blob format version {found}; this runtime reads version {supported}")
+            }
+            BlobError::CrcMismatch { stored, computed } => {
+                write!(f, "blob CRC mismatch: stored {stored:#010x}, computed {computed:#010x} (corrupted)")
+            }
             BlobError::TrailingBytes { count } => write!(f, "blob has {count} unexpected bytes after the weights"),
             BlobError::Malformed { field } => write!(f, "blob header malformed at field '{field}'"),
-            BlobError::OverCapacity { what, value, capacity } => write!(f, "blob needs {what} = {value}, this runtime was built for at most {capacity}"),
+            BlobError::OverCapacity { what, value, capacity } => {
+                write!(f, "blob needs {what} = {value}, this runtime was built for at most {capacity}")
+            }
             BlobError::BadValue { what, value } => write!(f, "blob field '{what}' has invalid value {value}"),
             BlobError::InconsistentTopology { what, index } => write!(f, "blob topology inconsistent: {what} (index {index})"),
-            BlobError::ShapeMismatch { layer, expected, found } => write!(f, "layer {layer} has shape {found:?}, the architecture needs {expected:?} ([rows, cols, bias rows])"),
+            BlobError::ShapeMismatch { layer, expected, found } => {
+                write!(f, "layer {layer} has shape {found:?}, the architecture needs {expected:?} ([rows, cols, bias rows])")
+            }
             BlobError::WeightLength { expected, actual } => write!(f, "weight section is {actual} bytes, the shapes need {expected}"),
             BlobError::NonFiniteWeight { layer, index } => write!(f, "layer {layer} value {index} is NaN or infinite"),
             BlobError::BadParameter { what } => write!(f, "blob parameter '{what}' is not finite or out of order"),

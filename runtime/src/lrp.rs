@@ -310,7 +310,14 @@ fn distribute<const W: usize, const A: usize, const M: usize>(
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Policy<'_, N, E, W, F, A> {
     /// Hands node `i`'s incoming- and outgoing-aggregate `c` back to those edges.
     #[inline]
-    fn distribute_node(&self, i: usize, (c_in, c_out): (&[[f32; W]; A], &[[f32; W]; A]), edges: &[[f32; W]], aggs: &[[f32; W]; 2], ce: &mut [[[f32; W]; E]; A]) {
+    fn distribute_node(
+        &self,
+        i: usize,
+        (c_in, c_out): (&[[f32; W]; A], &[[f32; W]; A]),
+        edges: &[[f32; W]],
+        aggs: &[[f32; W]; 2],
+        ce: &mut [[[f32; W]; E]; A],
+    ) {
         let (send, recv, w) = (&self.senders, &self.receivers, self.dims.width);
         distribute(self.aggregation, c_in, edges, &aggs[0], |k| usize::from(recv[k]) == i, w, ce);
         distribute(self.aggregation, c_out, edges, &aggs[1], |k| usize::from(send[k]) == i, w, ce);

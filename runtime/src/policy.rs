@@ -156,7 +156,8 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             let _ = action_list.push(ActionInfo { actuator, joint, component, ctrl: [lo, hi] });
         }
         let thresholds: [f32; 3] = [r.take("thresholds")?, r.take("thresholds")?, r.take("thresholds")?];
-        let ordered = thresholds.iter().all(|t| (0.0..=1.0).contains(t)) && thresholds[0] <= thresholds[1] && thresholds[1] <= thresholds[2];
+        let ordered =
+            thresholds.iter().all(|t| (0.0..=1.0).contains(t)) && thresholds[0] <= thresholds[1] && thresholds[1] <= thresholds[2];
         if !ordered {
             return Err(BlobError::BadParameter { what: "thresholds" });
         }
@@ -173,7 +174,11 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             let found = [r.u16("layer shape")?, r.u16("layer shape")?, r.u16("layer shape")?];
             if found != [rows, cols, bias_rows] {
                 let narrow = |v: [usize; 3]| v.map(|x| u16::try_from(x).unwrap_or(u16::MAX));
-                return Err(BlobError::ShapeMismatch { layer: LAYER_NAMES[l], expected: narrow([rows, cols, bias_rows]), found: narrow(found) });
+                return Err(BlobError::ShapeMismatch {
+                    layer: LAYER_NAMES[l],
+                    expected: narrow([rows, cols, bias_rows]),
+                    found: narrow(found),
+                });
             }
             empty.rows = rows;
             empty.cols = cols;

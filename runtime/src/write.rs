@@ -80,7 +80,9 @@ impl fmt::Display for EncodeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
             EncodeError::BufferTooSmall { needed } => write!(f, "output buffer too small: {needed} bytes needed"),
-            EncodeError::LengthMismatch { what, expected, actual } => write!(f, "{what} has {actual} entries, the dimensions need {expected}"),
+            EncodeError::LengthMismatch { what, expected, actual } => {
+                write!(f, "{what} has {actual} entries, the dimensions need {expected}")
+            }
             EncodeError::TooLarge { what } => write!(f, "{what} does not fit in u16"),
         }
     }

@@ -186,17 +186,34 @@ fn header_errors() {
     let e = |edit: fn(&mut Header<'_>)| parse(independent_blob(&n, edit)).map(|_| ());
     assert_eq!(e(|h| h.aggregation = 7), Err(BlobError::BadValue { what: "aggregation", value: 7 }));
     assert_eq!(e(|h| h.dims[4] = 0), Err(BlobError::BadValue { what: "width", value: 0 }));
-    assert!(matches!(e(|h| h.senders = &[9, 0, 0, 0, 0, 0, 0, 0, 0, 0]), Err(BlobError::InconsistentTopology { what: "edge endpoint is not a node", .. })));
-    assert!(matches!(e(|h| h.senders = &[1, 0, 0, 0, 0, 0, 0, 0, 0, 0]), Err(BlobError::InconsistentTopology { what: "edge is a self-loop", index: 0 })));
+    assert!(matches!(
+        e(|h| h.senders = &[9, 0, 0, 0, 0, 0, 0, 0, 0, 0]),
+        Err(BlobError::InconsistentTopology { what: "edge endpoint is not a node", .. })
+    ));
+    assert!(matches!(
+        e(|h| h.senders = &[1, 0, 0, 0, 0, 0, 0, 0, 0, 0]),
+        Err(BlobError::InconsistentTopology { what: "edge is a self-loop", index: 0 })
+    ));
     assert!(matches!(e(|h| h.senders = &[0, 0]), Err(BlobError::Malformed { field: "senders" })));
     assert!(matches!(e(|h| h.obs_slot = &[0, 0, 0, 0]), Err(BlobError::Malformed { field: "obs_slot" })));
-    assert!(matches!(e(|h| h.shapes[3] = [8, 8, 1]), Err(BlobError::ShapeMismatch { layer: "edge2", expected: [8, 8, 5], found: [8, 8, 1] })));
+    assert!(matches!(
+        e(|h| h.shapes[3] = [8, 8, 1]),
+        Err(BlobError::ShapeMismatch { layer: "edge2", expected: [8, 8, 5], found: [8, 8, 1] })
+    ));
     assert!(matches!(e(|h| h.weights_len += 4), Err(BlobError::WeightLength { .. })));
     assert_eq!(e(|h| h.thresholds = [0.5, 0.4, 0.9]), Err(BlobError::BadParameter { what: "thresholds" }));
     assert_eq!(e(|h| h.epsilon = f32::NAN), Err(BlobError::BadParameter { what: "epsilon" }));
     assert_eq!(e(|h| h.actions.0[0].3 = 2.0), Err(BlobError::BadParameter { what: "ctrl range" }));
-    assert!(matches!(e(|h| h.actions.0[1].2 = 99), Err(BlobError::InconsistentTopology { what: "action component out of range", index: 1 })));
-    assert!(matches!(e(|h| { h.components.0.pop(); }), Err(BlobError::Malformed { .. })));
+    assert!(matches!(
+        e(|h| h.actions.0[1].2 = 99),
+        Err(BlobError::InconsistentTopology { what: "action component out of range", index: 1 })
+    ));
+    assert!(matches!(
+        e(|h| {
+            h.components.0.pop();
+        }),
+        Err(BlobError::Malformed { .. })
+    ));
 }
 
 #[test]

@@ -29,14 +29,14 @@ fn tiny() -> Net {
         thresholds: [0.25, 0.5, 0.75],
         epsilon: 1e-6,
         layers: [
-            vec![2.0, 0.5],                     // edge1: w, b(edge 0)
-            vec![1.0, 3.0, 0.0, 0.0],           // node1: w_in, w_out, b(node 0), b(node 1)
-            vec![1.0, 1.0, 0.0],                // global1: w_e, w_v, b
-            vec![1.0, 0.0],                     // edge2
-            vec![0.0, 0.0, 1.0, 0.0, 0.0],      // node2: w_in, w_out, w_v, b0, b1
-            vec![0.0, 0.0, 1.0, 0.0],           // global2: w_e, w_v, w_u, b
-            vec![0.0, 0.0, 0.5, 0.25],          // mean
-            vec![0.0, 0.0, 0.0, -1.0],          // log_std
+            vec![2.0, 0.5],                // edge1: w, b(edge 0)
+            vec![1.0, 3.0, 0.0, 0.0],      // node1: w_in, w_out, b(node 0), b(node 1)
+            vec![1.0, 1.0, 0.0],           // global1: w_e, w_v, b
+            vec![1.0, 0.0],                // edge2
+            vec![0.0, 0.0, 1.0, 0.0, 0.0], // node2: w_in, w_out, w_v, b0, b1
+            vec![0.0, 0.0, 1.0, 0.0],      // global2: w_e, w_v, w_u, b
+            vec![0.0, 0.0, 0.5, 0.25],     // mean
+            vec![0.0, 0.0, 0.0, -1.0],     // log_std
         ],
     }
 }

@@ -1,7 +1,7 @@
 //! Accumulator (Algorithm 4), the thesis read-out, and fault severity.
 mod common;
 use common::{Net, leak};
-use gnrel_runtime::{Accumulator, Aggregation, Fault, Level, Policy, Relevance, RunError, Rule, Workspace};
+use gnrel_runtime::{Accumulator, Aggregation, Fault, Level, Policy, Relevance, Rule, RunError, Workspace};
 
 type P = Policy<'static, 9, 8, 16, 5, 4>;
 
@@ -66,7 +66,15 @@ fn severity_scores_ranks_and_levels() {
         assert!((0.0..=1.0).contains(&s.score));
         assert_eq!(s.of, 4);
         let [minor, major, critical] = p.thresholds();
-        let want = if s.score >= critical { Level::Critical } else if s.score >= major { Level::Major } else if s.score >= minor { Level::Minor } else { Level::Negligible };
+        let want = if s.score >= critical {
+            Level::Critical
+        } else if s.score >= major {
+            Level::Major
+        } else if s.score >= minor {
+            Level::Minor
+        } else {
+            Level::Negligible
+        };
         assert_eq!(s.level, want);
         ranks.push(s.rank);
     }

@@ -6,11 +6,11 @@
 //! `--policy FILE.gnrl` runs another blob; `--policy random` a randomly initialised GN, and
 //! every line of its output says so.
 use anyhow::{Context, Result};
-use std::path::PathBuf;
 use gnrel_exporter::{GraphTables, PolicyWeights};
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
 use gnrel_runtime::{Accumulator, Aggregation, Fault, Policy, Relevance, Rule, Workspace};
+use std::path::PathBuf;
 
 /// Capacities of the host CLI's runtime: every supported planar robot at width ≤ 256.
 pub type HostPolicy<'a> = Policy<'a, 16, 16, 256, 16, 8>;
@@ -69,7 +69,12 @@ pub fn run(args: Args) -> Result<()> {
     let mut ws = Box::new(HostWorkspace::new());
     let mut rel = Box::new(HostRelevance::new());
     let mut acc = Box::new(HostAccumulator::new());
-    println!("gnrel demo: {} — {name} (GN width {}, {:?} aggregation) on the no_std runtime{label}", robot.id(), policy.dims().width, policy.aggregation());
+    println!(
+        "gnrel demo: {} — {name} (GN width {}, {:?} aggregation) on the no_std runtime{label}",
+        robot.id(),
+        policy.dims().width,
+        policy.aggregation()
+    );
     let mut obs = env.reset();
     let (mut ret, mut steps) = (0.0, 0);
     let mut obs32 = Vec::with_capacity(obs.len());

@@ -59,7 +59,14 @@ pub fn load(path: &PathBuf) -> Result<HostPolicy<'static>> {
 /// Deterministic returns of `episodes` episodes (episode k: reset seed `seed + k`) of `policy`
 /// on the runtime, or on its f64 host model when `host` is given; with an optional fault.
 /// Returns the returns and the fault's description.
-pub fn returns(policy: &HostPolicy<'_>, name: &str, host: Option<&gnrel_trainer::GnPolicy>, episodes: usize, seed: u64, fault: Option<&str>) -> Result<(Vec<f64>, Option<String>)> {
+pub fn returns(
+    policy: &HostPolicy<'_>,
+    name: &str,
+    host: Option<&gnrel_trainer::GnPolicy>,
+    episodes: usize,
+    seed: u64,
+    fault: Option<&str>,
+) -> Result<(Vec<f64>, Option<String>)> {
     let robot = Robot::from_name(policy.robot())?.require_env()?;
     let mut ws = Box::new(Workspace::new());
     let mut returns = Vec::with_capacity(episodes);
@@ -87,7 +94,12 @@ pub fn returns(policy: &HostPolicy<'_>, name: &str, host: Option<&gnrel_trainer:
                 None => {
                     obs32.clear();
                     obs32.extend(obs.iter().map(|&x| x as f32));
-                    policy.act(&obs32, &mut ws).map_err(|e| anyhow::anyhow!("runtime refused the observation: {e}"))?.iter().map(|&x| f64::from(x)).collect()
+                    policy
+                        .act(&obs32, &mut ws)
+                        .map_err(|e| anyhow::anyhow!("runtime refused the observation: {e}"))?
+                        .iter()
+                        .map(|&x| f64::from(x))
+                        .collect()
                 }
             };
             let (s, _) = env.step(&action)?;
@@ -123,7 +135,13 @@ pub fn run(args: Args) -> Result<()> {
         });
         super::print_stdout(&(serde_json::to_string_pretty(&out)? + "\n"))?;
     } else {
-        let mut text = format!("{} on {} ({} engine{}):\n", args.policy.display(), robot.id(), args.engine, fault_name.map(|f| format!(", fault {f}")).unwrap_or_default());
+        let mut text = format!(
+            "{} on {} ({} engine{}):\n",
+            args.policy.display(),
+            robot.id(),
+            args.engine,
+            fault_name.map(|f| format!(", fault {f}")).unwrap_or_default()
+        );
         for (k, r) in returns.iter().enumerate() {
             text += &format!("  episode {k} (seed {}): return {r:.2}\n", args.seed + k as u64);
         }

@@ -49,8 +49,13 @@ pub fn run(a: Args) -> Result<()> {
     let robot = Robot::from_name(&cfg.env)?.require_env()?;
     let env = Env::new(robot, 0)?;
     let (params, which) = match (&state.best, a.best) {
-        (Some((step, mean, p)), true) => (p.as_slice(), json!({"actor": "best periodic evaluation", "step": step, "eval_return_mean": mean})),
-        (None, true) => super::bad_input!("{}: the run has no periodic evaluation yet, so there is no best actor; export without --best", ckpt.display()),
+        (Some((step, mean, p)), true) => {
+            (p.as_slice(), json!({"actor": "best periodic evaluation", "step": step, "eval_return_mean": mean}))
+        }
+        (None, true) => super::bad_input!(
+            "{}: the run has no periodic evaluation yet, so there is no best actor; export without --best",
+            ckpt.display()
+        ),
         (_, false) => (state.sac.actor_p.as_slice(), json!({"actor": "latest", "step": state.step})),
     };
     let Some(weights) = policy_weights(cfg, &state.sac, env.graph(), params) else {
@@ -65,7 +70,8 @@ pub fn run(a: Args) -> Result<()> {
     let host = gnrel_trainer::GnPolicy::from_runtime(&policy);
     let (host_returns, _) = super::eval::returns(&policy, &a.out.display().to_string(), Some(&host), a.eval_episodes, a.eval_seed, None)?;
     let (host_mean, host_std) = gnrel_trainer::run::mean_std(&host_returns);
-    let summary = std::fs::read_to_string(ckpt.with_file_name("summary.json")).ok().and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok());
+    let summary =
+        std::fs::read_to_string(ckpt.with_file_name("summary.json")).ok().and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok());
     let provenance = json!({
         "checkpoint": ckpt.display().to_string(),
         "exported": which,

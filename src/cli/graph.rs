@@ -46,8 +46,21 @@ pub fn run(args: Args) -> Result<()> {
 fn tables(g: &RobotGraph) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(s, "{}: {} nodes, {} edges, {} components, obs {}, actions {}", g.robot, g.nodes.len(), g.edges.len(), g.components.len(), g.obs.len(), g.actions.len());
-    let _ = writeln!(s, "edge features: {} (qpos slots 0..{}, qvel slots {}..{}); node features: {}", g.edge_width, g.edge_qpos_slots, g.edge_qpos_slots, g.edge_width, g.node_width);
+    let _ = writeln!(
+        s,
+        "{}: {} nodes, {} edges, {} components, obs {}, actions {}",
+        g.robot,
+        g.nodes.len(),
+        g.edges.len(),
+        g.components.len(),
+        g.obs.len(),
+        g.actions.len()
+    );
+    let _ = writeln!(
+        s,
+        "edge features: {} (qpos slots 0..{}, qvel slots {}..{}); node features: {}",
+        g.edge_width, g.edge_qpos_slots, g.edge_qpos_slots, g.edge_width, g.node_width
+    );
     let _ = writeln!(s, "\nnodes\n  {:>4}  {:<18} component", "id", "body");
     for n in &g.nodes {
         let _ = writeln!(s, "  {:>4}  {:<18} {}", n.body, n.name, n.component.map_or("- (world)".into(), |c| c.to_string()));
@@ -57,7 +70,11 @@ fn tables(g: &RobotGraph) -> String {
         let joints = if e.welded() {
             "welded (zero features)".to_owned()
         } else {
-            e.joints.iter().map(|j| format!("{} {:?} qpos@{} qvel@{}", j.name, j.kind, j.qpos_adr, j.qvel_adr)).collect::<Vec<_>>().join(", ")
+            e.joints
+                .iter()
+                .map(|j| format!("{} {:?} qpos@{} qvel@{}", j.name, j.kind, j.qpos_adr, j.qvel_adr))
+                .collect::<Vec<_>>()
+                .join(", ")
         };
         let _ = writeln!(s, "  {:>3}  {} -> {}: {joints}", i, g.nodes[e.sender].name, g.nodes[e.receiver].name);
     }
@@ -71,7 +88,11 @@ fn tables(g: &RobotGraph) -> String {
     }
     let _ = writeln!(s, "\naction map (index -> actuator, joint, component, ctrl range, gear)");
     for (i, a) in g.actions.iter().enumerate() {
-        let _ = writeln!(s, "  {:>4}  {:<18} {:<18} {:<12} [{}, {}]  {}", i, a.actuator, a.joint, g.components[a.component].name, a.ctrl_range[0], a.ctrl_range[1], a.gear);
+        let _ = writeln!(
+            s,
+            "  {:>4}  {:<18} {:<18} {:<12} [{}, {}]  {}",
+            i, a.actuator, a.joint, g.components[a.component].name, a.ctrl_range[0], a.ctrl_range[1], a.gear
+        );
     }
     s
 }

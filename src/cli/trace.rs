@@ -81,7 +81,12 @@ pub fn run(args: Args) -> Result<()> {
             (Some(p), Some(h)) => {
                 // The runtime acts on the f32 observation; the host model sees the same values.
                 let o32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
-                let a: Vec<f64> = p.act(&o32, &mut ws).map_err(|e| anyhow::anyhow!("runtime refused the observation: {e}"))?.iter().map(|&x| f64::from(x)).collect();
+                let a: Vec<f64> = p
+                    .act(&o32, &mut ws)
+                    .map_err(|e| anyhow::anyhow!("runtime refused the observation: {e}"))?
+                    .iter()
+                    .map(|&x| f64::from(x))
+                    .collect();
                 let na = p.dims().actions;
                 let mu: Vec<f32> = ws.mu()[..na].to_vec();
                 let hf = h.forward(&o32.iter().map(|&x| f64::from(x)).collect::<Vec<_>>());

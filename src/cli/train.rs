@@ -32,7 +32,10 @@ fn aggregation(s: &str) -> Result<Aggregation, String> {
 struct Layers(Vec<usize>);
 
 fn layers(s: &str) -> Result<Layers, String> {
-    s.split(',').map(|p| p.trim().parse::<usize>().map_err(|e| format!("{p:?} in {s:?}: {e} (expected e.g. 256,256)"))).collect::<Result<_, _>>().map(Layers)
+    s.split(',')
+        .map(|p| p.trim().parse::<usize>().map_err(|e| format!("{p:?} in {s:?}: {e} (expected e.g. 256,256)")))
+        .collect::<Result<_, _>>()
+        .map(Layers)
 }
 
 #[derive(clap::Args, Debug)]
@@ -179,10 +182,19 @@ pub fn run(a: Args) -> Result<()> {
     cfg.final_eval_episodes = a.final_eval_episodes;
     cfg.checkpoint_every = a.checkpoint_every;
     cfg.log_every = a.log_every;
-    let start = if a.resume { Start::Resume } else if a.force { Start::Force } else { Start::Fresh };
+    let start = if a.resume {
+        Start::Resume
+    } else if a.force {
+        Start::Force
+    } else {
+        Start::Fresh
+    };
     let plain = !std::io::stderr().is_terminal();
     let bar = if plain { ProgressBar::hidden() } else { ProgressBar::new(a.steps) };
-    bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     let mut progress = Bar { bar, plain, last: 0 };
     let summary = gnrel_trainer::train(&cfg, &a.out, start, &mut progress)?;
     progress.bar.finish_and_clear();

@@ -32,7 +32,10 @@ pub fn run_python(name: &str, input: &serde_json::Value) -> serde_json::Value {
 
 /// The `gnrel` binary built by cargo for this test run.
 pub fn gnrel() -> Command {
-    let exe = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target").join(if cfg!(debug_assertions) { "debug" } else { "release" }).join("gnrel");
+    let exe = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../target")
+        .join(if cfg!(debug_assertions) { "debug" } else { "release" })
+        .join("gnrel");
     assert!(exe.exists(), "{} missing: build it first (cargo build)", exe.display());
     Command::new(exe)
 }

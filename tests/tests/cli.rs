@@ -30,7 +30,8 @@ fn graph_prints_maps_and_writes_dot_for_every_robot() {
 
 #[test]
 fn trace_writes_one_json_line_per_step_with_the_schema_fields() {
-    let (code, out, err) = run(&["trace", "--env", "walker2d", "--policy", "random", "--steps", "60", "--seed", "4", "--fault", "actuator:foot_joint"]);
+    let (code, out, err) =
+        run(&["trace", "--env", "walker2d", "--policy", "random", "--steps", "60", "--seed", "4", "--fault", "actuator:foot_joint"]);
     assert_eq!(code, 0, "{err}");
     let lines: Vec<Value> = out.lines().map(|l| serde_json::from_str(l).expect("json line")).collect();
     assert_eq!(lines.len(), 60);
@@ -161,7 +162,12 @@ fn trace_with_a_blob_adds_both_engines_mu_and_conserved_relevance() {
             assert!((mu[j] - host_mu[j]).abs() <= 1e-4 * host_mu[j].abs().max(1.0));
             let row: f64 = l["relevance"][j].as_array().expect("row").iter().map(|x| x.as_f64().expect("r")).sum();
             assert_eq!(l["relevance"][j].as_array().map(Vec::len), Some(7), "one column per component");
-            assert!((row + absorbed[j] - mu[j]).abs() <= 1e-4 * mu[j].abs().max(1.0), "Σ R + absorbed = {} ≠ μ = {}", row + absorbed[j], mu[j]);
+            assert!(
+                (row + absorbed[j] - mu[j]).abs() <= 1e-4 * mu[j].abs().max(1.0),
+                "Σ R + absorbed = {} ≠ μ = {}",
+                row + absorbed[j],
+                mu[j]
+            );
         }
     }
     // A blob of another robot than --env, and a missing file, are refused with exit 2.
@@ -186,5 +192,10 @@ fn demo_runs_the_shipped_policy_and_names_its_heatmap() {
     assert_eq!(&bytes[1..4], b"PNG");
     let (code, out, _) = run(&["demo", "--policy", "random", "--steps", "20", "--heatmap", png.to_str().expect("utf-8")]);
     assert_eq!(code, 0);
-    assert!(out.lines().filter(|l| !l.trim().is_empty() && !l.starts_with(' ') && !l.contains("action \\")).all(|l| l.contains("RANDOMLY") || l.contains("severity") || l.contains("heatmap")), "{out}");
+    assert!(
+        out.lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with(' ') && !l.contains("action \\"))
+            .all(|l| l.contains("RANDOMLY") || l.contains("severity") || l.contains("heatmap")),
+        "{out}"
+    );
 }

@@ -76,7 +76,10 @@ fn runtime_matches_host(robot: Robot, source: Source) {
             break;
         }
     }
-    eprintln!("{} {source:?}: {steps} steps, max |a_rt - a_host| = {worst_a:e}, max relevance difference {worst_r:e} × max|R| over {checked} steps", robot.id());
+    eprintln!(
+        "{} {source:?}: {steps} steps, max |a_rt - a_host| = {worst_a:e}, max relevance difference {worst_r:e} × max|R| over {checked} steps",
+        robot.id()
+    );
     assert!(worst_a <= 1e-5, "actions differ by {worst_a}");
     assert!(worst_r <= 1e-4, "relevance differs by {worst_r} × max |R|");
     if robot == Robot::HalfCheetah {
@@ -84,7 +87,8 @@ fn runtime_matches_host(robot: Robot, source: Source) {
     }
 }
 
-const SOURCES: [Source; 4] = [Source::Shipped, Source::Random(Aggregation::Sum), Source::Random(Aggregation::Mean), Source::Random(Aggregation::Max)];
+const SOURCES: [Source; 4] =
+    [Source::Shipped, Source::Random(Aggregation::Sum), Source::Random(Aggregation::Mean), Source::Random(Aggregation::Max)];
 
 #[test]
 fn half_cheetah_runtime_equals_host_model() {
@@ -155,7 +159,9 @@ fn close_steps(a: &[Vec<f64>], b: &[Vec<f64>]) -> usize {
 /// and their mean return must agree within 1 % or as closely as the twin's.
 #[test]
 fn runtime_and_host_driven_episodes_agree() {
-    for (robot, source) in [Robot::HalfCheetah, Robot::Walker2d].into_iter().flat_map(|r| [(r, Source::Random(Aggregation::Sum)), (r, Source::Shipped)]) {
+    for (robot, source) in
+        [Robot::HalfCheetah, Robot::Walker2d].into_iter().flat_map(|r| [(r, Source::Random(Aggregation::Sum)), (r, Source::Shipped)])
+    {
         let (mut sum_rt, mut sum_host, mut sum_twin) = (0.0, 0.0, 0.0);
         let (mut close_total, mut twin_total) = (0, 0);
         for seed in 0..5 {
@@ -181,9 +187,22 @@ fn runtime_and_host_driven_episodes_agree() {
         }
         if let Source::Shipped = source {
             let (d_host, d_twin) = ((sum_rt - sum_host).abs() / sum_rt.abs(), (sum_rt - sum_twin).abs() / sum_rt.abs());
-            eprintln!("{} shipped: mean returns over 5 seeds differ by {:.2}% (host) and {:.2}% (nudged twin); {close_total} vs {twin_total} steps within 1e-4", robot.id(), 100.0 * d_host, 100.0 * d_twin);
-            assert!(2 * close_total >= twin_total, "runtime and host stay together for {close_total} steps over 5 seeds, the nudged twin for {twin_total}");
-            assert!(d_host <= 0.01 || d_host <= 3.0 * d_twin, "mean returns differ by {:.2}%, the nudged twin's by {:.2}%", 100.0 * d_host, 100.0 * d_twin);
+            eprintln!(
+                "{} shipped: mean returns over 5 seeds differ by {:.2}% (host) and {:.2}% (nudged twin); {close_total} vs {twin_total} steps within 1e-4",
+                robot.id(),
+                100.0 * d_host,
+                100.0 * d_twin
+            );
+            assert!(
+                2 * close_total >= twin_total,
+                "runtime and host stay together for {close_total} steps over 5 seeds, the nudged twin for {twin_total}"
+            );
+            assert!(
+                d_host <= 0.01 || d_host <= 3.0 * d_twin,
+                "mean returns differ by {:.2}%, the nudged twin's by {:.2}%",
+                100.0 * d_host,
+                100.0 * d_twin
+            );
         }
     }
 }

@@ -10,7 +10,8 @@ type P<'a> = gnrel_runtime::Policy<'a, 8, 7, 32, 6, 6>;
 
 #[test]
 fn blob_on_the_runtime_equals_checkpoint_on_the_host_model_and_trainer() {
-    for (robot, agg) in [(Robot::HalfCheetah, Aggregation::Sum), (Robot::Walker2d, Aggregation::Mean), (Robot::Walker2d, Aggregation::Max)] {
+    for (robot, agg) in [(Robot::HalfCheetah, Aggregation::Sum), (Robot::Walker2d, Aggregation::Mean), (Robot::Walker2d, Aggregation::Max)]
+    {
         let mut cfg = TrainConfig::new(robot.id(), Arch::Gn, 600, 11);
         cfg.width = 16;
         cfg.aggregation = agg;
@@ -54,7 +55,10 @@ fn blob_on_the_runtime_equals_checkpoint_on_the_host_model_and_trainer() {
                 obs = env.reset();
             }
         }
-        eprintln!("{} {agg:?}: max |a_runtime − a_host| {worst_rt:.2e}, |a_trainer − a_host| {worst_tr:.2e}, |μ_trainer − μ_host| {worst_mu:.2e}, log-std head {worst_ls:.2e}", robot.id());
+        eprintln!(
+            "{} {agg:?}: max |a_runtime − a_host| {worst_rt:.2e}, |a_trainer − a_host| {worst_tr:.2e}, |μ_trainer − μ_host| {worst_mu:.2e}, log-std head {worst_ls:.2e}",
+            robot.id()
+        );
         assert!(worst_rt <= 1e-5 && worst_tr <= 1e-5, "actions: runtime {worst_rt}, trainer {worst_tr}");
         assert!(worst_mu <= 1e-4 && worst_ls <= 1e-4, "heads: μ {worst_mu}, log-std {worst_ls}");
     }

@@ -1,8 +1,8 @@
 //! Robot graphs of every gymnasium v5 locomotion robot gnrel supports.
+use gnrel_models::RobotGraph;
 use gnrel_models::env::Env;
 use gnrel_models::graph::{ObsSource, Slot};
 use gnrel_models::robot::Robot;
-use gnrel_models::RobotGraph;
 
 /// Structural facts that hold for every robot: every observation index has exactly one
 /// component and one graph slot, slots are unique, components partition the observation.

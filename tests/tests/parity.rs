@@ -4,7 +4,7 @@
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
 use gnrel_models::robot::Robot;
 use rand::{Rng, SeedableRng};
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 
 const EPISODES: u64 = 5;
 const TOL: f64 = 1e-9;
@@ -22,9 +22,8 @@ fn parity(robot: Robot) {
         env.reset();
         let (qpos, qvel) = (env.qpos().to_vec(), env.qvel().to_vec());
         // Actions a little outside the control range too: MuJoCo clamps, the cost does not.
-        let actions: Vec<Vec<f64>> = (0..MAX_EPISODE_STEPS)
-            .map(|_| (0..env.action_dim()).map(|_| rng.random_range(-1.05..1.05)).collect())
-            .collect();
+        let actions: Vec<Vec<f64>> =
+            (0..MAX_EPISODE_STEPS).map(|_| (0..env.action_dim()).map(|_| rng.random_range(-1.05..1.05)).collect()).collect();
         env.reset_to(&qpos, &qvel).expect("reset_to");
         let steps: Vec<_> = actions.iter().map(|a| env.step(a).expect("step")).collect();
         episodes.push(json!({ "qpos": qpos, "qvel": qvel, "actions": actions }));
@@ -68,7 +67,12 @@ fn parity(robot: Robot) {
         }
         assert!(steps.last().expect("steps").truncated, "the 1000th step truncates");
     }
-    eprintln!("{}: {} episodes x {} steps, worst |difference| {worst:e}, {terminations} terminated steps", robot.id(), EPISODES, MAX_EPISODE_STEPS);
+    eprintln!(
+        "{}: {} episodes x {} steps, worst |difference| {worst:e}, {terminations} terminated steps",
+        robot.id(),
+        EPISODES,
+        MAX_EPISODE_STEPS
+    );
     if robot != Robot::HalfCheetah {
         assert!(terminations > 0, "random actions make {} fall: termination must be exercised", robot.id());
     }

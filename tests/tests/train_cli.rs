@@ -15,9 +15,29 @@ fn tmp(name: &str) -> PathBuf {
 
 /// A small, fast run on Walker2d (short random episodes, so checkpoints come often).
 const SMALL: [&str; 23] = [
-    "train", "--env", "walker2d", "--seed", "3", "--width", "8", "--critic-hidden", "32,32", "--batch-size", "32",
-    "--learning-starts", "200", "--eval-every", "500", "--eval-episodes", "1", "--final-eval-episodes", "1",
-    "--checkpoint-every", "200", "--log-every", "100",
+    "train",
+    "--env",
+    "walker2d",
+    "--seed",
+    "3",
+    "--width",
+    "8",
+    "--critic-hidden",
+    "32,32",
+    "--batch-size",
+    "32",
+    "--learning-starts",
+    "200",
+    "--eval-every",
+    "500",
+    "--eval-episodes",
+    "1",
+    "--final-eval-episodes",
+    "1",
+    "--checkpoint-every",
+    "200",
+    "--log-every",
+    "100",
 ];
 
 fn train(steps: u64, out: &Path, extra: &[&str]) -> Output {
@@ -75,7 +95,8 @@ fn resume_after_kill_9_loses_nothing_beyond_the_checkpoint() {
     assert_eq!(std::fs::read(full.join("curve.jsonl")).expect("curve"), before);
 
     let killed = tmp("killed");
-    let mut child = gnrel().args(SMALL).args(["--steps", "1500", "--out"]).arg(&killed).stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    let mut child =
+        gnrel().args(SMALL).args(["--steps", "1500", "--out"]).arg(&killed).stderr(std::process::Stdio::null()).spawn().expect("spawn");
     let ckpt = killed.join("checkpoint.bin");
     let t0 = Instant::now();
     // Kill once a checkpoint past step 600 exists (the run keeps going meanwhile).
@@ -98,7 +119,14 @@ fn resume_after_kill_9_loses_nothing_beyond_the_checkpoint() {
     // Export both: same weights, same bytes.
     let (a, b) = (full.join("p.gnrl"), killed.join("p.gnrl"));
     for (dir, blob) in [(&full, &a), (&killed, &b)] {
-        let o = gnrel().arg("export").arg(dir.join("checkpoint.bin")).arg("--out").arg(blob).args(["--eval-episodes", "2"]).output().expect("export");
+        let o = gnrel()
+            .arg("export")
+            .arg(dir.join("checkpoint.bin"))
+            .arg("--out")
+            .arg(blob)
+            .args(["--eval-episodes", "2"])
+            .output()
+            .expect("export");
         assert!(o.status.success(), "{}", stderr(&o));
     }
     assert_eq!(std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
@@ -111,7 +139,16 @@ fn export_writes_blob_manifest_and_a_json_dump_numpy_can_run() {
     assert!(o.status.success(), "{}", stderr(&o));
     let blob_path = dir.join("walker.gnrl");
     let json_path = dir.join("walker.json");
-    let o = gnrel().arg("export").arg(&dir).arg("--out").arg(&blob_path).arg("--json").arg(&json_path).args(["--eval-episodes", "3"]).output().expect("export");
+    let o = gnrel()
+        .arg("export")
+        .arg(&dir)
+        .arg("--out")
+        .arg(&blob_path)
+        .arg("--json")
+        .arg(&json_path)
+        .args(["--eval-episodes", "3"])
+        .output()
+        .expect("export");
     assert!(o.status.success(), "{}", stderr(&o));
     let blob = std::fs::read(&blob_path).expect("blob");
     let m: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("walker.manifest.json")).expect("manifest")).expect("json");

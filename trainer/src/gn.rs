@@ -109,14 +109,7 @@ impl Gn {
     /// The network of `spec`, its layers laid out from offset 0.
     pub fn new(spec: GnSpec) -> Self {
         let (w, e, n) = (spec.width, spec.senders.len(), spec.nodes);
-        let mut shapes = vec![
-            [spec.edge_in, w, e],
-            [2 * w + spec.node_in, w, n],
-            [2 * w, w, 1],
-            [w, w, e],
-            [3 * w, w, n],
-            [3 * w, w, 1],
-        ];
+        let mut shapes = vec![[spec.edge_in, w, e], [2 * w + spec.node_in, w, n], [2 * w, w, 1], [w, w, e], [3 * w, w, n], [3 * w, w, 1]];
         shapes.extend(spec.heads.iter().map(|&h| [3 * w, h, 1]));
         let mut offset = 0;
         let layers = shapes

@@ -83,7 +83,9 @@ pub struct HostRelevance {
 impl GnPolicy {
     /// The host model of a blob parsed by the runtime: the same weights (widened to f64),
     /// topology, maps and control ranges.
-    pub fn from_runtime<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(p: &gnrel_runtime::Policy<'_, N, E, W, F, A>) -> Self {
+    pub fn from_runtime<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+        p: &gnrel_runtime::Policy<'_, N, E, W, F, A>,
+    ) -> Self {
         let d = p.dims();
         let layers: [Vec<f64>; 8] = std::array::from_fn(|l| {
             let layer = p.layer(l).expect("eight layers");
@@ -115,7 +117,16 @@ impl GnPolicy {
     /// `[rows, cols, bias_rows]` per layer.
     pub fn shapes(&self) -> [[usize; 3]; 8] {
         let (w, e, n, a) = (self.width, self.edges.len(), self.nodes, self.actions);
-        [[self.edge_in, w, e], [2 * w + self.node_in, w, n], [2 * w, w, 1], [w, w, e], [3 * w, w, n], [3 * w, w, 1], [3 * w, a, 1], [3 * w, a, 1]]
+        [
+            [self.edge_in, w, e],
+            [2 * w + self.node_in, w, n],
+            [2 * w, w, 1],
+            [w, w, e],
+            [3 * w, w, n],
+            [3 * w, w, 1],
+            [3 * w, a, 1],
+            [3 * w, a, 1],
+        ]
     }
 
     fn linear(&self, l: usize, item: usize, x: &[f64]) -> Vec<f64> {
@@ -160,7 +171,14 @@ impl GnPolicy {
         let mut traces = Vec::new();
         let mut agg = Vec::new();
         let ne = self.edges.len();
-        let block = |le: usize, ln: usize, lg: usize, ein: &[Vec<f64>], vin: &[Vec<f64>], uin: &[f64], traces: &mut Vec<LayerTrace>, agg: &mut Vec<Vec<Vec<f64>>>| {
+        let block = |le: usize,
+                     ln: usize,
+                     lg: usize,
+                     ein: &[Vec<f64>],
+                     vin: &[Vec<f64>],
+                     uin: &[f64],
+                     traces: &mut Vec<LayerTrace>,
+                     agg: &mut Vec<Vec<Vec<f64>>>| {
             let mut t = LayerTrace::default();
             let e: Vec<Vec<f64>> = (0..ne)
                 .map(|k| {

@@ -24,7 +24,13 @@ pub fn font_available() -> bool {
 
 /// Draws training-episode returns (thin, with a 10-episode running mean) and deterministic
 /// evaluation means (points, ± std bars) against environment steps.
-pub fn learning_curve(path: &Path, title: &str, episodes: &[(u64, f64)], evals: &[(u64, f64, f64)], total: u64) -> Result<(), Box<dyn std::error::Error>> {
+pub fn learning_curve(
+    path: &Path,
+    title: &str,
+    episodes: &[(u64, f64)],
+    evals: &[(u64, f64, f64)],
+    total: u64,
+) -> Result<(), Box<dyn std::error::Error>> {
     let text = font_available();
     let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -40,7 +46,10 @@ pub fn learning_curve(path: &Path, title: &str, episodes: &[(u64, f64)], evals: 
     let mut chart = b.build_cartesian_2d(0f64..total.max(1) as f64, (lo - pad)..(hi + pad))?;
     let mut mesh = chart.configure_mesh();
     if text {
-        mesh.x_desc("environment steps").y_desc("return").x_label_formatter(&|x| format!("{:.0}k", x / 1000.0)).y_label_formatter(&|y| format!("{y:.0}"));
+        mesh.x_desc("environment steps")
+            .y_desc("return")
+            .x_label_formatter(&|x| format!("{:.0}k", x / 1000.0))
+            .y_label_formatter(&|y| format!("{y:.0}"));
     } else {
         mesh.disable_x_axis().disable_y_axis();
     }
@@ -66,7 +75,12 @@ pub fn learning_curve(path: &Path, title: &str, episodes: &[(u64, f64)], evals: 
     let s3 = chart.draw_series(evals.iter().map(|&(s, m, _)| Circle::new((s as f64, m), 4, RED.filled())))?;
     if text {
         s3.label("deterministic evaluation").legend(|(x, y)| Circle::new((x + 10, y), 4, RED.filled()));
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw()?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()?;
     }
     root.present()?;
     Ok(())

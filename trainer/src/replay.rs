@@ -41,7 +41,18 @@ pub struct Batch {
 impl Replay {
     /// An empty buffer (storage is allocated as it fills).
     pub fn new(capacity: usize, obs_dim: usize, act_dim: usize) -> Self {
-        Replay { capacity: capacity.max(1), obs_dim, act_dim, obs: Vec::new(), next_obs: Vec::new(), act: Vec::new(), rew: Vec::new(), term: Vec::new(), pos: 0, len: 0 }
+        Replay {
+            capacity: capacity.max(1),
+            obs_dim,
+            act_dim,
+            obs: Vec::new(),
+            next_obs: Vec::new(),
+            act: Vec::new(),
+            rew: Vec::new(),
+            term: Vec::new(),
+            pos: 0,
+            len: 0,
+        }
     }
     /// Stored transitions.
     pub fn len(&self) -> usize {

@@ -25,9 +25,9 @@ use crate::nn::Mlp;
 use crate::replay::{Batch, Replay};
 use crate::sac::{Net, Sac, SacConfig};
 use gnrel_exporter::{GraphTables, PolicyWeights};
+use gnrel_models::RobotGraph;
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
-use gnrel_models::RobotGraph;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
@@ -184,9 +184,8 @@ const STREAM_EVAL: u64 = 2;
 pub fn gn_spec(graph: &RobotGraph, width: usize, aggregation: Aggregation, heads: Vec<usize>, with_actions: bool) -> GnSpec {
     let t = GraphTables::from_graph(graph);
     let ne = t.edges();
-    let per_edge: Vec<usize> = (0..ne)
-        .map(|k| graph.actions.iter().filter(|a| edge_of_component(&t, a.component) == Some(k)).count())
-        .collect();
+    let per_edge: Vec<usize> =
+        (0..ne).map(|k| graph.actions.iter().filter(|a| edge_of_component(&t, a.component) == Some(k)).count()).collect();
     let extra = if with_actions { per_edge.iter().copied().max().unwrap_or(0) } else { 0 };
     let ein = t.edge_in + extra;
     let remap = |s: usize| if s < ne * t.edge_in { (s / t.edge_in) * ein + s % t.edge_in } else { s - ne * t.edge_in + ne * ein };
@@ -469,7 +468,10 @@ fn check(cfg: &TrainConfig) -> Result<Robot, TrainError> {
 
 fn differences(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
     let (Ok(Value::Object(a)), Ok(Value::Object(b))) = (serde_json::to_value(a), serde_json::to_value(b)) else { return vec![] };
-    a.iter().filter(|(k, v)| k.as_str() != "steps" && b.get(k.as_str()) != Some(v)).map(|(k, v)| format!("{k}: checkpoint {v}, given {}", b.get(k.as_str()).unwrap_or(&Value::Null))).collect()
+    a.iter()
+        .filter(|(k, v)| k.as_str() != "steps" && b.get(k.as_str()) != Some(v))
+        .map(|(k, v)| format!("{k}: checkpoint {v}, given {}", b.get(k.as_str()).unwrap_or(&Value::Null)))
+        .collect()
 }
 
 /// Runs (or resumes) training into `out`; returns the final summary (also `summary.json`).
@@ -481,7 +483,10 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
     let mut state = match start {
         Start::Resume => {
             if !ckpt.exists() {
-                return Err(TrainError::NoCheckpoint { path: ckpt, why: "the run has not reached its first checkpoint, or --out is wrong".into() });
+                return Err(TrainError::NoCheckpoint {
+                    path: ckpt,
+                    why: "the run has not reached its first checkpoint, or --out is wrong".into(),
+                });
             }
             let mut s = load_checkpoint(&ckpt)?;
             let diff = differences(&s.config, cfg);
@@ -496,7 +501,16 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
                 return Err(TrainError::Exists(out.to_owned()));
             }
             if holds_run {
-                for f in ["checkpoint.bin", "checkpoint.tmp", "curve.jsonl", "curve.png", "config.json", "policy.gnrl", "best.gnrl", "summary.json"] {
+                for f in [
+                    "checkpoint.bin",
+                    "checkpoint.tmp",
+                    "curve.jsonl",
+                    "curve.png",
+                    "config.json",
+                    "policy.gnrl",
+                    "best.gnrl",
+                    "summary.json",
+                ] {
                     let p = out.join(f);
                     if p.exists() {
                         std::fs::remove_file(&p).map_err(io(&p))?;
@@ -589,7 +603,9 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
             for _ in 0..cfg.updates_per_step {
                 state.replay.sample(cfg.sac.batch, &mut state.rng_update, &mut batch);
                 let l = state.sac.update(&batch, &mut state.rng_update);
-                for (acc, v) in state.loss_sum.iter_mut().zip([l.qf1, l.qf2, l.qf1_values, l.qf2_values, l.actor, l.alpha, l.alpha_loss, l.log_pi]) {
+                for (acc, v) in
+                    state.loss_sum.iter_mut().zip([l.qf1, l.qf2, l.qf1_values, l.qf2_values, l.actor, l.alpha, l.alpha_loss, l.log_pi])
+                {
                     *acc += f64::from(v);
                 }
                 state.loss_n += 1;
@@ -605,7 +621,16 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
             let mut m: Vec<(&str, f64)> = vec![("charts/SPS", sps)];
             if state.loss_n > 0 {
                 let n = state.loss_n as f64;
-                let names = ["losses/qf1", "losses/qf2", "losses/qf1_values", "losses/qf2_values", "losses/actor", "losses/alpha", "losses/alpha_loss", "losses/log_pi"];
+                let names = [
+                    "losses/qf1",
+                    "losses/qf2",
+                    "losses/qf1_values",
+                    "losses/qf2_values",
+                    "losses/actor",
+                    "losses/alpha",
+                    "losses/alpha_loss",
+                    "losses/log_pi",
+                ];
                 m.extend(names.iter().zip(state.loss_sum).map(|(k, s)| (*k, s / n)));
                 m.push(("losses/updates", state.sac.updates as f64));
             }
@@ -696,5 +721,11 @@ fn plot_curve(out: &Path, cfg: &TrainConfig, state: &TrainState) {
         Arch::Gn => format!("GN actor (width {})", cfg.width),
         Arch::Mlp => format!("MLP actor {:?}", cfg.actor_hidden),
     };
-    let _ = crate::plot::learning_curve(&out.join("curve.png"), &format!("{env}, SAC, {arch}, seed {}", cfg.seed), &state.episode_history, &state.eval_history, cfg.steps);
+    let _ = crate::plot::learning_curve(
+        &out.join("curve.png"),
+        &format!("{env}, SAC, {arch}, seed {}", cfg.seed),
+        &state.episode_history,
+        &state.eval_history,
+        cfg.steps,
+    );
 }

@@ -154,7 +154,17 @@ pub struct SacConfig {
 
 impl Default for SacConfig {
     fn default() -> Self {
-        SacConfig { gamma: 0.99, tau: 0.005, batch: 256, actor_lr: 3e-4, critic_lr: 3e-4, alpha_lr: 3e-4, alpha: 1.0, autotune: true, target_entropy: None }
+        SacConfig {
+            gamma: 0.99,
+            tau: 0.005,
+            batch: 256,
+            actor_lr: 3e-4,
+            critic_lr: 3e-4,
+            alpha_lr: 3e-4,
+            alpha: 1.0,
+            autotune: true,
+            target_entropy: None,
+        }
     }
 }
 

@@ -6,11 +6,11 @@
 //! differentiated. The check is on the whole gradient vector: ‖g − g_fd‖ ≤ 1 % ‖g_fd‖ (a
 //! missing term, wrong sign or factor fails by orders of magnitude), and every element within
 //! 2 % + an absolute floor, up to 1 % of elements (a ReLU kink inside ±h spoils its element).
+use gnrel_trainer::Aggregation;
 use gnrel_trainer::gn::{Gn, GnSpec};
 use gnrel_trainer::nn::{Mlp, MlpCache};
 use gnrel_trainer::replay::Batch;
 use gnrel_trainer::sac::{Net, Sac, SacConfig};
-use gnrel_trainer::Aggregation;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
@@ -27,8 +27,17 @@ fn check_h(name: &str, analytic: &[f32], mut f: impl FnMut(usize, f32) -> f64, n
     assert!(norm > 1e-6, "{name}: gradient is zero, nothing checked");
     let floor = 1e-3 * norm / (n as f64).sqrt() + 2e-4;
     let bad: Vec<usize> = (0..n).filter(|&i| (f64::from(analytic[i]) - fd[i]).abs() > 0.02 * fd[i].abs() + floor).collect();
-    assert!(err <= 0.01 * norm, "{name}: ‖g − g_fd‖ = {err:.3e} vs ‖g_fd‖ = {norm:.3e}; first bad {:?}", bad.first().map(|&i| (i, analytic[i], fd[i])));
-    assert!(bad.len() * 100 <= n, "{name}: {} of {n} elements off, e.g. {:?}", bad.len(), bad.iter().take(3).map(|&i| (i, analytic[i], fd[i])).collect::<Vec<_>>());
+    assert!(
+        err <= 0.01 * norm,
+        "{name}: ‖g − g_fd‖ = {err:.3e} vs ‖g_fd‖ = {norm:.3e}; first bad {:?}",
+        bad.first().map(|&i| (i, analytic[i], fd[i]))
+    );
+    assert!(
+        bad.len() * 100 <= n,
+        "{name}: {} of {n} elements off, e.g. {:?}",
+        bad.len(),
+        bad.iter().take(3).map(|&i| (i, analytic[i], fd[i])).collect::<Vec<_>>()
+    );
 }
 
 /// `f` of `v` with `v[i]` moved by `h` (restored afterwards).
@@ -133,15 +142,20 @@ fn graph_network_layer_by_layer() {
     net.backward(&p, &mut cache, &c, Some(&mut g), None);
     for (l, d) in layers.iter().enumerate() {
         let range = d.offset..d.offset + d.len();
-        check(&format!("gn layer {l}"), &g[range.clone()], |i, h| {
-            let i = range.start + i;
-            let old = p[i];
-            p[i] += h;
-            let mut cc = Default::default();
-            net.forward(&p, &x, b, &mut cc);
-            p[i] = old;
-            dot(&c, &cc.out)
-        }, d.len());
+        check(
+            &format!("gn layer {l}"),
+            &g[range.clone()],
+            |i, h| {
+                let i = range.start + i;
+                let old = p[i];
+                p[i] += h;
+                let mut cc = Default::default();
+                net.forward(&p, &x, b, &mut cc);
+                p[i] = old;
+                dot(&c, &cc.out)
+            },
+            d.len(),
+        );
     }
 }
 
@@ -171,7 +185,10 @@ fn learners() -> Vec<(&'static str, Sac)> {
     let cfg = SacConfig { alpha: 0.3, ..SacConfig::default() };
     let mut rng = Pcg64::seed_from_u64(4);
     vec![
-        ("gn actor, mlp critic", Sac::new(cfg.clone(), Net::Gn(Gn::new(spec.clone())), Net::Mlp(Mlp::new(od + 2, &[8, 8], 1)), &ctrl, &mut rng)),
+        (
+            "gn actor, mlp critic",
+            Sac::new(cfg.clone(), Net::Gn(Gn::new(spec.clone())), Net::Mlp(Mlp::new(od + 2, &[8, 8], 1)), &ctrl, &mut rng),
+        ),
         ("mlp actor, gn critic", Sac::new(cfg, Net::Mlp(Mlp::new(od, &[8], 4)), Net::Gn(Gn::new(critic_spec)), &ctrl, &mut rng)),
     ]
 }
@@ -183,13 +200,18 @@ fn sac_critic_loss_end_to_end() {
         let bt = batch(&mut rng, 5, sac.actor.input(), 2);
         let (_, g) = sac.critic_loss_and_grad(0, &bt, &mut Pcg64::seed_from_u64(6));
         let n = g.len();
-        check(&format!("{name}: critic loss"), &g, |i, h| {
-            let old = sac.q_p[0][i];
-            sac.q_p[0][i] += h;
-            let (l, _) = sac.critic_loss_and_grad(0, &bt, &mut Pcg64::seed_from_u64(6));
-            sac.q_p[0][i] = old;
-            l
-        }, n);
+        check(
+            &format!("{name}: critic loss"),
+            &g,
+            |i, h| {
+                let old = sac.q_p[0][i];
+                sac.q_p[0][i] += h;
+                let (l, _) = sac.critic_loss_and_grad(0, &bt, &mut Pcg64::seed_from_u64(6));
+                sac.q_p[0][i] = old;
+                l
+            },
+            n,
+        );
     }
 }
 
@@ -201,12 +223,17 @@ fn sac_actor_loss_end_to_end() {
         let obs = randn(&mut rng, b * sac.actor.input(), 1.0);
         let (_, g) = sac.actor_loss_and_grad(&obs, b, &mut Pcg64::seed_from_u64(8));
         let n = g.len();
-        check(&format!("{name}: actor loss"), &g, |i, h| {
-            let old = sac.actor_p[i];
-            sac.actor_p[i] += h;
-            let (l, _) = sac.actor_loss_and_grad(&obs, b, &mut Pcg64::seed_from_u64(8));
-            sac.actor_p[i] = old;
-            l
-        }, n);
+        check(
+            &format!("{name}: actor loss"),
+            &g,
+            |i, h| {
+                let old = sac.actor_p[i];
+                sac.actor_p[i] += h;
+                let (l, _) = sac.actor_loss_and_grad(&obs, b, &mut Pcg64::seed_from_u64(8));
+                sac.actor_p[i] = old;
+                l
+            },
+            n,
+        );
     }
 }

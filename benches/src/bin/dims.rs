@@ -6,7 +6,12 @@ use gnrel_runtime::{Accumulator, Policy, Relevance, Workspace};
 
 /// RAM of the runtime's state types at capacity `<8, 7, W, 6, 6>`.
 fn ram<const W: usize>() -> (usize, usize, usize, usize) {
-    (Workspace::<8, 7, W, 6, 6>::BYTES, Relevance::<8, 7, 6, 6>::BYTES, Accumulator::<8, 6>::BYTES, core::mem::size_of::<Policy<'static, 8, 7, W, 6, 6>>())
+    (
+        Workspace::<8, 7, W, 6, 6>::BYTES,
+        Relevance::<8, 7, 6, 6>::BYTES,
+        Accumulator::<8, 6>::BYTES,
+        core::mem::size_of::<Policy<'static, 8, 7, W, 6, 6>>(),
+    )
 }
 
 fn main() {

@@ -77,6 +77,12 @@ fn main() {
     let base = med(&mut times[0].clone());
     for (i, (name, _)) in configs.iter().enumerate() {
         let m = med(&mut times[i]);
-        println!("{name:<46} {m:>10.2} {:>10.2} {:>8.2}x {:>12} {:>12}", times[i][0], m / base, learners[i].actor_p.len(), learners[i].q_p[0].len());
+        println!(
+            "{name:<46} {m:>10.2} {:>10.2} {:>8.2}x {:>12} {:>12}",
+            times[i][0],
+            m / base,
+            learners[i].actor_p.len(),
+            learners[i].q_p[0].len()
+        );
     }
 }

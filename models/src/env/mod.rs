@@ -238,12 +238,14 @@ impl Env {
     /// Resets to `qpos0` plus noise of the environment's distribution; returns the observation.
     pub fn reset(&mut self) -> Vec<f64> {
         let scale = self.task.reset_noise_scale;
-        let qpos: Vec<f64> =
-            self.init_qpos.iter().map(|q| q + self.rng.random_range(-scale..=scale)).collect();
+        let qpos: Vec<f64> = self.init_qpos.iter().map(|q| q + self.rng.random_range(-scale..=scale)).collect();
         let nv = self.data.qvel().len();
         let qvel: Vec<f64> = (0..nv)
             .map(|_| match self.task.vel_noise {
-                VelNoise::Normal => { let n: f64 = StandardNormal.sample(&mut self.rng); scale * n },
+                VelNoise::Normal => {
+                    let n: f64 = StandardNormal.sample(&mut self.rng);
+                    scale * n
+                }
                 VelNoise::Uniform => self.rng.random_range(-scale..=scale),
             })
             .collect();
@@ -256,11 +258,7 @@ impl Env {
     pub fn reset_to(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<Vec<f64>, Error> {
         let (nq, nv) = (self.data.qpos().len(), self.data.qvel().len());
         if qpos.len() != nq || qvel.len() != nv {
-            return Err(Error::BadState(format!(
-                "expected qpos of {nq} and qvel of {nv} values, got {} and {}",
-                qpos.len(),
-                qvel.len()
-            )));
+            return Err(Error::BadState(format!("expected qpos of {nq} and qvel of {nv} values, got {} and {}", qpos.len(), qvel.len())));
         }
         self.data.reset();
         self.data.qpos_mut().copy_from_slice(qpos);
@@ -287,20 +285,14 @@ impl Env {
         let q = self.data.qpos();
         let (z, angle) = (q[1], q[2]);
         let inside = |x: f64, (lo, hi): (f64, f64)| lo < x && x < hi;
-        let state_ok = h.state_range.is_none_or(|r| {
-            q[2..].iter().chain(self.data.qvel()).all(|&x| inside(x, r))
-        });
+        let state_ok = h.state_range.is_none_or(|r| q[2..].iter().chain(self.data.qvel()).all(|&x| inside(x, r)));
         state_ok && inside(z, h.z_range) && inside(angle, h.angle_range)
     }
 
     /// Applies `action` for one environment step.
     pub fn step(&mut self, action: &[f64]) -> Result<Step, Error> {
         if action.len() != self.action_dim() {
-            return Err(Error::BadAction(format!(
-                "expected {} values, got {}",
-                self.action_dim(),
-                action.len()
-            )));
+            return Err(Error::BadAction(format!("expected {} values, got {}", self.action_dim(), action.len())));
         }
         if let Some(i) = action.iter().position(|a| !a.is_finite()) {
             return Err(Error::BadAction(format!("element {i} is {} (must be finite)", action[i])));
@@ -313,10 +305,8 @@ impl Env {
             if count != self.warnings_seen {
                 self.warnings_seen = count;
                 let w = self.data.warning();
-                let warning = DIVERGENCE_WARNINGS
-                    .iter()
-                    .find(|(k, _)| w[*k as usize].number > 0)
-                    .map_or("a divergence warning", |(_, name)| name);
+                let warning =
+                    DIVERGENCE_WARNINGS.iter().find(|(k, _)| w[*k as usize].number > 0).map_or("a divergence warning", |(_, name)| name);
                 return Err(Error::Diverged { step: self.steps, time: self.data.ffi().time, warning });
             }
         }

@@ -53,10 +53,5 @@ pub const TASK: Task = Task {
     ctrl_cost_weight: 1e-3,
     reset_noise_scale: 5e-3,
     vel_noise: VelNoise::Uniform,
-    health: Some(Health {
-        healthy_reward: 1.0,
-        z_range: (0.8, 2.0),
-        angle_range: (-1.0, 1.0),
-        state_range: None,
-    }),
+    health: Some(Health { healthy_reward: 1.0, z_range: (0.8, 2.0), angle_range: (-1.0, 1.0), state_range: None }),
 };

@@ -146,7 +146,13 @@ extern "C" fn main_entry() -> ! {
         report(b"tiny", run(TINY, &[0.1, -0.2, 0.3, 0.4, 0.5], &mut *TINY_WS.0.get(), &mut *TINY_REL.0.get(), &mut *TINY_ACC.0.get()))
             | report(
                 b"halfcheetah-w64",
-                run(CHEETAH, &[0.05, -0.1, 0.3, -0.2, 0.4, 0.1, -0.3, 0.2, 1.5, -0.4, 0.7, 2.0, -3.0, 1.0, 4.0, -2.5, 0.5], &mut *WS.0.get(), &mut *REL.0.get(), &mut *ACC.0.get()),
+                run(
+                    CHEETAH,
+                    &[0.05, -0.1, 0.3, -0.2, 0.4, 0.1, -0.3, 0.2, 1.5, -0.4, 0.7, 2.0, -3.0, 1.0, 4.0, -2.5, 0.5],
+                    &mut *WS.0.get(),
+                    &mut *REL.0.get(),
+                    &mut *ACC.0.get(),
+                ),
             )
     };
     // SAFETY: ends the process.

@@ -26,7 +26,16 @@ pub struct Net {
 impl Net {
     /// A random tree network. `bias` scales the biases (0 → none).
     #[allow(clippy::too_many_arguments)]
-    pub fn random(seed: u64, nodes: usize, edge_in: usize, node_in: usize, width: usize, actions: usize, agg: Aggregation, bias: f32) -> Net {
+    pub fn random(
+        seed: u64,
+        nodes: usize,
+        edge_in: usize,
+        node_in: usize,
+        width: usize,
+        actions: usize,
+        agg: Aggregation,
+        bias: f32,
+    ) -> Net {
         let mut rng = Pcg64::seed_from_u64(seed);
         let edges = nodes - 1;
         let senders: Vec<u16> = (1..nodes).map(|i| rng.random_range(0..i) as u16).collect();
@@ -141,7 +150,11 @@ fn agg(net: &Net, rows: &[&Vec<f64>], width: usize, pattern: &mut Vec<bool>) -> 
         out[j] = match net.agg {
             Aggregation::Sum => rows.iter().map(|r| r[j]).sum(),
             Aggregation::Mean => {
-                if rows.is_empty() { 0.0 } else { rows.iter().map(|r| r[j]).sum::<f64>() / rows.len() as f64 }
+                if rows.is_empty() {
+                    0.0
+                } else {
+                    rows.iter().map(|r| r[j]).sum::<f64>() / rows.len() as f64
+                }
             }
             Aggregation::Max => {
                 // Record the argmax so a finite difference that changes it can be detected.
