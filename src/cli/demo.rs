@@ -1,5 +1,5 @@
 //! `gnrel demo`: the main job. Runs the shipped, trained HalfCheetah GN policy
-//! (`models/half_cheetah.gnrl`) closed-loop in MuJoCo on the no_std runtime, prints the episode
+//! (`policies/half_cheetah.gnrl`) closed-loop in MuJoCo on the no_std runtime, prints the episode
 //! return, the relevance heatmap (thesis read-out) as a table and as a PNG it names, and the
 //! fault-severity rankings.
 //!
@@ -43,7 +43,7 @@ pub struct Args {
 
 /// The shipped HalfCheetah policy.
 pub fn shipped_half_cheetah() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models").join("half_cheetah.gnrl")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("policies").join("half_cheetah.gnrl")
 }
 
 pub fn run(args: Args) -> Result<()> {

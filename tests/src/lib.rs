@@ -40,14 +40,14 @@ pub fn gnrel() -> Command {
     Command::new(exe)
 }
 
-/// The shipped trained policy of `robot` (`models/<name>.gnrl`).
+/// The shipped trained policy of `robot` (`policies/<name>.gnrl`).
 pub fn shipped(robot: gnrel_models::robot::Robot) -> PathBuf {
     let name = match robot {
         gnrel_models::robot::Robot::HalfCheetah => "half_cheetah",
         gnrel_models::robot::Robot::Walker2d => "walker2d",
         other => panic!("no shipped policy for {}", other.id()),
     };
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models").join(format!("{name}.gnrl"))
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../policies").join(format!("{name}.gnrl"))
 }
 
 /// The host model (f64) of an exported policy: the same weights, topology and maps.

@@ -1,5 +1,5 @@
 //! The no_std runtime against the f64 host model, closed-loop in MuJoCo, on the shipped trained
-//! policies (`models/half_cheetah.gnrl`, `models/walker2d.gnrl`) and on randomly initialised GN
+//! policies (`policies/half_cheetah.gnrl`, `policies/walker2d.gnrl`) and on randomly initialised GN
 //! policies of every aggregation:
 //! * same observation → same action (≤ 1e-5 per element) at every step of full episodes;
 //! * same relevance matrix (≤ 1e-4 × max |R|) on every 5th step;
@@ -16,7 +16,7 @@ const WIDTH: usize = 32;
 /// Which policy a test runs.
 #[derive(Clone, Copy, Debug)]
 enum Source {
-    /// The trained blob shipped in models/.
+    /// The trained blob shipped in policies/.
     Shipped,
     /// A randomly initialised GN with this aggregation.
     Random(Aggregation),
