@@ -4,7 +4,7 @@
 use criterion::{BenchmarkId, Criterion, black_box, criterion_group, criterion_main};
 use gnrel_benches::setup;
 use gnrel_models::robot::Robot;
-use gnrel_runtime::{Policy, Relevance, Rule, Workspace};
+use gnrel_runtime::{Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 
 fn bench_width<const W: usize>(c: &mut Criterion, robot: Robot) {
     let (blob, obs, _) = setup(robot, W, 1);
@@ -13,6 +13,7 @@ fn bench_width<const W: usize>(c: &mut Criterion, robot: Robot) {
     g.bench_function(BenchmarkId::from_parameter("load"), |b| b.iter(|| Policy::<8, 7, W, 6, 6>::parse(black_box(blob)).is_ok()));
     let p = Policy::<8, 7, W, 6, 6>::parse(blob).expect("parse");
     let mut ws = Box::new(Workspace::<8, 7, W, 6, 6>::new());
+    let mut rw = Box::new(RelevanceWorkspace::<8, 7, W, 6, 6>::new());
     let mut rel = Box::new(Relevance::<8, 7, 6, 6>::new());
     let mut i = 0;
     g.bench_function(BenchmarkId::from_parameter("act"), |b| {
@@ -26,7 +27,7 @@ fn bench_width<const W: usize>(c: &mut Criterion, robot: Robot) {
             b.iter(|| {
                 i = (i + 1) % obs.len();
                 let _ = p.act(&obs[i], &mut ws);
-                p.relevance(&mut ws, black_box(rule), &mut rel).is_ok()
+                p.relevance(&ws, &mut rw, black_box(rule), &mut rel).is_ok()
             })
         });
     }

@@ -64,11 +64,18 @@ pub const FORMAT_VERSION: u16 = 1;
 pub const PREFIX_LEN: usize = 10;
 /// Default severity thresholds (minor, major, critical).
 pub const DEFAULT_THRESHOLDS: [f32; 3] = [0.25, 0.5, 0.75];
-/// Default ε of the LRP ε-rule.
-pub const DEFAULT_EPSILON: f32 = 1e-6;
+/// Default ε of the LRP ε-rule, written into every blob unless the writer chooses another.
+///
+/// Trained networks have hidden units with pre-activations near zero, where
+/// `x·w / (z + ε)` amplifies f32 rounding: measured on the shipped Walker2d policy (1000 steps,
+/// every 5th), the runtime's relevance differs from the f64 reference model's by
+/// 2.1e-4 × max |R| at ε = 1e-6, 7.2e-5 at 1e-4 and 3.9e-5 at 1e-2. 1e-2 is still small
+/// against the units' typical |z| of 0.1–10. A caller may override it per call
+/// ([`Rule::Epsilon`](crate::Rule::Epsilon); the CLI's `--epsilon`).
+pub const DEFAULT_EPSILON: f32 = 1e-2;
 
 /// How a set of edge or node features is reduced to one vector.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Aggregation {
     /// Element-wise sum.
     Sum = 0,
@@ -78,8 +85,52 @@ pub enum Aggregation {
     Max = 2,
 }
 
-/// Names of the eight layers, in blob order.
-pub const LAYER_NAMES: [&str; 8] = ["edge1", "node1", "global1", "edge2", "node2", "global2", "mean", "log_std"];
+impl Aggregation {
+    /// Every aggregation, in blob-code order.
+    pub const ALL: [Aggregation; 3] = [Aggregation::Sum, Aggregation::Mean, Aggregation::Max];
+
+    /// The lower-case name (`sum`, `mean`, `max`), as the CLI and the JSON dump write it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Aggregation::Sum => "sum",
+            Aggregation::Mean => "mean",
+            Aggregation::Max => "max",
+        }
+    }
+
+    /// The aggregation named `name` (see [`Aggregation::name`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|a| a.name() == name)
+    }
+}
+
+/// The eight layers, in blob order: their indices, count and names. Every per-layer array
+/// in gnrel is indexed by these constants.
+pub mod layer {
+    /// Edge layer of block 1.
+    pub const EDGE1: usize = 0;
+    /// Node layer of block 1.
+    pub const NODE1: usize = 1;
+    /// Global layer of block 1.
+    pub const GLOBAL1: usize = 2;
+    /// Edge layer of block 2.
+    pub const EDGE2: usize = 3;
+    /// Node layer of block 2.
+    pub const NODE2: usize = 4;
+    /// Global layer of block 2.
+    pub const GLOBAL2: usize = 5;
+    /// Mean head (μ).
+    pub const MEAN: usize = 6;
+    /// log-σ head.
+    pub const LOG_STD: usize = 7;
+    /// Number of layers.
+    pub const COUNT: usize = 8;
+    /// Names, indexed by the constants above.
+    pub const NAMES: [&str; COUNT] = ["edge1", "node1", "global1", "edge2", "node2", "global2", "mean", "log_std"];
+}
+
+/// Names of the eight layers, in blob order (= [`layer::NAMES`]).
+pub const LAYER_NAMES: [&str; layer::COUNT] = layer::NAMES;
 
 /// The dimensions of a network.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -104,7 +155,7 @@ pub struct Dims {
 
 impl Dims {
     /// `[rows, cols, bias_rows]` of each layer, in blob order.
-    pub fn layer_shapes(&self) -> [[usize; 3]; 8] {
+    pub fn layer_shapes(&self) -> [[usize; 3]; layer::COUNT] {
         let (w, a) = (self.width, self.actions);
         [
             [self.edge_in, w, self.edges],

@@ -176,6 +176,13 @@ pub enum RunError {
     EmptyAccumulator,
     /// The workspace was last used with another policy's dimensions.
     WorkspaceMismatch,
+    /// A relevance rule with a non-finite or non-positive ε, or a non-finite α or β.
+    BadRule,
+    /// No component (sensor fault) or actuator/joint (actuator fault) has the given name.
+    UnknownName {
+        /// What was looked up: `"component"` or `"actuator or joint"`.
+        what: &'static str,
+    },
 }
 
 impl From<ObsError> for RunError {
@@ -192,6 +199,8 @@ impl fmt::Display for RunError {
             RunError::UnknownIndex { what, index, count } => write!(f, "{what} index {index} out of range (0..{count})"),
             RunError::EmptyAccumulator => write!(f, "the accumulator has seen no step"),
             RunError::WorkspaceMismatch => write!(f, "workspace holds another policy's forward pass"),
+            RunError::BadRule => write!(f, "relevance rule needs a finite ε > 0 (or finite α, β)"),
+            RunError::UnknownName { what } => write!(f, "no {what} of this policy has that name"),
         }
     }
 }

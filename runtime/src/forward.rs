@@ -14,13 +14,16 @@
 use crate::blob::Aggregation;
 use crate::error::{ObsError, RunError};
 use crate::kernel::dense;
-use crate::policy::{Layer, Policy, id};
+use crate::blob::layer as id;
+use crate::policy::{Layer, Policy};
 
-/// Forward activations of one step, and the scratch of the relevance pass, for a policy of
-/// capacity `<N, E, W, F, A>`. The caller owns it (it may be a `static`); nothing else is
-/// allocated. RAM: [`Workspace::BYTES`] ≈ `4·(W·(2E + 6N + 8 + A·(E + N + 7)) + F·(E + N + A) + 2A) + 2W`
-/// bytes
-/// — 52,440 bytes for HalfCheetah at width 64 (`<8, 7, 64, 6, 6>`), 26,520 at width 32.
+/// The forward activations of one step, for a policy of capacity `<N, E, W, F, A>`: all that
+/// [`Policy::act`] needs, and what [`Policy::relevance`] reads. The caller owns it (it may be a
+/// `static`); nothing else is allocated. The relevance pass keeps its own scratch in a
+/// [`RelevanceWorkspace`](crate::RelevanceWorkspace), so a robot that only acts pays only for
+/// this. RAM: [`Workspace::BYTES`] = `4·(F·(E + N) + W·(2E + 6N + 6) + 2A) + 40` bytes —
+/// 17,856 bytes for HalfCheetah at width 64 (`<8, 7, 64, 6, 6>`), 9,152 at width 32
+/// (checked in `tests/ram.rs`).
 #[derive(Clone)]
 pub struct Workspace<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
     pub(crate) xe: [[f32; F]; E],
@@ -39,14 +42,6 @@ pub struct Workspace<const N: usize, const E: usize, const W: usize, const F: us
     pub(crate) gagg2: [[f32; W]; 2],
     pub(crate) mu: [f32; A],
     pub(crate) action: [f32; A],
-    /// Relevance scratch: per action, accumulated "c" of every edge / node / global unit.
-    pub(crate) ce: [[[f32; W]; E]; A],
-    pub(crate) cv: [[[f32; W]; N]; A],
-    pub(crate) cu: [[f32; W]; A],
-    /// The transposed product's output, per input segment of a layer.
-    pub(crate) tmp: [[[f32; W]; A]; 3],
-    pub(crate) raw: [[f32; F]; A],
-    pub(crate) scratch: crate::lrp::Scratch<W, A>,
     pub(crate) valid: bool,
     pub(crate) dims_key: (usize, usize, usize, usize),
 }
@@ -78,12 +73,6 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             gagg2: [[0.0; W]; 2],
             mu: [0.0; A],
             action: [0.0; A],
-            ce: [[[0.0; W]; E]; A],
-            cv: [[[0.0; W]; N]; A],
-            cu: [[0.0; W]; A],
-            tmp: [[[0.0; W]; A]; 3],
-            raw: [[0.0; F]; A],
-            scratch: crate::lrp::Scratch::new(),
             valid: false,
             dims_key: (0, 0, 0, 0),
         }

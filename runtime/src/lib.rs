@@ -4,16 +4,18 @@
 //! ```
 //! # fn main() -> Result<(), Box<dyn core::error::Error>> {
 //! # let blob: &'static [u8] = include_bytes!("../testdata/tiny.gnrl");
-//! use gnrel_runtime::{Policy, Relevance, Rule, Workspace};
+//! use gnrel_runtime::{Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 //! // Capacities are compile-time: nodes, edges, width, input features, actions.
 //! type P<'a> = Policy<'a, 4, 3, 8, 2, 2>;
 //! let policy = P::parse(blob)?;                       // borrows the blob (e.g. in flash)
 //! let mut ws = Workspace::<4, 3, 8, 2, 2>::new();     // caller-owned, may be `static`
-//! let mut rel = Relevance::<4, 3, 2, 2>::new();
 //! let obs = [0.1, -0.2, 0.3, 0.4, 0.5];
 //! let action = policy.act(&obs, &mut ws)?;
 //! assert_eq!(action.len(), 2);
-//! policy.relevance(&mut ws, Rule::Epsilon(policy.epsilon()), &mut rel)?;
+//! // Relevance needs its own scratch: a robot that only acts does not pay for it.
+//! let mut rw = RelevanceWorkspace::<4, 3, 8, 2, 2>::new();
+//! let mut rel = Relevance::<4, 3, 2, 2>::new();
+//! policy.relevance(&ws, &mut rw, Rule::BlobEpsilon, &mut rel)?;
 //! let r = rel.get(0, 1);                              // relevance of component 1 to action 0
 //! # let _ = r; Ok(()) }
 //! ```
@@ -21,7 +23,7 @@
 //! * [`blob`]: the `.gnrl` format (spec and version history) and [`mod@write`] its writer.
 //! * [`Policy`]: a parsed, validated, borrowing view of a blob ([`policy`]).
 //! * [`Workspace`], [`Policy::act`]: the forward pass ([`forward`]).
-//! * [`Relevance`], [`Policy::relevance`], [`Rule`]: LRP ([`lrp`]).
+//! * [`Relevance`], [`RelevanceWorkspace`], [`Policy::relevance`], [`Rule`]: LRP ([`lrp`]).
 //! * [`Accumulator`], [`Readout`], [`Severity`]: running mean, heatmap and fault severity
 //!   ([`severity`]).
 //! * [`error`]: typed errors.
@@ -45,6 +47,9 @@ pub use blob::{Aggregation, Dims};
 pub use crc::crc32;
 pub use error::{BlobError, ObsError, RunError};
 pub use forward::Workspace;
-pub use lrp::{Relevance, Rule};
+pub use lrp::{Relevance, RelevanceWorkspace, Rule};
 pub use policy::{ActionInfo, Policy};
 pub use severity::{Accumulator, Fault, Level, Readout, Severity};
+
+/// The eight layers' indices, count and names ([`blob::layer`]).
+pub use blob::layer;

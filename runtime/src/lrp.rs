@@ -29,12 +29,17 @@ use crate::blob::Aggregation;
 use crate::error::RunError;
 use crate::forward::Workspace;
 use crate::kernel::{dense_pm, dense_t, dense_t_pm};
-use crate::policy::{Policy, id};
+use crate::blob::layer as id;
+use crate::policy::Policy;
 
 /// A relevance rule.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum Rule {
-    /// ε-rule with the given ε (> 0), sign-matched stabiliser.
+    /// ε-rule with the ε the blob carries ([`Policy::epsilon`]; writers default to
+    /// [`DEFAULT_EPSILON`](crate::blob::DEFAULT_EPSILON)).
+    #[default]
+    BlobEpsilon,
+    /// ε-rule with the given ε (finite, > 0), sign-matched stabiliser.
     Epsilon(f32),
     /// αβ-rule (α − β = 1 conserves relevance; α = 1, β = 0 is the z⁺ rule).
     AlphaBeta {
@@ -48,6 +53,65 @@ pub enum Rule {
 impl Rule {
     /// The z⁺ rule (αβ with α = 1, β = 0).
     pub const Z_PLUS: Rule = Rule::AlphaBeta { alpha: 1.0, beta: 0.0 };
+
+    /// The rule with [`Rule::BlobEpsilon`] replaced by the blob's `epsilon`; a non-finite or
+    /// non-positive ε, or non-finite α, β, is refused.
+    fn resolve(self, epsilon: f32) -> Result<Resolved, RunError> {
+        match self {
+            Rule::BlobEpsilon => Ok(Resolved::Epsilon(epsilon)),
+            Rule::Epsilon(e) if e.is_finite() && e > 0.0 => Ok(Resolved::Epsilon(e)),
+            Rule::AlphaBeta { alpha, beta } if alpha.is_finite() && beta.is_finite() => Ok(Resolved::AlphaBeta { alpha, beta }),
+            _ => Err(RunError::BadRule),
+        }
+    }
+}
+
+/// A [`Rule`] with its ε known and checked.
+#[derive(Clone, Copy)]
+enum Resolved {
+    Epsilon(f32),
+    AlphaBeta { alpha: f32, beta: f32 },
+}
+
+/// The scratch of one relevance pass, for a policy of capacity `<N, E, W, F, A>`: per action,
+/// the accumulated factors `c` of every edge, node and global unit, the transposed products'
+/// outputs and the per-layer factors. Caller-owned (`const fn new`, may be a `static`), and
+/// needed only by a robot that computes relevance. RAM: [`RelevanceWorkspace::BYTES`] =
+/// `4·(A·(W·(E + N + 7) + F) + 2W) + 2W + 8` bytes — 34,584 for HalfCheetah at width 64,
+/// 17,368 at width 32 (checked in `tests/ram.rs`).
+#[derive(Clone)]
+pub struct RelevanceWorkspace<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
+    /// Per action, accumulated `c` of every edge / node / global unit.
+    ce: [[[f32; W]; E]; A],
+    cv: [[[f32; W]; N]; A],
+    cu: [[f32; W]; A],
+    /// The transposed product's output, per input segment of a layer.
+    tmp: [[[f32; W]; A]; 3],
+    raw: [[f32; F]; A],
+    scratch: Scratch<W, A>,
+}
+
+impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Default for RelevanceWorkspace<N, E, W, F, A> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> RelevanceWorkspace<N, E, W, F, A> {
+    /// RAM cost in bytes.
+    pub const BYTES: usize = core::mem::size_of::<Self>();
+
+    /// A zeroed scratch (`const`, so it can initialise a `static`).
+    pub const fn new() -> Self {
+        RelevanceWorkspace {
+            ce: [[[0.0; W]; E]; A],
+            cv: [[[0.0; W]; N]; A],
+            cu: [[0.0; W]; A],
+            tmp: [[[0.0; W]; A]; 3],
+            raw: [[0.0; F]; A],
+            scratch: Scratch::new(),
+        }
+    }
 }
 
 /// The output of one relevance call, for a policy of capacity `<N, E, _, F, A>`: RAM
@@ -140,7 +204,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
 /// positive side, `sn` for the negative), αβ's `z⁺`/`z⁻`, and the active units with their
 /// factors side by side.
 #[derive(Clone)]
-pub(crate) struct Scratch<const W: usize, const A: usize> {
+struct Scratch<const W: usize, const A: usize> {
     s: [[f32; W]; A],
     sn: [[f32; W]; A],
     zp: [f32; W],
@@ -151,7 +215,7 @@ pub(crate) struct Scratch<const W: usize, const A: usize> {
 }
 
 impl<const W: usize, const A: usize> Scratch<W, A> {
-    pub(crate) const fn new() -> Self {
+    const fn new() -> Self {
         Scratch { s: [[0.0; W]; A], sn: [[0.0; W]; A], zp: [0.0; W], zn: [0.0; W], active: [0; W], compact: [[0.0; A]; W], n_active: 0 }
     }
 }
@@ -163,14 +227,14 @@ fn sign1(z: f32) -> f32 {
 /// One layer's backward step: its weights, bias row, shapes and the rule.
 #[derive(Clone, Copy)]
 struct Back<'l> {
-    rule: Rule,
+    rule: Resolved,
     w: &'l [u8],
     bias: &'l [u8],
     cols: usize,
 }
 
 impl<'l> Back<'l> {
-    fn new(rule: Rule, l: &crate::policy::Layer<'l>, item: usize, cols: usize) -> Self {
+    fn new(rule: Resolved, l: &crate::policy::Layer<'l>, item: usize, cols: usize) -> Self {
         Back { rule, w: l.w, bias: l.bias(item), cols }
     }
 
@@ -188,7 +252,7 @@ impl<'l> Back<'l> {
     ) {
         let cols = self.cols.min(W);
         match self.rule {
-            Rule::Epsilon(eps) => {
+            Resolved::Epsilon(eps) => {
                 for (a, (s_a, ab)) in sc.s.iter_mut().zip(absorbed.iter_mut()).enumerate() {
                     for j in 0..cols {
                         let rj = if a < na { r(a, j) } else { 0.0 };
@@ -204,7 +268,7 @@ impl<'l> Back<'l> {
                     }
                 }
             }
-            Rule::AlphaBeta { alpha, beta } => {
+            Resolved::AlphaBeta { alpha, beta } => {
                 dense_pm(self.w, self.bias, cols, xs, &mut sc.zp, &mut sc.zn);
                 for (a, ((sp_a, sn_a), ab)) in sc.s.iter_mut().zip(sc.sn.iter_mut()).zip(absorbed.iter_mut()).enumerate() {
                     for j in 0..cols {
@@ -225,7 +289,7 @@ impl<'l> Back<'l> {
         }
         // A unit takes part if any action gives it a factor (for αβ, on either side; the αβ
         // product reads `s` and `sn` itself, the compact factors serve the ε product).
-        let two_sided = matches!(self.rule, Rule::AlphaBeta { .. });
+        let two_sided = matches!(self.rule, Resolved::AlphaBeta { .. });
         sc.n_active = 0;
         for j in 0..cols {
             let on = sc.s.iter().any(|s_a| s_a[j] != 0.0) || (two_sided && sc.sn.iter().any(|n_a| n_a[j] != 0.0));
@@ -245,8 +309,8 @@ impl<'l> Back<'l> {
     fn segment<const W: usize, const A: usize, const L: usize>(&self, sc: &Scratch<W, A>, off: usize, x: &[f32], out: &mut [[f32; L]; A]) {
         let n = sc.n_active.min(W);
         match self.rule {
-            Rule::Epsilon(_) => dense_t(self.w, self.cols, off, x, (&sc.active[..n], &sc.compact[..n]), out),
-            Rule::AlphaBeta { .. } => dense_t_pm(self.w, self.cols, off, x, (&sc.s, &sc.sn), &sc.active[..n], out),
+            Resolved::Epsilon(_) => dense_t(self.w, self.cols, off, x, (&sc.active[..n], &sc.compact[..n]), out),
+            Resolved::AlphaBeta { .. } => dense_t_pm(self.w, self.cols, off, x, (&sc.s, &sc.sn), &sc.active[..n], out),
         }
     }
 }
@@ -325,8 +389,17 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
 
     /// Computes the relevance of every component to every action for the observation of the
     /// last successful [`Policy::act`] on `ws`, with `rule`, into `out`.
-    pub fn relevance(&self, ws: &mut Workspace<N, E, W, F, A>, rule: Rule, out: &mut Relevance<N, E, F, A>) -> Result<(), RunError> {
+    ///
+    /// `rw` is the pass's scratch (see [`RelevanceWorkspace`]); `ws` is only read.
+    pub fn relevance(
+        &self,
+        ws: &Workspace<N, E, W, F, A>,
+        rw: &mut RelevanceWorkspace<N, E, W, F, A>,
+        rule: Rule,
+        out: &mut Relevance<N, E, F, A>,
+    ) -> Result<(), RunError> {
         self.check_ws(ws)?;
+        let rule = rule.resolve(self.epsilon)?;
         let d = self.dims;
         let (ne, nn, w, na, fe, fv) = (d.edges, d.nodes, d.width, d.actions, d.edge_in, d.node_in);
         let agg = self.aggregation;
@@ -336,44 +409,43 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         out.mu = ws.mu;
         out.actions = na;
         out.components = d.components;
-        ws.ce = [[[0.0; W]; E]; A];
-        ws.cv = [[[0.0; W]; N]; A];
-        let ws = &mut *ws;
+        rw.ce = [[[0.0; W]; E]; A];
+        rw.cv = [[[0.0; W]; N]; A];
         let ab = &mut out.absorbed;
 
         // Mean head: seed μ_a on output a only.
         let b = Back::new(rule, &self.layers[id::MEAN], 0, na);
         let mu = ws.mu;
         let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]];
-        b.seeds(&xs, |j| mu[j], |a, j| if a == j { mu[a] } else { 0.0 }, na, &mut ws.scratch, ab);
-        b.segments(&ws.scratch, &xs, &mut ws.tmp);
-        let [t0, t1, t2] = &ws.tmp;
-        distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut ws.ce);
-        distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut ws.cv);
-        ws.cu = *t2;
+        b.seeds(&xs, |j| mu[j], |a, j| if a == j { mu[a] } else { 0.0 }, na, &mut rw.scratch, ab);
+        b.segments(&rw.scratch, &xs, &mut rw.tmp);
+        let [t0, t1, t2] = &rw.tmp;
+        distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut rw.ce);
+        distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut rw.cv);
+        rw.cu = *t2;
 
         // global2: R(u²_j) = u²_j · cu_j.
         let b = Back::new(rule, &self.layers[id::GLOBAL2], 0, w);
-        let (u2, cu) = (&ws.u2, &ws.cu);
+        let (u2, cu) = (&ws.u2, &rw.cu);
         let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]];
-        b.seeds(&xs, |j| u2[j], |a, j| u2[j] * cu[a][j], na, &mut ws.scratch, ab);
-        b.segments(&ws.scratch, &xs, &mut ws.tmp);
-        let [t0, t1, t2] = &ws.tmp;
-        distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut ws.ce);
-        distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut ws.cv);
-        ws.cu = *t2;
+        b.seeds(&xs, |j| u2[j], |a, j| u2[j] * cu[a][j], na, &mut rw.scratch, ab);
+        b.segments(&rw.scratch, &xs, &mut rw.tmp);
+        let [t0, t1, t2] = &rw.tmp;
+        distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut rw.ce);
+        distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut rw.cv);
+        rw.cu = *t2;
 
         // node2, node by node: c of v¹_i replaces the consumed c of v²_i in place.
         let l = &self.layers[id::NODE2];
         for i in 0..nn {
             let b = Back::new(rule, l, i, w);
-            let (v2, cv) = (&ws.v2[i], &ws.cv);
+            let (v2, cv) = (&ws.v2[i], &rw.cv);
             let xs: [&[f32]; 3] = [&ws.agg2[i][0][..w], &ws.agg2[i][1][..w], &ws.v1[i][..w]];
-            b.seeds(&xs, |j| v2[j], |a, j| v2[j] * cv[a][i][j], na, &mut ws.scratch, ab);
-            b.segments(&ws.scratch, &xs, &mut ws.tmp);
-            let [t0, t1, t2] = &ws.tmp;
-            self.distribute_node(i, (t0, t1), &ws.e2[..ne], &ws.agg2[i], &mut ws.ce);
-            for (cv, t) in ws.cv.iter_mut().zip(t2.iter()) {
+            b.seeds(&xs, |j| v2[j], |a, j| v2[j] * cv[a][i][j], na, &mut rw.scratch, ab);
+            b.segments(&rw.scratch, &xs, &mut rw.tmp);
+            let [t0, t1, t2] = &rw.tmp;
+            self.distribute_node(i, (t0, t1), &ws.e2[..ne], &ws.agg2[i], &mut rw.ce);
+            for (cv, t) in rw.cv.iter_mut().zip(t2.iter()) {
                 cv[i] = *t;
             }
         }
@@ -382,39 +454,39 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let l = &self.layers[id::EDGE2];
         for k in 0..ne {
             let b = Back::new(rule, l, k, w);
-            let (e2, ce) = (&ws.e2[k], &ws.ce);
+            let (e2, ce) = (&ws.e2[k], &rw.ce);
             let xs: [&[f32]; 1] = [&ws.e1[k][..w]];
-            b.seeds(&xs, |j| e2[j], |a, j| e2[j] * ce[a][k][j], na, &mut ws.scratch, ab);
-            b.segments(&ws.scratch, &xs, &mut ws.tmp);
-            let [t0, ..] = &ws.tmp;
-            for (ce, t) in ws.ce.iter_mut().zip(t0.iter()) {
+            b.seeds(&xs, |j| e2[j], |a, j| e2[j] * ce[a][k][j], na, &mut rw.scratch, ab);
+            b.segments(&rw.scratch, &xs, &mut rw.tmp);
+            let [t0, ..] = &rw.tmp;
+            for (ce, t) in rw.ce.iter_mut().zip(t0.iter()) {
                 ce[k] = *t;
             }
         }
 
         // global1.
         let b = Back::new(rule, &self.layers[id::GLOBAL1], 0, w);
-        let (u1, cu) = (&ws.u1, &ws.cu);
+        let (u1, cu) = (&ws.u1, &rw.cu);
         let xs: [&[f32]; 2] = [&ws.gagg1[0][..w], &ws.gagg1[1][..w]];
-        b.seeds(&xs, |j| u1[j], |a, j| u1[j] * cu[a][j], na, &mut ws.scratch, ab);
-        b.segments(&ws.scratch, &xs, &mut ws.tmp);
-        let [t0, t1, _] = &ws.tmp;
-        distribute(agg, t0, &ws.e1[..ne], &ws.gagg1[0], |_| true, w, &mut ws.ce);
-        distribute(agg, t1, &ws.v1[..nn], &ws.gagg1[1], |_| true, w, &mut ws.cv);
+        b.seeds(&xs, |j| u1[j], |a, j| u1[j] * cu[a][j], na, &mut rw.scratch, ab);
+        b.segments(&rw.scratch, &xs, &mut rw.tmp);
+        let [t0, t1, _] = &rw.tmp;
+        distribute(agg, t0, &ws.e1[..ne], &ws.gagg1[0], |_| true, w, &mut rw.ce);
+        distribute(agg, t1, &ws.v1[..nn], &ws.gagg1[1], |_| true, w, &mut rw.cv);
 
         // node1: its third input segment is the node's raw features.
         let l = &self.layers[id::NODE1];
         for i in 0..nn {
             let b = Back::new(rule, l, i, w);
-            let (v1, cv) = (&ws.v1[i], &ws.cv);
+            let (v1, cv) = (&ws.v1[i], &rw.cv);
             let xs: [&[f32]; 3] = [&ws.agg1[i][0][..w], &ws.agg1[i][1][..w], &ws.xv[i][..fv]];
-            b.seeds(&xs, |j| v1[j], |a, j| v1[j] * cv[a][i][j], na, &mut ws.scratch, ab);
-            b.segments(&ws.scratch, &xs[..2], &mut ws.tmp);
-            let [t0, t1, _] = &ws.tmp;
-            self.distribute_node(i, (t0, t1), &ws.e1[..ne], &ws.agg1[i], &mut ws.ce);
+            b.seeds(&xs, |j| v1[j], |a, j| v1[j] * cv[a][i][j], na, &mut rw.scratch, ab);
+            b.segments(&rw.scratch, &xs[..2], &mut rw.tmp);
+            let [t0, t1, _] = &rw.tmp;
+            self.distribute_node(i, (t0, t1), &ws.e1[..ne], &ws.agg1[i], &mut rw.ce);
             if fv > 0 {
-                b.segment(&ws.scratch, 2 * w, xs[2], &mut ws.raw);
-                for (o, c) in out.xv.iter_mut().zip(ws.raw.iter()) {
+                b.segment(&rw.scratch, 2 * w, xs[2], &mut rw.raw);
+                for (o, c) in out.xv.iter_mut().zip(rw.raw.iter()) {
                     for f in 0..fv {
                         o[i][f] = ws.xv[i][f] * c[f];
                     }
@@ -426,11 +498,11 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let l = &self.layers[id::EDGE1];
         for k in 0..ne {
             let b = Back::new(rule, l, k, w);
-            let (e1, ce) = (&ws.e1[k], &ws.ce);
+            let (e1, ce) = (&ws.e1[k], &rw.ce);
             let xs: [&[f32]; 1] = [&ws.xe[k][..fe]];
-            b.seeds(&xs, |j| e1[j], |a, j| e1[j] * ce[a][k][j], na, &mut ws.scratch, ab);
-            b.segment(&ws.scratch, 0, xs[0], &mut ws.raw);
-            for (o, c) in out.xe.iter_mut().zip(ws.raw.iter()) {
+            b.seeds(&xs, |j| e1[j], |a, j| e1[j] * ce[a][k][j], na, &mut rw.scratch, ab);
+            b.segment(&rw.scratch, 0, xs[0], &mut rw.raw);
+            for (o, c) in out.xe.iter_mut().zip(rw.raw.iter()) {
                 for f in 0..fe {
                     o[k][f] = ws.xe[k][f] * c[f];
                 }

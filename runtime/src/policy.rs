@@ -1,5 +1,5 @@
 //! [`Policy`]: a parsed, validated view of a blob, borrowing everything from it.
-use crate::blob::{self, Aggregation, Dims, LAYER_NAMES, Reader, U16Table};
+use crate::blob::{self, Aggregation, Dims, LAYER_NAMES, Reader, U16Table, layer};
 use crate::error::BlobError;
 use heapless::Vec;
 
@@ -68,7 +68,7 @@ pub struct Policy<'a, const N: usize, const E: usize, const W: usize, const F: u
     pub(crate) actions: Vec<ActionInfo<'a>, A>,
     pub(crate) thresholds: [f32; 3],
     pub(crate) epsilon: f32,
-    pub(crate) layers: [Layer<'a>; 8],
+    pub(crate) layers: [Layer<'a>; layer::COUNT],
 }
 
 fn cap(what: &'static str, value: usize, capacity: usize) -> Result<usize, BlobError> {
@@ -82,16 +82,35 @@ fn positive(what: &'static str, value: usize) -> Result<usize, BlobError> {
 impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Policy<'a, N, E, W, F, A> {
     /// Parses and validates a blob. Every malformed blob is refused with a typed error;
     /// nothing panics, whatever the bytes.
+    ///
+    /// The stages follow the blob's field order (`crate::blob`): frame (magic, version,
+    /// length, CRC), robot and aggregation, dimensions against the capacities, edges,
+    /// observation map, names and action table, read-out parameters, layer shapes, weights.
     pub fn parse(blob: &'a [u8]) -> Result<Self, BlobError> {
         let (header, weights) = blob::frame(blob)?;
         let mut r = Reader::new(header);
         let robot: &'a str = r.take("robot")?;
-        let aggregation = match r.take::<u8>("aggregation")? {
-            0 => Aggregation::Sum,
-            1 => Aggregation::Mean,
-            2 => Aggregation::Max,
-            v => return Err(BlobError::BadValue { what: "aggregation", value: v.into() }),
-        };
+        let aggregation = Self::parse_aggregation(&mut r)?;
+        let dims = Self::parse_dims(&mut r)?;
+        let (senders, receivers) = Self::parse_edges(&mut r, &dims)?;
+        let (obs_slot, obs_component) = Self::parse_obs_map(&mut r, &dims)?;
+        let (components, actions) = Self::parse_names(&mut r, &dims)?;
+        let (thresholds, epsilon) = Self::parse_readout(&mut r)?;
+        let layers = Self::parse_layers(&mut r, &dims, weights)?;
+        Ok(Policy { robot, aggregation, dims, senders, receivers, obs_slot, obs_component, components, actions, thresholds, epsilon, layers })
+    }
+
+    fn parse_aggregation(r: &mut Reader<'a>) -> Result<Aggregation, BlobError> {
+        match r.take::<u8>("aggregation")? {
+            0 => Ok(Aggregation::Sum),
+            1 => Ok(Aggregation::Mean),
+            2 => Ok(Aggregation::Max),
+            v => Err(BlobError::BadValue { what: "aggregation", value: v.into() }),
+        }
+    }
+
+    /// The eight dimensions, each within this type's capacity.
+    fn parse_dims(r: &mut Reader<'a>) -> Result<Dims, BlobError> {
         let nodes = cap("nodes", positive("nodes", r.u16("nodes")?)?, N)?;
         let edges = cap("edges", r.u16("edges")?, E)?;
         let edge_in = cap("edge_in", r.u16("edge_in")?, F)?;
@@ -99,15 +118,18 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let width = cap("width", positive("width", r.u16("width")?)?, W)?;
         let actions = cap("actions", positive("actions", r.u16("actions")?)?, A)?;
         let obs = positive("obs", r.u16("obs")?)?;
-        let n_components = cap("components", positive("components", r.u16("components")?)?, N)?;
-        let dims = Dims { nodes, edges, edge_in, node_in, width, actions, obs, components: n_components };
+        let components = cap("components", positive("components", r.u16("components")?)?, N)?;
+        Ok(Dims { nodes, edges, edge_in, node_in, width, actions, obs, components })
+    }
 
-        let send_t = r.u16_table("senders", edges)?;
-        let recv_t = r.u16_table("receivers", edges)?;
+    /// Senders and receivers: node indices, no self-loops.
+    fn parse_edges(r: &mut Reader<'a>, d: &Dims) -> Result<([u16; E], [u16; E]), BlobError> {
+        let send_t = r.u16_table("senders", d.edges)?;
+        let recv_t = r.u16_table("receivers", d.edges)?;
         let (mut senders, mut receivers) = ([0u16; E], [0u16; E]);
-        for k in 0..edges {
+        for k in 0..d.edges {
             let (s, t) = (send_t.get(k), recv_t.get(k));
-            if s >= nodes || t >= nodes {
+            if s >= d.nodes || t >= d.nodes {
                 return Err(BlobError::InconsistentTopology { what: "edge endpoint is not a node", index: k });
             }
             if s == t {
@@ -117,11 +139,15 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             senders[k] = s as u16;
             receivers[k] = t as u16;
         }
+        Ok((senders, receivers))
+    }
 
-        let obs_slot = r.u16_table("obs_slot", obs)?;
-        let obs_component = r.u16_table("obs_component", obs)?;
-        let slots = dims.input_slots();
-        for i in 0..obs {
+    /// Observation slots (in range, distinct) and components (in range).
+    fn parse_obs_map(r: &mut Reader<'a>, d: &Dims) -> Result<(U16Table<'a>, U16Table<'a>), BlobError> {
+        let obs_slot = r.u16_table("obs_slot", d.obs)?;
+        let obs_component = r.u16_table("obs_component", d.obs)?;
+        let slots = d.input_slots();
+        for i in 0..d.obs {
             let s = obs_slot.get(i);
             if s >= slots {
                 return Err(BlobError::InconsistentTopology { what: "observation slot out of range", index: i });
@@ -130,34 +156,43 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             if (0..i).any(|j| obs_slot.get(j) == s) {
                 return Err(BlobError::InconsistentTopology { what: "two observation elements share a slot", index: i });
             }
-            if obs_component.get(i) >= n_components {
+            if obs_component.get(i) >= d.components {
                 return Err(BlobError::InconsistentTopology { what: "observation component out of range", index: i });
             }
         }
+        Ok((obs_slot, obs_component))
+    }
 
+    /// Component names and the action table.
+    #[allow(clippy::type_complexity)]
+    fn parse_names(r: &mut Reader<'a>, d: &Dims) -> Result<(Vec<&'a str, N>, Vec<ActionInfo<'a>, A>), BlobError> {
         let mut components = Vec::new();
-        for _ in 0..n_components {
-            // Capacity was checked above, so the push cannot fail.
+        for _ in 0..d.components {
+            // Capacity was checked by parse_dims, so the push cannot fail.
             let _ = components.push(r.take::<&'a str>("component name")?);
         }
-        let mut action_list = Vec::new();
-        for i in 0..actions {
+        let mut actions = Vec::new();
+        for i in 0..d.actions {
             let actuator: &'a str = r.take("actuator name")?;
             let joint: &'a str = r.take("joint name")?;
             let component = r.u16("action component")?;
             let lo: f32 = r.take("ctrl_lo")?;
             let hi: f32 = r.take("ctrl_hi")?;
-            if component >= n_components {
+            if component >= d.components {
                 return Err(BlobError::InconsistentTopology { what: "action component out of range", index: i });
             }
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
                 return Err(BlobError::BadParameter { what: "ctrl range" });
             }
-            let _ = action_list.push(ActionInfo { actuator, joint, component, ctrl: [lo, hi] });
+            let _ = actions.push(ActionInfo { actuator, joint, component, ctrl: [lo, hi] });
         }
+        Ok((components, actions))
+    }
+
+    /// Severity thresholds (ordered, in [0, 1]) and the default ε (finite, > 0).
+    fn parse_readout(r: &mut Reader<'a>) -> Result<([f32; 3], f32), BlobError> {
         let thresholds: [f32; 3] = [r.take("thresholds")?, r.take("thresholds")?, r.take("thresholds")?];
-        let ordered =
-            thresholds.iter().all(|t| (0.0..=1.0).contains(t)) && thresholds[0] <= thresholds[1] && thresholds[1] <= thresholds[2];
+        let ordered = thresholds.iter().all(|t| (0.0..=1.0).contains(t)) && thresholds[0] <= thresholds[1] && thresholds[1] <= thresholds[2];
         if !ordered {
             return Err(BlobError::BadParameter { what: "thresholds" });
         }
@@ -165,24 +200,20 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         if !(epsilon.is_finite() && epsilon > 0.0) {
             return Err(BlobError::BadParameter { what: "epsilon" });
         }
+        Ok((thresholds, epsilon))
+    }
 
-        let shapes = dims.layer_shapes();
-        let mut empty = Layer { w: &[], b: &[], rows: 0, cols: 0 };
-        let mut layers = [empty; 8];
+    /// Layer shapes (as the dimensions imply), the weight section's length, and the weights
+    /// themselves (finite), borrowed in place.
+    fn parse_layers(r: &mut Reader<'a>, d: &Dims, weights: &'a [u8]) -> Result<[Layer<'a>; layer::COUNT], BlobError> {
+        let shapes = d.layer_shapes();
         let mut expected_len = 0usize;
         for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
             let found = [r.u16("layer shape")?, r.u16("layer shape")?, r.u16("layer shape")?];
             if found != [rows, cols, bias_rows] {
                 let narrow = |v: [usize; 3]| v.map(|x| u16::try_from(x).unwrap_or(u16::MAX));
-                return Err(BlobError::ShapeMismatch {
-                    layer: LAYER_NAMES[l],
-                    expected: narrow([rows, cols, bias_rows]),
-                    found: narrow(found),
-                });
+                return Err(BlobError::ShapeMismatch { layer: LAYER_NAMES[l], expected: narrow([rows, cols, bias_rows]), found: narrow(found) });
             }
-            empty.rows = rows;
-            empty.cols = cols;
-            layers[l] = empty;
             expected_len += 4 * (rows + bias_rows) * cols;
         }
         let weights_len: u32 = r.take("weights_len")?;
@@ -199,6 +230,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
                 Err(BlobError::WeightLength { expected: expected_len, actual: weights.len() })
             };
         }
+        let mut layers = [Layer { w: &[], b: &[], rows: 0, cols: 0 }; layer::COUNT];
         let mut at = 0;
         for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
             let (wn, bn) = (4 * rows * cols, 4 * bias_rows * cols);
@@ -211,21 +243,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             }
             layers[l] = Layer { w, b, rows, cols };
         }
-
-        Ok(Policy {
-            robot,
-            aggregation,
-            dims,
-            senders,
-            receivers,
-            obs_slot,
-            obs_component,
-            components,
-            actions: action_list,
-            thresholds,
-            epsilon,
-            layers,
-        })
+        Ok(layers)
     }
 
     /// Gymnasium id of the environment the policy was trained on.
@@ -280,16 +298,4 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             *o = 0.0f32.clamp(a.ctrl[0], a.ctrl[1]);
         }
     }
-}
-
-/// Layer index constants, blob order.
-pub(crate) mod id {
-    pub const EDGE1: usize = 0;
-    pub const NODE1: usize = 1;
-    pub const GLOBAL1: usize = 2;
-    pub const EDGE2: usize = 3;
-    pub const NODE2: usize = 4;
-    pub const GLOBAL2: usize = 5;
-    pub const MEAN: usize = 6;
-    pub const LOG_STD: usize = 7;
 }

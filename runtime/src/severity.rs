@@ -130,8 +130,10 @@ impl<const N: usize, const A: usize> Readout<N, A> {
     }
 }
 
-/// A fault to assess.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// A component fault, by index: the one fault type of gnrel (the host's fault injection in
+/// `gnrel_models::fault` applies the same values). A robot that reports faults by name
+/// resolves them with [`Policy::sensor_fault`] and [`Policy::actuator_fault`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Fault {
     /// Component `.0`'s sensors are lost.
     Sensor(usize),
@@ -200,6 +202,19 @@ impl<const N: usize, const A: usize> Readout<N, A> {
 }
 
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Policy<'_, N, E, W, F, A> {
+    /// The sensor fault of the component named `name`.
+    pub fn sensor_fault(&self, name: &str) -> Result<Fault, RunError> {
+        self.components.iter().position(|c| *c == name).map(Fault::Sensor).ok_or(RunError::UnknownName { what: "component" })
+    }
+
+    /// The actuator fault of the action element whose actuator, or the joint it drives, is
+    /// named `name`.
+    pub fn actuator_fault(&self, name: &str) -> Result<Fault, RunError> {
+        let by_actuator = self.actions.iter().position(|a| a.actuator == name);
+        let by_joint = || self.actions.iter().position(|a| a.joint == name);
+        by_actuator.or_else(by_joint).map(Fault::Actuator).ok_or(RunError::UnknownName { what: "actuator or joint" })
+    }
+
     /// Severity of `fault` from the relevance accumulated in `acc`, with this blob's
     /// thresholds.
     pub fn severity(&self, acc: &Accumulator<N, A>, fault: Fault) -> Result<Severity, RunError> {

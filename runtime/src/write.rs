@@ -49,7 +49,7 @@ pub struct BlobSpec<'s> {
     /// Default LRP ε.
     pub epsilon: f32,
     /// Per layer, in blob order: the weight matrix then the bias, flattened.
-    pub layers: [&'s [f32]; 8],
+    pub layers: [&'s [f32]; crate::blob::layer::COUNT],
 }
 
 /// Why a spec could not be encoded.

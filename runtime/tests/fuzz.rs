@@ -2,19 +2,19 @@
 //! relevance: never a panic, in bounded time.
 mod common;
 use common::{Net, leak};
-use gnrel_runtime::{Accumulator, Aggregation, Fault, Policy, Relevance, Rule, Workspace, crc32};
+use gnrel_runtime::{Accumulator, Aggregation, Fault, Policy, Relevance, RelevanceWorkspace, Rule, Workspace, crc32};
 use proptest::prelude::*;
 
 type P = Policy<'static, 9, 8, 16, 5, 4>;
 
 fn exercise(bytes: Vec<u8>, obs: &[f32]) {
     if let Ok(p) = P::parse(leak(bytes)) {
-        let (mut ws, mut rel, mut acc) = (Workspace::new(), Relevance::new(), Accumulator::new());
+        let (mut ws, mut rw, mut rel, mut acc) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new(), Accumulator::new());
         let n = p.dims().obs;
         let obs: Vec<f32> = (0..n).map(|i| obs.get(i % obs.len().max(1)).copied().unwrap_or(0.5)).collect();
         if p.act(&obs, &mut ws).is_ok() {
             for rule in [Rule::Epsilon(p.epsilon()), Rule::Z_PLUS] {
-                let _ = p.relevance(&mut ws, rule, &mut rel);
+                let _ = p.relevance(&ws, &mut rw, rule, &mut rel);
                 acc.add(&rel);
             }
             let _ = p.severity(&acc, Fault::Sensor(0));

@@ -10,7 +10,7 @@
 //! x · dμ/dx = 0.5 · (2 + 6 + 2) = 5.
 mod common;
 use common::{Net, leak};
-use gnrel_runtime::{Aggregation, Dims, Policy, Relevance, Rule, Workspace};
+use gnrel_runtime::{Aggregation, Dims, Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 
 type P = Policy<'static, 2, 1, 1, 1, 1>;
 
@@ -59,17 +59,17 @@ fn act_matches_hand_computation() {
 #[test]
 fn relevance_matches_hand_computation() {
     let p = P::parse(leak(tiny().blob())).expect("parse");
-    let (mut ws, mut rel) = (Workspace::new(), Relevance::new());
+    let (mut ws, mut rw, mut rel) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new());
     p.act(&[1.0], &mut ws).expect("act");
     for rule in [Rule::Epsilon(1e-9), Rule::Z_PLUS] {
-        p.relevance(&mut ws, rule, &mut rel).expect("relevance");
+        p.relevance(&ws, &mut rw, rule, &mut rel).expect("relevance");
         assert!((rel.get(0, 0) - 5.0).abs() < 1e-5, "{rule:?}: {}", rel.get(0, 0));
         assert!((rel.absorbed_bias(0) - 1.5).abs() < 1e-5, "{rule:?}: {}", rel.absorbed_bias(0));
         assert!(rel.absorbed_stabilizer(0).abs() < 1e-5);
         assert_eq!(rel.mu(0), 6.5);
     }
     // A large ε absorbs visibly: the head alone keeps 6.5·(1 − 6.5/7.5) of the relevance.
-    p.relevance(&mut ws, Rule::Epsilon(1.0), &mut rel).expect("relevance");
+    p.relevance(&ws, &mut rw, Rule::Epsilon(1.0), &mut rel).expect("relevance");
     assert!(rel.get(0, 0) < 4.0 && rel.absorbed_stabilizer(0) > 0.8);
     let total = rel.get(0, 0) + rel.absorbed_bias(0) + rel.absorbed_stabilizer(0);
     assert!((total - 6.5).abs() < 1e-5, "conservation with large ε: {total}");
@@ -78,10 +78,10 @@ fn relevance_matches_hand_computation() {
 #[test]
 fn relevance_needs_a_forward_pass() {
     let p = P::parse(leak(tiny().blob())).expect("parse");
-    let (mut ws, mut rel) = (Workspace::new(), Relevance::new());
-    assert_eq!(p.relevance(&mut ws, Rule::Epsilon(1e-6), &mut rel), Err(gnrel_runtime::RunError::NoForwardPass));
+    let (mut ws, mut rw, mut rel) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new());
+    assert_eq!(p.relevance(&ws, &mut rw, Rule::Epsilon(1e-6), &mut rel), Err(gnrel_runtime::RunError::NoForwardPass));
     // A refused observation invalidates the previous forward pass too.
     p.act(&[1.0], &mut ws).expect("act");
     assert!(p.act(&[f32::NAN], &mut ws).is_err());
-    assert_eq!(p.relevance(&mut ws, Rule::Epsilon(1e-6), &mut rel), Err(gnrel_runtime::RunError::NoForwardPass));
+    assert_eq!(p.relevance(&ws, &mut rw, Rule::Epsilon(1e-6), &mut rel), Err(gnrel_runtime::RunError::NoForwardPass));
 }

@@ -1,7 +1,7 @@
 //! act + relevance + severity allocate nothing: a counting global allocator around them.
 mod common;
 use common::{Net, leak};
-use gnrel_runtime::{Accumulator, Aggregation, Fault, Policy, Relevance, Rule, Workspace};
+use gnrel_runtime::{Accumulator, Aggregation, Fault, Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -38,6 +38,7 @@ fn control_path_does_not_allocate() {
     let blob = leak(net.blob());
     let obs: Vec<Vec<f32>> = (0..20).map(|s| net.random_obs(s)).collect();
     let mut ws = Box::new(Workspace::new());
+    let mut rw = Box::new(RelevanceWorkspace::new());
     let mut rel = Box::new(Relevance::new());
     let mut acc = Box::new(Accumulator::new());
     let before = ALLOCATIONS.load(Ordering::SeqCst);
@@ -45,8 +46,8 @@ fn control_path_does_not_allocate() {
     let mut levels = 0;
     for o in &obs {
         p.act(o, &mut ws).expect("act");
-        p.relevance(&mut ws, Rule::Epsilon(1e-6), &mut rel).expect("relevance");
-        p.relevance(&mut ws, Rule::Z_PLUS, &mut rel).expect("relevance");
+        p.relevance(&ws, &mut rw, Rule::Epsilon(1e-6), &mut rel).expect("relevance");
+        p.relevance(&ws, &mut rw, Rule::Z_PLUS, &mut rel).expect("relevance");
         acc.add(&rel);
         levels += p.severity(&acc, Fault::Sensor(1)).expect("severity").rank;
         levels += p.severity(&acc, Fault::Actuator(0)).expect("severity").rank;

@@ -5,7 +5,7 @@
 //!   finite differences of an independent f64 model.
 mod common;
 use common::{Net, forward64, grad_x_input, leak};
-use gnrel_runtime::{Aggregation, Policy, Relevance, Rule, Workspace};
+use gnrel_runtime::{Aggregation, Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 use proptest::prelude::*;
 
 type P = Policy<'static, 9, 8, 16, 5, 4>;
@@ -34,10 +34,10 @@ proptest! {
     #[test]
     fn relevance_is_conserved(net in net(), obs_seed in any::<u64>(), rule_pick in 0u8..3) {
         let p = P::parse(leak(net.blob())).expect("parse");
-        let (mut ws, mut rel) = (Workspace::new(), Relevance::new());
+        let (mut ws, mut rw, mut rel) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new());
         p.act(&net.random_obs(obs_seed), &mut ws).expect("act");
         let rule = match rule_pick { 0 => Rule::Epsilon(1e-6), 1 => Rule::Z_PLUS, _ => Rule::AlphaBeta { alpha: 2.0, beta: 1.0 } };
-        p.relevance(&mut ws, rule, &mut rel).expect("relevance");
+        p.relevance(&ws, &mut rw, rule, &mut rel).expect("relevance");
         for a in 0..net.dims.actions {
             let mu = f64::from(ws.mu()[a]);
             let (sum, magnitude) = total(&p, &rel, a);
@@ -59,13 +59,13 @@ proptest! {
         prop_assume!(reference.is_some(), "a finite-difference step crossed a ReLU kink or max switch");
         let reference = reference.expect("checked");
         let p = P::parse(leak(net.blob())).expect("parse");
-        let (mut ws, mut rel) = (Workspace::new(), Relevance::new());
+        let (mut ws, mut rw, mut rel) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new());
         p.act(&obs32, &mut ws).expect("act");
         let (mu64, _) = forward64(&net, &obs);
         for a in 0..net.dims.actions {
             prop_assert!((f64::from(ws.mu()[a]) - mu64[a]).abs() <= 1e-4 * mu64[a].abs().max(1.0), "μ vs f64 reference");
         }
-        p.relevance(&mut ws, Rule::Epsilon(1e-9), &mut rel).expect("relevance");
+        p.relevance(&ws, &mut rw, Rule::Epsilon(1e-9), &mut rel).expect("relevance");
         for a in 0..net.dims.actions {
             let scale = reference[a].iter().fold(1e-3f64, |m, r| m.max(r.abs()));
             for (i, want) in reference[a].iter().enumerate() {

@@ -4,13 +4,14 @@
 //! | act_relevance_eps (act then relevance).
 use gnrel_benches::setup;
 use gnrel_models::robot::Robot;
-use gnrel_runtime::{Policy, Relevance, Rule, Workspace};
+use gnrel_runtime::{Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 use std::hint::black_box;
 
 fn run<const W: usize>(op: &str, robot: Robot, iters: usize) -> f32 {
     let (blob, obs, _) = setup(robot, W, 1);
     let p = Policy::<8, 7, W, 6, 6>::parse(blob).expect("parse");
     let mut ws = Box::new(Workspace::<8, 7, W, 6, 6>::new());
+    let mut rw = Box::new(RelevanceWorkspace::<8, 7, W, 6, 6>::new());
     let mut rel = Box::new(Relevance::<8, 7, 6, 6>::new());
     let mut sink = 0.0f32;
     // One forward pass outside the counted loop, so relevance alone can be counted.
@@ -21,11 +22,11 @@ fn run<const W: usize>(op: &str, robot: Robot, iters: usize) -> f32 {
             "load" => sink += Policy::<8, 7, W, 6, 6>::parse(black_box(blob)).map(|q| q.epsilon()).unwrap_or(0.0),
             "act" => sink += p.act(black_box(o), &mut ws).map(|a| a[0]).unwrap_or(0.0),
             "relevance_eps" => {
-                let _ = p.relevance(&mut ws, black_box(Rule::Epsilon(1e-6)), &mut rel);
+                let _ = p.relevance(&ws, &mut rw, black_box(Rule::Epsilon(1e-6)), &mut rel);
                 sink += rel.get(0, 0);
             }
             "relevance_zplus" => {
-                let _ = p.relevance(&mut ws, black_box(Rule::Z_PLUS), &mut rel);
+                let _ = p.relevance(&ws, &mut rw, black_box(Rule::Z_PLUS), &mut rel);
                 sink += rel.get(0, 0);
             }
             other => panic!("unknown op {other}"),

@@ -11,7 +11,7 @@
 #![allow(unsafe_code)]
 
 use core::cell::UnsafeCell;
-use gnrel_runtime::{Accumulator, Fault, Policy, Relevance, Rule, Workspace};
+use gnrel_runtime::{Accumulator, Fault, Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 
 static TINY: &[u8] = include_bytes!("../../testdata/tiny.gnrl");
 static CHEETAH: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cheetah64.gnrl"));
@@ -22,9 +22,11 @@ struct Single<T>(UnsafeCell<T>);
 unsafe impl<T> Sync for Single<T> {}
 
 static TINY_WS: Single<Workspace<4, 3, 8, 2, 2>> = Single(UnsafeCell::new(Workspace::new()));
+static TINY_RW: Single<RelevanceWorkspace<4, 3, 8, 2, 2>> = Single(UnsafeCell::new(RelevanceWorkspace::new()));
 static TINY_REL: Single<Relevance<4, 3, 2, 2>> = Single(UnsafeCell::new(Relevance::new()));
 static TINY_ACC: Single<Accumulator<4, 2>> = Single(UnsafeCell::new(Accumulator::new()));
 static WS: Single<Workspace<8, 7, 64, 6, 6>> = Single(UnsafeCell::new(Workspace::new()));
+static RW: Single<RelevanceWorkspace<8, 7, 64, 6, 6>> = Single(UnsafeCell::new(RelevanceWorkspace::new()));
 static REL: Single<Relevance<8, 7, 6, 6>> = Single(UnsafeCell::new(Relevance::new()));
 static ACC: Single<Accumulator<8, 6>> = Single(UnsafeCell::new(Accumulator::new()));
 
@@ -88,6 +90,7 @@ fn run<const N: usize, const E: usize, const W: usize, const F: usize, const A: 
     blob: &'static [u8],
     obs: &[f32],
     ws: &mut Workspace<N, E, W, F, A>,
+    rw: &mut RelevanceWorkspace<N, E, W, F, A>,
     rel: &mut Relevance<N, E, F, A>,
     acc: &mut Accumulator<N, A>,
 ) -> Result<(usize, usize, usize), ()> {
@@ -99,7 +102,7 @@ fn run<const N: usize, const E: usize, const W: usize, const F: usize, const A: 
     let act_stack = high_water(base);
 
     let base = paint();
-    policy.relevance(ws, Rule::Epsilon(policy.epsilon()), rel).map_err(|_| ())?;
+    policy.relevance(ws, rw, Rule::BlobEpsilon, rel).map_err(|_| ())?;
     let rel_stack = high_water(base);
 
     acc.add(rel);
@@ -143,13 +146,14 @@ pub extern "C" fn _start() -> ! {
 extern "C" fn main_entry() -> ! {
     // SAFETY: single thread, and these are the only references to the statics.
     let code = unsafe {
-        report(b"tiny", run(TINY, &[0.1, -0.2, 0.3, 0.4, 0.5], &mut *TINY_WS.0.get(), &mut *TINY_REL.0.get(), &mut *TINY_ACC.0.get()))
+        report(b"tiny", run(TINY, &[0.1, -0.2, 0.3, 0.4, 0.5], &mut *TINY_WS.0.get(), &mut *TINY_RW.0.get(), &mut *TINY_REL.0.get(), &mut *TINY_ACC.0.get()))
             | report(
                 b"halfcheetah-w64",
                 run(
                     CHEETAH,
                     &[0.05, -0.1, 0.3, -0.2, 0.4, 0.1, -0.3, 0.2, 1.5, -0.4, 0.7, 2.0, -3.0, 1.0, 4.0, -2.5, 0.5],
                     &mut *WS.0.get(),
+                    &mut *RW.0.get(),
                     &mut *REL.0.get(),
                     &mut *ACC.0.get(),
                 ),
