@@ -7,6 +7,7 @@ use clap::Parser;
 use std::process::ExitCode;
 
 mod cli;
+mod plot;
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
@@ -14,7 +15,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            let bad_input = e.is::<gnrel_models::Error>()
+            let bad_input = e.downcast_ref::<gnrel_models::Error>().is_some_and(gnrel_models::Error::is_bad_input)
                 || e.is::<cli::BadBlob>()
                 || e.is::<cli::BadInput>()
                 || e.downcast_ref::<gnrel_trainer::TrainError>().is_some_and(|t| t.is_bad_input());

@@ -1,14 +1,14 @@
 //! Shared set-up of the benchmarks: randomly initialised GN policies on real robot graphs.
-use gnrel_exporter::{GraphTables, PolicyWeights};
 use gnrel_models::RobotGraph;
 use gnrel_models::robot::Robot;
+use gnrel_reference::PolicyWeights;
 use gnrel_runtime::{Aggregation, Dims};
 
 /// A randomly initialised policy blob for `robot` at `width`, and a batch of observations
 /// from the robot's own reset distribution (so ReLU activity is realistic).
 pub fn setup(robot: Robot, width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>, Dims) {
     let graph = RobotGraph::for_robot(robot).expect("robot graph (run scripts/setup.sh)");
-    let weights = PolicyWeights::random(GraphTables::from_graph(&graph), width, Aggregation::Sum, seed);
+    let weights = PolicyWeights::random(graph.topology(), width, Aggregation::Sum, seed);
     let dims = weights.dims();
     let blob: &'static [u8] = Box::leak(weights.to_blob().expect("blob").into_boxed_slice());
     let mut env = gnrel_models::env::Env::new(robot, seed).expect("env");

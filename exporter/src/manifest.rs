@@ -8,16 +8,8 @@ use sha2::{Digest, Sha256};
 /// Version of the JSON dump's schema.
 pub const JSON_SCHEMA_VERSION: u32 = 1;
 
-fn aggregation_name(a: gnrel_runtime::Aggregation) -> &'static str {
-    match a {
-        gnrel_runtime::Aggregation::Sum => "sum",
-        gnrel_runtime::Aggregation::Mean => "mean",
-        gnrel_runtime::Aggregation::Max => "max",
-    }
-}
-
 fn graph_json(p: &PolicyWeights) -> Value {
-    let t = &p.tables;
+    let t = &p.topology;
     json!({
         "nodes": t.nodes,
         "edges": t.edges(),
@@ -28,7 +20,7 @@ fn graph_json(p: &PolicyWeights) -> Value {
         "components": t.components,
         "obs_slot": t.obs_slot,
         "obs_component": t.obs_component,
-        "actions": t.actions.iter().map(|(a, j, c, lo, hi)| json!({"actuator": a, "joint": j, "component": c, "ctrl": [lo, hi]})).collect::<Vec<_>>(),
+        "actions": t.actions.iter().map(|a| json!({"actuator": a.actuator, "joint": a.joint, "component": a.component, "ctrl": a.ctrl})).collect::<Vec<_>>(),
     })
 }
 
@@ -42,8 +34,8 @@ pub fn manifest(p: &PolicyWeights, blob: &[u8], provenance: Value) -> Value {
     json!({
         "format": "gnrl",
         "format_version": FORMAT_VERSION,
-        "environment": p.tables.robot,
-        "aggregation": aggregation_name(p.aggregation),
+        "environment": p.topology.robot,
+        "aggregation": p.aggregation.name(),
         "width": p.width,
         "graph": graph_json(p),
         "layers": LAYER_NAMES.iter().zip(shapes).map(|(n, [r, c, b])| json!({"name": n, "rows": r, "cols": c, "bias_rows": b})).collect::<Vec<_>>(),
@@ -74,12 +66,12 @@ pub fn json_dump(p: &PolicyWeights) -> Value {
         "schema": "gnrel-policy-json",
         "schema_version": JSON_SCHEMA_VERSION,
         "blob_format_version": FORMAT_VERSION,
-        "environment": p.tables.robot,
-        "aggregation": aggregation_name(p.aggregation),
+        "environment": p.topology.robot,
+        "aggregation": p.aggregation.name(),
         "width": p.width,
         "graph": graph_json(p),
-        "thresholds": p.tables.thresholds,
-        "epsilon": p.tables.epsilon,
+        "thresholds": p.topology.thresholds,
+        "epsilon": p.topology.epsilon,
         "action": "centre + half * tanh(mean), centre = (lo + hi) / 2, half = (hi - lo) / 2",
         "log_std": "raw head output; the trainer's log sigma is -5 + 3.5 * (tanh(raw) + 1)",
         "layers": layers,

@@ -85,3 +85,18 @@ pub enum Error {
         warning: &'static str,
     },
 }
+
+impl Error {
+    /// True for errors in what the user gave (a name, a fault, a model file, an action or
+    /// state: exit status 2); false for failures while running (a broken set-up, a diverged
+    /// simulation: exit status 1).
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(self, Error::Setup { .. } | Error::Diverged { .. })
+    }
+}
+
+impl From<std::convert::Infallible> for Error {
+    fn from(e: std::convert::Infallible) -> Self {
+        match e {}
+    }
+}

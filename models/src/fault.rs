@@ -6,54 +6,30 @@
 //!   (a blocked joint that no torque reaches); the control cost is computed on the control
 //!   actually applied.
 //!
-//! Written on the command line as `sensor:NAME` (a component, see [`RobotGraph::components`])
-//! or `actuator:NAME` (an actuator or the joint it drives).
+//! The fault type is the runtime's [`Fault`] (by index), so that the fault a host injects and
+//! the fault a robot assesses are one value. Written on the command line as `sensor:NAME` (a
+//! component, see [`RobotGraph::components`]) or `actuator:NAME` (an actuator or the joint it
+//! drives): [`parse`] and [`describe`].
 use crate::env::{Env, Step};
 use crate::error::Error;
 use crate::graph::RobotGraph;
-use serde::Serialize;
+pub use gnrel_runtime::Fault;
 
-/// One injected fault, with indices resolved against a robot graph.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-pub enum Fault {
-    /// The sensors of component `.0` read 0.
-    Sensor(usize),
-    /// Action element `.0` is forced to 0.
-    Actuator(usize),
+/// Parses `sensor:NAME` / `actuator:NAME` against `graph`.
+pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Fault, Error> {
+    match spec.split_once(':') {
+        Some(("sensor", name)) => Ok(Fault::Sensor(graph.component(name)?)),
+        Some(("actuator", name)) => Ok(Fault::Actuator(graph.actuator(name)?)),
+        _ => Err(Error::BadFaultSpec { spec: spec.to_owned() }),
+    }
 }
 
-impl Fault {
-    /// Parses `sensor:NAME` / `actuator:NAME` against `graph`.
-    pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Self, Error> {
-        match spec.split_once(':') {
-            Some(("sensor", name)) => Ok(Fault::Sensor(graph.component(name)?)),
-            Some(("actuator", name)) => Ok(Fault::Actuator(graph.actuator(name)?)),
-            _ => Err(Error::BadFaultSpec { spec: spec.to_owned() }),
-        }
-    }
-
-    /// The `sensor:NAME` / `actuator:NAME` form of this fault.
-    pub fn describe(&self, graph: &RobotGraph) -> String {
-        match *self {
-            Fault::Sensor(c) => format!("sensor:{}", graph.components[c].name),
-            Fault::Actuator(a) => format!("actuator:{}", graph.actions[a].actuator),
-        }
-    }
-
-    /// Occludes a sensor-faulted observation in place (no-op for actuator faults).
-    pub fn apply_to_obs(&self, graph: &RobotGraph, obs: &mut [f64]) {
-        if let Fault::Sensor(c) = *self {
-            for &i in &graph.components[c].obs {
-                obs[i] = 0.0;
-            }
-        }
-    }
-
-    /// Blocks an actuator-faulted action in place (no-op for sensor faults).
-    pub fn apply_to_action(&self, action: &mut [f64]) {
-        if let Fault::Actuator(a) = *self {
-            action[a] = 0.0;
-        }
+/// The `sensor:NAME` / `actuator:NAME` form of `fault` (an index out of range is written as
+/// the index).
+pub fn describe(fault: Fault, graph: &RobotGraph) -> String {
+    match fault {
+        Fault::Sensor(c) => format!("sensor:{}", graph.components.get(c).map_or_else(|| c.to_string(), |x| x.name.clone())),
+        Fault::Actuator(a) => format!("actuator:{}", graph.actions.get(a).map_or_else(|| a.to_string(), |x| x.actuator.clone())),
     }
 }
 
@@ -73,30 +49,41 @@ impl FaultyEnv {
     pub fn inner(&self) -> &Env {
         &self.env
     }
+    /// The wrapped environment, e.g. to reseed it.
+    pub fn inner_mut(&mut self) -> &mut Env {
+        &mut self.env
+    }
     /// The injected fault.
     pub fn fault(&self) -> Option<Fault> {
         self.fault
     }
-    fn occlude(&self, mut obs: Vec<f64>) -> Vec<f64> {
-        if let Some(f) = self.fault {
-            f.apply_to_obs(self.env.graph(), &mut obs);
+    /// Occludes a sensor-faulted observation in place.
+    fn occlude(&self, obs: &mut [f64]) {
+        if let Some(Fault::Sensor(c)) = self.fault
+            && let Some(component) = self.env.graph().components.get(c)
+        {
+            for &i in &component.obs {
+                obs[i] = 0.0;
+            }
         }
-        obs
     }
     /// Resets; returns the (possibly occluded) observation.
     pub fn reset(&mut self) -> Vec<f64> {
-        let obs = self.env.reset();
-        self.occlude(obs)
+        let mut obs = self.env.reset();
+        self.occlude(&mut obs);
+        obs
     }
     /// Steps with the commanded `action`; returns the step with the (possibly occluded)
     /// observation and the control actually applied.
     pub fn step(&mut self, action: &[f64]) -> Result<(Step, Vec<f64>), Error> {
         let mut applied = action.to_vec();
-        if let Some(f) = self.fault {
-            f.apply_to_action(&mut applied);
+        if let Some(Fault::Actuator(a)) = self.fault
+            && let Some(x) = applied.get_mut(a)
+        {
+            *x = 0.0;
         }
         let mut step = self.env.step(&applied)?;
-        step.obs = self.occlude(std::mem::take(&mut step.obs));
+        self.occlude(&mut step.obs);
         Ok((step, applied))
     }
 }

@@ -5,7 +5,10 @@
 //! * [`graph`]: [`RobotGraph`], the graph view of a compiled model: bodies as nodes, links as
 //!   edges, components, and the observation and action maps.
 //! * [`env`]: Rust implementations of gymnasium's HalfCheetah-v5, Walker2d-v5 and Hopper-v5.
-//! * [`fault`]: sensor and actuator fault injection by component name.
+//! * [`fault`]: sensor and actuator fault injection by component name (the runtime's `Fault`).
+//! * [`rollout`]: the one closed-loop episode over any [`Controller`]; [`controllers`]: the
+//!   no_std runtime, the f64 reference model and a random policy as controllers.
+//! * [`RobotGraph::topology`]: the graph as the blob's topology ([`topology`]).
 //! * [`error`]: the typed errors of this crate.
 //!
 //! ```no_run
@@ -21,12 +24,16 @@
 // The only unsafe calls are the documented MuJoCo log-hook installation in `sim`.
 #![allow(unsafe_code)]
 
+pub mod controllers;
 pub mod env;
 pub mod error;
 pub mod fault;
 pub mod graph;
 pub mod robot;
+pub mod rollout;
 pub mod sim;
+pub mod topology;
 
 pub use error::Error;
 pub use graph::RobotGraph;
+pub use rollout::{Controller, End, Episode, Transition, run_episode};

@@ -1,22 +1,15 @@
-//! The host model of a GN policy, in f64, with plain `Vec` storage and straightforward loops:
-//! the reference the runtime is checked against (same architecture as `gnrel_runtime`'s
+//! The reference model of a GN policy, in f64, with plain `Vec` storage and straightforward
+//! loops: the host model the runtime is checked against (same architecture as `gnrel_runtime`'s
 //! forward pass and blob: see `runtime/src/forward.rs` and `runtime/src/blob.rs`).
 //!
 //! Weights follow the blob's layout: per layer a `rows × cols` matrix with one row per input
 //! (`w[i * cols + j]` from input `i` to output `j`), then `bias_rows × cols` biases.
 
-/// Aggregation of edge/node sets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum Aggregation {
-    /// Sum.
-    Sum,
-    /// Mean (0 for an empty set).
-    Mean,
-    /// Maximum (0 for an empty set; inputs are ReLU outputs).
-    Max,
-}
+use crate::weights::PolicyWeights;
+use gnrel_runtime::Aggregation;
+use gnrel_runtime::blob::layer;
 
-/// A GN policy's topology and parameters.
+/// A GN policy's topology and parameters, in f64.
 #[derive(Clone, Debug)]
 pub struct GnPolicy {
     /// Number of nodes.
@@ -41,8 +34,8 @@ pub struct GnPolicy {
     pub ctrl: Vec<[f64; 2]>,
     /// Aggregation.
     pub aggregation: Aggregation,
-    /// The eight layers (edge1, node1, global1, edge2, node2, global2, mean, log_std).
-    pub layers: [Vec<f64>; 8],
+    /// The eight layers, indexed by [`layer`].
+    pub layers: [Vec<f64>; layer::COUNT],
 }
 
 /// One layer's output for every item, with its inputs kept for the backward pass.
@@ -81,41 +74,35 @@ pub struct HostRelevance {
 }
 
 impl GnPolicy {
-    /// The host model of a blob parsed by the runtime: the same weights (widened to f64),
-    /// topology, maps and control ranges.
-    pub fn from_runtime<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
-        p: &gnrel_runtime::Policy<'_, N, E, W, F, A>,
-    ) -> Self {
-        let d = p.dims();
-        let layers: [Vec<f64>; 8] = std::array::from_fn(|l| {
-            let layer = p.layer(l).expect("eight layers");
-            let (rows, cols) = (layer.rows, layer.cols);
-            let mut v: Vec<f64> = (0..rows).flat_map(|i| (0..cols).map(move |j| f64::from(layer.weight(i, j)))).collect();
-            v.extend((0..layer.bias_rows()).flat_map(|k| (0..cols).map(move |j| f64::from(layer.bias_value(k, j)))));
-            v
-        });
+    /// The reference model of `weights`: the same topology, maps and control ranges, and the
+    /// weights widened to f64.
+    pub fn new(weights: &PolicyWeights) -> Self {
+        let t = &weights.topology;
         GnPolicy {
-            nodes: d.nodes,
-            edges: (0..d.edges).filter_map(|k| p.edge(k)).collect(),
-            edge_in: d.edge_in,
-            node_in: d.node_in,
-            width: d.width,
-            actions: d.actions,
-            obs_slot: (0..d.obs).filter_map(|i| p.obs_slot(i)).collect(),
-            obs_component: (0..d.obs).filter_map(|i| p.obs_component(i)).collect(),
-            components: d.components,
-            ctrl: p.actions().iter().map(|a| [f64::from(a.ctrl[0]), f64::from(a.ctrl[1])]).collect(),
-            aggregation: match p.aggregation() {
-                gnrel_runtime::Aggregation::Sum => Aggregation::Sum,
-                gnrel_runtime::Aggregation::Mean => Aggregation::Mean,
-                gnrel_runtime::Aggregation::Max => Aggregation::Max,
-            },
-            layers,
+            nodes: t.nodes,
+            edges: t.edge_pairs(),
+            edge_in: t.edge_in,
+            node_in: t.node_in,
+            width: weights.width,
+            actions: t.actions.len(),
+            obs_slot: t.obs_slot.iter().map(|&s| usize::from(s)).collect(),
+            obs_component: t.obs_component.iter().map(|&c| usize::from(c)).collect(),
+            components: t.components.len(),
+            ctrl: t.actions.iter().map(|a| a.ctrl.map(f64::from)).collect(),
+            aggregation: weights.aggregation,
+            layers: std::array::from_fn(|l| weights.layers[l].iter().map(|&x| f64::from(x)).collect()),
         }
     }
 
+    /// The reference model of a blob parsed by the runtime.
+    pub fn from_runtime<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+        p: &gnrel_runtime::Policy<'_, N, E, W, F, A>,
+    ) -> Self {
+        Self::new(&PolicyWeights::from_policy(p))
+    }
+
     /// `[rows, cols, bias_rows]` per layer.
-    pub fn shapes(&self) -> [[usize; 3]; 8] {
+    pub fn shapes(&self) -> [[usize; 3]; layer::COUNT] {
         let (w, e, n, a) = (self.width, self.edges.len(), self.nodes, self.actions);
         [
             [self.edge_in, w, e],
@@ -215,11 +202,11 @@ impl GnPolicy {
             agg.push(vec![ge, gv]);
             (e, v, relu(z))
         };
-        let (e1, v1, u1) = block(0, 1, 2, &xe, &xv, &[], &mut traces, &mut agg);
-        let (e2, v2, u2) = block(3, 4, 5, &e1, &v1, &u1, &mut traces, &mut agg);
+        let (e1, v1, u1) = block(layer::EDGE1, layer::NODE1, layer::GLOBAL1, &xe, &xv, &[], &mut traces, &mut agg);
+        let (e2, v2, u2) = block(layer::EDGE2, layer::NODE2, layer::GLOBAL2, &e1, &v1, &u1, &mut traces, &mut agg);
         let head_in = cat(&[&agg[3][0], &agg[3][1], &u2]);
-        let mu = self.linear(6, 0, &head_in);
-        let log_std = self.linear(7, 0, &head_in);
+        let mu = self.linear(layer::MEAN, 0, &head_in);
+        let log_std = self.linear(layer::LOG_STD, 0, &head_in);
         traces.push(LayerTrace { inputs: vec![head_in], z: vec![mu.clone()] });
         let action = mu.iter().zip(&self.ctrl).map(|(m, [lo, hi])| 0.5 * (lo + hi) + 0.5 * (hi - lo) * m.tanh()).collect();
         Forward { mu, log_std, action, traces, e1, v1, e2, v2, agg }
@@ -286,40 +273,40 @@ impl GnPolicy {
             let tr = &f.traces;
             let mut seed = vec![0.0; self.actions];
             seed[a] = f.mu[a];
-            let rh = lin(6, &tr[6], 0, &seed);
+            let rh = lin(layer::MEAN, &tr[layer::MEAN], 0, &seed);
             let (mut re2, mut rv2) = (vec![vec![0.0; w]; ne], vec![vec![0.0; w]; nn]);
             let all_e: Vec<usize> = (0..ne).collect();
             let all_v: Vec<usize> = (0..nn).collect();
             split(&rh[..w], &f.agg[3][0], &f.e2.iter().collect::<Vec<_>>(), &mut re2, &all_e);
             split(&rh[w..2 * w], &f.agg[3][1], &f.v2.iter().collect::<Vec<_>>(), &mut rv2, &all_v);
             let r_u2 = rh[2 * w..].to_vec();
-            let rg2 = lin(5, &tr[5], 0, &r_u2);
+            let rg2 = lin(layer::GLOBAL2, &tr[layer::GLOBAL2], 0, &r_u2);
             split(&rg2[..w], &f.agg[3][0], &f.e2.iter().collect::<Vec<_>>(), &mut re2, &all_e);
             split(&rg2[w..2 * w], &f.agg[3][1], &f.v2.iter().collect::<Vec<_>>(), &mut rv2, &all_v);
             let r_u1 = rg2[2 * w..].to_vec();
             let mut rv1 = vec![vec![0.0; w]; nn];
             for i in 0..nn {
-                let rn = lin(4, &tr[4], i, &rv2[i]);
+                let rn = lin(layer::NODE2, &tr[layer::NODE2], i, &rv2[i]);
                 let inc: Vec<usize> = (0..ne).filter(|&k| self.edges[k].1 == i).collect();
                 let out: Vec<usize> = (0..ne).filter(|&k| self.edges[k].0 == i).collect();
                 split(&rn[..w], &f.agg[2][2 * i], &inc.iter().map(|&k| &f.e2[k]).collect::<Vec<_>>(), &mut re2, &inc);
                 split(&rn[w..2 * w], &f.agg[2][2 * i + 1], &out.iter().map(|&k| &f.e2[k]).collect::<Vec<_>>(), &mut re2, &out);
                 rv1[i] = rn[2 * w..].to_vec();
             }
-            let mut re1: Vec<Vec<f64>> = (0..ne).map(|k| lin(3, &tr[3], k, &re2[k])).collect();
-            let rg1 = lin(2, &tr[2], 0, &r_u1);
+            let mut re1: Vec<Vec<f64>> = (0..ne).map(|k| lin(layer::EDGE2, &tr[layer::EDGE2], k, &re2[k])).collect();
+            let rg1 = lin(layer::GLOBAL1, &tr[layer::GLOBAL1], 0, &r_u1);
             split(&rg1[..w], &f.agg[1][0], &f.e1.iter().collect::<Vec<_>>(), &mut re1, &all_e);
             split(&rg1[w..2 * w], &f.agg[1][1], &f.v1.iter().collect::<Vec<_>>(), &mut rv1, &all_v);
             let mut rxv = vec![vec![0.0; self.node_in]; nn];
             for i in 0..nn {
-                let rn = lin(1, &tr[1], i, &rv1[i]);
+                let rn = lin(layer::NODE1, &tr[layer::NODE1], i, &rv1[i]);
                 let inc: Vec<usize> = (0..ne).filter(|&k| self.edges[k].1 == i).collect();
                 let out: Vec<usize> = (0..ne).filter(|&k| self.edges[k].0 == i).collect();
                 split(&rn[..w], &f.agg[0][2 * i], &inc.iter().map(|&k| &f.e1[k]).collect::<Vec<_>>(), &mut re1, &inc);
                 split(&rn[w..2 * w], &f.agg[0][2 * i + 1], &out.iter().map(|&k| &f.e1[k]).collect::<Vec<_>>(), &mut re1, &out);
                 rxv[i] = rn[2 * w..].to_vec();
             }
-            let rxe: Vec<Vec<f64>> = (0..ne).map(|k| lin(0, &tr[0], k, &re1[k])).collect();
+            let rxe: Vec<Vec<f64>> = (0..ne).map(|k| lin(layer::EDGE1, &tr[layer::EDGE1], k, &re1[k])).collect();
             for (i, &s) in self.obs_slot.iter().enumerate() {
                 let r = if s < ne * self.edge_in {
                     rxe[s / self.edge_in][s % self.edge_in]

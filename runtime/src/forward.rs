@@ -12,9 +12,9 @@
 //! action_i = c_i + h_i · tanh(μ_i),  c, h = centre and half-width of the control range
 //! ```
 use crate::blob::Aggregation;
+use crate::blob::layer as id;
 use crate::error::{ObsError, RunError};
 use crate::kernel::dense;
-use crate::blob::layer as id;
 use crate::policy::{Layer, Policy};
 
 /// The forward activations of one step, for a policy of capacity `<N, E, W, F, A>`: all that

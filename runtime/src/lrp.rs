@@ -26,10 +26,10 @@
 //! relevance of input `i` is `x_i · c[a][i]`. With the ε-rule this is per action about one
 //! backward pass; `benches/README.md` has the measured multiple of one `act`.
 use crate::blob::Aggregation;
+use crate::blob::layer as id;
 use crate::error::RunError;
 use crate::forward::Workspace;
 use crate::kernel::{dense_pm, dense_t, dense_t_pm};
-use crate::blob::layer as id;
 use crate::policy::Policy;
 
 /// A relevance rule.

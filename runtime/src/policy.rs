@@ -97,7 +97,20 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let (components, actions) = Self::parse_names(&mut r, &dims)?;
         let (thresholds, epsilon) = Self::parse_readout(&mut r)?;
         let layers = Self::parse_layers(&mut r, &dims, weights)?;
-        Ok(Policy { robot, aggregation, dims, senders, receivers, obs_slot, obs_component, components, actions, thresholds, epsilon, layers })
+        Ok(Policy {
+            robot,
+            aggregation,
+            dims,
+            senders,
+            receivers,
+            obs_slot,
+            obs_component,
+            components,
+            actions,
+            thresholds,
+            epsilon,
+            layers,
+        })
     }
 
     fn parse_aggregation(r: &mut Reader<'a>) -> Result<Aggregation, BlobError> {
@@ -192,7 +205,8 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
     /// Severity thresholds (ordered, in [0, 1]) and the default ε (finite, > 0).
     fn parse_readout(r: &mut Reader<'a>) -> Result<([f32; 3], f32), BlobError> {
         let thresholds: [f32; 3] = [r.take("thresholds")?, r.take("thresholds")?, r.take("thresholds")?];
-        let ordered = thresholds.iter().all(|t| (0.0..=1.0).contains(t)) && thresholds[0] <= thresholds[1] && thresholds[1] <= thresholds[2];
+        let ordered =
+            thresholds.iter().all(|t| (0.0..=1.0).contains(t)) && thresholds[0] <= thresholds[1] && thresholds[1] <= thresholds[2];
         if !ordered {
             return Err(BlobError::BadParameter { what: "thresholds" });
         }
@@ -212,7 +226,11 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             let found = [r.u16("layer shape")?, r.u16("layer shape")?, r.u16("layer shape")?];
             if found != [rows, cols, bias_rows] {
                 let narrow = |v: [usize; 3]| v.map(|x| u16::try_from(x).unwrap_or(u16::MAX));
-                return Err(BlobError::ShapeMismatch { layer: LAYER_NAMES[l], expected: narrow([rows, cols, bias_rows]), found: narrow(found) });
+                return Err(BlobError::ShapeMismatch {
+                    layer: LAYER_NAMES[l],
+                    expected: narrow([rows, cols, bias_rows]),
+                    found: narrow(found),
+                });
             }
             expected_len += 4 * (rows + bias_rows) * cols;
         }

@@ -28,7 +28,7 @@ pub fn run(args: Args) -> Result<()> {
         None => RobotGraph::for_robot(robot)?,
     };
     let text = if args.json { serde_json::to_string_pretty(&g)? + "\n" } else { tables(&g) };
-    super::print_stdout(&text)?;
+    super::shared::print_stdout(&text)?;
     let dot = args.out.unwrap_or_else(|| PathBuf::from(format!("graphs/{}.dot", robot.spec().alias)));
     if let Some(dir) = dot.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -1,4 +1,4 @@
-//! Subcommands of `gnrel`, one file each.
+//! Subcommands of `gnrel`, one file each; what they share is in [`shared`].
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
@@ -6,21 +6,11 @@ mod demo;
 mod eval;
 mod export;
 mod graph;
+pub mod shared;
 mod trace;
 mod train;
 
-pub use eval::BadBlob;
-
-/// A command-line value that cannot be used (exit status 2), with what is accepted.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct BadInput(pub String);
-
-/// Returns early with a [`BadInput`] error.
-macro_rules! bad_input {
-    ($($t:tt)*) => { return Err($crate::cli::BadInput(format!($($t)*)).into()) };
-}
-pub(crate) use bad_input;
+pub use shared::{BadBlob, BadInput};
 
 /// gnrel: explainable graph-network policies for MuJoCo robots.
 #[derive(Parser, Debug)]
@@ -57,14 +47,5 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Graph(a) => graph::run(a),
         Command::Trace(a) => trace::run(a),
         Command::Train(a) => train::run(a),
-    }
-}
-
-/// Writes `text` to stdout; a closed pipe (`gnrel graph … | head`) is not an error.
-pub fn print_stdout(text: &str) -> Result<()> {
-    use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => Ok(other?),
     }
 }

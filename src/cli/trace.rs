@@ -1,20 +1,22 @@
 //! `gnrel trace [--env NAME] --policy random|FILE.gnrl --steps N --seed S
-//! [--fault sensor:NAME|actuator:NAME]`.
+//! [--fault sensor:NAME|actuator:NAME] [--epsilon E]`.
 //!
 //! Writes one JSON object per environment step (schema and version: docs/trace.md). With a
-//! blob, the runtime drives the robot and each line adds the runtime's and the host model's
-//! actions, μ, and the runtime's ε-rule relevance matrix (the blob's default ε).
+//! blob, the runtime drives the robot and each line adds the runtime's and the reference
+//! model's actions, μ, and the runtime's ε-rule relevance matrix (the blob's ε unless
+//! `--epsilon` is given).
+use super::shared::{PolicyFile, bad_input, epsilon_rule, robot_of};
 use anyhow::{Context, Result};
+use gnrel_models::controllers::{HostRelevance, HostRelevanceWorkspace, HostRuntime, RandomController};
 use gnrel_models::env::Env;
-use gnrel_models::fault::{Fault, FaultyEnv};
+use gnrel_models::fault::{self, FaultyEnv};
 use gnrel_models::robot::Robot;
-use gnrel_runtime::{Rule, Workspace};
-use rand::{Rng, SeedableRng};
-use serde_json::json;
+use gnrel_models::rollout::{Controller, Transition, run_episode};
+use gnrel_reference::GnPolicy;
+use gnrel_runtime::Rule;
+use serde_json::{Map, Value, json};
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
-
-use super::demo::HostRelevance;
 
 /// Version of the trace line schema (docs/trace.md).
 pub const TRACE_SCHEMA: u32 = 2;
@@ -36,111 +38,151 @@ pub struct Args {
     /// Inject a fault: sensor:COMPONENT or actuator:ACTUATOR.
     #[arg(long)]
     fault: Option<String>,
+    /// ε of the ε-rule for the relevance matrix (default: the blob's).
+    #[arg(long)]
+    epsilon: Option<f32>,
     /// Write the lines to this file instead of stdout.
     #[arg(long)]
     out: Option<PathBuf>,
 }
 
-pub fn run(args: Args) -> Result<()> {
-    let blob = if args.policy == "random" {
-        None
-    } else {
-        let path = PathBuf::from(&args.policy);
-        if !path.exists() {
-            super::bad_input!("unknown policy '{}'; accepted: random, or the path of a .gnrl blob", args.policy);
-        }
-        Some(super::eval::load(&path)?)
-    };
-    let robot = match (&args.env, &blob) {
-        (Some(e), _) => Robot::from_name(e)?.require_env()?,
-        (None, Some(b)) => Robot::from_name(b.robot())?.require_env()?,
-        (None, None) => super::bad_input!("--env is required with --policy random"),
-    };
-    if let Some(b) = &blob
-        && Robot::from_name(b.robot()).ok() != Some(robot)
-    {
-        super::bad_input!("{} is a {} policy, not {}", args.policy, b.robot(), robot.id());
-    }
-    let host = blob.as_ref().map(super::eval::host_model);
-    let mut ws = Box::new(Workspace::new());
-    let mut rel = Box::new(HostRelevance::new());
-    let env = Env::new(robot, args.seed)?;
-    let fault = args.fault.as_deref().map(|f| Fault::parse(f, env.graph())).transpose()?;
-    let graph = env.graph().clone();
-    let mut env = FaultyEnv::new(env, fault);
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(args.seed ^ 0x9e37_79b9_7f4a_7c15);
-    let mut out: Box<dyn Write> = match &args.out {
-        Some(p) => Box::new(BufWriter::new(std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?)),
-        None => Box::new(BufWriter::new(std::io::stdout().lock())),
-    };
-    let fault_name = fault.map(|f| f.describe(&graph));
-    let (mut obs, mut episode, mut t) = (env.reset(), 0usize, 0usize);
-    for step in 0..args.steps {
-        let mut extra = None;
-        let action: Vec<f64> = match (&blob, &host) {
-            (Some(p), Some(h)) => {
-                // The runtime acts on the f32 observation; the host model sees the same values.
-                let o32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
-                let a: Vec<f64> = p
-                    .act(&o32, &mut ws)
-                    .map_err(|e| anyhow::anyhow!("runtime refused the observation: {e}"))?
-                    .iter()
-                    .map(|&x| f64::from(x))
-                    .collect();
-                let na = p.dims().actions;
-                let mu: Vec<f32> = ws.mu()[..na].to_vec();
-                let hf = h.forward(&o32.iter().map(|&x| f64::from(x)).collect::<Vec<_>>());
-                p.relevance(&mut ws, Rule::Epsilon(p.epsilon()), &mut rel).map_err(|e| anyhow::anyhow!("relevance: {e}"))?;
-                let matrix: Vec<Vec<f32>> = (0..na).map(|i| rel.row(i)[..p.dims().components].to_vec()).collect();
-                let absorbed: Vec<f32> = (0..na).map(|i| rel.absorbed_bias(i) + rel.absorbed_stabilizer(i)).collect();
-                extra = Some(json!({
-                    "runtime_action": a,
-                    "host_action": hf.action,
-                    "mu": mu,
-                    "host_mu": hf.mu,
-                    "relevance": matrix,
-                    "relevance_absorbed": absorbed,
-                    "epsilon": p.epsilon(),
-                }));
-                a
-            }
-            _ => graph.actions.iter().map(|a| rng.random_range(a.ctrl_range[0]..=a.ctrl_range[1])).collect(),
-        };
-        let (qpos, qvel) = (env.inner().qpos().to_vec(), env.inner().qvel().to_vec());
-        let (s, applied) = env.step(&action)?;
+/// Where lines go, and the fields every line of this trace shares.
+struct Lines<'a> {
+    out: Box<dyn Write>,
+    env: &'static str,
+    policy: &'a str,
+    fault: Option<String>,
+    episode: usize,
+    step: usize,
+}
+
+impl Lines<'_> {
+    /// Writes one step's line, with `extra` fields (a blob's engines and relevance) appended.
+    fn write(&mut self, tr: &Transition<'_>, extra: Option<Map<String, Value>>) -> Result<()> {
+        let s = tr.step;
         let mut line = json!({
             "schema": TRACE_SCHEMA,
-            "env": robot.id(),
-            "policy": if blob.is_some() { args.policy.as_str() } else { "random" },
-            "fault": fault_name,
-            "episode": episode,
-            "t": t,
-            "step": step,
-            "qpos": qpos,
-            "qvel": qvel,
-            "obs": obs,
-            "action": action,
-            "applied_action": applied,
+            "env": self.env,
+            "policy": self.policy,
+            "fault": self.fault,
+            "episode": self.episode,
+            "t": tr.t,
+            "step": self.step,
+            "qpos": tr.qpos,
+            "qvel": tr.qvel,
+            "obs": tr.obs,
+            "action": tr.action,
+            "applied_action": tr.applied,
             "reward": s.reward,
             "reward_terms": s.terms,
             "terminated": s.terminated,
             "truncated": s.truncated,
         });
-        if let Some(serde_json::Value::Object(e)) = extra
-            && let Some(m) = line.as_object_mut()
-        {
+        if let (Some(e), Some(m)) = (extra, line.as_object_mut()) {
             m.extend(e);
         }
-        serde_json::to_writer(&mut out, &line)?;
-        out.write_all(b"\n")?;
-        t += 1;
-        obs = s.obs;
-        if s.terminated || s.truncated {
-            obs = env.reset();
-            episode += 1;
-            t = 0;
+        serde_json::to_writer(&mut self.out, &line)?;
+        self.out.write_all(b"\n")?;
+        self.step += 1;
+        Ok(())
+    }
+}
+
+/// Runs episodes of `ctl` until `lines` holds `steps` lines; `extra` adds fields per step.
+fn record<C: Controller>(
+    env: &mut FaultyEnv,
+    ctl: &mut C,
+    steps: usize,
+    lines: &mut Lines<'_>,
+    mut extra: impl FnMut(&C) -> Result<Option<Map<String, Value>>>,
+) -> Result<()>
+where
+    anyhow::Error: From<C::Error>,
+{
+    while lines.step < steps {
+        let ep = run_episode(env, ctl, steps - lines.step, |ctl, tr| -> Result<()> { lines.write(tr, extra(ctl)?) })?;
+        ep.into_return()?;
+        lines.episode += 1;
+    }
+    Ok(())
+}
+
+/// The runtime's and the reference model's view of the step the runtime just acted on.
+fn engines(
+    ctl: &HostRuntime<'_>,
+    host: &GnPolicy,
+    rule: Rule,
+    rw: &mut HostRelevanceWorkspace,
+    rel: &mut HostRelevance,
+) -> Result<Map<String, Value>> {
+    let (p, ws) = (ctl.policy(), ctl.workspace());
+    let na = p.dims().actions;
+    // The reference model sees exactly the f32 values the runtime saw.
+    let hf = host.forward(&ctl.obs_f32().iter().map(|&x| f64::from(x)).collect::<Vec<_>>());
+    p.relevance(ws, rw, rule, rel).context("relevance")?;
+    let matrix: Vec<Vec<f32>> = (0..na).map(|i| rel.row(i).to_vec()).collect();
+    let absorbed: Vec<f32> = (0..na).map(|i| rel.absorbed_bias(i) + rel.absorbed_stabilizer(i)).collect();
+    let epsilon = match rule {
+        Rule::Epsilon(e) => e,
+        _ => p.epsilon(),
+    };
+    let fields = [
+        ("runtime_action", json!(&ws.action()[..na])),
+        ("host_action", json!(hf.action)),
+        ("mu", json!(&ws.mu()[..na])),
+        ("host_mu", json!(hf.mu)),
+        ("relevance", json!(matrix)),
+        ("relevance_absorbed", json!(absorbed)),
+        ("epsilon", json!(epsilon)),
+    ];
+    Ok(fields.into_iter().map(|(k, v)| (k.to_owned(), v)).collect())
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let rule = epsilon_rule(args.epsilon)?;
+    let file = if args.policy == "random" {
+        None
+    } else {
+        let path = PathBuf::from(&args.policy);
+        if !path.exists() {
+            bad_input!("unknown policy '{}'; accepted: random, or the path of a .gnrl blob", args.policy);
+        }
+        Some(PolicyFile::read(&path)?)
+    };
+    let policy = file.as_ref().map(PolicyFile::parse).transpose()?;
+    let robot = match (&args.env, &policy) {
+        (Some(e), _) => Robot::from_name(e)?.require_env()?,
+        (None, Some(p)) => robot_of(p, &args.policy)?,
+        (None, None) => bad_input!("--env is required with --policy random"),
+    };
+    if let Some(p) = &policy
+        && Robot::from_name(p.robot()).ok() != Some(robot)
+    {
+        bad_input!("{} is a {} policy, not {}", args.policy, p.robot(), robot.id());
+    }
+    let env = Env::new(robot, args.seed)?;
+    let graph = env.graph().clone();
+    let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
+    let mut env = FaultyEnv::new(env, fault);
+    let out: Box<dyn Write> = match &args.out {
+        Some(p) => Box::new(BufWriter::new(std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?)),
+        None => Box::new(BufWriter::new(std::io::stdout().lock())),
+    };
+    let policy_name = if policy.is_some() { args.policy.as_str() } else { "random" };
+    let fault_name = fault.map(|f| fault::describe(f, &graph));
+    let mut lines = Lines { out, env: robot.id(), policy: policy_name, fault: fault_name, episode: 0, step: 0 };
+    match &policy {
+        Some(p) => {
+            let host = GnPolicy::from_runtime(p);
+            let (mut rw, mut rel) = (Box::new(HostRelevanceWorkspace::new()), Box::new(HostRelevance::new()));
+            let mut ctl = HostRuntime::new(p.clone());
+            record(&mut env, &mut ctl, args.steps, &mut lines, |c| engines(c, &host, rule, &mut rw, &mut rel).map(Some))?;
+        }
+        None => {
+            let mut ctl = RandomController::new(&graph, args.seed ^ 0x9e37_79b9_7f4a_7c15);
+            record(&mut env, &mut ctl, args.steps, &mut lines, |_| Ok(None))?;
         }
     }
-    out.flush()?;
+    lines.out.flush()?;
     Ok(())
 }

@@ -3,6 +3,7 @@
 //! Stable-Baselines3, see `docs/train.md`); the run directory's files are described in
 //! `trainer/src/run.rs`. `--resume` continues from the last checkpoint (also after `kill -9`),
 //! `--force` replaces an existing run; without either an existing run is never touched.
+use super::shared::print_stdout;
 use anyhow::Result;
 use gnrel_trainer::run::{Progress, Start};
 use gnrel_trainer::{Aggregation, Arch, TrainConfig};
@@ -11,25 +12,23 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 fn arch(s: &str) -> Result<Arch, String> {
-    match s {
-        "gn" => Ok(Arch::Gn),
-        "mlp" => Ok(Arch::Mlp),
-        _ => Err(format!("unknown architecture {s:?}; valid: gn, mlp")),
-    }
+    Arch::from_name(s).ok_or_else(|| format!("unknown architecture {s:?}; valid: gn, mlp"))
 }
 
 fn aggregation(s: &str) -> Result<Aggregation, String> {
-    match s {
-        "sum" => Ok(Aggregation::Sum),
-        "mean" => Ok(Aggregation::Mean),
-        "max" => Ok(Aggregation::Max),
-        _ => Err(format!("unknown aggregation {s:?}; valid: sum, mean, max")),
-    }
+    Aggregation::from_name(s).ok_or_else(|| format!("unknown aggregation {s:?}; valid: sum, mean, max"))
 }
 
 /// Hidden layer widths, written `256,256`.
 #[derive(Clone, Debug)]
 struct Layers(Vec<usize>);
+
+impl std::fmt::Display for Layers {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let parts: Vec<String> = self.0.iter().map(usize::to_string).collect();
+        f.write_str(&parts.join(","))
+    }
+}
 
 fn layers(s: &str) -> Result<Layers, String> {
     s.split(',')
@@ -38,22 +37,27 @@ fn layers(s: &str) -> Result<Layers, String> {
         .map(Layers)
 }
 
+/// The one source of every default: [`TrainConfig::default`].
+fn d() -> TrainConfig {
+    TrainConfig::default()
+}
+
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Environment (half-cheetah, walker2d, hopper, or the gymnasium id).
     #[arg(long)]
     env: String,
     /// Actor architecture: gn (the thesis's graph network) or mlp.
-    #[arg(long, default_value = "gn", value_parser = arch)]
+    #[arg(long, default_value = d().arch.name(), value_parser = arch)]
     arch: Arch,
     /// Critic architecture: mlp (default, chosen by measurement: docs/train.md) or gn.
-    #[arg(long, default_value = "mlp", value_parser = arch)]
+    #[arg(long, default_value = d().critic.name(), value_parser = arch)]
     critic: Arch,
     /// Environment steps.
     #[arg(long)]
     steps: u64,
     /// Seed of everything (initialisation, exploration, minibatches, reset noise).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = d().seed)]
     seed: u64,
     /// Run directory.
     #[arg(long)]
@@ -65,46 +69,46 @@ pub struct Args {
     #[arg(long)]
     force: bool,
     /// GN hidden width.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = d().width)]
     width: usize,
     /// GN aggregation: sum, mean or max.
-    #[arg(long, default_value = "sum", value_parser = aggregation)]
+    #[arg(long, default_value = d().aggregation.name(), value_parser = aggregation)]
     aggregation: Aggregation,
     /// MLP actor hidden layers.
-    #[arg(long, default_value = "256,256", value_parser = layers)]
+    #[arg(long, default_value_t = Layers(d().actor_hidden), value_parser = layers)]
     actor_hidden: Layers,
     /// MLP critic hidden layers.
-    #[arg(long, default_value = "256,256", value_parser = layers)]
+    #[arg(long, default_value_t = Layers(d().critic_hidden), value_parser = layers)]
     critic_hidden: Layers,
     /// Replay buffer capacity (transitions).
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = d().buffer_size)]
     buffer_size: usize,
     /// Steps of uniformly random actions before the first update.
-    #[arg(long, default_value_t = 5_000)]
+    #[arg(long, default_value_t = d().learning_starts)]
     learning_starts: u64,
     /// Gradient updates per environment step.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = d().updates_per_step)]
     updates_per_step: u32,
     /// Minibatch size.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = d().sac.batch)]
     batch_size: usize,
     /// Discount γ.
-    #[arg(long, default_value_t = 0.99)]
+    #[arg(long, default_value_t = d().sac.gamma)]
     gamma: f32,
     /// Target smoothing τ.
-    #[arg(long, default_value_t = 0.005)]
+    #[arg(long, default_value_t = d().sac.tau)]
     tau: f32,
     /// Actor learning rate.
-    #[arg(long, default_value_t = 3e-4)]
+    #[arg(long, default_value_t = d().sac.actor_lr)]
     actor_lr: f32,
     /// Critic learning rate.
-    #[arg(long, default_value_t = 3e-4)]
+    #[arg(long, default_value_t = d().sac.critic_lr)]
     critic_lr: f32,
     /// Temperature learning rate.
-    #[arg(long, default_value_t = 3e-4)]
+    #[arg(long, default_value_t = d().sac.alpha_lr)]
     alpha_lr: f32,
     /// Initial (or, with --no-autotune, fixed) entropy temperature α.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = d().sac.alpha)]
     alpha: f32,
     /// Keep α fixed instead of tuning it towards the target entropy.
     #[arg(long)]
@@ -113,19 +117,19 @@ pub struct Args {
     #[arg(long)]
     target_entropy: Option<f32>,
     /// Deterministic evaluation every this many steps (0: only the final one).
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = d().eval_every)]
     eval_every: u64,
     /// Episodes per periodic evaluation.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = d().eval_episodes)]
     eval_episodes: usize,
     /// Episodes of the final evaluation.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = d().final_eval_episodes)]
     final_eval_episodes: usize,
     /// Checkpoint at the first episode end after every this many steps.
-    #[arg(long, default_value_t = 25_000)]
+    #[arg(long, default_value_t = d().checkpoint_every)]
     checkpoint_every: u64,
     /// Losses and steps/s are logged every this many steps.
-    #[arg(long, default_value_t = 1_000)]
+    #[arg(long, default_value_t = d().log_every)]
     log_every: u64,
 }
 
@@ -198,16 +202,16 @@ pub fn run(a: Args) -> Result<()> {
     let mut progress = Bar { bar, plain, last: 0 };
     let summary = gnrel_trainer::train(&cfg, &a.out, start, &mut progress)?;
     progress.bar.finish_and_clear();
-    let fe = &summary["final_eval"];
-    super::print_stdout(&format!(
+    let fe = &summary.final_eval;
+    print_stdout(&format!(
         "{}: {} steps in {:.0} s ({:.0} steps/s); final deterministic evaluation {:.1} ± {:.1} over {} episodes\nrun directory: {}\n",
-        summary["env"].as_str().unwrap_or(""),
-        summary["steps"],
-        summary["train_seconds"].as_f64().unwrap_or(0.0),
-        summary["steps_per_second"].as_f64().unwrap_or(0.0),
-        fe["return_mean"].as_f64().unwrap_or(f64::NAN),
-        fe["return_std"].as_f64().unwrap_or(f64::NAN),
-        fe["episodes"],
+        summary.env,
+        summary.steps,
+        summary.train_seconds,
+        summary.steps_per_second,
+        fe.return_mean,
+        fe.return_std,
+        fe.episodes,
         a.out.display()
     ))
 }

@@ -50,26 +50,7 @@ pub fn shipped(robot: gnrel_models::robot::Robot) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../policies").join(format!("{name}.gnrl"))
 }
 
-/// The host model (f64) of an exported policy: the same weights, topology and maps.
-pub fn host_model(p: &gnrel_exporter::PolicyWeights) -> gnrel_trainer::GnPolicy {
-    use gnrel_runtime::Aggregation as A;
-    let t = &p.tables;
-    gnrel_trainer::GnPolicy {
-        nodes: t.nodes,
-        edges: t.senders.iter().zip(&t.receivers).map(|(&s, &r)| (usize::from(s), usize::from(r))).collect(),
-        edge_in: t.edge_in,
-        node_in: t.node_in,
-        width: p.width,
-        actions: t.actions.len(),
-        obs_slot: t.obs_slot.iter().map(|&s| usize::from(s)).collect(),
-        obs_component: t.obs_component.iter().map(|&c| usize::from(c)).collect(),
-        components: t.components.len(),
-        ctrl: t.actions.iter().map(|a| [f64::from(a.3), f64::from(a.4)]).collect(),
-        aggregation: match p.aggregation {
-            A::Sum => gnrel_trainer::Aggregation::Sum,
-            A::Mean => gnrel_trainer::Aggregation::Mean,
-            A::Max => gnrel_trainer::Aggregation::Max,
-        },
-        layers: p.layers.clone().map(|l| l.into_iter().map(f64::from).collect()),
-    }
+/// The reference model (f64) of an exported policy: the same weights, topology and maps.
+pub fn host_model(p: &gnrel_reference::PolicyWeights) -> gnrel_reference::GnPolicy {
+    gnrel_reference::GnPolicy::new(p)
 }

@@ -83,14 +83,16 @@ fn malformed_mjcf_shows_mujocos_error_without_panicking() {
 fn missing_setup_names_the_fixing_command() {
     let out = gnrel().args(["graph", "--env", "half-cheetah"]).env("GNREL_ASSETS_DIR", "/nonexistent/assets").output().expect("run");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2));
+    // A broken set-up is a failure of the machine, not of what the user typed: exit 1 (2 is
+    // bad input).
+    assert_eq!(out.status.code(), Some(1));
     assert!(err.contains("scripts/setup.sh"), "{err}");
 }
 
 /// A randomly initialised HalfCheetah policy blob written to a file.
 fn random_blob_file(name: &str) -> std::path::PathBuf {
     let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::HalfCheetah, 0).expect("env");
-    let tables = gnrel_exporter::GraphTables::from_graph(env.graph());
+    let tables = env.graph().topology();
     let blob = gnrel_exporter::PolicyWeights::random(tables, 32, gnrel_runtime::Aggregation::Sum, 5).to_blob().expect("blob");
     let path = tmp(name);
     std::fs::write(&path, blob).expect("write blob");

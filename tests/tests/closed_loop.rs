@@ -5,12 +5,18 @@
 //! * same relevance matrix (≤ 1e-4 × max |R|) on every 5th step;
 //! * runtime-driven and host-driven episodes from the same start stay close, and their
 //!   returns agree.
-use gnrel_exporter::{GraphTables, PolicyWeights};
-use gnrel_models::env::Env;
+use gnrel_models::controllers::RuntimeController;
+use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
+use gnrel_models::fault::FaultyEnv;
 use gnrel_models::robot::Robot;
-use gnrel_runtime::{Aggregation, Policy, Relevance, Rule, Workspace};
+use gnrel_models::rollout::{Controller, run_episode};
+use gnrel_reference::{GnPolicy, PolicyWeights};
+use gnrel_runtime::{Aggregation, Policy, Relevance, RelevanceWorkspace, Rule, RunError};
 
+/// Any failure of an episode (the runtime's, MuJoCo's).
+type Failure = Box<dyn std::error::Error + Send + Sync>;
 type P = Policy<'static, 8, 7, 32, 6, 6>;
+type Runtime = RuntimeController<'static, 8, 7, 32, 6, 6>;
 const WIDTH: usize = 32;
 
 /// Which policy a test runs.
@@ -22,45 +28,40 @@ enum Source {
     Random(Aggregation),
 }
 
-fn setup(robot: Robot, source: Source, seed: u64) -> (P, gnrel_trainer::GnPolicy, Env) {
-    let env = Env::new(robot, seed).expect("env");
+/// The policy (random weights seeded by `seed`), its reference model, and the environment
+/// with reset noise seeded by `env_seed`.
+fn setup(robot: Robot, source: Source, seed: u64, env_seed: u64) -> (P, GnPolicy, FaultyEnv) {
+    let env = Env::new(robot, env_seed).expect("env");
     let p = match source {
         Source::Shipped => {
             let blob: &'static [u8] = Box::leak(std::fs::read(gnrel_tests::shipped(robot)).expect("shipped blob").into_boxed_slice());
             P::parse(blob).expect("parse")
         }
         Source::Random(agg) => {
-            let weights = PolicyWeights::random(GraphTables::from_graph(env.graph()), WIDTH, agg, seed);
+            let weights = PolicyWeights::random(env.graph().topology(), WIDTH, agg, seed);
             let blob: &'static [u8] = Box::leak(weights.to_blob().expect("blob").into_boxed_slice());
             P::parse(blob).expect("parse")
         }
     };
-    let host = gnrel_trainer::GnPolicy::from_runtime(&p);
-    (p, host, env)
-}
-
-fn f32s(v: &[f64]) -> Vec<f32> {
-    v.iter().map(|&x| x as f32).collect()
+    let host = GnPolicy::from_runtime(&p);
+    (p, host, FaultyEnv::new(env, None))
 }
 
 fn runtime_matches_host(robot: Robot, source: Source) {
-    let (p, host, mut env) = setup(robot, source, 3);
-    let (mut ws, mut rel) = (Box::new(Workspace::new()), Box::new(Relevance::new()));
-    let mut obs = env.reset();
-    let (mut worst_a, mut worst_r, mut steps, mut checked) = (0.0f64, 0.0f64, 0, 0);
-    loop {
+    let (p, host, mut env) = setup(robot, source, 3, 3);
+    let (mut rw, mut rel) = (Box::new(RelevanceWorkspace::new()), Box::new(Relevance::new()));
+    let (mut worst_a, mut worst_r, mut checked) = (0.0f64, 0.0f64, 0);
+    let ep = run_episode(&mut env, &mut Runtime::new(p), MAX_EPISODE_STEPS, |rt, tr| -> Result<(), Failure> {
         // Both see the same observation (the host in f64, the runtime its f32 rounding).
-        let o32 = f32s(&obs);
-        let o64: Vec<f64> = o32.iter().map(|&x| f64::from(x)).collect();
-        let a_rt: Vec<f64> = p.act(&o32, &mut ws).expect("act").iter().map(|&x| f64::from(x)).collect();
+        let o64: Vec<f64> = rt.obs_f32().iter().map(|&x| f64::from(x)).collect();
         let fwd = host.forward(&o64);
-        for (x, y) in a_rt.iter().zip(&fwd.action) {
+        for (x, y) in tr.action.iter().zip(&fwd.action) {
             worst_a = worst_a.max((x - y).abs());
         }
-        if steps % 5 == 0 {
-            // The blob's default ε (1e-6 for random blobs, the trainer's 1e-2 for trained ones).
-            p.relevance(&mut ws, Rule::Epsilon(p.epsilon()), &mut rel).expect("relevance");
-            let h = host.relevance(&o64, f64::from(p.epsilon()));
+        if tr.t % 5 == 0 {
+            // The blob's ε (the default 1e-2 for random and trained blobs alike).
+            rt.policy().relevance(rt.workspace(), &mut rw, Rule::BlobEpsilon, &mut rel)?;
+            let h = host.relevance(&o64, f64::from(rt.policy().epsilon()));
             let max = h.matrix.iter().flatten().fold(0.0f64, |m, r| m.max(r.abs()));
             for (a, row) in h.matrix.iter().enumerate() {
                 for (c, r) in row.iter().enumerate() {
@@ -69,13 +70,10 @@ fn runtime_matches_host(robot: Robot, source: Source) {
             }
             checked += 1;
         }
-        let s = env.step(&a_rt).expect("step");
-        steps += 1;
-        obs = s.obs;
-        if s.terminated || s.truncated {
-            break;
-        }
-    }
+        Ok(())
+    })
+    .expect("episode");
+    let steps = ep.steps;
     eprintln!(
         "{} {source:?}: {steps} steps, max |a_rt - a_host| = {worst_a:e}, max relevance difference {worst_r:e} × max|R| over {checked} steps",
         robot.id()
@@ -116,34 +114,48 @@ enum Engine {
 /// The engines' same-observation action tolerance (measured differences: ≤ 3.7e-6).
 const NUDGE: f64 = 1e-5;
 
-/// Runs one episode driven by `engine` from the start `env.reset()` gives for `seed`; returns
-/// the states and the return. Both engines see the same f32 observation.
-fn episode(robot: Robot, source: Source, seed: u64, engine: Engine) -> (Vec<Vec<f64>>, f64) {
-    let (p, host, mut env) = setup(robot, source, 11);
-    let mut env_seeded = Env::new(robot, seed).expect("env");
-    let obs0 = env_seeded.reset();
-    let (q, v) = (env_seeded.qpos().to_vec(), env_seeded.qvel().to_vec());
-    let mut obs = env.reset_to(&q, &v).expect("state");
-    assert_eq!(obs, obs0);
-    let mut ws = Box::new(Workspace::new());
-    let (mut states, mut ret) = (Vec::new(), 0.0);
-    loop {
-        let o32 = f32s(&obs);
-        let mut a: Vec<f64> = match engine {
-            Engine::Host => host.forward(&o32.iter().map(|&x| f64::from(x)).collect::<Vec<_>>()).action,
-            _ => p.act(&o32, &mut ws).expect("act").iter().map(|&x| f64::from(x)).collect(),
-        };
-        if engine == Engine::NudgedRuntime && states.is_empty() {
-            a.iter_mut().for_each(|x| *x = (*x + NUDGE).min(1.0));
+/// One engine as a controller; the host model acts on the runtime's f32 view of the
+/// observation, so both see the same values.
+struct Driver {
+    engine: Engine,
+    runtime: Runtime,
+    host: GnPolicy,
+    steps: usize,
+}
+
+impl Controller for Driver {
+    type Error = RunError;
+    fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<(), RunError> {
+        match self.engine {
+            Engine::Host => {
+                let o: Vec<f64> = obs.iter().map(|&x| f64::from(x as f32)).collect();
+                action.copy_from_slice(&self.host.forward(&o).action);
+            }
+            Engine::Runtime | Engine::NudgedRuntime => self.runtime.act(obs, action)?,
         }
-        let s = env.step(&a).expect("step");
-        ret += s.reward;
-        states.push(env.qpos().iter().chain(env.qvel()).copied().collect());
-        obs = s.obs;
-        if s.terminated || s.truncated {
-            return (states, ret);
+        if self.engine == Engine::NudgedRuntime && self.steps == 0 {
+            action.iter_mut().for_each(|x| *x = (*x + NUDGE).min(1.0));
         }
+        self.steps += 1;
+        Ok(())
     }
+}
+
+/// Runs one episode driven by `engine` from the start the reset noise of `seed` gives; returns
+/// the states after every step but the last, and the return.
+fn episode(robot: Robot, source: Source, seed: u64, engine: Engine) -> (Vec<Vec<f64>>, f64) {
+    let (p, host, mut env) = setup(robot, source, 11, seed);
+    let mut driver = Driver { engine, runtime: Runtime::new(p), host, steps: 0 };
+    let mut states = Vec::new();
+    let ep = run_episode(&mut env, &mut driver, MAX_EPISODE_STEPS, |_, tr| -> Result<(), Failure> {
+        // The state before step t is the state after step t − 1.
+        if tr.t > 0 {
+            states.push(tr.qpos.iter().chain(tr.qvel).copied().collect());
+        }
+        Ok(())
+    })
+    .expect("episode");
+    (states, ep.ret)
 }
 
 /// Steps for which two trajectories stay within 1e-4 of each other in every state element.

@@ -1,13 +1,13 @@
 //! Sensor and actuator fault injection by component name.
 use gnrel_models::env::Env;
-use gnrel_models::fault::{Fault, FaultyEnv};
+use gnrel_models::fault::{self, Fault, FaultyEnv};
 use gnrel_models::robot::Robot;
 
 #[test]
 fn sensor_fault_zeros_exactly_that_components_features() {
     let env = Env::new(Robot::HalfCheetah, 1).expect("env");
     let g = env.graph().clone();
-    let fault = Fault::parse("sensor:bthigh", &g).expect("fault");
+    let fault = fault::parse("sensor:bthigh", &g).expect("fault");
     assert_eq!(fault, Fault::Sensor(1));
     let mut clean = Env::new(Robot::HalfCheetah, 1).expect("env");
     let mut faulty = FaultyEnv::new(env, Some(fault));
@@ -29,7 +29,7 @@ fn sensor_fault_zeros_exactly_that_components_features() {
 #[test]
 fn actuator_fault_blocks_that_control() {
     let env = Env::new(Robot::Walker2d, 2).expect("env");
-    let fault = Fault::parse("actuator:leg_left_joint", env.graph()).expect("fault");
+    let fault = fault::parse("actuator:leg_left_joint", env.graph()).expect("fault");
     assert_eq!(fault, Fault::Actuator(4));
     let mut faulty = FaultyEnv::new(env, Some(fault));
     let mut reference = Env::new(Robot::Walker2d, 2).expect("env");
@@ -46,10 +46,33 @@ fn actuator_fault_blocks_that_control() {
 #[test]
 fn unknown_names_list_the_valid_ones() {
     let env = Env::new(Robot::HalfCheetah, 0).expect("env");
-    let e = Fault::parse("sensor:tail", env.graph()).expect_err("must be refused").to_string();
+    let e = fault::parse("sensor:tail", env.graph()).expect_err("must be refused").to_string();
     assert!(e.contains("tail") && e.contains("torso, bthigh"), "{e}");
-    let e = Fault::parse("actuator:tail", env.graph()).expect_err("must be refused").to_string();
+    let e = fault::parse("actuator:tail", env.graph()).expect_err("must be refused").to_string();
     assert!(e.contains("valid actuators: bthigh"), "{e}");
-    let e = Fault::parse("motor:bthigh", env.graph()).expect_err("must be refused").to_string();
+    let e = fault::parse("motor:bthigh", env.graph()).expect_err("must be refused").to_string();
     assert!(e.contains("sensor:COMPONENT or actuator:ACTUATOR"), "{e}");
+}
+
+/// One fault vocabulary: a robot's runtime resolves a fault by name to the same value the
+/// host injects, for every component and every actuator (and joint) name of every shipped robot.
+#[test]
+fn runtime_resolves_fault_names_as_the_host_parses_them() {
+    for robot in [Robot::HalfCheetah, Robot::Walker2d] {
+        let bytes = std::fs::read(gnrel_tests::shipped(robot)).expect("shipped blob");
+        let policy = gnrel_models::controllers::HostPolicy::parse(&bytes).expect("parse");
+        let g = gnrel_models::RobotGraph::for_robot(robot).expect("graph");
+        for c in &g.components {
+            let host = fault::parse(&format!("sensor:{}", c.name), &g).expect("host");
+            assert_eq!(policy.sensor_fault(&c.name), Ok(host));
+            assert_eq!(fault::describe(host, &g), format!("sensor:{}", c.name));
+        }
+        for a in &g.actions {
+            let host = fault::parse(&format!("actuator:{}", a.actuator), &g).expect("host");
+            assert_eq!(policy.actuator_fault(&a.actuator), Ok(host));
+            assert_eq!(policy.actuator_fault(&a.joint), Ok(host));
+        }
+        let unknown = Err(gnrel_runtime::RunError::UnknownName { what: "component" });
+        assert_eq!(policy.sensor_fault("tail"), unknown);
+    }
 }

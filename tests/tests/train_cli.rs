@@ -101,7 +101,7 @@ fn resume_after_kill_9_loses_nothing_beyond_the_checkpoint() {
     let t0 = Instant::now();
     // Kill once a checkpoint past step 600 exists (the run keeps going meanwhile).
     loop {
-        if let Ok(s) = gnrel_trainer::run::load_checkpoint(&ckpt)
+        if let Ok(s) = gnrel_trainer::checkpoint::load_checkpoint(&ckpt)
             && s.step >= 600
         {
             break;

@@ -12,15 +12,15 @@
 //!
 //! ρ is the configured aggregation (sum, mean, max — max over ReLU outputs starting from 0,
 //! its gradient going to the first maximal member). This is exactly the runtime's and the
-//! host model's network (`runtime/src/forward.rs`, `trainer/src/model.rs`); the actor has two
+//! reference model's network (`runtime/src/forward.rs`, `reference/src/model.rs`); the actor has two
 //! heads (mean, log-std), the GN critic one (Q). Layers are stored in blob order, so the actor's
 //! parameter buffer *is* the blob's eight layers.
 //!
 //! Inputs arrive as flat vectors (an observation, or observation ⊕ action for a critic) and
 //! are scattered to edge and node feature slots by a slot table; unused slots (padding of
 //! multi-joint edges, welded links) stay zero.
-use crate::model::Aggregation;
 use crate::nn::{Dense, relu, relu_mask};
+use gnrel_runtime::Aggregation;
 use serde::{Deserialize, Serialize};
 
 /// Topology, input map and widths of a GN.

@@ -3,7 +3,10 @@
 //! run directories are guarded, and a short run learns something measurable.
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
-use gnrel_trainer::run::{Progress, Quiet, Start, TrainError, initial_learner, load_checkpoint, save_checkpoint};
+use gnrel_trainer::TrainError;
+use gnrel_trainer::checkpoint::{load_checkpoint, save_checkpoint};
+use gnrel_trainer::learner::initial_learner;
+use gnrel_trainer::run::{Progress, Quiet, Start};
 use gnrel_trainer::{Arch, TrainConfig, train};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -48,7 +51,7 @@ fn smoke_run_reaches_the_updates_and_changes_the_parameters() {
     let dir = tmp("smoke");
     let cfg = small("walker2d", 700);
     let summary = train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");
-    assert_eq!(summary["updates"], 500, "{summary}");
+    assert_eq!(summary.updates, 500, "{summary:?}");
     let lines = curve(&dir);
     let losses: Vec<&Value> = lines.iter().filter(|l| l.get("losses/qf1").is_some()).collect();
     assert!(losses.len() >= 4, "loss lines: {}", losses.len());
@@ -171,9 +174,9 @@ fn a_short_run_learns() {
     let dir = tmp("learn");
     let env = Env::new(Robot::Hopper, 0).expect("env");
     let mut init = initial_learner(&cfg, &env);
-    let (before, _, _) = gnrel_trainer::run::evaluate(&mut init, Robot::Hopper, cfg.seed, u64::MAX >> 8, 2).expect("eval");
+    let before = gnrel_trainer::evaluate::evaluate(&mut init, Robot::Hopper, cfg.seed, u64::MAX >> 8, 2).expect("eval").return_mean;
     let summary = train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");
-    let after = summary["final_eval"]["return_mean"].as_f64().expect("mean");
+    let after = summary.final_eval.return_mean;
     eprintln!("hopper, 5,000 steps: deterministic return {before:.1} → {after:.1}");
     assert!(after > before + 100.0, "no learning: {before:.1} → {after:.1}");
 }
@@ -195,8 +198,8 @@ fn every_architecture_pairing_trains() {
         cfg.eval_every = 0;
         let dir = tmp(&format!("pair-{arch:?}-{critic:?}"));
         let s = train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");
-        assert_eq!(s["updates"], 200, "{arch:?}/{critic:?}: {s}");
-        assert!(s["final_eval"]["return_mean"].as_f64().is_some_and(f64::is_finite));
+        assert_eq!(s.updates, 200, "{arch:?}/{critic:?}: {s:?}");
+        assert!(s.final_eval.return_mean.is_finite());
         assert_eq!(dir.join("policy.gnrl").exists(), arch == Arch::Gn, "blobs only for GN actors");
         let losses = curve(&dir).into_iter().filter(|l| l.get("losses/qf1").is_some()).count();
         assert!(losses >= 2);

@@ -8,8 +8,9 @@
 //! (`ONLY`: comma-separated configuration indices, e.g. `0,4`).
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
+use gnrel_trainer::learner::learner;
 use gnrel_trainer::replay::{Batch, Replay};
-use gnrel_trainer::run::{Arch, TrainConfig, learner};
+use gnrel_trainer::{Arch, TrainConfig};
 use rand::{Rng, SeedableRng};
 use std::time::Instant;
 

@@ -146,18 +146,27 @@ pub extern "C" fn _start() -> ! {
 extern "C" fn main_entry() -> ! {
     // SAFETY: single thread, and these are the only references to the statics.
     let code = unsafe {
-        report(b"tiny", run(TINY, &[0.1, -0.2, 0.3, 0.4, 0.5], &mut *TINY_WS.0.get(), &mut *TINY_RW.0.get(), &mut *TINY_REL.0.get(), &mut *TINY_ACC.0.get()))
-            | report(
-                b"halfcheetah-w64",
-                run(
-                    CHEETAH,
-                    &[0.05, -0.1, 0.3, -0.2, 0.4, 0.1, -0.3, 0.2, 1.5, -0.4, 0.7, 2.0, -3.0, 1.0, 4.0, -2.5, 0.5],
-                    &mut *WS.0.get(),
-                    &mut *RW.0.get(),
-                    &mut *REL.0.get(),
-                    &mut *ACC.0.get(),
-                ),
-            )
+        report(
+            b"tiny",
+            run(
+                TINY,
+                &[0.1, -0.2, 0.3, 0.4, 0.5],
+                &mut *TINY_WS.0.get(),
+                &mut *TINY_RW.0.get(),
+                &mut *TINY_REL.0.get(),
+                &mut *TINY_ACC.0.get(),
+            ),
+        ) | report(
+            b"halfcheetah-w64",
+            run(
+                CHEETAH,
+                &[0.05, -0.1, 0.3, -0.2, 0.4, 0.1, -0.3, 0.2, 1.5, -0.4, 0.7, 2.0, -3.0, 1.0, 4.0, -2.5, 0.5],
+                &mut *WS.0.get(),
+                &mut *RW.0.get(),
+                &mut *REL.0.get(),
+                &mut *ACC.0.get(),
+            ),
+        )
     };
     // SAFETY: ends the process.
     unsafe { _exit(code) }

@@ -1,0 +1,97 @@
+//! The [`Controller`]s of the host side: the no_std runtime ([`RuntimeController`]), the f64
+//! reference model ([`GnPolicy`]) and a uniform random policy ([`RandomController`]). The
+//! trainer adds its SAC actor.
+use crate::graph::RobotGraph;
+use crate::rollout::Controller;
+use gnrel_reference::GnPolicy;
+use gnrel_runtime::{Policy, RunError, Workspace};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use std::convert::Infallible;
+
+/// Capacities of the host's runtime: every supported robot at width ≤ 256.
+pub type HostPolicy<'a> = Policy<'a, 16, 16, 256, 16, 8>;
+/// The workspace of a [`HostPolicy`].
+pub type HostWorkspace = Workspace<16, 16, 256, 16, 8>;
+/// The relevance scratch of a [`HostPolicy`].
+pub type HostRelevanceWorkspace = gnrel_runtime::RelevanceWorkspace<16, 16, 256, 16, 8>;
+/// The relevance result of a [`HostPolicy`].
+pub type HostRelevance = gnrel_runtime::Relevance<16, 16, 16, 8>;
+/// The relevance accumulator of a [`HostPolicy`].
+pub type HostAccumulator = gnrel_runtime::Accumulator<16, 8>;
+
+/// The no_std runtime as a controller: the observation is rounded to f32 (what a robot's
+/// runtime sees), the runtime acts on it, and its f32 action is widened back. This is the
+/// only place the host converts between the two.
+pub struct RuntimeController<'b, const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
+    policy: Policy<'b, N, E, W, F, A>,
+    ws: Box<Workspace<N, E, W, F, A>>,
+    obs: Vec<f32>,
+}
+
+/// A [`RuntimeController`] with the host's capacities.
+pub type HostRuntime<'b> = RuntimeController<'b, 16, 16, 256, 16, 8>;
+
+impl<'b, const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> RuntimeController<'b, N, E, W, F, A> {
+    /// Drives with `policy`, with a fresh workspace.
+    pub fn new(policy: Policy<'b, N, E, W, F, A>) -> Self {
+        RuntimeController { policy, ws: Box::new(Workspace::new()), obs: Vec::new() }
+    }
+    /// The policy.
+    pub fn policy(&self) -> &Policy<'b, N, E, W, F, A> {
+        &self.policy
+    }
+    /// The workspace of the last `act` (μ, action; what relevance reads).
+    pub fn workspace(&self) -> &Workspace<N, E, W, F, A> {
+        &self.ws
+    }
+    /// The f32 observation of the last `act`.
+    pub fn obs_f32(&self) -> &[f32] {
+        &self.obs
+    }
+}
+
+impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Controller for RuntimeController<'_, N, E, W, F, A> {
+    type Error = RunError;
+    fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<(), RunError> {
+        self.obs.clear();
+        self.obs.extend(obs.iter().map(|&x| x as f32));
+        let a = self.policy.act(&self.obs, &mut self.ws)?;
+        for (o, &x) in action.iter_mut().zip(a) {
+            *o = f64::from(x);
+        }
+        Ok(())
+    }
+}
+
+/// The f64 reference model acts on the observation as given.
+impl Controller for GnPolicy {
+    type Error = Infallible;
+    fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<(), Infallible> {
+        action.copy_from_slice(&self.forward(obs).action);
+        Ok(())
+    }
+}
+
+/// Uniformly random actions in each actuator's control range.
+pub struct RandomController {
+    rng: Pcg64,
+    ranges: Vec<[f64; 2]>,
+}
+
+impl RandomController {
+    /// Random actions for `graph`'s actuators, seeded.
+    pub fn new(graph: &RobotGraph, seed: u64) -> Self {
+        RandomController { rng: Pcg64::seed_from_u64(seed), ranges: graph.actions.iter().map(|a| a.ctrl_range).collect() }
+    }
+}
+
+impl Controller for RandomController {
+    type Error = Infallible;
+    fn act(&mut self, _obs: &[f64], action: &mut [f64]) -> Result<(), Infallible> {
+        for (o, [lo, hi]) in action.iter_mut().zip(&self.ranges) {
+            *o = self.rng.random_range(*lo..=*hi);
+        }
+        Ok(())
+    }
+}

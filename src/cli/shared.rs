@@ -1,0 +1,139 @@
+//! Plumbing the subcommands share (no subcommand imports another): bad-input errors, stdout,
+//! policy files, the engine choice, the relevance rule, and the returns of a blob.
+use anyhow::{Context, Result};
+use gnrel_models::controllers::{HostPolicy, HostRuntime};
+use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
+use gnrel_models::fault::{Fault, FaultyEnv};
+use gnrel_models::robot::Robot;
+use gnrel_models::rollout::{Controller, episode_return};
+use gnrel_reference::GnPolicy;
+use gnrel_runtime::Rule;
+use std::path::{Path, PathBuf};
+
+/// A command-line value that cannot be used (exit status 2), with what is accepted.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// Returns early with a [`BadInput`] error.
+macro_rules! bad_input {
+    ($($t:tt)*) => { return Err($crate::cli::shared::BadInput(format!($($t)*)).into()) };
+}
+pub(crate) use bad_input;
+
+/// Writes `text` to stdout; a closed pipe (`gnrel graph … | head`) is not an error.
+pub fn print_stdout(text: &str) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
+}
+
+/// Why a blob was refused: exits with status 2 (bad input), with the runtime's message.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {error}")]
+pub struct BadBlob {
+    path: String,
+    error: gnrel_runtime::BlobError,
+}
+
+/// A policy blob read from a file; [`PolicyFile::parse`] borrows it for the runtime.
+pub struct PolicyFile {
+    /// Where it was read from.
+    pub path: PathBuf,
+    bytes: Vec<u8>,
+}
+
+impl PolicyFile {
+    /// Reads `path`.
+    pub fn read(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).with_context(|| format!("reading policy {}", path.display()))?;
+        Ok(PolicyFile { path: path.to_owned(), bytes })
+    }
+    /// A blob made in memory (e.g. a random policy), named `name` in messages.
+    pub fn from_bytes(name: &str, bytes: Vec<u8>) -> Self {
+        PolicyFile { path: PathBuf::from(name), bytes }
+    }
+    /// The bytes.
+    pub fn bytes(&self) -> &[u8] {
+        &self.bytes
+    }
+    /// The blob parsed by the runtime with the host's capacities; a malformed blob is a
+    /// [`BadBlob`].
+    pub fn parse(&self) -> Result<HostPolicy<'_>> {
+        HostPolicy::parse(&self.bytes).map_err(|error| BadBlob { path: self.path.display().to_string(), error }.into())
+    }
+}
+
+/// The robot a blob was exported for, checked to have an environment and the blob's sizes.
+pub fn robot_of(policy: &HostPolicy<'_>, name: &str) -> Result<Robot> {
+    let robot = Robot::from_name(policy.robot())?.require_env()?;
+    let g = gnrel_models::RobotGraph::for_robot(robot)?;
+    let d = policy.dims();
+    if g.obs.len() != d.obs || g.actions.len() != d.actions {
+        anyhow::bail!(
+            "{name} was exported for {} with {} observations and {} actions; the environment has {} and {}",
+            policy.robot(),
+            d.obs,
+            d.actions,
+            g.obs.len(),
+            g.actions.len()
+        );
+    }
+    Ok(robot)
+}
+
+/// Which engine computes a blob's actions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Engine {
+    /// The no_std runtime (f32).
+    Runtime,
+    /// The f64 reference model built from the same blob.
+    Host,
+}
+
+impl Engine {
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Runtime => "runtime",
+            Engine::Host => "host",
+        }
+    }
+}
+
+/// The relevance rule of `--epsilon`: the blob's ε unless one is given.
+pub fn epsilon_rule(epsilon: Option<f32>) -> Result<Rule> {
+    match epsilon {
+        None => Ok(Rule::BlobEpsilon),
+        Some(e) if e.is_finite() && e > 0.0 => Ok(Rule::Epsilon(e)),
+        Some(e) => bad_input!("--epsilon must be a finite number > 0, got {e}"),
+    }
+}
+
+/// Deterministic returns of `episodes` episodes (episode k: reset seed `seed + k`) of `policy`
+/// on `engine`, with an optional fault. A diverged episode is an error.
+pub fn blob_returns(
+    policy: &HostPolicy<'_>,
+    robot: Robot,
+    engine: Engine,
+    episodes: usize,
+    seed: u64,
+    fault: Option<Fault>,
+) -> Result<Vec<f64>> {
+    let env = FaultyEnv::new(Env::new(robot, seed)?, fault);
+    match engine {
+        Engine::Runtime => returns(env, &mut HostRuntime::new(policy.clone()), episodes, seed),
+        Engine::Host => returns(env, &mut GnPolicy::from_runtime(policy), episodes, seed),
+    }
+}
+
+fn returns<C: Controller>(mut env: FaultyEnv, ctl: &mut C, episodes: usize, seed: u64) -> Result<Vec<f64>> {
+    (0..episodes)
+        .map(|k| {
+            env.inner_mut().reseed(seed + k as u64);
+            episode_return::<_, anyhow::Error>(&mut env, ctl, MAX_EPISODE_STEPS)
+        })
+        .collect()
+}

@@ -1,0 +1,170 @@
+//! [`TrainConfig`]: everything that defines a run, its defaults (the one source the CLI's
+//! flags read; reasons in `docs/train.md`) and its validation.
+use crate::error::TrainError;
+use crate::sac::SacConfig;
+use gnrel_models::robot::Robot;
+use gnrel_runtime::Aggregation;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// Actor or critic architecture.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Arch {
+    /// The thesis's graph network.
+    Gn,
+    /// A multi-layer perceptron on the flat observation.
+    Mlp,
+}
+
+impl Arch {
+    /// The CLI name (`gn`, `mlp`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Arch::Gn => "gn",
+            Arch::Mlp => "mlp",
+        }
+    }
+    /// The architecture named `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Arch::Gn, Arch::Mlp].into_iter().find(|a| a.name() == name)
+    }
+}
+
+/// Everything that defines a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Gymnasium id of the environment.
+    pub env: String,
+    /// Actor architecture.
+    pub arch: Arch,
+    /// Critic architecture.
+    pub critic: Arch,
+    /// Total environment steps.
+    pub steps: u64,
+    /// Seed of everything.
+    pub seed: u64,
+    /// GN hidden width (actor, and GN critics).
+    pub width: usize,
+    /// GN aggregation.
+    pub aggregation: Aggregation,
+    /// MLP actor hidden layers.
+    pub actor_hidden: Vec<usize>,
+    /// MLP critic hidden layers.
+    pub critic_hidden: Vec<usize>,
+    /// Replay capacity.
+    pub buffer_size: usize,
+    /// Steps of uniformly random actions before learning starts.
+    pub learning_starts: u64,
+    /// Gradient updates per environment step once learning.
+    pub updates_per_step: u32,
+    /// SAC hyper-parameters.
+    pub sac: SacConfig,
+    /// Deterministic evaluation every this many steps (0: only at the end).
+    pub eval_every: u64,
+    /// Episodes per periodic evaluation.
+    pub eval_episodes: usize,
+    /// Episodes of the final evaluation.
+    pub final_eval_episodes: usize,
+    /// Checkpoint at the first episode boundary after every this many steps.
+    pub checkpoint_every: u64,
+    /// Losses and SPS are logged every this many steps.
+    pub log_every: u64,
+}
+
+impl Default for TrainConfig {
+    /// The defaults of every hyper-parameter (no environment, no steps, seed 1).
+    fn default() -> Self {
+        TrainConfig {
+            env: String::new(),
+            arch: Arch::Gn,
+            critic: Arch::Mlp,
+            steps: 0,
+            seed: 1,
+            width: 64,
+            aggregation: Aggregation::Sum,
+            actor_hidden: vec![256, 256],
+            critic_hidden: vec![256, 256],
+            buffer_size: 1_000_000,
+            learning_starts: 5_000,
+            updates_per_step: 1,
+            sac: SacConfig::default(),
+            eval_every: 10_000,
+            eval_episodes: 5,
+            final_eval_episodes: 10,
+            checkpoint_every: 25_000,
+            log_every: 1_000,
+        }
+    }
+}
+
+impl TrainConfig {
+    /// The defaults for a run of `arch` on `env`.
+    pub fn new(env: &str, arch: Arch, steps: u64, seed: u64) -> Self {
+        TrainConfig { env: env.to_owned(), arch, steps, seed, ..TrainConfig::default() }
+    }
+
+    /// Checks every setting; returns the robot.
+    pub fn validate(&self) -> Result<Robot, TrainError> {
+        let robot = Robot::from_name(&self.env)?.require_env()?;
+        let bad = |m: String| Err(TrainError::Invalid(m));
+        if self.steps == 0 {
+            return bad("--steps must be at least 1".into());
+        }
+        if self.sac.batch == 0 || self.width == 0 || self.buffer_size == 0 || self.eval_episodes == 0 || self.log_every == 0 {
+            return bad("--batch-size, --width, --buffer-size, --eval-episodes and --log-every must be at least 1".into());
+        }
+        if !(0.0..=1.0).contains(&self.sac.tau) || !(0.0..=1.0).contains(&self.sac.gamma) {
+            return bad(format!("--tau {} and --gamma {} must lie in [0, 1]", self.sac.tau, self.sac.gamma));
+        }
+        if self.sac.alpha <= 0.0 || !self.sac.alpha.is_finite() {
+            return bad(format!("--alpha {} must be positive", self.sac.alpha));
+        }
+        for (name, lr) in [("--actor-lr", self.sac.actor_lr), ("--critic-lr", self.sac.critic_lr), ("--alpha-lr", self.sac.alpha_lr)] {
+            if lr <= 0.0 || !lr.is_finite() {
+                return bad(format!("{name} {lr} must be positive"));
+            }
+        }
+        let hidden = [&self.actor_hidden, &self.critic_hidden];
+        if hidden.iter().any(|h| h.is_empty() || h.contains(&0)) {
+            return bad("hidden layer lists need at least one layer, each at least 1 wide".into());
+        }
+        Ok(robot)
+    }
+
+    /// The settings in which `other` differs from `self`, besides `steps` (which a resumed
+    /// run may change), as `name: checkpoint X, given Y`.
+    pub fn differences(&self, other: &TrainConfig) -> Vec<String> {
+        let (Value::Object(a), Value::Object(b)) = (self.to_json(), other.to_json()) else { return vec![] };
+        a.iter()
+            .filter(|(k, v)| k.as_str() != "steps" && b.get(k.as_str()) != Some(v))
+            .map(|(k, v)| format!("{k}: checkpoint {v}, given {}", b.get(k.as_str()).unwrap_or(&Value::Null)))
+            .collect()
+    }
+
+    /// The configuration as JSON with its f32 fields in their shortest form (0.99, not
+    /// 0.9900000095367432).
+    pub fn to_json(&self) -> Value {
+        serde_json::to_string(self).ok().and_then(|s| serde_json::from_str(&s).ok()).unwrap_or(Value::Null)
+    }
+}
+
+/// SplitMix64 finaliser: independent-looking seeds from `(seed, stream, index)`.
+pub fn mix(seed: u64, stream: u64, index: u64) -> u64 {
+    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The run's random streams, each seeded by [`mix`] from the run's seed: stream 0 seeds the
+/// learner's initialisation (index 0), the exploration generator (1) and the update generator
+/// (2); episode `k`'s reset noise is `(seed, TRAIN, k)`; evaluation `i`'s episode `k` is
+/// `(seed, EVAL + (i << 8), k)`.
+pub mod stream {
+    /// Learner initialisation and the two generators.
+    pub const INIT: u64 = 0;
+    /// Training episodes' reset noise.
+    pub const TRAIN: u64 = 1;
+    /// Evaluation episodes' reset noise.
+    pub const EVAL: u64 = 2;
+}

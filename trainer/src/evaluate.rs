@@ -1,0 +1,72 @@
+//! Deterministic evaluation of a learner: [`Deterministic`], the SAC actor's mean action as a
+//! [`Controller`], and [`evaluate`], episodes of it on fixed reset seeds.
+use crate::config::{mix, stream};
+use crate::error::TrainError;
+use crate::sac::Sac;
+use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
+use gnrel_models::fault::FaultyEnv;
+use gnrel_models::robot::Robot;
+use gnrel_models::rollout::{Controller, mean_std, run_episode};
+use serde::{Deserialize, Serialize};
+use std::convert::Infallible;
+
+/// The SAC actor's deterministic action `tanh(μ)`, scaled to the control range.
+pub struct Deterministic<'a> {
+    sac: &'a mut Sac,
+    obs: Vec<f32>,
+}
+
+impl<'a> Deterministic<'a> {
+    /// Acts with `sac`'s actor.
+    pub fn new(sac: &'a mut Sac) -> Self {
+        Deterministic { sac, obs: Vec::new() }
+    }
+}
+
+impl Controller for Deterministic<'_> {
+    type Error = Infallible;
+    fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<(), Infallible> {
+        self.obs.clear();
+        self.obs.extend(obs.iter().map(|&x| x as f32));
+        for (o, a) in action.iter_mut().zip(self.sac.act_deterministic(&self.obs)) {
+            *o = f64::from(a);
+        }
+        Ok(())
+    }
+}
+
+/// Returns of a set of episodes, with their mean and (population) standard deviation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Mean return.
+    pub return_mean: f64,
+    /// Standard deviation of the returns.
+    pub return_std: f64,
+    /// Every episode's return.
+    pub returns: Vec<f64>,
+}
+
+impl Evaluation {
+    /// The summary of `returns`.
+    pub fn of(returns: Vec<f64>) -> Self {
+        let (return_mean, return_std) = mean_std(&returns);
+        Evaluation { episodes: returns.len(), return_mean, return_std, returns }
+    }
+}
+
+/// `episodes` deterministic (mean-action) episodes; episode `k` of evaluation `index` is
+/// seeded from `(seed, EVAL + (index << 8), k)`. A diverged episode counts with the return it
+/// reached.
+pub fn evaluate(sac: &mut Sac, robot: Robot, seed: u64, index: u64, episodes: usize) -> Result<Evaluation, TrainError> {
+    let mut env = FaultyEnv::new(Env::new(robot, 0)?, None);
+    let mut ctl = Deterministic::new(sac);
+    let mut returns = Vec::with_capacity(episodes);
+    for k in 0..episodes {
+        env.inner_mut().reseed(mix(seed, stream::EVAL + (index << 8), k as u64));
+        let ep = run_episode(&mut env, &mut ctl, MAX_EPISODE_STEPS, |_, _| Ok::<(), TrainError>(()))?;
+        returns.push(ep.ret);
+    }
+    Ok(Evaluation::of(returns))
+}
