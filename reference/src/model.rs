@@ -212,6 +212,35 @@ impl GnPolicy {
         Forward { mu, log_std, action, traces, e1, v1, e2, v2, agg }
     }
 
+    /// The activation pattern of a forward pass: the sign of every ReLU unit's
+    /// pre-activation and, with max aggregation, which member attains each maximum. Inputs with
+    /// the same pattern lie in one linear region of the network, where ε-LRP with ε → 0 equals
+    /// gradient × input (the runtime's property tests use this to discard finite differences
+    /// that cross a kink).
+    pub fn pattern(&self, f: &Forward) -> Vec<bool> {
+        let mut p: Vec<bool> = f.traces[..layer::MEAN].iter().flat_map(|t| t.z.iter().flatten().map(|&z| z > 0.0)).collect();
+        if self.aggregation != Aggregation::Max {
+            return p;
+        }
+        let mut winners = |members: &[&Vec<f64>], value: &[f64]| {
+            for (j, &v) in value.iter().enumerate() {
+                let at = members.iter().position(|m| v > 0.0 && m[j] == v);
+                p.extend((0..members.len()).map(|k| Some(k) == at));
+            }
+        };
+        for (b, (e, v)) in [(&f.e1, &f.v1), (&f.e2, &f.v2)].into_iter().enumerate() {
+            for i in 0..self.nodes {
+                let inc: Vec<&Vec<f64>> = self.edges.iter().zip(e).filter(|((_, r), _)| *r == i).map(|(_, x)| x).collect();
+                let out: Vec<&Vec<f64>> = self.edges.iter().zip(e).filter(|((s, _), _)| *s == i).map(|(_, x)| x).collect();
+                winners(&inc, &f.agg[2 * b][2 * i]);
+                winners(&out, &f.agg[2 * b][2 * i + 1]);
+            }
+            winners(&e.iter().collect::<Vec<_>>(), &f.agg[2 * b + 1][0]);
+            winners(&v.iter().collect::<Vec<_>>(), &f.agg[2 * b + 1][1]);
+        }
+        p
+    }
+
     /// The forward pass for a batch of observations.
     pub fn forward_batch(&self, obs: &[Vec<f64>]) -> Vec<Forward> {
         obs.iter().map(|o| self.forward(o)).collect()

@@ -52,9 +52,10 @@ fn tile<const T: usize>(w: &[u8], cols: usize, j0: usize, xs: &[&[f32]], y: &mut
 }
 
 /// `y[..cols] = bias + Σ_i x_i W[i, :]`, where `x` is the concatenation of `xs` (`rows`
-/// values in all).
+/// values in all); `w` and `bias` are the blob's little-endian bytes. Public so that
+/// benchmarks can count it against other matrix-vector products (`benches/nalgebra.sh`).
 #[inline]
-pub(crate) fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+pub fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
     let y = match y.get_mut(..cols) {
         Some(y) => y,
         None => return,

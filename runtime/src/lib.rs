@@ -37,7 +37,7 @@ pub mod blob;
 mod crc;
 pub mod error;
 pub mod forward;
-mod kernel;
+pub mod kernel;
 pub mod lrp;
 pub mod policy;
 pub mod severity;

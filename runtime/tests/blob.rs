@@ -1,7 +1,7 @@
 //! The blob format: round trip, an independent writer (serde + postcard) that must produce
 //! the same bytes, every error path, and the golden `testdata/tiny.gnrl`.
 mod common;
-use common::{Net, leak};
+use common::{Net, blob, leak, random_net, random_obs};
 use gnrel_runtime::blob::{FORMAT_VERSION, PREFIX_LEN};
 use gnrel_runtime::{BlobError, ObsError, Policy, RunError, Workspace, crc32};
 use serde::Serialize;
@@ -9,7 +9,7 @@ use serde::Serialize;
 type P = Policy<'static, 9, 8, 16, 5, 4>;
 
 fn net() -> Net {
-    Net::random(42, 6, 3, 2, 8, 3, gnrel_runtime::Aggregation::Mean, 0.2)
+    random_net(42, 6, 3, 2, 8, 3, gnrel_runtime::Aggregation::Mean, 0.2)
 }
 
 /// The header as a serde struct: what postcard itself makes of the format's field list.
@@ -55,21 +55,26 @@ fn le(t: &[u16]) -> Vec<u8> {
 
 /// Builds a blob from parts with serde + postcard; `edit` may change the header first.
 fn independent_blob(n: &Net, edit: impl FnOnce(&mut Header<'_>)) -> Vec<u8> {
-    let d = n.dims;
-    let (s, r, os, oc) = (le(&n.senders), le(&n.receivers), le(&n.obs_slot), le(&n.obs_component));
+    let d = n.dims();
+    let (s, r, os, oc) = (le(&n.topology.senders), le(&n.topology.receivers), le(&n.topology.obs_slot), le(&n.topology.obs_component));
     let weights: Vec<u8> = n.layers.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
     let mut h = Header {
-        robot: &n.robot,
-        aggregation: n.agg as u8,
+        robot: &n.topology.robot,
+        aggregation: n.aggregation as u8,
         dims: [d.nodes, d.edges, d.edge_in, d.node_in, d.width, d.actions, d.obs, d.components].map(|v| v as u16),
         senders: &s,
         receivers: &r,
         obs_slot: &os,
         obs_component: &oc,
-        components: Seq(n.components.iter().map(String::as_str).collect()),
-        actions: Seq(n.actions.iter().map(|(a, j, c, lo, hi)| (a.as_str(), j.as_str(), *c, *lo, *hi)).collect()),
-        thresholds: n.thresholds,
-        epsilon: n.epsilon,
+        components: Seq(n.topology.components.iter().map(String::as_str).collect()),
+        actions: Seq(n
+            .topology
+            .actions
+            .iter()
+            .map(|a| (a.actuator.as_str(), a.joint.as_str(), a.component, a.ctrl[0], a.ctrl[1]))
+            .collect()),
+        thresholds: n.topology.thresholds,
+        epsilon: n.topology.epsilon,
         shapes: d.layer_shapes().map(|s| s.map(|v| v as u16)),
         weights_len: weights.len() as u32,
     };
@@ -101,36 +106,36 @@ fn parse(blob: Vec<u8>) -> Result<P, BlobError> {
 #[test]
 fn writer_matches_an_independent_postcard_writer() {
     let n = net();
-    same_bytes(&n.blob(), &independent_blob(&n, |_| {}));
+    same_bytes(&blob(&n), &independent_blob(&n, |_| {}));
 }
 
 #[test]
 fn round_trip_keeps_everything() {
     let n = net();
-    let blob = n.blob();
+    let blob = blob(&n);
     let p = parse(blob.clone()).expect("parse");
     assert_eq!(p.robot(), "Test-v0");
-    assert_eq!(*p.dims(), n.dims);
-    assert_eq!(p.components(), n.components.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(*p.dims(), n.dims());
+    assert_eq!(p.components(), n.topology.components.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(p.actions()[2].actuator, "act2");
-    assert_eq!(p.thresholds(), n.thresholds);
-    for i in 0..n.dims.obs {
-        assert_eq!(p.obs_slot(i), Some(n.obs_slot[i] as usize));
+    assert_eq!(p.thresholds(), n.topology.thresholds);
+    for i in 0..n.dims().obs {
+        assert_eq!(p.obs_slot(i), Some(n.topology.obs_slot[i] as usize));
     }
     // Weights are not copied: the layer slices point into the blob.
     let size = core::mem::size_of::<P>();
     assert!(size < 1024, "Policy holds no weights ({size} bytes)");
     // Blob size is the weights plus a small header.
-    let weights = 4 * n.dims.parameters();
+    let weights = 4 * n.dims().parameters();
     assert!(blob.len() <= weights + 512, "{} bytes for {} of weights", blob.len(), weights);
 }
 
 #[test]
 fn golden_tiny_blob_is_current() {
     // runtime/testdata/tiny.gnrl backs the crate docs and the no_std proof binary.
-    let n = Net::random(7, 4, 2, 0, 8, 2, gnrel_runtime::Aggregation::Sum, 0.1);
+    let n = random_net(7, 4, 2, 0, 8, 2, gnrel_runtime::Aggregation::Sum, 0.1);
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/testdata/tiny.gnrl");
-    let blob = n.blob();
+    let blob = blob(&n);
     if std::env::var_os("GNREL_BLESS").is_some() {
         std::fs::write(path, &blob).expect("write golden");
     }
@@ -142,7 +147,7 @@ fn golden_tiny_blob_is_current() {
 
 #[test]
 fn framing_errors() {
-    let good = net().blob();
+    let good = blob(&net());
     assert!(matches!(parse(good[..5].to_vec()), Err(BlobError::Truncated { .. })));
     let mut b = good.clone();
     b[0] = b'X';
@@ -172,7 +177,7 @@ fn framing_errors() {
 
 #[test]
 fn capacity_is_enforced() {
-    let b = leak(net().blob());
+    let b = leak(blob(&net()));
     assert_eq!(Policy::<5, 8, 16, 5, 4>::parse(b).map(|_| ()), Err(BlobError::OverCapacity { what: "nodes", value: 6, capacity: 5 }));
     assert_eq!(Policy::<9, 4, 16, 5, 4>::parse(b).map(|_| ()), Err(BlobError::OverCapacity { what: "edges", value: 5, capacity: 4 }));
     assert_eq!(Policy::<9, 8, 4, 5, 4>::parse(b).map(|_| ()), Err(BlobError::OverCapacity { what: "width", value: 8, capacity: 4 }));
@@ -219,14 +224,14 @@ fn header_errors() {
 #[test]
 fn observation_map_errors() {
     let mut n = net();
-    n.obs_slot[3] = n.obs_slot[2];
-    assert!(matches!(parse(n.blob()), Err(BlobError::InconsistentTopology { what: "two observation elements share a slot", index: 3 })));
+    n.topology.obs_slot[3] = n.topology.obs_slot[2];
+    assert!(matches!(parse(blob(&n)), Err(BlobError::InconsistentTopology { what: "two observation elements share a slot", index: 3 })));
     let mut n = net();
-    n.obs_slot[0] = 999;
-    assert!(matches!(parse(n.blob()), Err(BlobError::InconsistentTopology { what: "observation slot out of range", index: 0 })));
+    n.topology.obs_slot[0] = 999;
+    assert!(matches!(parse(blob(&n)), Err(BlobError::InconsistentTopology { what: "observation slot out of range", index: 0 })));
     let mut n = net();
-    n.obs_component[1] = 50;
-    assert!(matches!(parse(n.blob()), Err(BlobError::InconsistentTopology { what: "observation component out of range", index: 1 })));
+    n.topology.obs_component[1] = 50;
+    assert!(matches!(parse(blob(&n)), Err(BlobError::InconsistentTopology { what: "observation component out of range", index: 1 })));
 }
 
 #[test]
@@ -234,7 +239,7 @@ fn non_finite_weights_are_refused() {
     for (layer, bad) in [(0, f32::NAN), (4, f32::INFINITY), (7, f32::NEG_INFINITY)] {
         let mut n = net();
         n.layers[layer][1] = bad;
-        let e = parse(n.blob()).map(|_| ());
+        let e = parse(blob(&n)).map(|_| ());
         assert_eq!(e, Err(BlobError::NonFiniteWeight { layer: gnrel_runtime::blob::LAYER_NAMES[layer], index: 1 }));
     }
 }
@@ -242,19 +247,19 @@ fn non_finite_weights_are_refused() {
 #[test]
 fn bad_observations_never_reach_the_torques() {
     let n = net();
-    let p = parse(n.blob()).expect("parse");
+    let p = parse(blob(&n)).expect("parse");
     let mut ws = Workspace::new();
-    let mut obs = n.random_obs(1);
+    let mut obs = random_obs(&n, 1);
     for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
         obs[4] = bad;
         assert_eq!(p.act(&obs, &mut ws).map(|_| ()), Err(RunError::Obs(ObsError::NonFinite { index: 4 })));
     }
-    assert_eq!(p.act(&obs[..3], &mut ws).map(|_| ()), Err(RunError::Obs(ObsError::WrongLength { expected: n.dims.obs, actual: 3 })));
+    assert_eq!(p.act(&obs[..3], &mut ws).map(|_| ()), Err(RunError::Obs(ObsError::WrongLength { expected: n.dims().obs, actual: 3 })));
     let mut safe = [1.0; 4];
     p.safe_action(&mut safe);
     assert_eq!(safe, [0.0; 4]);
     // Huge but finite inputs that overflow inside the network are refused, not passed on.
-    let huge = vec![f32::MAX; n.dims.obs];
+    let huge = vec![f32::MAX; n.dims().obs];
     match p.act(&huge, &mut ws) {
         Ok(a) => assert!(a.iter().all(|x| x.is_finite())),
         Err(e) => assert_eq!(e, RunError::Obs(ObsError::Overflow)),

@@ -1,7 +1,7 @@
 //! Arbitrary and mutated bytes fed to the parser, then (when they parse) to act and
 //! relevance: never a panic, in bounded time.
 mod common;
-use common::{Net, leak};
+use common::{blob, leak, random_net};
 use gnrel_runtime::{Accumulator, Aggregation, Fault, Policy, Relevance, RelevanceWorkspace, Rule, Workspace, crc32};
 use proptest::prelude::*;
 
@@ -25,9 +25,9 @@ fn exercise(bytes: Vec<u8>, obs: &[f32]) {
 
 fn seeds() -> Vec<Vec<u8>> {
     vec![
-        Net::random(1, 5, 3, 0, 8, 3, Aggregation::Sum, 0.1).blob(),
-        Net::random(2, 9, 5, 3, 16, 4, Aggregation::Max, 0.1).blob(),
-        Net::random(3, 2, 1, 0, 1, 1, Aggregation::Mean, 0.0).blob(),
+        blob(&random_net(1, 5, 3, 0, 8, 3, Aggregation::Sum, 0.1)),
+        blob(&random_net(2, 9, 5, 3, 16, 4, Aggregation::Max, 0.1)),
+        blob(&random_net(3, 2, 1, 0, 1, 1, Aggregation::Mean, 0.0)),
     ]
 }
 

@@ -9,25 +9,31 @@
 //! R_x = 5, and its bias absorbs 1.25. Check: 5 + 0.25 + 1.25 = 6.5 = μ, and
 //! x · dμ/dx = 0.5 · (2 + 6 + 2) = 5.
 mod common;
-use common::{Net, leak};
-use gnrel_runtime::{Aggregation, Dims, Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
+use common::{Net, blob, leak};
+use gnrel_reference::{ActionRow, Topology};
+use gnrel_runtime::{Aggregation, Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 
 type P = Policy<'static, 2, 1, 1, 1, 1>;
 
 fn tiny() -> Net {
-    let dims = Dims { nodes: 2, edges: 1, edge_in: 1, node_in: 0, width: 1, actions: 1, obs: 1, components: 1 };
-    Net {
+    let topology = Topology {
         robot: "Tiny-v0".into(),
-        agg: Aggregation::Sum,
-        dims,
+        nodes: 2,
+        edge_in: 1,
+        node_in: 0,
         senders: vec![0],
         receivers: vec![1],
         obs_slot: vec![0],
         obs_component: vec![0],
         components: vec!["body".into()],
-        actions: vec![("motor".into(), "hinge".into(), 0, -1.0, 1.0)],
+        actions: vec![ActionRow { actuator: "motor".into(), joint: "hinge".into(), component: 0, ctrl: [-1.0, 1.0] }],
         thresholds: [0.25, 0.5, 0.75],
         epsilon: 1e-6,
+    };
+    Net {
+        topology,
+        width: 1,
+        aggregation: Aggregation::Sum,
         layers: [
             vec![2.0, 0.5],                // edge1: w, b(edge 0)
             vec![1.0, 3.0, 0.0, 0.0],      // node1: w_in, w_out, b(node 0), b(node 1)
@@ -43,7 +49,7 @@ fn tiny() -> Net {
 
 #[test]
 fn act_matches_hand_computation() {
-    let p = P::parse(leak(tiny().blob())).expect("parse");
+    let p = P::parse(leak(blob(&tiny()))).expect("parse");
     let mut ws = Workspace::new();
     let a = p.act(&[1.0], &mut ws).expect("act");
     assert!((a[0] - 6.5f32.tanh()).abs() < 1e-6);
@@ -58,7 +64,7 @@ fn act_matches_hand_computation() {
 
 #[test]
 fn relevance_matches_hand_computation() {
-    let p = P::parse(leak(tiny().blob())).expect("parse");
+    let p = P::parse(leak(blob(&tiny()))).expect("parse");
     let (mut ws, mut rw, mut rel) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new());
     p.act(&[1.0], &mut ws).expect("act");
     for rule in [Rule::Epsilon(1e-9), Rule::Z_PLUS] {
@@ -77,7 +83,7 @@ fn relevance_matches_hand_computation() {
 
 #[test]
 fn relevance_needs_a_forward_pass() {
-    let p = P::parse(leak(tiny().blob())).expect("parse");
+    let p = P::parse(leak(blob(&tiny()))).expect("parse");
     let (mut ws, mut rw, mut rel) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new());
     assert_eq!(p.relevance(&ws, &mut rw, Rule::Epsilon(1e-6), &mut rel), Err(gnrel_runtime::RunError::NoForwardPass));
     // A refused observation invalidates the previous forward pass too.

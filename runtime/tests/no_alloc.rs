@@ -1,6 +1,6 @@
 //! act + relevance + severity allocate nothing: a counting global allocator around them.
 mod common;
-use common::{Net, leak};
+use common::{blob, leak, random_net, random_obs};
 use gnrel_runtime::{Accumulator, Aggregation, Fault, Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -34,9 +34,9 @@ type P = Policy<'static, 9, 8, 16, 5, 4>;
 
 #[test]
 fn control_path_does_not_allocate() {
-    let net = Net::random(3, 8, 5, 2, 16, 4, Aggregation::Max, 0.2);
-    let blob = leak(net.blob());
-    let obs: Vec<Vec<f32>> = (0..20).map(|s| net.random_obs(s)).collect();
+    let net = random_net(3, 8, 5, 2, 16, 4, Aggregation::Max, 0.2);
+    let blob = leak(blob(&net));
+    let obs: Vec<Vec<f32>> = (0..20).map(|s| random_obs(&net, s)).collect();
     let mut ws = Box::new(Workspace::new());
     let mut rw = Box::new(RelevanceWorkspace::new());
     let mut rel = Box::new(Relevance::new());

@@ -4,7 +4,7 @@
 //! * oracle — with ε → 0 the ε-rule equals gradient × input, the gradient taken by central
 //!   finite differences of an independent f64 model.
 mod common;
-use common::{Net, forward64, grad_x_input, leak};
+use common::{Net, blob, forward64, grad_x_input, leak, random_net, random_obs};
 use gnrel_runtime::{Aggregation, Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 use proptest::prelude::*;
 
@@ -17,7 +17,7 @@ fn aggregation() -> impl Strategy<Value = Aggregation> {
 prop_compose! {
     fn net()(seed in any::<u64>(), nodes in 2usize..=9, edge_in in 1usize..=5, node_in in 0usize..=3,
              width in 1usize..=16, actions in 1usize..=4, agg in aggregation(), biased in any::<bool>()) -> Net {
-        Net::random(seed, nodes, edge_in, node_in, width, actions, agg, if biased { 0.3 } else { 0.0 })
+        random_net(seed, nodes, edge_in, node_in, width, actions, agg, if biased { 0.3 } else { 0.0 })
     }
 }
 
@@ -33,19 +33,19 @@ proptest! {
 
     #[test]
     fn relevance_is_conserved(net in net(), obs_seed in any::<u64>(), rule_pick in 0u8..3) {
-        let p = P::parse(leak(net.blob())).expect("parse");
+        let p = P::parse(leak(blob(&net))).expect("parse");
         let (mut ws, mut rw, mut rel) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new());
-        p.act(&net.random_obs(obs_seed), &mut ws).expect("act");
+        p.act(&random_obs(&net, obs_seed), &mut ws).expect("act");
         let rule = match rule_pick { 0 => Rule::Epsilon(1e-6), 1 => Rule::Z_PLUS, _ => Rule::AlphaBeta { alpha: 2.0, beta: 1.0 } };
         p.relevance(&ws, &mut rw, rule, &mut rel).expect("relevance");
-        for a in 0..net.dims.actions {
+        for a in 0..net.dims().actions {
             let mu = f64::from(ws.mu()[a]);
             let (sum, magnitude) = total(&p, &rel, a);
             // f32 relevance: the error scales with the magnitude of the summed terms.
             let tol = 1e-5 * mu.abs().max(magnitude).max(1e-3);
             prop_assert!((sum - mu).abs() <= tol, "{rule:?} action {a}: Σ = {sum}, μ = {mu}, |terms| = {magnitude}");
             // Components partition the inputs.
-            let by_component: f64 = (0..net.dims.components).map(|c| f64::from(rel.get(a, c))).sum();
+            let by_component: f64 = (0..net.dims().components).map(|c| f64::from(rel.get(a, c))).sum();
             let absorbed = f64::from(rel.absorbed_bias(a)) + f64::from(rel.absorbed_stabilizer(a));
             prop_assert!((by_component + absorbed - mu).abs() <= tol);
         }
@@ -53,20 +53,20 @@ proptest! {
 
     #[test]
     fn epsilon_to_zero_is_gradient_times_input(net in net(), obs_seed in any::<u64>()) {
-        let obs32 = net.random_obs(obs_seed);
+        let obs32 = random_obs(&net, obs_seed);
         let obs: Vec<f64> = obs32.iter().map(|&x| f64::from(x)).collect();
         let reference = grad_x_input(&net, &obs, 1e-6);
         prop_assume!(reference.is_some(), "a finite-difference step crossed a ReLU kink or max switch");
         let reference = reference.expect("checked");
-        let p = P::parse(leak(net.blob())).expect("parse");
+        let p = P::parse(leak(blob(&net))).expect("parse");
         let (mut ws, mut rw, mut rel) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new());
         p.act(&obs32, &mut ws).expect("act");
         let (mu64, _) = forward64(&net, &obs);
-        for a in 0..net.dims.actions {
+        for a in 0..net.dims().actions {
             prop_assert!((f64::from(ws.mu()[a]) - mu64[a]).abs() <= 1e-4 * mu64[a].abs().max(1.0), "μ vs f64 reference");
         }
         p.relevance(&ws, &mut rw, Rule::Epsilon(1e-9), &mut rel).expect("relevance");
-        for a in 0..net.dims.actions {
+        for a in 0..net.dims().actions {
             let scale = reference[a].iter().fold(1e-3f64, |m, r| m.max(r.abs()));
             for (i, want) in reference[a].iter().enumerate() {
                 let got = f64::from(p.obs_relevance(&rel, a, i));

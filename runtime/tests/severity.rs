@@ -1,19 +1,19 @@
 //! Accumulator (Algorithm 4), the thesis read-out, and fault severity.
 mod common;
-use common::{Net, leak};
+use common::{blob, leak, random_net, random_obs};
 use gnrel_runtime::{Accumulator, Aggregation, Fault, Level, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Workspace};
 
 type P = Policy<'static, 9, 8, 16, 5, 4>;
 
 #[test]
 fn accumulator_is_the_running_mean_and_readout_follows_the_thesis() {
-    let net = Net::random(5, 6, 3, 0, 12, 3, Aggregation::Sum, 0.2);
-    let p = P::parse(leak(net.blob())).expect("parse");
+    let net = random_net(5, 6, 3, 0, 12, 3, Aggregation::Sum, 0.2);
+    let p = P::parse(leak(blob(&net))).expect("parse");
     let (mut ws, mut rw, mut rel, mut acc) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new(), Accumulator::new());
     assert_eq!(acc.readout().map(|_| ()), Err(RunError::EmptyAccumulator));
     let mut sum = vec![vec![0.0f64; 5]; 3];
     for step in 0..50 {
-        p.act(&net.random_obs(step), &mut ws).expect("act");
+        p.act(&random_obs(&net, step), &mut ws).expect("act");
         p.relevance(&ws, &mut rw, Rule::Epsilon(1e-6), &mut rel).expect("relevance");
         acc.add(&rel);
         for (a, row) in sum.iter_mut().enumerate() {
@@ -49,11 +49,11 @@ fn accumulator_is_the_running_mean_and_readout_follows_the_thesis() {
 
 #[test]
 fn severity_scores_ranks_and_levels() {
-    let net = Net::random(9, 5, 2, 0, 8, 2, Aggregation::Mean, 0.1);
-    let p = P::parse(leak(net.blob())).expect("parse");
+    let net = random_net(9, 5, 2, 0, 8, 2, Aggregation::Mean, 0.1);
+    let p = P::parse(leak(blob(&net))).expect("parse");
     let (mut ws, mut rw, mut rel, mut acc) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new(), Accumulator::new());
     for step in 0..20 {
-        p.act(&net.random_obs(step), &mut ws).expect("act");
+        p.act(&random_obs(&net, step), &mut ws).expect("act");
         p.relevance(&ws, &mut rw, Rule::Epsilon(1e-6), &mut rel).expect("relevance");
         acc.add(&rel);
     }
