@@ -313,33 +313,27 @@ impl RobotGraph {
             let body = &nodes[edge.receiver].name;
             let (mut qs, mut vs) = (0, q_slots);
             for j in &edge.joints {
-                for k in 0..j.kind.nq() {
-                    let adr = j.qpos_adr + k;
-                    if adr >= layout.qpos_skip {
-                        place(
-                            adr - layout.qpos_skip,
-                            ObsFeature {
-                                label: format!("{body}/{}{}", j.name, j.kind.qpos_suffix(k)),
-                                component,
-                                source: ObsSource::Qpos(adr),
-                                slot: Slot::Edge { edge: e, slot: qs },
-                            },
-                        )?;
+                // Per joint: its qpos coordinates, then its qvel coordinates.
+                let coords = (0..j.kind.nq()).map(|k| (false, k)).chain((0..j.kind.nv()).map(|k| (true, k)));
+                for (vel, k) in coords {
+                    let (index, label, source, slot) = if vel {
+                        let adr = j.qvel_adr + k;
+                        vs += 1;
+                        (Some(n_qpos_obs + adr), format!("{body}/{}{}(vel)", j.name, j.kind.qvel_suffix(k)), ObsSource::Qvel(adr), vs - 1)
+                    } else {
+                        // A qpos coordinate left out of the observation keeps its (masked) slot.
+                        let adr = j.qpos_adr + k;
+                        qs += 1;
+                        (
+                            adr.checked_sub(layout.qpos_skip),
+                            format!("{body}/{}{}", j.name, j.kind.qpos_suffix(k)),
+                            ObsSource::Qpos(adr),
+                            qs - 1,
+                        )
+                    };
+                    if let Some(index) = index {
+                        place(index, ObsFeature { label, component, source, slot: Slot::Edge { edge: e, slot } })?;
                     }
-                    qs += 1;
-                }
-                for k in 0..j.kind.nv() {
-                    let adr = j.qvel_adr + k;
-                    place(
-                        n_qpos_obs + adr,
-                        ObsFeature {
-                            label: format!("{body}/{}{}(vel)", j.name, j.kind.qvel_suffix(k)),
-                            component,
-                            source: ObsSource::Qvel(adr),
-                            slot: Slot::Edge { edge: e, slot: vs },
-                        },
-                    )?;
-                    vs += 1;
                 }
             }
         }

@@ -8,7 +8,7 @@ use gnrel_models::rollout::run_episode;
 use gnrel_trainer::checkpoint::load_checkpoint;
 use gnrel_trainer::export::policy_weights;
 use gnrel_trainer::run::{Quiet, Start};
-use gnrel_trainer::{Aggregation, Arch, TrainConfig, train};
+use gnrel_trainer::{Aggregation, TrainConfig, train};
 
 /// Any failure of an episode (the runtime's, MuJoCo's).
 type Failure = Box<dyn std::error::Error + Send + Sync>;
@@ -18,15 +18,7 @@ type P<'a> = gnrel_runtime::Policy<'a, 8, 7, 32, 6, 6>;
 fn blob_on_the_runtime_equals_checkpoint_on_the_host_model_and_trainer() {
     for (robot, agg) in [(Robot::HalfCheetah, Aggregation::Sum), (Robot::Walker2d, Aggregation::Mean), (Robot::Walker2d, Aggregation::Max)]
     {
-        let mut cfg = TrainConfig::new(robot.id(), Arch::Gn, 600, 11);
-        cfg.width = 16;
-        cfg.aggregation = agg;
-        cfg.critic_hidden = vec![32, 32];
-        cfg.sac.batch = 32;
-        cfg.learning_starts = 200;
-        cfg.eval_every = 0;
-        cfg.final_eval_episodes = 1;
-        cfg.buffer_size = 1000;
+        let cfg = TrainConfig { width: 16, aggregation: agg, eval_every: 0, buffer_size: 1000, ..TrainConfig::smoke(robot.id(), 600, 11) };
         let dir = std::env::temp_dir().join(format!("gnrel-export-{}-{}-{agg:?}", std::process::id(), robot.id()));
         let _ = std::fs::remove_dir_all(&dir);
         train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");

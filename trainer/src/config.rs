@@ -103,6 +103,24 @@ impl TrainConfig {
         TrainConfig { env: env.to_owned(), arch, steps, seed, ..TrainConfig::default() }
     }
 
+    /// A small, fast run that still exercises every part of the loop (random steps, updates,
+    /// periodic and final evaluation, checkpoints, logging): for tests and CI, not for results.
+    pub fn smoke(env: &str, steps: u64, seed: u64) -> Self {
+        TrainConfig {
+            width: 8,
+            critic_hidden: vec![32, 32],
+            buffer_size: 5_000,
+            learning_starts: 200,
+            sac: SacConfig { batch: 32, ..SacConfig::default() },
+            eval_every: 500,
+            eval_episodes: 1,
+            final_eval_episodes: 1,
+            checkpoint_every: 300,
+            log_every: 100,
+            ..TrainConfig::new(env, Arch::Gn, steps, seed)
+        }
+    }
+
     /// Checks every setting; returns the robot.
     pub fn validate(&self) -> Result<Robot, TrainError> {
         let robot = Robot::from_name(&self.env)?.require_env()?;

@@ -19,18 +19,7 @@ fn tmp(name: &str) -> PathBuf {
 
 /// A small, fast configuration that still exercises every part of the loop.
 fn small(env: &str, steps: u64) -> TrainConfig {
-    let mut c = TrainConfig::new(env, Arch::Gn, steps, 7);
-    c.width = 8;
-    c.critic_hidden = vec![32, 32];
-    c.buffer_size = 5_000;
-    c.learning_starts = 200;
-    c.sac.batch = 32;
-    c.eval_every = 500;
-    c.eval_episodes = 1;
-    c.final_eval_episodes = 1;
-    c.checkpoint_every = 300;
-    c.log_every = 100;
-    c
+    TrainConfig::smoke(env, steps, 7)
 }
 
 fn curve(dir: &Path) -> Vec<Value> {
@@ -162,15 +151,10 @@ fn run_directories_and_checkpoints_are_guarded() {
 /// the untrained policy's (which falls over at once).
 #[test]
 fn a_short_run_learns() {
-    let mut cfg = small("hopper", 5_000);
-    cfg.width = 16;
-    cfg.critic_hidden = vec![64, 64];
+    let mut cfg =
+        TrainConfig { width: 16, critic_hidden: vec![64, 64], learning_starts: 1_000, buffer_size: 10_000, ..small("hopper", 5_000) };
     cfg.sac.batch = 64;
-    cfg.learning_starts = 1_000;
-    cfg.eval_every = 0;
-    cfg.final_eval_episodes = 2;
-    cfg.checkpoint_every = 0;
-    cfg.buffer_size = 10_000;
+    (cfg.eval_every, cfg.final_eval_episodes, cfg.checkpoint_every) = (0, 2, 0);
     let dir = tmp("learn");
     let env = Env::new(Robot::Hopper, 0).expect("env");
     let mut init = initial_learner(&cfg, &env);
