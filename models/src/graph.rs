@@ -240,125 +240,20 @@ impl RobotGraph {
         Self::from_model(&model, robot.id(), robot.spec().obs)
     }
 
-    /// Builds the graph of a compiled model whose observation follows `layout`.
+    /// Builds the graph of a compiled model whose observation follows `layout`: the body tree,
+    /// the observation map, the components and the action map.
     pub fn from_model(model: &MjModel, robot: &'static str, layout: ObsLayout) -> Result<Self, Error> {
         let m = model.ffi();
-        let (nbody, nq, nv) = (m.nbody as usize, m.nq as usize, m.nv as usize);
-        if nbody < 2 {
+        if (m.nbody as usize) < 2 {
             return Err(Error::UnsupportedModel("the model has no body besides the world".into()));
         }
-        if layout.qpos_skip > nq {
-            return Err(Error::UnsupportedModel(format!("qpos_skip {} > nq {nq}", layout.qpos_skip)));
+        if layout.qpos_skip > m.nq as usize {
+            return Err(Error::UnsupportedModel(format!("qpos_skip {} > nq {}", layout.qpos_skip, m.nq)));
         }
-        let parent = model.body_parentid();
-        let (jnt_adr, jnt_num) = (model.body_jntadr(), model.body_jntnum());
-        let (jnt_type, qpos_adr, dof_adr) = (model.jnt_type(), model.jnt_qposadr(), model.jnt_dofadr());
-
-        let joint = |j: usize| -> Joint {
-            let kind = match jnt_type[j] {
-                MjtJoint::mjJNT_FREE => JointKind::Free,
-                MjtJoint::mjJNT_BALL => JointKind::Ball,
-                MjtJoint::mjJNT_SLIDE => JointKind::Slide,
-                MjtJoint::mjJNT_HINGE => JointKind::Hinge,
-            };
-            Joint {
-                id: j,
-                name: name_or(model, MjtObjBase::mjOBJ_JOINT, j, || format!("joint{j}")),
-                kind,
-                qpos_adr: qpos_adr[j] as usize,
-                qvel_adr: dof_adr[j] as usize,
-            }
-        };
-
-        let mut nodes = Vec::with_capacity(nbody);
-        let mut edges = Vec::with_capacity(nbody - 1);
-        for b in 0..nbody {
-            let joints: Vec<Joint> =
-                if jnt_num[b] > 0 { (jnt_adr[b] as usize..(jnt_adr[b] + jnt_num[b]) as usize).map(joint).collect() } else { Vec::new() };
-            let name = name_or(model, MjtObjBase::mjOBJ_BODY, b, || match joints.as_slice() {
-                [only] => only.name.clone(),
-                _ => format!("body{b}"),
-            });
-            nodes.push(Node { body: b, name, component: (b > 0).then(|| b - 1) });
-            if b > 0 {
-                let p = parent[b] as usize;
-                if p >= b {
-                    return Err(Error::UnsupportedModel(format!("body {b} has parent {p} >= {b}")));
-                }
-                edges.push(Edge { sender: p, receiver: b, joints });
-            } else if !joints.is_empty() {
-                return Err(Error::UnsupportedModel("the world body has joints".into()));
-            }
-        }
-
-        let q_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nq()).sum::<usize>()).max();
-        let v_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nv()).sum::<usize>()).max();
-        let (q_slots, v_slots) = (q_slots.unwrap_or(0), v_slots.unwrap_or(0));
-
-        // Observation index of every source, in gymnasium's order.
-        let n_qpos_obs = nq - layout.qpos_skip;
-        let obs_len = n_qpos_obs + nv + if layout.cfrc_ext { 6 * (nbody - 1) } else { 0 };
-        let mut obs: Vec<Option<ObsFeature>> = vec![None; obs_len];
-        let mut place = |idx: usize, feature: ObsFeature| -> Result<(), Error> {
-            match obs.get_mut(idx) {
-                Some(slot @ None) => {
-                    *slot = Some(feature);
-                    Ok(())
-                }
-                _ => Err(Error::UnsupportedModel(format!("observation index {idx} mapped twice or out of range"))),
-            }
-        };
-        for (e, edge) in edges.iter().enumerate() {
-            let component = e;
-            let body = &nodes[edge.receiver].name;
-            let (mut qs, mut vs) = (0, q_slots);
-            for j in &edge.joints {
-                // Per joint: its qpos coordinates, then its qvel coordinates.
-                let coords = (0..j.kind.nq()).map(|k| (false, k)).chain((0..j.kind.nv()).map(|k| (true, k)));
-                for (vel, k) in coords {
-                    let (index, label, source, slot) = if vel {
-                        let adr = j.qvel_adr + k;
-                        vs += 1;
-                        (Some(n_qpos_obs + adr), format!("{body}/{}{}(vel)", j.name, j.kind.qvel_suffix(k)), ObsSource::Qvel(adr), vs - 1)
-                    } else {
-                        // A qpos coordinate left out of the observation keeps its (masked) slot.
-                        let adr = j.qpos_adr + k;
-                        qs += 1;
-                        (
-                            adr.checked_sub(layout.qpos_skip),
-                            format!("{body}/{}{}", j.name, j.kind.qpos_suffix(k)),
-                            ObsSource::Qpos(adr),
-                            qs - 1,
-                        )
-                    };
-                    if let Some(index) = index {
-                        place(index, ObsFeature { label, component, source, slot: Slot::Edge { edge: e, slot } })?;
-                    }
-                }
-            }
-        }
-        let node_width = if layout.cfrc_ext { 6 } else { 0 };
-        if layout.cfrc_ext {
-            for b in 1..nbody {
-                for k in 0..6 {
-                    place(
-                        n_qpos_obs + nv + 6 * (b - 1) + k,
-                        ObsFeature {
-                            label: format!("{}/cfrc_ext[{k}]", nodes[b].name),
-                            component: b - 1,
-                            source: ObsSource::CfrcExt { body: b, k },
-                            slot: Slot::Node { node: b, slot: k },
-                        },
-                    )?;
-                }
-            }
-        }
-        let obs: Vec<ObsFeature> = obs
-            .into_iter()
-            .enumerate()
-            .map(|(i, f)| f.ok_or_else(|| Error::UnsupportedModel(format!("observation index {i} has no source"))))
-            .collect::<Result<_, _>>()?;
-
+        let (nodes, edges) = body_tree(model)?;
+        let q_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nq()).sum::<usize>()).max().unwrap_or(0);
+        let v_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nv()).sum::<usize>()).max().unwrap_or(0);
+        let obs = obs_map(model, layout, &nodes, &edges, q_slots)?;
         let components = nodes[1..]
             .iter()
             .map(|n| Component {
@@ -367,38 +262,16 @@ impl RobotGraph {
                 obs: obs.iter().enumerate().filter(|(_, f)| f.component + 1 == n.body).map(|(i, _)| i).collect(),
             })
             .collect();
-
-        let nu = m.nu as usize;
-        let (trn_type, trn_id) = (model.actuator_trntype(), model.actuator_trnid());
-        let (ctrl_range, gear) = (model.actuator_ctrlrange(), model.actuator_gear());
-        let jnt_body = model.jnt_bodyid();
-        let mut actions = Vec::with_capacity(nu);
-        for u in 0..nu {
-            if trn_type[u] != MjtTrn::mjTRN_JOINT {
-                return Err(Error::UnsupportedModel(format!("actuator {u} does not drive a joint")));
-            }
-            let j = trn_id[u][0] as usize;
-            let joint_name = name_or(model, MjtObjBase::mjOBJ_JOINT, j, || format!("joint{j}"));
-            let body = jnt_body[j] as usize;
-            actions.push(ActionMap {
-                actuator: name_or(model, MjtObjBase::mjOBJ_ACTUATOR, u, || joint_name.clone()),
-                joint: joint_name,
-                component: body - 1,
-                ctrl_range: ctrl_range[u],
-                gear: gear[u][0],
-            });
-        }
-
         Ok(RobotGraph {
             robot,
             nodes,
             edges,
             components,
             obs,
-            actions,
+            actions: action_map(model)?,
             edge_qpos_slots: q_slots,
             edge_width: q_slots + v_slots,
-            node_width,
+            node_width: if layout.cfrc_ext { 6 } else { 0 },
         })
     }
 
@@ -453,4 +326,136 @@ impl RobotGraph {
         }
         s + "}\n"
     }
+}
+
+/// Nodes (every body, the world first) and edges (parent → child, with the child's joints).
+fn body_tree(model: &MjModel) -> Result<(Vec<Node>, Vec<Edge>), Error> {
+    let parent = model.body_parentid();
+    let (jnt_adr, jnt_num) = (model.body_jntadr(), model.body_jntnum());
+    let (jnt_type, qpos_adr, dof_adr) = (model.jnt_type(), model.jnt_qposadr(), model.jnt_dofadr());
+
+    let joint = |j: usize| -> Joint {
+        let kind = match jnt_type[j] {
+            MjtJoint::mjJNT_FREE => JointKind::Free,
+            MjtJoint::mjJNT_BALL => JointKind::Ball,
+            MjtJoint::mjJNT_SLIDE => JointKind::Slide,
+            MjtJoint::mjJNT_HINGE => JointKind::Hinge,
+        };
+        Joint {
+            id: j,
+            name: name_or(model, MjtObjBase::mjOBJ_JOINT, j, || format!("joint{j}")),
+            kind,
+            qpos_adr: qpos_adr[j] as usize,
+            qvel_adr: dof_adr[j] as usize,
+        }
+    };
+
+    let nbody = model.ffi().nbody as usize;
+    let mut nodes = Vec::with_capacity(nbody);
+    let mut edges = Vec::with_capacity(nbody - 1);
+    for b in 0..nbody {
+        let joints: Vec<Joint> =
+            if jnt_num[b] > 0 { (jnt_adr[b] as usize..(jnt_adr[b] + jnt_num[b]) as usize).map(joint).collect() } else { Vec::new() };
+        let name = name_or(model, MjtObjBase::mjOBJ_BODY, b, || match joints.as_slice() {
+            [only] => only.name.clone(),
+            _ => format!("body{b}"),
+        });
+        nodes.push(Node { body: b, name, component: (b > 0).then(|| b - 1) });
+        if b > 0 {
+            let p = parent[b] as usize;
+            if p >= b {
+                return Err(Error::UnsupportedModel(format!("body {b} has parent {p} >= {b}")));
+            }
+            edges.push(Edge { sender: p, receiver: b, joints });
+        } else if !joints.is_empty() {
+            return Err(Error::UnsupportedModel("the world body has joints".into()));
+        }
+    }
+    Ok((nodes, edges))
+}
+
+/// Every observation element's component, graph slot and source, in gymnasium's order.
+fn obs_map(model: &MjModel, layout: ObsLayout, nodes: &[Node], edges: &[Edge], q_slots: usize) -> Result<Vec<ObsFeature>, Error> {
+    // Observation index of every source, in gymnasium's order.
+    let (nbody, nq, nv) = (model.ffi().nbody as usize, model.ffi().nq as usize, model.ffi().nv as usize);
+    let n_qpos_obs = nq - layout.qpos_skip;
+    let obs_len = n_qpos_obs + nv + if layout.cfrc_ext { 6 * (nbody - 1) } else { 0 };
+    let mut obs: Vec<Option<ObsFeature>> = vec![None; obs_len];
+    let mut place = |idx: usize, feature: ObsFeature| -> Result<(), Error> {
+        match obs.get_mut(idx) {
+            Some(slot @ None) => {
+                *slot = Some(feature);
+                Ok(())
+            }
+            _ => Err(Error::UnsupportedModel(format!("observation index {idx} mapped twice or out of range"))),
+        }
+    };
+    for (e, edge) in edges.iter().enumerate() {
+        let component = e;
+        let body = &nodes[edge.receiver].name;
+        let (mut qs, mut vs) = (0, q_slots);
+        for j in &edge.joints {
+            // Per joint: its qpos coordinates, then its qvel coordinates.
+            let coords = (0..j.kind.nq()).map(|k| (false, k)).chain((0..j.kind.nv()).map(|k| (true, k)));
+            for (vel, k) in coords {
+                let (index, label, source, slot) = if vel {
+                    let adr = j.qvel_adr + k;
+                    vs += 1;
+                    (Some(n_qpos_obs + adr), format!("{body}/{}{}(vel)", j.name, j.kind.qvel_suffix(k)), ObsSource::Qvel(adr), vs - 1)
+                } else {
+                    // A qpos coordinate left out of the observation keeps its (masked) slot.
+                    let adr = j.qpos_adr + k;
+                    qs += 1;
+                    (adr.checked_sub(layout.qpos_skip), format!("{body}/{}{}", j.name, j.kind.qpos_suffix(k)), ObsSource::Qpos(adr), qs - 1)
+                };
+                if let Some(index) = index {
+                    place(index, ObsFeature { label, component, source, slot: Slot::Edge { edge: e, slot } })?;
+                }
+            }
+        }
+    }
+    if layout.cfrc_ext {
+        for b in 1..nbody {
+            for k in 0..6 {
+                place(
+                    n_qpos_obs + nv + 6 * (b - 1) + k,
+                    ObsFeature {
+                        label: format!("{}/cfrc_ext[{k}]", nodes[b].name),
+                        component: b - 1,
+                        source: ObsSource::CfrcExt { body: b, k },
+                        slot: Slot::Node { node: b, slot: k },
+                    },
+                )?;
+            }
+        }
+    }
+    obs.into_iter()
+        .enumerate()
+        .map(|(i, f)| f.ok_or_else(|| Error::UnsupportedModel(format!("observation index {i} has no source"))))
+        .collect()
+}
+
+/// Every actuator's joint, component, control range and gear.
+fn action_map(model: &MjModel) -> Result<Vec<ActionMap>, Error> {
+    let nu = model.ffi().nu as usize;
+    let (trn_type, trn_id) = (model.actuator_trntype(), model.actuator_trnid());
+    let (ctrl_range, gear) = (model.actuator_ctrlrange(), model.actuator_gear());
+    let jnt_body = model.jnt_bodyid();
+    let mut actions = Vec::with_capacity(nu);
+    for u in 0..nu {
+        if trn_type[u] != MjtTrn::mjTRN_JOINT {
+            return Err(Error::UnsupportedModel(format!("actuator {u} does not drive a joint")));
+        }
+        let j = trn_id[u][0] as usize;
+        let joint_name = name_or(model, MjtObjBase::mjOBJ_JOINT, j, || format!("joint{j}"));
+        let body = jnt_body[j] as usize;
+        actions.push(ActionMap {
+            actuator: name_or(model, MjtObjBase::mjOBJ_ACTUATOR, u, || joint_name.clone()),
+            joint: joint_name,
+            component: body - 1,
+            ctrl_range: ctrl_range[u],
+            gear: gear[u][0],
+        });
+    }
+    Ok(actions)
 }

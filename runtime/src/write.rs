@@ -54,6 +54,7 @@ pub struct BlobSpec<'s> {
 
 /// Why a spec could not be encoded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum EncodeError {
     /// The output buffer is too small.
     BufferTooSmall {
