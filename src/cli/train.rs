@@ -1,7 +1,7 @@
 //! `gnrel train --env half-cheetah --arch gn --steps N --seed S --out runs/NAME`: Soft
 //! Actor-Critic on a MuJoCo robot. Every hyper-parameter is a flag (defaults: CleanRL /
 //! Stable-Baselines3, see `docs/train.md`); the run directory's files are described in
-//! `trainer/src/run.rs`. `--resume` continues from the last checkpoint (also after `kill -9`),
+//! `trainer/src/run.rs`; defaults come from `TrainConfig::default`. `--resume` continues from the last checkpoint (also after `kill -9`),
 //! `--force` replaces an existing run; without either an existing run is never touched.
 use super::shared::print_stdout;
 use anyhow::Result;
