@@ -2,7 +2,8 @@
 //!
 //! Raw arguments are parsed by clap into [`cli::Cli`], validated into each command's own
 //! configuration, and run; every error is printed once with its cause chain and maps to exit
-//! status 2 (bad input) or 1 (failure while running).
+//! status 2 (bad input), 130 (training interrupted by SIGINT/SIGTERM, after its checkpoint) or 1
+//! (any other failure while running).
 use clap::Parser;
 use std::process::ExitCode;
 
@@ -15,11 +16,23 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            let bad_input = e.downcast_ref::<gnrel_models::Error>().is_some_and(gnrel_models::Error::is_bad_input)
-                || e.is::<cli::BadBlob>()
-                || e.is::<cli::BadInput>()
-                || e.downcast_ref::<gnrel_trainer::TrainError>().is_some_and(|t| t.is_bad_input());
-            ExitCode::from(if bad_input { 2 } else { 1 })
+            ExitCode::from(exit_status(&e))
         }
     }
+}
+
+/// 2 for bad input, 130 for a run interrupted by a signal (after its checkpoint), 1 for any
+/// other failure.
+fn exit_status(e: &anyhow::Error) -> u8 {
+    use gnrel_trainer::TrainError;
+    if let Some(TrainError::Interrupted { .. }) = e.downcast_ref::<TrainError>() {
+        return 130;
+    }
+    let bad_input = e.downcast_ref::<gnrel_models::Error>().is_some_and(gnrel_models::Error::is_bad_input)
+        || e.is::<cli::BadBlob>()
+        || e.is::<cli::BadInput>()
+        || e.is::<gnrel_files::OutputError>()
+        || e.is::<gnrel_files::LockError>()
+        || e.downcast_ref::<TrainError>().is_some_and(TrainError::is_bad_input);
+    if bad_input { 2 } else { 1 }
 }

@@ -5,8 +5,9 @@
 //!
 //! `--policy FILE.gnrl` runs another blob; `--policy random` a randomly initialised GN, and
 //! every line of its output says so.
-use super::shared::{PolicyFile, bad_input, epsilon_rule, robot_of};
+use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_rule, robot_of};
 use anyhow::{Context, Result};
+use gnrel_files::Staged;
 use gnrel_models::controllers::{HostAccumulator, HostPolicy, HostRelevance, HostRelevanceWorkspace, HostRuntime};
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
 use gnrel_models::fault::FaultyEnv;
@@ -21,11 +22,11 @@ pub struct Args {
     /// The policy: a .gnrl blob (default: the shipped HalfCheetah policy), or `random`.
     #[arg(long)]
     policy: Option<String>,
-    /// Environment of `--policy random` (a blob names its own).
-    #[arg(long, default_value = "half-cheetah")]
-    env: String,
-    /// Environment steps (at most one episode).
-    #[arg(long, default_value_t = 1000)]
+    /// Environment of `--policy random` (default half-cheetah; a blob names its own).
+    #[arg(long)]
+    env: Option<String>,
+    /// Environment steps (1..=1000: at most one episode).
+    #[arg(long, default_value_t = MAX_EPISODE_STEPS)]
     steps: usize,
     /// Seed of the reset noise (and of the random initialisation).
     #[arg(long, default_value_t = 0)]
@@ -39,6 +40,9 @@ pub struct Args {
     /// Where to write the heatmap PNG.
     #[arg(long, default_value = "gnrel-heatmap.png")]
     heatmap: PathBuf,
+    /// Replace an existing heatmap PNG.
+    #[arg(long)]
+    force: bool,
 }
 
 /// The shipped HalfCheetah policy.
@@ -50,7 +54,7 @@ pub fn shipped_half_cheetah() -> PathBuf {
 fn policy_file(args: &Args) -> Result<(PolicyFile, &'static str, String)> {
     match args.policy.as_deref() {
         Some("random") => {
-            let robot = Robot::from_name(&args.env)?.require_env()?;
+            let robot = Robot::from_name(args.env.as_deref().unwrap_or("half-cheetah"))?.require_env()?;
             if !(1..=256).contains(&args.width) {
                 bad_input!("--width must be in 1..=256, got {}", args.width);
             }
@@ -60,6 +64,9 @@ fn policy_file(args: &Args) -> Result<(PolicyFile, &'static str, String)> {
             Ok((PolicyFile::from_bytes(&name, weights.to_blob()?), " [RANDOMLY INITIALISED policy, untrained]", name))
         }
         other => {
+            if let Some(env) = &args.env {
+                bad_input!("--env {env} applies to --policy random only: a blob names its own robot");
+            }
             let path = other.map_or_else(shipped_half_cheetah, PathBuf::from);
             Ok((PolicyFile::read(&path)?, "", path.display().to_string()))
         }
@@ -68,7 +75,11 @@ fn policy_file(args: &Args) -> Result<(PolicyFile, &'static str, String)> {
 
 pub fn run(args: Args) -> Result<()> {
     let rule = epsilon_rule(args.epsilon)?;
+    if !(1..=MAX_EPISODE_STEPS).contains(&args.steps) {
+        bad_input!("--steps must be in 1..={MAX_EPISODE_STEPS} (one episode), got {}", args.steps);
+    }
     let (file, label, name) = policy_file(&args)?;
+    check_outputs(&[&file.path], &[("--heatmap", &args.heatmap)], args.force)?;
     let policy = file.parse().context("the runtime refused the blob")?;
     let robot = robot_of(&policy, &name)?;
     let (d, agg) = (policy.dims(), policy.aggregation().name());
@@ -78,8 +89,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut rw = Box::new(HostRelevanceWorkspace::new());
     let mut rel = Box::new(HostRelevance::new());
     let mut acc = Box::new(HostAccumulator::new());
-    let steps = args.steps.min(MAX_EPISODE_STEPS);
-    let ep = run_episode(&mut env, &mut HostRuntime::new(policy.clone()), steps, |ctl, _| -> Result<()> {
+    let ep = run_episode(&mut env, &mut HostRuntime::new(policy.clone()), args.steps, |ctl, _| -> Result<()> {
         ctl.policy().relevance(ctl.workspace(), &mut rw, rule, &mut rel)?;
         acc.add(&rel);
         Ok(())
@@ -93,10 +103,11 @@ pub fn run(args: Args) -> Result<()> {
     let names: Vec<&str> = acts.iter().map(|a| a.actuator).collect();
     let values: Vec<Vec<f64>> = (0..acts.len()).map(|a| (0..comps.len()).map(|c| f64::from(readout.heat(a, c))).collect()).collect();
     let title = format!("{} relevance heatmap (ε-LRP, {steps} steps; row / max |R|){label}", robot.id());
-    match crate::plot::heatmap(&args.heatmap, &title, &names, comps, &values) {
-        Ok(()) => println!("\nheatmap PNG: {}{label}", args.heatmap.display()),
-        Err(e) => println!("\nheatmap PNG not written ({}: {e})", args.heatmap.display()),
-    }
+    let png = Staged::new(&args.heatmap)?;
+    crate::plot::heatmap(png.tmp_path(), &title, &names, comps, &values)
+        .map_err(|e| anyhow::anyhow!("{}: the heatmap PNG could not be written: {e}", args.heatmap.display()))?;
+    png.commit()?;
+    println!("\nheatmap PNG: {}{label}", args.heatmap.display());
     Ok(())
 }
 

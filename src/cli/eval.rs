@@ -4,7 +4,7 @@
 //! `--engine runtime` (default) runs the blob on the no_std runtime; `--engine host` on the
 //! f64 reference model built from the same blob. A corrupt, truncated or wrong-version blob
 //! is refused with the runtime's typed error message and exit status 2.
-use super::shared::{Engine, PolicyFile, blob_returns, print_stdout, robot_of};
+use super::shared::{Engine, PolicyFile, bad_input, blob_returns, print_stdout, robot_of};
 use anyhow::Result;
 use gnrel_models::fault;
 use gnrel_models::rollout::mean_std;
@@ -34,6 +34,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    if args.episodes == 0 {
+        bad_input!("--episodes must be at least 1");
+    }
     let file = PolicyFile::read(&args.policy)?;
     let policy = file.parse()?;
     let name = args.policy.display().to_string();

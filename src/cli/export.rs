@@ -6,9 +6,10 @@
 //! The manifest's evaluation returns are measured on the written blob itself: it is parsed by
 //! the no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes, on the
 //! runtime and on the f64 reference model built from it (the same seeds as `gnrel eval`).
-use super::shared::{Engine, PolicyFile, bad_input, blob_returns, print_stdout};
+use super::shared::{Engine, PolicyFile, bad_input, blob_returns, check_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_exporter::manifest::{json_dump, manifest};
+use gnrel_files::Staged;
 use gnrel_models::RobotGraph;
 use gnrel_models::robot::Robot;
 use gnrel_trainer::checkpoint::load_checkpoint;
@@ -37,6 +38,9 @@ pub struct Args {
     /// Seed of the first evaluation episode (episode k uses seed + k, as `gnrel eval`).
     #[arg(long, default_value_t = 0)]
     eval_seed: u64,
+    /// Replace existing output files.
+    #[arg(long)]
+    force: bool,
 }
 
 /// The manifest path of a blob: `FILE.gnrl` → `FILE.manifest.json`.
@@ -45,26 +49,31 @@ pub fn manifest_path(blob: &Path) -> PathBuf {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    if a.eval_episodes == 0 {
+        bad_input!("--eval-episodes must be at least 1");
+    }
     let ckpt = if a.checkpoint.is_dir() { a.checkpoint.join("checkpoint.bin") } else { a.checkpoint.clone() };
+    let mp = manifest_path(&a.out);
+    let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
+    outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
+    check_outputs(&[&ckpt, &ckpt.with_file_name("summary.json")], &outputs, a.force)?;
     let state = load_checkpoint(&ckpt)?;
     let cfg = &state.config;
     let robot = Robot::from_name(&cfg.env)?.require_env()?;
     let graph = RobotGraph::for_robot(robot)?;
-    let (params, which) = match (&state.best, a.best) {
+    let (params, which, actor_step) = match (&state.best, a.best) {
         (Some((step, mean, p)), true) => {
-            (p.as_slice(), json!({"actor": "best periodic evaluation", "step": step, "eval_return_mean": mean}))
+            (p.as_slice(), json!({"actor": "best periodic evaluation", "step": step, "eval_return_mean": mean}), *step)
         }
         (None, true) => {
             bad_input!("{}: the run has no periodic evaluation yet, so there is no best actor; export without --best", ckpt.display())
         }
-        (_, false) => (state.sac.actor_p.as_slice(), json!({"actor": "latest", "step": state.step})),
+        (_, false) => (state.sac.actor_p.as_slice(), json!({"actor": "latest", "step": state.step}), state.step),
     };
     let Some(weights) = policy_weights(&state.sac, &graph, cfg.width, cfg.aggregation, params) else {
         bad_input!("{}: the actor is an MLP ({:?}); only GN actors have a blob format", ckpt.display(), cfg.arch);
     };
     let blob = weights.to_blob()?;
-    std::fs::write(&a.out, &blob).with_context(|| format!("writing {}", a.out.display()))?;
-
     let file = PolicyFile::from_bytes(&a.out.display().to_string(), blob);
     let policy = file.parse().context("the exported blob does not parse")?;
     let eval = |engine| blob_returns(&policy, robot, engine, a.eval_episodes, a.eval_seed, None).map(Evaluation::of);
@@ -85,19 +94,28 @@ pub fn run(a: Args) -> Result<()> {
         "training_final_eval": summary.map(|s| s.final_eval),
     });
     let m = manifest(&weights, file.bytes(), provenance);
-    let mp = manifest_path(&a.out);
-    std::fs::write(&mp, serde_json::to_string_pretty(&m)? + "\n").with_context(|| format!("writing {}", mp.display()))?;
+    // The product appears whole or not at all: every part is staged before any is renamed,
+    // the blob last.
+    let stage = |path: &Path, bytes: &[u8]| -> Result<Staged> {
+        let mut s = Staged::new(path)?;
+        s.write_all(bytes)?;
+        Ok(s)
+    };
+    let mut parts = Vec::new();
     if let Some(j) = &a.json {
-        std::fs::write(j, serde_json::to_string(&json_dump(&weights))? + "\n").with_context(|| format!("writing {}", j.display()))?;
+        parts.push(stage(j, (serde_json::to_string(&json_dump(&weights))? + "\n").as_bytes())?);
     }
+    parts.push(stage(&mp, (serde_json::to_string_pretty(&m)? + "\n").as_bytes())?);
+    parts.push(stage(&a.out, file.bytes())?);
+    gnrel_files::commit_all(parts)?;
     print_stdout(&format!(
-        "{}: {} bytes ({} parameters), CRC-32 {}, from {} at step {}\nevaluation over {} episodes: runtime {:.1} ± {:.1}, host model {:.1} ± {:.1}\nmanifest: {}\n{}",
+        "{}: {} bytes ({} parameters), CRC-32 {}, from {}: the actor of step {}\nevaluation over {} episodes: runtime {:.1} ± {:.1}, host model {:.1} ± {:.1}\nmanifest: {}\n{}",
         a.out.display(),
         file.bytes().len(),
         m["parameters"],
         m["crc32"].as_str().unwrap_or(""),
         ckpt.display(),
-        state.step,
+        actor_step,
         runtime.episodes,
         runtime.return_mean,
         runtime.return_std,

@@ -1,7 +1,11 @@
-//! `gnrel graph --env NAME [--out FILE.dot] [--json]`.
-use anyhow::{Context, Result};
+//! `gnrel graph --env NAME [--xml FILE] [--out FILE.dot [--force]] [--json]`: the robot's
+//! graph as tables (or JSON) on stdout; with `--out`, also its picture (DOT, and PNG beside it
+//! when Graphviz is installed), each file written whole or not at all.
+use super::shared::{check_outputs, print_stdout};
+use anyhow::Result;
+use gnrel_files::{Staged, write_atomic};
 use gnrel_models::{RobotGraph, robot::Robot};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 #[derive(clap::Args, Debug)]
@@ -13,9 +17,12 @@ pub struct Args {
     /// observation layout of --env applies.
     #[arg(long)]
     xml: Option<PathBuf>,
-    /// Where to write the DOT picture; the PNG goes beside it. Default: graphs/<alias>.dot.
+    /// Also write the picture: DOT here, PNG beside it (same name, .png).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace existing picture files.
+    #[arg(long)]
+    force: bool,
     /// Print the graph as JSON instead of tables.
     #[arg(long)]
     json: bool,
@@ -27,16 +34,21 @@ pub fn run(args: Args) -> Result<()> {
         Some(path) => RobotGraph::from_model(&*gnrel_models::sim::load_xml(path)?, robot.id(), robot.spec().obs)?,
         None => RobotGraph::for_robot(robot)?,
     };
-    let text = if args.json { serde_json::to_string_pretty(&g)? + "\n" } else { tables(&g) };
-    super::shared::print_stdout(&text)?;
-    let dot = args.out.unwrap_or_else(|| PathBuf::from(format!("graphs/{}.dot", robot.spec().alias)));
-    if let Some(dir) = dot.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let png = args.out.as_ref().map(|d| d.with_extension("png"));
+    if let (Some(dot), Some(png)) = (&args.out, &png) {
+        let inputs: Vec<&Path> = args.xml.iter().map(PathBuf::as_path).collect();
+        check_outputs(&inputs, &[("--out", dot), ("the PNG", png)], args.force)?;
     }
-    std::fs::write(&dot, g.to_dot()).with_context(|| format!("writing {}", dot.display()))?;
-    let png = dot.with_extension("png");
-    match Command::new("dot").arg("-Tpng").arg(&dot).arg("-o").arg(&png).status() {
-        Ok(s) if s.success() => eprintln!("wrote {} and {}", dot.display(), png.display()),
+    let text = if args.json { serde_json::to_string_pretty(&g)? + "\n" } else { tables(&g) };
+    print_stdout(&text)?;
+    let (Some(dot), Some(png)) = (&args.out, &png) else { return Ok(()) };
+    write_atomic(dot, g.to_dot().as_bytes())?;
+    let staged = Staged::new(png)?;
+    match Command::new("dot").arg("-Tpng").arg(dot).arg("-o").arg(staged.tmp_path()).status() {
+        Ok(s) if s.success() => {
+            staged.commit()?;
+            eprintln!("wrote {} and {}", dot.display(), png.display());
+        }
         Ok(s) => eprintln!("wrote {} (Graphviz dot failed with {s}; no PNG)", dot.display()),
         Err(_) => eprintln!("wrote {} (Graphviz dot not installed; no PNG)", dot.display()),
     }

@@ -1,7 +1,7 @@
 //! Plumbing the subcommands share (no subcommand imports another): bad-input errors, stdout,
 //! policy files, the engine choice, the relevance rule, and the returns of a blob.
-use anyhow::{Context, Result};
-use gnrel_models::controllers::{HostPolicy, HostRuntime};
+use anyhow::Result;
+use gnrel_models::controllers::{HostPolicy, HostRuntime, max_blob_bytes};
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
 use gnrel_models::fault::{Fault, FaultyEnv};
 use gnrel_models::robot::Robot;
@@ -46,9 +46,10 @@ pub struct PolicyFile {
 }
 
 impl PolicyFile {
-    /// Reads `path`.
+    /// Reads `path` (at most [`max_blob_bytes`]; a missing, oversized or non-regular file is
+    /// bad input).
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).with_context(|| format!("reading policy {}", path.display()))?;
+        let bytes = gnrel_files::read_bounded(path, max_blob_bytes(), "policy blob").map_err(|e| BadInput(e.to_string()))?;
         Ok(PolicyFile { path: path.to_owned(), bytes })
     }
     /// A blob made in memory (e.g. a random policy), named `name` in messages.
@@ -100,6 +101,20 @@ impl Engine {
             Engine::Runtime => "runtime",
             Engine::Host => "host",
         }
+    }
+}
+
+/// Checks a command's outputs against its inputs and each other, and against existing files
+/// unless `force` (bad input when refused).
+pub fn check_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force: bool) -> Result<()> {
+    gnrel_files::check_outputs(inputs, outputs, force).map_err(|e| BadInput(e.to_string()).into())
+}
+
+/// Writes `text` to stdout; a closed pipe ends the output quietly (true: the reader is gone).
+pub fn write_stdout(out: &mut impl std::io::Write, text: &[u8]) -> Result<bool> {
+    match out.write_all(text) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(true),
+        other => Ok(other.map(|()| false)?),
     }
 }
 

@@ -5,8 +5,9 @@
 //! blob, the runtime drives the robot and each line adds the runtime's and the reference
 //! model's actions, μ, and the runtime's ε-rule relevance matrix (the blob's ε unless
 //! `--epsilon` is given).
-use super::shared::{PolicyFile, bad_input, epsilon_rule, robot_of};
+use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_rule, robot_of, write_stdout};
 use anyhow::{Context, Result};
+use gnrel_files::Staged;
 use gnrel_models::controllers::{HostRelevance, HostRelevanceWorkspace, HostRuntime, RandomController};
 use gnrel_models::env::Env;
 use gnrel_models::fault::{self, FaultyEnv};
@@ -41,14 +42,26 @@ pub struct Args {
     /// ε of the ε-rule for the relevance matrix (default: the blob's).
     #[arg(long)]
     epsilon: Option<f32>,
-    /// Write the lines to this file instead of stdout.
+    /// Write the lines to this file instead of stdout (whole or not at all: it appears when
+    /// the trace is complete).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace an existing --out file.
+    #[arg(long)]
+    force: bool,
+}
+
+/// Where the lines go: stdout (a closed pipe ends the trace quietly) or a staged file.
+enum Sink {
+    Stdout(BufWriter<std::io::StdoutLock<'static>>),
+    File(BufWriter<Staged>),
 }
 
 /// Where lines go, and the fields every line of this trace shares.
 struct Lines<'a> {
-    out: Box<dyn Write>,
+    out: Sink,
+    /// The reader of stdout went away (`gnrel trace | head`).
+    closed: bool,
     env: &'static str,
     policy: &'a str,
     fault: Option<String>,
@@ -81,10 +94,39 @@ impl Lines<'_> {
         if let (Some(e), Some(m)) = (extra, line.as_object_mut()) {
             m.extend(e);
         }
-        serde_json::to_writer(&mut self.out, &line)?;
-        self.out.write_all(b"\n")?;
+        let mut text = serde_json::to_vec(&line)?;
+        text.push(b'\n');
+        match &mut self.out {
+            Sink::Stdout(w) => {
+                if write_stdout(w, &text)? {
+                    self.closed = true;
+                    anyhow::bail!("stdout closed");
+                }
+            }
+            Sink::File(w) => w.write_all(&text).with_context(|| format!("writing {}", w.get_ref().dest().display()))?,
+        }
         self.step += 1;
         Ok(())
+    }
+
+    /// Flushes stdout, or commits the file (renames it into place).
+    fn finish(self) -> Result<()> {
+        match self.out {
+            Sink::Stdout(mut w) => {
+                write_stdout(&mut w, b"")?;
+                if let Err(e) = w.flush()
+                    && e.kind() != std::io::ErrorKind::BrokenPipe
+                {
+                    return Err(e.into());
+                }
+                Ok(())
+            }
+            Sink::File(w) => {
+                let dest = w.get_ref().dest().to_owned();
+                let staged = w.into_inner().map_err(|e| anyhow::anyhow!("writing {}: {}", dest.display(), e.error()))?;
+                Ok(staged.commit()?)
+            }
+        }
     }
 }
 
@@ -100,7 +142,10 @@ where
     anyhow::Error: From<C::Error>,
 {
     while lines.step < steps {
-        let ep = run_episode(env, ctl, steps - lines.step, |ctl, tr| -> Result<()> { lines.write(tr, extra(ctl)?) })?;
+        let ep = match run_episode(env, ctl, steps - lines.step, |ctl, tr| -> Result<()> { lines.write(tr, extra(ctl)?) }) {
+            Err(_) if lines.closed => return Ok(()),
+            other => other?,
+        };
         ep.into_return()?;
         lines.episode += 1;
     }
@@ -164,13 +209,17 @@ pub fn run(args: Args) -> Result<()> {
     let graph = env.graph().clone();
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
     let mut env = FaultyEnv::new(env, fault);
-    let out: Box<dyn Write> = match &args.out {
-        Some(p) => Box::new(BufWriter::new(std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?)),
-        None => Box::new(BufWriter::new(std::io::stdout().lock())),
+    let out = match &args.out {
+        Some(p) => {
+            let inputs: Vec<&std::path::Path> = file.iter().map(|f| f.path.as_path()).collect();
+            check_outputs(&inputs, &[("--out", p)], args.force)?;
+            Sink::File(BufWriter::new(Staged::new(p)?))
+        }
+        None => Sink::Stdout(BufWriter::new(std::io::stdout().lock())),
     };
     let policy_name = if policy.is_some() { args.policy.as_str() } else { "random" };
     let fault_name = fault.map(|f| fault::describe(f, &graph));
-    let mut lines = Lines { out, env: robot.id(), policy: policy_name, fault: fault_name, episode: 0, step: 0 };
+    let mut lines = Lines { out, closed: false, env: robot.id(), policy: policy_name, fault: fault_name, episode: 0, step: 0 };
     match &policy {
         Some(p) => {
             let host = GnPolicy::from_runtime(p);
@@ -183,6 +232,8 @@ pub fn run(args: Args) -> Result<()> {
             record(&mut env, &mut ctl, args.steps, &mut lines, |_| Ok(None))?;
         }
     }
-    lines.out.flush()?;
-    Ok(())
+    if lines.closed {
+        return Ok(());
+    }
+    lines.finish()
 }

@@ -10,6 +10,8 @@ use gnrel_trainer::{Aggregation, Arch, TrainConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 fn arch(s: &str) -> Result<Arch, String> {
     Arch::from_name(s).ok_or_else(|| format!("unknown architecture {s:?}; valid: gn, mlp"))
@@ -137,6 +139,8 @@ struct Bar {
     bar: ProgressBar,
     plain: bool,
     last: u64,
+    /// Set by SIGINT or SIGTERM.
+    stop: Arc<AtomicBool>,
 }
 
 impl Progress for Bar {
@@ -159,6 +163,9 @@ impl Progress for Bar {
         } else {
             self.bar.println(text);
         }
+    }
+    fn stop_requested(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
     }
 }
 
@@ -199,9 +206,16 @@ pub fn run(a: Args) -> Result<()> {
         ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let mut progress = Bar { bar, plain, last: 0 };
-    let summary = gnrel_trainer::train(&cfg, &a.out, start, &mut progress)?;
+    // SIGINT and SIGTERM ask the loop to finish its step and checkpoint (it then returns an
+    // error that says how to resume); a second signal while it does so is not needed.
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop))?;
+    }
+    let mut progress = Bar { bar, plain, last: 0, stop };
+    let result = gnrel_trainer::train(&cfg, &a.out, start, &mut progress);
     progress.bar.finish_and_clear();
+    let summary = result?;
     let fe = &summary.final_eval;
     print_stdout(&format!(
         "{}: {} steps in {:.0} s ({:.0} steps/s); final deterministic evaluation {:.1} ± {:.1} over {} episodes\nrun directory: {}\n",

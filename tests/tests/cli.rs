@@ -22,7 +22,11 @@ fn graph_prints_maps_and_writes_dot_for_every_robot() {
         assert!(out.contains("observation map") && out.contains("action map"), "{out}");
         let text = std::fs::read_to_string(&dot).expect("dot written");
         assert!(text.starts_with("digraph"));
-        let (_, json, _) = run(&["graph", "--env", env, "--json", "--out", dot.to_str().expect("utf8")]);
+        // The picture exists now: writing it again needs --force.
+        let (code, _, err) = run(&["graph", "--env", env, "--json", "--out", dot.to_str().expect("utf8")]);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("exists; pass --force"), "{err}");
+        let (_, json, _) = run(&["graph", "--env", env, "--json", "--out", dot.to_str().expect("utf8"), "--force"]);
         let g: Value = serde_json::from_str(&json).expect("json");
         assert_eq!(g["components"].as_array().expect("array").len(), components);
     }
@@ -141,9 +145,10 @@ fn eval_refuses_corrupt_blobs_with_the_typed_error() {
         assert_eq!(code, 2, "{name}: {err}");
         assert!(err.contains(want) && !err.contains("panicked"), "{name}: {err}");
     }
+    // A policy path that names no file is bad input too.
     let (code, _, err) = run(&["eval", "--policy", "/nonexistent.gnrl"]);
-    assert_eq!(code, 1);
-    assert!(err.contains("reading policy /nonexistent.gnrl"), "{err}");
+    assert_eq!(code, 2);
+    assert!(err.contains("/nonexistent.gnrl: no such file"), "{err}");
 }
 
 #[test]
@@ -192,7 +197,10 @@ fn demo_runs_the_shipped_policy_and_names_its_heatmap() {
     assert!(out.contains(&format!("heatmap PNG: {}", png.display())), "{out}");
     let bytes = std::fs::read(&png).expect("png written");
     assert_eq!(&bytes[1..4], b"PNG");
-    let (code, out, _) = run(&["demo", "--policy", "random", "--steps", "20", "--heatmap", png.to_str().expect("utf-8")]);
+    // The heatmap exists now: replacing it needs --force.
+    let (code, _, err) = run(&["demo", "--policy", "random", "--steps", "20", "--heatmap", png.to_str().expect("utf-8")]);
+    assert_eq!(code, 2, "{err}");
+    let (code, out, _) = run(&["demo", "--policy", "random", "--steps", "20", "--heatmap", png.to_str().expect("utf-8"), "--force"]);
     assert_eq!(code, 0);
     assert!(
         out.lines()

@@ -9,7 +9,7 @@ use crate::replay::Replay;
 use crate::sac::Sac;
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
+use std::io::Read;
 use std::path::Path;
 
 /// The losses a curve line averages, in the order of [`LOSS_NAMES`].
@@ -69,32 +69,51 @@ const MAGIC: &[u8; 4] = b"GNCK";
 /// Checkpoint format version (bump on any change of [`TrainState`]).
 pub const CHECKPOINT_VERSION: u32 = 1;
 
-/// Writes `state` to `path` atomically (temporary file, fsync, rename).
+/// Writes `state` to `path` atomically (temporary file, fsync, rename): afterwards `path`
+/// holds this state or, on an error, the previous one.
 pub fn save_checkpoint(path: &Path, state: &TrainState) -> Result<(), TrainError> {
     let payload = postcard::to_stdvec(state).map_err(|e| TrainError::Invalid(format!("checkpoint encoding: {e}")))?;
-    let tmp = path.with_extension("tmp");
-    let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
     let mut head = Vec::with_capacity(20);
     head.extend_from_slice(MAGIC);
     head.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
     head.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     head.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-    f.write_all(&head).and_then(|()| f.write_all(&payload)).and_then(|()| f.sync_all()).map_err(io(&tmp))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(io(path))?;
-    if let Some(dir) = path.parent() {
-        // Make the rename durable.
-        let _ = std::fs::File::open(dir).and_then(|d| d.sync_all());
+    let mut f = gnrel_files::Staged::new(path)?;
+    f.write_all(&head)?;
+    f.write_all(&payload)?;
+    Ok(f.commit()?)
+}
+
+/// Reads a checkpoint's bytes: a regular file whose length is the one its header states
+/// (so a device, a pipe or a file of another kind is refused after at most 20 bytes).
+fn read_checkpoint_bytes(path: &Path) -> Result<Vec<u8>, TrainError> {
+    let corrupt = |why: String| TrainError::Corrupt { path: path.to_owned(), why };
+    let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => TrainError::NoCheckpoint { path: path.to_owned(), why: "file not found".into() },
+        _ => TrainError::Io { path: path.to_owned(), error: e },
+    })?;
+    if !meta.is_file() {
+        return Err(corrupt("not a regular file".into()));
     }
-    Ok(())
+    let mut f = std::fs::File::open(path).map_err(io(path))?;
+    let mut head = [0u8; 20];
+    if meta.len() < 20 || f.read_exact(&mut head).is_err() || &head[..4] != MAGIC {
+        return Err(corrupt("not a gnrel checkpoint (bad magic or shorter than its header)".into()));
+    }
+    let mut len8 = [0u8; 8];
+    len8.copy_from_slice(&head[8..16]);
+    let stated = u64::from_le_bytes(len8);
+    if meta.len() - 20 != stated {
+        return Err(corrupt(format!("payload is {} bytes, header says {stated} (truncated?)", meta.len() - 20)));
+    }
+    let mut bytes = head.to_vec();
+    f.take(stated).read_to_end(&mut bytes).map_err(io(path))?;
+    Ok(bytes)
 }
 
 /// Reads and verifies a checkpoint.
 pub fn load_checkpoint(path: &Path) -> Result<TrainState, TrainError> {
-    let bytes = std::fs::read(path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => TrainError::NoCheckpoint { path: path.to_owned(), why: "file not found".into() },
-        _ => TrainError::Io { path: path.to_owned(), error: e },
-    })?;
+    let bytes = read_checkpoint_bytes(path)?;
     let corrupt = |why: String| TrainError::Corrupt { path: path.to_owned(), why };
     if bytes.len() < 20 || &bytes[..4] != MAGIC {
         return Err(corrupt("not a gnrel checkpoint (bad magic or shorter than its header)".into()));

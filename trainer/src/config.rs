@@ -2,6 +2,7 @@
 //! flags read; reasons in `docs/train.md`) and its validation.
 use crate::error::TrainError;
 use crate::sac::SacConfig;
+use gnrel_models::controllers::MAX_WIDTH;
 use gnrel_models::robot::Robot;
 use gnrel_runtime::Aggregation;
 use serde::{Deserialize, Serialize};
@@ -91,7 +92,7 @@ impl Default for TrainConfig {
             eval_every: 10_000,
             eval_episodes: 5,
             final_eval_episodes: 10,
-            checkpoint_every: 25_000,
+            checkpoint_every: 5_000,
             log_every: 1_000,
         }
     }
@@ -146,15 +147,71 @@ impl TrainConfig {
         if hidden.iter().any(|h| h.is_empty() || h.contains(&0)) {
             return bad("hidden layer lists need at least one layer, each at least 1 wide".into());
         }
+        if self.final_eval_episodes == 0 || self.updates_per_step == 0 {
+            return bad("--final-eval-episodes and --updates-per-step must be at least 1".into());
+        }
+        if self.buffer_size < self.sac.batch {
+            return bad(format!(
+                "--buffer-size {} is smaller than --batch-size {}: a minibatch could not be drawn",
+                self.buffer_size, self.sac.batch
+            ));
+        }
+        if let Some(t) = self.sac.target_entropy
+            && !t.is_finite()
+        {
+            return bad(format!("--target-entropy {t} must be a finite number"));
+        }
+        let gn = self.arch == Arch::Gn || self.critic == Arch::Gn;
+        if gn && self.width > MAX_WIDTH {
+            return bad(format!("--width {} is wider than the runtime reads ({MAX_WIDTH}); a run that trains must export", self.width));
+        }
+        self.check_memory(robot)?;
         Ok(robot)
     }
 
-    /// The settings in which `other` differs from `self`, besides `steps` (which a resumed
-    /// run may change), as `name: checkpoint X, given Y`.
+    /// Refuses a run whose learner and replay buffer would not fit in this machine's memory
+    /// (a rough lower bound: parameters with Adam moments and gradients, and the buffer).
+    fn check_memory(&self, robot: Robot) -> Result<(), TrainError> {
+        let g = gnrel_models::RobotGraph::for_robot(robot)?;
+        let (od, ad) = (g.obs.len(), g.actions.len());
+        let mlp = |input: usize, hidden: &[usize], out: usize| -> f64 {
+            let sizes: Vec<usize> = std::iter::once(input).chain(hidden.iter().copied()).chain(std::iter::once(out)).collect();
+            sizes.windows(2).map(|w| (w[0] as f64 + 1.0) * w[1] as f64).sum()
+        };
+        let gn = g.topology().dims(self.width.min(MAX_WIDTH)).parameters() as f64;
+        let actor = match self.arch {
+            Arch::Gn => gn,
+            Arch::Mlp => mlp(od, &self.actor_hidden, 2 * ad),
+        };
+        let critic = match self.critic {
+            Arch::Gn => gn,
+            Arch::Mlp => mlp(od + ad, &self.critic_hidden, 1),
+        };
+        // Actor and its Adam state; two critics, two targets, their Adam state: 4 floats each.
+        let learner = 4.0 * 4.0 * (actor + 4.0 * critic);
+        let replay = 4.0 * self.buffer_size as f64 * (2 * od + ad + 2) as f64;
+        let need = learner + replay;
+        let have = memory_bytes();
+        if need > 0.8 * have {
+            let gb = |b: f64| b / 1e9;
+            return Err(TrainError::Invalid(format!(
+                "the learner ({:.1} GB) and replay buffer ({:.1} GB) need more than 80 % of this machine's {:.1} GB of memory; \
+                 reduce --critic-hidden, --actor-hidden, --width or --buffer-size",
+                gb(learner),
+                gb(replay),
+                gb(have)
+            )));
+        }
+        Ok(())
+    }
+
+    /// The settings in which `other` differs from `self`, besides `steps` and
+    /// `checkpoint_every` (which a resumed run may change: neither changes what is learned),
+    /// as `name: checkpoint X, given Y`.
     pub fn differences(&self, other: &TrainConfig) -> Vec<String> {
         let (Value::Object(a), Value::Object(b)) = (self.to_json(), other.to_json()) else { return vec![] };
         a.iter()
-            .filter(|(k, v)| k.as_str() != "steps" && b.get(k.as_str()) != Some(v))
+            .filter(|(k, v)| !RESUMABLE.contains(&k.as_str()) && b.get(k.as_str()) != Some(v))
             .map(|(k, v)| format!("{k}: checkpoint {v}, given {}", b.get(k.as_str()).unwrap_or(&Value::Null)))
             .collect()
     }
@@ -164,6 +221,17 @@ impl TrainConfig {
     pub fn to_json(&self) -> Value {
         serde_json::to_string(self).ok().and_then(|s| serde_json::from_str(&s).ok()).unwrap_or(Value::Null)
     }
+}
+
+/// The settings `--resume` may change.
+const RESUMABLE: [&str; 2] = ["steps", "checkpoint_every"];
+
+/// The machine's memory in bytes (`MemTotal` of `/proc/meminfo`; 16 GiB where unknown).
+fn memory_bytes() -> f64 {
+    let kb = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        m.lines().find_map(|l| l.strip_prefix("MemTotal:")).and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+    });
+    kb.map_or(16.0 * (1u64 << 30) as f64, |k| k * 1024.0)
 }
 
 /// SplitMix64 finaliser: independent-looking seeds from `(seed, stream, index)`.

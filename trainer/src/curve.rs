@@ -32,7 +32,11 @@ impl Curve {
             m.insert((*k).into(), if v.is_finite() { json!(v) } else { Value::Null });
         }
         let line = format!("{}\n", Value::Object(m));
-        self.file.write_all(line.as_bytes()).map_err(io(&self.path))?;
+        if let Err(e) = self.file.write_all(line.as_bytes()) {
+            // A torn line must not stay behind to be read as data: cut back to the last whole one.
+            let _ = self.file.set_len(self.bytes);
+            return Err(io(&self.path)(e));
+        }
         self.bytes += line.len() as u64;
         Ok(())
     }
@@ -44,7 +48,31 @@ impl Curve {
     }
 }
 
-/// Writes `curve.png` (training episodes and evaluations); a plotting failure is not fatal.
+/// Reads and checks the first `bytes` of a curve a checkpoint continues: they must exist and
+/// be whole JSON lines of steps no later than `step`.
+pub fn check(path: &Path, bytes: u64, step: u64) -> Result<(), TrainError> {
+    let bad = |why: String| TrainError::Products { path: path.to_owned(), why };
+    let len = std::fs::metadata(path).map_err(|_| bad("the learning curve is missing".into()))?.len();
+    if len < bytes {
+        return Err(bad(format!("the learning curve has {len} bytes, the checkpoint continues it at {bytes}")));
+    }
+    let mut head = Vec::new();
+    std::fs::File::open(path).and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, bytes), &mut head)).map_err(io(path))?;
+    if !head.is_empty() && head.last() != Some(&b'\n') {
+        return Err(bad(format!("byte {bytes}, where the checkpoint continues, is not the end of a line")));
+    }
+    for (k, line) in head.split(|&b| b == b'\n').filter(|l| !l.is_empty()).enumerate() {
+        let v: Value = serde_json::from_slice(line).map_err(|e| bad(format!("line {}: {e}", k + 1)))?;
+        match v.get("step").and_then(Value::as_u64) {
+            Some(s) if s <= step => {}
+            _ => return Err(bad(format!("line {} has no step, or one after the checkpoint's {step}", k + 1))),
+        }
+    }
+    Ok(())
+}
+
+/// Writes `curve.png` (training episodes and evaluations) atomically; a plotting failure is not
+/// fatal and leaves the previous picture.
 pub fn plot(out: &Path, cfg: &TrainConfig, episodes: &[(u64, f64)], evals: &[(u64, f64, f64)]) {
     let env = Robot::from_name(&cfg.env).map_or(cfg.env.as_str(), |r| r.id());
     let arch = match cfg.arch {
@@ -52,5 +80,8 @@ pub fn plot(out: &Path, cfg: &TrainConfig, episodes: &[(u64, f64)], evals: &[(u6
         Arch::Mlp => format!("MLP actor {:?}", cfg.actor_hidden),
     };
     let title = format!("{env}, SAC, {arch}, seed {}", cfg.seed);
-    let _ = crate::plot::learning_curve(&out.join("curve.png"), &title, episodes, evals, cfg.steps);
+    let Ok(png) = gnrel_files::Staged::new(&out.join("curve.png")) else { return };
+    if crate::plot::learning_curve(png.tmp_path(), &title, episodes, evals, cfg.steps).is_ok() {
+        let _ = png.commit();
+    }
 }

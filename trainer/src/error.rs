@@ -8,8 +8,11 @@ pub enum TrainError {
     /// The output directory holds a run and neither `--resume` nor `--force` was given.
     #[error("{0} already holds a run; pass --resume to continue it or --force to replace it")]
     Exists(PathBuf),
-    /// `--resume` without a checkpoint.
-    #[error("{path}: no checkpoint to resume from ({why})")]
+    /// The run directory holds a run that stopped before its first checkpoint.
+    #[error("{0} holds a run that stopped before its first checkpoint, so there is nothing to resume; pass --force to start it again")]
+    ExistsWithoutCheckpoint(PathBuf),
+    /// No checkpoint where one was expected.
+    #[error("{path}: no checkpoint ({why})")]
     NoCheckpoint {
         /// Expected checkpoint path.
         path: PathBuf,
@@ -25,11 +28,31 @@ pub enum TrainError {
         why: String,
     },
     /// The checkpoint belongs to a different configuration.
-    #[error("checkpoint was written with a different configuration ({0}); only --steps may change on --resume")]
+    #[error("checkpoint was written with a different configuration ({0}); only --steps and --checkpoint-every may change on --resume")]
     Mismatch(String),
     /// A hyper-parameter is out of range.
     #[error("invalid configuration: {0}")]
     Invalid(String),
+    /// A product of the run that `--resume` would continue is missing or does not match the
+    /// checkpoint; nothing was changed.
+    #[error("{path}: cannot resume: {why}; nothing was changed")]
+    Products {
+        /// The product.
+        path: PathBuf,
+        /// What is wrong.
+        why: String,
+    },
+    /// Another process holds the run directory.
+    #[error(transparent)]
+    Locked(#[from] gnrel_files::LockError),
+    /// SIGINT or SIGTERM: the current step was finished and a checkpoint written.
+    #[error("interrupted at step {step}: checkpoint written to {checkpoint}; continue with the same command and --resume")]
+    Interrupted {
+        /// Steps taken.
+        step: u64,
+        /// The checkpoint.
+        checkpoint: PathBuf,
+    },
     /// Environment error.
     #[error(transparent)]
     Env(#[from] gnrel_models::Error),
@@ -50,10 +73,16 @@ impl TrainError {
     /// True for errors in what the user gave (exit status 2), false for failures while running.
     pub fn is_bad_input(&self) -> bool {
         match self {
-            TrainError::Io { .. } | TrainError::Export(_) => false,
+            TrainError::Io { .. } | TrainError::Export(_) | TrainError::Interrupted { .. } => false,
             TrainError::Env(e) => e.is_bad_input(),
             _ => true,
         }
+    }
+}
+
+impl From<gnrel_files::IoError> for TrainError {
+    fn from(e: gnrel_files::IoError) -> Self {
+        TrainError::Io { path: e.path, error: e.error }
     }
 }
 

@@ -29,6 +29,7 @@ use crate::export::policy_weights;
 use crate::learner::initial_learner;
 use crate::replay::{Batch, Replay};
 use crate::summary::{BestEval, Summary};
+use gnrel_files::{RunLock, write_atomic};
 use gnrel_models::env::{Env, Step};
 use gnrel_models::fault::FaultyEnv;
 use gnrel_models::robot::Robot;
@@ -47,6 +48,11 @@ pub trait Progress {
     fn step(&mut self, step: u64, total: u64, sps: f64, recent_return: Option<f64>);
     /// A line worth showing (evaluations, checkpoints).
     fn line(&mut self, text: &str);
+    /// True once the run should stop (SIGINT, SIGTERM): the loop finishes the current step,
+    /// writes a checkpoint and returns [`TrainError::Interrupted`].
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 /// A progress reporter that says nothing.
@@ -72,9 +78,12 @@ const RUN_FILES: [&str; 8] =
     ["checkpoint.bin", "checkpoint.tmp", "curve.jsonl", "curve.png", "config.json", "policy.gnrl", "best.gnrl", "summary.json"];
 
 /// Runs (or resumes) training into `out`; returns the final summary (also `summary.json`).
+///
+/// Every setting is validated before anything is created; the run directory is locked
+/// ([`RunLock`]) for as long as the run lasts; every file is written atomically.
 pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Progress) -> Result<Summary, TrainError> {
     let robot = cfg.validate()?;
-    let state = match start {
+    let (state, _lock) = match start {
         Start::Resume => resume(cfg, out)?,
         Start::Fresh | Start::Force => fresh(cfg, out, robot, start)?,
     };
@@ -99,27 +108,54 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
     run.finish()
 }
 
-/// The checkpointed state of the run in `out`, checked against `cfg`.
-fn resume(cfg: &TrainConfig, out: &Path) -> Result<TrainState, TrainError> {
+/// The checkpointed state of the run in `out`, checked against `cfg` and against the run's
+/// other products (`config.json`, `curve.jsonl`), with the directory locked.
+fn resume(cfg: &TrainConfig, out: &Path) -> Result<(TrainState, RunLock), TrainError> {
     let ckpt = out.join("checkpoint.bin");
     if !ckpt.exists() {
-        return Err(TrainError::NoCheckpoint { path: ckpt, why: "the run has not reached its first checkpoint, or --out is wrong".into() });
+        let why = "nothing to resume from: the run has not reached its first checkpoint, or --out is wrong";
+        return Err(TrainError::NoCheckpoint { path: ckpt, why: why.into() });
     }
+    let lock = RunLock::acquire(out)?;
+    gnrel_files::remove_stale_temporaries(out);
     let mut s = load_checkpoint(&ckpt)?;
     let diff = s.config.differences(cfg);
     if !diff.is_empty() {
         return Err(TrainError::Mismatch(diff.join("; ")));
     }
+    check_config_json(&out.join("config.json"), &s.config)?;
+    curve::check(&out.join("curve.jsonl"), s.curve_bytes, s.step)?;
     s.config.steps = cfg.steps;
-    Ok(s)
+    s.config.checkpoint_every = cfg.checkpoint_every;
+    Ok((s, lock))
+}
+
+/// `config.json` must exist and record the checkpoint's configuration.
+fn check_config_json(path: &Path, cfg: &TrainConfig) -> Result<(), TrainError> {
+    let bad = |why: String| TrainError::Products { path: path.to_owned(), why };
+    let bytes = gnrel_files::read_bounded(path, 1 << 20, "run configuration").map_err(|e| bad(e.to_string()))?;
+    let v: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| bad(format!("not JSON: {e}")))?;
+    let recorded: TrainConfig = serde_json::from_value(v["config"].clone()).map_err(|e| bad(format!("no run configuration in it: {e}")))?;
+    let diff = recorded.differences(cfg);
+    if !diff.is_empty() {
+        return Err(bad(format!("it records another run than the checkpoint ({})", diff.join("; "))));
+    }
+    Ok(())
 }
 
 /// A new run in `out` (replacing one only with [`Start::Force`]): `config.json` and the
-/// initial state.
-fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<TrainState, TrainError> {
+/// initial state, with the directory locked.
+fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<(TrainState, RunLock), TrainError> {
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let lock = RunLock::acquire(out)?;
+    gnrel_files::remove_stale_temporaries(out);
     let holds_run = ["config.json", "checkpoint.bin", "curve.jsonl"].iter().any(|f| out.join(f).exists());
     if holds_run && start == Start::Fresh {
-        return Err(TrainError::Exists(out.to_owned()));
+        return Err(if out.join("checkpoint.bin").exists() {
+            TrainError::Exists(out.to_owned())
+        } else {
+            TrainError::ExistsWithoutCheckpoint(out.to_owned())
+        });
     }
     for f in RUN_FILES {
         let p = out.join(f);
@@ -127,7 +163,6 @@ fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<Tr
             std::fs::remove_file(&p).map_err(io(&p))?;
         }
     }
-    std::fs::create_dir_all(out).map_err(io(out))?;
     let env = Env::new(robot, 0)?;
     let sac = initial_learner(cfg, &env);
     let config_json = serde_json::to_string_pretty(&json!({
@@ -137,9 +172,8 @@ fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<Tr
         "target_entropy": sac.target_entropy(),
     }))
     .unwrap_or_default();
-    let p = out.join("config.json");
-    std::fs::write(&p, config_json + "\n").map_err(io(&p))?;
-    Ok(TrainState {
+    write_atomic(&out.join("config.json"), (config_json + "\n").as_bytes())?;
+    let state = TrainState {
         config: cfg.clone(),
         sac,
         replay: Replay::new(cfg.buffer_size, env.obs_dim(), env.action_dim()),
@@ -157,7 +191,8 @@ fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<Tr
         loss_sum: [0.0; LOSSES],
         loss_n: 0,
         diverged: 0,
-    })
+    };
+    Ok((state, lock))
 }
 
 /// The running loop: the state that is checkpointed, and what is not (the open curve, the
@@ -249,6 +284,11 @@ impl<'a> Loop<'a> {
         }
         let recent = (!self.recent.is_empty()).then(|| self.recent.iter().sum::<f64>() / self.recent.len() as f64);
         self.progress.step(now, self.cfg.steps, self.sps, recent);
+        if self.progress.stop_requested() && now < self.cfg.steps {
+            // Mid-episode: a resumed run starts a new episode (as when a finished run is extended).
+            self.checkpoint()?;
+            return Err(TrainError::Interrupted { step: now, checkpoint: self.out.join("checkpoint.bin") });
+        }
         Ok(())
     }
 
@@ -358,8 +398,7 @@ impl<'a> Loop<'a> {
             train_seconds: s.seconds,
             steps_per_second: s.step as f64 / s.seconds.max(1e-9),
         };
-        let p = self.out.join("summary.json");
-        std::fs::write(&p, serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n").map_err(io(&p))?;
+        write_atomic(&self.out.join("summary.json"), (serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n").as_bytes())?;
         Ok(summary)
     }
 
@@ -368,12 +407,10 @@ impl<'a> Loop<'a> {
         let (s, cfg) = (&self.state, &self.cfg);
         let weights = |params: &[f32]| policy_weights(&s.sac, &self.graph, cfg.width, cfg.aggregation, params);
         let Some(w) = weights(&s.sac.actor_p) else { return Ok(None) };
-        let p = self.out.join("policy.gnrl");
-        std::fs::write(&p, w.to_blob()?).map_err(io(&p))?;
+        write_atomic(&self.out.join("policy.gnrl"), &w.to_blob()?)?;
         let Some((step, mean, params)) = &s.best else { return Ok(None) };
         let Some(bw) = weights(params) else { return Ok(None) };
-        let p = self.out.join("best.gnrl");
-        std::fs::write(&p, bw.to_blob()?).map_err(io(&p))?;
+        write_atomic(&self.out.join("best.gnrl"), &bw.to_blob()?)?;
         Ok(Some(BestEval { step: *step, eval_return_mean: *mean, file: "best.gnrl".into() }))
     }
 }

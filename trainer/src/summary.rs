@@ -40,8 +40,8 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// Reads `summary.json` (`None` if absent or not a summary).
+    /// Reads `summary.json` (at most 1 MiB; `None` if absent, too large or not a summary).
     pub fn read(path: &std::path::Path) -> Option<Self> {
-        std::fs::read_to_string(path).ok().and_then(|s| serde_json::from_str(&s).ok())
+        gnrel_files::read_bounded(path, 1 << 20, "run summary").ok().and_then(|b| serde_json::from_slice(&b).ok())
     }
 }

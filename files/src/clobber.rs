@@ -1,0 +1,66 @@
+//! Refusing to overwrite: existing outputs need `--force`; an output may never be an input or
+//! another output.
+use std::path::{Path, PathBuf};
+
+/// Why an output path cannot be written.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OutputError {
+    /// The output exists and `--force` was not given.
+    #[error("{path} exists; pass --force to replace it")]
+    Exists {
+        /// The output.
+        path: PathBuf,
+    },
+    /// The output is one of the command's inputs.
+    #[error("{output} ({flag}) is also an input of this command; choose another output path")]
+    IsInput {
+        /// The output.
+        output: PathBuf,
+        /// Its flag.
+        flag: &'static str,
+    },
+    /// Two outputs are the same file.
+    #[error("{a} and {b} name the same file {path}; each output needs its own path")]
+    Duplicate {
+        /// The shared path.
+        path: PathBuf,
+        /// The first flag.
+        a: &'static str,
+        /// The second flag.
+        b: &'static str,
+    },
+}
+
+/// A path's identity: the canonical path of the file, or of its directory joined with its
+/// name when the file does not exist yet.
+fn identity(p: &Path) -> PathBuf {
+    if let Ok(c) = p.canonicalize() {
+        return c;
+    }
+    let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    match (dir.canonicalize(), p.file_name()) {
+        (Ok(d), Some(name)) => d.join(name),
+        _ => p.to_owned(),
+    }
+}
+
+/// Checks a command's outputs (`(flag, path)`) against its inputs and each other: an output
+/// equal to an input or to another output is refused always; an existing output is refused
+/// unless `force`.
+pub fn check_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force: bool) -> Result<(), OutputError> {
+    let ins: Vec<PathBuf> = inputs.iter().map(|p| identity(p)).collect();
+    let outs: Vec<PathBuf> = outputs.iter().map(|(_, p)| identity(p)).collect();
+    for (k, (flag, path)) in outputs.iter().enumerate() {
+        if ins.contains(&outs[k]) {
+            return Err(OutputError::IsInput { output: path.to_path_buf(), flag });
+        }
+        if let Some(j) = outs[..k].iter().position(|o| *o == outs[k]) {
+            return Err(OutputError::Duplicate { path: path.to_path_buf(), a: outputs[j].0, b: flag });
+        }
+    }
+    if !force && let Some((_, path)) = outputs.iter().find(|(_, p)| p.exists()) {
+        return Err(OutputError::Exists { path: path.to_path_buf() });
+    }
+    Ok(())
+}

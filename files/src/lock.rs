@@ -1,0 +1,54 @@
+//! [`RunLock`]: one process per run directory.
+use std::fs::{File, OpenOptions, TryLockError};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+/// Why a directory could not be locked.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LockError {
+    /// Another process holds it.
+    #[error("{dir} is in use by another gnrel process (pid {pid}); wait for it to finish or stop it first")]
+    Held {
+        /// The directory.
+        dir: PathBuf,
+        /// The holder's pid as it recorded it (`?` if unreadable).
+        pid: String,
+    },
+    /// The lock file could not be opened or locked.
+    #[error("{path}: cannot lock: {error}")]
+    Io {
+        /// The lock file.
+        path: PathBuf,
+        /// The error.
+        error: std::io::Error,
+    },
+}
+
+/// An exclusive advisory lock on a directory (`DIR/.lock`, holding the owner's pid), held
+/// until dropped; the operating system releases it when the process ends in any way.
+#[derive(Debug)]
+pub struct RunLock {
+    _file: File,
+}
+
+impl RunLock {
+    /// Locks `dir` (which must exist), or says who holds it.
+    pub fn acquire(dir: &Path) -> Result<Self, LockError> {
+        let path = dir.join(".lock");
+        let io = |error: std::io::Error| LockError::Io { path: path.clone(), error };
+        let mut file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(TryLockError::WouldBlock) => {
+                let mut pid = String::new();
+                let _ = file.read_to_string(&mut pid);
+                let pid = if pid.trim().is_empty() { "?".to_owned() } else { pid.trim().to_owned() };
+                return Err(LockError::Held { dir: dir.to_owned(), pid });
+            }
+            Err(TryLockError::Error(e)) => return Err(io(e)),
+        }
+        file.set_len(0).and_then(|()| file.seek(SeekFrom::Start(0))).and_then(|_| writeln!(file, "{}", std::process::id())).map_err(io)?;
+        Ok(RunLock { _file: file })
+    }
+}
