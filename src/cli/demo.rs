@@ -80,6 +80,8 @@ pub fn run(args: Args) -> Result<()> {
     }
     let (file, label, name) = policy_file(&args)?;
     check_outputs(&[&file.path], &[("--heatmap", &args.heatmap)], args.force)?;
+    // Staged now, so that a place the PNG cannot be written fails before the run.
+    let png = Staged::new(&args.heatmap)?;
     let policy = file.parse().context("the runtime refused the blob")?;
     let robot = robot_of(&policy, &name)?;
     let (d, agg) = (policy.dims(), policy.aggregation().name());
@@ -103,7 +105,6 @@ pub fn run(args: Args) -> Result<()> {
     let names: Vec<&str> = acts.iter().map(|a| a.actuator).collect();
     let values: Vec<Vec<f64>> = (0..acts.len()).map(|a| (0..comps.len()).map(|c| f64::from(readout.heat(a, c))).collect()).collect();
     let title = format!("{} relevance heatmap (ε-LRP, {steps} steps; row / max |R|){label}", robot.id());
-    let png = Staged::new(&args.heatmap)?;
     crate::plot::heatmap(png.tmp_path(), &title, &names, comps, &values)
         .map_err(|e| anyhow::anyhow!("{}: the heatmap PNG could not be written: {e}", args.heatmap.display()))?;
     png.commit()?;
