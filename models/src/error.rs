@@ -43,7 +43,11 @@ pub enum Error {
         valid: String,
     },
     /// A fault specification that does not parse.
-    #[error("invalid fault '{spec}': expected sensor:COMPONENT or actuator:ACTUATOR")]
+    #[error(
+        "invalid fault '{spec}': expected sensor:COMPONENT or actuator:ACTUATOR, optionally with a mode \
+         (sensor :occluded, :stuck, :noisy=SIGMA, :bias=B; actuator :blocked, :weak=K, :stuck; SIGMA >= 0 and B in \
+         units of the feature's nominal spread, 0 <= K <= 1)"
+    )]
     BadFaultSpec {
         /// The text given.
         spec: String,

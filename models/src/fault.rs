@@ -1,89 +1,214 @@
-//! Fault injection by component name, as in the thesis's evaluation (§5.2.2).
+//! Fault injection by component name, as in the thesis's evaluation (§5.2.2), with the fault
+//! modes a real robot has.
 //!
-//! * **Sensor fault** on a component: every observation feature of that component is occluded
-//!   (replaced by 0) before the policy sees it. The simulation itself is untouched.
-//! * **Actuator fault** on an actuator: its control is forced to 0 before it reaches MuJoCo
-//!   (a blocked joint that no torque reaches); the control cost is computed on the control
-//!   actually applied.
+//! A fault is the runtime's [`Fault`] (which component's sensors, or which actuator) and a
+//! [`Mode`] (how it fails). From the fault's first step (the episode's start) on:
 //!
-//! The fault type is the runtime's [`Fault`] (by index), so that the fault a host injects and
-//! the fault a robot assesses are one value. Written on the command line as `sensor:NAME` (a
-//! component, see [`RobotGraph::components`]) or `actuator:NAME` (an actuator or the joint it
-//! drives): [`parse`] and [`describe`].
+//! | written | mode | what the policy observes / what reaches the actuator |
+//! |---|---|---|
+//! | `sensor:NAME` = `sensor:NAME:occluded` | [`Mode::Zero`] | the component's features read 0 (the thesis's sensor fault) |
+//! | `sensor:NAME:stuck` | [`Mode::Stuck`] | the features hold the value they had at the fault's onset |
+//! | `sensor:NAME:noisy=σ` | [`Mode::Noisy`] | each feature plus Gaussian noise of σ × that feature's nominal spread, fresh every step |
+//! | `sensor:NAME:bias=b` | [`Mode::Biased`] | each feature plus b × its nominal spread |
+//! | `actuator:NAME` = `actuator:NAME:blocked` | [`Mode::Zero`] | control 0: a blocked joint no torque reaches (the thesis's actuator fault) |
+//! | `actuator:NAME:weak=k` | [`Mode::Weak`] | the commanded control × k (0 ≤ k ≤ 1) |
+//! | `actuator:NAME:stuck` | [`Mode::Stuck`] | the control holds the first command after the onset |
+//!
+//! `NAME` is a component ([`RobotGraph::components`]) for sensors and an actuator or the joint it
+//! drives for actuators. The *nominal spread* of a feature is its standard deviation over
+//! fault-free episodes of the same policy ([`FaultyEnv::with_spread`]); the simulation itself is
+//! never altered, and the control cost is computed on the control actually applied.
 use crate::env::{Env, Step};
 use crate::error::Error;
 use crate::graph::RobotGraph;
 pub use gnrel_runtime::Fault;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rand_pcg::Pcg64;
 
-/// Parses `sensor:NAME` / `actuator:NAME` against `graph`.
-pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Fault, Error> {
-    match spec.split_once(':') {
-        Some(("sensor", name)) => Ok(Fault::Sensor(graph.component(name)?)),
-        Some(("actuator", name)) => Ok(Fault::Actuator(graph.actuator(name)?)),
-        _ => Err(Error::BadFaultSpec { spec: spec.to_owned() }),
+/// How a faulted component fails (see the module table).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub enum Mode {
+    /// Sensors read 0 (occluded); actuator control 0 (blocked).
+    Zero,
+    /// Sensors hold their value at the onset; the actuator holds its first command.
+    Stuck,
+    /// Sensors only: plus N(0, (σ · spread)²).
+    Noisy(f64),
+    /// Sensors only: plus b · spread.
+    Biased(f64),
+    /// Actuators only: control × k.
+    Weak(f64),
+}
+
+/// A fault and how it fails.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Injection {
+    /// Which component's sensors, or which actuator.
+    pub fault: Fault,
+    /// How.
+    pub mode: Mode,
+}
+
+impl Injection {
+    /// The fault with its thesis mode (occluded sensors, blocked actuator).
+    pub fn zero(fault: Fault) -> Self {
+        Injection { fault, mode: Mode::Zero }
+    }
+
+    /// True when the mode needs the features' nominal spread.
+    pub fn needs_spread(&self) -> bool {
+        matches!(self.mode, Mode::Noisy(_) | Mode::Biased(_))
+    }
+
+    /// Every mode of `fault`'s kind, with the default strengths of a sweep: sensors occluded,
+    /// stuck, noisy (σ = 0.5 spread), biased (1 spread); actuators blocked, weak (k = 0.5),
+    /// stuck.
+    pub fn sweep(fault: Fault) -> Vec<Injection> {
+        let modes: &[Mode] = match fault {
+            Fault::Sensor(_) => &[Mode::Zero, Mode::Stuck, Mode::Noisy(0.5), Mode::Biased(1.0)],
+            Fault::Actuator(_) => &[Mode::Zero, Mode::Weak(0.5), Mode::Stuck],
+        };
+        modes.iter().map(|&mode| Injection { fault, mode }).collect()
+    }
+
+    /// The mode's name as written after the component (`occluded`, `stuck`, `noisy=0.5`, …).
+    pub fn mode_name(&self) -> String {
+        match (self.fault, self.mode) {
+            (Fault::Sensor(_), Mode::Zero) => "occluded".into(),
+            (Fault::Actuator(_), Mode::Zero) => "blocked".into(),
+            (_, Mode::Stuck) => "stuck".into(),
+            (_, Mode::Noisy(s)) => format!("noisy={s}"),
+            (_, Mode::Biased(b)) => format!("bias={b}"),
+            (_, Mode::Weak(k)) => format!("weak={k}"),
+        }
     }
 }
 
-/// The `sensor:NAME` / `actuator:NAME` form of `fault` (an index out of range is written as
-/// the index).
-pub fn describe(fault: Fault, graph: &RobotGraph) -> String {
-    match fault {
+/// Parses `sensor:NAME[:MODE]` / `actuator:NAME[:MODE]` against `graph` (modes in the module
+/// table; no mode is the thesis's: occluded, blocked).
+pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
+    let bad = || Error::BadFaultSpec { spec: spec.to_owned() };
+    let mut parts = spec.splitn(3, ':');
+    let (kind, name, mode) = (parts.next().unwrap_or(""), parts.next().ok_or_else(bad)?, parts.next());
+    let fault = match kind {
+        "sensor" => Fault::Sensor(graph.component(name)?),
+        "actuator" => Fault::Actuator(graph.actuator(name)?),
+        _ => return Err(bad()),
+    };
+    let value = |v: &str, ok: fn(f64) -> bool| v.parse::<f64>().ok().filter(|x| x.is_finite() && ok(*x)).ok_or_else(bad);
+    let mode = match (fault, mode.map(|m| m.split_once('=').unwrap_or((m, "")))) {
+        (_, None) | (Fault::Sensor(_), Some(("occluded", ""))) | (Fault::Actuator(_), Some(("blocked", ""))) => Mode::Zero,
+        (_, Some(("stuck", ""))) => Mode::Stuck,
+        (Fault::Sensor(_), Some(("noisy", v))) => Mode::Noisy(value(v, |x| x >= 0.0)?),
+        (Fault::Sensor(_), Some(("bias", v))) => Mode::Biased(value(v, |_| true)?),
+        (Fault::Actuator(_), Some(("weak", v))) => Mode::Weak(value(v, |x| (0.0..=1.0).contains(&x))?),
+        _ => return Err(bad()),
+    };
+    Ok(Injection { fault, mode })
+}
+
+/// The written form of `inj` (`sensor:NAME`, `actuator:NAME:weak=0.5`, …; an index out of range
+/// is written as the index).
+pub fn describe(inj: Injection, graph: &RobotGraph) -> String {
+    let name = match inj.fault {
         Fault::Sensor(c) => format!("sensor:{}", graph.components.get(c).map_or_else(|| c.to_string(), |x| x.name.clone())),
         Fault::Actuator(a) => format!("actuator:{}", graph.actions.get(a).map_or_else(|| a.to_string(), |x| x.actuator.clone())),
-    }
+    };
+    if inj.mode == Mode::Zero { name } else { format!("{name}:{}", inj.mode_name()) }
 }
 
 /// An environment with an optional fault: what the policy observes and what reaches the
 /// actuators pass through the fault.
 pub struct FaultyEnv {
     env: Env,
-    fault: Option<Fault>,
+    injection: Option<Injection>,
+    /// Each observation feature's nominal spread (for noisy and biased sensors).
+    spread: Vec<f64>,
+    noise: Pcg64,
+    /// The sensors' values at the onset, the actuator's first command (stuck modes).
+    held: Vec<f64>,
 }
 
 impl FaultyEnv {
-    /// Wraps `env`; `fault: None` passes everything through unchanged.
-    pub fn new(env: Env, fault: Option<Fault>) -> Self {
-        FaultyEnv { env, fault }
+    /// Wraps `env`; `injection: None` passes everything through unchanged. Noisy and biased
+    /// sensors need [`FaultyEnv::with_spread`].
+    pub fn new(env: Env, injection: Option<Injection>) -> Self {
+        FaultyEnv { env, injection, spread: Vec::new(), noise: Pcg64::seed_from_u64(0), held: Vec::new() }
+    }
+    /// Sets each observation feature's nominal spread (its standard deviation over fault-free
+    /// episodes), the unit of noisy and biased sensors.
+    pub fn with_spread(mut self, spread: Vec<f64>) -> Self {
+        self.spread = spread;
+        self
     }
     /// The wrapped environment (true state, unfaulted).
     pub fn inner(&self) -> &Env {
         &self.env
     }
-    /// The wrapped environment, e.g. to reseed it.
+    /// The wrapped environment.
     pub fn inner_mut(&mut self) -> &mut Env {
         &mut self.env
     }
-    /// The injected fault.
-    pub fn fault(&self) -> Option<Fault> {
-        self.fault
+    /// Seeds the next reset's noise and the sensor noise.
+    pub fn reseed(&mut self, seed: u64) {
+        self.env.reseed(seed);
+        self.noise = Pcg64::seed_from_u64(seed ^ 0x5EED_0F_5E45_0B5E);
     }
-    /// Occludes a sensor-faulted observation in place.
-    fn occlude(&self, obs: &mut [f64]) {
-        if let Some(Fault::Sensor(c)) = self.fault
-            && let Some(component) = self.env.graph().components.get(c)
-        {
-            for &i in &component.obs {
-                obs[i] = 0.0;
-            }
+    /// The injected fault.
+    pub fn injection(&self) -> Option<Injection> {
+        self.injection
+    }
+    /// Passes an observation through a sensor fault.
+    fn observe(&mut self, obs: &mut [f64], onset: bool) {
+        let Some(Injection { fault: Fault::Sensor(c), mode }) = self.injection else { return };
+        let Some(component) = self.env.graph().components.get(c) else { return };
+        if onset && mode == Mode::Stuck {
+            self.held = component.obs.iter().map(|&i| obs[i]).collect();
+        }
+        for (k, &i) in component.obs.iter().enumerate() {
+            let spread = self.spread.get(i).copied().unwrap_or(0.0);
+            obs[i] = match mode {
+                Mode::Zero => 0.0,
+                Mode::Stuck => self.held.get(k).copied().unwrap_or(0.0),
+                Mode::Noisy(sigma) => {
+                    let n: f64 = StandardNormal.sample(&mut self.noise);
+                    obs[i] + sigma * spread * n
+                }
+                Mode::Biased(b) => obs[i] + b * spread,
+                Mode::Weak(_) => obs[i],
+            };
         }
     }
-    /// Resets; returns the (possibly occluded) observation.
+    /// Resets; returns the (possibly faulted) observation.
     pub fn reset(&mut self) -> Vec<f64> {
         let mut obs = self.env.reset();
-        self.occlude(&mut obs);
+        self.held.clear();
+        self.observe(&mut obs, true);
         obs
     }
-    /// Steps with the commanded `action`; returns the step with the (possibly occluded)
+    /// Steps with the commanded `action`; returns the step with the (possibly faulted)
     /// observation and the control actually applied.
     pub fn step(&mut self, action: &[f64]) -> Result<(Step, Vec<f64>), Error> {
         let mut applied = action.to_vec();
-        if let Some(Fault::Actuator(a)) = self.fault
+        if let Some(Injection { fault: Fault::Actuator(a), mode }) = self.injection
             && let Some(x) = applied.get_mut(a)
         {
-            *x = 0.0;
+            *x = match mode {
+                Mode::Zero => 0.0,
+                Mode::Weak(k) => k * *x,
+                Mode::Stuck => {
+                    // The first command after the onset is held from then on.
+                    if self.held.is_empty() {
+                        self.held.push(*x);
+                    }
+                    self.held[0]
+                }
+                Mode::Noisy(_) | Mode::Biased(_) => *x,
+            };
         }
         let mut step = self.env.step(&applied)?;
-        self.occlude(&mut step.obs);
+        self.observe(&mut step.obs, false);
         Ok((step, applied))
     }
 }

@@ -141,3 +141,37 @@ pub fn mean_std(returns: &[f64]) -> (f64, f64) {
     let mean = returns.iter().sum::<f64>() / n;
     (mean, (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt())
 }
+
+/// Per-element running mean and variance of vectors (Welford), e.g. of observations.
+#[derive(Clone, Debug, Default)]
+pub struct Moments {
+    n: u64,
+    mean: Vec<f64>,
+    m2: Vec<f64>,
+}
+
+impl Moments {
+    /// Adds one vector (the first fixes the length).
+    pub fn add(&mut self, x: &[f64]) {
+        if self.n == 0 {
+            self.mean = vec![0.0; x.len()];
+            self.m2 = vec![0.0; x.len()];
+        }
+        self.n += 1;
+        let n = self.n as f64;
+        for ((m, s), &v) in self.mean.iter_mut().zip(&mut self.m2).zip(x) {
+            let d = v - *m;
+            *m += d / n;
+            *s += d * (v - *m);
+        }
+    }
+    /// Per-element means.
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+    /// Per-element (population) standard deviations.
+    pub fn std(&self) -> Vec<f64> {
+        let n = self.n.max(1) as f64;
+        self.m2.iter().map(|s| (s / n).sqrt()).collect()
+    }
+}

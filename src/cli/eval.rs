@@ -4,7 +4,7 @@
 //! `--engine runtime` (default) runs the blob on the no_std runtime; `--engine host` on the
 //! f64 reference model built from the same blob. A corrupt, truncated or wrong-version blob
 //! is refused with the runtime's typed error message and exit status 2.
-use super::shared::{Engine, PolicyFile, bad_input, blob_returns, print_stdout, robot_of};
+use super::shared::{Engine, PolicyFile, bad_input, blob_returns, nominal_spread, print_stdout, robot_of};
 use anyhow::Result;
 use gnrel_models::fault;
 use gnrel_models::rollout::mean_std;
@@ -22,7 +22,8 @@ pub struct Args {
     /// Seed of the first episode's reset noise (episode k uses seed + k).
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Inject a fault: sensor:COMPONENT or actuator:ACTUATOR.
+    /// Inject a fault: sensor:COMPONENT[:occluded|:stuck|:noisy=SIGMA|:bias=B] or
+    /// actuator:ACTUATOR[:blocked|:weak=K|:stuck] (docs/faults.md).
     #[arg(long)]
     fault: Option<String>,
     /// Which engine computes the actions: runtime (the no_std runtime) or host (f64 model).
@@ -44,7 +45,12 @@ pub fn run(args: Args) -> Result<()> {
     let graph = gnrel_models::RobotGraph::for_robot(robot)?;
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
     let fault_name = fault.map(|f| fault::describe(f, &graph));
-    let returns = blob_returns(&policy, robot, args.engine, args.episodes, args.seed, fault)?;
+    // Noisy and biased sensors are in units of each feature's spread over nominal episodes.
+    let spread = match fault {
+        Some(f) if f.needs_spread() => nominal_spread(&policy, robot, args.episodes, args.seed)?,
+        _ => Vec::new(),
+    };
+    let returns = blob_returns(&policy, robot, args.engine, args.episodes, args.seed, fault, &spread)?;
     let (mean, std) = mean_std(&returns);
     if args.json {
         let out = json!({

@@ -76,7 +76,7 @@ pub fn run(a: Args) -> Result<()> {
     let blob = weights.to_blob()?;
     let file = PolicyFile::from_bytes(&a.out.display().to_string(), blob);
     let policy = file.parse().context("the exported blob does not parse")?;
-    let eval = |engine| blob_returns(&policy, robot, engine, a.eval_episodes, a.eval_seed, None).map(Evaluation::of);
+    let eval = |engine| blob_returns(&policy, robot, engine, a.eval_episodes, a.eval_seed, None, &[]).map(Evaluation::of);
     let (runtime, host) = (eval(Engine::Runtime)?, eval(Engine::Host)?);
     let summary = Summary::read(&ckpt.with_file_name("summary.json"));
     let evaluation = |engine: Engine, e: &Evaluation| json!({"engine": engine.name(), "episodes": e.episodes, "seed": a.eval_seed, "return_mean": e.return_mean, "return_std": e.return_std, "returns": e.returns});

@@ -3,9 +3,9 @@
 use anyhow::Result;
 use gnrel_models::controllers::{HostPolicy, HostRuntime, max_blob_bytes};
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
-use gnrel_models::fault::{Fault, FaultyEnv};
+use gnrel_models::fault::{FaultyEnv, Injection};
 use gnrel_models::robot::Robot;
-use gnrel_models::rollout::{Controller, episode_return};
+use gnrel_models::rollout::{Controller, episode_return, run_episode};
 use gnrel_reference::GnPolicy;
 use gnrel_runtime::Rule;
 use std::path::{Path, PathBuf};
@@ -128,16 +128,18 @@ pub fn epsilon_rule(epsilon: Option<f32>) -> Result<Rule> {
 }
 
 /// Deterministic returns of `episodes` episodes (episode k: reset seed `seed + k`) of `policy`
-/// on `engine`, with an optional fault. A diverged episode is an error.
+/// on `engine`, with an optional fault (noisy and biased sensors in units of `spread`). A
+/// diverged episode is an error.
 pub fn blob_returns(
     policy: &HostPolicy<'_>,
     robot: Robot,
     engine: Engine,
     episodes: usize,
     seed: u64,
-    fault: Option<Fault>,
+    fault: Option<Injection>,
+    spread: &[f64],
 ) -> Result<Vec<f64>> {
-    let env = FaultyEnv::new(Env::new(robot, seed)?, fault);
+    let env = FaultyEnv::new(Env::new(robot, seed)?, fault).with_spread(spread.to_vec());
     match engine {
         Engine::Runtime => returns(env, &mut HostRuntime::new(policy.clone()), episodes, seed),
         Engine::Host => returns(env, &mut GnPolicy::from_runtime(policy), episodes, seed),
@@ -147,8 +149,26 @@ pub fn blob_returns(
 fn returns<C: Controller>(mut env: FaultyEnv, ctl: &mut C, episodes: usize, seed: u64) -> Result<Vec<f64>> {
     (0..episodes)
         .map(|k| {
-            env.inner_mut().reseed(seed + k as u64);
+            env.reseed(seed + k as u64);
             episode_return::<_, anyhow::Error>(&mut env, ctl, MAX_EPISODE_STEPS)
         })
         .collect()
+}
+
+/// Each observation feature's nominal spread: its standard deviation over `episodes`
+/// fault-free episodes of `policy` on the runtime (episode k: reset seed `seed + k`), the unit
+/// of noisy and biased sensor faults.
+pub fn nominal_spread(policy: &HostPolicy<'_>, robot: Robot, episodes: usize, seed: u64) -> Result<Vec<f64>> {
+    let mut env = FaultyEnv::new(Env::new(robot, seed)?, None);
+    let mut ctl = HostRuntime::new(policy.clone());
+    let mut stats = gnrel_models::rollout::Moments::default();
+    for k in 0..episodes {
+        env.reseed(seed + k as u64);
+        run_episode(&mut env, &mut ctl, MAX_EPISODE_STEPS, |_, tr| -> Result<()> {
+            stats.add(tr.obs);
+            Ok(())
+        })?
+        .into_return()?;
+    }
+    Ok(stats.std())
 }

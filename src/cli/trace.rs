@@ -5,7 +5,7 @@
 //! blob, the runtime drives the robot and each line adds the runtime's and the reference
 //! model's actions, μ, and the runtime's ε-rule relevance matrix (the blob's ε unless
 //! `--epsilon` is given).
-use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_rule, robot_of, write_stdout};
+use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_rule, nominal_spread, robot_of, write_stdout};
 use anyhow::{Context, Result};
 use gnrel_files::Staged;
 use gnrel_models::controllers::{HostRelevance, HostRelevanceWorkspace, HostRuntime, RandomController};
@@ -36,7 +36,8 @@ pub struct Args {
     /// Seed of the reset noise and of the random policy.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Inject a fault: sensor:COMPONENT or actuator:ACTUATOR.
+    /// Inject a fault: sensor:COMPONENT[:occluded|:stuck|:noisy=SIGMA|:bias=B] or
+    /// actuator:ACTUATOR[:blocked|:weak=K|:stuck] (docs/faults.md).
     #[arg(long)]
     fault: Option<String>,
     /// ε of the ε-rule for the relevance matrix (default: the blob's).
@@ -208,7 +209,12 @@ pub fn run(args: Args) -> Result<()> {
     let env = Env::new(robot, args.seed)?;
     let graph = env.graph().clone();
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
-    let mut env = FaultyEnv::new(env, fault);
+    let spread = match (fault, &policy) {
+        (Some(f), Some(p)) if f.needs_spread() => nominal_spread(p, robot, 1, args.seed)?,
+        (Some(f), None) if f.needs_spread() => bad_input!("noisy and biased sensors need a policy blob (their unit is its nominal spread)"),
+        _ => Vec::new(),
+    };
+    let mut env = FaultyEnv::new(env, fault).with_spread(spread);
     let out = match &args.out {
         Some(p) => {
             let inputs: Vec<&std::path::Path> = file.iter().map(|f| f.path.as_path()).collect();

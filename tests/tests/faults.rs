@@ -1,6 +1,6 @@
 //! Sensor and actuator fault injection by component name.
 use gnrel_models::env::Env;
-use gnrel_models::fault::{self, Fault, FaultyEnv};
+use gnrel_models::fault::{self, Fault, FaultyEnv, Injection, Mode};
 use gnrel_models::robot::Robot;
 
 #[test]
@@ -8,7 +8,7 @@ fn sensor_fault_zeros_exactly_that_components_features() {
     let env = Env::new(Robot::HalfCheetah, 1).expect("env");
     let g = env.graph().clone();
     let fault = fault::parse("sensor:bthigh", &g).expect("fault");
-    assert_eq!(fault, Fault::Sensor(1));
+    assert_eq!(fault, Injection::zero(Fault::Sensor(1)));
     let mut clean = Env::new(Robot::HalfCheetah, 1).expect("env");
     let mut faulty = FaultyEnv::new(env, Some(fault));
     let (o_clean, o_faulty) = (clean.reset(), faulty.reset());
@@ -30,7 +30,7 @@ fn sensor_fault_zeros_exactly_that_components_features() {
 fn actuator_fault_blocks_that_control() {
     let env = Env::new(Robot::Walker2d, 2).expect("env");
     let fault = fault::parse("actuator:leg_left_joint", env.graph()).expect("fault");
-    assert_eq!(fault, Fault::Actuator(4));
+    assert_eq!(fault, Injection::zero(Fault::Actuator(4)));
     let mut faulty = FaultyEnv::new(env, Some(fault));
     let mut reference = Env::new(Robot::Walker2d, 2).expect("env");
     faulty.reset();
@@ -64,15 +64,93 @@ fn runtime_resolves_fault_names_as_the_host_parses_them() {
         let g = gnrel_models::RobotGraph::for_robot(robot).expect("graph");
         for c in &g.components {
             let host = fault::parse(&format!("sensor:{}", c.name), &g).expect("host");
-            assert_eq!(policy.sensor_fault(&c.name), Ok(host));
+            assert_eq!(policy.sensor_fault(&c.name), Ok(host.fault));
             assert_eq!(fault::describe(host, &g), format!("sensor:{}", c.name));
         }
         for a in &g.actions {
             let host = fault::parse(&format!("actuator:{}", a.actuator), &g).expect("host");
-            assert_eq!(policy.actuator_fault(&a.actuator), Ok(host));
-            assert_eq!(policy.actuator_fault(&a.joint), Ok(host));
+            assert_eq!(policy.actuator_fault(&a.actuator), Ok(host.fault));
+            assert_eq!(policy.actuator_fault(&a.joint), Ok(host.fault));
         }
         let unknown = Err(gnrel_runtime::RunError::UnknownName { what: "component" });
         assert_eq!(policy.sensor_fault("tail"), unknown);
     }
+}
+
+/// Every fault mode does what docs/faults.md says, and the grammar round-trips.
+#[test]
+fn fault_modes_of_a_real_robot() {
+    let g = Env::new(Robot::HalfCheetah, 0).expect("env").graph().clone();
+    for spec in [
+        "sensor:bthigh",
+        "sensor:bthigh:stuck",
+        "sensor:bthigh:noisy=0.5",
+        "sensor:bthigh:bias=-1",
+        "actuator:bthigh",
+        "actuator:bthigh:weak=0.25",
+        "actuator:bthigh:stuck",
+    ] {
+        let inj = fault::parse(spec, &g).expect(spec);
+        assert_eq!(fault::describe(inj, &g), spec);
+    }
+    assert_eq!(fault::parse("sensor:bthigh:occluded", &g).expect("alias").mode, Mode::Zero);
+    assert_eq!(fault::parse("actuator:bthigh:blocked", &g).expect("alias").mode, Mode::Zero);
+    for bad in [
+        "sensor:bthigh:weak=0.5",
+        "actuator:bthigh:noisy=1",
+        "actuator:bthigh:weak=2",
+        "sensor:bthigh:noisy=-1",
+        "sensor:bthigh:bias=x",
+        "sensor:bthigh:melted",
+    ] {
+        let e = fault::parse(bad, &g).expect_err(bad).to_string();
+        assert!(e.contains("invalid fault") && e.contains(":weak=K"), "{bad}: {e}");
+    }
+
+    let obs_of = |c: usize| g.components[c].obs.clone();
+    let spread: Vec<f64> = (0..g.obs.len()).map(|i| 0.1 + i as f64 * 0.01).collect();
+    let action = [0.3, -0.2, 0.5, 0.1, -0.4, 0.2];
+    let run = |spec: &str, steps: usize| {
+        let inj = fault::parse(spec, &g).expect(spec);
+        let mut clean = Env::new(Robot::HalfCheetah, 5).expect("env");
+        let mut env = FaultyEnv::new(Env::new(Robot::HalfCheetah, 5).expect("env"), Some(inj)).with_spread(spread.clone());
+        let mut rows = vec![(clean.reset(), env.reset(), action.to_vec())];
+        for t in 0..steps {
+            let a: Vec<f64> = action.iter().map(|x| x * (1.0 + t as f64)).collect();
+            let c = clean.step(&a).expect("step");
+            let (f, applied) = env.step(&a).expect("step");
+            rows.push((c.obs, f.obs, applied));
+        }
+        rows
+    };
+    // Stuck sensors hold their onset value; the others are untouched.
+    let rows = run("sensor:bthigh:stuck", 5);
+    for (clean, faulty, _) in &rows {
+        for i in 0..g.obs.len() {
+            if obs_of(1).contains(&i) { assert_eq!(faulty[i], rows[0].0[i]) } else { assert_eq!(faulty[i], clean[i]) }
+        }
+    }
+    // Biased sensors: + b · spread, exactly.
+    for (clean, faulty, _) in run("sensor:bthigh:bias=-1", 3) {
+        for &i in &obs_of(1) {
+            assert!((faulty[i] - (clean[i] - spread[i])).abs() < 1e-12);
+        }
+    }
+    // Noisy sensors: zero-mean noise of σ · spread (checked on its empirical moments).
+    let rows = run("sensor:bthigh:noisy=2", 400);
+    let i = obs_of(1)[0];
+    let z: Vec<f64> = rows.iter().map(|(c, f, _)| (f[i] - c[i]) / (2.0 * spread[i])).collect();
+    let mean = z.iter().sum::<f64>() / z.len() as f64;
+    let var = z.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / z.len() as f64;
+    assert!(mean.abs() < 0.2 && (var - 1.0).abs() < 0.25, "noise mean {mean}, variance {var}");
+    // Weak actuators scale the command; stuck ones hold the first.
+    for (_, _, applied) in run("actuator:bthigh:weak=0.25", 3).iter().skip(1) {
+        let a0 = applied[0] / 0.25;
+        assert!((applied[1] / a0 - action[1] / action[0]).abs() < 1e-12);
+    }
+    let rows = run("actuator:bthigh:stuck", 4);
+    for (_, _, applied) in rows.iter().skip(1) {
+        assert_eq!(applied[0], action[0], "holds the first command");
+    }
+    assert_eq!(rows[3].2[1], action[1] * 3.0, "other actuators follow their commands");
 }

@@ -64,7 +64,7 @@ pub fn evaluate(sac: &mut Sac, robot: Robot, seed: u64, index: u64, episodes: us
     let mut ctl = Deterministic::new(sac);
     let mut returns = Vec::with_capacity(episodes);
     for k in 0..episodes {
-        env.inner_mut().reseed(mix(seed, stream::EVAL + (index << 8), k as u64));
+        env.reseed(mix(seed, stream::EVAL + (index << 8), k as u64));
         let ep = run_episode(&mut env, &mut ctl, MAX_EPISODE_STEPS, |_, _| Ok::<(), TrainError>(()))?;
         returns.push(ep.ret);
     }

@@ -90,7 +90,7 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
     let mut run = Loop::new(state, robot, out, progress)?;
     let mut env = FaultyEnv::new(Env::new(robot, 0)?, None);
     while run.state.step < run.cfg.steps {
-        env.inner_mut().reseed(mix(run.cfg.seed, stream::TRAIN, run.state.episode));
+        env.reseed(mix(run.cfg.seed, stream::TRAIN, run.state.episode));
         let left = usize::try_from(run.cfg.steps - run.state.step).unwrap_or(usize::MAX);
         let ep = run_episode(&mut env, &mut run, left, |r, tr| r.after_step(Some(tr)))?;
         match ep.end {
