@@ -8,7 +8,9 @@ use clap::Parser;
 use std::process::ExitCode;
 
 mod cli;
+mod faults;
 mod plot;
+mod stats;
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();

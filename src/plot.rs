@@ -39,3 +39,46 @@ pub fn heatmap(path: &Path, title: &str, rows: &[&str], cols: &[&str], values: &
     root.present()?;
     Ok(())
 }
+
+/// A scatter of `(x, y, label, is_sensor)` points: predicted severity against measured return
+/// loss, sensors as circles and actuators as squares, each labelled.
+pub fn scatter(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    points: &[(f64, f64, String, bool)],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let text = font_available();
+    let root = BitMapBackend::new(path, (1000, 760)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (x_max, y_lo, y_hi) = points.iter().fold((1e-9f64, 0.0f64, 1e-9f64), |(a, b, c), (x, y, _, _)| (a.max(*x), b.min(*y), c.max(*y)));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(if text { title } else { "" }, ("sans-serif", 20))
+        .margin(20)
+        .x_label_area_size(if text { 50 } else { 10 })
+        .y_label_area_size(if text { 70 } else { 10 })
+        .build_cartesian_2d(0.0..x_max * 1.1, (y_lo - 0.05)..(y_hi * 1.1 + 0.05))?;
+    let mut mesh = chart.configure_mesh();
+    if text {
+        mesh.x_desc(x_label).y_desc(y_label);
+    } else {
+        mesh.disable_x_axis().disable_y_axis();
+    }
+    mesh.draw()?;
+    let blue = RGBColor(40, 90, 200);
+    let red = RGBColor(200, 50, 40);
+    for (x, y, label, sensor) in points {
+        if *sensor {
+            chart.draw_series(std::iter::once(Circle::new((*x, *y), 5, blue.filled())))?;
+        } else {
+            chart.draw_series(std::iter::once(Rectangle::new([(*x, *y), (*x, *y)], red.filled())))?;
+            chart.draw_series(std::iter::once(Circle::new((*x, *y), 5, red.stroke_width(2))))?;
+        }
+        if text {
+            chart.draw_series(std::iter::once(Text::new(label.clone(), (*x, *y), ("sans-serif", 12).into_font())))?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 mod demo;
 mod eval;
 mod export;
+mod faults;
 mod graph;
 pub mod shared;
 mod trace;
@@ -27,6 +28,9 @@ enum Command {
     Demo(demo::Args),
     /// Evaluate a .gnrl policy closed-loop: per-episode returns, mean and std.
     Eval(eval::Args),
+    /// Measure every single fault of a robot (every mode) against the runtime's predicted
+    /// severity and other read-outs: faults.json, faults.csv, faults.png.
+    Faults(faults::Args),
     /// Export a training checkpoint's GN actor as a .gnrl blob with its manifest (and JSON).
     Export(export::Args),
     /// Print a robot's graph (nodes, edges, components, observation and action maps) and
@@ -44,6 +48,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Demo(a) => demo::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Export(a) => export::run(a),
+        Command::Faults(a) => faults::run(a),
         Command::Graph(a) => graph::run(a),
         Command::Trace(a) => trace::run(a),
         Command::Train(a) => train::run(a),

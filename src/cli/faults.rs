@@ -1,0 +1,112 @@
+//! `gnrel faults --policy FILE --episodes K --seed S --out DIR`: the nominal run and every single
+//! fault of the robot (each component's sensors, each actuator, in every mode), K fixed-seed
+//! episodes each on the no_std runtime; per fault the mean return with its 95 % confidence
+//! interval, the drop against nominal, and the runtime's predicted severity; per fault kind and
+//! pooled the rank correlations of prediction and drop, with permutation p-values, for the
+//! runtime's severity and for every other read-out and baseline measured on the same steps.
+//! Writes `DIR/faults.json` (schema: docs/faults.md), `DIR/faults.csv` and `DIR/faults.png`.
+use super::shared::{PolicyFile, bad_input, check_outputs, print_stdout, robot_of};
+use crate::faults::{nominal, report, sweep};
+use anyhow::Result;
+use gnrel_files::Staged;
+use gnrel_models::RobotGraph;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The policy blob (.gnrl).
+    #[arg(long)]
+    policy: PathBuf,
+    /// Episodes per condition (nominal and each fault), reset seeds seed..seed+K.
+    #[arg(long, default_value_t = 10)]
+    episodes: usize,
+    /// Seed of the first episode's reset noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The report directory (faults.json, faults.csv, faults.png).
+    #[arg(long)]
+    out: PathBuf,
+    /// Only the thesis's modes (occluded sensors, blocked actuators).
+    #[arg(long)]
+    thesis_modes: bool,
+    /// Replace an existing report.
+    #[arg(long)]
+    force: bool,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    if a.episodes == 0 {
+        bad_input!("--episodes must be at least 1");
+    }
+    let (json_path, csv_path, png_path) = (a.out.join("faults.json"), a.out.join("faults.csv"), a.out.join("faults.png"));
+    check_outputs(&[&a.policy], &[("faults.json", &json_path), ("faults.csv", &csv_path), ("faults.png", &png_path)], a.force)?;
+    let file = PolicyFile::read(&a.policy)?;
+    let policy = file.parse()?;
+    let name = a.policy.display().to_string();
+    let robot = robot_of(&policy, &name)?;
+    let graph = RobotGraph::for_robot(robot)?;
+    let faults = sweep::faults(&graph, a.thesis_modes);
+
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) { ProgressBar::new(0) } else { ProgressBar::hidden() };
+    bar.set_length((a.episodes + faults.len()) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_message("nominal episodes (relevance, baselines)");
+    let nominal = nominal::measure(&policy, robot, a.episodes, a.seed, &|| bar.inc(1))?;
+    let mut measured = Vec::with_capacity(faults.len());
+    for inj in faults {
+        bar.set_message(gnrel_models::fault::describe(inj, &graph));
+        measured.push(sweep::measure(&policy, robot, inj, a.episodes, a.seed, &nominal.spread)?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+
+    let rows = report::rows(&policy, &graph, &nominal, &measured)?;
+    let head = json!({
+        "policy": name,
+        "env": robot.id(),
+        "engine": "runtime",
+        "episodes": a.episodes,
+        "seed": a.seed,
+        "epsilon": policy.epsilon(),
+        "severity": "the runtime's Policy::severity over the nominal episodes' accumulated relevance",
+    });
+    let report_json = report::json(&rows, &nominal, head, None);
+    std::fs::create_dir_all(&a.out)?;
+    let mut parts = Vec::new();
+    for (path, bytes) in [(&json_path, serde_json::to_string_pretty(&report_json)? + "\n"), (&csv_path, report::csv(&rows))] {
+        let mut s = Staged::new(path)?;
+        s.write_all(bytes.as_bytes())?;
+        parts.push(s);
+    }
+    let png = Staged::new(&png_path)?;
+    let points: Vec<(f64, f64, String, bool)> =
+        rows.iter().map(|r| (f64::from(r.severity.score), r.share, format!("{} {}", r.target, r.mode), r.kind == "sensor")).collect();
+    let title = format!("{}: predicted severity vs measured return loss ({} episodes per fault)", robot.id(), a.episodes);
+    crate::plot::scatter(png.tmp_path(), &title, "runtime severity score", "return loss (share of nominal)", &points)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", png_path.display()))?;
+    parts.push(png);
+    gnrel_files::commit_all(parts)?;
+
+    let c = &report_json["correlation"];
+    let fmt =
+        |k: &str| format!("{:+.2} (p {:.4})", c[k]["spearman"].as_f64().unwrap_or(f64::NAN), c[k]["p_value"].as_f64().unwrap_or(f64::NAN));
+    let la = &report_json["level_agreement"];
+    print_stdout(&format!(
+        "{}: nominal return {:.1}; {} faults × {} episodes\nSpearman ρ (severity vs drop): sensor {}, actuator {}, pooled {}\nlevels within the measured band: {}/{}\nreport: {}\n",
+        robot.id(),
+        report_json["nominal"]["return_mean"].as_f64().unwrap_or(f64::NAN),
+        rows.len(),
+        a.episodes,
+        fmt("sensor"),
+        fmt("actuator"),
+        fmt("pooled"),
+        la["matching"],
+        la["of"],
+        a.out.display()
+    ))
+}

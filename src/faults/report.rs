@@ -1,0 +1,208 @@
+//! From measured faults to the report: drops, the runtime's predicted severity, rank
+//! correlations of every predictor with the measured drop, level agreement; written as
+//! `faults.json` (schema: docs/faults.md), `faults.csv` and `faults.png`.
+use super::nominal::Nominal;
+use super::sweep::Measured;
+use crate::stats::{kendall, mean_ci95, permutation_p, random_rho95, spearman};
+use anyhow::Result;
+use gnrel_models::RobotGraph;
+use gnrel_models::controllers::HostPolicy;
+use gnrel_models::fault::{self, Fault};
+use gnrel_runtime::Level;
+use serde_json::{Value, json};
+
+/// Version of `faults.json`'s schema (docs/faults.md).
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Measured bands of return loss that the levels mean (share of the nominal return).
+pub const BANDS: [(Level, f64); 3] = [(Level::Minor, 0.10), (Level::Major, 0.30), (Level::Critical, 0.60)];
+
+/// The measured band of a loss share: negligible below 10 %, minor to 30 %, major to 60 %,
+/// critical above.
+pub fn band(share: f64) -> Level {
+    BANDS.iter().rev().find(|(_, lo)| share >= *lo).map_or(Level::Negligible, |(l, _)| *l)
+}
+
+const PERMUTATIONS: usize = 10_000;
+
+/// One fault's row.
+pub struct Row {
+    /// `sensor:NAME[:MODE]`.
+    pub name: String,
+    /// `sensor` or `actuator`.
+    pub kind: &'static str,
+    /// The component or actuator.
+    pub target: String,
+    /// The mode's name.
+    pub mode: String,
+    /// Index of the component (sensor) or action (actuator).
+    pub index: usize,
+    /// Mean return and its 95 % CI half-width.
+    pub mean: f64,
+    /// See `mean`.
+    pub ci95: f64,
+    /// Episode returns.
+    pub returns: Vec<f64>,
+    /// Nominal mean − faulted mean.
+    pub drop: f64,
+    /// `drop / |nominal mean|`.
+    pub share: f64,
+    /// The runtime's severity.
+    pub severity: gnrel_runtime::Severity,
+}
+
+/// Builds the rows.
+pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, measured: &[Measured]) -> Result<Vec<Row>> {
+    let (nominal_mean, _) = mean_ci95(&nominal.returns);
+    measured
+        .iter()
+        .map(|m| {
+            let (mean, ci95) = mean_ci95(&m.returns);
+            let (kind, target, index) = match m.injection.fault {
+                Fault::Sensor(c) => ("sensor", graph.components[c].name.clone(), c),
+                Fault::Actuator(a) => ("actuator", graph.actions[a].actuator.clone(), a),
+            };
+            let drop = nominal_mean - mean;
+            Ok(Row {
+                name: fault::describe(m.injection, graph),
+                kind,
+                target,
+                mode: m.injection.mode_name(),
+                index,
+                mean,
+                ci95,
+                returns: m.returns.clone(),
+                drop,
+                share: drop / nominal_mean.abs().max(1e-9),
+                severity: policy.severity(&nominal.acc, m.injection.fault)?,
+            })
+        })
+        .collect()
+}
+
+/// ρ, τ and the permutation p-value of `x` against `y`.
+fn correlation(x: &[f64], y: &[f64], seed: u64) -> Value {
+    if x.len() < 3 {
+        return json!({"n": x.len(), "spearman": null, "kendall": null, "p_value": null});
+    }
+    json!({
+        "n": x.len(),
+        "spearman": spearman(x, y),
+        "kendall": kendall(x, y),
+        "p_value": permutation_p(x, y, PERMUTATIONS, seed),
+        "random_rho95": random_rho95(y, 2_000, seed ^ 1),
+    })
+}
+
+/// The report as JSON (see docs/faults.md for every field).
+pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&str>) -> Value {
+    let (nm, nci) = mean_ci95(&nominal.returns);
+    let kinds = ["sensor", "actuator"];
+    let pick = |kind: Option<&str>| -> Vec<&Row> {
+        rows.iter().filter(|r| kind.is_none_or(|k| r.kind == k) && mode_filter.is_none_or(|m| r.mode == m)).collect()
+    };
+    let xy = |rs: &[&Row], f: &dyn Fn(&Row) -> Option<f64>| -> (Vec<f64>, Vec<f64>) {
+        rs.iter().filter_map(|r| f(r).map(|x| (x, r.drop))).unzip()
+    };
+    let runtime = |r: &Row| Some(f64::from(r.severity.score));
+    let mut corr = serde_json::Map::new();
+    for (k, kind) in kinds.iter().enumerate() {
+        let (x, y) = xy(&pick(Some(kind)), &runtime);
+        corr.insert((*kind).into(), correlation(&x, &y, 17 + k as u64));
+    }
+    let (x, y) = xy(&pick(None), &runtime);
+    corr.insert("pooled".into(), correlation(&x, &y, 19));
+    let mut by_mode = serde_json::Map::new();
+    let mut modes: Vec<(&str, &str)> = rows.iter().map(|r| (r.kind, r.mode.as_str())).collect();
+    modes.sort_unstable();
+    modes.dedup();
+    for (kind, mode) in modes {
+        let rs: Vec<&Row> = rows.iter().filter(|r| r.kind == kind && r.mode == mode).collect();
+        let (x, y) = xy(&rs, &runtime);
+        by_mode.insert(format!("{kind}:{mode}"), correlation(&x, &y, 23));
+    }
+    let mut predictors = serde_json::Map::new();
+    for (name, scores) in &nominal.predictors {
+        let mut per_kind = serde_json::Map::new();
+        for kind in kinds {
+            let v = if kind == "sensor" { &scores.sensor } else { &scores.actuator };
+            if v.is_empty() {
+                continue;
+            }
+            let (x, y) = xy(&pick(Some(kind)), &|r: &Row| v.get(r.index).copied());
+            per_kind.insert(kind.into(), correlation(&x, &y, 29));
+        }
+        predictors.insert((*name).into(), Value::Object(per_kind));
+    }
+    let agree = rows.iter().filter(|r| r.severity.level == band(r.share)).count();
+    let faults: Vec<Value> = rows
+        .iter()
+        .map(|r| {
+            let preds: serde_json::Map<String, Value> = nominal
+                .predictors
+                .iter()
+                .filter_map(|(n, s)| {
+                    let v = if r.kind == "sensor" { &s.sensor } else { &s.actuator };
+                    v.get(r.index).map(|x| ((*n).to_owned(), json!(x)))
+                })
+                .collect();
+            json!({
+                "fault": r.name,
+                "kind": r.kind,
+                "target": r.target,
+                "mode": r.mode,
+                "return_mean": r.mean,
+                "return_ci95": [r.mean - r.ci95, r.mean + r.ci95],
+                "returns": r.returns,
+                "drop": r.drop,
+                "drop_share": r.share,
+                "measured_band": band(r.share).name(),
+                "predicted": {"score": r.severity.score, "rank": r.severity.rank, "of": r.severity.of, "level": r.severity.level.name()},
+                "predictors": preds,
+            })
+        })
+        .collect();
+    let mut out = head;
+    if let Some(m) = out.as_object_mut() {
+        m.insert("schema".into(), json!("gnrel-faults"));
+        m.insert("schema_version".into(), json!(SCHEMA_VERSION));
+        m.insert("nominal".into(), json!({"return_mean": nm, "return_ci95": [nm - nci, nm + nci], "returns": nominal.returns}));
+        m.insert(
+            "bands".into(),
+            json!({"negligible": "< 10 %", "minor": "10–30 %", "major": "30–60 %", "critical": "> 60 % of the nominal return"}),
+        );
+        m.insert("correlation".into(), Value::Object(corr));
+        m.insert("correlation_by_mode".into(), Value::Object(by_mode));
+        m.insert("predictors".into(), Value::Object(predictors));
+        m.insert("level_agreement".into(), json!({"matching": agree, "of": rows.len(), "share": agree as f64 / rows.len().max(1) as f64}));
+        m.insert("faults".into(), Value::Array(faults));
+    }
+    out
+}
+
+/// One CSV line per fault.
+pub fn csv(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "fault,kind,target,mode,return_mean,return_ci95_lo,return_ci95_hi,drop,drop_share,measured_band,score,rank,of,level\n",
+    );
+    for r in rows {
+        s += &format!(
+            "{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.5},{},{:.5},{},{},{}\n",
+            r.name,
+            r.kind,
+            r.target,
+            r.mode,
+            r.mean,
+            r.mean - r.ci95,
+            r.mean + r.ci95,
+            r.drop,
+            r.share,
+            band(r.share).name(),
+            r.severity.score,
+            r.severity.rank,
+            r.severity.of,
+            r.severity.level.name()
+        );
+    }
+    s
+}

@@ -1,0 +1,35 @@
+//! Every single fault of a robot, in every mode, on the nominal episodes' reset seeds.
+use crate::cli::shared::{Engine, blob_returns};
+use anyhow::Result;
+use gnrel_models::RobotGraph;
+use gnrel_models::controllers::HostPolicy;
+use gnrel_models::fault::{Fault, Injection};
+use gnrel_models::robot::Robot;
+
+/// One fault's measured returns.
+pub struct Measured {
+    /// The fault and its mode.
+    pub injection: Injection,
+    /// Episode returns (episode k: reset seed `seed + k`, as the nominal run).
+    pub returns: Vec<f64>,
+}
+
+/// Every fault of `graph`: each component's sensors, then each actuator, each in every mode of
+/// its kind (`thesis_only`: occluded and blocked only).
+pub fn faults(graph: &RobotGraph, thesis_only: bool) -> Vec<Injection> {
+    let all = (0..graph.components.len()).map(Fault::Sensor).chain((0..graph.actions.len()).map(Fault::Actuator));
+    all.flat_map(|f| if thesis_only { vec![Injection::zero(f)] } else { Injection::sweep(f) }).collect()
+}
+
+/// Runs `episodes` episodes of `policy` on the runtime under `injection`.
+pub fn measure(
+    policy: &HostPolicy<'_>,
+    robot: Robot,
+    injection: Injection,
+    episodes: usize,
+    seed: u64,
+    spread: &[f64],
+) -> Result<Measured> {
+    let returns = blob_returns(policy, robot, Engine::Runtime, episodes, seed, Some(injection), spread)?;
+    Ok(Measured { injection, returns })
+}
