@@ -153,7 +153,7 @@ impl FaultyEnv {
     /// Seeds the next reset's noise and the sensor noise.
     pub fn reseed(&mut self, seed: u64) {
         self.env.reseed(seed);
-        self.noise = Pcg64::seed_from_u64(seed ^ 0x5EED_0F_5E45_0B5E);
+        self.noise = Pcg64::seed_from_u64(seed ^ 0x5EED_0F5E_450B_5E00);
     }
     /// The injected fault.
     pub fn injection(&self) -> Option<Injection> {

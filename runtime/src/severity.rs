@@ -1,29 +1,48 @@
-//! From relevance to fault severity: [`Accumulator`] (the running mean of Algorithm 4 of the
-//! thesis), [`Readout`] (its normalised heatmap and importances) and [`Severity`].
+//! From relevance to fault severity: [`Accumulator`] (running means over steps, Algorithm 4 of
+//! the thesis), [`Readout`] (the thesis read-out and the severity scores) and [`Severity`].
 //!
-//! # Read-out (thesis §5.2)
+//! Two read-outs, kept apart by name.
+//!
+//! # Thesis read-out (§5.2), for comparison with the thesis
 //! * heatmap `H[a][c] = |R̄[a][c]| / max_c' |R̄[a][c']|` (a row of zeros stays zero), where `R̄`
-//!   is the mean relevance over the accumulated steps;
+//!   is the mean (signed) relevance over the accumulated steps;
 //! * entity (component) importance `I_c = mean_a H[a][c]`;
 //! * joint (action) importance `J_a = mean_c H[a][c]`.
 //!
-//! # Severity
-//! * `Fault::Sensor(c)` (component `c`'s sensors lost): score `I_c`;
-//! * `Fault::Actuator(a)` (action element `a` blocked): score `J_a`.
+//! Measured against real faults (docs/faults.md) it predicts HalfCheetah's sensor faults well
+//! and actuator faults *inversely* (Spearman −0.89 for blocked joints): dividing a row by its
+//! own maximum measures how evenly an action's relevance is spread, not how much the action
+//! matters, and the signed mean lets opposite steps cancel.
 //!
-//! Both lie in \[0, 1\]. The rank is 1 for the most severe of that kind (ties: lower index
-//! first). The level compares the score with the blob's thresholds `[minor, major, critical]`
-//! (default [`DEFAULT_THRESHOLDS`](crate::blob::DEFAULT_THRESHOLDS) = 0.25 / 0.5 / 0.75):
-//! below minor is negligible, then minor, major, and critical at or above the last.
+//! # Severity (what [`Policy::severity`] reports)
+//! * relevance magnitude `S[a][c] = mean_t |R_t[a][c]|`: the absolute value is taken per step,
+//!   so steps of opposite sign do not cancel, and no row is normalised, so an action the
+//!   policy drives hard weighs more than one it barely uses;
+//! * `Fault::Sensor(c)`: score `Σ_a S[a][c] / Σ_{a,c} S[a][c]`, component `c`'s share of all
+//!   relevance magnitude;
+//! * `Fault::Actuator(a)`: score `Σ_c S[a][c] / Σ_{a,c} S[a][c]`, action `a`'s share.
+//!
+//! Each kind's scores lie in \[0, 1\] and sum to 1. The rank is 1 for the most severe of that kind
+//! (ties: lower index first). The level compares the score with the blob's thresholds
+//! `[minor, major, critical]` (default [`DEFAULT_THRESHOLDS`](crate::blob::DEFAULT_THRESHOLDS)):
+//! below minor is negligible, then minor, major, and critical at or above the last; a blob's
+//! thresholds are meant to be calibrated on its own fault sweep (`gnrel faults`), so that a
+//! level means a measured band of return loss (negligible < 10 %, minor 10–30 %, major 30–60 %,
+//! critical > 60 %).
+//!
+//! Cost: [`Accumulator::add`] is `2·A·N` multiply-adds per step (the signed and the absolute
+//! running means), negligible against the relevance pass; RAM `8·A·N` bytes plus 24.
 use crate::error::RunError;
 use crate::lrp::Relevance;
 use crate::policy::Policy;
 
-/// Running mean of relevance matrices over steps, in fixed memory: RAM
-/// [`Accumulator::BYTES`] = `4·A·N` bytes plus 24 (216 bytes for HalfCheetah).
+/// Running means of relevance matrices over steps, signed (the thesis read-out) and absolute
+/// (the severity), in fixed memory: RAM [`Accumulator::BYTES`] = `8·A·N` bytes plus 24 (408
+/// bytes for HalfCheetah).
 #[derive(Clone, Debug)]
 pub struct Accumulator<const N: usize, const A: usize> {
     mean: [[f32; N]; A],
+    abs_mean: [[f32; N]; A],
     steps: u32,
     actions: usize,
     components: usize,
@@ -41,7 +60,7 @@ impl<const N: usize, const A: usize> Accumulator<N, A> {
 
     /// An empty accumulator.
     pub const fn new() -> Self {
-        Accumulator { mean: [[0.0; N]; A], steps: 0, actions: 0, components: 0 }
+        Accumulator { mean: [[0.0; N]; A], abs_mean: [[0.0; N]; A], steps: 0, actions: 0, components: 0 }
     }
 
     /// Adds one step's matrix: `mean += (R − mean) / steps` (Welford's update, which stays
@@ -57,8 +76,11 @@ impl<const N: usize, const A: usize> Accumulator<N, A> {
         let inv = 1.0 / self.steps as f32;
         for a in 0..self.actions {
             for c in 0..self.components {
+                let v = r.get(a, c);
                 let m = &mut self.mean[a][c];
-                *m += (r.get(a, c) - *m) * inv;
+                *m += (v - *m) * inv;
+                let m = &mut self.abs_mean[a][c];
+                *m += (v.abs() - *m) * inv;
             }
         }
     }
@@ -66,6 +88,11 @@ impl<const N: usize, const A: usize> Accumulator<N, A> {
     /// Steps accumulated.
     pub fn steps(&self) -> u32 {
         self.steps
+    }
+
+    /// Mean relevance magnitude `S[action][component] = mean_t |R_t|` (0 out of range).
+    pub fn abs_mean(&self, action: usize, component: usize) -> f32 {
+        if action < self.actions && component < self.components { self.abs_mean[action][component] } else { 0.0 }
     }
 
     /// Mean relevance `R̄[action][component]` (0 out of range).
@@ -78,7 +105,7 @@ impl<const N: usize, const A: usize> Accumulator<N, A> {
         *self = Self::new();
     }
 
-    /// The thesis read-out of the current mean.
+    /// The thesis read-out and the severity scores of the current means.
     pub fn readout(&self) -> Result<Readout<N, A>, RunError> {
         if self.steps == 0 {
             return Err(RunError::EmptyAccumulator);
@@ -101,16 +128,30 @@ impl<const N: usize, const A: usize> Accumulator<N, A> {
         for a in 0..na {
             joint[a] = heat[a][..nc].iter().sum::<f32>() / nc as f32;
         }
-        Ok(Readout { heat, entity, joint, actions: na, components: nc })
+        let total: f32 = self.abs_mean[..na].iter().map(|row| row[..nc].iter().sum::<f32>()).sum();
+        let inv = if total > 0.0 { 1.0 / total } else { 0.0 };
+        let mut sensor = [0.0f32; N];
+        let mut actuator = [0.0f32; A];
+        for a in 0..na {
+            for c in 0..nc {
+                let share = self.abs_mean[a][c] * inv;
+                sensor[c] += share;
+                actuator[a] += share;
+            }
+        }
+        Ok(Readout { heat, entity, joint, sensor, actuator, actions: na, components: nc })
     }
 }
 
-/// The normalised heatmap and importances (see the module docs).
+/// The thesis read-out (normalised heatmap, entity and joint importance) and the severity
+/// scores (see the module docs).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Readout<const N: usize, const A: usize> {
     heat: [[f32; N]; A],
     entity: [f32; N],
     joint: [f32; A],
+    sensor: [f32; N],
+    actuator: [f32; A],
     actions: usize,
     components: usize,
 }
@@ -120,13 +161,21 @@ impl<const N: usize, const A: usize> Readout<N, A> {
     pub fn heat(&self, action: usize, component: usize) -> f32 {
         if action < self.actions && component < self.components { self.heat[action][component] } else { 0.0 }
     }
-    /// Entity importance of each component.
+    /// Entity importance of each component (thesis read-out).
     pub fn entity_importance(&self) -> &[f32] {
         &self.entity[..self.components]
     }
-    /// Joint importance of each action element.
+    /// Joint importance of each action element (thesis read-out).
     pub fn joint_importance(&self) -> &[f32] {
         &self.joint[..self.actions]
+    }
+    /// Severity score of each component's sensor fault: its share of relevance magnitude.
+    pub fn sensor_scores(&self) -> &[f32] {
+        &self.sensor[..self.components]
+    }
+    /// Severity score of each actuator fault: the action's share of relevance magnitude.
+    pub fn actuator_scores(&self) -> &[f32] {
+        &self.actuator[..self.actions]
     }
 }
 
@@ -183,8 +232,8 @@ impl<const N: usize, const A: usize> Readout<N, A> {
     /// Severity of `fault` with level thresholds `[minor, major, critical]`.
     pub fn severity(&self, fault: Fault, thresholds: [f32; 3]) -> Result<Severity, RunError> {
         let (scores, i, what): (&[f32], usize, &'static str) = match fault {
-            Fault::Sensor(c) => (self.entity_importance(), c, "component"),
-            Fault::Actuator(a) => (self.joint_importance(), a, "action"),
+            Fault::Sensor(c) => (self.sensor_scores(), c, "component"),
+            Fault::Actuator(a) => (self.actuator_scores(), a, "action"),
         };
         let score = *scores.get(i).ok_or(RunError::UnknownIndex { what, index: i, count: scores.len() })?;
         let rank = 1 + scores.iter().enumerate().filter(|&(j, &s)| s > score || (s == score && j < i)).count();

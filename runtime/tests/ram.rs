@@ -15,5 +15,5 @@ fn documented_ram_figures() {
     for (name, bytes) in figures {
         eprintln!("{name}: {bytes} B");
     }
-    assert_eq!(figures.map(|f| f.1), [17_856, 9_152, 34_584, 17_368, 2_440, 216]);
+    assert_eq!(figures.map(|f| f.1), [17_856, 9_152, 34_584, 17_368, 2_440, 408]);
 }

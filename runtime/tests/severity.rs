@@ -52,17 +52,31 @@ fn severity_scores_ranks_and_levels() {
     let net = random_net(9, 5, 2, 0, 8, 2, Aggregation::Mean, 0.1);
     let p = P::parse(leak(blob(&net))).expect("parse");
     let (mut ws, mut rw, mut rel, mut acc) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new(), Accumulator::new());
+    // An independent f64 sum of |R| per step: the severity is each component's (action's) share.
+    let mut abs = [[0.0f64; 4]; 2];
     for step in 0..20 {
         p.act(&random_obs(&net, step), &mut ws).expect("act");
         p.relevance(&ws, &mut rw, Rule::Epsilon(1e-6), &mut rel).expect("relevance");
         acc.add(&rel);
+        for (a, row) in abs.iter_mut().enumerate() {
+            for (c, x) in row.iter_mut().enumerate() {
+                *x += f64::from(rel.get(a, c)).abs();
+            }
+        }
     }
-    let r = acc.readout().expect("readout");
-    let imp = r.entity_importance().to_vec();
+    let total: f64 = abs.iter().flatten().sum();
     let mut ranks = Vec::new();
+    let sensor_sum: f32 = (0..4).map(|c| p.severity(&acc, Fault::Sensor(c)).expect("severity").score).sum();
+    let actuator_sum: f32 = (0..2).map(|a| p.severity(&acc, Fault::Actuator(a)).expect("severity").score).sum();
+    assert!((sensor_sum - 1.0).abs() < 1e-5 && (actuator_sum - 1.0).abs() < 1e-5, "{sensor_sum} {actuator_sum}");
+    for a in 0..2 {
+        let want = abs[a].iter().sum::<f64>() / total;
+        assert!((f64::from(p.severity(&acc, Fault::Actuator(a)).expect("severity").score) - want).abs() < 1e-5);
+    }
     for c in 0..4 {
         let s = p.severity(&acc, Fault::Sensor(c)).expect("severity");
-        assert_eq!(s.score, imp[c]);
+        let want = (abs[0][c] + abs[1][c]) / total;
+        assert!((f64::from(s.score) - want).abs() < 1e-5, "{} vs {want}", s.score);
         assert!((0.0..=1.0).contains(&s.score));
         assert_eq!(s.of, 4);
         let [minor, major, critical] = p.thresholds();
@@ -80,10 +94,12 @@ fn severity_scores_ranks_and_levels() {
     }
     ranks.sort_unstable();
     assert_eq!(ranks, [1, 2, 3, 4], "ranks are a permutation");
-    let top = (0..4).max_by(|&a, &b| imp[a].total_cmp(&imp[b]).then(b.cmp(&a))).expect("max");
+    let r = acc.readout().expect("readout");
+    let scores = r.sensor_scores().to_vec();
+    let top = (0..4).max_by(|&a, &b| scores[a].total_cmp(&scores[b]).then(b.cmp(&a))).expect("max");
     assert_eq!(p.severity(&acc, Fault::Sensor(top)).expect("severity").rank, 1);
     let s = p.severity(&acc, Fault::Actuator(1)).expect("severity");
-    assert_eq!(s.score, r.joint_importance()[1]);
+    assert_eq!(s.score, r.actuator_scores()[1]);
     assert_eq!(p.severity(&acc, Fault::Actuator(2)).map(|_| ()), Err(RunError::UnknownIndex { what: "action", index: 2, count: 2 }));
     assert!(matches!(p.severity(&acc, Fault::Sensor(4)), Err(RunError::UnknownIndex { what: "component", .. })));
     assert_eq!(Level::Critical.name(), "critical");

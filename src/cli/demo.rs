@@ -129,16 +129,21 @@ fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator) -> Result<()> {
         }
         println!();
     }
+    let t = policy.thresholds();
+    println!(
+        "\nseverity levels from this blob's thresholds (minor ≥ {}, major ≥ {}, critical ≥ {}):\n  a level means a band of measured return loss (negligible < 10 %, minor 10–30 %, major 30–60 %, critical > 60 %)\n  once the thresholds are calibrated on the policy's own fault sweep (`gnrel faults`; docs/faults.md)",
+        t[0], t[1], t[2]
+    );
     let rank = |fault: fn(usize) -> Fault, n: usize| -> Result<Vec<(usize, Severity)>> {
         let mut v: Vec<_> = (0..n).map(|i| Ok((i, policy.severity(acc, fault(i))?))).collect::<Result<_>>()?;
         v.sort_by_key(|(_, s)| s.rank);
         Ok(v)
     };
-    println!("\nsensor-fault severity (entity importance), most severe first:");
+    println!("\nsensor-fault severity (the component's share of relevance magnitude, mean |R| per step), most severe first:");
     for (c, s) in rank(Fault::Sensor, comps.len())? {
         println!("  {:>2}. {:<14} score {:.3}  {}", s.rank, comps[c], s.score, s.level.name());
     }
-    println!("\nactuator-fault severity (joint importance), most severe first:");
+    println!("\nactuator-fault severity (the action's share of relevance magnitude), most severe first:");
     for (a, s) in rank(Fault::Actuator, acts.len())? {
         println!("  {:>2}. {:<14} score {:.3}  {}", s.rank, acts[a].actuator, s.score, s.level.name());
     }

@@ -135,6 +135,7 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
         predictors.insert((*name).into(), Value::Object(per_kind));
     }
     let agree = rows.iter().filter(|r| r.severity.level == band(r.share)).count();
+    let (fitted, fitted_agree) = calibrate(rows);
     let faults: Vec<Value> = rows
         .iter()
         .map(|r| {
@@ -175,9 +176,56 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
         m.insert("correlation_by_mode".into(), Value::Object(by_mode));
         m.insert("predictors".into(), Value::Object(predictors));
         m.insert("level_agreement".into(), json!({"matching": agree, "of": rows.len(), "share": agree as f64 / rows.len().max(1) as f64}));
+        m.insert(
+            "calibration".into(),
+            json!({
+                "method": "thresholds [minor, major, critical] between sorted severity scores maximising the faults whose level is their measured band (in-sample)",
+                "thresholds": fitted,
+                "matching": fitted_agree,
+                "of": rows.len(),
+                "share": fitted_agree as f64 / rows.len().max(1) as f64,
+            }),
+        );
         m.insert("faults".into(), Value::Array(faults));
     }
     out
+}
+
+/// The level of `score` under `[minor, major, critical]` thresholds (as the runtime's).
+fn level(score: f64, t: [f64; 3]) -> Level {
+    if score >= t[2] {
+        Level::Critical
+    } else if score >= t[1] {
+        Level::Major
+    } else if score >= t[0] {
+        Level::Minor
+    } else {
+        Level::Negligible
+    }
+}
+
+/// Thresholds fitted to a sweep: the `[minor, major, critical]` (cuts between the sorted
+/// scores, or past them) under which the most faults' levels fall in their measured band, and
+/// how many do. In-sample, so an optimistic figure for the policy it was fitted on.
+pub fn calibrate(rows: &[Row]) -> ([f64; 3], usize) {
+    let mut cuts: Vec<f64> = rows.iter().map(|r| f64::from(r.severity.score)).collect();
+    cuts.sort_by(f64::total_cmp);
+    let mut candidates: Vec<f64> = vec![0.0];
+    candidates.extend(cuts.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+    candidates.push(1.0 + 1e-6);
+    let agree = |t: [f64; 3]| rows.iter().filter(|r| level(f64::from(r.severity.score), t) == band(r.share)).count();
+    let mut best = ([0.25, 0.5, 0.75], 0);
+    for (i, &t1) in candidates.iter().enumerate() {
+        for (j, &t2) in candidates.iter().enumerate().skip(i) {
+            for &t3 in &candidates[j..] {
+                let n = agree([t1, t2, t3]);
+                if n > best.1 {
+                    best = ([t1, t2, t3], n);
+                }
+            }
+        }
+    }
+    best
 }
 
 /// One CSV line per fault.
