@@ -4,24 +4,16 @@
 //! `--engine runtime` (default) runs the blob on the no_std runtime; `--engine host` on the
 //! f64 reference model built from the same blob. A corrupt, truncated or wrong-version blob
 //! is refused with the runtime's typed error message and exit status 2.
-use super::shared::{Engine, PolicyFile, bad_input, blob_returns, nominal_spread, print_stdout, robot_of};
+use super::shared::{Engine, PolicyEpisodes, PolicyFile, blob_returns, nominal_spread, print_stdout, robot_of};
 use anyhow::Result;
 use gnrel_models::fault;
 use gnrel_models::rollout::mean_std;
 use serde_json::json;
-use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The policy blob (.gnrl).
-    #[arg(long)]
-    policy: PathBuf,
-    /// Episodes to run.
-    #[arg(long, default_value_t = 10)]
-    episodes: usize,
-    /// Seed of the first episode's reset noise (episode k uses seed + k).
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    #[command(flatten)]
+    runs: PolicyEpisodes,
     /// Inject a fault: sensor:COMPONENT[:occluded|:stuck|:noisy=SIGMA|:bias=B] or
     /// actuator:ACTUATOR[:blocked|:weak=K|:stuck] (docs/faults.md).
     #[arg(long)]
@@ -35,22 +27,22 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    if args.episodes == 0 {
-        bad_input!("--episodes must be at least 1");
-    }
-    let file = PolicyFile::read(&args.policy)?;
+    args.runs.validate()?;
+    let PolicyEpisodes { policy: path, episodes, seed } = &args.runs;
+    let (episodes, seed) = (*episodes, *seed);
+    let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
-    let name = args.policy.display().to_string();
+    let name = path.display().to_string();
     let robot = robot_of(&policy, &name)?;
     let graph = gnrel_models::RobotGraph::for_robot(robot)?;
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
     let fault_name = fault.map(|f| fault::describe(f, &graph));
     // Noisy and biased sensors are in units of each feature's spread over nominal episodes.
     let spread = match fault {
-        Some(f) if f.needs_spread() => nominal_spread(&policy, robot, args.episodes, args.seed)?,
+        Some(f) if f.needs_spread() => nominal_spread(&policy, robot, episodes, seed)?,
         _ => Vec::new(),
     };
-    let returns = blob_returns(&policy, robot, args.engine, args.episodes, args.seed, fault, &spread)?;
+    let returns = blob_returns(&policy, robot, args.engine, episodes, seed, fault, &spread)?;
     let (mean, std) = mean_std(&returns);
     if args.json {
         let out = json!({
@@ -58,7 +50,7 @@ pub fn run(args: Args) -> Result<()> {
             "env": robot.id(),
             "engine": args.engine.name(),
             "fault": fault_name,
-            "seed": args.seed,
+            "seed": seed,
             "episodes": returns.len(),
             "returns": returns,
             "mean": mean,
@@ -69,7 +61,7 @@ pub fn run(args: Args) -> Result<()> {
         let with_fault = fault_name.map(|f| format!(", fault {f}")).unwrap_or_default();
         let mut text = format!("{name} on {} ({} engine{with_fault}):\n", robot.id(), args.engine.name());
         for (k, r) in returns.iter().enumerate() {
-            text += &format!("  episode {k} (seed {}): return {r:.2}\n", args.seed + k as u64);
+            text += &format!("  episode {k} (seed {}): return {r:.2}\n", seed + k as u64);
         }
         text += &format!("mean {mean:.2} ± {std:.2} over {} episodes\n", returns.len());
         print_stdout(&text)

@@ -5,7 +5,7 @@
 //! pooled the rank correlations of prediction and drop, with permutation p-values, for the
 //! runtime's severity and for every other read-out and baseline measured on the same steps.
 //! Writes `DIR/faults.json` (schema: docs/faults.md), `DIR/faults.csv` and `DIR/faults.png`.
-use super::shared::{PolicyFile, bad_input, check_outputs, print_stdout, robot_of};
+use super::shared::{PolicyEpisodes, PolicyFile, check_outputs, print_stdout, robot_of};
 use crate::faults::{nominal, report, sweep};
 use anyhow::Result;
 use gnrel_files::Staged;
@@ -16,15 +16,8 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The policy blob (.gnrl).
-    #[arg(long)]
-    policy: PathBuf,
-    /// Episodes per condition (nominal and each fault), reset seeds seed..seed+K.
-    #[arg(long, default_value_t = 10)]
-    episodes: usize,
-    /// Seed of the first episode's reset noise.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    #[command(flatten)]
+    runs: PolicyEpisodes,
     /// The report directory (faults.json, faults.csv, faults.png).
     #[arg(long)]
     out: PathBuf,
@@ -37,30 +30,30 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    if a.episodes == 0 {
-        bad_input!("--episodes must be at least 1");
-    }
+    a.runs.validate()?;
+    let PolicyEpisodes { policy: policy_path, episodes, seed } = &a.runs;
+    let (episodes, seed) = (*episodes, *seed);
     let (json_path, csv_path, png_path) = (a.out.join("faults.json"), a.out.join("faults.csv"), a.out.join("faults.png"));
-    check_outputs(&[&a.policy], &[("faults.json", &json_path), ("faults.csv", &csv_path), ("faults.png", &png_path)], a.force)?;
-    let file = PolicyFile::read(&a.policy)?;
+    check_outputs(&[policy_path], &[("faults.json", &json_path), ("faults.csv", &csv_path), ("faults.png", &png_path)], a.force)?;
+    let file = PolicyFile::read(policy_path)?;
     let policy = file.parse()?;
-    let name = a.policy.display().to_string();
+    let name = policy_path.display().to_string();
     let robot = robot_of(&policy, &name)?;
     let graph = RobotGraph::for_robot(robot)?;
     let faults = sweep::faults(&graph, a.thesis_modes);
 
     let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) { ProgressBar::new(0) } else { ProgressBar::hidden() };
-    bar.set_length((a.episodes + faults.len()) as u64);
+    bar.set_length((episodes + faults.len()) as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_message("nominal episodes (relevance, baselines)");
-    let nominal = nominal::measure(&policy, robot, a.episodes, a.seed, &|| bar.inc(1))?;
+    let nominal = nominal::measure(&policy, robot, episodes, seed, &|| bar.inc(1))?;
     let mut measured = Vec::with_capacity(faults.len());
     for inj in faults {
         bar.set_message(gnrel_models::fault::describe(inj, &graph));
-        measured.push(sweep::measure(&policy, robot, inj, a.episodes, a.seed, &nominal.spread)?);
+        measured.push(sweep::measure(&policy, robot, inj, episodes, seed, &nominal.spread)?);
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -70,8 +63,8 @@ pub fn run(a: Args) -> Result<()> {
         "policy": name,
         "env": robot.id(),
         "engine": "runtime",
-        "episodes": a.episodes,
-        "seed": a.seed,
+        "episodes": episodes,
+        "seed": seed,
         "epsilon": policy.epsilon(),
         "severity": "the runtime's Policy::severity over the nominal episodes' accumulated relevance",
     });
@@ -86,7 +79,7 @@ pub fn run(a: Args) -> Result<()> {
     let png = Staged::new(&png_path)?;
     let points: Vec<(f64, f64, String, bool)> =
         rows.iter().map(|r| (f64::from(r.severity.score), r.share, format!("{} {}", r.target, r.mode), r.kind == "sensor")).collect();
-    let title = format!("{}: predicted severity vs measured return loss ({} episodes per fault)", robot.id(), a.episodes);
+    let title = format!("{}: predicted severity vs measured return loss ({} episodes per fault)", robot.id(), episodes);
     crate::plot::scatter(png.tmp_path(), &title, "runtime severity score", "return loss (share of nominal)", &points)
         .map_err(|e| anyhow::anyhow!("{}: {e}", png_path.display()))?;
     parts.push(png);
@@ -101,7 +94,7 @@ pub fn run(a: Args) -> Result<()> {
         robot.id(),
         report_json["nominal"]["return_mean"].as_f64().unwrap_or(f64::NAN),
         rows.len(),
-        a.episodes,
+        episodes,
         fmt("sensor"),
         fmt("actuator"),
         fmt("pooled"),

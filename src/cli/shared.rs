@@ -30,6 +30,30 @@ pub fn print_stdout(text: &str) -> Result<()> {
     }
 }
 
+/// A policy blob and the fixed-seed episodes to run it for (`eval`, `faults`).
+#[derive(clap::Args, Debug)]
+pub struct PolicyEpisodes {
+    /// The policy blob (.gnrl).
+    #[arg(long)]
+    pub policy: PathBuf,
+    /// Episodes to run (per condition).
+    #[arg(long, default_value_t = 10)]
+    pub episodes: usize,
+    /// Seed of the first episode's reset noise (episode k uses seed + k).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+impl PolicyEpisodes {
+    /// Refuses zero episodes.
+    pub fn validate(&self) -> Result<()> {
+        if self.episodes == 0 {
+            bad_input!("--episodes must be at least 1");
+        }
+        Ok(())
+    }
+}
+
 /// Why a blob was refused: exits with status 2 (bad input), with the runtime's message.
 #[derive(Debug, thiserror::Error)]
 #[error("{path}: {error}")]

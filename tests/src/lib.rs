@@ -54,3 +54,39 @@ pub fn shipped(robot: gnrel_models::robot::Robot) -> PathBuf {
 pub fn host_model(p: &gnrel_reference::PolicyWeights) -> gnrel_reference::GnPolicy {
     gnrel_reference::GnPolicy::new(p)
 }
+
+/// A small, fast `gnrel train` on Walker2d (short random episodes): every part of the loop in
+/// seconds. `extra` flags replace the same flags of the base set; add `--steps` and `--out`.
+pub fn small_train(extra: &[&str]) -> Vec<String> {
+    const BASE: [&str; 21] = [
+        "train",
+        "--env",
+        "walker2d",
+        "--seed",
+        "3",
+        "--width",
+        "8",
+        "--critic-hidden",
+        "32,32",
+        "--batch-size",
+        "32",
+        "--learning-starts",
+        "200",
+        "--buffer-size",
+        "5000",
+        "--eval-every",
+        "0",
+        "--final-eval-episodes",
+        "1",
+        "--log-every",
+        "100",
+    ];
+    let mut args = vec![BASE[0].to_owned()];
+    for pair in BASE[1..].chunks(2) {
+        if !extra.contains(&pair[0]) {
+            args.extend(pair.iter().map(|a| (*a).to_owned()));
+        }
+    }
+    args.extend(extra.iter().map(|a| (*a).to_owned()));
+    args
+}

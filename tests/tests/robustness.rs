@@ -4,7 +4,7 @@
 //! that cannot work, interrupts. Each case asserts the exit status, the message, and that
 //! nothing was lost or left half-written.
 use gnrel_models::robot::Robot;
-use gnrel_tests::{gnrel, shipped};
+use gnrel_tests::{gnrel, shipped, small_train};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -17,46 +17,9 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-/// A small, fast training run on Walker2d (short random episodes).
-const SMALL: [&str; 21] = [
-    "train",
-    "--env",
-    "walker2d",
-    "--seed",
-    "3",
-    "--width",
-    "8",
-    "--critic-hidden",
-    "32,32",
-    "--batch-size",
-    "32",
-    "--learning-starts",
-    "200",
-    "--buffer-size",
-    "5000",
-    "--eval-every",
-    "0",
-    "--final-eval-episodes",
-    "1",
-    "--log-every",
-    "100",
-];
-
-/// `SMALL` with `extra`'s flags replacing the same flags of `SMALL`.
-fn small_args(extra: &[&str]) -> Vec<String> {
-    let mut args = vec![SMALL[0].to_owned()];
-    for pair in SMALL[1..].chunks(2) {
-        if !extra.contains(&pair[0]) {
-            args.extend(pair.iter().map(|a| (*a).to_owned()));
-        }
-    }
-    args.extend(extra.iter().map(|a| (*a).to_owned()));
-    args
-}
-
 fn train_cmd(steps: u64, out: &Path, extra: &[&str]) -> Command {
     let mut c = gnrel();
-    c.args(small_args(extra)).args(["--steps", &steps.to_string(), "--out"]).arg(out);
+    c.args(small_train(extra)).args(["--steps", &steps.to_string(), "--out"]).arg(out);
     c
 }
 
@@ -231,7 +194,7 @@ fn a_full_disk_leaves_nothing_half_written() {
 
     // train: the checkpoint does not fit; what is there is whole.
     let copy = tmp("full-train");
-    let args = small_args(&["--steps", "1200", "--checkpoint-every", "300", "--out", "MNT/run"]);
+    let args = small_train(&["--steps", "1200", "--checkpoint-every", "300", "--out", "MNT/run"]);
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let (code, err) = on_full_disk("192k", 0, &args, &copy);
     assert_eq!(code, 1, "{err}");

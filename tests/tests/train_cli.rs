@@ -14,34 +14,12 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 /// A small, fast run on Walker2d (short random episodes, so checkpoints come often).
-const SMALL: [&str; 23] = [
-    "train",
-    "--env",
-    "walker2d",
-    "--seed",
-    "3",
-    "--width",
-    "8",
-    "--critic-hidden",
-    "32,32",
-    "--batch-size",
-    "32",
-    "--learning-starts",
-    "200",
-    "--eval-every",
-    "500",
-    "--eval-episodes",
-    "1",
-    "--final-eval-episodes",
-    "1",
-    "--checkpoint-every",
-    "200",
-    "--log-every",
-    "100",
-];
+fn small() -> Vec<String> {
+    gnrel_tests::small_train(&["--eval-every", "500", "--eval-episodes", "1", "--checkpoint-every", "200"])
+}
 
 fn train(steps: u64, out: &Path, extra: &[&str]) -> Output {
-    gnrel().args(SMALL).args(["--steps", &steps.to_string(), "--out"]).arg(out).args(extra).output().expect("run gnrel")
+    gnrel().args(small()).args(["--steps", &steps.to_string(), "--out"]).arg(out).args(extra).output().expect("run gnrel")
 }
 
 fn stderr(o: &Output) -> String {
@@ -96,7 +74,7 @@ fn resume_after_kill_9_loses_nothing_beyond_the_checkpoint() {
 
     let killed = tmp("killed");
     let mut child =
-        gnrel().args(SMALL).args(["--steps", "1500", "--out"]).arg(&killed).stderr(std::process::Stdio::null()).spawn().expect("spawn");
+        gnrel().args(small()).args(["--steps", "1500", "--out"]).arg(&killed).stderr(std::process::Stdio::null()).spawn().expect("spawn");
     let ckpt = killed.join("checkpoint.bin");
     let t0 = Instant::now();
     // Kill once a checkpoint past step 600 exists (the run keeps going meanwhile).
