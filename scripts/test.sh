@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite on a fresh machine: set-up (first use only), the format check, the
-# workspace's tests
-# (unit, integration with MuJoCo and gymnasium, property and fuzz tests, doc tests), clippy,
-# and the no_std proof binary (built with no allocator and panic = "abort", then run).
+# workspace's tests (unit, integration with MuJoCo and gymnasium, property and fuzz tests,
+# doc tests), the no_std proof binary (built with no allocator and panic = "abort", then run),
+# the microcontroller check (scripts/firmware.sh: Cortex-M4F firmware in QEMU against the
+# host, with its instruction-count guard), and clippy.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -11,6 +12,7 @@ cd "$root"
 echo "== cargo fmt --check (style: rustfmt.toml)"
 cargo fmt --all --check
 cargo fmt --check --manifest-path runtime/nostd-proof/Cargo.toml
+cargo fmt --check --manifest-path firmware/Cargo.toml
 echo "== cargo build (binaries the CLI tests run)"
 cargo build --workspace --bins --release --quiet
 echo "== cargo test (workspace)"
@@ -20,6 +22,8 @@ cargo test --workspace --release 2>&1 | tee "$log"
 echo "== no_std proof binary (no std, no alloc, panic = abort)"
 cargo build --release --quiet --manifest-path runtime/nostd-proof/Cargo.toml
 ./runtime/nostd-proof/target/release/gnrel-nostd-proof
+echo "== microcontroller: firmware for Cortex-M4F in QEMU, bit-identical to x86-64, instruction-count guard"
+./scripts/firmware.sh
 echo "== clippy"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 passed=$(sed -n 's/^test result: ok\. \([0-9]*\) passed.*/\1/p' "$log" | awk '{s += $1} END {print s + 0}')

@@ -1,0 +1,178 @@
+//! The closed-loop check that gnrel's firmware (`firmware/`, Cortex-M4F under QEMU) and the
+//! host (`src/bin/host.rs`, x86-64) both run, so that their outputs can be compared byte for
+//! byte: each shipped policy blob, embedded as `include_bytes!` (it stays in flash), acts on
+//! 32 recorded observations of its own closed loop (`firmware/data/*.obs`: f32 little-endian,
+//! from `gnrel trace --policy policies/NAME.gnrl --steps 32 --seed 0`), computes the full ε-rule
+//! relevance matrix, accumulates it, and ranks every fault by severity.
+//!
+//! Every number is printed as the hexadecimal bits of its f32, so equal text means equal bits.
+//! `no_std`, no allocation: all state is a caller-owned [`Work`].
+#![no_std]
+#![deny(missing_docs)]
+
+use core::fmt::Write;
+use gnrel_runtime::{Accumulator, Fault, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Workspace};
+
+/// The capacities of the shipped policies: 8 nodes, 7 edges, width 32, 6 input features, 6
+/// actions.
+pub type ShippedPolicy<'a> = Policy<'a, 8, 7, 32, 6, 6>;
+
+/// One embedded policy and its recorded observations.
+pub struct Case {
+    /// Its name in the output.
+    pub name: &'static str,
+    /// The `.gnrl` blob.
+    pub blob: &'static [u8],
+    /// Observations, f32 little-endian, `obs_dim` per step.
+    pub obs: &'static [u8],
+    /// Observation elements per step.
+    pub obs_dim: usize,
+}
+
+/// The shipped policies that fit the board (both do).
+pub const CASES: [Case; 2] = [
+    Case {
+        name: "half_cheetah",
+        blob: include_bytes!("../../../policies/half_cheetah.gnrl"),
+        obs: include_bytes!("../../data/half_cheetah.obs"),
+        obs_dim: 17,
+    },
+    Case {
+        name: "walker2d",
+        blob: include_bytes!("../../../policies/walker2d.gnrl"),
+        obs: include_bytes!("../../data/walker2d.obs"),
+        obs_dim: 17,
+    },
+];
+
+/// The caller-owned state of a run (RAM: the four runtime types at the shipped capacities).
+pub struct Work {
+    /// Forward activations.
+    pub ws: Workspace<8, 7, 32, 6, 6>,
+    /// Relevance scratch.
+    pub rw: RelevanceWorkspace<8, 7, 32, 6, 6>,
+    /// Relevance result.
+    pub rel: Relevance<8, 7, 6, 6>,
+    /// Running means.
+    pub acc: Accumulator<8, 6>,
+}
+
+impl Work {
+    /// Zeroed state (`const`, for a `static`).
+    pub const fn new() -> Self {
+        Work { ws: Workspace::new(), rw: RelevanceWorkspace::new(), rel: Relevance::new(), acc: Accumulator::new() }
+    }
+}
+
+impl Default for Work {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// What the meter is told is about to run, and has run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// `Policy::act`.
+    Act,
+    /// `Policy::relevance`.
+    Relevance,
+    /// `Accumulator::add` and every fault's `Policy::severity`.
+    Severity,
+}
+
+/// Measures the phases (the firmware counts instructions; the host does nothing).
+pub trait Meter {
+    /// Called just before `phase` runs.
+    fn start(&mut self, phase: Phase);
+    /// Called just after.
+    fn stop(&mut self, phase: Phase);
+}
+
+/// A meter that measures nothing.
+pub struct NoMeter;
+impl Meter for NoMeter {
+    fn start(&mut self, _: Phase) {}
+    fn stop(&mut self, _: Phase) {}
+}
+
+/// Why the check could not run.
+#[derive(Debug)]
+pub enum CheckError {
+    /// The blob was refused.
+    Blob(gnrel_runtime::BlobError),
+    /// A runtime call failed.
+    Run(RunError),
+    /// The output could not be written.
+    Write,
+}
+
+impl From<RunError> for CheckError {
+    fn from(e: RunError) -> Self {
+        CheckError::Run(e)
+    }
+}
+
+impl From<core::fmt::Error> for CheckError {
+    fn from(_: core::fmt::Error) -> Self {
+        CheckError::Write
+    }
+}
+
+fn hex(out: &mut impl Write, values: impl Iterator<Item = f32>) -> core::fmt::Result {
+    for v in values {
+        write!(out, " {:08x}", v.to_bits())?;
+    }
+    Ok(())
+}
+
+/// Runs `case` and prints, per step, the action, the relevance matrix and the absorbed
+/// relevance, then every fault's severity score and rank.
+pub fn run(case: &Case, work: &mut Work, out: &mut impl Write, meter: &mut impl Meter) -> Result<(), CheckError> {
+    let policy = ShippedPolicy::parse(case.blob).map_err(CheckError::Blob)?;
+    let d = *policy.dims();
+    work.acc.reset();
+    let steps = case.obs.len() / (4 * case.obs_dim);
+    writeln!(out, "policy {} steps {steps}", case.name)?;
+    let mut obs = [0.0f32; 64];
+    for t in 0..steps {
+        let row = &case.obs[4 * case.obs_dim * t..4 * case.obs_dim * (t + 1)];
+        for (o, c) in obs.iter_mut().zip(row.chunks_exact(4)) {
+            *o = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+        }
+        meter.start(Phase::Act);
+        let action = policy.act(&obs[..case.obs_dim], &mut work.ws);
+        meter.stop(Phase::Act);
+        write!(out, "t {t} a")?;
+        hex(out, action?.iter().copied())?;
+        meter.start(Phase::Relevance);
+        let r = policy.relevance(&work.ws, &mut work.rw, Rule::BlobEpsilon, &mut work.rel);
+        meter.stop(Phase::Relevance);
+        r?;
+        write!(out, " r")?;
+        hex(out, (0..d.actions).flat_map(|a| work.rel.row(a).iter().copied()))?;
+        write!(out, " ab")?;
+        hex(out, (0..d.actions).map(|a| work.rel.absorbed_bias(a) + work.rel.absorbed_stabilizer(a)))?;
+        writeln!(out)?;
+        meter.start(Phase::Severity);
+        work.acc.add(&work.rel);
+        let mut rank_sum = 0;
+        for c in 0..d.components {
+            rank_sum += policy.severity(&work.acc, Fault::Sensor(c))?.rank;
+        }
+        for a in 0..d.actions {
+            rank_sum += policy.severity(&work.acc, Fault::Actuator(a))?.rank;
+        }
+        meter.stop(Phase::Severity);
+        debug_assert!(rank_sum > 0);
+    }
+    for (kind, n, fault) in [("sensor", d.components, Fault::Sensor as fn(usize) -> Fault), ("actuator", d.actions, Fault::Actuator)] {
+        write!(out, "severity {kind}")?;
+        for i in 0..n {
+            let s = policy.severity(&work.acc, fault(i))?;
+            write!(out, " {}:{:08x}", s.rank, s.score.to_bits())?;
+        }
+        writeln!(out)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,145 @@
+//! gnrel's runtime on a Cortex-M4F: the check of `gnrel-firmware-check` (the shipped policies
+//! over their recorded observations: act, relevance, accumulator, severity), printed over
+//! semihosting, followed by what the board measured: instructions per call (QEMU `-icount`
+//! makes the SysTick count retired instructions) and the stack high-water mark of each call.
+//!
+//! Run: `scripts/firmware.sh` (builds for `thumbv7em-none-eabihf`, runs under
+//! `qemu-system-arm -M mps2-an386`, compares with the host, checks the instruction counts).
+#![no_std]
+#![no_main]
+
+use core::fmt::Write;
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m_rt::entry;
+use cortex_m_semihosting::{debug, hio};
+use gnrel_firmware_check::{CASES, Meter, Phase, Work, run};
+use panic_halt as _;
+
+/// Semihosting stdout as a `core::fmt::Write`.
+struct Out(hio::HostStream);
+
+impl Write for Out {
+    fn write_str(&mut self, s: &str) -> core::fmt::Result {
+        self.0.write_all(s.as_bytes()).map_err(|_| core::fmt::Error)
+    }
+}
+
+/// SysTick ticks per retired instruction under `-icount shift=0` (1 ns per instruction) on the
+/// AN386's 25 MHz system clock: one tick per 40 instructions.
+const INSTRUCTIONS_PER_TICK: u64 = 40;
+
+/// Counts instructions per phase with SysTick (a 24-bit down counter at the core clock), and
+/// the stack each phase used, by painting the stack below the current pointer beforehand.
+struct Board {
+    syst: cortex_m::peripheral::SYST,
+    started: u32,
+    ticks: [u64; 3],
+    calls: [u64; 3],
+    stack: [usize; 3],
+}
+
+/// Bytes below the stack pointer painted before each phase.
+const PAINT: usize = 8 * 1024;
+const PATTERN: u32 = 0xA5A5_5A5A;
+
+fn index(p: Phase) -> usize {
+    match p {
+        Phase::Act => 0,
+        Phase::Relevance => 1,
+        Phase::Severity => 2,
+    }
+}
+
+impl Board {
+    fn sp() -> usize {
+        cortex_m::register::msp::read() as usize
+    }
+
+    /// Paints `PAINT` bytes below the stack pointer (minus a margin for this frame).
+    #[inline(never)]
+    fn paint() {
+        let top = Self::sp() - 64;
+        for k in 0..PAINT / 4 {
+            // Safety: the region lies below the live stack, inside the 4 MiB RAM, and nothing
+            // uses it until the measured call; volatile so the stores are not elided.
+            unsafe { core::ptr::write_volatile((top - 4 * (k + 1)) as *mut u32, PATTERN) };
+        }
+    }
+
+    /// Bytes of the painted region the call overwrote.
+    fn high_water() -> usize {
+        let top = Self::sp() - 64;
+        let mut used = 0;
+        for k in 0..PAINT / 4 {
+            // Safety: reads the region `paint` wrote; nothing else owns it.
+            let v = unsafe { core::ptr::read_volatile((top - 4 * (k + 1)) as *const u32) };
+            if v != PATTERN {
+                used = 4 * (k + 1);
+            }
+        }
+        used
+    }
+}
+
+impl Meter for Board {
+    fn start(&mut self, phase: Phase) {
+        Self::paint();
+        self.started = cortex_m::peripheral::SYST::get_current();
+        let _ = phase;
+    }
+    fn stop(&mut self, phase: Phase) {
+        let now = cortex_m::peripheral::SYST::get_current();
+        let i = index(phase);
+        // A down counter: elapsed = start − now, modulo 2^24.
+        self.ticks[i] += u64::from(self.started.wrapping_sub(now) & 0x00FF_FFFF);
+        self.calls[i] += 1;
+        self.stack[i] = self.stack[i].max(Self::high_water());
+        let _ = &self.syst;
+    }
+}
+
+#[entry]
+fn main() -> ! {
+    let code = match report() {
+        Ok(()) => debug::EXIT_SUCCESS,
+        Err(()) => debug::EXIT_FAILURE,
+    };
+    debug::exit(code);
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+fn report() -> Result<(), ()> {
+    let p = cortex_m::Peripherals::take().ok_or(())?;
+    let mut syst = p.SYST;
+    syst.set_clock_source(SystClkSource::Core);
+    syst.set_reload(0x00FF_FFFF);
+    syst.clear_current();
+    syst.enable_counter();
+    let mut out = Out(hio::hstdout()?);
+    static mut WORK: Work = Work::new();
+    // Safety: `report` runs once, on the only thread; this is the one reference to WORK.
+    let work = unsafe { &mut *core::ptr::addr_of_mut!(WORK) };
+    for case in &CASES {
+        let mut board = Board { syst, started: 0, ticks: [0; 3], calls: [0; 3], stack: [0; 3] };
+        if let Err(e) = run(case, work, &mut out, &mut board) {
+            let _ = writeln!(out, "error {}: {e:?}", case.name);
+            return Err(());
+        }
+        let per = |i: usize| board.ticks[i] * INSTRUCTIONS_PER_TICK / board.calls[i].max(1);
+        let _ = writeln!(
+            out,
+            "board {} instructions_per_call act {} relevance {} accumulate_severity {} stack_bytes act {} relevance {} accumulate_severity {}",
+            case.name,
+            per(0),
+            per(1),
+            per(2),
+            board.stack[0],
+            board.stack[1],
+            board.stack[2]
+        );
+        syst = board.syst;
+    }
+    Ok(())
+}
