@@ -15,8 +15,10 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 dir=.firmware/toolchain
+# Pinned: the compiler decides the instruction counts the guard checks.
 pkgs=(rustc-web=1.96.0+dfsg1-1~deb12u2 rust-web-src=1.96.0+dfsg1-1~deb12u2 libstd-rust-web-dev=1.96.0+dfsg1-1~deb12u2
-  libstd-rust-web-1.96=1.96.0+dfsg1-1~deb12u2 libllvm22 binutils-arm-none-eabi)
+  libstd-rust-web-1.96=1.96.0+dfsg1-1~deb12u2 libllvm22=1:22.1.8-1~deb12u1 binutils-arm-none-eabi=2.40-2+18+b1)
+qemu=qemu-system-arm=1:10.0.2+ds-2+deb13u1~bpo12+1
 want="$(printf '%s\n' "${pkgs[@]}" | sha256sum | cut -c1-16)"
 
 if [[ ! -f $dir/stamp || "$(cat "$dir/stamp")" != "$want" ]]; then
@@ -49,5 +51,5 @@ Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
 SRC
   fi
   apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends -t bookworm-backports qemu-system-arm >/dev/null
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends -t bookworm-backports "$qemu" >/dev/null
 fi
