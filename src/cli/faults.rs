@@ -80,8 +80,14 @@ pub fn run(a: Args) -> Result<()> {
     let points: Vec<(f64, f64, String, bool)> =
         rows.iter().map(|r| (f64::from(r.severity.score), r.share, format!("{} {}", r.target, r.mode), r.kind == "sensor")).collect();
     let title = format!("{}: predicted severity vs measured return loss ({} episodes per fault)", robot.id(), episodes);
-    crate::plot::scatter(png.tmp_path(), &title, "runtime severity score", "return loss (share of nominal)", &points)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", png_path.display()))?;
+    crate::plot::scatter(
+        png.tmp_path(),
+        &title,
+        "runtime severity score (filled: sensor faults; rings: actuator faults)",
+        "return loss (share of nominal)",
+        &points,
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", png_path.display()))?;
     parts.push(png);
     gnrel_files::commit_all(parts)?;
 
