@@ -1,39 +1,122 @@
-//! The CLI's pictures (plotters, bitmap backend): the relevance heatmap of `gnrel demo`.
+//! The CLI's pictures (plotters, bitmap backend): relevance heatmaps (`demo`, `explain`),
+//! importance bars (`explain`) and the fault scatter (`faults`).
 use gnrel_trainer::plot::font_available;
 use plotters::prelude::*;
 use std::path::Path;
 
-/// Draws a heatmap of `values[row][col]` in `[0, 1]` (white → dark red), with the row and
-/// column labels and each cell's value printed in it.
-pub fn heatmap(path: &Path, title: &str, rows: &[&str], cols: &[&str], values: &[Vec<f64>]) -> Result<(), Box<dyn std::error::Error>> {
+/// Draws a heatmap of `values[row][col]` in `[0, 1]` (white → dark red): each cell's value
+/// printed in it, the row labels (actions) left, the column labels (components) on top, the
+/// axes titled, a colour bar on the right, the title above (the picture is as wide as it needs)
+/// and `note` (e.g. the unexplained share) below.
+pub fn heatmap(
+    path: &Path,
+    title: &str,
+    rows: &[&str],
+    cols: &[&str],
+    values: &[Vec<f64>],
+    note: &str,
+) -> Result<(), Box<dyn std::error::Error>> {
     let text = font_available();
     let (nr, nc) = (rows.len(), cols.len());
     let cell = 86;
-    let (left, top) = (if text { 130 } else { 10 }, if text { 70 } else { 10 });
-    let root = BitMapBackend::new(path, ((left + cell * nc + 20) as u32, (top + cell * nr + 20) as u32)).into_drawing_area();
+    let (left, top, bar) = if text { (150, 110, 110) } else { (10, 10, 40) };
+    let grid_w = left + cell * nc + bar;
+    let width = grid_w.max(if text { 20 + 9 * title.chars().count().max(note.chars().count()) } else { 0 });
+    let height = top + cell * nr + if text { 60 } else { 10 };
+    let root = BitMapBackend::new(path, (width as u32, height as u32)).into_drawing_area();
     root.fill(&WHITE)?;
-    if text {
-        root.draw(&Text::new(title.to_owned(), (10, 10), ("sans-serif", 18).into_font()))?;
-    }
+    let shade = |v: f64| {
+        let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+        let s = |full: f64| (255.0 - v * (255.0 - full)) as u8;
+        RGBColor(s(150.0), s(20.0), s(20.0))
+    };
     for (r, row) in values.iter().enumerate().take(nr) {
         for (c, &v) in row.iter().enumerate().take(nc) {
-            let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
-            let shade = |full: f64| (255.0 - v * (255.0 - full)) as u8;
-            let color = RGBColor(shade(150.0), shade(20.0), shade(20.0));
             let (x, y) = ((left + c * cell) as i32, (top + r * cell) as i32);
-            root.draw(&Rectangle::new([(x, y), (x + cell as i32 - 2, y + cell as i32 - 2)], color.filled()))?;
+            root.draw(&Rectangle::new([(x, y), (x + cell as i32 - 2, y + cell as i32 - 2)], shade(v).filled()))?;
             if text {
                 let ink = if v > 0.55 { WHITE } else { BLACK };
                 root.draw(&Text::new(format!("{v:.2}"), (x + 26, y + 36), ("sans-serif", 16).into_font().color(&ink)))?;
             }
         }
     }
+    // Colour bar: 0 at the bottom, 1 at the top.
+    let (bx, by, bh) = ((left + cell * nc + 30) as i32, top as i32, (cell * nr) as i32);
+    for k in 0..bh {
+        let v = 1.0 - f64::from(k) / f64::from(bh.max(1));
+        root.draw(&Rectangle::new([(bx, by + k), (bx + 18, by + k + 1)], shade(v).filled()))?;
+    }
     if text {
+        root.draw(&Text::new(title.to_owned(), (10, 10), ("sans-serif", 18).into_font()))?;
+        root.draw(&Text::new("components (sensors) →".to_owned(), (left as i32, 44), ("sans-serif", 14).into_font()))?;
+        root.draw(&Text::new("actions ↓".to_owned(), (10, top as i32 - 24), ("sans-serif", 14).into_font()))?;
         for (c, name) in cols.iter().enumerate() {
             root.draw(&Text::new((*name).to_owned(), ((left + c * cell + 6) as i32, top as i32 - 22), ("sans-serif", 14).into_font()))?;
         }
         for (r, name) in rows.iter().enumerate() {
             root.draw(&Text::new((*name).to_owned(), (10, (top + r * cell + 36) as i32), ("sans-serif", 15).into_font()))?;
+        }
+        for (v, y) in [(1.0, by), (0.5, by + bh / 2), (0.0, by + bh - 12)] {
+            root.draw(&Text::new(format!("{v:.1}"), (bx + 24, y), ("sans-serif", 13).into_font()))?;
+        }
+        root.draw(&Text::new(note.to_owned(), (10, (top + cell * nr + 20) as i32), ("sans-serif", 14).into_font()))?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Bar charts of `groups` (title, labels, and per series name, means and error half-widths),
+/// one chart per group stacked vertically: the thesis read-out beside the severity, with ±1
+/// standard deviation over episodes as error bars.
+#[allow(clippy::type_complexity)]
+pub fn bars(
+    path: &Path,
+    title: &str,
+    groups: &[(&str, Vec<String>, Vec<(&str, Vec<f64>, Vec<f64>)>)],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let text = font_available();
+    let root = BitMapBackend::new(path, (1000, 420 * groups.len() as u32 + 40)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (head, body) = root.split_vertically(40);
+    if text {
+        head.draw(&Text::new(title.to_owned(), (10, 10), ("sans-serif", 18).into_font()))?;
+    }
+    let colors = [RGBColor(40, 90, 200), RGBColor(200, 50, 40)];
+    for (area, (gtitle, labels, series)) in body.split_evenly((groups.len(), 1)).iter().zip(groups) {
+        let n = labels.len();
+        let top = series.iter().flat_map(|(_, m, e)| m.iter().zip(e).map(|(a, b)| a + b)).fold(1e-9f64, f64::max);
+        let mut chart = ChartBuilder::on(area)
+            .caption(if text { *gtitle } else { "" }, ("sans-serif", 16))
+            .margin(15)
+            .x_label_area_size(if text { 40 } else { 5 })
+            .y_label_area_size(if text { 50 } else { 5 })
+            .build_cartesian_2d(0.0..n as f64, 0.0..top * 1.15)?;
+        // One label per bar group, at its centre.
+        let label = |x: &f64| {
+            let i = x.floor() as usize;
+            if (*x - i as f64 - 0.5).abs() < 0.26 { labels.get(i).cloned().unwrap_or_default() } else { String::new() }
+        };
+        let mut mesh = chart.configure_mesh();
+        mesh.disable_x_mesh().x_labels(2 * n.max(1) + 1).x_label_formatter(&label);
+        if !text {
+            mesh.disable_x_axis().disable_y_axis();
+        }
+        mesh.draw()?;
+        let w = 0.8 / series.len().max(1) as f64;
+        for (s, (name, means, errs)) in series.iter().enumerate() {
+            let color = colors[s % colors.len()];
+            let x0 = |i: usize| i as f64 + 0.1 + w * s as f64;
+            chart
+                .draw_series(means.iter().enumerate().map(|(i, &m)| Rectangle::new([(x0(i), 0.0), (x0(i) + w * 0.9, m)], color.filled())))?
+                .label(*name)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
+            chart.draw_series(means.iter().zip(errs).enumerate().map(|(i, (&m, &e))| {
+                let xc = x0(i) + w * 0.45;
+                plotters::element::ErrorBar::new_vertical(xc, (m - e).max(0.0), m, m + e, BLACK.filled(), 6)
+            }))?;
+        }
+        if text {
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
         }
     }
     root.present()?;

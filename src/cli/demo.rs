@@ -105,7 +105,7 @@ pub fn run(args: Args) -> Result<()> {
     let names: Vec<&str> = acts.iter().map(|a| a.actuator).collect();
     let values: Vec<Vec<f64>> = (0..acts.len()).map(|a| (0..comps.len()).map(|c| f64::from(readout.heat(a, c))).collect()).collect();
     let title = format!("{} relevance heatmap (ε-LRP, {steps} steps; row / max |R|){label}", robot.id());
-    crate::plot::heatmap(png.tmp_path(), &title, &names, comps, &values)
+    crate::plot::heatmap(png.tmp_path(), &title, &names, comps, &values, "")
         .map_err(|e| anyhow::anyhow!("{}: the heatmap PNG could not be written: {e}", args.heatmap.display()))?;
     png.commit()?;
     println!("\nheatmap PNG: {}{label}", args.heatmap.display());

@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 mod demo;
 mod eval;
+mod explain;
 mod export;
 mod faults;
 mod graph;
@@ -31,6 +32,9 @@ enum Command {
     /// Measure every single fault of a robot (every mode) against the runtime's predicted
     /// severity and other read-outs: faults.json, faults.csv, faults.png.
     Faults(faults::Args),
+    /// The thesis's Algorithm 4: relevance averaged over episodes (heatmap, entity and joint
+    /// importance with error bars, the unexplained share) beside the runtime's severity.
+    Explain(explain::Args),
     /// Export a training checkpoint's GN actor as a .gnrl blob with its manifest (and JSON).
     Export(export::Args),
     /// Print a robot's graph (nodes, edges, components, observation and action maps) and
@@ -47,6 +51,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo(a) => demo::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Explain(a) => explain::run(a),
         Command::Export(a) => export::run(a),
         Command::Faults(a) => faults::run(a),
         Command::Graph(a) => graph::run(a),

@@ -59,3 +59,35 @@ fn a_short_sweep_writes_the_report() {
         gnrel().args(["faults", "--policy", policy.to_str().expect("utf-8"), "--episodes", "1", "--out"]).arg(&out).output().expect("run");
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn explain_writes_the_thesis_read_out_beside_the_severity() {
+    let out = std::env::temp_dir().join(format!("gnrel-explain-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let policy = shipped(Robot::Walker2d);
+    let o = gnrel()
+        .args(["explain", "--policy", policy.to_str().expect("utf-8"), "--episodes", "2", "--seed", "1", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(out.join("explain.json")).expect("json")).expect("parse");
+    assert_eq!(r["schema"], "gnrel-explain");
+    let heat = r["heatmap"].as_array().expect("heatmap");
+    assert_eq!(heat.len(), 6, "one row per action");
+    for row in heat {
+        let row: Vec<f64> = row.as_array().expect("row").iter().map(|v| v.as_f64().expect("number")).collect();
+        assert_eq!(row.len(), 7, "one column per component");
+        assert!(row.iter().all(|v| (0.0..=1.0).contains(v)) && row.iter().any(|v| *v == 1.0), "each row is normalised by its max");
+    }
+    for k in ["sensor", "actuator"] {
+        let s: f64 = r["severity"][k].as_array().expect("scores").iter().map(|v| v.as_f64().expect("number")).sum();
+        assert!((s - 1.0).abs() < 1e-4, "{k} severities are shares: {s}");
+    }
+    let u = r["unexplained_share"]["all"].as_f64().expect("share");
+    assert!(u > 0.0 && u.is_finite());
+    assert_eq!(std::fs::read_to_string(out.join("heatmap.csv")).expect("csv").lines().count(), 7);
+    for png in ["heatmap.png", "importance.png"] {
+        assert_eq!(&std::fs::read(out.join(png)).expect("png")[1..4], b"PNG");
+    }
+}
