@@ -22,6 +22,8 @@ cargo test --workspace --release 2>&1 | tee "$log"
 echo "== no_std proof binary (no std, no alloc, panic = abort)"
 cargo build --release --quiet --manifest-path runtime/nostd-proof/Cargo.toml
 ./runtime/nostd-proof/target/release/gnrel-nostd-proof
+echo "== x86-64 instruction-count guard (load, act, relevance of the shipped policies)"
+./benches/guard.sh
 echo "== microcontroller: firmware for Cortex-M4F in QEMU, bit-identical to x86-64, instruction-count guard"
 ./scripts/firmware.sh
 echo "== clippy"

@@ -75,6 +75,19 @@ fn cap(what: &'static str, value: usize, capacity: usize) -> Result<usize, BlobE
     if value > capacity { Err(BlobError::OverCapacity { what, value, capacity }) } else { Ok(value) }
 }
 
+/// Index of the first non-finite f32 of `w` then `b` (little-endian words). An f32 is NaN or
+/// ±∞ exactly when its exponent bits are all ones; the scan tests that on whole words, a form
+/// the compiler vectorises, and looks for the index only when one was found.
+fn first_non_finite(w: &[u8], b: &[u8]) -> Option<usize> {
+    const EXP: u32 = 0x7F80_0000;
+    let bad = |c: &[u8]| u32::from_le_bytes([c[0], c[1], c[2], c[3]]) & EXP == EXP;
+    let any = |s: &[u8]| s.chunks_exact(4).fold(false, |acc, c| acc | bad(c));
+    if !any(w) && !any(b) {
+        return None;
+    }
+    w.chunks_exact(4).chain(b.chunks_exact(4)).position(bad)
+}
+
 fn positive(what: &'static str, value: usize) -> Result<usize, BlobError> {
     if value == 0 { Err(BlobError::BadValue { what, value }) } else { Ok(value) }
 }
@@ -255,8 +268,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             let w = &weights[at..at + wn];
             let b = &weights[at + wn..at + wn + bn];
             at += wn + bn;
-            let bad = w.chunks_exact(4).chain(b.chunks_exact(4)).position(|c| !f32::from_le_bytes([c[0], c[1], c[2], c[3]]).is_finite());
-            if let Some(index) = bad {
+            if let Some(index) = first_non_finite(w, b) {
                 return Err(BlobError::NonFiniteWeight { layer: LAYER_NAMES[l], index });
             }
             layers[l] = Layer { w, b, rows, cols };
