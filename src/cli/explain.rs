@@ -4,7 +4,7 @@
 //! in docs/faults.md), `DIR/heatmap.csv`, `DIR/heatmap.png` (actions × components, colour bar,
 //! the unexplained share) and `DIR/importance.png` (entity and joint importance, thesis
 //! read-out beside the severity, ±1 standard deviation over episodes).
-use super::shared::{PolicyEpisodes, PolicyFile, check_outputs, epsilon_rule, print_stdout, robot_of};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, epsilon_rule, print_stdout, robot_of};
 use anyhow::Result;
 use gnrel_files::Staged;
 use gnrel_models::controllers::{HostAccumulator, HostRelevance, HostRelevanceWorkspace, HostRuntime};
@@ -17,16 +17,10 @@ use std::path::PathBuf;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[command(flatten)]
-    runs: PolicyEpisodes,
-    /// The report directory (explain.json, heatmap.csv, heatmap.png, importance.png).
-    #[arg(long)]
-    out: PathBuf,
+    report: ReportArgs,
     /// ε of the ε-rule (default: the blob's).
     #[arg(long)]
     epsilon: Option<f32>,
-    /// Replace an existing report.
-    #[arg(long)]
-    force: bool,
 }
 
 /// Per-episode read-outs: (entity importance, joint importance, sensor severity, actuator severity).
@@ -39,13 +33,13 @@ fn spread(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    a.runs.validate()?;
+    a.report.runs.validate()?;
     let rule = epsilon_rule(a.epsilon)?;
-    let PolicyEpisodes { policy: path, episodes, seed } = &a.runs;
+    let PolicyEpisodes { policy: path, episodes, seed } = &a.report.runs;
     let names = ["explain.json", "heatmap.csv", "heatmap.png", "importance.png"];
-    let outs: Vec<PathBuf> = names.iter().map(|n| a.out.join(n)).collect();
+    let outs: Vec<PathBuf> = names.iter().map(|n| a.report.out.join(n)).collect();
     let flags: Vec<(&'static str, &std::path::Path)> = names.iter().zip(&outs).map(|(n, p)| (*n, p.as_path())).collect();
-    check_outputs(&[path], &flags, a.force)?;
+    check_outputs(&[path], &flags, a.report.force)?;
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let robot = robot_of(&policy, &path.display().to_string())?;
@@ -113,7 +107,7 @@ pub fn run(a: Args) -> Result<()> {
     for (i, row) in heat.iter().enumerate() {
         csv += &format!("{},{}\n", actuators[i], row.iter().map(|v| format!("{v:.5}")).collect::<Vec<_>>().join(","));
     }
-    std::fs::create_dir_all(&a.out)?;
+    std::fs::create_dir_all(&a.report.out)?;
     let mut parts = Vec::new();
     for (p, text) in [(&outs[0], serde_json::to_string_pretty(&report)? + "\n"), (&outs[1], csv)] {
         let mut s = Staged::new(p)?;
@@ -148,6 +142,6 @@ pub fn run(a: Args) -> Result<()> {
         "{}: {episodes} episodes, return {ret_mean:.1} ± {ret_std:.1}; unexplained share {:.0} %\nreport: {}\n",
         robot.id(),
         100.0 * unexplained_all,
-        a.out.display()
+        a.report.out.display()
     ))
 }

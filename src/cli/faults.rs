@@ -5,36 +5,30 @@
 //! pooled the rank correlations of prediction and drop, with permutation p-values, for the
 //! runtime's severity and for every other read-out and baseline measured on the same steps.
 //! Writes `DIR/faults.json` (schema: docs/faults.md), `DIR/faults.csv` and `DIR/faults.png`.
-use super::shared::{PolicyEpisodes, PolicyFile, check_outputs, print_stdout, robot_of};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, print_stdout, robot_of};
 use crate::faults::{nominal, report, sweep};
 use anyhow::Result;
 use gnrel_files::Staged;
 use gnrel_models::RobotGraph;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
-use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[command(flatten)]
-    runs: PolicyEpisodes,
-    /// The report directory (faults.json, faults.csv, faults.png).
-    #[arg(long)]
-    out: PathBuf,
+    report: ReportArgs,
     /// Only the thesis's modes (occluded sensors, blocked actuators).
     #[arg(long)]
     thesis_modes: bool,
-    /// Replace an existing report.
-    #[arg(long)]
-    force: bool,
 }
 
 pub fn run(a: Args) -> Result<()> {
-    a.runs.validate()?;
-    let PolicyEpisodes { policy: policy_path, episodes, seed } = &a.runs;
+    a.report.runs.validate()?;
+    let PolicyEpisodes { policy: policy_path, episodes, seed } = &a.report.runs;
     let (episodes, seed) = (*episodes, *seed);
-    let (json_path, csv_path, png_path) = (a.out.join("faults.json"), a.out.join("faults.csv"), a.out.join("faults.png"));
-    check_outputs(&[policy_path], &[("faults.json", &json_path), ("faults.csv", &csv_path), ("faults.png", &png_path)], a.force)?;
+    let (json_path, csv_path, png_path) =
+        (a.report.out.join("faults.json"), a.report.out.join("faults.csv"), a.report.out.join("faults.png"));
+    check_outputs(&[policy_path], &[("faults.json", &json_path), ("faults.csv", &csv_path), ("faults.png", &png_path)], a.report.force)?;
     let file = PolicyFile::read(policy_path)?;
     let policy = file.parse()?;
     let name = policy_path.display().to_string();
@@ -69,7 +63,7 @@ pub fn run(a: Args) -> Result<()> {
         "severity": "the runtime's Policy::severity over the nominal episodes' accumulated relevance",
     });
     let report_json = report::json(&rows, &nominal, head, None);
-    std::fs::create_dir_all(&a.out)?;
+    std::fs::create_dir_all(&a.report.out)?;
     let mut parts = Vec::new();
     for (path, bytes) in [(&json_path, serde_json::to_string_pretty(&report_json)? + "\n"), (&csv_path, report::csv(&rows))] {
         let mut s = Staged::new(path)?;
@@ -106,6 +100,6 @@ pub fn run(a: Args) -> Result<()> {
         fmt("pooled"),
         la["matching"],
         la["of"],
-        a.out.display()
+        a.report.out.display()
     ))
 }

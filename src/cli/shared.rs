@@ -44,6 +44,20 @@ pub struct PolicyEpisodes {
     pub seed: u64,
 }
 
+/// A report over a policy's fixed-seed episodes (`faults`, `explain`): the policy, the episodes,
+/// and where the report goes.
+#[derive(clap::Args, Debug)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub runs: PolicyEpisodes,
+    /// The report directory (its files are listed in the command's help).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Replace an existing report.
+    #[arg(long)]
+    pub force: bool,
+}
+
 impl PolicyEpisodes {
     /// Refuses zero episodes.
     pub fn validate(&self) -> Result<()> {

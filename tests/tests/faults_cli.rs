@@ -78,7 +78,7 @@ fn explain_writes_the_thesis_read_out_beside_the_severity() {
     for row in heat {
         let row: Vec<f64> = row.as_array().expect("row").iter().map(|v| v.as_f64().expect("number")).collect();
         assert_eq!(row.len(), 7, "one column per component");
-        assert!(row.iter().all(|v| (0.0..=1.0).contains(v)) && row.iter().any(|v| *v == 1.0), "each row is normalised by its max");
+        assert!(row.iter().all(|v| (0.0..=1.0).contains(v)) && row.contains(&1.0), "each row is normalised by its max");
     }
     for k in ["sensor", "actuator"] {
         let s: f64 = r["severity"][k].as_array().expect("scores").iter().map(|v| v.as_f64().expect("number")).sum();
