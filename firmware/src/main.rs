@@ -31,7 +31,6 @@ const INSTRUCTIONS_PER_TICK: u64 = 40;
 /// Counts instructions per phase with SysTick (a 24-bit down counter at the core clock), and
 /// the stack each phase used, by painting the stack below the current pointer beforehand.
 struct Board {
-    syst: cortex_m::peripheral::SYST,
     started: u32,
     ticks: [u64; 3],
     calls: [u64; 3],
@@ -94,7 +93,6 @@ impl Meter for Board {
         self.ticks[i] += u64::from(self.started.wrapping_sub(now) & 0x00FF_FFFF);
         self.calls[i] += 1;
         self.stack[i] = self.stack[i].max(Self::high_water());
-        let _ = &self.syst;
     }
 }
 
@@ -122,7 +120,7 @@ fn report() -> Result<(), ()> {
     // Safety: `report` runs once, on the only thread; this is the one reference to WORK.
     let work = unsafe { &mut *core::ptr::addr_of_mut!(WORK) };
     for case in &CASES {
-        let mut board = Board { syst, started: 0, ticks: [0; 3], calls: [0; 3], stack: [0; 3] };
+        let mut board = Board { started: 0, ticks: [0; 3], calls: [0; 3], stack: [0; 3] };
         if let Err(e) = run(case, work, &mut out, &mut board) {
             let _ = writeln!(out, "error {}: {e:?}", case.name);
             return Err(());
@@ -139,7 +137,8 @@ fn report() -> Result<(), ()> {
             board.stack[1],
             board.stack[2]
         );
-        syst = board.syst;
     }
+    // SysTick keeps counting until the end; `syst` owned it all along.
+    drop(syst);
     Ok(())
 }
