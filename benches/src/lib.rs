@@ -5,13 +5,19 @@ use gnrel_reference::PolicyWeights;
 use gnrel_runtime::{Aggregation, Dims};
 
 /// A randomly initialised policy blob for `robot` at `width`, and a batch of observations
-/// from the robot's own reset distribution (so ReLU activity is realistic).
+/// from the robot's own closed loop under a constant action (so ReLU activity is realistic);
+/// for a robot with a graph but no environment (Ant), uniform observations in [−1, 1].
 pub fn setup(robot: Robot, width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>, Dims) {
     let graph = RobotGraph::for_robot(robot).expect("robot graph (run scripts/setup.sh)");
     let weights = PolicyWeights::random(graph.topology(), width, Aggregation::Sum, seed);
     let dims = weights.dims();
     let blob: &'static [u8] = Box::leak(weights.to_blob().expect("blob").into_boxed_slice());
-    let mut env = gnrel_models::env::Env::new(robot, seed).expect("env");
+    let Ok(mut env) = gnrel_models::env::Env::new(robot, seed) else {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let obs = (0..64).map(|_| (0..graph.obs.len()).map(|_| rng.random_range(-1.0f32..1.0)).collect()).collect();
+        return (blob, obs, dims);
+    };
     let mut obs = Vec::new();
     let mut o = env.reset();
     let zero = vec![0.1; env.action_dim()];

@@ -1,7 +1,9 @@
 //! Instruction-count harness for callgrind: `instr OP ROBOT WIDTH ITERS` runs OP ITERS times
 //! after set-up. `benches/instructions.sh` runs it under callgrind at two ITERS and divides
 //! the difference, so set-up cost cancels. OP: load | act | relevance_eps | relevance_zplus
-//! | act_relevance_eps (act then relevance).
+//! | act_relevance_eps (act then relevance). Relevance is counted at the blob's own ε
+//! (`Rule::BlobEpsilon`, 1e-2), as the shipped blobs carry. Capacities `<16, 16, W, 16, 8>`
+//! (the host's) so that every robot fits; `benches/growth.sh` sweeps widths and robots.
 use gnrel_benches::setup;
 use gnrel_models::robot::Robot;
 use gnrel_runtime::{Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
@@ -9,20 +11,20 @@ use std::hint::black_box;
 
 fn run<const W: usize>(op: &str, robot: Robot, iters: usize) -> f32 {
     let (blob, obs, _) = setup(robot, W, 1);
-    let p = Policy::<8, 7, W, 6, 6>::parse(blob).expect("parse");
-    let mut ws = Box::new(Workspace::<8, 7, W, 6, 6>::new());
-    let mut rw = Box::new(RelevanceWorkspace::<8, 7, W, 6, 6>::new());
-    let mut rel = Box::new(Relevance::<8, 7, 6, 6>::new());
+    let p = Policy::<16, 16, W, 16, 8>::parse(blob).expect("parse");
+    let mut ws = Box::new(Workspace::<16, 16, W, 16, 8>::new());
+    let mut rw = Box::new(RelevanceWorkspace::<16, 16, W, 16, 8>::new());
+    let mut rel = Box::new(Relevance::<16, 16, 16, 8>::new());
     let mut sink = 0.0f32;
     // One forward pass outside the counted loop, so relevance alone can be counted.
     let _ = p.act(&obs[0], &mut ws);
     for i in 0..iters {
         let o = &obs[i % obs.len()];
         match op {
-            "load" => sink += Policy::<8, 7, W, 6, 6>::parse(black_box(blob)).map(|q| q.epsilon()).unwrap_or(0.0),
+            "load" => sink += Policy::<16, 16, W, 16, 8>::parse(black_box(blob)).map(|q| q.epsilon()).unwrap_or(0.0),
             "act" => sink += p.act(black_box(o), &mut ws).map(|a| a[0]).unwrap_or(0.0),
             "relevance_eps" => {
-                let _ = p.relevance(&ws, &mut rw, black_box(Rule::Epsilon(1e-6)), &mut rel);
+                let _ = p.relevance(&ws, &mut rw, black_box(Rule::BlobEpsilon), &mut rel);
                 sink += rel.get(0, 0);
             }
             "relevance_zplus" => {
@@ -44,10 +46,12 @@ fn main() {
     let robot = Robot::from_name(&args[2]).expect("robot");
     let iters: usize = args[4].parse().expect("iters");
     let s = match args[3].as_str() {
+        "16" => run::<16>(&args[1], robot, iters),
         "32" => run::<32>(&args[1], robot, iters),
         "64" => run::<64>(&args[1], robot, iters),
         "128" => run::<128>(&args[1], robot, iters),
-        w => panic!("unsupported width {w} (32, 64, 128)"),
+        "256" => run::<256>(&args[1], robot, iters),
+        w => panic!("unsupported width {w} (16, 32, 64, 128, 256)"),
     };
     println!("{s}");
 }
