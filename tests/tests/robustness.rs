@@ -327,7 +327,7 @@ fn interrupts_checkpoint_and_the_hints_agree() {
     // SIGINT: the current step finishes, a checkpoint is written, the message says how to go on.
     let dir = tmp("sigint").join("run");
     let child =
-        train_cmd(4000, &dir, &["--checkpoint-every", "100000"]).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().expect("spawn");
+        train_cmd(200_000, &dir, &["--checkpoint-every", "100000"]).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().expect("spawn");
     let curve = dir.join("curve.jsonl");
     wait_for(60, "the first curve lines", || std::fs::metadata(&curve).is_ok_and(|m| m.len() > 200));
     let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill");
@@ -344,14 +344,14 @@ fn interrupts_checkpoint_and_the_hints_agree() {
     // kill -9 before the first checkpoint: both hints say there is nothing to resume.
     let dir = tmp("kill9").join("run");
     let mut child =
-        train_cmd(4000, &dir, &["--checkpoint-every", "100000"]).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("spawn");
+        train_cmd(200_000, &dir, &["--checkpoint-every", "100000"]).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("spawn");
     wait_for(60, "the first curve lines", || std::fs::metadata(dir.join("curve.jsonl")).is_ok_and(|m| m.len() > 0));
     child.kill().expect("kill -9");
     let _ = child.wait();
-    let (code, _, err) = run(&mut train_cmd(4000, &dir, &["--checkpoint-every", "100000"]));
+    let (code, _, err) = run(&mut train_cmd(200_000, &dir, &["--checkpoint-every", "100000"]));
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("stopped before its first checkpoint") && err.contains("--force") && !err.contains("pass --resume"), "{err}");
-    let (code, _, err) = run(&mut train_cmd(4000, &dir, &["--resume"]));
+    let (code, _, err) = run(&mut train_cmd(200_000, &dir, &["--resume"]));
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("nothing to resume"), "{err}");
 }
