@@ -204,6 +204,20 @@ pub enum Level {
 }
 
 impl Level {
+    /// The level of `score` under thresholds `[minor, major, critical]`: negligible below
+    /// minor, critical at or above critical.
+    pub fn of(score: f32, thresholds: [f32; 3]) -> Level {
+        if score >= thresholds[2] {
+            Level::Critical
+        } else if score >= thresholds[1] {
+            Level::Major
+        } else if score >= thresholds[0] {
+            Level::Minor
+        } else {
+            Level::Negligible
+        }
+    }
+
     /// Lower-case name.
     pub fn name(self) -> &'static str {
         match self {
@@ -237,16 +251,7 @@ impl<const N: usize, const A: usize> Readout<N, A> {
         };
         let score = *scores.get(i).ok_or(RunError::UnknownIndex { what, index: i, count: scores.len() })?;
         let rank = 1 + scores.iter().enumerate().filter(|&(j, &s)| s > score || (s == score && j < i)).count();
-        let level = if score >= thresholds[2] {
-            Level::Critical
-        } else if score >= thresholds[1] {
-            Level::Major
-        } else if score >= thresholds[0] {
-            Level::Minor
-        } else {
-            Level::Negligible
-        };
-        Ok(Severity { score, rank, of: scores.len(), level })
+        Ok(Severity { score, rank, of: scores.len(), level: Level::of(score, thresholds) })
     }
 }
 

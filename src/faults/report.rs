@@ -191,29 +191,17 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
     out
 }
 
-/// The level of `score` under `[minor, major, critical]` thresholds (as the runtime's).
-fn level(score: f64, t: [f64; 3]) -> Level {
-    if score >= t[2] {
-        Level::Critical
-    } else if score >= t[1] {
-        Level::Major
-    } else if score >= t[0] {
-        Level::Minor
-    } else {
-        Level::Negligible
-    }
-}
-
 /// Thresholds fitted to a sweep: the `[minor, major, critical]` (cuts between the sorted
 /// scores, or past them) under which the most faults' levels fall in their measured band, and
 /// how many do. In-sample, so an optimistic figure for the policy it was fitted on.
-pub fn calibrate(rows: &[Row]) -> ([f64; 3], usize) {
-    let mut cuts: Vec<f64> = rows.iter().map(|r| f64::from(r.severity.score)).collect();
-    cuts.sort_by(f64::total_cmp);
-    let mut candidates: Vec<f64> = vec![0.0];
+pub fn calibrate(rows: &[Row]) -> ([f32; 3], usize) {
+    let mut cuts: Vec<f32> = rows.iter().map(|r| r.severity.score).collect();
+    cuts.sort_by(f32::total_cmp);
+    // f32, as a blob stores them; past 1.0, a level no score reaches.
+    let mut candidates: Vec<f32> = vec![0.0];
     candidates.extend(cuts.windows(2).map(|w| 0.5 * (w[0] + w[1])));
     candidates.push(1.0 + 1e-6);
-    let agree = |t: [f64; 3]| rows.iter().filter(|r| level(f64::from(r.severity.score), t) == band(r.share)).count();
+    let agree = |t: [f32; 3]| rows.iter().filter(|r| Level::of(r.severity.score, t) == band(r.share)).count();
     let mut best = ([0.25, 0.5, 0.75], 0);
     for (i, &t1) in candidates.iter().enumerate() {
         for (j, &t2) in candidates.iter().enumerate().skip(i) {
