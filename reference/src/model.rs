@@ -9,33 +9,35 @@ use crate::weights::PolicyWeights;
 use gnrel_runtime::Aggregation;
 use gnrel_runtime::blob::layer;
 
-/// A GN policy's topology and parameters, in f64.
+/// A GN policy in f64, built only from a [`PolicyWeights`] ([`GnPolicy::new`]) or a parsed blob:
+/// its fields are private index tables derived once from the weights' [`crate::Topology`] (the
+/// one description of the graph), widened for the model's loops, not a second description.
 #[derive(Clone, Debug)]
 pub struct GnPolicy {
     /// Number of nodes.
-    pub nodes: usize,
+    nodes: usize,
     /// Sender and receiver node of each edge.
-    pub edges: Vec<(usize, usize)>,
+    edges: Vec<(usize, usize)>,
     /// Input features per edge.
-    pub edge_in: usize,
+    edge_in: usize,
     /// Input features per node.
-    pub node_in: usize,
+    node_in: usize,
     /// Hidden width.
-    pub width: usize,
+    width: usize,
     /// Action elements.
-    pub actions: usize,
+    actions: usize,
     /// Input slot of each observation element (edge slots first, then node slots).
-    pub obs_slot: Vec<usize>,
+    obs_slot: Vec<usize>,
     /// Component of each observation element.
-    pub obs_component: Vec<usize>,
+    obs_component: Vec<usize>,
     /// Number of components.
-    pub components: usize,
+    components: usize,
     /// Control range of each action element.
-    pub ctrl: Vec<[f64; 2]>,
+    ctrl: Vec<[f64; 2]>,
     /// Aggregation.
-    pub aggregation: Aggregation,
+    aggregation: Aggregation,
     /// The eight layers, indexed by [`layer`].
-    pub layers: [Vec<f64>; layer::COUNT],
+    layers: [Vec<f64>; layer::COUNT],
 }
 
 /// One layer's output for every item, with its inputs kept for the backward pass.

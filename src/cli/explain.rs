@@ -4,7 +4,7 @@
 //! in docs/faults.md), `DIR/heatmap.csv`, `DIR/heatmap.png` (actions × components, colour bar,
 //! the unexplained share) and `DIR/importance.png` (entity and joint importance, thesis
 //! read-out beside the severity, ±1 standard deviation over episodes).
-use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, epsilon_rule, print_stdout, robot_of};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, epsilon_of, epsilon_rule, print_stdout, robot_of};
 use anyhow::Result;
 use gnrel_files::Staged;
 use gnrel_models::controllers::{HostAccumulator, HostRelevance, HostRelevanceWorkspace, HostRuntime};
@@ -81,10 +81,7 @@ pub fn run(a: Args) -> Result<()> {
     let unexplained_all = abs_absorbed.iter().sum::<f64>() / abs_mu.iter().sum::<f64>().max(1e-12);
     let (ret_mean, ret_std) = mean_std(&returns);
     let actuators: Vec<&str> = acts.iter().map(|x| x.actuator).collect();
-    let epsilon = match rule {
-        gnrel_runtime::Rule::Epsilon(e) => e,
-        _ => policy.epsilon(),
-    };
+    let epsilon = epsilon_of(rule, &policy);
     let report = json!({
         "schema": "gnrel-explain",
         "schema_version": 1,

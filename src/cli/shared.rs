@@ -165,6 +165,14 @@ pub fn epsilon_rule(epsilon: Option<f32>) -> Result<Rule> {
     }
 }
 
+/// The ε `rule` uses with `policy` (its own unless `--epsilon` gave one).
+pub fn epsilon_of(rule: Rule, policy: &HostPolicy<'_>) -> f32 {
+    match rule {
+        Rule::Epsilon(e) => e,
+        _ => policy.epsilon(),
+    }
+}
+
 /// Deterministic returns of `episodes` episodes (episode k: reset seed `seed + k`) of `policy`
 /// on `engine`, with an optional fault (noisy and biased sensors in units of `spread`). A
 /// diverged episode is an error.

@@ -5,7 +5,7 @@
 //! blob, the runtime drives the robot and each line adds the runtime's and the reference
 //! model's actions, μ, and the runtime's ε-rule relevance matrix (the blob's ε unless
 //! `--epsilon` is given).
-use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_rule, nominal_spread, robot_of, write_stdout};
+use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_of, epsilon_rule, nominal_spread, robot_of, write_stdout};
 use anyhow::{Context, Result};
 use gnrel_files::Staged;
 use gnrel_models::controllers::{HostRelevance, HostRelevanceWorkspace, HostRuntime, RandomController};
@@ -168,10 +168,7 @@ fn engines(
     p.relevance(ws, rw, rule, rel).context("relevance")?;
     let matrix: Vec<Vec<f32>> = (0..na).map(|i| rel.row(i).to_vec()).collect();
     let absorbed: Vec<f32> = (0..na).map(|i| rel.absorbed_bias(i) + rel.absorbed_stabilizer(i)).collect();
-    let epsilon = match rule {
-        Rule::Epsilon(e) => e,
-        _ => p.epsilon(),
-    };
+    let epsilon = epsilon_of(rule, p);
     let fields = [
         ("runtime_action", json!(&ws.action()[..na])),
         ("host_action", json!(hf.action)),
