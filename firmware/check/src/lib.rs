@@ -77,7 +77,7 @@ pub enum Phase {
     Act,
     /// `Policy::relevance`.
     Relevance,
-    /// `Accumulator::add` and every fault's `Policy::severity`.
+    /// `Accumulator::add`, the read-out, and every fault's severity from it.
     Severity,
 }
 
@@ -156,12 +156,14 @@ pub fn run(case: &Case, work: &mut Work, out: &mut impl Write, meter: &mut impl 
         writeln!(out)?;
         meter.start(Phase::Severity);
         work.acc.add(&work.rel);
+        // One read-out per step, every fault's severity from it (as a robot would).
+        let readout = work.acc.readout()?;
         let mut rank_sum = 0;
         for c in 0..d.components {
-            rank_sum += policy.severity(&work.acc, Fault::Sensor(c))?.rank;
+            rank_sum += readout.severity(Fault::Sensor(c), policy.thresholds())?.rank;
         }
         for a in 0..d.actions {
-            rank_sum += policy.severity(&work.acc, Fault::Actuator(a))?.rank;
+            rank_sum += readout.severity(Fault::Actuator(a), policy.thresholds())?.rank;
         }
         meter.stop(Phase::Severity);
         debug_assert!(rank_sum > 0);
