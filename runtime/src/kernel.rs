@@ -10,10 +10,11 @@
 //!   which the compiler keeps in vector registers across the whole row loop; rows whose input
 //!   is exactly 0 (ReLU-inactive units, padding) are skipped, which is exact.
 //! * [`dense_t`]: the transposed product for all action seeds at once,
-//!   `c[a][i] = Σ_{j active} W[i, j] · s[a][j]`, with the actions as the vector lanes: each
-//!   weight is broadcast against the active outputs' factors, stored side by side
-//!   (`compact[n][a]`). Inactive outputs (ReLU-off units: `s = 0` for every action) are never
-//!   visited, and rows whose input is 0 are skipped (their relevance is `x · c = 0`).
+//!   `c[i][a] = Σ_{j active} W[i, j] · s[j][a]`, with the actions as the vector lanes: each
+//!   weight is broadcast against the active outputs' factor vectors (`compact[n]`, `A` lanes),
+//!   four input rows at a time so that each factor vector is loaded once per four rows.
+//!   Inactive outputs (ReLU-off units: `s = 0` for every action) are never visited, and rows
+//!   whose input is 0 are skipped (their relevance is `x · c = 0`).
 //! * [`dense_pm`] / [`dense_t_pm`]: the same with contributions split into positive and
 //!   negative parts, as the αβ rule needs.
 use crate::blob::f32_at;
@@ -78,34 +79,79 @@ pub fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y:
     }
 }
 
-/// `c[a][i] = Σ_n W[off + i, j_n] · compact[n][a]` for the inputs `i` of the segment `x` (at
-/// row offset `off`) with `x_i ≠ 0`; 0 for the others. `j_n = active[n]`.
+/// A layer's weights as 4-byte little-endian cells (a trailing partial cell is dropped; parsed
+/// blobs have none).
+#[inline(always)]
+fn cells(w: &[u8]) -> &[[u8; 4]] {
+    w.as_chunks::<4>().0
+}
+
+/// Input rows one call of [`dense_t`] processes together: each factor vector `compact[n]` is
+/// loaded once per block and multiplied into every row's accumulator.
+const BLOCK: usize = 4;
+
+/// `c[i][a] = Σ_n W[off + i, j_n] · compact[n][a]` for the inputs `i` of the segment `x` (at
+/// row offset `off`) with `x_i ≠ 0`; 0 for the others. `j_n = active[n]`. The actions are the
+/// lanes: `c[i]` and `compact[n]` are `A`-wide vectors, and the non-zero rows go in blocks of
+/// [`BLOCK`], so each `compact[n]` load serves several rows.
 #[inline]
-pub(crate) fn dense_t<const A: usize, const L: usize>(
+pub(crate) fn dense_t<const A: usize>(
     w: &[u8],
     cols: usize,
     off: usize,
     x: &[f32],
     (active, compact): (&[u16], &[[f32; A]]),
-    c: &mut [[f32; L]; A],
+    c: &mut [[f32; A]],
 ) {
-    let stride = 4 * cols;
-    for (i, &xi) in x.iter().enumerate().take(L) {
-        let mut acc = [0.0f32; A];
-        if xi != 0.0
-            && let Some(row) = w.get((off + i) * stride..(off + i + 1) * stride)
-        {
-            for (&j, sj) in active.iter().zip(compact) {
-                let wv = f32_at(row, usize::from(j));
-                for (o, s) in acc.iter_mut().zip(sj) {
-                    *o += wv * s;
+    let w = cells(w);
+    let row = |i: usize| w.get((off + i) * cols..(off + i + 1) * cols).unwrap_or(&[]);
+    let mut block = [0usize; BLOCK];
+    let mut held = 0;
+    for i in 0..x.len().min(c.len()) {
+        c[i] = [0.0; A];
+        if x[i] != 0.0 {
+            block[held] = i;
+            held += 1;
+            if held == BLOCK {
+                let acc = rows_t(block.map(row), cols, active, compact);
+                for (&i, a) in block.iter().zip(acc) {
+                    if let Some(ci) = c.get_mut(i) {
+                        *ci = a;
+                    }
                 }
+                held = 0;
             }
         }
-        for (c_a, v) in c.iter_mut().zip(acc) {
-            c_a[i] = v;
+    }
+    for &i in &block[..held] {
+        let [acc] = rows_t([row(i)], cols, active, compact);
+        if let Some(ci) = c.get_mut(i) {
+            *ci = acc;
         }
     }
+}
+
+/// The accumulators of `K` weight rows (each `cols` cells, or empty for a short blob) against
+/// the active units' factors.
+#[inline(always)]
+fn rows_t<const K: usize, const A: usize>(rows: [&[[u8; 4]]; K], cols: usize, active: &[u16], compact: &[[f32; A]]) -> [[f32; A]; K] {
+    let mut acc = [[0.0f32; A]; K];
+    if rows.iter().any(|r| r.len() != cols) {
+        return acc;
+    }
+    for (&j, s) in active.iter().zip(compact) {
+        let j = usize::from(j);
+        if j >= cols {
+            continue;
+        }
+        for (acc_k, r) in acc.iter_mut().zip(rows) {
+            let wv = f32::from_le_bytes(r[j]);
+            for (o, sa) in acc_k.iter_mut().zip(s) {
+                *o += wv * sa;
+            }
+        }
+    }
+    acc
 }
 
 /// Positive and negative pre-activation parts: `zp[j] = b⁺ + Σ_i (x_i W[i,j])⁺`,
@@ -135,34 +181,33 @@ pub(crate) fn dense_pm(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], zp: &m
 }
 
 /// The αβ transposed product over one input segment `x` (at row offset `off`): for `x_i > 0`,
-/// `c[a][i] = Σ_j W⁺[i,j] sp[a][j] − W⁻[i,j] sn[a][j]`; for `x_i < 0` the parts swap (there
-/// `(x w)⁺ = x w⁻`); zero inputs get 0.
-pub(crate) fn dense_t_pm<const W: usize, const A: usize, const L: usize>(
+/// `c[i][a] = Σ_j W⁺[i,j] sp[j][a] − W⁻[i,j] sn[j][a]`; for `x_i < 0` the parts swap (there
+/// `(x w)⁺ = x w⁻`); zero inputs get 0. Actions are the lanes, as in [`dense_t`].
+pub(crate) fn dense_t_pm<const A: usize>(
     w: &[u8],
     cols: usize,
     off: usize,
     x: &[f32],
-    (sp, sn): (&[[f32; W]; A], &[[f32; W]; A]),
+    (sp, sn): (&[[f32; A]], &[[f32; A]]),
     active: &[u16],
-    c: &mut [[f32; L]; A],
+    c: &mut [[f32; A]],
 ) {
-    let stride = 4 * cols;
-    for (i, &xi) in x.iter().enumerate().take(L) {
+    let w = cells(w);
+    for (i, (&xi, ci)) in x.iter().zip(c.iter_mut()).enumerate() {
         let mut acc = [0.0f32; A];
         if xi != 0.0
-            && let Some(row) = w.get((off + i) * stride..(off + i + 1) * stride)
+            && let Some(row) = w.get((off + i) * cols..(off + i + 1) * cols)
         {
             for &j in active {
                 let j = usize::from(j);
-                let wv = f32_at(row, j);
+                let (Some(&cell), Some(p), Some(n)) = (row.get(j), sp.get(j), sn.get(j)) else { continue };
+                let wv = f32::from_le_bytes(cell);
                 let (pos, neg) = if xi > 0.0 { (wv.max(0.0), wv.min(0.0)) } else { (wv.min(0.0), wv.max(0.0)) };
-                for (a, o) in acc.iter_mut().enumerate() {
-                    *o += pos * sp[a].get(j).copied().unwrap_or(0.0) - neg * sn[a].get(j).copied().unwrap_or(0.0);
+                for ((o, p), n) in acc.iter_mut().zip(p).zip(n) {
+                    *o += pos * p - neg * n;
                 }
             }
         }
-        for (c_a, v) in c.iter_mut().zip(acc) {
-            c_a[i] = v;
-        }
+        *ci = acc;
     }
 }

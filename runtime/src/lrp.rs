@@ -73,21 +73,22 @@ enum Resolved {
     AlphaBeta { alpha: f32, beta: f32 },
 }
 
-/// The scratch of one relevance pass, for a policy of capacity `<N, E, W, F, A>`: per action,
-/// the accumulated factors `c` of every edge, node and global unit, the transposed products'
-/// outputs and the per-layer factors. Caller-owned (`const fn new`, may be a `static`), and
-/// needed only by a robot that computes relevance. RAM: [`RelevanceWorkspace::BYTES`] =
-/// `4·(A·(W·(E + N + 7) + F) + 2W) + 2W + 8` bytes — 34,584 for HalfCheetah at width 64,
-/// 17,368 at width 32 (checked in `tests/ram.rs`).
+/// The scratch of one relevance pass, for a policy of capacity `<N, E, W, F, A>`: the
+/// accumulated factors `c` of every edge, node and global unit, the transposed products'
+/// outputs and the per-layer factors, each an `A`-lane vector (one lane per action, so that
+/// every action's relevance goes down the graph in the same vector instructions).
+/// Caller-owned (`const fn new`, may be a `static`), and needed only by a robot that computes
+/// relevance. RAM: [`RelevanceWorkspace::BYTES`] = `4·(A·(W·(E + N + 7) + F) + 2W) + 2W + 8`
+/// bytes — 34,584 for HalfCheetah at width 64, 17,368 at width 32 (checked in `tests/ram.rs`).
 #[derive(Clone)]
 pub struct RelevanceWorkspace<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
-    /// Per action, accumulated `c` of every edge / node / global unit.
-    ce: [[[f32; W]; E]; A],
-    cv: [[[f32; W]; N]; A],
-    cu: [[f32; W]; A],
+    /// Accumulated `c` of every edge / node / global unit, per action lane.
+    ce: [[[f32; A]; W]; E],
+    cv: [[[f32; A]; W]; N],
+    cu: [[f32; A]; W],
     /// The transposed product's output, per input segment of a layer.
-    tmp: [[[f32; W]; A]; 3],
-    raw: [[f32; F]; A],
+    tmp: [[[f32; A]; W]; 3],
+    raw: [[f32; A]; F],
     scratch: Scratch<W, A>,
 }
 
@@ -104,11 +105,11 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
     /// A zeroed scratch (`const`, so it can initialise a `static`).
     pub const fn new() -> Self {
         RelevanceWorkspace {
-            ce: [[[0.0; W]; E]; A],
-            cv: [[[0.0; W]; N]; A],
-            cu: [[0.0; W]; A],
-            tmp: [[[0.0; W]; A]; 3],
-            raw: [[0.0; F]; A],
+            ce: [[[0.0; A]; W]; E],
+            cv: [[[0.0; A]; W]; N],
+            cu: [[0.0; A]; W],
+            tmp: [[[0.0; A]; W]; 3],
+            raw: [[0.0; A]; F],
             scratch: Scratch::new(),
         }
     }
@@ -200,13 +201,13 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
     }
 }
 
-/// Per-layer scratch of the relevance pass: the per-unit factors (ε: `s`; αβ: `s` for the
-/// positive side, `sn` for the negative), αβ's `z⁺`/`z⁻`, and the active units with their
-/// factors side by side.
+/// Per-layer scratch of the relevance pass: αβ's per-unit factors (`s` for the positive side,
+/// `sn` for the negative) and `z⁺`/`z⁻`, and the active units with their factors (ε: the
+/// factors themselves) as `A`-lane vectors side by side.
 #[derive(Clone)]
 struct Scratch<const W: usize, const A: usize> {
-    s: [[f32; W]; A],
-    sn: [[f32; W]; A],
+    s: [[f32; A]; W],
+    sn: [[f32; A]; W],
     zp: [f32; W],
     zn: [f32; W],
     active: [u16; W],
@@ -216,7 +217,17 @@ struct Scratch<const W: usize, const A: usize> {
 
 impl<const W: usize, const A: usize> Scratch<W, A> {
     const fn new() -> Self {
-        Scratch { s: [[0.0; W]; A], sn: [[0.0; W]; A], zp: [0.0; W], zn: [0.0; W], active: [0; W], compact: [[0.0; A]; W], n_active: 0 }
+        Scratch { s: [[0.0; A]; W], sn: [[0.0; A]; W], zp: [0.0; W], zn: [0.0; W], active: [0; W], compact: [[0.0; A]; W], n_active: 0 }
+    }
+
+    /// Lists unit `j` as active, with factor vector `s`.
+    #[inline(always)]
+    fn push(&mut self, j: usize, s: [f32; A]) {
+        if let (Some(a), Some(c)) = (self.active.get_mut(self.n_active), self.compact.get_mut(self.n_active)) {
+            *a = j as u16;
+            *c = s;
+            self.n_active += 1;
+        }
     }
 }
 
@@ -238,87 +249,85 @@ impl<'l> Back<'l> {
         Back { rule, w: l.w, bias: l.bias(item), cols }
     }
 
-    /// Turns the relevance `r(a, j)` of the outputs (pre-activation `z(j)`, inputs `xs`) into
-    /// the rule's per-unit factors, and books what the bias and stabiliser absorb.
+    /// Turns the relevance `r(j)` of the outputs (one lane per action; pre-activation `z(j)`,
+    /// inputs `xs`) into the rule's per-unit factors, lists the units that have any, and books
+    /// what the bias and the stabiliser absorb.
     #[inline]
     fn seeds<const W: usize, const A: usize>(
         &self,
         xs: &[&[f32]],
         z: impl Fn(usize) -> f32,
-        r: impl Fn(usize, usize) -> f32,
-        na: usize,
+        r: impl Fn(usize) -> [f32; A],
         sc: &mut Scratch<W, A>,
         absorbed: &mut [[f32; 2]; A],
     ) {
         let cols = self.cols.min(W);
+        let (mut by_bias, mut by_stab) = ([0.0f32; A], [0.0f32; A]);
+        sc.n_active = 0;
         match self.rule {
             Resolved::Epsilon(eps) => {
-                for (a, (s_a, ab)) in sc.s.iter_mut().zip(absorbed.iter_mut()).enumerate() {
-                    for j in 0..cols {
-                        let rj = if a < na { r(a, j) } else { 0.0 };
-                        if rj == 0.0 {
-                            s_a[j] = 0.0;
-                            continue;
-                        }
-                        let zj = z(j);
-                        let sj = rj / (zj + eps * sign1(zj));
-                        s_a[j] = sj;
-                        ab[0] += crate::blob::f32_at(self.bias, j) * sj;
-                        ab[1] += rj - zj * sj;
+                for j in 0..cols {
+                    let rj = r(j);
+                    if rj.iter().all(|&v| v == 0.0) {
+                        continue;
                     }
+                    let zj = z(j);
+                    let den = zj + eps * sign1(zj);
+                    let bj = crate::blob::f32_at(self.bias, j);
+                    let mut s = [0.0f32; A];
+                    for (((s, &ra), b), t) in s.iter_mut().zip(&rj).zip(&mut by_bias).zip(&mut by_stab) {
+                        *s = ra / den;
+                        *b += bj * *s;
+                        *t += ra - zj * *s;
+                    }
+                    sc.push(j, s);
                 }
             }
             Resolved::AlphaBeta { alpha, beta } => {
                 dense_pm(self.w, self.bias, cols, xs, &mut sc.zp, &mut sc.zn);
-                for (a, ((sp_a, sn_a), ab)) in sc.s.iter_mut().zip(sc.sn.iter_mut()).zip(absorbed.iter_mut()).enumerate() {
-                    for j in 0..cols {
-                        let rj = if a < na { r(a, j) } else { 0.0 };
-                        let (zp, zn) = (sc.zp[j], sc.zn[j]);
-                        let sp = if zp > 0.0 { alpha * rj / zp } else { 0.0 };
-                        let sm = if zn < 0.0 { beta * rj / zn } else { 0.0 };
-                        sp_a[j] = sp;
-                        sn_a[j] = sm;
-                        if rj != 0.0 {
-                            let bj = crate::blob::f32_at(self.bias, j);
-                            ab[0] += sp * bj.max(0.0) - sm * bj.min(0.0);
-                            ab[1] += rj - sp * zp + sm * zn;
+                for j in 0..cols {
+                    let rj = r(j);
+                    let (zp, zn) = (sc.zp[j], sc.zn[j]);
+                    let bj = crate::blob::f32_at(self.bias, j);
+                    let (mut sp, mut sm) = ([0.0f32; A], [0.0f32; A]);
+                    for a in 0..A {
+                        let ra = rj[a];
+                        sp[a] = if zp > 0.0 { alpha * ra / zp } else { 0.0 };
+                        sm[a] = if zn < 0.0 { beta * ra / zn } else { 0.0 };
+                        if ra != 0.0 {
+                            by_bias[a] += sp[a] * bj.max(0.0) - sm[a] * bj.min(0.0);
+                            by_stab[a] += ra - sp[a] * zp + sm[a] * zn;
                         }
+                    }
+                    sc.s[j] = sp;
+                    sc.sn[j] = sm;
+                    // The αβ product reads `s` and `sn` itself; the list says which units to visit.
+                    if sp.iter().chain(&sm).any(|&v| v != 0.0) {
+                        sc.push(j, sp);
                     }
                 }
             }
         }
-        // A unit takes part if any action gives it a factor (for αβ, on either side; the αβ
-        // product reads `s` and `sn` itself, the compact factors serve the ε product).
-        let two_sided = matches!(self.rule, Resolved::AlphaBeta { .. });
-        sc.n_active = 0;
-        for j in 0..cols {
-            let on = sc.s.iter().any(|s_a| s_a[j] != 0.0) || (two_sided && sc.sn.iter().any(|n_a| n_a[j] != 0.0));
-            if on {
-                sc.active[sc.n_active] = j as u16;
-                for (c, s_a) in sc.compact[sc.n_active].iter_mut().zip(sc.s.iter()) {
-                    *c = s_a[j];
-                }
-                sc.n_active += 1;
-            }
+        for ((ab, b), t) in absorbed.iter_mut().zip(by_bias).zip(by_stab) {
+            ab[0] += b;
+            ab[1] += t;
         }
     }
 
-    /// The transposed product over the input segment `x` at offset `off` into `out[a][..]`:
-    /// `out[a][i] = c[a][off + i]`, with `R_input = x · c`.
+    /// The transposed product over the input segment `x` at offset `off` into `out[..]`:
+    /// `out[i][a] = c[off + i][a]`, with `R_input = x · c`.
     #[inline]
-    fn segment<const W: usize, const A: usize, const L: usize>(&self, sc: &Scratch<W, A>, off: usize, x: &[f32], out: &mut [[f32; L]; A]) {
+    fn segment<const W: usize, const A: usize>(&self, sc: &Scratch<W, A>, off: usize, x: &[f32], out: &mut [[f32; A]]) {
         let n = sc.n_active.min(W);
         match self.rule {
             Resolved::Epsilon(_) => dense_t(self.w, self.cols, off, x, (&sc.active[..n], &sc.compact[..n]), out),
             Resolved::AlphaBeta { .. } => dense_t_pm(self.w, self.cols, off, x, (&sc.s, &sc.sn), &sc.active[..n], out),
         }
     }
-}
 
-impl Back<'_> {
     /// [`Back::segment`] for each W-wide input segment of `xs` in turn, into `tmp[0..]`.
     #[inline]
-    fn segments<const W: usize, const A: usize>(&self, sc: &Scratch<W, A>, xs: &[&[f32]], tmp: &mut [[[f32; W]; A]; 3]) {
+    fn segments<const W: usize, const A: usize>(&self, sc: &Scratch<W, A>, xs: &[&[f32]], tmp: &mut [[[f32; A]; W]; 3]) {
         let mut off = 0;
         for (x, t) in xs.iter().zip(tmp.iter_mut()) {
             self.segment(sc, off, x, t);
@@ -327,28 +336,31 @@ impl Back<'_> {
     }
 }
 
-/// Adds the aggregate's `c` (per action, `w` units) to the members `pick`ed among `rows`:
-/// all of it for sum, `1/n` for mean, all to the first maximal member per unit for max.
+/// Adds the aggregate's `c` (`w` units, one lane per action) to the members `pick`ed among
+/// `rows`: all of it for sum, `1/n` for mean, all to the first maximal member per unit for max.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn distribute<const W: usize, const A: usize, const M: usize>(
     agg: Aggregation,
-    c: &[[f32; W]; A],
+    c: &[[f32; A]; W],
     rows: &[[f32; W]],
     value: &[f32; W],
     pick: impl Fn(usize) -> bool,
     w: usize,
-    dst: &mut [[[f32; W]; M]; A],
+    dst: &mut [[[f32; A]; W]; M],
 ) {
+    let w = w.min(W);
     match agg {
         Aggregation::Sum | Aggregation::Mean => {
             let n = (0..rows.len()).filter(|k| pick(*k)).count();
-            let g = if agg == Aggregation::Mean && n > 0 { 1.0 / n as f32 } else { 1.0 };
+            let mean = agg == Aggregation::Mean && n > 0;
+            let g = if mean { 1.0 / n as f32 } else { 1.0 };
             for k in (0..rows.len()).filter(|k| pick(*k)) {
-                for (dst_a, c_a) in dst.iter_mut().zip(c.iter()) {
-                    if let Some(d) = dst_a.get_mut(k) {
-                        for (o, v) in d[..w].iter_mut().zip(&c_a[..w]) {
-                            *o += g * v;
+                if let Some(d) = dst.get_mut(k) {
+                    for (o, v) in d[..w].iter_mut().zip(&c[..w]) {
+                        for (o, v) in o.iter_mut().zip(v) {
+                            // Sum adds `c` itself (× 1 is exact; the branch is per member).
+                            *o += if mean { g * v } else { *v };
                         }
                     }
                 }
@@ -359,16 +371,22 @@ fn distribute<const W: usize, const A: usize, const M: usize>(
                 if value[j] <= 0.0 {
                     continue;
                 }
-                if let Some(k) = (0..rows.len()).find(|&k| pick(k) && rows[k][j] == value[j]) {
-                    for (dst_a, c_a) in dst.iter_mut().zip(c.iter()) {
-                        if let Some(d) = dst_a.get_mut(k) {
-                            d[j] += c_a[j];
-                        }
+                if let Some(k) = (0..rows.len()).find(|&k| pick(k) && rows[k][j] == value[j])
+                    && let Some(d) = dst.get_mut(k)
+                {
+                    for (o, v) in d[j].iter_mut().zip(&c[j]) {
+                        *o += v;
                     }
                 }
             }
         }
     }
+}
+
+/// `v · c` per lane: the relevance of a unit with output `v` and accumulated factors `c`.
+#[inline(always)]
+fn times<const A: usize>(v: f32, c: &[f32; A]) -> [f32; A] {
+    c.map(|c| v * c)
 }
 
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Policy<'_, N, E, W, F, A> {
@@ -377,10 +395,10 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
     fn distribute_node(
         &self,
         i: usize,
-        (c_in, c_out): (&[[f32; W]; A], &[[f32; W]; A]),
+        (c_in, c_out): (&[[f32; A]; W], &[[f32; A]; W]),
         edges: &[[f32; W]],
         aggs: &[[f32; W]; 2],
-        ce: &mut [[[f32; W]; E]; A],
+        ce: &mut [[[f32; A]; W]; E],
     ) {
         let (send, recv, w) = (&self.senders, &self.receivers, self.dims.width);
         distribute(self.aggregation, c_in, edges, &aggs[0], |k| usize::from(recv[k]) == i, w, ce);
@@ -409,15 +427,25 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         out.mu = ws.mu;
         out.actions = na;
         out.components = d.components;
-        rw.ce = [[[0.0; W]; E]; A];
-        rw.cv = [[[0.0; W]; N]; A];
+        // Only the live rows are read; zeroing the whole capacity would cost more than the pass
+        // at small widths.
+        for c in rw.ce.iter_mut().take(ne).chain(rw.cv.iter_mut().take(nn)) {
+            c[..w.min(W)].fill([0.0; A]);
+        }
         let ab = &mut out.absorbed;
 
-        // Mean head: seed μ_a on output a only.
+        // Mean head: seed μ_a on output a only (lane a of unit a).
         let b = Back::new(rule, &self.layers[id::MEAN], 0, na);
         let mu = ws.mu;
         let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]];
-        b.seeds(&xs, |j| mu[j], |a, j| if a == j { mu[a] } else { 0.0 }, na, &mut rw.scratch, ab);
+        let seed = |j: usize| {
+            let mut r = [0.0f32; A];
+            if let (Some(r), Some(&m)) = (r.get_mut(j), mu.get(j)) {
+                *r = m;
+            }
+            r
+        };
+        b.seeds(&xs, |j| mu[j], seed, &mut rw.scratch, ab);
         b.segments(&rw.scratch, &xs, &mut rw.tmp);
         let [t0, t1, t2] = &rw.tmp;
         distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut rw.ce);
@@ -428,7 +456,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let b = Back::new(rule, &self.layers[id::GLOBAL2], 0, w);
         let (u2, cu) = (&ws.u2, &rw.cu);
         let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]];
-        b.seeds(&xs, |j| u2[j], |a, j| u2[j] * cu[a][j], na, &mut rw.scratch, ab);
+        b.seeds(&xs, |j| u2[j], |j| times(u2[j], &cu[j]), &mut rw.scratch, ab);
         b.segments(&rw.scratch, &xs, &mut rw.tmp);
         let [t0, t1, t2] = &rw.tmp;
         distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut rw.ce);
@@ -439,36 +467,31 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let l = &self.layers[id::NODE2];
         for i in 0..nn {
             let b = Back::new(rule, l, i, w);
-            let (v2, cv) = (&ws.v2[i], &rw.cv);
+            let (v2, cv) = (&ws.v2[i], &rw.cv[i]);
             let xs: [&[f32]; 3] = [&ws.agg2[i][0][..w], &ws.agg2[i][1][..w], &ws.v1[i][..w]];
-            b.seeds(&xs, |j| v2[j], |a, j| v2[j] * cv[a][i][j], na, &mut rw.scratch, ab);
+            b.seeds(&xs, |j| v2[j], |j| times(v2[j], &cv[j]), &mut rw.scratch, ab);
             b.segments(&rw.scratch, &xs, &mut rw.tmp);
             let [t0, t1, t2] = &rw.tmp;
             self.distribute_node(i, (t0, t1), &ws.e2[..ne], &ws.agg2[i], &mut rw.ce);
-            for (cv, t) in rw.cv.iter_mut().zip(t2.iter()) {
-                cv[i] = *t;
-            }
+            rw.cv[i] = *t2;
         }
 
         // edge2, edge by edge: c of e¹_k replaces the consumed c of e²_k.
         let l = &self.layers[id::EDGE2];
         for k in 0..ne {
             let b = Back::new(rule, l, k, w);
-            let (e2, ce) = (&ws.e2[k], &rw.ce);
+            let (e2, ce) = (&ws.e2[k], &rw.ce[k]);
             let xs: [&[f32]; 1] = [&ws.e1[k][..w]];
-            b.seeds(&xs, |j| e2[j], |a, j| e2[j] * ce[a][k][j], na, &mut rw.scratch, ab);
+            b.seeds(&xs, |j| e2[j], |j| times(e2[j], &ce[j]), &mut rw.scratch, ab);
             b.segments(&rw.scratch, &xs, &mut rw.tmp);
-            let [t0, ..] = &rw.tmp;
-            for (ce, t) in rw.ce.iter_mut().zip(t0.iter()) {
-                ce[k] = *t;
-            }
+            rw.ce[k] = rw.tmp[0];
         }
 
         // global1.
         let b = Back::new(rule, &self.layers[id::GLOBAL1], 0, w);
         let (u1, cu) = (&ws.u1, &rw.cu);
         let xs: [&[f32]; 2] = [&ws.gagg1[0][..w], &ws.gagg1[1][..w]];
-        b.seeds(&xs, |j| u1[j], |a, j| u1[j] * cu[a][j], na, &mut rw.scratch, ab);
+        b.seeds(&xs, |j| u1[j], |j| times(u1[j], &cu[j]), &mut rw.scratch, ab);
         b.segments(&rw.scratch, &xs, &mut rw.tmp);
         let [t0, t1, _] = &rw.tmp;
         distribute(agg, t0, &ws.e1[..ne], &ws.gagg1[0], |_| true, w, &mut rw.ce);
@@ -478,17 +501,17 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let l = &self.layers[id::NODE1];
         for i in 0..nn {
             let b = Back::new(rule, l, i, w);
-            let (v1, cv) = (&ws.v1[i], &rw.cv);
+            let (v1, cv) = (&ws.v1[i], &rw.cv[i]);
             let xs: [&[f32]; 3] = [&ws.agg1[i][0][..w], &ws.agg1[i][1][..w], &ws.xv[i][..fv]];
-            b.seeds(&xs, |j| v1[j], |a, j| v1[j] * cv[a][i][j], na, &mut rw.scratch, ab);
+            b.seeds(&xs, |j| v1[j], |j| times(v1[j], &cv[j]), &mut rw.scratch, ab);
             b.segments(&rw.scratch, &xs[..2], &mut rw.tmp);
             let [t0, t1, _] = &rw.tmp;
             self.distribute_node(i, (t0, t1), &ws.e1[..ne], &ws.agg1[i], &mut rw.ce);
             if fv > 0 {
                 b.segment(&rw.scratch, 2 * w, xs[2], &mut rw.raw);
-                for (o, c) in out.xv.iter_mut().zip(rw.raw.iter()) {
+                for (a, o) in out.xv.iter_mut().enumerate() {
                     for f in 0..fv {
-                        o[i][f] = ws.xv[i][f] * c[f];
+                        o[i][f] = ws.xv[i][f] * rw.raw[f][a];
                     }
                 }
             }
@@ -498,13 +521,13 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let l = &self.layers[id::EDGE1];
         for k in 0..ne {
             let b = Back::new(rule, l, k, w);
-            let (e1, ce) = (&ws.e1[k], &rw.ce);
+            let (e1, ce) = (&ws.e1[k], &rw.ce[k]);
             let xs: [&[f32]; 1] = [&ws.xe[k][..fe]];
-            b.seeds(&xs, |j| e1[j], |a, j| e1[j] * ce[a][k][j], na, &mut rw.scratch, ab);
+            b.seeds(&xs, |j| e1[j], |j| times(e1[j], &ce[j]), &mut rw.scratch, ab);
             b.segment(&rw.scratch, 0, xs[0], &mut rw.raw);
-            for (o, c) in out.xe.iter_mut().zip(rw.raw.iter()) {
+            for (a, o) in out.xe.iter_mut().enumerate() {
                 for f in 0..fe {
-                    o[k][f] = ws.xe[k][f] * c[f];
+                    o[k][f] = ws.xe[k][f] * rw.raw[f][a];
                 }
             }
         }
