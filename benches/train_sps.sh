@@ -18,15 +18,16 @@ sps() { # median charts/SPS after learning starts of a run directory
   python3 -c "import json,sys; v=sorted(json.loads(l)['charts/SPS'] for l in open(sys.argv[1]) if 'charts/SPS' in l and json.loads(l)['step'] > $starts + 250); print(f'{v[len(v)//2]:.1f}')" "$1/curve.jsonl"
 }
 for r in $(seq "$rounds"); do
-  for arch in gn mlp; do
-    ./target/release/gnrel train --env half-cheetah --arch "$arch" --width 32 --steps "$steps" --learning-starts "$starts" \
-      --eval-every 0 --final-eval-episodes 1 --checkpoint-every 0 --log-every 250 --out "$out/$arch-$r" >/dev/null 2>&1
-    echo "round $r gnrel train --arch $arch: $(sps "$out/$arch-$r") env steps/s"
+  for run in "gn 1" "gn 2" "mlp 2"; do
+    set -- $run
+    ./target/release/gnrel train --env half-cheetah --arch "$1" --width 32 --threads "$2" --steps "$steps" --learning-starts "$starts" \
+      --eval-every 0 --final-eval-episodes 1 --checkpoint-every 0 --log-every 250 --out "$out/$1-$2-$r" >/dev/null 2>&1
+    echo "round $r gnrel train --arch $1 --threads $2: $(sps "$out/$1-$2-$r") env steps/s"
   done
   if [ -n "${SB3_PYTHON:-}" ]; then
     for t in 1 2; do echo "round $r $("$SB3_PYTHON" benches/python/sb3_sps.py HalfCheetah-v5 "$steps" "$starts" "$t" 2>/dev/null)"; done
     "$SB3_PYTHON" benches/python/torch_sac_update.py policies/half_cheetah.json --rounds 3 --updates 10 | sed "s/^/round $r /"
-    ./target/release/sac_update half-cheetah 3 10 0,4 2>/dev/null | sed "s/^/round $r /"
+    ./target/release/sac_update half-cheetah 3 10 0,1,5,6 2>/dev/null | sed "s/^/round $r /"
   fi
 done
 rm -rf "$out"

@@ -88,6 +88,8 @@ pub fn run(a: Args) -> Result<()> {
         "steps": state.step,
         "updates": state.sac.updates,
         "seed": cfg.seed,
+        "fault": cfg.fault,
+        "init_from": cfg.init_from,
         "config": cfg.to_json(),
         "evaluation": evaluation(Engine::Runtime, &runtime),
         "evaluation_host": evaluation(Engine::Host, &host),

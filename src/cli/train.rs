@@ -3,13 +3,16 @@
 //! Stable-Baselines3, see `docs/train.md`); the run directory's files are described in
 //! `trainer/src/run.rs`; defaults come from `TrainConfig::default`. `--resume` continues from the last checkpoint (also after `kill -9`),
 //! `--force` replaces an existing run; without either an existing run is never touched.
-use super::shared::print_stdout;
+use super::shared::{PolicyFile, bad_input, nominal_spread, print_stdout, robot_of};
+
 use anyhow::Result;
+use gnrel_models::robot::Robot;
+use gnrel_trainer::config::{InitFrom, InitKind};
 use gnrel_trainer::run::{Progress, Start};
 use gnrel_trainer::{Aggregation, Arch, TrainConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -133,6 +136,54 @@ pub struct Args {
     /// Losses and steps/s are logged every this many steps.
     #[arg(long, default_value_t = d().log_every)]
     log_every: u64,
+    /// Threads per SAC update: 2 runs the twin critics side by side, 1 keeps the run on one
+    /// core (for studies that run a job per core). Results are bit-identical either way.
+    /// Default: 2 where the machine has two cores or more, else 1.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Train (and evaluate) under a fault, written as `gnrel eval --fault` takes it:
+    /// `sensor:NAME[:occluded|stuck|noisy=σ|bias=b]`, `actuator:NAME[:blocked|weak=k|stuck]`.
+    #[arg(long, value_name = "SPEC")]
+    fault: Option<String>,
+    /// Start from a trained policy (`.gnrl`: the actor) or a run's `checkpoint.bin` (actor,
+    /// critics, targets, temperature) instead of the seeded initialisation: fine-tuning. The
+    /// warm-up steps then act with that actor.
+    #[arg(long, value_name = "BLOB_OR_CHECKPOINT")]
+    init_from: Option<PathBuf>,
+    /// For noisy and biased sensor faults: the policy whose fault-free episodes give each
+    /// feature's nominal spread (default: the --init-from blob).
+    #[arg(long, value_name = "BLOB")]
+    spread_from: Option<PathBuf>,
+    /// The first N updates train the critics only. Default: 10000 with `--init-from` a blob
+    /// (its critics start untrained), else 0.
+    #[arg(long, value_name = "N")]
+    critic_warmup: Option<u64>,
+}
+
+/// Critic-only updates before a run that starts from a blob moves its actor.
+const BLOB_CRITIC_WARMUP: u64 = 10_000;
+
+/// Episodes of the reference policy that measure the nominal spread of a noisy or biased fault.
+const SPREAD_EPISODES: usize = 5;
+
+/// The nominal spread a noisy or biased sensor fault needs, measured with `--spread-from` (or the
+/// `--init-from` blob); empty for other faults.
+fn fault_spread(fault: Option<&str>, spread_from: Option<&Path>, cfg: &TrainConfig) -> Result<Vec<f64>> {
+    let (Some(spec), Ok(robot)) = (fault, Robot::from_name(&cfg.env)) else { return Ok(Vec::new()) };
+    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+    let Ok(injection) = gnrel_models::fault::parse(spec, &graph) else { return Ok(Vec::new()) };
+    if !injection.needs_spread() {
+        return Ok(Vec::new());
+    }
+    let blob_init = cfg.init_from.as_ref().filter(|i| i.kind == InitKind::Blob).map(|i| PathBuf::from(&i.path));
+    let Some(source) = spread_from.map(Path::to_owned).or(blob_init) else { return Ok(Vec::new()) };
+    let file = PolicyFile::read(&source)?;
+    let policy = file.parse()?;
+    let name = source.display().to_string();
+    if robot_of(&policy, &name)? != robot {
+        bad_input!("{name} is a policy for {}; this run is of {}", policy.robot(), robot.id());
+    }
+    nominal_spread(&policy, robot, SPREAD_EPISODES, cfg.seed)
 }
 
 struct Bar {
@@ -193,6 +244,12 @@ pub fn run(a: Args) -> Result<()> {
     cfg.final_eval_episodes = a.final_eval_episodes;
     cfg.checkpoint_every = a.checkpoint_every;
     cfg.log_every = a.log_every;
+    cfg.threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get().min(2)));
+    cfg.fault = a.fault.clone();
+    cfg.init_from = a.init_from.as_deref().map(InitFrom::read).transpose()?;
+    let from_blob = cfg.init_from.as_ref().is_some_and(|i| i.kind == InitKind::Blob);
+    cfg.critic_warmup = a.critic_warmup.unwrap_or(if from_blob { BLOB_CRITIC_WARMUP } else { 0 });
+    cfg.fault_spread = fault_spread(a.fault.as_deref(), a.spread_from.as_deref(), &cfg)?;
     let start = if a.resume {
         Start::Resume
     } else if a.force {

@@ -201,3 +201,38 @@ fn export_writes_blob_manifest_and_a_json_dump_numpy_can_run() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("MLP"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_fine_tuning_run_under_a_fault_records_both() {
+    let blob = Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/half_cheetah.gnrl");
+    let out = tmp("fine-tune");
+    let base = ["train", "--env", "half-cheetah", "--width", "32", "--critic-hidden", "32,32", "--batch-size", "32", "--eval-every", "0"];
+    let o = gnrel()
+        .args(base)
+        .args(["--steps", "60", "--learning-starts", "60", "--final-eval-episodes", "1", "--fault", "sensor:torso:noisy=0.5", "--init-from"])
+        .arg(&blob)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c: Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).expect("config")).expect("json");
+    let c = &c["config"];
+    assert_eq!(c["fault"], "sensor:torso:noisy=0.5");
+    assert_eq!(c["init_from"]["kind"], "blob");
+    assert_eq!(c["critic_warmup"], 10000, "a run from a blob warms its critics up first");
+    let spread = c["fault_spread"].as_array().expect("spread");
+    assert_eq!(spread.len(), 17, "one nominal spread per HalfCheetah observation");
+    assert!(spread.iter().all(|s| s.as_f64().is_some_and(|s| s >= 0.0)) && spread.iter().any(|s| s.as_f64() > Some(0.1)));
+
+    for (extra, needle) in [
+        (vec!["--fault", "actuator:nope"], "nope"),
+        (vec!["--fault", "sensor:torso:bias=1"], "--spread-from"),
+        (vec!["--init-from", "/nonexistent/policy.gnrl"], "/nonexistent/policy.gnrl"),
+        (vec!["--threads", "3"], "--threads 3"),
+    ] {
+        let o = gnrel().args(base).args(["--steps", "10"]).args(&extra).arg("--out").arg(tmp("fine-tune-bad")).output().expect("run");
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{extra:?}: {}", stderr(&o));
+    }
+}

@@ -67,7 +67,7 @@ pub struct TrainState {
 
 const MAGIC: &[u8; 4] = b"GNCK";
 /// Checkpoint format version (bump on any change of [`TrainState`]).
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 /// Writes `state` to `path` atomically (temporary file, fsync, rename): afterwards `path`
 /// holds this state or, on an error, the previous one.

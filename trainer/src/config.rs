@@ -70,6 +70,53 @@ pub struct TrainConfig {
     pub checkpoint_every: u64,
     /// Losses and SPS are logged every this many steps.
     pub log_every: u64,
+    /// Threads of each SAC update (1 or 2: the twin critics run side by side). The run's
+    /// results are bit-identical for either; `--resume` may change it.
+    #[serde(default = "one_thread")]
+    pub threads: usize,
+    /// The fault the robot trains (and is evaluated) under, written as `gnrel eval --fault`
+    /// takes it (`sensor:NAME[:MODE]`, `actuator:NAME[:MODE]`); none by default.
+    #[serde(default)]
+    pub fault: Option<String>,
+    /// For noisy and biased sensor faults: every observation feature's nominal spread (its
+    /// standard deviation over fault-free episodes of a reference policy, as `gnrel faults`
+    /// measures it); empty otherwise.
+    #[serde(default)]
+    pub fault_spread: Vec<f64>,
+    /// The policy or run the learner starts from instead of its seeded initialisation.
+    #[serde(default)]
+    pub init_from: Option<InitFrom>,
+    /// The first this many updates train the critics only (the actor and the temperature
+    /// stay): fine-tuning from a blob, whose critics start untrained, would otherwise follow
+    /// their arbitrary gradients away from the policy it started from.
+    #[serde(default)]
+    pub critic_warmup: u64,
+}
+
+/// What a run starts from (`gnrel train --init-from`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InitFrom {
+    /// The file, as given.
+    pub path: String,
+    /// What it holds.
+    pub kind: InitKind,
+    /// CRC-32 of the whole file: a run (and its `--resume`) starts from exactly these bytes.
+    pub crc32: u32,
+}
+
+/// The kinds of file a run can start from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitKind {
+    /// A `.gnrl` policy blob: the GN actor's weights (the critics start from the seed).
+    Blob,
+    /// A run's `checkpoint.bin`: the actor, both critics, their targets and the temperature
+    /// (the optimisers and the replay buffer start afresh).
+    Checkpoint,
+}
+
+fn one_thread() -> usize {
+    1
 }
 
 impl Default for TrainConfig {
@@ -94,6 +141,11 @@ impl Default for TrainConfig {
             final_eval_episodes: 10,
             checkpoint_every: 5_000,
             log_every: 1_000,
+            threads: 2,
+            fault: None,
+            fault_spread: Vec::new(),
+            init_from: None,
+            critic_warmup: 0,
         }
     }
 }
@@ -146,6 +198,23 @@ impl TrainConfig {
         let hidden = [&self.actor_hidden, &self.critic_hidden];
         if hidden.iter().any(|h| h.is_empty() || h.contains(&0)) {
             return bad("hidden layer lists need at least one layer, each at least 1 wide".into());
+        }
+        if let Some(spec) = &self.fault {
+            let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+            let injection = gnrel_models::fault::parse(spec, &graph)?;
+            let n = graph.obs.len();
+            if injection.needs_spread() && (self.fault_spread.len() != n || self.fault_spread.iter().any(|s| !s.is_finite() || *s < 0.0)) {
+                return bad(format!(
+                    "--fault {spec} is relative to each feature's nominal spread, and none was given ({} of {n} values); \
+                     pass --spread-from POLICY.gnrl (or --init-from a blob) to measure it",
+                    self.fault_spread.len()
+                ));
+            }
+        } else if !self.fault_spread.is_empty() {
+            return bad("a nominal spread was given without a --fault".into());
+        }
+        if !(1..=2).contains(&self.threads) {
+            return bad(format!("--threads {} must be 1 or 2 (an update runs its two critics side by side)", self.threads));
         }
         if self.final_eval_episodes == 0 || self.updates_per_step == 0 {
             return bad("--final-eval-episodes and --updates-per-step must be at least 1".into());
@@ -224,7 +293,7 @@ impl TrainConfig {
 }
 
 /// The settings `--resume` may change.
-const RESUMABLE: [&str; 2] = ["steps", "checkpoint_every"];
+const RESUMABLE: [&str; 3] = ["steps", "checkpoint_every", "threads"];
 
 /// The machine's memory in bytes (`MemTotal` of `/proc/meminfo`; 16 GiB where unknown).
 fn memory_bytes() -> f64 {

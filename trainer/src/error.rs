@@ -28,7 +28,9 @@ pub enum TrainError {
         why: String,
     },
     /// The checkpoint belongs to a different configuration.
-    #[error("checkpoint was written with a different configuration ({0}); only --steps and --checkpoint-every may change on --resume")]
+    #[error(
+        "checkpoint was written with a different configuration ({0}); only --steps, --checkpoint-every and --threads may change on --resume"
+    )]
     Mismatch(String),
     /// A hyper-parameter is out of range.
     #[error("invalid configuration: {0}")]
@@ -40,6 +42,14 @@ pub enum TrainError {
         /// The product.
         path: PathBuf,
         /// What is wrong.
+        why: String,
+    },
+    /// The file given to start from cannot be used (`--init-from`).
+    #[error("{path}: cannot start from it: {why}")]
+    Init {
+        /// The file.
+        path: PathBuf,
+        /// Why.
         why: String,
     },
     /// Another process holds the run directory.

@@ -3,9 +3,8 @@
 use crate::config::{mix, stream};
 use crate::error::TrainError;
 use crate::sac::Sac;
-use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
+use gnrel_models::env::MAX_EPISODE_STEPS;
 use gnrel_models::fault::FaultyEnv;
-use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Controller, mean_std, run_episode};
 use serde::{Deserialize, Serialize};
 use std::convert::Infallible;
@@ -56,16 +55,15 @@ impl Evaluation {
     }
 }
 
-/// `episodes` deterministic (mean-action) episodes; episode `k` of evaluation `index` is
-/// seeded from `(seed, EVAL + (index << 8), k)`. A diverged episode counts with the return it
-/// reached.
-pub fn evaluate(sac: &mut Sac, robot: Robot, seed: u64, index: u64, episodes: usize) -> Result<Evaluation, TrainError> {
-    let mut env = FaultyEnv::new(Env::new(robot, 0)?, None);
+/// `episodes` deterministic (mean-action) episodes on `env` (the run's robot, under the run's
+/// fault if it has one); episode `k` of evaluation `index` is seeded from
+/// `(seed, EVAL + (index << 8), k)`. A diverged episode counts with the return it reached.
+pub fn evaluate(sac: &mut Sac, env: &mut FaultyEnv, seed: u64, index: u64, episodes: usize) -> Result<Evaluation, TrainError> {
     let mut ctl = Deterministic::new(sac);
     let mut returns = Vec::with_capacity(episodes);
     for k in 0..episodes {
         env.reseed(mix(seed, stream::EVAL + (index << 8), k as u64));
-        let ep = run_episode(&mut env, &mut ctl, MAX_EPISODE_STEPS, |_, _| Ok::<(), TrainError>(()))?;
+        let ep = run_episode(env, &mut ctl, MAX_EPISODE_STEPS, |_, _| Ok::<(), TrainError>(()))?;
         returns.push(ep.ret);
     }
     Ok(Evaluation::of(returns))

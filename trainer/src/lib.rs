@@ -5,7 +5,8 @@
 //! * [`sac`]: Soft Actor-Critic (twin critics, Polyak targets, tanh Gaussian, auto-α).
 //! * [`replay`]: the replay buffer.
 //! * [`config`]: [`TrainConfig`], every hyper-parameter's one default, validation, seeding.
-//! * [`learner`]: the networks of a run for a robot graph.
+//! * [`learner`]: the networks of a run for a robot graph; [`init`]: starting them from a
+//!   trained policy or run (fine-tuning).
 //! * [`run`]: the training loop ([`train`]); [`curve`]: its learning curve;
 //!   [`checkpoint`]: atomic, resumable checkpoints; [`summary`]: the typed `summary.json`.
 //! * [`evaluate`]: deterministic evaluation (the actor as a rollout controller).
@@ -22,6 +23,7 @@ mod error;
 pub mod evaluate;
 pub mod export;
 pub mod gn;
+pub mod init;
 pub mod learner;
 pub mod nn;
 pub mod plot;

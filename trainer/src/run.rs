@@ -88,7 +88,7 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
         Start::Fresh | Start::Force => fresh(cfg, out, robot, start)?,
     };
     let mut run = Loop::new(state, robot, out, progress)?;
-    let mut env = FaultyEnv::new(Env::new(robot, 0)?, None);
+    let mut env = faulty_env(&run.cfg, robot)?;
     while run.state.step < run.cfg.steps {
         env.reseed(mix(run.cfg.seed, stream::TRAIN, run.state.episode));
         let left = usize::try_from(run.cfg.steps - run.state.step).unwrap_or(usize::MAX);
@@ -106,6 +106,13 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
         }
     }
     run.finish()
+}
+
+/// The run's environment: the robot, under the run's fault if it has one.
+pub fn faulty_env(cfg: &TrainConfig, robot: Robot) -> Result<FaultyEnv, TrainError> {
+    let env = Env::new(robot, 0)?;
+    let injection = cfg.fault.as_deref().map(|spec| gnrel_models::fault::parse(spec, env.graph())).transpose()?;
+    Ok(FaultyEnv::new(env, injection).with_spread(cfg.fault_spread.clone()))
 }
 
 /// The checkpointed state of the run in `out`, checked against `cfg` and against the run's
@@ -127,6 +134,7 @@ fn resume(cfg: &TrainConfig, out: &Path) -> Result<(TrainState, RunLock), TrainE
     curve::check(&out.join("curve.jsonl"), s.curve_bytes, s.step)?;
     s.config.steps = cfg.steps;
     s.config.checkpoint_every = cfg.checkpoint_every;
+    s.config.threads = cfg.threads;
     Ok((s, lock))
 }
 
@@ -164,7 +172,8 @@ fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<(T
         }
     }
     let env = Env::new(robot, 0)?;
-    let sac = initial_learner(cfg, &env);
+    let mut sac = initial_learner(cfg, &env);
+    crate::init::apply(&mut sac, cfg, env.graph())?;
     let config_json = serde_json::to_string_pretty(&json!({
         "config": cfg.to_json(),
         "actor_params": sac.actor_p.len(),
@@ -223,7 +232,8 @@ impl Controller for Loop<'_> {
     type Error = Infallible;
     fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<(), Infallible> {
         let s = &mut self.state;
-        self.action = if s.step < self.cfg.learning_starts {
+        // A run started from a policy warms up with that policy, not with random actions.
+        self.action = if s.step < self.cfg.learning_starts && self.cfg.init_from.is_none() {
             self.ctrl.iter().map(|[lo, hi]| s.rng_act.random_range(*lo..=*hi)).collect()
         } else {
             self.obs.clear();
@@ -238,7 +248,8 @@ impl Controller for Loop<'_> {
 }
 
 impl<'a> Loop<'a> {
-    fn new(state: TrainState, robot: Robot, out: &'a Path, progress: &'a mut dyn Progress) -> Result<Self, TrainError> {
+    fn new(mut state: TrainState, robot: Robot, out: &'a Path, progress: &'a mut dyn Progress) -> Result<Self, TrainError> {
+        state.sac.set_threads(state.config.threads);
         let curve = Curve::open(&out.join("curve.jsonl"), state.curve_bytes)?;
         let recent = state.episode_history.iter().rev().take(10).map(|e| e.1).collect();
         let graph = gnrel_models::RobotGraph::for_robot(robot)?;
@@ -306,7 +317,8 @@ impl<'a> Loop<'a> {
         let s = &mut self.state;
         for _ in 0..self.cfg.updates_per_step {
             s.replay.sample(self.cfg.sac.batch, &mut s.rng_update, &mut self.batch);
-            let l = s.sac.update(&self.batch, &mut s.rng_update);
+            let actor = s.sac.updates >= self.cfg.critic_warmup;
+            let l = s.sac.update_parts(&self.batch, &mut s.rng_update, actor);
             let values = [l.qf1, l.qf2, l.qf1_values, l.qf2_values, l.actor, l.alpha, l.alpha_loss, l.log_pi];
             for (acc, v) in s.loss_sum.iter_mut().zip(values) {
                 *acc += f64::from(v);
@@ -338,7 +350,7 @@ impl<'a> Loop<'a> {
 
     fn periodic_eval(&mut self, now: u64) -> Result<(), TrainError> {
         let s = &mut self.state;
-        let e = evaluate(&mut s.sac, self.robot, self.cfg.seed, s.evals, self.cfg.eval_episodes)?;
+        let e = evaluate(&mut s.sac, &mut faulty_env(&self.cfg, self.robot)?, self.cfg.seed, s.evals, self.cfg.eval_episodes)?;
         s.evals += 1;
         s.eval_history.push((now, e.return_mean, e.return_std));
         self.curve.log(now, &[("eval/return_mean", e.return_mean), ("eval/return_std", e.return_std)])?;
@@ -381,7 +393,7 @@ impl<'a> Loop<'a> {
     fn finish(mut self) -> Result<Summary, TrainError> {
         self.checkpoint()?;
         let s = &mut self.state;
-        let e = evaluate(&mut s.sac, self.robot, self.cfg.seed, u64::MAX >> 8, self.cfg.final_eval_episodes)?;
+        let e = evaluate(&mut s.sac, &mut faulty_env(&self.cfg, self.robot)?, self.cfg.seed, u64::MAX >> 8, self.cfg.final_eval_episodes)?;
         self.curve.log(s.step, &[("eval/final_return_mean", e.return_mean), ("eval/final_return_std", e.return_std)])?;
         curve::plot(self.out, &self.cfg, &s.episode_history, &s.eval_history);
         let best_periodic_eval = self.write_blobs()?;

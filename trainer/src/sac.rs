@@ -234,20 +234,47 @@ pub struct Sac {
     pub updates: u64,
     #[serde(skip)]
     s: Scratch,
+    /// Run the two critics' passes on two threads (results are bit-identical either way: each
+    /// critic's work is its own, and their outputs are combined in a fixed order).
+    #[serde(skip)]
+    parallel: bool,
+}
+
+/// One critic's scratch: its forward cache, output gradient, parameter and input gradients.
+#[derive(Clone, Debug, Default)]
+struct CriticScratch {
+    cache: NetCache,
+    dq: Vec<f32>,
+    grads: Vec<f32>,
+    dx: Vec<f32>,
 }
 
 #[derive(Clone, Debug, Default)]
 struct Scratch {
     actor: NetCache,
-    q: [NetCache; 2],
+    q: [CriticScratch; 2],
     qin: Vec<f32>,
     target: Vec<f32>,
-    dq: Vec<f32>,
-    dx: Vec<f32>,
     dact: Vec<f32>,
     dout: Vec<f32>,
     grads: Vec<f32>,
     sampled: Sampled,
+}
+
+/// `f(0, a)` and `f(1, b)`: on two threads when `parallel` (joined before returning), else
+/// one after the other. The work of each call must depend only on its own arguments, so that
+/// the outcome does not depend on the thread timing.
+fn both<T: Send>(parallel: bool, [a, b]: [T; 2], f: impl Fn(usize, T) + Sync) {
+    if parallel {
+        std::thread::scope(|scope| {
+            let f = &f;
+            scope.spawn(move || f(1, b));
+            f(0, a);
+        });
+    } else {
+        f(0, a);
+        f(1, b);
+    }
 }
 
 impl Sac {
@@ -274,6 +301,7 @@ impl Sac {
             half: ctrl.iter().map(|[lo, hi]| 0.5 * (hi - lo)).collect(),
             updates: 0,
             s: Scratch::default(),
+            parallel: false,
         }
     }
 
@@ -281,6 +309,17 @@ impl Sac {
     pub fn rebuild(&mut self) {
         self.actor.rebuild();
         self.critic.rebuild();
+    }
+
+    /// Runs each update's two critics on `threads` threads (1 or 2; more are not used). The
+    /// updates are bit-identical whatever the setting; it is not saved with the learner.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.parallel = threads >= 2;
+    }
+
+    /// Threads an update uses (1 or 2).
+    pub fn threads(&self) -> usize {
+        if self.parallel { 2 } else { 1 }
     }
 
     /// Action dimension.
@@ -330,36 +369,54 @@ impl Sac {
         self.actor.forward(&self.actor_p, &batch.next_obs, b, &mut s.actor);
         sample(&s.actor.out, b, &self.centre, &self.half, rng, &mut s.sampled);
         concat_rows(&batch.next_obs, od, &s.sampled.action, ad, b, &mut s.qin);
-        for i in 0..2 {
-            self.critic.forward(&self.q_target[i], &s.qin, b, &mut s.q[i]);
-        }
+        let [q0, q1] = &mut s.q;
+        let (critic, qin) = (&self.critic, &s.qin);
+        both(self.parallel, [(&self.q_target[0], q0), (&self.q_target[1], q1)], |_, (p, q)| critic.forward(p, qin, b, &mut q.cache));
         s.target.clear();
         s.target.extend((0..b).map(|r| {
-            let min_q = s.q[0].out[r].min(s.q[1].out[r]) - alpha * s.sampled.log_pi[r];
+            let min_q = s.q[0].cache.out[r].min(s.q[1].cache.out[r]) - alpha * s.sampled.log_pi[r];
             batch.rew[r] + gamma * (1.0 - batch.term[r]) * min_q
         }));
     }
 
-    /// Critic `i`'s loss `mean (Q_i(s, a) − y)²` against the scratch target, its gradient left
-    /// in the scratch; returns (loss, mean Q).
-    fn critic_grad(&mut self, i: usize, batch: &Batch) -> (f32, f32) {
+    /// Critic `i`'s loss `mean (Q_i(s, a) − y)²` against the `target`, for the critic inputs
+    /// `qin` (`b` rows), its gradient left in `q.grads`; returns (loss, mean Q).
+    fn critic_grad(critic: &Net, params: &[f32], qin: &[f32], target: &[f32], b: usize, q: &mut CriticScratch) -> (f32, f32) {
+        critic.forward(params, qin, b, &mut q.cache);
+        let out = &q.cache.out;
+        let (mut loss, mut mean) = (0.0f64, 0.0f64);
+        q.dq.clear();
+        for r in 0..b {
+            let e = out[r] - target[r];
+            loss += f64::from(e) * f64::from(e);
+            mean += f64::from(out[r]);
+            q.dq.push(2.0 * e / b as f32);
+        }
+        q.grads.clear();
+        q.grads.resize(params.len(), 0.0);
+        critic.backward(params, &mut q.cache, &q.dq, Some(&mut q.grads), None);
+        ((loss / b as f64) as f32, (mean / b as f64) as f32)
+    }
+
+    /// Both critics' losses and gradients on `batch` against the scratch target, and (when
+    /// `step`) their Adam steps; returns (loss, mean Q) per critic.
+    fn critics_step(&mut self, batch: &Batch, step: bool) -> [(f32, f32); 2] {
         let b = batch.len;
         let s = &mut self.s;
         concat_rows(&batch.obs, batch.obs_dim, &batch.act, batch.act_dim, b, &mut s.qin);
-        self.critic.forward(&self.q_p[i], &s.qin, b, &mut s.q[i]);
-        let q = &s.q[i].out;
-        let (mut loss, mut mean) = (0.0f64, 0.0f64);
-        s.dq.clear();
-        for r in 0..b {
-            let e = q[r] - s.target[r];
-            loss += f64::from(e) * f64::from(e);
-            mean += f64::from(q[r]);
-            s.dq.push(2.0 * e / b as f32);
-        }
-        s.grads.clear();
-        s.grads.resize(self.q_p[i].len(), 0.0);
-        self.critic.backward(&self.q_p[i], &mut s.q[i], &s.dq, Some(&mut s.grads), None);
-        ((loss / b as f64) as f32, (mean / b as f64) as f32)
+        let mut out = [(0.0, 0.0); 2];
+        let [q0, q1] = &mut s.q;
+        let [p0, p1] = &mut self.q_p;
+        let [o0, o1] = &mut self.opt_q;
+        let [r0, r1] = &mut out;
+        let (critic, qin, target) = (&self.critic, &s.qin, &s.target);
+        both(self.parallel, [(p0, o0, q0, r0), (p1, o1, q1, r1)], |_, (p, opt, q, r)| {
+            *r = Self::critic_grad(critic, p, qin, target, b, q);
+            if step {
+                opt.step(p, &q.grads);
+            }
+        });
+        out
     }
 
     /// The actor loss `mean(α log π(ã|s) − min_i Q_i(s, ã))`, `ã = centre + half·tanh(μ + σε)`
@@ -372,24 +429,34 @@ impl Sac {
         self.actor.forward(&self.actor_p, obs, b, &mut s.actor);
         sample(&s.actor.out, b, &self.centre, &self.half, rng, &mut s.sampled);
         concat_rows(obs, od, &s.sampled.action, ad, b, &mut s.qin);
-        for i in 0..2 {
-            self.critic.forward(&self.q_p[i], &s.qin, b, &mut s.q[i]);
+        let (critic, qin) = (&self.critic, &s.qin);
+        let [p0, p1] = &self.q_p;
+        {
+            let [q0, q1] = &mut s.q;
+            both(self.parallel, [(&p0[..], q0), (&p1[..], q1)], |_, (p, q)| critic.forward(p, qin, b, &mut q.cache));
         }
         // ∂L/∂ã through the smaller critic of each row (input gradient only).
-        let chosen: Vec<usize> = (0..b).map(|r| usize::from(s.q[1].out[r] < s.q[0].out[r])).collect();
+        let chosen: Vec<usize> = (0..b).map(|r| usize::from(s.q[1].cache.out[r] < s.q[0].cache.out[r])).collect();
         let mut loss = 0.0f64;
         for r in 0..b {
-            loss += f64::from(alpha) * f64::from(s.sampled.log_pi[r]) - f64::from(s.q[chosen[r]].out[r]);
+            loss += f64::from(alpha) * f64::from(s.sampled.log_pi[r]) - f64::from(s.q[chosen[r]].cache.out[r]);
         }
+        {
+            let [q0, q1] = &mut s.q;
+            let chosen = &chosen;
+            both(self.parallel, [(&p0[..], q0), (&p1[..], q1)], |i, (p, q)| {
+                q.dq.clear();
+                q.dq.extend((0..b).map(|r| if chosen[r] == i { -1.0 / b as f32 } else { 0.0 }));
+                critic.backward(p, &mut q.cache, &q.dq, None, Some(&mut q.dx));
+            });
+        }
+        // Summed in a fixed order (critic 0, then 1), whatever ran where.
         s.dact.clear();
         s.dact.resize(b * ad, 0.0);
-        for i in 0..2 {
-            s.dq.clear();
-            s.dq.extend((0..b).map(|r| if chosen[r] == i { -1.0 / b as f32 } else { 0.0 }));
-            self.critic.backward(&self.q_p[i], &mut s.q[i], &s.dq, None, Some(&mut s.dx));
+        for q in &s.q {
             for r in 0..b {
                 for j in 0..ad {
-                    s.dact[r * ad + j] += s.dx[r * (od + ad) + od + j];
+                    s.dact[r * ad + j] += q.dx[r * (od + ad) + od + j];
                 }
             }
         }
@@ -424,8 +491,8 @@ impl Sac {
     /// `rng`) and its gradient with respect to `q_p[i]`.
     pub fn critic_loss_and_grad(&mut self, i: usize, batch: &Batch, rng: &mut impl Rng) -> (f64, Vec<f32>) {
         self.soft_target(batch, rng);
-        let (loss, _) = self.critic_grad(i, batch);
-        (f64::from(loss), self.s.grads.clone())
+        let losses = self.critics_step(batch, false);
+        (f64::from(losses[i].0), self.s.q[i].grads.clone())
     }
 
     /// For gradient checks: the actor loss on `b` observations (noise from `rng`) and its
@@ -438,19 +505,19 @@ impl Sac {
     /// One SAC update on `batch`: critic step, actor step, temperature step, Polyak averaging;
     /// `rng` draws the reparameterisation noise.
     pub fn update(&mut self, batch: &Batch, rng: &mut impl Rng) -> Losses {
+        self.update_parts(batch, rng, true)
+    }
+
+    /// [`Sac::update`], with the actor and temperature steps only when `actor` (a critic
+    /// warm-up step otherwise: the actor's loss is still computed and reported).
+    pub fn update_parts(&mut self, batch: &Batch, rng: &mut impl Rng, actor: bool) -> Losses {
         let mut losses = Losses { alpha: self.alpha(), ..Losses::default() };
         self.soft_target(batch, rng);
-        for i in 0..2 {
-            let (loss, mean) = self.critic_grad(i, batch);
-            if i == 0 {
-                (losses.qf1, losses.qf1_values) = (loss, mean);
-            } else {
-                (losses.qf2, losses.qf2_values) = (loss, mean);
-            }
-            self.opt_q[i].step(&mut self.q_p[i], &self.s.grads);
-        }
+        [(losses.qf1, losses.qf1_values), (losses.qf2, losses.qf2_values)] = self.critics_step(batch, true);
         let (actor_loss, mean_log_pi) = self.actor_grad(&batch.obs, batch.len, rng);
-        self.opt_actor.step(&mut self.actor_p, &self.s.grads);
+        if actor {
+            self.opt_actor.step(&mut self.actor_p, &self.s.grads);
+        }
         losses.actor = actor_loss as f32;
         losses.log_pi = mean_log_pi;
 
@@ -458,7 +525,7 @@ impl Sac {
         // gradient pushes the policy's entropy towards the target.
         let target = self.target_entropy();
         losses.alpha_loss = -self.log_alpha * (mean_log_pi + target);
-        if self.cfg.autotune {
+        if self.cfg.autotune && actor {
             let mut la = [self.log_alpha];
             self.opt_alpha.step(&mut la, &[-(mean_log_pi + target)]);
             self.log_alpha = la[0];

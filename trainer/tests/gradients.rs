@@ -237,3 +237,29 @@ fn sac_actor_loss_end_to_end() {
         );
     }
 }
+
+#[test]
+fn two_threads_give_bit_identical_updates() {
+    for (name, sac) in learners() {
+        let runs: Vec<Sac> = [1, 2]
+            .into_iter()
+            .map(|threads| {
+                let mut s = sac.clone();
+                s.set_threads(threads);
+                assert_eq!(s.threads(), threads);
+                let mut rng = Pcg64::seed_from_u64(9);
+                for _ in 0..4 {
+                    let bt = batch(&mut rng, 6, s.actor.input(), 2);
+                    s.update(&bt, &mut rng);
+                }
+                s
+            })
+            .collect();
+        let (one, two) = (&runs[0], &runs[1]);
+        assert_ne!(one.actor_p, sac.actor_p, "{name}: the updates changed nothing");
+        assert_eq!(one.actor_p, two.actor_p, "{name}: actor");
+        assert_eq!(one.q_p, two.q_p, "{name}: critics");
+        assert_eq!(one.q_target, two.q_target, "{name}: targets");
+        assert_eq!(one.log_alpha.to_bits(), two.log_alpha.to_bits(), "{name}: temperature");
+    }
+}

@@ -1,8 +1,12 @@
 //! Training runs in-process: the smoke run reaches the gradient updates, runs are
 //! deterministic, a crashed run resumes to exactly the uninterrupted curve, checkpoints and
 //! run directories are guarded, and a short run learns something measurable.
+use gnrel_models::RobotGraph;
+use gnrel_models::controllers::HostPolicy;
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
+use gnrel_reference::PolicyWeights;
+use gnrel_trainer::config::{InitFrom, InitKind};
 use gnrel_trainer::TrainError;
 use gnrel_trainer::checkpoint::{load_checkpoint, save_checkpoint};
 use gnrel_trainer::learner::initial_learner;
@@ -74,6 +78,10 @@ fn same_seed_same_curve_and_a_crash_resumes_to_the_same_curve() {
     let b = tmp("det-b");
     train(&cfg, &b, Start::Fresh, &mut Quiet).expect("train b");
     assert_eq!(curve(&a), curve(&b), "same seed, different curves");
+    // One thread per update instead of two: the same run, to the bit.
+    let one = tmp("det-one");
+    train(&TrainConfig { threads: 1, ..cfg.clone() }, &one, Start::Fresh, &mut Quiet).expect("train on one thread");
+    assert_eq!(curve(&a), curve(&one), "one and two threads give different curves");
 
     // A crash at step 750 (after checkpoints at the first episode ends past 300 and 600).
     struct Crash;
@@ -158,7 +166,15 @@ fn a_short_run_learns() {
     let dir = tmp("learn");
     let env = Env::new(Robot::Hopper, 0).expect("env");
     let mut init = initial_learner(&cfg, &env);
-    let before = gnrel_trainer::evaluate::evaluate(&mut init, Robot::Hopper, cfg.seed, u64::MAX >> 8, 2).expect("eval").return_mean;
+    let before = gnrel_trainer::evaluate::evaluate(
+        &mut init,
+        &mut gnrel_trainer::run::faulty_env(&cfg, Robot::Hopper).expect("env"),
+        cfg.seed,
+        u64::MAX >> 8,
+        2,
+    )
+    .expect("eval")
+    .return_mean;
     let summary = train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");
     let after = summary.final_eval.return_mean;
     eprintln!("hopper, 5,000 steps: deterministic return {before:.1} → {after:.1}");
@@ -188,4 +204,98 @@ fn every_architecture_pairing_trains() {
         let losses = curve(&dir).into_iter().filter(|l| l.get("losses/qf1").is_some()).count();
         assert!(losses >= 2);
     }
+}
+
+/// The shipped HalfCheetah policy (width 32), the blob a fine-tuning run starts from.
+fn shipped_half_cheetah() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/half_cheetah.gnrl")
+}
+
+/// A HalfCheetah run of the shipped recipe's actor (width 32), tiny otherwise, that starts from
+/// `init` and makes no update before `steps` (warm-up only).
+fn from_init(init: &Path, steps: u64) -> TrainConfig {
+    TrainConfig {
+        width: 32,
+        learning_starts: steps,
+        eval_every: 0,
+        checkpoint_every: 0,
+        init_from: Some(InitFrom::read(init).expect("init record")),
+        ..TrainConfig::smoke("half-cheetah", steps, 3)
+    }
+}
+
+#[test]
+fn a_run_starts_from_a_blob_or_a_checkpoint_exactly() {
+    let blob = shipped_half_cheetah();
+    let cfg = from_init(&blob, 150);
+    assert_eq!(cfg.init_from.as_ref().map(|i| i.kind), Some(InitKind::Blob));
+    let dir = tmp("init-blob");
+    train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train from the blob");
+    // No update was made, so the run's actor is the blob's, to the bit.
+    let state = load_checkpoint(&dir.join("checkpoint.bin")).expect("checkpoint");
+    let bytes = std::fs::read(&blob).expect("blob");
+    let shipped = PolicyWeights::from_policy(&HostPolicy::parse(&bytes).expect("parse"));
+    let graph = RobotGraph::for_robot(Robot::HalfCheetah).expect("graph");
+    let ours = gnrel_trainer::export::policy_weights(&state.sac, &graph, 32, cfg.aggregation, &state.sac.actor_p).expect("gn");
+    assert_eq!(ours.layers, shipped.layers, "the run's actor is not the blob's");
+    let recorded: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("config.json")).expect("config")).expect("json");
+    assert_eq!(recorded["config"]["init_from"]["kind"], "blob");
+    assert_eq!(recorded["config"]["init_from"]["crc32"], u64::from(crc32fast::hash(&bytes)));
+
+    // From that run's checkpoint: actor, critics and targets carried over.
+    let ckpt = dir.join("checkpoint.bin");
+    let cfg2 = from_init(&ckpt, 100);
+    let dir2 = tmp("init-ckpt");
+    train(&cfg2, &dir2, Start::Fresh, &mut Quiet).expect("train from the checkpoint");
+    let s2 = load_checkpoint(&dir2.join("checkpoint.bin")).expect("checkpoint 2");
+    assert_eq!(s2.sac.actor_p, state.sac.actor_p);
+    assert_eq!(s2.sac.q_p, state.sac.q_p);
+    assert_eq!(s2.sac.q_target, state.sac.q_target);
+}
+
+#[test]
+fn a_start_that_does_not_fit_is_refused() {
+    let blob = shipped_half_cheetah();
+    // Another width than the blob's.
+    let cfg = TrainConfig { width: 16, ..from_init(&blob, 50) };
+    let e = train(&cfg, &tmp("init-width"), Start::Fresh, &mut Quiet).expect_err("width 16 from a width-32 blob");
+    assert!(matches!(e, TrainError::Init { .. }) && e.to_string().contains("width 32"), "{e}");
+    // Another robot.
+    let cfg = TrainConfig { env: "walker2d".into(), ..from_init(&blob, 50) };
+    let e = train(&cfg, &tmp("init-robot"), Start::Fresh, &mut Quiet).expect_err("walker2d from a HalfCheetah blob");
+    assert!(e.to_string().contains("another robot"), "{e}");
+    // A file that changed since it was recorded.
+    let copy = tmp("init-copy.gnrl");
+    std::fs::copy(&blob, &copy).expect("copy");
+    let cfg = from_init(&copy, 50);
+    let mut bytes = std::fs::read(&copy).expect("read");
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&copy, &bytes).expect("write");
+    let e = train(&cfg, &tmp("init-changed"), Start::Fresh, &mut Quiet).expect_err("a changed file");
+    assert!(e.to_string().contains("changed since"), "{e}");
+    // Not a policy at all.
+    std::fs::write(&copy, b"hello").expect("write");
+    let e = InitFrom::read(&copy).expect_err("not a blob");
+    assert!(e.to_string().contains("neither a gnrel policy blob"), "{e}");
+}
+
+#[test]
+fn a_run_trains_and_evaluates_under_its_fault() {
+    let blob = shipped_half_cheetah();
+    let returns = |fault: Option<&str>| {
+        let cfg = TrainConfig { fault: fault.map(str::to_owned), final_eval_episodes: 1, ..from_init(&blob, 60) };
+        let dir = tmp(&format!("fault-{}", fault.unwrap_or("none").replace(':', "-")));
+        train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train").final_eval.return_mean
+    };
+    let (nominal, blocked) = (returns(None), returns(Some("actuator:bthigh")));
+    // Blocking bthigh costs the shipped policy about half its return (docs/faults.md).
+    assert!(nominal > 5000.0 && blocked < 0.7 * nominal, "nominal {nominal}, bthigh blocked {blocked}");
+    // A noisy sensor fault needs the nominal spread, measured from a policy.
+    let cfg = TrainConfig { fault: Some("sensor:torso:noisy=0.5".into()), ..from_init(&blob, 60) };
+    let e = train(&cfg, &tmp("fault-nospread"), Start::Fresh, &mut Quiet).expect_err("no spread");
+    assert!(e.to_string().contains("--spread-from"), "{e}");
+    let e = train(&TrainConfig { fault: Some("actuator:nope".into()), ..from_init(&blob, 60) }, &tmp("fault-bad"), Start::Fresh, &mut Quiet)
+        .expect_err("unknown actuator");
+    assert!(e.is_bad_input(), "{e}");
 }

@@ -5,7 +5,7 @@
 //! the first.
 //!
 //! `cargo run --release -p gnrel-benches --bin sac_update -- [ROBOT] [ROUNDS] [UPDATES] [ONLY]`
-//! (`ONLY`: comma-separated configuration indices, e.g. `0,4`).
+//! (`ONLY`: comma-separated configuration indices, e.g. `0,1,5`).
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
 use gnrel_trainer::learner::learner;
@@ -22,20 +22,23 @@ fn main() {
     let env = Env::new(robot, 0).expect("env");
     let (od, ad) = (env.obs_dim(), env.action_dim());
     let configs: Vec<(String, TrainConfig)> = [
-        ("GN actor w32, MLP critics 256x256 (default)", Arch::Gn, Arch::Mlp, 32, 256),
-        ("GN actor w64, MLP critics 256x256", Arch::Gn, Arch::Mlp, 64, 256),
-        ("GN actor w32, GN critics w32", Arch::Gn, Arch::Gn, 32, 256),
-        ("GN actor w64, GN critics w64", Arch::Gn, Arch::Gn, 64, 256),
-        ("MLP actor 256x256, MLP critics 256x256", Arch::Mlp, Arch::Mlp, 32, 256),
-        ("MLP actor 64x64, MLP critics 64x64", Arch::Mlp, Arch::Mlp, 32, 64),
+        ("GN actor w32, MLP critics 256x256 (default), 1 thread", Arch::Gn, Arch::Mlp, 32, 256, 1),
+        ("GN actor w32, MLP critics 256x256, 2 threads", Arch::Gn, Arch::Mlp, 32, 256, 2),
+        ("GN actor w64, MLP critics 256x256", Arch::Gn, Arch::Mlp, 64, 256, 1),
+        ("GN actor w32, GN critics w32", Arch::Gn, Arch::Gn, 32, 256, 1),
+        ("GN actor w64, GN critics w64", Arch::Gn, Arch::Gn, 64, 256, 1),
+        ("MLP actor 256x256, MLP critics 256x256", Arch::Mlp, Arch::Mlp, 32, 256, 1),
+        ("MLP actor 256x256, MLP critics 256x256, 2 threads", Arch::Mlp, Arch::Mlp, 32, 256, 2),
+        ("MLP actor 64x64, MLP critics 64x64", Arch::Mlp, Arch::Mlp, 32, 64, 1),
     ]
     .into_iter()
-    .map(|(name, arch, critic, width, hidden)| {
+    .map(|(name, arch, critic, width, hidden, threads)| {
         let mut c = TrainConfig::new(robot.id(), arch, 1, 0);
         c.critic = critic;
         c.width = width;
         c.actor_hidden = vec![hidden, hidden];
         c.critic_hidden = vec![hidden, hidden];
+        c.threads = threads;
         (name.to_owned(), c)
     })
     .enumerate()
@@ -50,7 +53,14 @@ fn main() {
         let a: Vec<f32> = (0..ad).map(|_| rng.random_range(-1.0..1.0)).collect();
         replay.push(&o, &a, rng.random_range(-1.0..1.0), &n, rng.random_bool(0.05));
     }
-    let mut learners: Vec<_> = configs.iter().map(|(_, c)| learner(c, &env, &mut rng)).collect();
+    let mut learners: Vec<_> = configs
+        .iter()
+        .map(|(_, c)| {
+            let mut l = learner(c, &env, &mut rng);
+            l.set_threads(c.threads);
+            l
+        })
+        .collect();
     let mut batch = Batch::default();
     for l in &mut learners {
         for _ in 0..3 {
