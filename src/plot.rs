@@ -1,5 +1,6 @@
 //! The CLI's pictures (plotters, bitmap backend): relevance heatmaps (`demo`, `explain`),
-//! importance bars (`explain`) and the fault scatter (`faults`).
+//! importance bars (`explain`), the fault scatter (`faults`), and a study's learning curves and
+//! p-value matrix (`study-report`).
 use gnrel_trainer::plot::font_available;
 use plotters::prelude::*;
 use std::path::Path;
@@ -11,6 +12,19 @@ use std::path::Path;
 pub fn heatmap(
     path: &Path,
     title: &str,
+    rows: &[&str],
+    cols: &[&str],
+    values: &[Vec<f64>],
+    note: &str,
+) -> Result<(), Box<dyn std::error::Error>> {
+    matrix(path, title, ("components (sensors) →", "actions ↓"), rows, cols, values, note)
+}
+
+/// [`heatmap`] with the axes' titles `(columns, rows)` given.
+pub fn matrix(
+    path: &Path,
+    title: &str,
+    (col_title, row_title): (&str, &str),
     rows: &[&str],
     cols: &[&str],
     values: &[Vec<f64>],
@@ -48,8 +62,8 @@ pub fn heatmap(
     }
     if text {
         root.draw(&Text::new(title.to_owned(), (10, 10), ("sans-serif", 18).into_font()))?;
-        root.draw(&Text::new("components (sensors) →".to_owned(), (left as i32, 44), ("sans-serif", 14).into_font()))?;
-        root.draw(&Text::new("actions ↓".to_owned(), (10, top as i32 - 24), ("sans-serif", 14).into_font()))?;
+        root.draw(&Text::new(col_title.to_owned(), (left as i32, 44), ("sans-serif", 14).into_font()))?;
+        root.draw(&Text::new(row_title.to_owned(), (10, top as i32 - 24), ("sans-serif", 14).into_font()))?;
         for (c, name) in cols.iter().enumerate() {
             root.draw(&Text::new((*name).to_owned(), ((left + c * cell + 6) as i32, top as i32 - 22), ("sans-serif", 14).into_font()))?;
         }
@@ -161,6 +175,68 @@ pub fn scatter(
         if text {
             chart.draw_series(std::iter::once(Text::new(label.clone(), (*x, *y), ("sans-serif", 12).into_font())))?;
         }
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// One learning curve: its name and `(step, mean, standard error)` points.
+pub type Curve = (String, Vec<(f64, f64, f64)>);
+
+/// Learning curves with a band of ±1 standard error each (the thesis's figures 5.3–5.6): the
+/// first series (the nominal condition) black, the others in turn from a palette.
+pub fn curves(path: &Path, title: &str, y_label: &str, series: &[Curve]) -> Result<(), Box<dyn std::error::Error>> {
+    let text = font_available();
+    let root = BitMapBackend::new(path, (1100, 700)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let pts = || series.iter().flat_map(|(_, p)| p.iter());
+    let x_max = pts().map(|p| p.0).fold(1.0f64, f64::max);
+    let (lo, hi) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1 - p.2), b.max(p.1 + p.2)));
+    let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (0.0, 1.0) };
+    let pad = 0.05 * (hi - lo);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(if text { title } else { "" }, ("sans-serif", 20))
+        .margin(20)
+        .x_label_area_size(if text { 50 } else { 10 })
+        .y_label_area_size(if text { 80 } else { 10 })
+        .build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))?;
+    let mut mesh = chart.configure_mesh();
+    let whole = |v: &f64| format!("{v:.0}");
+    mesh.x_label_formatter(&whole).y_label_formatter(&whole);
+    if text {
+        mesh.x_desc("environment steps").y_desc(y_label);
+    } else {
+        mesh.disable_x_axis().disable_y_axis();
+    }
+    mesh.draw()?;
+    let palette = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+    ];
+    for (i, (name, p)) in series.iter().enumerate() {
+        let color = if i == 0 { BLACK } else { palette[(i - 1) % palette.len()] };
+        let band: Vec<(f64, f64)> = p.iter().map(|q| (q.0, q.1 + q.2)).chain(p.iter().rev().map(|q| (q.0, q.1 - q.2))).collect();
+        chart.draw_series(std::iter::once(Polygon::new(band, color.mix(0.15).filled())))?;
+        chart
+            .draw_series(LineSeries::new(p.iter().map(|q| (q.0, q.1)), color.stroke_width(2)))?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    }
+    if text {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
     }
     root.present()?;
     Ok(())

@@ -112,6 +112,91 @@ pub fn random_rho95(y: &[f64], rounds: usize, seed: u64) -> f64 {
     rhos.get(rounds * 95 / 100).copied().unwrap_or(0.0)
 }
 
+/// Welch's unequal-variance t-test of two samples: `(t, degrees of freedom, two-sided p)`;
+/// `None` when either sample has fewer than two values or both have zero variance.
+pub fn welch(a: &[f64], b: &[f64]) -> Option<(f64, f64, f64)> {
+    let moments = |v: &[f64]| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        (n, m, v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0))
+    };
+    if a.len() < 2 || b.len() < 2 {
+        return None;
+    }
+    let ((na, ma, va), (nb, mb, vb)) = (moments(a), moments(b));
+    let (sa, sb) = (va / na, vb / nb);
+    if sa + sb == 0.0 {
+        return None;
+    }
+    let t = (ma - mb) / (sa + sb).sqrt();
+    let df = (sa + sb).powi(2) / (sa * sa / (na - 1.0) + sb * sb / (nb - 1.0));
+    Some((t, df, student_t_two_sided(t, df)))
+}
+
+/// `P(|T| ≥ |t|)` for Student's t with `df` degrees of freedom: `I_{df/(df+t²)}(df/2, 1/2)`.
+pub fn student_t_two_sided(t: f64, df: f64) -> f64 {
+    beta_regularized(df / 2.0, 0.5, df / (df + t * t))
+}
+
+/// The regularised incomplete beta function `I_x(a, b)` (continued fraction, modified Lentz;
+/// converges to ~1e-14 for the t-test's arguments).
+fn beta_regularized(a: f64, b: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= 1.0 {
+        return 1.0;
+    }
+    // The continued fraction converges fast for x < (a + 1)/(a + b + 2); else use the symmetry.
+    if x > (a + 1.0) / (a + b + 2.0) {
+        return 1.0 - beta_regularized(b, a, 1.0 - x);
+    }
+    let front = (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln()).exp() / a;
+    let tiny = 1e-300;
+    let (mut c, mut d) = (1.0, 1.0 - (a + b) * x / (a + 1.0));
+    d = 1.0 / if d.abs() < tiny { tiny } else { d };
+    let mut f = d;
+    for m in 1..500 {
+        let m = f64::from(m);
+        for num in
+            [m * (b - m) * x / ((a + 2.0 * m - 1.0) * (a + 2.0 * m)), -(a + m) * (a + b + m) * x / ((a + 2.0 * m) * (a + 2.0 * m + 1.0))]
+        {
+            d = 1.0 + num * d;
+            d = 1.0 / if d.abs() < tiny { tiny } else { d };
+            c = 1.0 + num / c;
+            c = if c.abs() < tiny { tiny } else { c };
+            f *= c * d;
+        }
+        if (c * d - 1.0).abs() < 1e-15 {
+            break;
+        }
+    }
+    front * f
+}
+
+/// `ln Γ(x)` for `x > 0` (Lanczos, g = 7, 9 terms; relative error ~1e-15).
+fn ln_gamma(x: f64) -> f64 {
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        // Reflection: Γ(x)Γ(1 − x) = π / sin(πx).
+        return (std::f64::consts::PI / (std::f64::consts::PI * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let t = x + 7.5;
+    let s = C[1..].iter().enumerate().fold(C[0], |s, (i, c)| s + c / (x + 1.0 + i as f64));
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + s.ln()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,5 +214,32 @@ mod tests {
         let x: Vec<f64> = (0..7).map(f64::from).collect();
         assert!(permutation_p(&x, &x, 20_000, 1) < 0.002);
         assert!(permutation_p(&x, &x.iter().rev().copied().collect::<Vec<_>>(), 2_000, 1) > 0.99);
+    }
+
+    #[test]
+    fn student_t_matches_its_closed_forms() {
+        // df = 1 is the Cauchy distribution, df = 2 has an algebraic CDF: both exact.
+        for t in [0.0, 0.3, 1.0, 2.5, 7.0, 40.0] {
+            let cauchy = 1.0 - 2.0 * f64::atan(t) / std::f64::consts::PI;
+            assert!((student_t_two_sided(t, 1.0) - cauchy).abs() < 1e-12, "df 1, t {t}");
+            let two = 1.0 - t / (2.0 + t * t).sqrt();
+            assert!((student_t_two_sided(t, 2.0) - two).abs() < 1e-12, "df 2, t {t}");
+        }
+        // Large df tends to the normal: P(|Z| ≥ 1.959964) = 0.05.
+        assert!((student_t_two_sided(1.959_964, 1e7) - 0.05).abs() < 1e-5);
+        // The 97.5 % quantiles of the table above give p = 0.05.
+        for (df, q) in [(3.0, 3.182), (10.0, 2.228), (30.0, 2.042)] {
+            assert!((student_t_two_sided(q, df) - 0.05).abs() < 2e-4, "df {df}");
+        }
+        assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-13 && (ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-13);
+    }
+
+    #[test]
+    fn welch_t_test() {
+        // Equal sizes and variances: t = Δ/√(2s²/n), df = 2(n − 1).
+        let (t, df, p) = welch(&[1.0, 2.0, 3.0], &[4.0, 5.0, 6.0]).expect("defined");
+        assert!((t + 3.0 / (2.0f64 / 3.0).sqrt()).abs() < 1e-12 && (df - 4.0).abs() < 1e-12);
+        assert!((p - student_t_two_sided(t, 4.0)).abs() < 1e-15 && p > 0.01 && p < 0.05);
+        assert!(welch(&[1.0], &[2.0, 3.0]).is_none() && welch(&[1.0, 1.0], &[2.0, 2.0]).is_none());
     }
 }

@@ -9,6 +9,7 @@ mod export;
 mod faults;
 mod graph;
 pub mod shared;
+mod study;
 mod trace;
 mod train;
 
@@ -40,10 +41,13 @@ enum Command {
     /// Print a robot's graph (nodes, edges, components, observation and action maps) and
     /// write a picture of it (DOT, and PNG when Graphviz `dot` is installed).
     Graph(graph::Args),
+    /// Report a study run by study/gnrel_study.py: learning curves with standard errors,
+    /// final returns with confidence intervals, Welch p-value matrices, severity correlations.
+    StudyReport(study::Args),
     /// Run a policy closed-loop and write one JSON line per step (schema: docs/trace.md).
     Trace(trace::Args),
     /// Train a policy with Soft Actor-Critic (GN or MLP actor); resumable (--resume).
-    Train(train::Args),
+    Train(Box<train::Args>),
 }
 
 /// Runs the parsed command line.
@@ -55,7 +59,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Export(a) => export::run(a),
         Command::Faults(a) => faults::run(a),
         Command::Graph(a) => graph::run(a),
+        Command::StudyReport(a) => study::run(a),
         Command::Trace(a) => trace::run(a),
-        Command::Train(a) => train::run(a),
+        Command::Train(a) => train::run(*a),
     }
 }

@@ -209,7 +209,17 @@ fn a_fine_tuning_run_under_a_fault_records_both() {
     let base = ["train", "--env", "half-cheetah", "--width", "32", "--critic-hidden", "32,32", "--batch-size", "32", "--eval-every", "0"];
     let o = gnrel()
         .args(base)
-        .args(["--steps", "60", "--learning-starts", "60", "--final-eval-episodes", "1", "--fault", "sensor:torso:noisy=0.5", "--init-from"])
+        .args([
+            "--steps",
+            "60",
+            "--learning-starts",
+            "60",
+            "--final-eval-episodes",
+            "1",
+            "--fault",
+            "sensor:torso:noisy=0.5",
+            "--init-from",
+        ])
         .arg(&blob)
         .arg("--out")
         .arg(&out)

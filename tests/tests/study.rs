@@ -1,0 +1,173 @@
+//! The Ray study driver (`study/gnrel_study.py`) from the outside: a tiny study (2 jobs) on a
+//! local Ray cluster, killed with SIGKILL (driver, Ray and the jobs) once both jobs have a
+//! checkpoint, resubmitted, finishing with both jobs resumed (not restarted, not redone); a third
+//! submission runs nothing; then `gnrel study-report` on the results.
+use gnrel_tests::{gnrel, python};
+use serde_json::Value;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gnrel-study-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("tmp dir");
+    d
+}
+
+fn driver() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../study/gnrel_study.py")
+}
+
+const STEPS: u64 = 12_000;
+
+/// Two Walker2d seeds, tiny networks, checkpoints every 200 steps.
+fn write_study(dir: &Path) -> PathBuf {
+    let f = dir.join("tiny.toml");
+    let text = format!(
+        "name = \"tiny\"\nrobot = \"walker2d\"\nseeds = [1, 2]\nfaults = []\nmode = \"scratch\"\nsteps = {STEPS}\neval_every = 2000\n\
+         eval_episodes = 1\n[train]\nwidth = 8\ncritic_hidden = [32, 32]\nbatch_size = 32\nlearning_starts = 200\n\
+         checkpoint_every = 200\nfinal_eval_episodes = 1\nbuffer_size = 5000\n"
+    );
+    std::fs::write(&f, text).expect("study file");
+    f
+}
+
+fn run_driver(study: &Path, out: &Path) -> Command {
+    let mut c = Command::new(python());
+    c.arg(driver()).arg("run").arg(study).arg("--out").arg(out).args(["--cpus", "2", "--progress-every", "2"]);
+    c.arg("--gnrel").arg(gnrel().get_program());
+    c
+}
+
+fn jobs(out: &Path) -> Vec<Value> {
+    std::fs::read_to_string(out.join("jobs.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect()
+}
+
+/// No process of the study (driver, Ray, the gnrel jobs) left: their command lines name `out`
+/// or their Ray session; waits up to 20 s.
+fn wait_gone(out: &Path) {
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_secs(20) {
+        let o = Command::new("pgrep").arg("-f").arg(out.to_str().expect("utf-8 path")).output().expect("pgrep");
+        if o.stdout.is_empty() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    panic!("processes of the killed study still run after 20 s");
+}
+
+#[test]
+fn a_killed_study_resumes_its_jobs_and_reports() {
+    let dir = tmp("kill");
+    let study = write_study(&dir);
+    let out = dir.join("out");
+
+    // The plan names both jobs, none started.
+    let plan = Command::new(python())
+        .arg(driver())
+        .arg("plan")
+        .arg(&study)
+        .arg("--out")
+        .arg(&out)
+        .arg("--gnrel")
+        .arg(gnrel().get_program())
+        .output()
+        .expect("plan");
+    assert!(plan.status.success(), "{}", String::from_utf8_lossy(&plan.stderr));
+    let text = String::from_utf8_lossy(&plan.stdout);
+    assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("fresh")).count(), 2, "{text}");
+
+    // First submission, in its own process group, killed once both jobs have checkpointed.
+    let mut child = run_driver(&study, &out)
+        .process_group(0)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("driver");
+    let ckpt = |seed: u64| out.join(format!("runs/nominal/seed-{seed}/checkpoint.bin"));
+    let t = Instant::now();
+    while !(ckpt(1).exists() && ckpt(2).exists()) {
+        assert!(t.elapsed() < Duration::from_secs(120), "no checkpoints after 120 s");
+        assert!(child.try_wait().expect("wait").is_none(), "the driver ended before both jobs checkpointed");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let group = child.id();
+    let killed = Command::new("kill").args(["-KILL", "--", &format!("-{group}")]).status().expect("kill");
+    assert!(killed.success());
+    let _ = child.wait();
+    wait_gone(&out);
+    for seed in [1, 2] {
+        assert!(
+            !out.join(format!("runs/nominal/seed-{seed}/summary.json")).exists(),
+            "seed {seed} finished before the kill: lengthen the jobs"
+        );
+    }
+
+    // Resubmitted: both jobs resume from their checkpoints and finish.
+    let o = run_driver(&study, &out).output().expect("driver");
+    assert!(o.status.success(), "{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let done = jobs(&out);
+    assert_eq!(done.len(), 2, "{done:?}");
+    for j in &done {
+        assert_eq!(j["started"], "resume", "{j}");
+        assert_eq!(j["returncode"], 0, "{j}");
+    }
+    for seed in [1, 2] {
+        let s: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join(format!("runs/nominal/seed-{seed}/summary.json"))).expect("summary"))
+                .expect("json");
+        assert_eq!(s["steps"], STEPS);
+        let log = std::fs::read_to_string(out.join(format!("runs/nominal/seed-{seed}.log"))).expect("job log");
+        assert!(log.contains("fresh: gnrel train") && log.contains("resume: gnrel train"), "{log}");
+    }
+
+    // A third submission finds everything done and runs nothing.
+    let o = run_driver(&study, &out).output().expect("driver");
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("2 already done, 0 to run"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert_eq!(jobs(&out).len(), 2);
+
+    // The report.
+    let o = gnrel().args(["study-report", "--study"]).arg(&out).output().expect("report");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(out.join("report/report.json")).expect("report")).expect("json");
+    assert_eq!(r["schema"], "gnrel-study-report");
+    let c = &r["conditions"][0];
+    assert_eq!(c["condition"], "nominal");
+    assert_eq!(c["final_returns"].as_array().map(Vec::len), Some(2));
+    let curve = c["curve"].as_array().expect("curve");
+    assert_eq!(curve.last().map(|p| p["step"].clone()), Some(Value::from(STEPS)));
+    assert!(curve.len() >= 6, "evaluations every 2000 steps and the final one: {}", curve.len());
+    assert!(r["timing"]["train_seconds"].as_f64() > Some(0.0));
+    for f in ["curves.png", "final.csv", "welch.csv", "welch.png"] {
+        assert!(out.join("report").join(f).exists(), "{f}");
+    }
+    // Again without --force: refused, nothing changed.
+    let o = gnrel().args(["study-report", "--study"]).arg(&out).output().expect("report");
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn bad_studies_are_refused_with_exit_2() {
+    let dir = tmp("bad");
+    for (text, needle) in [
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1, 1]\nsteps = 10\n", "distinct"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nmode = \"fine-tune\"\n", "needs the policy"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\ncolour = 3\n", "unknown keys"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\n[train]\nseed = 4\n", "may not set seed"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\n", "missing key 'steps'"),
+    ] {
+        let f = dir.join("bad.toml");
+        std::fs::write(&f, text).expect("write");
+        let o = Command::new(python()).arg(driver()).arg("plan").arg(&f).arg("--out").arg(dir.join("o")).output().expect("plan");
+        assert_eq!(o.status.code(), Some(2), "{text}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(needle), "{text}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
