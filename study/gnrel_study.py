@@ -36,6 +36,7 @@ usage: gnrel_study.py run STUDY.toml --out DIR [--address ADDR] [--cpus N] [--gn
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import signal
@@ -86,9 +87,11 @@ def robot_faults(gnrel: Path, robot: str) -> list[str]:
     return sensors + actuators
 
 
-def load_study(path: Path, gnrel: Path) -> tuple[dict, list[Job], Path]:
+def load_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Path | None]:
     """Reads and checks a study file; returns it, its jobs (run directories relative to the study
-    directory) and the policy it fine-tunes from (or None)."""
+    directory `out`) and the policy it fine-tunes from (or None). Fine-tuning jobs start from the
+    study's own copy of that policy, `out/policy.gnrl` (made by `run`), so that a later change of
+    the source file cannot disturb a study in progress."""
     try:
         spec = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as e:
@@ -139,14 +142,14 @@ def load_study(path: Path, gnrel: Path) -> tuple[dict, list[Job], Path]:
     jobs = []
     for condition in conditions:
         for seed in seeds:
-            out = f"runs/{condition_dir(condition)}/seed-{seed}"
+            rel = f"runs/{condition_dir(condition)}/seed-{seed}"
             args = ["train", "--env", spec["robot"], "--seed", str(seed), "--steps", str(steps), "--threads", "1"]
             args += ["--eval-every", str(spec.get("eval_every", 10_000)), "--eval-episodes", str(spec.get("eval_episodes", 5))]
             if condition != "nominal":
                 args += ["--fault", condition]
             if policy is not None:
-                args += ["--init-from", str(policy)]
-            jobs.append(Job(condition, seed, out, args + extra))
+                args += ["--init-from", str(out.resolve() / "policy.gnrl")]
+            jobs.append(Job(condition, seed, rel, args + extra))
     return spec, jobs, policy
 
 
@@ -205,8 +208,8 @@ def run(args: argparse.Namespace) -> int:
     if not gnrel.is_file():
         raise StudyError(f"{gnrel}: no gnrel binary (build it: cargo build --release)")
     study_file = Path(args.study).resolve()
-    spec, jobs, _ = load_study(study_file, gnrel)
     out = Path(args.out).resolve()
+    spec, jobs, policy = load_study(study_file, gnrel, out)
     out.mkdir(parents=True, exist_ok=True)
     recorded = out / "study.json"
     plan = {"study": spec, "study_file": str(study_file), "jobs": [asdict(j) for j in jobs]}
@@ -214,6 +217,17 @@ def run(args: argparse.Namespace) -> int:
         old = json.loads(recorded.read_text())
         if old.get("jobs") != plan["jobs"]:
             raise StudyError(f"{out} holds another study ({old.get('study', {}).get('name')}); use another --out")
+    if policy is not None:
+        snapshot = out / "policy.gnrl"
+        if not snapshot.is_file():
+            tmp = out / ".tmp-policy.gnrl"
+            tmp.write_bytes(policy.read_bytes())
+            os.replace(tmp, snapshot)
+            plan["policy_source"] = {"path": str(policy), "sha256": hashlib.sha256(snapshot.read_bytes()).hexdigest()}
+        elif snapshot.read_bytes() != policy.read_bytes():
+            print(f"note: {policy} changed since the study started; its jobs go on from the study's copy {snapshot}", flush=True)
+        if recorded.is_file():
+            plan["policy_source"] = json.loads(recorded.read_text()).get("policy_source", plan.get("policy_source"))
     tmp = recorded.with_name(".tmp-study.json")
     tmp.write_text(json.dumps(plan, indent=2) + "\n")
     os.replace(tmp, recorded)
@@ -269,8 +283,8 @@ def run(args: argparse.Namespace) -> int:
 
 def plan(args: argparse.Namespace) -> int:
     gnrel = Path(args.gnrel).resolve()
-    spec, jobs, _ = load_study(Path(args.study), gnrel)
     out = Path(args.out)
+    spec, jobs, _ = load_study(Path(args.study), gnrel, out)
     for j in jobs:
         print(f"{job_state(out / j.out, spec['steps']):>6}  gnrel {' '.join(j.args)} --out {out / j.out}")
     return 0

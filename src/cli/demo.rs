@@ -98,7 +98,7 @@ pub fn run(args: Args) -> Result<()> {
     })?;
     let (steps, ret) = (ep.steps, ep.into_return()?);
     println!("episode: {steps} steps, return {ret:.2}{label}");
-    print_readout(&policy, &acc)?;
+    print_readout(&policy, &acc, calibration(&file.path, policy.thresholds()).as_ref())?;
 
     let readout = acc.readout()?;
     let (comps, acts) = (policy.components(), policy.actions());
@@ -112,8 +112,18 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// The heatmap table and both severity rankings.
-fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator) -> Result<()> {
+/// The `calibration` record of the blob's manifest (`FILE.manifest.json`, written by
+/// `gnrel calibrate`), if it is there and records the thresholds the blob carries.
+fn calibration(blob: &std::path::Path, thresholds: [f32; 3]) -> Option<serde_json::Value> {
+    let bytes = std::fs::read(super::export::manifest_path(blob)).ok()?;
+    let m: serde_json::Value = serde_json::from_slice(&bytes).ok()?;
+    let c = m["provenance"]["calibration"].clone();
+    let recorded: Vec<f32> = c["thresholds"].as_array()?.iter().filter_map(|v| v.as_f64().map(|x| x as f32)).collect();
+    (recorded == thresholds).then_some(c)
+}
+
+/// The heatmap table and both severity rankings, with what the levels mean.
+fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Option<&serde_json::Value>) -> Result<()> {
     let readout = acc.readout()?;
     let (comps, acts) = (policy.components(), policy.actions());
     println!("\nrelevance heatmap (ε-rule; mean over steps, each action row / its max |R|):");
@@ -130,10 +140,18 @@ fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator) -> Result<()> {
         println!();
     }
     let t = policy.thresholds();
-    println!(
-        "\nseverity levels from this blob's thresholds (minor ≥ {}, major ≥ {}, critical ≥ {}):\n  a level means a band of measured return loss (negligible < 10 %, minor 10–30 %, major 30–60 %, critical > 60 %)\n  once the thresholds are calibrated on the policy's own fault sweep (`gnrel faults`; docs/faults.md)",
-        t[0], t[1], t[2]
-    );
+    println!("\nseverity: a component's or action's share of the relevance magnitude (scores sum to 1 per kind; docs/faults.md)");
+    let bands = "negligible < 10 %, minor 10–30 %, major 30–60 %, critical > 60 % of the return lost";
+    match calibration {
+        Some(c) => println!(
+            "levels from this blob's calibrated thresholds (minor ≥ {:.3}, major ≥ {:.3}, critical ≥ {:.3}):\n  a level predicts the band of return the fault costs ({bands});\n  fitted with `gnrel calibrate` on {} measured faults of its sweeps, {} of them in their band there\n  (in sample: on other policies fewer are, see docs/faults.md)",
+            t[0], t[1], t[2], c["of"], c["matching"]
+        ),
+        None => println!(
+            "levels from this blob's thresholds (minor ≥ {}, major ≥ {}, critical ≥ {}), NOT calibrated: a level is only a score range\n  until `gnrel calibrate` fits the thresholds to measured fault sweeps; then it predicts a band ({bands})",
+            t[0], t[1], t[2]
+        ),
+    }
     let rank = |fault: fn(usize) -> Fault, n: usize| -> Result<Vec<(usize, Severity)>> {
         let mut v: Vec<_> = (0..n).map(|i| Ok((i, policy.severity(acc, fault(i))?))).collect::<Result<_>>()?;
         v.sort_by_key(|(_, s)| s.rank);

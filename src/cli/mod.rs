@@ -2,6 +2,7 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+mod calibrate;
 mod demo;
 mod eval;
 mod explain;
@@ -28,6 +29,9 @@ enum Command {
     /// The main job: run a GN policy closed-loop in MuJoCo on the no_std runtime and print
     /// its return, relevance heatmap and fault-severity rankings.
     Demo(demo::Args),
+    /// Set a blob's severity thresholds from measured fault sweeps (gnrel faults reports of
+    /// the robot), so that a printed level means a measured band of return loss.
+    Calibrate(calibrate::Args),
     /// Evaluate a .gnrl policy closed-loop: per-episode returns, mean and std.
     Eval(eval::Args),
     /// Measure every single fault of a robot (every mode) against the runtime's predicted
@@ -53,6 +57,7 @@ enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Calibrate(a) => calibrate::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Explain(a) => explain::run(a),

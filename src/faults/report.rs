@@ -195,13 +195,22 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
 /// scores, or past them) under which the most faults' levels fall in their measured band, and
 /// how many do. In-sample, so an optimistic figure for the policy it was fitted on.
 pub fn calibrate(rows: &[Row]) -> ([f32; 3], usize) {
-    let mut cuts: Vec<f32> = rows.iter().map(|r| r.severity.score).collect();
+    let points: Vec<(f32, Level)> = rows.iter().map(|r| (r.severity.score, band(r.share))).collect();
+    fit_thresholds(&points)
+}
+
+/// The thresholds `[minor, major, critical]` under which the most `(score, measured band)`
+/// points print their band (`Level::of`, the runtime's rule), and how many do: every cut
+/// between sorted scores (and 0, and past 1.0: a level no score reaches) is tried; among equal
+/// counts the first found (lowest cuts) wins.
+pub fn fit_thresholds(points: &[(f32, Level)]) -> ([f32; 3], usize) {
+    let mut cuts: Vec<f32> = points.iter().map(|p| p.0).collect();
     cuts.sort_by(f32::total_cmp);
-    // f32, as a blob stores them; past 1.0, a level no score reaches.
+    // f32, as a blob stores them.
     let mut candidates: Vec<f32> = vec![0.0];
     candidates.extend(cuts.windows(2).map(|w| 0.5 * (w[0] + w[1])));
     candidates.push(1.0 + 1e-6);
-    let agree = |t: [f32; 3]| rows.iter().filter(|r| Level::of(r.severity.score, t) == band(r.share)).count();
+    let agree = |t: [f32; 3]| points.iter().filter(|(score, b)| Level::of(*score, t) == *b).count();
     let mut best = ([0.25, 0.5, 0.75], 0);
     for (i, &t1) in candidates.iter().enumerate() {
         for (j, &t2) in candidates.iter().enumerate().skip(i) {

@@ -6,9 +6,9 @@ use gnrel_models::controllers::HostPolicy;
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
 use gnrel_reference::PolicyWeights;
-use gnrel_trainer::config::{InitFrom, InitKind};
 use gnrel_trainer::TrainError;
 use gnrel_trainer::checkpoint::{load_checkpoint, save_checkpoint};
+use gnrel_trainer::config::{InitFrom, InitKind};
 use gnrel_trainer::learner::initial_learner;
 use gnrel_trainer::run::{Progress, Quiet, Start};
 use gnrel_trainer::{Arch, TrainConfig, train};
@@ -295,7 +295,8 @@ fn a_run_trains_and_evaluates_under_its_fault() {
     let cfg = TrainConfig { fault: Some("sensor:torso:noisy=0.5".into()), ..from_init(&blob, 60) };
     let e = train(&cfg, &tmp("fault-nospread"), Start::Fresh, &mut Quiet).expect_err("no spread");
     assert!(e.to_string().contains("--spread-from"), "{e}");
-    let e = train(&TrainConfig { fault: Some("actuator:nope".into()), ..from_init(&blob, 60) }, &tmp("fault-bad"), Start::Fresh, &mut Quiet)
-        .expect_err("unknown actuator");
+    let e =
+        train(&TrainConfig { fault: Some("actuator:nope".into()), ..from_init(&blob, 60) }, &tmp("fault-bad"), Start::Fresh, &mut Quiet)
+            .expect_err("unknown actuator");
     assert!(e.is_bad_input(), "{e}");
 }
