@@ -38,3 +38,21 @@ pub fn relevance_macs(d: &Dims) -> usize {
     let hidden: usize = s[..6].iter().zip(items).map(|([r, c, _], n)| r * c * n).sum();
     d.actions * (hidden + s[6][0])
 }
+
+/// A randomly initialised blob on the Humanoid body tree (`humanoid.xml` of gymnasium: 14 nodes,
+/// 13 edges, 17 actuated hinges), read with Ant-v5's observation layout (qpos without the root's
+/// x, y; qvel; every body's contact force), since gnrel has no Humanoid environment: a graph of
+/// Humanoid's size (Humanoid-v5 also observes cinert, cvel and qfrc_actuator, which would only
+/// widen the node features), and uniform observations in [−1, 1].
+pub fn setup_humanoid(width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>, Dims) {
+    use rand::{Rng, SeedableRng};
+    let xml = gnrel_models::sim::assets_dir().expect("assets (run scripts/setup.sh)").join("humanoid.xml");
+    let model = gnrel_models::sim::load_xml(&xml).expect("humanoid.xml (run scripts/setup.sh)");
+    let graph = RobotGraph::from_model(&model, "Humanoid-v5", Robot::Ant.spec().obs).expect("humanoid graph");
+    let weights = PolicyWeights::random(graph.topology(), width, Aggregation::Sum, seed);
+    let dims = weights.dims();
+    let blob: &'static [u8] = Box::leak(weights.to_blob().expect("blob").into_boxed_slice());
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let obs = (0..64).map(|_| (0..graph.obs.len()).map(|_| rng.random_range(-1.0f32..1.0)).collect()).collect();
+    (blob, obs, dims)
+}

@@ -86,14 +86,12 @@ fn cells(w: &[u8]) -> &[[u8; 4]] {
     w.as_chunks::<4>().0
 }
 
-/// Input rows one call of [`dense_t`] processes together: each factor vector `compact[n]` is
-/// loaded once per block and multiplied into every row's accumulator.
-const BLOCK: usize = 4;
-
 /// `c[i][a] = Σ_n W[off + i, j_n] · compact[n][a]` for the inputs `i` of the segment `x` (at
 /// row offset `off`) with `x_i ≠ 0`; 0 for the others. `j_n = active[n]`. The actions are the
-/// lanes: `c[i]` and `compact[n]` are `A`-wide vectors, and the non-zero rows go in blocks of
-/// [`BLOCK`], so each `compact[n]` load serves several rows.
+/// lanes: `c[i]` and `compact[n]` are `A`-wide vectors, and the non-zero rows go in blocks, so
+/// each `compact[n]` load serves several rows: 4 rows for up to 8 lanes (8 accumulators of
+/// 4-wide SSE registers, the factor vector in 2 more), 2 for wider lane counts so that the
+/// accumulators still fit the 16 vector registers (x86-64) without spilling.
 #[inline]
 pub(crate) fn dense_t<const A: usize>(
     w: &[u8],
@@ -103,16 +101,33 @@ pub(crate) fn dense_t<const A: usize>(
     (active, compact): (&[u16], &[[f32; A]]),
     c: &mut [[f32; A]],
 ) {
+    if A <= 8 {
+        dense_t_blocks::<4, A>(w, cols, off, x, (active, compact), c);
+    } else {
+        dense_t_blocks::<2, A>(w, cols, off, x, (active, compact), c);
+    }
+}
+
+/// [`dense_t`] with the non-zero rows in blocks of `K`.
+#[inline(always)]
+fn dense_t_blocks<const K: usize, const A: usize>(
+    w: &[u8],
+    cols: usize,
+    off: usize,
+    x: &[f32],
+    (active, compact): (&[u16], &[[f32; A]]),
+    c: &mut [[f32; A]],
+) {
     let w = cells(w);
     let row = |i: usize| w.get((off + i) * cols..(off + i + 1) * cols).unwrap_or(&[]);
-    let mut block = [0usize; BLOCK];
+    let mut block = [0usize; K];
     let mut held = 0;
     for i in 0..x.len().min(c.len()) {
         c[i] = [0.0; A];
         if x[i] != 0.0 {
             block[held] = i;
             held += 1;
-            if held == BLOCK {
+            if held == K {
                 let acc = rows_t(block.map(row), cols, active, compact);
                 for (&i, a) in block.iter().zip(acc) {
                     if let Some(ci) = c.get_mut(i) {
