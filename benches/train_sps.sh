@@ -27,7 +27,7 @@ for r in $(seq "$rounds"); do
   if [ -n "${SB3_PYTHON:-}" ]; then
     for t in 1 2; do echo "round $r $("$SB3_PYTHON" benches/python/sb3_sps.py HalfCheetah-v5 "$steps" "$starts" "$t" 2>/dev/null)"; done
     "$SB3_PYTHON" benches/python/torch_sac_update.py policies/half_cheetah.json --rounds 3 --updates 10 | sed "s/^/round $r /"
-    ./target/release/sac_update half-cheetah 3 10 0,1,5,6 2>/dev/null | sed "s/^/round $r /"
+    ./target/release/sac_update half-cheetah 3 10 0,1,2,3,6,7 2>/dev/null | sed "s/^/round $r /"
   fi
 done
 rm -rf "$out"

@@ -14,10 +14,35 @@ use ndarray::{ArrayView2, ArrayViewMut2};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+/// The matrix-multiply library behind [`gemm`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// `matrixmultiply` (through ndarray): AVX2/FMA kernels at most.
+    MatrixMultiply,
+    /// The `gemm` crate: AVX-512 kernels where the CPU has them (runtime dispatch).
+    Gemm,
+}
+
+static BACKEND: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(1);
+
+/// Selects the matrix-multiply library for the whole process (for side-by-side benchmarks;
+/// each gives deterministic results on a given machine, not bit-equal to the other's).
+pub fn set_backend(b: Backend) {
+    BACKEND.store(b as u8, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// The library in use.
+pub fn backend() -> Backend {
+    if BACKEND.load(std::sync::atomic::Ordering::Relaxed) == 0 { Backend::MatrixMultiply } else { Backend::Gemm }
+}
+
 /// `C = op(A)·op(B) + β·C` on row-major slices; `op(A)` is `m × k` (stored `k × m` when `ta`),
 /// `op(B)` is `k × n` (stored `n × k` when `tb`).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn gemm(m: usize, n: usize, k: usize, a: &[f32], ta: bool, b: &[f32], tb: bool, beta: f32, c: &mut [f32]) {
+    if backend() == Backend::Gemm {
+        return gemm_crate(m, n, k, a, ta, b, tb, beta, c);
+    }
     fn view(x: &[f32], r: usize, c: usize, t: bool) -> ArrayView2<'_, f32> {
         if t {
             ArrayView2::from_shape((c, r), &x[..r * c]).expect("gemm operand shape").reversed_axes()
@@ -28,6 +53,65 @@ pub(crate) fn gemm(m: usize, n: usize, k: usize, a: &[f32], ta: bool, b: &[f32],
     let (a, b) = (view(a, m, k, ta), view(b, k, n, tb));
     let mut c = ArrayViewMut2::from_shape((m, n), &mut c[..m * n]).expect("gemm output shape");
     general_mat_mul(1.0, &a, &b, beta, &mut c);
+}
+
+thread_local! {
+    /// Whether this thread's products may use two threads ([`two_threaded_products`]).
+    static TWO_THREADS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` with this thread's large products split over two threads when `on` (the `gemm`
+/// crate splits a product by blocks of its *output*, never its inner dimension, so every
+/// element is summed in the same order as on one thread: results are bit-identical).
+pub(crate) fn two_threaded_products<R>(on: bool, f: impl FnOnce() -> R) -> R {
+    let before = TWO_THREADS.with(|t| t.replace(on));
+    let r = f();
+    TWO_THREADS.with(|t| t.set(before));
+    r
+}
+
+/// Products below this many multiply-adds stay on one thread (the split costs more).
+const SPLIT_MACS: usize = 1 << 18;
+
+/// [`gemm`] through the `gemm` crate, whose raw-pointer interface is wrapped here once.
+#[allow(clippy::too_many_arguments)]
+#[allow(unsafe_code)]
+fn gemm_crate(m: usize, n: usize, k: usize, a: &[f32], ta: bool, b: &[f32], tb: bool, beta: f32, c: &mut [f32]) {
+    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n, "gemm operand shapes");
+    let (a_rs, a_cs) = if ta { (1, m as isize) } else { (k as isize, 1) };
+    let (b_rs, b_cs) = if tb { (1, k as isize) } else { (n as isize, 1) };
+    // SAFETY: the asserts above keep every index the strides reach inside its slice: element
+    // (i, l) of op(A) is at i·a_rs + l·a_cs ≤ (m − 1)·k + (k − 1) < m·k (or the transposed
+    // bound), likewise for op(B) and C (row-major m × n, row stride n); `c` is borrowed mutably
+    // and does not alias `a` or `b`. The `gemm` crate computes dst = α·dst + β·lhs·rhs, reading
+    // dst only when `read_dst`.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            c.as_mut_ptr(),
+            1,
+            n as isize,
+            beta != 0.0,
+            a.as_ptr(),
+            a_cs,
+            a_rs,
+            b.as_ptr(),
+            b_cs,
+            b_rs,
+            beta,
+            1.0,
+            false,
+            false,
+            false,
+            if TWO_THREADS.with(std::cell::Cell::get) && m * n * k >= SPLIT_MACS {
+                gemm::Parallelism::Rayon(2)
+            } else {
+                gemm::Parallelism::None
+            },
+        );
+    }
 }
 
 /// One affine layer inside a flat parameter buffer: `z = x·W + b[item]`, where the rows of `x`

@@ -263,3 +263,28 @@ fn two_threads_give_bit_identical_updates() {
         assert_eq!(one.log_alpha.to_bits(), two.log_alpha.to_bits(), "{name}: temperature");
     }
 }
+
+/// The same at the shipped recipe's size (GN width 32 on HalfCheetah, MLP critics 256×256,
+/// batch 256), where the actor's products are large enough to be split over two threads.
+#[test]
+fn two_threads_give_bit_identical_updates_at_full_size() {
+    let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::HalfCheetah, 0).expect("env");
+    let cfg = gnrel_trainer::TrainConfig { width: 32, ..gnrel_trainer::TrainConfig::new("half-cheetah", gnrel_trainer::Arch::Gn, 1, 0) };
+    let base = gnrel_trainer::learner::learner(&cfg, &env, &mut Pcg64::seed_from_u64(1));
+    let runs: Vec<Sac> = [1, 2]
+        .into_iter()
+        .map(|threads| {
+            let mut s = base.clone();
+            s.set_threads(threads);
+            let mut rng = Pcg64::seed_from_u64(2);
+            for _ in 0..2 {
+                let bt = batch(&mut rng, 256, env.obs_dim(), env.action_dim());
+                s.update(&bt, &mut rng);
+            }
+            s
+        })
+        .collect();
+    assert_ne!(runs[0].actor_p, base.actor_p);
+    assert_eq!(runs[0].actor_p, runs[1].actor_p, "actor");
+    assert_eq!(runs[0].q_p, runs[1].q_p, "critics");
+}

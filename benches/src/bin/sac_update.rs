@@ -9,6 +9,7 @@
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
 use gnrel_trainer::learner::learner;
+use gnrel_trainer::nn::{Backend, set_backend};
 use gnrel_trainer::replay::{Batch, Replay};
 use gnrel_trainer::{Arch, TrainConfig};
 use rand::{Rng, SeedableRng};
@@ -21,30 +22,33 @@ fn main() {
     let updates: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(20);
     let env = Env::new(robot, 0).expect("env");
     let (od, ad) = (env.obs_dim(), env.action_dim());
-    let configs: Vec<(String, TrainConfig)> = [
-        ("GN actor w32, MLP critics 256x256 (default), 1 thread", Arch::Gn, Arch::Mlp, 32, 256, 1),
-        ("GN actor w32, MLP critics 256x256, 2 threads", Arch::Gn, Arch::Mlp, 32, 256, 2),
-        ("GN actor w64, MLP critics 256x256", Arch::Gn, Arch::Mlp, 64, 256, 1),
-        ("GN actor w32, GN critics w32", Arch::Gn, Arch::Gn, 32, 256, 1),
-        ("GN actor w64, GN critics w64", Arch::Gn, Arch::Gn, 64, 256, 1),
-        ("MLP actor 256x256, MLP critics 256x256", Arch::Mlp, Arch::Mlp, 32, 256, 1),
-        ("MLP actor 256x256, MLP critics 256x256, 2 threads", Arch::Mlp, Arch::Mlp, 32, 256, 2),
-        ("MLP actor 64x64, MLP critics 64x64", Arch::Mlp, Arch::Mlp, 32, 64, 1),
+    let configs: Vec<(String, TrainConfig, Backend)> = [
+        ("GN w32 actor, MLP 256x256 critics (default): gemm, 1 thread", Arch::Gn, Arch::Mlp, 32, 256, 1, Backend::Gemm),
+        ("  same, gemm, 2 threads", Arch::Gn, Arch::Mlp, 32, 256, 2, Backend::Gemm),
+        ("  same, matrixmultiply, 1 thread", Arch::Gn, Arch::Mlp, 32, 256, 1, Backend::MatrixMultiply),
+        ("  same, matrixmultiply, 2 threads", Arch::Gn, Arch::Mlp, 32, 256, 2, Backend::MatrixMultiply),
+        ("GN w64 actor, MLP 256x256 critics", Arch::Gn, Arch::Mlp, 64, 256, 1, Backend::Gemm),
+        ("GN w32 actor, GN w32 critics", Arch::Gn, Arch::Gn, 32, 256, 1, Backend::Gemm),
+        ("MLP 256x256 actor and critics: gemm, 1 thread", Arch::Mlp, Arch::Mlp, 32, 256, 1, Backend::Gemm),
+        ("  same, gemm, 2 threads", Arch::Mlp, Arch::Mlp, 32, 256, 2, Backend::Gemm),
+        ("  same, matrixmultiply, 1 thread", Arch::Mlp, Arch::Mlp, 32, 256, 1, Backend::MatrixMultiply),
     ]
     .into_iter()
-    .map(|(name, arch, critic, width, hidden, threads)| {
+    .map(|(name, arch, critic, width, hidden, threads, backend)| {
         let mut c = TrainConfig::new(robot.id(), arch, 1, 0);
         c.critic = critic;
         c.width = width;
         c.actor_hidden = vec![hidden, hidden];
         c.critic_hidden = vec![hidden, hidden];
         c.threads = threads;
-        (name.to_owned(), c)
+        (name.to_owned(), c, backend)
     })
     .enumerate()
     .filter(|(i, _)| args.get(4).is_none_or(|only| only.split(',').any(|o| o.parse() == Ok(*i))))
     .map(|(_, c)| c)
     .collect();
+    let backends: Vec<Backend> = configs.iter().map(|c| c.2).collect();
+    let configs: Vec<(String, TrainConfig)> = configs.into_iter().map(|(n, c, _)| (n, c)).collect();
     let mut rng = rand_pcg::Pcg64::seed_from_u64(0);
     let mut replay = Replay::new(10_000, od, ad);
     for _ in 0..10_000 {
@@ -62,7 +66,8 @@ fn main() {
         })
         .collect();
     let mut batch = Batch::default();
-    for l in &mut learners {
+    for (l, b) in learners.iter_mut().zip(&backends) {
+        set_backend(*b);
         for _ in 0..3 {
             replay.sample(256, &mut rng, &mut batch);
             l.update(&batch, &mut rng);
@@ -71,6 +76,7 @@ fn main() {
     let mut times = vec![Vec::new(); learners.len()];
     for _ in 0..rounds {
         for (i, l) in learners.iter_mut().enumerate() {
+            set_backend(backends[i]);
             let t = Instant::now();
             for _ in 0..updates {
                 replay.sample(256, &mut rng, &mut batch);
