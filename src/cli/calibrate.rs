@@ -104,7 +104,7 @@ pub fn run(a: Args) -> Result<()> {
         "matching": matching,
         "of": all.len(),
         "input_blob": a.policy.display().to_string(),
-        "input_crc32": format!("{:08x}", gnrel_runtime::crc32(file.bytes())),
+        "input_sha256": manifest(&PolicyWeights::from_policy(&policy), file.bytes(), Value::Null)["sha256"],
     });
     let old_manifest: Option<Value> = std::fs::read(manifest_path(&a.policy)).ok().and_then(|b| serde_json::from_slice(&b).ok());
     let mut provenance = old_manifest.as_ref().map_or(json!({}), |m| m["provenance"].clone());

@@ -144,11 +144,11 @@ fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Op
     let bands = "negligible < 10 %, minor 10–30 %, major 30–60 %, critical > 60 % of the return lost";
     match calibration {
         Some(c) => println!(
-            "levels from this blob's calibrated thresholds (minor ≥ {:.3}, major ≥ {:.3}, critical ≥ {:.3}):\n  a level predicts the band of return the fault costs ({bands});\n  fitted with `gnrel calibrate` on {} measured faults of its sweeps, {} of them in their band there\n  (in sample: on other policies fewer are, see docs/faults.md)",
+            "severity levels from this blob's calibrated thresholds (minor ≥ {:.3}, major ≥ {:.3}, critical ≥ {:.3}):\n  a level predicts the band of return the fault costs ({bands});\n  fitted with `gnrel calibrate` on {} measured faults of its sweeps, {} of them in their band there\n  (in sample: on other policies fewer are, see docs/faults.md)",
             t[0], t[1], t[2], c["of"], c["matching"]
         ),
         None => println!(
-            "levels from this blob's thresholds (minor ≥ {}, major ≥ {}, critical ≥ {}), NOT calibrated: a level is only a score range\n  until `gnrel calibrate` fits the thresholds to measured fault sweeps; then it predicts a band ({bands})",
+            "severity levels from this blob's thresholds (minor ≥ {}, major ≥ {}, critical ≥ {}), NOT calibrated: a level is only a score range\n  until `gnrel calibrate` fits the thresholds to measured fault sweeps; then it predicts a band ({bands})",
             t[0], t[1], t[2]
         ),
     }

@@ -194,6 +194,8 @@ fn demo_runs_the_shipped_policy_and_names_its_heatmap() {
     assert!(out.contains("half_cheetah.gnrl") && !out.contains("RANDOMLY"), "{out}");
     assert!(out.contains("episode: 200 steps, return"), "{out}");
     assert!(out.contains("relevance heatmap") && out.contains("fault severity"), "{out}");
+    // The shipped blob's levels are calibrated (gnrel calibrate, docs/faults.md).
+    assert!(out.contains("severity levels from this blob's calibrated thresholds") && out.contains("measured faults"), "{out}");
     assert!(out.contains(&format!("heatmap PNG: {}", png.display())), "{out}");
     let bytes = std::fs::read(&png).expect("png written");
     assert_eq!(&bytes[1..4], b"PNG");
