@@ -55,24 +55,6 @@ pub(crate) fn gemm(m: usize, n: usize, k: usize, a: &[f32], ta: bool, b: &[f32],
     general_mat_mul(1.0, &a, &b, beta, &mut c);
 }
 
-thread_local! {
-    /// Whether this thread's products may use two threads ([`two_threaded_products`]).
-    static TWO_THREADS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Runs `f` with this thread's large products split over two threads when `on` (the `gemm`
-/// crate splits a product by blocks of its *output*, never its inner dimension, so every
-/// element is summed in the same order as on one thread: results are bit-identical).
-pub(crate) fn two_threaded_products<R>(on: bool, f: impl FnOnce() -> R) -> R {
-    let before = TWO_THREADS.with(|t| t.replace(on));
-    let r = f();
-    TWO_THREADS.with(|t| t.set(before));
-    r
-}
-
-/// Products below this many multiply-adds stay on one thread (the split costs more).
-const SPLIT_MACS: usize = 1 << 18;
-
 /// [`gemm`] through the `gemm` crate, whose raw-pointer interface is wrapped here once.
 #[allow(clippy::too_many_arguments)]
 #[allow(unsafe_code)]
@@ -105,11 +87,7 @@ fn gemm_crate(m: usize, n: usize, k: usize, a: &[f32], ta: bool, b: &[f32], tb: 
             false,
             false,
             false,
-            if TWO_THREADS.with(std::cell::Cell::get) && m * n * k >= SPLIT_MACS {
-                gemm::Parallelism::Rayon(2)
-            } else {
-                gemm::Parallelism::None
-            },
+            gemm::Parallelism::None,
         );
     }
 }

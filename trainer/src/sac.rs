@@ -8,7 +8,6 @@
 //! Every gradient is written out by hand below and checked end to end against central finite
 //! differences in `trainer/tests/gradients.rs`.
 use crate::gn::{Gn, GnCache};
-use crate::nn::two_threaded_products;
 use crate::nn::{Adam, Mlp, MlpCache};
 use crate::replay::Batch;
 use rand::Rng;
@@ -367,7 +366,7 @@ impl Sac {
         let (od, ad) = (batch.obs_dim, batch.act_dim);
         let (alpha, gamma) = (self.alpha(), self.cfg.gamma);
         let s = &mut self.s;
-        two_threaded_products(self.parallel, || self.actor.forward(&self.actor_p, &batch.next_obs, b, &mut s.actor));
+        self.actor.forward(&self.actor_p, &batch.next_obs, b, &mut s.actor);
         sample(&s.actor.out, b, &self.centre, &self.half, rng, &mut s.sampled);
         concat_rows(&batch.next_obs, od, &s.sampled.action, ad, b, &mut s.qin);
         let [q0, q1] = &mut s.q;
@@ -427,7 +426,7 @@ impl Sac {
         let (od, ad) = (obs.len() / b.max(1), self.actions());
         let alpha = self.alpha();
         let s = &mut self.s;
-        two_threaded_products(self.parallel, || self.actor.forward(&self.actor_p, obs, b, &mut s.actor));
+        self.actor.forward(&self.actor_p, obs, b, &mut s.actor);
         sample(&s.actor.out, b, &self.centre, &self.half, rng, &mut s.sampled);
         concat_rows(obs, od, &s.sampled.action, ad, b, &mut s.qin);
         let (critic, qin) = (&self.critic, &s.qin);
@@ -483,7 +482,7 @@ impl Sac {
         }
         s.grads.clear();
         s.grads.resize(self.actor_p.len(), 0.0);
-        two_threaded_products(self.parallel, || self.actor.backward(&self.actor_p, &mut s.actor, &s.dout, Some(&mut s.grads), None));
+        self.actor.backward(&self.actor_p, &mut s.actor, &s.dout, Some(&mut s.grads), None);
         let mean_log_pi = (sm.log_pi.iter().map(|&l| f64::from(l)).sum::<f64>() / b as f64) as f32;
         (loss / b as f64, mean_log_pi)
     }

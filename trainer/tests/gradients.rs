@@ -265,7 +265,7 @@ fn two_threads_give_bit_identical_updates() {
 }
 
 /// The same at the shipped recipe's size (GN width 32 on HalfCheetah, MLP critics 256×256,
-/// batch 256), where the actor's products are large enough to be split over two threads.
+/// batch 256).
 #[test]
 fn two_threads_give_bit_identical_updates_at_full_size() {
     let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::HalfCheetah, 0).expect("env");
