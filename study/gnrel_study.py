@@ -182,7 +182,8 @@ def run_job(gnrel: str, study_dir: str, job: dict, steps: int, submitted: float)
     run = Path(study_dir) / job["out"]
     state = job_state(run, steps)
     if state == "done":
-        return {"job": job["out"], "status": "done", "returncode": 0, "queued_s": started - submitted, "train_s": 0.0}
+        return {"job": job["out"], "status": "done", "returncode": 0, "queued_s": started - submitted, "train_s": 0.0,
+                "start_time": started, "end_time": time.time()}
     run.parent.mkdir(parents=True, exist_ok=True)
     # A directory without a checkpoint holds at most a run that died before its first one.
     args = job["args"] + (["--resume"] if state == "resume" else ["--force"])
@@ -193,7 +194,7 @@ def run_job(gnrel: str, study_dir: str, job: dict, steps: int, submitted: float)
     ended = time.time()
     status = "finished" if proc.returncode == 0 else f"failed ({proc.returncode})"
     return {"job": job["out"], "status": status, "returncode": proc.returncode, "queued_s": started - submitted, "train_s": ended - started,
-            "started": state}
+            "started": state, "start_time": started, "end_time": ended}
 
 
 def fmt_time(s: float) -> str:

@@ -180,10 +180,20 @@ fn timing(study: &Path) -> Value {
     let jobs: Vec<Value> = lines("jobs.jsonl").into_iter().filter(|j| j["returncode"] == 0 && j["train_s"].as_f64() > Some(0.0)).collect();
     let sessions = lines("sessions.jsonl");
     let sum = |v: &[Value], k: &str| v.iter().filter_map(|j| j[k].as_f64()).sum::<f64>();
+    // Ray's hand-off between jobs: for each job that started after another had ended, the time
+    // from the latest such end to its start (scheduling, worker reuse, process start).
+    let mut spans: Vec<(f64, f64)> = jobs.iter().filter_map(|j| Some((j["start_time"].as_f64()?, j["end_time"].as_f64()?))).collect();
+    spans.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut gaps: Vec<f64> = spans
+        .iter()
+        .filter_map(|&(start, _)| spans.iter().map(|s| s.1).filter(|&end| end <= start).reduce(f64::max).map(|end| start - end))
+        .collect();
+    gaps.sort_by(f64::total_cmp);
     json!({
         "job_runs": jobs.len(),
         "train_seconds": sum(&jobs, "train_s"),
         "queued_seconds": sum(&jobs, "queued_s"),
+        "handoff_seconds_median": gaps.get(gaps.len() / 2),
         "sessions": sessions.len(),
         "wall_seconds": sum(&sessions, "wall_s"),
         "ray_init_seconds": sum(&sessions, "ray_init_s"),
