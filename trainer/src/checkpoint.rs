@@ -66,8 +66,158 @@ pub struct TrainState {
 }
 
 const MAGIC: &[u8; 4] = b"GNCK";
-/// Checkpoint format version (bump on any change of [`TrainState`]).
+/// Checkpoint format version (bump on any change of [`TrainState`]). Version 1 (before the
+/// configuration gained `threads`, `fault`, `fault_spread`, `init_from` and `critic_warmup`) is
+/// still read, with those at their defaults: no fault, no start file, one thread.
 pub const CHECKPOINT_VERSION: u32 = 2;
+
+/// Format version 1: the same state with the shorter configuration.
+mod v1 {
+    use super::{LOSSES, TrainState};
+    use crate::config::{Arch, TrainConfig};
+    use crate::replay::Replay;
+    use crate::sac::{Sac, SacConfig};
+    use gnrel_runtime::Aggregation;
+    use rand_pcg::Pcg64;
+    use serde::{Deserialize, Serialize};
+
+    #[derive(Serialize, Deserialize)]
+    pub(super) struct Config {
+        env: String,
+        arch: Arch,
+        critic: Arch,
+        steps: u64,
+        seed: u64,
+        width: usize,
+        aggregation: Aggregation,
+        actor_hidden: Vec<usize>,
+        critic_hidden: Vec<usize>,
+        buffer_size: usize,
+        learning_starts: u64,
+        updates_per_step: u32,
+        sac: SacConfig,
+        eval_every: u64,
+        eval_episodes: usize,
+        final_eval_episodes: usize,
+        checkpoint_every: u64,
+        log_every: u64,
+    }
+
+    #[derive(Serialize, Deserialize)]
+    pub(super) struct State {
+        config: Config,
+        sac: Sac,
+        replay: Replay,
+        rng_act: Pcg64,
+        rng_update: Pcg64,
+        step: u64,
+        episode: u64,
+        evals: u64,
+        curve_bytes: u64,
+        best: Option<(u64, f64, Vec<f32>)>,
+        eval_history: Vec<(u64, f64, f64)>,
+        episode_history: Vec<(u64, f64)>,
+        seconds: f64,
+        next_checkpoint: u64,
+        loss_sum: [f64; LOSSES],
+        loss_n: u64,
+        diverged: u64,
+    }
+
+    impl From<State> for TrainState {
+        fn from(s: State) -> Self {
+            let c = s.config;
+            let config = TrainConfig {
+                env: c.env,
+                arch: c.arch,
+                critic: c.critic,
+                steps: c.steps,
+                seed: c.seed,
+                width: c.width,
+                aggregation: c.aggregation,
+                actor_hidden: c.actor_hidden,
+                critic_hidden: c.critic_hidden,
+                buffer_size: c.buffer_size,
+                learning_starts: c.learning_starts,
+                updates_per_step: c.updates_per_step,
+                sac: c.sac,
+                eval_every: c.eval_every,
+                eval_episodes: c.eval_episodes,
+                final_eval_episodes: c.final_eval_episodes,
+                checkpoint_every: c.checkpoint_every,
+                log_every: c.log_every,
+                threads: 1,
+                fault: None,
+                fault_spread: Vec::new(),
+                init_from: None,
+                critic_warmup: 0,
+            };
+            TrainState {
+                config,
+                sac: s.sac,
+                replay: s.replay,
+                rng_act: s.rng_act,
+                rng_update: s.rng_update,
+                step: s.step,
+                episode: s.episode,
+                evals: s.evals,
+                curve_bytes: s.curve_bytes,
+                best: s.best,
+                eval_history: s.eval_history,
+                episode_history: s.episode_history,
+                seconds: s.seconds,
+                next_checkpoint: s.next_checkpoint,
+                loss_sum: s.loss_sum,
+                loss_n: s.loss_n,
+                diverged: s.diverged,
+            }
+        }
+    }
+
+    /// The version-1 form of `t` (what a build before format 2 wrote), for the tests.
+    #[cfg(test)]
+    pub(super) fn of(t: TrainState) -> State {
+        let c = t.config;
+        State {
+            config: Config {
+                env: c.env,
+                arch: c.arch,
+                critic: c.critic,
+                steps: c.steps,
+                seed: c.seed,
+                width: c.width,
+                aggregation: c.aggregation,
+                actor_hidden: c.actor_hidden,
+                critic_hidden: c.critic_hidden,
+                buffer_size: c.buffer_size,
+                learning_starts: c.learning_starts,
+                updates_per_step: c.updates_per_step,
+                sac: c.sac,
+                eval_every: c.eval_every,
+                eval_episodes: c.eval_episodes,
+                final_eval_episodes: c.final_eval_episodes,
+                checkpoint_every: c.checkpoint_every,
+                log_every: c.log_every,
+            },
+            sac: t.sac,
+            replay: t.replay,
+            rng_act: t.rng_act,
+            rng_update: t.rng_update,
+            step: t.step,
+            episode: t.episode,
+            evals: t.evals,
+            curve_bytes: t.curve_bytes,
+            best: t.best,
+            eval_history: t.eval_history,
+            episode_history: t.episode_history,
+            seconds: t.seconds,
+            next_checkpoint: t.next_checkpoint,
+            loss_sum: t.loss_sum,
+            loss_n: t.loss_n,
+            diverged: t.diverged,
+        }
+    }
+}
 
 /// Writes `state` to `path` atomically (temporary file, fsync, rename): afterwards `path`
 /// holds this state or, on an error, the previous one.
@@ -120,8 +270,8 @@ pub fn load_checkpoint(path: &Path) -> Result<TrainState, TrainError> {
     }
     let u32_at = |i: usize| u32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
     let version = u32_at(4);
-    if version != CHECKPOINT_VERSION {
-        return Err(corrupt(format!("format version {version}, this build reads version {CHECKPOINT_VERSION}")));
+    if version != CHECKPOINT_VERSION && version != 1 {
+        return Err(corrupt(format!("format version {version}, this build reads versions 1 and {CHECKPOINT_VERSION}")));
     }
     let mut len8 = [0u8; 8];
     len8.copy_from_slice(&bytes[8..16]);
@@ -135,7 +285,60 @@ pub fn load_checkpoint(path: &Path) -> Result<TrainState, TrainError> {
     if actual != crc {
         return Err(corrupt(format!("CRC-32 {actual:08x}, header says {crc:08x}")));
     }
-    let mut state: TrainState = postcard::from_bytes(payload).map_err(|e| corrupt(format!("decoding: {e}")))?;
+    let decoded =
+        if version == 1 { postcard::from_bytes::<v1::State>(payload).map(TrainState::from) } else { postcard::from_bytes(payload) };
+    let mut state: TrainState = decoded.map_err(|e| corrupt(format!("decoding: {e}")))?;
     state.sac.rebuild();
     Ok(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_version_1_checkpoint_is_read_with_the_new_settings_at_their_defaults() {
+        let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::Hopper, 0).expect("env");
+        let cfg = TrainConfig { threads: 2, ..TrainConfig::smoke("hopper", 100, 5) };
+        let sac = crate::learner::initial_learner(&cfg, &env);
+        let state = TrainState {
+            config: cfg.clone(),
+            sac,
+            replay: Replay::new(10, env.obs_dim(), env.action_dim()),
+            rng_act: rand::SeedableRng::seed_from_u64(1),
+            rng_update: rand::SeedableRng::seed_from_u64(2),
+            step: 42,
+            episode: 1,
+            evals: 0,
+            curve_bytes: 7,
+            best: None,
+            eval_history: vec![],
+            episode_history: vec![(40, 1.5)],
+            seconds: 3.0,
+            next_checkpoint: 300,
+            loss_sum: [0.0; LOSSES],
+            loss_n: 0,
+            diverged: 0,
+        };
+        let payload = postcard::to_stdvec(&v1::of(state.clone())).expect("encode");
+        let dir = std::env::temp_dir().join(format!("gnrel-ckpt-v1-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("checkpoint.bin");
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend_from_slice(&1u32.to_le_bytes());
+        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+        bytes.extend_from_slice(&payload);
+        std::fs::write(&path, &bytes).expect("write");
+        let read = load_checkpoint(&path).expect("a version-1 checkpoint loads");
+        assert_eq!(read.config, TrainConfig { threads: 1, ..cfg });
+        assert_eq!(read.sac.actor_p, state.sac.actor_p);
+        assert_eq!((read.step, read.curve_bytes, read.episode_history), (42, 7, vec![(40, 1.5)]));
+        // Another version is refused with both readable ones named.
+        bytes[4] = 9;
+        std::fs::write(&path, &bytes).expect("write");
+        let e = load_checkpoint(&path).expect_err("version 9");
+        assert!(e.to_string().contains("reads versions 1 and 2"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
