@@ -90,8 +90,8 @@ def robot_faults(gnrel: Path, robot: str) -> list[str]:
 def load_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Path | None]:
     """Reads and checks a study file; returns it, its jobs (run directories relative to the study
     directory `out`) and the policy it fine-tunes from (or None). Fine-tuning jobs start from the
-    study's own copy of that policy, `out/policy.gnrl` (made by `run`), so that a later change of
-    the source file cannot disturb a study in progress."""
+    study's own copy of that policy or checkpoint, `out/start-NAME` (made by `run`), so that a
+    later change of the source file cannot disturb a study in progress."""
     try:
         spec = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as e:
@@ -148,7 +148,7 @@ def load_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
             if condition != "nominal":
                 args += ["--fault", condition]
             if policy is not None:
-                args += ["--init-from", str(out.resolve() / "policy.gnrl")]
+                args += ["--init-from", str(out.resolve() / f"start-{policy.name}")]
             jobs.append(Job(condition, seed, rel, args + extra))
     return spec, jobs, policy
 
@@ -219,9 +219,9 @@ def run(args: argparse.Namespace) -> int:
         if old.get("jobs") != plan["jobs"]:
             raise StudyError(f"{out} holds another study ({old.get('study', {}).get('name')}); use another --out")
     if policy is not None:
-        snapshot = out / "policy.gnrl"
+        snapshot = out / f"start-{policy.name}"
         if not snapshot.is_file():
-            tmp = out / ".tmp-policy.gnrl"
+            tmp = out / f".tmp-start-{policy.name}"
             tmp.write_bytes(policy.read_bytes())
             os.replace(tmp, snapshot)
             plan["policy_source"] = {"path": str(policy), "sha256": hashlib.sha256(snapshot.read_bytes()).hexdigest()}
