@@ -171,3 +171,33 @@ fn bad_studies_are_refused_with_exit_2() {
         assert!(String::from_utf8_lossy(&o.stderr).contains(needle), "{text}: {}", String::from_utf8_lossy(&o.stderr));
     }
 }
+
+#[test]
+fn a_fine_tuning_study_starts_every_job_from_its_own_copy() {
+    let dir = tmp("fine");
+    let f = dir.join("fine.toml");
+    let policy = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../policies/half_cheetah.gnrl");
+    let text = format!(
+        "name = \"fine\"\nrobot = \"half-cheetah\"\nseeds = [1, 2]\nfaults = [\"actuator:bthigh\"]\nmode = \"fine-tune\"\npolicy = \"{}\"\nsteps = 100\n",
+        policy.display()
+    );
+    std::fs::write(&f, text).expect("write");
+    let out = dir.join("o");
+    let o = Command::new(python())
+        .arg(driver())
+        .arg("plan")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .arg("--gnrel")
+        .arg(gnrel().get_program())
+        .output()
+        .expect("plan");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 4, "nominal and one fault, two seeds each: {text}");
+    let start = format!("--init-from {}", out.join("start-half_cheetah.gnrl").display());
+    assert!(lines.iter().all(|l| l.contains(&start)), "{text}");
+    assert_eq!(lines.iter().filter(|l| l.contains("--fault actuator:bthigh")).count(), 2, "{text}");
+}
