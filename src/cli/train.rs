@@ -4,7 +4,6 @@
 //! `trainer/src/run.rs`; defaults come from `TrainConfig::default`. `--resume` continues from the last checkpoint (also after `kill -9`),
 //! `--force` replaces an existing run; without either an existing run is never touched.
 use super::shared::{PolicyFile, bad_input, nominal_spread, print_stdout, robot_of};
-
 use anyhow::Result;
 use gnrel_models::robot::Robot;
 use gnrel_trainer::config::{InitFrom, InitKind};
@@ -147,7 +146,8 @@ pub struct Args {
     fault: Option<String>,
     /// Start from a trained policy (`.gnrl`: the actor) or a run's `checkpoint.bin` (actor,
     /// critics, targets, temperature) instead of the seeded initialisation: fine-tuning. The
-    /// warm-up steps then act with that actor.
+    /// warm-up steps then act with that actor. Measured: from a blob alone (fresh critics) the
+    /// actor update soon collapses the policy; a checkpoint keeps it (study/README.md).
     #[arg(long, value_name = "BLOB_OR_CHECKPOINT")]
     init_from: Option<PathBuf>,
     /// For noisy and biased sensor faults: the policy whose fault-free episodes give each
