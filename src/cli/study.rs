@@ -271,10 +271,14 @@ pub fn run(a: Args) -> Result<()> {
             .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
         drawn.push((name.clone(), path));
     }
-    let shade: Vec<Vec<f64>> = p.iter().map(|r| r.iter().map(|v| v.map_or(0.0, |v| 1.0 - v)).collect()).collect();
+    // The p-values themselves in the cells (NaN where undefined: the diagonal), darker where
+    // larger; short labels so that the columns do not overlap.
+    let cells: Vec<Vec<f64>> = p.iter().map(|r| r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect();
+    let short: Vec<String> = labels.iter().map(|l| l.replace("sensor:", "s:").replace("actuator:", "a:")).collect();
+    let short: Vec<&str> = short.iter().map(String::as_str).collect();
     let welch_png = staging.join("welch.png");
-    let note = "cell = 1 − p (Welch t-test of final returns over seeds); dark: the conditions differ";
-    plot::matrix(&welch_png, &format!("{title}: p-values"), ("condition →", "condition ↓"), &labels, &labels, &shade, note)
+    let note = "cell = Welch t-test p of the final returns over seeds (light: the conditions differ); s: sensor, a: actuator fault";
+    plot::matrix(&welch_png, &format!("{title}: p-values"), ("condition →", "condition ↓"), &short, &short, &cells, note)
         .map_err(|e| anyhow::anyhow!("welch.png: {e}"))?;
     drawn.push(("welch.png".into(), welch_png));
 
