@@ -56,3 +56,16 @@ pub fn setup_humanoid(width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>,
     let obs = (0..64).map(|_| (0..graph.obs.len()).map(|_| rng.random_range(-1.0f32..1.0)).collect()).collect();
     (blob, obs, dims)
 }
+
+/// The shipped policy `name` (`half_cheetah` or `walker2d`) as the firmware check embeds it, and
+/// its recorded observations (`firmware/data/`), one vector per step: the inputs the instruction
+/// guards and the peer comparison share.
+pub fn shipped_case(name: &str) -> Option<(&'static gnrel_firmware_check::Case, Vec<Vec<f32>>)> {
+    let case = gnrel_firmware_check::CASES.iter().find(|c| c.name == name)?;
+    let obs = case
+        .obs
+        .chunks_exact(4 * case.obs_dim)
+        .map(|step| step.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+        .collect();
+    Some((case, obs))
+}

@@ -27,6 +27,14 @@ impl Staged {
         Ok(Staged { dest: dest.to_owned(), tmp, file: Some(file) })
     }
 
+    /// A staged file already holding `bytes` (to [`commit`](Self::commit), or to
+    /// [`commit_all`] with the other parts of a product).
+    pub fn holding(dest: &Path, bytes: &[u8]) -> Result<Self, IoError> {
+        let mut s = Staged::new(dest)?;
+        s.write_all(bytes)?;
+        Ok(s)
+    }
+
     /// The temporary path (for writers that open the path themselves, e.g. a PNG encoder;
     /// they must write it whole before [`Staged::commit`]).
     pub fn tmp_path(&self) -> &Path {
@@ -100,9 +108,7 @@ impl Drop for Staged {
 /// Writes `bytes` to `path` atomically: afterwards `path` holds exactly `bytes`, or (on an
 /// error) whatever it held before.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    let mut s = Staged::new(path)?;
-    s.write_all(bytes)?;
-    s.commit()
+    Staged::holding(path, bytes)?.commit()
 }
 
 /// Commits several staged files as one product: all are synced first (where a full disk or

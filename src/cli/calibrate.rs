@@ -14,12 +14,11 @@
 //! is checked to hold the same weights. The manifest beside the input (`FILE.manifest.json`),
 //! when there is one, is carried over with the new size and checksums and a `calibration`
 //! record in its provenance; `--json` writes the open dump too.
-use super::export::manifest_path;
+use super::export::{manifest_path, write_blob_product};
 use super::shared::{PolicyFile, bad_input, check_outputs, print_stdout};
 use crate::faults::report::{band, fit_thresholds};
 use anyhow::{Context, Result};
-use gnrel_exporter::manifest::{json_dump, manifest};
-use gnrel_files::Staged;
+use gnrel_exporter::manifest::manifest;
 use gnrel_reference::PolicyWeights;
 use gnrel_runtime::Level;
 use serde_json::{Value, json};
@@ -112,18 +111,7 @@ pub fn run(a: Args) -> Result<()> {
         p.insert("calibration".into(), calibration);
     }
     let m = manifest(&weights, written.bytes(), provenance);
-    let stage = |path: &Path, bytes: &[u8]| -> Result<Staged> {
-        let mut s = Staged::new(path)?;
-        s.write_all(bytes)?;
-        Ok(s)
-    };
-    let mut parts = Vec::new();
-    if let Some(j) = &a.json {
-        parts.push(stage(j, (serde_json::to_string(&json_dump(&weights))? + "\n").as_bytes())?);
-    }
-    parts.push(stage(&mp, (serde_json::to_string_pretty(&m)? + "\n").as_bytes())?);
-    parts.push(stage(&a.out, written.bytes())?);
-    gnrel_files::commit_all(parts)?;
+    write_blob_product(&weights, &a.out, written.bytes(), &m, a.json.as_deref())?;
     let fmt = |t: [f32; 3]| format!("{:.4} / {:.4} / {:.4}", t[0], t[1], t[2]);
     print_stdout(&format!(
         "{}: thresholds (minor / major / critical) {} -> {}, fitted on {} faults of {} sweep(s)\nfaults whose level is their measured band: {before} -> {matching} of {}\nmanifest: {}\n",

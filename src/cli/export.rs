@@ -12,6 +12,7 @@ use gnrel_exporter::manifest::{json_dump, manifest};
 use gnrel_files::Staged;
 use gnrel_models::RobotGraph;
 use gnrel_models::robot::Robot;
+use gnrel_reference::PolicyWeights;
 use gnrel_trainer::checkpoint::load_checkpoint;
 use gnrel_trainer::evaluate::Evaluation;
 use gnrel_trainer::export::policy_weights;
@@ -41,6 +42,25 @@ pub struct Args {
     /// Replace existing output files.
     #[arg(long)]
     force: bool,
+}
+
+/// Writes a blob with its manifest (`manifest_path(out)`) and, when `json` is given, the open
+/// JSON dump of `weights`, as one product: whole or not at all (every part is staged before
+/// any is renamed, the blob last).
+pub fn write_blob_product(
+    weights: &PolicyWeights,
+    out: &Path,
+    blob: &[u8],
+    manifest: &serde_json::Value,
+    json: Option<&Path>,
+) -> Result<()> {
+    let mut parts = Vec::new();
+    if let Some(j) = json {
+        parts.push(Staged::holding(j, (serde_json::to_string(&json_dump(weights))? + "\n").as_bytes())?);
+    }
+    parts.push(Staged::holding(&manifest_path(out), (serde_json::to_string_pretty(manifest)? + "\n").as_bytes())?);
+    parts.push(Staged::holding(out, blob)?);
+    Ok(gnrel_files::commit_all(parts)?)
 }
 
 /// The manifest path of a blob: `FILE.gnrl` → `FILE.manifest.json`.
@@ -96,20 +116,7 @@ pub fn run(a: Args) -> Result<()> {
         "training_final_eval": summary.map(|s| s.final_eval),
     });
     let m = manifest(&weights, file.bytes(), provenance);
-    // The product appears whole or not at all: every part is staged before any is renamed,
-    // the blob last.
-    let stage = |path: &Path, bytes: &[u8]| -> Result<Staged> {
-        let mut s = Staged::new(path)?;
-        s.write_all(bytes)?;
-        Ok(s)
-    };
-    let mut parts = Vec::new();
-    if let Some(j) = &a.json {
-        parts.push(stage(j, (serde_json::to_string(&json_dump(&weights))? + "\n").as_bytes())?);
-    }
-    parts.push(stage(&mp, (serde_json::to_string_pretty(&m)? + "\n").as_bytes())?);
-    parts.push(stage(&a.out, file.bytes())?);
-    gnrel_files::commit_all(parts)?;
+    write_blob_product(&weights, &a.out, file.bytes(), &m, a.json.as_deref())?;
     print_stdout(&format!(
         "{}: {} bytes ({} parameters), CRC-32 {}, from {}: the actor of step {}\nevaluation over {} episodes: runtime {:.1} ± {:.1}, host model {:.1} ± {:.1}\nmanifest: {}\n{}",
         a.out.display(),

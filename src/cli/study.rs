@@ -282,11 +282,7 @@ pub fn run(a: Args) -> Result<()> {
         .map_err(|e| anyhow::anyhow!("welch.png: {e}"))?;
     drawn.push(("welch.png".into(), welch_png));
 
-    let stage = |name: &str, bytes: &[u8]| -> Result<Staged> {
-        let mut s = Staged::new(&out.join(name))?;
-        s.write_all(bytes)?;
-        Ok(s)
-    };
+    let stage = |name: &str, bytes: &[u8]| Staged::holding(&out.join(name), bytes);
     let mut parts = vec![
         stage("report.json", (serde_json::to_string_pretty(&report)? + "\n").as_bytes())?,
         stage("final.csv", final_csv.as_bytes())?,

@@ -8,7 +8,7 @@
 //! observations with the runtime's actions, pre-tanh means and relevance of every action to every
 //! observation element, for the peers to check they compute the same function
 //! (`benches/python/peers.py`).
-use gnrel_firmware_check::{CASES, ShippedPolicy, Work};
+use gnrel_firmware_check::{ShippedPolicy, Work};
 use gnrel_reference::GnPolicy;
 use gnrel_runtime::Rule;
 use std::hint::black_box;
@@ -31,20 +31,12 @@ fn main() {
         eprintln!("{usage}");
         std::process::exit(2);
     };
-    let Some(case) = CASES.iter().find(|c| c.name == name) else {
+    let Some((case, obs)) = gnrel_benches::shipped_case(name) else {
         eprintln!("{usage}");
         std::process::exit(2);
     };
     let policy = ShippedPolicy::parse(case.blob).expect("shipped blob");
-    let steps = case.obs.len() / (4 * case.obs_dim);
-    let obs: Vec<Vec<f32>> = (0..steps)
-        .map(|t| {
-            case.obs[4 * case.obs_dim * t..4 * case.obs_dim * (t + 1)]
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect()
-        })
-        .collect();
+    let steps = obs.len();
     let obs64: Vec<Vec<f64>> = obs.iter().map(|o| o.iter().map(|&x| f64::from(x)).collect()).collect();
     let reference = GnPolicy::from_runtime(&policy);
     let eps = f64::from(policy.epsilon());

@@ -3,7 +3,7 @@
 //! (`half_cheetah` or `walker2d`) over its 32 recorded observations (`firmware/data/`, the
 //! same inputs the Cortex-M4F guard counts), after one untimed set-up. OP: `load` | `act` |
 //! `relevance_eps` (at the ε the blob carries) | `relevance_zplus`.
-use gnrel_firmware_check::{CASES, ShippedPolicy, Work};
+use gnrel_firmware_check::{ShippedPolicy, Work};
 use gnrel_runtime::Rule;
 use std::hint::black_box;
 
@@ -14,20 +14,12 @@ fn main() {
         eprintln!("{usage}");
         std::process::exit(2);
     };
-    let Some(case) = CASES.iter().find(|c| c.name == name) else {
+    let Some((case, obs)) = gnrel_benches::shipped_case(name) else {
         eprintln!("{usage}");
         std::process::exit(2);
     };
     let policy = ShippedPolicy::parse(case.blob).expect("shipped blob");
-    let steps = case.obs.len() / (4 * case.obs_dim);
-    let obs: Vec<Vec<f32>> = (0..steps)
-        .map(|t| {
-            case.obs[4 * case.obs_dim * t..4 * case.obs_dim * (t + 1)]
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect()
-        })
-        .collect();
+    let steps = obs.len();
     let mut w = Box::new(Work::new());
     let _ = policy.act(&obs[0], &mut w.ws);
     let mut sink = 0.0f32;
