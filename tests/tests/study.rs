@@ -41,6 +41,20 @@ fn run_driver(study: &Path, out: &Path) -> Command {
     c
 }
 
+/// `gnrel_study.py plan STUDY --out OUT` with this build's gnrel.
+fn plan(study: &Path, out: &Path) -> std::process::Output {
+    Command::new(python())
+        .arg(driver())
+        .arg("plan")
+        .arg(study)
+        .arg("--out")
+        .arg(out)
+        .arg("--gnrel")
+        .arg(gnrel().get_program())
+        .output()
+        .expect("plan")
+}
+
 fn jobs(out: &Path) -> Vec<Value> {
     std::fs::read_to_string(out.join("jobs.jsonl"))
         .unwrap_or_default()
@@ -70,16 +84,7 @@ fn a_killed_study_resumes_its_jobs_and_reports() {
     let out = dir.join("out");
 
     // The plan names both jobs, none started.
-    let plan = Command::new(python())
-        .arg(driver())
-        .arg("plan")
-        .arg(&study)
-        .arg("--out")
-        .arg(&out)
-        .arg("--gnrel")
-        .arg(gnrel().get_program())
-        .output()
-        .expect("plan");
+    let plan = plan(&study, &out);
     assert!(plan.status.success(), "{}", String::from_utf8_lossy(&plan.stderr));
     let text = String::from_utf8_lossy(&plan.stdout);
     assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("fresh")).count(), 2, "{text}");
@@ -183,16 +188,7 @@ fn a_fine_tuning_study_starts_every_job_from_its_own_copy() {
     );
     std::fs::write(&f, text).expect("write");
     let out = dir.join("o");
-    let o = Command::new(python())
-        .arg(driver())
-        .arg("plan")
-        .arg(&f)
-        .arg("--out")
-        .arg(&out)
-        .arg("--gnrel")
-        .arg(gnrel().get_program())
-        .output()
-        .expect("plan");
+    let o = plan(&f, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout);
     let lines: Vec<&str> = text.lines().collect();

@@ -79,9 +79,9 @@ mod v1 {
     use crate::sac::{Sac, SacConfig};
     use gnrel_runtime::Aggregation;
     use rand_pcg::Pcg64;
-    use serde::{Deserialize, Serialize};
+    use serde::Deserialize;
 
-    #[derive(Serialize, Deserialize)]
+    #[derive(Deserialize)]
     pub(super) struct Config {
         env: String,
         arch: Arch,
@@ -103,7 +103,7 @@ mod v1 {
         log_every: u64,
     }
 
-    #[derive(Serialize, Deserialize)]
+    #[derive(Deserialize)]
     pub(super) struct State {
         config: Config,
         sac: Sac,
@@ -171,50 +171,6 @@ mod v1 {
                 loss_n: s.loss_n,
                 diverged: s.diverged,
             }
-        }
-    }
-
-    /// The version-1 form of `t` (what a build before format 2 wrote), for the tests.
-    #[cfg(test)]
-    pub(super) fn of(t: TrainState) -> State {
-        let c = t.config;
-        State {
-            config: Config {
-                env: c.env,
-                arch: c.arch,
-                critic: c.critic,
-                steps: c.steps,
-                seed: c.seed,
-                width: c.width,
-                aggregation: c.aggregation,
-                actor_hidden: c.actor_hidden,
-                critic_hidden: c.critic_hidden,
-                buffer_size: c.buffer_size,
-                learning_starts: c.learning_starts,
-                updates_per_step: c.updates_per_step,
-                sac: c.sac,
-                eval_every: c.eval_every,
-                eval_episodes: c.eval_episodes,
-                final_eval_episodes: c.final_eval_episodes,
-                checkpoint_every: c.checkpoint_every,
-                log_every: c.log_every,
-            },
-            sac: t.sac,
-            replay: t.replay,
-            rng_act: t.rng_act,
-            rng_update: t.rng_update,
-            step: t.step,
-            episode: t.episode,
-            evals: t.evals,
-            curve_bytes: t.curve_bytes,
-            best: t.best,
-            eval_history: t.eval_history,
-            episode_history: t.episode_history,
-            seconds: t.seconds,
-            next_checkpoint: t.next_checkpoint,
-            loss_sum: t.loss_sum,
-            loss_n: t.loss_n,
-            diverged: t.diverged,
         }
     }
 }
@@ -320,7 +276,13 @@ mod tests {
             loss_n: 0,
             diverged: 0,
         };
-        let payload = postcard::to_stdvec(&v1::of(state.clone())).expect("encode");
+        // Postcard writes fields in order, and the new settings are the configuration's last
+        // fields: a version-1 payload is this state's with their bytes cut out.
+        let full = postcard::to_stdvec(&state).expect("encode");
+        let c = &state.config;
+        let config_len = postcard::to_stdvec(c).expect("encode").len();
+        let tail_len = postcard::to_stdvec(&(c.threads, &c.fault, &c.fault_spread, &c.init_from, c.critic_warmup)).expect("encode").len();
+        let payload = [&full[..config_len - tail_len], &full[config_len..]].concat();
         let dir = std::env::temp_dir().join(format!("gnrel-ckpt-v1-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("dir");
         let path = dir.join("checkpoint.bin");
