@@ -7,6 +7,8 @@
 #                     symlinks into the wheel
 #  * .mujoco/assets   symlink to gymnasium's MJCF assets (the XML is read from the installed
 #                     package, never copied into the repository)
+#  * .mujoco/robotics-assets
+#                     symlink to gymnasium-robotics' MJCF assets (the Fetch arm, same rule)
 #  * graphviz `dot`   for `gnrel graph` PNGs, installed through apt when possible (optional)
 #
 # Every step checks before it acts, so a second run costs well under a second.
@@ -16,7 +18,7 @@ cd "$root"
 stamp=.mujoco/setup.stamp
 want="$(sha256sum scripts/requirements.txt scripts/setup.sh | sha256sum | cut -c1-16)"
 
-if [[ -f $stamp && "$(cat "$stamp")" == "$want" && -e .mujoco/lib/libmujoco.so && -e .mujoco/assets/half_cheetah.xml ]]; then
+if [[ -f $stamp && "$(cat "$stamp")" == "$want" && -e .mujoco/lib/libmujoco.so && -e .mujoco/assets/half_cheetah.xml && -e .mujoco/robotics-assets/fetch/reach.xml ]]; then
   exit 0
 fi
 
@@ -38,6 +40,8 @@ ln -sfn "$lib" .mujoco/lib/libmujoco.so
 ln -sfn "$lib" .mujoco/lib/libmujoco.so.3.17.0
 assets="$(.venv/bin/python -c 'import gymnasium.envs.mujoco as m, os; print(os.path.join(os.path.dirname(m.__file__), "assets"))')"
 ln -sfn "$assets" .mujoco/assets
+robotics="$(.venv/bin/python -c 'import gymnasium_robotics as r, os; print(os.path.join(os.path.dirname(r.__file__), "envs", "assets"))')"
+ln -sfn "$robotics" .mujoco/robotics-assets
 
 if ! command -v dot >/dev/null 2>&1; then
   if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null 2>&1; then

@@ -11,6 +11,15 @@
 //! * **Components** (what relevance and faults are reported for): every non-world body with its
 //!   joints; component `b − 1` is body `b`, named from the MJCF (an unnamed body takes the
 //!   name of its single joint, else `body<id>`). The torso component owns the root joints.
+//!   A task that observes a list of joints (the Fetch arm) has as components only the bodies
+//!   whose joints it observes (body order), since the others would only ever carry zero
+//!   relevance; they stay nodes and edges of the graph.
+//! * **Goal** (the Fetch arm): the goal's three coordinates are node features of the **world
+//!   node**, reported as the last component, `goal`. A node rather than a global input: the
+//!   network has no global input, so the blob and the runtime stay as they are, and the goal
+//!   is a point fixed in the world frame. In this GN the edge layers see only edge features,
+//!   so the goal enters through the world node's node layer and meets the joints' state in
+//!   the global layers of both blocks and in the head.
 //!
 //! # Edge feature layout, padding and masking
 //! All edges share one feature width `F = Q + V`, where `Q` is the largest number of qpos
@@ -42,7 +51,8 @@ pub struct Node {
     pub body: usize,
     /// Body name (see the module docs for unnamed bodies).
     pub name: String,
-    /// Component index of this body; `None` for the world.
+    /// Component index of this body; `None` for the world (unless it carries a goal) and for
+    /// bodies nothing of which is observed.
     pub component: Option<usize>,
 }
 
@@ -154,6 +164,8 @@ pub enum ObsSource {
         /// Index 0..6.
         k: usize,
     },
+    /// Coordinate `k` of the task's goal position (x, y, z).
+    Goal(usize),
 }
 
 /// Where an observation element goes in the graph's input features.
@@ -199,7 +211,8 @@ pub struct ActionMap {
     pub component: usize,
     /// Control range `[lo, hi]`.
     pub ctrl_range: [f64; 2],
-    /// Actuator gear (torque per unit control).
+    /// Actuator gear: torque per unit control (a motor), or radians of servo target offset per
+    /// unit control (the Fetch arm's joint servo).
     pub gear: f64,
 }
 
@@ -250,28 +263,28 @@ impl RobotGraph {
         if layout.qpos_skip > m.nq as usize {
             return Err(Error::UnsupportedModel(format!("qpos_skip {} > nq {}", layout.qpos_skip, m.nq)));
         }
-        let (nodes, edges) = body_tree(model)?;
+        let (mut nodes, edges) = body_tree(model)?;
         let q_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nq()).sum::<usize>()).max().unwrap_or(0);
         let v_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nv()).sum::<usize>()).max().unwrap_or(0);
         let obs = obs_map(model, layout, &nodes, &edges, q_slots)?;
-        let components = nodes[1..]
-            .iter()
-            .map(|n| Component {
-                name: n.name.clone(),
-                node: n.body,
-                obs: obs.iter().enumerate().filter(|(_, f)| f.component + 1 == n.body).map(|(i, _)| i).collect(),
-            })
-            .collect();
+        let (components, obs) = assign_components(layout, &mut nodes, obs);
+        let actions = if layout.joints.is_empty() { action_map(model, &nodes)? } else { servo_map(layout, &nodes, &edges) };
         Ok(RobotGraph {
             robot,
             nodes,
             edges,
             components,
             obs,
-            actions: action_map(model)?,
+            actions,
             edge_qpos_slots: q_slots,
             edge_width: q_slots + v_slots,
-            node_width: if layout.cfrc_ext { 6 } else { 0 },
+            node_width: if layout.cfrc_ext {
+                6
+            } else if layout.goal {
+                3
+            } else {
+                0
+            },
         })
     }
 
@@ -360,7 +373,7 @@ fn body_tree(model: &MjModel) -> Result<(Vec<Node>, Vec<Edge>), Error> {
             [only] => only.name.clone(),
             _ => format!("body{b}"),
         });
-        nodes.push(Node { body: b, name, component: (b > 0).then(|| b - 1) });
+        nodes.push(Node { body: b, name, component: None });
         if b > 0 {
             let p = parent[b] as usize;
             if p >= b {
@@ -374,42 +387,91 @@ fn body_tree(model: &MjModel) -> Result<(Vec<Node>, Vec<Edge>), Error> {
     Ok((nodes, edges))
 }
 
-/// Every observation element's component, graph slot and source, in gymnasium's order.
-fn obs_map(model: &MjModel, layout: ObsLayout, nodes: &[Node], edges: &[Edge], q_slots: usize) -> Result<Vec<ObsFeature>, Error> {
-    // Observation index of every source, in gymnasium's order.
-    let (nbody, nq, nv) = (model.ffi().nbody as usize, model.ffi().nq as usize, model.ffi().nv as usize);
-    let n_qpos_obs = nq - layout.qpos_skip;
-    let obs_len = n_qpos_obs + nv + if layout.cfrc_ext { 6 * (nbody - 1) } else { 0 };
-    let mut obs: Vec<Option<ObsFeature>> = vec![None; obs_len];
-    let mut place = |idx: usize, feature: ObsFeature| -> Result<(), Error> {
+/// Where each observed coordinate of a joint goes in the observation vector: gymnasium v5's
+/// `qpos[skip..]` then `qvel`, or, with an explicit joint list, those joints' qpos in list order
+/// then their qvel.
+struct ObsIndex {
+    /// Observation length of the joint state.
+    joint_state: usize,
+    /// `(joint id, first qpos index, first qvel index)` of every joint of an explicit list.
+    listed: Vec<(usize, usize, usize)>,
+    qpos_skip: usize,
+    n_qpos_obs: usize,
+}
+
+impl ObsIndex {
+    fn new(model: &MjModel, layout: ObsLayout, edges: &[Edge]) -> Result<Self, Error> {
+        let (nq, nv) = (model.ffi().nq as usize, model.ffi().nv as usize);
+        if layout.joints.is_empty() {
+            let n_qpos_obs = nq - layout.qpos_skip;
+            return Ok(ObsIndex { joint_state: n_qpos_obs + nv, listed: Vec::new(), qpos_skip: layout.qpos_skip, n_qpos_obs });
+        }
+        let joints: Vec<&Joint> = edges.iter().flat_map(|e| &e.joints).collect();
+        let mut found = Vec::with_capacity(layout.joints.len());
+        for name in layout.joints {
+            let j = joints
+                .iter()
+                .find(|j| j.name == *name)
+                .ok_or_else(|| Error::UnsupportedModel(format!("the observed joint {name} is not in the model")))?;
+            found.push(*j);
+        }
+        let total_q: usize = found.iter().map(|j| j.kind.nq()).sum();
+        let total_v: usize = found.iter().map(|j| j.kind.nv()).sum();
+        let (mut q, mut v) = (0, total_q);
+        let mut listed = Vec::with_capacity(found.len());
+        for j in found {
+            listed.push((j.id, q, v));
+            q += j.kind.nq();
+            v += j.kind.nv();
+        }
+        Ok(ObsIndex { joint_state: total_q + total_v, listed, qpos_skip: 0, n_qpos_obs: 0 })
+    }
+
+    /// Observation index of coordinate `k` of joint `j`'s qpos (`vel` false) or qvel.
+    fn of(&self, j: &Joint, vel: bool, k: usize) -> Option<usize> {
+        if self.listed.is_empty() {
+            if vel { Some(self.n_qpos_obs + j.qvel_adr + k) } else { (j.qpos_adr + k).checked_sub(self.qpos_skip) }
+        } else {
+            let &(_, q, v) = self.listed.iter().find(|(id, _, _)| *id == j.id)?;
+            Some(if vel { v + k } else { q + k })
+        }
+    }
+}
+
+/// Every observation element's body (its node), graph slot and source, in gymnasium's order;
+/// `component` is filled in by [`assign_components`].
+fn obs_map(model: &MjModel, layout: ObsLayout, nodes: &[Node], edges: &[Edge], q_slots: usize) -> Result<Vec<(usize, ObsFeature)>, Error> {
+    let nbody = model.ffi().nbody as usize;
+    let index = ObsIndex::new(model, layout, edges)?;
+    let cfrc = if layout.cfrc_ext { 6 * (nbody - 1) } else { 0 };
+    let obs_len = index.joint_state + cfrc + if layout.goal { 3 } else { 0 };
+    let mut obs: Vec<Option<(usize, ObsFeature)>> = vec![None; obs_len];
+    let mut place = |idx: usize, body: usize, feature: ObsFeature| -> Result<(), Error> {
         match obs.get_mut(idx) {
             Some(slot @ None) => {
-                *slot = Some(feature);
+                *slot = Some((body, feature));
                 Ok(())
             }
             _ => Err(Error::UnsupportedModel(format!("observation index {idx} mapped twice or out of range"))),
         }
     };
     for (e, edge) in edges.iter().enumerate() {
-        let component = e;
         let body = &nodes[edge.receiver].name;
         let (mut qs, mut vs) = (0, q_slots);
         for j in &edge.joints {
             // Per joint: its qpos coordinates, then its qvel coordinates.
             let coords = (0..j.kind.nq()).map(|k| (false, k)).chain((0..j.kind.nv()).map(|k| (true, k)));
             for (vel, k) in coords {
-                let (index, label, source, slot) = if vel {
-                    let adr = j.qvel_adr + k;
+                // A coordinate left out of the observation keeps its (masked) slot.
+                let (label, source, slot) = if vel {
                     vs += 1;
-                    (Some(n_qpos_obs + adr), format!("{body}/{}{}(vel)", j.name, j.kind.qvel_suffix(k)), ObsSource::Qvel(adr), vs - 1)
+                    (format!("{body}/{}{}(vel)", j.name, j.kind.qvel_suffix(k)), ObsSource::Qvel(j.qvel_adr + k), vs - 1)
                 } else {
-                    // A qpos coordinate left out of the observation keeps its (masked) slot.
-                    let adr = j.qpos_adr + k;
                     qs += 1;
-                    (adr.checked_sub(layout.qpos_skip), format!("{body}/{}{}", j.name, j.kind.qpos_suffix(k)), ObsSource::Qpos(adr), qs - 1)
+                    (format!("{body}/{}{}", j.name, j.kind.qpos_suffix(k)), ObsSource::Qpos(j.qpos_adr + k), qs - 1)
                 };
-                if let Some(index) = index {
-                    place(index, ObsFeature { label, component, source, slot: Slot::Edge { edge: e, slot } })?;
+                if let Some(i) = index.of(j, vel, k) {
+                    place(i, edge.receiver, ObsFeature { label, component: 0, source, slot: Slot::Edge { edge: e, slot } })?;
                 }
             }
         }
@@ -418,15 +480,25 @@ fn obs_map(model: &MjModel, layout: ObsLayout, nodes: &[Node], edges: &[Edge], q
         for b in 1..nbody {
             for k in 0..6 {
                 place(
-                    n_qpos_obs + nv + 6 * (b - 1) + k,
+                    index.joint_state + 6 * (b - 1) + k,
+                    b,
                     ObsFeature {
                         label: format!("{}/cfrc_ext[{k}]", nodes[b].name),
-                        component: b - 1,
+                        component: 0,
                         source: ObsSource::CfrcExt { body: b, k },
                         slot: Slot::Node { node: b, slot: k },
                     },
                 )?;
             }
+        }
+    }
+    if layout.goal {
+        for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            place(
+                index.joint_state + cfrc + k,
+                0,
+                ObsFeature { label: format!("goal/{axis}"), component: 0, source: ObsSource::Goal(k), slot: Slot::Node { node: 0, slot: k } },
+            )?;
         }
     }
     obs.into_iter()
@@ -435,8 +507,60 @@ fn obs_map(model: &MjModel, layout: ObsLayout, nodes: &[Node], edges: &[Edge], q
         .collect()
 }
 
+/// The components and each feature's component. With the full gymnasium v5 observation every
+/// non-world body is one (component `b − 1` is body `b`, as the locomotion robots have always
+/// been numbered); with an explicit joint list only the bodies whose joints are observed are,
+/// in body order, followed by `goal` (the world node's features) when the task has a goal:
+/// a body nothing of which is observed would only ever carry zero relevance.
+fn assign_components(layout: ObsLayout, nodes: &mut [Node], obs: Vec<(usize, ObsFeature)>) -> (Vec<Component>, Vec<ObsFeature>) {
+    let bodies: Vec<usize> = if layout.joints.is_empty() {
+        (1..nodes.len()).collect()
+    } else {
+        (1..nodes.len()).filter(|b| obs.iter().any(|(body, _)| body == b)).collect()
+    };
+    for n in nodes.iter_mut() {
+        n.component = bodies.iter().position(|&b| b == n.body);
+    }
+    let mut components: Vec<Component> = bodies.iter().map(|&b| Component { name: nodes[b].name.clone(), node: b, obs: Vec::new() }).collect();
+    if layout.goal {
+        nodes[0].component = Some(components.len());
+        components.push(Component { name: "goal".to_owned(), node: 0, obs: Vec::new() });
+    }
+    let features = obs
+        .into_iter()
+        .enumerate()
+        .map(|(i, (body, mut f))| {
+            // Every feature's body is a component by construction (the goal's is the world).
+            f.component = nodes[body].component.unwrap_or(0);
+            components[f.component].obs.push(i);
+            f
+        })
+        .collect();
+    (components, features)
+}
+
+/// The joint-space servo of every observed joint (the Fetch arm, whose model has no
+/// actuators: [`crate::env::fetch`]): one action element per joint, in the observation's joint
+/// order, a target offset of [`crate::env::fetch::SERVO_STEP`] rad per unit.
+fn servo_map(layout: ObsLayout, nodes: &[Node], edges: &[Edge]) -> Vec<ActionMap> {
+    layout
+        .joints
+        .iter()
+        .filter_map(|name| {
+            let edge = edges.iter().find(|e| e.joints.iter().any(|j| j.name == *name))?;
+            Some(ActionMap {
+                actuator: (*name).to_owned(),
+                joint: (*name).to_owned(),
+                component: nodes[edge.receiver].component?,
+                ctrl_range: [-1.0, 1.0],
+                gear: crate::env::fetch::SERVO_STEP,
+            })
+        })
+        .collect()
+}
+
 /// Every actuator's joint, component, control range and gear.
-fn action_map(model: &MjModel) -> Result<Vec<ActionMap>, Error> {
+fn action_map(model: &MjModel, nodes: &[Node]) -> Result<Vec<ActionMap>, Error> {
     let nu = model.ffi().nu as usize;
     let (trn_type, trn_id) = (model.actuator_trntype(), model.actuator_trnid());
     let (ctrl_range, gear) = (model.actuator_ctrlrange(), model.actuator_gear());
@@ -449,10 +573,11 @@ fn action_map(model: &MjModel) -> Result<Vec<ActionMap>, Error> {
         let j = trn_id[u][0] as usize;
         let joint_name = name_or(model, MjtObjBase::mjOBJ_JOINT, j, || format!("joint{j}"));
         let body = jnt_body[j] as usize;
+        let component = nodes[body].component.ok_or_else(|| Error::UnsupportedModel(format!("actuator {u} drives a joint of the world")))?;
         actions.push(ActionMap {
             actuator: name_or(model, MjtObjBase::mjOBJ_ACTUATOR, u, || joint_name.clone()),
             joint: joint_name,
-            component: body - 1,
+            component,
             ctrl_range: ctrl_range[u],
             gear: gear[u][0],
         });

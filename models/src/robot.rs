@@ -1,8 +1,10 @@
-//! The supported gymnasium v5 robots, their names and observation layouts.
+//! The supported robots, their names and observation layouts: gymnasium's v5 locomotion
+//! robots, and the Fetch arm of gymnasium-robotics in gnrel's joint-space reaching task
+//! ([`crate::env::fetch`]).
 //!
 //! Names are accepted in either style, case-insensitively: the gymnasium id
-//! (`HalfCheetah-v5`) or the kebab-case alias (`half-cheetah`); `_`/`-` and a `-v5` suffix are
-//! ignored, so `half_cheetah` and `halfcheetah` work too.
+//! (`HalfCheetah-v5`) or the kebab-case alias (`half-cheetah`); `_`/`-` and a version suffix
+//! (`-v5`, `-v0`) are ignored, so `half_cheetah` and `halfcheetah` work too.
 use crate::error::Error;
 use serde::Serialize;
 
@@ -17,6 +19,18 @@ pub enum Robot {
     Hopper,
     /// Ant-v5: quadruped with a free root joint and 8 actuated hinges (graph only).
     Ant,
+    /// FetchReachJoints-v0: gymnasium-robotics' Fetch arm reaching a goal, its seven arm joints
+    /// position-servoed ([`crate::env::fetch`]).
+    FetchReach,
+}
+
+/// Which installed package an MJCF file comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Assets {
+    /// gymnasium's `envs/mujoco/assets` ([`crate::sim::assets_dir`]).
+    Gymnasium,
+    /// gymnasium-robotics' `envs/assets` ([`crate::sim::robotics_assets_dir`]).
+    Robotics,
 }
 
 /// How gymnasium v5 builds the flat observation vector from the simulation state.
@@ -28,6 +42,12 @@ pub struct ObsLayout {
     pub qvel_clip: Option<f64>,
     /// Whether the contact forces `cfrc_ext` of every body but the world follow (Ant).
     pub cfrc_ext: bool,
+    /// The observed joints, if not all of them: then the observation is these joints' qpos
+    /// (in this order), then their qvel, and `qpos_skip` is 0 (the Fetch arm).
+    pub joints: &'static [&'static str],
+    /// Whether a 3-D goal position follows (the Fetch arm): node features of the world node,
+    /// reported as its own component, `goal`.
+    pub goal: bool,
 }
 
 /// Static facts about one robot.
@@ -39,21 +59,38 @@ pub struct RobotSpec {
     pub id: &'static str,
     /// The kebab-case alias.
     pub alias: &'static str,
-    /// MJCF file name inside gymnasium's `envs/mujoco/assets`.
+    /// MJCF file path inside its package's assets directory.
     pub xml: &'static str,
+    /// The package that holds the MJCF file.
+    pub assets: Assets,
     /// Observation layout of the v5 environment.
     pub obs: ObsLayout,
     /// Whether gnrel implements the environment's dynamics, reward and episode end.
     pub has_env: bool,
 }
 
-const SPECS: [RobotSpec; 4] = [
+/// The seven arm joints of the Fetch robot, shoulder to wrist: what the joint-space reaching
+/// task observes and servoes.
+pub const FETCH_ARM_JOINTS: [&str; 7] = [
+    "robot0:shoulder_pan_joint",
+    "robot0:shoulder_lift_joint",
+    "robot0:upperarm_roll_joint",
+    "robot0:elbow_flex_joint",
+    "robot0:forearm_roll_joint",
+    "robot0:wrist_flex_joint",
+    "robot0:wrist_roll_joint",
+];
+
+const LOCOMOTION: ObsLayout = ObsLayout { qpos_skip: 1, qvel_clip: None, cfrc_ext: false, joints: &[], goal: false };
+
+const SPECS: [RobotSpec; 5] = [
     RobotSpec {
         robot: Robot::HalfCheetah,
         id: "HalfCheetah-v5",
         alias: "half-cheetah",
         xml: "half_cheetah.xml",
-        obs: ObsLayout { qpos_skip: 1, qvel_clip: None, cfrc_ext: false },
+        assets: Assets::Gymnasium,
+        obs: LOCOMOTION,
         has_env: true,
     },
     RobotSpec {
@@ -61,7 +98,8 @@ const SPECS: [RobotSpec; 4] = [
         id: "Walker2d-v5",
         alias: "walker2d",
         xml: "walker2d_v5.xml",
-        obs: ObsLayout { qpos_skip: 1, qvel_clip: Some(10.0), cfrc_ext: false },
+        assets: Assets::Gymnasium,
+        obs: ObsLayout { qvel_clip: Some(10.0), ..LOCOMOTION },
         has_env: true,
     },
     RobotSpec {
@@ -69,7 +107,8 @@ const SPECS: [RobotSpec; 4] = [
         id: "Hopper-v5",
         alias: "hopper",
         xml: "hopper.xml",
-        obs: ObsLayout { qpos_skip: 1, qvel_clip: Some(10.0), cfrc_ext: false },
+        assets: Assets::Gymnasium,
+        obs: ObsLayout { qvel_clip: Some(10.0), ..LOCOMOTION },
         has_env: true,
     },
     RobotSpec {
@@ -77,19 +116,34 @@ const SPECS: [RobotSpec; 4] = [
         id: "Ant-v5",
         alias: "ant",
         xml: "ant.xml",
-        obs: ObsLayout { qpos_skip: 2, qvel_clip: None, cfrc_ext: true },
+        assets: Assets::Gymnasium,
+        obs: ObsLayout { qpos_skip: 2, cfrc_ext: true, ..LOCOMOTION },
         has_env: false,
+    },
+    RobotSpec {
+        robot: Robot::FetchReach,
+        id: "FetchReachJoints-v0",
+        alias: "fetch-reach",
+        xml: "fetch/reach.xml",
+        assets: Assets::Robotics,
+        obs: ObsLayout { qpos_skip: 0, qvel_clip: None, cfrc_ext: false, joints: &FETCH_ARM_JOINTS, goal: true },
+        has_env: true,
     },
 ];
 
 fn normalize(name: &str) -> String {
     let flat: String = name.chars().filter(|c| *c != '-' && *c != '_').flat_map(char::to_lowercase).collect();
-    flat.strip_suffix("v5").map(str::to_owned).unwrap_or(flat)
+    // A version suffix `v<digits>` is ignored.
+    let digits = flat.len() - flat.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+    match flat[..flat.len() - digits].strip_suffix('v') {
+        Some(stem) if digits > 0 && !stem.is_empty() => stem.to_owned(),
+        _ => flat,
+    }
 }
 
 impl Robot {
     /// Every supported robot, in table order.
-    pub const ALL: [Robot; 4] = [Robot::HalfCheetah, Robot::Walker2d, Robot::Hopper, Robot::Ant];
+    pub const ALL: [Robot; 5] = [Robot::HalfCheetah, Robot::Walker2d, Robot::Hopper, Robot::Ant, Robot::FetchReach];
 
     /// Looks a robot up by gymnasium id or alias (see the module docs for the accepted forms).
     pub fn from_name(name: &str) -> Result<Self, Error> {
@@ -141,6 +195,9 @@ mod tests {
             ("walker2d", Robot::Walker2d),
             ("hopper", Robot::Hopper),
             ("Ant-v5", Robot::Ant),
+            ("fetch-reach", Robot::FetchReach),
+            ("FetchReachJoints-v0", Robot::FetchReach),
+            ("fetch_reach_joints", Robot::FetchReach),
         ] {
             assert_eq!(Robot::from_name(name).ok(), Some(robot), "{name}");
         }

@@ -29,18 +29,41 @@ pub fn assets_dir() -> Result<PathBuf, Error> {
     }
 }
 
+/// Directory holding gymnasium-robotics' MJCF assets (the Fetch arm): `$GNREL_ROBOTICS_ASSETS_DIR`
+/// at run time if set, else the one baked in at build time (`.mujoco/robotics-assets`, a link
+/// into the venv's `gymnasium_robotics/envs/assets`).
+pub fn robotics_assets_dir() -> Result<PathBuf, Error> {
+    let dir = std::env::var_os("GNREL_ROBOTICS_ASSETS_DIR")
+        .map(PathBuf::from)
+        .or_else(|| option_env!("GNREL_ROBOTICS_ASSETS_DIR").map(PathBuf::from))
+        .ok_or_else(|| Error::Setup { what: "GNREL_ROBOTICS_ASSETS_DIR is not set".into() })?;
+    if dir.join("fetch/reach.xml").is_file() {
+        Ok(dir)
+    } else {
+        Err(Error::Setup { what: format!("gymnasium-robotics' MJCF assets are not at {}", dir.display()) })
+    }
+}
+
 /// Path of a robot's MJCF file.
 pub fn model_path(robot: Robot) -> Result<PathBuf, Error> {
-    Ok(assets_dir()?.join(robot.spec().xml))
+    match robot.spec().assets {
+        crate::robot::Assets::Gymnasium => Ok(assets_dir()?.join(robot.spec().xml)),
+        crate::robot::Assets::Robotics => Ok(robotics_assets_dir()?.join(robot.spec().xml)),
+    }
 }
 
 /// Loads and compiles an MJCF file; MuJoCo's error text is returned on failure.
 pub fn load_xml(path: &Path) -> Result<Arc<MjModel>, Error> {
+    load_xml_owned(path).map(Arc::new)
+}
+
+/// [`load_xml`], the model owned (for environments that set it up before sharing it).
+pub fn load_xml_owned(path: &Path) -> Result<MjModel, Error> {
     install_log_handler();
     if !path.is_file() {
         return Err(Error::ModelLoad { path: path.to_owned(), message: "no such file".into() });
     }
-    MjModel::from_xml(path).map(Arc::new).map_err(|e| Error::ModelLoad {
+    MjModel::from_xml(path).map_err(|e| Error::ModelLoad {
         path: path.to_owned(),
         message: match e {
             MjModelError::LoadFailed(text) => text,

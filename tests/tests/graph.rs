@@ -92,27 +92,68 @@ fn ant_graph_has_free_joint_welds_and_contact_forces() {
 
 #[test]
 fn observation_map_matches_the_simulation_state() {
-    for robot in [Robot::HalfCheetah, Robot::Walker2d, Robot::Hopper] {
+    for robot in [Robot::HalfCheetah, Robot::Walker2d, Robot::Hopper, Robot::FetchReach] {
         let mut env = Env::new(robot, 3).expect("env");
-        let obs = env.reset();
+        env.reset();
+        // A state that moves: a few steps of a fixed action.
+        let mut obs = Vec::new();
+        for t in 0..3 {
+            obs = env.step(&vec![0.3 - 0.2 * t as f64; env.action_dim()]).expect("step").obs;
+        }
         let g = env.graph().clone();
+        let start_grip = gnrel_models::env::fetch::Arm::load(true).map(|a| a.initial_grip).ok();
         for (i, f) in g.obs.iter().enumerate() {
             let want = match f.source {
                 ObsSource::Qpos(a) => env.qpos()[a],
                 ObsSource::Qvel(a) => env.qvel()[a].clamp(-10.0, 10.0),
                 ObsSource::CfrcExt { .. } => unreachable!("no contact forces in planar robots"),
+                ObsSource::Goal(k) => env.goal().expect("goal")[k] - start_grip.expect("arm")[k],
             };
             assert_eq!(obs[i], want, "{} obs[{i}] = {}", robot.id(), f.label);
         }
         // Scattering into graph features and reading back each slot gives the observation.
         let (mut ef, mut nf) = (Vec::new(), Vec::new());
         g.scatter(&obs, &mut ef, &mut nf);
-        let nonzero_slots = ef.iter().filter(|x| **x != 0.0).count();
+        let nonzero_slots = ef.iter().chain(&nf).filter(|x| **x != 0.0).count();
         assert_eq!(nonzero_slots, obs.iter().filter(|x| **x != 0.0).count(), "padding and masked slots stay zero");
         for (i, f) in g.obs.iter().enumerate() {
-            if let Slot::Edge { edge, slot } = f.slot {
-                assert_eq!(ef[edge * g.edge_width + slot], obs[i]);
+            match f.slot {
+                Slot::Edge { edge, slot } => assert_eq!(ef[edge * g.edge_width + slot], obs[i]),
+                Slot::Node { node, slot } => assert_eq!(nf[node * g.node_width + slot], obs[i]),
             }
         }
     }
+}
+
+#[test]
+fn fetch_arm_graph_has_the_seven_joints_and_the_goal() {
+    let g = RobotGraph::for_robot(Robot::FetchReach).expect("graph");
+    // Every body is a node (cameras, table and mocap included), every link an edge.
+    assert_eq!((g.nodes.len(), g.edges.len()), (32, 31));
+    // The base's three slides make the widest edge: 3 qpos + 3 qvel slots.
+    assert_eq!((g.edge_qpos_slots, g.edge_width, g.node_width), (3, 6, 3));
+    let names: Vec<&str> = g.components.iter().map(|c| c.name.as_str()).collect();
+    let arm = ["shoulder_pan", "shoulder_lift", "upperarm_roll", "elbow_flex", "forearm_roll", "wrist_flex", "wrist_roll"];
+    let want: Vec<String> = arm.iter().map(|j| format!("robot0:{j}_link")).chain(["goal".to_owned()]).collect();
+    assert_eq!(names, want);
+    // Each arm component owns its joint's position and velocity; the goal its three coordinates.
+    for (c, comp) in g.components.iter().enumerate().take(7) {
+        assert_eq!(comp.obs, [c, 7 + c], "{}", comp.name);
+    }
+    assert_eq!(g.components[7].obs, [14, 15, 16]);
+    assert_eq!(g.components[7].node, 0, "the goal is the world node's features");
+    assert!(g.obs[14..].iter().all(|f| matches!(f.slot, Slot::Node { node: 0, .. })));
+    // One servoed action per arm joint, on that joint's component, in observation order.
+    assert_eq!(g.actions.len(), 7);
+    for (i, a) in g.actions.iter().enumerate() {
+        assert_eq!(a.joint, format!("robot0:{}_joint", arm[i]));
+        assert_eq!(a.component, i);
+        assert_eq!(a.ctrl_range, [-1.0, 1.0]);
+    }
+    // Unobserved joints (base slides, torso lift, head, fingers) keep masked slots: the edges
+    // that carry an observation are exactly the seven arm links.
+    let mut observed: Vec<usize> = g.obs.iter().filter_map(|f| if let Slot::Edge { edge, .. } = f.slot { Some(edge) } else { None }).collect();
+    observed.sort_unstable();
+    observed.dedup();
+    assert_eq!(observed.len(), 7);
 }

@@ -1,7 +1,11 @@
 //! The Rust environments against gymnasium 1.4.0 (run from the repo-local venv): the same
 //! start state and the same actions give the same observation, reward, reward terms and
-//! episode end, step by step, for 5 random start states × 1000 steps per environment.
-use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
+//! episode end, step by step, for 5 random start states × 1000 steps per environment; and
+//! the Fetch arm against gymnasium-robotics 1.4.2's FetchReach-v4 and FetchReachDense-v4 (the
+//! same set-up, start state, goal and actions give the same observation, achieved and desired
+//! goal, reward, success and truncation, 8 episodes × 50 steps).
+use gnrel_models::env::fetch::{self, MocapReach, Reward};
+use gnrel_models::env::{Env, MAX_EPISODE_STEPS, RewardTerms};
 use gnrel_models::robot::Robot;
 use rand::{Rng, SeedableRng};
 use serde_json::{Value, json};
@@ -47,11 +51,10 @@ fn parity(robot: Robot) {
             worst = worst.max((s.reward - reward).abs());
             assert!((s.reward - reward).abs() <= TOL, "{} ep {e} step {t} reward {} vs {reward}", robot.id(), s.reward);
             let terms = &g["terms"];
-            let pairs = [
-                ("reward_forward", Some(s.terms.reward_forward)),
-                ("reward_ctrl", Some(s.terms.reward_ctrl)),
-                ("reward_survive", s.terms.reward_survive),
-            ];
+            let RewardTerms::Locomotion { reward_forward, reward_survive, reward_ctrl } = s.terms else {
+                panic!("{}: not locomotion terms", robot.id());
+            };
+            let pairs = [("reward_forward", Some(reward_forward)), ("reward_ctrl", Some(reward_ctrl)), ("reward_survive", reward_survive)];
             for (name, ours) in pairs {
                 match (ours, terms.get(name).and_then(Value::as_f64)) {
                     (Some(a), Some(b)) => assert!((a - b).abs() <= TOL, "{name} at {e}/{t}: {a} vs {b}"),
@@ -91,4 +94,71 @@ fn walker2d_matches_gymnasium() {
 #[test]
 fn hopper_matches_gymnasium() {
     parity(Robot::Hopper);
+}
+
+fn fetch_parity(env_id: &str, reward: Reward) {
+    let mut env = MocapReach::new(reward).expect("FetchReach");
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+    let initial_grip = env.arm().initial_grip;
+    let (mut qpos, mut qvel) = (env.arm().qpos.clone(), env.arm().qvel.clone());
+    let mut episodes = Vec::new();
+    let mut ours = Vec::new();
+    for e in 0..8 {
+        // Episode 0 and 1 start at the start state; later ones where the previous one ended.
+        // Goals: the start grip itself (success from the first step), then sampled ones.
+        let goal = if e == 0 { initial_grip } else { env.arm().sample_goal(&mut rng) };
+        let actions: Vec<Vec<f64>> = (0..fetch::EPISODE_STEPS).map(|_| (0..4).map(|_| rng.random_range(-1.05..1.05)).collect()).collect();
+        let reset = env.reset_to(&qpos, &qvel, goal).expect("reset_to");
+        let steps: Vec<_> = actions.iter().map(|a| env.step(a).expect("step")).collect();
+        episodes.push(json!({ "qpos": qpos, "qvel": qvel, "goal": goal, "actions": actions }));
+        ours.push((reset, steps));
+        if e > 0 {
+            (qpos, qvel) = (env.qpos().to_vec(), env.qvel().to_vec());
+        }
+    }
+    let gym = gnrel_tests::run_python("fetch_replay.py", &json!({ "env": env_id, "episodes": episodes }));
+    assert_eq!(gym["shim_needed"], json!(true), "mujoco now matches gymnasium-robotics' joint-type check: drop tests/python/fetch_shim.py");
+    // The set-up: start state and the grip's start position.
+    let mut worst = 0.0f64;
+    let mut close = |what: &str, a: &[f64], b: &Value| {
+        let b = floats(b);
+        assert_eq!(a.len(), b.len(), "{what}");
+        for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+            worst = worst.max((x - y).abs());
+            assert!((x - y).abs() <= TOL, "{env_id} {what}[{i}]: {x} vs gymnasium-robotics {y}");
+        }
+    };
+    close("start qpos", &env.arm().qpos, &gym["start"]["qpos"]);
+    close("start qvel", &env.arm().qvel, &gym["start"]["qvel"]);
+    close("start time", &[env.arm().time], &json!([gym["start"]["time"]]));
+    close("initial_gripper_xpos", &initial_grip, &gym["initial_gripper_xpos"]);
+    let mut successes = 0;
+    for (e, ((reset, steps), theirs)) in ours.iter().zip(gym["episodes"].as_array().expect("episodes")).enumerate() {
+        close(&format!("ep {e} reset observation"), &reset.observation, &theirs["reset"]["observation"]);
+        let theirs = theirs["steps"].as_array().expect("steps");
+        assert_eq!(steps.len(), theirs.len());
+        for (t, (s, g)) in steps.iter().zip(theirs).enumerate() {
+            close(&format!("ep {e} step {t} observation"), &s.observation, &g["observation"]);
+            close(&format!("ep {e} step {t} achieved_goal"), &s.achieved_goal, &g["achieved_goal"]);
+            close(&format!("ep {e} step {t} desired_goal"), &s.desired_goal, &g["desired_goal"]);
+            close(&format!("ep {e} step {t} reward"), &[s.reward], &json!([g["reward"]]));
+            assert_eq!(s.is_success, g["is_success"].as_bool().expect("bool"), "{env_id} is_success at {e}/{t}");
+            assert_eq!(s.truncated, g["truncated"].as_bool().expect("bool"), "{env_id} truncated at {e}/{t}");
+            assert!(!g["terminated"].as_bool().expect("bool"));
+            successes += usize::from(s.is_success);
+        }
+        assert!(steps.last().expect("steps").truncated, "the 50th step truncates");
+    }
+    eprintln!("{env_id}: 8 episodes x 50 steps, worst |difference| {worst:e}, {successes} successful steps");
+    assert!(successes > 0 && successes < 400, "both success and failure must be exercised ({successes} of 400)");
+}
+
+#[test]
+fn fetch_reach_matches_gymnasium_robotics() {
+    fetch_parity("FetchReach-v4", Reward::Sparse);
+}
+
+#[test]
+fn fetch_reach_dense_matches_gymnasium_robotics() {
+    fetch_parity("FetchReachDense-v4", Reward::Dense);
 }

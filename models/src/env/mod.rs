@@ -1,9 +1,12 @@
-//! Rust implementations of gymnasium's MuJoCo locomotion environments (v5).
+//! Rust implementations of gymnasium's MuJoCo locomotion environments (v5), and of the Fetch
+//! arm reaching a goal ([`fetch`]: gymnasium-robotics' FetchReach-v4, and the joint-space
+//! FetchReachJoints-v0 that the explained policies use, which runs through [`Env`] too).
 //!
 //! Each environment file is the spec of one environment, as gymnasium's own files are:
-//! [`half_cheetah`], [`walker2d`], [`hopper`]. They share one engine, [`Env`], which follows
-//! gymnasium's `MujocoEnv` call for call, so that the same state and action give the same
-//! next state bit for bit (tested against gymnasium in `tests/`):
+//! [`half_cheetah`], [`walker2d`], [`hopper`], [`fetch`]. The locomotion robots share one
+//! engine, [`Env`], which follows gymnasium's `MujocoEnv` call for call, so that the same
+//! state and action give the same next state bit for bit (tested against gymnasium in
+//! `tests/`):
 //!
 //! * **reset**: `mj_resetData`, then qpos = `qpos0` + noise, qvel = 0 + noise (distribution
 //!   per environment), then `mj_forward`. The random streams differ from numpy's; the
@@ -26,11 +29,13 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
 use std::sync::Arc;
 
+pub mod fetch;
 pub mod half_cheetah;
 pub mod hopper;
 pub mod walker2d;
 
-/// Episode length limit (gymnasium's `max_episode_steps` for all three environments).
+/// Episode length limit (gymnasium's `max_episode_steps` for the locomotion environments; the
+/// longest episode of any environment: the Fetch arm's are [`fetch::EPISODE_STEPS`]).
 pub const MAX_EPISODE_STEPS: usize = 1000;
 
 /// Distribution of the reset noise added to `qvel`.
@@ -76,35 +81,47 @@ pub struct Task {
 }
 
 impl Task {
-    /// The task of an environment gnrel implements.
+    /// The task of a locomotion environment gnrel implements.
     pub fn of(robot: Robot) -> Result<&'static Task, Error> {
         match robot.require_env()? {
             Robot::HalfCheetah => Ok(&half_cheetah::TASK),
             Robot::Walker2d => Ok(&walker2d::TASK),
             Robot::Hopper => Ok(&hopper::TASK),
             Robot::Ant => Err(Error::NoEnvironment { name: "Ant-v5", valid: String::new() }),
+            Robot::FetchReach => Err(Error::UnsupportedModel("FetchReachJoints-v0 is a reaching task, not locomotion".into())),
         }
     }
 }
 
-/// The reward of one step, term by term (gymnasium's `info["reward_*"]`).
+/// The reward of one step, term by term (gymnasium's `info["reward_*"]`); serialised as the
+/// plain object of the variant's fields.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct RewardTerms {
-    /// `forward_reward_weight · Δx / dt`.
-    pub reward_forward: f64,
-    /// `healthy_reward` while healthy, else 0 (robots that can fall; `None` otherwise).
-    pub reward_survive: Option<f64>,
-    /// `−ctrl_cost_weight · Σ a²`.
-    pub reward_ctrl: f64,
+#[serde(untagged)]
+pub enum RewardTerms {
+    /// The locomotion robots.
+    Locomotion {
+        /// `forward_reward_weight · Δx / dt`.
+        reward_forward: f64,
+        /// `healthy_reward` while healthy, else 0 (robots that can fall; `None` otherwise).
+        reward_survive: Option<f64>,
+        /// `−ctrl_cost_weight · Σ a²`.
+        reward_ctrl: f64,
+    },
+    /// The Fetch arm.
+    Reach {
+        /// `−‖grip − goal‖` (m).
+        reward_distance: f64,
+    },
 }
 
 impl RewardTerms {
     /// The step reward: the terms summed in gymnasium's order, `(forward + survive) + ctrl`,
     /// so that it equals gymnasium's `rewards − costs` exactly.
     pub fn total(&self) -> f64 {
-        match self.reward_survive {
-            Some(s) => (self.reward_forward + s) + self.reward_ctrl,
-            None => self.reward_forward + self.reward_ctrl,
+        match *self {
+            RewardTerms::Locomotion { reward_forward, reward_survive: Some(s), reward_ctrl } => (reward_forward + s) + reward_ctrl,
+            RewardTerms::Locomotion { reward_forward, reward_survive: None, reward_ctrl } => reward_forward + reward_ctrl,
+            RewardTerms::Reach { reward_distance } => reward_distance,
         }
     }
 }
@@ -122,8 +139,11 @@ pub struct Step {
     pub terminated: bool,
     /// The time limit was reached; the episode was cut, not ended.
     pub truncated: bool,
-    /// Forward velocity of the torso `Δx / dt`.
-    pub x_velocity: f64,
+    /// Forward velocity of the torso `Δx / dt` (locomotion).
+    pub x_velocity: Option<f64>,
+    /// Whether the goal is reached (`d < 0.05`, the Fetch arm): gymnasium-robotics'
+    /// `info["is_success"]`.
+    pub success: Option<bool>,
 }
 
 /// numpy's `np.sum` for a contiguous float64 vector: a plain loop below 8 elements, eight
@@ -158,9 +178,35 @@ fn numpy_sum(a: &[f64]) -> f64 {
     }
 }
 
+/// What moves the robot and what it is rewarded for.
+enum Dynamics {
+    /// A gymnasium v5 locomotion task.
+    Locomotion(&'static Task),
+    /// FetchReachJoints-v0: the arm, its current goal.
+    Reach(Box<fetch::Arm>, [f64; 3]),
+}
+
+fn warning_count(data: &MjData<Arc<MjModel>>) -> i64 {
+    let w = data.warning();
+    DIVERGENCE_WARNINGS.iter().map(|(k, _)| i64::from(w[*k as usize].number)).sum()
+}
+
+/// [`Error::Diverged`] (at environment step `step`) if MuJoCo's divergence warnings went up
+/// since `seen`, which is updated.
+fn check_divergence(data: &MjData<Arc<MjModel>>, seen: &mut i64, step: usize) -> Result<(), Error> {
+    let count = warning_count(data);
+    if count != *seen {
+        *seen = count;
+        let w = data.warning();
+        let warning = DIVERGENCE_WARNINGS.iter().find(|(k, _)| w[*k as usize].number > 0).map_or("a divergence warning", |(_, name)| name);
+        return Err(Error::Diverged { step, time: data.ffi().time, warning });
+    }
+    Ok(())
+}
+
 /// A simulated environment (see the module docs).
 pub struct Env {
-    task: &'static Task,
+    dynamics: Dynamics,
     graph: Arc<RobotGraph>,
     data: MjData<Arc<MjModel>>,
     rng: Pcg64,
@@ -180,20 +226,59 @@ impl Env {
     /// Creates the environment of `robot`, loading its MJCF from the installed gymnasium
     /// assets; `seed` seeds the reset noise. Call [`Env::reset`] before stepping.
     pub fn new(robot: Robot, seed: u64) -> Result<Self, Error> {
-        let task = Task::of(robot)?;
-        let model = crate::sim::load_robot(robot)?;
+        let (dynamics, model, frame_skip) = if robot.require_env()? == Robot::FetchReach {
+            let arm = fetch::Arm::load(true)?;
+            let model = arm.model.clone();
+            let goal = arm.initial_grip;
+            (Dynamics::Reach(Box::new(arm), goal), model, fetch::N_SUBSTEPS)
+        } else {
+            let task = Task::of(robot)?;
+            (Dynamics::Locomotion(task), crate::sim::load_robot(robot)?, task.frame_skip)
+        };
         let graph = Arc::new(RobotGraph::from_model(&model, robot.id(), robot.spec().obs)?);
-        let dt = model.ffi().opt.timestep * task.frame_skip as f64;
+        let dt = model.ffi().opt.timestep * frame_skip as f64;
         let data = MjData::new(model);
-        let init_qpos = data.qpos().to_vec();
-        let mut env = Env { task, graph, data, rng: Pcg64::seed_from_u64(seed), init_qpos, dt, steps: 0, warnings_seen: 0 };
+        let init_qpos = match &dynamics {
+            Dynamics::Reach(arm, _) => arm.qpos.clone(),
+            Dynamics::Locomotion(_) => data.qpos().to_vec(),
+        };
+        let mut env = Env { dynamics, graph, data, rng: Pcg64::seed_from_u64(seed), init_qpos, dt, steps: 0, warnings_seen: 0 };
         env.warnings_seen = env.warning_count();
         Ok(env)
     }
 
-    /// The environment's constants.
-    pub fn task(&self) -> &'static Task {
-        self.task
+    /// The locomotion task's constants (`None` for the Fetch arm).
+    pub fn task(&self) -> Option<&'static Task> {
+        match self.dynamics {
+            Dynamics::Locomotion(task) => Some(task),
+            Dynamics::Reach(..) => None,
+        }
+    }
+
+    /// The Fetch arm's current goal (world frame), `None` for the locomotion robots.
+    pub fn goal(&self) -> Option<[f64; 3]> {
+        match &self.dynamics {
+            Dynamics::Reach(_, goal) => Some(*goal),
+            Dynamics::Locomotion(_) => None,
+        }
+    }
+
+    /// Sets the Fetch arm's goal (world frame) for the rest of the episode and returns the
+    /// observation; an error for the locomotion robots.
+    pub fn set_goal(&mut self, goal: [f64; 3]) -> Result<Vec<f64>, Error> {
+        match &mut self.dynamics {
+            Dynamics::Reach(_, g) => *g = goal,
+            Dynamics::Locomotion(_) => return Err(Error::BadState(format!("{} has no goal", self.graph.robot))),
+        }
+        Ok(self.observe())
+    }
+
+    /// Episode length limit of this environment.
+    pub fn max_episode_steps(&self) -> usize {
+        match self.dynamics {
+            Dynamics::Locomotion(_) => MAX_EPISODE_STEPS,
+            Dynamics::Reach(..) => fetch::EPISODE_STEPS,
+        }
     }
     /// The robot's graph (components, observation and action maps).
     pub fn graph(&self) -> &Arc<RobotGraph> {
@@ -225,8 +310,7 @@ impl Env {
     }
 
     fn warning_count(&self) -> i64 {
-        let w = self.data.warning();
-        DIVERGENCE_WARNINGS.iter().map(|(k, _)| i64::from(w[*k as usize].number)).sum()
+        warning_count(&self.data)
     }
 
     /// Re-seeds the reset noise (the trainer seeds each episode on its own, so that a run can
@@ -235,13 +319,22 @@ impl Env {
         self.rng = Pcg64::seed_from_u64(seed);
     }
 
-    /// Resets to `qpos0` plus noise of the environment's distribution; returns the observation.
+    /// Resets to `qpos0` plus noise of the environment's distribution (the Fetch arm: to its
+    /// start state, with a new goal); returns the observation.
     pub fn reset(&mut self) -> Vec<f64> {
-        let scale = self.task.reset_noise_scale;
+        let task = match &mut self.dynamics {
+            Dynamics::Locomotion(task) => *task,
+            Dynamics::Reach(arm, goal) => {
+                *goal = arm.sample_goal(&mut self.rng);
+                let (qpos, qvel) = (arm.qpos.clone(), arm.qvel.clone());
+                return self.reset_to(&qpos, &qvel).unwrap_or_default();
+            }
+        };
+        let scale = task.reset_noise_scale;
         let qpos: Vec<f64> = self.init_qpos.iter().map(|q| q + self.rng.random_range(-scale..=scale)).collect();
         let nv = self.data.qvel().len();
         let qvel: Vec<f64> = (0..nv)
-            .map(|_| match self.task.vel_noise {
+            .map(|_| match task.vel_noise {
                 VelNoise::Normal => {
                     let n: f64 = StandardNormal.sample(&mut self.rng);
                     scale * n
@@ -254,16 +347,21 @@ impl Env {
     }
 
     /// Resets to the given state exactly (`mj_resetData`, set, `mj_forward`); returns the
-    /// observation. This is gymnasium's `reset` followed by `set_state`.
+    /// observation. This is gymnasium's `reset` followed by `set_state` (the Fetch arm: at its
+    /// start time, keeping the goal).
     pub fn reset_to(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<Vec<f64>, Error> {
-        let (nq, nv) = (self.data.qpos().len(), self.data.qvel().len());
-        if qpos.len() != nq || qvel.len() != nv {
-            return Err(Error::BadState(format!("expected qpos of {nq} and qvel of {nv} values, got {} and {}", qpos.len(), qvel.len())));
+        if let Dynamics::Reach(arm, _) = &self.dynamics {
+            arm.reset_data(&mut self.data, qpos, qvel)?;
+        } else {
+            let (nq, nv) = (self.data.qpos().len(), self.data.qvel().len());
+            if qpos.len() != nq || qvel.len() != nv {
+                return Err(Error::BadState(format!("expected qpos of {nq} and qvel of {nv} values, got {} and {}", qpos.len(), qvel.len())));
+            }
+            self.data.reset();
+            self.data.qpos_mut().copy_from_slice(qpos);
+            self.data.qvel_mut().copy_from_slice(qvel);
+            self.data.forward();
         }
-        self.data.reset();
-        self.data.qpos_mut().copy_from_slice(qpos);
-        self.data.qvel_mut().copy_from_slice(qvel);
-        self.data.forward();
         self.steps = 0;
         self.warnings_seen = self.warning_count();
         Ok(self.observe())
@@ -271,7 +369,11 @@ impl Env {
 
     /// The current observation (gymnasium's `_get_obs`).
     pub fn observe(&self) -> Vec<f64> {
-        let layout = self.task.robot.spec().obs;
+        let task = match &self.dynamics {
+            Dynamics::Locomotion(task) => task,
+            Dynamics::Reach(arm, goal) => return arm.joint_observation(&self.data, goal),
+        };
+        let layout = task.robot.spec().obs;
         let mut obs = Vec::with_capacity(self.obs_dim());
         obs.extend_from_slice(&self.data.qpos()[layout.qpos_skip..]);
         match layout.qvel_clip {
@@ -297,27 +399,24 @@ impl Env {
         if let Some(i) = action.iter().position(|a| !a.is_finite()) {
             return Err(Error::BadAction(format!("element {i} is {} (must be finite)", action[i])));
         }
+        let task = match &self.dynamics {
+            Dynamics::Locomotion(task) => *task,
+            Dynamics::Reach(..) => return self.reach_step(action),
+        };
         let x_before = self.data.qpos()[0];
         self.data.ctrl_mut().copy_from_slice(action);
-        for _ in 0..self.task.frame_skip {
+        for _ in 0..task.frame_skip {
             self.data.step();
-            let count = self.warning_count();
-            if count != self.warnings_seen {
-                self.warnings_seen = count;
-                let w = self.data.warning();
-                let warning =
-                    DIVERGENCE_WARNINGS.iter().find(|(k, _)| w[*k as usize].number > 0).map_or("a divergence warning", |(_, name)| name);
-                return Err(Error::Diverged { step: self.steps, time: self.data.ffi().time, warning });
-            }
+            self.check_divergence()?;
         }
         self.steps += 1;
         let x_after = self.data.qpos()[0];
         let x_velocity = (x_after - x_before) / self.dt;
         let squares: Vec<f64> = action.iter().map(|a| a * a).collect();
-        let ctrl_cost = self.task.ctrl_cost_weight * numpy_sum(&squares);
-        let healthy = self.task.health.map(|h| (h, self.is_healthy(&h)));
-        let terms = RewardTerms {
-            reward_forward: self.task.forward_reward_weight * x_velocity,
+        let ctrl_cost = task.ctrl_cost_weight * numpy_sum(&squares);
+        let healthy = task.health.map(|h| (h, self.is_healthy(&h)));
+        let terms = RewardTerms::Locomotion {
+            reward_forward: task.forward_reward_weight * x_velocity,
             reward_survive: healthy.map(|(h, ok)| if ok { h.healthy_reward } else { 0.0 }),
             reward_ctrl: -ctrl_cost,
         };
@@ -327,7 +426,37 @@ impl Env {
             terms,
             terminated: healthy.is_some_and(|(_, ok)| !ok),
             truncated: self.steps >= MAX_EPISODE_STEPS,
-            x_velocity,
+            x_velocity: Some(x_velocity),
+            success: None,
+        })
+    }
+
+    /// [`Error::Diverged`] if MuJoCo flagged the last physics step.
+    fn check_divergence(&mut self) -> Result<(), Error> {
+        check_divergence(&self.data, &mut self.warnings_seen, self.steps)
+    }
+
+    /// FetchReachJoints-v0's step ([`fetch`]): the joint servo, the blocked gripper, the dense
+    /// reward and success.
+    fn reach_step(&mut self, action: &[f64]) -> Result<Step, Error> {
+        let Dynamics::Reach(arm, goal) = &self.dynamics else {
+            return Err(Error::BadState("not the Fetch arm".into()));
+        };
+        let goal = *goal;
+        let (steps, seen) = (self.steps, &mut self.warnings_seen);
+        arm.servo_step(&mut self.data, action, |data| check_divergence(data, seen, steps))?;
+        arm.block_gripper(&mut self.data);
+        self.steps += 1;
+        let d = fetch::distance(&arm.grip(&self.data), &goal);
+        let terms = RewardTerms::Reach { reward_distance: fetch::Reward::Dense.of(d) };
+        Ok(Step {
+            obs: arm.joint_observation(&self.data, &goal),
+            reward: terms.total(),
+            terms,
+            terminated: false,
+            truncated: self.steps >= fetch::EPISODE_STEPS,
+            x_velocity: None,
+            success: Some(d < fetch::DISTANCE_THRESHOLD),
         })
     }
 }
