@@ -13,25 +13,39 @@ use std::convert::Infallible;
 /// trains a GN checks its width against it.
 pub const MAX_WIDTH: usize = 256;
 
+/// Node (and component) capacity of the host's runtime: the Fetch arm has 32 bodies.
+pub const MAX_NODES: usize = 32;
+/// Edge capacity of the host's runtime.
+pub const MAX_EDGES: usize = 32;
+
 /// Capacities of the host's runtime: every supported robot at width ≤ [`MAX_WIDTH`].
-pub type HostPolicy<'a> = Policy<'a, 16, 16, MAX_WIDTH, 16, 8>;
+pub type HostPolicy<'a> = Policy<'a, MAX_NODES, MAX_EDGES, MAX_WIDTH, 16, 8>;
 /// The largest blob file the host reads: the weights of a network at every capacity of
-/// [`HostPolicy`] (16 nodes and edges, 16 input features, width [`MAX_WIDTH`], 8 actions:
-/// 3,033,152 bytes) plus 1 MiB for the header's tables and names. A larger file (or a device
-/// such as `/dev/zero`) is refused before it is read.
+/// [`HostPolicy`] ([`MAX_NODES`] nodes, [`MAX_EDGES`] edges, 16 input features, width
+/// [`MAX_WIDTH`], 8 actions) plus 1 MiB for the header's tables and names. A larger file (or
+/// a device such as `/dev/zero`) is refused before it is read.
 pub fn max_blob_bytes() -> u64 {
-    let d = gnrel_runtime::Dims { nodes: 16, edges: 16, edge_in: 16, node_in: 16, width: MAX_WIDTH, actions: 8, obs: 0, components: 16 };
+    let d = gnrel_runtime::Dims {
+        nodes: MAX_NODES,
+        edges: MAX_EDGES,
+        edge_in: 16,
+        node_in: 16,
+        width: MAX_WIDTH,
+        actions: 8,
+        obs: 0,
+        components: MAX_NODES,
+    };
     4 * d.parameters() as u64 + (1 << 20)
 }
 
 /// The workspace of a [`HostPolicy`].
-pub type HostWorkspace = Workspace<16, 16, MAX_WIDTH, 16, 8>;
+pub type HostWorkspace = Workspace<MAX_NODES, MAX_EDGES, MAX_WIDTH, 16, 8>;
 /// The relevance scratch of a [`HostPolicy`].
-pub type HostRelevanceWorkspace = gnrel_runtime::RelevanceWorkspace<16, 16, MAX_WIDTH, 16, 8>;
+pub type HostRelevanceWorkspace = gnrel_runtime::RelevanceWorkspace<MAX_NODES, MAX_EDGES, MAX_WIDTH, 16, 8>;
 /// The relevance result of a [`HostPolicy`].
-pub type HostRelevance = gnrel_runtime::Relevance<16, 16, 16, 8>;
+pub type HostRelevance = gnrel_runtime::Relevance<MAX_NODES, MAX_EDGES, 16, 8>;
 /// The relevance accumulator of a [`HostPolicy`].
-pub type HostAccumulator = gnrel_runtime::Accumulator<16, 8>;
+pub type HostAccumulator = gnrel_runtime::Accumulator<MAX_NODES, 8>;
 
 /// The no_std runtime as a controller: the observation is rounded to f32 (what a robot's
 /// runtime sees), the runtime acts on it, and its f32 action is widened back. This is the
@@ -43,7 +57,7 @@ pub struct RuntimeController<'b, const N: usize, const E: usize, const W: usize,
 }
 
 /// A [`RuntimeController`] with the host's capacities.
-pub type HostRuntime<'b> = RuntimeController<'b, 16, 16, MAX_WIDTH, 16, 8>;
+pub type HostRuntime<'b> = RuntimeController<'b, MAX_NODES, MAX_EDGES, MAX_WIDTH, 16, 8>;
 
 impl<'b, const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> RuntimeController<'b, N, E, W, F, A> {
     /// Drives with `policy`, with a fresh workspace.

@@ -67,6 +67,9 @@ pub struct Episode {
     pub ret: f64,
     /// Why it ended.
     pub end: End,
+    /// Whether the last step reached the goal (goal-conditioned tasks: gymnasium-robotics'
+    /// `info["is_success"]` of the final step); `None` for the locomotion robots.
+    pub success: Option<bool>,
 }
 
 impl Episode {
@@ -97,6 +100,7 @@ where
     let mut action = vec![0.0; env.inner().action_dim()];
     let (mut qpos, mut qvel) = (Vec::new(), Vec::new());
     let mut ret = 0.0;
+    let mut success = None;
     for t in 0..max_steps {
         ctl.act(&obs, &mut action)?;
         qpos.clear();
@@ -105,10 +109,11 @@ where
         qvel.extend_from_slice(env.inner().qvel());
         let (step, applied) = match env.step(&action) {
             Ok(s) => s,
-            Err(e @ Error::Diverged { .. }) => return Ok(Episode { steps: t, ret, end: End::Diverged(e) }),
+            Err(e @ Error::Diverged { .. }) => return Ok(Episode { steps: t, ret, end: End::Diverged(e), success }),
             Err(e) => return Err(e.into()),
         };
         ret += step.reward;
+        success = step.success;
         on_step(ctl, &Transition { t, qpos: &qpos, qvel: &qvel, obs: &obs, action: &action, applied: &applied, step: &step })?;
         let end = if step.terminated {
             Some(End::Terminated)
@@ -118,11 +123,11 @@ where
             None
         };
         if let Some(end) = end {
-            return Ok(Episode { steps: t + 1, ret, end });
+            return Ok(Episode { steps: t + 1, ret, end, success });
         }
         obs = step.obs;
     }
-    Ok(Episode { steps: max_steps, ret, end: End::StepLimit })
+    Ok(Episode { steps: max_steps, ret, end: End::StepLimit, success })
 }
 
 /// The return of one episode of `ctl` on `env` (up to `max_steps` steps); a divergence is an

@@ -96,8 +96,13 @@ pub fn run(args: Args) -> Result<()> {
         acc.add(&rel);
         Ok(())
     })?;
+    let success = match ep.success {
+        Some(true) => ", goal reached",
+        Some(false) => ", goal NOT reached",
+        None => "",
+    };
     let (steps, ret) = (ep.steps, ep.into_return()?);
-    println!("episode: {steps} steps, return {ret:.2}{label}");
+    println!("episode: {steps} steps, return {ret:.2}{success}{label}");
     print_readout(&policy, &acc, calibration(&file.path, policy.thresholds()).as_ref())?;
 
     let readout = acc.readout()?;
@@ -127,15 +132,19 @@ fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Op
     let readout = acc.readout()?;
     let (comps, acts) = (policy.components(), policy.actions());
     println!("\nrelevance heatmap (ε-rule; mean over steps, each action row / its max |R|):");
-    print!("{:>18}", "action \\ component");
-    for c in comps {
-        print!(" {c:>10}");
+    // Columns as wide as their names (the Fetch arm's are `robot0:…_link`).
+    let head = "action \\ component";
+    let lw = acts.iter().map(|a| a.actuator.len()).chain([head.len()]).max().unwrap_or(0);
+    let cw: Vec<usize> = comps.iter().map(|c| c.len().max(10)).collect();
+    print!("{head:>lw$}");
+    for (c, w) in comps.iter().zip(&cw) {
+        print!(" {c:>w$}");
     }
     println!();
     for (a, info) in acts.iter().enumerate() {
-        print!("{:>18}", info.actuator);
-        for c in 0..comps.len() {
-            print!(" {:>10.3}", readout.heat(a, c));
+        print!("{:>lw$}", info.actuator);
+        for (c, w) in cw.iter().enumerate() {
+            print!(" {:>w$.3}", readout.heat(a, c));
         }
         println!();
     }
@@ -158,12 +167,13 @@ fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Op
         Ok(v)
     };
     println!("\nsensor-fault severity (the component's share of relevance magnitude, mean |R| per step), most severe first:");
+    let nw = comps.iter().map(|c| c.len()).chain(acts.iter().map(|a| a.actuator.len())).max().unwrap_or(0).max(14);
     for (c, s) in rank(Fault::Sensor, comps.len())? {
-        println!("  {:>2}. {:<14} score {:.3}  {}", s.rank, comps[c], s.score, s.level.name());
+        println!("  {:>2}. {:<nw$} score {:.3}  {}", s.rank, comps[c], s.score, s.level.name());
     }
     println!("\nactuator-fault severity (the action's share of relevance magnitude), most severe first:");
     for (a, s) in rank(Fault::Actuator, acts.len())? {
-        println!("  {:>2}. {:<14} score {:.3}  {}", s.rank, acts[a].actuator, s.score, s.level.name());
+        println!("  {:>2}. {:<nw$} score {:.3}  {}", s.rank, acts[a].actuator, s.score, s.level.name());
     }
     Ok(())
 }

@@ -5,7 +5,7 @@ use gnrel_models::controllers::{HostPolicy, HostRuntime, max_blob_bytes};
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
 use gnrel_models::fault::{FaultyEnv, Injection};
 use gnrel_models::robot::Robot;
-use gnrel_models::rollout::{Controller, episode_return, run_episode};
+use gnrel_models::rollout::{Controller, run_episode};
 use gnrel_reference::GnPolicy;
 use gnrel_runtime::Rule;
 use std::path::{Path, PathBuf};
@@ -185,20 +185,41 @@ pub fn blob_returns(
     fault: Option<Injection>,
     spread: &[f64],
 ) -> Result<Vec<f64>> {
+    Ok(blob_episodes(policy, robot, engine, episodes, seed, fault, spread)?.into_iter().map(|e| e.0).collect())
+}
+
+/// [`blob_returns`] with each episode's final success (goal-conditioned tasks, else `None`).
+pub fn blob_episodes(
+    policy: &HostPolicy<'_>,
+    robot: Robot,
+    engine: Engine,
+    episodes: usize,
+    seed: u64,
+    fault: Option<Injection>,
+    spread: &[f64],
+) -> Result<Vec<(f64, Option<bool>)>> {
     let env = FaultyEnv::new(Env::new(robot, seed)?, fault).with_spread(spread.to_vec());
     match engine {
-        Engine::Runtime => returns(env, &mut HostRuntime::new(policy.clone()), episodes, seed),
-        Engine::Host => returns(env, &mut GnPolicy::from_runtime(policy), episodes, seed),
+        Engine::Runtime => outcomes(env, &mut HostRuntime::new(policy.clone()), episodes, seed),
+        Engine::Host => outcomes(env, &mut GnPolicy::from_runtime(policy), episodes, seed),
     }
 }
 
-fn returns<C: Controller>(mut env: FaultyEnv, ctl: &mut C, episodes: usize, seed: u64) -> Result<Vec<f64>> {
+fn outcomes<C: Controller>(mut env: FaultyEnv, ctl: &mut C, episodes: usize, seed: u64) -> Result<Vec<(f64, Option<bool>)>> {
     (0..episodes)
         .map(|k| {
             env.reseed(seed + k as u64);
-            episode_return::<_, anyhow::Error>(&mut env, ctl, MAX_EPISODE_STEPS)
+            let ep = run_episode(&mut env, ctl, MAX_EPISODE_STEPS, |_, _| Ok::<(), anyhow::Error>(()))?;
+            let success = ep.success;
+            Ok((ep.into_return()?, success))
         })
         .collect()
+}
+
+/// The share of successful episodes, if the task has a goal.
+pub fn success_rate(outcomes: &[(f64, Option<bool>)]) -> Option<f64> {
+    let s: Option<Vec<bool>> = outcomes.iter().map(|e| e.1).collect();
+    s.filter(|s| !s.is_empty()).map(|s| s.iter().filter(|&&x| x).count() as f64 / s.len() as f64)
 }
 
 /// Each observation feature's nominal spread: its standard deviation over `episodes`

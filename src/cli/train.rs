@@ -275,7 +275,7 @@ pub fn run(a: Args) -> Result<()> {
     let summary = result?;
     let fe = &summary.final_eval;
     print_stdout(&format!(
-        "{}: {} steps in {:.0} s ({:.0} steps/s); final deterministic evaluation {:.1} ± {:.1} over {} episodes\nrun directory: {}\n",
+        "{}: {} steps in {:.0} s ({:.0} steps/s); final deterministic evaluation {:.1} ± {:.1} over {} episodes{}\nrun directory: {}\n",
         summary.env,
         summary.steps,
         summary.train_seconds,
@@ -283,6 +283,7 @@ pub fn run(a: Args) -> Result<()> {
         fe.return_mean,
         fe.return_std,
         fe.episodes,
+        fe.success_text(),
         a.out.display()
     ))
 }

@@ -24,6 +24,8 @@ pub struct Scores {
 pub struct Nominal {
     /// Episode returns (episode k: reset seed `seed + k`).
     pub returns: Vec<f64>,
+    /// Share of the episodes that end at the goal (goal-conditioned tasks).
+    pub success_rate: Option<f64>,
     /// The runtime's accumulator over every step.
     pub acc: HostAccumulator,
     /// Each observation feature's spread (unit of noisy and biased sensors).
@@ -124,11 +126,13 @@ pub fn measure(policy: &HostPolicy<'_>, robot: Robot, episodes: usize, seed: u64
             }
             Ok(())
         })?;
-        returns.push(ep.into_return()?);
+        let success = ep.success;
+        returns.push((ep.into_return()?, success));
         progress();
     }
     let predictors = predictors(&s, &acc)?;
-    Ok(Nominal { returns, acc: *acc, spread: moments.std(), predictors })
+    let success_rate = crate::cli::shared::success_rate(&returns);
+    Ok(Nominal { returns: returns.into_iter().map(|e| e.0).collect(), success_rate, acc: *acc, spread: moments.std(), predictors })
 }
 
 /// The first dof of the joint named `name` (every actuated joint of these robots is a hinge).

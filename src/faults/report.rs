@@ -47,6 +47,8 @@ pub struct Row {
     pub drop: f64,
     /// `drop / |nominal mean|`.
     pub share: f64,
+    /// Share of the faulted episodes that end at the goal (goal-conditioned tasks).
+    pub success_rate: Option<f64>,
     /// The runtime's severity.
     pub severity: gnrel_runtime::Severity,
 }
@@ -74,6 +76,7 @@ pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, meas
                 returns: m.returns.clone(),
                 drop,
                 share: drop / nominal_mean.abs().max(1e-9),
+                success_rate: m.success_rate,
                 severity: policy.severity(&nominal.acc, m.injection.fault)?,
             })
         })
@@ -147,7 +150,7 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
                     v.get(r.index).map(|x| ((*n).to_owned(), json!(x)))
                 })
                 .collect();
-            json!({
+            let mut row = json!({
                 "fault": r.name,
                 "kind": r.kind,
                 "target": r.target,
@@ -160,14 +163,22 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
                 "measured_band": band(r.share).name(),
                 "predicted": {"score": r.severity.score, "rank": r.severity.rank, "of": r.severity.of, "level": r.severity.level.name()},
                 "predictors": preds,
-            })
+            });
+            if let (Some(rate), Some(m)) = (r.success_rate, row.as_object_mut()) {
+                m.insert("success_rate".into(), json!(rate));
+            }
+            row
         })
         .collect();
     let mut out = head;
     if let Some(m) = out.as_object_mut() {
         m.insert("schema".into(), json!("gnrel-faults"));
         m.insert("schema_version".into(), json!(SCHEMA_VERSION));
-        m.insert("nominal".into(), json!({"return_mean": nm, "return_ci95": [nm - nci, nm + nci], "returns": nominal.returns}));
+        let mut nominal_json = json!({"return_mean": nm, "return_ci95": [nm - nci, nm + nci], "returns": nominal.returns});
+        if let (Some(rate), Some(n)) = (nominal.success_rate, nominal_json.as_object_mut()) {
+            n.insert("success_rate".into(), json!(rate));
+        }
+        m.insert("nominal".into(), nominal_json);
         m.insert(
             "bands".into(),
             json!({"negligible": "< 10 %", "minor": "10–30 %", "major": "30–60 %", "critical": "> 60 % of the nominal return"}),

@@ -1,5 +1,5 @@
 //! Every single fault of a robot, in every mode, on the nominal episodes' reset seeds.
-use crate::cli::shared::{Engine, blob_returns};
+use crate::cli::shared::{Engine, blob_episodes, success_rate};
 use anyhow::Result;
 use gnrel_models::RobotGraph;
 use gnrel_models::controllers::HostPolicy;
@@ -12,6 +12,8 @@ pub struct Measured {
     pub injection: Injection,
     /// Episode returns (episode k: reset seed `seed + k`, as the nominal run).
     pub returns: Vec<f64>,
+    /// Share of the episodes that end at the goal (goal-conditioned tasks).
+    pub success_rate: Option<f64>,
 }
 
 /// Every fault of `graph`: each component's sensors, then each actuator, each in every mode of
@@ -30,6 +32,6 @@ pub fn measure(
     seed: u64,
     spread: &[f64],
 ) -> Result<Measured> {
-    let returns = blob_returns(policy, robot, Engine::Runtime, episodes, seed, Some(injection), spread)?;
-    Ok(Measured { injection, returns })
+    let outcomes = blob_episodes(policy, robot, Engine::Runtime, episodes, seed, Some(injection), spread)?;
+    Ok(Measured { injection, returns: outcomes.iter().map(|e| e.0).collect(), success_rate: success_rate(&outcomes) })
 }

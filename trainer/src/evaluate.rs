@@ -45,13 +45,29 @@ pub struct Evaluation {
     pub return_std: f64,
     /// Every episode's return.
     pub returns: Vec<f64>,
+    /// Share of the episodes whose last step reached the goal (goal-conditioned tasks).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_rate: Option<f64>,
 }
 
 impl Evaluation {
     /// The summary of `returns`.
     pub fn of(returns: Vec<f64>) -> Self {
         let (return_mean, return_std) = mean_std(&returns);
-        Evaluation { episodes: returns.len(), return_mean, return_std, returns }
+        Evaluation { episodes: returns.len(), return_mean, return_std, returns, success_rate: None }
+    }
+
+    /// The summary of episodes' returns and final successes (the rate only if every episode
+    /// has a success flag).
+    pub fn of_episodes(episodes: &[(f64, Option<bool>)]) -> Self {
+        let successes: Option<Vec<bool>> = episodes.iter().map(|e| e.1).collect();
+        let rate = successes.filter(|s| !s.is_empty()).map(|s| s.iter().filter(|&&x| x).count() as f64 / s.len() as f64);
+        Evaluation { success_rate: rate, ..Self::of(episodes.iter().map(|e| e.0).collect()) }
+    }
+
+    /// ` (success 97 %)` for a goal-conditioned task, else nothing.
+    pub fn success_text(&self) -> String {
+        self.success_rate.map(|r| format!(" (success {:.0} %)", 100.0 * r)).unwrap_or_default()
     }
 }
 
@@ -60,11 +76,11 @@ impl Evaluation {
 /// `(seed, EVAL + (index << 8), k)`. A diverged episode counts with the return it reached.
 pub fn evaluate(sac: &mut Sac, env: &mut FaultyEnv, seed: u64, index: u64, episodes: usize) -> Result<Evaluation, TrainError> {
     let mut ctl = Deterministic::new(sac);
-    let mut returns = Vec::with_capacity(episodes);
+    let mut outcomes = Vec::with_capacity(episodes);
     for k in 0..episodes {
         env.reseed(mix(seed, stream::EVAL + (index << 8), k as u64));
         let ep = run_episode(env, &mut ctl, MAX_EPISODE_STEPS, |_, _| Ok::<(), TrainError>(()))?;
-        returns.push(ep.ret);
+        outcomes.push((ep.ret, ep.success));
     }
-    Ok(Evaluation::of(returns))
+    Ok(Evaluation::of_episodes(&outcomes))
 }

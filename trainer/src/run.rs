@@ -353,12 +353,20 @@ impl<'a> Loop<'a> {
         let e = evaluate(&mut s.sac, &mut faulty_env(&self.cfg, self.robot)?, self.cfg.seed, s.evals, self.cfg.eval_episodes)?;
         s.evals += 1;
         s.eval_history.push((now, e.return_mean, e.return_std));
-        self.curve.log(now, &[("eval/return_mean", e.return_mean), ("eval/return_std", e.return_std)])?;
+        let mut m = vec![("eval/return_mean", e.return_mean), ("eval/return_std", e.return_std)];
+        m.extend(e.success_rate.map(|r| ("eval/success_rate", r)));
+        self.curve.log(now, &m)?;
         if s.best.as_ref().is_none_or(|b| e.return_mean > b.1) {
             s.best = Some((now, e.return_mean, s.sac.actor_p.clone()));
         }
         curve::plot(self.out, &self.cfg, &s.episode_history, &s.eval_history);
-        let text = format!("step {now}: deterministic evaluation {:.1} ± {:.1} over {} episodes", e.return_mean, e.return_std, e.episodes);
+        let text = format!(
+            "step {now}: deterministic evaluation {:.1} ± {:.1} over {} episodes{}",
+            e.return_mean,
+            e.return_std,
+            e.episodes,
+            e.success_text()
+        );
         self.progress.line(&text);
         Ok(())
     }
@@ -394,7 +402,9 @@ impl<'a> Loop<'a> {
         self.checkpoint()?;
         let s = &mut self.state;
         let e = evaluate(&mut s.sac, &mut faulty_env(&self.cfg, self.robot)?, self.cfg.seed, u64::MAX >> 8, self.cfg.final_eval_episodes)?;
-        self.curve.log(s.step, &[("eval/final_return_mean", e.return_mean), ("eval/final_return_std", e.return_std)])?;
+        let mut m = vec![("eval/final_return_mean", e.return_mean), ("eval/final_return_std", e.return_std)];
+        m.extend(e.success_rate.map(|r| ("eval/final_success_rate", r)));
+        self.curve.log(s.step, &m)?;
         curve::plot(self.out, &self.cfg, &s.episode_history, &s.eval_history);
         let best_periodic_eval = self.write_blobs()?;
         let s = &self.state;
