@@ -1,11 +1,23 @@
 """gymnasium steps per second with random actions (action_space.sample), resetting as
-episodes end: `gym_sps.py ENV_ID STEPS`. Prints `ENV_ID gymnasium STEPS/s`."""
+episodes end: `gym_sps.py ENV_ID STEPS`. Prints `ENV_ID gymnasium STEPS/s`. Fetch ids run
+gymnasium-robotics through the reference harness's shim (tests/python/fetch_shim.py)."""
+import os
 import sys
 import time
+import warnings
 
 import gymnasium
 
 env_id, steps = sys.argv[1], int(sys.argv[2])
+if env_id.startswith("Fetch"):
+    warnings.filterwarnings("ignore")
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "tests", "python"))
+    import fetch_shim
+
+    fetch_shim.install()
+    import gymnasium_robotics
+
+    gymnasium.register_envs(gymnasium_robotics)
 env = gymnasium.make(env_id)
 env.action_space.seed(0)
 env.reset(seed=0)

@@ -497,7 +497,12 @@ fn obs_map(model: &MjModel, layout: ObsLayout, nodes: &[Node], edges: &[Edge], q
             place(
                 index.joint_state + cfrc + k,
                 0,
-                ObsFeature { label: format!("goal/{axis}"), component: 0, source: ObsSource::Goal(k), slot: Slot::Node { node: 0, slot: k } },
+                ObsFeature {
+                    label: format!("goal/{axis}"),
+                    component: 0,
+                    source: ObsSource::Goal(k),
+                    slot: Slot::Node { node: 0, slot: k },
+                },
             )?;
         }
     }
@@ -521,7 +526,8 @@ fn assign_components(layout: ObsLayout, nodes: &mut [Node], obs: Vec<(usize, Obs
     for n in nodes.iter_mut() {
         n.component = bodies.iter().position(|&b| b == n.body);
     }
-    let mut components: Vec<Component> = bodies.iter().map(|&b| Component { name: nodes[b].name.clone(), node: b, obs: Vec::new() }).collect();
+    let mut components: Vec<Component> =
+        bodies.iter().map(|&b| Component { name: nodes[b].name.clone(), node: b, obs: Vec::new() }).collect();
     if layout.goal {
         nodes[0].component = Some(components.len());
         components.push(Component { name: "goal".to_owned(), node: 0, obs: Vec::new() });
@@ -573,7 +579,8 @@ fn action_map(model: &MjModel, nodes: &[Node]) -> Result<Vec<ActionMap>, Error> 
         let j = trn_id[u][0] as usize;
         let joint_name = name_or(model, MjtObjBase::mjOBJ_JOINT, j, || format!("joint{j}"));
         let body = jnt_body[j] as usize;
-        let component = nodes[body].component.ok_or_else(|| Error::UnsupportedModel(format!("actuator {u} drives a joint of the world")))?;
+        let component =
+            nodes[body].component.ok_or_else(|| Error::UnsupportedModel(format!("actuator {u} drives a joint of the world")))?;
         actions.push(ActionMap {
             actuator: name_or(model, MjtObjBase::mjOBJ_ACTUATOR, u, || joint_name.clone()),
             joint: joint_name,

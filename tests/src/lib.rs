@@ -45,6 +45,7 @@ pub fn shipped(robot: gnrel_models::robot::Robot) -> PathBuf {
     let name = match robot {
         gnrel_models::robot::Robot::HalfCheetah => "half_cheetah",
         gnrel_models::robot::Robot::Walker2d => "walker2d",
+        gnrel_models::robot::Robot::FetchReach => "fetch_reach",
         other => panic!("no shipped policy for {}", other.id()),
     };
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../policies").join(format!("{name}.gnrl"))

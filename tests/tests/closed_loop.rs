@@ -1,6 +1,6 @@
 //! The no_std runtime against the f64 host model, closed-loop in MuJoCo, on the shipped trained
-//! policies (`policies/half_cheetah.gnrl`, `policies/walker2d.gnrl`) and on randomly initialised GN
-//! policies of every aggregation:
+//! policies (`policies/half_cheetah.gnrl`, `policies/walker2d.gnrl`, `policies/fetch_reach.gnrl`)
+//! and on randomly initialised GN policies of every aggregation:
 //! * same observation → same action (≤ 1e-5 per element) at every step of full episodes;
 //! * same relevance matrix (≤ 1e-4 × max |R|) on every 5th step;
 //! * runtime-driven and host-driven episodes from the same start stay close, and their
@@ -15,8 +15,9 @@ use gnrel_runtime::{Aggregation, Policy, Relevance, RelevanceWorkspace, Rule, Ru
 
 /// Any failure of an episode (the runtime's, MuJoCo's).
 type Failure = Box<dyn std::error::Error + Send + Sync>;
-type P = Policy<'static, 8, 7, 32, 6, 6>;
-type Runtime = RuntimeController<'static, 8, 7, 32, 6, 6>;
+/// Capacities for every robot tested: the Fetch arm's 32 bodies, 31 links and 7 actions.
+type P = Policy<'static, 32, 32, 32, 6, 8>;
+type Runtime = RuntimeController<'static, 32, 32, 32, 6, 8>;
 const WIDTH: usize = 32;
 
 /// Which policy a test runs.
@@ -102,6 +103,13 @@ fn walker2d_runtime_equals_host_model() {
     }
 }
 
+#[test]
+fn fetch_reach_runtime_equals_host_model() {
+    for source in SOURCES {
+        runtime_matches_host(Robot::FetchReach, source);
+    }
+}
+
 /// Which engine drives an episode.
 #[derive(Clone, Copy, PartialEq)]
 enum Engine {
@@ -171,8 +179,9 @@ fn close_steps(a: &[Vec<f64>], b: &[Vec<f64>]) -> usize {
 /// and their mean return must agree within 1 % or as closely as the twin's.
 #[test]
 fn runtime_and_host_driven_episodes_agree() {
-    for (robot, source) in
-        [Robot::HalfCheetah, Robot::Walker2d].into_iter().flat_map(|r| [(r, Source::Random(Aggregation::Sum)), (r, Source::Shipped)])
+    for (robot, source) in [Robot::HalfCheetah, Robot::Walker2d, Robot::FetchReach]
+        .into_iter()
+        .flat_map(|r| [(r, Source::Random(Aggregation::Sum)), (r, Source::Shipped)])
     {
         let (mut sum_rt, mut sum_host, mut sum_twin) = (0.0, 0.0, 0.0);
         let (mut close_total, mut twin_total) = (0, 0);

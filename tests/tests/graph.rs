@@ -152,7 +152,8 @@ fn fetch_arm_graph_has_the_seven_joints_and_the_goal() {
     }
     // Unobserved joints (base slides, torso lift, head, fingers) keep masked slots: the edges
     // that carry an observation are exactly the seven arm links.
-    let mut observed: Vec<usize> = g.obs.iter().filter_map(|f| if let Slot::Edge { edge, .. } = f.slot { Some(edge) } else { None }).collect();
+    let mut observed: Vec<usize> =
+        g.obs.iter().filter_map(|f| if let Slot::Edge { edge, .. } = f.slot { Some(edge) } else { None }).collect();
     observed.sort_unstable();
     observed.dedup();
     assert_eq!(observed.len(), 7);

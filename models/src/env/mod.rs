@@ -355,7 +355,11 @@ impl Env {
         } else {
             let (nq, nv) = (self.data.qpos().len(), self.data.qvel().len());
             if qpos.len() != nq || qvel.len() != nv {
-                return Err(Error::BadState(format!("expected qpos of {nq} and qvel of {nv} values, got {} and {}", qpos.len(), qvel.len())));
+                return Err(Error::BadState(format!(
+                    "expected qpos of {nq} and qvel of {nv} values, got {} and {}",
+                    qpos.len(),
+                    qvel.len()
+                )));
             }
             self.data.reset();
             self.data.qpos_mut().copy_from_slice(qpos);
