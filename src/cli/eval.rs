@@ -4,7 +4,7 @@
 //! `--engine runtime` (default) runs the blob on the no_std runtime; `--engine host` on the
 //! f64 reference model built from the same blob. A corrupt, truncated or wrong-version blob
 //! is refused with the runtime's typed error message and exit status 2.
-use super::shared::{Engine, PolicyEpisodes, PolicyFile, blob_returns, nominal_spread, print_stdout, robot_of};
+use super::shared::{Engine, PolicyEpisodes, PolicyFile, blob_episodes, nominal_spread, print_stdout, robot_of, success_rate};
 use anyhow::Result;
 use gnrel_models::fault;
 use gnrel_models::rollout::mean_std;
@@ -42,10 +42,12 @@ pub fn run(args: Args) -> Result<()> {
         Some(f) if f.needs_spread() => nominal_spread(&policy, robot, episodes, seed)?,
         _ => Vec::new(),
     };
-    let returns = blob_returns(&policy, robot, args.engine, episodes, seed, fault, &spread)?;
+    let outcomes = blob_episodes(&policy, robot, args.engine, episodes, seed, fault, &spread)?;
+    let returns: Vec<f64> = outcomes.iter().map(|e| e.0).collect();
+    let rate = success_rate(&outcomes);
     let (mean, std) = mean_std(&returns);
     if args.json {
-        let out = json!({
+        let mut out = json!({
             "policy": name,
             "env": robot.id(),
             "engine": args.engine.name(),
@@ -56,14 +58,28 @@ pub fn run(args: Args) -> Result<()> {
             "mean": mean,
             "std": std,
         });
+        if let (Some(rate), Some(m)) = (rate, out.as_object_mut()) {
+            m.insert("success_rate".into(), json!(rate));
+            m.insert("successes".into(), json!(outcomes.iter().map(|e| e.1).collect::<Vec<_>>()));
+        }
         print_stdout(&(serde_json::to_string_pretty(&out)? + "\n"))
     } else {
         let with_fault = fault_name.map(|f| format!(", fault {f}")).unwrap_or_default();
         let mut text = format!("{name} on {} ({} engine{with_fault}):\n", robot.id(), args.engine.name());
-        for (k, r) in returns.iter().enumerate() {
-            text += &format!("  episode {k} (seed {}): return {r:.2}\n", seed + k as u64);
+        for (k, (r, success)) in outcomes.iter().enumerate() {
+            let goal = match success {
+                Some(true) => ", goal reached",
+                Some(false) => ", goal NOT reached",
+                None => "",
+            };
+            text += &format!("  episode {k} (seed {}): return {r:.2}{goal}\n", seed + k as u64);
         }
-        text += &format!("mean {mean:.2} ± {std:.2} over {} episodes\n", returns.len());
+        text += &format!("mean {mean:.2} ± {std:.2} over {} episodes", returns.len());
+        if let Some(rate) = rate {
+            let n = outcomes.iter().filter(|e| e.1 == Some(true)).count();
+            text += &format!("; success {n}/{} ({:.0} %)", outcomes.len(), 100.0 * rate);
+        }
+        text += "\n";
         print_stdout(&text)
     }
 }

@@ -6,7 +6,7 @@
 //! The manifest's evaluation returns are measured on the written blob itself: it is parsed by
 //! the no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes, on the
 //! runtime and on the f64 reference model built from it (the same seeds as `gnrel eval`).
-use super::shared::{Engine, PolicyFile, bad_input, blob_returns, check_outputs, print_stdout};
+use super::shared::{Engine, PolicyFile, bad_input, blob_episodes, check_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_exporter::manifest::{json_dump, manifest};
 use gnrel_files::Staged;
@@ -96,10 +96,16 @@ pub fn run(a: Args) -> Result<()> {
     let blob = weights.to_blob()?;
     let file = PolicyFile::from_bytes(&a.out.display().to_string(), blob);
     let policy = file.parse().context("the exported blob does not parse")?;
-    let eval = |engine| blob_returns(&policy, robot, engine, a.eval_episodes, a.eval_seed, None, &[]).map(Evaluation::of);
+    let eval = |engine| blob_episodes(&policy, robot, engine, a.eval_episodes, a.eval_seed, None, &[]).map(|o| Evaluation::of_episodes(&o));
     let (runtime, host) = (eval(Engine::Runtime)?, eval(Engine::Host)?);
     let summary = Summary::read(&ckpt.with_file_name("summary.json"));
-    let evaluation = |engine: Engine, e: &Evaluation| json!({"engine": engine.name(), "episodes": e.episodes, "seed": a.eval_seed, "return_mean": e.return_mean, "return_std": e.return_std, "returns": e.returns});
+    let evaluation = |engine: Engine, e: &Evaluation| {
+        let mut v = json!({"engine": engine.name(), "episodes": e.episodes, "seed": a.eval_seed, "return_mean": e.return_mean, "return_std": e.return_std, "returns": e.returns});
+        if let (Some(rate), Some(m)) = (e.success_rate, v.as_object_mut()) {
+            m.insert("success_rate".into(), json!(rate));
+        }
+        v
+    };
     let provenance = json!({
         "checkpoint": ckpt.display().to_string(),
         "exported": which,
@@ -118,7 +124,7 @@ pub fn run(a: Args) -> Result<()> {
     let m = manifest(&weights, file.bytes(), provenance);
     write_blob_product(&weights, &a.out, file.bytes(), &m, a.json.as_deref())?;
     print_stdout(&format!(
-        "{}: {} bytes ({} parameters), CRC-32 {}, from {}: the actor of step {}\nevaluation over {} episodes: runtime {:.1} ± {:.1}, host model {:.1} ± {:.1}\nmanifest: {}\n{}",
+        "{}: {} bytes ({} parameters), CRC-32 {}, from {}: the actor of step {}\nevaluation over {} episodes: runtime {:.1} ± {:.1}{}, host model {:.1} ± {:.1}{}\nmanifest: {}\n{}",
         a.out.display(),
         file.bytes().len(),
         m["parameters"],
@@ -128,8 +134,10 @@ pub fn run(a: Args) -> Result<()> {
         runtime.episodes,
         runtime.return_mean,
         runtime.return_std,
+        runtime.success_text(),
         host.return_mean,
         host.return_std,
+        host.success_text(),
         mp.display(),
         a.json.as_ref().map_or(String::new(), |j| format!("json: {}\n", j.display())),
     ))

@@ -174,21 +174,9 @@ pub fn epsilon_of(rule: Rule, policy: &HostPolicy<'_>) -> f32 {
 }
 
 /// Deterministic returns of `episodes` episodes (episode k: reset seed `seed + k`) of `policy`
-/// on `engine`, with an optional fault (noisy and biased sensors in units of `spread`). A
-/// diverged episode is an error.
-pub fn blob_returns(
-    policy: &HostPolicy<'_>,
-    robot: Robot,
-    engine: Engine,
-    episodes: usize,
-    seed: u64,
-    fault: Option<Injection>,
-    spread: &[f64],
-) -> Result<Vec<f64>> {
-    Ok(blob_episodes(policy, robot, engine, episodes, seed, fault, spread)?.into_iter().map(|e| e.0).collect())
-}
-
-/// [`blob_returns`] with each episode's final success (goal-conditioned tasks, else `None`).
+/// on `engine`, with an optional fault (noisy and biased sensors in units of `spread`), each
+/// with its final success (goal-conditioned tasks, else `None`). A diverged episode is an
+/// error.
 pub fn blob_episodes(
     policy: &HostPolicy<'_>,
     robot: Robot,
