@@ -89,8 +89,17 @@ impl Injection {
 /// table; no mode is the thesis's: occluded, blocked).
 pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
     let bad = || Error::BadFaultSpec { spec: spec.to_owned() };
-    let mut parts = spec.splitn(3, ':');
-    let (kind, name, mode) = (parts.next().unwrap_or(""), parts.next().ok_or_else(bad)?, parts.next());
+    let (kind, rest) = spec.split_once(':').ok_or_else(bad)?;
+    // Names may hold ':' themselves (the Fetch arm's `robot0:…`); a mode never does, so the
+    // mode is what follows the last ':' unless the whole rest is a name.
+    let named = |n: &str| match kind {
+        "sensor" => graph.component(n).is_ok(),
+        _ => graph.actuator(n).is_ok(),
+    };
+    let (name, mode) = match rest.rsplit_once(':') {
+        Some((n, m)) if !named(rest) => (n, Some(m)),
+        _ => (rest, None),
+    };
     let fault = match kind {
         "sensor" => Fault::Sensor(graph.component(name)?),
         "actuator" => Fault::Actuator(graph.actuator(name)?),

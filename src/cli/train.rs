@@ -48,7 +48,7 @@ fn d() -> TrainConfig {
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Environment (half-cheetah, walker2d, hopper, or the gymnasium id).
+    /// Environment (half-cheetah, walker2d, hopper, fetch-reach, or the gymnasium id).
     #[arg(long)]
     env: String,
     /// Actor architecture: gn (the thesis's graph network) or mlp.

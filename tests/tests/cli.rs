@@ -211,3 +211,25 @@ fn demo_runs_the_shipped_policy_and_names_its_heatmap() {
         "{out}"
     );
 }
+
+/// The shipped Fetch arm policy reaches its goal in ≥ 95 % of 100 deterministic episodes (the
+/// issue's goal; episodes 0–99 are not the ones it was selected on), on the runtime, and the
+/// demo runs it and says whether the goal was reached.
+#[test]
+fn shipped_fetch_reach_policy_reaches_its_goals() {
+    let blob = gnrel_tests::shipped(gnrel_models::robot::Robot::FetchReach);
+    let blob = blob.to_str().expect("utf-8");
+    let (code, out, err) = run(&["eval", "--policy", blob, "--episodes", "100", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["env"], "FetchReachJoints-v0");
+    let rate = v["success_rate"].as_f64().expect("success_rate");
+    assert!(rate >= 0.95, "success rate {rate}");
+    assert_eq!(v["successes"].as_array().map(Vec::len), Some(100));
+    let png = std::env::temp_dir().join(format!("gnrel-fetch-demo-{}.png", std::process::id()));
+    let (code, out, err) = run(&["demo", "--policy", blob, "--heatmap", png.to_str().expect("utf-8"), "--force"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("episode: 50 steps") && out.contains("goal reached"), "{out}");
+    assert!(out.contains("goal") && out.contains("robot0:shoulder_pan_joint"), "{out}");
+    let _ = std::fs::remove_file(png);
+}

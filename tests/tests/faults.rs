@@ -58,7 +58,7 @@ fn unknown_names_list_the_valid_ones() {
 /// host injects, for every component and every actuator (and joint) name of every shipped robot.
 #[test]
 fn runtime_resolves_fault_names_as_the_host_parses_them() {
-    for robot in [Robot::HalfCheetah, Robot::Walker2d] {
+    for robot in [Robot::HalfCheetah, Robot::Walker2d, Robot::FetchReach] {
         let bytes = std::fs::read(gnrel_tests::shipped(robot)).expect("shipped blob");
         let policy = gnrel_models::controllers::HostPolicy::parse(&bytes).expect("parse");
         let g = gnrel_models::RobotGraph::for_robot(robot).expect("graph");
@@ -153,4 +153,25 @@ fn fault_modes_of_a_real_robot() {
         assert_eq!(applied[0], action[0], "holds the first command");
     }
     assert_eq!(rows[3].2[1], action[1] * 3.0, "other actuators follow their commands");
+}
+
+/// Names that hold ':' (the Fetch arm's `robot0:…`) parse with and without a mode, and the
+/// written form round-trips.
+#[test]
+fn fault_names_with_colons() {
+    let g = Env::new(Robot::FetchReach, 0).expect("env").graph().clone();
+    for spec in [
+        "sensor:robot0:shoulder_pan_link",
+        "sensor:robot0:shoulder_pan_link:stuck",
+        "sensor:goal:noisy=0.5",
+        "actuator:robot0:wrist_roll_joint",
+        "actuator:robot0:wrist_roll_joint:weak=0.25",
+    ] {
+        let inj = fault::parse(spec, &g).expect(spec);
+        assert_eq!(fault::describe(inj, &g), spec);
+    }
+    assert_eq!(fault::parse("sensor:goal", &g).expect("goal").fault, Fault::Sensor(7));
+    let e = fault::parse("sensor:robot0:tail:stuck", &g).expect_err("unknown").to_string();
+    assert!(e.contains("'robot0:tail'") && e.contains("goal"), "{e}");
+    assert!(fault::parse("sensor:robot0:shoulder_pan_link:melted", &g).is_err());
 }
