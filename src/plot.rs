@@ -20,6 +20,23 @@ pub fn heatmap(
     matrix(path, title, ("components (sensors) →", "actions ↓"), rows, cols, values, note)
 }
 
+/// Labels short enough for a picture: a `prefix:` every name shares (the Fetch arm's `robot0:`)
+/// and a trailing `_link` / `_joint` are dropped; names that would collide stay whole.
+pub fn short_labels<S: AsRef<str>>(names: &[S]) -> Vec<String> {
+    let prefix = names.first().and_then(|n| n.as_ref().split_once(':')).map(|(p, _)| format!("{p}:"));
+    let shared = prefix.filter(|p| names.iter().filter(|n| n.as_ref() != "goal").all(|n| n.as_ref().starts_with(p.as_str())));
+    let short: Vec<String> = names
+        .iter()
+        .map(|n| {
+            let n = n.as_ref();
+            let n = shared.as_deref().and_then(|p| n.strip_prefix(p)).unwrap_or(n);
+            n.strip_suffix("_link").or_else(|| n.strip_suffix("_joint")).unwrap_or(n).to_owned()
+        })
+        .collect();
+    let unique = short.iter().enumerate().all(|(i, a)| short.iter().skip(i + 1).all(|b| a != b));
+    if unique { short } else { names.iter().map(|n| n.as_ref().to_owned()).collect() }
+}
+
 /// [`heatmap`] with the axes' titles `(columns, rows)` given.
 pub fn matrix(
     path: &Path,
@@ -31,6 +48,7 @@ pub fn matrix(
     note: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let text = font_available();
+    let (rows, cols) = (short_labels(rows), short_labels(cols));
     let (nr, nc) = (rows.len(), cols.len());
     let cell = 86;
     let (left, top, bar) = if text { (150, 110, 110) } else { (10, 10, 40) };
@@ -64,11 +82,14 @@ pub fn matrix(
         root.draw(&Text::new(title.to_owned(), (10, 10), ("sans-serif", 18).into_font()))?;
         root.draw(&Text::new(col_title.to_owned(), (left as i32, 44), ("sans-serif", 14).into_font()))?;
         root.draw(&Text::new(row_title.to_owned(), (10, top as i32 - 24), ("sans-serif", 14).into_font()))?;
+        // Long column names alternate between two lines so that neighbours do not overlap.
+        let stagger = cols.iter().any(|n| n.chars().count() > 10);
         for (c, name) in cols.iter().enumerate() {
-            root.draw(&Text::new((*name).to_owned(), ((left + c * cell + 6) as i32, top as i32 - 22), ("sans-serif", 14).into_font()))?;
+            let y = top as i32 - if stagger && c % 2 == 1 { 40 } else { 22 };
+            root.draw(&Text::new(name.clone(), ((left + c * cell + 6) as i32, y), ("sans-serif", 14).into_font()))?;
         }
         for (r, name) in rows.iter().enumerate() {
-            root.draw(&Text::new((*name).to_owned(), (10, (top + r * cell + 36) as i32), ("sans-serif", 15).into_font()))?;
+            root.draw(&Text::new(name.clone(), (10, (top + r * cell + 36) as i32), ("sans-serif", 15).into_font()))?;
         }
         for (v, y) in [(1.0, by), (0.5, by + bh / 2), (0.0, by + bh - 12)] {
             root.draw(&Text::new(format!("{v:.1}"), (bx + 24, y), ("sans-serif", 13).into_font()))?;
@@ -97,6 +118,7 @@ pub fn bars(
     }
     let colors = [RGBColor(40, 90, 200), RGBColor(200, 50, 40)];
     for (area, (gtitle, labels, series)) in body.split_evenly((groups.len(), 1)).iter().zip(groups) {
+        let labels = short_labels(labels);
         let n = labels.len();
         let top = series.iter().flat_map(|(_, m, e)| m.iter().zip(e).map(|(a, b)| a + b)).fold(1e-9f64, f64::max);
         let mut chart = ChartBuilder::on(area)
@@ -240,4 +262,18 @@ pub fn curves(path: &Path, title: &str, y_label: &str, series: &[Curve]) -> Resu
     }
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod label_tests {
+    use super::short_labels;
+
+    #[test]
+    fn shared_prefixes_and_link_suffixes_are_dropped_unless_names_collide() {
+        assert_eq!(short_labels(&["robot0:shoulder_pan_link", "robot0:wrist_roll_link", "goal"]), ["shoulder_pan", "wrist_roll", "goal"]);
+        assert_eq!(short_labels(&["robot0:elbow_flex_joint"]), ["elbow_flex"]);
+        assert_eq!(short_labels(&["torso", "bthigh"]), ["torso", "bthigh"]);
+        // Dropping would make two labels equal: both stay whole.
+        assert_eq!(short_labels(&["a:x_link", "a:x_joint"]), ["a:x_link", "a:x_joint"]);
+    }
 }
