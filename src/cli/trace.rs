@@ -92,6 +92,9 @@ impl Lines<'_> {
             "terminated": s.terminated,
             "truncated": s.truncated,
         });
+        if let (Some(success), Some(m)) = (s.success, line.as_object_mut()) {
+            m.insert("success".into(), json!(success));
+        }
         if let (Some(e), Some(m)) = (extra, line.as_object_mut()) {
             m.extend(e);
         }
