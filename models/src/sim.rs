@@ -16,32 +16,30 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, Once};
 
-/// Directory holding gymnasium's MJCF assets.
-pub fn assets_dir() -> Result<PathBuf, Error> {
-    let dir = std::env::var_os("GNREL_ASSETS_DIR")
+/// An assets directory: `$VAR` at run time if set, else `baked` (the value at build time);
+/// it must hold `probe`.
+fn asset_dir(var: &str, baked: Option<&str>, probe: &str, package: &str) -> Result<PathBuf, Error> {
+    let dir = std::env::var_os(var)
         .map(PathBuf::from)
-        .or_else(|| option_env!("GNREL_ASSETS_DIR").map(PathBuf::from))
-        .ok_or_else(|| Error::Setup { what: "GNREL_ASSETS_DIR is not set".into() })?;
-    if dir.join("half_cheetah.xml").is_file() {
+        .or_else(|| baked.map(PathBuf::from))
+        .ok_or_else(|| Error::Setup { what: format!("{var} is not set") })?;
+    if dir.join(probe).is_file() {
         Ok(dir)
     } else {
-        Err(Error::Setup { what: format!("gymnasium's MJCF assets are not at {}", dir.display()) })
+        Err(Error::Setup { what: format!("{package}'s MJCF assets are not at {}", dir.display()) })
     }
+}
+
+/// Directory holding gymnasium's MJCF assets.
+pub fn assets_dir() -> Result<PathBuf, Error> {
+    asset_dir("GNREL_ASSETS_DIR", option_env!("GNREL_ASSETS_DIR"), "half_cheetah.xml", "gymnasium")
 }
 
 /// Directory holding gymnasium-robotics' MJCF assets (the Fetch arm): `$GNREL_ROBOTICS_ASSETS_DIR`
 /// at run time if set, else the one baked in at build time (`.mujoco/robotics-assets`, a link
 /// into the venv's `gymnasium_robotics/envs/assets`).
 pub fn robotics_assets_dir() -> Result<PathBuf, Error> {
-    let dir = std::env::var_os("GNREL_ROBOTICS_ASSETS_DIR")
-        .map(PathBuf::from)
-        .or_else(|| option_env!("GNREL_ROBOTICS_ASSETS_DIR").map(PathBuf::from))
-        .ok_or_else(|| Error::Setup { what: "GNREL_ROBOTICS_ASSETS_DIR is not set".into() })?;
-    if dir.join("fetch/reach.xml").is_file() {
-        Ok(dir)
-    } else {
-        Err(Error::Setup { what: format!("gymnasium-robotics' MJCF assets are not at {}", dir.display()) })
-    }
+    asset_dir("GNREL_ROBOTICS_ASSETS_DIR", option_env!("GNREL_ROBOTICS_ASSETS_DIR"), "fetch/reach.xml", "gymnasium-robotics")
 }
 
 /// Path of a robot's MJCF file.
