@@ -204,11 +204,7 @@ fn outcomes<C: Controller>(mut env: FaultyEnv, ctl: &mut C, episodes: usize, see
         .collect()
 }
 
-/// The share of successful episodes, if the task has a goal.
-pub fn success_rate(outcomes: &[(f64, Option<bool>)]) -> Option<f64> {
-    let s: Option<Vec<bool>> = outcomes.iter().map(|e| e.1).collect();
-    s.filter(|s| !s.is_empty()).map(|s| s.iter().filter(|&&x| x).count() as f64 / s.len() as f64)
-}
+pub use gnrel_trainer::evaluate::success_rate;
 
 /// Each observation feature's nominal spread: its standard deviation over `episodes`
 /// fault-free episodes of `policy` on the runtime (episode k: reset seed `seed + k`), the unit

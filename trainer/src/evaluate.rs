@@ -60,15 +60,20 @@ impl Evaluation {
     /// The summary of episodes' returns and final successes (the rate only if every episode
     /// has a success flag).
     pub fn of_episodes(episodes: &[(f64, Option<bool>)]) -> Self {
-        let successes: Option<Vec<bool>> = episodes.iter().map(|e| e.1).collect();
-        let rate = successes.filter(|s| !s.is_empty()).map(|s| s.iter().filter(|&&x| x).count() as f64 / s.len() as f64);
-        Evaluation { success_rate: rate, ..Self::of(episodes.iter().map(|e| e.0).collect()) }
+        Evaluation { success_rate: success_rate(episodes), ..Self::of(episodes.iter().map(|e| e.0).collect()) }
     }
 
     /// ` (success 97 %)` for a goal-conditioned task, else nothing.
     pub fn success_text(&self) -> String {
         self.success_rate.map(|r| format!(" (success {:.0} %)", 100.0 * r)).unwrap_or_default()
     }
+}
+
+/// The share of `(return, success)` episodes that reached the goal, if every one has a success
+/// flag (goal-conditioned tasks) and there is at least one.
+pub fn success_rate(episodes: &[(f64, Option<bool>)]) -> Option<f64> {
+    let s: Option<Vec<bool>> = episodes.iter().map(|e| e.1).collect();
+    s.filter(|s| !s.is_empty()).map(|s| s.iter().filter(|&&x| x).count() as f64 / s.len() as f64)
 }
 
 /// `episodes` deterministic (mean-action) episodes on `env` (the run's robot, under the run's
