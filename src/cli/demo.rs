@@ -96,11 +96,7 @@ pub fn run(args: Args) -> Result<()> {
         acc.add(&rel);
         Ok(())
     })?;
-    let success = match ep.success {
-        Some(true) => ", goal reached",
-        Some(false) => ", goal NOT reached",
-        None => "",
-    };
+    let success = super::shared::goal_text(ep.success);
     let (steps, ret) = (ep.steps, ep.into_return()?);
     println!("episode: {steps} steps, return {ret:.2}{success}{label}");
     print_readout(&policy, &acc, calibration(&file.path, policy.thresholds()).as_ref())?;

@@ -67,12 +67,7 @@ pub fn run(args: Args) -> Result<()> {
         let with_fault = fault_name.map(|f| format!(", fault {f}")).unwrap_or_default();
         let mut text = format!("{name} on {} ({} engine{with_fault}):\n", robot.id(), args.engine.name());
         for (k, (r, success)) in outcomes.iter().enumerate() {
-            let goal = match success {
-                Some(true) => ", goal reached",
-                Some(false) => ", goal NOT reached",
-                None => "",
-            };
-            text += &format!("  episode {k} (seed {}): return {r:.2}{goal}\n", seed + k as u64);
+            text += &format!("  episode {k} (seed {}): return {r:.2}{}\n", seed + k as u64, super::shared::goal_text(*success));
         }
         text += &format!("mean {mean:.2} ± {std:.2} over {} episodes", returns.len());
         if let Some(rate) = rate {

@@ -206,6 +206,16 @@ fn outcomes<C: Controller>(mut env: FaultyEnv, ctl: &mut C, episodes: usize, see
 
 pub use gnrel_trainer::evaluate::success_rate;
 
+/// `, goal reached` / `, goal NOT reached` after an episode of a goal-conditioned task, else
+/// nothing.
+pub fn goal_text(success: Option<bool>) -> &'static str {
+    match success {
+        Some(true) => ", goal reached",
+        Some(false) => ", goal NOT reached",
+        None => "",
+    }
+}
+
 /// Each observation feature's nominal spread: its standard deviation over `episodes`
 /// fault-free episodes of `policy` on the runtime (episode k: reset seed `seed + k`), the unit
 /// of noisy and biased sensor faults.

@@ -224,16 +224,7 @@ impl Arm {
     /// gymnasium-robotics' `_reset_sim`: `mj_resetData`, the given state at the start time,
     /// `mj_forward`.
     pub fn reset_data(&self, data: &mut MjData<Arc<MjModel>>, qpos: &[f64], qvel: &[f64]) -> Result<(), Error> {
-        let (nq, nv) = (self.qpos.len(), self.qvel.len());
-        if qpos.len() != nq || qvel.len() != nv {
-            return Err(Error::BadState(format!("expected qpos of {nq} and qvel of {nv} values, got {} and {}", qpos.len(), qvel.len())));
-        }
-        data.reset();
-        data.set_time(self.time);
-        data.qpos_mut().copy_from_slice(qpos);
-        data.qvel_mut().copy_from_slice(qvel);
-        data.forward();
-        Ok(())
+        super::set_state(data, qpos, qvel, Some(self.time))
     }
 
     /// The grip site's position (the achieved goal).

@@ -204,6 +204,23 @@ fn check_divergence(data: &MjData<Arc<MjModel>>, seen: &mut i64, step: usize) ->
     Ok(())
 }
 
+/// `mj_resetData`, then the given state (and time), then `mj_forward`; the lengths are
+/// checked against the model.
+pub(crate) fn set_state(data: &mut MjData<Arc<MjModel>>, qpos: &[f64], qvel: &[f64], time: Option<f64>) -> Result<(), Error> {
+    let (nq, nv) = (data.qpos().len(), data.qvel().len());
+    if qpos.len() != nq || qvel.len() != nv {
+        return Err(Error::BadState(format!("expected qpos of {nq} and qvel of {nv} values, got {} and {}", qpos.len(), qvel.len())));
+    }
+    data.reset();
+    if let Some(t) = time {
+        data.set_time(t);
+    }
+    data.qpos_mut().copy_from_slice(qpos);
+    data.qvel_mut().copy_from_slice(qvel);
+    data.forward();
+    Ok(())
+}
+
 /// A simulated environment (see the module docs).
 pub struct Env {
     dynamics: Dynamics,
@@ -263,23 +280,6 @@ impl Env {
         }
     }
 
-    /// Sets the Fetch arm's goal (world frame) for the rest of the episode and returns the
-    /// observation; an error for the locomotion robots.
-    pub fn set_goal(&mut self, goal: [f64; 3]) -> Result<Vec<f64>, Error> {
-        match &mut self.dynamics {
-            Dynamics::Reach(_, g) => *g = goal,
-            Dynamics::Locomotion(_) => return Err(Error::BadState(format!("{} has no goal", self.graph.robot))),
-        }
-        Ok(self.observe())
-    }
-
-    /// Episode length limit of this environment.
-    pub fn max_episode_steps(&self) -> usize {
-        match self.dynamics {
-            Dynamics::Locomotion(_) => MAX_EPISODE_STEPS,
-            Dynamics::Reach(..) => fetch::EPISODE_STEPS,
-        }
-    }
     /// The robot's graph (components, observation and action maps).
     pub fn graph(&self) -> &Arc<RobotGraph> {
         &self.graph
@@ -350,22 +350,11 @@ impl Env {
     /// observation. This is gymnasium's `reset` followed by `set_state` (the Fetch arm: at its
     /// start time, keeping the goal).
     pub fn reset_to(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<Vec<f64>, Error> {
-        if let Dynamics::Reach(arm, _) = &self.dynamics {
-            arm.reset_data(&mut self.data, qpos, qvel)?;
-        } else {
-            let (nq, nv) = (self.data.qpos().len(), self.data.qvel().len());
-            if qpos.len() != nq || qvel.len() != nv {
-                return Err(Error::BadState(format!(
-                    "expected qpos of {nq} and qvel of {nv} values, got {} and {}",
-                    qpos.len(),
-                    qvel.len()
-                )));
-            }
-            self.data.reset();
-            self.data.qpos_mut().copy_from_slice(qpos);
-            self.data.qvel_mut().copy_from_slice(qvel);
-            self.data.forward();
-        }
+        let time = match &self.dynamics {
+            Dynamics::Reach(arm, _) => Some(arm.time),
+            Dynamics::Locomotion(_) => None,
+        };
+        set_state(&mut self.data, qpos, qvel, time)?;
         self.steps = 0;
         self.warnings_seen = self.warning_count();
         Ok(self.observe())
@@ -405,7 +394,7 @@ impl Env {
         }
         let task = match &self.dynamics {
             Dynamics::Locomotion(task) => *task,
-            Dynamics::Reach(..) => return self.reach_step(action),
+            Dynamics::Reach(arm, goal) => return reach_step(arm, goal, &mut self.data, &mut self.warnings_seen, &mut self.steps, action),
         };
         let x_before = self.data.qpos()[0];
         self.data.ctrl_mut().copy_from_slice(action);
@@ -439,30 +428,33 @@ impl Env {
     fn check_divergence(&mut self) -> Result<(), Error> {
         check_divergence(&self.data, &mut self.warnings_seen, self.steps)
     }
+}
 
-    /// FetchReachJoints-v0's step ([`fetch`]): the joint servo, the blocked gripper, the dense
-    /// reward and success.
-    fn reach_step(&mut self, action: &[f64]) -> Result<Step, Error> {
-        let Dynamics::Reach(arm, goal) = &self.dynamics else {
-            return Err(Error::BadState("not the Fetch arm".into()));
-        };
-        let goal = *goal;
-        let (steps, seen) = (self.steps, &mut self.warnings_seen);
-        arm.servo_step(&mut self.data, action, |data| check_divergence(data, seen, steps))?;
-        arm.block_gripper(&mut self.data);
-        self.steps += 1;
-        let d = fetch::distance(&arm.grip(&self.data), &goal);
-        let terms = RewardTerms::Reach { reward_distance: fetch::Reward::Dense.of(d) };
-        Ok(Step {
-            obs: arm.joint_observation(&self.data, &goal),
-            reward: terms.total(),
-            terms,
-            terminated: false,
-            truncated: self.steps >= fetch::EPISODE_STEPS,
-            x_velocity: None,
-            success: Some(d < fetch::DISTANCE_THRESHOLD),
-        })
-    }
+/// FetchReachJoints-v0's step ([`fetch`]): the joint servo, the blocked gripper, the dense
+/// reward and success.
+fn reach_step(
+    arm: &fetch::Arm,
+    goal: &[f64; 3],
+    data: &mut MjData<Arc<MjModel>>,
+    seen: &mut i64,
+    steps: &mut usize,
+    action: &[f64],
+) -> Result<Step, Error> {
+    let step = *steps;
+    arm.servo_step(data, action, |data| check_divergence(data, seen, step))?;
+    arm.block_gripper(data);
+    *steps += 1;
+    let d = fetch::distance(&arm.grip(data), goal);
+    let terms = RewardTerms::Reach { reward_distance: fetch::Reward::Dense.of(d) };
+    Ok(Step {
+        obs: arm.joint_observation(data, goal),
+        reward: terms.total(),
+        terms,
+        terminated: false,
+        truncated: *steps >= fetch::EPISODE_STEPS,
+        x_velocity: None,
+        success: Some(d < fetch::DISTANCE_THRESHOLD),
+    })
 }
 
 #[cfg(test)]
