@@ -21,25 +21,10 @@
 use crate::env::{Env, Step};
 use crate::error::Error;
 use crate::graph::RobotGraph;
-pub use gnrel_runtime::Fault;
+pub use gnrel_runtime::{Fault, Mode};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
-
-/// How a faulted component fails (see the module table).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub enum Mode {
-    /// Sensors read 0 (occluded); actuator control 0 (blocked).
-    Zero,
-    /// Sensors hold their value at the onset; the actuator holds its first command.
-    Stuck,
-    /// Sensors only: plus N(0, (σ · spread)²).
-    Noisy(f64),
-    /// Sensors only: plus b · spread.
-    Biased(f64),
-    /// Actuators only: control × k.
-    Weak(f64),
-}
 
 /// A fault and how it fails.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]

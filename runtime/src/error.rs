@@ -183,6 +183,9 @@ pub enum RunError {
         /// What was looked up: `"component"` or `"actuator or joint"`.
         what: &'static str,
     },
+    /// A fault mode of the other kind (noisy and biased are sensor modes, weak an actuator
+    /// mode), or a strength out of range (σ finite ≥ 0, b finite, k in \[0, 1\]).
+    BadMode,
 }
 
 impl From<ObsError> for RunError {
@@ -201,6 +204,9 @@ impl fmt::Display for RunError {
             RunError::WorkspaceMismatch => write!(f, "workspace holds another policy's forward pass"),
             RunError::BadRule => write!(f, "relevance rule needs a finite ε > 0 (or finite α, β)"),
             RunError::UnknownName { what } => write!(f, "no {what} of this policy has that name"),
+            RunError::BadMode => {
+                write!(f, "fault mode does not apply: noisy (σ ≥ 0) and bias are sensor modes, weak (0 ≤ k ≤ 1) an actuator mode")
+            }
         }
     }
 }

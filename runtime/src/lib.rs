@@ -49,7 +49,7 @@ pub use error::{BlobError, ObsError, RunError};
 pub use forward::Workspace;
 pub use lrp::{Relevance, RelevanceWorkspace, Rule};
 pub use policy::{ActionInfo, Policy};
-pub use severity::{Accumulator, Fault, Level, Readout, Severity};
+pub use severity::{Accumulator, Fault, Level, Mode, Readout, Severity};
 
 /// The eight layers' indices, count and names ([`blob::layer`]).
 pub use blob::layer;

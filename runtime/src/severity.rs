@@ -22,8 +22,30 @@
 //!   relevance magnitude;
 //! * `Fault::Actuator(a)`: score `Σ_c S[a][c] / Σ_{a,c} S[a][c]`, action `a`'s share.
 //!
-//! Each kind's scores lie in \[0, 1\] and sum to 1. The rank is 1 for the most severe of that kind
-//! (ties: lower index first). The level compares the score with the blob's thresholds
+//! Each kind's shares lie in \[0, 1\] and sum to 1. The rank is 1 for the most severe of that kind
+//! (ties: lower index first).
+//!
+//! # A fault in a mode ([`Readout::severity_in`], [`Policy::severity_in`])
+//! A fault's [`Mode`] says how the component fails; the score of a fault in a mode is its share
+//! times [`Mode::weight`], the expected size of the perturbation the mode makes relative to the
+//! size of the signal it perturbs. Why: LRP's relevance of an input is, to first order, its
+//! contribution `x·∂μ/∂x` to the action, so replacing `x` by `x + Δx` moves the action by about
+//! `R·Δx/x`; a mode whose typical `|Δx|` is `w` times the signal's typical `|x|` moves it `w`
+//! times as far as occluding the component (`Δx = −x`, weight 1). The weights follow from each
+//! mode's definition for a centred Gaussian signal `x ~ N(0, s²)` (`E|x| = s·√(2/π)`), with no
+//! parameter fitted to any sweep:
+//!
+//! | mode | perturbation `Δx` | weight `E|Δx| / E|x|` |
+//! |---|---|---|
+//! | [`Mode::Zero`] (occluded sensor, blocked actuator) | `−x` | 1 |
+//! | [`Mode::Stuck`] (held at the onset) | `x_onset − x_t`, two draws of `x` | √2 |
+//! | [`Mode::Noisy`]`(σ)` | `σ·s·ε`, `ε ~ N(0, 1)` | σ |
+//! | [`Mode::Biased`]`(b)` | `b·s` | \|b\|·√(π/2) |
+//! | [`Mode::Weak`]`(k)` (actuator) | `(k − 1)·u` | 1 − k |
+//!
+//! The ranking within one kind and mode is the shares' (the weight is common to them); the
+//! weights make faults of different modes comparable on one scale, which is what one set of
+//! level thresholds needs. [`Policy::severity`] is the thesis's mode (weight 1). The level compares the score with the blob's thresholds
 //! `[minor, major, critical]` (default [`DEFAULT_THRESHOLDS`](crate::blob::DEFAULT_THRESHOLDS)):
 //! below minor is negligible, then minor, major, and critical at or above the last; a blob's
 //! thresholds are meant to be calibrated on its own fault sweep (`gnrel faults`), so that a
@@ -190,6 +212,41 @@ pub enum Fault {
     Actuator(usize),
 }
 
+/// How a faulted component fails (the host's fault injection, `gnrel_models::fault`, applies
+/// the same modes; the strengths are the units it uses: σ and b in the feature's nominal
+/// spread, k a gain).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub enum Mode {
+    /// Sensors read 0 (occluded); actuator control 0 (blocked).
+    Zero,
+    /// Sensors hold their value at the onset; the actuator holds its first command.
+    Stuck,
+    /// Sensors only: plus N(0, (σ · spread)²).
+    Noisy(f64),
+    /// Sensors only: plus b · spread.
+    Biased(f64),
+    /// Actuators only: control × k.
+    Weak(f64),
+}
+
+impl Mode {
+    /// The expected size of this mode's perturbation relative to the signal's (module docs):
+    /// 1, √2, σ, |b|·√(π/2), 1 − k. [`RunError::BadMode`] for a mode of the other kind than
+    /// `fault`'s, a non-finite or negative σ, a non-finite b, or k outside \[0, 1\].
+    pub fn weight(self, fault: Fault) -> Result<f32, RunError> {
+        const SQRT_HALF_PI: f64 = 1.253_314_137_315_500_3;
+        let w = match (fault, self) {
+            (_, Mode::Zero) => 1.0,
+            (_, Mode::Stuck) => core::f64::consts::SQRT_2,
+            (Fault::Sensor(_), Mode::Noisy(sigma)) if sigma.is_finite() && sigma >= 0.0 => sigma,
+            (Fault::Sensor(_), Mode::Biased(b)) if b.is_finite() => b.abs() * SQRT_HALF_PI,
+            (Fault::Actuator(_), Mode::Weak(k)) if (0.0..=1.0).contains(&k) => 1.0 - k,
+            _ => return Err(RunError::BadMode),
+        };
+        Ok(w as f32)
+    }
+}
+
 /// Severity level.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Level {
@@ -232,7 +289,7 @@ impl Level {
 /// How severe a fault is for the running policy.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Severity {
-    /// Score in \[0, 1\].
+    /// Score: the relevance share (in \[0, 1\]) times the mode's weight.
     pub score: f32,
     /// 1 = most severe among faults of the same kind.
     pub rank: usize,
@@ -252,6 +309,15 @@ impl<const N: usize, const A: usize> Readout<N, A> {
         let score = *scores.get(i).ok_or(RunError::UnknownIndex { what, index: i, count: scores.len() })?;
         let rank = 1 + scores.iter().enumerate().filter(|&(j, &s)| s > score || (s == score && j < i)).count();
         Ok(Severity { score, rank, of: scores.len(), level: Level::of(score, thresholds) })
+    }
+
+    /// Severity of `fault` failing in `mode`: the share times [`Mode::weight`] (module docs),
+    /// its level under `thresholds`; the rank is the share's within the kind.
+    pub fn severity_in(&self, fault: Fault, mode: Mode, thresholds: [f32; 3]) -> Result<Severity, RunError> {
+        let w = mode.weight(fault)?;
+        let s = self.severity(fault, thresholds)?;
+        let score = s.score * w;
+        Ok(Severity { score, level: Level::of(score, thresholds), ..s })
     }
 }
 
@@ -273,5 +339,10 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
     /// thresholds.
     pub fn severity(&self, acc: &Accumulator<N, A>, fault: Fault) -> Result<Severity, RunError> {
         acc.readout()?.severity(fault, self.thresholds)
+    }
+
+    /// Severity of `fault` failing in `mode` (module docs), with this blob's thresholds.
+    pub fn severity_in(&self, acc: &Accumulator<N, A>, fault: Fault, mode: Mode) -> Result<Severity, RunError> {
+        acc.readout()?.severity_in(fault, mode, self.thresholds)
     }
 }

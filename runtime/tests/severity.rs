@@ -1,7 +1,7 @@
 //! Accumulator (Algorithm 4), the thesis read-out, and fault severity.
 mod common;
 use common::{blob, leak, random_net, random_obs};
-use gnrel_runtime::{Accumulator, Aggregation, Fault, Level, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Workspace};
+use gnrel_runtime::{Accumulator, Aggregation, Fault, Level, Mode, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Workspace};
 
 type P = Policy<'static, 9, 8, 16, 5, 4>;
 
@@ -103,4 +103,56 @@ fn severity_scores_ranks_and_levels() {
     assert_eq!(p.severity(&acc, Fault::Actuator(2)).map(|_| ()), Err(RunError::UnknownIndex { what: "action", index: 2, count: 2 }));
     assert!(matches!(p.severity(&acc, Fault::Sensor(4)), Err(RunError::UnknownIndex { what: "component", .. })));
     assert_eq!(Level::Critical.name(), "critical");
+}
+
+#[test]
+fn a_fault_in_a_mode_scores_its_share_times_the_modes_relative_size() {
+    let net = random_net(9, 5, 2, 0, 8, 2, Aggregation::Sum, 0.1);
+    let p = P::parse(leak(blob(&net))).expect("parse");
+    let (mut ws, mut rw, mut rel, mut acc) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new(), Accumulator::new());
+    assert_eq!(p.severity_in(&acc, Fault::Sensor(0), Mode::Zero).map(|_| ()), Err(RunError::EmptyAccumulator));
+    for step in 0..10 {
+        p.act(&random_obs(&net, step), &mut ws).expect("act");
+        p.relevance(&ws, &mut rw, Rule::Epsilon(1e-6), &mut rel).expect("relevance");
+        acc.add(&rel);
+    }
+    // The weights as the module docs derive them: E|Δx| / E|x| for x ~ N(0, s²).
+    let sensor = [
+        (Mode::Zero, 1.0),
+        (Mode::Stuck, 2f64.sqrt()),
+        (Mode::Noisy(0.5), 0.5),
+        (Mode::Biased(-2.0), 2.0 * (core::f64::consts::PI / 2.0).sqrt()),
+    ];
+    let actuator = [(Mode::Zero, 1.0), (Mode::Stuck, 2f64.sqrt()), (Mode::Weak(0.25), 0.75), (Mode::Weak(1.0), 0.0)];
+    for c in 0..4 {
+        let share = p.severity(&acc, Fault::Sensor(c)).expect("share");
+        for (mode, w) in sensor {
+            let s = p.severity_in(&acc, Fault::Sensor(c), mode).expect("severity");
+            assert!((f64::from(s.score) - f64::from(share.score) * w).abs() < 1e-6, "{mode:?}");
+            assert_eq!((s.rank, s.of), (share.rank, share.of), "the rank is the share's");
+            assert_eq!(s.level, Level::of(s.score, p.thresholds()));
+        }
+    }
+    for a in 0..2 {
+        let share = p.severity(&acc, Fault::Actuator(a)).expect("share");
+        for (mode, w) in actuator {
+            let s = p.severity_in(&acc, Fault::Actuator(a), mode).expect("severity");
+            assert!((f64::from(s.score) - f64::from(share.score) * w).abs() < 1e-6, "{mode:?}");
+        }
+    }
+    assert_eq!(p.severity_in(&acc, Fault::Sensor(0), Mode::Zero), p.severity(&acc, Fault::Sensor(0)), "the thesis mode weighs 1");
+    // Modes of the other kind and strengths out of range are typed errors, never a panic.
+    for (fault, mode) in [
+        (Fault::Actuator(0), Mode::Noisy(0.5)),
+        (Fault::Actuator(0), Mode::Biased(1.0)),
+        (Fault::Sensor(0), Mode::Weak(0.5)),
+        (Fault::Sensor(0), Mode::Noisy(-0.1)),
+        (Fault::Sensor(0), Mode::Noisy(f64::NAN)),
+        (Fault::Sensor(0), Mode::Biased(f64::INFINITY)),
+        (Fault::Actuator(0), Mode::Weak(1.5)),
+        (Fault::Actuator(0), Mode::Weak(f64::NAN)),
+    ] {
+        assert_eq!(p.severity_in(&acc, fault, mode).map(|_| ()), Err(RunError::BadMode), "{fault:?} {mode:?}");
+    }
+    assert!(matches!(p.severity_in(&acc, Fault::Sensor(4), Mode::Stuck), Err(RunError::UnknownIndex { .. })));
 }

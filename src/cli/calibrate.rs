@@ -8,7 +8,9 @@
 //! are the cuts between sorted scores under which the most points print their band, by the
 //! runtime's own rule (`Level::of`). To calibrate a policy without fitting its own sweep — the
 //! honest way, since the level agreement of a policy's own sweep is then out of sample — pass
-//! the sweeps of *other* policies of the robot (other seeds of the same recipe).
+//! the sweeps of *other* policies of the robot (other seeds of the same recipe); `--held-out
+//! X/faults.json` checks the fitted thresholds on sweeps that were not fitted (the policy's own,
+//! other seeds') and records that out-of-sample agreement in the manifest.
 //!
 //! Only the thresholds change: the weights, graph, maps and ε are copied, and the written blob
 //! is checked to hold the same weights. The manifest beside the input (`FILE.manifest.json`),
@@ -32,6 +34,10 @@ pub struct Args {
     /// A `faults.json` of `gnrel faults` (repeat for several sweeps; same robot as the policy).
     #[arg(long = "faults", required = true)]
     faults: Vec<PathBuf>,
+    /// A `faults.json` to check the fitted thresholds on without fitting it (repeat): its level
+    /// agreement is printed and recorded as out of sample.
+    #[arg(long = "held-out")]
+    held_out: Vec<PathBuf>,
     /// The calibrated blob to write (its manifest goes beside it, as `gnrel export` writes).
     #[arg(long)]
     out: PathBuf,
@@ -49,6 +55,13 @@ fn points(path: &Path, robot: &str) -> Result<Vec<(f32, Level)>> {
     let r: Value = serde_json::from_slice(&bytes).with_context(|| format!("{}: not JSON", path.display()))?;
     if r["schema"] != "gnrel-faults" {
         bad_input!("{}: not a gnrel faults report (schema {})", path.display(), r["schema"]);
+    }
+    if r["schema_version"].as_u64().is_none_or(|v| v < 2) {
+        bad_input!(
+            "{}: a faults report of schema version {} scores every mode of a component alike; re-run `gnrel faults` (version 2 scores a fault in its mode)",
+            path.display(),
+            r["schema_version"]
+        );
     }
     if r["env"].as_str() != Some(robot) {
         bad_input!("{}: a sweep of {}, the policy is for {robot}", path.display(), r["env"]);
@@ -68,7 +81,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
     outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
     let mut inputs: Vec<&Path> = vec![a.policy.as_path()];
-    inputs.extend(a.faults.iter().map(PathBuf::as_path));
+    inputs.extend(a.faults.iter().chain(&a.held_out).map(PathBuf::as_path));
     check_outputs(&inputs, &outputs, a.force)?;
     let file = PolicyFile::read(&a.policy)?;
     let policy = file.parse()?;
@@ -82,6 +95,15 @@ pub fn run(a: Args) -> Result<()> {
     }
     let (thresholds, matching) = fit_thresholds(&all);
     let before = all.iter().filter(|(s, b)| Level::of(*s, policy.thresholds()) == *b).count();
+    let mut held_out = Vec::new();
+    for f in &a.held_out {
+        if a.faults.contains(f) {
+            bad_input!("{}: given as --faults and as --held-out; a held-out sweep must not be fitted", f.display());
+        }
+        let p = points(f, &robot)?;
+        let agree = |t: [f32; 3]| p.iter().filter(|(s, b)| Level::of(*s, t) == *b).count();
+        held_out.push((f.display().to_string(), agree(policy.thresholds()), agree(thresholds), p.len()));
+    }
 
     let mut weights = PolicyWeights::from_policy(&policy);
     let old_thresholds = weights.topology.thresholds;
@@ -102,6 +124,7 @@ pub fn run(a: Args) -> Result<()> {
         "matching_before": before,
         "matching": matching,
         "of": all.len(),
+        "held_out": held_out.iter().map(|(f, before, after, n)| json!({"faults": f, "matching_before": before, "matching": after, "of": n})).collect::<Vec<_>>(),
         "input_blob": a.policy.display().to_string(),
         "input_sha256": manifest(&PolicyWeights::from_policy(&policy), file.bytes(), Value::Null)["sha256"],
     });
@@ -113,14 +136,18 @@ pub fn run(a: Args) -> Result<()> {
     let m = manifest(&weights, written.bytes(), provenance);
     write_blob_product(&weights, &a.out, written.bytes(), &m, a.json.as_deref())?;
     let fmt = |t: [f32; 3]| format!("{:.4} / {:.4} / {:.4}", t[0], t[1], t[2]);
-    print_stdout(&format!(
-        "{}: thresholds (minor / major / critical) {} -> {}, fitted on {} faults of {} sweep(s)\nfaults whose level is their measured band: {before} -> {matching} of {}\nmanifest: {}\n",
+    let mut text = format!(
+        "{}: thresholds (minor / major / critical) {} -> {}, fitted on {} faults of {} sweep(s)\nfaults whose level is their measured band: {before} -> {matching} of {} (in sample)\n",
         a.out.display(),
         fmt(old_thresholds),
         fmt(thresholds),
         all.len(),
         per_sweep.len(),
         all.len(),
-        mp.display()
-    ))
+    );
+    for (f, before, after, n) in &held_out {
+        text += &format!("held out {f}: {before} -> {after} of {n}\n");
+    }
+    text += &format!("manifest: {}\n", mp.display());
+    print_stdout(&text)
 }

@@ -124,6 +124,20 @@ fn calibration(blob: &std::path::Path, thresholds: [f32; 3]) -> Option<serde_jso
 }
 
 /// The heatmap table and both severity rankings, with what the levels mean.
+/// What a calibration record says of the sweeps it was checked on but not fitted to.
+fn held_out_text(c: &serde_json::Value) -> String {
+    let (mut matching, mut of) = (0, 0);
+    for h in c["held_out"].as_array().into_iter().flatten() {
+        matching += h["matching"].as_u64().unwrap_or(0);
+        of += h["of"].as_u64().unwrap_or(0);
+    }
+    if of == 0 {
+        "\n  (on other policies fewer are, see docs/faults.md)".into()
+    } else {
+        format!("\n  and {matching} of {of} faults of sweeps it was not fitted to (held out)")
+    }
+}
+
 fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Option<&serde_json::Value>) -> Result<()> {
     let readout = acc.readout()?;
     let (comps, acts) = (policy.components(), policy.actions());
@@ -145,12 +159,19 @@ fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Op
         println!();
     }
     let t = policy.thresholds();
-    println!("\nseverity: a component's or action's share of the relevance magnitude (scores sum to 1 per kind; docs/faults.md)");
+    println!(
+        "\nseverity: a component's or action's share of the relevance magnitude (scores sum to 1 per kind; docs/faults.md),\n  listed for lost sensors (occluded) and blocked actuators; a fault in another mode scores the share × the mode's\n  relative size (stuck √2, noisy=σ σ, bias=b 1.25·|b|, weak=k 1 − k)"
+    );
     let bands = "negligible < 10 %, minor 10–30 %, major 30–60 %, critical > 60 % of the return lost";
     match calibration {
         Some(c) => println!(
-            "severity levels from this blob's calibrated thresholds (minor ≥ {:.3}, major ≥ {:.3}, critical ≥ {:.3}):\n  a level predicts the band of return the fault costs ({bands});\n  fitted with `gnrel calibrate` on {} measured faults of its sweeps, {} of them in their band there\n  (in sample: on other policies fewer are, see docs/faults.md)",
-            t[0], t[1], t[2], c["of"], c["matching"]
+            "severity levels from this blob's calibrated thresholds (minor ≥ {:.3}, major ≥ {:.3}, critical ≥ {:.3}):\n  a level predicts the band of return the fault costs ({bands});\n  fitted with `gnrel calibrate` on {} measured faults of its sweeps, {} of them in their band there (in sample){}",
+            t[0],
+            t[1],
+            t[2],
+            c["of"],
+            c["matching"],
+            held_out_text(c)
         ),
         None => println!(
             "severity levels from this blob's thresholds (minor ≥ {}, major ≥ {}, critical ≥ {}), NOT calibrated: a level is only a score range\n  until `gnrel calibrate` fits the thresholds to measured fault sweeps; then it predicts a band ({bands})",

@@ -60,7 +60,7 @@ pub fn run(a: Args) -> Result<()> {
         "episodes": episodes,
         "seed": seed,
         "epsilon": policy.epsilon(),
-        "severity": "the runtime's Policy::severity over the nominal episodes' accumulated relevance",
+        "severity": "the runtime's Policy::severity_in: the relevance share accumulated over the nominal episodes times the fault mode's weight",
     });
     let report_json = report::json(&rows, &nominal, head, None);
     std::fs::create_dir_all(&a.report.out)?;

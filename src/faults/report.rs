@@ -12,7 +12,7 @@ use gnrel_runtime::Level;
 use serde_json::{Value, json};
 
 /// Version of `faults.json`'s schema (docs/faults.md).
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// Measured bands of return loss that the levels mean (share of the nominal return).
 pub const BANDS: [(Level, f64); 3] = [(Level::Minor, 0.10), (Level::Major, 0.30), (Level::Critical, 0.60)];
@@ -49,8 +49,10 @@ pub struct Row {
     pub share: f64,
     /// Share of the faulted episodes that end at the goal (goal-conditioned tasks).
     pub success_rate: Option<f64>,
-    /// The runtime's severity.
+    /// The runtime's severity of the fault in its mode.
     pub severity: gnrel_runtime::Severity,
+    /// The mode's weight (`gnrel_runtime::Mode::weight`): the severity is the share × this.
+    pub weight: f64,
 }
 
 /// Builds the rows.
@@ -77,7 +79,8 @@ pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, meas
                 drop,
                 share: drop / nominal_mean.abs().max(1e-9),
                 success_rate: m.success_rate,
-                severity: policy.severity(&nominal.acc, m.injection.fault)?,
+                severity: policy.severity_in(&nominal.acc, m.injection.fault, m.injection.mode)?,
+                weight: f64::from(m.injection.mode.weight(m.injection.fault)?),
             })
         })
         .collect()
@@ -137,6 +140,21 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
         }
         predictors.insert((*name).into(), Value::Object(per_kind));
     }
+    // The same predictors on the severity's footing: each component's score times the fault's
+    // mode weight, so that no read-out is favoured by knowing the mode.
+    let mut weighted = serde_json::Map::new();
+    for (name, scores) in &nominal.predictors {
+        let mut per_kind = serde_json::Map::new();
+        for kind in kinds {
+            let v = if kind == "sensor" { &scores.sensor } else { &scores.actuator };
+            if v.is_empty() {
+                continue;
+            }
+            let (x, y) = xy(&pick(Some(kind)), &|r: &Row| v.get(r.index).map(|s| s * r.weight));
+            per_kind.insert(kind.into(), correlation(&x, &y, 31));
+        }
+        weighted.insert((*name).into(), Value::Object(per_kind));
+    }
     let agree = rows.iter().filter(|r| r.severity.level == band(r.share)).count();
     let (fitted, fitted_agree) = calibrate(rows);
     let faults: Vec<Value> = rows
@@ -155,6 +173,7 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
                 "kind": r.kind,
                 "target": r.target,
                 "mode": r.mode,
+                "mode_weight": r.weight,
                 "return_mean": r.mean,
                 "return_ci95": [r.mean - r.ci95, r.mean + r.ci95],
                 "returns": r.returns,
@@ -186,6 +205,7 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
         m.insert("correlation".into(), Value::Object(corr));
         m.insert("correlation_by_mode".into(), Value::Object(by_mode));
         m.insert("predictors".into(), Value::Object(predictors));
+        m.insert("predictors_mode_weighted".into(), Value::Object(weighted));
         m.insert("level_agreement".into(), json!({"matching": agree, "of": rows.len(), "share": agree as f64 / rows.len().max(1) as f64}));
         m.insert(
             "calibration".into(),

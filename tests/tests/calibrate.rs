@@ -38,11 +38,14 @@ fn calibration_fits_other_seeds_and_keeps_the_weights() {
         .arg(report("half_cheetah_s2"))
         .arg("--faults")
         .arg(report("half_cheetah_s3"))
+        .arg("--held-out")
+        .arg(report("half_cheetah"))
         .arg("--out")
         .arg(&out)
         .output()
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("held out"), "{}", String::from_utf8_lossy(&o.stdout));
     let before = std::fs::read(shipped(Robot::HalfCheetah)).expect("shipped");
     let after = std::fs::read(&out).expect("calibrated");
     let (p0, p1) = (HostPolicy::parse(&before).expect("parse"), HostPolicy::parse(&after).expect("parse"));
@@ -66,6 +69,21 @@ fn calibration_fits_other_seeds_and_keeps_the_weights() {
     }
     assert_eq!(c["matching"], matching);
     assert_eq!(c["of"], 92);
+    // The held-out sweep is checked at the fitted thresholds, not fitted.
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(report("half_cheetah")).expect("report")).expect("json");
+    let held: usize = r["faults"]
+        .as_array()
+        .expect("faults")
+        .iter()
+        .map(|f| {
+            usize::from(
+                level(f64::from(f["predicted"]["score"].as_f64().expect("score") as f32), &t)
+                    == band(f["drop_share"].as_f64().expect("share")),
+            )
+        })
+        .sum();
+    assert_eq!(c["held_out"][0]["matching"], held);
+    assert_eq!(c["held_out"][0]["of"], 46);
     assert!(c["matching"].as_u64() >= c["matching_before"].as_u64());
 
     // The demo says the levels are calibrated, and what they mean; for the input it says not.
@@ -82,6 +100,7 @@ fn calibration_fits_other_seeds_and_keeps_the_weights() {
     };
     let text = demo(&out);
     assert!(text.contains("calibrated thresholds") && text.contains("30–60 %") && text.contains("92 measured faults"), "{text}");
+    assert!(text.contains(&format!("{held} of 46 faults of sweeps it was not fitted to")), "{text}");
     let copy = dir.join("plain.gnrl");
     std::fs::copy(&out, &copy).expect("copy without its manifest");
     assert!(demo(&copy).contains("NOT calibrated"));
@@ -92,7 +111,12 @@ fn calibration_refuses_other_robots_and_non_reports() {
     let dir = tmp("bad");
     let not_report = dir.join("x.json");
     std::fs::write(&not_report, "{\"schema\": \"something\"}").expect("write");
-    for (faults, needle) in [(report("walker2d"), "a sweep of"), (not_report, "not a gnrel faults report")] {
+    let v1 = dir.join("v1.json");
+    std::fs::write(&v1, "{\"schema\": \"gnrel-faults\", \"schema_version\": 1, \"env\": \"HalfCheetah-v5\", \"faults\": []}")
+        .expect("write");
+    for (faults, needle) in
+        [(report("walker2d"), "a sweep of"), (not_report, "not a gnrel faults report"), (v1, "scores every mode of a component alike")]
+    {
         let o = gnrel()
             .args(["calibrate", "--policy"])
             .arg(shipped(Robot::HalfCheetah))

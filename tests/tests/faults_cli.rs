@@ -21,9 +21,13 @@ fn a_short_sweep_writes_the_report() {
 
     let r: Value = serde_json::from_str(&std::fs::read_to_string(out.join("faults.json")).expect("json")).expect("parse");
     assert_eq!(r["schema"], "gnrel-faults");
-    assert_eq!(r["schema_version"], 1);
+    assert_eq!(r["schema_version"], 2);
     let faults = r["faults"].as_array().expect("faults");
     assert_eq!(faults.len(), 7 + 6, "every component's sensors and every actuator");
+    // The thesis's modes weigh 1: the score is the share, and the mode-weighted predictors
+    // rank as the plain ones.
+    assert!(faults.iter().all(|f| f["mode_weight"] == 1.0), "occluded and blocked weigh 1");
+    assert_eq!(r["predictors_mode_weighted"]["power"]["actuator"]["spearman"], r["predictors"]["power"]["actuator"]["spearman"]);
     for kind in ["sensor", "actuator", "pooled"] {
         let s = r["correlation"][kind]["spearman"].as_f64().expect("spearman");
         assert!((-1.0..=1.0).contains(&s), "{kind}: {s}");
