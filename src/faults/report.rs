@@ -127,34 +127,26 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
         let (x, y) = xy(&rs, &runtime);
         by_mode.insert(format!("{kind}:{mode}"), correlation(&x, &y, 23));
     }
-    let mut predictors = serde_json::Map::new();
-    for (name, scores) in &nominal.predictors {
-        let mut per_kind = serde_json::Map::new();
-        for kind in kinds {
-            let v = if kind == "sensor" { &scores.sensor } else { &scores.actuator };
-            if v.is_empty() {
-                continue;
+    // Every predictor's correlation per kind: of its mode-blind component scores, and (the
+    // severity's footing, so that no read-out is favoured by knowing the mode) of those scores
+    // times the fault's mode weight.
+    let predictor_correlations = |weighted: bool, seed: u64| -> serde_json::Map<String, Value> {
+        let mut out = serde_json::Map::new();
+        for (name, scores) in &nominal.predictors {
+            let mut per_kind = serde_json::Map::new();
+            for kind in kinds {
+                let v = if kind == "sensor" { &scores.sensor } else { &scores.actuator };
+                if v.is_empty() {
+                    continue;
+                }
+                let (x, y) = xy(&pick(Some(kind)), &|r: &Row| v.get(r.index).map(|s| if weighted { s * r.weight } else { *s }));
+                per_kind.insert(kind.into(), correlation(&x, &y, seed));
             }
-            let (x, y) = xy(&pick(Some(kind)), &|r: &Row| v.get(r.index).copied());
-            per_kind.insert(kind.into(), correlation(&x, &y, 29));
+            out.insert((*name).into(), Value::Object(per_kind));
         }
-        predictors.insert((*name).into(), Value::Object(per_kind));
-    }
-    // The same predictors on the severity's footing: each component's score times the fault's
-    // mode weight, so that no read-out is favoured by knowing the mode.
-    let mut weighted = serde_json::Map::new();
-    for (name, scores) in &nominal.predictors {
-        let mut per_kind = serde_json::Map::new();
-        for kind in kinds {
-            let v = if kind == "sensor" { &scores.sensor } else { &scores.actuator };
-            if v.is_empty() {
-                continue;
-            }
-            let (x, y) = xy(&pick(Some(kind)), &|r: &Row| v.get(r.index).map(|s| s * r.weight));
-            per_kind.insert(kind.into(), correlation(&x, &y, 31));
-        }
-        weighted.insert((*name).into(), Value::Object(per_kind));
-    }
+        out
+    };
+    let (predictors, weighted) = (predictor_correlations(false, 29), predictor_correlations(true, 31));
     let agree = rows.iter().filter(|r| r.severity.level == band(r.share)).count();
     let (fitted, fitted_agree) = calibrate(rows);
     let faults: Vec<Value> = rows
