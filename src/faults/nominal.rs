@@ -41,6 +41,9 @@ struct Sums {
     abs_r: Vec<Vec<f64>>,
     /// Σ_t R_t[a][c] (the thesis read-out's mean, before |·|).
     signed_r: Vec<Vec<f64>>,
+    /// Σ_t |R_t[a][c]| · |h_a·tanh(μ_a) / μ_a|: the relevance of the applied control (LRP
+    /// through the squashing: each of μ_a's parts scaled by the control it becomes).
+    applied_r: Vec<Vec<f64>>,
     /// Σ_t |G_t[a][c]|, gradient × input of μ summed over each component's features.
     abs_g: Vec<Vec<f64>>,
     /// Σ_t ‖a(obs with c occluded) − a(obs)‖₁.
@@ -58,12 +61,14 @@ pub fn measure(policy: &HostPolicy<'_>, robot: Robot, episodes: usize, seed: u64
     let (na, nc) = (graph.actions.len(), graph.components.len());
     let host = GnPolicy::from_runtime(policy);
     let dof: Vec<usize> = graph.actions.iter().map(|a| joint_dof(&graph, &a.joint)).collect();
+    let half: Vec<f64> = policy.actions().iter().map(|a| 0.5 * f64::from(a.ctrl[1] - a.ctrl[0])).collect();
     let gear: Vec<f64> = graph.actions.iter().map(|a| a.gear).collect();
     let zero = || vec![vec![0.0; nc]; na];
     let mut s = Sums {
         steps: 0.0,
         abs_r: zero(),
         signed_r: zero(),
+        applied_r: zero(),
         abs_g: zero(),
         occlusion: vec![0.0; nc],
         abs_mu: vec![0.0; na],
@@ -87,11 +92,15 @@ pub fn measure(policy: &HostPolicy<'_>, robot: Robot, episodes: usize, seed: u64
             s.steps += 1.0;
             let mu = rt.workspace().mu();
             for a in 0..na {
-                s.abs_mu[a] += f64::from(mu[a]).abs();
+                let m = f64::from(mu[a]);
+                s.abs_mu[a] += m.abs();
+                // h·tanh(μ)/μ → h as μ → 0.
+                let squash = half[a] * if m.abs() > 1e-9 { m.tanh() / m } else { 1.0 };
                 for c in 0..nc {
                     let r = f64::from(rel.get(a, c));
                     s.abs_r[a][c] += r.abs();
                     s.signed_r[a][c] += r;
+                    s.applied_r[a][c] += r.abs() * squash;
                 }
                 s.torque[a] += (tr.applied[a] * gear[a]).abs();
                 s.power[a] += (tr.applied[a] * gear[a] * tr.qvel[dof[a]]).abs();
@@ -178,6 +187,7 @@ fn predictors(s: &Sums, acc: &HostAccumulator) -> Result<Vec<(&'static str, Scor
         ("abs_mean_relevance", margins(&abs_r)),
         ("abs_of_mean_relevance", abs_of_mean),
         ("relevance_share_x_mu", margins(&shares_weighted)),
+        ("applied_relevance", margins(&mean(&s.applied_r))),
         ("gradient_x_input", g),
         ("occlusion", Scores { sensor: per(&s.occlusion), actuator: vec![] }),
         ("mean_abs_mu", Scores { sensor: vec![], actuator: mu.clone() }),

@@ -1,0 +1,73 @@
+#!/usr/bin/env python3
+"""Level agreement out of sample, from the committed fault sweeps (docs/faults.md, "Calibrated
+levels"): for every robot with several seeds' sweeps, each seed is held out in turn, the
+thresholds are fitted to the other seeds' faults exactly as `gnrel calibrate` fits them (the
+[minor, major, critical] cuts between sorted scores under which the most faults print their
+measured band, `Level::of`), and the held-out seed's faults are checked at them. Beside it, two
+baselines that use no relevance at all: every fault printed at the band most common among the
+other seeds' faults, and at the band most common for its kind and mode there.
+
+    python3 reports/levels.py [reports/faults]
+
+Standard library only; reads `faults.json` (schema gnrel-faults v2)."""
+import json
+import sys
+from collections import Counter, defaultdict
+from pathlib import Path
+
+BANDS = ["negligible", "minor", "major", "critical"]
+
+
+def level(score, t):
+    return sum(1 for x in t if score >= x)
+
+
+def fit(points):
+    """The thresholds (cuts between sorted scores, 0, or past every score) maximising agreement;
+    among ties the lowest cuts, as gnrel calibrate."""
+    xs = sorted({s for s, _ in points})
+    cands = [0.0] + [(a + b) / 2 for a, b in zip(xs, xs[1:])] + [max(xs + [1.0]) + 1e-6]
+    best = (-1, None)
+    for i, t1 in enumerate(cands):
+        for j in range(i, len(cands)):
+            for t3 in cands[j:]:
+                t = (t1, cands[j], t3)
+                n = sum(level(s, t) == b for s, b in points)
+                if n > best[0]:
+                    best = (n, t)
+    return best[1]
+
+
+def main():
+    root = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parent / "faults")
+    robots = defaultdict(dict)
+    for f in sorted(root.glob("*/faults.json")):
+        r = json.loads(f.read_text())
+        if r.get("schema_version", 1) < 2:
+            sys.exit(f"{f}: schema version {r.get('schema_version')}; re-run gnrel faults")
+        robots[r["env"]][f.parent.name] = [(x["predicted"]["score"], BANDS.index(x["measured_band"]), f"{x['kind']}:{x['mode']}") for x in r["faults"]]
+    print("| robot | held-out sweep | faults | calibrated thresholds (fitted on the others) | most common band | most common band of its kind and mode |")
+    print("|---|---|---|---|---|---|")
+    for env, sweeps in robots.items():
+        if len(sweeps) < 2:
+            continue
+        tot = Counter()
+        for held, faults in sweeps.items():
+            train = [p for name, ps in sweeps.items() if name != held for p in ps]
+            t = fit([(s, b) for s, b, _ in train])
+            cal = sum(level(s, t) == b for s, b, _ in faults)
+            common = Counter(b for _, b, _ in train).most_common(1)[0][0]
+            maj = sum(b == common for _, b, _ in faults)
+            by_mode = defaultdict(Counter)
+            for _, b, m in train:
+                by_mode[m][b] += 1
+            mode = sum(b == by_mode[m].most_common(1)[0][0] for _, b, m in faults if m in by_mode)
+            n = len(faults)
+            tot.update(cal=cal, maj=maj, mode=mode, n=n)
+            print(f"| {env} | {held} | {n} | {cal} ({cal / n:.0%}) | {maj} ({maj / n:.0%}) | {mode} ({mode / n:.0%}) |")
+        n = tot["n"]
+        print(f"| {env} | **all, each held out once** | {n} | **{tot['cal']} ({tot['cal'] / n:.0%})** | {tot['maj']} ({tot['maj'] / n:.0%}) | {tot['mode']} ({tot['mode'] / n:.0%}) |")
+
+
+if __name__ == "__main__":
+    main()
