@@ -35,7 +35,7 @@
 //! mode's definition for a centred Gaussian signal `x ~ N(0, s²)` (`E|x| = s·√(2/π)`), with no
 //! parameter fitted to any sweep:
 //!
-//! | mode | perturbation `Δx` | weight `E|Δx| / E|x|` |
+//! | mode | perturbation `Δx` | weight E\|Δx\| / E\|x\| |
 //! |---|---|---|
 //! | [`Mode::Zero`] (occluded sensor, blocked actuator) | `−x` | 1 |
 //! | [`Mode::Stuck`] (held at the onset) | `x_onset − x_t`, two draws of `x` | √2 |
@@ -45,11 +45,14 @@
 //!
 //! The ranking within one kind and mode is the shares' (the weight is common to them); the
 //! weights make faults of different modes comparable on one scale, which is what one set of
-//! level thresholds needs. [`Policy::severity`] is the thesis's mode (weight 1). The level compares the score with the blob's thresholds
-//! `[minor, major, critical]` (default [`DEFAULT_THRESHOLDS`](crate::blob::DEFAULT_THRESHOLDS)):
-//! below minor is negligible, then minor, major, and critical at or above the last; a blob's
-//! thresholds are meant to be calibrated on its own fault sweep (`gnrel faults`), so that a
-//! level means a measured band of return loss (negligible < 10 %, minor 10–30 %, major 30–60 %,
+//! level thresholds needs. [`Policy::severity`] is the thesis's mode (weight 1).
+//!
+//! # Levels
+//! The level compares the score with the blob's thresholds `[minor, major, critical]` (default
+//! [`DEFAULT_THRESHOLDS`](crate::blob::DEFAULT_THRESHOLDS)): below minor is negligible, then
+//! minor, major, and critical at or above the last; a blob's thresholds are meant to be
+//! calibrated on measured fault sweeps of its robot (`gnrel faults`, `gnrel calibrate`), so that
+//! a level means a measured band of return loss (negligible < 10 %, minor 10–30 %, major 30–60 %,
 //! critical > 60 %).
 //!
 //! Cost: [`Accumulator::add`] is `2·A·N` multiply-adds per step (the signed and the absolute

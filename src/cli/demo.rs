@@ -123,7 +123,6 @@ fn calibration(blob: &std::path::Path, thresholds: [f32; 3]) -> Option<serde_jso
     (recorded == thresholds).then_some(c)
 }
 
-/// The heatmap table and both severity rankings, with what the levels mean.
 /// What a calibration record says of the sweeps it was checked on but not fitted to.
 fn held_out_text(c: &serde_json::Value) -> String {
     let (mut matching, mut of) = (0, 0);
@@ -138,6 +137,7 @@ fn held_out_text(c: &serde_json::Value) -> String {
     }
 }
 
+/// The heatmap table and both severity rankings, with what the levels mean.
 fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Option<&serde_json::Value>) -> Result<()> {
     let readout = acc.readout()?;
     let (comps, acts) = (policy.components(), policy.actions());
