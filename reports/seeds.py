@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""Across independently trained policies (docs/faults.md, "Held-out seeds"): for every robot
+with several seeds' fault sweeps, each predictor's Spearman ρ with the measured drop per seed,
+their mean ± standard deviation, and one ρ pooled over every policy's faults (the runtime's
+severity against the drop as a share of that policy's nominal return), with a permutation
+p-value that shuffles the drops within each policy (10,000 rounds, seeded); and the same pooled
+over every robot's policies.
+
+    python3 reports/seeds.py [reports/faults]
+
+Standard library only; reads `faults.json` (schema gnrel-faults v2). The predictors other than
+the severity are taken with the fault's mode weight (`predictors_mode_weighted`): the severity's
+footing."""
+import json
+import random
+import statistics as st
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+PREDICTORS = [("thesis read-out", "thesis"), ("gradient × input", "gradient_x_input"), ("occlusion", "occlusion"),
+              ("applied relevance", "applied_relevance"), ("joint power", "power"), ("joint torque", "torque")]
+
+
+def ranks(v):
+    order = sorted(range(len(v)), key=lambda i: v[i])
+    r = [0.0] * len(v)
+    i = 0
+    while i < len(v):
+        j = i
+        while j + 1 < len(v) and v[order[j + 1]] == v[order[i]]:
+            j += 1
+        for k in range(i, j + 1):
+            r[order[k]] = (i + j) / 2
+        i = j + 1
+    return r
+
+
+def spearman(x, y):
+    rx, ry = ranks(x), ranks(y)
+    mx, my = st.fmean(rx), st.fmean(ry)
+    c = sum((a - mx) * (b - my) for a, b in zip(rx, ry))
+    return c / ((sum((a - mx) ** 2 for a in rx) * sum((b - my) ** 2 for b in ry)) ** 0.5)
+
+
+def pooled(groups, rounds=10_000, seed=7):
+    """ρ over all (score, drop share) points, and the one-sided p of a ρ that large when the
+    drops are shuffled within each group (policy)."""
+    xs = [x for g in groups for x, _ in g]
+    rho = spearman(xs, [y for g in groups for _, y in g])
+    rng = random.Random(seed)
+    hits = 0
+    for _ in range(rounds):
+        ys = []
+        for g in groups:
+            d = [y for _, y in g]
+            rng.shuffle(d)
+            ys += d
+        hits += spearman(xs, ys) >= rho
+    return rho, (hits + 1) / (rounds + 1), len(xs)
+
+
+def main():
+    root = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parent / "faults")
+    robots = defaultdict(dict)
+    for f in sorted(root.glob("*/faults.json")):
+        r = json.loads(f.read_text())
+        if r.get("schema_version", 1) < 2:
+            sys.exit(f"{f}: schema version {r.get('schema_version')}; re-run gnrel faults")
+        robots[r["env"]][f.parent.name] = r
+    for env, sweeps in robots.items():
+        if len(sweeps) < 2:
+            continue
+        names = list(sweeps)
+        print(f"\n{env}: {len(names)} policies ({', '.join(names)})\n")
+        print("| predictor | kind | mean ± sd of ρ | per policy |")
+        print("|---|---|---|---|")
+        for kind in ("sensor", "actuator"):
+            rows = [("**severity**", [sweeps[n]["correlation"][kind]["spearman"] for n in names])]
+            for label, p in PREDICTORS:
+                if kind in sweeps[names[0]]["predictors_mode_weighted"].get(p, {}):
+                    rows.append((label, [sweeps[n]["predictors_mode_weighted"][p][kind]["spearman"] for n in names]))
+            for label, v in rows:
+                print(f"| {label} | {kind} | {st.fmean(v):+.2f} ± {st.stdev(v):.2f} | {' / '.join(f'{x:+.2f}' for x in v)} |")
+        for kind in ("sensor", "actuator", None):
+            groups = [[(f["predicted"]["score"], f["drop_share"]) for f in sweeps[n]["faults"] if kind is None or f["kind"] == kind] for n in names]
+            rho, p, n = pooled(groups)
+            print(f"\nseverity vs drop share pooled over the {len(names)} policies, {kind or 'both kinds'}: ρ {rho:+.2f} (n {n}, p {p:.4f})", end="")
+        print()
+    every = [r for sweeps in robots.values() for r in sweeps.values()]
+    print(f"\nevery robot ({len(every)} policies of {len(robots)} robots), severity vs drop share, each policy's drops shuffled within it:")
+    for kind in ("sensor", "actuator", None):
+        groups = [[(f["predicted"]["score"], f["drop_share"]) for f in r["faults"] if kind is None or f["kind"] == kind] for r in every]
+        rho, p, n = pooled(groups)
+        print(f"  {kind or 'both kinds'}: ρ {rho:+.2f} (n {n}, p {p:.4f})")
+
+
+if __name__ == "__main__":
+    main()
