@@ -23,18 +23,32 @@ def level(score, t):
 
 
 def fit(points):
-    """The thresholds (cuts between sorted scores, 0, or past every score) maximising agreement;
-    among ties the lowest cuts, as gnrel calibrate."""
-    xs = sorted({s for s, _ in points})
-    cands = [0.0] + [(a + b) / 2 for a, b in zip(xs, xs[1:])] + [max(xs + [1.0]) + 1e-6]
+    """The thresholds `gnrel calibrate` fits (src/faults/report.rs, `fit_thresholds`): the
+    candidates are 0, the midpoints between consecutive sorted scores, and a cut past every
+    score; every (t1 ≤ t2 ≤ t3) is tried in that order and the first with the most points in
+    their band wins. Counted with prefix sums: a candidate cut c splits the sorted points at
+    the first score ≥ c."""
+    xs = sorted(s for s, _ in points)
+    cands = [0.0] + [(a + b) / 2 for a, b in zip(xs, xs[1:])] + [max(xs[-1], 1.0) + 1e-6]
+    pts = sorted(points)
+    n = len(pts)
+    # prefix[b][i]: points among the i lowest whose band is b.
+    prefix = [[0] * (n + 1) for _ in range(4)]
+    for i, (_, b) in enumerate(pts):
+        for k in range(4):
+            prefix[k][i + 1] = prefix[k][i] + (b == k)
+    split = [sum(1 for s, _ in pts if s < c) for c in cands]
     best = (-1, None)
-    for i, t1 in enumerate(cands):
+    for i, a in enumerate(split):
+        below = prefix[0][a]
         for j in range(i, len(cands)):
-            for t3 in cands[j:]:
-                t = (t1, cands[j], t3)
-                n = sum(level(s, t) == b for s, b in points)
-                if n > best[0]:
-                    best = (n, t)
+            b = split[j]
+            minor = prefix[1][b] - prefix[1][a]
+            for k in range(j, len(cands)):
+                c = split[k]
+                m = below + minor + prefix[2][c] - prefix[2][b] + prefix[3][n] - prefix[3][c]
+                if m > best[0]:
+                    best = (m, (cands[i], cands[j], cands[k]))
     return best[1]
 
 

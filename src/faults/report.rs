@@ -224,15 +224,16 @@ pub fn calibrate(rows: &[Row]) -> ([f32; 3], usize) {
 
 /// The thresholds `[minor, major, critical]` under which the most `(score, measured band)`
 /// points print their band (`Level::of`, the runtime's rule), and how many do: every cut
-/// between sorted scores (and 0, and past 1.0: a level no score reaches) is tried; among equal
-/// counts the first found (lowest cuts) wins.
+/// between sorted scores (and 0, and past every score and 1.0: a level no score reaches) is
+/// tried; among equal counts the first found (lowest cuts) wins. (A fault in a mode scores its
+/// share times the mode's weight, so scores may pass 1.)
 pub fn fit_thresholds(points: &[(f32, Level)]) -> ([f32; 3], usize) {
     let mut cuts: Vec<f32> = points.iter().map(|p| p.0).collect();
     cuts.sort_by(f32::total_cmp);
     // f32, as a blob stores them.
     let mut candidates: Vec<f32> = vec![0.0];
     candidates.extend(cuts.windows(2).map(|w| 0.5 * (w[0] + w[1])));
-    candidates.push(1.0 + 1e-6);
+    candidates.push(cuts.last().map_or(1.0, |&top| top.max(1.0)) + 1e-6);
     let agree = |t: [f32; 3]| points.iter().filter(|(score, b)| Level::of(*score, t) == *b).count();
     let mut best = ([0.25, 0.5, 0.75], 0);
     for (i, &t1) in candidates.iter().enumerate() {
