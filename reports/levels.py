@@ -10,10 +10,9 @@ other seeds' faults, and at the band most common for its kind and mode there.
     python3 reports/levels.py [reports/faults]
 
 Standard library only; reads `faults.json` (schema gnrel-faults v2)."""
-import json
 import sys
 from collections import Counter, defaultdict
-from pathlib import Path
+from sweeps import load_sweeps
 
 BANDS = ["negligible", "minor", "major", "critical"]
 
@@ -53,15 +52,9 @@ def fit(points):
 
 
 def main():
-    root = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parent / "faults")
-    robots = defaultdict(dict)
-    for f in sorted(root.glob("*/faults.json")):
-        r = json.loads(f.read_text())
-        if r.get("schema_version", 1) < 2:
-            sys.exit(f"{f}: schema version {r.get('schema_version')}; re-run gnrel faults")
-        robots[r["env"]][f.parent.name] = [(x["predicted"]["score"], BANDS.index(x["measured_band"]), f"{x['kind']}:{x['mode']}") for x in r["faults"]]
-    print("| robot | held-out sweep | faults | calibrated thresholds (fitted on the others) | most common band | most common band of its kind and mode |")
-    print("|---|---|---|---|---|---|")
+    robots = {env: {name: [(x["predicted"]["score"], BANDS.index(x["measured_band"]), f"{x['kind']}:{x['mode']}") for x in r["faults"]]
+                    for name, r in sweeps.items()}
+              for env, sweeps in load_sweeps(sys.argv).items()}
     for env, sweeps in robots.items():
         if len(sweeps) < 2:
             continue

@@ -11,12 +11,10 @@ over every robot's policies.
 Standard library only; reads `faults.json` (schema gnrel-faults v2). The predictors other than
 the severity are taken with the fault's mode weight (`predictors_mode_weighted`): the severity's
 footing."""
-import json
 import random
 import statistics as st
 import sys
-from collections import defaultdict
-from pathlib import Path
+from sweeps import load_sweeps
 
 PREDICTORS = [("thesis read-out", "thesis"), ("gradient × input", "gradient_x_input"), ("occlusion", "occlusion"),
               ("applied relevance", "applied_relevance"), ("joint power", "power"), ("joint torque", "torque")]
@@ -61,13 +59,7 @@ def pooled(groups, rounds=10_000, seed=7):
 
 
 def main():
-    root = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parent / "faults")
-    robots = defaultdict(dict)
-    for f in sorted(root.glob("*/faults.json")):
-        r = json.loads(f.read_text())
-        if r.get("schema_version", 1) < 2:
-            sys.exit(f"{f}: schema version {r.get('schema_version')}; re-run gnrel faults")
-        robots[r["env"]][f.parent.name] = r
+    robots = load_sweeps(sys.argv)
     for env, sweeps in robots.items():
         if len(sweeps) < 2:
             continue
