@@ -18,7 +18,7 @@
 //! record in its provenance; `--json` writes the open dump too.
 use super::export::{manifest_path, write_blob_product};
 use super::shared::{PolicyFile, bad_input, check_outputs, print_stdout};
-use crate::faults::report::{band, fit_thresholds};
+use crate::faults::report::{agreement, band, fit_thresholds};
 use anyhow::{Context, Result};
 use gnrel_exporter::manifest::manifest;
 use gnrel_reference::PolicyWeights;
@@ -94,15 +94,14 @@ pub fn run(a: Args) -> Result<()> {
         all.extend(p);
     }
     let (thresholds, matching) = fit_thresholds(&all);
-    let before = all.iter().filter(|(s, b)| Level::of(*s, policy.thresholds()) == *b).count();
+    let before = agreement(&all, policy.thresholds());
     let mut held_out = Vec::new();
     for f in &a.held_out {
         if a.faults.contains(f) {
             bad_input!("{}: given as --faults and as --held-out; a held-out sweep must not be fitted", f.display());
         }
         let p = points(f, &robot)?;
-        let agree = |t: [f32; 3]| p.iter().filter(|(s, b)| Level::of(*s, t) == *b).count();
-        held_out.push((f.display().to_string(), agree(policy.thresholds()), agree(thresholds), p.len()));
+        held_out.push((f.display().to_string(), agreement(&p, policy.thresholds()), agreement(&p, thresholds), p.len()));
     }
 
     let mut weights = PolicyWeights::from_policy(&policy);

@@ -222,6 +222,12 @@ pub fn calibrate(rows: &[Row]) -> ([f32; 3], usize) {
     fit_thresholds(&points)
 }
 
+/// How many `(score, measured band)` points print their band under thresholds `t`
+/// (`Level::of`, the runtime's rule).
+pub fn agreement(points: &[(f32, Level)], t: [f32; 3]) -> usize {
+    points.iter().filter(|(score, b)| Level::of(*score, t) == *b).count()
+}
+
 /// The thresholds `[minor, major, critical]` under which the most `(score, measured band)`
 /// points print their band (`Level::of`, the runtime's rule), and how many do: every cut
 /// between sorted scores (and 0, and past every score and 1.0: a level no score reaches) is
@@ -234,7 +240,7 @@ pub fn fit_thresholds(points: &[(f32, Level)]) -> ([f32; 3], usize) {
     let mut candidates: Vec<f32> = vec![0.0];
     candidates.extend(cuts.windows(2).map(|w| 0.5 * (w[0] + w[1])));
     candidates.push(cuts.last().map_or(1.0, |&top| top.max(1.0)) + 1e-6);
-    let agree = |t: [f32; 3]| points.iter().filter(|(score, b)| Level::of(*score, t) == *b).count();
+    let agree = |t: [f32; 3]| agreement(points, t);
     let mut best = ([0.25, 0.5, 0.75], 0);
     for (i, &t1) in candidates.iter().enumerate() {
         for (j, &t2) in candidates.iter().enumerate().skip(i) {
