@@ -1,18 +1,36 @@
 //! act + relevance + severity allocate nothing: a counting global allocator around them.
+//!
+//! The count is per thread: the test harness's own thread allocates while a test runs
+//! (its bookkeeping of running tests, the channel it waits on), and on a loaded machine
+//! that lands between the two reads of a process-wide counter. Only the allocations made
+//! by the thread that runs the control path are the runtime's.
 mod common;
 use common::{blob, leak, random_net, random_obs};
 use gnrel_runtime::{Accumulator, Aggregation, Fault, Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Const-initialised and without a destructor: reading it never allocates.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // `try_with` fails only while the thread is being torn down; nothing to count then.
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 // SAFETY: forwards to the system allocator unchanged; only counts calls.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -21,7 +39,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -41,7 +59,11 @@ fn control_path_does_not_allocate() {
     let mut rw = Box::new(RelevanceWorkspace::new());
     let mut rel = Box::new(Relevance::new());
     let mut acc = Box::new(Accumulator::new());
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    // The counter sees this thread's allocations (else the test below could not fail).
+    let probe = allocations();
+    drop(std::hint::black_box(vec![0_u8; 8]));
+    assert_eq!(allocations() - probe, 1, "the counting allocator missed an allocation");
+    let before = allocations();
     let p = P::parse(blob).expect("parse");
     let mut levels = 0;
     for o in &obs {
@@ -52,7 +74,7 @@ fn control_path_does_not_allocate() {
         levels += p.severity(&acc, Fault::Sensor(1)).expect("severity").rank;
         levels += p.severity(&acc, Fault::Actuator(0)).expect("severity").rank;
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(levels > 0);
     assert_eq!(after - before, 0, "parse, act, relevance and severity allocated {} times", after - before);
 }
