@@ -12,7 +12,7 @@ use core::fmt::Write;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
-use gnrel_firmware_check::{CASES, Meter, Phase, Work, run};
+use gnrel_firmware_check::{ARM, ArmWork, CASES, Case, Meter, Phase, ShippedWork, Work, run};
 use panic_halt as _;
 
 /// Semihosting stdout as a `core::fmt::Write`.
@@ -116,29 +116,42 @@ fn report() -> Result<(), ()> {
     syst.clear_current();
     syst.enable_counter();
     let mut out = Out(hio::hstdout()?);
-    static mut WORK: Work = Work::new();
-    // Safety: `report` runs once, on the only thread; this is the one reference to WORK.
-    let work = unsafe { &mut *core::ptr::addr_of_mut!(WORK) };
+    static mut WORK: ShippedWork = Work::new();
+    static mut ARM_WORK: ArmWork = Work::new();
+    // Safety: `report` runs once, on the only thread; these are the one references to WORK
+    // and ARM_WORK.
+    let (work, arm) = unsafe { (&mut *core::ptr::addr_of_mut!(WORK), &mut *core::ptr::addr_of_mut!(ARM_WORK)) };
     for case in &CASES {
-        let mut board = Board { started: 0, ticks: [0; 3], calls: [0; 3], stack: [0; 3] };
-        if let Err(e) = run(case, work, &mut out, &mut board) {
-            let _ = writeln!(out, "error {}: {e:?}", case.name);
-            return Err(());
-        }
-        let per = |i: usize| board.ticks[i] * INSTRUCTIONS_PER_TICK / board.calls[i].max(1);
-        let _ = writeln!(
-            out,
-            "board {} instructions_per_call act {} relevance {} accumulate_severity {} stack_bytes act {} relevance {} accumulate_severity {}",
-            case.name,
-            per(0),
-            per(1),
-            per(2),
-            board.stack[0],
-            board.stack[1],
-            board.stack[2]
-        );
+        measure(case, work, &mut out)?;
     }
+    measure(&ARM, arm, &mut out)?;
     // SysTick keeps counting until the end; `syst` owned it all along.
     drop(syst);
+    Ok(())
+}
+
+/// Runs `case` on `work`, metered, and prints the board's figures after the check's output.
+fn measure<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+    case: &Case,
+    work: &mut Work<N, E, W, F, A>,
+    out: &mut Out,
+) -> Result<(), ()> {
+    let mut board = Board { started: 0, ticks: [0; 3], calls: [0; 3], stack: [0; 3] };
+    if let Err(e) = run(case, work, out, &mut board) {
+        let _ = writeln!(out, "error {}: {e:?}", case.name);
+        return Err(());
+    }
+    let per = |i: usize| board.ticks[i] * INSTRUCTIONS_PER_TICK / board.calls[i].max(1);
+    let _ = writeln!(
+        out,
+        "board {} instructions_per_call act {} relevance {} accumulate_severity {} stack_bytes act {} relevance {} accumulate_severity {}",
+        case.name,
+        per(0),
+        per(1),
+        per(2),
+        board.stack[0],
+        board.stack[1],
+        board.stack[2]
+    );
     Ok(())
 }

@@ -233,3 +233,27 @@ fn shipped_fetch_reach_policy_reaches_its_goals() {
     assert!(out.contains("goal") && out.contains("robot0:shoulder_pan_joint"), "{out}");
     let _ = std::fs::remove_file(png);
 }
+
+/// The firmware check's recorded observations (`firmware/data/NAME.obs`, embedded in the
+/// Cortex-M4F image) are what they say: the `obs` of the shipped policy's own closed loop,
+/// `gnrel trace --policy policies/NAME.gnrl --steps 32 --seed 0`, as f32 little-endian.
+#[test]
+fn firmware_observations_are_the_shipped_policies_own_trace() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    for name in ["half_cheetah", "walker2d", "fetch_reach"] {
+        let blob = root.join("policies").join(format!("{name}.gnrl"));
+        let (code, out, err) = run(&["trace", "--policy", blob.to_str().expect("utf-8"), "--steps", "32", "--seed", "0"]);
+        assert_eq!(code, 0, "{err}");
+        let mut expected = Vec::new();
+        for line in out.lines() {
+            let l: Value = serde_json::from_str(line).expect("json");
+            for x in l["obs"].as_array().expect("obs") {
+                // The runtime acts on the f32 rounding of the f64 observation.
+                expected.extend_from_slice(&(x.as_f64().expect("number") as f32).to_le_bytes());
+            }
+        }
+        let recorded = std::fs::read(root.join("firmware/data").join(format!("{name}.obs"))).expect("recorded observations");
+        assert_eq!(recorded.len(), 32 * 17 * 4, "{name}: 32 steps of 17 observations");
+        assert!(recorded == expected, "{name}: firmware/data differs from the policy's trace; regenerate it");
+    }
+}

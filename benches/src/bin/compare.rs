@@ -8,7 +8,7 @@
 //! observations with the runtime's actions, pre-tanh means and relevance of every action to every
 //! observation element, for the peers to check they compute the same function
 //! (`benches/python/peers.py`).
-use gnrel_firmware_check::{ShippedPolicy, Work};
+use gnrel_firmware_check::{ShippedPolicy, ShippedWork};
 use gnrel_reference::GnPolicy;
 use gnrel_runtime::Rule;
 use std::hint::black_box;
@@ -40,7 +40,7 @@ fn main() {
     let obs64: Vec<Vec<f64>> = obs.iter().map(|o| o.iter().map(|&x| f64::from(x)).collect()).collect();
     let reference = GnPolicy::from_runtime(&policy);
     let eps = f64::from(policy.epsilon());
-    let mut w = Box::new(Work::new());
+    let mut w = Box::new(ShippedWork::new());
 
     if let Some(i) = args.iter().position(|a| a == "--dump") {
         let path = args.get(i + 1).expect("--dump FILE");

@@ -3,7 +3,7 @@
 //! (`half_cheetah` or `walker2d`) over its 32 recorded observations (`firmware/data/`, the
 //! same inputs the Cortex-M4F guard counts), after one untimed set-up. OP: `load` | `act` |
 //! `relevance_eps` (at the ε the blob carries) | `relevance_zplus`.
-use gnrel_firmware_check::{ShippedPolicy, Work};
+use gnrel_firmware_check::{ShippedPolicy, ShippedWork};
 use gnrel_runtime::Rule;
 use std::hint::black_box;
 
@@ -20,7 +20,7 @@ fn main() {
     };
     let policy = ShippedPolicy::parse(case.blob).expect("shipped blob");
     let steps = obs.len();
-    let mut w = Box::new(Work::new());
+    let mut w = Box::new(ShippedWork::new());
     let _ = policy.act(&obs[0], &mut w.ws);
     let mut sink = 0.0f32;
     for i in 0..iters {

@@ -2,20 +2,26 @@
 //! host (`src/bin/host.rs`, x86-64) both run, so that their outputs can be compared byte for
 //! byte: each shipped policy blob, embedded as `include_bytes!` (it stays in flash), acts on
 //! 32 recorded observations of its own closed loop (`firmware/data/*.obs`: f32 little-endian,
-//! from `gnrel trace --policy policies/NAME.gnrl --steps 32 --seed 0`), computes the full ε-rule
-//! relevance matrix, accumulates it, and ranks every fault by severity.
+//! the `obs` of `gnrel trace --policy policies/NAME.gnrl --steps 32 --seed 0`; a test in
+//! `tests/tests/closed_loop.rs` re-derives them), computes the full ε-rule relevance matrix,
+//! accumulates it, and ranks every fault by severity.
 //!
 //! Every number is printed as the hexadecimal bits of its f32, so equal text means equal bits.
-//! `no_std`, no allocation: all state is a caller-owned [`Work`].
+//! `no_std`, no allocation: all state is a caller-owned [`Work`], sized by the capacities of
+//! the policies it runs (the locomotion robots' 8-node graphs, the arm's 32-node one).
 #![no_std]
 #![deny(missing_docs)]
 
 use core::fmt::Write;
 use gnrel_runtime::{Accumulator, Fault, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Workspace};
 
-/// The capacities of the shipped policies: 8 nodes, 7 edges, width 32, 6 input features, 6
-/// actions.
+/// The capacities of the shipped locomotion policies (HalfCheetah, Walker2d): 8 nodes, 7
+/// edges, width 32, 6 input features, 6 actions.
 pub type ShippedPolicy<'a> = Policy<'a, 8, 7, 32, 6, 6>;
+
+/// The capacities of the shipped Fetch arm policy: 32 nodes (every body), 31 edges, width 32,
+/// 6 input features (the edges'), 7 actions (one per arm joint).
+pub type ArmPolicy<'a> = Policy<'a, 32, 31, 32, 6, 7>;
 
 /// One embedded policy and its recorded observations.
 pub struct Case {
@@ -29,7 +35,7 @@ pub struct Case {
     pub obs_dim: usize,
 }
 
-/// The shipped policies that fit the board (both do).
+/// The shipped locomotion policies, run at [`ShippedPolicy`]'s capacities.
 pub const CASES: [Case; 2] = [
     Case {
         name: "half_cheetah",
@@ -45,26 +51,41 @@ pub const CASES: [Case; 2] = [
     },
 ];
 
-/// The caller-owned state of a run (RAM: the four runtime types at the shipped capacities).
-pub struct Work {
+/// The shipped Fetch arm policy, run at [`ArmPolicy`]'s capacities.
+pub const ARM: Case = Case {
+    name: "fetch_reach",
+    blob: include_bytes!("../../../policies/fetch_reach.gnrl"),
+    obs: include_bytes!("../../data/fetch_reach.obs"),
+    obs_dim: 17,
+};
+
+/// The caller-owned state of a run (RAM: the four runtime types at capacities `N` nodes, `E`
+/// edges, width `W`, `F` input features, `A` actions).
+pub struct Work<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
     /// Forward activations.
-    pub ws: Workspace<8, 7, 32, 6, 6>,
+    pub ws: Workspace<N, E, W, F, A>,
     /// Relevance scratch.
-    pub rw: RelevanceWorkspace<8, 7, 32, 6, 6>,
+    pub rw: RelevanceWorkspace<N, E, W, F, A>,
     /// Relevance result.
-    pub rel: Relevance<8, 7, 6, 6>,
+    pub rel: Relevance<N, E, F, A>,
     /// Running means.
-    pub acc: Accumulator<8, 6>,
+    pub acc: Accumulator<N, A>,
 }
 
-impl Work {
+/// The state of a [`ShippedPolicy`] run.
+pub type ShippedWork = Work<8, 7, 32, 6, 6>;
+
+/// The state of an [`ArmPolicy`] run.
+pub type ArmWork = Work<32, 31, 32, 6, 7>;
+
+impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Work<N, E, W, F, A> {
     /// Zeroed state (`const`, for a `static`).
     pub const fn new() -> Self {
         Work { ws: Workspace::new(), rw: RelevanceWorkspace::new(), rel: Relevance::new(), acc: Accumulator::new() }
     }
 }
 
-impl Default for Work {
+impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Default for Work<N, E, W, F, A> {
     fn default() -> Self {
         Self::new()
     }
@@ -128,8 +149,13 @@ fn hex(out: &mut impl Write, values: impl Iterator<Item = f32>) -> core::fmt::Re
 
 /// Runs `case` and prints, per step, the action, the relevance matrix and the absorbed
 /// relevance, then every fault's severity score and rank.
-pub fn run(case: &Case, work: &mut Work, out: &mut impl Write, meter: &mut impl Meter) -> Result<(), CheckError> {
-    let policy = ShippedPolicy::parse(case.blob).map_err(CheckError::Blob)?;
+pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+    case: &Case,
+    work: &mut Work<N, E, W, F, A>,
+    out: &mut impl Write,
+    meter: &mut impl Meter,
+) -> Result<(), CheckError> {
+    let policy = Policy::<N, E, W, F, A>::parse(case.blob).map_err(CheckError::Blob)?;
     let d = *policy.dims();
     work.acc.reset();
     let steps = case.obs.len() / (4 * case.obs_dim);

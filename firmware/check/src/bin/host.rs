@@ -1,15 +1,24 @@
 //! The check on the host (x86-64): the text the firmware must print, bit for bit.
-use gnrel_firmware_check::{CASES, NoMeter, Work, run};
+use gnrel_firmware_check::{ARM, ArmWork, CASES, Case, CheckError, NoMeter, ShippedWork, run};
+use std::process::ExitCode;
 
-fn main() -> std::process::ExitCode {
+fn main() -> ExitCode {
     let mut out = String::new();
-    let mut work = Box::new(Work::new());
+    let mut work = Box::new(ShippedWork::new());
     for case in &CASES {
         if let Err(e) = run(case, &mut work, &mut out, &mut NoMeter) {
-            eprintln!("{}: {e:?}", case.name);
-            return std::process::ExitCode::FAILURE;
+            return failed(case, &e);
         }
     }
+    let mut arm = Box::new(ArmWork::new());
+    if let Err(e) = run(&ARM, &mut arm, &mut out, &mut NoMeter) {
+        return failed(&ARM, &e);
+    }
     print!("{out}");
-    std::process::ExitCode::SUCCESS
+    ExitCode::SUCCESS
+}
+
+fn failed(case: &Case, e: &CheckError) -> ExitCode {
+    eprintln!("{}: {e:?}", case.name);
+    ExitCode::FAILURE
 }
