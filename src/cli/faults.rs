@@ -5,8 +5,8 @@
 //! pooled the rank correlations of prediction and drop, with permutation p-values, for the
 //! runtime's severity and for every other read-out and baseline measured on the same steps.
 //! Writes `DIR/faults.json` (schema: docs/faults.md), `DIR/faults.csv` and `DIR/faults.png`.
-use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, print_stdout, robot_of};
-use crate::faults::{nominal, report, sweep};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout, robot_of};
+use crate::faults::{critic, nominal, report, sweep};
 use anyhow::Result;
 use gnrel_files::Staged;
 use gnrel_models::RobotGraph;
@@ -20,6 +20,11 @@ pub struct Args {
     /// Only the thesis's modes (occluded sensors, blocked actuators).
     #[arg(long)]
     thesis_modes: bool,
+    /// A training checkpoint of the policy (`RUN/checkpoint.bin`): its critics' one-step value
+    /// loss of each fault on the nominal steps joins the predictors as `critic_value_loss`
+    /// (a host-side predictor; the blob carries no critics).
+    #[arg(long, value_name = "CHECKPOINT")]
+    critic: Option<std::path::PathBuf>,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -28,13 +33,28 @@ pub fn run(a: Args) -> Result<()> {
     let (episodes, seed) = (*episodes, *seed);
     let (json_path, csv_path, png_path) =
         (a.report.out.join("faults.json"), a.report.out.join("faults.csv"), a.report.out.join("faults.png"));
-    check_outputs(&[policy_path], &[("faults.json", &json_path), ("faults.csv", &csv_path), ("faults.png", &png_path)], a.report.force)?;
+    let inputs: Vec<&std::path::Path> = std::iter::once(policy_path.as_path()).chain(a.critic.as_deref()).collect();
+    check_outputs(&inputs, &[("faults.json", &json_path), ("faults.csv", &csv_path), ("faults.png", &png_path)], a.report.force)?;
     let file = PolicyFile::read(policy_path)?;
     let policy = file.parse()?;
     let name = policy_path.display().to_string();
     let robot = robot_of(&policy, &name)?;
     let graph = RobotGraph::for_robot(robot)?;
     let faults = sweep::faults(&graph, a.thesis_modes);
+    let mut critic = a.critic.as_deref().map(critic::Critic::load).transpose()?;
+    if let Some(c) = &critic {
+        let want = (policy.dims().obs, graph.actions.len());
+        if c.dims() != want {
+            bad_input!(
+                "--critic {}: its critics take {} observations and {} actions, the policy {} and {}",
+                a.critic.as_deref().map(|p| p.display().to_string()).unwrap_or_default(),
+                c.dims().0,
+                c.dims().1,
+                want.0,
+                want.1
+            );
+        }
+    }
 
     let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) { ProgressBar::new(0) } else { ProgressBar::hidden() };
     bar.set_length((episodes + faults.len()) as u64);
@@ -43,7 +63,7 @@ pub fn run(a: Args) -> Result<()> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_message("nominal episodes (relevance, baselines)");
-    let nominal = nominal::measure(&policy, robot, episodes, seed, &|| bar.inc(1))?;
+    let nominal = nominal::measure(&policy, robot, episodes, seed, critic.as_mut(), &|| bar.inc(1))?;
     let mut measured = Vec::with_capacity(faults.len());
     for inj in faults {
         bar.set_message(gnrel_models::fault::describe(inj, &graph));
@@ -53,7 +73,7 @@ pub fn run(a: Args) -> Result<()> {
     bar.finish_and_clear();
 
     let rows = report::rows(&policy, &graph, &nominal, &measured)?;
-    let head = json!({
+    let mut head = json!({
         "policy": name,
         "env": robot.id(),
         "engine": "runtime",
@@ -62,6 +82,9 @@ pub fn run(a: Args) -> Result<()> {
         "epsilon": policy.epsilon(),
         "severity": "the runtime's Policy::severity_in: the relevance share accumulated over the nominal episodes times the fault mode's weight",
     });
+    if let (Some(path), Some(gap)) = (&a.critic, nominal.critic_actor_gap) {
+        head["critic"] = json!({ "checkpoint": path.display().to_string(), "actor_gap": gap });
+    }
     let report_json = report::json(&rows, &nominal, head, None);
     std::fs::create_dir_all(&a.report.out)?;
     let mut parts = Vec::new();

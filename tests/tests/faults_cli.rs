@@ -95,3 +95,52 @@ fn explain_writes_the_thesis_read_out_beside_the_severity() {
         assert_eq!(&std::fs::read(out.join(png)).expect("png")[1..4], b"PNG");
     }
 }
+
+/// `--critic RUN/checkpoint.bin`: the run's critics' one-step value loss of each fault joins the
+/// predictors, on the same nominal steps; the report says which checkpoint and how far its actor
+/// is from the swept blob (0 here: the run's final blob and its final checkpoint). A file that
+/// is not a checkpoint is refused with its path and reason, before any episode runs.
+#[test]
+fn a_sweep_with_the_runs_critics_adds_their_value_loss() {
+    let dir = std::env::temp_dir().join(format!("gnrel-faults-critic-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = dir.join("run");
+    let o = gnrel().args(gnrel_tests::small_train(&["--steps", "600", "--out"])).arg(&run).output().expect("train");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (blob, ckpt, out) = (run.join("policy.gnrl"), run.join("checkpoint.bin"), dir.join("report"));
+    let o = gnrel()
+        .args(["faults", "--episodes", "2", "--seed", "1", "--thesis-modes", "--policy"])
+        .arg(&blob)
+        .arg("--critic")
+        .arg(&ckpt)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("faults");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(out.join("faults.json")).expect("json")).expect("parse");
+    assert_eq!(r["critic"]["checkpoint"], ckpt.display().to_string());
+    let gap = r["critic"]["actor_gap"].as_f64().expect("actor_gap");
+    assert!(gap < 1e-5, "the final checkpoint holds the blob's actor: gap {gap}");
+    for kind in ["sensor", "actuator"] {
+        let c = &r["predictors"]["critic_value_loss"][kind];
+        assert_eq!(c["n"], if kind == "sensor" { 7 } else { 6 }, "{kind}: {c}");
+        assert!(c["spearman"].as_f64().is_some_and(|s| (-1.0..=1.0).contains(&s)), "{kind}: {c}");
+    }
+    // Not a checkpoint: a typed refusal naming the file, and no report.
+    let bad = dir.join("bad-report");
+    let o = gnrel()
+        .args(["faults", "--episodes", "1", "--thesis-modes", "--policy"])
+        .arg(&blob)
+        .arg("--critic")
+        .arg(&blob)
+        .arg("--out")
+        .arg(&bad)
+        .output()
+        .expect("faults");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_ne!(o.status.code(), Some(0));
+    assert!(err.contains("--critic") && err.contains("not a gnrel checkpoint"), "{err}");
+    assert!(!bad.join("faults.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -348,6 +348,17 @@ impl Sac {
         (self.s.actor.out[..a].to_vec(), self.s.actor.out[a..2 * a].to_vec())
     }
 
+    /// SAC's value estimate `min(Q₁, Q₂)(s, a)` for `b` rows of observations and actions (the
+    /// actions in control units, as the critics were trained on them).
+    pub fn q_min(&mut self, obs: &[f32], act: &[f32], b: usize) -> Vec<f32> {
+        let s = &mut self.s;
+        concat_rows(obs, obs.len() / b.max(1), act, act.len() / b.max(1), b, &mut s.qin);
+        let [q0, q1] = &mut s.q;
+        self.critic.forward(&self.q_p[0], &s.qin, b, &mut q0.cache);
+        self.critic.forward(&self.q_p[1], &s.qin, b, &mut q1.cache);
+        q0.cache.out.iter().zip(&q1.cache.out).map(|(x, y)| x.min(*y)).collect()
+    }
+
     /// A stochastic action for one observation.
     pub fn act_stochastic(&mut self, obs: &[f32], rng: &mut impl Rng) -> Vec<f32> {
         self.actor.forward(&self.actor_p, obs, 1, &mut self.s.actor);
