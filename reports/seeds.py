@@ -7,6 +7,7 @@ p-value that shuffles the drops within each policy (10,000 rounds, seeded); and 
 over every robot's policies.
 
     python3 reports/seeds.py [reports/faults]
+    python3 reports/seeds.py reports/critic      # the critics' value loss beside the rest
 
 Standard library only; reads `faults.json` (schema gnrel-faults v2). The predictors other than
 the severity are taken with the fault's mode weight (`predictors_mode_weighted`): the severity's
@@ -17,7 +18,8 @@ import sys
 from sweeps import load_sweeps
 
 PREDICTORS = [("thesis read-out", "thesis"), ("gradient × input", "gradient_x_input"), ("occlusion", "occlusion"),
-              ("applied relevance", "applied_relevance"), ("joint power", "power"), ("joint torque", "torque")]
+              ("applied relevance", "applied_relevance"), ("joint power", "power"), ("joint torque", "torque"),
+              ("critic value loss", "critic_value_loss")]
 
 
 def ranks(v):
@@ -70,7 +72,8 @@ def main():
         for kind in ("sensor", "actuator"):
             rows = [("**severity**", [sweeps[n]["correlation"][kind]["spearman"] for n in names])]
             for label, p in PREDICTORS:
-                if kind in sweeps[names[0]]["predictors_mode_weighted"].get(p, {}):
+                # A predictor some sweeps lack (critic_value_loss needs `--critic`) is left out.
+                if all(kind in sweeps[n]["predictors_mode_weighted"].get(p, {}) for n in names):
                     rows.append((label, [sweeps[n]["predictors_mode_weighted"][p][kind]["spearman"] for n in names]))
             for label, v in rows:
                 print(f"| {label} | {kind} | {st.fmean(v):+.2f} ± {st.stdev(v):.2f} | {' / '.join(f'{x:+.2f}' for x in v)} |")
