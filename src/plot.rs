@@ -1,7 +1,7 @@
 //! The CLI's pictures (plotters, bitmap backend): relevance heatmaps (`demo`, `explain`),
 //! importance bars (`explain`), the fault scatter (`faults`), and a study's learning curves and
 //! p-value matrix (`study-report`).
-use gnrel_trainer::plot::font_available;
+use gnrel_trainer::plot::{font_available, tick_label};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -224,7 +224,8 @@ pub fn curves(path: &Path, title: &str, y_label: &str, series: &[Curve]) -> Resu
         .build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))?;
     let mut mesh = chart.configure_mesh();
     let whole = |v: &f64| format!("{v:.0}");
-    mesh.x_label_formatter(&whole).y_label_formatter(&whole);
+    let y_tick = tick_label(hi - lo);
+    mesh.x_label_formatter(&whole).y_label_formatter(&y_tick);
     if text {
         mesh.x_desc("environment steps").y_desc(y_label);
     } else {

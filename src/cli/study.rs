@@ -294,10 +294,15 @@ pub fn run(a: Args) -> Result<()> {
     commit_all(parts)?;
     let _ = std::fs::remove_dir_all(&staging);
 
-    let mut text = format!("{title}\n{:<28} {:>5} {:>12} {:>22}\n", "condition", "seeds", "final mean", "95 % CI");
+    // As wide as the longest condition (the arm's are `sensor:robot0:shoulder_lift_link`), and
+    // two decimals when the returns are small (the arm's are a few units below 0).
+    let w = conditions.iter().map(|c| c.name.chars().count()).max().unwrap_or(0).max(28);
+    let small = conditions.iter().flat_map(|c| c.finals()).all(|x| x.abs() < 100.0);
+    let d = if small { 2 } else { 1 };
+    let mut text = format!("{title}\n{:<w$} {:>5} {:>12} {:>22}\n", "condition", "seeds", "final mean", "95 % CI");
     for c in &conditions {
         let (m, h) = mean_ci95(&c.finals());
-        text += &format!("{:<28} {:>5} {m:>12.1} {:>22}\n", c.name, c.runs.len(), format!("[{:.1}, {:.1}]", m - h, m + h));
+        text += &format!("{:<w$} {:>5} {m:>12.d$} {:>22}\n", c.name, c.runs.len(), format!("[{:.d$}, {:.d$}]", m - h, m + h));
     }
     if let Some(s) = &report["severity"].as_object() {
         for kind in ["sensor", "actuator", "pooled"] {

@@ -23,6 +23,15 @@ pub fn font_available() -> bool {
     })
 }
 
+/// Axis labels for an axis spanning `span`: as many decimals as its ~10 ticks need to differ
+/// (none from a span of 100 up; the arm's fine-tuning curves span about 2, so 1), so that
+/// neighbouring ticks never print alike.
+pub fn tick_label(span: f64) -> impl Fn(&f64) -> String {
+    let step = span.abs() / 10.0;
+    let decimals = if step.is_finite() && step > 0.0 { (-step.log10()).ceil().clamp(0.0, 6.0) as usize } else { 0 };
+    move |v: &f64| format!("{v:.decimals$}")
+}
+
 /// Draws training-episode returns (thin, with a 10-episode running mean) and deterministic
 /// evaluation means (points, ± std bars) against environment steps.
 pub fn learning_curve(
@@ -45,12 +54,10 @@ pub fn learning_curve(
         b.caption(title, ("sans-serif", 22));
     }
     let mut chart = b.build_cartesian_2d(0f64..total.max(1) as f64, (lo - pad)..(hi + pad))?;
+    let y_label = tick_label(hi - lo);
     let mut mesh = chart.configure_mesh();
     if text {
-        mesh.x_desc("environment steps")
-            .y_desc("return")
-            .x_label_formatter(&|x| format!("{:.0}k", x / 1000.0))
-            .y_label_formatter(&|y| format!("{y:.0}"));
+        mesh.x_desc("environment steps").y_desc("return").x_label_formatter(&|x| format!("{:.0}k", x / 1000.0)).y_label_formatter(&y_label);
     } else {
         mesh.disable_x_axis().disable_y_axis();
     }
@@ -85,4 +92,19 @@ pub fn learning_curve(
     }
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick_label;
+
+    #[test]
+    fn tick_labels_have_the_decimals_their_span_needs() {
+        assert_eq!(tick_label(7000.0)(&6543.21), "6543");
+        assert_eq!(tick_label(100.0)(&-12.34), "-12");
+        assert_eq!(tick_label(2.6)(&-1.25), "-1.2");
+        assert_eq!(tick_label(0.3)(&0.125), "0.12");
+        assert_eq!(tick_label(0.0)(&3.7), "4");
+        assert_eq!(tick_label(f64::NAN)(&3.7), "4");
+    }
 }
