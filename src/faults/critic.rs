@@ -36,7 +36,7 @@ impl Critic {
         self.sac.act_deterministic(obs)
     }
 
-    /// `min(Q₁, Q₂)` for each of the `actions.len() / obs.len()`-many actions at one state.
+    /// `min(Q₁, Q₂)` at one state `obs` for each action in `actions` (rows of the action width).
     pub fn q(&mut self, obs: &[f32], actions: &[f32]) -> Vec<f32> {
         let (_, a) = self.dims();
         let b = actions.len() / a.max(1);

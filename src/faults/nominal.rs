@@ -125,17 +125,18 @@ pub fn measure(
                 s.torque[a] += (tr.applied[a] * gear[a]).abs();
                 s.power[a] += (tr.applied[a] * gear[a] * tr.qvel[dof[a]]).abs();
             }
-            // Occlusion sensitivity: the action change when one component's sensors read 0.
             let obs = rt.obs_f32().to_vec();
-            // The critics' rows: the applied action, each actuator blocked, each component's
-            // sensors occluded (the action the policy takes blinded).
-            let applied: Vec<f32> = tr.applied.iter().map(|&x| x as f32).collect();
-            let mut rows = applied.clone();
-            for a in 0..na {
-                let mut blocked = applied.clone();
-                blocked[a] = 0.0;
-                rows.extend_from_slice(&blocked);
+            // The critics' rows (with a critic): the applied action, each actuator blocked, then
+            // (below) each component's sensors occluded — the action the policy takes blinded.
+            let mut rows = Vec::new();
+            if critic.is_some() {
+                let applied: Vec<f32> = tr.applied.iter().map(|&x| x as f32).collect();
+                rows.extend_from_slice(&applied);
+                for a in 0..na {
+                    rows.extend(applied.iter().enumerate().map(|(j, &x)| if j == a { 0.0 } else { x }));
+                }
             }
+            // Occlusion sensitivity: the action change when one component's sensors read 0.
             for (c, comp) in graph.components.iter().enumerate() {
                 let mut o = obs.clone();
                 for &i in &comp.obs {
@@ -143,7 +144,9 @@ pub fn measure(
                 }
                 let a2 = p.act(&o, &mut ws2)?;
                 s.occlusion[c] += a2.iter().zip(tr.action).map(|(x, y)| (f64::from(*x) - y).abs()).sum::<f64>();
-                rows.extend_from_slice(a2);
+                if critic.is_some() {
+                    rows.extend_from_slice(a2);
+                }
             }
             if let Some(critic) = critic.as_deref_mut() {
                 let own = critic.act(&obs);
