@@ -26,6 +26,34 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
 
+/// Sensor feature `x` under `mode`: its nominal spread `spread`, its value at the fault's onset
+/// `held` (stuck), noise drawn from `noise` for noisy sensors only (so a generator's sequence
+/// depends only on the noisy features read). The one definition of a faulted reading: the
+/// environment wrapper and the critics' counterfactuals (`gnrel faults --critic`) both use it.
+pub fn faulted_feature(mode: Mode, x: f64, spread: f64, held: f64, noise: &mut impl rand::Rng) -> f64 {
+    match mode {
+        Mode::Zero => 0.0,
+        Mode::Stuck => held,
+        Mode::Noisy(sigma) => {
+            let n: f64 = StandardNormal.sample(noise);
+            x + sigma * spread * n
+        }
+        Mode::Biased(b) => x + b * spread,
+        Mode::Weak(_) => x,
+    }
+}
+
+/// Actuator command `x` under `mode`, `first` the first command after the onset (stuck): the
+/// one definition of a faulted control.
+pub fn faulted_command(mode: Mode, x: f64, first: f64) -> f64 {
+    match mode {
+        Mode::Zero => 0.0,
+        Mode::Weak(k) => k * x,
+        Mode::Stuck => first,
+        Mode::Noisy(_) | Mode::Biased(_) => x,
+    }
+}
+
 /// A fault and how it fails.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Injection {
@@ -162,16 +190,8 @@ impl FaultyEnv {
         }
         for (k, &i) in component.obs.iter().enumerate() {
             let spread = self.spread.get(i).copied().unwrap_or(0.0);
-            obs[i] = match mode {
-                Mode::Zero => 0.0,
-                Mode::Stuck => self.held.get(k).copied().unwrap_or(0.0),
-                Mode::Noisy(sigma) => {
-                    let n: f64 = StandardNormal.sample(&mut self.noise);
-                    obs[i] + sigma * spread * n
-                }
-                Mode::Biased(b) => obs[i] + b * spread,
-                Mode::Weak(_) => obs[i],
-            };
+            let held = self.held.get(k).copied().unwrap_or(0.0);
+            obs[i] = faulted_feature(mode, obs[i], spread, held, &mut self.noise);
         }
     }
     /// Resets; returns the (possibly faulted) observation.
@@ -188,18 +208,11 @@ impl FaultyEnv {
         if let Some(Injection { fault: Fault::Actuator(a), mode }) = self.injection
             && let Some(x) = applied.get_mut(a)
         {
-            *x = match mode {
-                Mode::Zero => 0.0,
-                Mode::Weak(k) => k * *x,
-                Mode::Stuck => {
-                    // The first command after the onset is held from then on.
-                    if self.held.is_empty() {
-                        self.held.push(*x);
-                    }
-                    self.held[0]
-                }
-                Mode::Noisy(_) | Mode::Biased(_) => *x,
-            };
+            // The first command after the onset is held from then on (stuck).
+            if mode == Mode::Stuck && self.held.is_empty() {
+                self.held.push(*x);
+            }
+            *x = faulted_command(mode, *x, self.held.first().copied().unwrap_or(*x));
         }
         let mut step = self.env.step(&applied)?;
         self.observe(&mut step.obs, false);

@@ -64,6 +64,13 @@ pub fn run(a: Args) -> Result<()> {
     );
     bar.set_message("nominal episodes (relevance, baselines)");
     let nominal = nominal::measure(&policy, robot, episodes, seed, critic.as_mut(), &|| bar.inc(1))?;
+    let in_mode = match (critic.as_mut(), &nominal.critic_steps) {
+        (Some(c), Some(steps)) => {
+            bar.set_message("the critics' value loss of every fault in its mode");
+            Some(critic::in_mode(c, &policy, &graph, steps, &nominal.spread, &faults, seed)?)
+        }
+        _ => None,
+    };
     let mut measured = Vec::with_capacity(faults.len());
     for inj in faults {
         bar.set_message(gnrel_models::fault::describe(inj, &graph));
@@ -72,7 +79,10 @@ pub fn run(a: Args) -> Result<()> {
     }
     bar.finish_and_clear();
 
-    let rows = report::rows(&policy, &graph, &nominal, &measured)?;
+    let mut rows = report::rows(&policy, &graph, &nominal, &measured)?;
+    for (row, loss) in rows.iter_mut().zip(in_mode.into_iter().flatten()) {
+        row.critic_in_mode = Some(loss);
+    }
     let mut head = json!({
         "policy": name,
         "env": robot.id(),

@@ -8,9 +8,17 @@
 //! carries what the actor's relevance cannot: how much the motion depends on a joint's work.
 //! It is a one-step deviation (the critics assume the policy acts unfaulted afterwards), and the
 //! critics are the training run's, not part of the blob: a host-side predictor, measured beside
-//! the runtime's severity.
+//! the runtime's severity. Two scores: per component, the blocked / occluded action's loss
+//! (`critic_value_loss`, taken × the mode weight like every component score), and per fault,
+//! the loss of the action the fault leaves in its own mode ([`in_mode`],
+//! `critic_value_loss_in_mode`).
 use anyhow::{Context, Result};
+use gnrel_models::RobotGraph;
+use gnrel_models::controllers::{HostPolicy, HostWorkspace};
+use gnrel_models::fault::{Fault, Injection, faulted_command, faulted_feature};
 use gnrel_trainer::sac::Sac;
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
 use std::path::Path;
 
 /// The critics of a training checkpoint.
@@ -43,4 +51,78 @@ impl Critic {
         let rows: Vec<f32> = (0..b).flat_map(|_| obs.iter().copied()).collect();
         self.sac.q_min(&rows, actions, b)
     }
+}
+
+/// The nominal steps the critics' in-mode counterfactuals are evaluated on: each step's
+/// (unfaulted) observation and applied control, and where each episode starts (the onset of a
+/// stuck fault).
+#[derive(Clone, Debug, Default)]
+pub struct Steps {
+    obs: Vec<Vec<f64>>,
+    applied: Vec<Vec<f64>>,
+    /// True at an episode's first step.
+    first: Vec<bool>,
+}
+
+impl Steps {
+    /// Records one step (`t` its index within the episode).
+    pub fn push(&mut self, t: usize, obs: &[f64], applied: &[f64]) {
+        self.obs.push(obs.to_vec());
+        self.applied.push(applied.to_vec());
+        self.first.push(t == 0);
+    }
+}
+
+/// Each fault's critics' value loss *in its own mode*, averaged over the nominal `steps`:
+/// `Q(s, a) − Q(s, a_fault)` with `a_fault` the control the fault leaves (an actuator blocked,
+/// weakened, or holding the episode's first command) or the action the policy takes on the
+/// faulted reading (a sensor occluded, holding its episode-start value, noisy or biased by the
+/// features' nominal `spread`) — the fault definitions of `gnrel_models::fault`, one step deep.
+/// Noise is drawn from a generator seeded by `seed`, in a fixed order.
+pub fn in_mode(
+    critic: &mut Critic,
+    policy: &HostPolicy<'_>,
+    graph: &RobotGraph,
+    steps: &Steps,
+    spread: &[f64],
+    faults: &[Injection],
+    seed: u64,
+) -> Result<Vec<f64>> {
+    let mut noise = Pcg64::seed_from_u64(seed ^ 0xC0FF_EE00_C417_1C00);
+    let mut ws = Box::new(HostWorkspace::new());
+    let mut loss = vec![0.0; faults.len()];
+    let (mut first_obs, mut first_cmd): (&[f64], &[f64]) = (&[], &[]);
+    let mut rows: Vec<f32> = Vec::new();
+    for ((obs, applied), &first) in steps.obs.iter().zip(&steps.applied).zip(&steps.first) {
+        if first {
+            (first_obs, first_cmd) = (obs, applied);
+        }
+        rows.clear();
+        rows.extend(applied.iter().map(|&x| x as f32));
+        for inj in faults {
+            match inj.fault {
+                Fault::Actuator(a) => {
+                    rows.extend(applied.iter().enumerate().map(|(j, &x)| {
+                        (if j == a { faulted_command(inj.mode, x, first_cmd.get(j).copied().unwrap_or(x)) } else { x }) as f32
+                    }))
+                }
+                Fault::Sensor(c) => {
+                    let mut o = obs.clone();
+                    for &i in graph.components.get(c).map_or(&[][..], |comp| &comp.obs) {
+                        let held = first_obs.get(i).copied().unwrap_or(0.0);
+                        o[i] = faulted_feature(inj.mode, obs[i], spread.get(i).copied().unwrap_or(0.0), held, &mut noise);
+                    }
+                    let o32: Vec<f32> = o.iter().map(|&x| x as f32).collect();
+                    rows.extend_from_slice(policy.act(&o32, &mut ws)?);
+                }
+            }
+        }
+        let obs32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
+        let q = critic.q(&obs32, &rows);
+        for (l, qf) in loss.iter_mut().zip(&q[1..]) {
+            *l += f64::from(q[0]) - f64::from(*qf);
+        }
+    }
+    let n = steps.obs.len().max(1) as f64;
+    Ok(loss.into_iter().map(|l| l / n).collect())
 }

@@ -1,7 +1,7 @@
 //! The nominal (fault-free) episodes: returns, the runtime's accumulated relevance and
 //! severity, and, on the same steps, every candidate read-out and baseline a fault's cost could
 //! be predicted from.
-use super::critic::Critic;
+use super::critic::{Critic, Steps};
 use anyhow::Result;
 use gnrel_models::RobotGraph;
 use gnrel_models::controllers::{HostAccumulator, HostPolicy, HostRelevance, HostRelevanceWorkspace, HostRuntime, HostWorkspace};
@@ -37,6 +37,8 @@ pub struct Nominal {
     /// action and the swept policy's over the nominal steps (0 when the checkpoint holds the
     /// swept actor; larger when the policy is, say, the run's best periodic actor instead).
     pub critic_actor_gap: Option<f64>,
+    /// With `--critic`: every nominal step, for the critics' in-mode counterfactuals.
+    pub critic_steps: Option<Steps>,
 }
 
 /// Sums over steps of the per-step quantities the predictors are built from.
@@ -102,6 +104,7 @@ pub fn measure(
     let mut env = FaultyEnv::new(Env::new(robot, seed)?, None);
     let mut ctl = HostRuntime::new(policy.clone());
     let mut returns = Vec::with_capacity(episodes);
+    let mut steps = critic.is_some().then(Steps::default);
     for k in 0..episodes {
         env.reseed(seed + k as u64);
         let ep = run_episode(&mut env, &mut ctl, MAX_EPISODE_STEPS, |rt, tr| -> Result<()> {
@@ -147,6 +150,9 @@ pub fn measure(
                 if critic.is_some() {
                     rows.extend_from_slice(a2);
                 }
+            }
+            if let Some(steps) = steps.as_mut() {
+                steps.push(tr.t, tr.obs, tr.applied);
             }
             if let Some(critic) = critic.as_deref_mut() {
                 let own = critic.act(&obs);
@@ -199,6 +205,7 @@ pub fn measure(
         spread: moments.std(),
         predictors,
         critic_actor_gap,
+        critic_steps: steps,
     })
 }
 

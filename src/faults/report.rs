@@ -53,7 +53,12 @@ pub struct Row {
     pub severity: gnrel_runtime::Severity,
     /// The mode's weight (`gnrel_runtime::Mode::weight`): the severity is the share × this.
     pub weight: f64,
+    /// With `--critic`: the critics' value loss of this fault in its own mode.
+    pub critic_in_mode: Option<f64>,
 }
+
+/// The per-fault predictor of `gnrel faults --critic` (`critic::in_mode`).
+const CRITIC_IN_MODE: &str = "critic_value_loss_in_mode";
 
 /// Builds the rows.
 pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, measured: &[Measured]) -> Result<Vec<Row>> {
@@ -81,6 +86,7 @@ pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, meas
                 success_rate: m.success_rate,
                 severity: policy.severity_in(&nominal.acc, m.injection.fault, m.injection.mode)?,
                 weight: f64::from(m.injection.mode.weight(m.injection.fault)?),
+                critic_in_mode: None,
             })
         })
         .collect()
@@ -146,7 +152,17 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
         }
         out
     };
-    let (predictors, weighted) = (predictor_correlations(false, 29), predictor_correlations(true, 31));
+    let (mut predictors, mut weighted) = (predictor_correlations(false, 29), predictor_correlations(true, 31));
+    // A per-fault score (it knows the mode already): the same record in both maps.
+    if rows.iter().any(|r| r.critic_in_mode.is_some()) {
+        let mut per_kind = serde_json::Map::new();
+        for kind in kinds {
+            let (x, y) = xy(&pick(Some(kind)), &|r: &Row| r.critic_in_mode);
+            per_kind.insert(kind.into(), correlation(&x, &y, 37));
+        }
+        predictors.insert(CRITIC_IN_MODE.into(), Value::Object(per_kind.clone()));
+        weighted.insert(CRITIC_IN_MODE.into(), Value::Object(per_kind));
+    }
     let agree = rows.iter().filter(|r| r.severity.level == band(r.share)).count();
     let (fitted, fitted_agree) = calibrate(rows);
     let faults: Vec<Value> = rows
@@ -159,6 +175,7 @@ pub fn json(rows: &[Row], nominal: &Nominal, head: Value, mode_filter: Option<&s
                     let v = if r.kind == "sensor" { &s.sensor } else { &s.actuator };
                     v.get(r.index).map(|x| ((*n).to_owned(), json!(x)))
                 })
+                .chain(r.critic_in_mode.map(|x| (CRITIC_IN_MODE.to_owned(), json!(x))))
                 .collect();
             let mut row = json!({
                 "fault": r.name,

@@ -109,7 +109,7 @@ fn a_sweep_with_the_runs_critics_adds_their_value_loss() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (blob, ckpt, out) = (run.join("policy.gnrl"), run.join("checkpoint.bin"), dir.join("report"));
     let o = gnrel()
-        .args(["faults", "--episodes", "2", "--seed", "1", "--thesis-modes", "--policy"])
+        .args(["faults", "--episodes", "2", "--seed", "1", "--policy"])
         .arg(&blob)
         .arg("--critic")
         .arg(&ckpt)
@@ -124,9 +124,32 @@ fn a_sweep_with_the_runs_critics_adds_their_value_loss() {
     assert!(gap < 1e-5, "the final checkpoint holds the blob's actor: gap {gap}");
     for kind in ["sensor", "actuator"] {
         let c = &r["predictors"]["critic_value_loss"][kind];
-        assert_eq!(c["n"], if kind == "sensor" { 7 } else { 6 }, "{kind}: {c}");
+        assert_eq!(c["n"], if kind == "sensor" { 7 * 4 } else { 6 * 3 }, "{kind}: {c}");
         assert!(c["spearman"].as_f64().is_some_and(|s| (-1.0..=1.0).contains(&s)), "{kind}: {c}");
+        // The per-fault score knows the mode: the same record with and without the weight.
+        let m = &r["predictors"]["critic_value_loss_in_mode"][kind];
+        assert_eq!(m, &r["predictors_mode_weighted"]["critic_value_loss_in_mode"][kind]);
+        assert_eq!(m["n"], c["n"]);
     }
+    // In the thesis's modes the in-mode counterfactual is the component score's (a blocked
+    // joint's zero, the policy on zeroed sensors): the two computations agree exactly; in the
+    // other modes the fault's own control or reading gives another loss.
+    let faults = r["faults"].as_array().expect("faults");
+    let (mut same, mut other) = (0, 0);
+    for f in faults {
+        let (in_mode, component) = (
+            f["predictors"]["critic_value_loss_in_mode"].as_f64().expect("in mode"),
+            f["predictors"]["critic_value_loss"].as_f64().expect("score"),
+        );
+        if f["mode"] == "occluded" || f["mode"] == "blocked" {
+            assert!((in_mode - component).abs() <= 1e-9 * component.abs().max(1.0), "{}: {in_mode} vs {component}", f["fault"]);
+            same += 1;
+        } else if (in_mode - component).abs() > 1e-9 * component.abs().max(1.0) {
+            other += 1;
+        }
+    }
+    assert_eq!(same, 13);
+    assert!(other > 20, "only {other} of 33 other-mode faults differ from their component's blocked/occluded loss");
     // Not a checkpoint: a typed refusal naming the file, and no report.
     let bad = dir.join("bad-report");
     let o = gnrel()
