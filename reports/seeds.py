@@ -19,7 +19,7 @@ from sweeps import load_sweeps
 
 PREDICTORS = [("thesis read-out", "thesis"), ("gradient × input", "gradient_x_input"), ("occlusion", "occlusion"),
               ("applied relevance", "applied_relevance"), ("joint power", "power"), ("joint torque", "torque"),
-              ("critic value loss", "critic_value_loss")]
+              ("critic value loss", "critic_value_loss"), ("critic value loss in mode", "critic_value_loss_in_mode")]
 
 
 def ranks(v):
