@@ -36,7 +36,7 @@ impl Critic {
     /// Observation and action widths the critics take.
     pub fn dims(&self) -> (usize, usize) {
         let a = self.sac.actions();
-        (self.sac.critic.input() - a, a)
+        (self.sac.critic.input().saturating_sub(a), a)
     }
 
     /// The checkpoint's own deterministic action for `obs` (to check it is the swept policy's).
