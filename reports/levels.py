@@ -18,7 +18,7 @@ import tempfile
 from collections import Counter, defaultdict
 from pathlib import Path
 
-from sweeps import load_sweeps
+from sweeps import load_sweeps, sweeps_root
 
 ROOT = Path(__file__).resolve().parent.parent
 GNREL = os.environ.get("GNREL", str(ROOT / "target/release/gnrel"))
@@ -38,7 +38,7 @@ def calibrated_agreement(root, fitted, held, policy):
 
 
 def main():
-    root = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parent / "faults")
+    root = sweeps_root(sys.argv)
     robots = load_sweeps(sys.argv)
     print("| robot | held-out sweep | faults | calibrated thresholds (fitted on the others) | most common band | most common band of its kind and mode |")
     print("|---|---|---|---|---|---|")

@@ -6,10 +6,15 @@ from collections import defaultdict
 from pathlib import Path
 
 
+def sweeps_root(argv):
+    """The sweeps' directory: `argv[1]`, by default reports/faults."""
+    return Path(argv[1] if len(argv) > 1 else Path(__file__).parent / "faults")
+
+
 def load_sweeps(argv):
-    """{env: {sweep directory name: report}} of `argv[1]` (default: reports/faults); exits with
-    a message on a report older than schema version 2 (its scores are mode-blind)."""
-    root = Path(argv[1] if len(argv) > 1 else Path(__file__).parent / "faults")
+    """{env: {sweep directory name: report}} under `sweeps_root(argv)`; exits with a message on
+    a report older than schema version 2 (its scores are mode-blind)."""
+    root = sweeps_root(argv)
     robots = defaultdict(dict)
     for f in sorted(root.glob("*/faults.json")):
         r = json.loads(f.read_text())

@@ -63,14 +63,17 @@ pub fn run(a: Args) -> Result<()> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_message("nominal episodes (relevance, baselines)");
-    let nominal = nominal::measure(&policy, robot, episodes, seed, critic.as_mut(), &|| bar.inc(1))?;
-    let in_mode = match (critic.as_mut(), &nominal.critic_steps) {
+    let mut nominal = nominal::measure(&policy, robot, episodes, seed, critic.is_some(), &|| bar.inc(1))?;
+    let evaluation = match (critic.as_mut(), &nominal.steps) {
         (Some(c), Some(steps)) => {
             bar.set_message("the critics' value loss of every fault in its mode");
-            Some(critic::in_mode(c, &policy, &graph, steps, &nominal.spread, &faults, seed)?)
+            Some(critic::evaluate(c, &policy, &graph, steps, &nominal.spread, &faults, seed)?)
         }
         _ => None,
     };
+    if let Some(e) = &evaluation {
+        nominal.predictors.push(("critic_value_loss", e.component.clone()));
+    }
     let mut measured = Vec::with_capacity(faults.len());
     for inj in faults {
         bar.set_message(gnrel_models::fault::describe(inj, &graph));
@@ -80,7 +83,7 @@ pub fn run(a: Args) -> Result<()> {
     bar.finish_and_clear();
 
     let mut rows = report::rows(&policy, &graph, &nominal, &measured)?;
-    for (row, loss) in rows.iter_mut().zip(in_mode.into_iter().flatten()) {
+    for (row, &loss) in rows.iter_mut().zip(evaluation.iter().flat_map(|e| &e.in_mode)) {
         row.critic_in_mode = Some(loss);
     }
     let mut head = json!({
@@ -92,8 +95,8 @@ pub fn run(a: Args) -> Result<()> {
         "epsilon": policy.epsilon(),
         "severity": "the runtime's Policy::severity_in: the relevance share accumulated over the nominal episodes times the fault mode's weight",
     });
-    if let (Some(path), Some(gap)) = (&a.critic, nominal.critic_actor_gap) {
-        head["critic"] = json!({ "checkpoint": path.display().to_string(), "actor_gap": gap });
+    if let (Some(path), Some(e)) = (&a.critic, &evaluation) {
+        head["critic"] = json!({ "checkpoint": path.display().to_string(), "actor_gap": e.actor_gap });
     }
     let report_json = report::json(&rows, &nominal, head, None);
     std::fs::create_dir_all(&a.report.out)?;

@@ -8,10 +8,11 @@
 //! carries what the actor's relevance cannot: how much the motion depends on a joint's work.
 //! It is a one-step deviation (the critics assume the policy acts unfaulted afterwards), and the
 //! critics are the training run's, not part of the blob: a host-side predictor, measured beside
-//! the runtime's severity. Two scores: per component, the blocked / occluded action's loss
-//! (`critic_value_loss`, taken × the mode weight like every component score), and per fault,
-//! the loss of the action the fault leaves in its own mode ([`in_mode`],
-//! `critic_value_loss_in_mode`).
+//! the runtime's severity. Two scores, both from [`evaluate`]: per fault, the loss of the action
+//! the fault leaves in its own mode (`critic_value_loss_in_mode`), and per component, that of
+//! its blocked / occluded fault (`critic_value_loss`, taken × the mode weight like every
+//! component score).
+use super::nominal::Scores;
 use anyhow::{Context, Result};
 use gnrel_models::RobotGraph;
 use gnrel_models::controllers::{HostPolicy, HostWorkspace};
@@ -39,11 +40,6 @@ impl Critic {
         (self.sac.critic.input().saturating_sub(a), a)
     }
 
-    /// The checkpoint's own deterministic action for `obs` (to check it is the swept policy's).
-    pub fn act(&mut self, obs: &[f32]) -> Vec<f32> {
-        self.sac.act_deterministic(obs)
-    }
-
     /// `min(Q₁, Q₂)` at one state `obs` for each action in `actions` (rows of the action width).
     pub fn q(&mut self, obs: &[f32], actions: &[f32]) -> Vec<f32> {
         let (_, a) = self.dims();
@@ -53,12 +49,13 @@ impl Critic {
     }
 }
 
-/// The nominal steps the critics' in-mode counterfactuals are evaluated on: each step's
-/// (unfaulted) observation and applied control, and where each episode starts (the onset of a
-/// stuck fault).
+/// The nominal steps the critics' counterfactuals are evaluated on: each step's (unfaulted)
+/// observation, commanded action and applied control, and where each episode starts (the onset
+/// of a stuck fault).
 #[derive(Clone, Debug, Default)]
 pub struct Steps {
     obs: Vec<Vec<f64>>,
+    action: Vec<Vec<f64>>,
     applied: Vec<Vec<f64>>,
     /// True at an episode's first step.
     first: Vec<bool>,
@@ -66,11 +63,51 @@ pub struct Steps {
 
 impl Steps {
     /// Records one step (`t` its index within the episode).
-    pub fn push(&mut self, t: usize, obs: &[f64], applied: &[f64]) {
+    pub fn push(&mut self, t: usize, obs: &[f64], action: &[f64], applied: &[f64]) {
         self.obs.push(obs.to_vec());
+        self.action.push(action.to_vec());
         self.applied.push(applied.to_vec());
         self.first.push(t == 0);
     }
+}
+
+/// What the critics say of a sweep's faults.
+pub struct Evaluation {
+    /// Per fault (in the sweep's order), the value loss in its own mode.
+    pub in_mode: Vec<f64>,
+    /// Per component and per actuator, the value loss of its blocked / occluded fault (the
+    /// sweep's thesis-mode faults: every sweep has them).
+    pub component: Scores,
+    /// The largest difference between the checkpoint actor's deterministic action and the swept
+    /// policy's over the nominal steps (0 when the checkpoint holds the swept actor; larger
+    /// when the policy is, say, the run's best periodic actor instead).
+    pub actor_gap: f64,
+}
+
+/// The critics on a sweep: [`in_mode`], the component scores read from its thesis-mode faults,
+/// and the actor gap.
+pub fn evaluate(
+    critic: &mut Critic,
+    policy: &HostPolicy<'_>,
+    graph: &RobotGraph,
+    steps: &Steps,
+    spread: &[f64],
+    faults: &[Injection],
+    seed: u64,
+) -> Result<Evaluation> {
+    let in_mode = in_mode(critic, policy, graph, steps, spread, faults, seed)?;
+    let zero = |f: Fault| faults.iter().position(|i| *i == Injection::zero(f)).map_or(f64::NAN, |k| in_mode[k]);
+    let component = Scores {
+        sensor: (0..graph.components.len()).map(|c| zero(Fault::Sensor(c))).collect(),
+        actuator: (0..graph.actions.len()).map(|a| zero(Fault::Actuator(a))).collect(),
+    };
+    let mut actor_gap = 0.0f64;
+    for (obs, action) in steps.obs.iter().zip(&steps.action) {
+        let obs32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
+        let own = critic.sac.act_deterministic(&obs32);
+        actor_gap = own.iter().zip(action).map(|(x, y)| (f64::from(*x) - y).abs()).fold(actor_gap, f64::max);
+    }
+    Ok(Evaluation { in_mode, component, actor_gap })
 }
 
 /// Each fault's critics' value loss *in its own mode*, averaged over the nominal `steps`:
@@ -79,7 +116,7 @@ impl Steps {
 /// faulted reading (a sensor occluded, holding its episode-start value, noisy or biased by the
 /// features' nominal `spread`) — the fault definitions of `gnrel_models::fault`, one step deep.
 /// Noise is drawn from a generator seeded by `seed`, in a fixed order.
-pub fn in_mode(
+fn in_mode(
     critic: &mut Critic,
     policy: &HostPolicy<'_>,
     graph: &RobotGraph,

@@ -1,7 +1,7 @@
 //! The nominal (fault-free) episodes: returns, the runtime's accumulated relevance and
 //! severity, and, on the same steps, every candidate read-out and baseline a fault's cost could
 //! be predicted from.
-use super::critic::{Critic, Steps};
+use super::critic::Steps;
 use anyhow::Result;
 use gnrel_models::RobotGraph;
 use gnrel_models::controllers::{HostAccumulator, HostPolicy, HostRelevance, HostRelevanceWorkspace, HostRuntime, HostWorkspace};
@@ -33,12 +33,8 @@ pub struct Nominal {
     pub spread: Vec<f64>,
     /// Every predictor, by name (relevance read-outs first, then baselines).
     pub predictors: Vec<(&'static str, Scores)>,
-    /// With `--critic`: the largest difference between the checkpoint actor's deterministic
-    /// action and the swept policy's over the nominal steps (0 when the checkpoint holds the
-    /// swept actor; larger when the policy is, say, the run's best periodic actor instead).
-    pub critic_actor_gap: Option<f64>,
-    /// With `--critic`: every nominal step, for the critics' in-mode counterfactuals.
-    pub critic_steps: Option<Steps>,
+    /// With `record_steps`: every nominal step, for the critics' counterfactuals (`--critic`).
+    pub steps: Option<Steps>,
 }
 
 /// Sums over steps of the per-step quantities the predictors are built from.
@@ -60,20 +56,16 @@ struct Sums {
     /// Σ_t |torque_a| and Σ_t |torque_a · q̇_a|.
     torque: Vec<f64>,
     power: Vec<f64>,
-    /// With a critic: Σ_t Q(s, a) − Q(s, a with actuator a blocked), and Σ_t Q(s, a) − Q(s,
-    /// π(obs with component c occluded)).
-    critic_actuator: Vec<f64>,
-    critic_sensor: Vec<f64>,
-    critic_gap: f64,
 }
 
-/// Runs `episodes` nominal episodes of `policy` on the runtime and measures every predictor.
+/// Runs `episodes` nominal episodes of `policy` on the runtime and measures every predictor;
+/// `record_steps` keeps every step for the critics (`Nominal::steps`).
 pub fn measure(
     policy: &HostPolicy<'_>,
     robot: Robot,
     episodes: usize,
     seed: u64,
-    mut critic: Option<&mut Critic>,
+    record_steps: bool,
     progress: &dyn Fn(),
 ) -> Result<Nominal> {
     let graph = RobotGraph::for_robot(robot)?;
@@ -93,9 +85,6 @@ pub fn measure(
         abs_mu: vec![0.0; na],
         torque: vec![0.0; na],
         power: vec![0.0; na],
-        critic_actuator: vec![0.0; na],
-        critic_sensor: vec![0.0; nc],
-        critic_gap: 0.0,
     };
     let (mut rw, mut rel, mut acc) =
         (Box::new(HostRelevanceWorkspace::new()), Box::new(HostRelevance::new()), Box::new(HostAccumulator::new()));
@@ -104,7 +93,7 @@ pub fn measure(
     let mut env = FaultyEnv::new(Env::new(robot, seed)?, None);
     let mut ctl = HostRuntime::new(policy.clone());
     let mut returns = Vec::with_capacity(episodes);
-    let mut steps = critic.is_some().then(Steps::default);
+    let mut steps = record_steps.then(Steps::default);
     for k in 0..episodes {
         env.reseed(seed + k as u64);
         let ep = run_episode(&mut env, &mut ctl, MAX_EPISODE_STEPS, |rt, tr| -> Result<()> {
@@ -128,18 +117,11 @@ pub fn measure(
                 s.torque[a] += (tr.applied[a] * gear[a]).abs();
                 s.power[a] += (tr.applied[a] * gear[a] * tr.qvel[dof[a]]).abs();
             }
-            let obs = rt.obs_f32().to_vec();
-            // The critics' rows (with a critic): the applied action, each actuator blocked, then
-            // (below) each component's sensors occluded — the action the policy takes blinded.
-            let mut rows = Vec::new();
-            if critic.is_some() {
-                let applied: Vec<f32> = tr.applied.iter().map(|&x| x as f32).collect();
-                rows.extend_from_slice(&applied);
-                for a in 0..na {
-                    rows.extend(applied.iter().enumerate().map(|(j, &x)| if j == a { 0.0 } else { x }));
-                }
+            if let Some(steps) = steps.as_mut() {
+                steps.push(tr.t, tr.obs, tr.action, tr.applied);
             }
             // Occlusion sensitivity: the action change when one component's sensors read 0.
+            let obs = rt.obs_f32().to_vec();
             for (c, comp) in graph.components.iter().enumerate() {
                 let mut o = obs.clone();
                 for &i in &comp.obs {
@@ -147,24 +129,6 @@ pub fn measure(
                 }
                 let a2 = p.act(&o, &mut ws2)?;
                 s.occlusion[c] += a2.iter().zip(tr.action).map(|(x, y)| (f64::from(*x) - y).abs()).sum::<f64>();
-                if critic.is_some() {
-                    rows.extend_from_slice(a2);
-                }
-            }
-            if let Some(steps) = steps.as_mut() {
-                steps.push(tr.t, tr.obs, tr.applied);
-            }
-            if let Some(critic) = critic.as_deref_mut() {
-                let own = critic.act(&obs);
-                let gap = own.iter().zip(tr.action).map(|(x, y)| (f64::from(*x) - y).abs()).fold(0.0, f64::max);
-                s.critic_gap = s.critic_gap.max(gap);
-                let q: Vec<f64> = critic.q(&obs, &rows).into_iter().map(f64::from).collect();
-                for a in 0..na {
-                    s.critic_actuator[a] += q[0] - q[1 + a];
-                }
-                for c in 0..nc {
-                    s.critic_sensor[c] += q[0] - q[1 + na + c];
-                }
             }
             // Gradient × input of μ by central differences of the f64 reference model.
             let x: Vec<f64> = obs.iter().map(|&v| f64::from(v)).collect();
@@ -190,23 +154,9 @@ pub fn measure(
         returns.push((ep.into_return()?, success));
         progress();
     }
-    let mut predictors = predictors(&s, &acc)?;
-    let critic_actor_gap = critic.is_some().then_some(s.critic_gap);
-    if critic.is_some() {
-        let n = s.steps.max(1.0);
-        let per = |v: &[f64]| v.iter().map(|x| x / n).collect::<Vec<f64>>();
-        predictors.push(("critic_value_loss", Scores { sensor: per(&s.critic_sensor), actuator: per(&s.critic_actuator) }));
-    }
+    let predictors = predictors(&s, &acc)?;
     let success_rate = crate::cli::shared::success_rate(&returns);
-    Ok(Nominal {
-        returns: returns.into_iter().map(|e| e.0).collect(),
-        success_rate,
-        acc: *acc,
-        spread: moments.std(),
-        predictors,
-        critic_actor_gap,
-        critic_steps: steps,
-    })
+    Ok(Nominal { returns: returns.into_iter().map(|e| e.0).collect(), success_rate, acc: *acc, spread: moments.std(), predictors, steps })
 }
 
 /// The first dof of the joint named `name` (every actuated joint of these robots is a hinge).

@@ -257,12 +257,11 @@ pub fn fit_thresholds(points: &[(f32, Level)]) -> ([f32; 3], usize) {
     let mut candidates: Vec<f32> = vec![0.0];
     candidates.extend(cuts.windows(2).map(|w| 0.5 * (w[0] + w[1])));
     candidates.push(cuts.last().map_or(1.0, |&top| top.max(1.0)) + 1e-6);
-    let agree = |t: [f32; 3]| agreement(points, t);
     let mut best = ([0.25, 0.5, 0.75], 0);
     for (i, &t1) in candidates.iter().enumerate() {
         for (j, &t2) in candidates.iter().enumerate().skip(i) {
             for &t3 in &candidates[j..] {
-                let n = agree([t1, t2, t3]);
+                let n = agreement(points, [t1, t2, t3]);
                 if n > best.1 {
                     best = ([t1, t2, t3], n);
                 }

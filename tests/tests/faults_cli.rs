@@ -131,9 +131,9 @@ fn a_sweep_with_the_runs_critics_adds_their_value_loss() {
         assert_eq!(m, &r["predictors_mode_weighted"]["critic_value_loss_in_mode"][kind]);
         assert_eq!(m["n"], c["n"]);
     }
-    // In the thesis's modes the in-mode counterfactual is the component score's (a blocked
-    // joint's zero, the policy on zeroed sensors): the two computations agree exactly; in the
-    // other modes the fault's own control or reading gives another loss.
+    // A component's score is its thesis-mode fault's in-mode loss (a blocked joint's zero, the
+    // policy on zeroed sensors), filed under the right component; in the other modes the
+    // fault's own control or reading gives another loss.
     let faults = r["faults"].as_array().expect("faults");
     let (mut same, mut other) = (0, 0);
     for f in faults {
