@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A training checkpoint (runs/NAME/checkpoint.bin) or its run directory.
+    /// A training checkpoint (results/runs/NAME/checkpoint.bin) or its run directory.
     checkpoint: PathBuf,
     /// The blob to write (.gnrl); the manifest goes to the same name with .manifest.json.
     #[arg(long)]

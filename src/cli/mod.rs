@@ -45,7 +45,7 @@ enum Command {
     /// Print a robot's graph (nodes, edges, components, observation and action maps) and
     /// write a picture of it (DOT, and PNG when Graphviz `dot` is installed).
     Graph(graph::Args),
-    /// Report a study run by study/gnrel_study.py: learning curves with standard errors,
+    /// Report a study run by tools/study/gnrel_study.py: learning curves with standard errors,
     /// final returns with confidence intervals, Welch p-value matrices, severity correlations.
     StudyReport(study::Args),
     /// Run a policy closed-loop and write one JSON line per step (schema: docs/trace.md).

@@ -1,11 +1,11 @@
 //! `gnrel study-report --study DIR [--faults FAULTS.json] [--out DIR]`: the report of a study
-//! run by `study/gnrel_study.py` (issue #12): learning curves per condition with the standard
+//! run by `tools/study/gnrel_study.py` (issue #12): learning curves per condition with the standard
 //! error over seeds, final returns with 95 % confidence intervals, Welch t-test p-value matrices
 //! between conditions (as the thesis's figures 5.3–5.6), and — given the `gnrel faults` report of
 //! the policy the study fine-tuned — the Spearman correlation of the runtime's predicted severity
 //! with the zero-shot return drop and with the drop that remains after adaptation.
 //!
-//! Writes `report.json` (schema `gnrel-study-report` v1, documented in `study/README.md`),
+//! Writes `report.json` (schema `gnrel-study-report` v1, documented in `tools/study/README.md`),
 //! `final.csv`, `welch.csv`, `curves.png` (or `curves_sensor.png` and `curves_actuator.png`
 //! when the study has faults of both kinds, each with the nominal condition) and `welch.png`.
 use super::shared::{bad_input, check_outputs, print_stdout};

@@ -147,7 +147,7 @@ pub struct Args {
     /// Start from a trained policy (`.gnrl`: the actor) or a run's `checkpoint.bin` (actor,
     /// critics, targets, temperature) instead of the seeded initialisation: fine-tuning. The
     /// warm-up steps then act with that actor. Measured: from a blob alone (fresh critics) the
-    /// actor update soon collapses the policy; a checkpoint keeps it (study/README.md).
+    /// actor update soon collapses the policy; a checkpoint keeps it (tools/study/README.md).
     #[arg(long, value_name = "BLOB_OR_CHECKPOINT")]
     init_from: Option<PathBuf>,
     /// For noisy and biased sensor faults: the policy whose fault-free episodes give each

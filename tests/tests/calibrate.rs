@@ -16,7 +16,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn report(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../reports/faults").join(name).join("faults.json")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/reports/faults").join(name).join("faults.json")
 }
 
 /// The band of a loss share and the level of a score, as docs/faults.md defines them.

@@ -1,4 +1,4 @@
-//! The Ray study driver (`study/gnrel_study.py`) from the outside: a tiny study (2 jobs) on a
+//! The Ray study driver (`tools/study/gnrel_study.py`) from the outside: a tiny study (2 jobs) on a
 //! local Ray cluster, killed with SIGKILL (driver, Ray and the jobs) once both jobs have a
 //! checkpoint, resubmitted, finishing with both jobs resumed (not restarted, not redone); a third
 //! submission runs nothing; then `gnrel study-report` on the results.
@@ -17,7 +17,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn driver() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../study/gnrel_study.py")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tools/study/gnrel_study.py")
 }
 
 const STEPS: u64 = 12_000;

@@ -7,8 +7,8 @@ from pathlib import Path
 
 
 def sweeps_root(argv):
-    """The sweeps' directory: `argv[1]`, by default reports/faults."""
-    return Path(argv[1] if len(argv) > 1 else Path(__file__).parent / "faults")
+    """The sweeps' directory: `argv[1]`, by default results/reports/faults."""
+    return Path(argv[1] if len(argv) > 1 else Path(__file__).resolve().parents[2] / "results" / "reports" / "faults")
 
 
 def load_sweeps(argv):

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """gnrel studies on Ray: seed populations and fault-recovery runs as independent `gnrel train` jobs.
 
-A study is a small TOML file (see study/README.md and study/*.toml):
+A study is a small TOML file (see tools/study/README.md and tools/study/*.toml):
 
     name = "half-cheetah-recovery"
     robot = "half-cheetah"
@@ -26,7 +26,7 @@ exit status), `sessions.jsonl` (one line per driver session that ran to its end:
 time, wall time) and the report (`gnrel study-report`).
 
 Cluster: by default the driver starts a local Ray cluster on this machine; `--address` (or Ray's
-RAY_ADDRESS) attaches to an existing one (see study/README.md for starting one on several
+RAY_ADDRESS) attaches to an existing one (see tools/study/README.md for starting one on several
 machines: the study directory and the gnrel binary must then be at the same path on every node,
 e.g. on a shared file system).
 
@@ -47,7 +47,7 @@ import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 MODES = ("fine-tune", "scratch")
 # Flags the driver sets itself; a study's [train] table may not override them.
 OWN_FLAGS = {"env", "seed", "steps", "out", "fault", "init-from", "resume", "force", "threads", "eval-every", "eval-episodes"}

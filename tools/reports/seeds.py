@@ -6,8 +6,8 @@ severity against the drop as a share of that policy's nominal return), with a pe
 p-value that shuffles the drops within each policy (10,000 rounds, seeded); and the same pooled
 over every robot's policies.
 
-    python3 reports/seeds.py [reports/faults]
-    python3 reports/seeds.py reports/critic      # the critics' value loss beside the rest
+    python3 tools/reports/seeds.py [results/reports/faults]
+    python3 tools/reports/seeds.py results/reports/critic      # the critics' value loss beside the rest
 
 Standard library only; reads `faults.json` (schema gnrel-faults v2). The predictors other than
 the severity are taken with the fault's mode weight (`predictors_mode_weighted`): the severity's

@@ -7,7 +7,7 @@ writes (into a temporary directory). Beside it, two baselines that use no releva
 every fault printed at the band most common among the other seeds' faults, and at the band most
 common for its kind and mode there.
 
-    cargo build --release && python3 reports/levels.py [reports/faults]
+    cargo build --release && python3 tools/reports/levels.py [results/reports/faults]
 
 Reads `faults.json` (schema gnrel-faults v2); runs `target/release/gnrel` (or `$GNREL`)."""
 import json
@@ -20,8 +20,17 @@ from pathlib import Path
 
 from sweeps import load_sweeps, sweeps_root
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 GNREL = os.environ.get("GNREL", str(ROOT / "target/release/gnrel"))
+
+
+def policy_path(policy):
+    """A sweep's recorded policy path (relative to the repository when it was swept; the
+    committed runs have since moved under results/)."""
+    for p in (ROOT / policy, ROOT / "results" / policy):
+        if p.is_file():
+            return p
+    return ROOT / policy
 
 
 def calibrated_agreement(root, fitted, held, policy):
@@ -29,7 +38,7 @@ def calibrated_agreement(root, fitted, held, policy):
     `fitted` sweeps (sweep directory names under `root`)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "calibrated.gnrl"
-        args = [GNREL, "calibrate", "--policy", str(ROOT / policy), "--out", str(out), "--held-out", str(root / held / "faults.json")]
+        args = [GNREL, "calibrate", "--policy", str(policy_path(policy)), "--out", str(out), "--held-out", str(root / held / "faults.json")]
         for name in fitted:
             args += ["--faults", str(root / name / "faults.json")]
         subprocess.run(args, check=True, capture_output=True)
