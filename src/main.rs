@@ -1,4 +1,5 @@
-//! `gnrel`: the host-side command line of gnrel.
+//! `gnrel`: the host-side command line of gnrel — flags, file staging and printing over the
+//! libraries (`gnrel-analysis` holds the analyses, `gnrel-exporter` the policy artifact).
 //!
 //! Raw arguments are parsed by clap into [`cli::Cli`], validated into each command's own
 //! configuration, and run; every error is printed once with its cause chain and maps to exit
@@ -8,9 +9,6 @@ use clap::Parser;
 use std::process::ExitCode;
 
 mod cli;
-mod faults;
-mod plot;
-mod stats;
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
@@ -35,6 +33,7 @@ fn exit_status(e: &anyhow::Error) -> u8 {
         || e.is::<cli::BadInput>()
         || e.is::<gnrel_files::OutputError>()
         || e.is::<gnrel_files::LockError>()
-        || e.downcast_ref::<TrainError>().is_some_and(TrainError::is_bad_input);
+        || e.downcast_ref::<TrainError>().is_some_and(TrainError::is_bad_input)
+        || e.downcast_ref::<gnrel_analysis::Error>().is_some_and(gnrel_analysis::Error::is_bad_input);
     if bad_input { 2 } else { 1 }
 }

@@ -1,79 +1,429 @@
-//! The blob's companions: `FILE.manifest.json` (what the blob is and where it came from) and
-//! the open JSON dump of topology and weights (schema: `docs/policy-json.md`).
+//! The blob's companions: `FILE.manifest.json` ([`Manifest`]: what the blob is and where it
+//! came from) and the open JSON dump of topology and weights ([`PolicyJson`], schema:
+//! `docs/policy-json.md`).
 use crate::PolicyWeights;
 use gnrel_runtime::blob::{FORMAT_VERSION, LAYER_NAMES};
-use serde_json::{Value, json};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde_json::Value;
 use sha2::{Digest, Sha256};
 
 /// Version of the JSON dump's schema.
 pub const JSON_SCHEMA_VERSION: u32 = 1;
+/// The largest manifest read.
+pub const MAX_MANIFEST_BYTES: u64 = 16 << 20;
 
-fn graph_json(p: &PolicyWeights) -> Value {
-    let t = &p.topology;
-    json!({
-        "nodes": t.nodes,
-        "edges": t.edges(),
-        "senders": t.senders,
-        "receivers": t.receivers,
-        "edge_in": t.edge_in,
-        "node_in": t.node_in,
-        "components": t.components,
-        "obs_slot": t.obs_slot,
-        "obs_component": t.obs_component,
-        "actions": t.actions.iter().map(|a| json!({"actuator": a.actuator, "joint": a.joint, "component": a.component, "ctrl": a.ctrl})).collect::<Vec<_>>(),
-    })
+/// `FILE.manifest.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// `gnrl`.
+    pub format: String,
+    /// The blob's format version.
+    pub format_version: u16,
+    /// The robot's gymnasium id.
+    pub environment: String,
+    /// `sum`, `mean` or `max`.
+    pub aggregation: String,
+    /// Hidden width.
+    pub width: usize,
+    /// The graph and its maps.
+    pub graph: Graph,
+    /// Every layer's shape.
+    pub layers: Vec<LayerShape>,
+    /// Parameters.
+    pub parameters: usize,
+    /// Bytes of the blob.
+    pub bytes: usize,
+    /// `bytes − 4 · parameters`: the header, tables and names.
+    pub bytes_over_4x_parameters: i64,
+    /// The blob's CRC-32 (its last four bytes), lower-case hex.
+    pub crc32: Option<String>,
+    /// SHA-256 of the blob, lower-case hex.
+    pub sha256: String,
+    /// Where the weights came from.
+    pub provenance: Provenance,
 }
 
-/// The manifest of `blob` (the bytes `p.to_blob()` wrote); `provenance` is the caller's record
-/// of where the weights came from (steps, seed, evaluation returns, source checkpoint).
-pub fn manifest(p: &PolicyWeights, blob: &[u8], provenance: Value) -> Value {
-    let d = p.dims();
-    let shapes = d.layer_shapes();
-    let params: usize = shapes.iter().map(|[r, c, b]| (r + b) * c).sum();
-    let crc = blob.len().checked_sub(4).map(|i| u32::from_le_bytes([blob[i], blob[i + 1], blob[i + 2], blob[i + 3]]));
-    json!({
-        "format": "gnrl",
-        "format_version": FORMAT_VERSION,
-        "environment": p.topology.robot,
-        "aggregation": p.aggregation.name(),
-        "width": p.width,
-        "graph": graph_json(p),
-        "layers": LAYER_NAMES.iter().zip(shapes).map(|(n, [r, c, b])| json!({"name": n, "rows": r, "cols": c, "bias_rows": b})).collect::<Vec<_>>(),
-        "parameters": params,
-        "bytes": blob.len(),
-        "bytes_over_4x_parameters": blob.len() as i64 - 4 * params as i64,
-        "crc32": crc.map(|c| format!("{c:08x}")),
-        "sha256": format!("{:x}", Sha256::digest(blob)),
-        "provenance": provenance,
-    })
+/// `graph`: the topology and maps, as in the JSON dump.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Graph {
+    /// Nodes.
+    pub nodes: usize,
+    /// Edges.
+    pub edges: usize,
+    /// Each edge's sender node.
+    pub senders: Vec<u16>,
+    /// Each edge's receiver node.
+    pub receivers: Vec<u16>,
+    /// Features per edge.
+    pub edge_in: usize,
+    /// Features per node.
+    pub node_in: usize,
+    /// Component names.
+    pub components: Vec<String>,
+    /// Each observation element's input slot.
+    pub obs_slot: Vec<u16>,
+    /// Each observation element's component.
+    pub obs_component: Vec<u16>,
+    /// The action table.
+    pub actions: Vec<Action>,
+}
+
+/// One action element.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Action {
+    /// The actuator.
+    pub actuator: String,
+    /// The joint it drives.
+    pub joint: String,
+    /// The component it belongs to.
+    pub component: u16,
+    /// Control range.
+    pub ctrl: [f64; 2],
+}
+
+/// One layer's shape.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LayerShape {
+    /// Its name.
+    pub name: String,
+    /// Input rows.
+    pub rows: usize,
+    /// Output columns.
+    pub cols: usize,
+    /// Bias rows.
+    pub bias_rows: usize,
+}
+
+/// A field a manifest may lack (written by an older gnrel) or hold as `null`: kept as found.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Recorded<T> {
+    /// Not in the manifest.
+    #[default]
+    Absent,
+    /// In it (possibly `null`).
+    Present(T),
+}
+
+impl<T> Recorded<T> {
+    /// True when absent (not written).
+    pub fn is_absent(&self) -> bool {
+        matches!(self, Recorded::Absent)
+    }
+}
+
+impl<T: Serialize> Serialize for Recorded<T> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Recorded::Present(v) => v.serialize(s),
+            Recorded::Absent => s.serialize_none(),
+        }
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Recorded<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        T::deserialize(d).map(Recorded::Present)
+    }
+}
+
+/// `provenance`: where the weights came from (`gnrel export`), and what was done to them since
+/// (`gnrel calibrate`). Records the trainer owns (its configuration, the `--init-from` record,
+/// its final evaluation) are kept as the trainer serialised them.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The checkpoint exported.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint: Option<String>,
+    /// Which actor of it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exported: Option<Exported>,
+    /// Actor architecture.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arch: Option<String>,
+    /// Critic architecture.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic: Option<String>,
+    /// Environment steps of the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps: Option<u64>,
+    /// Gradient updates of the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub updates: Option<u64>,
+    /// The run's seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// The fault the run trained under (`null`: none).
+    #[serde(default, skip_serializing_if = "Recorded::is_absent")]
+    pub fault: Recorded<Option<String>>,
+    /// The run's `--init-from` record (`null`: none).
+    #[serde(default, skip_serializing_if = "Recorded::is_absent")]
+    pub init_from: Recorded<Value>,
+    /// The run's configuration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub config: Option<Value>,
+    /// The written blob's evaluation on the runtime.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluation: Option<BlobEvaluation>,
+    /// The same on the f64 reference model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluation_host: Option<BlobEvaluation>,
+    /// The run's final evaluation (`null` without a summary).
+    #[serde(default, skip_serializing_if = "Recorded::is_absent")]
+    pub training_final_eval: Recorded<Value>,
+    /// The thresholds' calibration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<Calibration>,
+}
+
+/// `exported`: which actor of the checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Exported {
+    /// `latest` or `best periodic evaluation`.
+    pub actor: String,
+    /// Its step.
+    pub step: u64,
+    /// The periodic evaluation that made it the best.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eval_return_mean: Option<f64>,
+}
+
+/// A deterministic evaluation of the written blob.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BlobEvaluation {
+    /// `runtime` or `host`.
+    pub engine: String,
+    /// Episodes.
+    pub episodes: usize,
+    /// First seed (episode k: seed + k).
+    pub seed: u64,
+    /// Mean return.
+    pub return_mean: f64,
+    /// Its (population) standard deviation.
+    pub return_std: f64,
+    /// Every episode's return.
+    pub returns: Vec<f64>,
+    /// Goal-conditioned tasks: share of episodes at the goal.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_rate: Option<f64>,
+}
+
+/// `calibration`: the thresholds fitted to measured sweeps (`gnrel calibrate`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// How.
+    pub method: String,
+    /// What the levels mean.
+    pub bands: CalibrationBands,
+    /// The sweeps fitted.
+    pub sweeps: Vec<Sweep>,
+    /// The blob's thresholds before.
+    pub thresholds_before: [f64; 3],
+    /// The fitted thresholds (the blob's now).
+    pub thresholds: [f64; 3],
+    /// Fitted faults in their band before.
+    pub matching_before: usize,
+    /// And after.
+    pub matching: usize,
+    /// Fitted faults.
+    pub of: usize,
+    /// Sweeps checked but not fitted.
+    pub held_out: Vec<HeldOut>,
+    /// The blob calibrated.
+    pub input_blob: String,
+    /// Its SHA-256.
+    pub input_sha256: String,
+}
+
+/// The bands, as a calibration records them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationBands {
+    /// `< 10 %`.
+    pub negligible: String,
+    /// `10–30 %`.
+    pub minor: String,
+    /// `30–60 %`.
+    pub major: String,
+    /// `> 60 % of the nominal return`.
+    pub critical: String,
+}
+
+/// A fitted sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sweep {
+    /// Its `faults.json`.
+    pub faults: String,
+    /// Its faults.
+    pub points: usize,
+}
+
+/// A held-out sweep's agreement before and after.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeldOut {
+    /// Its `faults.json`.
+    pub faults: String,
+    /// Faults in their band before.
+    pub matching_before: usize,
+    /// And after.
+    pub matching: usize,
+    /// Faults.
+    pub of: usize,
+}
+
+impl Graph {
+    fn of(p: &PolicyWeights) -> Self {
+        let t = &p.topology;
+        Graph {
+            nodes: t.nodes,
+            edges: t.edges(),
+            senders: t.senders.clone(),
+            receivers: t.receivers.clone(),
+            edge_in: t.edge_in,
+            node_in: t.node_in,
+            components: t.components.clone(),
+            obs_slot: t.obs_slot.clone(),
+            obs_component: t.obs_component.clone(),
+            actions: t
+                .actions
+                .iter()
+                .map(|a| Action {
+                    actuator: a.actuator.clone(),
+                    joint: a.joint.clone(),
+                    component: a.component,
+                    ctrl: a.ctrl.map(f64::from),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// SHA-256 of `bytes`, lower-case hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    format!("{:x}", Sha256::digest(bytes))
+}
+
+impl Manifest {
+    /// The manifest of `blob` (the bytes `p.to_blob()` wrote); `provenance` is the caller's
+    /// record of where the weights came from.
+    pub fn new(p: &PolicyWeights, blob: &[u8], provenance: Provenance) -> Self {
+        let d = p.dims();
+        let shapes = d.layer_shapes();
+        let params: usize = shapes.iter().map(|[r, c, b]| (r + b) * c).sum();
+        let crc = blob.len().checked_sub(4).map(|i| u32::from_le_bytes([blob[i], blob[i + 1], blob[i + 2], blob[i + 3]]));
+        Manifest {
+            format: "gnrl".into(),
+            format_version: FORMAT_VERSION,
+            environment: p.topology.robot.clone(),
+            aggregation: p.aggregation.name().into(),
+            width: p.width,
+            graph: Graph::of(p),
+            layers: LAYER_NAMES
+                .iter()
+                .zip(shapes)
+                .map(|(n, [r, c, b])| LayerShape { name: (*n).into(), rows: r, cols: c, bias_rows: b })
+                .collect(),
+            parameters: params,
+            bytes: blob.len(),
+            bytes_over_4x_parameters: blob.len() as i64 - 4 * params as i64,
+            crc32: crc.map(|c| format!("{c:08x}")),
+            sha256: sha256_hex(blob),
+            provenance,
+        }
+    }
+
+    /// Reads a manifest (a regular file of at most [`MAX_MANIFEST_BYTES`]); `None` when there is
+    /// none or it is not a manifest.
+    pub fn read(path: &std::path::Path) -> Option<Self> {
+        let bytes = gnrel_files::read_bounded(path, MAX_MANIFEST_BYTES, "manifest").ok()?;
+        serde_json::from_slice(&bytes).ok()
+    }
+
+    /// The manifest as written: pretty JSON with a final newline.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
+    }
 }
 
 /// The open dump: topology, maps, names and every layer as nested arrays,
 /// `weight[i][j]` from input `i` to output `j` (`numpy.array(layer["weight"])` is `rows × cols`;
 /// `y = x @ W + bias[item]`).
-pub fn json_dump(p: &PolicyWeights) -> Value {
-    let d = p.dims();
-    let layers: Vec<Value> = LAYER_NAMES
-        .iter()
-        .zip(d.layer_shapes())
-        .zip(&p.layers)
-        .map(|((name, [r, c, b]), v)| {
-            let rows = |from: usize, n: usize| (0..n).map(|i| v[(from + i) * c..(from + i + 1) * c].to_vec()).collect::<Vec<_>>();
-            json!({"name": name, "rows": r, "cols": c, "bias_rows": b, "weight": rows(0, r), "bias": rows(r, b)})
-        })
-        .collect();
-    json!({
-        "schema": "gnrel-policy-json",
-        "schema_version": JSON_SCHEMA_VERSION,
-        "blob_format_version": FORMAT_VERSION,
-        "environment": p.topology.robot,
-        "aggregation": p.aggregation.name(),
-        "width": p.width,
-        "graph": graph_json(p),
-        "thresholds": p.topology.thresholds,
-        "epsilon": p.topology.epsilon,
-        "action": "centre + half * tanh(mean), centre = (lo + hi) / 2, half = (hi - lo) / 2",
-        "log_std": "raw head output; the trainer's log sigma is -5 + 3.5 * (tanh(raw) + 1)",
-        "layers": layers,
-    })
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicyJson {
+    /// `gnrel-policy-json`.
+    pub schema: String,
+    /// [`JSON_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The blob's format version.
+    pub blob_format_version: u16,
+    /// The robot's gymnasium id.
+    pub environment: String,
+    /// `sum`, `mean` or `max`.
+    pub aggregation: String,
+    /// Hidden width.
+    pub width: usize,
+    /// The graph and its maps.
+    pub graph: Graph,
+    /// Severity thresholds.
+    pub thresholds: [f64; 3],
+    /// The ε-rule's ε.
+    pub epsilon: f64,
+    /// How an action is made from the head's mean.
+    pub action: String,
+    /// What the log-std head is.
+    pub log_std: String,
+    /// Every layer.
+    pub layers: Vec<LayerJson>,
+}
+
+/// One layer of the dump.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LayerJson {
+    /// Its name.
+    pub name: String,
+    /// Input rows.
+    pub rows: usize,
+    /// Output columns.
+    pub cols: usize,
+    /// Bias rows.
+    pub bias_rows: usize,
+    /// `weight[i][j]`.
+    pub weight: Vec<Vec<f64>>,
+    /// `bias[item][j]`.
+    pub bias: Vec<Vec<f64>>,
+}
+
+impl PolicyJson {
+    /// The dump of `p`.
+    pub fn of(p: &PolicyWeights) -> Self {
+        let d = p.dims();
+        let layers = LAYER_NAMES
+            .iter()
+            .zip(d.layer_shapes())
+            .zip(&p.layers)
+            .map(|((name, [r, c, b]), v)| {
+                let rows = |from: usize, n: usize| {
+                    (0..n).map(|i| v[(from + i) * c..(from + i + 1) * c].iter().map(|&x| f64::from(x)).collect()).collect()
+                };
+                LayerJson { name: (*name).into(), rows: r, cols: c, bias_rows: b, weight: rows(0, r), bias: rows(r, b) }
+            })
+            .collect();
+        PolicyJson {
+            schema: "gnrel-policy-json".into(),
+            schema_version: JSON_SCHEMA_VERSION,
+            blob_format_version: FORMAT_VERSION,
+            environment: p.topology.robot.clone(),
+            aggregation: p.aggregation.name().into(),
+            width: p.width,
+            graph: Graph::of(p),
+            thresholds: p.topology.thresholds.map(f64::from),
+            epsilon: f64::from(p.topology.epsilon),
+            action: "centre + half * tanh(mean), centre = (lo + hi) / 2, half = (hi - lo) / 2".into(),
+            log_std: "raw head output; the trainer's log sigma is -5 + 3.5 * (tanh(raw) + 1)".into(),
+            layers,
+        }
+    }
+
+    /// The dump as written: compact JSON with a final newline.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default() + "\n"
+    }
 }

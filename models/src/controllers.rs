@@ -1,51 +1,17 @@
-//! The [`Controller`]s of the host side: the no_std runtime ([`RuntimeController`]), the f64
-//! reference model ([`GnPolicy`]) and a uniform random policy ([`RandomController`]). The
-//! trainer adds its SAC actor.
+//! The [`Controller`]s of the host side: the no_std runtime ([`RuntimeController`]), the runtime
+//! that also explains every action ([`ExplainedRuntime`]: relevance and its running mean), the
+//! f64 reference model ([`GnPolicy`]) and a uniform random policy ([`RandomController`]). The
+//! trainer adds its SAC actor. Capacities are the runtime's host set ([`gnrel_runtime::host`]).
 use crate::graph::RobotGraph;
 use crate::rollout::Controller;
 use gnrel_reference::GnPolicy;
-use gnrel_runtime::{Policy, RunError, Workspace};
+use gnrel_runtime::host::{
+    HostAccumulator, HostPolicy, HostRelevance, HostRelevanceWorkspace, MAX_ACTIONS, MAX_EDGES, MAX_FEATURES, MAX_NODES, MAX_WIDTH,
+};
+use gnrel_runtime::{Policy, Rule, RunError, Workspace};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use std::convert::Infallible;
-
-/// The widest GN the host's runtime reads (its capacity `W`): every command that makes or
-/// trains a GN checks its width against it.
-pub const MAX_WIDTH: usize = 256;
-
-/// Node (and component) capacity of the host's runtime: the Fetch arm has 32 bodies.
-pub const MAX_NODES: usize = 32;
-/// Edge capacity of the host's runtime.
-pub const MAX_EDGES: usize = 32;
-
-/// Capacities of the host's runtime: every supported robot at width ≤ [`MAX_WIDTH`].
-pub type HostPolicy<'a> = Policy<'a, MAX_NODES, MAX_EDGES, MAX_WIDTH, 16, 8>;
-/// The largest blob file the host reads: the weights of a network at every capacity of
-/// [`HostPolicy`] ([`MAX_NODES`] nodes, [`MAX_EDGES`] edges, 16 input features, width
-/// [`MAX_WIDTH`], 8 actions) plus 1 MiB for the header's tables and names. A larger file (or
-/// a device such as `/dev/zero`) is refused before it is read.
-pub fn max_blob_bytes() -> u64 {
-    let d = gnrel_runtime::Dims {
-        nodes: MAX_NODES,
-        edges: MAX_EDGES,
-        edge_in: 16,
-        node_in: 16,
-        width: MAX_WIDTH,
-        actions: 8,
-        obs: 0,
-        components: MAX_NODES,
-    };
-    4 * d.parameters() as u64 + (1 << 20)
-}
-
-/// The workspace of a [`HostPolicy`].
-pub type HostWorkspace = Workspace<MAX_NODES, MAX_EDGES, MAX_WIDTH, 16, 8>;
-/// The relevance scratch of a [`HostPolicy`].
-pub type HostRelevanceWorkspace = gnrel_runtime::RelevanceWorkspace<MAX_NODES, MAX_EDGES, MAX_WIDTH, 16, 8>;
-/// The relevance result of a [`HostPolicy`].
-pub type HostRelevance = gnrel_runtime::Relevance<MAX_NODES, MAX_EDGES, 16, 8>;
-/// The relevance accumulator of a [`HostPolicy`].
-pub type HostAccumulator = gnrel_runtime::Accumulator<MAX_NODES, 8>;
 
 /// The no_std runtime as a controller: the observation is rounded to f32 (what a robot's
 /// runtime sees), the runtime acts on it, and its f32 action is widened back. This is the
@@ -57,7 +23,7 @@ pub struct RuntimeController<'b, const N: usize, const E: usize, const W: usize,
 }
 
 /// A [`RuntimeController`] with the host's capacities.
-pub type HostRuntime<'b> = RuntimeController<'b, MAX_NODES, MAX_EDGES, MAX_WIDTH, 16, 8>;
+pub type HostRuntime<'b> = RuntimeController<'b, MAX_NODES, MAX_EDGES, MAX_WIDTH, MAX_FEATURES, MAX_ACTIONS>;
 
 impl<'b, const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> RuntimeController<'b, N, E, W, F, A> {
     /// Drives with `policy`, with a fresh workspace.
@@ -87,6 +53,62 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         for (o, &x) in action.iter_mut().zip(a) {
             *o = f64::from(x);
         }
+        Ok(())
+    }
+}
+
+/// The runtime (host capacities) that explains every action it takes: after each `act`, the
+/// relevance of every component to it under `rule` ([`ExplainedRuntime::relevance`]) and its
+/// running mean over the steps since the last [`ExplainedRuntime::take_accumulator`]. The one
+/// owner of the relevance workspace, result and accumulator on the host.
+pub struct ExplainedRuntime<'b> {
+    runtime: HostRuntime<'b>,
+    rule: Rule,
+    rw: Box<HostRelevanceWorkspace>,
+    rel: Box<HostRelevance>,
+    acc: Box<HostAccumulator>,
+}
+
+impl<'b> ExplainedRuntime<'b> {
+    /// Drives with `policy` and explains with `rule`.
+    pub fn new(policy: HostPolicy<'b>, rule: Rule) -> Self {
+        ExplainedRuntime {
+            runtime: HostRuntime::new(policy),
+            rule,
+            rw: Box::new(HostRelevanceWorkspace::new()),
+            rel: Box::new(HostRelevance::new()),
+            acc: Box::new(HostAccumulator::new()),
+        }
+    }
+    /// The runtime (policy, workspace of the last `act`, its f32 observation).
+    pub fn runtime(&self) -> &HostRuntime<'b> {
+        &self.runtime
+    }
+    /// The policy.
+    pub fn policy(&self) -> &HostPolicy<'b> {
+        self.runtime.policy()
+    }
+    /// The relevance of the last `act`.
+    pub fn relevance(&self) -> &HostRelevance {
+        &self.rel
+    }
+    /// The running mean of the relevance since the start (or the last take).
+    pub fn accumulator(&self) -> &HostAccumulator {
+        &self.acc
+    }
+    /// The accumulator so far, leaving a fresh one (per-episode read-outs).
+    pub fn take_accumulator(&mut self) -> Box<HostAccumulator> {
+        std::mem::replace(&mut self.acc, Box::new(HostAccumulator::new()))
+    }
+}
+
+impl Controller for ExplainedRuntime<'_> {
+    type Error = RunError;
+    fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<(), RunError> {
+        self.runtime.act(obs, action)?;
+        let rt = &self.runtime;
+        rt.policy().relevance(rt.workspace(), &mut self.rw, self.rule, &mut self.rel)?;
+        self.acc.add(&self.rel);
         Ok(())
     }
 }

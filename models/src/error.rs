@@ -58,6 +58,22 @@ pub enum Error {
         /// What was found missing.
         what: String,
     },
+    /// A noisy or biased sensor fault without the features' nominal spread it is measured in.
+    #[error(
+        "the fault {fault} is in units of each observation feature's nominal spread: it needs one finite, \
+         non-negative spread per feature (given: {given} values for {features} features)"
+    )]
+    MissingSpread {
+        /// The fault as written.
+        fault: String,
+        /// Observation features of the robot.
+        features: usize,
+        /// Spreads given.
+        given: usize,
+    },
+    /// The no_std runtime refused to act or explain (e.g. a non-finite observation).
+    #[error("the runtime: {0}")]
+    Runtime(#[from] gnrel_runtime::RunError),
     /// MuJoCo refused the model file; `message` is MuJoCo's own error text.
     #[error("MuJoCo could not load {path}: {message}")]
     ModelLoad {
@@ -95,7 +111,7 @@ impl Error {
     /// state: exit status 2); false for failures while running (a broken set-up, a diverged
     /// simulation: exit status 1).
     pub fn is_bad_input(&self) -> bool {
-        !matches!(self, Error::Setup { .. } | Error::Diverged { .. })
+        !matches!(self, Error::Setup { .. } | Error::Diverged { .. } | Error::Runtime(_))
     }
 }
 

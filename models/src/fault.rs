@@ -16,7 +16,7 @@
 //!
 //! `NAME` is a component ([`RobotGraph::components`]) for sensors and an actuator or the joint it
 //! drives for actuators. The *nominal spread* of a feature is its standard deviation over
-//! fault-free episodes of the same policy ([`FaultyEnv::with_spread`]); the simulation itself is
+//! fault-free episodes of the same policy, given with the fault ([`FaultyEnv::new`]); the simulation itself is
 //! never altered, and the control cost is computed on the control actually applied.
 use crate::env::{Env, Step};
 use crate::error::Error;
@@ -153,24 +153,35 @@ pub struct FaultyEnv {
 }
 
 impl FaultyEnv {
-    /// Wraps `env`; `injection: None` passes everything through unchanged. Noisy and biased
-    /// sensors need [`FaultyEnv::with_spread`].
-    pub fn new(env: Env, injection: Option<Injection>) -> Self {
-        FaultyEnv { env, injection, spread: Vec::new(), noise: Pcg64::seed_from_u64(0), held: Vec::new() }
+    /// Wraps `env` with no fault: everything passes through unchanged.
+    pub fn nominal(env: Env) -> Self {
+        FaultyEnv { env, injection: None, spread: Vec::new(), noise: Pcg64::seed_from_u64(0), held: Vec::new() }
     }
-    /// Sets each observation feature's nominal spread (its standard deviation over fault-free
-    /// episodes), the unit of noisy and biased sensors.
-    pub fn with_spread(mut self, spread: Vec<f64>) -> Self {
-        self.spread = spread;
-        self
+    /// Wraps `env` with `injection` (none: [`FaultyEnv::nominal`]). Noisy and biased sensors are
+    /// in units of each observation feature's nominal spread (its standard deviation over
+    /// fault-free episodes, one per feature): they are refused without it
+    /// ([`Error::MissingSpread`]); other modes ignore it.
+    pub fn new(env: Env, injection: Option<Injection>, spread: Option<Vec<f64>>) -> Result<Self, Error> {
+        let mut faulty = FaultyEnv::nominal(env);
+        if let Some(inj) = injection.filter(Injection::needs_spread) {
+            let obs = faulty.env.graph().obs.len();
+            match spread {
+                Some(s) if s.len() == obs && s.iter().all(|x| x.is_finite() && *x >= 0.0) => faulty.spread = s,
+                given => {
+                    return Err(Error::MissingSpread {
+                        fault: describe(inj, faulty.env.graph()),
+                        features: obs,
+                        given: given.map_or(0, |s| s.len()),
+                    });
+                }
+            }
+        }
+        faulty.injection = injection;
+        Ok(faulty)
     }
     /// The wrapped environment (true state, unfaulted).
     pub fn inner(&self) -> &Env {
         &self.env
-    }
-    /// The wrapped environment.
-    pub fn inner_mut(&mut self) -> &mut Env {
-        &mut self.env
     }
     /// Seeds the next reset's noise and the sensor noise.
     pub fn reseed(&mut self, seed: u64) {

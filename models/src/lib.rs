@@ -6,8 +6,9 @@
 //!   edges, components, and the observation and action maps.
 //! * [`env`]: Rust implementations of gymnasium's HalfCheetah-v5, Walker2d-v5 and Hopper-v5.
 //! * [`fault`]: sensor and actuator fault injection by component name (the runtime's `Fault`).
-//! * [`rollout`]: the one closed-loop episode over any [`Controller`]; [`controllers`]: the
-//!   no_std runtime, the f64 reference model and a random policy as controllers.
+//! * [`rollout`]: the one closed-loop episode over any [`Controller`]; [`episodes`]: the one
+//!   harness of K fixed-seed episodes observed per step; [`controllers`]: the no_std runtime
+//!   (also explaining every action), the f64 reference model and a random policy as controllers.
 //! * [`RobotGraph::topology`]: the graph as the blob's topology ([`topology`]).
 //! * [`error`]: the typed errors of this crate.
 //!
@@ -26,6 +27,7 @@
 
 pub mod controllers;
 pub mod env;
+pub mod episodes;
 pub mod error;
 pub mod fault;
 pub mod graph;

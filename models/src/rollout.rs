@@ -1,7 +1,8 @@
 //! One rollout loop over any [`Controller`]: [`run_episode`].
 //!
 //! Every closed-loop run in gnrel — the demo, `eval`, `trace`, training and its evaluations,
-//! the closed-loop tests and the environment benchmark — is a call of [`run_episode`]. It
+//! the fault sweeps, the closed-loop tests and the environment benchmark — is a call of
+//! [`run_episode`], most through the K-episode harness ([`crate::episodes::run_episodes`]). It
 //! resets the (possibly faulted) environment, then per step: the controller maps the
 //! observation to an action, the environment steps with it (the fault changes what reaches
 //! the actuators and what the next observation shows), and the caller's `on_step` sees the
@@ -128,16 +129,6 @@ where
         obs = step.obs;
     }
     Ok(Episode { steps: max_steps, ret, end: End::StepLimit, success })
-}
-
-/// The return of one episode of `ctl` on `env` (up to `max_steps` steps); a divergence is an
-/// error.
-pub fn episode_return<C, E>(env: &mut FaultyEnv, ctl: &mut C, max_steps: usize) -> Result<f64, E>
-where
-    C: Controller,
-    E: From<C::Error> + From<Error>,
-{
-    Ok(run_episode(env, ctl, max_steps, |_, _| Ok::<(), E>(()))?.into_return()?)
 }
 
 /// Mean and (population) standard deviation of episode returns; (0, 0) for none.

@@ -243,11 +243,6 @@ impl GnPolicy {
         p
     }
 
-    /// The forward pass for a batch of observations.
-    pub fn forward_batch(&self, obs: &[Vec<f64>]) -> Vec<Forward> {
-        obs.iter().map(|o| self.forward(o)).collect()
-    }
-
     /// ε-rule LRP of every action's μ, by explicit relevance messages: each layer hands each
     /// input `x_i w_ij / (z_j + ε·sign z_j) · R_j`; aggregations split in proportion (max: to
     /// the first maximal member). Computed per action, independently of the runtime's batched

@@ -27,6 +27,7 @@
 //! * [`Accumulator`], [`Readout`], [`Severity`]: running mean, heatmap and fault severity
 //!   ([`severity`]).
 //! * [`error`]: typed errors.
+//! * [`host`]: the one set of capacities every host command reads blobs with.
 //!
 //! Why: constant time and memory per step, no allocator to fail, and every malformed blob or
 //! bad observation is a typed error, never a panic.
@@ -37,6 +38,7 @@ pub mod blob;
 mod crc;
 pub mod error;
 pub mod forward;
+pub mod host;
 pub mod kernel;
 pub mod lrp;
 pub mod policy;

@@ -54,6 +54,22 @@ impl Rule {
     /// The z⁺ rule (αβ with α = 1, β = 0).
     pub const Z_PLUS: Rule = Rule::AlphaBeta { alpha: 1.0, beta: 0.0 };
 
+    /// The ε-rule with `epsilon`, checked as [`Policy::relevance`](crate::Policy::relevance)
+    /// checks it: a non-finite or non-positive ε is [`RunError::BadRule`]. The one place a
+    /// caller-given ε (the CLI's `--epsilon`) is validated.
+    pub fn checked_epsilon(epsilon: f32) -> Result<Rule, RunError> {
+        Rule::Epsilon(epsilon).resolve(1.0).map(|_| Rule::Epsilon(epsilon))
+    }
+
+    /// The ε this rule uses with a blob whose own ε is `blob_epsilon` (`None` for αβ rules).
+    pub fn epsilon_in_force(self, blob_epsilon: f32) -> Option<f32> {
+        match self {
+            Rule::BlobEpsilon => Some(blob_epsilon),
+            Rule::Epsilon(e) => Some(e),
+            Rule::AlphaBeta { .. } => None,
+        }
+    }
+
     /// The rule with [`Rule::BlobEpsilon`] replaced by the blob's `epsilon`; a non-finite or
     /// non-positive ε, or non-finite α, β, is refused.
     fn resolve(self, epsilon: f32) -> Result<Resolved, RunError> {

@@ -250,8 +250,9 @@ impl Mode {
     }
 }
 
-/// Severity level.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+/// Severity level (written in reports by its lower-case [`Level::name`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Level {
     /// Below the minor threshold.
     Negligible,

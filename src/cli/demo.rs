@@ -7,13 +7,16 @@
 //! every line of its output says so.
 use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_rule, robot_of};
 use anyhow::{Context, Result};
+use gnrel_exporter::manifest::Calibration;
+use gnrel_exporter::{Manifest, manifest_path};
 use gnrel_files::Staged;
-use gnrel_models::controllers::{HostAccumulator, HostPolicy, HostRelevance, HostRelevanceWorkspace, HostRuntime};
+use gnrel_models::controllers::ExplainedRuntime;
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
 use gnrel_models::fault::FaultyEnv;
 use gnrel_models::robot::Robot;
 use gnrel_models::rollout::run_episode;
 use gnrel_reference::PolicyWeights;
+use gnrel_runtime::host::{HostAccumulator, HostPolicy};
 use gnrel_runtime::{Aggregation, Fault, Severity};
 use std::path::PathBuf;
 
@@ -87,15 +90,10 @@ pub fn run(args: Args) -> Result<()> {
     let (d, agg) = (policy.dims(), policy.aggregation().name());
     println!("gnrel demo: {} — {name} (GN width {}, {agg} aggregation) on the no_std runtime{label}", robot.id(), d.width);
 
-    let mut env = FaultyEnv::new(Env::new(robot, args.seed)?, None);
-    let mut rw = Box::new(HostRelevanceWorkspace::new());
-    let mut rel = Box::new(HostRelevance::new());
-    let mut acc = Box::new(HostAccumulator::new());
-    let ep = run_episode(&mut env, &mut HostRuntime::new(policy.clone()), args.steps, |ctl, _| -> Result<()> {
-        ctl.policy().relevance(ctl.workspace(), &mut rw, rule, &mut rel)?;
-        acc.add(&rel);
-        Ok(())
-    })?;
+    let mut env = FaultyEnv::nominal(Env::new(robot, args.seed)?);
+    let mut ctl = ExplainedRuntime::new(policy.clone(), rule);
+    let ep = run_episode(&mut env, &mut ctl, args.steps, |_, _| Ok::<(), anyhow::Error>(()))?;
+    let acc = ctl.take_accumulator();
     let success = super::shared::goal_text(ep.success);
     let (steps, ret) = (ep.steps, ep.into_return()?);
     println!("episode: {steps} steps, return {ret:.2}{success}{label}");
@@ -106,7 +104,7 @@ pub fn run(args: Args) -> Result<()> {
     let names: Vec<&str> = acts.iter().map(|a| a.actuator).collect();
     let values: Vec<Vec<f64>> = (0..acts.len()).map(|a| (0..comps.len()).map(|c| f64::from(readout.heat(a, c))).collect()).collect();
     let title = format!("{} relevance heatmap (ε-LRP, {steps} steps; row / max |R|){label}", robot.id());
-    crate::plot::heatmap(png.tmp_path(), &title, &names, comps, &values, "")
+    gnrel_plot::heatmap(png.tmp_path(), &title, &names, comps, &values, "")
         .map_err(|e| anyhow::anyhow!("{}: the heatmap PNG could not be written: {e}", args.heatmap.display()))?;
     png.commit()?;
     println!("\nheatmap PNG: {}{label}", args.heatmap.display());
@@ -115,21 +113,14 @@ pub fn run(args: Args) -> Result<()> {
 
 /// The `calibration` record of the blob's manifest (`FILE.manifest.json`, written by
 /// `gnrel calibrate`), if it is there and records the thresholds the blob carries.
-fn calibration(blob: &std::path::Path, thresholds: [f32; 3]) -> Option<serde_json::Value> {
-    let bytes = std::fs::read(super::export::manifest_path(blob)).ok()?;
-    let m: serde_json::Value = serde_json::from_slice(&bytes).ok()?;
-    let c = m["provenance"]["calibration"].clone();
-    let recorded: Vec<f32> = c["thresholds"].as_array()?.iter().filter_map(|v| v.as_f64().map(|x| x as f32)).collect();
-    (recorded == thresholds).then_some(c)
+fn calibration(blob: &std::path::Path, thresholds: [f32; 3]) -> Option<Calibration> {
+    let c = Manifest::read(&manifest_path(blob))?.provenance.calibration?;
+    (c.thresholds.map(|t| t as f32) == thresholds).then_some(c)
 }
 
 /// What a calibration record says of the sweeps it was checked on but not fitted to.
-fn held_out_text(c: &serde_json::Value) -> String {
-    let (mut matching, mut of) = (0, 0);
-    for h in c["held_out"].as_array().into_iter().flatten() {
-        matching += h["matching"].as_u64().unwrap_or(0);
-        of += h["of"].as_u64().unwrap_or(0);
-    }
+fn held_out_text(c: &Calibration) -> String {
+    let (matching, of) = c.held_out.iter().fold((0, 0), |(m, o), h| (m + h.matching, o + h.of));
     if of == 0 {
         "\n  (on other policies fewer are, see docs/faults.md)".into()
     } else {
@@ -138,7 +129,7 @@ fn held_out_text(c: &serde_json::Value) -> String {
 }
 
 /// The heatmap table and both severity rankings, with what the levels mean.
-fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Option<&serde_json::Value>) -> Result<()> {
+fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Option<&Calibration>) -> Result<()> {
     let readout = acc.readout()?;
     let (comps, acts) = (policy.components(), policy.actions());
     println!("\nrelevance heatmap (ε-rule; mean over steps, each action row / its max |R|):");
@@ -169,8 +160,8 @@ fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Op
             t[0],
             t[1],
             t[2],
-            c["of"],
-            c["matching"],
+            c.of,
+            c.matching,
             held_out_text(c)
         ),
         None => println!(

@@ -4,11 +4,13 @@
 //! `--engine runtime` (default) runs the blob on the no_std runtime; `--engine host` on the
 //! f64 reference model built from the same blob. A corrupt, truncated or wrong-version blob
 //! is refused with the runtime's typed error message and exit status 2.
-use super::shared::{Engine, PolicyEpisodes, PolicyFile, blob_episodes, nominal_spread, print_stdout, robot_of, success_rate};
+use super::shared::{EngineArg, PolicyEpisodes, PolicyFile, goal_text, print_stdout, robot_of, success_rate};
 use anyhow::Result;
-use gnrel_models::fault;
+use gnrel_models::env::Env;
+use gnrel_models::episodes::{blob_episodes, nominal_spread};
+use gnrel_models::fault::{self, FaultyEnv};
 use gnrel_models::rollout::mean_std;
-use serde_json::json;
+use serde::Serialize;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -18,12 +20,29 @@ pub struct Args {
     /// actuator:ACTUATOR[:blocked|:weak=K|:stuck] (docs/faults.md).
     #[arg(long)]
     fault: Option<String>,
-    /// Which engine computes the actions: runtime (the no_std runtime) or host (f64 model).
-    #[arg(long, value_enum, default_value_t = Engine::Runtime)]
-    engine: Engine,
+    #[command(flatten)]
+    engine: EngineArg,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
+}
+
+/// What `--json` prints.
+#[derive(Serialize)]
+struct EvalJson<'a> {
+    policy: &'a str,
+    env: &'a str,
+    engine: &'a str,
+    fault: Option<&'a str>,
+    seed: u64,
+    episodes: usize,
+    returns: &'a [f64],
+    mean: f64,
+    std: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    success_rate: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    successes: Option<Vec<Option<bool>>>,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -39,35 +58,35 @@ pub fn run(args: Args) -> Result<()> {
     let fault_name = fault.map(|f| fault::describe(f, &graph));
     // Noisy and biased sensors are in units of each feature's spread over nominal episodes.
     let spread = match fault {
-        Some(f) if f.needs_spread() => nominal_spread(&policy, robot, episodes, seed)?,
-        _ => Vec::new(),
+        Some(f) if f.needs_spread() => Some(nominal_spread(&policy, robot, episodes, seed)?),
+        _ => None,
     };
-    let outcomes = blob_episodes(&policy, robot, args.engine, episodes, seed, fault, &spread)?;
+    let engine = args.engine.engine();
+    let env = FaultyEnv::new(Env::new(robot, seed)?, fault, spread)?;
+    let outcomes = blob_episodes(&policy, env, engine, episodes, seed)?;
     let returns: Vec<f64> = outcomes.iter().map(|e| e.0).collect();
     let rate = success_rate(&outcomes);
     let (mean, std) = mean_std(&returns);
     if args.json {
-        let mut out = json!({
-            "policy": name,
-            "env": robot.id(),
-            "engine": args.engine.name(),
-            "fault": fault_name,
-            "seed": seed,
-            "episodes": returns.len(),
-            "returns": returns,
-            "mean": mean,
-            "std": std,
-        });
-        if let (Some(rate), Some(m)) = (rate, out.as_object_mut()) {
-            m.insert("success_rate".into(), json!(rate));
-            m.insert("successes".into(), json!(outcomes.iter().map(|e| e.1).collect::<Vec<_>>()));
-        }
+        let out = EvalJson {
+            policy: &name,
+            env: robot.id(),
+            engine: engine.name(),
+            fault: fault_name.as_deref(),
+            seed,
+            episodes: returns.len(),
+            returns: &returns,
+            mean,
+            std,
+            success_rate: rate,
+            successes: rate.map(|_| outcomes.iter().map(|e| e.1).collect()),
+        };
         print_stdout(&(serde_json::to_string_pretty(&out)? + "\n"))
     } else {
         let with_fault = fault_name.map(|f| format!(", fault {f}")).unwrap_or_default();
-        let mut text = format!("{name} on {} ({} engine{with_fault}):\n", robot.id(), args.engine.name());
+        let mut text = format!("{name} on {} ({} engine{with_fault}):\n", robot.id(), engine.name());
         for (k, (r, success)) in outcomes.iter().enumerate() {
-            text += &format!("  episode {k} (seed {}): return {r:.2}{}\n", seed + k as u64, super::shared::goal_text(*success));
+            text += &format!("  episode {k} (seed {}): return {r:.2}{}\n", seed.wrapping_add(k as u64), goal_text(*success));
         }
         text += &format!("mean {mean:.2} ± {std:.2} over {} episodes", returns.len());
         if let Some(rate) = rate {

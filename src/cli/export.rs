@@ -6,19 +6,20 @@
 //! The manifest's evaluation returns are measured on the written blob itself: it is parsed by
 //! the no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes, on the
 //! runtime and on the f64 reference model built from it (the same seeds as `gnrel eval`).
-use super::shared::{Engine, PolicyFile, bad_input, blob_episodes, check_outputs, print_stdout};
+use super::shared::{PolicyFile, bad_input, check_outputs, print_stdout};
 use anyhow::{Context, Result};
-use gnrel_exporter::manifest::{json_dump, manifest};
-use gnrel_files::Staged;
+use gnrel_exporter::manifest::{BlobEvaluation, Exported, Provenance, Recorded};
+use gnrel_exporter::{Manifest, manifest_path, write_product};
 use gnrel_models::RobotGraph;
+use gnrel_models::env::Env;
+use gnrel_models::episodes::{Engine, blob_episodes};
+use gnrel_models::fault::FaultyEnv;
 use gnrel_models::robot::Robot;
-use gnrel_reference::PolicyWeights;
 use gnrel_trainer::checkpoint::load_checkpoint;
 use gnrel_trainer::evaluate::Evaluation;
 use gnrel_trainer::export::policy_weights;
 use gnrel_trainer::summary::Summary;
-use serde_json::json;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -44,28 +45,12 @@ pub struct Args {
     force: bool,
 }
 
-/// Writes a blob with its manifest (`manifest_path(out)`) and, when `json` is given, the open
-/// JSON dump of `weights`, as one product: whole or not at all (every part is staged before
-/// any is renamed, the blob last).
-pub fn write_blob_product(
-    weights: &PolicyWeights,
-    out: &Path,
-    blob: &[u8],
-    manifest: &serde_json::Value,
-    json: Option<&Path>,
-) -> Result<()> {
-    let mut parts = Vec::new();
-    if let Some(j) = json {
-        parts.push(Staged::holding(j, (serde_json::to_string(&json_dump(weights))? + "\n").as_bytes())?);
+/// The name a value serialises to (an architecture: `Gn`, `Mlp`, as the run's config writes it).
+fn serde_name(v: impl serde::Serialize) -> Result<String> {
+    match serde_json::to_value(v)? {
+        serde_json::Value::String(s) => Ok(s),
+        other => anyhow::bail!("not a name: {other}"),
     }
-    parts.push(Staged::holding(&manifest_path(out), (serde_json::to_string_pretty(manifest)? + "\n").as_bytes())?);
-    parts.push(Staged::holding(out, blob)?);
-    Ok(gnrel_files::commit_all(parts)?)
-}
-
-/// The manifest path of a blob: `FILE.gnrl` → `FILE.manifest.json`.
-pub fn manifest_path(blob: &Path) -> PathBuf {
-    blob.with_extension("manifest.json")
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -81,54 +66,62 @@ pub fn run(a: Args) -> Result<()> {
     let cfg = &state.config;
     let robot = Robot::from_name(&cfg.env)?.require_env()?;
     let graph = RobotGraph::for_robot(robot)?;
-    let (params, which, actor_step) = match (&state.best, a.best) {
+    let (params, which) = match (&state.best, a.best) {
         (Some((step, mean, p)), true) => {
-            (p.as_slice(), json!({"actor": "best periodic evaluation", "step": step, "eval_return_mean": mean}), *step)
+            (p.as_slice(), Exported { actor: "best periodic evaluation".into(), step: *step, eval_return_mean: Some(*mean) })
         }
         (None, true) => {
             bad_input!("{}: the run has no periodic evaluation yet, so there is no best actor; export without --best", ckpt.display())
         }
-        (_, false) => (state.sac.actor_p.as_slice(), json!({"actor": "latest", "step": state.step}), state.step),
+        (_, false) => (state.sac.actor_p.as_slice(), Exported { actor: "latest".into(), step: state.step, eval_return_mean: None }),
     };
+    let actor_step = which.step;
     let Some(weights) = policy_weights(&state.sac, &graph, cfg.width, cfg.aggregation, params) else {
         bad_input!("{}: the actor is an MLP ({:?}); only GN actors have a blob format", ckpt.display(), cfg.arch);
     };
     let blob = weights.to_blob()?;
     let file = PolicyFile::from_bytes(&a.out.display().to_string(), blob);
     let policy = file.parse().context("the exported blob does not parse")?;
-    let eval = |engine| blob_episodes(&policy, robot, engine, a.eval_episodes, a.eval_seed, None, &[]).map(|o| Evaluation::of_episodes(&o));
+    let eval = |engine| -> Result<Evaluation> {
+        let env = FaultyEnv::nominal(Env::new(robot, a.eval_seed)?);
+        Ok(Evaluation::of_episodes(&blob_episodes(&policy, env, engine, a.eval_episodes, a.eval_seed)?))
+    };
     let (runtime, host) = (eval(Engine::Runtime)?, eval(Engine::Host)?);
     let summary = Summary::read(&ckpt.with_file_name("summary.json"));
-    let evaluation = |engine: Engine, e: &Evaluation| {
-        let mut v = json!({"engine": engine.name(), "episodes": e.episodes, "seed": a.eval_seed, "return_mean": e.return_mean, "return_std": e.return_std, "returns": e.returns});
-        if let (Some(rate), Some(m)) = (e.success_rate, v.as_object_mut()) {
-            m.insert("success_rate".into(), json!(rate));
-        }
-        v
+    let evaluation = |engine: Engine, e: &Evaluation| BlobEvaluation {
+        engine: engine.name().into(),
+        episodes: e.episodes,
+        seed: a.eval_seed,
+        return_mean: e.return_mean,
+        return_std: e.return_std,
+        returns: e.returns.clone(),
+        success_rate: e.success_rate,
     };
-    let provenance = json!({
-        "checkpoint": ckpt.display().to_string(),
-        "exported": which,
-        "arch": cfg.arch,
-        "critic": cfg.critic,
-        "steps": state.step,
-        "updates": state.sac.updates,
-        "seed": cfg.seed,
-        "fault": cfg.fault,
-        "init_from": cfg.init_from,
-        "config": cfg.to_json(),
-        "evaluation": evaluation(Engine::Runtime, &runtime),
-        "evaluation_host": evaluation(Engine::Host, &host),
-        "training_final_eval": summary.map(|s| s.final_eval),
-    });
-    let m = manifest(&weights, file.bytes(), provenance);
-    write_blob_product(&weights, &a.out, file.bytes(), &m, a.json.as_deref())?;
+    let record = |v: Result<serde_json::Value, serde_json::Error>| v.context("recording the run's configuration");
+    let provenance = Provenance {
+        checkpoint: Some(ckpt.display().to_string()),
+        exported: Some(which),
+        arch: Some(serde_name(cfg.arch)?),
+        critic: Some(serde_name(cfg.critic)?),
+        steps: Some(state.step),
+        updates: Some(state.sac.updates),
+        seed: Some(cfg.seed),
+        fault: Recorded::Present(cfg.fault.clone()),
+        init_from: Recorded::Present(record(serde_json::to_value(&cfg.init_from))?),
+        config: Some(cfg.to_json()),
+        evaluation: Some(evaluation(Engine::Runtime, &runtime)),
+        evaluation_host: Some(evaluation(Engine::Host, &host)),
+        training_final_eval: Recorded::Present(record(serde_json::to_value(summary.map(|s| s.final_eval)))?),
+        calibration: None,
+    };
+    let m = Manifest::new(&weights, file.bytes(), provenance);
+    write_product(&weights, &a.out, file.bytes(), &m, a.json.as_deref())?;
     print_stdout(&format!(
         "{}: {} bytes ({} parameters), CRC-32 {}, from {}: the actor of step {}\nevaluation over {} episodes: runtime {:.1} ± {:.1}{}, host model {:.1} ± {:.1}{}\nmanifest: {}\n{}",
         a.out.display(),
         file.bytes().len(),
-        m["parameters"],
-        m["crc32"].as_str().unwrap_or(""),
+        m.parameters,
+        m.crc32.as_deref().unwrap_or(""),
         ckpt.display(),
         actor_step,
         runtime.episodes,

@@ -5,13 +5,15 @@
 //! pooled the rank correlations of prediction and drop, with permutation p-values, for the
 //! runtime's severity and for every other read-out and baseline measured on the same steps.
 //! Writes `DIR/faults.json` (schema: docs/faults.md), `DIR/faults.csv` and `DIR/faults.png`.
-use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout, robot_of};
-use crate::faults::{critic, nominal, report, sweep};
+//! The analysis is `gnrel_analysis::faults`; this file holds the flags, the staging and the
+//! printing.
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout, progress_bar, robot_of};
 use anyhow::Result;
+use gnrel_analysis::faults::report::{self, CRITIC_COMPONENT, CriticRecord, Head};
+use gnrel_analysis::faults::{FaultsReport, critic, nominal, sweep};
 use gnrel_files::Staged;
 use gnrel_models::RobotGraph;
-use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::json;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -24,16 +26,30 @@ pub struct Args {
     /// loss of each fault on the nominal steps joins the predictors as `critic_value_loss`
     /// (a host-side predictor; the blob carries no critics).
     #[arg(long, value_name = "CHECKPOINT")]
-    critic: Option<std::path::PathBuf>,
+    critic: Option<PathBuf>,
+}
+
+/// The critics of `--critic`, checked to fit the policy.
+fn load_critic(path: &Path, obs: usize, actions: usize) -> Result<critic::Critic> {
+    let c = critic::Critic::load(path).map_err(|e| anyhow::anyhow!(e).context(format!("--critic {}", path.display())))?;
+    if c.dims() != (obs, actions) {
+        bad_input!(
+            "--critic {}: its critics take {} observations and {} actions, the policy {obs} and {actions}",
+            path.display(),
+            c.dims().0,
+            c.dims().1,
+        );
+    }
+    Ok(c)
 }
 
 pub fn run(a: Args) -> Result<()> {
     a.report.runs.validate()?;
     let PolicyEpisodes { policy: policy_path, episodes, seed } = &a.report.runs;
     let (episodes, seed) = (*episodes, *seed);
-    let (json_path, csv_path, png_path) =
-        (a.report.out.join("faults.json"), a.report.out.join("faults.csv"), a.report.out.join("faults.png"));
-    let inputs: Vec<&std::path::Path> = std::iter::once(policy_path.as_path()).chain(a.critic.as_deref()).collect();
+    let out = &a.report.out;
+    let (json_path, csv_path, png_path) = (out.join("faults.json"), out.join("faults.csv"), out.join("faults.png"));
+    let inputs: Vec<&Path> = std::iter::once(policy_path.as_path()).chain(a.critic.as_deref()).collect();
     check_outputs(&inputs, &[("faults.json", &json_path), ("faults.csv", &csv_path), ("faults.png", &png_path)], a.report.force)?;
     let file = PolicyFile::read(policy_path)?;
     let policy = file.parse()?;
@@ -41,27 +57,9 @@ pub fn run(a: Args) -> Result<()> {
     let robot = robot_of(&policy, &name)?;
     let graph = RobotGraph::for_robot(robot)?;
     let faults = sweep::faults(&graph, a.thesis_modes);
-    let mut critic = a.critic.as_deref().map(critic::Critic::load).transpose()?;
-    if let Some(c) = &critic {
-        let want = (policy.dims().obs, graph.actions.len());
-        if c.dims() != want {
-            bad_input!(
-                "--critic {}: its critics take {} observations and {} actions, the policy {} and {}",
-                a.critic.as_deref().map(|p| p.display().to_string()).unwrap_or_default(),
-                c.dims().0,
-                c.dims().1,
-                want.0,
-                want.1
-            );
-        }
-    }
+    let mut critic = a.critic.as_deref().map(|p| load_critic(p, policy.dims().obs, graph.actions.len())).transpose()?;
 
-    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) { ProgressBar::new(0) } else { ProgressBar::hidden() };
-    bar.set_length((episodes + faults.len()) as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = progress_bar((episodes + faults.len()) as u64);
     bar.set_message("nominal episodes (relevance, baselines)");
     let mut nominal = nominal::measure(&policy, robot, episodes, seed, critic.is_some(), &|| bar.inc(1))?;
     let evaluation = match (critic.as_mut(), &nominal.steps) {
@@ -72,7 +70,7 @@ pub fn run(a: Args) -> Result<()> {
         _ => None,
     };
     if let Some(e) = &evaluation {
-        nominal.predictors.push(("critic_value_loss", e.component.clone()));
+        nominal.predictors.push((CRITIC_COMPONENT, e.component.clone()));
     }
     let mut measured = Vec::with_capacity(faults.len());
     for inj in faults {
@@ -86,56 +84,35 @@ pub fn run(a: Args) -> Result<()> {
     for (row, &loss) in rows.iter_mut().zip(evaluation.iter().flat_map(|e| &e.in_mode)) {
         row.critic_in_mode = Some(loss);
     }
-    let mut head = json!({
-        "policy": name,
-        "env": robot.id(),
-        "engine": "runtime",
-        "episodes": episodes,
-        "seed": seed,
-        "epsilon": policy.epsilon(),
-        "severity": "the runtime's Policy::severity_in: the relevance share accumulated over the nominal episodes times the fault mode's weight",
-    });
-    if let (Some(path), Some(e)) = (&a.critic, &evaluation) {
-        head["critic"] = json!({ "checkpoint": path.display().to_string(), "actor_gap": e.actor_gap });
-    }
-    let report_json = report::json(&rows, &nominal, head, None);
-    std::fs::create_dir_all(&a.report.out)?;
-    let mut parts = Vec::new();
-    for (path, bytes) in [(&json_path, serde_json::to_string_pretty(&report_json)? + "\n"), (&csv_path, report::csv(&rows))] {
-        let mut s = Staged::new(path)?;
-        s.write_all(bytes.as_bytes())?;
-        parts.push(s);
-    }
+    let critic_record = a
+        .critic
+        .as_ref()
+        .zip(evaluation.as_ref())
+        .map(|(path, e)| CriticRecord { checkpoint: path.display().to_string(), actor_gap: e.actor_gap });
+    let head = Head { policy: name, env: robot.id().into(), episodes, seed, epsilon: policy.epsilon(), critic: critic_record };
+    let report = FaultsReport::build(head, &rows, &nominal);
+
+    std::fs::create_dir_all(out)?;
     let png = Staged::new(&png_path)?;
-    let points: Vec<(f64, f64, String, bool)> =
-        rows.iter().map(|r| (f64::from(r.severity.score), r.share, format!("{} {}", r.target, r.mode), r.kind == "sensor")).collect();
-    let title = format!("{}: predicted severity vs measured return loss ({} episodes per fault)", robot.id(), episodes);
-    crate::plot::scatter(
-        png.tmp_path(),
-        &title,
-        "runtime severity score (filled: sensor faults; rings: actuator faults)",
-        "return loss (share of nominal)",
-        &points,
-    )
-    .map_err(|e| anyhow::anyhow!("{}: {e}", png_path.display()))?;
-    parts.push(png);
+    report::scatter(png.tmp_path(), robot.id(), episodes, &rows)?;
+    let parts =
+        vec![Staged::holding(&json_path, report.to_json().as_bytes())?, Staged::holding(&csv_path, report::csv(&rows).as_bytes())?, png];
     gnrel_files::commit_all(parts)?;
 
-    let c = &report_json["correlation"];
+    let c = &report.correlation;
     let fmt =
-        |k: &str| format!("{:+.2} (p {:.4})", c[k]["spearman"].as_f64().unwrap_or(f64::NAN), c[k]["p_value"].as_f64().unwrap_or(f64::NAN));
-    let la = &report_json["level_agreement"];
+        |x: &gnrel_analysis::stats::Correlation| format!("{:+.2} (p {:.4})", x.spearman.unwrap_or(f64::NAN), x.p_value.unwrap_or(f64::NAN));
     print_stdout(&format!(
         "{}: nominal return {:.1}; {} faults × {} episodes\nSpearman ρ (severity vs drop): sensor {}, actuator {}, pooled {}\nlevels within the measured band: {}/{}\nreport: {}\n",
         robot.id(),
-        report_json["nominal"]["return_mean"].as_f64().unwrap_or(f64::NAN),
+        report.nominal.return_mean,
         rows.len(),
         episodes,
-        fmt("sensor"),
-        fmt("actuator"),
-        fmt("pooled"),
-        la["matching"],
-        la["of"],
-        a.report.out.display()
+        fmt(&c.sensor),
+        fmt(&c.actuator),
+        fmt(&c.pooled),
+        report.level_agreement.matching,
+        report.level_agreement.of,
+        out.display()
     ))
 }

@@ -1,13 +1,11 @@
 //! Plumbing the subcommands share (no subcommand imports another): bad-input errors, stdout,
-//! policy files, the engine choice, the relevance rule, and the returns of a blob.
+//! policy files, the engine flag, the relevance rule, outputs and progress bars.
 use anyhow::Result;
-use gnrel_models::controllers::{HostPolicy, HostRuntime, max_blob_bytes};
-use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
-use gnrel_models::fault::{FaultyEnv, Injection};
+use gnrel_models::episodes::Engine;
 use gnrel_models::robot::Robot;
-use gnrel_models::rollout::{Controller, run_episode};
-use gnrel_reference::GnPolicy;
 use gnrel_runtime::Rule;
+use gnrel_runtime::host::{HostPolicy, max_blob_bytes};
+use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
 /// A command-line value that cannot be used (exit status 2), with what is accepted.
@@ -23,14 +21,19 @@ pub(crate) use bad_input;
 
 /// Writes `text` to stdout; a closed pipe (`gnrel graph … | head`) is not an error.
 pub fn print_stdout(text: &str) -> Result<()> {
-    use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => Ok(other?),
+    let mut out = std::io::stdout().lock();
+    write_stdout(&mut out, text.as_bytes()).map(|_| ())
+}
+
+/// Writes `text` to stdout; a closed pipe ends the output quietly (true: the reader is gone).
+pub fn write_stdout(out: &mut impl std::io::Write, text: &[u8]) -> Result<bool> {
+    match out.write_all(text) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(true),
+        other => Ok(other.map(|()| false)?),
     }
 }
 
-/// A policy blob and the fixed-seed episodes to run it for (`eval`, `faults`).
+/// A policy blob and the fixed-seed episodes to run it for (`eval`, `faults`, `explain`).
 #[derive(clap::Args, Debug)]
 pub struct PolicyEpisodes {
     /// The policy blob (.gnrl).
@@ -111,7 +114,7 @@ pub fn robot_of(policy: &HostPolicy<'_>, name: &str) -> Result<Robot> {
     let g = gnrel_models::RobotGraph::for_robot(robot)?;
     let d = policy.dims();
     if g.obs.len() != d.obs || g.actions.len() != d.actions {
-        anyhow::bail!(
+        bad_input!(
             "{name} was exported for {} with {} observations and {} actions; the environment has {} and {}",
             policy.robot(),
             d.obs,
@@ -123,22 +126,18 @@ pub fn robot_of(policy: &HostPolicy<'_>, name: &str) -> Result<Robot> {
     Ok(robot)
 }
 
-/// Which engine computes a blob's actions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Engine {
-    /// The no_std runtime (f32).
-    Runtime,
-    /// The f64 reference model built from the same blob.
-    Host,
+/// `--engine`: which engine computes a blob's actions.
+#[derive(clap::Args, Debug)]
+pub struct EngineArg {
+    /// Which engine computes the actions: runtime (the no_std runtime) or host (f64 model).
+    #[arg(long = "engine", default_value = "runtime", value_parser = ["runtime", "host"])]
+    name: String,
 }
 
-impl Engine {
-    /// The CLI name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Engine::Runtime => "runtime",
-            Engine::Host => "host",
-        }
+impl EngineArg {
+    /// The engine named.
+    pub fn engine(&self) -> Engine {
+        Engine::from_name(&self.name).unwrap_or(Engine::Runtime)
     }
 }
 
@@ -148,60 +147,13 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force:
     gnrel_files::check_outputs(inputs, outputs, force).map_err(|e| BadInput(e.to_string()).into())
 }
 
-/// Writes `text` to stdout; a closed pipe ends the output quietly (true: the reader is gone).
-pub fn write_stdout(out: &mut impl std::io::Write, text: &[u8]) -> Result<bool> {
-    match out.write_all(text) {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(true),
-        other => Ok(other.map(|()| false)?),
-    }
-}
-
-/// The relevance rule of `--epsilon`: the blob's ε unless one is given.
+/// The relevance rule of `--epsilon`: the blob's ε unless one is given (checked by the
+/// runtime's own rule).
 pub fn epsilon_rule(epsilon: Option<f32>) -> Result<Rule> {
     match epsilon {
         None => Ok(Rule::BlobEpsilon),
-        Some(e) if e.is_finite() && e > 0.0 => Ok(Rule::Epsilon(e)),
-        Some(e) => bad_input!("--epsilon must be a finite number > 0, got {e}"),
+        Some(e) => Rule::checked_epsilon(e).map_err(|_| BadInput(format!("--epsilon must be a finite number > 0, got {e}")).into()),
     }
-}
-
-/// The ε `rule` uses with `policy` (its own unless `--epsilon` gave one).
-pub fn epsilon_of(rule: Rule, policy: &HostPolicy<'_>) -> f32 {
-    match rule {
-        Rule::Epsilon(e) => e,
-        _ => policy.epsilon(),
-    }
-}
-
-/// Deterministic returns of `episodes` episodes (episode k: reset seed `seed + k`) of `policy`
-/// on `engine`, with an optional fault (noisy and biased sensors in units of `spread`), each
-/// with its final success (goal-conditioned tasks, else `None`). A diverged episode is an
-/// error.
-pub fn blob_episodes(
-    policy: &HostPolicy<'_>,
-    robot: Robot,
-    engine: Engine,
-    episodes: usize,
-    seed: u64,
-    fault: Option<Injection>,
-    spread: &[f64],
-) -> Result<Vec<(f64, Option<bool>)>> {
-    let env = FaultyEnv::new(Env::new(robot, seed)?, fault).with_spread(spread.to_vec());
-    match engine {
-        Engine::Runtime => outcomes(env, &mut HostRuntime::new(policy.clone()), episodes, seed),
-        Engine::Host => outcomes(env, &mut GnPolicy::from_runtime(policy), episodes, seed),
-    }
-}
-
-fn outcomes<C: Controller>(mut env: FaultyEnv, ctl: &mut C, episodes: usize, seed: u64) -> Result<Vec<(f64, Option<bool>)>> {
-    (0..episodes)
-        .map(|k| {
-            env.reseed(seed + k as u64);
-            let ep = run_episode(&mut env, ctl, MAX_EPISODE_STEPS, |_, _| Ok::<(), anyhow::Error>(()))?;
-            let success = ep.success;
-            Ok((ep.into_return()?, success))
-        })
-        .collect()
 }
 
 pub use gnrel_trainer::evaluate::success_rate;
@@ -216,20 +168,14 @@ pub fn goal_text(success: Option<bool>) -> &'static str {
     }
 }
 
-/// Each observation feature's nominal spread: its standard deviation over `episodes`
-/// fault-free episodes of `policy` on the runtime (episode k: reset seed `seed + k`), the unit
-/// of noisy and biased sensor faults.
-pub fn nominal_spread(policy: &HostPolicy<'_>, robot: Robot, episodes: usize, seed: u64) -> Result<Vec<f64>> {
-    let mut env = FaultyEnv::new(Env::new(robot, seed)?, None);
-    let mut ctl = HostRuntime::new(policy.clone());
-    let mut stats = gnrel_models::rollout::Moments::default();
-    for k in 0..episodes {
-        env.reseed(seed + k as u64);
-        run_episode(&mut env, &mut ctl, MAX_EPISODE_STEPS, |_, tr| -> Result<()> {
-            stats.add(tr.obs);
-            Ok(())
-        })?
-        .into_return()?;
-    }
-    Ok(stats.std())
+/// A progress bar on stderr when it is a terminal (hidden otherwise), `len` long, in the one
+/// style every command uses.
+pub fn progress_bar(len: u64) -> ProgressBar {
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) { ProgressBar::new(len) } else { ProgressBar::hidden() };
+    bar.set_length(len);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
 }

@@ -5,17 +5,17 @@
 //! blob, the runtime drives the robot and each line adds the runtime's and the reference
 //! model's actions, μ, and the runtime's ε-rule relevance matrix (the blob's ε unless
 //! `--epsilon` is given).
-use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_of, epsilon_rule, nominal_spread, robot_of, write_stdout};
+use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_rule, robot_of, write_stdout};
 use anyhow::{Context, Result};
 use gnrel_files::Staged;
-use gnrel_models::controllers::{HostRelevance, HostRelevanceWorkspace, HostRuntime, RandomController};
-use gnrel_models::env::Env;
+use gnrel_models::controllers::{ExplainedRuntime, RandomController};
+use gnrel_models::env::{Env, RewardTerms};
+use gnrel_models::episodes::nominal_spread;
 use gnrel_models::fault::{self, FaultyEnv};
 use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Controller, Transition, run_episode};
 use gnrel_reference::GnPolicy;
-use gnrel_runtime::Rule;
-use serde_json::{Map, Value, json};
+use serde::Serialize;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
@@ -70,34 +70,67 @@ struct Lines<'a> {
     step: usize,
 }
 
+/// One line of a trace (docs/trace.md).
+#[derive(Serialize)]
+struct TraceLine<'a> {
+    schema: u32,
+    env: &'a str,
+    policy: &'a str,
+    fault: Option<&'a str>,
+    episode: usize,
+    t: usize,
+    step: usize,
+    qpos: &'a [f64],
+    qvel: &'a [f64],
+    obs: &'a [f64],
+    action: &'a [f64],
+    applied_action: &'a [f64],
+    reward: f64,
+    reward_terms: &'a RewardTerms,
+    terminated: bool,
+    truncated: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    success: Option<bool>,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    engines: Option<Engines>,
+}
+
+/// With a blob: the runtime's and the reference model's view of the step the runtime acted on.
+#[derive(Serialize)]
+struct Engines {
+    runtime_action: Vec<f64>,
+    host_action: Vec<f64>,
+    mu: Vec<f64>,
+    host_mu: Vec<f64>,
+    relevance: Vec<Vec<f64>>,
+    relevance_absorbed: Vec<f64>,
+    epsilon: Option<f64>,
+}
+
 impl Lines<'_> {
-    /// Writes one step's line, with `extra` fields (a blob's engines and relevance) appended.
-    fn write(&mut self, tr: &Transition<'_>, extra: Option<Map<String, Value>>) -> Result<()> {
+    /// Writes one step's line, with a blob's engines and relevance when given.
+    fn write(&mut self, tr: &Transition<'_>, engines: Option<Engines>) -> Result<()> {
         let s = tr.step;
-        let mut line = json!({
-            "schema": TRACE_SCHEMA,
-            "env": self.env,
-            "policy": self.policy,
-            "fault": self.fault,
-            "episode": self.episode,
-            "t": tr.t,
-            "step": self.step,
-            "qpos": tr.qpos,
-            "qvel": tr.qvel,
-            "obs": tr.obs,
-            "action": tr.action,
-            "applied_action": tr.applied,
-            "reward": s.reward,
-            "reward_terms": s.terms,
-            "terminated": s.terminated,
-            "truncated": s.truncated,
-        });
-        if let (Some(success), Some(m)) = (s.success, line.as_object_mut()) {
-            m.insert("success".into(), json!(success));
-        }
-        if let (Some(e), Some(m)) = (extra, line.as_object_mut()) {
-            m.extend(e);
-        }
+        let line = TraceLine {
+            schema: TRACE_SCHEMA,
+            env: self.env,
+            policy: self.policy,
+            fault: self.fault.as_deref(),
+            episode: self.episode,
+            t: tr.t,
+            step: self.step,
+            qpos: tr.qpos,
+            qvel: tr.qvel,
+            obs: tr.obs,
+            action: tr.action,
+            applied_action: tr.applied,
+            reward: s.reward,
+            reward_terms: &s.terms,
+            terminated: s.terminated,
+            truncated: s.truncated,
+            success: s.success,
+            engines,
+        };
         let mut text = serde_json::to_vec(&line)?;
         text.push(b'\n');
         match &mut self.out {
@@ -140,7 +173,7 @@ fn record<C: Controller>(
     ctl: &mut C,
     steps: usize,
     lines: &mut Lines<'_>,
-    mut extra: impl FnMut(&C) -> Result<Option<Map<String, Value>>>,
+    mut extra: impl FnMut(&C) -> Result<Option<Engines>>,
 ) -> Result<()>
 where
     anyhow::Error: From<C::Error>,
@@ -156,32 +189,24 @@ where
     Ok(())
 }
 
-/// The runtime's and the reference model's view of the step the runtime just acted on.
-fn engines(
-    ctl: &HostRuntime<'_>,
-    host: &GnPolicy,
-    rule: Rule,
-    rw: &mut HostRelevanceWorkspace,
-    rel: &mut HostRelevance,
-) -> Result<Map<String, Value>> {
-    let (p, ws) = (ctl.policy(), ctl.workspace());
+/// The runtime's and the reference model's view of the step the runtime just acted on (its
+/// relevance computed by the controller as it acted).
+fn engines(ctl: &ExplainedRuntime<'_>, host: &GnPolicy, rule: gnrel_runtime::Rule) -> Engines {
+    let (rt, rel) = (ctl.runtime(), ctl.relevance());
+    let (p, ws) = (rt.policy(), rt.workspace());
     let na = p.dims().actions;
     // The reference model sees exactly the f32 values the runtime saw.
-    let hf = host.forward(&ctl.obs_f32().iter().map(|&x| f64::from(x)).collect::<Vec<_>>());
-    p.relevance(ws, rw, rule, rel).context("relevance")?;
-    let matrix: Vec<Vec<f32>> = (0..na).map(|i| rel.row(i).to_vec()).collect();
-    let absorbed: Vec<f32> = (0..na).map(|i| rel.absorbed_bias(i) + rel.absorbed_stabilizer(i)).collect();
-    let epsilon = epsilon_of(rule, p);
-    let fields = [
-        ("runtime_action", json!(&ws.action()[..na])),
-        ("host_action", json!(hf.action)),
-        ("mu", json!(&ws.mu()[..na])),
-        ("host_mu", json!(hf.mu)),
-        ("relevance", json!(matrix)),
-        ("relevance_absorbed", json!(absorbed)),
-        ("epsilon", json!(epsilon)),
-    ];
-    Ok(fields.into_iter().map(|(k, v)| (k.to_owned(), v)).collect())
+    let hf = host.forward(&rt.obs_f32().iter().map(|&x| f64::from(x)).collect::<Vec<_>>());
+    let widen = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
+    Engines {
+        runtime_action: widen(&ws.action()[..na]),
+        host_action: hf.action,
+        mu: widen(&ws.mu()[..na]),
+        host_mu: hf.mu,
+        relevance: (0..na).map(|i| widen(rel.row(i))).collect(),
+        relevance_absorbed: (0..na).map(|i| f64::from(rel.absorbed_bias(i) + rel.absorbed_stabilizer(i))).collect(),
+        epsilon: rule.epsilon_in_force(p.epsilon()).map(f64::from),
+    }
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -210,11 +235,11 @@ pub fn run(args: Args) -> Result<()> {
     let graph = env.graph().clone();
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
     let spread = match (fault, &policy) {
-        (Some(f), Some(p)) if f.needs_spread() => nominal_spread(p, robot, 1, args.seed)?,
+        (Some(f), Some(p)) if f.needs_spread() => Some(nominal_spread(p, robot, 1, args.seed)?),
         (Some(f), None) if f.needs_spread() => bad_input!("noisy and biased sensors need a policy blob (their unit is its nominal spread)"),
-        _ => Vec::new(),
+        _ => None,
     };
-    let mut env = FaultyEnv::new(env, fault).with_spread(spread);
+    let mut env = FaultyEnv::new(env, fault, spread)?;
     let out = match &args.out {
         Some(p) => {
             let inputs: Vec<&std::path::Path> = file.iter().map(|f| f.path.as_path()).collect();
@@ -229,9 +254,8 @@ pub fn run(args: Args) -> Result<()> {
     match &policy {
         Some(p) => {
             let host = GnPolicy::from_runtime(p);
-            let (mut rw, mut rel) = (Box::new(HostRelevanceWorkspace::new()), Box::new(HostRelevance::new()));
-            let mut ctl = HostRuntime::new(p.clone());
-            record(&mut env, &mut ctl, args.steps, &mut lines, |c| engines(c, &host, rule, &mut rw, &mut rel).map(Some))?;
+            let mut ctl = ExplainedRuntime::new(p.clone(), rule);
+            record(&mut env, &mut ctl, args.steps, &mut lines, |c| Ok(Some(engines(c, &host, rule))))?;
         }
         None => {
             let mut ctl = RandomController::new(&graph, args.seed ^ 0x9e37_79b9_7f4a_7c15);

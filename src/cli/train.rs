@@ -3,13 +3,14 @@
 //! Stable-Baselines3, see `docs/train.md`); the run directory's files are described in
 //! `trainer/src/run.rs`; defaults come from `TrainConfig::default`. `--resume` continues from the last checkpoint (also after `kill -9`),
 //! `--force` replaces an existing run; without either an existing run is never touched.
-use super::shared::{PolicyFile, bad_input, nominal_spread, print_stdout, robot_of};
+use super::shared::{PolicyFile, bad_input, print_stdout, progress_bar, robot_of};
 use anyhow::Result;
+use gnrel_models::episodes::nominal_spread;
 use gnrel_models::robot::Robot;
 use gnrel_trainer::config::{InitFrom, InitKind};
 use gnrel_trainer::run::{Progress, Start};
 use gnrel_trainer::{Aggregation, Arch, TrainConfig};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -183,7 +184,7 @@ fn fault_spread(fault: Option<&str>, spread_from: Option<&Path>, cfg: &TrainConf
     if robot_of(&policy, &name)? != robot {
         bad_input!("{name} is a policy for {}; this run is of {}", policy.robot(), robot.id());
     }
-    nominal_spread(&policy, robot, SPREAD_EPISODES, cfg.seed)
+    Ok(nominal_spread(&policy, robot, SPREAD_EPISODES, cfg.seed)?)
 }
 
 struct Bar {
@@ -258,11 +259,7 @@ pub fn run(a: Args) -> Result<()> {
         Start::Fresh
     };
     let plain = !std::io::stderr().is_terminal();
-    let bar = if plain { ProgressBar::hidden() } else { ProgressBar::new(a.steps) };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = progress_bar(a.steps);
     // SIGINT and SIGTERM ask the loop to finish its step and checkpoint (it then returns an
     // error that says how to resume); a second signal while it does so is not needed.
     let stop = Arc::new(AtomicBool::new(false));

@@ -1,9 +1,9 @@
 //! `gnrel calibrate` from the outside: thresholds fitted to other seeds' sweeps, written into a
 //! copy of the blob that holds the same weights, recorded in its manifest, and what the demo
 //! then says the levels mean.
-use gnrel_models::controllers::HostPolicy;
 use gnrel_models::robot::Robot;
 use gnrel_reference::PolicyWeights;
+use gnrel_runtime::host::HostPolicy;
 use gnrel_tests::{gnrel, shipped};
 use serde_json::Value;
 use std::path::{Path, PathBuf};

@@ -45,7 +45,7 @@ fn setup(robot: Robot, source: Source, seed: u64, env_seed: u64) -> (P, GnPolicy
         }
     };
     let host = GnPolicy::from_runtime(&p);
-    (p, host, FaultyEnv::new(env, None))
+    (p, host, FaultyEnv::nominal(env))
 }
 
 fn runtime_matches_host(robot: Robot, source: Source) {

@@ -28,7 +28,7 @@ fn blob_on_the_runtime_equals_checkpoint_on_the_host_model_and_trainer() {
         let blob = weights.to_blob().expect("blob");
         let host = gnrel_tests::host_model(&weights);
         let mut runtime = RuntimeController::new(P::parse(&blob).expect("parse"));
-        let mut env = FaultyEnv::new(env, None);
+        let mut env = FaultyEnv::nominal(env);
         let (mut worst_rt, mut worst_tr, mut worst_mu, mut worst_ls) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         let mut steps = 0;
         while steps < 200 {

@@ -10,7 +10,7 @@ fn sensor_fault_zeros_exactly_that_components_features() {
     let fault = fault::parse("sensor:bthigh", &g).expect("fault");
     assert_eq!(fault, Injection::zero(Fault::Sensor(1)));
     let mut clean = Env::new(Robot::HalfCheetah, 1).expect("env");
-    let mut faulty = FaultyEnv::new(env, Some(fault));
+    let mut faulty = FaultyEnv::new(env, Some(fault), None).expect("faulty env");
     let (o_clean, o_faulty) = (clean.reset(), faulty.reset());
     let action = [0.3, -0.2, 0.5, 0.1, -0.4, 0.2];
     for (i, (a, b)) in o_clean.iter().zip(&o_faulty).enumerate() {
@@ -31,7 +31,7 @@ fn actuator_fault_blocks_that_control() {
     let env = Env::new(Robot::Walker2d, 2).expect("env");
     let fault = fault::parse("actuator:leg_left_joint", env.graph()).expect("fault");
     assert_eq!(fault, Injection::zero(Fault::Actuator(4)));
-    let mut faulty = FaultyEnv::new(env, Some(fault));
+    let mut faulty = FaultyEnv::new(env, Some(fault), None).expect("faulty env");
     let mut reference = Env::new(Robot::Walker2d, 2).expect("env");
     faulty.reset();
     reference.reset();
@@ -60,7 +60,7 @@ fn unknown_names_list_the_valid_ones() {
 fn runtime_resolves_fault_names_as_the_host_parses_them() {
     for robot in [Robot::HalfCheetah, Robot::Walker2d, Robot::FetchReach] {
         let bytes = std::fs::read(gnrel_tests::shipped(robot)).expect("shipped blob");
-        let policy = gnrel_models::controllers::HostPolicy::parse(&bytes).expect("parse");
+        let policy = gnrel_runtime::host::HostPolicy::parse(&bytes).expect("parse");
         let g = gnrel_models::RobotGraph::for_robot(robot).expect("graph");
         for c in &g.components {
             let host = fault::parse(&format!("sensor:{}", c.name), &g).expect("host");
@@ -113,7 +113,7 @@ fn fault_modes_of_a_real_robot() {
     let run = |spec: &str, steps: usize| {
         let inj = fault::parse(spec, &g).expect(spec);
         let mut clean = Env::new(Robot::HalfCheetah, 5).expect("env");
-        let mut env = FaultyEnv::new(Env::new(Robot::HalfCheetah, 5).expect("env"), Some(inj)).with_spread(spread.clone());
+        let mut env = FaultyEnv::new(Env::new(Robot::HalfCheetah, 5).expect("env"), Some(inj), Some(spread.clone())).expect("env");
         let mut rows = vec![(clean.reset(), env.reset(), action.to_vec())];
         for t in 0..steps {
             let a: Vec<f64> = action.iter().map(|x| x * (1.0 + t as f64)).collect();
@@ -174,4 +174,21 @@ fn fault_names_with_colons() {
     let e = fault::parse("sensor:robot0:tail:stuck", &g).expect_err("unknown").to_string();
     assert!(e.contains("'robot0:tail'") && e.contains("goal"), "{e}");
     assert!(fault::parse("sensor:robot0:shoulder_pan_link:melted", &g).is_err());
+}
+
+#[test]
+fn a_fault_in_units_of_the_spread_is_refused_without_one() {
+    let g = Env::new(Robot::HalfCheetah, 0).expect("env").graph().clone();
+    for spec in ["sensor:torso:noisy=0.5", "sensor:torso:bias=1"] {
+        let inj = fault::parse(spec, &g).expect(spec);
+        let env = || Env::new(Robot::HalfCheetah, 0).expect("env");
+        for spread in [None, Some(vec![0.1; g.obs.len() - 1]), Some(vec![f64::NAN; g.obs.len()])] {
+            let e = FaultyEnv::new(env(), Some(inj), spread).err().expect("refused").to_string();
+            assert!(e.contains(spec) && e.contains("spread"), "{spec}: {e}");
+        }
+        assert!(FaultyEnv::new(env(), Some(inj), Some(vec![0.1; g.obs.len()])).is_ok());
+    }
+    // Modes that need no spread ignore its absence.
+    let blocked = fault::parse("actuator:bthigh", &g).expect("fault");
+    assert!(FaultyEnv::new(Env::new(Robot::HalfCheetah, 0).expect("env"), Some(blocked), None).is_ok());
 }

@@ -183,7 +183,7 @@ pub fn save_checkpoint(path: &Path, state: &TrainState) -> Result<(), TrainError
     head.extend_from_slice(MAGIC);
     head.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
     head.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    head.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    head.extend_from_slice(&gnrel_runtime::crc32(&payload).to_le_bytes());
     let mut f = gnrel_files::Staged::new(path)?;
     f.write_all(&head)?;
     f.write_all(&payload)?;
@@ -237,7 +237,7 @@ pub fn load_checkpoint(path: &Path) -> Result<TrainState, TrainError> {
     if payload.len() as u64 != len {
         return Err(corrupt(format!("payload is {} bytes, header says {len} (truncated?)", payload.len())));
     }
-    let actual = crc32fast::hash(payload);
+    let actual = gnrel_runtime::crc32(payload);
     if actual != crc {
         return Err(corrupt(format!("CRC-32 {actual:08x}, header says {crc:08x}")));
     }
@@ -289,7 +289,7 @@ mod tests {
         let mut bytes = MAGIC.to_vec();
         bytes.extend_from_slice(&1u32.to_le_bytes());
         bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        bytes.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+        bytes.extend_from_slice(&gnrel_runtime::crc32(&payload).to_le_bytes());
         bytes.extend_from_slice(&payload);
         std::fs::write(&path, &bytes).expect("write");
         let read = load_checkpoint(&path).expect("a version-1 checkpoint loads");

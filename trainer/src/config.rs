@@ -2,9 +2,9 @@
 //! flags read; reasons in `docs/train.md`) and its validation.
 use crate::error::TrainError;
 use crate::sac::SacConfig;
-use gnrel_models::controllers::MAX_WIDTH;
 use gnrel_models::robot::Robot;
 use gnrel_runtime::Aggregation;
+use gnrel_runtime::host::MAX_WIDTH;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 

@@ -81,7 +81,7 @@ pub fn plot(out: &Path, cfg: &TrainConfig, episodes: &[(u64, f64)], evals: &[(u6
     };
     let title = format!("{env}, SAC, {arch}, seed {}", cfg.seed);
     let Ok(png) = gnrel_files::Staged::new(&out.join("curve.png")) else { return };
-    if crate::plot::learning_curve(png.tmp_path(), &title, episodes, evals, cfg.steps).is_ok() {
+    if gnrel_plot::learning_curve(png.tmp_path(), &title, episodes, evals, cfg.steps).is_ok() {
         let _ = png.commit();
     }
 }

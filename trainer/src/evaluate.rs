@@ -4,8 +4,9 @@ use crate::config::{mix, stream};
 use crate::error::TrainError;
 use crate::sac::Sac;
 use gnrel_models::env::MAX_EPISODE_STEPS;
+use gnrel_models::episodes::{Unobserved, run_episodes};
 use gnrel_models::fault::FaultyEnv;
-use gnrel_models::rollout::{Controller, mean_std, run_episode};
+use gnrel_models::rollout::{Controller, mean_std};
 use serde::{Deserialize, Serialize};
 use std::convert::Infallible;
 
@@ -81,11 +82,7 @@ pub fn success_rate(episodes: &[(f64, Option<bool>)]) -> Option<f64> {
 /// `(seed, EVAL + (index << 8), k)`. A diverged episode counts with the return it reached.
 pub fn evaluate(sac: &mut Sac, env: &mut FaultyEnv, seed: u64, index: u64, episodes: usize) -> Result<Evaluation, TrainError> {
     let mut ctl = Deterministic::new(sac);
-    let mut outcomes = Vec::with_capacity(episodes);
-    for k in 0..episodes {
-        env.reseed(mix(seed, stream::EVAL + (index << 8), k as u64));
-        let ep = run_episode(env, &mut ctl, MAX_EPISODE_STEPS, |_, _| Ok::<(), TrainError>(()))?;
-        outcomes.push((ep.ret, ep.success));
-    }
-    Ok(Evaluation::of_episodes(&outcomes))
+    let seeds = (0..episodes as u64).map(|k| mix(seed, stream::EVAL + (index << 8), k));
+    let eps = run_episodes::<_, _, TrainError>(env, &mut ctl, seeds, MAX_EPISODE_STEPS, &mut Unobserved)?;
+    Ok(Evaluation::of_episodes(&eps.iter().map(|ep| (ep.ret, ep.success)).collect::<Vec<_>>()))
 }

@@ -16,8 +16,8 @@ use crate::config::{Arch, InitFrom, InitKind, TrainConfig};
 use crate::error::TrainError;
 use crate::sac::{Net, Sac};
 use gnrel_models::RobotGraph;
-use gnrel_models::controllers::{HostPolicy, max_blob_bytes};
 use gnrel_reference::PolicyWeights;
+use gnrel_runtime::host::{HostPolicy, max_blob_bytes};
 use std::path::Path;
 
 /// Upper bound on a checkpoint read for its CRC (a full replay buffer of a large robot).
@@ -33,7 +33,7 @@ impl InitFrom {
             Some(b"GNCK") => InitKind::Checkpoint,
             _ => return Err(bad("neither a gnrel policy blob (.gnrl) nor a run's checkpoint.bin".into())),
         };
-        Ok(InitFrom { path: path.display().to_string(), kind, crc32: crc32fast::hash(&bytes) })
+        Ok(InitFrom { path: path.display().to_string(), kind, crc32: gnrel_runtime::crc32(&bytes) })
     }
 }
 

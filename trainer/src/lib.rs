@@ -26,7 +26,7 @@ pub mod gn;
 pub mod init;
 pub mod learner;
 pub mod nn;
-pub mod plot;
+
 pub mod replay;
 pub mod run;
 pub mod sac;

@@ -112,7 +112,8 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
 pub fn faulty_env(cfg: &TrainConfig, robot: Robot) -> Result<FaultyEnv, TrainError> {
     let env = Env::new(robot, 0)?;
     let injection = cfg.fault.as_deref().map(|spec| gnrel_models::fault::parse(spec, env.graph())).transpose()?;
-    Ok(FaultyEnv::new(env, injection).with_spread(cfg.fault_spread.clone()))
+    let spread = (!cfg.fault_spread.is_empty()).then(|| cfg.fault_spread.clone());
+    Ok(FaultyEnv::new(env, injection, spread)?)
 }
 
 /// The checkpointed state of the run in `out`, checked against `cfg` and against the run's

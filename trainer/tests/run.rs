@@ -2,10 +2,10 @@
 //! deterministic, a crashed run resumes to exactly the uninterrupted curve, checkpoints and
 //! run directories are guarded, and a short run learns something measurable.
 use gnrel_models::RobotGraph;
-use gnrel_models::controllers::HostPolicy;
 use gnrel_models::env::Env;
 use gnrel_models::robot::Robot;
 use gnrel_reference::PolicyWeights;
+use gnrel_runtime::host::HostPolicy;
 use gnrel_trainer::TrainError;
 use gnrel_trainer::checkpoint::{load_checkpoint, save_checkpoint};
 use gnrel_trainer::config::{InitFrom, InitKind};
@@ -240,7 +240,7 @@ fn a_run_starts_from_a_blob_or_a_checkpoint_exactly() {
     assert_eq!(ours.layers, shipped.layers, "the run's actor is not the blob's");
     let recorded: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("config.json")).expect("config")).expect("json");
     assert_eq!(recorded["config"]["init_from"]["kind"], "blob");
-    assert_eq!(recorded["config"]["init_from"]["crc32"], u64::from(crc32fast::hash(&bytes)));
+    assert_eq!(recorded["config"]["init_from"]["crc32"], u64::from(gnrel_runtime::crc32(&bytes)));
 
     // From that run's checkpoint: actor, critics and targets carried over.
     let ckpt = dir.join("checkpoint.bin");

@@ -38,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let robot = Robot::from_name(name)?;
     let env = Env::new(robot, 0)?;
     let mut ctl = RandomController::new(env.graph(), 0);
-    let mut env = FaultyEnv::new(env, None);
+    let mut env = FaultyEnv::nominal(env);
     let start = Instant::now();
     let mut done = 0;
     while done < steps {

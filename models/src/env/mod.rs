@@ -296,10 +296,6 @@ impl Env {
     pub fn dt(&self) -> f64 {
         self.dt
     }
-    /// Steps taken since the last reset.
-    pub fn elapsed_steps(&self) -> usize {
-        self.steps
-    }
     /// Current `qpos`.
     pub fn qpos(&self) -> &[f64] {
         self.data.qpos()

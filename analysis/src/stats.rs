@@ -1,7 +1,25 @@
-//! Statistics of fault sweeps: confidence intervals, rank correlations and their permutation
-//! p-values. Pure functions, tested against hand-computed values.
+//! The statistics of every report: means, standard errors and confidence intervals, rank
+//! correlations with permutation p-values and a random-ranking baseline, Welch's t-test. Pure
+//! functions, tested against hand-computed values and closed forms. (Population moments of
+//! episode returns, which the trainer records too, are `gnrel_models::rollout::mean_std`.)
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+
+/// The mean (0 for none).
+pub fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+/// Standard error of the mean: sample standard deviation / √n (0 below two values).
+pub fn std_err(v: &[f64]) -> f64 {
+    let n = v.len() as f64;
+    if v.len() < 2 {
+        return 0.0;
+    }
+    let m = mean(v);
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+}
 
 /// Mean and the half-width of its 95 % confidence interval (Student t, n − 1 degrees of
 /// freedom; 0 for fewer than two values).
@@ -10,7 +28,7 @@ pub fn mean_ci95(v: &[f64]) -> (f64, f64) {
     if n == 0 {
         return (0.0, 0.0);
     }
-    let mean = v.iter().sum::<f64>() / n as f64;
+    let mean = mean(v);
     if n < 2 {
         return (mean, 0.0);
     }
@@ -110,6 +128,46 @@ pub fn random_rho95(y: &[f64], rounds: usize, seed: u64) -> f64 {
         .collect();
     rhos.sort_by(f64::total_cmp);
     rhos.get(rounds * 95 / 100).copied().unwrap_or(0.0)
+}
+
+/// Rounds of the permutation p-values of a fault report's correlations.
+pub const PERMUTATIONS: usize = 10_000;
+/// Rounds of the random-ranking baseline.
+pub const RANDOM_ROUNDS: usize = 2_000;
+
+/// A rank correlation of a predictor with the measured drops, as reports write it: `n`, and
+/// with at least three points Spearman's ρ, Kendall's τ, the one-sided permutation p of ρ and
+/// the 95th percentile of |ρ| a random ranking reaches on the same drops.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Correlation {
+    /// Points.
+    pub n: usize,
+    /// Spearman's ρ (`null` below three points).
+    pub spearman: Option<f64>,
+    /// Kendall's τ-b.
+    pub kendall: Option<f64>,
+    /// One-sided permutation p of ρ ([`PERMUTATIONS`] rounds).
+    pub p_value: Option<f64>,
+    /// [`random_rho95`] of the drops (absent below three points).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub random_rho95: Option<f64>,
+}
+
+impl Correlation {
+    /// The correlation of `x` with `y`, its permutations seeded by `seed` (and the random
+    /// baseline by `seed ^ RANDOM_BASELINE_XOR`).
+    pub fn of(x: &[f64], y: &[f64], seed: u64) -> Self {
+        if x.len() < 3 {
+            return Correlation { n: x.len(), spearman: None, kendall: None, p_value: None, random_rho95: None };
+        }
+        Correlation {
+            n: x.len(),
+            spearman: Some(spearman(x, y)),
+            kendall: Some(kendall(x, y)),
+            p_value: Some(permutation_p(x, y, PERMUTATIONS, seed)),
+            random_rho95: Some(random_rho95(y, RANDOM_ROUNDS, seed ^ crate::seeds::RANDOM_BASELINE_XOR)),
+        }
+    }
 }
 
 /// Welch's unequal-variance t-test of two samples: `(t, degrees of freedom, two-sided p)`;

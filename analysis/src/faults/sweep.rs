@@ -1,10 +1,11 @@
 //! Every single fault of a robot, in every mode, on the nominal episodes' reset seeds.
-use crate::cli::shared::{Engine, blob_episodes, success_rate};
-use anyhow::Result;
+use crate::Result;
 use gnrel_models::RobotGraph;
-use gnrel_models::controllers::HostPolicy;
-use gnrel_models::fault::{Fault, Injection};
+use gnrel_models::env::Env;
+use gnrel_models::episodes::{Engine, blob_episodes};
+use gnrel_models::fault::{Fault, FaultyEnv, Injection};
 use gnrel_models::robot::Robot;
+use gnrel_runtime::host::HostPolicy;
 
 /// One fault's measured returns.
 pub struct Measured {
@@ -23,7 +24,8 @@ pub fn faults(graph: &RobotGraph, thesis_only: bool) -> Vec<Injection> {
     all.flat_map(|f| if thesis_only { vec![Injection::zero(f)] } else { Injection::sweep(f) }).collect()
 }
 
-/// Runs `episodes` episodes of `policy` on the runtime under `injection`.
+/// Runs `episodes` episodes of `policy` on the runtime under `injection` (noisy and biased
+/// sensors in units of the nominal `spread`).
 pub fn measure(
     policy: &HostPolicy<'_>,
     robot: Robot,
@@ -32,6 +34,11 @@ pub fn measure(
     seed: u64,
     spread: &[f64],
 ) -> Result<Measured> {
-    let outcomes = blob_episodes(policy, robot, Engine::Runtime, episodes, seed, Some(injection), spread)?;
-    Ok(Measured { injection, returns: outcomes.iter().map(|e| e.0).collect(), success_rate: success_rate(&outcomes) })
+    let env = FaultyEnv::new(Env::new(robot, seed)?, Some(injection), Some(spread.to_vec()))?;
+    let outcomes = blob_episodes(policy, env, Engine::Runtime, episodes, seed)?;
+    Ok(Measured {
+        injection,
+        returns: outcomes.iter().map(|e| e.0).collect(),
+        success_rate: gnrel_trainer::evaluate::success_rate(&outcomes),
+    })
 }

@@ -1,7 +1,7 @@
 //! The CLI's pictures (plotters, bitmap backend): relevance heatmaps (`demo`, `explain`),
 //! importance bars (`explain`), the fault scatter (`faults`), and a study's learning curves and
 //! p-value matrix (`study-report`).
-use gnrel_trainer::plot::{font_available, tick_label};
+use crate::text::{font_available, tick_label};
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -12,15 +12,20 @@
 //! the fault leaves in its own mode (`critic_value_loss_in_mode`), and per component, that of
 //! its blocked / occluded fault (`critic_value_loss`, taken × the mode weight like every
 //! component score).
-use super::nominal::Scores;
-use anyhow::{Context, Result};
+use super::predictors::Scores;
+use super::steps::Steps;
+use crate::Result;
 use gnrel_models::RobotGraph;
-use gnrel_models::controllers::{HostPolicy, HostWorkspace};
 use gnrel_models::fault::{Fault, Injection, faulted_command, faulted_feature};
+use gnrel_runtime::host::{HostPolicy, HostWorkspace};
 use gnrel_trainer::sac::Sac;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 use std::path::Path;
+
+/// The sensor noise of the counterfactuals is drawn from a generator seeded by the sweep's seed
+/// xor this (a stream of its own, apart from the environment's).
+const NOISE_XOR: u64 = 0xC0FF_EE00_C417_1C00;
 
 /// The critics of a training checkpoint.
 pub struct Critic {
@@ -30,7 +35,7 @@ pub struct Critic {
 impl Critic {
     /// Loads the learner of the checkpoint at `path` (a `gnrel train` run's `checkpoint.bin`).
     pub fn load(path: &Path) -> Result<Self> {
-        let state = gnrel_trainer::checkpoint::load_checkpoint(path).with_context(|| format!("--critic {}", path.display()))?;
+        let state = gnrel_trainer::checkpoint::load_checkpoint(path)?;
         Ok(Critic { sac: state.sac })
     }
 
@@ -46,28 +51,6 @@ impl Critic {
         let b = actions.len() / a.max(1);
         let rows: Vec<f32> = (0..b).flat_map(|_| obs.iter().copied()).collect();
         self.sac.q_min(&rows, actions, b)
-    }
-}
-
-/// The nominal steps the critics' counterfactuals are evaluated on: each step's (unfaulted)
-/// observation, commanded action and applied control, and where each episode starts (the onset
-/// of a stuck fault).
-#[derive(Clone, Debug, Default)]
-pub struct Steps {
-    obs: Vec<Vec<f64>>,
-    action: Vec<Vec<f64>>,
-    applied: Vec<Vec<f64>>,
-    /// True at an episode's first step.
-    first: Vec<bool>,
-}
-
-impl Steps {
-    /// Records one step (`t` its index within the episode).
-    pub fn push(&mut self, t: usize, obs: &[f64], action: &[f64], applied: &[f64]) {
-        self.obs.push(obs.to_vec());
-        self.action.push(action.to_vec());
-        self.applied.push(applied.to_vec());
-        self.first.push(t == 0);
     }
 }
 
@@ -125,7 +108,7 @@ fn in_mode(
     faults: &[Injection],
     seed: u64,
 ) -> Result<Vec<f64>> {
-    let mut noise = Pcg64::seed_from_u64(seed ^ 0xC0FF_EE00_C417_1C00);
+    let mut noise = Pcg64::seed_from_u64(seed ^ NOISE_XOR);
     let mut ws = Box::new(HostWorkspace::new());
     let mut loss = vec![0.0; faults.len()];
     let (mut first_obs, mut first_cmd): (&[f64], &[f64]) = (&[], &[]);

@@ -1,0 +1,58 @@
+//! The policy artifact as one product: a blob, its manifest beside it and optionally the open
+//! JSON dump, written whole or not at all ([`write_product`]); and a blob's thresholds replaced
+//! with its weights checked unchanged ([`with_thresholds`], what `gnrel calibrate` writes).
+use crate::manifest::{Manifest, PolicyJson};
+use crate::{ExportError, PolicyWeights};
+use gnrel_files::{IoError, Staged, commit_all};
+use gnrel_runtime::BlobError;
+use gnrel_runtime::host::HostPolicy;
+use std::path::{Path, PathBuf};
+
+/// The manifest path of a blob: `FILE.gnrl` → `FILE.manifest.json`.
+pub fn manifest_path(blob: &Path) -> PathBuf {
+    blob.with_extension("manifest.json")
+}
+
+/// Writes `blob` to `out` with `manifest` at [`manifest_path`]`(out)` and, when `json` is
+/// given, the open JSON dump of `weights` there, as one product: every part is staged
+/// (written and synced beside its destination) before any is renamed, the blob last.
+pub fn write_product(weights: &PolicyWeights, out: &Path, blob: &[u8], manifest: &Manifest, json: Option<&Path>) -> Result<(), IoError> {
+    let mut parts = Vec::new();
+    if let Some(j) = json {
+        parts.push(Staged::holding(j, PolicyJson::of(weights).to_json().as_bytes())?);
+    }
+    parts.push(Staged::holding(&manifest_path(out), manifest.to_json().as_bytes())?);
+    parts.push(Staged::holding(out, blob)?);
+    commit_all(parts)
+}
+
+/// Why a blob could not be rewritten.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RewriteError {
+    /// The weights could not be written as a blob.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+    /// The written blob does not parse (e.g. a threshold the format refuses).
+    #[error("the rewritten blob does not parse: {0}")]
+    Parse(BlobError),
+    /// The written blob does not hold the input's weights and the new thresholds.
+    #[error("the rewritten blob does not hold the input's weights and the new thresholds")]
+    Changed,
+}
+
+/// `policy`'s weights with severity thresholds `thresholds`, and their blob: everything but the
+/// thresholds copied, and the written blob parsed back and checked to hold the same weights.
+pub fn with_thresholds(policy: &HostPolicy<'_>, thresholds: [f32; 3]) -> Result<(PolicyWeights, Vec<u8>), RewriteError> {
+    let mut weights = PolicyWeights::from_policy(policy);
+    weights.topology.thresholds = thresholds;
+    let blob = weights.to_blob()?;
+    let same = {
+        let check = HostPolicy::parse(&blob).map_err(RewriteError::Parse)?;
+        PolicyWeights::from_policy(&check).layers == weights.layers && check.thresholds() == thresholds
+    };
+    if !same {
+        return Err(RewriteError::Changed);
+    }
+    Ok((weights, blob))
+}

@@ -1,0 +1,18 @@
+//! gnrel's pictures: every PNG chart the trainer, the analyses and the CLI draw (plotters'
+//! bitmap backend, one font set-up).
+//!
+//! * [`learning_curve`]: a training run's returns and evaluations (`curve.png`).
+//! * [`heatmap`], [`bars`], [`scatter`], [`matrix`], [`curves`]: relevance heatmaps (`demo`,
+//!   `explain`), importance bars (`explain`), a fault sweep's scatter (`faults`), a study's
+//!   p-value matrix and learning curves (`study-report`).
+//! * [`font_available`], [`tick_label`]: what every chart shares. Without a system font the
+//!   charts are drawn without text rather than not at all.
+#![deny(missing_docs)]
+
+mod charts;
+mod learning;
+mod text;
+
+pub use charts::{Curve, bars, curves, heatmap, matrix, scatter, short_labels};
+pub use learning::learning_curve;
+pub use text::{font_available, tick_label};
