@@ -10,6 +10,8 @@
 //!   [`explain::ExplainReport`]).
 //! * [`levels`]: the measured bands a severity level means, level agreement and the fit of a
 //!   blob's thresholds to sweeps ([`levels::fit_thresholds`]).
+//! * [`calibration`]: `gnrel calibrate`'s fit of a blob's thresholds to sweeps, as its manifest
+//!   records it.
 //! * [`study`]: a Ray study's plan (`study.json`) and its report (`report.json`).
 //! * [`stats`]: the statistics every report uses — confidence intervals, rank correlations with
 //!   permutation p-values, Welch's t-test — pure functions, tested against closed forms.
@@ -19,6 +21,7 @@
 //! through [`gnrel_plot`].
 #![deny(missing_docs)]
 
+pub mod calibration;
 mod error;
 pub mod explain;
 pub mod faults;

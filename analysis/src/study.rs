@@ -88,8 +88,10 @@ pub enum FlagValue {
     Int(i64),
     /// A number.
     Float(f64),
-    /// Anything else.
+    /// A name or path.
     Text(String),
+    /// A list (e.g. hidden layer sizes).
+    List(Vec<FlagValue>),
 }
 
 /// One job of the plan.

@@ -1,4 +1,5 @@
 //! Shared set-up of the benchmarks: randomly initialised GN policies on real robot graphs.
+use gnrel_firmware_check::{Case, ShippedPolicy};
 use gnrel_models::RobotGraph;
 use gnrel_models::robot::Robot;
 use gnrel_reference::PolicyWeights;
@@ -60,6 +61,17 @@ pub fn setup_humanoid(width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>,
 /// The shipped policy `name` (`half_cheetah` or `walker2d`) as the firmware check embeds it, and
 /// its recorded observations (`firmware/data/`), one vector per step: the inputs the instruction
 /// guards and the peer comparison share.
+/// The shipped case `name` parsed with the benchmarks' capacities, or the `usage` line and exit
+/// status 2 (what every benchmark binary answers a wrong argument with).
+pub fn shipped_or_exit(name: Option<&String>, usage: &str) -> (&'static Case, ShippedPolicy<'static>, Vec<Vec<f32>>) {
+    let Some((case, obs)) = name.and_then(|n| shipped_case(n)) else {
+        eprintln!("{usage}");
+        std::process::exit(2);
+    };
+    (case, ShippedPolicy::parse(case.blob).expect("shipped blob"), obs)
+}
+
+/// A shipped case and its recorded observations (`f32` rows).
 pub fn shipped_case(name: &str) -> Option<(&'static gnrel_firmware_check::Case, Vec<Vec<f32>>)> {
     let case = gnrel_firmware_check::CASES.iter().find(|c| c.name == name)?;
     let obs = case

@@ -6,7 +6,7 @@
 //! point (the runtime's severity score, the band its measured loss fell in: negligible < 10 %,
 //! minor 10–30 %, major 30–60 %, critical > 60 %); the thresholds `[minor, major, critical]`
 //! are the cuts between sorted scores under which the most points print their band, by the
-//! runtime's own rule (`Level::of`; `gnrel_analysis::levels::fit_thresholds`). To calibrate a
+//! runtime's own rule (`Level::of`; `gnrel_analysis::calibration::fit`). To calibrate a
 //! policy without fitting its own sweep — the honest way, since the level agreement of a
 //! policy's own sweep is then out of sample — pass the sweeps of *other* policies of the robot
 //! (other seeds of the same recipe); `--held-out X/faults.json` checks the fitted thresholds on
@@ -17,11 +17,10 @@
 //! hold the same weights). The manifest beside the input (`FILE.manifest.json`), when there is
 //! one, is carried over with the new size and checksums and a `calibration` record in its
 //! provenance; `--json` writes the open dump too.
-use super::shared::{PolicyFile, bad_input, check_outputs, print_stdout};
+use super::shared::{PolicyFile, check_outputs, print_stdout};
 use anyhow::{Context, Result};
-use gnrel_analysis::faults::FaultsReport;
-use gnrel_analysis::levels::{Bands, Point, agreement, fit_thresholds};
-use gnrel_exporter::manifest::{Calibration, CalibrationBands, HeldOut, Provenance, Sweep, sha256_hex};
+use gnrel_analysis::calibration::fit;
+use gnrel_exporter::manifest::{Calibration, Provenance, sha256_hex};
 use gnrel_exporter::{Manifest, manifest_path, with_thresholds, write_product};
 use std::path::{Path, PathBuf};
 
@@ -48,18 +47,6 @@ pub struct Args {
     force: bool,
 }
 
-/// How the thresholds are fitted, as the manifest records it.
-const METHOD: &str = "thresholds [minor, major, critical] between sorted severity scores maximising the faults whose level (Level::of) is their measured band, pooled over the sweeps";
-
-/// The `(score, measured band)` points of one sweep of `robot`.
-fn points(path: &Path, robot: &str) -> Result<Vec<Point>> {
-    let r = FaultsReport::read(path)?;
-    if r.env != robot {
-        bad_input!("{}: a sweep of {}, the policy is for {robot}", path.display(), r.env);
-    }
-    Ok(r.points())
-}
-
 pub fn run(a: Args) -> Result<()> {
     let mp = manifest_path(&a.out);
     let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
@@ -69,64 +56,34 @@ pub fn run(a: Args) -> Result<()> {
     check_outputs(&inputs, &outputs, a.force)?;
     let file = PolicyFile::read(&a.policy)?;
     let policy = file.parse()?;
-    let robot = policy.robot().to_owned();
-    let mut all = Vec::new();
-    let mut sweeps = Vec::new();
-    for f in &a.faults {
-        let p = points(f, &robot)?;
-        sweeps.push(Sweep { faults: f.display().to_string(), points: p.len() });
-        all.extend(p);
-    }
-    let (thresholds, matching) = fit_thresholds(&all);
-    let before = agreement(&all, policy.thresholds());
-    let mut held_out = Vec::new();
-    for f in &a.held_out {
-        if a.faults.contains(f) {
-            bad_input!("{}: given as --faults and as --held-out; a held-out sweep must not be fitted", f.display());
-        }
-        let p = points(f, &robot)?;
-        held_out.push(HeldOut {
-            faults: f.display().to_string(),
-            matching_before: agreement(&p, policy.thresholds()),
-            matching: agreement(&p, thresholds),
-            of: p.len(),
-        });
-    }
-
+    let before = policy.thresholds();
+    let (thresholds, mut calibration) = fit(policy.robot(), before, &a.faults, &a.held_out)?;
+    calibration.input_blob = a.policy.display().to_string();
+    calibration.input_sha256 = sha256_hex(file.bytes());
     let (weights, blob) = with_thresholds(&policy, thresholds).context("the calibrated blob")?;
-    let old_thresholds = policy.thresholds();
-    let bands = Bands::default();
-    let calibration = Calibration {
-        method: METHOD.into(),
-        bands: CalibrationBands { negligible: bands.negligible, minor: bands.minor, major: bands.major, critical: bands.critical },
-        sweeps,
-        thresholds_before: old_thresholds.map(f64::from),
-        thresholds: thresholds.map(f64::from),
-        matching_before: before,
-        matching,
-        of: all.len(),
-        held_out,
-        input_blob: a.policy.display().to_string(),
-        input_sha256: sha256_hex(file.bytes()),
-    };
-    let old_manifest = Manifest::read(&manifest_path(&a.policy));
-    let provenance = Provenance { calibration: Some(calibration), ..old_manifest.map(|m| m.provenance).unwrap_or_default() };
-    let m = Manifest::new(&weights, &blob, provenance);
+    let old = Manifest::read(&manifest_path(&a.policy)).map(|m| m.provenance).unwrap_or_default();
+    let m = Manifest::new(&weights, &blob, Provenance { calibration: Some(calibration), ..old });
     write_product(&weights, &a.out, &blob, &m, a.json.as_deref())?;
+    print_stdout(&summary(&a.out, before, thresholds, m.provenance.calibration.as_ref()))
+}
+
+/// What `calibrate` prints.
+fn summary(out: &Path, before: [f32; 3], after: [f32; 3], c: Option<&Calibration>) -> String {
     let fmt = |t: [f32; 3]| format!("{:.4} / {:.4} / {:.4}", t[0], t[1], t[2]);
-    let cal = m.provenance.calibration.as_ref();
+    let Some(c) = c else { return String::new() };
     let mut text = format!(
-        "{}: thresholds (minor / major / critical) {} -> {}, fitted on {} faults of {} sweep(s)\nfaults whose level is their measured band: {before} -> {matching} of {} (in sample)\n",
-        a.out.display(),
-        fmt(old_thresholds),
-        fmt(thresholds),
-        all.len(),
-        a.faults.len(),
-        all.len(),
+        "{}: thresholds (minor / major / critical) {} -> {}, fitted on {} faults of {} sweep(s)\nfaults whose level is their measured band: {} -> {} of {} (in sample)\n",
+        out.display(),
+        fmt(before),
+        fmt(after),
+        c.of,
+        c.sweeps.len(),
+        c.matching_before,
+        c.matching,
+        c.of,
     );
-    for h in cal.map_or(&[][..], |c| &c.held_out) {
+    for h in &c.held_out {
         text += &format!("held out {}: {} -> {} of {}\n", h.faults, h.matching_before, h.matching, h.of);
     }
-    text += &format!("manifest: {}\n", mp.display());
-    print_stdout(&text)
+    text + &format!("manifest: {}\n", manifest_path(out).display())
 }

@@ -15,11 +15,11 @@ use gnrel_models::env::Env;
 use gnrel_models::episodes::{Engine, blob_episodes};
 use gnrel_models::fault::FaultyEnv;
 use gnrel_models::robot::Robot;
-use gnrel_trainer::checkpoint::load_checkpoint;
+use gnrel_trainer::checkpoint::{TrainState, load_checkpoint};
 use gnrel_trainer::evaluate::Evaluation;
 use gnrel_trainer::export::policy_weights;
 use gnrel_trainer::summary::Summary;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -43,6 +43,48 @@ pub struct Args {
     /// Replace existing output files.
     #[arg(long)]
     force: bool,
+}
+
+/// A deterministic evaluation of the written blob as the manifest records it.
+fn blob_evaluation(engine: Engine, e: &Evaluation, seed: u64) -> BlobEvaluation {
+    BlobEvaluation {
+        engine: engine.name().into(),
+        episodes: e.episodes,
+        seed,
+        return_mean: e.return_mean,
+        return_std: e.return_std,
+        returns: e.returns.clone(),
+        success_rate: e.success_rate,
+    }
+}
+
+/// Where the exported weights came from: the checkpoint, which actor, the run's records and the
+/// written blob's evaluations (runtime, host).
+fn provenance(
+    state: &TrainState,
+    ckpt: &Path,
+    which: Exported,
+    [runtime, host]: [BlobEvaluation; 2],
+    summary: Option<Summary>,
+) -> Result<Provenance> {
+    let cfg = &state.config;
+    let record = |v: Result<serde_json::Value, serde_json::Error>| v.context("recording the run's configuration");
+    Ok(Provenance {
+        checkpoint: Some(ckpt.display().to_string()),
+        exported: Some(which),
+        arch: Some(serde_name(cfg.arch)?),
+        critic: Some(serde_name(cfg.critic)?),
+        steps: Some(state.step),
+        updates: Some(state.sac.updates),
+        seed: Some(cfg.seed),
+        fault: Recorded::Present(cfg.fault.clone()),
+        init_from: Recorded::Present(record(serde_json::to_value(&cfg.init_from))?),
+        config: Some(cfg.to_json()),
+        evaluation: Some(runtime),
+        evaluation_host: Some(host),
+        training_final_eval: Recorded::Present(record(serde_json::to_value(summary.map(|s| s.final_eval)))?),
+        calibration: None,
+    })
 }
 
 /// The name a value serialises to (an architecture: `Gn`, `Mlp`, as the run's config writes it).
@@ -88,32 +130,8 @@ pub fn run(a: Args) -> Result<()> {
     };
     let (runtime, host) = (eval(Engine::Runtime)?, eval(Engine::Host)?);
     let summary = Summary::read(&ckpt.with_file_name("summary.json"));
-    let evaluation = |engine: Engine, e: &Evaluation| BlobEvaluation {
-        engine: engine.name().into(),
-        episodes: e.episodes,
-        seed: a.eval_seed,
-        return_mean: e.return_mean,
-        return_std: e.return_std,
-        returns: e.returns.clone(),
-        success_rate: e.success_rate,
-    };
-    let record = |v: Result<serde_json::Value, serde_json::Error>| v.context("recording the run's configuration");
-    let provenance = Provenance {
-        checkpoint: Some(ckpt.display().to_string()),
-        exported: Some(which),
-        arch: Some(serde_name(cfg.arch)?),
-        critic: Some(serde_name(cfg.critic)?),
-        steps: Some(state.step),
-        updates: Some(state.sac.updates),
-        seed: Some(cfg.seed),
-        fault: Recorded::Present(cfg.fault.clone()),
-        init_from: Recorded::Present(record(serde_json::to_value(&cfg.init_from))?),
-        config: Some(cfg.to_json()),
-        evaluation: Some(evaluation(Engine::Runtime, &runtime)),
-        evaluation_host: Some(evaluation(Engine::Host, &host)),
-        training_final_eval: Recorded::Present(record(serde_json::to_value(summary.map(|s| s.final_eval)))?),
-        calibration: None,
-    };
+    let evaluations = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(engine, e)| blob_evaluation(engine, e, a.eval_seed));
+    let provenance = provenance(&state, &ckpt, which, evaluations, summary)?;
     let m = Manifest::new(&weights, file.bytes(), provenance);
     write_product(&weights, &a.out, file.bytes(), &m, a.json.as_deref())?;
     print_stdout(&format!(

@@ -9,10 +9,12 @@
 //! printing.
 use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout, progress_bar, robot_of};
 use anyhow::Result;
-use gnrel_analysis::faults::report::{self, CRITIC_COMPONENT, CriticRecord, Head};
-use gnrel_analysis::faults::{FaultsReport, critic, nominal, sweep};
+use gnrel_analysis::faults::report::{self, CriticRecord, Head};
+use gnrel_analysis::faults::{self as analysis, FaultsReport, critic};
+use gnrel_analysis::stats::Correlation;
 use gnrel_files::Staged;
 use gnrel_models::RobotGraph;
+use indicatif::ProgressBar;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -43,6 +45,18 @@ fn load_critic(path: &Path, obs: usize, actions: usize) -> Result<critic::Critic
     Ok(c)
 }
 
+/// The sweep's progress on a bar.
+struct Bar(ProgressBar);
+
+impl analysis::Progress for Bar {
+    fn stage(&self, what: &str) {
+        self.0.set_message(what.to_owned());
+    }
+    fn advance(&self) {
+        self.0.inc(1);
+    }
+}
+
 pub fn run(a: Args) -> Result<()> {
     a.report.runs.validate()?;
     let PolicyEpisodes { policy: policy_path, episodes, seed } = &a.report.runs;
@@ -56,58 +70,31 @@ pub fn run(a: Args) -> Result<()> {
     let name = policy_path.display().to_string();
     let robot = robot_of(&policy, &name)?;
     let graph = RobotGraph::for_robot(robot)?;
-    let faults = sweep::faults(&graph, a.thesis_modes);
     let mut critic = a.critic.as_deref().map(|p| load_critic(p, policy.dims().obs, graph.actions.len())).transpose()?;
 
-    let bar = progress_bar((episodes + faults.len()) as u64);
-    bar.set_message("nominal episodes (relevance, baselines)");
-    let mut nominal = nominal::measure(&policy, robot, episodes, seed, critic.is_some(), &|| bar.inc(1))?;
-    let evaluation = match (critic.as_mut(), &nominal.steps) {
-        (Some(c), Some(steps)) => {
-            bar.set_message("the critics' value loss of every fault in its mode");
-            Some(critic::evaluate(c, &policy, &graph, steps, &nominal.spread, &faults, seed)?)
-        }
-        _ => None,
-    };
-    if let Some(e) = &evaluation {
-        nominal.predictors.push((CRITIC_COMPONENT, e.component.clone()));
-    }
-    let mut measured = Vec::with_capacity(faults.len());
-    for inj in faults {
-        bar.set_message(gnrel_models::fault::describe(inj, &graph));
-        measured.push(sweep::measure(&policy, robot, inj, episodes, seed, &nominal.spread)?);
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-
-    let mut rows = report::rows(&policy, &graph, &nominal, &measured)?;
-    for (row, &loss) in rows.iter_mut().zip(evaluation.iter().flat_map(|e| &e.in_mode)) {
-        row.critic_in_mode = Some(loss);
-    }
-    let critic_record = a
-        .critic
-        .as_ref()
-        .zip(evaluation.as_ref())
-        .map(|(path, e)| CriticRecord { checkpoint: path.display().to_string(), actor_gap: e.actor_gap });
-    let head = Head { policy: name, env: robot.id().into(), episodes, seed, epsilon: policy.epsilon(), critic: critic_record };
-    let report = FaultsReport::build(head, &rows, &nominal);
+    let faults = analysis::sweep::faults(&graph, a.thesis_modes).len();
+    let bar = Bar(progress_bar(analysis::work(episodes, faults)));
+    let sweep = analysis::run(&policy, robot, episodes, seed, a.thesis_modes, critic.as_mut(), &bar)?;
+    bar.0.finish_and_clear();
+    let critic = a.critic.as_ref().zip(sweep.critic.as_ref());
+    let critic = critic.map(|(path, e)| CriticRecord { checkpoint: path.display().to_string(), actor_gap: e.actor_gap });
+    let head = Head { policy: name, env: robot.id().into(), episodes, seed, epsilon: policy.epsilon(), critic };
+    let report = FaultsReport::build(head, &sweep.rows, &sweep.nominal);
 
     std::fs::create_dir_all(out)?;
     let png = Staged::new(&png_path)?;
-    report::scatter(png.tmp_path(), robot.id(), episodes, &rows)?;
-    let parts =
-        vec![Staged::holding(&json_path, report.to_json().as_bytes())?, Staged::holding(&csv_path, report::csv(&rows).as_bytes())?, png];
-    gnrel_files::commit_all(parts)?;
+    report::scatter(png.tmp_path(), robot.id(), episodes, &sweep.rows)?;
+    let json = Staged::holding(&json_path, report.to_json().as_bytes())?;
+    let csv = Staged::holding(&csv_path, report::csv(&sweep.rows).as_bytes())?;
+    gnrel_files::commit_all(vec![json, csv, png])?;
 
     let c = &report.correlation;
-    let fmt =
-        |x: &gnrel_analysis::stats::Correlation| format!("{:+.2} (p {:.4})", x.spearman.unwrap_or(f64::NAN), x.p_value.unwrap_or(f64::NAN));
+    let fmt = |x: &Correlation| format!("{:+.2} (p {:.4})", x.spearman.unwrap_or(f64::NAN), x.p_value.unwrap_or(f64::NAN));
     print_stdout(&format!(
-        "{}: nominal return {:.1}; {} faults × {} episodes\nSpearman ρ (severity vs drop): sensor {}, actuator {}, pooled {}\nlevels within the measured band: {}/{}\nreport: {}\n",
+        "{}: nominal return {:.1}; {} faults × {episodes} episodes\nSpearman ρ (severity vs drop): sensor {}, actuator {}, pooled {}\nlevels within the measured band: {}/{}\nreport: {}\n",
         robot.id(),
         report.nominal.return_mean,
-        rows.len(),
-        episodes,
+        sweep.rows.len(),
         fmt(&c.sensor),
         fmt(&c.actuator),
         fmt(&c.pooled),

@@ -3,7 +3,7 @@
 use crate::config::{Arch, TrainConfig};
 use crate::error::{TrainError, io};
 use gnrel_models::robot::Robot;
-use serde_json::{Map, Value, json};
+use serde::ser::{SerializeMap, Serializer};
 use std::io::{Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
@@ -26,12 +26,7 @@ impl Curve {
 
     /// Appends one line (non-finite values are written as `null`).
     pub fn log(&mut self, step: u64, metrics: &[(&str, f64)]) -> Result<(), TrainError> {
-        let mut m = Map::new();
-        m.insert("step".into(), json!(step));
-        for (k, v) in metrics {
-            m.insert((*k).into(), if v.is_finite() { json!(v) } else { Value::Null });
-        }
-        let line = format!("{}\n", Value::Object(m));
+        let line = format!("{}\n", serde_json::to_string(&Line { step, metrics }).unwrap_or_default());
         if let Err(e) = self.file.write_all(line.as_bytes()) {
             // A torn line must not stay behind to be read as data: cut back to the last whole one.
             let _ = self.file.set_len(self.bytes);
@@ -48,6 +43,29 @@ impl Curve {
     }
 }
 
+/// One line of `curve.jsonl`: the step, then each metric by its name (docs/train.md).
+struct Line<'a> {
+    step: u64,
+    metrics: &'a [(&'a str, f64)],
+}
+
+impl serde::Serialize for Line<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(1 + self.metrics.len()))?;
+        m.serialize_entry("step", &self.step)?;
+        for (k, v) in self.metrics {
+            m.serialize_entry(k, &v.is_finite().then_some(*v))?;
+        }
+        m.end()
+    }
+}
+
+/// What a resumed run reads of a curve line.
+#[derive(serde::Deserialize)]
+struct Step {
+    step: Option<u64>,
+}
+
 /// Reads and checks the first `bytes` of a curve a checkpoint continues: they must exist and
 /// be whole JSON lines of steps no later than `step`.
 pub fn check(path: &Path, bytes: u64, step: u64) -> Result<(), TrainError> {
@@ -62,8 +80,8 @@ pub fn check(path: &Path, bytes: u64, step: u64) -> Result<(), TrainError> {
         return Err(bad(format!("byte {bytes}, where the checkpoint continues, is not the end of a line")));
     }
     for (k, line) in head.split(|&b| b == b'\n').filter(|l| !l.is_empty()).enumerate() {
-        let v: Value = serde_json::from_slice(line).map_err(|e| bad(format!("line {}: {e}", k + 1)))?;
-        match v.get("step").and_then(Value::as_u64) {
+        let v: Step = serde_json::from_slice(line).map_err(|e| bad(format!("line {}: {e}", k + 1)))?;
+        match v.step {
             Some(s) if s <= step => {}
             _ => return Err(bad(format!("line {} has no step, or one after the checkpoint's {step}", k + 1))),
         }

@@ -1,4 +1,4 @@
-//! The batched graph network of DESIGN.md, with its backward pass.
+//! The batched graph network of docs/design.md (*The network*), with its backward pass.
 //!
 //! ```text
 //! block 1: e¹_k = relu(W_e1·x_k + b_e1[k])                          (per edge k)

@@ -57,7 +57,7 @@ fn from_blob(sac: &mut Sac, cfg: &TrainConfig, graph: &RobotGraph, path: &Path) 
     let Net::Gn(gn) = &sac.actor else {
         return Err(bad("a blob holds a GN actor, and this run's actor is an MLP (--arch mlp)".into()));
     };
-    let bytes = gnrel_files::read_bounded(path, max_blob_bytes() as u64, "policy blob").map_err(|e| bad(e.to_string()))?;
+    let bytes = gnrel_files::read_bounded(path, max_blob_bytes(), "policy blob").map_err(|e| bad(e.to_string()))?;
     let policy = HostPolicy::parse(&bytes).map_err(|e| bad(format!("not a valid policy blob: {e}")))?;
     let w = PolicyWeights::from_policy(&policy);
     let mut want = graph.topology();

@@ -36,7 +36,6 @@ use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Controller, End, Transition, run_episode};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
-use serde_json::json;
 use std::collections::VecDeque;
 use std::convert::Infallible;
 use std::path::Path;
@@ -139,12 +138,27 @@ fn resume(cfg: &TrainConfig, out: &Path) -> Result<(TrainState, RunLock), TrainE
     Ok((s, lock))
 }
 
+/// `config.json` as a run writes it: the configuration (its f32 fields in their shortest form)
+/// and the learner's sizes.
+#[derive(serde::Serialize)]
+struct ConfigFile {
+    config: serde_json::Value,
+    actor_params: usize,
+    critic_params: usize,
+    target_entropy: f64,
+}
+
+/// What a resumed run reads of `config.json`.
+#[derive(serde::Deserialize)]
+struct ConfigRecord {
+    config: TrainConfig,
+}
+
 /// `config.json` must exist and record the checkpoint's configuration.
 fn check_config_json(path: &Path, cfg: &TrainConfig) -> Result<(), TrainError> {
     let bad = |why: String| TrainError::Products { path: path.to_owned(), why };
     let bytes = gnrel_files::read_bounded(path, 1 << 20, "run configuration").map_err(|e| bad(e.to_string()))?;
-    let v: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| bad(format!("not JSON: {e}")))?;
-    let recorded: TrainConfig = serde_json::from_value(v["config"].clone()).map_err(|e| bad(format!("no run configuration in it: {e}")))?;
+    let recorded = serde_json::from_slice::<ConfigRecord>(&bytes).map_err(|e| bad(format!("no run configuration in it: {e}")))?.config;
     let diff = recorded.differences(cfg);
     if !diff.is_empty() {
         return Err(bad(format!("it records another run than the checkpoint ({})", diff.join("; "))));
@@ -175,12 +189,12 @@ fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<(T
     let env = Env::new(robot, 0)?;
     let mut sac = initial_learner(cfg, &env);
     crate::init::apply(&mut sac, cfg, env.graph())?;
-    let config_json = serde_json::to_string_pretty(&json!({
-        "config": cfg.to_json(),
-        "actor_params": sac.actor_p.len(),
-        "critic_params": sac.q_p[0].len(),
-        "target_entropy": sac.target_entropy(),
-    }))
+    let config_json = serde_json::to_string_pretty(&ConfigFile {
+        config: cfg.to_json(),
+        actor_params: sac.actor_p.len(),
+        critic_params: sac.q_p[0].len(),
+        target_entropy: f64::from(sac.target_entropy()),
+    })
     .unwrap_or_default();
     write_atomic(&out.join("config.json"), (config_json + "\n").as_bytes())?;
     let state = TrainState {

@@ -67,18 +67,29 @@ pub struct Evaluation {
     pub actor_gap: f64,
 }
 
+/// What the critics are evaluated on: the swept policy and robot, the nominal steps with the
+/// features' spread, the sweep's faults and its seed.
+#[derive(Clone, Copy)]
+pub struct Counterfactuals<'s, 'p> {
+    /// The swept policy.
+    pub policy: &'s HostPolicy<'p>,
+    /// Its robot's graph.
+    pub graph: &'s RobotGraph,
+    /// The nominal steps.
+    pub steps: &'s Steps,
+    /// Each observation feature's nominal spread.
+    pub spread: &'s [f64],
+    /// The sweep's faults, in order.
+    pub faults: &'s [Injection],
+    /// The sweep's seed (the counterfactual noise's).
+    pub seed: u64,
+}
+
 /// The critics on a sweep: [`in_mode`], the component scores read from its thesis-mode faults,
 /// and the actor gap.
-pub fn evaluate(
-    critic: &mut Critic,
-    policy: &HostPolicy<'_>,
-    graph: &RobotGraph,
-    steps: &Steps,
-    spread: &[f64],
-    faults: &[Injection],
-    seed: u64,
-) -> Result<Evaluation> {
-    let in_mode = in_mode(critic, policy, graph, steps, spread, faults, seed)?;
+pub fn evaluate(critic: &mut Critic, on: &Counterfactuals<'_, '_>) -> Result<Evaluation> {
+    let (graph, steps, faults) = (on.graph, on.steps, on.faults);
+    let in_mode = in_mode(critic, on)?;
     let zero = |f: Fault| faults.iter().position(|i| *i == Injection::zero(f)).map_or(f64::NAN, |k| in_mode[k]);
     let component = Scores {
         sensor: (0..graph.components.len()).map(|c| zero(Fault::Sensor(c))).collect(),
@@ -99,15 +110,8 @@ pub fn evaluate(
 /// faulted reading (a sensor occluded, holding its episode-start value, noisy or biased by the
 /// features' nominal `spread`) — the fault definitions of `gnrel_models::fault`, one step deep.
 /// Noise is drawn from a generator seeded by `seed`, in a fixed order.
-fn in_mode(
-    critic: &mut Critic,
-    policy: &HostPolicy<'_>,
-    graph: &RobotGraph,
-    steps: &Steps,
-    spread: &[f64],
-    faults: &[Injection],
-    seed: u64,
-) -> Result<Vec<f64>> {
+fn in_mode(critic: &mut Critic, on: &Counterfactuals<'_, '_>) -> Result<Vec<f64>> {
+    let Counterfactuals { policy, graph, steps, spread, faults, seed } = *on;
     let mut noise = Pcg64::seed_from_u64(seed ^ NOISE_XOR);
     let mut ws = Box::new(HostWorkspace::new());
     let mut loss = vec![0.0; faults.len()];

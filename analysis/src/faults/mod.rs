@@ -16,3 +16,73 @@ pub mod steps;
 pub mod sweep;
 
 pub use report::{FaultRecord, FaultsReport, Kind};
+
+use crate::Result;
+use gnrel_models::RobotGraph;
+use gnrel_models::robot::Robot;
+use gnrel_runtime::host::HostPolicy;
+
+/// What a sweep reports as it goes (a progress bar): each stage, and each episode batch done
+/// (the nominal episodes one by one, then one per fault).
+pub trait Progress {
+    /// A new stage begins (`what`: the nominal run, the critics, a fault's name).
+    fn stage(&self, what: &str);
+    /// One more unit done.
+    fn advance(&self);
+}
+
+/// A finished sweep: the nominal run, every fault's row, and what the critics said.
+pub struct Sweep {
+    /// The nominal episodes and every predictor's scores (the critics' per-component score
+    /// among them when given).
+    pub nominal: nominal::Nominal,
+    /// Every fault, in sweep order, with the critics' in-mode loss when given.
+    pub rows: Vec<report::Row>,
+    /// The critics' evaluation, when given.
+    pub critic: Option<critic::Evaluation>,
+}
+
+/// Units of work a sweep of `faults` faults over `episodes` episodes reports.
+pub fn work(episodes: usize, faults: usize) -> u64 {
+    (episodes + faults) as u64
+}
+
+/// Sweeps `policy` on `robot`: `episodes` nominal episodes from `seed`, then every fault of
+/// [`sweep::faults`] (`thesis_only`: occluded and blocked only) on the same seeds, with the
+/// training `critic`'s value loss when given.
+pub fn run(
+    policy: &HostPolicy<'_>,
+    robot: Robot,
+    episodes: usize,
+    seed: u64,
+    thesis_only: bool,
+    critic: Option<&mut critic::Critic>,
+    progress: &dyn Progress,
+) -> Result<Sweep> {
+    let graph = RobotGraph::for_robot(robot)?;
+    let faults = sweep::faults(&graph, thesis_only);
+    progress.stage("nominal episodes (relevance, baselines)");
+    let mut nominal = nominal::measure(policy, robot, episodes, seed, critic.is_some(), &|| progress.advance())?;
+    let evaluation = match (critic, &nominal.steps) {
+        (Some(c), Some(steps)) => {
+            progress.stage("the critics' value loss of every fault in its mode");
+            let on = critic::Counterfactuals { policy, graph: &graph, steps, spread: &nominal.spread, faults: &faults, seed };
+            Some(critic::evaluate(c, &on)?)
+        }
+        _ => None,
+    };
+    if let Some(e) = &evaluation {
+        nominal.predictors.push((report::CRITIC_COMPONENT, e.component.clone()));
+    }
+    let mut measured = Vec::with_capacity(faults.len());
+    for inj in faults {
+        progress.stage(&gnrel_models::fault::describe(inj, &graph));
+        measured.push(sweep::measure(policy, robot, inj, episodes, seed, &nominal.spread)?);
+        progress.advance();
+    }
+    let mut rows = report::rows(policy, &graph, &nominal, &measured)?;
+    for (row, &loss) in rows.iter_mut().zip(evaluation.iter().flat_map(|e| &e.in_mode)) {
+        row.critic_in_mode = Some(loss);
+    }
+    Ok(Sweep { nominal, rows, critic: evaluation })
+}

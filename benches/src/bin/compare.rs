@@ -8,7 +8,7 @@
 //! observations with the runtime's actions, pre-tanh means and relevance of every action to every
 //! observation element, for the peers to check they compute the same function
 //! (`benches/python/peers.py`).
-use gnrel_firmware_check::{ShippedPolicy, ShippedWork};
+use gnrel_firmware_check::ShippedWork;
 use gnrel_reference::GnPolicy;
 use gnrel_runtime::Rule;
 use std::hint::black_box;
@@ -25,17 +25,14 @@ fn rss_kb() -> u64 {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage = "usage: compare half_cheetah|walker2d ROUNDS CALLS [--dump FILE]";
-    let (Some(name), Some(rounds), Some(calls)) =
-        (args.get(1), args.get(2).and_then(|s| s.parse::<usize>().ok()), args.get(3).and_then(|s| s.parse::<usize>().ok()))
+    let (Some(rounds), Some(calls)) =
+        (args.get(2).and_then(|s| s.parse::<usize>().ok()), args.get(3).and_then(|s| s.parse::<usize>().ok()))
     else {
         eprintln!("{usage}");
         std::process::exit(2);
     };
-    let Some((case, obs)) = gnrel_benches::shipped_case(name) else {
-        eprintln!("{usage}");
-        std::process::exit(2);
-    };
-    let policy = ShippedPolicy::parse(case.blob).expect("shipped blob");
+    let (case, policy, obs) = gnrel_benches::shipped_or_exit(args.get(1), usage);
+    let name = case.name;
     let steps = obs.len();
     let obs64: Vec<Vec<f64>> = obs.iter().map(|o| o.iter().map(|&x| f64::from(x)).collect()).collect();
     let reference = GnPolicy::from_runtime(&policy);

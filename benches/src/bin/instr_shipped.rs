@@ -10,15 +10,11 @@ use std::hint::black_box;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage = "usage: instr_shipped load|act|relevance_eps|relevance_zplus half_cheetah|walker2d ITERS";
-    let (Some(op), Some(name), Some(iters)) = (args.get(1), args.get(2), args.get(3).and_then(|s| s.parse::<usize>().ok())) else {
+    let (Some(op), Some(iters)) = (args.get(1), args.get(3).and_then(|s| s.parse::<usize>().ok())) else {
         eprintln!("{usage}");
         std::process::exit(2);
     };
-    let Some((case, obs)) = gnrel_benches::shipped_case(name) else {
-        eprintln!("{usage}");
-        std::process::exit(2);
-    };
-    let policy = ShippedPolicy::parse(case.blob).expect("shipped blob");
+    let (case, policy, obs) = gnrel_benches::shipped_or_exit(args.get(2), usage);
     let steps = obs.len();
     let mut w = Box::new(ShippedWork::new());
     let _ = policy.act(&obs[0], &mut w.ws);

@@ -3,18 +3,14 @@
 //! Stable-Baselines3, see `docs/train.md`); the run directory's files are described in
 //! `trainer/src/run.rs`; defaults come from `TrainConfig::default`. `--resume` continues from the last checkpoint (also after `kill -9`),
 //! `--force` replaces an existing run; without either an existing run is never touched.
-use super::shared::{PolicyFile, bad_input, print_stdout, progress_bar, robot_of};
+use super::shared::{PolicyFile, bad_input, print_stdout, robot_of};
 use anyhow::Result;
 use gnrel_models::episodes::nominal_spread;
 use gnrel_models::robot::Robot;
 use gnrel_trainer::config::{InitFrom, InitKind};
-use gnrel_trainer::run::{Progress, Start};
+use gnrel_trainer::run::Start;
 use gnrel_trainer::{Aggregation, Arch, TrainConfig};
-use indicatif::ProgressBar;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 fn arch(s: &str) -> Result<Arch, String> {
     Arch::from_name(s).ok_or_else(|| format!("unknown architecture {s:?}; valid: gn, mlp"))
@@ -187,47 +183,16 @@ fn fault_spread(fault: Option<&str>, spread_from: Option<&Path>, cfg: &TrainConf
     Ok(nominal_spread(&policy, robot, SPREAD_EPISODES, cfg.seed)?)
 }
 
-struct Bar {
-    bar: ProgressBar,
-    plain: bool,
-    last: u64,
-    /// Set by SIGINT or SIGTERM.
-    stop: Arc<AtomicBool>,
-}
+mod progress;
 
-impl Progress for Bar {
-    fn step(&mut self, step: u64, total: u64, sps: f64, recent: Option<f64>) {
-        let ret = recent.map_or("–".into(), |r| format!("{r:.1}"));
-        if self.plain {
-            // Not a terminal (a log file): one line every 10,000 steps.
-            if (step / 10_000 > self.last / 10_000 && sps > 0.0) || step == total {
-                eprintln!("step {step}/{total}  {sps:.0} steps/s  recent return {ret}");
-            }
-        } else if step.is_multiple_of(100) || step == total {
-            self.bar.set_position(step);
-            self.bar.set_message(format!("{sps:.0} steps/s  recent return {ret}"));
-        }
-        self.last = step;
-    }
-    fn line(&mut self, text: &str) {
-        if self.plain {
-            eprintln!("{text}");
-        } else {
-            self.bar.println(text);
-        }
-    }
-    fn stop_requested(&self) -> bool {
-        self.stop.load(Ordering::Relaxed)
-    }
-}
-
-pub fn run(a: Args) -> Result<()> {
+/// The run's configuration from the flags (defaults: `TrainConfig`'s).
+fn config(a: &Args) -> Result<TrainConfig> {
     let mut cfg = TrainConfig::new(&a.env, a.arch, a.steps, a.seed);
     cfg.critic = a.critic;
     cfg.width = a.width;
     cfg.aggregation = a.aggregation;
-    cfg.actor_hidden = a.actor_hidden.0;
-    cfg.critic_hidden = a.critic_hidden.0;
+    cfg.actor_hidden = a.actor_hidden.0.clone();
+    cfg.critic_hidden = a.critic_hidden.0.clone();
     cfg.buffer_size = a.buffer_size;
     cfg.learning_starts = a.learning_starts;
     cfg.updates_per_step = a.updates_per_step;
@@ -251,6 +216,11 @@ pub fn run(a: Args) -> Result<()> {
     let from_blob = cfg.init_from.as_ref().is_some_and(|i| i.kind == InitKind::Blob);
     cfg.critic_warmup = a.critic_warmup.unwrap_or(if from_blob { BLOB_CRITIC_WARMUP } else { 0 });
     cfg.fault_spread = fault_spread(a.fault.as_deref(), a.spread_from.as_deref(), &cfg)?;
+    Ok(cfg)
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let cfg = config(&a)?;
     let start = if a.resume {
         Start::Resume
     } else if a.force {
@@ -258,17 +228,9 @@ pub fn run(a: Args) -> Result<()> {
     } else {
         Start::Fresh
     };
-    let plain = !std::io::stderr().is_terminal();
-    let bar = progress_bar(a.steps);
-    // SIGINT and SIGTERM ask the loop to finish its step and checkpoint (it then returns an
-    // error that says how to resume); a second signal while it does so is not needed.
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop))?;
-    }
-    let mut progress = Bar { bar, plain, last: 0, stop };
+    let mut progress = progress::Bar::new(a.steps)?;
     let result = gnrel_trainer::train(&cfg, &a.out, start, &mut progress);
-    progress.bar.finish_and_clear();
+    progress.finish();
     let summary = result?;
     let fe = &summary.final_eval;
     print_stdout(&format!(
