@@ -132,13 +132,9 @@ fn section<'a>(md: &'a str, from: &str) -> &'a str {
 #[test]
 fn the_documented_fields_are_the_fields_the_types_write() {
     let faults_md = text(&root().join("docs/faults.md"));
-    // faults.json, with --critic and with success rates: every field any sweep writes.
+    // faults.json: every field any committed sweep writes (with --critic, with success rates).
     let mut written = BTreeSet::new();
-    for f in [committed("faults.json")
-        .into_iter()
-        .find(|p| p.to_string_lossy().contains("critic/fetch_reach"))
-        .expect("a critic sweep of the arm")]
-    {
+    for f in committed("faults.json") {
         let r = FaultsReport::read(&f).expect("report");
         keys(&serde_json::to_value(&r).expect("value"), &["correlation_by_mode", "predictors", "predictors_mode_weighted"], &mut written);
     }
