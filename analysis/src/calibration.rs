@@ -10,13 +10,61 @@ use std::path::{Path, PathBuf};
 /// How the thresholds are fitted, as the manifest records it.
 pub const METHOD: &str = "thresholds [minor, major, critical] between sorted severity scores maximising the faults whose level (Level::of) is their measured band, pooled over the sweeps";
 
-/// The `(score, measured band)` points of one sweep, refused unless it is of `robot`.
+/// A sweep given to the fit, read and checked.
+struct Read {
+    points: Vec<Point>,
+    /// Its file, resolved (the same file by two paths is one sweep).
+    file: PathBuf,
+    /// SHA-256 of its bytes (the same sweep copied is one sweep).
+    digest: String,
+}
+
+/// The `(score, measured band)` points of one sweep, refused unless it is a sweep of `robot`:
+/// its `env`, and every fault a distinct fault of that robot's graph, of the kind and target
+/// it says.
 pub fn points(path: &Path, robot: &str) -> Result<Vec<Point>> {
+    Ok(read(path, robot)?.points)
+}
+
+fn read(path: &Path, robot: &str) -> Result<Read> {
     let r = FaultsReport::read(path)?;
     if r.env != robot {
         return Err(Error::bad_product(path, format!("a sweep of {}, the policy is for {robot}", r.env)));
     }
-    Ok(r.points())
+    let graph = gnrel_models::RobotGraph::for_robot(gnrel_models::robot::Robot::from_name(robot)?.require_env()?)?;
+    let mut seen = std::collections::BTreeSet::new();
+    for f in &r.faults {
+        let inj = gnrel_models::fault::parse(&f.fault, &graph)
+            .map_err(|e| Error::bad_product(path, format!("fault {:?} is not one of {robot}'s: {e}", f.fault)))?;
+        let target = match inj.fault {
+            gnrel_models::fault::Fault::Sensor(c) => &graph.components[c].name,
+            gnrel_models::fault::Fault::Actuator(a) => &graph.actions[a].actuator,
+        };
+        if crate::faults::Kind::of(inj.fault) != f.kind || *target != f.target {
+            return Err(Error::bad_product(path, format!("fault {:?} says kind {:?}, target {:?}", f.fault, f.kind, f.target)));
+        }
+        if !seen.insert(gnrel_models::fault::describe(inj, &graph)) {
+            return Err(Error::bad_product(path, format!("fault {:?} appears twice", f.fault)));
+        }
+        if !(f.predicted.score.is_finite() && f.drop_share.is_finite()) {
+            return Err(Error::bad_product(path, format!("fault {:?}: a score or loss that is not a finite number", f.fault)));
+        }
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::Io(gnrel_files::IoError::new(path, e)))?;
+    let file = std::fs::canonicalize(path).map_err(|e| Error::Io(gnrel_files::IoError::new(path, e)))?;
+    Ok(Read { points: r.points(), file, digest: gnrel_exporter::manifest::sha256_hex(&bytes) })
+}
+
+/// Refuses a sweep that is another one of `earlier` (the same file by another path, or a copy).
+fn distinct(path: &Path, r: &Read, earlier: &[(PathBuf, Read)], role: &str) -> Result<()> {
+    match earlier.iter().find(|(_, e)| e.file == r.file || e.digest == r.digest) {
+        Some((p, _)) => Err(Error::BadInput(format!(
+            "{}: the same sweep as {} ({role}); a sweep counts once, and a held-out sweep must not be fitted",
+            path.display(),
+            p.display()
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// The thresholds under which most faults of the `fitted` sweeps of `robot` print their
@@ -25,27 +73,30 @@ pub fn points(path: &Path, robot: &str) -> Result<Vec<Point>> {
 pub fn fit(robot: &str, before: [f32; 3], fitted: &[PathBuf], held_out: &[PathBuf]) -> Result<([f32; 3], Calibration)> {
     let mut all = Vec::new();
     let mut sweeps = Vec::new();
+    let mut read_so_far: Vec<(PathBuf, Read)> = Vec::new();
     for f in fitted {
-        let p = points(f, robot)?;
-        sweeps.push(Sweep { faults: f.display().to_string(), points: p.len() });
-        all.extend(p);
+        let r = read(f, robot)?;
+        distinct(f, &r, &read_so_far, "given twice as --faults")?;
+        sweeps.push(Sweep { faults: f.display().to_string(), points: r.points.len() });
+        all.extend(r.points.iter().copied());
+        read_so_far.push((f.clone(), r));
+    }
+    if all.is_empty() {
+        return Err(Error::BadInput("the --faults sweeps hold no faults: there is nothing to fit thresholds to".into()));
     }
     let (thresholds, matching) = fit_thresholds(&all);
     let mut held = Vec::new();
     for f in held_out {
-        if fitted.contains(f) {
-            return Err(Error::BadInput(format!(
-                "{}: given as --faults and as --held-out; a held-out sweep must not be fitted",
-                f.display()
-            )));
-        }
-        let p = points(f, robot)?;
+        let r = read(f, robot)?;
+        distinct(f, &r, &read_so_far, "fitted, or held out already")?;
+        let p = &r.points;
         held.push(HeldOut {
             faults: f.display().to_string(),
-            matching_before: agreement(&p, before),
-            matching: agreement(&p, thresholds),
+            matching_before: agreement(p, before),
+            matching: agreement(p, thresholds),
             of: p.len(),
         });
+        read_so_far.push((f.clone(), r));
     }
     let b = Bands::default();
     let record = Calibration {

@@ -316,9 +316,50 @@ fn read(path: &Path, what: &'static str) -> Result<Vec<u8>> {
 }
 
 impl StudyPlan {
-    /// Reads `study.json`.
+    /// Reads `study.json` and checks it: a known robot, at least one job, every job's
+    /// condition `nominal` or a fault of that robot, no (condition, seed) or run directory
+    /// twice, and every run directory inside the study.
     pub fn read(path: &Path) -> Result<Self> {
-        serde_json::from_slice(&read(path, "study plan")?).map_err(|e| Error::bad_product(path, format!("not a study plan: {e}")))
+        let plan: StudyPlan =
+            serde_json::from_slice(&read(path, "study plan")?).map_err(|e| Error::bad_product(path, format!("not a study plan: {e}")))?;
+        plan.check().map_err(|what| Error::bad_product(path, what))?;
+        Ok(plan)
+    }
+
+    fn check(&self) -> std::result::Result<(), String> {
+        let robot = gnrel_models::robot::Robot::from_name(&self.study.robot).map_err(|e| e.to_string())?;
+        let graph = gnrel_models::RobotGraph::for_robot(robot).map_err(|e| e.to_string())?;
+        if self.jobs.is_empty() {
+            return Err("no jobs".into());
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        let mut dirs = std::collections::BTreeSet::new();
+        for job in &self.jobs {
+            if job.condition != "nominal" {
+                gnrel_models::fault::parse(&job.condition, &graph).map_err(|e| format!("job {} seed {}: {e}", job.condition, job.seed))?;
+            }
+            if !seen.insert((job.condition.clone(), job.seed)) {
+                return Err(format!("the job {} seed {} appears twice (one run would count as two seeds)", job.condition, job.seed));
+            }
+            let out = Path::new(&job.out);
+            let inside =
+                !job.out.is_empty() && out.components().all(|c| matches!(c, std::path::Component::Normal(_))) && !out.is_absolute();
+            if !inside {
+                return Err(format!(
+                    "the job {} seed {}: run directory {:?} is not a path inside the study",
+                    job.condition, job.seed, job.out
+                ));
+            }
+            if !dirs.insert(job.out.clone()) {
+                return Err(format!("two jobs share the run directory {:?}", job.out));
+            }
+        }
+        Ok(())
+    }
+
+    /// The robot's gymnasium id.
+    pub fn robot_id(&self) -> &'static str {
+        gnrel_models::robot::Robot::from_name(&self.study.robot).map_or("?", |r| r.id())
     }
 
     /// Every condition's runs, in the study's order; a job without a finished run is an error
@@ -342,9 +383,13 @@ impl StudyPlan {
             if summary.steps != steps {
                 return Err(Error::bad_product(&summary_path, format!("{} steps, the study asks for {steps}", summary.steps)));
             }
+            if !summary.final_eval.return_mean.is_finite() {
+                return Err(Error::bad_product(&summary_path, "a final return that is not a finite number"));
+            }
             let curve_path = dir.join("curve.jsonl");
             let curve = read(&curve_path, "learning curve")?;
-            let evals = lines::<CurveLine>(&curve).filter_map(|l| Some((l.step?, l.eval_return_mean?))).collect();
+            let evals =
+                lines::<CurveLine>(&curve).filter_map(|l| Some((l.step?, l.eval_return_mean?))).filter(|e| e.1.is_finite()).collect();
             let run = Run { seed: job.seed, evals, final_return: summary.final_eval.return_mean };
             match conditions.iter_mut().find(|c| c.name == job.condition) {
                 Some(c) => c.runs.push(run),
@@ -423,7 +468,10 @@ fn rho(x: &[f64], y: &[f64], seed: u64) -> Option<Rho> {
 /// occluded sensors, blocked actuators), the runtime's predicted score, the zero-shot drop share
 /// and the share of the (adapted) nominal return lost after adaptation; Spearman ρ per kind and
 /// pooled.
-pub fn severity(path: &Path, report: &FaultsReport, conditions: &[Condition]) -> Result<SeveritySection> {
+pub fn severity(path: &Path, report: &FaultsReport, plan: &StudyPlan, conditions: &[Condition]) -> Result<SeveritySection> {
+    if report.env != plan.robot_id() {
+        return Err(Error::bad_product(path, format!("a sweep of {}, the study is of {}", report.env, plan.robot_id())));
+    }
     let nominal = conditions.iter().find(|c| c.kind() == "nominal").map(|c| mean(&c.finals()));
     let Some(nominal) = nominal else {
         return Err(Error::BadInput("the study has no nominal condition to measure the drop after adaptation against".into()));

@@ -45,8 +45,8 @@ pub enum Error {
     /// A fault specification that does not parse.
     #[error(
         "invalid fault '{spec}': expected sensor:COMPONENT or actuator:ACTUATOR, optionally with a mode \
-         (sensor :occluded, :stuck, :noisy=SIGMA, :bias=B; actuator :blocked, :weak=K, :stuck; SIGMA >= 0 and B in \
-         units of the feature's nominal spread, 0 <= K <= 1)"
+         (sensor :occluded, :stuck, :noisy=SIGMA, :bias=B; actuator :blocked, :weak=K, :stuck; 0 <= SIGMA <= 100 and \
+         -100 <= B <= 100 in units of the feature's nominal spread, 0 <= K <= 1)"
     )]
     BadFaultSpec {
         /// The text given.

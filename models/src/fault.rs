@@ -8,8 +8,8 @@
 //! |---|---|---|
 //! | `sensor:NAME` = `sensor:NAME:occluded` | [`Mode::Zero`] | the component's features read 0 (the thesis's sensor fault) |
 //! | `sensor:NAME:stuck` | [`Mode::Stuck`] | the features hold the value they had at the fault's onset |
-//! | `sensor:NAME:noisy=σ` | [`Mode::Noisy`] | each feature plus Gaussian noise of σ × that feature's nominal spread, fresh every step |
-//! | `sensor:NAME:bias=b` | [`Mode::Biased`] | each feature plus b × its nominal spread |
+//! | `sensor:NAME:noisy=σ` | [`Mode::Noisy`] | each feature plus Gaussian noise of σ × that feature's nominal spread, fresh every step (0 ≤ σ ≤ 100) |
+//! | `sensor:NAME:bias=b` | [`Mode::Biased`] | each feature plus b × its nominal spread (\|b\| ≤ 100) |
 //! | `actuator:NAME` = `actuator:NAME:blocked` | [`Mode::Zero`] | control 0: a blocked joint no torque reaches (the thesis's actuator fault) |
 //! | `actuator:NAME:weak=k` | [`Mode::Weak`] | the commanded control × k (0 ≤ k ≤ 1) |
 //! | `actuator:NAME:stuck` | [`Mode::Stuck`] | the control holds the first command after the onset |
@@ -98,6 +98,11 @@ impl Injection {
     }
 }
 
+/// The largest noise σ and bias |b| a fault may have, in nominal spreads: a hundred times a
+/// feature's spread already reads as nonsense to any policy, and larger values only make the
+/// simulation diverge (a bias of 1e300 did, after a whole sweep's set-up).
+pub const MAX_SPREADS: f64 = 100.0;
+
 /// Parses `sensor:NAME[:MODE]` / `actuator:NAME[:MODE]` against `graph` (modes in the module
 /// table; no mode is the thesis's: occluded, blocked).
 pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
@@ -122,8 +127,8 @@ pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
     let mode = match (fault, mode.map(|m| m.split_once('=').unwrap_or((m, "")))) {
         (_, None) | (Fault::Sensor(_), Some(("occluded", ""))) | (Fault::Actuator(_), Some(("blocked", ""))) => Mode::Zero,
         (_, Some(("stuck", ""))) => Mode::Stuck,
-        (Fault::Sensor(_), Some(("noisy", v))) => Mode::Noisy(value(v, |x| x >= 0.0)?),
-        (Fault::Sensor(_), Some(("bias", v))) => Mode::Biased(value(v, |_| true)?),
+        (Fault::Sensor(_), Some(("noisy", v))) => Mode::Noisy(value(v, |x| (0.0..=MAX_SPREADS).contains(&x))?),
+        (Fault::Sensor(_), Some(("bias", v))) => Mode::Biased(value(v, |x| x.abs() <= MAX_SPREADS)?),
         (Fault::Actuator(_), Some(("weak", v))) => Mode::Weak(value(v, |x| (0.0..=1.0).contains(&x))?),
         _ => return Err(bad()),
     };

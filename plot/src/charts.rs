@@ -1,7 +1,7 @@
 //! The CLI's pictures (plotters, bitmap backend): relevance heatmaps (`demo`, `explain`),
 //! importance bars (`explain`), the fault scatter (`faults`), and a study's learning curves and
 //! p-value matrix (`study-report`).
-use crate::text::{font_available, tick_label};
+use crate::text::{axis_range, font_available, tick_label};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -126,7 +126,7 @@ pub fn bars(
             .margin(15)
             .x_label_area_size(if text { 40 } else { 5 })
             .y_label_area_size(if text { 50 } else { 5 })
-            .build_cartesian_2d(0.0..n as f64, 0.0..top * 1.15)?;
+            .build_cartesian_2d(0.0..n as f64, 0.0..axis_range(0.0, top * 1.15, (0.0, 1.0)).1)?;
         // One label per bar group, at its centre.
         let label = |x: &f64| {
             let i = x.floor() as usize;
@@ -177,7 +177,10 @@ pub fn scatter(
         .margin(20)
         .x_label_area_size(if text { 50 } else { 10 })
         .y_label_area_size(if text { 70 } else { 10 })
-        .build_cartesian_2d(0.0..x_max * 1.1, (y_lo - 0.05)..(y_hi * 1.1 + 0.05))?;
+        .build_cartesian_2d(0.0..axis_range(0.0, x_max * 1.1, (0.0, 1.0)).1, {
+            let (lo, hi) = axis_range(y_lo - 0.05, y_hi * 1.1 + 0.05, (0.0, 1.0));
+            lo..hi
+        })?;
     let mut mesh = chart.configure_mesh();
     if text {
         mesh.x_desc(x_label).y_desc(y_label);
@@ -214,7 +217,8 @@ pub fn curves(path: &Path, title: &str, y_label: &str, series: &[Curve]) -> Resu
     let pts = || series.iter().flat_map(|(_, p)| p.iter());
     let x_max = pts().map(|p| p.0).fold(1.0f64, f64::max);
     let (lo, hi) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1 - p.2), b.max(p.1 + p.2)));
-    let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (0.0, 1.0) };
+    let (lo, hi) = axis_range(lo, hi, (0.0, 1.0));
+    let x_max = axis_range(0.0, x_max, (0.0, 1.0)).1;
     let pad = 0.05 * (hi - lo);
     let mut chart = ChartBuilder::on(&root)
         .caption(if text { title } else { "" }, ("sans-serif", 20))

@@ -1,5 +1,5 @@
 //! The learning curve of a training run.
-use crate::text::{font_available, tick_label};
+use crate::text::{axis_range, font_available, tick_label};
 use plotters::element::ErrorBar;
 use plotters::prelude::*;
 use std::path::Path;
@@ -18,7 +18,7 @@ pub fn learning_curve(
     root.fill(&WHITE)?;
     let ys = episodes.iter().map(|e| e.1).chain(evals.iter().flat_map(|e| [e.1 - e.2, e.1 + e.2]));
     let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)));
-    let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (-1.0, 1.0) };
+    let (lo, hi) = axis_range(lo, hi, (-1.0, 1.0));
     let pad = 0.05 * (hi - lo);
     let mut b = ChartBuilder::on(&root);
     b.margin(12).x_label_area_size(if text { 40 } else { 5 }).y_label_area_size(if text { 70 } else { 5 });

@@ -15,4 +15,4 @@ mod text;
 
 pub use charts::{Curve, bars, curves, heatmap, matrix, scatter, short_labels};
 pub use learning::learning_curve;
-pub use text::{font_available, tick_label};
+pub use text::{axis_range, font_available, tick_label};

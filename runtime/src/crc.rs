@@ -50,20 +50,48 @@ fn update_bytes(mut c: u32, bytes: &[u8]) -> u32 {
 
 /// CRC-32 of `bytes`.
 pub fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = 0xFFFF_FFFFu32;
-    let mut chunks = bytes.chunks_exact(8);
-    for b in &mut chunks {
-        let lo = c ^ u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-        c = TABLES[7][(lo & 0xFF) as usize]
-            ^ TABLES[6][((lo >> 8) & 0xFF) as usize]
-            ^ TABLES[5][((lo >> 16) & 0xFF) as usize]
-            ^ TABLES[4][(lo >> 24) as usize]
-            ^ TABLES[3][usize::from(b[4])]
-            ^ TABLES[2][usize::from(b[5])]
-            ^ TABLES[1][usize::from(b[6])]
-            ^ TABLES[0][usize::from(b[7])];
+    let mut c = Crc32::new();
+    c.update(bytes);
+    c.finish()
+}
+
+/// CRC-32 computed over several pieces (a file read in chunks): `update` with each in order,
+/// then `finish`; equal to [`crc32`] of their concatenation.
+#[derive(Clone, Copy, Debug)]
+pub struct Crc32(u32);
+
+impl Default for Crc32 {
+    fn default() -> Self {
+        Crc32::new()
     }
-    update_bytes(c, chunks.remainder()) ^ 0xFFFF_FFFF
+}
+
+impl Crc32 {
+    /// Nothing yet.
+    pub const fn new() -> Self {
+        Crc32(0xFFFF_FFFF)
+    }
+    /// Takes in `bytes` (slicing-by-8, the byte-wise loop for the tail).
+    pub fn update(&mut self, bytes: &[u8]) {
+        let mut c = self.0;
+        let mut chunks = bytes.chunks_exact(8);
+        for b in &mut chunks {
+            let lo = c ^ u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            c = TABLES[7][(lo & 0xFF) as usize]
+                ^ TABLES[6][((lo >> 8) & 0xFF) as usize]
+                ^ TABLES[5][((lo >> 16) & 0xFF) as usize]
+                ^ TABLES[4][(lo >> 24) as usize]
+                ^ TABLES[3][usize::from(b[4])]
+                ^ TABLES[2][usize::from(b[5])]
+                ^ TABLES[1][usize::from(b[6])]
+                ^ TABLES[0][usize::from(b[7])];
+        }
+        self.0 = update_bytes(c, chunks.remainder());
+    }
+    /// The checksum of everything taken in.
+    pub fn finish(self) -> u32 {
+        self.0 ^ 0xFFFF_FFFF
+    }
 }
 
 #[cfg(test)]
@@ -73,6 +101,14 @@ mod tests {
         // The standard check value of CRC-32/ISO-HDLC.
         assert_eq!(super::crc32(b"123456789"), 0xCBF4_3926);
         assert_eq!(super::crc32(b""), 0);
+        // In pieces of any size, the same checksum.
+        let data: [u8; 37] = core::array::from_fn(|i| (i * 7 + 3) as u8);
+        for cut in [0, 1, 5, 8, 13, 36, 37] {
+            let mut c = super::Crc32::new();
+            c.update(&data[..cut]);
+            c.update(&data[cut..]);
+            assert_eq!(c.finish(), super::crc32(&data), "cut at {cut}");
+        }
     }
 
     #[test]

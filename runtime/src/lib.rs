@@ -46,7 +46,7 @@ pub mod severity;
 pub mod write;
 
 pub use blob::{Aggregation, Dims};
-pub use crc::crc32;
+pub use crc::{Crc32, crc32};
 pub use error::{BlobError, ObsError, RunError};
 pub use forward::Workspace;
 pub use lrp::{Relevance, RelevanceWorkspace, Rule};

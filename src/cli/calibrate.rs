@@ -51,7 +51,9 @@ pub fn run(a: Args) -> Result<()> {
     let mp = manifest_path(&a.out);
     let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
     outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
-    let mut inputs: Vec<&Path> = vec![a.policy.as_path()];
+    // The input blob's manifest belongs to the input: never an output.
+    let input_manifest = manifest_path(&a.policy);
+    let mut inputs: Vec<&Path> = vec![a.policy.as_path(), input_manifest.as_path()];
     inputs.extend(a.faults.iter().chain(&a.held_out).map(PathBuf::as_path));
     check_outputs(&inputs, &outputs, a.force)?;
     let file = PolicyFile::read(&a.policy)?;

@@ -6,7 +6,7 @@
 //! The manifest's evaluation returns are measured on the written blob itself: it is parsed by
 //! the no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes, on the
 //! runtime and on the f64 reference model built from it (the same seeds as `gnrel eval`).
-use super::shared::{PolicyFile, bad_input, check_outputs, print_stdout};
+use super::shared::{MAX_EPISODES, PolicyFile, bad_input, check_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_exporter::manifest::{BlobEvaluation, Exported, Provenance, Recorded};
 use gnrel_exporter::{Manifest, manifest_path, write_product};
@@ -96,8 +96,8 @@ fn serde_name(v: impl serde::Serialize) -> Result<String> {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    if a.eval_episodes == 0 {
-        bad_input!("--eval-episodes must be at least 1");
+    if !(1..=MAX_EPISODES).contains(&a.eval_episodes) {
+        bad_input!("--eval-episodes must be in 1..={MAX_EPISODES}, got {}", a.eval_episodes);
     }
     let ckpt = if a.checkpoint.is_dir() { a.checkpoint.join("checkpoint.bin") } else { a.checkpoint.clone() };
     let mp = manifest_path(&a.out);

@@ -32,8 +32,8 @@ pub struct Args {
 }
 
 /// The critics of `--critic`, checked to fit the policy.
-fn load_critic(path: &Path, obs: usize, actions: usize) -> Result<critic::Critic> {
-    let c = critic::Critic::load(path).map_err(|e| anyhow::anyhow!(e).context(format!("--critic {}", path.display())))?;
+fn load_critic(path: &Path, robot: gnrel_models::robot::Robot, obs: usize, actions: usize) -> Result<critic::Critic> {
+    let c = critic::Critic::load(path, robot).map_err(|e| anyhow::Error::new(e).context(format!("--critic {}", path.display())))?;
     if c.dims() != (obs, actions) {
         bad_input!(
             "--critic {}: its critics take {} observations and {} actions, the policy {obs} and {actions}",
@@ -70,7 +70,18 @@ pub fn run(a: Args) -> Result<()> {
     let name = policy_path.display().to_string();
     let robot = robot_of(&policy, &name)?;
     let graph = RobotGraph::for_robot(robot)?;
-    let mut critic = a.critic.as_deref().map(|p| load_critic(p, policy.dims().obs, graph.actions.len())).transpose()?;
+    if a.critic.is_some() {
+        let steps = episodes * gnrel_models::env::MAX_EPISODE_STEPS;
+        let bytes = analysis::steps::recorded_bytes(steps, policy.dims().obs, graph.actions.len());
+        if bytes > analysis::steps::MAX_RECORDED_BYTES {
+            bad_input!(
+                "--critic records every nominal step: {episodes} episodes would take {:.1} GiB, more than {} GiB; use fewer episodes",
+                bytes as f64 / f64::from(1 << 30),
+                analysis::steps::MAX_RECORDED_BYTES >> 30
+            );
+        }
+    }
+    let mut critic = a.critic.as_deref().map(|p| load_critic(p, robot, policy.dims().obs, graph.actions.len())).transpose()?;
 
     let faults = analysis::sweep::faults(&graph, a.thesis_modes).len();
     let bar = Bar(progress_bar(analysis::work(episodes, faults)));

@@ -61,11 +61,15 @@ pub struct ReportArgs {
     pub force: bool,
 }
 
+/// The most episodes per condition a command runs: a million steps of a thousand-step robot
+/// per condition is already days of work on this machine class; more is a typo.
+pub const MAX_EPISODES: usize = 100_000;
+
 impl PolicyEpisodes {
-    /// Refuses zero episodes.
+    /// Refuses zero episodes and more than [`MAX_EPISODES`].
     pub fn validate(&self) -> Result<()> {
-        if self.episodes == 0 {
-            bad_input!("--episodes must be at least 1");
+        if !(1..=MAX_EPISODES).contains(&self.episodes) {
+            bad_input!("--episodes must be in 1..={MAX_EPISODES}, got {}", self.episodes);
         }
         Ok(())
     }

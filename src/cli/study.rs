@@ -111,7 +111,7 @@ pub fn run(a: Args) -> Result<()> {
     inputs.extend(a.faults.as_deref());
     check_outputs(&inputs, &outputs, a.force)?;
     let severity = match a.faults.as_deref() {
-        Some(f) => Some(severity(f, &FaultsReport::read(f)?, &conditions)?),
+        Some(f) => Some(severity(f, &FaultsReport::read(f)?, &plan, &conditions)?),
         None => None,
     };
     let report = StudyReport::build(&plan, &conditions, severity, timing(&a.study));

@@ -9,7 +9,7 @@ use crate::replay::Replay;
 use crate::sac::Sac;
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
-use std::io::Read;
+use std::io::{Read, Seek};
 use std::path::Path;
 
 /// The losses a curve line averages, in the order of [`LOSS_NAMES`].
@@ -192,6 +192,10 @@ pub fn save_checkpoint(path: &Path, state: &TrainState) -> Result<(), TrainError
 
 /// Reads a checkpoint's bytes: a regular file whose length is the one its header states
 /// (so a device, a pipe or a file of another kind is refused after at most 20 bytes).
+/// The largest checkpoint payload read (4 GiB: a one-million-transition buffer of the largest
+/// supported robot is a few hundred MB).
+pub const MAX_CHECKPOINT_BYTES: u64 = 4 << 30;
+
 fn read_checkpoint_bytes(path: &Path) -> Result<Vec<u8>, TrainError> {
     let corrupt = |why: String| TrainError::Corrupt { path: path.to_owned(), why };
     let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
@@ -212,6 +216,24 @@ fn read_checkpoint_bytes(path: &Path) -> Result<Vec<u8>, TrainError> {
     if meta.len() - 20 != stated {
         return Err(corrupt(format!("payload is {} bytes, header says {stated} (truncated?)", meta.len() - 20)));
     }
+    if stated > MAX_CHECKPOINT_BYTES {
+        return Err(corrupt(format!("{stated} bytes of payload, more than the {MAX_CHECKPOINT_BYTES} a checkpoint of this build can be")));
+    }
+    // The checksum first, streamed: a large file that is not a checkpoint costs no memory.
+    let crc = u32::from_le_bytes([head[16], head[17], head[18], head[19]]);
+    let mut sum = gnrel_runtime::Crc32::new();
+    let mut chunk = vec![0u8; 1 << 20];
+    let mut left = stated;
+    while left > 0 {
+        let n = chunk.len().min(usize::try_from(left).unwrap_or(usize::MAX));
+        f.read_exact(&mut chunk[..n]).map_err(io(path))?;
+        sum.update(&chunk[..n]);
+        left -= n as u64;
+    }
+    if sum.finish() != crc {
+        return Err(corrupt(format!("CRC-32 {:08x}, header says {crc:08x}", sum.finish())));
+    }
+    f.seek(std::io::SeekFrom::Start(20)).map_err(io(path))?;
     let mut bytes = head.to_vec();
     f.take(stated).read_to_end(&mut bytes).map_err(io(path))?;
     Ok(bytes)
@@ -245,7 +267,33 @@ pub fn load_checkpoint(path: &Path) -> Result<TrainState, TrainError> {
         if version == 1 { postcard::from_bytes::<v1::State>(payload).map(TrainState::from) } else { postcard::from_bytes(payload) };
     let mut state: TrainState = decoded.map_err(|e| corrupt(format!("decoding: {e}")))?;
     state.sac.rebuild();
+    check_structure(&state).map_err(corrupt)?;
     Ok(state)
+}
+
+/// A decoded state is refused unless its learner and buffer have exactly the shapes its own
+/// configuration builds for its robot (a checkpoint with a valid CRC can still be made
+/// inconsistent on purpose; nothing downstream may index by shapes it did not check).
+fn check_structure(s: &TrainState) -> Result<(), String> {
+    let robot = s.config.validate().map_err(|e| format!("its configuration: {e}"))?;
+    let env = gnrel_models::env::Env::new(robot, 0).map_err(|e| e.to_string())?;
+    let fresh = crate::learner::initial_learner(&s.config, &env);
+    let (a, b) = (&s.sac, &fresh);
+    let same = a.actor == b.actor
+        && a.critic == b.critic
+        && a.actor_p.len() == b.actor_p.len()
+        && a.q_p.iter().chain(&a.q_target).all(|p| p.len() == b.q_p[0].len())
+        && a.centre.len() == b.centre.len()
+        && a.half.len() == b.half.len()
+        && s.best.as_ref().is_none_or(|(_, _, p)| p.len() == b.actor_p.len())
+        && a.optimisers_fit();
+    if !same {
+        return Err("its networks do not have the shapes its configuration builds (a corrupt or altered checkpoint)".into());
+    }
+    if !s.replay.is_consistent(env.obs_dim(), env.action_dim()) {
+        return Err("its replay buffer does not have the shapes of its robot".into());
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -293,6 +293,15 @@ pub struct Adam {
 }
 
 impl Adam {
+    /// Parameters it keeps moments of.
+    pub fn len(&self) -> usize {
+        if self.m.len() == self.v.len() { self.m.len() } else { usize::MAX }
+    }
+    /// True when it keeps none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
     /// Adam for `n` parameters with PyTorch's defaults (β = 0.9, 0.999; ε = 1e-8).
     pub fn new(n: usize, lr: f32) -> Self {
         Adam { lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, t: 0, m: vec![0.0; n], v: vec![0.0; n] }

@@ -278,6 +278,13 @@ fn both<T: Send>(parallel: bool, [a, b]: [T; 2], f: impl Fn(usize, T) + Sync) {
 }
 
 impl Sac {
+    /// Whether the optimisers keep moments of exactly the parameters they update.
+    pub fn optimisers_fit(&self) -> bool {
+        self.opt_actor.len() == self.actor_p.len()
+            && self.opt_q.iter().zip(&self.q_p).all(|(o, p)| o.len() == p.len())
+            && self.opt_alpha.len() == 1
+    }
+
     /// A fresh learner; `ctrl` is each action's control range.
     pub fn new(cfg: SacConfig, actor: Net, critic: Net, ctrl: &[[f32; 2]], rng: &mut impl Rng) -> Self {
         let actor_p = actor.init(rng);

@@ -33,9 +33,14 @@ pub struct Critic {
 }
 
 impl Critic {
-    /// Loads the learner of the checkpoint at `path` (a `gnrel train` run's `checkpoint.bin`).
-    pub fn load(path: &Path) -> Result<Self> {
+    /// Loads the learner of the checkpoint at `path` (a `gnrel train` run's `checkpoint.bin`),
+    /// refused unless it was trained on `robot`.
+    pub fn load(path: &Path, robot: gnrel_models::robot::Robot) -> Result<Self> {
         let state = gnrel_trainer::checkpoint::load_checkpoint(path)?;
+        let trained = gnrel_models::robot::Robot::from_name(&state.config.env).map(|r| r.id());
+        if trained.ok() != Some(robot.id()) {
+            return Err(crate::Error::bad_product(path, format!("a checkpoint of {}, the policy is for {}", state.config.env, robot.id())));
+        }
         Ok(Critic { sac: state.sac })
     }
 
