@@ -112,21 +112,34 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
 }
 
 /// Commits several staged files as one product: all are synced first (where a full disk or
-/// any write error shows), and only then renamed, in order; if a rename fails, the files
-/// already renamed are removed again, so the product is whole or absent.
+/// any write error shows), then a journal listing every rename is made durable beside the last
+/// one, and only then are they renamed, in order; if a rename fails, the files already renamed
+/// are removed again. A process killed among the renames leaves its journal, and the next
+/// command that writes one of these outputs finishes the renames ([`crate::recover`]): the
+/// product is whole or absent.
 pub fn commit_all(mut files: Vec<Staged>) -> Result<(), IoError> {
     for f in &mut files {
         f.sync()?;
     }
+    let journal = match (files.len(), files.last()) {
+        (2.., Some(last)) => Some(crate::journal::write(last.dest(), &files)?),
+        _ => None,
+    };
     let mut done: Vec<PathBuf> = Vec::new();
     for mut f in files {
         if let Err(e) = f.rename() {
             for d in &done {
                 let _ = std::fs::remove_file(d);
             }
+            if let Some(j) = &journal {
+                let _ = std::fs::remove_file(j);
+            }
             return Err(e);
         }
         done.push(f.dest.clone());
+    }
+    if let Some(j) = journal {
+        crate::journal::finish(&j);
     }
     Ok(())
 }

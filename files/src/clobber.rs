@@ -48,7 +48,10 @@ fn identity(p: &Path) -> PathBuf {
 /// Checks a command's outputs (`(flag, path)`) against its inputs and each other: an output
 /// equal to an input or to another output is refused always; an existing output is refused
 /// unless `force`.
+/// What killed processes left among the outputs is first finished or removed
+/// ([`crate::recover`]).
 pub fn check_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force: bool) -> Result<(), OutputError> {
+    crate::recover(&outputs.iter().map(|(_, p)| *p).collect::<Vec<_>>());
     let ins: Vec<PathBuf> = inputs.iter().map(|p| identity(p)).collect();
     let outs: Vec<PathBuf> = outputs.iter().map(|(_, p)| identity(p)).collect();
     for (k, (flag, path)) in outputs.iter().enumerate() {

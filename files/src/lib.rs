@@ -16,12 +16,16 @@
 mod atomic;
 mod bounded;
 mod clobber;
+mod journal;
 mod lock;
+mod report;
 
 pub use atomic::{Staged, TMP_PREFIX, commit_all, write_atomic};
 pub use bounded::{ReadError, read_bounded};
 pub use clobber::{OutputError, check_outputs};
+pub use journal::recover;
 pub use lock::{LockError, RunLock};
+pub use report::ReportDir;
 
 /// Removes the temporaries ([`TMP_PREFIX`]) that killed processes left in `dir`; call it only
 /// while holding the directory's [`RunLock`].
@@ -29,7 +33,9 @@ pub fn remove_stale_temporaries(dir: &std::path::Path) {
     let Ok(entries) = std::fs::read_dir(dir) else { return };
     for e in entries.flatten() {
         if e.file_name().to_string_lossy().starts_with(TMP_PREFIX) {
-            let _ = std::fs::remove_file(e.path());
+            let p = e.path();
+            // A staging directory (study-report's pictures) or a file.
+            let _ = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
         }
     }
 }

@@ -50,7 +50,12 @@ pub fn model_path(robot: Robot) -> Result<PathBuf, Error> {
     }
 }
 
-/// Loads and compiles an MJCF file; MuJoCo's error text is returned on failure.
+/// The largest MJCF file read (64 MiB: gymnasium's largest is a few hundred kB; meshes are
+/// separate files).
+pub const MAX_MJCF_BYTES: u64 = 64 << 20;
+
+/// Loads and compiles an MJCF file (a regular file of at most [`MAX_MJCF_BYTES`]); MuJoCo's
+/// error text is returned on failure.
 pub fn load_xml(path: &Path) -> Result<Arc<MjModel>, Error> {
     load_xml_owned(path).map(Arc::new)
 }
@@ -58,8 +63,16 @@ pub fn load_xml(path: &Path) -> Result<Arc<MjModel>, Error> {
 /// [`load_xml`], the model owned (for environments that set it up before sharing it).
 pub fn load_xml_owned(path: &Path) -> Result<MjModel, Error> {
     install_log_handler();
-    if !path.is_file() {
-        return Err(Error::ModelLoad { path: path.to_owned(), message: "no such file".into() });
+    let refuse = |message: String| Err(Error::ModelLoad { path: path.to_owned(), message });
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return refuse("no such file".into()),
+        Err(e) => return refuse(e.to_string()),
+        Ok(m) if m.is_dir() => return refuse("a directory, not an MJCF file".into()),
+        Ok(m) if !m.is_file() => return refuse("not a regular file (a FIFO or device is not read)".into()),
+        Ok(m) if m.len() > MAX_MJCF_BYTES => {
+            return refuse(format!("{} bytes, more than the {MAX_MJCF_BYTES} an MJCF file may have", m.len()));
+        }
+        Ok(_) => {}
     }
     MjModel::from_xml(path).map_err(|e| Error::ModelLoad {
         path: path.to_owned(),

@@ -7,7 +7,7 @@
 //! `gnrel_analysis::explain`.
 use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, epsilon_rule, print_stdout, robot_of};
 use anyhow::Result;
-use gnrel_files::Staged;
+use gnrel_files::{ReportDir, Staged};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -31,9 +31,10 @@ pub fn run(a: Args) -> Result<()> {
     let policy = file.parse()?;
     let name = path.display().to_string();
     let robot = robot_of(&policy, &name)?;
+    let _dir = ReportDir::open(&a.report.out)?;
+    check_outputs(&[path], &flags, a.report.force)?;
     let report = gnrel_analysis::explain::explain(&policy, &name, robot, *episodes, *seed, rule)?;
 
-    std::fs::create_dir_all(&a.report.out)?;
     let (heatmap, importance) = (Staged::new(&outs[2])?, Staged::new(&outs[3])?);
     report.draw_heatmap(heatmap.tmp_path())?;
     report.draw_importance(importance.tmp_path())?;

@@ -12,7 +12,7 @@ use anyhow::Result;
 use gnrel_analysis::faults::report::{self, CriticRecord, Head};
 use gnrel_analysis::faults::{self as analysis, FaultsReport, critic};
 use gnrel_analysis::stats::Correlation;
-use gnrel_files::Staged;
+use gnrel_files::{ReportDir, Staged};
 use gnrel_models::RobotGraph;
 use indicatif::ProgressBar;
 use std::path::{Path, PathBuf};
@@ -64,7 +64,8 @@ pub fn run(a: Args) -> Result<()> {
     let out = &a.report.out;
     let (json_path, csv_path, png_path) = (out.join("faults.json"), out.join("faults.csv"), out.join("faults.png"));
     let inputs: Vec<&Path> = std::iter::once(policy_path.as_path()).chain(a.critic.as_deref()).collect();
-    check_outputs(&inputs, &[("faults.json", &json_path), ("faults.csv", &csv_path), ("faults.png", &png_path)], a.report.force)?;
+    let outputs = [("faults.json", json_path.as_path()), ("faults.csv", &csv_path), ("faults.png", &png_path)];
+    check_outputs(&inputs, &outputs, a.report.force)?;
     let file = PolicyFile::read(policy_path)?;
     let policy = file.parse()?;
     let name = policy_path.display().to_string();
@@ -83,6 +84,10 @@ pub fn run(a: Args) -> Result<()> {
     }
     let mut critic = a.critic.as_deref().map(|p| load_critic(p, robot, policy.dims().obs, graph.actions.len())).transpose()?;
 
+    // The report directory, held before the sweep: a place that cannot take the report, or
+    // another run writing into it, is refused now, not after the work.
+    let _dir = ReportDir::open(out)?;
+    check_outputs(&inputs, &outputs, a.report.force)?;
     let faults = analysis::sweep::faults(&graph, a.thesis_modes).len();
     let bar = Bar(progress_bar(analysis::work(episodes, faults)));
     let sweep = analysis::run(&policy, robot, episodes, seed, a.thesis_modes, critic.as_mut(), &bar)?;
@@ -92,7 +97,6 @@ pub fn run(a: Args) -> Result<()> {
     let head = Head { policy: name, env: robot.id().into(), episodes, seed, epsilon: policy.epsilon(), critic };
     let report = FaultsReport::build(head, &sweep.rows, &sweep.nominal);
 
-    std::fs::create_dir_all(out)?;
     let png = Staged::new(&png_path)?;
     report::scatter(png.tmp_path(), robot.id(), episodes, &sweep.rows)?;
     let json = Staged::holding(&json_path, report.to_json().as_bytes())?;

@@ -14,7 +14,7 @@ use anyhow::{Context, Result};
 use gnrel_analysis::faults::FaultsReport;
 use gnrel_analysis::stats::mean_ci95;
 use gnrel_analysis::study::{Condition, StudyPlan, StudyReport, severity, timing};
-use gnrel_files::{Staged, commit_all};
+use gnrel_files::{ReportDir, Staged, commit_all};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -39,6 +39,11 @@ fn pictures(conditions: &[Condition]) -> (Vec<&'static str>, Vec<String>) {
     let kinds: Vec<&'static str> = ["sensor", "actuator"].into_iter().filter(|k| conditions.iter().any(|c| c.kind() == *k)).collect();
     let names = if kinds.len() == 2 { vec!["curves_sensor.png".into(), "curves_actuator.png".into()] } else { vec!["curves.png".into()] };
     (kinds, names)
+}
+
+/// The curve pictures this report writes.
+fn picture_names_written(conditions: &[Condition]) -> Vec<&'static str> {
+    if pictures(conditions).1.len() == 2 { vec!["curves_sensor.png", "curves_actuator.png"] } else { vec!["curves.png"] }
 }
 
 /// Draws the curves and the p-value matrix into `staging`; returns `(file name, path)` of each.
@@ -110,12 +115,13 @@ pub fn run(a: Args) -> Result<()> {
     let mut inputs = vec![plan_path.as_path()];
     inputs.extend(a.faults.as_deref());
     check_outputs(&inputs, &outputs, a.force)?;
+    let dir = ReportDir::open(&out)?;
+    check_outputs(&inputs, &outputs, a.force)?;
     let severity = match a.faults.as_deref() {
         Some(f) => Some(severity(f, &FaultsReport::read(f)?, &plan, &conditions)?),
         None => None,
     };
     let report = StudyReport::build(&plan, &conditions, severity, timing(&a.study));
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
 
     let s = &plan.study;
     let title = format!("{} ({}, {}, {} steps per run)", s.name, s.robot, s.mode, s.steps);
@@ -139,5 +145,8 @@ pub fn run(a: Args) -> Result<()> {
     });
     let _ = std::fs::remove_dir_all(&staging);
     committed?;
+    // A report replaced with --force keeps no picture of the old one's layout.
+    let written: Vec<&str> = picture_names_written(&conditions);
+    dir.remove_others(&["curves.png", "curves_sensor.png", "curves_actuator.png"], &written);
     print_stdout(&summary(&title, &report, &conditions, &out))
 }

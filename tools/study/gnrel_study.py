@@ -38,7 +38,9 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -76,18 +78,84 @@ def condition_dir(condition: str) -> str:
     return condition.replace(":", "-").replace("=", "-").replace("/", "-")
 
 
-def robot_faults(gnrel: Path, robot: str) -> list[str]:
-    """Every single fault of `robot` in the thesis's modes: each component's sensors, each actuator."""
+def robot_graph(gnrel: Path, robot: str) -> dict:
+    """`gnrel graph --env ROBOT --json`: the robot's components and actuators (an unknown robot
+    is refused by gnrel itself)."""
+    if not isinstance(robot, str):
+        raise StudyError(f"robot must be a name, got {robot!r}")
     out = subprocess.run([str(gnrel), "graph", "--env", robot, "--json"], capture_output=True, text=True)
     if out.returncode != 0:
-        raise StudyError(f"gnrel graph --env {robot}: {out.stderr.strip()}")
-    g = json.loads(out.stdout)
-    sensors = [f"sensor:{c['name']}" for c in g["components"] if c["obs"]]
-    actuators = [f"actuator:{a['actuator']}" for a in g["actions"]]
+        raise StudyError(f"robot {robot!r}: {out.stderr.strip().removeprefix('error: ')}")
+    # A robot with a graph but no environment (ant) cannot be trained: one random step says so.
+    step = subprocess.run([str(gnrel), "trace", "--env", robot, "--policy", "random", "--steps", "1"], capture_output=True, text=True)
+    if step.returncode != 0:
+        raise StudyError(f"robot {robot!r}: {step.stderr.strip().removeprefix('error: ')}")
+    try:
+        return json.loads(out.stdout)
+    except json.JSONDecodeError as e:
+        raise StudyError(f"gnrel graph --env {robot}: {e}") from e
+
+
+def robot_faults(graph: dict) -> list[str]:
+    """Every single fault of a robot in the thesis's modes: each component's sensors, each actuator."""
+    sensors = [f"sensor:{c['name']}" for c in graph["components"] if c["obs"]]
+    actuators = [f"actuator:{a['actuator']}" for a in graph["actions"]]
     return sensors + actuators
 
 
+SENSOR_MODES = re.compile(r"^(occluded|stuck|noisy=(?P<sigma>[^=]+)|bias=(?P<bias>[^=]+))$")
+ACTUATOR_MODES = re.compile(r"^(blocked|stuck|weak=(?P<k>[^=]+))$")
+
+
+def check_fault(spec, graph: dict) -> str:
+    """A fault as `gnrel train --fault` takes it (`sensor:NAME[:MODE]`, `actuator:NAME[:MODE]`,
+    models/src/fault.rs): a name of this robot's and a mode of its kind with a strength in range;
+    refused before any job starts otherwise."""
+    if not isinstance(spec, str):
+        raise StudyError(f"fault {spec!r}: a fault is written as a string, e.g. \"sensor:torso\"")
+    kind, _, rest = spec.partition(":")
+    names = {"sensor": {c["name"] for c in graph["components"]}, "actuator": {a["actuator"] for a in graph["actions"]}}
+    names["actuator"] |= {a["joint"] for a in graph["actions"]}
+    if kind not in names:
+        raise StudyError(f"fault {spec!r}: expected sensor:NAME[:MODE] or actuator:NAME[:MODE]")
+    # Names may hold ':' (the Fetch arm's robot0:…); a mode never does.
+    name, mode = (rest, None) if rest in names[kind] or ":" not in rest else (rest.rpartition(":")[0], rest.rpartition(":")[2])
+    if name not in names[kind]:
+        raise StudyError(f"fault {spec!r}: no {kind} named {name!r}; valid: {', '.join(sorted(names[kind]))}")
+    if mode is not None:
+        m = (SENSOR_MODES if kind == "sensor" else ACTUATOR_MODES).match(mode)
+        ok = m is not None
+        # The strength of noisy (0..100 spreads), bias (-100..100) or weak (0..1).
+        bounds = {"sigma": (0.0, 100.0), "bias": (-100.0, 100.0), "k": (0.0, 1.0)}
+        for group, value in (m.groupdict().items() if m else []):
+            if value is not None:
+                try:
+                    x = float(value)
+                    ok = math.isfinite(x) and bounds[group][0] <= x <= bounds[group][1]
+                except ValueError:
+                    ok = False
+        if not ok:
+            valid = "occluded, stuck, noisy=SIGMA (0..100), bias=B (-100..100)" if kind == "sensor" else "blocked, stuck, weak=K (0..1)"
+            raise StudyError(f"fault {spec!r}: mode {mode!r}; valid: {valid}")
+    return spec
+
+
+def positive_int(path: Path, key: str, value) -> int:
+    """A count the study file gives: an integer ≥ 1 (TOML's booleans are not counts)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise StudyError(f"{path}: {key} must be a positive integer, got {value!r}")
+    return value
+
+
 def load_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Path | None]:
+    """[`read_study`], with any malformed value the checks did not name refused in one line."""
+    try:
+        return read_study(path, gnrel, out)
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        raise StudyError(f"{path}: malformed study file ({type(e).__name__}: {e})") from e
+
+
+def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Path | None]:
     """Reads and checks a study file; returns it, its jobs (run directories relative to the study
     directory `out`) and the policy it fine-tunes from (or None). Fine-tuning jobs start from the
     study's own copy of that policy or checkpoint, `out/start-NAME` (made by `run`), so that a
@@ -103,12 +171,22 @@ def load_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
     for key in ("name", "robot", "seeds", "steps"):
         if key not in spec:
             raise StudyError(f"{path}: missing key {key!r}")
+    if not isinstance(spec["name"], str) or not spec["name"]:
+        raise StudyError(f"{path}: name must be a non-empty string")
     seeds = spec["seeds"]
-    if not (isinstance(seeds, list) and seeds and all(isinstance(s, int) and s >= 0 for s in seeds)) or len(set(seeds)) != len(seeds):
-        raise StudyError(f"{path}: seeds must be a non-empty list of distinct non-negative integers")
-    steps = spec["steps"]
-    if not isinstance(steps, int) or steps < 1:
-        raise StudyError(f"{path}: steps must be a positive integer")
+    seeds_ok = isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in seeds)
+    if not seeds_ok or len(set(seeds)) != len(seeds):
+        raise StudyError(f"{path}: seeds must be a non-empty list of distinct non-negative integers, got {seeds!r}")
+    steps = positive_int(path, "steps", spec["steps"])
+    for key in ("eval_every", "eval_episodes"):
+        if key in spec:
+            positive_int(path, key, spec[key])
+    if not isinstance(spec.get("nominal", True), bool):
+        raise StudyError(f"{path}: nominal must be true or false")
+    try:
+        graph = robot_graph(gnrel, spec["robot"])
+    except StudyError as e:
+        raise StudyError(f"{path}: {e}") from e
     mode = spec.get("mode", "scratch")
     if mode not in MODES:
         raise StudyError(f"{path}: mode {mode!r}; valid: {', '.join(MODES)}")
@@ -123,14 +201,31 @@ def load_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
             raise StudyError(f"{path}: policy {spec['policy']} not found (relative to the study file or the repository)")
     faults = spec.get("faults", [])
     if faults == "all":
-        faults = robot_faults(gnrel, spec["robot"])
-    if not isinstance(faults, list) or not all(isinstance(f, str) for f in faults):
+        faults = robot_faults(graph)
+    if not isinstance(faults, list):
         raise StudyError(f"{path}: faults must be \"all\" or a list of fault specs")
+    try:
+        faults = [check_fault(f, graph) for f in faults]
+    except StudyError as e:
+        raise StudyError(f"{path}: {e}") from e
     conditions = (["nominal"] if spec.get("nominal", True) else []) + faults
     if not conditions:
         raise StudyError(f"{path}: no conditions (nominal = false and no faults)")
+    dirs = [condition_dir(c) for c in conditions]
+    twice = sorted({c for c, d in zip(conditions, dirs) if dirs.count(d) > 1})
+    if twice:
+        raise StudyError(f"{path}: conditions given twice (or sharing a run directory): {', '.join(twice)}")
+    train = spec.get("train", {})
+    if not isinstance(train, dict):
+        raise StudyError(f"{path}: [train] must be a table of gnrel train flags")
+    for key, value in train.items():
+        scalar = (bool, int, float, str)
+        if not (isinstance(value, scalar) or (isinstance(value, list) and all(isinstance(v, scalar) and not isinstance(v, bool) for v in value))):
+            raise StudyError(f"{path}: [train] {key} = {value!r}: a flag's value is a number, a string, a boolean or a list of numbers")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise StudyError(f"{path}: [train] {key} = {value!r} is not a finite number")
     extra: list[str] = []
-    for key, value in spec.get("train", {}).items():
+    for key, value in train.items():
         flag = key.replace("_", "-")
         if flag in OWN_FLAGS:
             raise StudyError(f"{path}: [train] may not set {flag} (the study sets it)")
@@ -211,13 +306,23 @@ def run(args: argparse.Namespace) -> int:
     study_file = Path(args.study).resolve()
     out = Path(args.out).resolve()
     spec, jobs, policy = load_study(study_file, gnrel, out)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise StudyError(f"{out}: exists and is not a directory")
     recorded = out / "study.json"
     plan = {"study": spec, "study_file": str(study_file), "jobs": [asdict(j) for j in jobs]}
     if recorded.is_file():
-        old = json.loads(recorded.read_text())
-        if old.get("jobs") != plan["jobs"]:
-            raise StudyError(f"{out} holds another study ({old.get('study', {}).get('name')}); use another --out")
+        try:
+            old = json.loads(recorded.read_text())
+            old_jobs = old.get("jobs") if isinstance(old, dict) else None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            old, old_jobs = {}, None
+        if old_jobs != plan["jobs"]:
+            # A plan none of whose jobs ever started (e.g. refused) blocks nothing.
+            started = [j for j in (old_jobs or []) if isinstance(j, dict) and isinstance(j.get("out"), str) and (out / j["out"]).exists()]
+            if started or old_jobs is None:
+                name = old.get("study", {}).get("name") if isinstance(old, dict) and isinstance(old.get("study"), dict) else None
+                raise StudyError(f"{out} holds another study ({name}); use another --out")
+    out.mkdir(parents=True, exist_ok=True)
     if policy is not None:
         snapshot = out / f"start-{policy.name}"
         if not snapshot.is_file():

@@ -169,6 +169,10 @@ fn check_config_json(path: &Path, cfg: &TrainConfig) -> Result<(), TrainError> {
 /// A new run in `out` (replacing one only with [`Start::Force`]): `config.json` and the
 /// initial state, with the directory locked.
 fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<(TrainState, RunLock), TrainError> {
+    // The learner first: an --init-from that does not fit is refused before anything exists.
+    let env = Env::new(robot, 0)?;
+    let mut sac = initial_learner(cfg, &env);
+    crate::init::apply(&mut sac, cfg, env.graph())?;
     std::fs::create_dir_all(out).map_err(io(out))?;
     let lock = RunLock::acquire(out)?;
     gnrel_files::remove_stale_temporaries(out);
@@ -186,9 +190,6 @@ fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<(T
             std::fs::remove_file(&p).map_err(io(&p))?;
         }
     }
-    let env = Env::new(robot, 0)?;
-    let mut sac = initial_learner(cfg, &env);
-    crate::init::apply(&mut sac, cfg, env.graph())?;
     let config_json = serde_json::to_string_pretty(&ConfigFile {
         config: cfg.to_json(),
         actor_params: sac.actor_p.len(),
