@@ -9,8 +9,8 @@ pub enum Error {
     #[error(transparent)]
     Models(#[from] gnrel_models::Error),
     /// The no_std runtime refused to act, explain or assess.
-    #[error("the runtime: {0}")]
-    Runtime(#[from] gnrel_runtime::RunError),
+    #[error(transparent)]
+    Runtime(gnrel_models::Error),
     /// A training checkpoint (the critics) could not be used.
     #[error(transparent)]
     Train(#[from] gnrel_trainer::TrainError),
@@ -39,6 +39,12 @@ pub enum Error {
     },
 }
 
+impl From<gnrel_runtime::RunError> for Error {
+    fn from(e: gnrel_runtime::RunError) -> Self {
+        Error::Runtime(gnrel_models::Error::Runtime(e))
+    }
+}
+
 impl Error {
     /// True for errors in what the user gave (exit status 2).
     pub fn is_bad_input(&self) -> bool {
@@ -46,7 +52,8 @@ impl Error {
             Error::Models(e) => e.is_bad_input(),
             Error::Train(e) => e.is_bad_input(),
             Error::BadProduct { .. } | Error::BadInput(_) => true,
-            Error::Runtime(_) | Error::Io(_) | Error::Plot { .. } => false,
+            Error::Runtime(e) => e.is_bad_input(),
+            Error::Io(_) | Error::Plot { .. } => false,
         }
     }
 

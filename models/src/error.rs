@@ -71,9 +71,10 @@ pub enum Error {
         /// Spreads given.
         given: usize,
     },
-    /// The no_std runtime refused to act or explain (e.g. a non-finite observation).
-    #[error("the runtime: {0}")]
-    Runtime(#[from] gnrel_runtime::RunError),
+    /// The no_std runtime refused to act or explain (e.g. a non-finite observation, or a
+    /// network whose weights overflow on the robot's observations).
+    #[error("the runtime refused to act: {}{}", .0, overflow_hint(.0))]
+    Runtime(gnrel_runtime::RunError),
     /// MuJoCo refused the model file; `message` is MuJoCo's own error text.
     #[error("MuJoCo could not load {path}: {message}")]
     ModelLoad {
@@ -108,10 +109,35 @@ pub enum Error {
 
 impl Error {
     /// True for errors in what the user gave (a name, a fault, a model file, an action or
-    /// state: exit status 2); false for failures while running (a broken set-up, a diverged
-    /// simulation: exit status 1).
+    /// state, a blob whose weights overflow on the robot's observations: exit status 2); false
+    /// for failures while running (a broken set-up, a diverged simulation: exit status 1).
     pub fn is_bad_input(&self) -> bool {
-        !matches!(self, Error::Setup { .. } | Error::Diverged { .. } | Error::Runtime(_))
+        match self {
+            // A blob whose network overflows on the robot's own observations is bad input.
+            Error::Runtime(e) => runtime_overflow(e),
+            Error::Setup { .. } | Error::Diverged { .. } => false,
+            _ => true,
+        }
+    }
+}
+
+/// True when the runtime's network overflowed on a finite observation: with observations from
+/// the simulated robot, the blob's weights are at fault.
+fn runtime_overflow(e: &gnrel_runtime::RunError) -> bool {
+    matches!(e, gnrel_runtime::RunError::Obs(gnrel_runtime::ObsError::Overflow))
+}
+
+fn overflow_hint(e: &gnrel_runtime::RunError) -> &'static str {
+    if runtime_overflow(e) {
+        " — the policy's weights cannot drive this robot (a finite observation of it overflows the network)"
+    } else {
+        ""
+    }
+}
+
+impl From<gnrel_runtime::RunError> for Error {
+    fn from(e: gnrel_runtime::RunError) -> Self {
+        Error::Runtime(e)
     }
 }
 

@@ -33,7 +33,7 @@ pub struct Args {
 
 /// The critics of `--critic`, checked to fit the policy.
 fn load_critic(path: &Path, robot: gnrel_models::robot::Robot, obs: usize, actions: usize) -> Result<critic::Critic> {
-    let c = critic::Critic::load(path, robot).map_err(|e| anyhow::Error::new(e).context(format!("--critic {}", path.display())))?;
+    let c = critic::Critic::load(path, robot).map_err(|e| anyhow::Error::new(e).context("--critic"))?;
     if c.dims() != (obs, actions) {
         bad_input!(
             "--critic {}: its critics take {} observations and {} actions, the policy {obs} and {actions}",

@@ -296,7 +296,7 @@ fn settings_that_cannot_work_are_refused_before_anything_is_created() {
     }
     let (code, _, err) = gnrel_run(&["eval", "--policy", s(&shipped(Robot::HalfCheetah)), "--episodes", "0"]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("--episodes must be at least 1"), "{err}");
+    assert!(err.contains("--episodes must be in 1..=100000, got 0"), "{err}");
 }
 
 #[test]
@@ -390,4 +390,244 @@ fn small_things_say_what_they_mean() {
     let o = gnrel().current_dir(&cwd).args(["graph", "--env", "hopper", "--json"]).output().expect("graph");
     assert!(o.status.success());
     assert_eq!(std::fs::read_dir(&cwd).expect("cwd").count(), 0, "graph --json wrote files");
+}
+
+// ---- The analysis surfaces (issue #23): calibrate, faults --critic, study-report, explain. ----
+
+fn committed_sweep(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/reports/faults").join(name).join("faults.json")
+}
+
+fn json_of(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).expect("read")).expect("json")
+}
+
+fn write_json(p: &Path, v: &Value) -> PathBuf {
+    std::fs::write(p, serde_json::to_string_pretty(v).expect("json")).expect("write");
+    p.to_owned()
+}
+
+/// What a refused command leaves in `dir`: nothing but the inputs put there.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir).expect("dir").flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn counts_and_strengths_that_cannot_work_are_refused_before_any_episode() {
+    let t0 = Instant::now();
+    let out = tmp("counts");
+    let hc = shipped(Robot::HalfCheetah);
+    for episodes in ["1000000000000", "18446744073709551615", "100001"] {
+        let (code, _, err) = gnrel_run(&["faults", "--policy", s(&hc), "--episodes", episodes, "--out", s(&out.join("r"))]);
+        assert_eq!(code, 2, "{episodes}: {err}");
+        assert!(err.contains("--episodes must be in 1..=100000"), "{err}");
+    }
+    for fault in ["sensor:torso:bias=1e300", "sensor:torso:noisy=101", "sensor:torso:bias=-100.5", "actuator:bthigh:weak=1.5"] {
+        let (code, _, err) = gnrel_run(&["eval", "--policy", s(&hc), "--episodes", "1", "--fault", fault]);
+        assert_eq!(code, 2, "{fault}: {err}");
+        assert!(err.contains("invalid fault"), "{err}");
+    }
+    // --out that can never hold a report: refused before the nominal run, creating nothing.
+    let file = out.join("a-file");
+    std::fs::write(&file, "x").expect("file");
+    let (code, _, err) = gnrel_run(&["faults", "--policy", s(&hc), "--episodes", "10", "--out", s(&file)]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not a directory"), "{err}");
+    assert_eq!(names_in(&out), ["a-file"]);
+    assert!(t0.elapsed() < Duration::from_secs(20), "refusals come before the work: {:?}", t0.elapsed());
+}
+
+#[test]
+fn a_report_directory_is_held_by_one_run_and_cleans_what_a_killed_one_left() {
+    let dir = tmp("held");
+    let out = dir.join("report");
+    std::fs::create_dir_all(&out).expect("dir");
+    let hc = shipped(Robot::HalfCheetah);
+    let args = ["explain", "--policy", s(&hc), "--episodes", "1", "--out", s(&out)];
+    {
+        let _held = gnrel_files::ReportDir::open(&out).expect("another run holds it");
+        let (code, _, err) = gnrel_run(&args);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("in use by another gnrel process"), "{err}");
+    }
+    // A killed run's temporaries (pid beyond any Linux pid) are gone after the next run.
+    std::fs::write(out.join(".tmp-4194321-explain.json"), "half").expect("leftover");
+    std::fs::create_dir_all(out.join(".tmp-study-report-4194321")).expect("leftover dir");
+    let (code, _, err) = gnrel_run(&args);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(names_in(&out), [".lock", "explain.json", "heatmap.csv", "heatmap.png", "importance.png"]);
+}
+
+#[test]
+fn calibration_refuses_sweeps_that_are_not_what_they_say() {
+    let dir = tmp("calibrate");
+    let hc = shipped(Robot::HalfCheetah);
+    // The blob and its manifest as an input pair, in a directory of their own.
+    let blob = dir.join("p.gnrl");
+    std::fs::copy(&hc, &blob).expect("blob");
+    std::fs::copy(hc.with_extension("manifest.json"), dir.join("p.manifest.json")).expect("manifest");
+    let s2 = committed_sweep("half_cheetah_s2");
+    let mut v = json_of(&s2);
+    v["faults"] = Value::Array(vec![]);
+    let empty = write_json(&dir.join("empty.json"), &v);
+    let mut v = json_of(&committed_sweep("walker2d_s2"));
+    v["env"] = "HalfCheetah-v5".into();
+    let relabelled = write_json(&dir.join("relabelled.json"), &v);
+    let copy = dir.join("copy.json");
+    std::fs::copy(&s2, &copy).expect("copy");
+    let mut v = json_of(&s2);
+    let first = v["faults"][0].clone();
+    v["faults"].as_array_mut().expect("faults").push(first);
+    let twice_inside = write_json(&dir.join("twice.json"), &v);
+    let other_path = s2.parent().expect("dir").join("..").join("half_cheetah_s2").join("faults.json");
+    let (new, walker, input_manifest) = (dir.join("new.gnrl"), committed_sweep("walker2d_s2"), dir.join("p.manifest.json"));
+    let cal = |extra: &[&str]| {
+        let mut a = vec!["calibrate", "--policy", s(&blob), "--out", s(&new)];
+        a.extend_from_slice(extra);
+        gnrel_run(&a)
+    };
+    let cases: [(&[&str], &str); 7] = [
+        (&["--faults", s(&empty)], "hold no faults"),
+        (&["--faults", s(&walker)], "a sweep of Walker2d-v5"),
+        (&["--faults", s(&relabelled)], "is not one of HalfCheetah-v5's"),
+        (&["--faults", s(&s2), "--faults", s(&other_path)], "the same sweep as"),
+        (&["--faults", s(&s2), "--held-out", s(&copy)], "the same sweep as"),
+        (&["--faults", s(&twice_inside)], "appears twice"),
+        (&["--faults", s(&s2), "--json", s(&input_manifest), "--force"], "is also an input"),
+    ];
+    let before = std::fs::read(dir.join("p.manifest.json")).expect("manifest");
+    for (extra, want) in cases {
+        let (code, _, err) = cal(extra);
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        assert!(err.contains(want), "{extra:?}: {err}");
+        assert!(!dir.join("new.gnrl").exists() && !dir.join("new.manifest.json").exists(), "{extra:?}");
+    }
+    assert_eq!(std::fs::read(dir.join("p.manifest.json")).expect("manifest"), before, "the input's manifest is untouched");
+    // Malformed JSON is bad input (exit 2), not a failure.
+    for (k, text) in [
+        "{\"schema\": \"gnrel-faults\", \"schema_ver",
+        "NaN",
+        "{\"a\": 1e999}",
+        "\u{1}\u{2}garbage",
+        "{\"schema\": \"gnrel-faults\", \"schema_version\": 2, \"faults\": {}}",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let f = dir.join(format!("bad{k}.json"));
+        std::fs::write(&f, text).expect("write");
+        let (code, _, err) = cal(&["--faults", s(&f)]);
+        assert_eq!(code, 2, "{text}: {err}");
+    }
+    // A sweep without a critical fault fits thresholds the blob can hold (at most 1).
+    let mut v = json_of(&s2);
+    for f in v["faults"].as_array_mut().expect("faults") {
+        let share = f["drop_share"].as_f64().expect("share").min(0.5);
+        f["drop_share"] = share.into();
+    }
+    let mild = write_json(&dir.join("mild.json"), &v);
+    let (code, _, err) = cal(&["--faults", s(&mild)]);
+    assert_eq!(code, 0, "{err}");
+    let m = json_of(&dir.join("new.manifest.json"));
+    let t = &m["provenance"]["calibration"]["thresholds"];
+    assert!((0..3).all(|i| t[i].as_f64().is_some_and(|x| (0.0..=1.0).contains(&x))), "{t}");
+}
+
+#[test]
+fn a_study_report_refuses_studies_and_sweeps_that_do_not_fit_and_never_hangs() {
+    let base = tmp("study");
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/studies/scratch-half-cheetah");
+    let copy = |name: &str| {
+        let d = base.join(name);
+        let (code, _, err) = run(Command::new("cp").arg("-r").arg(&src).arg(&d));
+        assert_eq!(code, 0, "{err}");
+        let _ = std::fs::remove_dir_all(d.join("report"));
+        d
+    };
+    let report = |study: &Path, extra: &[&str]| {
+        let mut a = vec!["study-report", "--study", s(study)];
+        a.extend_from_slice(extra);
+        gnrel_run(&a)
+    };
+    // Another robot's sweep.
+    let d = copy("robot");
+    let (code, _, err) = report(&d, &["--faults", s(&committed_sweep("walker2d"))]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("a sweep of Walker2d-v5, the study is of HalfCheetah-v5"), "{err}");
+    assert!(!d.join("report").join("report.json").exists());
+    // A job given twice would count one run as two seeds; a run directory outside the study.
+    for (name, edit) in [("twice", 0), ("outside", 1)] {
+        let d = copy(name);
+        let mut plan = json_of(&d.join("study.json"));
+        let jobs = plan["jobs"].as_array_mut().expect("jobs");
+        if edit == 0 {
+            let first = jobs[0].clone();
+            jobs.push(first);
+        } else {
+            jobs[0]["out"] = "../../etc".into();
+        }
+        write_json(&d.join("study.json"), &plan);
+        let (code, _, err) = report(&d, &[]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(if edit == 0 { "appears twice" } else { "not a path inside the study" }), "{err}");
+    }
+    // A FIFO for the driver's log and an absurd but finite return: the report still finishes.
+    let d = copy("fifo");
+    std::fs::remove_file(d.join("jobs.jsonl")).expect("rm");
+    let (code, _, err) = run(Command::new("mkfifo").arg(d.join("jobs.jsonl")));
+    assert_eq!(code, 0, "{err}");
+    let plan = json_of(&d.join("study.json"));
+    let summary = d.join(plan["jobs"][0]["out"].as_str().expect("out")).join("summary.json");
+    let mut v = json_of(&summary);
+    v["final_eval"]["return_mean"] = 1.7e308.into();
+    write_json(&summary, &v);
+    let t0 = Instant::now();
+    let (code, _, err) = report(&d, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(t0.elapsed() < Duration::from_secs(60), "{:?}", t0.elapsed());
+    // Malformed plans are bad input.
+    let d = copy("malformed");
+    std::fs::write(d.join("study.json"), "{\"study\": {\"name\": 3}").expect("write");
+    let (code, _, err) = report(&d, &[]);
+    assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn the_critics_must_come_from_the_policys_robot_and_a_refused_init_leaves_nothing() {
+    let dir = tmp("critic");
+    let run_dir = dir.join("walker");
+    let (code, _, err) = run(&mut train_cmd(300, &run_dir, &[]));
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = gnrel_run(&[
+        "faults",
+        "--policy",
+        s(&shipped(Robot::HalfCheetah)),
+        "--episodes",
+        "1",
+        "--critic",
+        s(&run_dir.join("checkpoint.bin")),
+        "--out",
+        s(&dir.join("r")),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("a checkpoint of Walker2d-v5, the policy is for HalfCheetah-v5"), "{err}");
+    assert!(!dir.join("r").exists(), "refused before the report directory was made");
+    // A Walker2d run from the HalfCheetah blob: refused, and no run directory (nor .lock) left.
+    let out = dir.join("init");
+    let (code, _, err) = run(&mut train_cmd(300, &out, &["--init-from", s(&shipped(Robot::HalfCheetah))]));
+    assert_eq!(code, 2, "{err}");
+    assert!(!out.exists(), "{err}");
+}
+
+#[test]
+fn mjcf_paths_that_are_not_files_say_what_they_are() {
+    let dir = tmp("mjcf");
+    let (code, _, err) = gnrel_run(&["graph", "--env", "half-cheetah", "--xml", s(&dir)]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("a directory, not an MJCF file"), "{err}");
+    let (code, _, err) = gnrel_run(&["graph", "--env", "half-cheetah", "--xml", "/dev/null"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not a regular file"), "{err}");
 }

@@ -168,13 +168,28 @@ fn bad_studies_are_refused_with_exit_2() {
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\ncolour = 3\n", "unknown keys"),
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\n[train]\nseed = 4\n", "may not set seed"),
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\n", "missing key 'steps'"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = true\n", "steps must be a positive integer"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [true, false]\nsteps = 10\n", "distinct non-negative integers"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\neval_every = -5\n", "eval_every must be a positive integer"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:nope\"]\n", "no sensor named 'nope'"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:torso:bias=1e300\"]\n", "mode 'bias=1e300'"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:torso\", \"sensor:torso\"]\n", "given twice"),
+        ("name = \"x\"\nrobot = \"ant\"\nseeds = [1]\nsteps = 10\n", "no gnrel environment"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\n[train]\nwidth = {a = 1}\n", "[train] width"),
     ] {
         let f = dir.join("bad.toml");
         std::fs::write(&f, text).expect("write");
         let o = Command::new(python()).arg(driver()).arg("plan").arg(&f).arg("--out").arg(dir.join("o")).output().expect("plan");
         assert_eq!(o.status.code(), Some(2), "{text}");
         assert!(String::from_utf8_lossy(&o.stderr).contains(needle), "{text}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("Traceback"), "{text}");
     }
+    // `run` refuses before Ray starts and writes nothing.
+    let f = dir.join("bad.toml");
+    std::fs::write(&f, "name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"actuator:nope\"]\n").expect("write");
+    let o = run_driver(&f, &dir.join("run-out")).output().expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!dir.join("run-out").exists(), "a refused study wrote its directory");
 }
 
 #[test]

@@ -300,6 +300,56 @@ fn check_structure(s: &TrainState) -> Result<(), String> {
 mod tests {
     use super::*;
 
+    /// A small valid state of a Hopper run.
+    fn state() -> TrainState {
+        let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::Hopper, 0).expect("env");
+        let cfg = TrainConfig::smoke("hopper", 100, 5);
+        TrainState {
+            config: cfg.clone(),
+            sac: crate::learner::initial_learner(&cfg, &env),
+            replay: Replay::new(10, env.obs_dim(), env.action_dim()),
+            rng_act: rand::SeedableRng::seed_from_u64(1),
+            rng_update: rand::SeedableRng::seed_from_u64(2),
+            step: 0,
+            episode: 0,
+            evals: 0,
+            curve_bytes: 0,
+            best: None,
+            eval_history: vec![],
+            episode_history: vec![],
+            seconds: 0.0,
+            next_checkpoint: 100,
+            loss_sum: [0.0; LOSSES],
+            loss_n: 0,
+            diverged: 0,
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_whose_shapes_do_not_fit_its_configuration_is_corrupt() {
+        let dir = std::env::temp_dir().join(format!("gnrel-ckpt-shapes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("checkpoint.bin");
+        save_checkpoint(&path, &state()).expect("save");
+        load_checkpoint(&path).expect("a consistent checkpoint loads");
+        let alter: [(&str, fn(&mut TrainState)); 4] = [
+            ("a critic's parameters", |s| {
+                s.sac.q_p[1].pop();
+            }),
+            ("the actor's parameters", |s| s.sac.actor_p.push(0.0)),
+            ("the critic's layers", |s| s.sac.critic = s.sac.actor.clone()),
+            ("the best actor", |s| s.best = Some((1, 0.0, vec![0.0; 3]))),
+        ];
+        for (what, f) in alter {
+            let mut s = state();
+            f(&mut s);
+            save_checkpoint(&path, &s).expect("save");
+            let e = load_checkpoint(&path).err().unwrap_or_else(|| panic!("{what}: accepted"));
+            assert!(e.to_string().contains("shapes"), "{what}: {e}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn a_version_1_checkpoint_is_read_with_the_new_settings_at_their_defaults() {
         let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::Hopper, 0).expect("env");

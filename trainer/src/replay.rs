@@ -58,20 +58,23 @@ impl Replay {
     pub fn len(&self) -> usize {
         self.len
     }
-    /// True when empty.
-    /// Whether the ring's storage is what its sizes say (`capacity` rows of `obs_dim` /
-    /// `act_dim`, position and length within it): a decoded buffer is checked with this.
+    /// Whether the ring's storage is what its sizes say (`len` rows of `obs_dim` / `act_dim`
+    /// stored, at most `capacity`, the position the next free row while filling and within
+    /// the ring once full): a decoded buffer is checked with this.
     pub fn is_consistent(&self, obs_dim: usize, act_dim: usize) -> bool {
-        let rows = |v: &Vec<f32>, w: usize| v.len() == self.capacity * w;
+        let n = self.len;
+        let rows = |v: &Vec<f32>, w: usize| Some(v.len()) == n.checked_mul(w);
         self.obs_dim == obs_dim
             && self.act_dim == act_dim
+            && self.capacity >= 1
+            && n <= self.capacity
             && rows(&self.obs, obs_dim)
             && rows(&self.next_obs, obs_dim)
             && rows(&self.act, act_dim)
             && rows(&self.rew, 1)
             && rows(&self.term, 1)
-            && self.len <= self.capacity
-            && (self.pos < self.capacity || self.capacity == 0)
+            && self.pos < self.capacity
+            && (n == self.capacity || self.pos == n)
     }
     /// True when no transition is stored.
     pub fn is_empty(&self) -> bool {
