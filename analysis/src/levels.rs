@@ -169,8 +169,10 @@ mod tests {
         let points: Vec<Point> = (0..10_000).map(|_| (rng.random::<f32>() * 1.5, levels[rng.random_range(0..4)])).collect();
         let t0 = std::time::Instant::now();
         let (_, m) = fit_thresholds(&points);
+        let took = t0.elapsed();
+        eprintln!("fit of 10,000 faults: {took:?}");
         assert!(m > 0);
-        assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
+        assert!(took.as_secs_f64() < 1.0, "{took:?}");
     }
 
     #[test]

@@ -74,6 +74,12 @@ pub fn load_xml_owned(path: &Path) -> Result<MjModel, Error> {
         }
         Ok(_) => {}
     }
+    // MJCF is XML in UTF-8; names that are not would stop mujoco-rs (it unwraps them as UTF-8).
+    match std::fs::read(path) {
+        Ok(bytes) if std::str::from_utf8(&bytes).is_err() => return refuse("not UTF-8 text (an MJCF file is XML in UTF-8)".into()),
+        Ok(_) => {}
+        Err(e) => return refuse(e.to_string()),
+    }
     MjModel::from_xml(path).map_err(|e| Error::ModelLoad {
         path: path.to_owned(),
         message: match e {

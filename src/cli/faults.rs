@@ -45,6 +45,19 @@ fn load_critic(path: &Path, robot: gnrel_models::robot::Robot, obs: usize, actio
     Ok(c)
 }
 
+/// `--critic` records every nominal step: refused up front when that would not fit in memory.
+fn critic_fits_in_memory(episodes: usize, obs: usize, actions: usize) -> Result<()> {
+    let bytes = analysis::steps::recorded_bytes(episodes * gnrel_models::env::MAX_EPISODE_STEPS, obs, actions);
+    if bytes > analysis::steps::MAX_RECORDED_BYTES {
+        bad_input!(
+            "--critic records every nominal step: {episodes} episodes would take {:.1} GiB, more than {} GiB; use fewer episodes",
+            bytes as f64 / f64::from(1 << 30),
+            analysis::steps::MAX_RECORDED_BYTES >> 30
+        );
+    }
+    Ok(())
+}
+
 /// The sweep's progress on a bar.
 struct Bar(ProgressBar);
 
@@ -72,15 +85,7 @@ pub fn run(a: Args) -> Result<()> {
     let robot = robot_of(&policy, &name)?;
     let graph = RobotGraph::for_robot(robot)?;
     if a.critic.is_some() {
-        let steps = episodes * gnrel_models::env::MAX_EPISODE_STEPS;
-        let bytes = analysis::steps::recorded_bytes(steps, policy.dims().obs, graph.actions.len());
-        if bytes > analysis::steps::MAX_RECORDED_BYTES {
-            bad_input!(
-                "--critic records every nominal step: {episodes} episodes would take {:.1} GiB, more than {} GiB; use fewer episodes",
-                bytes as f64 / f64::from(1 << 30),
-                analysis::steps::MAX_RECORDED_BYTES >> 30
-            );
-        }
+        critic_fits_in_memory(episodes, policy.dims().obs, graph.actions.len())?;
     }
     let mut critic = a.critic.as_deref().map(|p| load_critic(p, robot, policy.dims().obs, graph.actions.len())).transpose()?;
 

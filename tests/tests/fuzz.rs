@@ -248,7 +248,7 @@ fn specials(dir: &Path) -> Vec<PathBuf> {
 }
 
 /// The CRC-32 trailer of a blob made valid again after a mutation.
-fn reseal_blob(b: &mut Vec<u8>) {
+fn reseal_blob(b: &mut [u8]) {
     if b.len() > 4 {
         let n = b.len() - 4;
         let crc = gnrel_runtime::crc32(&b[..n]);

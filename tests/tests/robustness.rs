@@ -630,4 +630,11 @@ fn mjcf_paths_that_are_not_files_say_what_they_are() {
     let (code, _, err) = gnrel_run(&["graph", "--env", "half-cheetah", "--xml", "/dev/null"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("not a regular file"), "{err}");
+    // A name that is not UTF-8 (found by the fuzz suite: mujoco-rs unwrapped it and panicked).
+    let xml = dir.join("latin1.xml");
+    std::fs::write(&xml, b"<mujoco model=\"caf\xe9\"><worldbody><body name=\"b\xff\"><geom size=\"1\"/></body></worldbody></mujoco>")
+        .expect("write");
+    let (code, _, err) = gnrel_run(&["graph", "--env", "half-cheetah", "--xml", s(&xml)]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not UTF-8") && !err.contains("panicked"), "{err}");
 }

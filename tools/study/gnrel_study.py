@@ -36,6 +36,7 @@ usage: gnrel_study.py run STUDY.toml --out DIR [--address ADDR] [--cpus N] [--gn
 from __future__ import annotations
 
 import argparse
+import fcntl
 import hashlib
 import json
 import math
@@ -160,9 +161,14 @@ def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
     directory `out`) and the policy it fine-tunes from (or None). Fine-tuning jobs start from the
     study's own copy of that policy or checkpoint, `out/start-NAME` (made by `run`), so that a
     later change of the source file cannot disturb a study in progress."""
+    # Untrusted: a regular file of at most 1 MiB (a FIFO or a device is never read).
     try:
+        if not path.is_file():
+            raise StudyError(f"{path}: not a regular file (a study file is a TOML file)")
+        if path.stat().st_size > 1 << 20:
+            raise StudyError(f"{path}: {path.stat().st_size} bytes, more than a study file may have (1 MiB)")
         spec = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as e:
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise StudyError(f"{path}: {e}") from e
     known = {"name", "robot", "seeds", "faults", "nominal", "mode", "policy", "steps", "eval_every", "eval_episodes", "train"}
     unknown = sorted(set(spec) - known)
@@ -323,6 +329,16 @@ def run(args: argparse.Namespace) -> int:
                 name = old.get("study", {}).get("name") if isinstance(old, dict) and isinstance(old.get("study"), dict) else None
                 raise StudyError(f"{out} holds another study ({name}); use another --out")
     out.mkdir(parents=True, exist_ok=True)
+    # One driver per study directory (the lock gnrel's run and report directories use).
+    lock = open(out / ".lock", "a+")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise StudyError(f"{out} is in use by another study driver; wait for it to finish or stop it first") from None
+    lock.seek(0)
+    lock.truncate()
+    lock.write(f"{os.getpid()}\n")
+    lock.flush()
     if policy is not None:
         snapshot = out / f"start-{policy.name}"
         if not snapshot.is_file():

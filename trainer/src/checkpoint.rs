@@ -332,7 +332,8 @@ mod tests {
         let path = dir.join("checkpoint.bin");
         save_checkpoint(&path, &state()).expect("save");
         load_checkpoint(&path).expect("a consistent checkpoint loads");
-        let alter: [(&str, fn(&mut TrainState)); 4] = [
+        type Alteration = (&'static str, fn(&mut TrainState));
+        let alter: [Alteration; 4] = [
             ("a critic's parameters", |s| {
                 s.sac.q_p[1].pop();
             }),

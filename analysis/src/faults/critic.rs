@@ -37,9 +37,9 @@ impl Critic {
     /// refused unless it was trained on `robot`.
     pub fn load(path: &Path, robot: gnrel_models::robot::Robot) -> Result<Self> {
         let state = gnrel_trainer::checkpoint::load_checkpoint(path)?;
-        let trained = gnrel_models::robot::Robot::from_name(&state.config.env).map(|r| r.id());
-        if trained.ok() != Some(robot.id()) {
-            return Err(crate::Error::bad_product(path, format!("a checkpoint of {}, the policy is for {}", state.config.env, robot.id())));
+        let trained = gnrel_models::robot::Robot::from_name(&state.config.env).map_or(state.config.env.as_str(), |r| r.id());
+        if trained != robot.id() {
+            return Err(crate::Error::bad_product(path, format!("a checkpoint of {trained}, the policy is for {}", robot.id())));
         }
         Ok(Critic { sac: state.sac })
     }
