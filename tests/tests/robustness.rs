@@ -638,3 +638,21 @@ fn mjcf_paths_that_are_not_files_say_what_they_are() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("not UTF-8") && !err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn a_blob_whose_weights_overflow_on_the_robots_observations_is_bad_input() {
+    // Found by the fuzz suite: a blob with a valid checksum whose weights are finite but huge
+    // exited 1 mid-episode, as if gnrel had failed.
+    let graph = gnrel_models::RobotGraph::for_robot(Robot::HalfCheetah).expect("graph");
+    let mut w = gnrel_reference::PolicyWeights::random(graph.topology(), 8, gnrel_runtime::Aggregation::Sum, 1);
+    for layer in &mut w.layers {
+        for x in layer.iter_mut() {
+            *x *= 1e30;
+        }
+    }
+    let f = tmp("overflow").join("huge.gnrl");
+    std::fs::write(&f, w.to_blob().expect("blob")).expect("write");
+    let (code, _, err) = gnrel_run(&["eval", "--policy", s(&f), "--episodes", "1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("cannot drive this robot"), "{err}");
+}
