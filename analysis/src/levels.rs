@@ -170,7 +170,16 @@ mod tests {
         let t0 = std::time::Instant::now();
         let (_, m) = fit_thresholds(&points);
         let took = t0.elapsed();
-        eprintln!("fit of 10,000 faults: {took:?}");
+        // Side by side with the exhaustive search it replaced, where that still finishes.
+        let few = &points[..150];
+        let t1 = std::time::Instant::now();
+        let fast = fit_thresholds(few);
+        let t_fast = t1.elapsed();
+        let t2 = std::time::Instant::now();
+        let slow = exhaustive(few);
+        let t_slow = t2.elapsed();
+        assert_eq!(fast, slow);
+        eprintln!("fit of 10,000 faults: {took:?}; of 150: {t_fast:?} (the exhaustive search: {t_slow:?})");
         assert!(m > 0);
         assert!(took.as_secs_f64() < 1.0, "{took:?}");
     }
