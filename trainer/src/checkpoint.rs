@@ -65,6 +65,35 @@ pub struct TrainState {
     pub diverged: u64,
 }
 
+impl TrainState {
+    /// The state of a run that has not taken a step: `sac` the learner it starts from, an
+    /// empty buffer of the configuration's size for `env`'s observations and actions, the
+    /// generators seeded from the run's seed.
+    pub fn initial(cfg: &TrainConfig, sac: Sac, env: &gnrel_models::env::Env) -> Self {
+        use crate::config::{mix, stream};
+        use rand::SeedableRng;
+        TrainState {
+            config: cfg.clone(),
+            sac,
+            replay: Replay::new(cfg.buffer_size, env.obs_dim(), env.action_dim()),
+            rng_act: Pcg64::seed_from_u64(mix(cfg.seed, stream::INIT, 1)),
+            rng_update: Pcg64::seed_from_u64(mix(cfg.seed, stream::INIT, 2)),
+            step: 0,
+            episode: 0,
+            evals: 0,
+            curve_bytes: 0,
+            best: None,
+            eval_history: vec![],
+            episode_history: vec![],
+            seconds: 0.0,
+            next_checkpoint: cfg.checkpoint_every,
+            loss_sum: [0.0; LOSSES],
+            loss_n: 0,
+            diverged: 0,
+        }
+    }
+}
+
 const MAGIC: &[u8; 4] = b"GNCK";
 /// Checkpoint format version (bump on any change of [`TrainState`]). Version 1 (before the
 /// configuration gained `threads`, `fault`, `fault_spread`, `init_from` and `critic_warmup`) is
@@ -190,13 +219,16 @@ pub fn save_checkpoint(path: &Path, state: &TrainState) -> Result<(), TrainError
     Ok(f.commit()?)
 }
 
-/// Reads a checkpoint's bytes: a regular file whose length is the one its header states
-/// (so a device, a pipe or a file of another kind is refused after at most 20 bytes).
 /// The largest checkpoint payload read (4 GiB: a one-million-transition buffer of the largest
 /// supported robot is a few hundred MB).
 pub const MAX_CHECKPOINT_BYTES: u64 = 4 << 30;
 
-fn read_checkpoint_bytes(path: &Path) -> Result<Vec<u8>, TrainError> {
+/// Reads a checkpoint's format version and verified payload: a regular file whose header
+/// (magic, a version this build reads, the payload's length, at most
+/// [`MAX_CHECKPOINT_BYTES`]) fits the file, so a device, a pipe or a file of another kind is
+/// refused after at most 20 bytes; the CRC-32 is streamed before the payload is read into
+/// memory, so a large file that is not a checkpoint costs none.
+fn read_payload(path: &Path) -> Result<(u32, Vec<u8>), TrainError> {
     let corrupt = |why: String| TrainError::Corrupt { path: path.to_owned(), why };
     let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => TrainError::NoCheckpoint { path: path.to_owned(), why: "file not found".into() },
@@ -210,6 +242,11 @@ fn read_checkpoint_bytes(path: &Path) -> Result<Vec<u8>, TrainError> {
     if meta.len() < 20 || f.read_exact(&mut head).is_err() || &head[..4] != MAGIC {
         return Err(corrupt("not a gnrel checkpoint (bad magic or shorter than its header)".into()));
     }
+    let u32_at = |i: usize| u32::from_le_bytes([head[i], head[i + 1], head[i + 2], head[i + 3]]);
+    let version = u32_at(4);
+    if version != CHECKPOINT_VERSION && version != 1 {
+        return Err(corrupt(format!("format version {version}, this build reads versions 1 and {CHECKPOINT_VERSION}")));
+    }
     let mut len8 = [0u8; 8];
     len8.copy_from_slice(&head[8..16]);
     let stated = u64::from_le_bytes(len8);
@@ -219,8 +256,7 @@ fn read_checkpoint_bytes(path: &Path) -> Result<Vec<u8>, TrainError> {
     if stated > MAX_CHECKPOINT_BYTES {
         return Err(corrupt(format!("{stated} bytes of payload, more than the {MAX_CHECKPOINT_BYTES} a checkpoint of this build can be")));
     }
-    // The checksum first, streamed: a large file that is not a checkpoint costs no memory.
-    let crc = u32::from_le_bytes([head[16], head[17], head[18], head[19]]);
+    let crc = u32_at(16);
     let mut sum = gnrel_runtime::Crc32::new();
     let mut chunk = vec![0u8; 1 << 20];
     let mut left = stated;
@@ -233,38 +269,19 @@ fn read_checkpoint_bytes(path: &Path) -> Result<Vec<u8>, TrainError> {
     if sum.finish() != crc {
         return Err(corrupt(format!("CRC-32 {:08x}, header says {crc:08x}", sum.finish())));
     }
+    // The same open file (a checkpoint is replaced by rename, never rewritten in place).
     f.seek(std::io::SeekFrom::Start(20)).map_err(io(path))?;
-    let mut bytes = head.to_vec();
-    f.take(stated).read_to_end(&mut bytes).map_err(io(path))?;
-    Ok(bytes)
+    let mut payload = Vec::new();
+    f.take(stated).read_to_end(&mut payload).map_err(io(path))?;
+    Ok((version, payload))
 }
 
 /// Reads and verifies a checkpoint.
 pub fn load_checkpoint(path: &Path) -> Result<TrainState, TrainError> {
-    let bytes = read_checkpoint_bytes(path)?;
+    let (version, payload) = read_payload(path)?;
     let corrupt = |why: String| TrainError::Corrupt { path: path.to_owned(), why };
-    if bytes.len() < 20 || &bytes[..4] != MAGIC {
-        return Err(corrupt("not a gnrel checkpoint (bad magic or shorter than its header)".into()));
-    }
-    let u32_at = |i: usize| u32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
-    let version = u32_at(4);
-    if version != CHECKPOINT_VERSION && version != 1 {
-        return Err(corrupt(format!("format version {version}, this build reads versions 1 and {CHECKPOINT_VERSION}")));
-    }
-    let mut len8 = [0u8; 8];
-    len8.copy_from_slice(&bytes[8..16]);
-    let len = u64::from_le_bytes(len8);
-    let crc = u32_at(16);
-    let payload = &bytes[20..];
-    if payload.len() as u64 != len {
-        return Err(corrupt(format!("payload is {} bytes, header says {len} (truncated?)", payload.len())));
-    }
-    let actual = gnrel_runtime::crc32(payload);
-    if actual != crc {
-        return Err(corrupt(format!("CRC-32 {actual:08x}, header says {crc:08x}")));
-    }
     let decoded =
-        if version == 1 { postcard::from_bytes::<v1::State>(payload).map(TrainState::from) } else { postcard::from_bytes(payload) };
+        if version == 1 { postcard::from_bytes::<v1::State>(&payload).map(TrainState::from) } else { postcard::from_bytes(&payload) };
     let mut state: TrainState = decoded.map_err(|e| corrupt(format!("decoding: {e}")))?;
     state.sac.rebuild();
     check_structure(&state).map_err(corrupt)?;
@@ -304,25 +321,7 @@ mod tests {
     fn state() -> TrainState {
         let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::Hopper, 0).expect("env");
         let cfg = TrainConfig::smoke("hopper", 100, 5);
-        TrainState {
-            config: cfg.clone(),
-            sac: crate::learner::initial_learner(&cfg, &env),
-            replay: Replay::new(10, env.obs_dim(), env.action_dim()),
-            rng_act: rand::SeedableRng::seed_from_u64(1),
-            rng_update: rand::SeedableRng::seed_from_u64(2),
-            step: 0,
-            episode: 0,
-            evals: 0,
-            curve_bytes: 0,
-            best: None,
-            eval_history: vec![],
-            episode_history: vec![],
-            seconds: 0.0,
-            next_checkpoint: 100,
-            loss_sum: [0.0; LOSSES],
-            loss_n: 0,
-            diverged: 0,
-        }
+        TrainState::initial(&cfg, crate::learner::initial_learner(&cfg, &env), &env)
     }
 
     #[test]
@@ -357,23 +356,16 @@ mod tests {
         let cfg = TrainConfig { threads: 2, ..TrainConfig::smoke("hopper", 100, 5) };
         let sac = crate::learner::initial_learner(&cfg, &env);
         let state = TrainState {
-            config: cfg.clone(),
-            sac,
             replay: Replay::new(10, env.obs_dim(), env.action_dim()),
             rng_act: rand::SeedableRng::seed_from_u64(1),
             rng_update: rand::SeedableRng::seed_from_u64(2),
             step: 42,
             episode: 1,
-            evals: 0,
             curve_bytes: 7,
-            best: None,
-            eval_history: vec![],
             episode_history: vec![(40, 1.5)],
             seconds: 3.0,
             next_checkpoint: 300,
-            loss_sum: [0.0; LOSSES],
-            loss_n: 0,
-            diverged: 0,
+            ..TrainState::initial(&cfg, sac, &env)
         };
         // Postcard writes fields in order, and the new settings are the configuration's last
         // fields: a version-1 payload is this state's with their bytes cut out.

@@ -27,15 +27,14 @@ use crate::error::{TrainError, io};
 use crate::evaluate::evaluate;
 use crate::export::policy_weights;
 use crate::learner::initial_learner;
-use crate::replay::{Batch, Replay};
+use crate::replay::Batch;
 use crate::summary::{BestEval, Summary};
 use gnrel_files::{RunLock, write_atomic};
 use gnrel_models::env::{Env, Step};
 use gnrel_models::fault::FaultyEnv;
 use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Controller, End, Transition, run_episode};
-use rand::{Rng, SeedableRng};
-use rand_pcg::Pcg64;
+use rand::Rng;
 use std::collections::VecDeque;
 use std::convert::Infallible;
 use std::path::Path;
@@ -198,25 +197,7 @@ fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<(T
     })
     .unwrap_or_default();
     write_atomic(&out.join("config.json"), (config_json + "\n").as_bytes())?;
-    let state = TrainState {
-        config: cfg.clone(),
-        sac,
-        replay: Replay::new(cfg.buffer_size, env.obs_dim(), env.action_dim()),
-        rng_act: Pcg64::seed_from_u64(mix(cfg.seed, stream::INIT, 1)),
-        rng_update: Pcg64::seed_from_u64(mix(cfg.seed, stream::INIT, 2)),
-        step: 0,
-        episode: 0,
-        evals: 0,
-        curve_bytes: 0,
-        best: None,
-        eval_history: vec![],
-        episode_history: vec![],
-        seconds: 0.0,
-        next_checkpoint: cfg.checkpoint_every,
-        loss_sum: [0.0; LOSSES],
-        loss_n: 0,
-        diverged: 0,
-    };
+    let state = TrainState::initial(cfg, sac, &env);
     Ok((state, lock))
 }
 
