@@ -8,7 +8,7 @@ use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
 use gnrel_models::episodes::{Observer, fixed_seeds, run_episodes};
 use gnrel_models::fault::FaultyEnv;
 use gnrel_models::robot::Robot;
-use gnrel_models::rollout::{Transition, mean_std};
+use gnrel_models::rollout::{End, Episode, Transition, mean_std};
 use gnrel_runtime::Rule;
 use gnrel_runtime::host::{HostAccumulator, HostPolicy};
 use serde::{Deserialize, Serialize};
@@ -98,8 +98,8 @@ struct EpisodeReadout {
     actuator: Vec<f64>,
 }
 
-/// Watches the steps: the whole run's accumulator, |μ| and |absorbed| per action; the
-/// controller's own accumulator is read out and reset per episode.
+/// Watches the steps: the whole run's accumulator, |μ| and |absorbed| per action; at each
+/// episode's end, the controller's own accumulator is read out and reset.
 struct Watch {
     all: Box<HostAccumulator>,
     abs_mu: Vec<f64>,
@@ -109,6 +109,22 @@ struct Watch {
 
 impl<'b> Observer<ExplainedRuntime<'b>> for Watch {
     type Error = Error;
+    /// The episode's own read-outs, from the controller's accumulator (reset for the next).
+    fn end(&mut self, _: usize, ctl: &mut ExplainedRuntime<'b>, ep: &Episode) -> Result<()> {
+        let acc = ctl.take_accumulator();
+        // A diverged episode fails the whole report (below); it has nothing to read out.
+        if matches!(ep.end, End::Diverged(_)) {
+            return Ok(());
+        }
+        let r = acc.readout()?;
+        self.episodes.push(EpisodeReadout {
+            entity: widen(r.entity_importance()),
+            joint: widen(r.joint_importance()),
+            sensor: widen(r.sensor_scores()),
+            actuator: widen(r.actuator_scores()),
+        });
+        Ok(())
+    }
     fn step(&mut self, _: usize, ctl: &mut ExplainedRuntime<'b>, _: &Transition<'_>) -> Result<()> {
         let rel = ctl.relevance();
         self.all.add(rel);
@@ -139,22 +155,8 @@ pub fn explain(policy: &HostPolicy<'_>, name: &str, robot: Robot, episodes: usiz
     let mut ctl = ExplainedRuntime::new(policy.clone(), rule);
     let mut watch =
         Watch { all: Box::new(HostAccumulator::new()), abs_mu: vec![0.0; na], abs_absorbed: vec![0.0; na], episodes: Vec::new() };
-    let mut returns = Vec::with_capacity(episodes);
-    // One episode at a time, so that the controller's accumulator is this episode's.
-    for s in fixed_seeds(seed, episodes) {
-        let ep = run_episodes::<_, _, Error>(&mut env, &mut ctl, [s], MAX_EPISODE_STEPS, &mut watch)?;
-        for e in ep {
-            returns.push(e.into_return()?);
-        }
-        let acc = ctl.take_accumulator();
-        let r = acc.readout()?;
-        watch.episodes.push(EpisodeReadout {
-            entity: widen(r.entity_importance()),
-            joint: widen(r.joint_importance()),
-            sensor: widen(r.sensor_scores()),
-            actuator: widen(r.actuator_scores()),
-        });
-    }
+    let eps = run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut watch)?;
+    let returns = eps.into_iter().map(|e| e.into_return()).collect::<Result<Vec<f64>, _>>()?;
     let r = watch.all.readout()?;
     let heatmap: Vec<Vec<f64>> = (0..na).map(|i| (0..comps.len()).map(|c| f64::from(r.heat(i, c))).collect()).collect();
     let pick = |f: fn(&EpisodeReadout) -> &Vec<f64>| spread(&watch.episodes.iter().map(f).collect::<Vec<_>>());

@@ -21,8 +21,9 @@ pub trait Observer<C> {
     type Error;
     /// Called after every step of episode `episode` with the controller that took it.
     fn step(&mut self, episode: usize, ctl: &mut C, tr: &Transition<'_>) -> Result<(), Self::Error>;
-    /// Called when episode `episode` has ended (after its last step).
-    fn end(&mut self, _episode: usize, _ep: &Episode) -> Result<(), Self::Error> {
+    /// Called when episode `episode` has ended (after its last step), with the controller (a
+    /// per-episode read-out of its state).
+    fn end(&mut self, _episode: usize, _ctl: &mut C, _ep: &Episode) -> Result<(), Self::Error> {
         Ok(())
     }
 }
@@ -73,7 +74,7 @@ where
     for (k, seed) in seeds.into_iter().enumerate() {
         env.reseed(seed);
         let ep = run_episode(env, ctl, max_steps, |c, tr| observer.step(k, c, tr).map_err(E::from))?;
-        observer.end(k, &ep)?;
+        observer.end(k, ctl, &ep)?;
         episodes.push(ep);
     }
     Ok(episodes)

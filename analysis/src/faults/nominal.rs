@@ -52,7 +52,7 @@ impl<'b> Observer<ExplainedRuntime<'b>> for Watch<'_> {
         }
         Ok(())
     }
-    fn end(&mut self, _: usize, _: &Episode) -> Result<()> {
+    fn end(&mut self, _: usize, _: &mut ExplainedRuntime<'b>, _: &Episode) -> Result<()> {
         (self.progress)();
         Ok(())
     }
