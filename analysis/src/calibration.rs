@@ -27,7 +27,7 @@ pub fn points(path: &Path, robot: &str) -> Result<Vec<Point>> {
 }
 
 fn read(path: &Path, robot: &str) -> Result<Read> {
-    let r = FaultsReport::read(path)?;
+    let (r, bytes) = FaultsReport::read_with_bytes(path)?;
     if r.env != robot {
         return Err(Error::bad_product(path, format!("a sweep of {}, the policy is for {robot}", r.env)));
     }
@@ -50,7 +50,6 @@ fn read(path: &Path, robot: &str) -> Result<Read> {
             return Err(Error::bad_product(path, format!("fault {:?}: a score or loss that is not a finite number", f.fault)));
         }
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::Io(gnrel_files::IoError::new(path, e)))?;
     let file = std::fs::canonicalize(path).map_err(|e| Error::Io(gnrel_files::IoError::new(path, e)))?;
     Ok(Read { points: r.points(), file, digest: gnrel_exporter::manifest::sha256_hex(&bytes) })
 }
@@ -67,10 +66,23 @@ fn distinct(path: &Path, r: &Read, earlier: &[(PathBuf, Read)], role: &str) -> R
     }
 }
 
-/// The thresholds under which most faults of the `fitted` sweeps of `robot` print their
-/// measured band, starting from `before` (the blob's), and the record of the fit with each
-/// `held_out` sweep's agreement before and after. A sweep both fitted and held out is refused.
-pub fn fit(robot: &str, before: [f32; 3], fitted: &[PathBuf], held_out: &[PathBuf]) -> Result<([f32; 3], Calibration)> {
+/// The blob a calibration starts from: where it was read, its bytes, its robot and thresholds.
+pub struct Input<'a> {
+    /// The blob's path, as given.
+    pub path: &'a Path,
+    /// Its bytes (digested into the record).
+    pub bytes: &'a [u8],
+    /// Its robot's gymnasium id.
+    pub robot: &'a str,
+    /// Its thresholds before the fit.
+    pub thresholds: [f32; 3],
+}
+
+/// The thresholds under which most faults of the `fitted` sweeps of the input's robot print
+/// their measured band, and the record of the fit with each `held_out` sweep's agreement
+/// before and after. A sweep both fitted and held out is refused.
+pub fn fit(input: &Input<'_>, fitted: &[PathBuf], held_out: &[PathBuf]) -> Result<([f32; 3], Calibration)> {
+    let (robot, before) = (input.robot, input.thresholds);
     let mut all = Vec::new();
     let mut sweeps = Vec::new();
     let mut read_so_far: Vec<(PathBuf, Read)> = Vec::new();
@@ -109,8 +121,8 @@ pub fn fit(robot: &str, before: [f32; 3], fitted: &[PathBuf], held_out: &[PathBu
         matching,
         of: all.len(),
         held_out: held,
-        input_blob: String::new(),
-        input_sha256: String::new(),
+        input_blob: input.path.display().to_string(),
+        input_sha256: gnrel_exporter::manifest::sha256_hex(input.bytes),
     };
     Ok((thresholds, record))
 }

@@ -19,8 +19,8 @@
 //! provenance; `--json` writes the open dump too.
 use super::shared::{PolicyFile, check_outputs, print_stdout};
 use anyhow::{Context, Result};
-use gnrel_analysis::calibration::fit;
-use gnrel_exporter::manifest::{Calibration, Provenance, sha256_hex};
+use gnrel_analysis::calibration::{Input, fit};
+use gnrel_exporter::manifest::{Calibration, Provenance};
 use gnrel_exporter::{Manifest, manifest_path, with_thresholds, write_product};
 use std::path::{Path, PathBuf};
 
@@ -59,9 +59,8 @@ pub fn run(a: Args) -> Result<()> {
     let file = PolicyFile::read(&a.policy)?;
     let policy = file.parse()?;
     let before = policy.thresholds();
-    let (thresholds, mut calibration) = fit(policy.robot(), before, &a.faults, &a.held_out)?;
-    calibration.input_blob = a.policy.display().to_string();
-    calibration.input_sha256 = sha256_hex(file.bytes());
+    let input = Input { path: &a.policy, bytes: file.bytes(), robot: policy.robot(), thresholds: before };
+    let (thresholds, calibration) = fit(&input, &a.faults, &a.held_out)?;
     let (weights, blob) = with_thresholds(&policy, thresholds).context("the calibrated blob")?;
     let old = Manifest::read(&manifest_path(&a.policy)).map(|m| m.provenance).unwrap_or_default();
     let m = Manifest::new(&weights, &blob, Provenance { calibration: Some(calibration), ..old });

@@ -401,6 +401,11 @@ impl FaultsReport {
 
     /// Reads a `faults.json` (a regular file of at most [`MAX_BYTES`]) of schema version 2.
     pub fn read(path: &Path) -> Result<Self> {
+        Self::read_with_bytes(path).map(|(r, _)| r)
+    }
+
+    /// [`FaultsReport::read`], with the bytes it was read from (what a caller digests).
+    pub fn read_with_bytes(path: &Path) -> Result<(Self, Vec<u8>)> {
         let bytes = gnrel_files::read_bounded(path, MAX_BYTES, "faults report").map_err(|e| Error::BadInput(e.to_string()))?;
         #[derive(Deserialize)]
         struct Version {
@@ -421,7 +426,8 @@ impl FaultsReport {
             }
             Some(n) => return Err(Error::bad_product(path, format!("schema version {n}; this gnrel reads version {SCHEMA_VERSION}"))),
         }
-        serde_json::from_slice(&bytes).map_err(|e| Error::bad_product(path, e.to_string()))
+        let report = serde_json::from_slice(&bytes).map_err(|e| Error::bad_product(path, e.to_string()))?;
+        Ok((report, bytes))
     }
 
     /// The report as written: pretty JSON with a final newline.
