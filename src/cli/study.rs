@@ -34,16 +34,14 @@ pub struct Args {
     force: bool,
 }
 
-/// The picture files: one of curves, or one per fault kind (each with the nominal condition).
-fn pictures(conditions: &[Condition]) -> (Vec<&'static str>, Vec<String>) {
-    let kinds: Vec<&'static str> = ["sensor", "actuator"].into_iter().filter(|k| conditions.iter().any(|c| c.kind() == *k)).collect();
-    let names = if kinds.len() == 2 { vec!["curves_sensor.png".into(), "curves_actuator.png".into()] } else { vec!["curves.png".into()] };
-    (kinds, names)
-}
+/// Every curve picture a report may have.
+const CURVE_PICTURES: [&str; 3] = ["curves.png", "curves_sensor.png", "curves_actuator.png"];
 
-/// The curve pictures this report writes.
-fn picture_names_written(conditions: &[Condition]) -> Vec<&'static str> {
-    if pictures(conditions).1.len() == 2 { vec!["curves_sensor.png", "curves_actuator.png"] } else { vec!["curves.png"] }
+/// The picture files: one of curves, or one per fault kind (each with the nominal condition).
+fn pictures(conditions: &[Condition]) -> (Vec<&'static str>, Vec<&'static str>) {
+    let kinds: Vec<&'static str> = ["sensor", "actuator"].into_iter().filter(|k| conditions.iter().any(|c| c.kind() == *k)).collect();
+    let names = if kinds.len() == 2 { CURVE_PICTURES[1..].to_vec() } else { CURVE_PICTURES[..1].to_vec() };
+    (kinds, names)
 }
 
 /// Draws the curves and the p-value matrix into `staging`; returns `(file name, path)` of each.
@@ -63,7 +61,7 @@ fn draw(staging: &Path, title: &str, report: &StudyReport, conditions: &[Conditi
         let path = staging.join(name);
         gnrel_plot::curves(&path, &format!("{title}{which}"), "evaluation return (mean ± s.e. over seeds)", &series)
             .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
-        drawn.push((name.clone(), path));
+        drawn.push(((*name).to_owned(), path));
     }
     // The p-values themselves in the cells (NaN where undefined: the diagonal), darker where
     // larger; short labels so that the columns do not overlap.
@@ -109,7 +107,7 @@ pub fn run(a: Args) -> Result<()> {
     let conditions = plan.load(&a.study)?;
     let out = a.out.clone().unwrap_or_else(|| a.study.join("report"));
     let (_, picture_names) = pictures(&conditions);
-    let names = ["report.json", "final.csv", "welch.csv", "welch.png"].into_iter().map(str::to_owned).chain(picture_names);
+    let names = ["report.json", "final.csv", "welch.csv", "welch.png"].into_iter().chain(picture_names.iter().copied());
     let paths: Vec<PathBuf> = names.map(|n| out.join(n)).collect();
     let outputs: Vec<(&'static str, &Path)> = paths.iter().map(|p| ("report file", p.as_path())).collect();
     let mut inputs = vec![plan_path.as_path()];
@@ -146,7 +144,6 @@ pub fn run(a: Args) -> Result<()> {
     let _ = std::fs::remove_dir_all(&staging);
     committed?;
     // A report replaced with --force keeps no picture of the old one's layout.
-    let written: Vec<&str> = picture_names_written(&conditions);
-    dir.remove_others(&["curves.png", "curves_sensor.png", "curves_actuator.png"], &written);
+    dir.remove_others(&CURVE_PICTURES, &picture_names);
     print_stdout(&summary(&title, &report, &conditions, &out))
 }
