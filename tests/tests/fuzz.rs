@@ -117,6 +117,26 @@ fn check(case: &str, code: Option<i32>, err: &str, out_dir: &Path, products: &[&
     }
 }
 
+/// Feeds every input to the command `make` builds for it, with a minute's limit each: checks
+/// the promise on each case (products expected in `out`, removed after the case), removes the
+/// mutated inputs written inside `scratch` (never a special file such as /dev/zero), and
+/// returns the tally.
+fn feed(suite: &str, inputs: &[PathBuf], scratch: &Path, out: &Path, products: &[&str], make: impl Fn(&Path) -> Command) -> Tally {
+    let mut tally = Tally::default();
+    for (k, f) in inputs.iter().enumerate() {
+        let (code, err) = run_limited(make(f), Duration::from_secs(60));
+        check(&format!("{suite} case {k} ({})", f.display()), code, &err, out, products);
+        tally.add(code, &err);
+        for p in products {
+            let _ = std::fs::remove_file(out.join(p));
+        }
+        if f.starts_with(scratch) && f.is_file() {
+            let _ = std::fs::remove_file(f);
+        }
+    }
+    tally
+}
+
 /// A byte-level mutation: truncation, bit flips, a run of bytes replaced, or doubled.
 fn mutate_bytes(bytes: &[u8], rng: &mut Pcg64) -> Vec<u8> {
     let mut b = bytes.to_vec();
@@ -274,18 +294,11 @@ fn blobs() {
         std::fs::write(&f, b).expect("write");
         inputs.push(f);
     }
-    let mut tally = Tally::default();
-    for (k, f) in inputs.iter().enumerate() {
+    let tally = feed("blob", &inputs, &dir, &dir, &[], |f| {
         let mut c = gnrel();
         c.args(["eval", "--episodes", "1", "--policy"]).arg(f);
-        let (code, err) = run_limited(c, Duration::from_secs(60));
-        check(&format!("blob case {k} ({})", f.display()), code, &err, &dir, &[]);
-        tally.add(code, &err);
-        // Only the mutated files this case wrote (never a special file such as /dev/zero).
-        if f.starts_with(&dir) && f.is_file() {
-            let _ = std::fs::remove_file(f);
-        }
-    }
+        c
+    });
     tally.report("blobs", 1, 4);
 }
 
@@ -311,17 +324,11 @@ fn faults_reports_given_to_calibrate_and_study_report() {
     }
     let out = dir.join("out");
     std::fs::create_dir_all(&out).expect("out");
-    let mut tally = Tally::default();
-    for (k, f) in inputs.iter().enumerate() {
+    let tally = feed("faults", &inputs, &dir, &out, &["p.gnrl", "p.manifest.json"], |f| {
         let mut c = gnrel();
         c.args(["calibrate", "--force", "--policy"]).arg(&policy).arg("--faults").arg(f).arg("--out").arg(out.join("p.gnrl"));
-        let (code, err) = run_limited(c, Duration::from_secs(60));
-        check(&format!("faults case {k} ({})", f.display()), code, &err, &out, &["p.gnrl", "p.manifest.json"]);
-        tally.add(code, &err);
-        for p in ["p.gnrl", "p.manifest.json"] {
-            let _ = std::fs::remove_file(out.join(p));
-        }
-    }
+        c
+    });
     tally.report("faults.json", 10, 5);
 }
 
@@ -421,17 +428,11 @@ fn checkpoints_given_to_export() {
     }
     let out = dir.join("out");
     std::fs::create_dir_all(&out).expect("out");
-    let mut tally = Tally::default();
-    for (k, f) in inputs.iter().enumerate() {
+    let tally = feed("checkpoint", &inputs, &dir, &out, &["p.gnrl", "p.manifest.json"], |f| {
         let mut c = gnrel();
         c.args(["export", "--force", "--eval-episodes", "1"]).arg(f).arg("--out").arg(out.join("p.gnrl"));
-        let (code, err) = run_limited(c, Duration::from_secs(60));
-        check(&format!("checkpoint case {k} ({})", f.display()), code, &err, &out, &["p.gnrl", "p.manifest.json"]);
-        tally.add(code, &err);
-        for p in ["p.gnrl", "p.manifest.json"] {
-            let _ = std::fs::remove_file(out.join(p));
-        }
-    }
+        c
+    });
     tally.report("checkpoints", 0, 3);
 }
 
@@ -447,14 +448,11 @@ fn mjcf_given_to_graph() {
         std::fs::write(&f, mutate_bytes(&good, &mut rng)).expect("write");
         inputs.push(f);
     }
-    let mut tally = Tally::default();
-    for (k, f) in inputs.iter().enumerate() {
+    let tally = feed("mjcf", &inputs, &dir, &dir, &[], |f| {
         let mut c = gnrel();
         c.args(["graph", "--env", "half-cheetah", "--json", "--xml"]).arg(f);
-        let (code, err) = run_limited(c, Duration::from_secs(60));
-        check(&format!("mjcf case {k} ({})", f.display()), code, &err, &dir, &[]);
-        tally.add(code, &err);
-    }
+        c
+    });
     tally.report("MJCF", 1, 3);
 }
 
