@@ -72,12 +72,11 @@ pub fn standard(policy: &HostPolicy<'_>, graph: &RobotGraph) -> Vec<Box<dyn Pred
         Box::new(RelevanceShareXMu { abs_r: Matrix::new(na, nc), abs_mu: vec![0.0; na] }),
         Box::new(AppliedRelevance { sums: Matrix::new(na, nc), half }),
         Box::new(GradientXInput { sums: Matrix::new(na, nc), model: GnPolicy::from_runtime(policy), components: component_obs(graph) }),
-        Box::new(Occlusion { sums: vec![0.0; nc], steps: 0.0, ws: Box::new(HostWorkspace::new()), components: component_obs(graph) }),
-        Box::new(MeanAbsMu { sums: vec![0.0; na], steps: 0.0 }),
-        Box::new(Torque { sums: vec![0.0; na], steps: 0.0, gear: gears(graph) }),
+        Box::new(Occlusion { means: Means::new(nc), ws: Box::new(HostWorkspace::new()), components: component_obs(graph) }),
+        Box::new(MeanAbsMu(Means::new(na))),
+        Box::new(Torque { means: Means::new(na), gear: gears(graph) }),
         Box::new(Power {
-            sums: vec![0.0; na],
-            steps: 0.0,
+            means: Means::new(na),
             gear: gears(graph),
             dof: graph.actions.iter().map(|a| joint_dof(graph, &a.joint)).collect(),
         }),
@@ -287,8 +286,7 @@ impl Predictor for GradientXInput {
 
 /// Occlusion sensitivity: the action change when one component's sensors read 0.
 struct Occlusion {
-    sums: Vec<f64>,
-    steps: f64,
+    means: Means,
     ws: Box<HostWorkspace>,
     components: Vec<Vec<usize>>,
 }
@@ -298,53 +296,66 @@ impl Predictor for Occlusion {
         "occlusion"
     }
     fn observe(&mut self, step: &NominalStep<'_, '_>) -> Result<()> {
-        self.steps += 1.0;
-        for (c, obs) in self.components.iter().enumerate() {
+        let mut change = Vec::with_capacity(self.components.len());
+        for obs in &self.components {
             let mut o = step.obs.to_vec();
             for &i in obs {
                 o[i] = 0.0;
             }
             let a2 = step.policy.act(&o, &mut self.ws)?;
-            self.sums[c] += a2.iter().zip(step.transition.action).map(|(x, y)| (f64::from(*x) - y).abs()).sum::<f64>();
+            change.push(a2.iter().zip(step.transition.action).map(|(x, y)| (f64::from(*x) - y).abs()).sum::<f64>());
         }
+        self.means.add(|c| change[c]);
         Ok(())
     }
     fn scores(&self, _: &HostAccumulator) -> Result<Scores> {
-        Ok(Scores { sensor: per_step(&self.sums, self.steps), actuator: vec![] })
+        Ok(Scores { sensor: self.means.mean(), actuator: vec![] })
     }
 }
 
-fn per_step(sums: &[f64], steps: f64) -> Vec<f64> {
-    let n = steps.max(1.0);
-    sums.iter().map(|x| x / n).collect()
-}
-
-/// Mean |μ| per action.
-struct MeanAbsMu {
+/// Sums over steps of a per-component or per-action quantity.
+struct Means {
     sums: Vec<f64>,
     steps: f64,
 }
+
+impl Means {
+    fn new(n: usize) -> Self {
+        Means { sums: vec![0.0; n], steps: 0.0 }
+    }
+    /// Adds `f(i)` for every element, and counts the step.
+    fn add(&mut self, f: impl Fn(usize) -> f64) {
+        self.steps += 1.0;
+        for (i, s) in self.sums.iter_mut().enumerate() {
+            *s += f(i);
+        }
+    }
+    /// The mean over steps.
+    fn mean(&self) -> Vec<f64> {
+        let n = self.steps.max(1.0);
+        self.sums.iter().map(|x| x / n).collect()
+    }
+}
+
+/// Mean |μ| per action.
+struct MeanAbsMu(Means);
 
 impl Predictor for MeanAbsMu {
     fn name(&self) -> &'static str {
         "mean_abs_mu"
     }
     fn observe(&mut self, step: &NominalStep<'_, '_>) -> Result<()> {
-        self.steps += 1.0;
-        for (s, &m) in self.sums.iter_mut().zip(step.mu) {
-            *s += f64::from(m).abs();
-        }
+        self.0.add(|a| f64::from(step.mu[a]).abs());
         Ok(())
     }
     fn scores(&self, _: &HostAccumulator) -> Result<Scores> {
-        Ok(Scores { sensor: vec![], actuator: per_step(&self.sums, self.steps) })
+        Ok(Scores { sensor: vec![], actuator: self.0.mean() })
     }
 }
 
 /// Mean |torque| per actuator (applied control × gear).
 struct Torque {
-    sums: Vec<f64>,
-    steps: f64,
+    means: Means,
     gear: Vec<f64>,
 }
 
@@ -353,21 +364,17 @@ impl Predictor for Torque {
         "torque"
     }
     fn observe(&mut self, step: &NominalStep<'_, '_>) -> Result<()> {
-        self.steps += 1.0;
-        for (a, s) in self.sums.iter_mut().enumerate() {
-            *s += (step.transition.applied[a] * self.gear[a]).abs();
-        }
+        self.means.add(|a| (step.transition.applied[a] * self.gear[a]).abs());
         Ok(())
     }
     fn scores(&self, _: &HostAccumulator) -> Result<Scores> {
-        Ok(Scores { sensor: vec![], actuator: per_step(&self.sums, self.steps) })
+        Ok(Scores { sensor: vec![], actuator: self.means.mean() })
     }
 }
 
 /// Mean |torque · joint velocity| per actuator.
 struct Power {
-    sums: Vec<f64>,
-    steps: f64,
+    means: Means,
     gear: Vec<f64>,
     dof: Vec<usize>,
 }
@@ -377,14 +384,11 @@ impl Predictor for Power {
         "power"
     }
     fn observe(&mut self, step: &NominalStep<'_, '_>) -> Result<()> {
-        self.steps += 1.0;
         let tr = step.transition;
-        for (a, s) in self.sums.iter_mut().enumerate() {
-            *s += (tr.applied[a] * self.gear[a] * tr.qvel[self.dof[a]]).abs();
-        }
+        self.means.add(|a| (tr.applied[a] * self.gear[a] * tr.qvel[self.dof[a]]).abs());
         Ok(())
     }
     fn scores(&self, _: &HostAccumulator) -> Result<Scores> {
-        Ok(Scores { sensor: vec![], actuator: per_step(&self.sums, self.steps) })
+        Ok(Scores { sensor: vec![], actuator: self.means.mean() })
     }
 }
