@@ -20,6 +20,16 @@ pub enum OutputError {
         /// Its flag.
         flag: &'static str,
     },
+    /// A file output's directory does not exist (or is not a directory).
+    #[error("{path} ({flag}): the directory {dir} does not exist; create it first")]
+    NoDirectory {
+        /// The output.
+        path: PathBuf,
+        /// Its flag.
+        flag: &'static str,
+        /// Its parent directory.
+        dir: PathBuf,
+    },
     /// Two outputs are the same file.
     #[error("{a} and {b} name the same file {path}; each output needs its own path")]
     Duplicate {
@@ -64,6 +74,22 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force:
     }
     if !force && let Some((_, path)) = outputs.iter().find(|(_, p)| p.exists()) {
         return Err(OutputError::Exists { path: path.to_path_buf() });
+    }
+    Ok(())
+}
+
+/// Refuses a file output whose parent directory does not exist, before any work (the command
+/// would otherwise fail at its first write, after the work). Report directories are created by
+/// [`ReportDir`](crate::ReportDir) and are not checked here.
+pub fn check_parents(outputs: &[(&'static str, &Path)]) -> Result<(), OutputError> {
+    for (flag, path) in outputs {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        if !dir.is_dir() {
+            return Err(OutputError::NoDirectory { path: path.to_path_buf(), flag, dir: dir.to_path_buf() });
+        }
     }
     Ok(())
 }

@@ -22,7 +22,7 @@ mod report;
 
 pub use atomic::{Staged, TMP_PREFIX, commit_all, write_atomic};
 pub use bounded::{ReadError, read_bounded};
-pub use clobber::{OutputError, check_outputs};
+pub use clobber::{OutputError, check_outputs, check_parents};
 pub use journal::recover;
 pub use lock::{LockError, RunLock};
 pub use report::ReportDir;

@@ -248,7 +248,21 @@ impl GnPolicy {
     /// the first maximal member). Computed per action, independently of the runtime's batched
     /// formulation.
     pub fn relevance(&self, obs: &[f64], eps: f64) -> HostRelevance {
-        let f = self.forward(obs);
+        self.relevance_of(obs, eps, None)
+    }
+
+    /// [`GnPolicy::relevance`] with each action's μ replaced by `mu` (when given, one per
+    /// action; another length is ignored), as seed and in the mean head's ε-denominator, everything below in f64: the f64
+    /// propagation of the μ another engine computed. In a step whose |μ| is far below the
+    /// magnitude of its terms, the runtime's f32 μ differs from the f64 μ by its rounding, and
+    /// the relevance, which scales with μ / (|μ| + ε) there, by the same factor
+    /// (`runtime/src/lrp.rs`, *Precision*).
+    pub fn relevance_of(&self, obs: &[f64], eps: f64, mu: Option<&[f64]>) -> HostRelevance {
+        let mut f = self.forward(obs);
+        if let Some(mu) = mu.filter(|m| m.len() == self.actions) {
+            f.mu = mu.to_vec();
+            f.traces[layer::MEAN].z[0] = mu.to_vec();
+        }
         let (ne, nn, w) = (self.edges.len(), self.nodes, self.width);
         let mut matrix = vec![vec![0.0; self.components]; self.actions];
         let mut per_obs = vec![vec![0.0; obs.len()]; self.actions];

@@ -17,6 +17,24 @@
 //!   every action `Σ input relevance + absorbed = μ_i` to float precision.
 //! * Per-component relevance is the sum over that component's observation features.
 //!
+//! # Precision
+//! Everything is f32, and the relevance explains the μ the runtime computed (and acted on):
+//! `Σ R + absorbed = μ_i` holds for that μ. Propagation itself is well conditioned: against an
+//! f64 propagation of the same μ (the reference model's `relevance_of`, and an ε-LRP written in
+//! numpy from the JSON dump alone, `tests/python/json_lrp.py`) every shipped policy agrees to
+//! ≤ 1.5e-5 of the step's max |R|. The forward pass is not, where the policy is at rest: when
+//! |μ_i| is far below the magnitude of its terms (`Σ_j |h_j w_ji|` ≈ 8 on the Fetch arm, whose
+//! μ falls to 1e-7–1e-5 on its goal), the f32 μ differs from the f64 μ by its rounding, up to
+//! 2.4e-6 absolute, which is up to 83 % of such a μ. With `|μ| ≪ ε` the ε-rule makes the whole
+//! row proportional to `μ / (|μ| + ε)`, so the row inherits that relative difference: 2.0e-3 of
+//! the step's max |R| on the arm (seed 77, steps 81–93), where the actions still agree to
+//! 2.4e-6. The bound, then: relevance row `i` is within ≈ `|δμ_i| / (|μ_i| + ε)` relatively
+//! of the f64 row, `|δμ_i|` ≤ 1e-5 (the runtime's μ tolerance). Accumulating the head in f64
+//! does not remove it (the rounding comes from every layer below, measured); an f64 forward pass
+//! would, at the price of software doubles on an M4F — not paid, as the rows concerned explain
+//! actions of 1e-5 of the control range. Tests: `tests/tests/closed_loop.rs`
+//! (`fetch_reach_resting_relevance_is_its_mu_rounding`) and `tests/tests/lrp_dump.rs`.
+//!
 //! # Cost
 //! All action seeds go down together, and the forward activations are reused (a ReLU unit's
 //! `z_j` is its output). Each layer first turns the relevance of its outputs into per-unit

@@ -17,7 +17,7 @@
 //! hold the same weights). The manifest beside the input (`FILE.manifest.json`), when there is
 //! one, is carried over with the new size and checksums and a `calibration` record in its
 //! provenance; `--json` writes the open dump too.
-use super::shared::{PolicyFile, check_outputs, print_stdout};
+use super::shared::{PolicyFile, check_file_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_analysis::calibration::{Input, fit};
 use gnrel_exporter::manifest::{Calibration, Provenance};
@@ -55,7 +55,7 @@ pub fn run(a: Args) -> Result<()> {
     let input_manifest = manifest_path(&a.policy);
     let mut inputs: Vec<&Path> = vec![a.policy.as_path(), input_manifest.as_path()];
     inputs.extend(a.faults.iter().chain(&a.held_out).map(PathBuf::as_path));
-    check_outputs(&inputs, &outputs, a.force)?;
+    check_file_outputs(&inputs, &outputs, a.force)?;
     let file = PolicyFile::read(&a.policy)?;
     let policy = file.parse()?;
     let before = policy.thresholds();

@@ -5,7 +5,7 @@
 //!
 //! `--policy FILE.gnrl` runs another blob; `--policy random` a randomly initialised GN, and
 //! every line of its output says so.
-use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_rule, robot_of};
+use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_of};
 use anyhow::{Context, Result};
 use gnrel_exporter::manifest::Calibration;
 use gnrel_exporter::{Manifest, manifest_path};
@@ -82,7 +82,7 @@ pub fn run(args: Args) -> Result<()> {
         bad_input!("--steps must be in 1..={MAX_EPISODE_STEPS} (one episode), got {}", args.steps);
     }
     let (file, label, name) = policy_file(&args)?;
-    check_outputs(&[&file.path], &[("--heatmap", &args.heatmap)], args.force)?;
+    check_file_outputs(&[&file.path], &[("--heatmap", &args.heatmap)], args.force)?;
     // Staged now, so that a place the PNG cannot be written fails before the run.
     let png = Staged::new(&args.heatmap)?;
     let policy = file.parse().context("the runtime refused the blob")?;

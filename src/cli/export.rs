@@ -6,7 +6,7 @@
 //! The manifest's evaluation returns are measured on the written blob itself: it is parsed by
 //! the no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes, on the
 //! runtime and on the f64 reference model built from it (the same seeds as `gnrel eval`).
-use super::shared::{MAX_EPISODES, PolicyFile, bad_input, check_outputs, print_stdout};
+use super::shared::{MAX_EPISODES, PolicyFile, bad_input, check_file_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_exporter::manifest::{BlobEvaluation, Exported, Provenance, Recorded};
 use gnrel_exporter::{Manifest, manifest_path, write_product};
@@ -103,7 +103,7 @@ pub fn run(a: Args) -> Result<()> {
     let mp = manifest_path(&a.out);
     let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
     outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
-    check_outputs(&[&ckpt, &ckpt.with_file_name("summary.json")], &outputs, a.force)?;
+    check_file_outputs(&[&ckpt, &ckpt.with_file_name("summary.json")], &outputs, a.force)?;
     let state = load_checkpoint(&ckpt)?;
     let cfg = &state.config;
     let robot = Robot::from_name(&cfg.env)?.require_env()?;

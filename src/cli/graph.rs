@@ -1,7 +1,7 @@
 //! `gnrel graph --env NAME [--xml FILE] [--out FILE.dot [--force]] [--json]`: the robot's
 //! graph as tables (or JSON) on stdout; with `--out`, also its picture (DOT, and PNG beside it
 //! when Graphviz is installed), each file written whole or not at all.
-use super::shared::{check_outputs, print_stdout};
+use super::shared::{check_file_outputs, print_stdout};
 use anyhow::Result;
 use gnrel_files::{Staged, write_atomic};
 use gnrel_models::{RobotGraph, robot::Robot};
@@ -37,7 +37,7 @@ pub fn run(args: Args) -> Result<()> {
     let png = args.out.as_ref().map(|d| d.with_extension("png"));
     if let (Some(dot), Some(png)) = (&args.out, &png) {
         let inputs: Vec<&Path> = args.xml.iter().map(PathBuf::as_path).collect();
-        check_outputs(&inputs, &[("--out", dot), ("the PNG", png)], args.force)?;
+        check_file_outputs(&inputs, &[("--out", dot), ("the PNG", png)], args.force)?;
     }
     let text = if args.json { serde_json::to_string_pretty(&g)? + "\n" } else { tables(&g) };
     print_stdout(&text)?;

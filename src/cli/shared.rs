@@ -151,6 +151,13 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force:
     gnrel_files::check_outputs(inputs, outputs, force).map_err(|e| BadInput(e.to_string()).into())
 }
 
+/// [`check_outputs`] for outputs that are single files (not in a report directory): their
+/// directory must exist too.
+pub fn check_file_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force: bool) -> Result<()> {
+    gnrel_files::check_parents(outputs).map_err(|e| BadInput(e.to_string()))?;
+    check_outputs(inputs, outputs, force)
+}
+
 /// The relevance rule of `--epsilon`: the blob's ε unless one is given (checked by the
 /// runtime's own rule).
 pub fn epsilon_rule(epsilon: Option<f32>) -> Result<Rule> {

@@ -2,7 +2,11 @@
 //! policies (`policies/half_cheetah.gnrl`, `policies/walker2d.gnrl`, `policies/fetch_reach.gnrl`)
 //! and on randomly initialised GN policies of every aggregation:
 //! * same observation → same action (≤ 1e-5 per element) at every step of full episodes;
-//! * same relevance matrix (≤ 1e-4 × max |R|) on every 5th step;
+//! * same relevance matrix (≤ 1e-4 × max |R|) on every 5th step, against the host's f64
+//!   propagation of the runtime's μ; the runtime's μ within 1e-5 of the host's f64 μ. (Where
+//!   |μ| is far below its terms — the arm resting at its goal — the f32 μ differs from the f64
+//!   μ relatively, and the relevance by the same factor: `runtime/src/lrp.rs`, *Precision*;
+//!   measured on the arm by `fetch_reach_resting_relevance_is_its_mu_rounding`);
 //! * runtime-driven and host-driven episodes from the same start stay close, and their
 //!   returns agree.
 use gnrel_models::controllers::RuntimeController;
@@ -48,42 +52,108 @@ fn setup(robot: Robot, source: Source, seed: u64, env_seed: u64) -> (P, GnPolicy
     (p, host, FaultyEnv::nominal(env))
 }
 
-fn runtime_matches_host(robot: Robot, source: Source) {
-    let (p, host, mut env) = setup(robot, source, 3, 3);
-    let (mut rw, mut rel) = (Box::new(RelevanceWorkspace::new()), Box::new(Relevance::new()));
-    let (mut worst_a, mut worst_r, mut checked) = (0.0f64, 0.0f64, 0);
-    let ep = run_episode(&mut env, &mut Runtime::new(p), MAX_EPISODE_STEPS, |rt, tr| -> Result<(), Failure> {
-        // Both see the same observation (the host in f64, the runtime its f32 rounding).
-        let o64: Vec<f64> = rt.obs_f32().iter().map(|&x| f64::from(x)).collect();
-        let fwd = host.forward(&o64);
-        for (x, y) in tr.action.iter().zip(&fwd.action) {
-            worst_a = worst_a.max((x - y).abs());
+/// Worst relevance difference of one step, as a fraction of the step's max |R| (of `want`).
+fn relevance_gap(rel: &Relevance<32, 32, 6, 8>, want: &[Vec<f64>]) -> f64 {
+    let max = want.iter().flatten().fold(0.0f64, |m, r| m.max(r.abs()));
+    let mut worst = 0.0f64;
+    for (a, row) in want.iter().enumerate() {
+        for (c, r) in row.iter().enumerate() {
+            worst = worst.max((f64::from(rel.get(a, c)) - r).abs() / max.max(1e-12));
         }
-        if tr.t % 5 == 0 {
-            // The blob's ε (the default 1e-2 for random and trained blobs alike).
-            rt.policy().relevance(rt.workspace(), &mut rw, Rule::BlobEpsilon, &mut rel)?;
-            let h = host.relevance(&o64, f64::from(rt.policy().epsilon()));
-            let max = h.matrix.iter().flatten().fold(0.0f64, |m, r| m.max(r.abs()));
-            for (a, row) in h.matrix.iter().enumerate() {
-                for (c, r) in row.iter().enumerate() {
-                    worst_r = worst_r.max((f64::from(rel.get(a, c)) - r).abs() / max.max(1e-12));
-                }
-            }
-            checked += 1;
-        }
-        Ok(())
-    })
-    .expect("episode");
-    let steps = ep.steps;
-    eprintln!(
-        "{} {source:?}: {steps} steps, max |a_rt - a_host| = {worst_a:e}, max relevance difference {worst_r:e} × max|R| over {checked} steps",
-        robot.id()
-    );
-    assert!(worst_a <= 1e-5, "actions differ by {worst_a}");
-    assert!(worst_r <= 1e-4, "relevance differs by {worst_r} × max |R|");
-    if robot == Robot::HalfCheetah {
-        assert_eq!(steps, 1000, "a full episode");
     }
+    worst
+}
+
+/// What one closed-loop comparison measured.
+struct Gaps {
+    steps: usize,
+    checked: usize,
+    /// max |a_rt − a_host|, every step.
+    action: f64,
+    /// max |μ_rt − μ_host| on the checked steps.
+    mu: f64,
+    /// Relevance against the host's propagation of the runtime's μ (× max |R| of the step).
+    propagation: f64,
+    /// Relevance against the host's own f64 μ (× max |R| of the step).
+    f64_mu: f64,
+}
+
+/// Runs `steps` steps of the runtime from reset seed `env_seed`, comparing with the host model
+/// on every step (actions) and every `every`-th step (μ and relevance, with the blob's ε: the
+/// default 1e-2 for random and trained blobs alike).
+/// Up to `episodes` episodes follow each other from the one reset seed until `steps` steps are
+/// run.
+fn compare(robot: Robot, source: Source, env_seed: u64, episodes: usize, steps: usize, every: usize) -> Gaps {
+    let (p, host, mut env) = setup(robot, source, 3, env_seed);
+    let (mut rw, mut rel) = (Box::new(RelevanceWorkspace::new()), Box::new(Relevance::new()));
+    let mut g = Gaps { steps: 0, checked: 0, action: 0.0, mu: 0.0, propagation: 0.0, f64_mu: 0.0 };
+    let mut rt = Runtime::new(p);
+    // Episodes back to back from one reset seed, as `gnrel trace` runs them.
+    for _ in 0..episodes {
+        if g.steps >= steps {
+            break;
+        }
+        let ep = run_episode(&mut env, &mut rt, steps - g.steps, |rt, tr| -> Result<(), Failure> {
+            // Both see the same observation (the host in f64, the runtime its f32 rounding).
+            let o64: Vec<f64> = rt.obs_f32().iter().map(|&x| f64::from(x)).collect();
+            let fwd = host.forward(&o64);
+            for (x, y) in tr.action.iter().zip(&fwd.action) {
+                g.action = g.action.max((x - y).abs());
+            }
+            if tr.t % every == 0 {
+                let eps = f64::from(rt.policy().epsilon());
+                let mu: Vec<f64> = rt.workspace().mu()[..fwd.mu.len()].iter().map(|&m| f64::from(m)).collect();
+                for (x, y) in mu.iter().zip(&fwd.mu) {
+                    g.mu = g.mu.max((x - y).abs());
+                }
+                rt.policy().relevance(rt.workspace(), &mut rw, Rule::BlobEpsilon, &mut rel)?;
+                g.propagation = g.propagation.max(relevance_gap(&rel, &host.relevance_of(&o64, eps, Some(&mu)).matrix));
+                g.f64_mu = g.f64_mu.max(relevance_gap(&rel, &host.relevance(&o64, eps).matrix));
+                g.checked += 1;
+            }
+            Ok(())
+        })
+        .expect("episode");
+        g.steps += ep.steps;
+    }
+    eprintln!(
+        "{} {source:?} seed {env_seed}: {} steps, max |a_rt - a_host| = {:e}, |μ_rt - μ_host| = {:e}; relevance vs the host's propagation of μ_rt {:e}, vs its f64 μ {:e} × max|R| over {} steps",
+        robot.id(),
+        g.steps,
+        g.action,
+        g.mu,
+        g.propagation,
+        g.f64_mu,
+        g.checked
+    );
+    g
+}
+
+fn runtime_matches_host(robot: Robot, source: Source) {
+    let g = compare(robot, source, 3, 1, MAX_EPISODE_STEPS, 5);
+    assert!(g.action <= 1e-5, "actions differ by {}", g.action);
+    assert!(g.mu <= 1e-5, "μ differs by {}", g.mu);
+    assert!(g.propagation <= 1e-4, "relevance differs by {} × max |R|", g.propagation);
+    if robot == Robot::HalfCheetah {
+        assert_eq!(g.steps, 1000, "a full episode");
+    }
+}
+
+/// The shipped arm from reset seed 77, every step of its first 150: at rest on its goal
+/// (steps 81–93) |μ| falls to 1e-7–1e-5, below the f32 rounding of its terms (Σ|h_i w_ij| ≈ 8),
+/// so the f32 μ differs from the f64 μ by up to 83 % of itself, and the relevance — linear in
+/// μ / (|μ| + ε) — by up to 2.1e-3 of the step's max |R| (measured). Propagating the
+/// runtime's own μ in f64 leaves 5.8e-6: the whole gap is the forward pass's rounding of μ,
+/// not a difference in how the graph is propagated.
+#[test]
+fn fetch_reach_resting_relevance_is_its_mu_rounding() {
+    let g = compare(Robot::FetchReach, Source::Shipped, 77, 3, 150, 1);
+    assert_eq!(g.checked, 150);
+    assert!(g.mu <= 1e-5, "μ differs by {}", g.mu);
+    assert!(g.propagation <= 1e-4, "relevance vs the f64 propagation of the runtime's μ: {} × max |R|", g.propagation);
+    // The f64 μ's gap is real, and bounded by the rounding of μ (the test fails if either
+    // the gap disappears — the cause is elsewhere — or grows past its measured size).
+    assert!(g.f64_mu > 1e-4 && g.f64_mu <= 1e-2, "relevance vs the host's f64 μ: {} × max |R|", g.f64_mu);
 }
 
 const SOURCES: [Source; 4] =

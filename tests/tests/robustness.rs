@@ -300,6 +300,26 @@ fn settings_that_cannot_work_are_refused_before_anything_is_created() {
 }
 
 #[test]
+fn a_file_output_into_a_missing_directory_is_refused_before_the_work() {
+    let base = tmp("no-parent");
+    let missing = base.join("missing");
+    let blob = shipped(Robot::HalfCheetah);
+    let file = missing.join("out");
+    let cases: [&[&str]; 3] = [
+        &["trace", "--policy", s(&blob), "--steps", "5", "--out", s(&file)],
+        &["demo", "--policy", s(&blob), "--steps", "5", "--heatmap", s(&file)],
+        &["graph", "--env", "half-cheetah", "--out", s(&file)],
+    ];
+    for args in cases {
+        let (code, _, err) = gnrel_run(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains("does not exist; create it first") && err.contains(s(&missing)), "{args:?}: {err}");
+        assert!(!missing.exists(), "{args:?}: created the directory");
+    }
+    std::fs::remove_dir_all(&base).ok();
+}
+
+#[test]
 fn demo_refuses_what_it_cannot_do() {
     let walker = shipped(Robot::Walker2d);
     let png = tmp("demo").join("h.png");

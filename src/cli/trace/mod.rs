@@ -5,7 +5,7 @@
 //! blob, the runtime drives the robot and each line adds the runtime's and the reference
 //! model's actions, μ, and the runtime's ε-rule relevance matrix (the blob's ε unless
 //! `--epsilon` is given).
-use super::shared::{PolicyFile, bad_input, check_outputs, epsilon_rule, robot_of};
+use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_of};
 use anyhow::Result;
 use gnrel_files::Staged;
 use gnrel_models::controllers::{ExplainedRuntime, RandomController};
@@ -107,7 +107,7 @@ pub fn run(args: Args) -> Result<()> {
     let out = match &args.out {
         Some(p) => {
             let inputs: Vec<&std::path::Path> = file.iter().map(|f| f.path.as_path()).collect();
-            check_outputs(&inputs, &[("--out", p)], args.force)?;
+            check_file_outputs(&inputs, &[("--out", p)], args.force)?;
             Sink::File(BufWriter::new(Staged::new(p)?))
         }
         None => Sink::Stdout(BufWriter::new(std::io::stdout().lock())),
