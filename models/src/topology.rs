@@ -43,6 +43,7 @@ impl RobotGraph {
                 .collect(),
             thresholds: DEFAULT_THRESHOLDS,
             epsilon: DEFAULT_EPSILON,
+            fault_table: Vec::new(),
         }
     }
 }

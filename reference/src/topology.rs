@@ -48,6 +48,8 @@ pub struct Topology {
     pub thresholds: [f32; 3],
     /// Default LRP ε ([`DEFAULT_EPSILON`] unless set).
     pub epsilon: f32,
+    /// The measured fault table section (`gnrel_runtime::table`), empty for none.
+    pub fault_table: Vec<u8>,
 }
 
 impl Topology {
@@ -100,6 +102,7 @@ impl Topology {
             ],
             thresholds: DEFAULT_THRESHOLDS,
             epsilon: DEFAULT_EPSILON,
+            fault_table: Vec::new(),
         }
     }
 }

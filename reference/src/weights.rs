@@ -86,6 +86,7 @@ impl PolicyWeights {
                 .collect(),
             thresholds: p.thresholds(),
             epsilon: p.epsilon(),
+            fault_table: p.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()),
         };
         let layers = std::array::from_fn(|l| {
             p.layer(l).map_or_else(Vec::new, |layer| {
@@ -126,6 +127,7 @@ impl PolicyWeights {
             thresholds: t.thresholds,
             epsilon: t.epsilon,
             layers: std::array::from_fn(|l| self.layers[l].as_slice()),
+            fault_table: &t.fault_table,
         };
         let mut out = vec![0u8; encoded_len(&spec)?];
         encode(&spec, &mut out)?;

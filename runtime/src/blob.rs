@@ -1,11 +1,11 @@
 //! The `.gnrl` blob: a compact, versioned, checksummed container of one policy.
 //!
-//! # Format, version 1 (all integers little-endian)
+//! # Format, version 2 (all integers little-endian)
 //!
 //! | offset          | size         | content                                             |
 //! |-----------------|--------------|-----------------------------------------------------|
 //! | 0               | 4            | magic `b"GNRL"`                                     |
-//! | 4               | 2            | format version `u16` (= 1)                          |
+//! | 4               | 2            | format version `u16` (1 or 2)                       |
 //! | 6               | 4            | header length `H`, `u32`                            |
 //! | 10              | `H`          | header, a sequence of postcard values (below)       |
 //! | 10 + `H`        | 0–3          | zero padding to a multiple of 4 from the blob start |
@@ -29,6 +29,11 @@
 //! 10. `epsilon`: f32 — default ε of the LRP ε-rule (> 0).
 //! 11. 8 × (u16 rows, u16 cols, u16 bias_rows) — layer shapes, in the order below.
 //! 12. `weights_len`: u32 — `L`, bytes of the weight section.
+//! 13. (version 2 only) `fault_table`: bytes — empty, or the measured fault table
+//!     ([`crate::table`]: its own section version, fixed-size records, read in place).
+//!
+//! A writer writes version 1 when there is no fault table, so that a blob without one is
+//! byte-identical to what earlier gnrel wrote; this runtime reads both.
 //!
 //! Layers (`W` = width, `A` = actions, `E` = edges, `N` = nodes); each is its weight matrix,
 //! `rows × cols` row-major (row = input, column = output), then its bias, `bias_rows × cols`
@@ -53,13 +58,16 @@
 //!
 //! # Version history
 //! * 1 — first version (gnrel 0.1).
+//! * 2 — the optional measured fault table (header field 13; issue #22).
 use crate::crc::crc32;
 use crate::error::BlobError;
 
 /// The four magic bytes.
 pub const MAGIC: [u8; 4] = *b"GNRL";
-/// The format version this runtime reads and writes.
-pub const FORMAT_VERSION: u16 = 1;
+/// The newest format version this runtime reads and writes (it reads every version from 1).
+pub const FORMAT_VERSION: u16 = 2;
+/// The version written for a blob without a fault table.
+pub const FORMAT_VERSION_NO_TABLE: u16 = 1;
 /// Bytes before the header (magic, version, header length).
 pub const PREFIX_LEN: usize = 10;
 /// Default severity thresholds (minor, major, critical).
@@ -247,9 +255,10 @@ impl<'a> U16Table<'a> {
     }
 }
 
-/// Splits a blob into its verified header and weight sections: magic, version, lengths and
-/// CRC are checked here, in that order, so that the error names the first thing wrong.
-pub(crate) fn frame(blob: &[u8]) -> Result<(&[u8], &[u8]), BlobError> {
+/// Splits a blob into its format version and its verified header and weight sections: magic,
+/// version, lengths and CRC are checked here, in that order, so that the error names the first
+/// thing wrong.
+pub(crate) fn frame(blob: &[u8]) -> Result<(u16, &[u8], &[u8]), BlobError> {
     if blob.len() < PREFIX_LEN + 4 {
         return Err(BlobError::Truncated { needed: PREFIX_LEN + 4, actual: blob.len() });
     }
@@ -258,7 +267,7 @@ pub(crate) fn frame(blob: &[u8]) -> Result<(&[u8], &[u8]), BlobError> {
         return Err(BlobError::BadMagic { found: magic });
     }
     let version = u16::from_le_bytes([blob[4], blob[5]]);
-    if version != FORMAT_VERSION {
+    if !(1..=FORMAT_VERSION).contains(&version) {
         return Err(BlobError::UnsupportedVersion { found: version, supported: FORMAT_VERSION });
     }
     let header_len = u32::from_le_bytes([blob[6], blob[7], blob[8], blob[9]]) as usize;
@@ -277,7 +286,7 @@ pub(crate) fn frame(blob: &[u8]) -> Result<(&[u8], &[u8]), BlobError> {
     if blob[header_end..weights_at].iter().any(|&b| b != 0) {
         return Err(BlobError::Malformed { field: "padding" });
     }
-    Ok((&blob[PREFIX_LEN..header_end], &blob[weights_at..body_len]))
+    Ok((version, &blob[PREFIX_LEN..header_end], &blob[weights_at..body_len]))
 }
 
 /// Reads little-endian `f32` value `i` of a weight byte slice.

@@ -101,7 +101,7 @@ impl fmt::Display for BlobError {
             BlobError::Truncated { needed, actual } => write!(f, "blob truncated: needs at least {needed} bytes, has {actual}"),
             BlobError::BadMagic { found } => write!(f, "not a gnrel blob: magic {found:02x?}, expected \"GNRL\""),
             BlobError::UnsupportedVersion { found, supported } => {
-                write!(f, "unsupported blob format version {found}; this runtime reads version {supported}")
+                write!(f, "unsupported blob format version {found}; this runtime reads versions 1 to {supported}")
             }
             BlobError::CrcMismatch { stored, computed } => {
                 write!(f, "blob CRC mismatch: stored {stored:#010x}, computed {computed:#010x} (corrupted)")

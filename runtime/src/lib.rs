@@ -26,6 +26,8 @@
 //! * [`Relevance`], [`RelevanceWorkspace`], [`Policy::relevance`], [`Rule`]: LRP ([`lrp`]).
 //! * [`Accumulator`], [`Readout`], [`Severity`]: running mean, heatmap and fault severity
 //!   ([`severity`]).
+//! * [`Policy::assess`], [`Assessment`]: a fault's measured loss from the blob's fault table
+//!   ([`table`]), its level and the drift of the live conditions ([`assess`]).
 //! * [`error`]: typed errors.
 //! * [`host`]: the one set of capacities every host command reads blobs with.
 //!
@@ -34,6 +36,7 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod assess;
 pub mod blob;
 mod crc;
 pub mod error;
@@ -43,8 +46,10 @@ pub mod kernel;
 pub mod lrp;
 pub mod policy;
 pub mod severity;
+pub mod table;
 pub mod write;
 
+pub use assess::{Assessment, Drift, LOSS_BANDS, Source};
 pub use blob::{Aggregation, Dims};
 pub use crc::{Crc32, crc32};
 pub use error::{BlobError, ObsError, RunError};
@@ -52,6 +57,7 @@ pub use forward::Workspace;
 pub use lrp::{Relevance, RelevanceWorkspace, Rule};
 pub use policy::{ActionInfo, Policy};
 pub use severity::{Accumulator, Fault, Level, Mode, Readout, Severity};
+pub use table::FaultTable;
 
 /// The eight layers' indices, count and names ([`blob::layer`]).
 pub use blob::layer;

@@ -1,6 +1,7 @@
 //! [`Policy`]: a parsed, validated view of a blob, borrowing everything from it.
 use crate::blob::{self, Aggregation, Dims, LAYER_NAMES, Reader, U16Table, layer};
 use crate::error::BlobError;
+use crate::table::FaultTable;
 use heapless::Vec;
 
 /// One layer's parameters, borrowed from the blob.
@@ -69,6 +70,7 @@ pub struct Policy<'a, const N: usize, const E: usize, const W: usize, const F: u
     pub(crate) thresholds: [f32; 3],
     pub(crate) epsilon: f32,
     pub(crate) layers: [Layer<'a>; layer::COUNT],
+    pub(crate) table: Option<FaultTable<'a>>,
 }
 
 fn cap(what: &'static str, value: usize, capacity: usize) -> Result<usize, BlobError> {
@@ -98,9 +100,10 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
     ///
     /// The stages follow the blob's field order (`crate::blob`): frame (magic, version,
     /// length, CRC), robot and aggregation, dimensions against the capacities, edges,
-    /// observation map, names and action table, read-out parameters, layer shapes, weights.
+    /// observation map, names and action table, read-out parameters, layer shapes, weights,
+    /// and (version 2) the fault table.
     pub fn parse(blob: &'a [u8]) -> Result<Self, BlobError> {
-        let (header, weights) = blob::frame(blob)?;
+        let (version, header, weights) = blob::frame(blob)?;
         let mut r = Reader::new(header);
         let robot: &'a str = r.take("robot")?;
         let aggregation = Self::parse_aggregation(&mut r)?;
@@ -109,7 +112,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let (obs_slot, obs_component) = Self::parse_obs_map(&mut r, &dims)?;
         let (components, actions) = Self::parse_names(&mut r, &dims)?;
         let (thresholds, epsilon) = Self::parse_readout(&mut r)?;
-        let layers = Self::parse_layers(&mut r, &dims, weights)?;
+        let (layers, table) = Self::parse_layers(&mut r, &dims, weights, version)?;
         Ok(Policy {
             robot,
             aggregation,
@@ -123,6 +126,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             thresholds,
             epsilon,
             layers,
+            table,
         })
     }
 
@@ -230,9 +234,15 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         Ok((thresholds, epsilon))
     }
 
-    /// Layer shapes (as the dimensions imply), the weight section's length, and the weights
-    /// themselves (finite), borrowed in place.
-    fn parse_layers(r: &mut Reader<'a>, d: &Dims, weights: &'a [u8]) -> Result<[Layer<'a>; layer::COUNT], BlobError> {
+    /// Layer shapes (as the dimensions imply), the weight section's length, the fault table
+    /// (version 2; empty is none), and the weights themselves (finite), borrowed in place.
+    #[allow(clippy::type_complexity)]
+    fn parse_layers(
+        r: &mut Reader<'a>,
+        d: &Dims,
+        weights: &'a [u8],
+        version: u16,
+    ) -> Result<([Layer<'a>; layer::COUNT], Option<FaultTable<'a>>), BlobError> {
         let shapes = d.layer_shapes();
         let mut expected_len = 0usize;
         for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
@@ -248,6 +258,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             expected_len += 4 * (rows + bias_rows) * cols;
         }
         let weights_len: u32 = r.take("weights_len")?;
+        let table_bytes: &'a [u8] = if version >= 2 { r.take("fault_table")? } else { &[] };
         if !r.is_empty() {
             return Err(BlobError::Malformed { field: "header end" });
         }
@@ -273,7 +284,8 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             }
             layers[l] = Layer { w, b, rows, cols };
         }
-        Ok(layers)
+        let table = if table_bytes.is_empty() { None } else { Some(FaultTable::parse(table_bytes, d.components, d.actions)?) };
+        Ok((layers, table))
     }
 
     /// Gymnasium id of the environment the policy was trained on.

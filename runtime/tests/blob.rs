@@ -2,7 +2,7 @@
 //! the same bytes, every error path, and the golden `testdata/tiny.gnrl`.
 mod common;
 use common::{Net, blob, leak, random_net, random_obs};
-use gnrel_runtime::blob::{FORMAT_VERSION, PREFIX_LEN};
+use gnrel_runtime::blob::{FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, PREFIX_LEN};
 use gnrel_runtime::{BlobError, ObsError, Policy, RunError, Workspace, crc32};
 use serde::Serialize;
 
@@ -81,7 +81,7 @@ fn independent_blob(n: &Net, edit: impl FnOnce(&mut Header<'_>)) -> Vec<u8> {
     edit(&mut h);
     let header = postcard::to_allocvec(&h).expect("postcard");
     let mut blob = b"GNRL".to_vec();
-    blob.extend(FORMAT_VERSION.to_le_bytes());
+    blob.extend(FORMAT_VERSION_NO_TABLE.to_le_bytes());
     blob.extend((header.len() as u32).to_le_bytes());
     blob.extend(&header);
     while !blob.len().is_multiple_of(4) {
@@ -153,8 +153,8 @@ fn framing_errors() {
     b[0] = b'X';
     assert!(matches!(parse(b), Err(BlobError::BadMagic { found }) if &found == b"XNRL"));
     let mut b = good.clone();
-    b[4] = 2;
-    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 2, supported: 1 }));
+    b[4] = 3;
+    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 3, supported: FORMAT_VERSION }));
     let mut b = good.clone();
     let mid = b.len() / 2;
     b[mid] ^= 0x40;

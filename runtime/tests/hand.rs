@@ -29,6 +29,7 @@ fn tiny() -> Net {
         actions: vec![ActionRow { actuator: "motor".into(), joint: "hinge".into(), component: 0, ctrl: [-1.0, 1.0] }],
         thresholds: [0.25, 0.5, 0.75],
         epsilon: 1e-6,
+        fault_table: Vec::new(),
     };
     Net {
         topology,

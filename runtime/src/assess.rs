@@ -1,0 +1,312 @@
+//! [`Policy::assess`]: how badly a fault will hurt the running policy — the loss its blob's
+//! fault table measured (interpolated to the strength the robot reports), with its interval and
+//! level, and how far the live operating conditions have drifted from those it was measured
+//! under; relevance alone where the blob carries no measurement of the fault.
+//!
+//! # Loss and level
+//! The loss is on the table's scale (0 nominal, 1 a random policy: [`crate::table`]). The level
+//! is the band the expected loss falls in ([`LOSS_BANDS`]: negligible < 0.10, minor < 0.30,
+//! major < 0.60, critical from 0.60); when the 95 % interval reaches into other bands,
+//! [`Assessment::levels`] gives the lowest and highest (printed `major–critical`).
+//!
+//! # Strength
+//! Zero and stuck modes are looked up as measured. A parametrised mode is measured at several
+//! strengths (σ of noisy, |b| of biased, 1 − k of weak: its *weakness*, so that larger is
+//! worse for all three): the table's points in increasing strength, made monotone by a running
+//! maximum (a stronger fault of one kind is assumed to cost at least as much — measured losses
+//! that dip are noise), are interpolated linearly, from loss 0 at strength 0 (no fault) to the
+//! first point; past the strongest point the strongest is held (source [`Source::Beyond`]).
+//! A negative bias is looked up by |b|: the sweeps measure positive biases only.
+//!
+//! # Drift
+//! The table records the share of relevance magnitude of every component's sensors and of every
+//! action over its nominal episodes ([`crate::Readout`]'s severity shares). Given the robot's
+//! live [`Accumulator`], the drift is the total-variation distance between the live shares and
+//! the recorded ones, averaged over the two profiles (`½·(½Σ_c|p_c − q_c| + ½Σ_a|p_a − q_a|)`,
+//! in \[0, 1\]); the table's threshold was measured as what single fault-free episodes of the
+//! sweep reach (`gnrel faults`; docs/faults.md). Above it, the robot's conditions are not the
+//! table's, and the table's figure may not hold.
+//!
+//! # Cost
+//! A binary search of the table's sorted records, at most [`MAX_POINTS`] points read, and (with
+//! a live accumulator) one pass over its `A × N` magnitudes: no allocation, bounded time, no
+//! panic (measured instructions per query: `benches/README.md`).
+use crate::error::RunError;
+use crate::policy::Policy;
+use crate::severity::{Accumulator, Fault, Level, Mode};
+use crate::table::{FaultTable, mode_code};
+
+/// Loss bands `[minor, major, critical]` of the table scale: a level means a measured band of
+/// loss (the bands every sweep reports its measured faults in).
+pub const LOSS_BANDS: [f32; 3] = [0.10, 0.30, 0.60];
+/// The most strengths of one fault and mode read (further ones are ignored).
+pub const MAX_POINTS: usize = 8;
+
+/// Where an assessment's figure comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Source {
+    /// Measured at this fault, mode and strength.
+    Measured,
+    /// Interpolated between measured strengths of this fault and mode.
+    Interpolated,
+    /// Stronger than any measured strength: the strongest measured is held.
+    Beyond,
+    /// Not in the table (or the blob has none): the relevance severity ([`Policy::severity_in`])
+    /// under the blob's thresholds, a score and not a measured loss.
+    Relevance,
+}
+
+impl Source {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Measured => "measured",
+            Source::Interpolated => "interpolated",
+            Source::Beyond => "beyond",
+            Source::Relevance => "relevance",
+        }
+    }
+}
+
+/// How far the live conditions are from the table's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Drift {
+    /// The drift figure (module docs), in \[0, 1\].
+    pub value: f32,
+    /// The table's threshold.
+    pub threshold: f32,
+}
+
+impl Drift {
+    /// Whether the live conditions have left the table's.
+    pub fn exceeded(&self) -> bool {
+        self.value > self.threshold
+    }
+}
+
+/// The assessment of one fault in one mode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Assessment {
+    /// Expected loss (table scale), or the relevance score ([`Source::Relevance`]).
+    pub loss: f32,
+    /// Its 95 % interval (the score itself for relevance).
+    pub interval: [f32; 2],
+    /// Level of the expected loss.
+    pub level: Level,
+    /// Lowest and highest level within the interval (both `level` when it is inside one band).
+    pub levels: [Level; 2],
+    /// Where the figure comes from.
+    pub source: Source,
+    /// Episodes behind a table figure (the fewer of two interpolated points; 0 for relevance).
+    pub episodes: u16,
+    /// Goal tasks: the success rate lost (interpolated like the loss).
+    pub success_lost: Option<f32>,
+    /// With a live accumulator and a table: the drift of the live conditions.
+    pub drift: Option<Drift>,
+}
+
+/// A measured point: strength on the worse-is-larger axis, loss, interval, success lost.
+#[derive(Clone, Copy)]
+struct Point {
+    x: f32,
+    loss: f32,
+    lo: f32,
+    hi: f32,
+    success: Option<f32>,
+    episodes: u16,
+}
+
+/// A mode's strength on the worse-is-larger axis (module docs).
+fn weakness(mode: Mode) -> f32 {
+    match mode {
+        Mode::Zero | Mode::Stuck => 0.0,
+        Mode::Noisy(s) => s as f32,
+        Mode::Biased(b) => (b as f32).abs(),
+        Mode::Weak(k) => 1.0 - k as f32,
+    }
+}
+
+fn lerp(a: f32, b: f32, t: f32) -> f32 {
+    a + (b - a) * t
+}
+
+/// The level of `loss` under [`LOSS_BANDS`].
+pub fn loss_level(loss: f32) -> Level {
+    Level::of(loss, LOSS_BANDS)
+}
+
+/// The table's points of `fault` in `mode`'s kind of mode, monotone in strength.
+fn points(table: &FaultTable<'_>, fault: Fault, mode: Mode) -> ([Point; MAX_POINTS], usize) {
+    let (code, _) = mode_code(mode);
+    let mut out = [Point { x: 0.0, loss: 0.0, lo: 0.0, hi: 0.0, success: None, episodes: 0 }; MAX_POINTS];
+    let mut n = 0;
+    // Records are sorted by (kind, index, mode code, strength): binary search for the first.
+    let same = |r: &crate::table::Record| r.fault == fault && mode_code(r.mode).0 == code;
+    let before = |r: &crate::table::Record| {
+        let k = |f: Fault| match f {
+            Fault::Sensor(i) => (0u8, i),
+            Fault::Actuator(i) => (1u8, i),
+        };
+        (k(r.fault), mode_code(r.mode).0) < (k(fault), code)
+    };
+    let (mut lo, mut hi) = (0, table.len());
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        match table.record(mid) {
+            Some(r) if before(&r) => lo = mid + 1,
+            _ => hi = mid,
+        }
+    }
+    let mut i = lo;
+    while let Some(r) = table.record(i) {
+        if !same(&r) || n == MAX_POINTS {
+            break;
+        }
+        out[n] = Point {
+            x: weakness(r.mode),
+            loss: r.loss,
+            lo: r.interval[0],
+            hi: r.interval[1],
+            success: r.success_lost,
+            episodes: r.episodes,
+        };
+        n += 1;
+        i += 1;
+    }
+    // Increasing weakness (weak is stored by increasing k, i.e. decreasing weakness).
+    out[..n].sort_unstable_by(|a, b| a.x.total_cmp(&b.x));
+    for j in 1..n {
+        let p = out[j - 1];
+        let q = &mut out[j];
+        q.loss = q.loss.max(p.loss);
+        q.lo = q.lo.max(p.lo);
+        q.hi = q.hi.max(p.hi);
+    }
+    (out, n)
+}
+
+/// The table's figure for `fault` in `mode`, or `None` when it has no record of them.
+fn from_table(table: &FaultTable<'_>, fault: Fault, mode: Mode) -> Option<(Point, Source)> {
+    let (pts, n) = points(table, fault, mode);
+    let pts = &pts[..n];
+    let x = weakness(mode);
+    if matches!(mode, Mode::Zero | Mode::Stuck) {
+        return pts.first().map(|p| (*p, Source::Measured));
+    }
+    let last = *pts.last()?;
+    if let Some(p) = pts.iter().find(|p| p.x == x) {
+        return Some((*p, Source::Measured));
+    }
+    if x > last.x {
+        return Some((last, Source::Beyond));
+    }
+    let j = pts.iter().position(|p| p.x > x)?;
+    let a = if j == 0 {
+        Point { x: 0.0, loss: 0.0, lo: 0.0, hi: 0.0, success: pts[0].success.map(|_| 0.0), episodes: pts[0].episodes }
+    } else {
+        pts[j - 1]
+    };
+    let b = pts[j];
+    let t = if b.x > a.x { (x - a.x) / (b.x - a.x) } else { 1.0 };
+    let success = match (a.success, b.success) {
+        (Some(s), Some(u)) => Some(lerp(s, u, t)),
+        _ => None,
+    };
+    let p = Point {
+        x,
+        loss: lerp(a.loss, b.loss, t),
+        lo: lerp(a.lo, b.lo, t),
+        hi: lerp(a.hi, b.hi, t),
+        success,
+        episodes: a.episodes.min(b.episodes),
+    };
+    Some((p, Source::Interpolated))
+}
+
+/// The drift of `live`'s shares from the table's recorded ones (module docs).
+fn drift<const N: usize, const A: usize>(
+    table: &FaultTable<'_>,
+    live: &Accumulator<N, A>,
+    components: usize,
+    actions: usize,
+) -> Option<Drift> {
+    if live.steps() == 0 {
+        return None;
+    }
+    let mut total = 0.0f32;
+    for a in 0..actions {
+        for c in 0..components {
+            total += live.abs_mean(a, c);
+        }
+    }
+    if !(total.is_finite() && total > 0.0) {
+        return None;
+    }
+    let inv = 1.0 / total;
+    let mut sensor = 0.0f32;
+    for c in 0..components {
+        let share: f32 = (0..actions).map(|a| live.abs_mean(a, c)).sum::<f32>() * inv;
+        sensor += (share - table.sensor_profile(c)).abs();
+    }
+    let mut actuator = 0.0f32;
+    for a in 0..actions {
+        let share: f32 = (0..components).map(|c| live.abs_mean(a, c)).sum::<f32>() * inv;
+        actuator += (share - table.actuator_profile(a)).abs();
+    }
+    Some(Drift { value: 0.25 * (sensor + actuator), threshold: table.drift_threshold() })
+}
+
+impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Policy<'_, N, E, W, F, A> {
+    /// The blob's fault table, when it carries one (format version 2).
+    pub fn fault_table(&self) -> Option<&FaultTable<'_>> {
+        self.table.as_ref()
+    }
+
+    /// The assessment of `fault` failing in `mode` (module docs): the table's measured loss,
+    /// interpolated to the mode's strength, with its interval, level(s) and — given the robot's
+    /// `live` accumulator — the drift of its conditions; or, for a fault the table lacks, the
+    /// relevance severity of `live` (then `live` must have seen a step).
+    ///
+    /// Errors: [`RunError::UnknownIndex`] for a fault the policy does not have,
+    /// [`RunError::BadMode`] for a mode of the other kind or out of range,
+    /// [`RunError::EmptyAccumulator`] when only relevance could answer and `live` is absent or
+    /// empty.
+    pub fn assess(&self, fault: Fault, mode: Mode, live: Option<&Accumulator<N, A>>) -> Result<Assessment, RunError> {
+        let (index, count, what) = match fault {
+            Fault::Sensor(c) => (c, self.dims.components, "component"),
+            Fault::Actuator(a) => (a, self.dims.actions, "action"),
+        };
+        if index >= count {
+            return Err(RunError::UnknownIndex { what, index, count });
+        }
+        mode.weight(fault)?;
+        let (nc, na) = (self.dims.components, self.dims.actions);
+        if let Some(table) = &self.table
+            && let Some((p, source)) = from_table(table, fault, mode)
+        {
+            return Ok(Assessment {
+                loss: p.loss,
+                interval: [p.lo, p.hi],
+                level: loss_level(p.loss),
+                levels: [loss_level(p.lo), loss_level(p.hi)],
+                source,
+                episodes: p.episodes,
+                success_lost: p.success,
+                drift: live.and_then(|l| drift(table, l, nc, na)),
+            });
+        }
+        let live = live.ok_or(RunError::EmptyAccumulator)?;
+        let s = self.severity_in(live, fault, mode)?;
+        Ok(Assessment {
+            loss: s.score,
+            interval: [s.score, s.score],
+            level: s.level,
+            levels: [s.level, s.level],
+            source: Source::Relevance,
+            episodes: 0,
+            success_lost: None,
+            drift: self.table.as_ref().and_then(|t| drift(t, live, nc, na)),
+        })
+    }
+}
