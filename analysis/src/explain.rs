@@ -52,6 +52,10 @@ pub struct ExplainReport {
     pub severity: SeverityScores,
     /// |absorbed| / |μ|: the share of relevance biases and the stabiliser take.
     pub unexplained_share: Unexplained,
+    /// The runtime's assessment of every lost sensor and blocked actuator with these episodes'
+    /// relevance (`Policy::assess`; absent in reports written before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub assessment: Option<crate::assessment::AssessmentRecord>,
 }
 
 /// `thesis`.
@@ -167,6 +171,8 @@ pub fn explain(policy: &HostPolicy<'_>, name: &str, robot: Robot, episodes: usiz
     let per_action: Vec<f64> = watch.abs_absorbed.iter().zip(&watch.abs_mu).map(|(b, m)| b / m.max(1e-12)).collect();
     let all = watch.abs_absorbed.iter().sum::<f64>() / watch.abs_mu.iter().sum::<f64>().max(1e-12);
     let (return_mean, return_std) = mean_std(&returns);
+    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+    let assessment = crate::assessment::assess(policy, &graph, &crate::assessment::thesis_faults(&graph), Some(&watch.all))?;
     Ok(ExplainReport {
         schema: SCHEMA.into(),
         schema_version: SCHEMA_VERSION,
@@ -188,6 +194,7 @@ pub fn explain(policy: &HostPolicy<'_>, name: &str, robot: Robot, episodes: usiz
         },
         severity: SeverityScores { sensor, sensor_std: sensor_sd, actuator, actuator_std: actuator_sd },
         unexplained_share: Unexplained { per_action, all },
+        assessment: Some(assessment),
     })
 }
 
@@ -243,7 +250,12 @@ impl ExplainReport {
                 ],
             ),
         ];
-        gnrel_plot::bars(path, &format!("{}: importance over {} episodes (±1 sd)", self.env, self.episodes), &groups)
-            .map_err(|e| Error::plot(path, e))
+        gnrel_plot::bars(
+            path,
+            &format!("{}: importance over {} episodes (±1 sd)", self.env, self.episodes),
+            "importance / share of |R|",
+            &groups,
+        )
+        .map_err(|e| Error::plot(path, e))
     }
 }

@@ -21,6 +21,7 @@
 //! through [`gnrel_plot`].
 #![deny(missing_docs)]
 
+pub mod assessment;
 pub mod calibration;
 mod error;
 pub mod explain;
@@ -29,6 +30,7 @@ pub mod levels;
 mod ordered;
 pub mod stats;
 pub mod study;
+pub mod table;
 
 pub use error::{Error, Result};
 pub use ordered::Ordered;

@@ -2,13 +2,13 @@
 //! came from) and the open JSON dump of topology and weights ([`PolicyJson`], schema:
 //! `docs/policy-json.md`).
 use crate::PolicyWeights;
-use gnrel_runtime::blob::{FORMAT_VERSION, LAYER_NAMES};
+use gnrel_runtime::blob::{FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, LAYER_NAMES};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 
 /// Version of the JSON dump's schema.
-pub const JSON_SCHEMA_VERSION: u32 = 1;
+pub const JSON_SCHEMA_VERSION: u32 = 2;
 /// The largest manifest read.
 pub const MAX_MANIFEST_BYTES: u64 = 16 << 20;
 
@@ -173,6 +173,26 @@ pub struct Provenance {
     /// The thresholds' calibration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<Calibration>,
+    /// The measured fault table's sweep (`gnrel calibrate --table`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault_table: Option<TableSource>,
+}
+
+/// `fault_table`: the sweep a blob's fault table was written from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TableSource {
+    /// The `faults.json`, as given.
+    pub faults: String,
+    /// SHA-256 of its bytes.
+    pub sha256: String,
+    /// Records written.
+    pub records: usize,
+    /// Bytes of the table section.
+    pub bytes: usize,
+    /// Seed of the sweep's first episode.
+    pub seed: u64,
+    /// Episodes per condition.
+    pub episodes: usize,
 }
 
 /// `exported`: which actor of the checkpoint.
@@ -311,7 +331,7 @@ impl Manifest {
         let crc = blob.len().checked_sub(4).map(|i| u32::from_le_bytes([blob[i], blob[i + 1], blob[i + 2], blob[i + 3]]));
         Manifest {
             format: "gnrl".into(),
-            format_version: FORMAT_VERSION,
+            format_version: u16::from_le_bytes([blob.get(4).copied().unwrap_or(0), blob.get(5).copied().unwrap_or(0)]),
             environment: p.topology.robot.clone(),
             aggregation: p.aggregation.name().into(),
             width: p.width,
@@ -372,6 +392,105 @@ pub struct PolicyJson {
     pub log_std: String,
     /// Every layer.
     pub layers: Vec<LayerJson>,
+    /// (version 2) The blob's measured fault table, when it carries one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault_table: Option<FaultTableJson>,
+}
+
+/// `fault_table`: the blob's measured fault table (`gnrel_runtime::table`), open.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FaultTableJson {
+    /// Table section version.
+    pub table_version: u8,
+    /// Nominal episodes behind it.
+    pub episodes: u16,
+    /// Seed of its first episode.
+    pub seed: u32,
+    /// Shift kind it was measured under (0: none) and its strength.
+    pub shift: u16,
+    /// See `shift`.
+    pub shift_strength: f64,
+    /// Mean nominal return (the loss scale's 0).
+    pub nominal_return: f64,
+    /// Mean random-policy return (the loss scale's 1).
+    pub random_return: f64,
+    /// Drift threshold.
+    pub drift_threshold: f64,
+    /// Recorded relevance profile: each component's share.
+    pub sensor_profile: Vec<f64>,
+    /// Each action's share.
+    pub actuator_profile: Vec<f64>,
+    /// Every measured fault.
+    pub records: Vec<FaultTableRecord>,
+}
+
+/// One measured fault of `fault_table.records`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FaultTableRecord {
+    /// `sensor` or `actuator`.
+    pub kind: String,
+    /// Component (sensor) or action (actuator) index.
+    pub index: usize,
+    /// `zero`, `stuck`, `noisy`, `biased` or `weak`.
+    pub mode: String,
+    /// σ, b or k (0 for zero and stuck).
+    pub strength: f64,
+    /// Loss (0 nominal, 1 random policy).
+    pub loss: f64,
+    /// Its 95 % interval.
+    pub interval: [f64; 2],
+    /// Episodes behind it.
+    pub episodes: u16,
+    /// Goal tasks: the success rate lost.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_lost: Option<f64>,
+}
+
+impl FaultTableJson {
+    /// The open form of a table section (`None` when it does not parse for these dimensions).
+    pub fn of(bytes: &[u8], components: usize, actions: usize) -> Option<Self> {
+        use gnrel_runtime::{Fault, Mode};
+        let t = gnrel_runtime::FaultTable::parse(bytes, components, actions).ok()?;
+        let records = t
+            .records()
+            .map(|r| {
+                let (kind, index) = match r.fault {
+                    Fault::Sensor(i) => ("sensor", i),
+                    Fault::Actuator(i) => ("actuator", i),
+                };
+                let (mode, strength) = match r.mode {
+                    Mode::Zero => ("zero", 0.0),
+                    Mode::Stuck => ("stuck", 0.0),
+                    Mode::Noisy(s) => ("noisy", s),
+                    Mode::Biased(b) => ("biased", b),
+                    Mode::Weak(k) => ("weak", k),
+                };
+                FaultTableRecord {
+                    kind: kind.into(),
+                    index,
+                    mode: mode.into(),
+                    strength,
+                    loss: f64::from(r.loss),
+                    interval: r.interval.map(f64::from),
+                    episodes: r.episodes,
+                    success_lost: r.success_lost.map(f64::from),
+                }
+            })
+            .collect();
+        Some(FaultTableJson {
+            table_version: gnrel_runtime::table::TABLE_VERSION,
+            episodes: t.episodes(),
+            seed: t.seed(),
+            shift: t.conditions().shift,
+            shift_strength: f64::from(t.conditions().strength),
+            nominal_return: f64::from(t.nominal_return()),
+            random_return: f64::from(t.random_return()),
+            drift_threshold: f64::from(t.drift_threshold()),
+            sensor_profile: (0..components).map(|c| f64::from(t.sensor_profile(c))).collect(),
+            actuator_profile: (0..actions).map(|a| f64::from(t.actuator_profile(a))).collect(),
+            records,
+        })
+    }
 }
 
 /// One layer of the dump.
@@ -409,7 +528,7 @@ impl PolicyJson {
         PolicyJson {
             schema: "gnrel-policy-json".into(),
             schema_version: JSON_SCHEMA_VERSION,
-            blob_format_version: FORMAT_VERSION,
+            blob_format_version: if p.topology.fault_table.is_empty() { FORMAT_VERSION_NO_TABLE } else { FORMAT_VERSION },
             environment: p.topology.robot.clone(),
             aggregation: p.aggregation.name().into(),
             width: p.width,
@@ -419,6 +538,7 @@ impl PolicyJson {
             action: "centre + half * tanh(mean), centre = (lo + hi) / 2, half = (hi - lo) / 2".into(),
             log_std: "raw head output; the trainer's log sigma is -5 + 3.5 * (tanh(raw) + 1)".into(),
             layers,
+            fault_table: FaultTableJson::of(&p.topology.fault_table, d.components, d.actions),
         }
     }
 

@@ -42,14 +42,27 @@ pub enum RewriteError {
 }
 
 /// `policy`'s weights with severity thresholds `thresholds`, and their blob: everything but the
-/// thresholds copied, and the written blob parsed back and checked to hold the same weights.
+/// thresholds copied (its fault table too), and the written blob parsed back and checked to
+/// hold the same weights.
 pub fn with_thresholds(policy: &HostPolicy<'_>, thresholds: [f32; 3]) -> Result<(PolicyWeights, Vec<u8>), RewriteError> {
+    let table = policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec());
+    rewrite(policy, thresholds, table)
+}
+
+/// `policy`'s weights with `thresholds` and the fault table section `table` (empty: none;
+/// `gnrel_runtime::table`), and their blob, parsed back and checked to hold the same weights,
+/// thresholds and table.
+pub fn rewrite(policy: &HostPolicy<'_>, thresholds: [f32; 3], table: Vec<u8>) -> Result<(PolicyWeights, Vec<u8>), RewriteError> {
     let mut weights = PolicyWeights::from_policy(policy);
     weights.topology.thresholds = thresholds;
+    weights.topology.fault_table = table;
     let blob = weights.to_blob()?;
     let same = {
         let check = HostPolicy::parse(&blob).map_err(RewriteError::Parse)?;
-        PolicyWeights::from_policy(&check).layers == weights.layers && check.thresholds() == thresholds
+        let table = check.fault_table().map_or(&[][..], |t| t.bytes());
+        PolicyWeights::from_policy(&check).layers == weights.layers
+            && check.thresholds() == thresholds
+            && table == weights.topology.fault_table
     };
     if !same {
         return Err(RewriteError::Changed);

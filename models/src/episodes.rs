@@ -126,6 +126,21 @@ pub fn blob_episodes(policy: &HostPolicy<'_>, env: FaultyEnv, engine: Engine, ep
         .collect()
 }
 
+/// The outcomes of fixed-seed episodes of a uniformly random policy on `robot` (the actions
+/// seeded by `seed`): the loss scale's 1 (a fault that costs as much as acting at random).
+pub fn random_episodes(robot: Robot, episodes: usize, seed: u64) -> Result<Vec<Outcome>, Error> {
+    let env = Env::new(robot, seed)?;
+    let mut ctl = crate::controllers::RandomController::new(env.graph(), seed);
+    let mut env = FaultyEnv::nominal(env);
+    run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut Unobserved)?
+        .into_iter()
+        .map(|ep| {
+            let success = ep.success;
+            Ok((ep.into_return()?, success))
+        })
+        .collect()
+}
+
 /// Each observation feature's nominal spread: its standard deviation over `episodes` fault-free
 /// episodes of `policy` on the runtime (seeds [`fixed_seeds`]`(seed, episodes)`), the unit of
 /// noisy and biased sensor faults.

@@ -54,6 +54,19 @@ pub fn faulted_command(mode: Mode, x: f64, first: f64) -> f64 {
     }
 }
 
+/// The strengths a sweep measures each parametrised mode at.
+pub struct Strengths {
+    /// Noisy sensors: σ in nominal spreads.
+    pub noisy: [f64; 3],
+    /// Biased sensors: b in nominal spreads.
+    pub bias: [f64; 3],
+    /// Weak actuators: gain k.
+    pub weak: [f64; 3],
+}
+
+/// What `gnrel faults` sweeps ([`Injection::sweep`]).
+pub const SWEEP_STRENGTHS: Strengths = Strengths { noisy: [0.25, 0.5, 1.0], bias: [0.5, 1.0, 2.0], weak: [0.25, 0.5, 0.75] };
+
 /// A fault and how it fails.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Injection {
@@ -74,13 +87,29 @@ impl Injection {
         matches!(self.mode, Mode::Noisy(_) | Mode::Biased(_))
     }
 
-    /// Every mode of `fault`'s kind, with the default strengths of a sweep: sensors occluded,
-    /// stuck, noisy (σ = 0.5 spread), biased (1 spread); actuators blocked, weak (k = 0.5),
-    /// stuck.
+    /// Every mode of `fault`'s kind, each parametrised mode at [`SWEEP_STRENGTHS`]' three
+    /// strengths (so that the runtime can interpolate the strength a robot reports): sensors
+    /// occluded, stuck, noisy σ 0.25 / 0.5 / 1 spread, biased b 0.5 / 1 / 2 spreads; actuators
+    /// blocked, weak k 0.25 / 0.5 / 0.75, stuck.
     pub fn sweep(fault: Fault) -> Vec<Injection> {
         let modes: &[Mode] = match fault {
-            Fault::Sensor(_) => &[Mode::Zero, Mode::Stuck, Mode::Noisy(0.5), Mode::Biased(1.0)],
-            Fault::Actuator(_) => &[Mode::Zero, Mode::Weak(0.5), Mode::Stuck],
+            Fault::Sensor(_) => &[
+                Mode::Zero,
+                Mode::Stuck,
+                Mode::Noisy(SWEEP_STRENGTHS.noisy[0]),
+                Mode::Noisy(SWEEP_STRENGTHS.noisy[1]),
+                Mode::Noisy(SWEEP_STRENGTHS.noisy[2]),
+                Mode::Biased(SWEEP_STRENGTHS.bias[0]),
+                Mode::Biased(SWEEP_STRENGTHS.bias[1]),
+                Mode::Biased(SWEEP_STRENGTHS.bias[2]),
+            ],
+            Fault::Actuator(_) => &[
+                Mode::Zero,
+                Mode::Weak(SWEEP_STRENGTHS.weak[0]),
+                Mode::Weak(SWEEP_STRENGTHS.weak[1]),
+                Mode::Weak(SWEEP_STRENGTHS.weak[2]),
+                Mode::Stuck,
+            ],
         };
         modes.iter().map(|&mode| Injection { fault, mode }).collect()
     }

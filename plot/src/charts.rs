@@ -102,11 +102,14 @@ pub fn matrix(
 
 /// Bar charts of `groups` (title, labels, and per series name, means and error half-widths),
 /// one chart per group stacked vertically: the thesis read-out beside the severity, with ±1
-/// standard deviation over episodes as error bars.
+/// standard deviation over episodes as error bars, `y_label` on the value axis. The value axis
+/// leaves the top third free for the legend (upper right), so that it covers no bar or error
+/// marker.
 #[allow(clippy::type_complexity)]
 pub fn bars(
     path: &Path,
     title: &str,
+    y_label: &str,
     groups: &[(&str, Vec<String>, Vec<(&str, Vec<f64>, Vec<f64>)>)],
 ) -> Result<(), Box<dyn std::error::Error>> {
     let text = font_available();
@@ -125,15 +128,15 @@ pub fn bars(
             .caption(if text { *gtitle } else { "" }, ("sans-serif", 16))
             .margin(15)
             .x_label_area_size(if text { 40 } else { 5 })
-            .y_label_area_size(if text { 50 } else { 5 })
-            .build_cartesian_2d(0.0..n as f64, 0.0..axis_range(0.0, top * 1.15, (0.0, 1.0)).1)?;
+            .y_label_area_size(if text { 70 } else { 5 })
+            .build_cartesian_2d(0.0..n as f64, 0.0..axis_range(0.0, top * 1.5, (0.0, 1.0)).1)?;
         // One label per bar group, at its centre.
         let label = |x: &f64| {
             let i = x.floor() as usize;
             if (*x - i as f64 - 0.5).abs() < 0.26 { labels.get(i).cloned().unwrap_or_default() } else { String::new() }
         };
         let mut mesh = chart.configure_mesh();
-        mesh.disable_x_mesh().x_labels(2 * n.max(1) + 1).x_label_formatter(&label);
+        mesh.disable_x_mesh().x_labels(2 * n.max(1) + 1).x_label_formatter(&label).y_desc(y_label);
         if !text {
             mesh.disable_x_axis().disable_y_axis();
         }
@@ -152,7 +155,12 @@ pub fn bars(
             }))?;
         }
         if text {
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
         }
     }
     root.present()?;

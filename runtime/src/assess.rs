@@ -224,6 +224,14 @@ fn from_table(table: &FaultTable<'_>, fault: Fault, mode: Mode) -> Option<(Point
     Some((p, Source::Interpolated))
 }
 
+/// The drift figure between a live profile and a recorded one (module docs): each the sensor
+/// shares (one per component) and the actuator shares (one per action); the one definition,
+/// used by the runtime and by the sweeps that measure its threshold.
+pub fn drift_between(live_sensor: &[f32], live_actuator: &[f32], recorded_sensor: &[f32], recorded_actuator: &[f32]) -> f32 {
+    let tv = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f32>();
+    0.25 * (tv(live_sensor, recorded_sensor) + tv(live_actuator, recorded_actuator))
+}
+
 /// The drift of `live`'s shares from the table's recorded ones (module docs).
 fn drift<const N: usize, const A: usize>(
     table: &FaultTable<'_>,
@@ -231,30 +239,34 @@ fn drift<const N: usize, const A: usize>(
     components: usize,
     actions: usize,
 ) -> Option<Drift> {
+    let (components, actions) = (components.min(N), actions.min(A));
     if live.steps() == 0 {
         return None;
     }
-    let mut total = 0.0f32;
+    let (mut sensor, mut actuator) = ([0.0f32; N], [0.0f32; A]);
     for a in 0..actions {
         for c in 0..components {
-            total += live.abs_mean(a, c);
+            let m = live.abs_mean(a, c);
+            sensor[c] += m;
+            actuator[a] += m;
         }
     }
+    let total: f32 = actuator[..actions].iter().sum();
     if !(total.is_finite() && total > 0.0) {
         return None;
     }
     let inv = 1.0 / total;
-    let mut sensor = 0.0f32;
+    let (mut rs, mut ra) = ([0.0f32; N], [0.0f32; A]);
     for c in 0..components {
-        let share: f32 = (0..actions).map(|a| live.abs_mean(a, c)).sum::<f32>() * inv;
-        sensor += (share - table.sensor_profile(c)).abs();
+        sensor[c] *= inv;
+        rs[c] = table.sensor_profile(c);
     }
-    let mut actuator = 0.0f32;
     for a in 0..actions {
-        let share: f32 = (0..components).map(|c| live.abs_mean(a, c)).sum::<f32>() * inv;
-        actuator += (share - table.actuator_profile(a)).abs();
+        actuator[a] *= inv;
+        ra[a] = table.actuator_profile(a);
     }
-    Some(Drift { value: 0.25 * (sensor + actuator), threshold: table.drift_threshold() })
+    let value = drift_between(&sensor[..components], &actuator[..actions], &rs[..components], &ra[..actions]);
+    Some(Drift { value, threshold: table.drift_threshold() })
 }
 
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Policy<'_, N, E, W, F, A> {

@@ -49,7 +49,7 @@ pub mod severity;
 pub mod table;
 pub mod write;
 
-pub use assess::{Assessment, Drift, LOSS_BANDS, Source};
+pub use assess::{Assessment, Drift, LOSS_BANDS, Source, drift_between, loss_level};
 pub use blob::{Aggregation, Dims};
 pub use crc::{Crc32, crc32};
 pub use error::{BlobError, ObsError, RunError};

@@ -13,15 +13,23 @@
 //! sweeps that were not fitted (the policy's own, other seeds') and records that out-of-sample
 //! agreement in the manifest.
 //!
-//! Only the thresholds change (`gnrel_exporter::with_thresholds`: the written blob is checked to
-//! hold the same weights). The manifest beside the input (`FILE.manifest.json`), when there is
+//! `--table A/faults.json` writes the measured fault table into the blob (format version 2,
+//! `gnrel_runtime::table`): every fault of that sweep — which must be a `gnrel faults` sweep of
+//! this very blob (its `policy_sha256`) — with its loss (0 nominal, 1 random policy), interval
+//! and episodes, the nominal relevance profile and the drift threshold. `Policy::assess` then
+//! answers from it. `--faults` may then be left out (the thresholds stay as they are; they
+//! serve the relevance fallback, for faults the table lacks).
+//!
+//! Only the thresholds and the table change (`gnrel_exporter::rewrite`: the written blob is
+//! checked to hold the same weights). The manifest beside the input (`FILE.manifest.json`), when there is
 //! one, is carried over with the new size and checksums and a `calibration` record in its
 //! provenance; `--json` writes the open dump too.
-use super::shared::{PolicyFile, check_file_outputs, print_stdout};
+use super::shared::{BadInput, PolicyFile, check_file_outputs, print_stdout, robot_of};
 use anyhow::{Context, Result};
 use gnrel_analysis::calibration::{Input, fit};
-use gnrel_exporter::manifest::{Calibration, Provenance};
-use gnrel_exporter::{Manifest, manifest_path, with_thresholds, write_product};
+use gnrel_analysis::faults::FaultsReport;
+use gnrel_exporter::manifest::{Calibration, Provenance, TableSource, sha256_hex};
+use gnrel_exporter::{Manifest, manifest_path, rewrite, write_product};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -29,9 +37,14 @@ pub struct Args {
     /// The policy blob whose thresholds to set.
     #[arg(long)]
     policy: PathBuf,
-    /// A `faults.json` of `gnrel faults` (repeat for several sweeps; same robot as the policy).
-    #[arg(long = "faults", required = true)]
+    /// A `faults.json` of `gnrel faults` (repeat for several sweeps; same robot as the policy):
+    /// the threshold fit.
+    #[arg(long = "faults", required_unless_present = "table")]
     faults: Vec<PathBuf>,
+    /// A `faults.json` of `gnrel faults` of this blob: written into it as its measured fault
+    /// table.
+    #[arg(long)]
+    table: Option<PathBuf>,
     /// A `faults.json` to check the fitted thresholds on without fitting it (repeat): its level
     /// agreement is printed and recorded as out of sample.
     #[arg(long = "held-out")]
@@ -54,18 +67,69 @@ pub fn run(a: Args) -> Result<()> {
     // The input blob's manifest belongs to the input: never an output.
     let input_manifest = manifest_path(&a.policy);
     let mut inputs: Vec<&Path> = vec![a.policy.as_path(), input_manifest.as_path()];
-    inputs.extend(a.faults.iter().chain(&a.held_out).map(PathBuf::as_path));
+    inputs.extend(a.faults.iter().chain(&a.held_out).chain(&a.table).map(PathBuf::as_path));
     check_file_outputs(&inputs, &outputs, a.force)?;
     let file = PolicyFile::read(&a.policy)?;
     let policy = file.parse()?;
     let before = policy.thresholds();
     let input = Input { path: &a.policy, bytes: file.bytes(), robot: policy.robot(), thresholds: before };
-    let (thresholds, calibration) = fit(&input, &a.faults, &a.held_out)?;
-    let (weights, blob) = with_thresholds(&policy, thresholds).context("the calibrated blob")?;
+    let (thresholds, calibration) = match a.faults.is_empty() {
+        true => (before, None),
+        false => fit(&input, &a.faults, &a.held_out).map(|(t, c)| (t, Some(c)))?,
+    };
+    let (table, source) = match &a.table {
+        Some(path) => {
+            let (bytes, source) = read_table(path, &policy, &file)?;
+            (bytes, Some(source))
+        }
+        None => (policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()), None),
+    };
+    let (weights, blob) = rewrite(&policy, thresholds, table).context("the calibrated blob")?;
     let old = Manifest::read(&manifest_path(&a.policy)).map(|m| m.provenance).unwrap_or_default();
-    let m = Manifest::new(&weights, &blob, Provenance { calibration: Some(calibration), ..old });
+    let provenance =
+        Provenance { calibration: calibration.or(old.calibration.clone()), fault_table: source.or(old.fault_table.clone()), ..old };
+    let m = Manifest::new(&weights, &blob, provenance);
     write_product(&weights, &a.out, &blob, &m, a.json.as_deref())?;
-    print_stdout(&summary(&a.out, before, thresholds, m.provenance.calibration.as_ref()))
+    let mut text = match (&a.faults.is_empty(), m.provenance.calibration.as_ref()) {
+        (false, c) => summary(&a.out, before, thresholds, c),
+        (true, _) => format!("{}: thresholds unchanged ({:.4} / {:.4} / {:.4})\n", a.out.display(), before[0], before[1], before[2]),
+    };
+    if let (Some(_), Some(t)) = (&a.table, m.provenance.fault_table.as_ref()) {
+        text += &format!(
+            "fault table: {} faults measured over {} episodes from seed {}, {} bytes (from {})\n",
+            t.records, t.episodes, t.seed, t.bytes, t.faults
+        );
+    }
+    print_stdout(&text)
+}
+
+/// The fault table of `--table`: a sweep of this very blob (its bytes' SHA-256), refused
+/// otherwise.
+fn read_table(path: &Path, policy: &gnrel_runtime::host::HostPolicy<'_>, file: &PolicyFile) -> Result<(Vec<u8>, TableSource)> {
+    let (report, bytes) = FaultsReport::read_with_bytes(path)?;
+    let sha = sha256_hex(file.bytes());
+    if report.policy_sha256.as_deref() != Some(sha.as_str()) {
+        return Err(BadInput(format!(
+            "{}: a sweep of another blob (policy_sha256 {}); --table takes a `gnrel faults` sweep of {} itself",
+            path.display(),
+            report.policy_sha256.as_deref().unwrap_or("absent: a version 2 report"),
+            file.path.display()
+        ))
+        .into());
+    }
+    let robot = robot_of(policy, &file.path.display().to_string())?;
+    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+    let d = policy.dims();
+    let table = gnrel_analysis::table::from_report(&report, path, &graph, d.components, d.actions)?;
+    let source = TableSource {
+        faults: path.display().to_string(),
+        sha256: sha256_hex(&bytes),
+        records: report.faults.len(),
+        bytes: table.len(),
+        seed: report.seed,
+        episodes: report.episodes,
+    };
+    Ok((table, source))
 }
 
 /// What `calibrate` prints.

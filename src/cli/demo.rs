@@ -1,7 +1,9 @@
 //! `gnrel demo`: the main job. Runs the shipped, trained HalfCheetah GN policy
 //! (`policies/half_cheetah.gnrl`) closed-loop in MuJoCo on the no_std runtime, prints the
 //! episode return, the relevance heatmap (thesis read-out) as a table and as a PNG it names,
-//! and the fault-severity rankings.
+//! the assessment of every lost sensor and blocked actuator (`Policy::assess`: the blob's
+//! measured loss, its interval, level and source, and the drift of this run's relevance from
+//! the table's conditions), and beside it the relevance severity rankings.
 //!
 //! `--policy FILE.gnrl` runs another blob; `--policy random` a randomly initialised GN, and
 //! every line of its output says so.
@@ -97,7 +99,11 @@ pub fn run(args: Args) -> Result<()> {
     let success = super::shared::goal_text(ep.success);
     let (steps, ret) = (ep.steps, ep.into_return()?);
     println!("episode: {steps} steps, return {ret:.2}{success}{label}");
-    print_readout(&policy, &acc, calibration(&file.path, policy.thresholds()).as_ref())?;
+    print_heatmap(&policy, &acc)?;
+    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+    let assessed = gnrel_analysis::assessment::assess(&policy, &graph, &gnrel_analysis::assessment::thesis_faults(&graph), Some(&acc))?;
+    print!("\n{}", assessed.text());
+    print_severity(&policy, &acc, calibration(&file.path, policy.thresholds()).as_ref())?;
 
     let readout = acc.readout()?;
     let (comps, acts) = (policy.components(), policy.actions());
@@ -128,8 +134,8 @@ fn held_out_text(c: &Calibration) -> String {
     }
 }
 
-/// The heatmap table and both severity rankings, with what the levels mean.
-fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Option<&Calibration>) -> Result<()> {
+/// The heatmap table.
+fn print_heatmap(policy: &HostPolicy<'_>, acc: &HostAccumulator) -> Result<()> {
     let readout = acc.readout()?;
     let (comps, acts) = (policy.components(), policy.actions());
     println!("\nrelevance heatmap (ε-rule; mean over steps, each action row / its max |R|):");
@@ -149,9 +155,16 @@ fn print_readout(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Op
         }
         println!();
     }
+    Ok(())
+}
+
+/// Both relevance severity rankings (the runtime's live read-out beside the assessment), with
+/// what their levels mean.
+fn print_severity(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Option<&Calibration>) -> Result<()> {
+    let (comps, acts) = (policy.components(), policy.actions());
     let t = policy.thresholds();
     println!(
-        "\nseverity: a component's or action's share of the relevance magnitude (scores sum to 1 per kind; docs/faults.md),\n  listed for lost sensors (occluded) and blocked actuators; a fault in another mode scores the share × the mode's\n  relative size (stuck √2, noisy=σ σ, bias=b 1.25·|b|, weak=k 1 − k)"
+        "\nrelevance severity (beside the assessment; not a measured loss): a component's or action's share of the relevance magnitude (scores sum to 1 per kind; docs/faults.md),\n  listed for lost sensors (occluded) and blocked actuators; a fault in another mode scores the share × the mode's\n  relative size (stuck √2, noisy=σ σ, bias=b 1.25·|b|, weak=k 1 − k)"
     );
     let bands = "negligible < 10 %, minor 10–30 %, major 30–60 %, critical > 60 % of the return lost";
     match calibration {

@@ -1,6 +1,11 @@
 //! `gnrel eval --policy FILE --episodes K --seed S [--fault sensor:NAME|actuator:NAME]
 //! [--engine runtime|host] [--json]`: per-episode returns, mean and std of a `.gnrl` policy.
 //!
+//! With `--fault`, it prints the runtime's assessment of the fault (`Policy::assess` from the
+//! blob's fault table; `--json`: `assessment`) and, when the blob has a table, the loss these
+//! episodes measured on the table's scale (`measured_loss`: 0 its nominal return, 1 its
+//! random policy's) — the assessment checked on the episodes just run.
+//!
 //! `--engine runtime` (default) runs the blob on the no_std runtime; `--engine host` on the
 //! f64 reference model built from the same blob. A corrupt, truncated or wrong-version blob
 //! is refused with the runtime's typed error message and exit status 2.
@@ -43,6 +48,10 @@ struct EvalJson<'a> {
     success_rate: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     successes: Option<Vec<Option<bool>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    assessment: Option<&'a gnrel_analysis::assessment::AssessedFault>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    measured_loss: Option<f64>,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -67,6 +76,11 @@ pub fn run(args: Args) -> Result<()> {
     let returns: Vec<f64> = outcomes.iter().map(|e| e.0).collect();
     let rate = success_rate(&outcomes);
     let (mean, std) = mean_std(&returns);
+    let assessed = fault.map(|f| gnrel_analysis::assessment::assess(&policy, &graph, &[f], None)).transpose()?;
+    let measured_loss = policy.fault_table().filter(|_| fault.is_some()).map(|t| {
+        let (n, r) = (f64::from(t.nominal_return()), f64::from(t.random_return()));
+        (n - mean) / (n - r).max(1e-9 * (1.0 + n.abs()))
+    });
     if args.json {
         let out = EvalJson {
             policy: &name,
@@ -80,6 +94,8 @@ pub fn run(args: Args) -> Result<()> {
             std,
             success_rate: rate,
             successes: rate.map(|_| outcomes.iter().map(|e| e.1).collect()),
+            assessment: assessed.as_ref().and_then(|a| a.faults.first()),
+            measured_loss,
         };
         print_stdout(&(serde_json::to_string_pretty(&out)? + "\n"))
     } else {
@@ -94,6 +110,12 @@ pub fn run(args: Args) -> Result<()> {
             text += &format!("; success {n}/{} ({:.0} %)", outcomes.len(), 100.0 * rate);
         }
         text += "\n";
+        if let Some(a) = &assessed {
+            text += &a.text();
+            if let Some(l) = measured_loss {
+                text += &format!("these episodes' loss on the table's scale: {l:.3} ({})\n", gnrel_runtime::loss_level(l as f32).name());
+            }
+        }
         print_stdout(&text)
     }
 }

@@ -45,8 +45,9 @@ pub fn run(a: Args) -> Result<()> {
         importance,
     ];
     gnrel_files::commit_all(parts)?;
+    let assessed = report.assessment.as_ref().map(|a| a.text()).unwrap_or_default();
     print_stdout(&format!(
-        "{}: {episodes} episodes, return {:.1} ± {:.1}; unexplained share {:.0} %\nreport: {}\n",
+        "{}: {episodes} episodes, return {:.1} ± {:.1}; unexplained share {:.0} %\n{assessed}report: {}\n",
         robot.id(),
         report.return_mean,
         report.return_std,

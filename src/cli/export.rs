@@ -84,6 +84,7 @@ fn provenance(
         evaluation_host: Some(host),
         training_final_eval: Recorded::Present(record(serde_json::to_value(summary.map(|s| s.final_eval)))?),
         calibration: None,
+        fault_table: None,
     })
 }
 

@@ -99,8 +99,10 @@ pub fn run(a: Args) -> Result<()> {
     bar.0.finish_and_clear();
     let critic = a.critic.as_ref().zip(sweep.critic.as_ref());
     let critic = critic.map(|(path, e)| CriticRecord { checkpoint: path.display().to_string(), actor_gap: e.actor_gap });
-    let head = Head { policy: name, env: robot.id().into(), episodes, seed, epsilon: policy.epsilon(), critic };
-    let report = FaultsReport::build(head, &sweep.rows, &sweep.nominal);
+    let table = report::TableRecord::of(&policy, seed, episodes, &sweep.nominal.profile);
+    let policy_sha256 = gnrel_exporter::manifest::sha256_hex(file.bytes());
+    let head = Head { policy: name, env: robot.id().into(), episodes, seed, epsilon: policy.epsilon(), critic, policy_sha256, table };
+    let report = FaultsReport::build(head, &sweep.rows, &sweep.nominal, sweep.random.clone());
 
     let png = Staged::new(&png_path)?;
     report::scatter(png.tmp_path(), robot.id(), episodes, &sweep.rows)?;
@@ -111,10 +113,12 @@ pub fn run(a: Args) -> Result<()> {
     let c = &report.correlation;
     let fmt = |x: &Correlation| format!("{:+.2} (p {:.4})", x.spearman.unwrap_or(f64::NAN), x.p_value.unwrap_or(f64::NAN));
     print_stdout(&format!(
-        "{}: nominal return {:.1}; {} faults × {episodes} episodes\nSpearman ρ (severity vs drop): sensor {}, actuator {}, pooled {}\nlevels within the measured band: {}/{}\nreport: {}\n",
+        "{}: nominal return {:.1}, random policy {:.1} (the loss scale: 0 and 1); {} faults × {episodes} episodes\n{}Spearman ρ (assessment vs drop): sensor {}, actuator {}, pooled {}\nlevels within the measured band: {}/{}\nreport: {}\n",
         robot.id(),
         report.nominal.return_mean,
+        sweep.random.return_mean,
         sweep.rows.len(),
+        table_line(report.table.as_ref()),
         fmt(&c.sensor),
         fmt(&c.actuator),
         fmt(&c.pooled),
@@ -122,4 +126,21 @@ pub fn run(a: Args) -> Result<()> {
         report.level_agreement.of,
         out.display()
     ))
+}
+
+/// What `faults` prints of the swept blob's own fault table.
+fn table_line(t: Option<&report::TableRecord>) -> String {
+    match t {
+        None => "the blob has no fault table: the assessment is the relevance severity\n".into(),
+        Some(t) => format!(
+            "the blob's fault table: {} records from {} episodes at seed {} ({}); drift of these episodes {:.4} (threshold {:.4}{})\n",
+            t.records,
+            t.episodes,
+            t.seed,
+            if t.in_sample { "these seeds: in sample" } else { "other seeds" },
+            t.drift,
+            t.drift_threshold,
+            if t.drift_exceeded { ", exceeded" } else { "" }
+        ),
+    }
 }

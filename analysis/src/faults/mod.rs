@@ -40,11 +40,13 @@ pub struct Sweep {
     pub rows: Vec<report::Row>,
     /// The critics' evaluation, when given.
     pub critic: Option<critic::Evaluation>,
+    /// The uniformly random policy on the same seeds.
+    pub random: report::NominalRecord,
 }
 
 /// Units of work a sweep of `faults` faults over `episodes` episodes reports.
 pub fn work(episodes: usize, faults: usize) -> u64 {
-    (episodes + faults) as u64
+    (episodes + 1 + faults) as u64
 }
 
 /// Sweeps `policy` on `robot`: `episodes` nominal episodes from `seed`, then every fault of
@@ -74,15 +76,21 @@ pub fn run(
     if let Some(e) = &evaluation {
         nominal.predictors.push((report::CRITIC_COMPONENT, e.component.clone()));
     }
+    progress.stage("random-policy episodes (the loss scale's 1)");
+    let random = gnrel_models::episodes::random_episodes(robot, episodes, seed)?;
+    progress.advance();
+    let random = report::NominalRecord::of(&random);
+    let (nominal_mean, nominal_ci95) = crate::stats::mean_ci95(&nominal.returns);
+    let scale = report::Scale { nominal: nominal_mean, nominal_ci95, random: random.return_mean };
     let mut measured = Vec::with_capacity(faults.len());
     for inj in faults {
         progress.stage(&gnrel_models::fault::describe(inj, &graph));
         measured.push(sweep::measure(policy, robot, inj, episodes, seed, &nominal.spread)?);
         progress.advance();
     }
-    let mut rows = report::rows(policy, &graph, &nominal, &measured)?;
+    let mut rows = report::rows(policy, &graph, &nominal, scale, &measured)?;
     for (row, &loss) in rows.iter_mut().zip(evaluation.iter().flat_map(|e| &e.in_mode)) {
         row.critic_in_mode = Some(loss);
     }
-    Ok(Sweep { nominal, rows, critic: evaluation })
+    Ok(Sweep { nominal, rows, critic: evaluation, random })
 }

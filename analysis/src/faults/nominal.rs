@@ -27,11 +27,44 @@ pub struct Nominal {
     pub predictors: Vec<(&'static str, Scores)>,
     /// With `record_steps`: every nominal step, for the critics' counterfactuals (`--critic`).
     pub steps: Option<Steps>,
+    /// The relevance profile of all the episodes (what a fault table records).
+    pub profile: Profile,
+    /// Each episode's drift from [`Nominal::profile`] (`gnrel_runtime::drift_between`): what
+    /// single fault-free episodes reach, the drift threshold's measure.
+    pub episode_drifts: Vec<f64>,
+}
+
+/// A relevance profile: each component's share of relevance magnitude (its sensors'), and each
+/// action's — the runtime's severity shares (`Readout::sensor_scores`, `actuator_scores`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Profile {
+    /// One share per component.
+    pub sensor: Vec<f64>,
+    /// One share per action.
+    pub actuator: Vec<f64>,
+}
+
+impl Profile {
+    /// The profile of an accumulator (`None` before any step).
+    pub fn of(acc: &HostAccumulator) -> Option<Self> {
+        let r = acc.readout().ok()?;
+        let f = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect();
+        Some(Profile { sensor: f(r.sensor_scores()), actuator: f(r.actuator_scores()) })
+    }
+
+    /// The runtime's drift figure of this (live) profile from `recorded`.
+    pub fn drift_from(&self, recorded: &Profile) -> f64 {
+        let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        f64::from(gnrel_runtime::drift_between(&f(&self.sensor), &f(&self.actuator), &f(&recorded.sensor), &f(&recorded.actuator)))
+    }
 }
 
 /// Watches the nominal steps: feeds every predictor, the spread and the recorded steps.
 struct Watch<'f> {
     predictors: Vec<Box<dyn Predictor>>,
+    /// This episode's relevance alone, and the profile of every finished episode.
+    episode: Box<HostAccumulator>,
+    profiles: Vec<Profile>,
     moments: Moments,
     steps: Option<Steps>,
     progress: &'f dyn Fn(),
@@ -50,9 +83,14 @@ impl<'b> Observer<ExplainedRuntime<'b>> for Watch<'_> {
         for p in &mut self.predictors {
             p.observe(&step)?;
         }
+        self.episode.add(ctl.relevance());
         Ok(())
     }
     fn end(&mut self, _: usize, _: &mut ExplainedRuntime<'b>, _: &Episode) -> Result<()> {
+        if let Some(p) = Profile::of(&self.episode) {
+            self.profiles.push(p);
+        }
+        self.episode.reset();
         (self.progress)();
         Ok(())
     }
@@ -72,8 +110,14 @@ pub fn measure(
     let graph = RobotGraph::for_robot(robot)?;
     let mut env = FaultyEnv::nominal(Env::new(robot, seed)?);
     let mut ctl = ExplainedRuntime::new(policy.clone(), Rule::BlobEpsilon);
-    let mut watch =
-        Watch { predictors: standard(policy, &graph), moments: Moments::default(), steps: record_steps.then(Steps::default), progress };
+    let mut watch = Watch {
+        predictors: standard(policy, &graph),
+        episode: Box::default(),
+        profiles: Vec::new(),
+        moments: Moments::default(),
+        steps: record_steps.then(Steps::default),
+        progress,
+    };
     let eps = run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut watch)?;
     let mut outcomes = Vec::with_capacity(eps.len());
     for ep in eps {
@@ -81,6 +125,8 @@ pub fn measure(
         outcomes.push((ep.into_return()?, success));
     }
     let acc = ctl.take_accumulator();
+    let profile = Profile::of(&acc).ok_or_else(|| Error::BadInput("the nominal episodes took no step".into()))?;
+    let episode_drifts = watch.profiles.iter().map(|p| p.drift_from(&profile)).collect();
     let predictors = watch.predictors.iter().map(|p| Ok((p.name(), p.scores(&acc)?))).collect::<Result<_>>()?;
     Ok(Nominal {
         returns: outcomes.iter().map(|e| e.0).collect(),
@@ -89,5 +135,7 @@ pub fn measure(
         spread: watch.moments.std(),
         predictors,
         steps: watch.steps,
+        profile,
+        episode_drifts,
     })
 }

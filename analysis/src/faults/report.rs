@@ -1,7 +1,7 @@
 //! From measured faults to the report: drops, the runtime's predicted severity, rank
 //! correlations of every predictor with the measured drop, level agreement — the typed
 //! `faults.json` ([`FaultsReport`], schema in docs/faults.md), its CSV and its scatter.
-use super::nominal::Nominal;
+use super::nominal::{Nominal, Profile};
 use super::sweep::Measured;
 use crate::levels::{Agreement, Bands, Point, band, fit_thresholds};
 use crate::stats::{Correlation, mean_ci95};
@@ -9,14 +9,15 @@ use crate::{Error, Ordered, Result, seeds};
 use gnrel_models::RobotGraph;
 use gnrel_models::fault::{self, Fault, Injection};
 use gnrel_runtime::host::HostPolicy;
-use gnrel_runtime::{Level, Severity};
+use gnrel_runtime::{Assessment, Level, Severity, Source};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// `faults.json`'s schema name.
 pub const SCHEMA: &str = "gnrel-faults";
-/// Version of `faults.json`'s schema (docs/faults.md).
-pub const SCHEMA_VERSION: u32 = 2;
+/// Version of `faults.json`'s schema (docs/faults.md): 3 adds the loss scale, the strengths,
+/// the assessment and the drift; version 2 reports are still read.
+pub const SCHEMA_VERSION: u32 = 3;
 /// The largest `faults.json` read.
 pub const MAX_BYTES: u64 = 64 << 20;
 /// The per-fault predictor of `gnrel faults --critic` (the critics' value loss in the fault's
@@ -80,6 +81,47 @@ pub struct Row {
     pub weight: f64,
     /// With `--critic`: the critics' value loss of this fault in its own mode.
     pub critic_in_mode: Option<f64>,
+    /// Loss on the report's scale ([`Scale`]: 0 nominal, 1 the random policy).
+    pub loss: f64,
+    /// Its 95 % CI half-width.
+    pub loss_ci95: f64,
+    /// Goal tasks: nominal success rate − faulted.
+    pub success_lost: Option<f64>,
+    /// What the runtime prints for the fault: `Policy::assess` with the nominal accumulator.
+    pub assessment: Assessment,
+    /// The assessment's rank by expected loss among the faults of its kind (1 = worst).
+    pub assessment_rank: usize,
+    /// Of how many of its kind.
+    pub assessment_of: usize,
+}
+
+/// The loss scale: 0 is the nominal mean return, 1 a uniformly random policy's on the same
+/// seeds; a fault's loss is `(nominal − faulted) / (nominal − random)`. Its 95 % interval
+/// combines the two means' (Welch-style, `√(h_f² + h_n²)`; the random mean is taken as exact).
+#[derive(Clone, Copy, Debug)]
+pub struct Scale {
+    /// Nominal mean return.
+    pub nominal: f64,
+    /// Its 95 % CI half-width.
+    pub nominal_ci95: f64,
+    /// Random-policy mean return.
+    pub random: f64,
+}
+
+impl Scale {
+    /// `nominal − random`, kept ≥ 1e-9·(1 + |nominal|) so that a policy no better than random
+    /// (a test's random weights) still has a finite scale.
+    fn span(&self) -> f64 {
+        (self.nominal - self.random).max(1e-9 * (1.0 + self.nominal.abs()))
+    }
+    /// The loss of a mean return.
+    pub fn loss(&self, mean: f64) -> f64 {
+        (self.nominal - mean) / self.span()
+    }
+    /// The loss CI half-width of a mean with CI half-width `ci95`.
+    pub fn loss_ci95(&self, ci95: f64) -> f64 {
+        ci95.hypot(self.nominal_ci95) / self.span()
+    }
 }
 
 impl Row {
@@ -99,10 +141,10 @@ impl Row {
     }
 }
 
-/// Builds the rows of the measured faults.
-pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, measured: &[Measured]) -> Result<Vec<Row>> {
-    let (nominal_mean, _) = mean_ci95(&nominal.returns);
-    measured
+/// Builds the rows of the measured faults on the loss `scale`.
+pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, scale: Scale, measured: &[Measured]) -> Result<Vec<Row>> {
+    let nominal_mean = scale.nominal;
+    let mut rows: Vec<Row> = measured
         .iter()
         .map(|m| {
             let (mean, ci95) = mean_ci95(&m.returns);
@@ -124,9 +166,33 @@ pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, meas
                 severity: policy.severity_in(&nominal.acc, m.injection.fault, m.injection.mode)?,
                 weight: f64::from(m.injection.mode.weight(m.injection.fault)?),
                 critic_in_mode: None,
+                loss: scale.loss(mean),
+                loss_ci95: scale.loss_ci95(ci95),
+                success_lost: nominal.success_rate.zip(m.success_rate).map(|(n, f)| n - f),
+                assessment: policy.assess(m.injection.fault, m.injection.mode, Some(&nominal.acc))?,
+                assessment_rank: 0,
+                assessment_of: 0,
             })
         })
-        .collect()
+        .collect::<Result<_>>()?;
+    // Rank by expected loss within each kind (ties: sweep order).
+    let ranks: Vec<(usize, usize)> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let same: Vec<(usize, &Row)> = rows.iter().enumerate().filter(|(_, o)| o.kind() == r.kind()).collect();
+            let better = same
+                .iter()
+                .filter(|(j, o)| o.assessment.loss > r.assessment.loss || (o.assessment.loss == r.assessment.loss && *j < i))
+                .count();
+            (1 + better, same.len())
+        })
+        .collect();
+    for (r, (rank, of)) in rows.iter_mut().zip(ranks) {
+        r.assessment_rank = rank;
+        r.assessment_of = of;
+    }
+    Ok(rows)
 }
 
 /// `faults.json`: the head of the sweep, then its measurements and correlations.
@@ -171,6 +237,95 @@ pub struct FaultsReport {
     pub calibration: FittedThresholds,
     /// Every fault.
     pub faults: Vec<FaultRecord>,
+    /// (v3) SHA-256 of the swept blob's bytes: the blob a fault table from this sweep belongs to.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_sha256: Option<String>,
+    /// (v3) What the loss is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss_scale: Option<String>,
+    /// (v3) The uniformly random policy on the same seeds: the loss scale's 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub random: Option<NominalRecord>,
+    /// (v3) The nominal relevance profile (what a fault table from this sweep records).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile: Option<Profile>,
+    /// (v3) The drift of single nominal episodes from the profile, and the threshold taken.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift: Option<DriftRecord>,
+    /// (v3) The swept blob's own fault table, when it carries one: where it was measured, and
+    /// how far this sweep's nominal conditions drifted from it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<TableRecord>,
+    /// (v3) The relevance severity (`Policy::severity_in`, what `predicted` was in version 2)
+    /// against the measured loss, beside the assessment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relevance: Option<RelevanceRecord>,
+}
+
+/// `drift`: what fault-free episodes reach.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DriftRecord {
+    /// How the threshold is taken.
+    pub method: String,
+    /// The threshold a fault table from this sweep carries.
+    pub threshold: f64,
+    /// Each nominal episode's drift from the pooled profile.
+    pub episodes: Vec<f64>,
+}
+
+/// `table`: the swept blob's fault table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TableRecord {
+    /// Records in it.
+    pub records: usize,
+    /// Seed of its first episode.
+    pub seed: u64,
+    /// Nominal episodes behind it.
+    pub episodes: usize,
+    /// Shift kind code it was measured under (0: none).
+    pub shift: u16,
+    /// Whether this sweep's seeds overlap the table's (then `predicted` is in sample).
+    pub in_sample: bool,
+    /// This sweep's nominal profile's drift from the table's.
+    pub drift: f64,
+    /// The table's drift threshold.
+    pub drift_threshold: f64,
+    /// Whether the drift exceeds it.
+    pub drift_exceeded: bool,
+}
+
+impl TableRecord {
+    /// The record of `policy`'s fault table (`None` without one) for a sweep of `episodes`
+    /// episodes from `seed` whose nominal relevance profile is `profile`.
+    pub fn of(policy: &HostPolicy<'_>, seed: u64, episodes: usize, profile: &Profile) -> Option<Self> {
+        let t = policy.fault_table()?;
+        let f = |v: Vec<f32>| v.into_iter().map(f64::from).collect();
+        let recorded = Profile {
+            sensor: f((0..profile.sensor.len()).map(|c| t.sensor_profile(c)).collect()),
+            actuator: f((0..profile.actuator.len()).map(|a| t.actuator_profile(a)).collect()),
+        };
+        let drift = profile.drift_from(&recorded);
+        let (from, to) = (u64::from(t.seed()), u64::from(t.seed()) + u64::from(t.episodes()));
+        Some(TableRecord {
+            records: t.len(),
+            seed: u64::from(t.seed()),
+            episodes: usize::from(t.episodes()),
+            shift: t.conditions().shift,
+            in_sample: seed < to && from < seed.saturating_add(episodes as u64),
+            drift,
+            drift_threshold: f64::from(t.drift_threshold()),
+            drift_exceeded: drift > f64::from(t.drift_threshold()),
+        })
+    }
+}
+
+/// `relevance`: the relevance severity, the old read-out, on this sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RelevanceRecord {
+    /// Its ρ with the measured drop per kind and pooled.
+    pub correlation: KindCorrelations,
+    /// Faults whose relevance level (the blob's thresholds) is their measured band.
+    pub level_agreement: Agreement,
 }
 
 /// `critic`: the checkpoint whose critics scored the faults.
@@ -194,6 +349,20 @@ pub struct NominalRecord {
     /// Goal-conditioned tasks: share of episodes at the goal.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub success_rate: Option<f64>,
+}
+
+impl NominalRecord {
+    /// The record of episodes' outcomes.
+    pub fn of(outcomes: &[gnrel_models::episodes::Outcome]) -> Self {
+        let returns: Vec<f64> = outcomes.iter().map(|o| o.0).collect();
+        let (m, ci) = mean_ci95(&returns);
+        NominalRecord {
+            return_mean: m,
+            return_ci95: [m - ci, m + ci],
+            returns,
+            success_rate: gnrel_trainer::evaluate::success_rate(outcomes),
+        }
+    }
 }
 
 /// `correlation`: the severity's ρ per kind and over both.
@@ -265,9 +434,25 @@ pub struct FaultRecord {
     /// Goal-conditioned tasks: share of faulted episodes at the goal.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub success_rate: Option<f64>,
+    /// (v3) The mode's strength (σ, b, k), for parametrised modes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strength: Option<f64>,
+    /// (v3) Loss on the report's scale (`loss_scale`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss: Option<f64>,
+    /// (v3) Its 95 % confidence interval.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss_ci95: Option<[f64; 2]>,
+    /// (v3) Goal tasks: nominal success rate − faulted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_lost: Option<f64>,
+    /// (v3) The relevance severity (what `predicted` was in version 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relevance_severity: Option<Predicted>,
 }
 
-/// `predicted`: the runtime's severity of a fault.
+/// `predicted`: what the runtime prints for a fault — in version 3 its assessment
+/// (`Policy::assess`), in version 2 its relevance severity.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Predicted {
     /// Score.
@@ -276,8 +461,35 @@ pub struct Predicted {
     pub rank: usize,
     /// Of how many of its kind.
     pub of: usize,
-    /// Level from the blob's thresholds.
+    /// Level: of the expected loss (assessment), or from the blob's thresholds (relevance).
     pub level: Level,
+    /// (v3) Where the assessment comes from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<Source>,
+    /// (v3) The assessment's 95 % interval.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interval: Option<[f64; 2]>,
+    /// (v3) The lowest and highest level within the interval.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub levels: Option<[Level; 2]>,
+}
+
+impl Predicted {
+    fn of_severity(s: &Severity) -> Self {
+        Predicted { score: f64::from(s.score), rank: s.rank, of: s.of, level: s.level, source: None, interval: None, levels: None }
+    }
+    fn of_row(r: &Row) -> Self {
+        let a = &r.assessment;
+        Predicted {
+            score: f64::from(a.loss),
+            rank: r.assessment_rank,
+            of: r.assessment_of,
+            level: a.level,
+            source: Some(a.source),
+            interval: Some(a.interval.map(f64::from)),
+            levels: Some(a.levels),
+        }
+    }
 }
 
 /// What the head of a report says, before the measurements.
@@ -294,13 +506,40 @@ pub struct Head {
     pub epsilon: f32,
     /// With `--critic`.
     pub critic: Option<CriticRecord>,
+    /// SHA-256 of the blob's bytes.
+    pub policy_sha256: String,
+    /// The swept blob's fault table, when it has one.
+    pub table: Option<TableRecord>,
 }
 
 /// What `severity` says of the predicted score.
-const SEVERITY: &str =
-    "the runtime's Policy::severity_in: the relevance share accumulated over the nominal episodes times the fault mode's weight";
+const SEVERITY: &str = "the runtime's Policy::assess with the nominal episodes' accumulator: the blob's fault table's loss interpolated to the mode's strength where it has the fault, else Policy::severity_in (the relevance share times the mode's weight)";
+/// What the loss is.
+const LOSS_SCALE: &str = "(nominal mean return - faulted mean return) / (nominal mean return - random-policy mean return), the random policy uniform in the control ranges on the same seeds: 0 nominal, 1 no better than random";
+/// How the drift threshold is taken.
+const DRIFT_METHOD: &str =
+    "the largest drift (gnrel_runtime::drift_between) of a single nominal episode's relevance profile from the pooled one";
 /// How `calibration` is fitted.
 const FIT_METHOD: &str = "thresholds [minor, major, critical] between sorted severity scores maximising the faults whose level is their measured band (in-sample)";
+
+/// The loss band of each row (what a level should print).
+fn measured(r: &Row) -> Level {
+    band(r.loss)
+}
+
+/// The severity's correlations (`score`) with the drop per kind and pooled.
+fn kind_correlations(rows: &[Row], score: impl Fn(&Row) -> f64) -> KindCorrelations {
+    let by_kind = |k: Kind, seed| {
+        let (x, y) = pairs(rows.iter().filter(|r| r.kind() == k), |r| Some(score(r)));
+        Correlation::of(&x, &y, seed)
+    };
+    let (x, y) = pairs(rows.iter(), |r| Some(score(r)));
+    KindCorrelations {
+        sensor: by_kind(Kind::Sensor, seeds::SEVERITY_SENSOR),
+        actuator: by_kind(Kind::Actuator, seeds::SEVERITY_ACTUATOR),
+        pooled: Correlation::of(&x, &y, seeds::SEVERITY_POOLED),
+    }
+}
 
 /// `(predictor, drop)` pairs of `rows` with a score.
 fn pairs<'r>(rows: impl Iterator<Item = &'r Row>, f: impl Fn(&Row) -> Option<f64>) -> (Vec<f64>, Vec<f64>) {
@@ -308,20 +547,11 @@ fn pairs<'r>(rows: impl Iterator<Item = &'r Row>, f: impl Fn(&Row) -> Option<f64
 }
 
 impl FaultsReport {
-    /// The report of a sweep.
-    pub fn build(head: Head, rows: &[Row], nominal: &Nominal) -> Self {
+    /// The report of a sweep, `random` the random policy's episodes (the loss scale's 1).
+    pub fn build(head: Head, rows: &[Row], nominal: &Nominal, random: NominalRecord) -> Self {
         let of_kind = |k: Kind| rows.iter().filter(move |r| r.kind() == k);
-        let severity = |r: &Row| Some(f64::from(r.severity.score));
-        let by_kind = |k: Kind, seed| {
-            let (x, y) = pairs(of_kind(k), severity);
-            Correlation::of(&x, &y, seed)
-        };
-        let (x, y) = pairs(rows.iter(), severity);
-        let correlation = KindCorrelations {
-            sensor: by_kind(Kind::Sensor, seeds::SEVERITY_SENSOR),
-            actuator: by_kind(Kind::Actuator, seeds::SEVERITY_ACTUATOR),
-            pooled: Correlation::of(&x, &y, seeds::SEVERITY_POOLED),
-        };
+        let severity = |r: &Row| Some(f64::from(r.assessment.loss));
+        let correlation = kind_correlations(rows, |r| f64::from(r.assessment.loss));
         // By name: `actuator:…` before `sensor:…`, modes alphabetically.
         let mut modes: Vec<(&str, String)> = rows.iter().map(|r| (r.kind().name(), r.mode())).collect();
         modes.sort_unstable();
@@ -360,8 +590,12 @@ impl FaultsReport {
             predictors.push(CRITIC_IN_MODE, record.clone());
             weighted.push(CRITIC_IN_MODE, record);
         }
-        let agree = rows.iter().filter(|r| r.severity.level == band(r.share)).count();
-        let points: Vec<Point> = rows.iter().map(|r| (r.severity.score, band(r.share))).collect();
+        let agree = rows.iter().filter(|r| r.assessment.level == measured(r)).count();
+        let relevance = RelevanceRecord {
+            correlation: kind_correlations(rows, |r| f64::from(r.severity.score)),
+            level_agreement: Agreement::new(rows.iter().filter(|r| r.severity.level == measured(r)).count(), rows.len()),
+        };
+        let points: Vec<Point> = rows.iter().map(|r| (r.severity.score, measured(r))).collect();
         let (fitted, fitted_agree) = fit_thresholds(&points);
         let fitted_share = Agreement::new(fitted_agree, rows.len());
         let (nm, nci) = mean_ci95(&nominal.returns);
@@ -396,6 +630,17 @@ impl FaultsReport {
                 share: fitted_share.share,
             },
             faults: rows.iter().map(|r| FaultRecord::of(r, nominal)).collect(),
+            policy_sha256: Some(head.policy_sha256),
+            loss_scale: Some(LOSS_SCALE.into()),
+            random: Some(random),
+            profile: Some(nominal.profile.clone()),
+            drift: Some(DriftRecord {
+                method: DRIFT_METHOD.into(),
+                threshold: drift_threshold(&nominal.episode_drifts),
+                episodes: nominal.episode_drifts.clone(),
+            }),
+            table: head.table,
+            relevance: Some(relevance),
         }
     }
 
@@ -417,14 +662,16 @@ impl FaultsReport {
             return Err(Error::bad_product(path, format!("not a gnrel faults report (schema {:?})", v.schema)));
         }
         match v.schema_version {
-            Some(2) => {}
+            Some(2 | 3) => {}
             Some(1) | None => {
                 return Err(Error::bad_product(
                     path,
                     "a faults report of schema version 1 scores every mode of a component alike; re-run `gnrel faults` (version 2 scores a fault in its mode)",
                 ));
             }
-            Some(n) => return Err(Error::bad_product(path, format!("schema version {n}; this gnrel reads version {SCHEMA_VERSION}"))),
+            Some(n) => {
+                return Err(Error::bad_product(path, format!("schema version {n}; this gnrel reads versions 2 and {SCHEMA_VERSION}")));
+            }
         }
         let report = serde_json::from_slice(&bytes).map_err(|e| Error::bad_product(path, e.to_string()))?;
         Ok((report, bytes))
@@ -435,9 +682,10 @@ impl FaultsReport {
         serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
     }
 
-    /// The `(score, measured band)` points of every fault (what calibration fits).
+    /// The `(relevance severity score, measured band)` points of every fault (what the
+    /// threshold calibration fits: the relevance fallback's levels).
     pub fn points(&self) -> Vec<Point> {
-        self.faults.iter().map(|f| (f.predicted.score as f32, band(f.drop_share))).collect()
+        self.faults.iter().map(|f| (f.relevance_severity.unwrap_or(f.predicted).score as f32, f.measured_band)).collect()
     }
 }
 
@@ -463,22 +711,44 @@ impl FaultRecord {
             returns: r.returns.clone(),
             drop: r.drop,
             drop_share: r.share,
-            measured_band: band(r.share),
-            predicted: Predicted { score: f64::from(r.severity.score), rank: r.severity.rank, of: r.severity.of, level: r.severity.level },
+            measured_band: measured(r),
+            predicted: Predicted::of_row(r),
             predictors,
             success_rate: r.success_rate,
+            strength: strength(r.injection.mode),
+            loss: Some(r.loss),
+            loss_ci95: Some([r.loss - r.loss_ci95, r.loss + r.loss_ci95]),
+            success_lost: r.success_lost,
+            relevance_severity: Some(Predicted::of_severity(&r.severity)),
         }
     }
+}
+
+/// The strength of a parametrised mode.
+fn strength(mode: gnrel_runtime::Mode) -> Option<f64> {
+    use gnrel_runtime::Mode;
+    match mode {
+        Mode::Noisy(x) | Mode::Biased(x) | Mode::Weak(x) => Some(x),
+        Mode::Zero | Mode::Stuck => None,
+    }
+}
+
+/// The drift threshold of a fault table: the largest single nominal episode's drift (what
+/// fault-free conditions reach), or 1 (never) without episodes.
+pub fn drift_threshold(episode_drifts: &[f64]) -> f64 {
+    let max = episode_drifts.iter().copied().fold(0.0f64, f64::max);
+    if max > 0.0 { max } else { 1.0 }
 }
 
 /// One CSV line per fault.
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "fault,kind,target,mode,return_mean,return_ci95_lo,return_ci95_hi,drop,drop_share,measured_band,score,rank,of,level\n",
+        "fault,kind,target,mode,return_mean,return_ci95_lo,return_ci95_hi,drop,drop_share,measured_band,score,rank,of,level,loss,loss_ci95_lo,loss_ci95_hi,source,relevance_score,relevance_level\n",
     );
     for r in rows {
+        let a = &r.assessment;
         s += &format!(
-            "{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.5},{},{:.5},{},{},{}\n",
+            "{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.5},{},{:.5},{},{},{},{:.5},{:.5},{:.5},{},{:.5},{}\n",
             r.name,
             r.kind().name(),
             r.target,
@@ -488,10 +758,16 @@ pub fn csv(rows: &[Row]) -> String {
             r.mean + r.ci95,
             r.drop,
             r.share,
-            band(r.share).name(),
+            measured(r).name(),
+            a.loss,
+            r.assessment_rank,
+            r.assessment_of,
+            a.level.name(),
+            r.loss,
+            r.loss - r.loss_ci95,
+            r.loss + r.loss_ci95,
+            a.source.name(),
             r.severity.score,
-            r.severity.rank,
-            r.severity.of,
             r.severity.level.name()
         );
     }
@@ -502,14 +778,14 @@ pub fn csv(rows: &[Row]) -> String {
 pub fn scatter(path: &Path, env: &str, episodes: usize, rows: &[Row]) -> Result<()> {
     let points: Vec<(f64, f64, String, bool)> = rows
         .iter()
-        .map(|r| (f64::from(r.severity.score), r.share, format!("{} {}", r.target, r.mode()), r.kind() == Kind::Sensor))
+        .map(|r| (f64::from(r.assessment.loss), r.loss, format!("{} {}", r.target, r.mode()), r.kind() == Kind::Sensor))
         .collect();
-    let title = format!("{env}: predicted severity vs measured return loss ({episodes} episodes per fault)");
+    let title = format!("{env}: the runtime's assessment vs the measured loss ({episodes} episodes per fault)");
     gnrel_plot::scatter(
         path,
         &title,
-        "runtime severity score (filled: sensor faults; rings: actuator faults)",
-        "return loss (share of nominal)",
+        "assessed loss, or relevance score where the blob has no table (filled: sensor faults; rings: actuator faults)",
+        "measured loss (0 nominal, 1 random policy)",
         &points,
     )
     .map_err(|e| Error::plot(path, e))
