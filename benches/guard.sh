@@ -22,7 +22,7 @@ count() {
 out="$(mktemp)"
 trap 'rm -f "$out"' EXIT
 for policy in half_cheetah walker2d; do
-  for op in load act relevance_eps relevance_zplus; do
+  for op in load act relevance_eps relevance_zplus assess; do
     per=$(( ($(count "$op" "$policy" "$iters") - $(count "$op" "$policy" 0)) / iters ))
     echo "$policy $op $per" >> "$out"
   done

@@ -38,14 +38,14 @@ echo "firmware: $(grep -c '^t ' "$out/host.txt") steps of $(grep -c '^policy ' "
 grep '^board ' "$out/board.txt" | sed 's/^board /  /'
 
 baseline=firmware/instructions.txt
-grep '^board ' "$out/board.txt" | awk '{print $2, $5, $7, $9}' > "$out/counts.txt"
+grep '^board ' "$out/board.txt" | awk '{print $2, $5, $7, $9, $11}' > "$out/counts.txt"
 if [[ "${1:-}" == "--rebaseline" ]]; then
-  { echo "# policy act relevance accumulate_severity — Thumb-2 instructions per call (scripts/firmware.sh)"; cat "$out/counts.txt"; } > $baseline
+  { echo "# policy act relevance accumulate_severity assess — Thumb-2 instructions per call (scripts/firmware.sh)"; cat "$out/counts.txt"; } > $baseline
   echo "firmware: new baseline written to $baseline"
   exit 0
 fi
-awk -v tol=0.02 'NR == FNR { if ($1 !~ /^#/) { a[$1] = $2; r[$1] = $3; s[$1] = $4 } next }
-  { for (k = 2; k <= 4; k++) { base = (k == 2 ? a[$1] : k == 3 ? r[$1] : s[$1]);
+awk -v tol=0.02 'NR == FNR { if ($1 !~ /^#/) { a[$1] = $2; r[$1] = $3; s[$1] = $4; q[$1] = $5 } next }
+  { for (k = 2; k <= 5; k++) { base = (k == 2 ? a[$1] : k == 3 ? r[$1] : k == 4 ? s[$1] : q[$1]);
       if (base == "") { print "firmware: no baseline for " $1 > "/dev/stderr"; bad = 1; continue }
       d = ($k - base) / base; if (d > tol || d < -tol) { printf "firmware: %s instructions %d vs baseline %d (%+.1f %%, tolerance 2 %%)\n", $1, $k, base, 100 * d > "/dev/stderr"; bad = 1 } } }
   END { exit bad }' $baseline "$out/counts.txt"

@@ -64,7 +64,10 @@ pub fn from_report(report: &FaultsReport, path: &Path, graph: &RobotGraph, compo
     let (sensor, actuator) = (f32s(&profile.sensor), f32s(&profile.actuator));
     let spec = TableSpec {
         episodes: narrow("episodes", report.episodes)?,
-        conditions: Conditions { shift: 0, strength: 0.0 },
+        conditions: report
+            .shift
+            .as_ref()
+            .map_or(Conditions { shift: 0, strength: 0.0 }, |s| Conditions { shift: s.code, strength: s.strength as f32 }),
         seed: u32::try_from(report.seed).map_err(|_| bad(format!("seed {} does not fit a table (u32)", report.seed)))?,
         nominal_return: report.nominal.return_mean as f32,
         random_return: random.return_mean as f32,

@@ -1,7 +1,8 @@
 //! gnrel's runtime on a Cortex-M4F: the check of `gnrel-firmware-check` (the shipped policies
 //! over their recorded observations: act, relevance, accumulator, severity), printed over
 //! semihosting, followed by what the board measured: instructions per call (QEMU `-icount`
-//! makes the SysTick count retired instructions) and the stack high-water mark of each call.
+//! makes the SysTick count retired instructions) and the stack high-water mark of each call —
+//! act, relevance, accumulate + severity, and one fault assessment.
 //!
 //! Run: `scripts/firmware.sh` (builds for `thumbv7em-none-eabihf`, runs under
 //! `qemu-system-arm -M mps2-an386`, compares with the host, checks the instruction counts).
@@ -32,9 +33,9 @@ const INSTRUCTIONS_PER_TICK: u64 = 40;
 /// the stack each phase used, by painting the stack below the current pointer beforehand.
 struct Board {
     started: u32,
-    ticks: [u64; 3],
-    calls: [u64; 3],
-    stack: [usize; 3],
+    ticks: [u64; 4],
+    calls: [u64; 4],
+    stack: [usize; 4],
 }
 
 /// Bytes below the stack pointer painted before each phase.
@@ -46,6 +47,7 @@ fn index(p: Phase) -> usize {
         Phase::Act => 0,
         Phase::Relevance => 1,
         Phase::Severity => 2,
+        Phase::Assess => 3,
     }
 }
 
@@ -136,7 +138,7 @@ fn measure<const N: usize, const E: usize, const W: usize, const F: usize, const
     work: &mut Work<N, E, W, F, A>,
     out: &mut Out,
 ) -> Result<(), ()> {
-    let mut board = Board { started: 0, ticks: [0; 3], calls: [0; 3], stack: [0; 3] };
+    let mut board = Board { started: 0, ticks: [0; 4], calls: [0; 4], stack: [0; 4] };
     if let Err(e) = run(case, work, out, &mut board) {
         let _ = writeln!(out, "error {}: {e:?}", case.name);
         return Err(());
@@ -144,14 +146,16 @@ fn measure<const N: usize, const E: usize, const W: usize, const F: usize, const
     let per = |i: usize| board.ticks[i] * INSTRUCTIONS_PER_TICK / board.calls[i].max(1);
     let _ = writeln!(
         out,
-        "board {} instructions_per_call act {} relevance {} accumulate_severity {} stack_bytes act {} relevance {} accumulate_severity {}",
+        "board {} instructions_per_call act {} relevance {} accumulate_severity {} assess {} stack_bytes act {} relevance {} accumulate_severity {} assess {}",
         case.name,
         per(0),
         per(1),
         per(2),
+        per(3),
         board.stack[0],
         board.stack[1],
-        board.stack[2]
+        board.stack[2],
+        board.stack[3]
     );
     Ok(())
 }

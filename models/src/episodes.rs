@@ -126,12 +126,11 @@ pub fn blob_episodes(policy: &HostPolicy<'_>, env: FaultyEnv, engine: Engine, ep
         .collect()
 }
 
-/// The outcomes of fixed-seed episodes of a uniformly random policy on `robot` (the actions
+/// The outcomes of fixed-seed episodes of a uniformly random policy on `env` (the actions
 /// seeded by `seed`): the loss scale's 1 (a fault that costs as much as acting at random).
-pub fn random_episodes(robot: Robot, episodes: usize, seed: u64) -> Result<Vec<Outcome>, Error> {
-    let env = Env::new(robot, seed)?;
-    let mut ctl = crate::controllers::RandomController::new(env.graph(), seed);
-    let mut env = FaultyEnv::nominal(env);
+pub fn random_episodes(env: FaultyEnv, episodes: usize, seed: u64) -> Result<Vec<Outcome>, Error> {
+    let mut ctl = crate::controllers::RandomController::new(env.inner().graph(), seed);
+    let mut env = env;
     run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut Unobserved)?
         .into_iter()
         .map(|ep| {

@@ -52,6 +52,14 @@ pub enum Error {
         /// The text given.
         spec: String,
     },
+    /// A `--shift` spec that does not parse or is out of range (`crate::shift`).
+    #[error("bad shift {spec:?}: {why} (docs/faults.md, \"Domain shift\")")]
+    BadShiftSpec {
+        /// The text given.
+        spec: String,
+        /// What is wrong.
+        why: String,
+    },
     /// The repo-local set-up (venv, MuJoCo link directory, assets) is missing or broken.
     #[error("gnrel set-up is missing or broken: {what}. Run `scripts/setup.sh` to fix it")]
     Setup {

@@ -184,12 +184,35 @@ pub struct FaultyEnv {
     noise: Pcg64,
     /// The sensors' values at the onset, the actuator's first command (stuck modes).
     held: Vec<f64>,
+    /// Observation noise and delay of a domain shift (`crate::shift`).
+    shift: Option<crate::shift::ObsShift>,
 }
 
 impl FaultyEnv {
     /// Wraps `env` with no fault: everything passes through unchanged.
     pub fn nominal(env: Env) -> Self {
-        FaultyEnv { env, injection: None, spread: Vec::new(), noise: Pcg64::seed_from_u64(0), held: Vec::new() }
+        FaultyEnv { env, injection: None, spread: Vec::new(), noise: Pcg64::seed_from_u64(0), held: Vec::new(), shift: None }
+    }
+
+    /// The same environment with the observation changes of a domain shift (`crate::shift`):
+    /// noise of `factors.obs_noise` × each feature's nominal spread `unit` (refused without
+    /// one of the robot's width when there is noise), and the one-step delay. The sensors read
+    /// the noisy value; a sensor fault then acts on that reading, and the delay on what the
+    /// policy receives.
+    pub fn shifted(mut self, factors: &crate::shift::Factors, unit: Option<Vec<f64>>) -> Result<Self, Error> {
+        if factors.obs_noise == 0.0 && !factors.obs_delay {
+            return Ok(self);
+        }
+        let obs = self.env.graph().obs.len();
+        let unit = match unit {
+            Some(u) if u.len() == obs && u.iter().all(|x| x.is_finite() && *x >= 0.0) => u,
+            _ if factors.obs_noise == 0.0 => vec![0.0; obs],
+            given => {
+                return Err(Error::MissingSpread { fault: "obs-noise shift".into(), features: obs, given: given.map_or(0, |s| s.len()) });
+            }
+        };
+        self.shift = Some(crate::shift::ObsShift::new(factors, unit));
+        Ok(self)
     }
     /// Wraps `env` with `injection` (none: [`FaultyEnv::nominal`]). Noisy and biased sensors are
     /// in units of each observation feature's nominal spread (its standard deviation over
@@ -221,6 +244,9 @@ impl FaultyEnv {
     pub fn reseed(&mut self, seed: u64) {
         self.env.reseed(seed);
         self.noise = Pcg64::seed_from_u64(seed ^ 0x5EED_0F5E_450B_5E00);
+        if let Some(s) = self.shift.as_mut() {
+            s.reseed(seed);
+        }
     }
     /// The injected fault.
     pub fn injection(&self) -> Option<Injection> {
@@ -243,7 +269,13 @@ impl FaultyEnv {
     pub fn reset(&mut self) -> Vec<f64> {
         let mut obs = self.env.reset();
         self.held.clear();
+        if let Some(s) = self.shift.as_mut() {
+            s.read(&mut obs);
+        }
         self.observe(&mut obs, true);
+        if let Some(s) = self.shift.as_mut() {
+            s.deliver(&mut obs, true);
+        }
         obs
     }
     /// Steps with the commanded `action`; returns the step with the (possibly faulted)
@@ -260,7 +292,13 @@ impl FaultyEnv {
             *x = faulted_command(mode, *x, self.held.first().copied().unwrap_or(*x));
         }
         let mut step = self.env.step(&applied)?;
+        if let Some(s) = self.shift.as_mut() {
+            s.read(&mut step.obs);
+        }
         self.observe(&mut step.obs, false);
+        if let Some(s) = self.shift.as_mut() {
+            s.deliver(&mut step.obs, false);
+        }
         Ok((step, applied))
     }
 }

@@ -33,6 +33,7 @@ pub mod fault;
 pub mod graph;
 pub mod robot;
 pub mod rollout;
+pub mod shift;
 pub mod sim;
 pub mod topology;
 

@@ -141,28 +141,26 @@ fn points(table: &FaultTable<'_>, fault: Fault, mode: Mode) -> ([Point; MAX_POIN
     let (code, _) = mode_code(mode);
     let mut out = [Point { x: 0.0, loss: 0.0, lo: 0.0, hi: 0.0, success: None, episodes: 0 }; MAX_POINTS];
     let mut n = 0;
-    // Records are sorted by (kind, index, mode code, strength): binary search for the first.
-    let same = |r: &crate::table::Record| r.fault == fault && mode_code(r.mode).0 == code;
-    let before = |r: &crate::table::Record| {
-        let k = |f: Fault| match f {
-            Fault::Sensor(i) => (0u8, i),
-            Fault::Actuator(i) => (1u8, i),
-        };
-        (k(r.fault), mode_code(r.mode).0) < (k(fault), code)
+    let (kind, index) = match fault {
+        Fault::Sensor(i) => (0u8, i),
+        Fault::Actuator(i) => (1u8, i),
     };
+    // An index past u16 is in no table.
+    let Ok(index) = u16::try_from(index) else { return (out, 0) };
+    let want = (kind, index, code);
+    // Records are sorted by (kind, index, mode code, strength): binary search for the first,
+    // on the keys alone.
     let (mut lo, mut hi) = (0, table.len());
     while lo < hi {
         let mid = lo + (hi - lo) / 2;
-        match table.record(mid) {
-            Some(r) if before(&r) => lo = mid + 1,
+        match table.kind_index_mode(mid) {
+            Some(k) if k < want => lo = mid + 1,
             _ => hi = mid,
         }
     }
     let mut i = lo;
-    while let Some(r) = table.record(i) {
-        if !same(&r) || n == MAX_POINTS {
-            break;
-        }
+    while table.kind_index_mode(i) == Some(want) && n < MAX_POINTS {
+        let Some(r) = table.record(i) else { break };
         out[n] = Point {
             x: weakness(r.mode),
             loss: r.loss,

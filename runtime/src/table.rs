@@ -287,6 +287,16 @@ impl<'a> FaultTable<'a> {
             success_lost: (success != NO_SUCCESS).then(|| f32::from(success) / 10_000.0),
         })
     }
+    /// Record `i`'s sort key without the strength: `(kind, index, mode code)` (kind 0 sensor,
+    /// 1 actuator; `None` out of range). What a lookup compares, without decoding the record.
+    pub fn kind_index_mode(&self, i: usize) -> Option<(u8, u16, u8)> {
+        if i >= self.records {
+            return None;
+        }
+        let r = self.at(i);
+        Some((r[0], u16_at(r, 2), r[1]))
+    }
+
     /// Every record, in table order.
     pub fn records(&self) -> impl Iterator<Item = Record> + 'a {
         let t = *self;

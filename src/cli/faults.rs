@@ -29,6 +29,10 @@ pub struct Args {
     /// (a host-side predictor; the blob carries no critics).
     #[arg(long, value_name = "CHECKPOINT")]
     critic: Option<PathBuf>,
+    /// Sweep a changed robot (domain shift): mass=K, friction=K, actuator=K, damping=K,
+    /// obs-noise=SIGMA, obs-delay or random=SEED (docs/faults.md, "Domain shift").
+    #[arg(long, value_name = "SPEC")]
+    shift: Option<String>,
 }
 
 /// The critics of `--critic`, checked to fit the policy.
@@ -84,6 +88,7 @@ pub fn run(a: Args) -> Result<()> {
     let name = policy_path.display().to_string();
     let robot = robot_of(&policy, &name)?;
     let graph = RobotGraph::for_robot(robot)?;
+    let shift = a.shift.as_deref().map(gnrel_models::shift::Shift::parse).transpose()?;
     if a.critic.is_some() {
         critic_fits_in_memory(episodes, policy.dims().obs, graph.actions.len())?;
     }
@@ -95,13 +100,19 @@ pub fn run(a: Args) -> Result<()> {
     check_outputs(&inputs, &outputs, a.report.force)?;
     let faults = analysis::sweep::faults(&graph, a.thesis_modes).len();
     let bar = Bar(progress_bar(analysis::work(episodes, faults)));
-    let sweep = analysis::run(&policy, robot, episodes, seed, a.thesis_modes, critic.as_mut(), &bar)?;
+    let conditions = match shift {
+        Some(s) => analysis::Conditions::shifted(&policy, robot, s, episodes, seed)?,
+        None => analysis::Conditions::nominal(robot),
+    };
+    let sweep = analysis::run(&policy, &conditions, episodes, seed, a.thesis_modes, critic.as_mut(), &bar)?;
     bar.0.finish_and_clear();
     let critic = a.critic.as_ref().zip(sweep.critic.as_ref());
     let critic = critic.map(|(path, e)| CriticRecord { checkpoint: path.display().to_string(), actor_gap: e.actor_gap });
-    let table = report::TableRecord::of(&policy, seed, episodes, &sweep.nominal.profile);
+    let table = report::TableRecord::of(&policy, seed, episodes, &sweep.nominal.profile, &sweep.nominal.episode_profiles);
     let policy_sha256 = gnrel_exporter::manifest::sha256_hex(file.bytes());
-    let head = Head { policy: name, env: robot.id().into(), episodes, seed, epsilon: policy.epsilon(), critic, policy_sha256, table };
+    let shift = shift.map(|s| report::ShiftRecord { spec: s.name(), code: s.code(), strength: s.strength(), factors: s.factors() });
+    let head =
+        Head { policy: name, env: robot.id().into(), episodes, seed, epsilon: policy.epsilon(), critic, policy_sha256, table, shift };
     let report = FaultsReport::build(head, &sweep.rows, &sweep.nominal, sweep.random.clone());
 
     let png = Staged::new(&png_path)?;

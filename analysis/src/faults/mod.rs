@@ -19,8 +19,51 @@ pub use report::{FaultRecord, FaultsReport, Kind};
 
 use crate::Result;
 use gnrel_models::RobotGraph;
+use gnrel_models::env::Env;
+use gnrel_models::fault::{FaultyEnv, Injection};
 use gnrel_models::robot::Robot;
+use gnrel_models::shift::{Factors, Shift};
 use gnrel_runtime::host::HostPolicy;
+
+/// The robot a sweep runs on: as built, or under a domain shift (`gnrel_models::shift`).
+#[derive(Clone, Debug)]
+pub struct Conditions {
+    /// The robot.
+    pub robot: Robot,
+    /// The shift, if any.
+    pub shift: Option<Shift>,
+    factors: Factors,
+    /// The observation noise's unit: the policy's nominal spread on the robot as built.
+    unit: Option<Vec<f64>>,
+}
+
+impl Conditions {
+    /// `robot` as built.
+    pub fn nominal(robot: Robot) -> Self {
+        Conditions { robot, shift: None, factors: Factors::NONE, unit: None }
+    }
+
+    /// `robot` under `shift`; an observation-noise shift measures its unit, `policy`'s nominal
+    /// spread on the robot as built, over `episodes` episodes from `seed`.
+    pub fn shifted(policy: &HostPolicy<'_>, robot: Robot, shift: Shift, episodes: usize, seed: u64) -> Result<Self> {
+        let factors = shift.factors();
+        let unit =
+            if factors.obs_noise > 0.0 { Some(gnrel_models::episodes::nominal_spread(policy, robot, episodes, seed)?) } else { None };
+        Ok(Conditions { robot, shift: Some(shift), factors, unit })
+    }
+
+    /// What the shift changes.
+    pub fn factors(&self) -> &Factors {
+        &self.factors
+    }
+
+    /// The environment of an episode batch from `seed`, with `injection` (noisy and biased
+    /// sensors in units of `spread`).
+    pub fn env(&self, seed: u64, injection: Option<Injection>, spread: Option<Vec<f64>>) -> Result<FaultyEnv> {
+        let env = Env::shifted(self.robot, seed, &self.factors)?;
+        Ok(FaultyEnv::new(env, injection, spread)?.shifted(&self.factors, self.unit.clone())?)
+    }
+}
 
 /// What a sweep reports as it goes (a progress bar): each stage, and each episode batch done
 /// (the nominal episodes one by one, then one per fault).
@@ -54,17 +97,17 @@ pub fn work(episodes: usize, faults: usize) -> u64 {
 /// training `critic`'s value loss when given.
 pub fn run(
     policy: &HostPolicy<'_>,
-    robot: Robot,
+    conditions: &Conditions,
     episodes: usize,
     seed: u64,
     thesis_only: bool,
     critic: Option<&mut critic::Critic>,
     progress: &dyn Progress,
 ) -> Result<Sweep> {
-    let graph = RobotGraph::for_robot(robot)?;
+    let graph = RobotGraph::for_robot(conditions.robot)?;
     let faults = sweep::faults(&graph, thesis_only);
     progress.stage("nominal episodes (relevance, baselines)");
-    let mut nominal = nominal::measure(policy, robot, episodes, seed, critic.is_some(), &|| progress.advance())?;
+    let mut nominal = nominal::measure(policy, conditions, episodes, seed, critic.is_some(), &|| progress.advance())?;
     let evaluation = match (critic, &nominal.steps) {
         (Some(c), Some(steps)) => {
             progress.stage("the critics' value loss of every fault in its mode");
@@ -77,7 +120,7 @@ pub fn run(
         nominal.predictors.push((report::CRITIC_COMPONENT, e.component.clone()));
     }
     progress.stage("random-policy episodes (the loss scale's 1)");
-    let random = gnrel_models::episodes::random_episodes(robot, episodes, seed)?;
+    let random = gnrel_models::episodes::random_episodes(conditions.env(seed, None, None)?, episodes, seed)?;
     progress.advance();
     let random = report::NominalRecord::of(&random);
     let (nominal_mean, nominal_ci95) = crate::stats::mean_ci95(&nominal.returns);
@@ -85,7 +128,7 @@ pub fn run(
     let mut measured = Vec::with_capacity(faults.len());
     for inj in faults {
         progress.stage(&gnrel_models::fault::describe(inj, &graph));
-        measured.push(sweep::measure(policy, robot, inj, episodes, seed, &nominal.spread)?);
+        measured.push(sweep::measure(policy, conditions, inj, episodes, seed, &nominal.spread)?);
         progress.advance();
     }
     let mut rows = report::rows(policy, &graph, &nominal, scale, &measured)?;

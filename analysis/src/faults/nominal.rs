@@ -5,10 +5,8 @@ use super::steps::Steps;
 use crate::{Error, Result};
 use gnrel_models::RobotGraph;
 use gnrel_models::controllers::ExplainedRuntime;
-use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
+use gnrel_models::env::MAX_EPISODE_STEPS;
 use gnrel_models::episodes::{Observer, fixed_seeds, run_episodes};
-use gnrel_models::fault::FaultyEnv;
-use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Episode, Moments, Transition};
 use gnrel_runtime::Rule;
 use gnrel_runtime::host::{HostAccumulator, HostPolicy};
@@ -32,6 +30,8 @@ pub struct Nominal {
     /// Each episode's drift from [`Nominal::profile`] (`gnrel_runtime::drift_between`): what
     /// single fault-free episodes reach, the drift threshold's measure.
     pub episode_drifts: Vec<f64>,
+    /// Each episode's own profile.
+    pub episode_profiles: Vec<Profile>,
 }
 
 /// A relevance profile: each component's share of relevance magnitude (its sensors'), and each
@@ -101,14 +101,14 @@ impl<'b> Observer<ExplainedRuntime<'b>> for Watch<'_> {
 /// `progress` is called after each episode.
 pub fn measure(
     policy: &HostPolicy<'_>,
-    robot: Robot,
+    conditions: &super::Conditions,
     episodes: usize,
     seed: u64,
     record_steps: bool,
     progress: &dyn Fn(),
 ) -> Result<Nominal> {
-    let graph = RobotGraph::for_robot(robot)?;
-    let mut env = FaultyEnv::nominal(Env::new(robot, seed)?);
+    let graph = RobotGraph::for_robot(conditions.robot)?;
+    let mut env = conditions.env(seed, None, None)?;
     let mut ctl = ExplainedRuntime::new(policy.clone(), Rule::BlobEpsilon);
     let mut watch = Watch {
         predictors: standard(policy, &graph),
@@ -137,5 +137,6 @@ pub fn measure(
         steps: watch.steps,
         profile,
         episode_drifts,
+        episode_profiles: watch.profiles,
     })
 }

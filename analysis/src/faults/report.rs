@@ -260,6 +260,9 @@ pub struct FaultsReport {
     /// against the measured loss, beside the assessment.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relevance: Option<RelevanceRecord>,
+    /// (v3) The domain shift the sweep ran under (absent: the robot as built).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift: Option<ShiftRecord>,
 }
 
 /// `drift`: what fault-free episodes reach.
@@ -292,12 +295,19 @@ pub struct TableRecord {
     pub drift_threshold: f64,
     /// Whether the drift exceeds it.
     pub drift_exceeded: bool,
+    /// Each nominal episode's drift from the table's profile (one episode's relevance, as a
+    /// robot would have it after one episode).
+    #[serde(default)]
+    pub episode_drifts: Vec<f64>,
+    /// How many of them exceed the threshold.
+    #[serde(default)]
+    pub episodes_exceeding: usize,
 }
 
 impl TableRecord {
     /// The record of `policy`'s fault table (`None` without one) for a sweep of `episodes`
     /// episodes from `seed` whose nominal relevance profile is `profile`.
-    pub fn of(policy: &HostPolicy<'_>, seed: u64, episodes: usize, profile: &Profile) -> Option<Self> {
+    pub fn of(policy: &HostPolicy<'_>, seed: u64, episodes: usize, profile: &Profile, episode_profiles: &[Profile]) -> Option<Self> {
         let t = policy.fault_table()?;
         let f = |v: Vec<f32>| v.into_iter().map(f64::from).collect();
         let recorded = Profile {
@@ -305,6 +315,8 @@ impl TableRecord {
             actuator: f((0..profile.actuator.len()).map(|a| t.actuator_profile(a)).collect()),
         };
         let drift = profile.drift_from(&recorded);
+        let episode_drifts: Vec<f64> = episode_profiles.iter().map(|p| p.drift_from(&recorded)).collect();
+        let threshold = f64::from(t.drift_threshold());
         let (from, to) = (u64::from(t.seed()), u64::from(t.seed()) + u64::from(t.episodes()));
         Some(TableRecord {
             records: t.len(),
@@ -313,8 +325,10 @@ impl TableRecord {
             shift: t.conditions().shift,
             in_sample: seed < to && from < seed.saturating_add(episodes as u64),
             drift,
-            drift_threshold: f64::from(t.drift_threshold()),
-            drift_exceeded: drift > f64::from(t.drift_threshold()),
+            drift_threshold: threshold,
+            drift_exceeded: drift > threshold,
+            episodes_exceeding: episode_drifts.iter().filter(|&&d| d > threshold).count(),
+            episode_drifts,
         })
     }
 }
@@ -510,6 +524,21 @@ pub struct Head {
     pub policy_sha256: String,
     /// The swept blob's fault table, when it has one.
     pub table: Option<TableRecord>,
+    /// The domain shift swept under, if any.
+    pub shift: Option<ShiftRecord>,
+}
+
+/// `shift`: the changed robot a sweep ran on (`gnrel faults --shift`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShiftRecord {
+    /// The spec, as `--shift` takes it.
+    pub spec: String,
+    /// Its kind's code (a fault table's conditions).
+    pub code: u16,
+    /// Its strength.
+    pub strength: f64,
+    /// Every change it makes.
+    pub factors: gnrel_models::shift::Factors,
 }
 
 /// What `severity` says of the predicted score.
@@ -641,6 +670,7 @@ impl FaultsReport {
             }),
             table: head.table,
             relevance: Some(relevance),
+            shift: head.shift,
         }
     }
 

@@ -1,10 +1,8 @@
 //! Every single fault of a robot, in every mode, on the nominal episodes' reset seeds.
 use crate::Result;
 use gnrel_models::RobotGraph;
-use gnrel_models::env::Env;
 use gnrel_models::episodes::{Engine, blob_episodes};
-use gnrel_models::fault::{Fault, FaultyEnv, Injection};
-use gnrel_models::robot::Robot;
+use gnrel_models::fault::{Fault, Injection};
 use gnrel_runtime::host::HostPolicy;
 
 /// One fault's measured returns.
@@ -28,13 +26,13 @@ pub fn faults(graph: &RobotGraph, thesis_only: bool) -> Vec<Injection> {
 /// sensors in units of the nominal `spread`).
 pub fn measure(
     policy: &HostPolicy<'_>,
-    robot: Robot,
+    conditions: &super::Conditions,
     injection: Injection,
     episodes: usize,
     seed: u64,
     spread: &[f64],
 ) -> Result<Measured> {
-    let env = FaultyEnv::new(Env::new(robot, seed)?, Some(injection), Some(spread.to_vec()))?;
+    let env = conditions.env(seed, Some(injection), Some(spread.to_vec()))?;
     let outcomes = blob_episodes(policy, env, Engine::Runtime, episodes, seed)?;
     Ok(Measured {
         injection,

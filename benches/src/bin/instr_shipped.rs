@@ -2,14 +2,16 @@
 //! `instr_shipped OP POLICY ITERS` runs OP ITERS times on the shipped blob POLICY
 //! (`half_cheetah` or `walker2d`) over its 32 recorded observations (`firmware/data/`, the
 //! same inputs the Cortex-M4F guard counts), after one untimed set-up. OP: `load` | `act` |
-//! `relevance_eps` (at the ε the blob carries) | `relevance_zplus`.
+//! `relevance_eps` (at the ε the blob carries) | `relevance_zplus` | `assess` (one
+//! `Policy::assess` query with the accumulated relevance of the 32 steps, cycling through the
+//! table's faults, each at its measured strength and at 0.8 × it: lookup, interpolation, drift).
 use gnrel_firmware_check::{ShippedPolicy, ShippedWork};
 use gnrel_runtime::Rule;
 use std::hint::black_box;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: instr_shipped load|act|relevance_eps|relevance_zplus half_cheetah|walker2d ITERS";
+    let usage = "usage: instr_shipped load|act|relevance_eps|relevance_zplus|assess half_cheetah|walker2d ITERS";
     let (Some(op), Some(iters)) = (args.get(1), args.get(3).and_then(|s| s.parse::<usize>().ok())) else {
         eprintln!("{usage}");
         std::process::exit(2);
@@ -18,6 +20,16 @@ fn main() {
     let steps = obs.len();
     let mut w = Box::new(ShippedWork::new());
     let _ = policy.act(&obs[0], &mut w.ws);
+    // The live accumulator of `assess`: the 32 recorded steps' relevance.
+    for o in &obs {
+        let _ = policy.act(o, &mut w.ws);
+        let _ = policy.relevance(&w.ws, &mut w.rw, Rule::BlobEpsilon, &mut w.rel);
+        w.acc.add(&w.rel);
+    }
+    let queries: Vec<(gnrel_runtime::Fault, gnrel_runtime::Mode)> = policy
+        .fault_table()
+        .map(|t| t.records().flat_map(|r| [(r.fault, r.mode), (r.fault, gnrel_benches::scaled(r.mode, 0.8))]).collect())
+        .unwrap_or_default();
     let mut sink = 0.0f32;
     for i in 0..iters {
         let o = &obs[i % steps];
@@ -28,6 +40,10 @@ fn main() {
                 let rule = if op == "relevance_eps" { Rule::BlobEpsilon } else { Rule::Z_PLUS };
                 let _ = policy.relevance(&w.ws, &mut w.rw, black_box(rule), &mut w.rel);
                 sink += w.rel.get(0, 0);
+            }
+            "assess" if !queries.is_empty() => {
+                let (fault, mode) = queries[i % queries.len()];
+                sink += policy.assess(black_box(fault), black_box(mode), Some(&w.acc)).map(|a| a.loss).unwrap_or(0.0);
             }
             _ => {
                 eprintln!("{usage}");

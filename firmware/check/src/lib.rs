@@ -4,7 +4,9 @@
 //! 32 recorded observations of its own closed loop (`firmware/data/*.obs`: f32 little-endian,
 //! the `obs` of `gnrel trace --policy policies/NAME.gnrl --steps 32 --seed 0`; a test in
 //! `tests/tests/cli.rs` re-derives them), computes the full ε-rule relevance matrix,
-//! accumulates it, and ranks every fault by severity.
+//! accumulates it, ranks every fault by severity, and assesses every fault of the blob's
+//! measured fault table (`Policy::assess`: at each measured strength and between measured
+//! strengths, with the run's accumulator for the drift).
 //!
 //! Every number is printed as the hexadecimal bits of its f32, so equal text means equal bits.
 //! `no_std`, no allocation: all state is a caller-owned [`Work`], sized by the capacities of
@@ -13,7 +15,7 @@
 #![deny(missing_docs)]
 
 use core::fmt::Write;
-use gnrel_runtime::{Accumulator, Fault, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Workspace};
+use gnrel_runtime::{Accumulator, Fault, Mode, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Workspace};
 
 /// The capacities of the shipped locomotion policies (HalfCheetah, Walker2d): 8 nodes, 7
 /// edges, width 32, 6 input features, 6 actions.
@@ -100,6 +102,8 @@ pub enum Phase {
     Relevance,
     /// `Accumulator::add`, the read-out, and every fault's severity from it.
     Severity,
+    /// One `Policy::assess` query.
+    Assess,
 }
 
 /// Measures the phases (the firmware counts instructions; the host does nothing).
@@ -201,6 +205,56 @@ pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const
             write!(out, " {}:{:08x}", s.rank, s.score.to_bits())?;
         }
         writeln!(out)?;
+    }
+    assess(&policy, &work.acc, out, meter)
+}
+
+/// A mode at `scale` × its strength (a strength between the measured ones).
+fn scaled(mode: Mode, scale: f64) -> Mode {
+    match mode {
+        Mode::Noisy(s) => Mode::Noisy(s * scale),
+        Mode::Biased(b) => Mode::Biased(b * scale),
+        Mode::Weak(k) => Mode::Weak(1.0 - (1.0 - k) * scale),
+        m => m,
+    }
+}
+
+/// Every fault of the table, at its measured strength and at 0.8 × it, assessed with the run's
+/// accumulator: loss, interval, levels and source per query, the drift once.
+fn assess<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+    policy: &Policy<'_, N, E, W, F, A>,
+    acc: &Accumulator<N, A>,
+    out: &mut impl Write,
+    meter: &mut impl Meter,
+) -> Result<(), CheckError> {
+    let Some(table) = policy.fault_table() else {
+        writeln!(out, "assess none")?;
+        return Ok(());
+    };
+    write!(out, "assess {}", table.len())?;
+    let mut drift = None;
+    for r in table.records() {
+        for scale in [1.0, 0.8] {
+            meter.start(Phase::Assess);
+            let a = policy.assess(r.fault, scaled(r.mode, scale), Some(acc));
+            meter.stop(Phase::Assess);
+            let a = a?;
+            write!(
+                out,
+                " {:08x}:{:08x}:{:08x}:{}{}{}",
+                a.loss.to_bits(),
+                a.interval[0].to_bits(),
+                a.interval[1].to_bits(),
+                a.levels[0] as u8,
+                a.levels[1] as u8,
+                a.source as u8
+            )?;
+            drift = drift.or(a.drift);
+        }
+    }
+    writeln!(out)?;
+    if let Some(d) = drift {
+        writeln!(out, "drift {:08x} {:08x} {}", d.value.to_bits(), d.threshold.to_bits(), u8::from(d.exceeded()))?;
     }
     Ok(())
 }

@@ -151,14 +151,23 @@ pub struct Arm {
     finger_dof: [usize; 2],
     /// `(qpos address, dof address)` of the seven arm joints.
     arm: [(usize, usize); 7],
+    /// The joint servo's strength factor (gain and torque limit; 1 as built).
+    servo: f64,
 }
 
 impl Arm {
     /// Loads `fetch/reach.xml` and runs gymnasium-robotics' set-up (module docs); with
     /// `joint_servo` the weld is then disabled for every later reset (FetchReachJoints-v0).
     pub fn load(joint_servo: bool) -> Result<Arm, Error> {
+        Arm::load_shifted(joint_servo, &crate::shift::Factors::NONE)
+    }
+
+    /// [`Arm::load`] of a changed arm (`crate::shift`): the model changed before the set-up,
+    /// the joint servo's gain and torque limit × `factors.actuator`.
+    pub fn load_shifted(joint_servo: bool, factors: &crate::shift::Factors) -> Result<Arm, Error> {
         let path = crate::sim::robotics_assets_dir()?.join("fetch/reach.xml");
         let mut model = crate::sim::load_xml_owned(&path)?;
+        factors.apply(&mut model, false);
         let joint = |m: &MjModel, name: &str| -> Result<(usize, usize), Error> {
             let j = id(m, MjtObjBase::mjOBJ_JOINT, name)?;
             Ok((m.jnt_qposadr()[j] as usize, m.jnt_dofadr()[j] as usize))
@@ -213,6 +222,7 @@ impl Arm {
             finger_qpos: [fingers[0].0, fingers[1].0],
             finger_dof: [fingers[0].1, fingers[1].1],
             arm,
+            servo: factors.actuator,
         })
     }
 
@@ -257,7 +267,8 @@ impl Arm {
             let applied = data.qfrc_applied_mut();
             applied.copy_from_slice(&bias);
             for (i, &(_, dof)) in self.arm.iter().enumerate() {
-                applied[dof] += (SERVO_KP * (target[i] - q[i])).clamp(-SERVO_TORQUE, SERVO_TORQUE);
+                let limit = SERVO_TORQUE * self.servo;
+                applied[dof] += (SERVO_KP * self.servo * (target[i] - q[i])).clamp(-limit, limit);
             }
             data.step();
             after_each(data)?;

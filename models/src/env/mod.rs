@@ -243,14 +243,28 @@ impl Env {
     /// Creates the environment of `robot`, loading its MJCF from the installed gymnasium
     /// assets; `seed` seeds the reset noise. Call [`Env::reset`] before stepping.
     pub fn new(robot: Robot, seed: u64) -> Result<Self, Error> {
+        Env::shifted(robot, seed, &crate::shift::Factors::NONE)
+    }
+
+    /// [`Env::new`] of a changed robot: the physical changes of `factors` (`crate::shift`)
+    /// made to its model before anything runs on it (observation changes are
+    /// [`crate::fault::FaultyEnv::shifted`]'s).
+    pub fn shifted(robot: Robot, seed: u64, factors: &crate::shift::Factors) -> Result<Self, Error> {
         let (dynamics, model, frame_skip) = if robot.require_env()? == Robot::FetchReach {
-            let arm = fetch::Arm::load(true)?;
+            let arm = fetch::Arm::load_shifted(true, factors)?;
             let model = arm.model.clone();
             let goal = arm.initial_grip;
             (Dynamics::Reach(Box::new(arm), goal), model, fetch::N_SUBSTEPS)
         } else {
             let task = Task::of(robot)?;
-            (Dynamics::Locomotion(task), crate::sim::load_robot(robot)?, task.frame_skip)
+            let model = if factors.physical() {
+                let mut m = crate::sim::load_xml_owned(&crate::sim::model_path(robot)?)?;
+                factors.apply(&mut m, true);
+                std::sync::Arc::new(m)
+            } else {
+                crate::sim::load_robot(robot)?
+            };
+            (Dynamics::Locomotion(task), model, task.frame_skip)
         };
         let graph = Arc::new(RobotGraph::from_model(&model, robot.id(), robot.spec().obs)?);
         let dt = model.ffi().opt.timestep * frame_skip as f64;
