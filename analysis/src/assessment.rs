@@ -73,6 +73,10 @@ pub struct AssessmentRecord {
     pub drift: Option<DriftFigure>,
     /// Each fault, worst first within its kind.
     pub faults: Vec<AssessedFault>,
+    /// Faults the table lacks, asked without the run's relevance (that the relevance fallback
+    /// needs): `eval --fault` of an unmeasured fault.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unassessed: Vec<String>,
 }
 
 fn record(inj: Injection, graph: &RobotGraph, a: &Assessment) -> AssessedFault {
@@ -105,8 +109,15 @@ pub fn assess(
     let live = live.filter(|l| l.steps() > 0);
     let mut drift = None;
     let mut faults = Vec::with_capacity(injections.len());
+    let mut unassessed = Vec::new();
     for &inj in injections {
-        let a = policy.assess(inj.fault, inj.mode, live)?;
+        let a = match policy.assess(inj.fault, inj.mode, live) {
+            Err(gnrel_runtime::RunError::EmptyAccumulator) if live.is_none() => {
+                unassessed.push(fault::describe(inj, graph));
+                continue;
+            }
+            other => other?,
+        };
         drift =
             drift.or(a.drift.map(|d| DriftFigure { value: f64::from(d.value), threshold: f64::from(d.threshold), exceeded: d.exceeded() }));
         faults.push(record(inj, graph, &a));
@@ -119,7 +130,7 @@ pub fn assess(
         nominal_return: f64::from(t.nominal_return()),
         random_return: f64::from(t.random_return()),
     });
-    Ok(AssessmentRecord { table, drift, faults })
+    Ok(AssessmentRecord { table, drift, faults, unassessed })
 }
 
 /// The thesis's faults of every component and actuator: occluded sensors, blocked actuators.
@@ -178,6 +189,12 @@ impl AssessmentRecord {
                     levels_text(f)
                 );
             }
+        }
+        if !self.unassessed.is_empty() {
+            s += &format!(
+                "  not in the blob's table (its relevance fallback needs the robot's nominal run: `gnrel demo`, `gnrel explain`): {}\n",
+                self.unassessed.join(", ")
+            );
         }
         s
     }

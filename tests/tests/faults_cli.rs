@@ -17,11 +17,14 @@ fn a_short_sweep_writes_the_report() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("Spearman ρ (severity vs drop): sensor"), "{stdout}");
+    assert!(stdout.contains("Spearman ρ (assessment vs drop): sensor"), "{stdout}");
 
     let r: Value = serde_json::from_str(&std::fs::read_to_string(out.join("faults.json")).expect("json")).expect("parse");
     assert_eq!(r["schema"], "gnrel-faults");
-    assert_eq!(r["schema_version"], 2);
+    assert_eq!(r["schema_version"], 3);
+    // The loss scale: the random policy on the same seed, and each fault's loss on it.
+    let (n, rnd) = (r["nominal"]["return_mean"].as_f64().expect("nominal"), r["random"]["return_mean"].as_f64().expect("random"));
+    assert!(rnd < n, "the trained policy beats a random one: {n} vs {rnd}");
     let faults = r["faults"].as_array().expect("faults");
     assert_eq!(faults.len(), 7 + 6, "every component's sensors and every actuator");
     // The thesis's modes weigh 1: the score is the share, and the mode-weighted predictors
@@ -54,6 +57,12 @@ fn a_short_sweep_writes_the_report() {
         .expect("eval");
     let e: Value = serde_json::from_slice(&e.stdout).expect("eval json");
     assert_eq!(f["return_mean"], e["mean"]);
+    let loss = f["loss"].as_f64().expect("loss");
+    assert!((loss - d / (n - rnd)).abs() < 1e-9, "loss = drop / (nominal − random)");
+    // What the runtime prints for the fault: the shipped blob's table, measured on seeds 0–9.
+    assert_eq!(f["predicted"]["source"], "measured");
+    assert_eq!(r["table"]["in_sample"], false);
+    assert_eq!(r["table"]["episode_drifts"].as_array().map(Vec::len), Some(1));
 
     let csv = std::fs::read_to_string(out.join("faults.csv")).expect("csv");
     assert_eq!(csv.lines().count(), 1 + 13);

@@ -547,7 +547,7 @@ const SEVERITY: &str = "the runtime's Policy::assess with the nominal episodes' 
 const LOSS_SCALE: &str = "(nominal mean return - faulted mean return) / (nominal mean return - random-policy mean return), the random policy uniform in the control ranges on the same seeds: 0 nominal, 1 no better than random";
 /// How the drift threshold is taken.
 const DRIFT_METHOD: &str =
-    "the largest drift (gnrel_runtime::drift_between) of a single nominal episode's relevance profile from the pooled one";
+    "2 x the largest drift (gnrel_runtime::drift_between) of a single nominal episode's relevance profile from the pooled one";
 /// How `calibration` is fitted.
 const FIT_METHOD: &str = "thresholds [minor, major, critical] between sorted severity scores maximising the faults whose level is their measured band (in-sample)";
 
@@ -763,11 +763,19 @@ fn strength(mode: gnrel_runtime::Mode) -> Option<f64> {
     }
 }
 
-/// The drift threshold of a fault table: the largest single nominal episode's drift (what
-/// fault-free conditions reach), or 1 (never) without episodes.
+/// How far above the largest single-episode drift of the table's own sweep the threshold
+/// lies. Chosen on the HalfCheetah policies' fresh nominal episodes (seeds 1000–1009 against
+/// tables of seeds 0–9): their largest drift reached up to 1.77 × the table sweep's largest
+/// (ten episodes estimate the tail poorly), so the threshold doubles it; Walker2d and the Fetch
+/// arm were held out of the choice (docs/faults.md, "Drift").
+pub const DRIFT_MARGIN: f64 = 2.0;
+
+/// The drift threshold of a fault table: [`DRIFT_MARGIN`] × the largest single nominal
+/// episode's drift from the sweep's pooled profile (what fault-free conditions reach), or 1
+/// (never exceeded) without episodes.
 pub fn drift_threshold(episode_drifts: &[f64]) -> f64 {
     let max = episode_drifts.iter().copied().fold(0.0f64, f64::max);
-    if max > 0.0 { max } else { 1.0 }
+    if max > 0.0 { (DRIFT_MARGIN * max).min(1.0) } else { 1.0 }
 }
 
 /// One CSV line per fault.
