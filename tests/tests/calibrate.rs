@@ -19,12 +19,18 @@ fn report(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/reports/faults").join(name).join("faults.json")
 }
 
-/// The band of a loss share and the level of a score, as docs/faults.md defines them.
-fn band(share: f64) -> u8 {
-    [0.1, 0.3, 0.6].iter().filter(|&&t| share >= t).count() as u8
+/// The band of a loss and the level of a score, as docs/faults.md defines them.
+fn band(loss: f64) -> u8 {
+    [0.1, 0.3, 0.6].iter().filter(|&&t| loss >= t).count() as u8
 }
 fn level(score: f64, t: &[f64]) -> u8 {
     t.iter().filter(|&&x| score >= x).count() as u8
+}
+
+/// A fault's (relevance severity score, measured band): what the threshold fit sees.
+fn point(f: &Value) -> (f64, u8) {
+    let s = f["relevance_severity"]["score"].as_f64().expect("score");
+    (f64::from(s as f32), band(f["loss"].as_f64().expect("loss")))
 }
 
 #[test]
@@ -63,12 +69,12 @@ fn calibration_fits_other_seeds_and_keeps_the_weights() {
     for name in ["half_cheetah_s2", "half_cheetah_s3"] {
         let r: Value = serde_json::from_str(&std::fs::read_to_string(report(name)).expect("report")).expect("json");
         for f in r["faults"].as_array().expect("faults") {
-            let (s, d) = (f["predicted"]["score"].as_f64().expect("score"), f["drop_share"].as_f64().expect("share"));
-            matching += usize::from(level(f64::from(s as f32), &t) == band(d));
+            let (s, b) = point(f);
+            matching += usize::from(level(s, &t) == b);
         }
     }
     assert_eq!(c["matching"], matching);
-    assert_eq!(c["of"], 92);
+    assert_eq!(c["of"], 2 * 86);
     // The held-out sweep is checked at the fitted thresholds, not fitted.
     let r: Value = serde_json::from_str(&std::fs::read_to_string(report("half_cheetah")).expect("report")).expect("json");
     let held: usize = r["faults"]
@@ -76,14 +82,12 @@ fn calibration_fits_other_seeds_and_keeps_the_weights() {
         .expect("faults")
         .iter()
         .map(|f| {
-            usize::from(
-                level(f64::from(f["predicted"]["score"].as_f64().expect("score") as f32), &t)
-                    == band(f["drop_share"].as_f64().expect("share")),
-            )
+            let (s, b) = point(f);
+            usize::from(level(s, &t) == b)
         })
         .sum();
     assert_eq!(c["held_out"][0]["matching"], held);
-    assert_eq!(c["held_out"][0]["of"], 46);
+    assert_eq!(c["held_out"][0]["of"], 86);
     assert!(c["matching"].as_u64() >= c["matching_before"].as_u64());
 
     // The demo says the levels are calibrated, and what they mean; for the input it says not.
@@ -99,8 +103,8 @@ fn calibration_fits_other_seeds_and_keeps_the_weights() {
         String::from_utf8_lossy(&o.stdout).into_owned()
     };
     let text = demo(&out);
-    assert!(text.contains("calibrated thresholds") && text.contains("30–60 %") && text.contains("92 measured faults"), "{text}");
-    assert!(text.contains(&format!("{held} of 46 faults of sweeps it was not fitted to")), "{text}");
+    assert!(text.contains("calibrated thresholds") && text.contains("30–60 %") && text.contains("172 measured faults"), "{text}");
+    assert!(text.contains(&format!("{held} of 86 faults of sweeps it was not fitted to")), "{text}");
     let copy = dir.join("plain.gnrl");
     std::fs::copy(&out, &copy).expect("copy without its manifest");
     assert!(demo(&copy).contains("NOT calibrated"));

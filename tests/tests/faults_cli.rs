@@ -133,7 +133,8 @@ fn a_sweep_with_the_runs_critics_adds_their_value_loss() {
     assert!(gap < 1e-5, "the final checkpoint holds the blob's actor: gap {gap}");
     for kind in ["sensor", "actuator"] {
         let c = &r["predictors"]["critic_value_loss"][kind];
-        assert_eq!(c["n"], if kind == "sensor" { 7 * 4 } else { 6 * 3 }, "{kind}: {c}");
+        // Sensors in 8 modes and strengths, actuators in 5.
+        assert_eq!(c["n"], if kind == "sensor" { 7 * 8 } else { 6 * 5 }, "{kind}: {c}");
         assert!(c["spearman"].as_f64().is_some_and(|s| (-1.0..=1.0).contains(&s)), "{kind}: {c}");
         // The per-fault score knows the mode: the same record with and without the weight.
         let m = &r["predictors"]["critic_value_loss_in_mode"][kind];

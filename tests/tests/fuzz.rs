@@ -332,6 +332,38 @@ fn faults_reports_given_to_calibrate_and_study_report() {
     tally.report("faults.json", 10, 5);
 }
 
+/// The same mutations of a sweep given as a fault table (`calibrate --table`) of the blob it
+/// swept: the table builder reads every v3 field (loss, interval, profile, drift, policy digest).
+#[test]
+fn faults_reports_given_to_calibrate_as_a_table() {
+    let dir = tmp("table");
+    let sweep = root().join("results/reports/faults/half_cheetah_s2/faults.json");
+    let src: Value = serde_json::from_str(&std::fs::read_to_string(&sweep).expect("sweep")).expect("json");
+    let text = serde_json::to_string_pretty(&src).expect("json");
+    let policy = root().join("results/runs/half-cheetah-gn-s2/policy.gnrl");
+    let mut rng = Pcg64::seed_from_u64(5);
+    let mut inputs: Vec<PathBuf> = specials(&dir);
+    inputs.push(sweep.clone());
+    inputs.push(root().join("results/reports/faults/half_cheetah/faults.json"));
+    for k in 0..cases() / 6 {
+        let f = dir.join(format!("t{k}.json"));
+        if k % 3 == 0 {
+            std::fs::write(&f, mutate_bytes(text.as_bytes(), &mut rng)).expect("write");
+        } else {
+            std::fs::write(&f, serde_json::to_string(&mutate_json(&src, &mut rng)).expect("json")).expect("write");
+        }
+        inputs.push(f);
+    }
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).expect("out");
+    let tally = feed("table", &inputs, &dir, &out, &["p.gnrl", "p.manifest.json"], |f| {
+        let mut c = gnrel();
+        c.args(["calibrate", "--force", "--policy"]).arg(&policy).arg("--table").arg(f).arg("--out").arg(out.join("p.gnrl"));
+        c
+    });
+    tally.report("faults.json as a table", 5, 5);
+}
+
 /// A copy of the committed HalfCheetah population study (three finished runs) in `dir`.
 fn study_copy(dir: &Path) -> PathBuf {
     let d = dir.join("study");

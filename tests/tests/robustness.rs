@@ -544,8 +544,9 @@ fn calibration_refuses_sweeps_that_are_not_what_they_say() {
     // A sweep without a critical fault fits thresholds the blob can hold (at most 1).
     let mut v = json_of(&s2);
     for f in v["faults"].as_array_mut().expect("faults") {
-        let share = f["drop_share"].as_f64().expect("share").min(0.5);
-        f["drop_share"] = share.into();
+        if f["measured_band"] == "critical" {
+            f["measured_band"] = "major".into();
+        }
     }
     let mild = write_json(&dir.join("mild.json"), &v);
     let (code, _, err) = cal(&["--faults", s(&mild)]);

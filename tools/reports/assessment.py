@@ -1,0 +1,195 @@
+#!/usr/bin/env python3
+"""The assessment's figures (issue #22), from the committed sweeps alone (~1 s, no gnrel run):
+
+1. In distribution: every tabled blob (policies/ and results/reports/assess/NAME/policy.gnrl)
+   swept on fresh seeds 1000.. (results/reports/assess/NAME/faults.json) — the printed level
+   against the measured band, Spearman rho per kind, beside the relevance severity; and the drift
+   figure's false alarms on those fresh fault-free episodes.
+2. Under domain shift: the shipped blobs swept on changed robots (results/reports/shifts/) — every
+   live-adjustment candidate side by side, chosen on the design shift types and reported on the
+   held-out ones; the drift figure's hits where the table's level is wrong.
+
+Usage: python3 tools/reports/assessment.py [--markdown]
+"""
+import glob
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import seeds  # noqa: E402  (the one Spearman ρ of tools/reports/)
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+R = os.path.join(ROOT, "results", "reports")
+BANDS = [0.10, 0.30, 0.60]
+LEVELS = ["negligible", "minor", "major", "critical"]
+# Shift types the live adjustment is chosen on; the others are held out of every choice.
+DESIGN = ["mass", "friction", "actuator", "damping", "obs-noise"]
+HELD_OUT = ["obs-delay", "random"]
+
+
+def level(loss):
+    return LEVELS[sum(loss >= b for b in BANDS)]
+
+
+def spearman(x, y):
+    """Spearman ρ (seeds.py's), NaN for fewer than three points or a constant side."""
+    if len(x) < 3 or len(set(x)) < 2 or len(set(y)) < 2:
+        return float("nan")
+    return seeds.spearman(x, y)
+
+
+def load(p):
+    with open(p) as f:
+        return json.load(f)
+
+
+def robot_of(name):
+    return name.split("_s")[0] if "_s" in name else name
+
+
+def fault_key(f):
+    return f["fault"]
+
+
+def profile_share(profile, f, index):
+    return (profile["sensor"] if f["kind"] == "sensor" else profile["actuator"])[index]
+
+
+def index_of(f, report):
+    """The component (sensor) or action (actuator) index of a fault, by its target's order in
+    the report's faults (faults are swept component by component, then actuator by actuator)."""
+    targets = []
+    for g in report["faults"]:
+        if g["kind"] == f["kind"] and g["target"] not in targets:
+            targets.append(g["target"])
+    return targets.index(f["target"])
+
+
+def candidates(report, table_sweep):
+    """Each candidate's prediction (a loss-scale figure or a score) per fault, and whether it
+    has levels: the static table; the table scaled by the live relevance profile against the
+    recorded one; the relevance severity (its levels from the blob's thresholds); joint power."""
+    live, recorded = report["profile"], table_sweep["profile"]
+    out = {"table": [], "table_x_profile": [], "relevance": [], "power": []}
+    for f in report["faults"]:
+        i = index_of(f, report)
+        t = f["predicted"]["score"]
+        rec = profile_share(recorded, f, i)
+        out["table"].append((t, f["predicted"]["level"]))
+        scaled = t * (profile_share(live, f, i) / rec if rec > 0 else 1.0)
+        out["table_x_profile"].append((scaled, level(scaled)))
+        rs = f["relevance_severity"]
+        out["relevance"].append((rs["score"], rs["level"]))
+        p = f["predictors"].get("power")
+        out["power"].append((p * f["mode_weight"], None) if p is not None else None)
+    return out
+
+
+def score(report, preds):
+    """(level agreement share or None, rho sensor, rho actuator) of one candidate."""
+    faults = report["faults"]
+    have = [(p, f) for p, f in zip(preds, faults) if p is not None]
+    lv = [p[1] == f["measured_band"] for p, f in have if p[1] is not None]
+    by = {}
+    for kind in ("sensor", "actuator"):
+        xs = [(p[0], f["drop"]) for p, f in have if f["kind"] == kind]
+        by[kind] = spearman([a for a, _ in xs], [b for _, b in xs]) if xs else float("nan")
+    return (sum(lv) / len(lv) if lv else None, by["sensor"], by["actuator"])
+
+
+def fmt(x, pct=False):
+    if x is None or x != x:
+        return "—"
+    return f"{100 * x:.0f} %" if pct else f"{x:+.2f}"
+
+
+def in_distribution():
+    print("## In distribution: tabled blobs on fresh seeds 1000.. (results/reports/assess/)\n")
+    print("| policy | faults | level = band (assessment) | within its printed range | ρ sensor | ρ actuator | relevance: level = band | ρ sensor | ρ actuator | fresh episodes over the drift threshold |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    totals = {}
+    alarms = {}
+    for p in sorted(glob.glob(os.path.join(R, "assess", "*", "faults.json"))):
+        name = os.path.basename(os.path.dirname(p))
+        r = load(p)
+        fs = r["faults"]
+        agree = sum(f["predicted"]["level"] == f["measured_band"] for f in fs)
+        within = sum(LEVELS.index(f["predicted"]["levels"][0]) <= LEVELS.index(f["measured_band"]) <= LEVELS.index(f["predicted"]["levels"][1]) for f in fs)
+        c, rel = r["correlation"], r["relevance"]
+        t = r["table"]
+        over, eps = t["episodes_exceeding"], len(t["episode_drifts"])
+        rob = robot_of(name)
+        a = totals.setdefault(rob, [0, 0])
+        a[0] += agree
+        a[1] += len(fs)
+        b = alarms.setdefault(rob, [0, 0])
+        b[0] += over
+        b[1] += eps
+        print(f"| {name} | {len(fs)} | {agree}/{len(fs)} ({100 * agree / len(fs):.0f} %) | {within}/{len(fs)} | {c['sensor']['spearman']:+.3f} | {c['actuator']['spearman']:+.3f} | {rel['level_agreement']['matching']}/{len(fs)} | {rel['correlation']['sensor']['spearman']:+.2f} | {rel['correlation']['actuator']['spearman']:+.2f} | {over}/{eps} |")
+    print()
+    for rob in totals:
+        a, b = totals[rob], alarms[rob]
+        print(f"- {rob}: levels {a[0]}/{a[1]} ({100 * a[0] / a[1]:.1f} %); drift false alarms {b[0]}/{b[1]} fresh nominal episodes ({100 * b[0] / max(b[1], 1):.1f} %)")
+    print()
+
+
+def shifts():
+    print("## Under domain shift: the shipped blobs on changed robots, fresh seeds 2000.. (results/reports/shifts/)\n")
+    rows = []
+    for p in sorted(glob.glob(os.path.join(R, "shifts", "*", "*", "faults.json"))):
+        robot = os.path.basename(os.path.dirname(os.path.dirname(p)))
+        spec = os.path.basename(os.path.dirname(p))
+        r = load(p)
+        base = load(os.path.join(R, "faults", robot, "faults.json"))
+        c = candidates(r, base)
+        kind = spec.split("=")[0]
+        rows.append((robot, spec, kind, r, {k: score(r, v) for k, v in c.items()}))
+    if not rows:
+        print("(no shift sweeps yet)\n")
+        return
+    names = ["table", "table_x_profile", "relevance", "power"]
+    head = " | ".join(f"{n}: levels / ρ s / ρ a" for n in names)
+    print(f"| robot | shift | nominal return | {head} | drift (threshold) | table levels wrong | of them drift exceeded |")
+    print("|---|---|---|" + "---|" * len(names) + "---|---|---|")
+    hits = {"design": [0, 0], "held out": [0, 0]}
+    agg = {g: {n: [] for n in names} for g in ("design", "held out")}
+    for robot, spec, kind, r, s in rows:
+        group = "design" if kind in DESIGN else "held out"
+        cells = []
+        for n in names:
+            lv, rs, ra = s[n]
+            cells.append(f"{fmt(lv, True)} / {fmt(rs)} / {fmt(ra)}")
+            agg[group][n].append(s[n])
+        t = r["table"]
+        wrong = [f for f in r["faults"] if f["predicted"]["level"] != f["measured_band"]]
+        flagged = len(wrong) if t["drift_exceeded"] else 0
+        hits[group][0] += flagged
+        hits[group][1] += len(wrong)
+        print(f"| {robot} | {spec}{' (held out)' if group == 'held out' else ''} | {r['nominal']['return_mean']:.1f} | {' | '.join(cells)} | {t['drift']:.4f} ({t['drift_threshold']:.4f}){' exceeded' if t['drift_exceeded'] else ''} | {len(wrong)}/{len(r['faults'])} | {flagged}/{len(wrong)} |")
+    print()
+    for g in ("design", "held out"):
+        parts = []
+        for n in names:
+            v = [x for x in agg[g][n]]
+            lv = [x[0] for x in v if x[0] is not None]
+            rs = [x[1] for x in v if x[1] == x[1]]
+            ra = [x[2] for x in v if x[2] == x[2]]
+            mean = lambda a: sum(a) / len(a) if a else float("nan")
+            parts.append(f"{n}: levels {fmt(mean(lv), True) if lv else '—'}, ρ sensor {fmt(mean(rs))}, ρ actuator {fmt(mean(ra))}")
+        h = hits[g]
+        print(f"- {g} shift types, mean over robots and shifts — " + "; ".join(parts) + f"; drift exceeded for {h[0]}/{h[1]} faults whose table level is wrong")
+    print()
+    # The choice, made on the design types only.
+    d = agg["design"]
+    t_lv = sum(x[0] for x in d["table"]) / len(d["table"])
+    a_lv = sum(x[0] for x in d["table_x_profile"]) / len(d["table_x_profile"])
+    keep = a_lv >= t_lv + 0.05
+    print(f"Choice on the design shift types: table_x_profile {100 * a_lv:.1f} % vs table {100 * t_lv:.1f} % level agreement — "
+          + ("the live adjustment is kept (≥ 5 points better)." if keep else "the live adjustment does not beat the table by 5 points: the table is what the runtime prints."))
+    print()
+
+
+if __name__ == "__main__":
+    in_distribution()
+    shifts()
