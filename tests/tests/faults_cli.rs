@@ -61,7 +61,7 @@ fn a_short_sweep_writes_the_report() {
     assert!((loss - d / (n - rnd)).abs() < 1e-9, "loss = drop / (nominal − random)");
     // What the runtime prints for the fault: the shipped blob's table, measured on seeds 0–9.
     assert_eq!(f["predicted"]["source"], "measured");
-    assert_eq!(r["table"]["in_sample"], false);
+    assert_eq!(r["table"]["in_sample"], true, "seed 4 is one of the table's seeds 0–9");
     assert_eq!(r["table"]["episode_drifts"].as_array().map(Vec::len), Some(1));
 
     let csv = std::fs::read_to_string(out.join("faults.csv")).expect("csv");

@@ -132,6 +132,18 @@ def in_distribution():
         a, b = totals[rob], alarms[rob]
         print(f"- {rob}: levels {a[0]}/{a[1]} ({100 * a[0] / a[1]:.1f} %); drift false alarms {b[0]}/{b[1]} fresh nominal episodes ({100 * b[0] / max(b[1], 1):.1f} %)")
     print()
+    # The drift margin: fresh episodes over margin × the table sweep's largest single-episode drift.
+    for margin in (1.0, 1.5, 2.0):
+        per = {}
+        for p in sorted(glob.glob(os.path.join(R, "assess", "*", "faults.json"))):
+            name = os.path.basename(os.path.dirname(p))
+            largest = max(load(os.path.join(R, "faults", name, "faults.json"))["drift"]["episodes"])
+            fresh = load(p)["table"]["episode_drifts"]
+            c = per.setdefault(robot_of(name), [0, 0])
+            c[0] += sum(d > margin * largest for d in fresh)
+            c[1] += len(fresh)
+        print(f"- drift margin {margin}: fresh nominal episodes over the threshold — " + ", ".join(f"{k} {v[0]}/{v[1]}" for k, v in per.items()))
+    print()
 
 
 def shifts():
@@ -150,8 +162,8 @@ def shifts():
         return
     names = ["table", "table_x_profile", "relevance", "power"]
     head = " | ".join(f"{n}: levels / ρ s / ρ a" for n in names)
-    print(f"| robot | shift | nominal return | {head} | drift (threshold) | table levels wrong | of them drift exceeded |")
-    print("|---|---|---|" + "---|" * len(names) + "---|---|---|")
+    print(f"| robot | shift | nominal return | {head} | drift (threshold) | single episodes over it | table levels wrong | of them drift exceeded |")
+    print("|---|---|---|" + "---|" * len(names) + "---|---|---|---|")
     hits = {"design": [0, 0], "held out": [0, 0]}
     agg = {g: {n: [] for n in names} for g in ("design", "held out")}
     for robot, spec, kind, r, s in rows:
@@ -166,7 +178,10 @@ def shifts():
         flagged = len(wrong) if t["drift_exceeded"] else 0
         hits[group][0] += flagged
         hits[group][1] += len(wrong)
-        print(f"| {robot} | {spec}{' (held out)' if group == 'held out' else ''} | {r['nominal']['return_mean']:.1f} | {' | '.join(cells)} | {t['drift']:.4f} ({t['drift_threshold']:.4f}){' exceeded' if t['drift_exceeded'] else ''} | {len(wrong)}/{len(r['faults'])} | {flagged}/{len(wrong)} |")
+        eps = hits.setdefault("episodes " + group, [0, 0])
+        eps[0] += t["episodes_exceeding"]
+        eps[1] += len(t["episode_drifts"])
+        print(f"| {robot} | {spec}{' (held out)' if group == 'held out' else ''} | {r['nominal']['return_mean']:.1f} | {' | '.join(cells)} | {t['drift']:.4f} ({t['drift_threshold']:.4f}){' exceeded' if t['drift_exceeded'] else ''} | {t['episodes_exceeding']}/{len(t['episode_drifts'])} | {len(wrong)}/{len(r['faults'])} | {flagged}/{len(wrong)} |")
     print()
     for g in ("design", "held out"):
         parts = []
@@ -177,8 +192,12 @@ def shifts():
             ra = [x[2] for x in v if x[2] == x[2]]
             mean = lambda a: sum(a) / len(a) if a else float("nan")
             parts.append(f"{n}: levels {fmt(mean(lv), True) if lv else '—'}, ρ sensor {fmt(mean(rs))}, ρ actuator {fmt(mean(ra))}")
-        h = hits[g]
-        print(f"- {g} shift types, mean over robots and shifts — " + "; ".join(parts) + f"; drift exceeded for {h[0]}/{h[1]} faults whose table level is wrong")
+        h, e = hits[g], hits.get("episodes " + g, [0, 0])
+        print(f"- {g} shift types, mean over robots and shifts — " + "; ".join(parts) + f"; drift exceeded for {h[0]}/{h[1]} faults whose table level is wrong; single shifted episodes over the threshold {e[0]}/{e[1]}")
+    failing = [(robot, spec, r["table"]["drift_exceeded"]) for robot, spec, _, r, sc in rows if sc["table"][0] is not None and sc["table"][0] < 0.8]
+    holding = [(robot, spec, r["table"]["drift_exceeded"]) for robot, spec, _, r, sc in rows if sc["table"][0] is not None and sc["table"][0] >= 0.8]
+    print(f"- shifted conditions where the table's level agreement falls below 80 %: {len(failing)}; the drift exceeded its threshold in {sum(x[2] for x in failing)} of them; "
+          f"where the table holds (≥ 80 %): {len(holding)}, drift exceeded in {sum(x[2] for x in holding)}")
     print()
     # The choice, made on the design types only.
     d = agg["design"]
