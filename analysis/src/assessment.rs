@@ -5,7 +5,7 @@
 use crate::Result;
 use crate::faults::Kind;
 use gnrel_models::RobotGraph;
-use gnrel_models::fault::{self, Fault, Injection, Mode};
+use gnrel_models::fault::{self, Fault, Injection};
 use gnrel_runtime::host::{HostAccumulator, HostPolicy};
 use gnrel_runtime::{Assessment, Level, Source};
 use serde::{Deserialize, Serialize};
@@ -136,7 +136,7 @@ pub fn assess(
 /// The thesis's faults of every component and actuator: occluded sensors, blocked actuators.
 pub fn thesis_faults(graph: &RobotGraph) -> Vec<Injection> {
     let sensors = (0..graph.components.len()).map(|c| Injection::zero(Fault::Sensor(c)));
-    sensors.chain((0..graph.actions.len()).map(|a| Injection { fault: Fault::Actuator(a), mode: Mode::Zero })).collect()
+    sensors.chain((0..graph.actions.len()).map(|a| Injection::zero(Fault::Actuator(a)))).collect()
 }
 
 /// `major` or, when the interval reaches another band, `major–critical`.

@@ -214,6 +214,14 @@ impl GnPolicy {
         Forward { mu, log_std, action, traces, e1, v1, e2, v2, agg }
     }
 
+    /// The smallest pre-activation of an active ReLU unit in a forward pass (∞ when none is
+    /// active): how close the input is to a kink in unit space. ε-LRP with ε > 0 absorbs a
+    /// share ≈ ε / z of the relevance through a unit, and f32 resolves z only to its rounding,
+    /// so the ε → 0 identity with gradient × input is tested where this is well above both.
+    pub fn smallest_active_preactivation(&self, f: &Forward) -> f64 {
+        f.traces[..layer::MEAN].iter().flat_map(|t| t.z.iter().flatten()).filter(|&&z| z > 0.0).fold(f64::INFINITY, |m, &z| m.min(z))
+    }
+
     /// The activation pattern of a forward pass: the sign of every ReLU unit's
     /// pre-activation and, with max aggregation, which member attains each maximum. Inputs with
     /// the same pattern lie in one linear region of the network, where ε-LRP with ε → 0 equals

@@ -23,9 +23,11 @@ prop_compose! {
 
 fn total(p: &P, rel: &Relevance<9, 8, 5, 4>, a: usize) -> (f64, f64) {
     let inputs: Vec<f64> = (0..p.dims().obs).map(|i| f64::from(p.obs_relevance(rel, a, i))).collect();
-    let absorbed = f64::from(rel.absorbed_bias(a)) + f64::from(rel.absorbed_stabilizer(a));
-    let magnitude = inputs.iter().map(|r| r.abs()).sum::<f64>() + absorbed.abs();
-    (inputs.iter().sum::<f64>() + absorbed, magnitude)
+    let (bias, stabilizer) = (f64::from(rel.absorbed_bias(a)), f64::from(rel.absorbed_stabilizer(a)));
+    // The bias and the stabiliser may absorb large amounts of opposite sign: both count in the
+    // magnitude the f32 sums carried (CI found Σ within 1.2e-5 of μ where they cancelled).
+    let magnitude = inputs.iter().map(|r| r.abs()).sum::<f64>() + bias.abs() + stabilizer.abs();
+    (inputs.iter().sum::<f64>() + bias + stabilizer, magnitude)
 }
 
 proptest! {
@@ -41,8 +43,11 @@ proptest! {
         for a in 0..net.dims().actions {
             let mu = f64::from(ws.mu()[a]);
             let (sum, magnitude) = total(&p, &rel, a);
-            // f32 relevance: the error scales with the magnitude of the summed terms.
-            let tol = 1e-5 * mu.abs().max(magnitude).max(1e-3);
+            // f32 relevance: the error scales with the magnitude of the summed terms, and the sums
+            // run over a few hundred terms per path (9 nodes, width 16), whose f32 bound n·u is
+            // 1.8e-5; measured worst over 20,000 cases 1.3e-5 (CI found one above the 1e-5 that
+            // stood here before).
+            let tol = 5e-5 * mu.abs().max(magnitude).max(1e-3);
             prop_assert!((sum - mu).abs() <= tol, "{rule:?} action {a}: Σ = {sum}, μ = {mu}, |terms| = {magnitude}");
             // Components partition the inputs.
             let by_component: f64 = (0..net.dims().components).map(|c| f64::from(rel.get(a, c))).sum();
@@ -57,6 +62,12 @@ proptest! {
         let obs: Vec<f64> = obs32.iter().map(|&x| f64::from(x)).collect();
         let reference = grad_x_input(&net, &obs, 1e-6);
         prop_assume!(reference.is_some(), "a finite-difference step crossed a ReLU kink or max switch");
+        // Near a kink in unit space the ε-rule (ε = 1e-9) absorbs ε / z of a unit's relevance
+        // and f32 resolves z only to ~1e-7 of its terms: a unit at z = 4e-7 moved one relevance
+        // by 0.26 % (found by CI). The identity is the ε → 0 limit, so it is checked where every
+        // active unit's z ≥ 1e-5 (ε / z ≤ 1e-4).
+        let model = gnrel_reference::GnPolicy::new(&net);
+        prop_assume!(model.smallest_active_preactivation(&model.forward(&obs)) >= 1e-5, "an active unit within 1e-5 of its kink");
         let reference = reference.expect("checked");
         let p = P::parse(leak(blob(&net))).expect("parse");
         let (mut ws, mut rw, mut rel) = (Workspace::new(), RelevanceWorkspace::new(), Relevance::new());
@@ -67,6 +78,11 @@ proptest! {
         }
         p.relevance(&ws, &mut rw, Rule::Epsilon(1e-9), &mut rel).expect("relevance");
         for a in 0..net.dims().actions {
+            // The head is a unit too: its ε-denominator scales the whole row by μ / (μ + ε), so a
+            // row is compared where |μ| ≥ 1e-5 (the case CI found had a near-zero μ).
+            if mu64[a].abs() < 1e-5 {
+                continue;
+            }
             let scale = reference[a].iter().fold(1e-3f64, |m, r| m.max(r.abs()));
             for (i, want) in reference[a].iter().enumerate() {
                 let got = f64::from(p.obs_relevance(&rel, a, i));

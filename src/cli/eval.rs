@@ -11,6 +11,7 @@
 //! is refused with the runtime's typed error message and exit status 2.
 use super::shared::{EngineArg, PolicyEpisodes, PolicyFile, goal_text, print_stdout, robot_of, success_rate};
 use anyhow::Result;
+use gnrel_analysis::faults::report::Scale;
 use gnrel_models::env::Env;
 use gnrel_models::episodes::{blob_episodes, nominal_spread};
 use gnrel_models::fault::{self, FaultyEnv};
@@ -78,8 +79,8 @@ pub fn run(args: Args) -> Result<()> {
     let (mean, std) = mean_std(&returns);
     let assessed = fault.map(|f| gnrel_analysis::assessment::assess(&policy, &graph, &[f], None)).transpose()?;
     let measured_loss = policy.fault_table().filter(|_| fault.is_some()).map(|t| {
-        let (n, r) = (f64::from(t.nominal_return()), f64::from(t.random_return()));
-        (n - mean) / (n - r).max(1e-9 * (1.0 + n.abs()))
+        let scale = Scale { nominal: f64::from(t.nominal_return()), nominal_ci95: 0.0, random: f64::from(t.random_return()) };
+        scale.loss(mean)
     });
     if args.json {
         let out = EvalJson {
