@@ -28,6 +28,7 @@ pub mod explain;
 pub mod faults;
 pub mod levels;
 mod ordered;
+pub mod par;
 pub mod stats;
 pub mod study;
 pub mod table;

@@ -80,6 +80,10 @@ pub fn load_xml_owned(path: &Path) -> Result<MjModel, Error> {
         Ok(_) => {}
         Err(e) => return refuse(e.to_string()),
     }
+    // MuJoCo's XML parser and compiler are not meant to run on two threads at once (a sweep
+    // loads one model per fault batch, on every core): one load at a time.
+    static LOAD: Mutex<()> = Mutex::new(());
+    let _one = LOAD.lock().unwrap_or_else(|e| e.into_inner());
     MjModel::from_xml(path).map_err(|e| Error::ModelLoad {
         path: path.to_owned(),
         message: match e {

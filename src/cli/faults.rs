@@ -33,6 +33,10 @@ pub struct Args {
     /// obs-noise=SIGMA, obs-delay or random=SEED (docs/faults.md, "Domain shift").
     #[arg(long, value_name = "SPEC")]
     shift: Option<String>,
+    /// Threads the faults are swept on (default: every core). The report is byte-identical
+    /// whatever the count.
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 /// The critics of `--critic`, checked to fit the policy.
@@ -104,7 +108,12 @@ pub fn run(a: Args) -> Result<()> {
         Some(s) => analysis::Conditions::shifted(&policy, robot, s, episodes, seed)?,
         None => analysis::Conditions::nominal(robot),
     };
-    let sweep = analysis::run(&policy, &conditions, episodes, seed, a.thesis_modes, critic.as_mut(), &bar)?;
+    if a.threads == Some(0) {
+        bad_input!("--threads must be at least 1");
+    }
+    let threads = gnrel_analysis::par::threads(a.threads);
+    let plan = analysis::Plan { episodes, seed, thesis_only: a.thesis_modes, threads };
+    let sweep = analysis::run(&policy, &conditions, plan, critic.as_mut(), &bar)?;
     bar.0.finish_and_clear();
     let critic = a.critic.as_ref().zip(sweep.critic.as_ref());
     let critic = critic.map(|(path, e)| CriticRecord { checkpoint: path.display().to_string(), actor_gap: e.actor_gap });

@@ -140,6 +140,23 @@ fn a_sweep_becomes_the_blobs_table_and_the_commands_answer_from_it() {
 }
 
 #[test]
+fn a_sweep_is_the_same_on_any_number_of_threads() {
+    let dir = tmp("threads");
+    let shipped = root().join("policies/walker2d.gnrl");
+    let mut reports = Vec::new();
+    for t in ["1", "2", "3"] {
+        let out = dir.join(t);
+        let o = sweep(&shipped, &out, &["--threads", t, "--shift", "obs-noise=0.1"]);
+        assert!(o.status.success(), "{t}: {}", text(&o).1);
+        reports.push(["faults.json", "faults.csv", "faults.png"].map(|f| std::fs::read(out.join(f)).expect("product")));
+    }
+    assert!(reports.windows(2).all(|w| w[0] == w[1]), "the report depends on the thread count");
+    let o = sweep(&shipped, &dir.join("zero"), &["--threads", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn a_short_shift_sweep_records_the_changed_robot_and_its_drift() {
     let dir = tmp("shift");
     let shipped = root().join("policies/half_cheetah.gnrl");

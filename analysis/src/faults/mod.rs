@@ -87,27 +87,76 @@ pub struct Sweep {
     pub random: report::NominalRecord,
 }
 
+/// How a sweep runs: `episodes` per condition from `seed`, `thesis_only` (occluded and blocked
+/// only), on `threads` threads (the report is the same on any number).
+#[derive(Clone, Copy, Debug)]
+pub struct Plan {
+    /// Episodes per condition.
+    pub episodes: usize,
+    /// Seed of the first episode.
+    pub seed: u64,
+    /// Only the thesis's modes.
+    pub thesis_only: bool,
+    /// Threads.
+    pub threads: usize,
+}
+
 /// Units of work a sweep of `faults` faults over `episodes` episodes reports.
 pub fn work(episodes: usize, faults: usize) -> u64 {
     (episodes + 1 + faults) as u64
 }
 
-/// Sweeps `policy` on `robot`: `episodes` nominal episodes from `seed`, then every fault of
-/// [`sweep::faults`] (`thesis_only`: occluded and blocked only) on the same seeds, with the
-/// training `critic`'s value loss when given.
+/// Sweeps `policy` on `conditions`' robot by `plan`: the nominal episodes from its seed, the
+/// random policy's, then every fault of [`sweep::faults`] on the same seeds, with the training
+/// `critic`'s value loss when given.
 pub fn run(
     policy: &HostPolicy<'_>,
     conditions: &Conditions,
-    episodes: usize,
-    seed: u64,
-    thesis_only: bool,
+    plan: Plan,
     critic: Option<&mut critic::Critic>,
-    progress: &dyn Progress,
+    progress: &(dyn Progress + Sync),
 ) -> Result<Sweep> {
+    let Plan { episodes, seed, thesis_only, threads } = plan;
     let graph = RobotGraph::for_robot(conditions.robot)?;
     let faults = sweep::faults(&graph, thesis_only);
-    progress.stage("nominal episodes (relevance, baselines)");
-    let mut nominal = nominal::measure(policy, conditions, episodes, seed, critic.is_some(), &|| progress.advance())?;
+    // Each fault's episodes are a pure function of their own seeds, and results are kept in
+    // sweep order, so the report is the same on any number of threads. The faults that need no
+    // nominal spread (all but noisy and biased sensors) and the random policy's episodes run
+    // beside the nominal episodes; the rest follow on every thread.
+    let (free, need): (Vec<usize>, Vec<usize>) = (0..faults.len()).partition(|&i| !faults[i].needs_spread());
+    let measure_at = |i: &usize, spread: &[f64]| -> Result<sweep::Measured> {
+        let m = sweep::measure(policy, conditions, faults[*i], episodes, seed, spread)?;
+        progress.advance();
+        Ok(m)
+    };
+    let random_run = || -> Result<report::NominalRecord> {
+        let r = gnrel_models::episodes::random_episodes(conditions.env(seed, None, None)?, episodes, seed)?;
+        progress.advance();
+        Ok(report::NominalRecord::of(&r))
+    };
+    progress.stage(&format!("nominal episodes (relevance, baselines), {} faults on {threads} thread(s)", faults.len()));
+    let record = critic.is_some();
+    let (nominal, early, random) = if threads > 1 {
+        std::thread::scope(|s| {
+            let nominal = s.spawn(|| nominal::measure(policy, conditions, episodes, seed, record, &|| progress.advance()));
+            let random = random_run();
+            let early = crate::par::map(&free, threads - 1, |i| measure_at(i, &[]));
+            let nominal = nominal.join().map_err(|_| crate::Error::BadInput("the nominal episodes' thread panicked".into()))?;
+            Ok::<_, crate::Error>((nominal?, early?, random?))
+        })?
+    } else {
+        let nominal = nominal::measure(policy, conditions, episodes, seed, record, &|| progress.advance())?;
+        let random = random_run()?;
+        let early = crate::par::map(&free, 1, |i| measure_at(i, &[]))?;
+        (nominal, early, random)
+    };
+    let mut nominal = nominal;
+    let late = crate::par::map(&need, threads, |i| measure_at(i, &nominal.spread))?;
+    let mut slots: Vec<Option<sweep::Measured>> = (0..faults.len()).map(|_| None).collect();
+    for (i, m) in free.iter().zip(early).chain(need.iter().zip(late)) {
+        slots[*i] = Some(m);
+    }
+    let measured: Vec<sweep::Measured> = slots.into_iter().flatten().collect();
     let evaluation = match (critic, &nominal.steps) {
         (Some(c), Some(steps)) => {
             progress.stage("the critics' value loss of every fault in its mode");
@@ -119,18 +168,8 @@ pub fn run(
     if let Some(e) = &evaluation {
         nominal.predictors.push((report::CRITIC_COMPONENT, e.component.clone()));
     }
-    progress.stage("random-policy episodes (the loss scale's 1)");
-    let random = gnrel_models::episodes::random_episodes(conditions.env(seed, None, None)?, episodes, seed)?;
-    progress.advance();
-    let random = report::NominalRecord::of(&random);
     let (nominal_mean, nominal_ci95) = crate::stats::mean_ci95(&nominal.returns);
     let scale = report::Scale { nominal: nominal_mean, nominal_ci95, random: random.return_mean };
-    let mut measured = Vec::with_capacity(faults.len());
-    for inj in faults {
-        progress.stage(&gnrel_models::fault::describe(inj, &graph));
-        measured.push(sweep::measure(policy, conditions, inj, episodes, seed, &nominal.spread)?);
-        progress.advance();
-    }
     let mut rows = report::rows(policy, &graph, &nominal, scale, &measured)?;
     for (row, &loss) in rows.iter_mut().zip(evaluation.iter().flat_map(|e| &e.in_mode)) {
         row.critic_in_mode = Some(loss);
