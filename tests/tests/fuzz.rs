@@ -302,19 +302,19 @@ fn blobs() {
     tally.report("blobs", 1, 4);
 }
 
-#[test]
-fn faults_reports_given_to_calibrate_and_study_report() {
-    let dir = tmp("faults");
-    let src: Value =
-        serde_json::from_str(&std::fs::read_to_string(root().join("results/reports/faults/half_cheetah_s2/faults.json")).expect("sweep"))
-            .expect("json");
+/// The sweep the `faults.json` suites mutate.
+const SWEEP: &str = "results/reports/faults/half_cheetah_s2/faults.json";
+
+/// The special files, `extra`, and `count` mutations of [`SWEEP`] (a third byte-level, the rest
+/// of its JSON values) written into `dir` as `PREFIX{k}.json`, from `seed`.
+fn mutated_sweeps(dir: &Path, prefix: &str, seed: u64, count: usize, extra: &[PathBuf]) -> Vec<PathBuf> {
+    let src: Value = serde_json::from_str(&std::fs::read_to_string(root().join(SWEEP)).expect("sweep")).expect("json");
     let text = serde_json::to_string_pretty(&src).expect("json");
-    let policy = shipped(Robot::HalfCheetah);
-    let mut rng = Pcg64::seed_from_u64(2);
-    let mut inputs: Vec<PathBuf> = specials(&dir);
-    inputs.push(root().join("results/reports/faults/walker2d_s2/faults.json"));
-    for k in 0..cases() / 3 {
-        let f = dir.join(format!("m{k}.json"));
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let mut inputs: Vec<PathBuf> = specials(dir);
+    inputs.extend(extra.iter().cloned());
+    for k in 0..count {
+        let f = dir.join(format!("{prefix}{k}.json"));
         if k % 3 == 0 {
             std::fs::write(&f, mutate_bytes(text.as_bytes(), &mut rng)).expect("write");
         } else {
@@ -322,6 +322,15 @@ fn faults_reports_given_to_calibrate_and_study_report() {
         }
         inputs.push(f);
     }
+    inputs
+}
+
+#[test]
+fn faults_reports_given_to_calibrate_and_study_report() {
+    let dir = tmp("faults");
+    let policy = shipped(Robot::HalfCheetah);
+    let extra = [root().join("results/reports/faults/walker2d_s2/faults.json")];
+    let inputs = mutated_sweeps(&dir, "m", 2, cases() / 3, &extra);
     let out = dir.join("out");
     std::fs::create_dir_all(&out).expect("out");
     let tally = feed("faults", &inputs, &dir, &out, &["p.gnrl", "p.manifest.json"], |f| {
@@ -337,23 +346,9 @@ fn faults_reports_given_to_calibrate_and_study_report() {
 #[test]
 fn faults_reports_given_to_calibrate_as_a_table() {
     let dir = tmp("table");
-    let sweep = root().join("results/reports/faults/half_cheetah_s2/faults.json");
-    let src: Value = serde_json::from_str(&std::fs::read_to_string(&sweep).expect("sweep")).expect("json");
-    let text = serde_json::to_string_pretty(&src).expect("json");
     let policy = root().join("results/runs/half-cheetah-gn-s2/policy.gnrl");
-    let mut rng = Pcg64::seed_from_u64(5);
-    let mut inputs: Vec<PathBuf> = specials(&dir);
-    inputs.push(sweep.clone());
-    inputs.push(root().join("results/reports/faults/half_cheetah/faults.json"));
-    for k in 0..cases() / 6 {
-        let f = dir.join(format!("t{k}.json"));
-        if k % 3 == 0 {
-            std::fs::write(&f, mutate_bytes(text.as_bytes(), &mut rng)).expect("write");
-        } else {
-            std::fs::write(&f, serde_json::to_string(&mutate_json(&src, &mut rng)).expect("json")).expect("write");
-        }
-        inputs.push(f);
-    }
+    let extra = [SWEEP, "results/reports/faults/half_cheetah/faults.json"].map(|p| root().join(p));
+    let inputs = mutated_sweeps(&dir, "t", 5, cases() / 6, &extra);
     let out = dir.join("out");
     std::fs::create_dir_all(&out).expect("out");
     let tally = feed("table", &inputs, &dir, &out, &["p.gnrl", "p.manifest.json"], |f| {
