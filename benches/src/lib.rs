@@ -81,15 +81,3 @@ pub fn shipped_case(name: &str) -> Option<(&'static gnrel_firmware_check::Case, 
         .collect();
     Some((case, obs))
 }
-
-/// A mode at `scale` × its strength (weak: its weakness 1 − k scaled), a strength between the
-/// measured ones of a fault table.
-pub fn scaled(mode: gnrel_runtime::Mode, scale: f64) -> gnrel_runtime::Mode {
-    use gnrel_runtime::Mode;
-    match mode {
-        Mode::Noisy(s) => Mode::Noisy(s * scale),
-        Mode::Biased(b) => Mode::Biased(b * scale),
-        Mode::Weak(k) => Mode::Weak(1.0 - (1.0 - k) * scale),
-        m => m,
-    }
-}

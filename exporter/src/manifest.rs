@@ -458,13 +458,14 @@ impl FaultTableJson {
                     Fault::Sensor(i) => ("sensor", i),
                     Fault::Actuator(i) => ("actuator", i),
                 };
-                let (mode, strength) = match r.mode {
-                    Mode::Zero => ("zero", 0.0),
-                    Mode::Stuck => ("stuck", 0.0),
-                    Mode::Noisy(s) => ("noisy", s),
-                    Mode::Biased(b) => ("biased", b),
-                    Mode::Weak(k) => ("weak", k),
+                let mode = match r.mode {
+                    Mode::Zero => "zero",
+                    Mode::Stuck => "stuck",
+                    Mode::Noisy(_) => "noisy",
+                    Mode::Biased(_) => "biased",
+                    Mode::Weak(_) => "weak",
                 };
+                let strength = r.mode.strength().unwrap_or(0.0);
                 FaultTableRecord {
                     kind: kind.into(),
                     index,

@@ -233,6 +233,15 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The strength of a parametrised mode (σ of noisy, b of biased, k of weak); `None` for
+    /// zero and stuck.
+    pub fn strength(self) -> Option<f64> {
+        match self {
+            Mode::Noisy(x) | Mode::Biased(x) | Mode::Weak(x) => Some(x),
+            Mode::Zero | Mode::Stuck => None,
+        }
+    }
+
     /// The expected size of this mode's perturbation relative to the signal's (module docs):
     /// 1, √2, σ, |b|·√(π/2), 1 − k. [`RunError::BadMode`] for a mode of the other kind than
     /// `fault`'s, a non-finite or negative σ, a non-finite b, or k outside \[0, 1\].

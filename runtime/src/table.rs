@@ -77,13 +77,14 @@ pub struct Record {
 
 /// Mode code and strength of a record.
 pub(crate) fn mode_code(mode: Mode) -> (u8, f32) {
-    match mode {
-        Mode::Zero => (0, 0.0),
-        Mode::Stuck => (1, 0.0),
-        Mode::Noisy(s) => (2, s as f32),
-        Mode::Biased(b) => (3, b as f32),
-        Mode::Weak(k) => (4, k as f32),
-    }
+    let code = match mode {
+        Mode::Zero => 0,
+        Mode::Stuck => 1,
+        Mode::Noisy(_) => 2,
+        Mode::Biased(_) => 3,
+        Mode::Weak(_) => 4,
+    };
+    (code, mode.strength().unwrap_or(0.0) as f32)
 }
 
 fn mode_of(code: u8, strength: f32) -> Option<Mode> {

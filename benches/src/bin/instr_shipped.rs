@@ -28,7 +28,7 @@ fn main() {
     }
     let queries: Vec<(gnrel_runtime::Fault, gnrel_runtime::Mode)> = policy
         .fault_table()
-        .map(|t| t.records().flat_map(|r| [(r.fault, r.mode), (r.fault, gnrel_benches::scaled(r.mode, 0.8))]).collect())
+        .map(|t| t.records().flat_map(|r| [(r.fault, r.mode), (r.fault, gnrel_firmware_check::scaled(r.mode, 0.8))]).collect())
         .unwrap_or_default();
     let mut sink = 0.0f32;
     for i in 0..iters {

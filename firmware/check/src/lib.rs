@@ -209,8 +209,10 @@ pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const
     assess(&policy, &work.acc, out, meter)
 }
 
-/// A mode at `scale` × its strength (a strength between the measured ones).
-fn scaled(mode: Mode, scale: f64) -> Mode {
+/// A mode at `scale` × its severity: σ and b scaled, a weak actuator's weakness 1 − k scaled
+/// (zero and stuck unchanged) — a strength between the measured ones of a fault table. Also
+/// the x86-64 guard's `assess` queries (`benches/src/bin/instr_shipped.rs`).
+pub fn scaled(mode: Mode, scale: f64) -> Mode {
     match mode {
         Mode::Noisy(s) => Mode::Noisy(s * scale),
         Mode::Biased(b) => Mode::Biased(b * scale),
