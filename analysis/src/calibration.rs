@@ -28,24 +28,8 @@ pub fn points(path: &Path, robot: &str) -> Result<Vec<Point>> {
 
 fn read(path: &Path, robot: &str) -> Result<Read> {
     let (r, bytes) = FaultsReport::read_with_bytes(path)?;
-    if r.env != robot {
-        return Err(Error::bad_product(path, format!("a sweep of {}, the policy is for {robot}", r.env)));
-    }
-    let graph = gnrel_models::RobotGraph::for_robot(gnrel_models::robot::Robot::from_name(robot)?.require_env()?)?;
-    let mut seen = std::collections::BTreeSet::new();
+    r.injections(path, robot)?;
     for f in &r.faults {
-        let inj = gnrel_models::fault::parse(&f.fault, &graph)
-            .map_err(|e| Error::bad_product(path, format!("fault {:?} is not one of {robot}'s: {e}", f.fault)))?;
-        let target = match inj.fault {
-            gnrel_models::fault::Fault::Sensor(c) => &graph.components[c].name,
-            gnrel_models::fault::Fault::Actuator(a) => &graph.actions[a].actuator,
-        };
-        if crate::faults::Kind::of(inj.fault) != f.kind || *target != f.target {
-            return Err(Error::bad_product(path, format!("fault {:?} says kind {:?}, target {:?}", f.fault, f.kind, f.target)));
-        }
-        if !seen.insert(gnrel_models::fault::describe(inj, &graph)) {
-            return Err(Error::bad_product(path, format!("fault {:?} appears twice", f.fault)));
-        }
         if !(f.predicted.score.is_finite() && f.drop_share.is_finite()) {
             return Err(Error::bad_product(path, format!("fault {:?}: a score or loss that is not a finite number", f.fault)));
         }

@@ -4,16 +4,15 @@
 //! runtime reads it (`gnrel_runtime::table`).
 use crate::faults::FaultsReport;
 use crate::{Error, Result};
-use gnrel_models::RobotGraph;
-use gnrel_models::fault;
 use gnrel_runtime::table::{self, Conditions, Record, TableSpec};
 use std::path::Path;
 
-/// The table section of the sweep `report` (read from `path`) of a policy of `graph`'s robot
-/// with `components` components and `actions` actions. Refused: a version 2 report (no loss
-/// scale), a report of another robot or shape, a fault that is not one of the robot's, a
-/// fault twice, more faults than a table holds, numbers that are not finite.
-pub fn from_report(report: &FaultsReport, path: &Path, graph: &RobotGraph, components: usize, actions: usize) -> Result<Vec<u8>> {
+/// The table section of the sweep `report` (read from `path`) of a policy of `robot` (a
+/// gymnasium id) with `components` components and `actions` actions. Refused: a version 2
+/// report (no loss scale), a report of another robot or shape, a fault that is not one of the
+/// robot's or given twice ([`FaultsReport::injections`]), more faults than a table holds,
+/// numbers that are not finite.
+pub fn from_report(report: &FaultsReport, path: &Path, robot: &str, components: usize, actions: usize) -> Result<Vec<u8>> {
     let bad = |why: String| Error::bad_product(path, why);
     let (Some(random), Some(profile), Some(drift)) = (&report.random, &report.profile, &report.drift) else {
         return Err(bad("a faults report without a loss scale (schema version 2): re-run `gnrel faults` with this gnrel".into()));
@@ -29,13 +28,9 @@ pub fn from_report(report: &FaultsReport, path: &Path, graph: &RobotGraph, compo
         return Err(bad(format!("{} faults; a table holds at most {}", report.faults.len(), table::MAX_RECORDS)));
     }
     let narrow = |what: &str, v: usize| u16::try_from(v).map_err(|_| bad(format!("{what} {v} does not fit a table")));
+    let injections = report.injections(path, robot)?;
     let mut records = Vec::with_capacity(report.faults.len());
-    let mut seen = std::collections::BTreeSet::new();
-    for f in &report.faults {
-        let inj = fault::parse(&f.fault, graph).map_err(|e| bad(format!("fault {:?}: {e}", f.fault)))?;
-        if !seen.insert(fault::describe(inj, graph)) {
-            return Err(bad(format!("fault {:?} appears twice", f.fault)));
-        }
+    for (f, inj) in report.faults.iter().zip(injections) {
         let (Some(loss), Some([lo, hi])) = (f.loss, f.loss_ci95) else {
             return Err(bad(format!("fault {:?} has no loss", f.fault)));
         };

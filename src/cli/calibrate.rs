@@ -24,7 +24,7 @@
 //! checked to hold the same weights). The manifest beside the input (`FILE.manifest.json`), when there is
 //! one, is carried over with the new size and checksums and a `calibration` record in its
 //! provenance; `--json` writes the open dump too.
-use super::shared::{BadInput, PolicyFile, check_file_outputs, print_stdout, robot_of};
+use super::shared::{BadInput, PolicyFile, check_file_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_analysis::calibration::{Input, fit};
 use gnrel_analysis::faults::FaultsReport;
@@ -117,10 +117,8 @@ fn read_table(path: &Path, policy: &gnrel_runtime::host::HostPolicy<'_>, file: &
         ))
         .into());
     }
-    let robot = robot_of(policy, &file.path.display().to_string())?;
-    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
     let d = policy.dims();
-    let table = gnrel_analysis::table::from_report(&report, path, &graph, d.components, d.actions)?;
+    let table = gnrel_analysis::table::from_report(&report, path, policy.robot(), d.components, d.actions)?;
     let source = TableSource {
         faults: path.display().to_string(),
         sha256: sha256_hex(&bytes),

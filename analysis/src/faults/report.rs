@@ -712,6 +712,35 @@ impl FaultsReport {
         serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
     }
 
+    /// Every fault of the report (read from `path`) as an injection of `robot`'s (a gymnasium
+    /// id): refused unless it is a sweep of that robot — its `env`, and every fault a distinct
+    /// fault of the robot's graph, of the kind and target it says. What every reader of a sweep
+    /// (calibration, a fault table) checks first.
+    pub fn injections(&self, path: &Path, robot: &str) -> Result<Vec<Injection>> {
+        if self.env != robot {
+            return Err(Error::bad_product(path, format!("a sweep of {}, the policy is for {robot}", self.env)));
+        }
+        let graph = RobotGraph::for_robot(gnrel_models::robot::Robot::from_name(robot)?.require_env()?)?;
+        let mut seen = std::collections::BTreeSet::new();
+        let mut out = Vec::with_capacity(self.faults.len());
+        for f in &self.faults {
+            let inj = fault::parse(&f.fault, &graph)
+                .map_err(|e| Error::bad_product(path, format!("fault {:?} is not one of {robot}'s: {e}", f.fault)))?;
+            let target = match inj.fault {
+                Fault::Sensor(c) => &graph.components[c].name,
+                Fault::Actuator(a) => &graph.actions[a].actuator,
+            };
+            if Kind::of(inj.fault) != f.kind || *target != f.target {
+                return Err(Error::bad_product(path, format!("fault {:?} says kind {:?}, target {:?}", f.fault, f.kind, f.target)));
+            }
+            if !seen.insert(fault::describe(inj, &graph)) {
+                return Err(Error::bad_product(path, format!("fault {:?} appears twice", f.fault)));
+            }
+            out.push(inj);
+        }
+        Ok(out)
+    }
+
     /// The `(relevance severity score, measured band)` points of every fault (what the
     /// threshold calibration fits: the relevance fallback's levels).
     pub fn points(&self) -> Vec<Point> {
@@ -745,21 +774,12 @@ impl FaultRecord {
             predicted: Predicted::of_row(r),
             predictors,
             success_rate: r.success_rate,
-            strength: strength(r.injection.mode),
+            strength: r.injection.mode.strength(),
             loss: Some(r.loss),
             loss_ci95: Some([r.loss - r.loss_ci95, r.loss + r.loss_ci95]),
             success_lost: r.success_lost,
             relevance_severity: Some(Predicted::of_severity(&r.severity)),
         }
-    }
-}
-
-/// The strength of a parametrised mode.
-fn strength(mode: gnrel_runtime::Mode) -> Option<f64> {
-    use gnrel_runtime::Mode;
-    match mode {
-        Mode::Noisy(x) | Mode::Biased(x) | Mode::Weak(x) => Some(x),
-        Mode::Zero | Mode::Stuck => None,
     }
 }
 
