@@ -22,7 +22,7 @@
 //! `Σ R + absorbed = μ_i` holds for that μ. Propagation itself is well conditioned: against an
 //! f64 propagation of the same μ (the reference model's `relevance_of`, and an ε-LRP written in
 //! numpy from the JSON dump alone, `tests/python/json_lrp.py`) every shipped policy agrees to
-//! ≤ 1.5e-5 of the step's max |R|. The forward pass is not, where the policy is at rest: when
+//! ≤ 2.3e-5 of the step's max |R|. The forward pass is not, where the policy is at rest: when
 //! |μ_i| is far below the magnitude of its terms (`Σ_j |h_j w_ji|` ≈ 8 on the Fetch arm, whose
 //! μ falls to 1e-7–1e-5 on its goal), the f32 μ differs from the f64 μ by its rounding, up to
 //! 2.4e-6 absolute, which is up to 83 % of such a μ. With `|μ| ≪ ε` the ε-rule makes the whole

@@ -30,6 +30,8 @@ L = {l["name"]: (np.array(l["weight"], dtype=np.float64).reshape(l["rows"], l["c
 ne, nn, ein, nin, w = g["edges"], g["nodes"], g["edge_in"], g["node_in"], d["width"]
 send, recv = np.array(g["senders"]), np.array(g["receivers"])
 kind = d["aggregation"]
+inc1 = [np.nonzero(recv == i)[0] for i in range(nn)]
+out1 = [np.nonzero(send == i)[0] for i in range(nn)]
 ncomp = len(g["components"])
 
 
@@ -39,8 +41,10 @@ def agg(x):
     return {"sum": x.sum(0), "mean": x.mean(0), "max": np.maximum(x.max(0), 0)}[kind]
 
 
-def agg_back(members, value, rel):
-    """Relevance of each member row of an aggregation whose output `value` has relevance `rel`."""
+def agg_back(members, rel):
+    """Relevance of each member row of an aggregation of `members` whose output has relevance
+    `rel`."""
+    value = agg(members)
     out = np.zeros_like(members)
     for j in range(w):
         if rel[j] == 0 or value[j] == 0:
@@ -70,6 +74,18 @@ class Lin:
         return given
 
 
+def nodes_back(layers, rv, e, re, absorbed):
+    """Every node layer's relevance `rv` handed back: its incoming and outgoing edge aggregates'
+    shares added into `re` (the edges' relevance), its own input's returned."""
+    own = []
+    for i in range(nn):
+        rn = layers[i].back(rv[i], absorbed)
+        re[inc1[i]] += agg_back(e[inc1[i]], rn[:w])
+        re[out1[i]] += agg_back(e[out1[i]], rn[w:2 * w])
+        own.append(rn[2 * w:])
+    return np.stack(own)
+
+
 def relu(x):
     return np.maximum(x, 0)
 
@@ -81,8 +97,6 @@ def lrp(obs, mu_seed):
     # Forward, keeping every layer.
     le1 = [Lin("edge1", xe[k], k) for k in range(ne)]
     e1 = np.stack([relu(l.z) for l in le1])
-    inc1 = [np.nonzero(recv == i)[0] for i in range(nn)]
-    out1 = [np.nonzero(send == i)[0] for i in range(nn)]
     ln1 = [Lin("node1", np.concatenate([agg(e1[inc1[i]]), agg(e1[out1[i]]), xv[i]]), i) for i in range(nn)]
     v1 = np.stack([relu(l.z) for l in ln1])
     lg1 = Lin("global1", np.concatenate([agg(e1), agg(v1)]))
@@ -105,27 +119,17 @@ def lrp(obs, mu_seed):
         seed = np.zeros(nact)
         seed[a] = head.z[a]
         rh = head.back(seed, ab)
-        re2, rv2 = agg_back(e2, agg(e2), rh[:w]), agg_back(v2, agg(v2), rh[w:2 * w])
+        re2, rv2 = agg_back(e2, rh[:w]), agg_back(v2, rh[w:2 * w])
         rg2 = lg2.back(rh[2 * w:], ab)
-        re2 += agg_back(e2, agg(e2), rg2[:w])
-        rv2 += agg_back(v2, agg(v2), rg2[w:2 * w])
+        re2 += agg_back(e2, rg2[:w])
+        rv2 += agg_back(v2, rg2[w:2 * w])
         ru1 = rg2[2 * w:]
-        rv1 = np.zeros_like(v1)
-        for i in range(nn):
-            rn = ln2[i].back(rv2[i], ab)
-            re2[inc1[i]] += agg_back(e2[inc1[i]], agg(e2[inc1[i]]), rn[:w])
-            re2[out1[i]] += agg_back(e2[out1[i]], agg(e2[out1[i]]), rn[w:2 * w])
-            rv1[i] = rn[2 * w:]
+        rv1 = nodes_back(ln2, rv2, e2, re2, ab)
         re1 = np.stack([le2[k].back(re2[k], ab) for k in range(ne)])
         rg1 = lg1.back(ru1, ab)
-        re1 += agg_back(e1, agg(e1), rg1[:w])
-        rv1 += agg_back(v1, agg(v1), rg1[w:])
-        rxv = np.zeros_like(xv)
-        for i in range(nn):
-            rn = ln1[i].back(rv1[i], ab)
-            re1[inc1[i]] += agg_back(e1[inc1[i]], agg(e1[inc1[i]]), rn[:w])
-            re1[out1[i]] += agg_back(e1[out1[i]], agg(e1[out1[i]]), rn[w:2 * w])
-            rxv[i] = rn[2 * w:]
+        re1 += agg_back(e1, rg1[:w])
+        rv1 += agg_back(v1, rg1[w:])
+        rxv = nodes_back(ln1, rv1, e1, re1, ab)
         rxe = np.stack([le1[k].back(re1[k], ab) for k in range(ne)])
         rslots = np.concatenate([rxe.ravel(), rxv.ravel()])
         for i, s in enumerate(g["obs_slot"]):
