@@ -46,7 +46,8 @@ pub enum Error {
     #[error(
         "invalid fault '{spec}': expected sensor:COMPONENT or actuator:ACTUATOR, optionally with a mode \
          (sensor :occluded, :stuck, :noisy=SIGMA, :bias=B; actuator :blocked, :weak=K, :stuck; 0 <= SIGMA <= 100 and \
-         -100 <= B <= 100 in units of the feature's nominal spread, 0 <= K <= 1)"
+         -100 <= B <= 100 in units of the feature's nominal spread, 0 <= K <= 1), and optionally @STEP, the step of \
+         the episode it starts at (default 0: from the first step)"
     )]
     BadFaultSpec {
         /// The text given.

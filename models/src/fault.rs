@@ -1,21 +1,25 @@
 //! Fault injection by component name, as in the thesis's evaluation (§5.2.2), with the fault
 //! modes a real robot has.
 //!
-//! A fault is the runtime's [`Fault`] (which component's sensors, or which actuator) and a
-//! [`Mode`] (how it fails). From the fault's first step (the episode's start) on:
+//! A fault is the runtime's [`Fault`] (which component's sensors, or which actuator), a
+//! [`Mode`] (how it fails) and an onset (the step of the episode it starts at; written
+//! `@STEP` after the fault, e.g. `actuator:fthigh:weak=0.5@300`; without it the fault is there
+//! from the first step). From the onset on:
 //!
 //! | written | mode | what the policy observes / what reaches the actuator |
 //! |---|---|---|
 //! | `sensor:NAME` = `sensor:NAME:occluded` | [`Mode::Zero`] | the component's features read 0 (the thesis's sensor fault) |
-//! | `sensor:NAME:stuck` | [`Mode::Stuck`] | the features hold the value they had at the fault's onset |
+//! | `sensor:NAME:stuck` | [`Mode::Stuck`] | the features hold the value they read at the onset step |
 //! | `sensor:NAME:noisy=σ` | [`Mode::Noisy`] | each feature plus Gaussian noise of σ × that feature's nominal spread, fresh every step (0 ≤ σ ≤ 100) |
 //! | `sensor:NAME:bias=b` | [`Mode::Biased`] | each feature plus b × its nominal spread (\|b\| ≤ 100) |
 //! | `actuator:NAME` = `actuator:NAME:blocked` | [`Mode::Zero`] | control 0: a blocked joint no torque reaches (the thesis's actuator fault) |
 //! | `actuator:NAME:weak=k` | [`Mode::Weak`] | the commanded control × k (0 ≤ k ≤ 1) |
-//! | `actuator:NAME:stuck` | [`Mode::Stuck`] | the control holds the first command after the onset |
+//! | `actuator:NAME:stuck` | [`Mode::Stuck`] | the control holds the command of the onset step |
 //!
 //! `NAME` is a component ([`RobotGraph::components`]) for sensors and an actuator or the joint it
-//! drives for actuators. The *nominal spread* of a feature is its standard deviation over
+//! drives for actuators. Step `t` of an episode is the `t`-th action (from 0): an onset `s` faults
+//! the observation the policy acts on at steps `s, s + 1, …` and the commands of those steps.
+//! The *nominal spread* of a feature is its standard deviation over
 //! fault-free episodes of the same policy, given with the fault ([`FaultyEnv::new`]); the simulation itself is
 //! never altered, and the control cost is computed on the control actually applied.
 use crate::env::{Env, Step};
@@ -74,12 +78,19 @@ pub struct Injection {
     pub fault: Fault,
     /// How.
     pub mode: Mode,
+    /// The step of the episode the fault starts at (0: from the first step).
+    pub onset: usize,
 }
 
 impl Injection {
     /// The fault with its thesis mode (occluded sensors, blocked actuator).
     pub fn zero(fault: Fault) -> Self {
-        Injection { fault, mode: Mode::Zero }
+        Injection { fault, mode: Mode::Zero, onset: 0 }
+    }
+
+    /// The same fault starting at step `onset` of the episode.
+    pub fn at(self, onset: usize) -> Self {
+        Injection { onset, ..self }
     }
 
     /// True when the mode needs the features' nominal spread.
@@ -111,7 +122,7 @@ impl Injection {
                 Mode::Stuck,
             ],
         };
-        modes.iter().map(|&mode| Injection { fault, mode }).collect()
+        modes.iter().map(|&mode| Injection { fault, mode, onset: 0 }).collect()
     }
 
     /// The mode's name as written after the component (`occluded`, `stuck`, `noisy=0.5`, …).
@@ -132,11 +143,24 @@ impl Injection {
 /// simulation diverge (a bias of 1e300 did, after a whole sweep's set-up).
 pub const MAX_SPREADS: f64 = 100.0;
 
-/// Parses `sensor:NAME[:MODE]` / `actuator:NAME[:MODE]` against `graph` (modes in the module
-/// table; no mode is the thesis's: occluded, blocked).
+/// The latest onset a fault may have: past any episode's length (1,000 steps; the Fetch arm's
+/// 50), so that an onset never reached is written, not refused.
+pub const MAX_ONSET: usize = 1_000_000;
+
+/// Parses `sensor:NAME[:MODE][@STEP]` / `actuator:NAME[:MODE][@STEP]` against `graph` (modes in
+/// the module table; no mode is the thesis's: occluded, blocked; no `@STEP`: from the first
+/// step).
 pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
     let bad = || Error::BadFaultSpec { spec: spec.to_owned() };
-    let (kind, rest) = spec.split_once(':').ok_or_else(bad)?;
+    // `@STEP` is the last '@' and digits only after it (names do not end so).
+    let (body, onset) = match spec.rsplit_once('@') {
+        Some((b, s)) if !s.is_empty() && s.bytes().all(|c| c.is_ascii_digit()) => {
+            (b, s.parse::<usize>().ok().filter(|&s| s <= MAX_ONSET).ok_or_else(bad)?)
+        }
+        Some(_) => return Err(bad()),
+        None => (spec, 0),
+    };
+    let (kind, rest) = body.split_once(':').ok_or_else(bad)?;
     // Names may hold ':' themselves (the Fetch arm's `robot0:…`); a mode never does, so the
     // mode is what follows the last ':' unless the whole rest is a name.
     let named = |n: &str| match kind {
@@ -161,7 +185,7 @@ pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
         (Fault::Actuator(_), Some(("weak", v))) => Mode::Weak(value(v, |x| (0.0..=1.0).contains(&x))?),
         _ => return Err(bad()),
     };
-    Ok(Injection { fault, mode })
+    Ok(Injection { fault, mode, onset })
 }
 
 /// The written form of `inj` (`sensor:NAME`, `actuator:NAME:weak=0.5`, …; an index out of range
@@ -171,7 +195,8 @@ pub fn describe(inj: Injection, graph: &RobotGraph) -> String {
         Fault::Sensor(c) => format!("sensor:{}", graph.components.get(c).map_or_else(|| c.to_string(), |x| x.name.clone())),
         Fault::Actuator(a) => format!("actuator:{}", graph.actions.get(a).map_or_else(|| a.to_string(), |x| x.actuator.clone())),
     };
-    if inj.mode == Mode::Zero { name } else { format!("{name}:{}", inj.mode_name()) }
+    let name = if inj.mode == Mode::Zero { name } else { format!("{name}:{}", inj.mode_name()) };
+    if inj.onset == 0 { name } else { format!("{name}@{}", inj.onset) }
 }
 
 /// An environment with an optional fault: what the policy observes and what reaches the
@@ -186,12 +211,14 @@ pub struct FaultyEnv {
     held: Vec<f64>,
     /// Observation noise and delay of a domain shift (`crate::shift`).
     shift: Option<crate::shift::ObsShift>,
+    /// The episode's step: the index of the next action (0 after a reset).
+    t: usize,
 }
 
 impl FaultyEnv {
     /// Wraps `env` with no fault: everything passes through unchanged.
     pub fn nominal(env: Env) -> Self {
-        FaultyEnv { env, injection: None, spread: Vec::new(), noise: Pcg64::seed_from_u64(0), held: Vec::new(), shift: None }
+        FaultyEnv { env, injection: None, spread: Vec::new(), noise: Pcg64::seed_from_u64(0), held: Vec::new(), shift: None, t: 0 }
     }
 
     /// The same environment with the observation changes of a domain shift (`crate::shift`):
@@ -252,11 +279,22 @@ impl FaultyEnv {
     pub fn injection(&self) -> Option<Injection> {
         self.injection
     }
-    /// Passes an observation through a sensor fault.
-    fn observe(&mut self, obs: &mut [f64], onset: bool) {
-        let Some(Injection { fault: Fault::Sensor(c), mode }) = self.injection else { return };
+    /// The episode's step: the index of the next action (0 after a reset).
+    pub fn t(&self) -> usize {
+        self.t
+    }
+    /// Whether the fault acts at step `t` (none: never).
+    pub fn active_at(&self, t: usize) -> bool {
+        self.injection.is_some_and(|i| t >= i.onset)
+    }
+    /// Passes the observation of step `t` through a sensor fault.
+    fn observe(&mut self, obs: &mut [f64], t: usize) {
+        let Some(Injection { fault: Fault::Sensor(c), mode, onset }) = self.injection else { return };
+        if t < onset {
+            return;
+        }
         let Some(component) = self.env.graph().components.get(c) else { return };
-        if onset && mode == Mode::Stuck {
+        if t == onset && mode == Mode::Stuck {
             self.held = component.obs.iter().map(|&i| obs[i]).collect();
         }
         for (k, &i) in component.obs.iter().enumerate() {
@@ -269,10 +307,11 @@ impl FaultyEnv {
     pub fn reset(&mut self) -> Vec<f64> {
         let mut obs = self.env.reset();
         self.held.clear();
+        self.t = 0;
         if let Some(s) = self.shift.as_mut() {
             s.read(&mut obs);
         }
-        self.observe(&mut obs, true);
+        self.observe(&mut obs, 0);
         if let Some(s) = self.shift.as_mut() {
             s.deliver(&mut obs, true);
         }
@@ -282,10 +321,12 @@ impl FaultyEnv {
     /// observation and the control actually applied.
     pub fn step(&mut self, action: &[f64]) -> Result<(Step, Vec<f64>), Error> {
         let mut applied = action.to_vec();
-        if let Some(Injection { fault: Fault::Actuator(a), mode }) = self.injection
+        let t = self.t;
+        if let Some(Injection { fault: Fault::Actuator(a), mode, onset }) = self.injection
+            && t >= onset
             && let Some(x) = applied.get_mut(a)
         {
-            // The first command after the onset is held from then on (stuck).
+            // The command of the onset step is held from then on (stuck).
             if mode == Mode::Stuck && self.held.is_empty() {
                 self.held.push(*x);
             }
@@ -295,7 +336,8 @@ impl FaultyEnv {
         if let Some(s) = self.shift.as_mut() {
             s.read(&mut step.obs);
         }
-        self.observe(&mut step.obs, false);
+        self.t = t + 1;
+        self.observe(&mut step.obs, t + 1);
         if let Some(s) = self.shift.as_mut() {
             s.deliver(&mut step.obs, false);
         }

@@ -23,7 +23,8 @@ pub struct Args {
     #[command(flatten)]
     runs: PolicyEpisodes,
     /// Inject a fault: sensor:COMPONENT[:occluded|:stuck|:noisy=SIGMA|:bias=B] or
-    /// actuator:ACTUATOR[:blocked|:weak=K|:stuck] (docs/faults.md).
+    /// actuator:ACTUATOR[:blocked|:weak=K|:stuck], with @STEP to start it at that step of each
+    /// episode (docs/faults.md).
     #[arg(long)]
     fault: Option<String>,
     #[command(flatten)]
@@ -115,6 +116,9 @@ pub fn run(args: Args) -> Result<()> {
             text += &a.text();
             if let Some(l) = measured_loss {
                 text += &format!("these episodes' loss on the table's scale: {l:.3} ({})\n", gnrel_runtime::loss_level(l as f32).name());
+                if let Some(onset) = fault.map(|f| f.onset).filter(|&s| s > 0) {
+                    text += &format!("  (the fault started at step {onset}; the table's faults act from the first step)\n");
+                }
             }
         }
         print_stdout(&text)

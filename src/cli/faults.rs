@@ -37,6 +37,11 @@ pub struct Args {
     /// whatever the count.
     #[arg(long)]
     threads: Option<usize>,
+    /// Start every fault at this step of each episode (default 0: from the first step; a sweep
+    /// with an onset is refused as a fault table or a calibration, which measure faults from
+    /// the first step).
+    #[arg(long, value_name = "STEP", default_value_t = 0)]
+    onset: usize,
 }
 
 /// The critics of `--critic`, checked to fit the policy.
@@ -112,7 +117,7 @@ pub fn run(a: Args) -> Result<()> {
         bad_input!("--threads must be at least 1");
     }
     let threads = gnrel_analysis::par::threads(a.threads);
-    let plan = analysis::Plan { episodes, seed, thesis_only: a.thesis_modes, threads };
+    let plan = analysis::Plan { episodes, seed, thesis_only: a.thesis_modes, threads, onset: a.onset };
     let sweep = analysis::run(&policy, &conditions, plan, critic.as_mut(), &bar)?;
     bar.0.finish_and_clear();
     let critic = a.critic.as_ref().zip(sweep.critic.as_ref());

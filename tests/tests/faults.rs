@@ -192,3 +192,91 @@ fn a_fault_in_units_of_the_spread_is_refused_without_one() {
     let blocked = fault::parse("actuator:bthigh", &g).expect("fault");
     assert!(FaultyEnv::new(Env::new(Robot::HalfCheetah, 0).expect("env"), Some(blocked), None).is_ok());
 }
+
+/// A fault with an onset (`@STEP`) leaves every step before it exactly as without the fault
+/// and from it on acts as the same fault from the first step would on that step: in every
+/// mode, sensors and actuators. Stuck holds the value of the onset step.
+#[test]
+fn faults_with_an_onset_start_at_their_step_in_every_mode() {
+    let g = Env::new(Robot::HalfCheetah, 0).expect("env").graph().clone();
+    let spread: Vec<f64> = (0..g.obs.len()).map(|i| 0.1 + i as f64 * 0.01).collect();
+    let onset = 4;
+    let specs = [
+        "sensor:bthigh",
+        "sensor:bthigh:stuck",
+        "sensor:bthigh:noisy=0.5",
+        "sensor:bthigh:bias=-1",
+        "actuator:bthigh",
+        "actuator:bthigh:weak=0.25",
+        "actuator:bthigh:stuck",
+    ];
+    // (observation acted on, control applied) of every step under `inj`, driven by a command
+    // that changes every step.
+    let run = |inj: Option<Injection>| {
+        let mut env = FaultyEnv::new(Env::new(Robot::HalfCheetah, 5).expect("env"), inj, Some(spread.clone())).expect("env");
+        let mut obs = env.reset();
+        let mut rows = Vec::new();
+        for t in 0..10 {
+            assert_eq!(env.t(), t);
+            let a: Vec<f64> = (0..6).map(|j| 0.1 * (1.0 + t as f64) * if j % 2 == 0 { 1.0 } else { -1.0 }).collect();
+            let (step, applied) = env.step(&a).expect("step");
+            rows.push((obs, applied));
+            obs = step.obs;
+        }
+        rows
+    };
+    let clean = run(None);
+    let bthigh = &g.components[1].obs;
+    for spec in specs {
+        let late = fault::parse(&format!("{spec}@{onset}"), &g).expect(spec);
+        assert_eq!(late.onset, onset);
+        assert_eq!(fault::describe(late, &g), format!("{spec}@{onset}"), "round trip");
+        assert_eq!(fault::parse(spec, &g).expect(spec).at(onset), late);
+        let rows = run(Some(late));
+        for t in 0..onset {
+            assert_eq!(rows[t], clean[t], "{spec}: step {t} is before the onset");
+        }
+        let (obs, applied) = (&rows[onset], &rows[onset].1);
+        match late.fault {
+            Fault::Sensor(_) => {
+                assert_eq!(applied, &clean[onset].1, "{spec}: commands reach the actuators before the state diverges");
+                for t in onset..10 {
+                    let (o, c) = (&rows[t].0, &clean[t].0);
+                    for &i in bthigh {
+                        let want = match late.mode {
+                            Mode::Zero => Some(0.0),
+                            Mode::Stuck => Some(rows[onset].0[i]),
+                            Mode::Biased(b) if t == onset => Some(c[i] + b * spread[i]),
+                            _ => None,
+                        };
+                        if let Some(w) = want {
+                            assert!((o[i] - w).abs() < 1e-12, "{spec}: feature {i} at step {t}: {} vs {w}", o[i]);
+                        }
+                    }
+                }
+                if late.mode == Mode::Stuck {
+                    assert_eq!(rows[onset].0, clean[onset].0, "stuck holds the onset step's own reading");
+                } else {
+                    assert_ne!(obs.0, clean[onset].0, "{spec}: the onset step is faulted");
+                }
+            }
+            Fault::Actuator(a) => {
+                assert_eq!(rows[onset].0, clean[onset].0, "{spec}: the onset step's observation is clean");
+                let want = match late.mode {
+                    Mode::Zero => 0.0,
+                    Mode::Weak(k) => k * clean[onset].1[a],
+                    _ => clean[onset].1[a],
+                };
+                assert_eq!(applied[a], want, "{spec}");
+                if late.mode == Mode::Stuck {
+                    assert!(rows[onset..].iter().all(|r| r.1[a] == want), "{spec}: holds the onset step's command");
+                }
+            }
+        }
+    }
+    // An onset past the episode never acts; malformed onsets are refused.
+    assert_eq!(run(Some(fault::parse("actuator:bthigh@500", &g).expect("late"))), clean);
+    for bad in ["actuator:bthigh@", "actuator:bthigh@-3", "actuator:bthigh@x", "actuator:bthigh@99999999999", "sensor:bthigh:stuck@1@2"] {
+        assert!(fault::parse(bad, &g).is_err(), "{bad}");
+    }
+}

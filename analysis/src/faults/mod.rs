@@ -88,7 +88,8 @@ pub struct Sweep {
 }
 
 /// How a sweep runs: `episodes` per condition from `seed`, `thesis_only` (occluded and blocked
-/// only), on `threads` threads (the report is the same on any number).
+/// only), every fault from step `onset` of each episode, on `threads` threads (the report is the
+/// same on any number).
 #[derive(Clone, Copy, Debug)]
 pub struct Plan {
     /// Episodes per condition.
@@ -99,6 +100,8 @@ pub struct Plan {
     pub thesis_only: bool,
     /// Threads.
     pub threads: usize,
+    /// The step every fault starts at (0: the first).
+    pub onset: usize,
 }
 
 /// Units of work a sweep of `faults` faults over `episodes` episodes reports.
@@ -116,9 +119,9 @@ pub fn run(
     critic: Option<&mut critic::Critic>,
     progress: &(dyn Progress + Sync),
 ) -> Result<Sweep> {
-    let Plan { episodes, seed, thesis_only, threads } = plan;
+    let Plan { episodes, seed, thesis_only, threads, onset } = plan;
     let graph = RobotGraph::for_robot(conditions.robot)?;
-    let faults = sweep::faults(&graph, thesis_only);
+    let faults: Vec<Injection> = sweep::faults(&graph, thesis_only).into_iter().map(|f| f.at(onset)).collect();
     // Each fault's episodes are a pure function of their own seeds, and results are kept in
     // sweep order, so the report is the same on any number of threads. The faults that need no
     // nominal spread (all but noisy and biased sensors) and the random policy's episodes run

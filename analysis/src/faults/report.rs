@@ -733,6 +733,15 @@ impl FaultsReport {
             if Kind::of(inj.fault) != f.kind || *target != f.target {
                 return Err(Error::bad_product(path, format!("fault {:?} says kind {:?}, target {:?}", f.fault, f.kind, f.target)));
             }
+            if inj.onset != 0 {
+                return Err(Error::bad_product(
+                    path,
+                    format!(
+                        "fault {:?} starts at step {}: a table and a calibration measure faults from the first step",
+                        f.fault, inj.onset
+                    ),
+                ));
+            }
             if !seen.insert(fault::describe(inj, &graph)) {
                 return Err(Error::bad_product(path, format!("fault {:?} appears twice", f.fault)));
             }

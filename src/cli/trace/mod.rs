@@ -36,7 +36,8 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Inject a fault: sensor:COMPONENT[:occluded|:stuck|:noisy=SIGMA|:bias=B] or
-    /// actuator:ACTUATOR[:blocked|:weak=K|:stuck] (docs/faults.md).
+    /// actuator:ACTUATOR[:blocked|:weak=K|:stuck], with @STEP to start it at that step of each
+    /// episode (docs/faults.md).
     #[arg(long)]
     fault: Option<String>,
     /// ε of the ε-rule for the relevance matrix (default: the blob's).
