@@ -2,7 +2,7 @@
 //! came from) and the open JSON dump of topology and weights ([`PolicyJson`], schema:
 //! `docs/policy-json.md`).
 use crate::PolicyWeights;
-use gnrel_runtime::blob::{FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, LAYER_NAMES};
+use gnrel_runtime::blob::{FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, FORMAT_VERSION_TABLE, LAYER_NAMES};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -395,6 +395,82 @@ pub struct PolicyJson {
     /// (version 2) The blob's measured fault table, when it carries one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fault_table: Option<FaultTableJson>,
+    /// The blob's detector profile (`gnrel_runtime::detect`), `null` without one.
+    #[serde(default)]
+    pub detector: Option<DetectorJson>,
+}
+
+/// `detector`: the blob's nominal profile for online fault detection, open.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectorJson {
+    /// Detector section version.
+    pub detector_version: u8,
+    /// Nominal episodes behind it and their first seed.
+    pub episodes: u16,
+    /// See `episodes`.
+    pub seed: u32,
+    /// Penalty per dimension κ.
+    pub kappa: f64,
+    /// Cap of a feature's squared normalised residual per step.
+    pub cap: f64,
+    /// Steps an exact signature lasts before it alarms.
+    pub confirm: u16,
+    /// Sign consistency of a biased sensor.
+    pub bias_ratio: f64,
+    /// Hypotheses over threshold beyond which conditions changed (0: never).
+    pub changed_count: u16,
+    /// Per feature: nominal level, spread, residual scale σ, flags.
+    pub features: Vec<DetectorFeature>,
+    /// Alarm thresholds: one per component (sensor), then one per action (actuator).
+    pub thresholds: Vec<f64>,
+    /// Predictor: row k is input k (features, actions, constant 1), column i predicted feature i.
+    pub model: Vec<Vec<f64>>,
+}
+
+/// One feature of `detector.features`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectorFeature {
+    /// Nominal level (mean).
+    pub level: f64,
+    /// Nominal spread (standard deviation).
+    pub spread: f64,
+    /// One-step residual scale.
+    pub sigma: f64,
+    /// Read exactly 0 on nominal episodes.
+    pub may_zero: bool,
+    /// Repeated exactly on nominal episodes.
+    pub may_repeat: bool,
+}
+
+impl DetectorJson {
+    /// The open form of a detector section (`None` when it does not parse for these dimensions).
+    pub fn of(bytes: &[u8], obs: usize, actions: usize, components: usize) -> Option<Self> {
+        use gnrel_runtime::detect::{FLAG_MAY_REPEAT, FLAG_MAY_ZERO, Profile};
+        let p = Profile::parse(bytes, obs, actions, components).ok()?;
+        let features = (0..obs)
+            .map(|i| DetectorFeature {
+                level: f64::from(p.level(i)),
+                spread: f64::from(p.spread(i)),
+                sigma: f64::from(p.sigma(i)),
+                may_zero: p.flags(i) & FLAG_MAY_ZERO != 0,
+                may_repeat: p.flags(i) & FLAG_MAY_REPEAT != 0,
+            })
+            .collect();
+        let faults = (0..components).map(gnrel_runtime::Fault::Sensor).chain((0..actions).map(gnrel_runtime::Fault::Actuator));
+        Some(DetectorJson {
+            detector_version: bytes[0],
+            episodes: p.episodes(),
+            seed: p.seed(),
+            kappa: f64::from(p.kappa()),
+            cap: f64::from(p.cap()),
+            confirm: p.confirm(),
+            bias_ratio: f64::from(p.bias_ratio()),
+            changed_count: p.changed_count(),
+            features,
+            thresholds: faults.map(|f| f64::from(p.threshold(f))).collect(),
+            model: (0..obs + actions + 1).map(|k| (0..obs).map(|i| f64::from(p.weight(k, i))).collect()).collect(),
+        })
+    }
 }
 
 /// `fault_table`: the blob's measured fault table (`gnrel_runtime::table`), open.
@@ -529,7 +605,11 @@ impl PolicyJson {
         PolicyJson {
             schema: "gnrel-policy-json".into(),
             schema_version: JSON_SCHEMA_VERSION,
-            blob_format_version: if p.topology.fault_table.is_empty() { FORMAT_VERSION_NO_TABLE } else { FORMAT_VERSION },
+            blob_format_version: match (p.topology.fault_table.is_empty(), p.topology.detector.is_empty()) {
+                (_, false) => FORMAT_VERSION,
+                (false, true) => FORMAT_VERSION_TABLE,
+                (true, true) => FORMAT_VERSION_NO_TABLE,
+            },
             environment: p.topology.robot.clone(),
             aggregation: p.aggregation.name().into(),
             width: p.width,
@@ -540,6 +620,7 @@ impl PolicyJson {
             log_std: "raw head output; the trainer's log sigma is -5 + 3.5 * (tanh(raw) + 1)".into(),
             layers,
             fault_table: FaultTableJson::of(&p.topology.fault_table, d.components, d.actions),
+            detector: DetectorJson::of(&p.topology.detector, d.obs, d.actions, d.components),
         }
     }
 

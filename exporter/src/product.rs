@@ -42,27 +42,44 @@ pub enum RewriteError {
 }
 
 /// `policy`'s weights with severity thresholds `thresholds`, and their blob: everything but the
-/// thresholds copied (its fault table too), and the written blob parsed back and checked to
-/// hold the same weights.
+/// thresholds copied (its fault table and detector too), and the written blob parsed back and
+/// checked to hold the same weights.
 pub fn with_thresholds(policy: &HostPolicy<'_>, thresholds: [f32; 3]) -> Result<(PolicyWeights, Vec<u8>), RewriteError> {
-    let table = policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec());
-    rewrite(policy, thresholds, table)
+    rewrite(policy, thresholds, Sections::of(policy))
 }
 
-/// `policy`'s weights with `thresholds` and the fault table section `table` (empty: none;
-/// `gnrel_runtime::table`), and their blob, parsed back and checked to hold the same weights,
-/// thresholds and table.
-pub fn rewrite(policy: &HostPolicy<'_>, thresholds: [f32; 3], table: Vec<u8>) -> Result<(PolicyWeights, Vec<u8>), RewriteError> {
+/// The optional sections of a blob, as bytes (empty: none).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Sections {
+    /// The measured fault table (`gnrel_runtime::table`).
+    pub table: Vec<u8>,
+    /// The detector profile (`gnrel_runtime::detect`).
+    pub detector: Vec<u8>,
+}
+
+impl Sections {
+    /// `policy`'s own.
+    pub fn of(policy: &HostPolicy<'_>) -> Self {
+        Sections {
+            table: policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()),
+            detector: policy.detector().map_or_else(Vec::new, |d| d.bytes().to_vec()),
+        }
+    }
+}
+
+/// `policy`'s weights with `thresholds` and the optional `sections`, and their blob, parsed
+/// back and checked to hold the same weights, thresholds and sections.
+pub fn rewrite(policy: &HostPolicy<'_>, thresholds: [f32; 3], sections: Sections) -> Result<(PolicyWeights, Vec<u8>), RewriteError> {
     let mut weights = PolicyWeights::from_policy(policy);
     weights.topology.thresholds = thresholds;
-    weights.topology.fault_table = table;
+    weights.topology.fault_table = sections.table;
+    weights.topology.detector = sections.detector;
     let blob = weights.to_blob()?;
     let same = {
         let check = HostPolicy::parse(&blob).map_err(RewriteError::Parse)?;
-        let table = check.fault_table().map_or(&[][..], |t| t.bytes());
         PolicyWeights::from_policy(&check).layers == weights.layers
             && check.thresholds() == thresholds
-            && table == weights.topology.fault_table
+            && Sections::of(&check) == Sections { table: weights.topology.fault_table.clone(), detector: weights.topology.detector.clone() }
     };
     if !same {
         return Err(RewriteError::Changed);

@@ -44,6 +44,7 @@ impl RobotGraph {
             thresholds: DEFAULT_THRESHOLDS,
             epsilon: DEFAULT_EPSILON,
             fault_table: Vec::new(),
+            detector: Vec::new(),
         }
     }
 }

@@ -50,6 +50,8 @@ pub struct Topology {
     pub epsilon: f32,
     /// The measured fault table section (`gnrel_runtime::table`), empty for none.
     pub fault_table: Vec<u8>,
+    /// The detector profile section (`gnrel_runtime::detect`), empty for none.
+    pub detector: Vec<u8>,
 }
 
 impl Topology {
@@ -103,6 +105,7 @@ impl Topology {
             thresholds: DEFAULT_THRESHOLDS,
             epsilon: DEFAULT_EPSILON,
             fault_table: Vec::new(),
+            detector: Vec::new(),
         }
     }
 }

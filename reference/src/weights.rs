@@ -87,6 +87,7 @@ impl PolicyWeights {
             thresholds: p.thresholds(),
             epsilon: p.epsilon(),
             fault_table: p.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()),
+            detector: p.detector().map_or_else(Vec::new, |d| d.bytes().to_vec()),
         };
         let layers = std::array::from_fn(|l| {
             p.layer(l).map_or_else(Vec::new, |layer| {
@@ -128,6 +129,7 @@ impl PolicyWeights {
             epsilon: t.epsilon,
             layers: std::array::from_fn(|l| self.layers[l].as_slice()),
             fault_table: &t.fault_table,
+            detector: &t.detector,
         };
         let mut out = vec![0u8; encoded_len(&spec)?];
         encode(&spec, &mut out)?;

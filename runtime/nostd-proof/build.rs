@@ -53,6 +53,7 @@ fn main() {
         epsilon: gnrel_runtime::blob::DEFAULT_EPSILON,
         layers: [0, 1, 2, 3, 4, 5, 6, 7].map(|l| layers[l].as_slice()),
         fault_table: &[],
+        detector: &[],
     };
     let mut blob = vec![0u8; encoded_len(&spec).expect("length")];
     encode(&spec, &mut blob).expect("encode");

@@ -186,6 +186,17 @@ pub enum RunError {
     /// A fault mode of the other kind (noisy and biased are sensor modes, weak an actuator
     /// mode), or a strength out of range (σ finite ≥ 0, b finite, k in \[0, 1\]).
     BadMode,
+    /// The blob has no detector profile (`gnrel calibrate --detector` writes one).
+    NoDetector,
+    /// A dimension of the blob exceeds a capacity of the caller's type (e.g. a detector's).
+    OverCapacity {
+        /// Which capacity.
+        what: &'static str,
+        /// The blob's value.
+        value: usize,
+        /// The capacity.
+        capacity: usize,
+    },
 }
 
 impl From<ObsError> for RunError {
@@ -204,6 +215,8 @@ impl fmt::Display for RunError {
             RunError::WorkspaceMismatch => write!(f, "workspace holds another policy's forward pass"),
             RunError::BadRule => write!(f, "relevance rule needs a finite ε > 0 (or finite α, β)"),
             RunError::UnknownName { what } => write!(f, "no {what} of this policy has that name"),
+            RunError::NoDetector => write!(f, "the blob has no detector profile: write one with `gnrel calibrate --detector`"),
+            RunError::OverCapacity { what, value, capacity } => write!(f, "{what}: {value} over this build's capacity {capacity}"),
             RunError::BadMode => {
                 write!(f, "fault mode does not apply: noisy (σ ≥ 0) and bias are sensor modes, weak (0 ≤ k ≤ 1) an actuator mode")
             }

@@ -28,6 +28,8 @@
 //!   ([`severity`]).
 //! * [`Policy::assess`], [`Assessment`]: a fault's measured loss from the blob's fault table
 //!   ([`table`]), its level and the drift of the live conditions ([`assess`]).
+//! * [`Detector`]: online fault detection and isolation from each step's observation and action
+//!   against the blob's nominal profile ([`detect`]).
 //! * [`error`]: typed errors.
 //! * [`host`]: the one set of capacities every host command reads blobs with.
 //!
@@ -39,6 +41,7 @@
 pub mod assess;
 pub mod blob;
 mod crc;
+pub mod detect;
 pub mod error;
 pub mod forward;
 pub mod host;
@@ -52,6 +55,7 @@ pub mod write;
 pub use assess::{Assessment, Drift, LOSS_BANDS, Source, drift_between, loss_level};
 pub use blob::{Aggregation, Dims};
 pub use crc::{Crc32, crc32};
+pub use detect::{Detector, Profile, Status, Suspect, Verdict};
 pub use error::{BlobError, ObsError, RunError};
 pub use forward::Workspace;
 pub use lrp::{Relevance, RelevanceWorkspace, Rule};

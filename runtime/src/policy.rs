@@ -71,6 +71,7 @@ pub struct Policy<'a, const N: usize, const E: usize, const W: usize, const F: u
     pub(crate) epsilon: f32,
     pub(crate) layers: [Layer<'a>; layer::COUNT],
     pub(crate) table: Option<FaultTable<'a>>,
+    pub(crate) detector: Option<crate::detect::Profile<'a>>,
 }
 
 fn cap(what: &'static str, value: usize, capacity: usize) -> Result<usize, BlobError> {
@@ -112,7 +113,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let (obs_slot, obs_component) = Self::parse_obs_map(&mut r, &dims)?;
         let (components, actions) = Self::parse_names(&mut r, &dims)?;
         let (thresholds, epsilon) = Self::parse_readout(&mut r)?;
-        let (layers, table) = Self::parse_layers(&mut r, &dims, weights, version)?;
+        let (layers, table, detector) = Self::parse_layers(&mut r, &dims, weights, version)?;
         Ok(Policy {
             robot,
             aggregation,
@@ -127,6 +128,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             epsilon,
             layers,
             table,
+            detector,
         })
     }
 
@@ -242,7 +244,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         d: &Dims,
         weights: &'a [u8],
         version: u16,
-    ) -> Result<([Layer<'a>; layer::COUNT], Option<FaultTable<'a>>), BlobError> {
+    ) -> Result<([Layer<'a>; layer::COUNT], Option<FaultTable<'a>>, Option<crate::detect::Profile<'a>>), BlobError> {
         let shapes = d.layer_shapes();
         let mut expected_len = 0usize;
         for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
@@ -259,6 +261,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         }
         let weights_len: u32 = r.take("weights_len")?;
         let table_bytes: &'a [u8] = if version >= 2 { r.take("fault_table")? } else { &[] };
+        let detector_bytes: &'a [u8] = if version >= 3 { r.take("detector")? } else { &[] };
         if !r.is_empty() {
             return Err(BlobError::Malformed { field: "header end" });
         }
@@ -285,9 +288,18 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             layers[l] = Layer { w, b, rows, cols };
         }
         let table = if table_bytes.is_empty() { None } else { Some(FaultTable::parse(table_bytes, d.components, d.actions)?) };
-        Ok((layers, table))
+        let detector = if detector_bytes.is_empty() {
+            None
+        } else {
+            Some(crate::detect::Profile::parse(detector_bytes, d.obs, d.actions, d.components)?)
+        };
+        Ok((layers, table, detector))
     }
 
+    /// The blob's detector profile, if it has one ([`crate::detect`]).
+    pub fn detector(&self) -> Option<crate::detect::Profile<'a>> {
+        self.detector
+    }
     /// Gymnasium id of the environment the policy was trained on.
     pub fn robot(&self) -> &'a str {
         self.robot

@@ -4,7 +4,7 @@
 //! a caller's buffer. The exporter wraps these in a `Vec`; an on-robot tool could write
 //! into a static buffer. The header is written in postcard's wire format (varints, raw
 //! little-endian `f32`, length-prefixed strings) and read back with postcard itself.
-use crate::blob::{Aggregation, Dims, FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, MAGIC, PREFIX_LEN};
+use crate::blob::{Aggregation, Dims, FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, FORMAT_VERSION_TABLE, MAGIC, PREFIX_LEN};
 use crate::crc::crc32;
 use core::fmt;
 
@@ -53,6 +53,9 @@ pub struct BlobSpec<'s> {
     /// The fault table section ([`crate::table::encode`]); empty for none (then the blob is
     /// written in format version 1).
     pub fault_table: &'s [u8],
+    /// The detector section ([`crate::detect::encode`]); empty for none (then the blob is
+    /// written in format version 1 or 2).
+    pub detector: &'s [u8],
 }
 
 /// Why a spec could not be encoded.
@@ -184,9 +187,13 @@ fn header(spec: &BlobSpec<'_>, s: &mut Sink<'_>) -> Result<(), EncodeError> {
     }
     let weights: usize = spec.layers.iter().map(|l| 4 * l.len()).sum();
     s.varint(u32::try_from(weights).map_err(|_| EncodeError::TooLarge { what: "weights" })?.into());
-    if !spec.fault_table.is_empty() {
+    if !spec.fault_table.is_empty() || !spec.detector.is_empty() {
         s.varint(spec.fault_table.len() as u64);
         s.put(spec.fault_table);
+    }
+    if !spec.detector.is_empty() {
+        s.varint(spec.detector.len() as u64);
+        s.put(spec.detector);
     }
     Ok(())
 }
@@ -212,7 +219,11 @@ fn write_all(spec: &BlobSpec<'_>, out: Option<&mut [u8]>) -> Result<usize, Encod
     let header_len = counter.at;
     let mut s = Sink { out, at: 0 };
     s.put(&MAGIC);
-    let version = if spec.fault_table.is_empty() { FORMAT_VERSION_NO_TABLE } else { FORMAT_VERSION };
+    let version = match (spec.fault_table.is_empty(), spec.detector.is_empty()) {
+        (_, false) => FORMAT_VERSION,
+        (false, true) => FORMAT_VERSION_TABLE,
+        (true, true) => FORMAT_VERSION_NO_TABLE,
+    };
     s.put(&version.to_le_bytes());
     s.put(&u32::try_from(header_len).map_err(|_| EncodeError::TooLarge { what: "header" })?.to_le_bytes());
     header(spec, &mut s)?;

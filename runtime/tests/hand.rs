@@ -30,6 +30,7 @@ fn tiny() -> Net {
         thresholds: [0.25, 0.5, 0.75],
         epsilon: 1e-6,
         fault_table: Vec::new(),
+        detector: Vec::new(),
     };
     Net {
         topology,

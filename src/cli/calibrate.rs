@@ -84,7 +84,8 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => (policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()), None),
     };
-    let (weights, blob) = rewrite(&policy, thresholds, table).context("the calibrated blob")?;
+    let sections = gnrel_exporter::Sections { table, detector: policy.detector().map_or_else(Vec::new, |d| d.bytes().to_vec()) };
+    let (weights, blob) = rewrite(&policy, thresholds, sections).context("the calibrated blob")?;
     let old = Manifest::read(&manifest_path(&a.policy)).map(|m| m.provenance).unwrap_or_default();
     let provenance =
         Provenance { calibration: calibration.or(old.calibration.clone()), fault_table: source.or(old.fault_table.clone()), ..old };

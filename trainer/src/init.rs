@@ -61,9 +61,10 @@ fn from_blob(sac: &mut Sac, cfg: &TrainConfig, graph: &RobotGraph, path: &Path) 
     let policy = HostPolicy::parse(&bytes).map_err(|e| bad(format!("not a valid policy blob: {e}")))?;
     let w = PolicyWeights::from_policy(&policy);
     let mut want = graph.topology();
-    // Read-out parameters and the fault table are not the graph.
+    // Read-out parameters, the fault table and the detector are not the graph.
     want.thresholds = w.topology.thresholds;
     want.fault_table.clone_from(&w.topology.fault_table);
+    want.detector.clone_from(&w.topology.detector);
     if w.topology != want {
         return Err(bad(format!("the blob is for another robot or graph ({}; this run: {})", w.topology.robot, want.robot)));
     }

@@ -65,6 +65,7 @@ pub fn random_net(
         thresholds: [0.25, 0.5, 0.75],
         epsilon: 1e-6,
         fault_table: Vec::new(),
+        detector: Vec::new(),
     };
     let layers = topology.dims(width).layer_shapes().map(|[r, c, b]| {
         let scale = (2.0 / r.max(1) as f32).sqrt();

@@ -1,0 +1,738 @@
+//! Online fault detection and isolation: from what the runtime has every control step — the
+//! observation and the action it commanded — and a nominal profile recorded at export, a
+//! [`Detector`] says whether a fault has started, in which component, of which kind and mode,
+//! how sure it is, and about when it started.
+//!
+//! # Method
+//! The profile (in the blob: header field 14, [`Profile`]) holds a one-step linear predictor of
+//! the observation, `ô_t = M·[o_{t−1}, a_{t−1}, 1]`, fitted on nominal episodes in which the
+//! commands were perturbed so that the effect of each actuator is identifiable (a deterministic
+//! policy's commands are a function of its observation), and each feature's residual scale `σ_i`
+//! on unperturbed nominal episodes. Each step the detector forms the normalised residual
+//! `z_i = (o_t,i − ô_t,i) / σ_i` and scores one hypothesis per sensor group and per actuator:
+//!
+//! * **sensor `c`** (the component's features `S_c` are wrong): `e_c = Σ_{i∈S_c} min(z_i², cap) − κ·|S_c|`;
+//! * **actuator `j`** (the applied command differs from the commanded one by some `ρ`, so the
+//!   residual lies along `d_j = M_{a_j} / σ`): `e_j = min((z·d_j)² / |d_j|², cap) − κ`, and
+//!   `ρ_t = z·d_j / |d_j|²` estimates the command that did not arrive.
+//!
+//! Nominally `Σ z²` over `k` features is about `k`, so `κ > 1` makes every score drift down;
+//! a fault pushes its own hypothesis's score up by its unexplained energy. Each hypothesis runs a
+//! CUSUM, `S_h ← max(0, S_h + e_h)`, whose last zero is its onset estimate, and alarms when
+//! `S_h` reaches its threshold `θ_h` (the profile's: the largest `S_h` seen on nominal episodes
+//! times a margin). The penalty per dimension (κ) is what lets a one-dimensional actuator
+//! explanation win over its component's two-or-more-dimensional sensor explanation when both fit.
+//! Two signatures are exact and need no statistics: all of a component's features reading
+//! exactly 0 (occluded) or exactly their previous value (stuck) for `confirm` steps (features
+//! that did so on nominal episodes — a goal, a resting joint — are flagged in the profile and
+//! left out).
+//!
+//! After the alarm the isolated hypothesis is the one with the largest `S_h / θ_h` (an exact
+//! signature before any statistic); **confidence** is its share of the top two's
+//! `S_h / θ_h`. The **mode**: sensors — exact signatures give occluded and stuck; otherwise the
+//! residual's consistency of sign since the onset (`Σ_i (Σ_t z_i)² / (n·Σ_i Σ_t z_i²)`, 1 for a
+//! constant offset, ≈ 1/n for white noise) tells biased (`b` from the jump at the onset, in
+//! nominal spreads) from noisy (`σ` from the residual's excess variance); actuators — the
+//! commands that arrived, `u = a + ρ`, are fitted as `k·a` (weak `k`, blocked when `k < 1/8`)
+//! and as a constant (stuck), and the better fit is the mode. When more than
+//! [`Profile::changed_count`] hypotheses are over their thresholds at once the verdict is
+//! [`Verdict::ConditionsChanged`]: no single fault explains the residual.
+//!
+//! # Section format, detector version 1 (little-endian; no alignment needed)
+//!
+//! | offset | size | content |
+//! |---|---|---|
+//! | 0 | 1 | detector version `u8` (= 1) |
+//! | 1 | 1 | reserved, 0 |
+//! | 2 | 2 | observation features `O`, `u16` (= the blob's) |
+//! | 4 | 2 | actions `A`, `u16` (= the blob's) |
+//! | 6 | 2 | components `C`, `u16` (= the blob's) |
+//! | 8 | 4 | κ, penalty per dimension `f32` (finite, > 0) |
+//! | 12 | 4 | cap of a feature's `z²` per step `f32` (finite, > 0) |
+//! | 16 | 2 | `confirm`, steps an exact signature must last `u16` (≥ 1) |
+//! | 18 | 2 | nominal episodes behind the profile `u16` (≥ 1) |
+//! | 20 | 4 | their first seed `u32` |
+//! | 24 | 4 | bias ratio `f32` in (0, 1): sign consistency at or above which a sensor fault is biased |
+//! | 28 | 2 | `changed_count` `u16`: more hypotheses than this over threshold is "conditions changed" (0: never) |
+//! | 30 | 2 | reserved, 0 |
+//! | 32 | 16·O | per feature: nominal level `f32`, nominal spread `f32` (≥ 0), residual scale σ `f32` (> 0), flags `u32` (bit 0 reads 0 nominally, bit 1 repeats nominally) |
+//! | 32 + 16·O | 4·(C + A) | thresholds θ `f32` (finite, > 0): sensors by component, then actuators |
+//! | 32 + 16·O + 4·(C + A) | 4·(O + A + 1)·O | predictor `M`, row-major: row `k` is input `k` (features, then actions, then 1), column `i` the predicted feature |
+//!
+//! HalfCheetah and Walker2d (17 features, 6 actions, 7 components): 2,436 bytes.
+//!
+//! # Cost
+//! Per step `O·(O + A + 1) + 2·A·O` multiply-adds (HalfCheetah: 612, against 217,000 of `act`),
+//! and RAM [`Detector::BYTES`] for the capacities chosen; no allocation, no panic.
+use crate::error::{BlobError, ObsError, RunError};
+use crate::policy::Policy;
+use crate::severity::{Fault, Mode};
+
+/// Detector section version this runtime reads.
+pub const DETECTOR_VERSION: u8 = 1;
+/// Bytes of the section head.
+pub const HEAD_BYTES: usize = 32;
+/// Bytes per observation feature.
+pub const FEATURE_BYTES: usize = 16;
+/// Feature flag: the feature read exactly 0 on nominal episodes (left out of the occlusion check).
+pub const FLAG_MAY_ZERO: u32 = 1;
+/// Feature flag: the feature repeated its previous value exactly on nominal episodes (left out
+/// of the stuck check).
+pub const FLAG_MAY_REPEAT: u32 = 2;
+/// Normalised score of an exact signature (occluded, stuck): above any statistic's.
+pub const EXACT_SCORE: f32 = 1.0e6;
+/// A weak actuator whose estimated gain is below this is reported blocked.
+pub const BLOCKED_BELOW: f32 = 0.125;
+
+fn u16_at(b: &[u8], at: usize) -> u16 {
+    match b.get(at..at + 2) {
+        Some(&[x, y]) => u16::from_le_bytes([x, y]),
+        _ => 0,
+    }
+}
+
+fn u32_at(b: &[u8], at: usize) -> u32 {
+    match b.get(at..at + 4) {
+        Some(&[w, x, y, z]) => u32::from_le_bytes([w, x, y, z]),
+        _ => 0,
+    }
+}
+
+fn f32_at(b: &[u8], at: usize) -> f32 {
+    f32::from_bits(u32_at(b, at))
+}
+
+fn bad(what: &'static str) -> BlobError {
+    BlobError::BadParameter { what }
+}
+
+/// A blob's nominal profile for detection, borrowed and validated ([`Profile::parse`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Profile<'a> {
+    bytes: &'a [u8],
+    obs: usize,
+    actions: usize,
+    components: usize,
+}
+
+/// Bytes of a section for `obs` features, `actions` actions and `components` components.
+pub const fn section_len(obs: usize, actions: usize, components: usize) -> usize {
+    HEAD_BYTES + FEATURE_BYTES * obs + 4 * (components + actions) + 4 * (obs + actions + 1) * obs
+}
+
+impl<'a> Profile<'a> {
+    /// Validates a section against the blob's dimensions: version, sizes, every parameter
+    /// finite and in range. Nothing panics, whatever the bytes.
+    pub fn parse(bytes: &'a [u8], obs: usize, actions: usize, components: usize) -> Result<Self, BlobError> {
+        if bytes.len() < HEAD_BYTES {
+            return Err(BlobError::Malformed { field: "detector" });
+        }
+        if bytes[0] != DETECTOR_VERSION || bytes[1] != 0 || u16_at(bytes, 30) != 0 {
+            return Err(BlobError::BadValue { what: "detector version", value: bytes[0].into() });
+        }
+        let dims = [usize::from(u16_at(bytes, 2)), usize::from(u16_at(bytes, 4)), usize::from(u16_at(bytes, 6))];
+        if dims != [obs, actions, components] {
+            return Err(bad("detector dimensions"));
+        }
+        if bytes.len() != section_len(obs, actions, components) {
+            return Err(BlobError::Malformed { field: "detector length" });
+        }
+        let p = Profile { bytes, obs, actions, components };
+        let positive = |x: f32| x.is_finite() && x > 0.0;
+        if !positive(p.kappa()) || !positive(p.cap()) {
+            return Err(bad("detector kappa or cap"));
+        }
+        if p.confirm() == 0 || p.episodes() == 0 {
+            return Err(bad("detector confirm or episodes"));
+        }
+        if !(p.bias_ratio() > 0.0 && p.bias_ratio() < 1.0) {
+            return Err(bad("detector bias ratio"));
+        }
+        for i in 0..obs {
+            let ok = p.level(i).is_finite() && p.spread(i).is_finite() && p.spread(i) >= 0.0 && positive(p.sigma(i));
+            if !ok || p.flags(i) & !(FLAG_MAY_ZERO | FLAG_MAY_REPEAT) != 0 {
+                return Err(bad("detector feature"));
+            }
+        }
+        if !(0..components + actions).all(|h| positive(p.threshold_at(h))) {
+            return Err(bad("detector threshold"));
+        }
+        let model = HEAD_BYTES + FEATURE_BYTES * obs + 4 * (components + actions);
+        if (0..(obs + actions + 1) * obs).any(|k| !f32_at(bytes, model + 4 * k).is_finite()) {
+            return Err(bad("detector predictor"));
+        }
+        Ok(p)
+    }
+    /// The section's bytes (what the writer copies into a rewritten blob).
+    pub fn bytes(&self) -> &'a [u8] {
+        self.bytes
+    }
+    /// Observation features.
+    pub fn obs(&self) -> usize {
+        self.obs
+    }
+    /// Penalty per dimension of a hypothesis.
+    pub fn kappa(&self) -> f32 {
+        f32_at(self.bytes, 8)
+    }
+    /// Cap of one feature's squared normalised residual per step.
+    pub fn cap(&self) -> f32 {
+        f32_at(self.bytes, 12)
+    }
+    /// Steps an exact signature must last.
+    pub fn confirm(&self) -> u16 {
+        u16_at(self.bytes, 16)
+    }
+    /// Nominal episodes behind the profile.
+    pub fn episodes(&self) -> u16 {
+        u16_at(self.bytes, 18)
+    }
+    /// Their first seed.
+    pub fn seed(&self) -> u32 {
+        u32_at(self.bytes, 20)
+    }
+    /// Sign consistency at or above which a sensor fault is called biased.
+    pub fn bias_ratio(&self) -> f32 {
+        f32_at(self.bytes, 24)
+    }
+    /// More hypotheses than this over their thresholds at once is "conditions changed" (0: never).
+    pub fn changed_count(&self) -> u16 {
+        u16_at(self.bytes, 28)
+    }
+    fn feature(&self, i: usize, k: usize) -> u32 {
+        u32_at(self.bytes, HEAD_BYTES + FEATURE_BYTES * i + 4 * k)
+    }
+    /// Feature `i`'s nominal level (mean).
+    pub fn level(&self, i: usize) -> f32 {
+        f32::from_bits(self.feature(i, 0))
+    }
+    /// Feature `i`'s nominal spread (standard deviation): the unit of noisy and biased sensors.
+    pub fn spread(&self, i: usize) -> f32 {
+        f32::from_bits(self.feature(i, 1))
+    }
+    /// Feature `i`'s nominal one-step residual scale.
+    pub fn sigma(&self, i: usize) -> f32 {
+        f32::from_bits(self.feature(i, 2))
+    }
+    /// Feature `i`'s flags ([`FLAG_MAY_ZERO`], [`FLAG_MAY_REPEAT`]).
+    pub fn flags(&self, i: usize) -> u32 {
+        self.feature(i, 3)
+    }
+    fn threshold_at(&self, h: usize) -> f32 {
+        f32_at(self.bytes, HEAD_BYTES + FEATURE_BYTES * self.obs + 4 * h)
+    }
+    /// The alarm threshold of `fault`'s hypothesis (0 for an index out of range).
+    pub fn threshold(&self, fault: Fault) -> f32 {
+        match fault {
+            Fault::Sensor(c) if c < self.components => self.threshold_at(c),
+            Fault::Actuator(a) if a < self.actions => self.threshold_at(self.components + a),
+            _ => 0.0,
+        }
+    }
+    /// Predictor weight of input `k` (features, actions, then the constant) on feature `i`.
+    #[inline]
+    pub fn weight(&self, k: usize, i: usize) -> f32 {
+        let model = HEAD_BYTES + FEATURE_BYTES * self.obs + 4 * (self.components + self.actions);
+        f32_at(self.bytes, model + 4 * (k * self.obs + i))
+    }
+}
+
+/// What a writer puts into a detector section ([`encode`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ProfileSpec<'s> {
+    /// Penalty per dimension.
+    pub kappa: f32,
+    /// Cap of a feature's z² per step.
+    pub cap: f32,
+    /// Steps an exact signature must last.
+    pub confirm: u16,
+    /// Nominal episodes behind the profile.
+    pub episodes: u16,
+    /// Their first seed.
+    pub seed: u32,
+    /// Sign consistency of a biased sensor.
+    pub bias_ratio: f32,
+    /// Hypotheses over threshold beyond which conditions changed (0: never).
+    pub changed_count: u16,
+    /// Per feature: level.
+    pub level: &'s [f32],
+    /// Per feature: spread.
+    pub spread: &'s [f32],
+    /// Per feature: residual scale.
+    pub sigma: &'s [f32],
+    /// Per feature: flags.
+    pub flags: &'s [u32],
+    /// Thresholds: components, then actions.
+    pub thresholds: &'s [f32],
+    /// Predictor, `(O + A + 1) × O` row-major.
+    pub model: &'s [f32],
+    /// Actions `A`.
+    pub actions: usize,
+}
+
+/// Bytes [`encode`] writes for `spec`.
+pub fn encoded_len(spec: &ProfileSpec<'_>) -> usize {
+    let obs = spec.level.len();
+    section_len(obs, spec.actions, spec.thresholds.len().saturating_sub(spec.actions))
+}
+
+/// Writes `spec` as a detector section into `out`; `None` when the lengths disagree, a count
+/// exceeds `u16` or `out` is too short. The result is validated by [`Profile::parse`] only when
+/// read.
+pub fn encode(spec: &ProfileSpec<'_>, out: &mut [u8]) -> Option<usize> {
+    let obs = spec.level.len();
+    let components = spec.thresholds.len().checked_sub(spec.actions)?;
+    let same = [spec.spread.len(), spec.sigma.len(), spec.flags.len()].iter().all(|&n| n == obs);
+    if !same || spec.model.len() != (obs + spec.actions + 1) * obs {
+        return None;
+    }
+    let n = encoded_len(spec);
+    let out = out.get_mut(..n)?;
+    let u16_of = |v: usize| u16::try_from(v).ok();
+    out.fill(0);
+    out[0] = DETECTOR_VERSION;
+    out[2..4].copy_from_slice(&u16_of(obs)?.to_le_bytes());
+    out[4..6].copy_from_slice(&u16_of(spec.actions)?.to_le_bytes());
+    out[6..8].copy_from_slice(&u16_of(components)?.to_le_bytes());
+    out[8..12].copy_from_slice(&spec.kappa.to_le_bytes());
+    out[12..16].copy_from_slice(&spec.cap.to_le_bytes());
+    out[16..18].copy_from_slice(&spec.confirm.to_le_bytes());
+    out[18..20].copy_from_slice(&spec.episodes.to_le_bytes());
+    out[20..24].copy_from_slice(&spec.seed.to_le_bytes());
+    out[24..28].copy_from_slice(&spec.bias_ratio.to_le_bytes());
+    out[28..30].copy_from_slice(&spec.changed_count.to_le_bytes());
+    let mut at = HEAD_BYTES;
+    for i in 0..obs {
+        for v in [spec.level[i].to_bits(), spec.spread[i].to_bits(), spec.sigma[i].to_bits(), spec.flags[i]] {
+            out[at..at + 4].copy_from_slice(&v.to_le_bytes());
+            at += 4;
+        }
+    }
+    for v in spec.thresholds.iter().chain(spec.model) {
+        out[at..at + 4].copy_from_slice(&v.to_le_bytes());
+        at += 4;
+    }
+    Some(at)
+}
+
+/// What the detector says of the robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// No alarm.
+    Nominal,
+    /// A single fault explains what is seen ([`Status::suspect`]).
+    Fault,
+    /// Several hypotheses are over their thresholds at once: the conditions changed (a
+    /// different load, floor, wear) rather than one component failing.
+    ConditionsChanged,
+}
+
+impl Verdict {
+    /// The name written in reports and traces (`nominal`, `fault`, `conditions_changed`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Verdict::Nominal => "nominal",
+            Verdict::Fault => "fault",
+            Verdict::ConditionsChanged => "conditions_changed",
+        }
+    }
+}
+
+/// One hypothesis as the detector ranks it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Suspect {
+    /// The fault.
+    pub fault: Fault,
+    /// Its estimated mode (with strength), when the evidence tells.
+    pub mode: Option<Mode>,
+    /// Its score over its threshold (≥ 1 is over; [`EXACT_SCORE`] for an exact signature).
+    pub score: f32,
+    /// The step its evidence began (the onset estimate).
+    pub onset: u32,
+}
+
+/// The detector's state after a step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Status {
+    /// Steps seen since the last reset (the step just processed is `t − 1`).
+    pub t: u32,
+    /// The verdict of this step (a fault, once alarmed, stays alarmed until reset).
+    pub verdict: Verdict,
+    /// The step the first alarm was raised, if any.
+    pub alarm_step: Option<u32>,
+    /// The most likely fault, if any hypothesis has evidence.
+    pub suspect: Option<Suspect>,
+    /// The runner-up.
+    pub runner_up: Option<Suspect>,
+    /// The suspect's share of the top two's scores, in \[0.5, 1\] (1 without a runner-up).
+    pub confidence: f32,
+    /// Hypotheses over their thresholds this step.
+    pub over: u16,
+}
+
+/// Per-actuator sums since the hypothesis's onset (mode estimation).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct ActSums {
+    aa: f32,
+    ar: f32,
+    rr: f32,
+    u: f32,
+    uu: f32,
+    n: f32,
+}
+
+/// Online fault detector in fixed memory: `O` observation features, `N` components, `A`
+/// actions at most (a blob's detector needs its obs, components and actions within them).
+#[derive(Clone, Debug)]
+pub struct Detector<const O: usize, const N: usize, const A: usize> {
+    t: u32,
+    have_prev: bool,
+    prev_obs: [f32; O],
+    prev_act: [f32; A],
+    z: [f32; O],
+    /// CUSUM per sensor group and per actuator.
+    s_sensor: [f32; N],
+    s_act: [f32; A],
+    start_sensor: [u32; N],
+    start_act: [u32; A],
+    /// Exact signatures: consecutive steps all-zero / all-repeated, and where they began.
+    zero_run: [u16; N],
+    repeat_run: [u16; N],
+    run_start: [u32; N],
+    /// Sensor sums since onset, per feature: Σz, Σz², the residual at the onset (obs units).
+    zsum: [f32; O],
+    z2sum: [f32; O],
+    jump: [f32; O],
+    n_sensor: [f32; N],
+    act: [ActSums; A],
+    alarm: Option<u32>,
+}
+
+impl<const O: usize, const N: usize, const A: usize> Default for Detector<O, N, A> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
+    /// Bytes of RAM the detector takes.
+    pub const BYTES: usize = core::mem::size_of::<Self>();
+
+    /// A detector that has seen nothing (`const`: may be a `static`).
+    pub const fn new() -> Self {
+        const Z: ActSums = ActSums { aa: 0.0, ar: 0.0, rr: 0.0, u: 0.0, uu: 0.0, n: 0.0 };
+        Detector {
+            t: 0,
+            have_prev: false,
+            prev_obs: [0.0; O],
+            prev_act: [0.0; A],
+            z: [0.0; O],
+            s_sensor: [0.0; N],
+            s_act: [0.0; A],
+            start_sensor: [0; N],
+            start_act: [0; A],
+            zero_run: [0; N],
+            repeat_run: [0; N],
+            run_start: [0; N],
+            zsum: [0.0; O],
+            z2sum: [0.0; O],
+            jump: [0.0; O],
+            n_sensor: [0.0; N],
+            act: [Z; A],
+            alarm: None,
+        }
+    }
+
+    /// Forgets everything (a new episode).
+    pub fn reset(&mut self) {
+        *self = Self::new();
+    }
+
+    /// The normalised residual of the last step (`z_i`; zeros before the second step).
+    pub fn residual(&self) -> &[f32; O] {
+        &self.z
+    }
+
+    /// Processes one control step: `obs` the observation the policy acted on, `action` the
+    /// command it issued. Errors: the policy has no detector profile, its dimensions exceed
+    /// this detector's capacities, or the inputs have the wrong length or are not finite.
+    pub fn step<const E: usize, const W: usize, const F: usize>(
+        &mut self,
+        policy: &Policy<'_, N, E, W, F, A>,
+        obs: &[f32],
+        action: &[f32],
+    ) -> Result<Status, RunError> {
+        let p = policy.detector().ok_or(RunError::NoDetector)?;
+        let (no, na, nc) = (p.obs, p.actions, p.components);
+        if no > O {
+            return Err(RunError::OverCapacity { what: "detector observation features", value: no, capacity: O });
+        }
+        if obs.len() != no {
+            return Err(ObsError::WrongLength { expected: no, actual: obs.len() }.into());
+        }
+        if action.len() != na {
+            return Err(RunError::UnknownIndex { what: "action element", index: action.len(), count: na });
+        }
+        if let Some(index) = obs.iter().chain(action).position(|x| !x.is_finite()) {
+            return Err(ObsError::NonFinite { index }.into());
+        }
+        let t = self.t;
+        self.t = self.t.saturating_add(1);
+        if self.have_prev {
+            self.update(policy, &p, obs, t, no, na, nc);
+        }
+        self.have_prev = true;
+        self.prev_obs[..no].copy_from_slice(obs);
+        self.prev_act[..na].copy_from_slice(action);
+        Ok(self.status(policy, &p, no, na, nc))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn update<const E: usize, const W: usize, const F: usize>(
+        &mut self,
+        policy: &Policy<'_, N, E, W, F, A>,
+        p: &Profile<'_>,
+        obs: &[f32],
+        t: u32,
+        no: usize,
+        na: usize,
+        nc: usize,
+    ) {
+        // Prediction from the previous step, accumulated row by row (contiguous weights).
+        let mut pred = [0.0f32; O];
+        for (i, v) in pred[..no].iter_mut().enumerate() {
+            *v = p.weight(no + na, i);
+        }
+        for k in 0..no + na {
+            let x = if k < no { self.prev_obs[k] } else { self.prev_act[k - no] };
+            if x == 0.0 {
+                continue;
+            }
+            for (i, v) in pred[..no].iter_mut().enumerate() {
+                *v += x * p.weight(k, i);
+            }
+        }
+        let (kappa, cap) = (p.kappa(), p.cap());
+        // Sensor groups: energy of their features; exact signatures.
+        let mut energy = [0.0f32; N];
+        let mut dim = [0.0f32; N];
+        let (mut zero_ok, mut repeat_ok) = ([true; N], [true; N]);
+        let (mut zero_any, mut repeat_any) = ([false; N], [false; N]);
+        for i in 0..no {
+            let r = obs[i] - pred[i];
+            let z = r / p.sigma(i);
+            self.z[i] = z;
+            let Some(c) = policy.obs_component(i).filter(|&c| c < nc) else { continue };
+            energy[c] += (z * z).min(cap);
+            dim[c] += 1.0;
+            let flags = p.flags(i);
+            if flags & FLAG_MAY_ZERO == 0 {
+                zero_any[c] = true;
+                zero_ok[c] &= obs[i] == 0.0;
+            }
+            if flags & FLAG_MAY_REPEAT == 0 {
+                repeat_any[c] = true;
+                repeat_ok[c] &= obs[i] == self.prev_obs[i];
+            }
+        }
+        for c in 0..nc {
+            if dim[c] == 0.0 {
+                continue;
+            }
+            let e = energy[c] - kappa * dim[c];
+            let was = self.s_sensor[c];
+            let s = (was + e).max(0.0);
+            if was == 0.0 && s > 0.0 {
+                self.start_sensor[c] = t;
+                self.n_sensor[c] = 0.0;
+                for i in 0..no {
+                    if policy.obs_component(i) == Some(c) {
+                        self.zsum[i] = 0.0;
+                        self.z2sum[i] = 0.0;
+                        self.jump[i] = self.z[i] * p.sigma(i);
+                    }
+                }
+            }
+            self.s_sensor[c] = s;
+            if s > 0.0 {
+                self.n_sensor[c] += 1.0;
+                for i in 0..no {
+                    if policy.obs_component(i) == Some(c) {
+                        self.zsum[i] += self.z[i];
+                        self.z2sum[i] += self.z[i] * self.z[i];
+                    }
+                }
+            }
+            let zero = zero_any[c] && zero_ok[c];
+            let repeat = !zero && repeat_any[c] && repeat_ok[c];
+            if (zero && self.zero_run[c] == 0) || (repeat && self.repeat_run[c] == 0) {
+                // The run began at the previous step (its reading is the one held or zeroed).
+                self.run_start[c] = t.saturating_sub(1);
+            }
+            self.zero_run[c] = if zero { self.zero_run[c].saturating_add(1) } else { 0 };
+            self.repeat_run[c] = if repeat { self.repeat_run[c].saturating_add(1) } else { 0 };
+        }
+        // Actuators: the residual along each one's effect.
+        for j in 0..na {
+            let (mut dot, mut dd) = (0.0f32, 0.0f32);
+            for i in 0..no {
+                let d = p.weight(no + j, i) / p.sigma(i);
+                dot += self.z[i] * d;
+                dd += d * d;
+            }
+            if !(dd > 1e-12) {
+                continue;
+            }
+            let e = (dot * dot / dd).min(cap) - kappa;
+            let was = self.s_act[j];
+            let s = (was + e).max(0.0);
+            if was == 0.0 && s > 0.0 {
+                self.start_act[j] = t;
+                self.act[j] = ActSums::default();
+            }
+            self.s_act[j] = s;
+            if s > 0.0 {
+                // The command of the step that produced this observation.
+                let a = self.prev_act[j];
+                let rho = dot / dd;
+                let u = a + rho;
+                let m = &mut self.act[j];
+                m.aa += a * a;
+                m.ar += a * rho;
+                m.rr += rho * rho;
+                m.u += u;
+                m.uu += u * u;
+                m.n += 1.0;
+            }
+        }
+    }
+
+    /// The hypothesis `h` (components, then actions) as a suspect.
+    fn suspect<const E: usize, const W: usize, const F: usize>(
+        &self,
+        policy: &Policy<'_, N, E, W, F, A>,
+        p: &Profile<'_>,
+        h: usize,
+        nc: usize,
+    ) -> Suspect {
+        if h < nc {
+            let c = h;
+            let confirm = p.confirm();
+            let (mode, exact) = if self.zero_run[c] >= confirm {
+                (Some(Mode::Zero), true)
+            } else if self.repeat_run[c] >= confirm {
+                (Some(Mode::Stuck), true)
+            } else {
+                (self.sensor_mode(policy, p, c), false)
+            };
+            let score = if exact { EXACT_SCORE } else { self.s_sensor[c] / p.threshold(Fault::Sensor(c)) };
+            let onset = if exact { self.run_start[c] } else { self.start_sensor[c] };
+            Suspect { fault: Fault::Sensor(c), mode, score, onset }
+        } else {
+            let j = h - nc;
+            let score = self.s_act[j] / p.threshold(Fault::Actuator(j));
+            Suspect { fault: Fault::Actuator(j), mode: self.actuator_mode(j), score, onset: self.start_act[j] }
+        }
+    }
+
+    fn sensor_mode<const E: usize, const W: usize, const F: usize>(
+        &self,
+        policy: &Policy<'_, N, E, W, F, A>,
+        p: &Profile<'_>,
+        c: usize,
+    ) -> Option<Mode> {
+        let n = self.n_sensor[c];
+        if n < 2.0 {
+            return None;
+        }
+        let (mut consistent, mut total, mut b, mut var, mut k) = (0.0f32, 0.0f32, 0.0f32, 0.0f32, 0.0f32);
+        for i in 0..p.obs {
+            if policy.obs_component(i) != Some(c) {
+                continue;
+            }
+            consistent += self.zsum[i] * self.zsum[i];
+            total += self.z2sum[i];
+            let spread = p.spread(i);
+            if spread > 0.0 {
+                b += self.jump[i] / spread;
+                let own = p.weight(i, i);
+                let excess = (self.z2sum[i] / n - 1.0).max(0.0);
+                var += excess * p.sigma(i) * p.sigma(i) / (spread * spread * (1.0 + own * own));
+                k += 1.0;
+            }
+        }
+        if !(total > 0.0) || k == 0.0 {
+            return None;
+        }
+        if consistent / (n * total) >= p.bias_ratio() {
+            Some(Mode::Biased(f64::from(b / k)))
+        } else {
+            Some(Mode::Noisy(f64::from(libm::sqrtf(var / k))))
+        }
+    }
+
+    fn actuator_mode(&self, j: usize) -> Option<Mode> {
+        let m = self.act[j];
+        if m.n < 2.0 || !(m.aa > 0.0) {
+            return None;
+        }
+        let k = (1.0 + m.ar / m.aa).clamp(0.0, 1.0);
+        let g = k - 1.0;
+        let weak = m.rr - 2.0 * g * m.ar + g * g * m.aa;
+        let stuck = m.uu - m.u * m.u / m.n;
+        Some(if stuck < weak {
+            Mode::Stuck
+        } else if k < BLOCKED_BELOW {
+            Mode::Zero
+        } else {
+            Mode::Weak(f64::from(k))
+        })
+    }
+
+    fn status<const E: usize, const W: usize, const F: usize>(
+        &mut self,
+        policy: &Policy<'_, N, E, W, F, A>,
+        p: &Profile<'_>,
+        _no: usize,
+        na: usize,
+        nc: usize,
+    ) -> Status {
+        let (mut best, mut second): (Option<Suspect>, Option<Suspect>) = (None, None);
+        let mut over = 0u16;
+        for h in 0..nc + na {
+            let s = self.suspect(policy, p, h, nc);
+            if !(s.score > 0.0) {
+                continue;
+            }
+            if s.score >= 1.0 {
+                over = over.saturating_add(1);
+            }
+            match best {
+                Some(b) if s.score <= b.score => {
+                    if second.is_none_or(|x| s.score > x.score) {
+                        second = Some(s);
+                    }
+                }
+                _ => {
+                    second = best;
+                    best = Some(s);
+                }
+            }
+        }
+        let alarmed = best.is_some_and(|b| b.score >= 1.0);
+        if alarmed && self.alarm.is_none() {
+            self.alarm = Some(self.t.saturating_sub(1));
+        }
+        let changed = p.changed_count() > 0 && over > p.changed_count();
+        let verdict = match (self.alarm, changed) {
+            (_, true) => Verdict::ConditionsChanged,
+            (Some(_), false) => Verdict::Fault,
+            (None, false) => Verdict::Nominal,
+        };
+        let confidence = match (best, second) {
+            (Some(b), Some(s)) if b.score + s.score > 0.0 => b.score / (b.score + s.score),
+            _ => 1.0,
+        };
+        Status { t: self.t, verdict, alarm_step: self.alarm, suspect: best, runner_up: second, confidence, over }
+    }
+}
