@@ -6,6 +6,8 @@
 //!   measured on them ([`faults::predictors`]: one small type each behind one trait), every
 //!   single fault in every mode, the training critics' value loss, and the report
 //!   (`faults.json`: [`faults::FaultsReport`]).
+//! * [`detect`]: online fault detection measured — the runtime's detector against three
+//!   baselines on faults with onsets and nominal episodes (`detect.json`).
 //! * [`explain`]: the thesis's Algorithm 4 over episodes (`explain.json`:
 //!   [`explain::ExplainReport`]).
 //! * [`levels`]: the measured bands a severity level means, level agreement and the fit of a
@@ -23,6 +25,7 @@
 
 pub mod assessment;
 pub mod calibration;
+pub mod detect;
 mod error;
 pub mod explain;
 pub mod faults;

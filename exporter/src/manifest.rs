@@ -417,8 +417,12 @@ pub struct DetectorJson {
     pub confirm: u16,
     /// Sign consistency of a biased sensor.
     pub bias_ratio: f64,
-    /// Hypotheses over threshold beyond which conditions changed (0: never).
-    pub changed_count: u16,
+    /// Share of the excess energy below which conditions changed (0: never).
+    pub changed_share: f64,
+    /// Decay per step of the isolation statistics.
+    pub memory: f64,
+    /// Decay per step of the residuals' adapted level and scale (0: none).
+    pub adapt: f64,
     /// Per feature: nominal level, spread, residual scale σ, flags.
     pub features: Vec<DetectorFeature>,
     /// Alarm thresholds: one per component (sensor), then one per action (actuator).
@@ -465,7 +469,9 @@ impl DetectorJson {
             cap: f64::from(p.cap()),
             confirm: p.confirm(),
             bias_ratio: f64::from(p.bias_ratio()),
-            changed_count: p.changed_count(),
+            changed_share: f64::from(p.changed_share()),
+            memory: f64::from(p.memory()),
+            adapt: f64::from(p.adapt()),
             features,
             thresholds: faults.map(|f| f64::from(p.threshold(f))).collect(),
             model: (0..obs + actions + 1).map(|k| (0..obs).map(|i| f64::from(p.weight(k, i))).collect()).collect(),

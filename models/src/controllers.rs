@@ -6,9 +6,10 @@ use crate::graph::RobotGraph;
 use crate::rollout::Controller;
 use gnrel_reference::GnPolicy;
 use gnrel_runtime::host::{
-    HostAccumulator, HostPolicy, HostRelevance, HostRelevanceWorkspace, MAX_ACTIONS, MAX_EDGES, MAX_FEATURES, MAX_NODES, MAX_WIDTH,
+    HostAccumulator, HostDetector, HostPolicy, HostRelevance, HostRelevanceWorkspace, MAX_ACTIONS, MAX_EDGES, MAX_FEATURES, MAX_NODES,
+    MAX_WIDTH,
 };
-use gnrel_runtime::{Policy, Rule, RunError, Workspace};
+use gnrel_runtime::{Policy, Rule, RunError, Status, Workspace};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use std::convert::Infallible;
@@ -109,6 +110,78 @@ impl Controller for ExplainedRuntime<'_> {
         let rt = &self.runtime;
         rt.policy().relevance(rt.workspace(), &mut self.rw, self.rule, &mut self.rel)?;
         self.acc.add(&self.rel);
+        Ok(())
+    }
+}
+
+/// The runtime that explains every action and runs the online fault detector on every step
+/// ([`gnrel_runtime::Detector`], the blob's profile or one given): after each `act`, the
+/// detector's [`Status`]. [`DetectedRuntime::reset`] starts a new episode.
+pub struct DetectedRuntime<'b> {
+    explained: ExplainedRuntime<'b>,
+    /// The policy whose detector profile is used (the driving one, or the same weights with a
+    /// profile fitted on the host).
+    profiled: HostPolicy<'b>,
+    detector: Box<HostDetector>,
+    status: Option<Status>,
+    learning: bool,
+}
+
+impl<'b> DetectedRuntime<'b> {
+    /// Drives with `policy`, explains with `rule`, detects with `profiled`'s detector profile
+    /// (the same network; refused otherwise).
+    pub fn new(policy: HostPolicy<'b>, profiled: HostPolicy<'b>, rule: Rule) -> Result<Self, RunError> {
+        if profiled.dims() != policy.dims() {
+            return Err(RunError::WorkspaceMismatch);
+        }
+        profiled.detector().ok_or(RunError::NoDetector)?;
+        Ok(DetectedRuntime { explained: ExplainedRuntime::new(policy, rule), profiled, detector: Box::new(HostDetector::new()), status: None, learning: false })
+    }
+    /// The explaining runtime (relevance of the last `act`, its running mean).
+    pub fn explained(&self) -> &ExplainedRuntime<'b> {
+        &self.explained
+    }
+    /// See [`DetectedRuntime::explained`].
+    pub fn explained_mut(&mut self) -> &mut ExplainedRuntime<'b> {
+        &mut self.explained
+    }
+    /// The detector (its per-hypothesis evidence, the last residual).
+    pub fn detector(&self) -> &HostDetector {
+        &self.detector
+    }
+    /// The policy with the detector profile.
+    pub fn profiled(&self) -> &HostPolicy<'b> {
+        &self.profiled
+    }
+    /// The detector's status after the last `act`.
+    pub fn status(&self) -> Option<&Status> {
+        self.status.as_ref()
+    }
+    /// A new episode: the detector's statistics and alarm start afresh (what it adapted to is
+    /// kept).
+    pub fn reset(&mut self) {
+        self.detector.reset();
+        self.status = None;
+    }
+    /// Commissioning (`true`): the robot is known healthy, the detector learns its conditions
+    /// ([`gnrel_runtime::Detector::learn`]) and reports nothing; `false`: it detects.
+    pub fn set_learning(&mut self, learning: bool) {
+        self.learning = learning;
+        self.status = None;
+    }
+}
+
+impl Controller for DetectedRuntime<'_> {
+    type Error = RunError;
+    fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<(), RunError> {
+        self.explained.act(obs, action)?;
+        let rt = self.explained.runtime();
+        let n = rt.policy().dims().actions;
+        if self.learning {
+            self.detector.learn(&self.profiled, rt.obs_f32(), &rt.workspace().action()[..n])?;
+        } else {
+            self.status = Some(self.detector.step(&self.profiled, rt.obs_f32(), &rt.workspace().action()[..n])?);
+        }
         Ok(())
     }
 }

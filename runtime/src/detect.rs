@@ -27,16 +27,20 @@
 //! that did so on nominal episodes — a goal, a resting joint — are flagged in the profile and
 //! left out).
 //!
-//! After the alarm the isolated hypothesis is the one with the largest `S_h / θ_h` (an exact
-//! signature before any statistic); **confidence** is its share of the top two's
-//! `S_h / θ_h`. The **mode**: sensors — exact signatures give occluded and stuck; otherwise the
+//! The CUSUM's per-feature cap keeps a nominal outlier from raising an alarm, but it would also
+//! flatten the difference between hypotheses once a fault is large; isolation therefore ranks the
+//! hypotheses by an uncapped statistic over one common recent window, the exponentially
+//! weighted penalised energy `I_h ← λ·I_h + (energy_h − κ·dim_h)` (memory λ), the suspect being
+//! the largest `I_h` (an exact signature before any statistic); **confidence** is its share of
+//! the top two's positive `I_h`. The **mode**: sensors — exact signatures give occluded and stuck; otherwise the
 //! residual's consistency of sign since the onset (`Σ_i (Σ_t z_i)² / (n·Σ_i Σ_t z_i²)`, 1 for a
 //! constant offset, ≈ 1/n for white noise) tells biased (`b` from the jump at the onset, in
 //! nominal spreads) from noisy (`σ` from the residual's excess variance); actuators — the
 //! commands that arrived, `u = a + ρ`, are fitted as `k·a` (weak `k`, blocked when `k < 1/8`)
-//! and as a constant (stuck), and the better fit is the mode. When more than
-//! [`Profile::changed_count`] hypotheses are over their thresholds at once the verdict is
-//! [`Verdict::ConditionsChanged`]: no single fault explains the residual.
+//! and as a constant (stuck), and the better fit is the mode. When the suspect's `I_h` is less
+//! than [`Profile::changed_share`] of the whole residual's excess energy over the same window
+//! (`I ← λ·I + (Σ_i z_i² − O)`), no single fault explains the residual and the verdict is
+//! [`Verdict::ConditionsChanged`].
 //!
 //! # Section format, detector version 1 (little-endian; no alignment needed)
 //!
@@ -53,13 +57,14 @@
 //! | 18 | 2 | nominal episodes behind the profile `u16` (≥ 1) |
 //! | 20 | 4 | their first seed `u32` |
 //! | 24 | 4 | bias ratio `f32` in (0, 1): sign consistency at or above which a sensor fault is biased |
-//! | 28 | 2 | `changed_count` `u16`: more hypotheses than this over threshold is "conditions changed" (0: never) |
-//! | 30 | 2 | reserved, 0 |
-//! | 32 | 16·O | per feature: nominal level `f32`, nominal spread `f32` (≥ 0), residual scale σ `f32` (> 0), flags `u32` (bit 0 reads 0 nominally, bit 1 repeats nominally) |
-//! | 32 + 16·O | 4·(C + A) | thresholds θ `f32` (finite, > 0): sensors by component, then actuators |
-//! | 32 + 16·O + 4·(C + A) | 4·(O + A + 1)·O | predictor `M`, row-major: row `k` is input `k` (features, then actions, then 1), column `i` the predicted feature |
+//! | 28 | 4 | changed share `f32` in \[0, 1): below it, the suspect's share of the excess energy says "conditions changed" (0: never) |
+//! | 32 | 4 | memory λ `f32` in (0, 1): decay per step of the isolation statistics |
+//! | 36 | 4 | adaptation λₐ `f32` in \[0, 1): decay per step of each feature's residual level and scale as the robot runs (0: none) |
+//! | 40 | 16·O | per feature: nominal level `f32`, nominal spread `f32` (≥ 0), residual scale σ `f32` (> 0), flags `u32` (bit 0 reads 0 nominally, bit 1 repeats nominally) |
+//! | 40 + 16·O | 4·(C + A) | thresholds θ `f32` (finite, > 0): sensors by component, then actuators |
+//! | 40 + 16·O + 4·(C + A) | 4·(O + A + 1)·O | predictor `M`, row-major: row `k` is input `k` (features, then actions, then 1), column `i` the predicted feature |
 //!
-//! HalfCheetah and Walker2d (17 features, 6 actions, 7 components): 2,436 bytes.
+//! HalfCheetah and Walker2d (17 features, 6 actions, 7 components): 2,444 bytes.
 //!
 //! # Cost
 //! Per step `O·(O + A + 1) + 2·A·O` multiply-adds (HalfCheetah: 612, against 217,000 of `act`),
@@ -71,7 +76,7 @@ use crate::severity::{Fault, Mode};
 /// Detector section version this runtime reads.
 pub const DETECTOR_VERSION: u8 = 1;
 /// Bytes of the section head.
-pub const HEAD_BYTES: usize = 32;
+pub const HEAD_BYTES: usize = 40;
 /// Bytes per observation feature.
 pub const FEATURE_BYTES: usize = 16;
 /// Feature flag: the feature read exactly 0 on nominal episodes (left out of the occlusion check).
@@ -127,7 +132,7 @@ impl<'a> Profile<'a> {
         if bytes.len() < HEAD_BYTES {
             return Err(BlobError::Malformed { field: "detector" });
         }
-        if bytes[0] != DETECTOR_VERSION || bytes[1] != 0 || u16_at(bytes, 30) != 0 {
+        if bytes[0] != DETECTOR_VERSION || bytes[1] != 0 {
             return Err(BlobError::BadValue { what: "detector version", value: bytes[0].into() });
         }
         let dims = [usize::from(u16_at(bytes, 2)), usize::from(u16_at(bytes, 4)), usize::from(u16_at(bytes, 6))];
@@ -147,6 +152,12 @@ impl<'a> Profile<'a> {
         }
         if !(p.bias_ratio() > 0.0 && p.bias_ratio() < 1.0) {
             return Err(bad("detector bias ratio"));
+        }
+        if !(p.changed_share() >= 0.0 && p.changed_share() < 1.0) || !(p.memory() > 0.0 && p.memory() < 1.0) {
+            return Err(bad("detector changed share or memory"));
+        }
+        if !(p.adapt() >= 0.0 && p.adapt() < 1.0) {
+            return Err(bad("detector adaptation"));
         }
         for i in 0..obs {
             let ok = p.level(i).is_finite() && p.spread(i).is_finite() && p.spread(i) >= 0.0 && positive(p.sigma(i));
@@ -195,9 +206,18 @@ impl<'a> Profile<'a> {
     pub fn bias_ratio(&self) -> f32 {
         f32_at(self.bytes, 24)
     }
-    /// More hypotheses than this over their thresholds at once is "conditions changed" (0: never).
-    pub fn changed_count(&self) -> u16 {
-        u16_at(self.bytes, 28)
+    /// Below this share of the excess energy explained by the suspect, "conditions changed"
+    /// (0: never).
+    pub fn changed_share(&self) -> f32 {
+        f32_at(self.bytes, 28)
+    }
+    /// Decay per step of the isolation statistics.
+    pub fn memory(&self) -> f32 {
+        f32_at(self.bytes, 32)
+    }
+    /// Decay per step of the residuals' adapted level and scale (0: no adaptation).
+    pub fn adapt(&self) -> f32 {
+        f32_at(self.bytes, 36)
     }
     fn feature(&self, i: usize, k: usize) -> u32 {
         u32_at(self.bytes, HEAD_BYTES + FEATURE_BYTES * i + 4 * k)
@@ -252,8 +272,12 @@ pub struct ProfileSpec<'s> {
     pub seed: u32,
     /// Sign consistency of a biased sensor.
     pub bias_ratio: f32,
-    /// Hypotheses over threshold beyond which conditions changed (0: never).
-    pub changed_count: u16,
+    /// Share of the excess energy below which conditions changed (0: never).
+    pub changed_share: f32,
+    /// Decay per step of the isolation statistics.
+    pub memory: f32,
+    /// Decay per step of the residuals' adapted level and scale (0: none).
+    pub adapt: f32,
     /// Per feature: level.
     pub level: &'s [f32],
     /// Per feature: spread.
@@ -300,7 +324,9 @@ pub fn encode(spec: &ProfileSpec<'_>, out: &mut [u8]) -> Option<usize> {
     out[18..20].copy_from_slice(&spec.episodes.to_le_bytes());
     out[20..24].copy_from_slice(&spec.seed.to_le_bytes());
     out[24..28].copy_from_slice(&spec.bias_ratio.to_le_bytes());
-    out[28..30].copy_from_slice(&spec.changed_count.to_le_bytes());
+    out[28..32].copy_from_slice(&spec.changed_share.to_le_bytes());
+    out[32..36].copy_from_slice(&spec.memory.to_le_bytes());
+    out[36..40].copy_from_slice(&spec.adapt.to_le_bytes());
     let mut at = HEAD_BYTES;
     for i in 0..obs {
         for v in [spec.level[i].to_bits(), spec.spread[i].to_bits(), spec.sigma[i].to_bits(), spec.flags[i]] {
@@ -345,8 +371,10 @@ pub struct Suspect {
     pub fault: Fault,
     /// Its estimated mode (with strength), when the evidence tells.
     pub mode: Option<Mode>,
-    /// Its score over its threshold (≥ 1 is over; [`EXACT_SCORE`] for an exact signature).
+    /// Its CUSUM over its threshold (≥ 1 is over).
     pub score: f32,
+    /// Its isolation statistic `I_h` ([`EXACT_SCORE`] for an exact signature): what ranks it.
+    pub isolation: f32,
     /// The step its evidence began (the onset estimate).
     pub onset: u32,
 }
@@ -364,10 +392,14 @@ pub struct Status {
     pub suspect: Option<Suspect>,
     /// The runner-up.
     pub runner_up: Option<Suspect>,
-    /// The suspect's share of the top two's scores, in \[0.5, 1\] (1 without a runner-up).
+    /// The suspect's share of the top two's positive isolation statistics, in \[0.5, 1\] (1
+    /// without a positive runner-up).
     pub confidence: f32,
-    /// Hypotheses over their thresholds this step.
-    pub over: u16,
+    /// The suspect's share of the whole residual's excess energy (what "conditions changed"
+    /// compares; 1 for an exact signature).
+    pub explained: f32,
+    /// Hypotheses whose CUSUM is at least half their threshold.
+    pub elevated: u16,
 }
 
 /// Per-actuator sums since the hypothesis's onset (mode estimation).
@@ -405,7 +437,57 @@ pub struct Detector<const O: usize, const N: usize, const A: usize> {
     jump: [f32; O],
     n_sensor: [f32; N],
     act: [ActSums; A],
+    /// Isolation statistics (uncapped, exponentially weighted) and the whole residual's.
+    iso_sensor: [f32; N],
+    iso_act: [f32; A],
+    iso_total: f32,
+    /// Each feature's adapted residual level and variance (normalised units; 0 and 1 at first).
+    level: [f32; O],
+    var: [f32; O],
+    learned: u32,
+    /// Raw residual and the commands' predicted part of each feature (this step).
+    raw: [f32; O],
+    apart: [f32; O],
+    apart_prev: [f32; O],
+    have_apart: bool,
+    /// Commissioning's per-feature correction: normal equations and solution.
+    gram: [[[f32; 4]; 4]; O],
+    rhs: [[f32; 4]; O],
+    corr: [[f32; 4]; O],
     alarm: Option<u32>,
+}
+
+/// Solves a 4 × 4 system by Gaussian elimination with partial pivoting; `None` when (nearly)
+/// singular or not finite.
+fn solve4(mut m: [[f32; 4]; 4], mut b: [f32; 4]) -> Option<[f32; 4]> {
+    let scale = m.iter().map(|r| r.iter().fold(0.0f32, |a, x| a.max(x.abs()))).fold(0.0f32, f32::max);
+    if !(scale.is_finite() && scale > 0.0) {
+        return None;
+    }
+    for k in 0..4 {
+        let p = (k..4).fold(k, |best, r| if m[r][k].abs() > m[best][k].abs() { r } else { best });
+        if !(m[p][k].abs() > 1e-7 * scale) {
+            return None;
+        }
+        m.swap(k, p);
+        b.swap(k, p);
+        for r in k + 1..4 {
+            let f = m[r][k] / m[k][k];
+            for c in k..4 {
+                m[r][c] -= f * m[k][c];
+            }
+            b[r] -= f * b[k];
+        }
+    }
+    let mut x = [0.0f32; 4];
+    for k in (0..4).rev() {
+        let mut v = b[k];
+        for c in k + 1..4 {
+            v -= m[k][c] * x[c];
+        }
+        x[k] = v / m[k][k];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 impl<const O: usize, const N: usize, const A: usize> Default for Detector<O, N, A> {
@@ -439,13 +521,49 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             jump: [0.0; O],
             n_sensor: [0.0; N],
             act: [Z; A],
+            iso_sensor: [0.0; N],
+            iso_act: [0.0; A],
+            iso_total: 0.0,
+            level: [0.0; O],
+            var: [1.0; O],
+            learned: 0,
+            raw: [0.0; O],
+            apart: [0.0; O],
+            apart_prev: [0.0; O],
+            have_apart: false,
+            gram: [[[0.0; 4]; 4]; O],
+            rhs: [[0.0; 4]; O],
+            corr: [[0.0; 4]; O],
             alarm: None,
         }
     }
 
-    /// Forgets everything (a new episode).
+    /// A new episode: the statistics and the alarm start afresh; what the detector adapted to
+    /// (each feature's residual level and scale) is kept, as the robot's conditions are.
     pub fn reset(&mut self) {
+        let (level, var, learned) = (self.level, self.var, self.learned);
+        let (gram, rhs, corr) = (self.gram, self.rhs, self.corr);
         *self = Self::new();
+        self.level = level;
+        self.var = var;
+        self.learned = learned;
+        self.gram = gram;
+        self.rhs = rhs;
+        self.corr = corr;
+    }
+
+    /// Forgets everything, what it adapted to as well (back to the profile's nominal).
+    pub fn forget(&mut self) {
+        *self = Self::new();
+    }
+
+    /// The raw CUSUM `S_h` of `fault`'s hypothesis (0 for an index out of range): what the
+    /// thresholds are calibrated on.
+    pub fn evidence(&self, fault: Fault) -> f32 {
+        match fault {
+            Fault::Sensor(c) => self.s_sensor.get(c).copied().unwrap_or(0.0),
+            Fault::Actuator(a) => self.s_act.get(a).copied().unwrap_or(0.0),
+        }
     }
 
     /// The normalised residual of the last step (`z_i`; zeros before the second step).
@@ -464,22 +582,12 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
     ) -> Result<Status, RunError> {
         let p = policy.detector().ok_or(RunError::NoDetector)?;
         let (no, na, nc) = (p.obs, p.actions, p.components);
-        if no > O {
-            return Err(RunError::OverCapacity { what: "detector observation features", value: no, capacity: O });
-        }
-        if obs.len() != no {
-            return Err(ObsError::WrongLength { expected: no, actual: obs.len() }.into());
-        }
-        if action.len() != na {
-            return Err(RunError::UnknownIndex { what: "action element", index: action.len(), count: na });
-        }
-        if let Some(index) = obs.iter().chain(action).position(|x| !x.is_finite()) {
-            return Err(ObsError::NonFinite { index }.into());
-        }
+        self.check(&p, obs, action)?;
         let t = self.t;
         self.t = self.t.saturating_add(1);
         if self.have_prev {
             self.update(policy, &p, obs, t, no, na, nc);
+            self.adapt(&p, no, na, nc);
         }
         self.have_prev = true;
         self.prev_obs[..no].copy_from_slice(obs);
@@ -498,32 +606,27 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         na: usize,
         nc: usize,
     ) {
-        // Prediction from the previous step, accumulated row by row (contiguous weights).
-        let mut pred = [0.0f32; O];
-        for (i, v) in pred[..no].iter_mut().enumerate() {
-            *v = p.weight(no + na, i);
-        }
-        for k in 0..no + na {
-            let x = if k < no { self.prev_obs[k] } else { self.prev_act[k - no] };
-            if x == 0.0 {
-                continue;
-            }
-            for (i, v) in pred[..no].iter_mut().enumerate() {
-                *v += x * p.weight(k, i);
-            }
-        }
+        self.compute_residual(p, obs, no, na);
         let (kappa, cap) = (p.kappa(), p.cap());
         // Sensor groups: energy of their features; exact signatures.
+        let lambda = p.memory();
         let mut energy = [0.0f32; N];
+        let mut raw = [0.0f32; N];
+        let mut total = 0.0f32;
         let mut dim = [0.0f32; N];
         let (mut zero_ok, mut repeat_ok) = ([true; N], [true; N]);
         let (mut zero_any, mut repeat_any) = ([false; N], [false; N]);
+        // Adapted scale of each feature (never below the nominal: adaptation only desensitises).
+        let mut scale = [1.0f32; O];
+        for (s, v) in scale[..no].iter_mut().zip(&self.var[..no]) {
+            *s = libm::sqrtf(v.max(1.0));
+        }
         for i in 0..no {
-            let r = obs[i] - pred[i];
-            let z = r / p.sigma(i);
-            self.z[i] = z;
+            let z = (self.z[i] - self.level[i]) / scale[i];
+            total += z * z;
             let Some(c) = policy.obs_component(i).filter(|&c| c < nc) else { continue };
             energy[c] += (z * z).min(cap);
+            raw[c] += z * z;
             dim[c] += 1.0;
             let flags = p.flags(i);
             if flags & FLAG_MAY_ZERO == 0 {
@@ -535,10 +638,12 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
                 repeat_ok[c] &= obs[i] == self.prev_obs[i];
             }
         }
+        self.iso_total = lambda * self.iso_total + (total - no as f32);
         for c in 0..nc {
             if dim[c] == 0.0 {
                 continue;
             }
+            self.iso_sensor[c] = lambda * self.iso_sensor[c] + (raw[c] - kappa * dim[c]);
             let e = energy[c] - kappa * dim[c];
             let was = self.s_sensor[c];
             let s = (was + e).max(0.0);
@@ -574,16 +679,22 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         }
         // Actuators: the residual along each one's effect.
         for j in 0..na {
-            let (mut dot, mut dd) = (0.0f32, 0.0f32);
+            // Along the actuator's effect: in adapted units for the evidence, in nominal units
+            // for the estimate of the command that did not arrive.
+            let (mut dot, mut dd, mut dot_a, mut dd_a) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
             for i in 0..no {
                 let d = p.weight(no + j, i) / p.sigma(i);
                 dot += self.z[i] * d;
                 dd += d * d;
+                let da = d / scale[i];
+                dot_a += (self.z[i] - self.level[i]) / scale[i] * da;
+                dd_a += da * da;
             }
-            if !(dd > 1e-12) {
+            if !(dd > 1e-12 && dd_a > 1e-12) {
                 continue;
             }
-            let e = (dot * dot / dd).min(cap) - kappa;
+            self.iso_act[j] = lambda * self.iso_act[j] + (dot_a * dot_a / dd_a - kappa);
+            let e = (dot_a * dot_a / dd_a).min(cap) - kappa;
             let was = self.s_act[j];
             let s = (was + e).max(0.0);
             if was == 0.0 && s > 0.0 {
@@ -607,6 +718,148 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         }
     }
 
+    /// The normalised residual `z` of `obs` against the prediction from the previous step
+    /// (accumulated row by row: contiguous weights).
+    fn compute_residual(&mut self, p: &Profile<'_>, obs: &[f32], no: usize, na: usize) {
+        let mut pred = [0.0f32; O];
+        let mut apart = [0.0f32; O];
+        for (i, v) in pred[..no].iter_mut().enumerate() {
+            *v = p.weight(no + na, i);
+        }
+        for k in 0..no + na {
+            let x = if k < no { self.prev_obs[k] } else { self.prev_act[k - no] };
+            if x == 0.0 {
+                continue;
+            }
+            let into = if k < no { &mut pred } else { &mut apart };
+            for (i, v) in into[..no].iter_mut().enumerate() {
+                *v += x * p.weight(k, i);
+            }
+        }
+        for i in 0..no {
+            self.raw[i] = obs[i] - pred[i] - apart[i];
+            self.apart_prev[i] = if self.have_apart { self.apart[i] } else { apart[i] };
+            self.apart[i] = apart[i];
+        }
+        self.have_apart = true;
+        self.normalise(p, no);
+    }
+
+    /// `z` from the raw residual, less what commissioning learned to expect of it.
+    fn normalise(&mut self, p: &Profile<'_>, no: usize) {
+        for i in 0..no {
+            let [c0, c1, c2, c3] = self.corr[i];
+            let expected = c0 * self.apart[i] + c1 * self.apart_prev[i] + c2 * self.prev_obs[i] + c3;
+            self.z[i] = (self.raw[i] - expected) / p.sigma(i);
+        }
+    }
+
+    /// Learns, per feature, the raw residual as a linear function of the command's predicted
+    /// effect on it this step and the step before, its own previous value and 1 (a gain, a
+    /// lag, a damping and an offset the real conditions add): accumulated normal equations,
+    /// solved with a small ridge.
+    fn learn_correction(&mut self, no: usize) {
+        for i in 0..no {
+            let u = [self.apart[i], self.apart_prev[i], self.prev_obs[i], 1.0];
+            let g = &mut self.gram[i];
+            for r in 0..4 {
+                for c in 0..4 {
+                    g[r][c] += u[r] * u[c];
+                }
+            }
+            for (h, x) in self.rhs[i].iter_mut().zip(u) {
+                *h += x * self.raw[i];
+            }
+            let mut m = *g;
+            for (k, row) in m.iter_mut().enumerate() {
+                row[k] = row[k] * 1.001 + 1e-12;
+            }
+            if let Some(c) = solve4(m, self.rhs[i]) {
+                self.corr[i] = c;
+            }
+        }
+    }
+
+    /// Commissioning: one step of the robot known to be healthy under its real conditions.
+    /// The detector learns each feature's residual level and scale there (a running mean over
+    /// the commissioning steps, then the profile's adaptation rate) and raises nothing; the
+    /// statistics of [`Detector::step`] are untouched. Errors as [`Detector::step`].
+    pub fn learn<const E: usize, const W: usize, const F: usize>(
+        &mut self,
+        policy: &Policy<'_, N, E, W, F, A>,
+        obs: &[f32],
+        action: &[f32],
+    ) -> Result<(), RunError> {
+        let p = policy.detector().ok_or(RunError::NoDetector)?;
+        let (no, na) = (p.obs, p.actions);
+        self.check(&p, obs, action)?;
+        if self.have_prev {
+            self.compute_residual(&p, obs, no, na);
+            self.learn_correction(no);
+            self.normalise(&p, no);
+            self.learned = self.learned.saturating_add(1);
+            let rate = (1.0 / self.learned as f32).max(1.0 - p.adapt());
+            for i in 0..no {
+                let d = self.z[i] - self.level[i];
+                self.level[i] += rate * d;
+                self.var[i] += rate * (d * d - self.var[i]);
+            }
+        }
+        self.have_prev = true;
+        self.prev_obs[..no].copy_from_slice(obs);
+        self.prev_act[..na].copy_from_slice(action);
+        Ok(())
+    }
+
+    /// What commissioning learned of feature `i`'s raw residual: gains on the command's
+    /// predicted effect this step and the step before, on its own previous value, and the
+    /// offset (zeros before any).
+    pub fn correction(&self, i: usize) -> [f32; 4] {
+        self.corr.get(i).copied().unwrap_or([0.0; 4])
+    }
+
+    /// Steps learned while commissioning.
+    pub fn learned(&self) -> u32 {
+        self.learned
+    }
+
+    fn check(&self, p: &Profile<'_>, obs: &[f32], action: &[f32]) -> Result<(), RunError> {
+        let (no, na) = (p.obs, p.actions);
+        if no > O {
+            return Err(RunError::OverCapacity { what: "detector observation features", value: no, capacity: O });
+        }
+        if obs.len() != no {
+            return Err(ObsError::WrongLength { expected: no, actual: obs.len() }.into());
+        }
+        if action.len() != na {
+            return Err(RunError::UnknownIndex { what: "action element", index: action.len(), count: na });
+        }
+        if let Some(index) = obs.iter().chain(action).position(|x| !x.is_finite()) {
+            return Err(ObsError::NonFinite { index }.into());
+        }
+        Ok(())
+    }
+
+    /// Adapts each feature's residual level and scale to what the robot shows while no
+    /// hypothesis is at half its threshold and no alarm is raised: conditions the robot runs
+    /// under persistently are absorbed, a fault in progress is not.
+    fn adapt(&mut self, p: &Profile<'_>, no: usize, na: usize, nc: usize) {
+        let rate = 1.0 - p.adapt();
+        if rate >= 1.0 || self.alarm.is_some() {
+            return;
+        }
+        let quiet = (0..nc).all(|c| self.s_sensor[c] < 0.5 * p.threshold(Fault::Sensor(c)))
+            && (0..na).all(|j| self.s_act[j] < 0.5 * p.threshold(Fault::Actuator(j)));
+        if !quiet {
+            return;
+        }
+        for i in 0..no {
+            let d = self.z[i] - self.level[i];
+            self.level[i] += rate * d;
+            self.var[i] += rate * (d * d - self.var[i]);
+        }
+    }
+
     /// The hypothesis `h` (components, then actions) as a suspect.
     fn suspect<const E: usize, const W: usize, const F: usize>(
         &self,
@@ -626,12 +879,13 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
                 (self.sensor_mode(policy, p, c), false)
             };
             let score = if exact { EXACT_SCORE } else { self.s_sensor[c] / p.threshold(Fault::Sensor(c)) };
+            let isolation = if exact { EXACT_SCORE } else { self.iso_sensor[c] };
             let onset = if exact { self.run_start[c] } else { self.start_sensor[c] };
-            Suspect { fault: Fault::Sensor(c), mode, score, onset }
+            Suspect { fault: Fault::Sensor(c), mode, score, isolation, onset }
         } else {
             let j = h - nc;
             let score = self.s_act[j] / p.threshold(Fault::Actuator(j));
-            Suspect { fault: Fault::Actuator(j), mode: self.actuator_mode(j), score, onset: self.start_act[j] }
+            Suspect { fault: Fault::Actuator(j), mode: self.actuator_mode(j), score, isolation: self.iso_act[j], onset: self.start_act[j] }
         }
     }
 
@@ -697,19 +951,18 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         na: usize,
         nc: usize,
     ) -> Status {
+        // Alarm: any hypothesis's CUSUM over its threshold, or an exact signature.
         let (mut best, mut second): (Option<Suspect>, Option<Suspect>) = (None, None);
-        let mut over = 0u16;
+        let mut alarmed = false;
+        let mut elevated = 0u16;
         for h in 0..nc + na {
             let s = self.suspect(policy, p, h, nc);
-            if !(s.score > 0.0) {
-                continue;
-            }
-            if s.score >= 1.0 {
-                over = over.saturating_add(1);
-            }
+            alarmed |= s.score >= 1.0;
+            elevated = elevated.saturating_add(u16::from(s.score >= 0.5));
+            // Ranked by the isolation statistic; ties keep the lower index.
             match best {
-                Some(b) if s.score <= b.score => {
-                    if second.is_none_or(|x| s.score > x.score) {
+                Some(b) if s.isolation <= b.isolation => {
+                    if second.is_none_or(|x| s.isolation > x.isolation) {
                         second = Some(s);
                     }
                 }
@@ -719,20 +972,24 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
                 }
             }
         }
-        let alarmed = best.is_some_and(|b| b.score >= 1.0);
         if alarmed && self.alarm.is_none() {
             self.alarm = Some(self.t.saturating_sub(1));
         }
-        let changed = p.changed_count() > 0 && over > p.changed_count();
+        let explained = match best {
+            Some(b) if b.isolation >= EXACT_SCORE => 1.0,
+            Some(b) if self.iso_total > 0.0 => (b.isolation / self.iso_total).clamp(0.0, 1.0),
+            _ => 1.0,
+        };
+        let changed = self.alarm.is_some() && explained < p.changed_share();
         let verdict = match (self.alarm, changed) {
             (_, true) => Verdict::ConditionsChanged,
             (Some(_), false) => Verdict::Fault,
             (None, false) => Verdict::Nominal,
         };
         let confidence = match (best, second) {
-            (Some(b), Some(s)) if b.score + s.score > 0.0 => b.score / (b.score + s.score),
+            (Some(b), Some(s)) if b.isolation > 0.0 && s.isolation > 0.0 => b.isolation / (b.isolation + s.isolation),
             _ => 1.0,
         };
-        Status { t: self.t, verdict, alarm_step: self.alarm, suspect: best, runner_up: second, confidence, over }
+        Status { t: self.t, verdict, alarm_step: self.alarm, suspect: best, runner_up: second, confidence, explained, elevated }
     }
 }

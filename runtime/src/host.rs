@@ -5,7 +5,7 @@
 //! A robot fits when its graph has at most [`MAX_NODES`] nodes and [`MAX_EDGES`] edges, at most
 //! [`MAX_FEATURES`] features per node or edge, [`MAX_ACTIONS`] actions, and its GN is at most
 //! [`MAX_WIDTH`] wide. A microcontroller build picks its own, tighter set (the firmware's).
-use crate::{Accumulator, Dims, Policy, Relevance, RelevanceWorkspace, Workspace};
+use crate::{Accumulator, Detector, Dims, Policy, Relevance, RelevanceWorkspace, Workspace};
 
 /// The widest GN the host reads: every command that makes or trains a GN checks its width
 /// against it.
@@ -18,6 +18,9 @@ pub const MAX_EDGES: usize = 32;
 pub const MAX_FEATURES: usize = 16;
 /// Action elements.
 pub const MAX_ACTIONS: usize = 8;
+/// Observation features a detector follows: every input slot of a graph at the capacities
+/// above ((nodes + edges) × features).
+pub const MAX_OBS: usize = (MAX_NODES + MAX_EDGES) * MAX_FEATURES;
 
 /// A policy read with the host's capacities.
 pub type HostPolicy<'a> = Policy<'a, MAX_NODES, MAX_EDGES, MAX_WIDTH, MAX_FEATURES, MAX_ACTIONS>;
@@ -27,6 +30,8 @@ pub type HostWorkspace = Workspace<MAX_NODES, MAX_EDGES, MAX_WIDTH, MAX_FEATURES
 pub type HostRelevanceWorkspace = RelevanceWorkspace<MAX_NODES, MAX_EDGES, MAX_WIDTH, MAX_FEATURES, MAX_ACTIONS>;
 /// The relevance result of a [`HostPolicy`].
 pub type HostRelevance = Relevance<MAX_NODES, MAX_EDGES, MAX_FEATURES, MAX_ACTIONS>;
+/// The online fault detector of a [`HostPolicy`].
+pub type HostDetector = Detector<MAX_OBS, MAX_NODES, MAX_ACTIONS>;
 /// The relevance accumulator of a [`HostPolicy`].
 pub type HostAccumulator = Accumulator<MAX_NODES, MAX_ACTIONS>;
 

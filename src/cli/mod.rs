@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 mod calibrate;
 mod demo;
+mod detect;
 mod eval;
 mod explain;
 mod export;
@@ -32,6 +33,10 @@ enum Command {
     /// Set a blob's severity thresholds from measured fault sweeps (gnrel faults reports of
     /// the robot), so that a printed level means a measured band of return loss.
     Calibrate(calibrate::Args),
+    /// Measure the runtime's online fault detector: every fault in every mode at onsets spread
+    /// over the episode, nominal episodes as built and under benign shifts, against three
+    /// baselines: detect.json, confusion.csv, confusion.png.
+    Detect(detect::Args),
     /// Evaluate a .gnrl policy closed-loop: per-episode returns, mean and std.
     Eval(eval::Args),
     /// Measure every single fault of a robot (every mode) against the runtime's predicted
@@ -59,6 +64,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Detect(a) => detect::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Explain(a) => explain::run(a),
         Command::Export(a) => export::run(a),

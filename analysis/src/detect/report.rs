@@ -1,0 +1,464 @@
+//! `detect.json` ([`DetectReport`], schema in docs/detect.md): per detector the detection rate
+//! by cost band, the delay, top-1 and top-2 isolation, the mode told, false alarms on nominal
+//! steps and under shifts; per fault its rows; every trial; and the runtime detector's
+//! confusion matrix (CSV, PNG).
+use super::{DETECTORS, Trial};
+use crate::{Error, Result};
+use gnrel_models::RobotGraph;
+use gnrel_models::fault::{self, Fault, Injection};
+use gnrel_runtime::host::HostPolicy;
+use gnrel_runtime::{Mode, loss_level};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Schema version of `detect.json`.
+pub const SCHEMA_VERSION: u32 = 1;
+/// The cost from which a fault must be detected: the goal's scale (loss ≥ 0.30: major and
+/// critical).
+pub const COSTLY: f64 = 0.30;
+
+/// Detection of the faults of one cost band.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BandRate {
+    /// `negligible`, `minor`, `major`, `critical` (the table's loss of the fault).
+    pub band: String,
+    /// Fault episodes.
+    pub trials: usize,
+    /// Detected at or after the onset.
+    pub detected: usize,
+    /// Their share.
+    pub rate: f64,
+}
+
+/// False alarms of nominal episodes under one shift.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShiftRate {
+    /// The shift (`gnrel faults --shift`).
+    pub shift: String,
+    /// Nominal steps under it.
+    pub steps: usize,
+    /// Alarms that named a fault.
+    pub fault_alarms: usize,
+    /// Alarms that said the conditions changed.
+    pub changed_alarms: usize,
+    /// Fault alarms per 1,000 steps.
+    pub fault_alarms_per_1k_steps: f64,
+}
+
+/// One detector's figures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectorFigures {
+    /// `runtime`, `zscore`, `action_change`, `relevance`.
+    pub detector: String,
+    /// Faults costing ≥ 30 %: share of their episodes detected at or after the onset.
+    pub detection_rate: f64,
+    /// By the table's cost band.
+    pub detection_by_band: Vec<BandRate>,
+    /// Faults costing ≥ 30 %, detected: median steps from the onset to the alarm.
+    pub median_delay_steps: Option<f64>,
+    /// Their 10th, 25th, 50th, 75th and 90th percentiles.
+    pub delay_quantiles: Option<[f64; 5]>,
+    /// Faults costing ≥ 30 %, detected: the suspect is the fault (kind and component or actuator).
+    pub isolation_top1: Option<f64>,
+    /// The fault is the suspect or the runner-up.
+    pub isolation_top2: Option<f64>,
+    /// `isolation_top1` of sensor faults.
+    pub isolation_top1_sensor: Option<f64>,
+    /// `isolation_top1` of actuator faults.
+    pub isolation_top1_actuator: Option<f64>,
+    /// The suspect's component is the fault's (whatever the kind).
+    pub component_top1: Option<f64>,
+    /// Detected faults costing ≥ 30 % whose mode the detector told right (family: occluded,
+    /// stuck, noisy, bias, blocked, weak), of those it isolated top-1; `null` for a detector
+    /// that tells no mode.
+    pub mode_correct: Option<f64>,
+    /// Alarms on nominal steps (nominal episodes on the robot as built, and the steps of fault
+    /// episodes before the onset) per 10,000 steps.
+    pub false_alarms_per_10k_steps: f64,
+    /// Those alarms.
+    pub false_alarms: usize,
+    /// Those steps.
+    pub nominal_steps: usize,
+    /// Fault alarms per 1,000 nominal steps under every shift together.
+    pub false_alarms_per_1k_steps_shifted: f64,
+    /// By shift.
+    pub shifted: Vec<ShiftRate>,
+}
+
+/// One fault of the sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FaultRow {
+    /// The fault (`sensor:NAME:MODE`; its onsets in the trials).
+    pub fault: String,
+    /// The table's loss of the fault (from the first step), `null` without a table record.
+    pub loss: Option<f64>,
+    /// Its band.
+    pub band: String,
+    /// Episodes.
+    pub trials: usize,
+    /// Per detector ([`DETECTORS`] order): episodes detected.
+    pub detected: Vec<usize>,
+    /// Per detector: episodes isolated top-1.
+    pub top1: Vec<usize>,
+    /// Per detector: median delay of the detected episodes.
+    pub median_delay: Vec<Option<f64>>,
+}
+
+/// The detector profile a sweep used.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProfileRecord {
+    /// `blob` (the blob's own) or `fitted` (fitted by `gnrel detect`, the blob has none).
+    pub source: String,
+    /// Nominal episodes behind it and their first seed.
+    pub episodes: u16,
+    /// See `episodes`.
+    pub seed: u32,
+    /// κ, cap, confirm, bias ratio, changed share, memory.
+    pub kappa: f64,
+    /// See `kappa`.
+    pub cap: f64,
+    /// See `kappa`.
+    pub confirm: u16,
+    /// See `kappa`.
+    pub bias_ratio: f64,
+    /// See `kappa`.
+    pub changed_share: f64,
+    /// See `kappa`.
+    pub memory: f64,
+    /// See `kappa`.
+    pub adapt: f64,
+    /// Bytes of the section.
+    pub bytes: usize,
+}
+
+/// `detect.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectReport {
+    /// `"gnrel-detect"`.
+    pub schema: String,
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The blob.
+    pub policy: String,
+    /// Its SHA-256.
+    pub policy_sha256: String,
+    /// Gymnasium id.
+    pub env: String,
+    /// Episodes per fault and per nominal condition.
+    pub episodes: usize,
+    /// First reset seed.
+    pub seed: u64,
+    /// Onsets used (steps).
+    pub onsets: Vec<usize>,
+    /// The profile.
+    pub profile: ProfileRecord,
+    /// The runtime detector's detection rate of faults costing ≥ 30 %.
+    pub detection_rate: f64,
+    /// Its median delay (steps).
+    pub median_delay_steps: Option<f64>,
+    /// Its top-1 isolation.
+    pub isolation_top1: Option<f64>,
+    /// Its top-2 isolation.
+    pub isolation_top2: Option<f64>,
+    /// Its false alarms per 10,000 nominal steps.
+    pub false_alarms_per_10k_steps: f64,
+    /// Where the costs come from: `table` (the blob's fault table) or `none` (every fault
+    /// counts as costly).
+    pub cost_from: String,
+    /// Every detector, the runtime's first.
+    pub detectors: Vec<DetectorFigures>,
+    /// Every fault.
+    pub faults: Vec<FaultRow>,
+    /// Every episode.
+    pub trials: Vec<Trial>,
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let pos = q * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
+fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(quantile(v, 0.5))
+}
+
+fn share(n: usize, of: usize) -> Option<f64> {
+    (of > 0).then(|| n as f64 / of as f64)
+}
+
+/// The family of a mode's written name (`noisy=0.50` → `noisy`).
+fn family(mode: &str) -> &str {
+    mode.split('=').next().unwrap_or(mode)
+}
+
+/// The report of `trials` of `policy` (`path`, its bytes' SHA-256).
+pub fn build(policy: &HostPolicy<'_>, graph: &RobotGraph, path: &str, sha256: &str, profile: ProfileRecord, trials: Vec<Trial>, episodes: usize, seed: u64) -> Result<DetectReport> {
+    let has_table = policy.fault_table().is_some();
+    // Each fault's cost and its parsed form.
+    let parse = |f: &str| fault::parse(f, graph).map_err(|e| Error::BadInput(format!("trial fault {f}: {e}")));
+    let loss_of = |inj: Injection| -> Option<f64> {
+        let a = policy.assess(inj.fault, inj.mode, None).ok()?;
+        (a.source != gnrel_runtime::Source::Relevance).then_some(f64::from(a.loss))
+    };
+    struct T<'a> {
+        trial: &'a Trial,
+        inj: Injection,
+        loss: Option<f64>,
+    }
+    let mut faulted = Vec::new();
+    for t in trials.iter().filter(|t| t.fault.is_some()) {
+        let inj = parse(t.fault.as_deref().unwrap_or_default())?;
+        faulted.push(T { trial: t, inj, loss: loss_of(inj) });
+    }
+    let costly = |t: &T<'_>| !has_table || t.loss.is_some_and(|l| l >= COSTLY);
+    let name = |f: Fault| fault::describe(Injection::zero(f), graph);
+    let mut detectors = Vec::new();
+    for (d, dname) in DETECTORS.iter().enumerate() {
+        let detected = |t: &T<'_>| t.trial.calls[d].alarm.is_some();
+        let top1 = |t: &T<'_>| t.trial.calls[d].suspect.as_deref() == Some(name(t.inj.fault).as_str());
+        let top2 = |t: &T<'_>| top1(t) || t.trial.calls[d].runner_up.as_deref() == Some(name(t.inj.fault).as_str());
+        let comp = |t: &T<'_>| {
+            let want = match t.inj.fault {
+                Fault::Sensor(c) => c,
+                Fault::Actuator(a) => graph.actions[a].component,
+            };
+            let got = t.trial.calls[d].suspect.as_deref().and_then(|s| fault::parse(s, graph).ok()).map(|i| match i.fault {
+                Fault::Sensor(c) => c,
+                Fault::Actuator(a) => graph.actions[a].component,
+            });
+            got == Some(want)
+        };
+        let c: Vec<&T<'_>> = faulted.iter().filter(|t| costly(t)).collect();
+        let det: Vec<&T<'_>> = c.iter().copied().filter(|t| detected(t)).collect();
+        let mut delays: Vec<f64> = det.iter().filter_map(|t| t.trial.calls[d].alarm.map(|a| (a - t.trial.onset) as f64)).collect();
+        delays.sort_by(f64::total_cmp);
+        let quantiles = (!delays.is_empty()).then(|| [0.1, 0.25, 0.5, 0.75, 0.9].map(|q| quantile(&delays, q)));
+        let kind = |k: fn(&Fault) -> bool| {
+            let of: Vec<_> = det.iter().filter(|t| k(&t.inj.fault)).collect();
+            share(of.iter().filter(|t| top1(t)).count(), of.len())
+        };
+        let bands = ["negligible", "minor", "major", "critical"]
+            .iter()
+            .map(|b| {
+                let of: Vec<_> = faulted.iter().filter(|t| t.loss.map(|l| loss_level(l as f32).name()) == Some(*b)).collect();
+                let n = of.iter().filter(|t| detected(t)).count();
+                BandRate { band: (*b).into(), trials: of.len(), detected: n, rate: share(n, of.len()).unwrap_or(0.0) }
+            })
+            .collect();
+        let isolated: Vec<_> = det.iter().filter(|t| top1(t)).collect();
+        let mode_correct = (d == 0).then(|| {
+            let right = isolated
+                .iter()
+                .filter(|t| {
+                    t.trial.calls[d].mode.as_deref().map(family) == Some(family(&Injection { onset: 0, ..t.inj }.mode_name()))
+                })
+                .count();
+            share(right, isolated.len())
+        });
+        // Nominal steps: nominal episodes as built and fault episodes before their onsets.
+        let built: Vec<&Trial> = trials.iter().filter(|t| t.fault.is_none() && t.shift.is_none()).collect();
+        let nominal_steps: usize = built.iter().map(|t| t.steps).sum::<usize>() + faulted.iter().map(|t| t.trial.onset.min(t.trial.steps)).sum::<usize>();
+        let false_alarms: usize = built.iter().map(|t| t.calls[d].false_alarms).sum::<usize>() + faulted.iter().map(|t| t.trial.calls[d].false_alarms).sum::<usize>();
+        let mut shifts: Vec<String> = trials.iter().filter_map(|t| t.shift.clone()).collect();
+        shifts.dedup();
+        let shifted: Vec<ShiftRate> = shifts
+            .iter()
+            .map(|s| {
+                let of: Vec<&Trial> = trials.iter().filter(|t| t.shift.as_deref() == Some(s.as_str())).collect();
+                let steps: usize = of.iter().map(|t| t.steps).sum();
+                let changed: usize = of.iter().map(|t| t.calls[d].changed_alarms).sum();
+                let all: usize = of.iter().map(|t| t.calls[d].false_alarms).sum();
+                let fault_alarms = all - changed;
+                ShiftRate { shift: s.clone(), steps, fault_alarms, changed_alarms: changed, fault_alarms_per_1k_steps: 1000.0 * fault_alarms as f64 / steps.max(1) as f64 }
+            })
+            .collect();
+        let shifted_steps: usize = shifted.iter().map(|s| s.steps).sum();
+        let shifted_alarms: usize = shifted.iter().map(|s| s.fault_alarms).sum();
+        detectors.push(DetectorFigures {
+            detector: (*dname).into(),
+            detection_rate: share(det.len(), c.len()).unwrap_or(0.0),
+            detection_by_band: bands,
+            median_delay_steps: quantiles.map(|q| q[2]),
+            delay_quantiles: quantiles,
+            isolation_top1: share(isolated.len(), det.len()),
+            isolation_top2: share(det.iter().filter(|t| top2(t)).count(), det.len()),
+            isolation_top1_sensor: kind(|f| matches!(f, Fault::Sensor(_))),
+            isolation_top1_actuator: kind(|f| matches!(f, Fault::Actuator(_))),
+            component_top1: share(det.iter().filter(|t| comp(t)).count(), det.len()),
+            mode_correct: mode_correct.flatten(),
+            false_alarms_per_10k_steps: 10_000.0 * false_alarms as f64 / nominal_steps.max(1) as f64,
+            false_alarms,
+            nominal_steps,
+            false_alarms_per_1k_steps_shifted: 1000.0 * shifted_alarms as f64 / shifted_steps.max(1) as f64,
+            shifted,
+        });
+    }
+    // Fault rows, in sweep order.
+    let mut faults: Vec<FaultRow> = Vec::new();
+    for t in &faulted {
+        let f = t.trial.fault.clone().unwrap_or_default();
+        if faults.last().map(|r| &r.fault) != Some(&f) {
+            faults.push(FaultRow {
+                fault: f,
+                loss: t.loss,
+                band: t.loss.map_or("unknown", |l| loss_level(l as f32).name()).into(),
+                trials: 0,
+                detected: vec![0; DETECTORS.len()],
+                top1: vec![0; DETECTORS.len()],
+                median_delay: vec![None; DETECTORS.len()],
+            });
+        }
+        let Some(row) = faults.last_mut() else { continue };
+        row.trials += 1;
+        for d in 0..DETECTORS.len() {
+            if t.trial.calls[d].alarm.is_some() {
+                row.detected[d] += 1;
+            }
+            if t.trial.calls[d].suspect.as_deref() == Some(name(t.inj.fault).as_str()) && t.trial.calls[d].alarm.is_some() {
+                row.top1[d] += 1;
+            }
+        }
+    }
+    for row in &mut faults {
+        for d in 0..DETECTORS.len() {
+            let mut v: Vec<f64> = faulted
+                .iter()
+                .filter(|t| t.trial.fault.as_deref() == Some(row.fault.as_str()))
+                .filter_map(|t| t.trial.calls[d].alarm.map(|a| (a - t.trial.onset) as f64))
+                .collect();
+            row.median_delay[d] = median(&mut v);
+        }
+    }
+    let ours = detectors.first().cloned().ok_or_else(|| Error::BadInput("no detector".into()))?;
+    let mut onsets: Vec<usize> = faulted.iter().map(|t| t.trial.onset).collect();
+    onsets.sort_unstable();
+    onsets.dedup();
+    Ok(DetectReport {
+        schema: "gnrel-detect".into(),
+        schema_version: SCHEMA_VERSION,
+        policy: path.into(),
+        policy_sha256: sha256.into(),
+        env: policy.robot().into(),
+        episodes,
+        seed,
+        onsets,
+        profile,
+        detection_rate: ours.detection_rate,
+        median_delay_steps: ours.median_delay_steps,
+        isolation_top1: ours.isolation_top1,
+        isolation_top2: ours.isolation_top2,
+        false_alarms_per_10k_steps: ours.false_alarms_per_10k_steps,
+        cost_from: if has_table { "table" } else { "none" }.into(),
+        detectors,
+        faults,
+        trials,
+    })
+}
+
+/// The hypotheses' names (sensors by component, then actuators): the confusion matrix's rows.
+pub fn hypotheses(graph: &RobotGraph) -> Vec<String> {
+    let all = (0..graph.components.len()).map(Fault::Sensor).chain((0..graph.actions.len()).map(Fault::Actuator));
+    all.map(|f| fault::describe(Injection::zero(f), graph)).collect()
+}
+
+/// The runtime detector's confusion matrix over every fault episode: rows the true fault
+/// (kind and component or actuator), columns the suspect at the alarm, and a last column
+/// `missed`; counts.
+pub fn confusion(report: &DetectReport, graph: &RobotGraph) -> (Vec<String>, Vec<Vec<usize>>) {
+    let names = hypotheses(graph);
+    let mut m = vec![vec![0usize; names.len() + 1]; names.len()];
+    for t in report.trials.iter().filter(|t| t.fault.is_some()) {
+        let Some(inj) = t.fault.as_deref().and_then(|f| fault::parse(f, graph).ok()) else { continue };
+        let row = fault::describe(Injection::zero(inj.fault), graph);
+        let Some(r) = names.iter().position(|n| *n == row) else { continue };
+        let col = match (&t.calls[0].alarm, &t.calls[0].suspect) {
+            (Some(_), Some(s)) => names.iter().position(|n| n == s).unwrap_or(names.len()),
+            _ => names.len(),
+        };
+        m[r][col] += 1;
+    }
+    (names, m)
+}
+
+/// Writes the confusion matrix as CSV (`true,SUSPECT…,missed`).
+pub fn confusion_csv(names: &[String], m: &[Vec<usize>]) -> String {
+    let mut s = String::from("true");
+    for n in names {
+        s += &format!(",{n}");
+    }
+    s += ",missed\n";
+    for (n, row) in names.iter().zip(m) {
+        s += n;
+        for v in row {
+            s += &format!(",{v}");
+        }
+        s += "\n";
+    }
+    s
+}
+
+/// Draws the confusion matrix, each row as shares of its episodes.
+pub fn confusion_png(path: &Path, title: &str, names: &[String], m: &[Vec<usize>]) -> Result<()> {
+    let rows: Vec<&str> = names.iter().map(String::as_str).collect();
+    let mut cols = rows.clone();
+    cols.push("missed");
+    let values: Vec<Vec<f64>> = m
+        .iter()
+        .map(|r| {
+            let n: usize = r.iter().sum();
+            r.iter().map(|&v| if n > 0 { v as f64 / n as f64 } else { 0.0 }).collect()
+        })
+        .collect();
+    gnrel_plot::matrix(path, title, ("suspect at the alarm →", "true fault ↓"), &rows, &cols, &values, "each row: shares of that fault's episodes")
+        .map_err(|e| Error::plot(path, e))
+}
+
+/// The report's figures as text (what `gnrel detect` prints).
+pub fn text(r: &DetectReport) -> String {
+    let pct = |v: Option<f64>| v.map_or("—".into(), |x| format!("{:.1} %", 100.0 * x));
+    let mut s = format!(
+        "{} on {}: {} fault episodes, {} nominal; profile {} ({} episodes from seed {})\n",
+        r.policy,
+        r.env,
+        r.trials.iter().filter(|t| t.fault.is_some()).count(),
+        r.trials.iter().filter(|t| t.fault.is_none()).count(),
+        r.profile.source,
+        r.profile.episodes,
+        r.profile.seed
+    );
+    s += &format!(
+        "{:<14} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10} {:>10}\n",
+        "detector", "detected", "delay", "top-1", "top-2", "sensor", "actuator", "mode", "FA/10k", "FA/1k sh."
+    );
+    for d in &r.detectors {
+        s += &format!(
+            "{:<14} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10.2} {:>10.2}\n",
+            d.detector,
+            pct(Some(d.detection_rate)),
+            d.median_delay_steps.map_or("—".into(), |x| format!("{x:.1}")),
+            pct(d.isolation_top1),
+            pct(d.isolation_top2),
+            pct(d.isolation_top1_sensor),
+            pct(d.isolation_top1_actuator),
+            d.mode_correct.map_or("—".into(), |x| format!("{:.0} %", 100.0 * x)),
+            d.false_alarms_per_10k_steps,
+            d.false_alarms_per_1k_steps_shifted,
+        );
+    }
+    s += &format!(
+        "(faults costing ≥ {:.0} % on the table's scale; delay: median steps from the onset; FA: false alarms per 10,000 nominal steps, and per 1,000 under the shifts)\n",
+        100.0 * COSTLY
+    );
+    s
+}
+
+/// `mode` of a call as the runtime's [`Mode`], for the assessment (`None` when not told).
+pub fn mode_of(graph: &RobotGraph, suspect: &str, mode: &str) -> Option<Mode> {
+    let written = if matches!(mode, "occluded" | "blocked") { suspect.to_owned() } else { format!("{suspect}:{mode}") };
+    fault::parse(&written, graph).ok().map(|i| i.mode)
+}

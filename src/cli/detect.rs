@@ -1,0 +1,162 @@
+//! `gnrel detect --policy FILE --episodes K --seed S --out DIR`: every single fault in every mode
+//! injected at onsets spread over the episode (episode k of a fault at 10, 30, 50 or 70 % of
+//! the episode's length), and K nominal episodes on the robot as built and under each benign
+//! shift, watched by the runtime's online detector and three baselines on the same steps.
+//! Writes `DIR/detect.json` (schema: docs/detect.md), `DIR/confusion.csv` and
+//! `DIR/confusion.png` (the runtime detector's true fault against its suspect at the alarm).
+//!
+//! The detector's profile is the blob's (`gnrel calibrate --detector` writes it); a blob
+//! without one gets a profile fitted here from nominal episodes at seeds from
+//! [`FIT_SEED`](gnrel_analysis::detect::fit::FIT_SEED), and the report says so.
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout, robot_of};
+use anyhow::Result;
+use gnrel_analysis::detect::baselines::Baselines;
+use gnrel_analysis::detect::fit::{self, FitPlan};
+use gnrel_analysis::detect::report::{self, ProfileRecord};
+use gnrel_analysis::detect::{self, BENIGN_SHIFTS, Plan};
+use gnrel_analysis::faults::Conditions;
+use gnrel_files::{ReportDir, Staged};
+use gnrel_models::RobotGraph;
+use gnrel_runtime::host::HostPolicy;
+use std::path::Path;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    report: ReportArgs,
+    /// The shifts the nominal episodes also run under (comma-separated `gnrel faults --shift`
+    /// specs; `none` for none). Default: mass=1.25, friction=0.7, actuator=0.8, damping=2,
+    /// obs-noise=0.1, obs-delay.
+    #[arg(long, value_name = "SPECS")]
+    shifts: Option<String>,
+    /// Threads (default: every core). The report is byte-identical whatever the count.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Fit a profile here even when the blob has one.
+    #[arg(long)]
+    refit: bool,
+    #[command(flatten)]
+    fit: FitArgs,
+}
+
+/// How a detector profile is fitted (`gnrel detect` for a blob without one or with `--refit`,
+/// `gnrel calibrate --detector`); defaults: docs/detect.md.
+#[derive(clap::Args, Debug, Clone)]
+pub struct FitArgs {
+    /// Penalty per dimension of a hypothesis (κ).
+    #[arg(long, default_value_t = FitPlan::default().kappa)]
+    pub kappa: f32,
+    /// Cap of one feature's squared normalised residual per step.
+    #[arg(long, default_value_t = FitPlan::default().cap)]
+    pub cap: f32,
+    /// Threshold margin over the largest nominal CUSUM.
+    #[arg(long, default_value_t = FitPlan::default().margin)]
+    pub margin: f64,
+    /// Decay per step of the isolation statistics (λ).
+    #[arg(long, default_value_t = FitPlan::default().memory)]
+    pub memory: f32,
+    /// Share of the residual's excess energy below which the verdict is "conditions changed"
+    /// (0: never).
+    #[arg(long, default_value_t = FitPlan::default().changed_share)]
+    pub changed_share: f32,
+    /// Decay per step of each feature's adapted residual level and scale (0: no adaptation).
+    #[arg(long, default_value_t = FitPlan::default().adapt)]
+    pub adapt: f32,
+    /// Perturbation of the commands while fitting the predictor (share of the half-range).
+    #[arg(long, default_value_t = FitPlan::default().explore)]
+    pub explore: f64,
+}
+
+impl FitArgs {
+    /// The fit plan of these flags (the rest: defaults).
+    pub fn plan(&self) -> Result<FitPlan> {
+        let ok = self.kappa.is_finite() && self.kappa > 0.0 && self.cap.is_finite() && self.cap > 0.0;
+        let ok = ok && self.margin.is_finite() && self.margin >= 1.0 && self.memory > 0.0 && self.memory < 1.0;
+        let ok = ok && (0.0..1.0).contains(&self.changed_share) && (0.0..=1.0).contains(&self.explore) && self.explore > 0.0;
+        let ok = ok && (0.0..1.0).contains(&self.adapt);
+        if !ok {
+            bad_input!(
+                "detector fit: --kappa and --cap must be > 0, --margin >= 1, --memory in (0, 1), --changed-share and --adapt in [0, 1), --explore in (0, 1]"
+            );
+        }
+        Ok(FitPlan {
+            kappa: self.kappa,
+            cap: self.cap,
+            margin: self.margin,
+            memory: self.memory,
+            changed_share: self.changed_share,
+            adapt: self.adapt,
+            explore: self.explore,
+            ..FitPlan::default()
+        })
+    }
+}
+
+pub fn run(a: Args) -> Result<()> {
+    a.report.runs.validate()?;
+    let PolicyEpisodes { policy: path, episodes, seed } = &a.report.runs;
+    let (episodes, seed) = (*episodes, *seed);
+    let out = &a.report.out;
+    let (json_path, csv_path, png_path) = (out.join("detect.json"), out.join("confusion.csv"), out.join("confusion.png"));
+    let outputs = [("detect.json", json_path.as_path()), ("confusion.csv", &csv_path), ("confusion.png", &png_path)];
+    check_outputs(&[path.as_path()], &outputs, a.report.force)?;
+    if a.threads == Some(0) {
+        bad_input!("--threads must be at least 1");
+    }
+    let shifts: Vec<String> = match a.shifts.as_deref() {
+        None => BENIGN_SHIFTS.iter().map(|s| (*s).to_owned()).collect(),
+        Some("none") => Vec::new(),
+        Some(list) => list.split(',').map(|s| s.trim().to_owned()).collect(),
+    };
+    for s in &shifts {
+        gnrel_models::shift::Shift::parse(s)?;
+    }
+    let file = PolicyFile::read(path)?;
+    let policy = file.parse()?;
+    let name = path.display().to_string();
+    let robot = robot_of(&policy, &name)?;
+    let graph = RobotGraph::for_robot(robot)?;
+    let _dir = ReportDir::open(out)?;
+    check_outputs(&[path.as_path()], &outputs, a.report.force)?;
+
+    let conditions = Conditions::nominal(robot);
+    let fit_plan = a.fit.plan()?;
+    let (profiled_bytes, source) = match policy.detector() {
+        Some(_) if !a.refit => (file.bytes().to_vec(), "blob"),
+        _ => {
+            eprintln!("{name}: fitting a detector profile from nominal episodes at seed {} (gnrel calibrate --detector writes it into the blob)", fit_plan.seed);
+            let fitted = fit::fit(&policy, &conditions, &fit_plan)?;
+            (fit::with_profile(&policy, &fitted.bytes)?, "fitted")
+        }
+    };
+    let profiled = HostPolicy::parse(&profiled_bytes).map_err(|e| anyhow::anyhow!("the profiled blob: {e}"))?;
+    let Some(p) = profiled.detector() else { bad_input!("{name}: no detector profile") };
+    // The baselines calibrate on the very episodes the profile's thresholds came from.
+    let base_plan = FitPlan { seed: u64::from(p.seed()).wrapping_sub(fit_plan.steps.div_ceil(detect::episode_steps(robot)) as u64), ..fit_plan };
+    let baselines = Baselines::calibrate(&policy, &conditions, &base_plan)?;
+    let threads = gnrel_analysis::par::threads(a.threads);
+    eprintln!("{name}: detection sweep, {episodes} episodes per fault and condition, on {threads} thread(s)");
+    let trials = detect::run(&policy, &profiled, robot, &baselines, &Plan { episodes, seed, shifts, threads })?;
+    let record = ProfileRecord {
+        source: source.into(),
+        episodes: p.episodes(),
+        seed: p.seed(),
+        kappa: f64::from(p.kappa()),
+        cap: f64::from(p.cap()),
+        confirm: p.confirm(),
+        bias_ratio: f64::from(p.bias_ratio()),
+        changed_share: f64::from(p.changed_share()),
+        memory: f64::from(p.memory()),
+        adapt: f64::from(p.adapt()),
+        bytes: p.bytes().len(),
+    };
+    let sha = gnrel_exporter::manifest::sha256_hex(file.bytes());
+    let r = report::build(&policy, &graph, &name, &sha, record, trials, episodes, seed)?;
+    let (names, m) = report::confusion(&r, &graph);
+    let png = Staged::new(&png_path)?;
+    report::confusion_png(png.tmp_path(), &format!("{}: the runtime detector's isolation", robot.id()), &names, &m)?;
+    let json = Staged::holding(&json_path, (serde_json::to_string_pretty(&r)? + "\n").as_bytes())?;
+    let csv = Staged::holding(&csv_path, report::confusion_csv(&names, &m).as_bytes())?;
+    gnrel_files::commit_all(vec![json, csv, png])?;
+    print_stdout(&(report::text(&r) + &format!("report: {}\n", Path::new(out).join("detect.json").display())))
+}
