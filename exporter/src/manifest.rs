@@ -176,6 +176,28 @@ pub struct Provenance {
     /// The measured fault table's sweep (`gnrel calibrate --table`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fault_table: Option<TableSource>,
+    /// The detector profile's fit (`gnrel calibrate --detector`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detector: Option<DetectorSource>,
+}
+
+/// `detector`: how a blob's detector profile was fitted (docs/detect.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectorSource {
+    /// First seed of the fitting episodes (perturbed, then unperturbed).
+    pub seed: u64,
+    /// Episodes of the two stages.
+    pub episodes: [usize; 2],
+    /// Steps of the two stages.
+    pub steps: [usize; 2],
+    /// Perturbation of the commands (share of the half-range) while fitting the predictor.
+    pub explore: f64,
+    /// Threshold margin over the largest nominal CUSUM.
+    pub margin: f64,
+    /// The predictor's smallest R² over the features on the unperturbed episodes.
+    pub r2_min: f64,
+    /// Bytes of the section.
+    pub bytes: usize,
 }
 
 /// `fault_table`: the sweep a blob's fault table was written from.
@@ -411,6 +433,8 @@ pub struct DetectorJson {
     pub seed: u32,
     /// Penalty per dimension κ.
     pub kappa: f64,
+    /// Penalty per dimension of the isolation statistics κᵢ.
+    pub kappa_isolation: f64,
     /// Cap of a feature's squared normalised residual per step.
     pub cap: f64,
     /// Steps an exact signature lasts before it alarms.
@@ -466,6 +490,7 @@ impl DetectorJson {
             episodes: p.episodes(),
             seed: p.seed(),
             kappa: f64::from(p.kappa()),
+            kappa_isolation: f64::from(p.kappa_isolation()),
             cap: f64::from(p.cap()),
             confirm: p.confirm(),
             bias_ratio: f64::from(p.bias_ratio()),

@@ -135,7 +135,13 @@ impl<'b> DetectedRuntime<'b> {
             return Err(RunError::WorkspaceMismatch);
         }
         profiled.detector().ok_or(RunError::NoDetector)?;
-        Ok(DetectedRuntime { explained: ExplainedRuntime::new(policy, rule), profiled, detector: Box::new(HostDetector::new()), status: None, learning: false })
+        Ok(DetectedRuntime {
+            explained: ExplainedRuntime::new(policy, rule),
+            profiled,
+            detector: Box::new(HostDetector::new()),
+            status: None,
+            learning: false,
+        })
     }
     /// The explaining runtime (relevance of the last `act`, its running mean).
     pub fn explained(&self) -> &ExplainedRuntime<'b> {

@@ -60,11 +60,12 @@
 //! | 28 | 4 | changed share `f32` in \[0, 1): below it, the suspect's share of the excess energy says "conditions changed" (0: never) |
 //! | 32 | 4 | memory λ `f32` in (0, 1): decay per step of the isolation statistics |
 //! | 36 | 4 | adaptation λₐ `f32` in \[0, 1): decay per step of each feature's residual level and scale as the robot runs (0: none) |
-//! | 40 | 16·O | per feature: nominal level `f32`, nominal spread `f32` (≥ 0), residual scale σ `f32` (> 0), flags `u32` (bit 0 reads 0 nominally, bit 1 repeats nominally) |
-//! | 40 + 16·O | 4·(C + A) | thresholds θ `f32` (finite, > 0): sensors by component, then actuators |
-//! | 40 + 16·O + 4·(C + A) | 4·(O + A + 1)·O | predictor `M`, row-major: row `k` is input `k` (features, then actions, then 1), column `i` the predicted feature |
+//! | 40 | 4 | κᵢ, penalty per dimension of the isolation statistics `f32` (finite, > 0) |
+//! | 44 | 16·O | per feature: nominal level `f32`, nominal spread `f32` (≥ 0), residual scale σ `f32` (> 0), flags `u32` (bit 0 reads 0 nominally, bit 1 repeats nominally) |
+//! | 44 + 16·O | 4·(C + A) | thresholds θ `f32` (finite, > 0): sensors by component, then actuators |
+//! | 44 + 16·O + 4·(C + A) | 4·(O + A + 1)·O | predictor `M`, row-major: row `k` is input `k` (features, then actions, then 1), column `i` the predicted feature |
 //!
-//! HalfCheetah and Walker2d (17 features, 6 actions, 7 components): 2,444 bytes.
+//! HalfCheetah and Walker2d (17 features, 6 actions, 7 components): 2,448 bytes.
 //!
 //! # Cost
 //! Per step `O·(O + A + 1) + 2·A·O` multiply-adds (HalfCheetah: 612, against 217,000 of `act`),
@@ -76,7 +77,7 @@ use crate::severity::{Fault, Mode};
 /// Detector section version this runtime reads.
 pub const DETECTOR_VERSION: u8 = 1;
 /// Bytes of the section head.
-pub const HEAD_BYTES: usize = 40;
+pub const HEAD_BYTES: usize = 44;
 /// Bytes per observation feature.
 pub const FEATURE_BYTES: usize = 16;
 /// Feature flag: the feature read exactly 0 on nominal episodes (left out of the occlusion check).
@@ -144,7 +145,7 @@ impl<'a> Profile<'a> {
         }
         let p = Profile { bytes, obs, actions, components };
         let positive = |x: f32| x.is_finite() && x > 0.0;
-        if !positive(p.kappa()) || !positive(p.cap()) {
+        if !positive(p.kappa()) || !positive(p.cap()) || !positive(p.kappa_isolation()) {
             return Err(bad("detector kappa or cap"));
         }
         if p.confirm() == 0 || p.episodes() == 0 {
@@ -185,6 +186,10 @@ impl<'a> Profile<'a> {
     /// Penalty per dimension of a hypothesis.
     pub fn kappa(&self) -> f32 {
         f32_at(self.bytes, 8)
+    }
+    /// Penalty per dimension of the isolation statistics.
+    pub fn kappa_isolation(&self) -> f32 {
+        f32_at(self.bytes, 40)
     }
     /// Cap of one feature's squared normalised residual per step.
     pub fn cap(&self) -> f32 {
@@ -278,6 +283,8 @@ pub struct ProfileSpec<'s> {
     pub memory: f32,
     /// Decay per step of the residuals' adapted level and scale (0: none).
     pub adapt: f32,
+    /// Penalty per dimension of the isolation statistics.
+    pub kappa_isolation: f32,
     /// Per feature: level.
     pub level: &'s [f32],
     /// Per feature: spread.
@@ -327,6 +334,7 @@ pub fn encode(spec: &ProfileSpec<'_>, out: &mut [u8]) -> Option<usize> {
     out[28..32].copy_from_slice(&spec.changed_share.to_le_bytes());
     out[32..36].copy_from_slice(&spec.memory.to_le_bytes());
     out[36..40].copy_from_slice(&spec.adapt.to_le_bytes());
+    out[40..44].copy_from_slice(&spec.kappa_isolation.to_le_bytes());
     let mut at = HEAD_BYTES;
     for i in 0..obs {
         for v in [spec.level[i].to_bits(), spec.spread[i].to_bits(), spec.sigma[i].to_bits(), spec.flags[i]] {
@@ -609,7 +617,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         self.compute_residual(p, obs, no, na);
         let (kappa, cap) = (p.kappa(), p.cap());
         // Sensor groups: energy of their features; exact signatures.
-        let lambda = p.memory();
+        let (lambda, kappa_iso) = (p.memory(), p.kappa_isolation());
         let mut energy = [0.0f32; N];
         let mut raw = [0.0f32; N];
         let mut total = 0.0f32;
@@ -643,7 +651,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             if dim[c] == 0.0 {
                 continue;
             }
-            self.iso_sensor[c] = lambda * self.iso_sensor[c] + (raw[c] - kappa * dim[c]);
+            self.iso_sensor[c] = lambda * self.iso_sensor[c] + (raw[c] - kappa_iso * dim[c]);
             let e = energy[c] - kappa * dim[c];
             let was = self.s_sensor[c];
             let s = (was + e).max(0.0);
@@ -693,7 +701,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             if !(dd > 1e-12 && dd_a > 1e-12) {
                 continue;
             }
-            self.iso_act[j] = lambda * self.iso_act[j] + (dot_a * dot_a / dd_a - kappa);
+            self.iso_act[j] = lambda * self.iso_act[j] + (dot_a * dot_a / dd_a - kappa_iso);
             let e = (dot_a * dot_a / dd_a).min(cap) - kappa;
             let was = self.s_act[j];
             let s = (was + e).max(0.0);

@@ -28,7 +28,7 @@ use super::shared::{BadInput, PolicyFile, check_file_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_analysis::calibration::{Input, fit};
 use gnrel_analysis::faults::FaultsReport;
-use gnrel_exporter::manifest::{Calibration, Provenance, TableSource, sha256_hex};
+use gnrel_exporter::manifest::{Calibration, DetectorSource, Provenance, TableSource, sha256_hex};
 use gnrel_exporter::{Manifest, manifest_path, rewrite, write_product};
 use std::path::{Path, PathBuf};
 
@@ -39,12 +39,18 @@ pub struct Args {
     policy: PathBuf,
     /// A `faults.json` of `gnrel faults` (repeat for several sweeps; same robot as the policy):
     /// the threshold fit.
-    #[arg(long = "faults", required_unless_present = "table")]
+    #[arg(long = "faults", required_unless_present_any = ["table", "detector"])]
     faults: Vec<PathBuf>,
     /// A `faults.json` of `gnrel faults` of this blob: written into it as its measured fault
     /// table.
     #[arg(long)]
     table: Option<PathBuf>,
+    /// Fit the online fault detector's nominal profile on nominal episodes of this policy and
+    /// write it into the blob (docs/detect.md; the fit's flags below).
+    #[arg(long)]
+    detector: bool,
+    #[command(flatten)]
+    fit: super::detect::FitArgs,
     /// A `faults.json` to check the fitted thresholds on without fitting it (repeat): its level
     /// agreement is printed and recorded as out of sample.
     #[arg(long = "held-out")]
@@ -84,11 +90,33 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => (policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()), None),
     };
-    let sections = gnrel_exporter::Sections { table, detector: policy.detector().map_or_else(Vec::new, |d| d.bytes().to_vec()) };
+    let (detector, detector_source) = match a.detector {
+        true => {
+            let plan = a.fit.plan()?;
+            let robot = super::shared::robot_of(&policy, &a.policy.display().to_string())?;
+            let fitted = gnrel_analysis::detect::fit::fit(&policy, &gnrel_analysis::faults::Conditions::nominal(robot), &plan)?;
+            let source = DetectorSource {
+                seed: plan.seed,
+                episodes: fitted.episodes,
+                steps: fitted.steps,
+                explore: plan.explore,
+                margin: plan.margin,
+                r2_min: fitted.r2.iter().copied().fold(f64::INFINITY, f64::min),
+                bytes: fitted.bytes.len(),
+            };
+            (fitted.bytes, Some(source))
+        }
+        false => (policy.detector().map_or_else(Vec::new, |d| d.bytes().to_vec()), None),
+    };
+    let sections = gnrel_exporter::Sections { table, detector };
     let (weights, blob) = rewrite(&policy, thresholds, sections).context("the calibrated blob")?;
     let old = Manifest::read(&manifest_path(&a.policy)).map(|m| m.provenance).unwrap_or_default();
-    let provenance =
-        Provenance { calibration: calibration.or(old.calibration.clone()), fault_table: source.or(old.fault_table.clone()), ..old };
+    let provenance = Provenance {
+        calibration: calibration.or(old.calibration.clone()),
+        fault_table: source.or(old.fault_table.clone()),
+        detector: detector_source.or(old.detector.clone()),
+        ..old
+    };
     let m = Manifest::new(&weights, &blob, provenance);
     write_product(&weights, &a.out, &blob, &m, a.json.as_deref())?;
     let mut text = match (&a.faults.is_empty(), m.provenance.calibration.as_ref()) {
@@ -99,6 +127,12 @@ pub fn run(a: Args) -> Result<()> {
         text += &format!(
             "fault table: {} faults measured over {} episodes from seed {}, {} bytes (from {})\n",
             t.records, t.episodes, t.seed, t.bytes, t.faults
+        );
+    }
+    if let (true, Some(d)) = (a.detector, m.provenance.detector.as_ref()) {
+        text += &format!(
+            "detector profile: {} bytes, predictor fitted on {} perturbed steps, thresholds on {} nominal steps from seed {} (smallest R² {:.3})\n",
+            d.bytes, d.steps[0], d.steps[1], d.seed, d.r2_min
         );
     }
     print_stdout(&text)

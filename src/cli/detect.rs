@@ -46,6 +46,9 @@ pub struct FitArgs {
     /// Penalty per dimension of a hypothesis (κ).
     #[arg(long, default_value_t = FitPlan::default().kappa)]
     pub kappa: f32,
+    /// Penalty per dimension of the isolation statistics (κᵢ).
+    #[arg(long, default_value_t = FitPlan::default().kappa_isolation)]
+    pub kappa_isolation: f32,
     /// Cap of one feature's squared normalised residual per step.
     #[arg(long, default_value_t = FitPlan::default().cap)]
     pub cap: f32,
@@ -73,7 +76,7 @@ impl FitArgs {
         let ok = self.kappa.is_finite() && self.kappa > 0.0 && self.cap.is_finite() && self.cap > 0.0;
         let ok = ok && self.margin.is_finite() && self.margin >= 1.0 && self.memory > 0.0 && self.memory < 1.0;
         let ok = ok && (0.0..1.0).contains(&self.changed_share) && (0.0..=1.0).contains(&self.explore) && self.explore > 0.0;
-        let ok = ok && (0.0..1.0).contains(&self.adapt);
+        let ok = ok && (0.0..1.0).contains(&self.adapt) && self.kappa_isolation.is_finite() && self.kappa_isolation > 0.0;
         if !ok {
             bad_input!(
                 "detector fit: --kappa and --cap must be > 0, --margin >= 1, --memory in (0, 1), --changed-share and --adapt in [0, 1), --explore in (0, 1]"
@@ -86,6 +89,7 @@ impl FitArgs {
             memory: self.memory,
             changed_share: self.changed_share,
             adapt: self.adapt,
+            kappa_isolation: self.kappa_isolation,
             explore: self.explore,
             ..FitPlan::default()
         })
@@ -124,7 +128,10 @@ pub fn run(a: Args) -> Result<()> {
     let (profiled_bytes, source) = match policy.detector() {
         Some(_) if !a.refit => (file.bytes().to_vec(), "blob"),
         _ => {
-            eprintln!("{name}: fitting a detector profile from nominal episodes at seed {} (gnrel calibrate --detector writes it into the blob)", fit_plan.seed);
+            eprintln!(
+                "{name}: fitting a detector profile from nominal episodes at seed {} (gnrel calibrate --detector writes it into the blob)",
+                fit_plan.seed
+            );
             let fitted = fit::fit(&policy, &conditions, &fit_plan)?;
             (fit::with_profile(&policy, &fitted.bytes)?, "fitted")
         }
@@ -132,7 +139,8 @@ pub fn run(a: Args) -> Result<()> {
     let profiled = HostPolicy::parse(&profiled_bytes).map_err(|e| anyhow::anyhow!("the profiled blob: {e}"))?;
     let Some(p) = profiled.detector() else { bad_input!("{name}: no detector profile") };
     // The baselines calibrate on the very episodes the profile's thresholds came from.
-    let base_plan = FitPlan { seed: u64::from(p.seed()).wrapping_sub(fit_plan.steps.div_ceil(detect::episode_steps(robot)) as u64), ..fit_plan };
+    let base_plan =
+        FitPlan { seed: u64::from(p.seed()).wrapping_sub(fit_plan.steps.div_ceil(detect::episode_steps(robot)) as u64), ..fit_plan };
     let baselines = Baselines::calibrate(&policy, &conditions, &base_plan)?;
     let threads = gnrel_analysis::par::threads(a.threads);
     eprintln!("{name}: detection sweep, {episodes} episodes per fault and condition, on {threads} thread(s)");
@@ -142,6 +150,7 @@ pub fn run(a: Args) -> Result<()> {
         episodes: p.episodes(),
         seed: p.seed(),
         kappa: f64::from(p.kappa()),
+        kappa_isolation: f64::from(p.kappa_isolation()),
         cap: f64::from(p.cap()),
         confirm: p.confirm(),
         bias_ratio: f64::from(p.bias_ratio()),

@@ -85,6 +85,7 @@ fn provenance(
         training_final_eval: Recorded::Present(record(serde_json::to_value(summary.map(|s| s.final_eval)))?),
         calibration: None,
         fault_table: None,
+        detector: None,
     })
 }
 

@@ -44,6 +44,8 @@ pub struct FitPlan {
     pub memory: f32,
     /// Decay per step of the residuals' adapted level and scale (0: none).
     pub adapt: f32,
+    /// Penalty per dimension of the isolation statistics.
+    pub kappa_isolation: f32,
 }
 
 /// The seed the CLI fits profiles from: far from every seed a sweep or a table uses.
@@ -61,8 +63,9 @@ impl Default for FitPlan {
             confirm: 2,
             bias_ratio: 0.25,
             changed_share: 0.0,
-            memory: 0.8,
+            memory: 0.9,
             adapt: 0.999,
+            kappa_isolation: 2.5,
         }
     }
 }
@@ -170,9 +173,12 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
         let ranges: Vec<[f64; 2]> = policy.actions().iter().map(|a| a.ctrl.map(f64::from)).collect();
         let noise = ranges
             .iter()
-            .map(|[lo, hi]| Normal::new(0.0, plan.explore * 0.5 * (hi - lo)).map_err(|e| Error::BadInput(format!("exploration noise: {e}"))))
+            .map(|[lo, hi]| {
+                Normal::new(0.0, plan.explore * 0.5 * (hi - lo)).map_err(|e| Error::BadInput(format!("exploration noise: {e}")))
+            })
             .collect::<Result<Vec<_>>>()?;
-        let mut ctl = Explore { runtime: HostRuntime::new(policy.clone()), noise, ranges, rng: Pcg64::seed_from_u64(plan.seed ^ 0xD37E_C7) };
+        let mut ctl =
+            Explore { runtime: HostRuntime::new(policy.clone()), noise, ranges, rng: Pcg64::seed_from_u64(plan.seed ^ 0xD37E_C7) };
         let mut env = conditions.env(plan.seed, None, None)?;
         let mut x = vec![0.0f64; dim];
         let mut watch = OnStep(|_, _: &mut Explore<'_>, tr: &Transition<'_>| -> Result<()> {
@@ -250,13 +256,8 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
     let spread = moments.std();
     let level = moments.mean().to_vec();
     // The residual's scale about zero (its mean is near zero: the fit has a constant term).
-    let sigma: Vec<f64> = resid
-        .std()
-        .iter()
-        .zip(resid.mean())
-        .zip(&spread)
-        .map(|((s, m), sp)| (s * s + m * m).sqrt().max(1e-6 * sp.max(1e-3)))
-        .collect();
+    let sigma: Vec<f64> =
+        resid.std().iter().zip(resid.mean()).zip(&spread).map(|((s, m), sp)| (s * s + m * m).sqrt().max(1e-6 * sp.max(1e-3))).collect();
     let r2: Vec<f64> = resid.std().iter().zip(target.std()).map(|(r, t)| if t > 0.0 { 1.0 - (r / t).powi(2) } else { 0.0 }).collect();
     let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
     let model32 = f(&model);
@@ -271,6 +272,7 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
             changed_share: plan.changed_share,
             memory: plan.memory,
             adapt: plan.adapt,
+            kappa_isolation: plan.kappa_isolation,
             level: &f(&level),
             spread: &f(&spread),
             sigma: &f(&sigma),
@@ -307,10 +309,8 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
 /// `policy`'s blob with the detector section `detector` (its weights, thresholds and table
 /// unchanged), checked to parse.
 pub fn with_profile(policy: &HostPolicy<'_>, detector: &[u8]) -> Result<Vec<u8>> {
-    let sections = gnrel_exporter::Sections {
-        table: policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()),
-        detector: detector.to_vec(),
-    };
+    let sections =
+        gnrel_exporter::Sections { table: policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()), detector: detector.to_vec() };
     let (_, blob) = gnrel_exporter::rewrite(policy, policy.thresholds(), sections)
         .map_err(|e| Error::BadInput(format!("the blob with its detector profile: {e}")))?;
     Ok(blob)

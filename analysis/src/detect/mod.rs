@@ -250,7 +250,8 @@ pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: Robot, bas
     let graph = RobotGraph::for_robot(robot)?;
     let nominal = Conditions::nominal(robot);
     let spread = gnrel_models::episodes::nominal_spread(policy, robot, plan.episodes, plan.seed)?;
-    let mut items: Vec<Item> = crate::faults::sweep::faults(&graph, false).into_iter().map(|f| Item { fault: Some(f), shift: None }).collect();
+    let mut items: Vec<Item> =
+        crate::faults::sweep::faults(&graph, false).into_iter().map(|f| Item { fault: Some(f), shift: None }).collect();
     items.push(Item { fault: None, shift: None });
     items.extend(plan.shifts.iter().map(|s| Item { fault: None, shift: Some(s.clone()) }));
     let trials = crate::par::map(&items, plan.threads, |item| -> Result<Vec<Trial>> {
@@ -274,14 +275,21 @@ pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: Robot, bas
                     ctl.set_learning(true);
                     let w = seed.wrapping_add(WARMUP_SEED_OFFSET);
                     let mut quiet = gnrel_models::episodes::Unobserved;
-                    let eps: Vec<Episode> = run_episodes::<_, _, Error>(&mut env, &mut ctl, std::iter::once(w), episode_steps(robot), &mut quiet)?;
+                    let eps: Vec<Episode> =
+                        run_episodes::<_, _, Error>(&mut env, &mut ctl, std::iter::once(w), episode_steps(robot), &mut quiet)?;
                     ctl.set_learning(false);
                     ctl.reset();
                     Some(eps.iter().map(|e| e.steps).sum())
                 }
                 None => None,
             };
-            let mut watch = Watch { graph: &graph, onset: at, baselines: baselines.clone(), calls: vec![Call::none(); DETECTORS.len()], done: vec![false; DETECTORS.len()] };
+            let mut watch = Watch {
+                graph: &graph,
+                onset: at,
+                baselines: baselines.clone(),
+                calls: vec![Call::none(); DETECTORS.len()],
+                done: vec![false; DETECTORS.len()],
+            };
             let eps = run_episodes::<_, _, Error>(&mut env, &mut ctl, std::iter::once(seed), episode_steps(robot), &mut watch)?;
             let ep = eps.into_iter().next().ok_or_else(|| Error::BadInput("no episode ran".into()))?;
             out.push(Trial {
@@ -303,6 +311,18 @@ pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: Robot, bas
 impl Call {
     /// No alarm, no false alarm.
     pub fn none() -> Self {
-        Call { alarm: None, false_alarms: 0, changed_alarms: 0, verdict: None, suspect: None, runner_up: None, mode: None, confidence: None, onset_estimate: None, explained: None, elevated: None }
+        Call {
+            alarm: None,
+            false_alarms: 0,
+            changed_alarms: 0,
+            verdict: None,
+            suspect: None,
+            runner_up: None,
+            mode: None,
+            confidence: None,
+            onset_estimate: None,
+            explained: None,
+            elevated: None,
+        }
     }
 }

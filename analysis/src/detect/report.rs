@@ -116,6 +116,8 @@ pub struct ProfileRecord {
     /// κ, cap, confirm, bias ratio, changed share, memory.
     pub kappa: f64,
     /// See `kappa`.
+    pub kappa_isolation: f64,
+    /// See `kappa`.
     pub cap: f64,
     /// See `kappa`.
     pub confirm: u16,
@@ -197,7 +199,16 @@ fn family(mode: &str) -> &str {
 }
 
 /// The report of `trials` of `policy` (`path`, its bytes' SHA-256).
-pub fn build(policy: &HostPolicy<'_>, graph: &RobotGraph, path: &str, sha256: &str, profile: ProfileRecord, trials: Vec<Trial>, episodes: usize, seed: u64) -> Result<DetectReport> {
+pub fn build(
+    policy: &HostPolicy<'_>,
+    graph: &RobotGraph,
+    path: &str,
+    sha256: &str,
+    profile: ProfileRecord,
+    trials: Vec<Trial>,
+    episodes: usize,
+    seed: u64,
+) -> Result<DetectReport> {
     let has_table = policy.fault_table().is_some();
     // Each fault's cost and its parsed form.
     let parse = |f: &str| fault::parse(f, graph).map_err(|e| Error::BadInput(format!("trial fault {f}: {e}")));
@@ -254,16 +265,16 @@ pub fn build(policy: &HostPolicy<'_>, graph: &RobotGraph, path: &str, sha256: &s
         let mode_correct = (d == 0).then(|| {
             let right = isolated
                 .iter()
-                .filter(|t| {
-                    t.trial.calls[d].mode.as_deref().map(family) == Some(family(&Injection { onset: 0, ..t.inj }.mode_name()))
-                })
+                .filter(|t| t.trial.calls[d].mode.as_deref().map(family) == Some(family(&Injection { onset: 0, ..t.inj }.mode_name())))
                 .count();
             share(right, isolated.len())
         });
         // Nominal steps: nominal episodes as built and fault episodes before their onsets.
         let built: Vec<&Trial> = trials.iter().filter(|t| t.fault.is_none() && t.shift.is_none()).collect();
-        let nominal_steps: usize = built.iter().map(|t| t.steps).sum::<usize>() + faulted.iter().map(|t| t.trial.onset.min(t.trial.steps)).sum::<usize>();
-        let false_alarms: usize = built.iter().map(|t| t.calls[d].false_alarms).sum::<usize>() + faulted.iter().map(|t| t.trial.calls[d].false_alarms).sum::<usize>();
+        let nominal_steps: usize =
+            built.iter().map(|t| t.steps).sum::<usize>() + faulted.iter().map(|t| t.trial.onset.min(t.trial.steps)).sum::<usize>();
+        let false_alarms: usize = built.iter().map(|t| t.calls[d].false_alarms).sum::<usize>()
+            + faulted.iter().map(|t| t.trial.calls[d].false_alarms).sum::<usize>();
         let mut shifts: Vec<String> = trials.iter().filter_map(|t| t.shift.clone()).collect();
         shifts.dedup();
         let shifted: Vec<ShiftRate> = shifts
@@ -274,7 +285,13 @@ pub fn build(policy: &HostPolicy<'_>, graph: &RobotGraph, path: &str, sha256: &s
                 let changed: usize = of.iter().map(|t| t.calls[d].changed_alarms).sum();
                 let all: usize = of.iter().map(|t| t.calls[d].false_alarms).sum();
                 let fault_alarms = all - changed;
-                ShiftRate { shift: s.clone(), steps, fault_alarms, changed_alarms: changed, fault_alarms_per_1k_steps: 1000.0 * fault_alarms as f64 / steps.max(1) as f64 }
+                ShiftRate {
+                    shift: s.clone(),
+                    steps,
+                    fault_alarms,
+                    changed_alarms: changed,
+                    fault_alarms_per_1k_steps: 1000.0 * fault_alarms as f64 / steps.max(1) as f64,
+                }
             })
             .collect();
         let shifted_steps: usize = shifted.iter().map(|s| s.steps).sum();
@@ -414,8 +431,16 @@ pub fn confusion_png(path: &Path, title: &str, names: &[String], m: &[Vec<usize>
             r.iter().map(|&v| if n > 0 { v as f64 / n as f64 } else { 0.0 }).collect()
         })
         .collect();
-    gnrel_plot::matrix(path, title, ("suspect at the alarm →", "true fault ↓"), &rows, &cols, &values, "each row: shares of that fault's episodes")
-        .map_err(|e| Error::plot(path, e))
+    gnrel_plot::matrix(
+        path,
+        title,
+        ("suspect at the alarm →", "true fault ↓"),
+        &rows,
+        &cols,
+        &values,
+        "each row: shares of that fault's episodes",
+    )
+    .map_err(|e| Error::plot(path, e))
 }
 
 /// The report's figures as text (what `gnrel detect` prints).
