@@ -18,7 +18,8 @@
 //!
 //! Nominally `Σ z²` over `k` features is about `k`, so `κ > 1` makes every score drift down;
 //! a fault pushes its own hypothesis's score up by its unexplained energy. Each hypothesis runs a
-//! CUSUM, `S_h ← max(0, S_h + e_h)`, whose last zero is its onset estimate, and alarms when
+//! CUSUM, `S_h ← max(0, S_h + e_h)`, whose onset estimate is the step after it last sat below
+//! [`ONSET_SHARE`] of its threshold, and alarms when
 //! `S_h` reaches its threshold `θ_h` (the profile's: the largest `S_h` seen on nominal episodes
 //! times a margin). The penalty per dimension (κ) is what lets a one-dimensional actuator
 //! explanation win over its component's two-or-more-dimensional sensor explanation when both fit.
@@ -87,8 +88,12 @@ pub const FLAG_MAY_ZERO: u32 = 1;
 pub const FLAG_MAY_REPEAT: u32 = 2;
 /// Normalised score of an exact signature (occluded, stuck): above any statistic's.
 pub const EXACT_SCORE: f32 = 1.0e6;
-/// A weak actuator whose estimated gain is below this is reported blocked.
+/// A weak actuator whose estimated gain is below this, or a stuck one whose held command is
+/// below this share of the commands' RMS, is reported blocked.
 pub const BLOCKED_BELOW: f32 = 0.125;
+/// A hypothesis's onset estimate is the step after its CUSUM last sat below this share of its
+/// threshold.
+pub const ONSET_SHARE: f32 = 0.1;
 
 fn u16_at(b: &[u8], at: usize) -> u16 {
     match b.get(at..at + 2) {
@@ -653,33 +658,29 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             }
             self.iso_sensor[c] = lambda * self.iso_sensor[c] + (raw[c] - kappa_iso * dim[c]);
             let e = energy[c] - kappa * dim[c];
-            let was = self.s_sensor[c];
-            let s = (was + e).max(0.0);
-            if was == 0.0 && s > 0.0 {
-                self.start_sensor[c] = t;
-                self.n_sensor[c] = 0.0;
-                for i in 0..no {
-                    if policy.obs_component(i) == Some(c) {
-                        self.zsum[i] = 0.0;
-                        self.z2sum[i] = 0.0;
+            self.s_sensor[c] = (self.s_sensor[c] + e).max(0.0);
+            // Onset: the step after the CUSUM last sat below a tenth of its threshold; the
+            // residual there is the jump a bias makes. Mode statistics: the same recent window
+            // as isolation.
+            if self.s_sensor[c] < ONSET_SHARE * p.threshold(Fault::Sensor(c)) {
+                self.start_sensor[c] = t.saturating_add(1);
+            }
+            self.n_sensor[c] = lambda * self.n_sensor[c] + 1.0;
+            for i in 0..no {
+                if policy.obs_component(i) == Some(c) {
+                    if self.start_sensor[c] == t {
                         self.jump[i] = self.z[i] * p.sigma(i);
                     }
-                }
-            }
-            self.s_sensor[c] = s;
-            if s > 0.0 {
-                self.n_sensor[c] += 1.0;
-                for i in 0..no {
-                    if policy.obs_component(i) == Some(c) {
-                        self.zsum[i] += self.z[i];
-                        self.z2sum[i] += self.z[i] * self.z[i];
-                    }
+                    self.zsum[i] = lambda * self.zsum[i] + self.z[i];
+                    self.z2sum[i] = lambda * self.z2sum[i] + self.z[i] * self.z[i];
                 }
             }
             let zero = zero_any[c] && zero_ok[c];
             let repeat = !zero && repeat_any[c] && repeat_ok[c];
-            if (zero && self.zero_run[c] == 0) || (repeat && self.repeat_run[c] == 0) {
-                // The run began at the previous step (its reading is the one held or zeroed).
+            if zero && self.zero_run[c] == 0 {
+                self.run_start[c] = t;
+            } else if repeat && self.repeat_run[c] == 0 {
+                // The run began at the previous step (its reading is the one held).
                 self.run_start[c] = t.saturating_sub(1);
             }
             self.zero_run[c] = if zero { self.zero_run[c].saturating_add(1) } else { 0 };
@@ -703,25 +704,19 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             }
             self.iso_act[j] = lambda * self.iso_act[j] + (dot_a * dot_a / dd_a - kappa_iso);
             let e = (dot_a * dot_a / dd_a).min(cap) - kappa;
-            let was = self.s_act[j];
-            let s = (was + e).max(0.0);
-            if was == 0.0 && s > 0.0 {
-                self.start_act[j] = t;
-                self.act[j] = ActSums::default();
+            self.s_act[j] = (self.s_act[j] + e).max(0.0);
+            if self.s_act[j] < ONSET_SHARE * p.threshold(Fault::Actuator(j)) {
+                self.start_act[j] = t.saturating_add(1);
             }
-            self.s_act[j] = s;
-            if s > 0.0 {
-                // The command of the step that produced this observation.
-                let a = self.prev_act[j];
-                let rho = dot / dd;
-                let u = a + rho;
-                let m = &mut self.act[j];
-                m.aa += a * a;
-                m.ar += a * rho;
-                m.rr += rho * rho;
-                m.u += u;
-                m.uu += u * u;
-                m.n += 1.0;
+            // The command of the step that produced this observation, and what arrived.
+            let a = self.prev_act[j];
+            let rho = dot / dd;
+            let u = a + rho;
+            let m = &mut self.act[j];
+            for (v, add) in
+                [(&mut m.aa, a * a), (&mut m.ar, a * rho), (&mut m.rr, rho * rho), (&mut m.u, u), (&mut m.uu, u * u), (&mut m.n, 1.0)]
+            {
+                *v = lambda * *v + add;
             }
         }
     }
@@ -942,8 +937,10 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         let g = k - 1.0;
         let weak = m.rr - 2.0 * g * m.ar + g * g * m.aa;
         let stuck = m.uu - m.u * m.u / m.n;
+        let held = m.u / m.n;
+        let rms = libm::sqrtf(m.aa / m.n);
         Some(if stuck < weak {
-            Mode::Stuck
+            if held.abs() < BLOCKED_BELOW * rms { Mode::Zero } else { Mode::Stuck }
         } else if k < BLOCKED_BELOW {
             Mode::Zero
         } else {

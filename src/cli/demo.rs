@@ -12,14 +12,14 @@ use anyhow::{Context, Result};
 use gnrel_exporter::manifest::Calibration;
 use gnrel_exporter::{Manifest, manifest_path};
 use gnrel_files::Staged;
-use gnrel_models::controllers::ExplainedRuntime;
+use gnrel_models::controllers::{DetectedRuntime, ExplainedRuntime};
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
-use gnrel_models::fault::FaultyEnv;
+use gnrel_models::fault::{self, FaultyEnv, Injection};
 use gnrel_models::robot::Robot;
 use gnrel_models::rollout::run_episode;
 use gnrel_reference::PolicyWeights;
 use gnrel_runtime::host::{HostAccumulator, HostPolicy};
-use gnrel_runtime::{Aggregation, Fault, Severity};
+use gnrel_runtime::{Aggregation, Fault, Mode, Severity, Status, Verdict};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -48,6 +48,11 @@ pub struct Args {
     /// Replace an existing heatmap PNG.
     #[arg(long)]
     force: bool,
+    /// Inject a fault, usually mid-run: sensor:COMPONENT[:MODE][@STEP] or
+    /// actuator:ACTUATOR[:MODE][@STEP] (docs/faults.md). The runtime's detector (the blob's
+    /// profile) reports, step by step, the alarm, the isolated fault and its assessment.
+    #[arg(long)]
+    fault: Option<String>,
 }
 
 /// The shipped HalfCheetah policy.
@@ -92,15 +97,39 @@ pub fn run(args: Args) -> Result<()> {
     let (d, agg) = (policy.dims(), policy.aggregation().name());
     println!("gnrel demo: {} — {name} (GN width {}, {agg} aggregation) on the no_std runtime{label}", robot.id(), d.width);
 
-    let mut env = FaultyEnv::nominal(Env::new(robot, args.seed)?);
-    let mut ctl = ExplainedRuntime::new(policy.clone(), rule);
-    let ep = run_episode(&mut env, &mut ctl, args.steps, |_, _| Ok::<(), anyhow::Error>(()))?;
-    let acc = ctl.take_accumulator();
+    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+    let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
+    let spread = match fault {
+        Some(f) if f.needs_spread() => Some(gnrel_models::episodes::nominal_spread(&policy, robot, 1, args.seed)?),
+        _ => None,
+    };
+    let mut env = FaultyEnv::new(Env::new(robot, args.seed)?, fault, spread)?;
+    let (ep, acc) = match policy.detector() {
+        Some(_) => {
+            let mut ctl = DetectedRuntime::new(policy.clone(), policy.clone(), rule)?;
+            let mut log = DetectionLog::default();
+            let ep = run_episode(&mut env, &mut ctl, args.steps, |ctl, tr| -> Result<()> {
+                log.step(&policy, &graph, fault, tr.t, ctl.status());
+                Ok(())
+            })?;
+            print!("{}", log.finish(&graph, fault, ep.steps));
+            (ep, ctl.explained_mut().take_accumulator())
+        }
+        None => {
+            if fault.is_some() {
+                println!(
+                    "detector: {name} has no detector profile (gnrel calibrate --detector writes one); the fault is injected, not detected"
+                );
+            }
+            let mut ctl = ExplainedRuntime::new(policy.clone(), rule);
+            let ep = run_episode(&mut env, &mut ctl, args.steps, |_, _| Ok::<(), anyhow::Error>(()))?;
+            (ep, ctl.take_accumulator())
+        }
+    };
     let success = super::shared::goal_text(ep.success);
     let (steps, ret) = (ep.steps, ep.into_return()?);
     println!("episode: {steps} steps, return {ret:.2}{success}{label}");
     print_heatmap(&policy, &acc)?;
-    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
     let assessed = gnrel_analysis::assessment::assess(&policy, &graph, &gnrel_analysis::assessment::thesis_faults(&graph), Some(&acc))?;
     print!("\n{}", assessed.text());
     print_severity(&policy, &acc, calibration(&file.path, policy.thresholds()).as_ref())?;
@@ -115,6 +144,97 @@ pub fn run(args: Args) -> Result<()> {
     png.commit()?;
     println!("\nheatmap PNG: {}{label}", args.heatmap.display());
     Ok(())
+}
+
+/// What the demo prints of the detector as the run goes: the onset (the demo knows it), the
+/// alarm with the isolated fault and its assessment, and each later change of suspect or mode.
+#[derive(Default)]
+struct DetectionLog {
+    text: String,
+    alarm: Option<u32>,
+    last: Option<(Fault, Option<Mode>)>,
+    revisions: usize,
+}
+
+/// The written name of a suspect in its mode (`actuator:fthigh:weak=0.42`).
+fn suspect_name(graph: &gnrel_models::RobotGraph, f: Fault, mode: Option<Mode>) -> String {
+    let written = fault::describe(fault::Injection::zero(f), graph);
+    let mode = match mode {
+        None => " (mode not told yet)".to_owned(),
+        Some(Mode::Zero) => match f {
+            Fault::Sensor(_) => " occluded".into(),
+            Fault::Actuator(_) => " blocked".into(),
+        },
+        Some(Mode::Stuck) => " stuck".into(),
+        Some(Mode::Noisy(s)) => format!(" noisy σ≈{s:.2}"),
+        Some(Mode::Biased(b)) => format!(" biased b≈{b:+.2}"),
+        Some(Mode::Weak(k)) => format!(" weak k≈{k:.2}"),
+    };
+    written + &mode
+}
+
+impl DetectionLog {
+    const MAX_REVISIONS: usize = 5;
+
+    fn step(
+        &mut self,
+        policy: &HostPolicy<'_>,
+        graph: &gnrel_models::RobotGraph,
+        fault: Option<Injection>,
+        t: usize,
+        status: Option<&Status>,
+    ) {
+        if let Some(f) = fault.filter(|f| f.onset == t) {
+            self.text += &format!("step {t}: fault {} starts (injected; the detector is not told)\n", fault::describe(f, graph));
+        }
+        let Some(s) = status else { return };
+        let (Some(alarm), Some(sus)) = (s.alarm_step, s.suspect) else { return };
+        let now = (sus.fault, sus.mode.map(|m| std::mem::discriminant(&m)));
+        let changed = self.last.is_none_or(|(f, m)| (f, m.map(|m| std::mem::discriminant(&m))) != now);
+        if self.alarm.is_some() && (!changed || self.revisions >= Self::MAX_REVISIONS) {
+            return;
+        }
+        let verdict = if s.verdict == Verdict::ConditionsChanged { " — conditions changed rather than one fault" } else { "" };
+        let what = suspect_name(graph, sus.fault, sus.mode);
+        let assessment = match policy.assess(sus.fault, sus.mode.unwrap_or(Mode::Zero), None) {
+            Ok(a) => format!(
+                ", expected loss {:.0} % [{:.0}, {:.0} %] — {}{}",
+                100.0 * a.loss,
+                100.0 * a.interval[0],
+                100.0 * a.interval[1],
+                match a.levels {
+                    [lo, hi] if lo != hi => format!("{}–{}", lo.name(), hi.name()),
+                    _ => a.level.name().to_owned(),
+                },
+                if sus.mode.is_none() { " (as if lost)" } else { "" }
+            ),
+            Err(e) => format!(" (no assessment: {e})"),
+        };
+        let onset = format!("onset ≈ step {}", sus.onset);
+        if self.alarm.is_none() {
+            self.text += &format!("step {t}: ALARM — {what} (p {:.2}, {onset}){assessment}{verdict}\n", s.confidence);
+            self.alarm = Some(alarm);
+        } else {
+            self.revisions += 1;
+            self.text += &format!("step {t}: revised — {what} (p {:.2}, {onset}){assessment}{verdict}\n", s.confidence);
+        }
+        self.last = Some((sus.fault, sus.mode));
+    }
+
+    fn finish(mut self, graph: &gnrel_models::RobotGraph, fault: Option<Injection>, steps: usize) -> String {
+        let head = "detector (the runtime's, from the blob's profile; docs/detect.md):\n";
+        if self.alarm.is_none() {
+            self.text += &format!(
+                "no alarm in {steps} steps{}\n",
+                match fault {
+                    Some(f) if f.onset < steps => format!(" (the fault {} went unnoticed)", fault::describe(f, graph)),
+                    Some(_) => " (the fault's onset was not reached)".into(),
+                    None => String::new(),
+                }
+            );
+        }
+        format!("{head}{}", self.text.lines().map(|l| format!("  {l}\n")).collect::<String>())
+    }
 }
 
 /// The `calibration` record of the blob's manifest (`FILE.manifest.json`, written by

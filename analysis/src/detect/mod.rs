@@ -66,6 +66,8 @@ pub struct Call {
     /// The suspect's mode (`occluded`, `stuck`, `noisy=…`, `bias=…`, `blocked`, `weak=…`), when
     /// told.
     pub mode: Option<String>,
+    /// The mode told [`SETTLE_STEPS`] steps after the alarm (or at the episode's end if sooner).
+    pub mode_settled: Option<String>,
     /// Confidence at the alarm.
     pub confidence: Option<f64>,
     /// Estimated onset.
@@ -125,6 +127,10 @@ pub struct Trial {
 /// Seed offset of a shifted nominal episode's commissioning episode.
 pub const WARMUP_SEED_OFFSET: u64 = 1_000_000;
 
+/// Steps after the alarm at which the mode told is recorded again (`mode_settled`): the mode's
+/// statistics need a few steps of the fault.
+pub const SETTLE_STEPS: usize = 10;
+
 /// The detectors of a sweep, in report order: the runtime's, then the baselines.
 pub const DETECTORS: [&str; 4] = ["runtime", "zscore", "action_change", "relevance"];
 
@@ -156,7 +162,18 @@ fn mode_name(graph: &RobotGraph, f: Fault, m: Mode) -> String {
 impl Watch<'_> {
     /// Records detector `d`'s call of step `t`; returns whether to re-arm it (a false alarm).
     fn record(&mut self, d: usize, t: usize, c: &StepCall) -> bool {
-        if self.done[d] || !c.alarm {
+        if self.done[d] {
+            // The mode as it settles, while the suspect stays the one of the alarm.
+            let call = &mut self.calls[d];
+            if let Some(a) = call.alarm
+                && t <= a + SETTLE_STEPS
+                && c.suspect.map(|f| name_of(self.graph, f)) == call.suspect
+            {
+                call.mode_settled = c.suspect.zip(c.mode).map(|(f, m)| mode_name(self.graph, f, m));
+            }
+            return false;
+        }
+        if !c.alarm {
             return false;
         }
         let early = t < self.onset;
@@ -179,6 +196,7 @@ impl Watch<'_> {
             suspect: c.suspect.map(|f| name_of(g, f)),
             runner_up: c.runner_up.map(|f| name_of(g, f)),
             mode: c.suspect.zip(c.mode).map(|(f, m)| mode_name(g, f, m)),
+            mode_settled: c.suspect.zip(c.mode).map(|(f, m)| mode_name(g, f, m)),
             confidence: Some(f64::from(c.confidence)),
             onset_estimate: Some(c.onset),
             explained: Some(f64::from(c.explained)),
@@ -319,6 +337,7 @@ impl Call {
             suspect: None,
             runner_up: None,
             mode: None,
+            mode_settled: None,
             confidence: None,
             onset_estimate: None,
             explained: None,

@@ -72,6 +72,8 @@ pub struct DetectorFigures {
     /// stuck, noisy, bias, blocked, weak), of those it isolated top-1; `null` for a detector
     /// that tells no mode.
     pub mode_correct: Option<f64>,
+    /// The same, of the mode told [`super::SETTLE_STEPS`] steps after the alarm.
+    pub mode_correct_settled: Option<f64>,
     /// Alarms on nominal steps (nominal episodes on the robot as built, and the steps of fault
     /// episodes before the onset) per 10,000 steps.
     pub false_alarms_per_10k_steps: f64,
@@ -262,13 +264,20 @@ pub fn build(
             })
             .collect();
         let isolated: Vec<_> = det.iter().filter(|t| top1(t)).collect();
-        let mode_correct = (d == 0).then(|| {
-            let right = isolated
-                .iter()
-                .filter(|t| t.trial.calls[d].mode.as_deref().map(family) == Some(family(&Injection { onset: 0, ..t.inj }.mode_name())))
-                .count();
-            share(right, isolated.len())
-        });
+        let mode_share = |settled: bool| {
+            (d == 0).then(|| {
+                let right = isolated
+                    .iter()
+                    .filter(|t| {
+                        let call = &t.trial.calls[d];
+                        let told = if settled { &call.mode_settled } else { &call.mode };
+                        told.as_deref().map(family) == Some(family(&Injection { onset: 0, ..t.inj }.mode_name()))
+                    })
+                    .count();
+                share(right, isolated.len())
+            })
+        };
+        let (mode_correct, mode_correct_settled) = (mode_share(false), mode_share(true));
         // Nominal steps: nominal episodes as built and fault episodes before their onsets.
         let built: Vec<&Trial> = trials.iter().filter(|t| t.fault.is_none() && t.shift.is_none()).collect();
         let nominal_steps: usize =
@@ -308,6 +317,7 @@ pub fn build(
             isolation_top1_actuator: kind(|f| matches!(f, Fault::Actuator(_))),
             component_top1: share(det.iter().filter(|t| comp(t)).count(), det.len()),
             mode_correct: mode_correct.flatten(),
+            mode_correct_settled: mode_correct_settled.flatten(),
             false_alarms_per_10k_steps: 10_000.0 * false_alarms as f64 / nominal_steps.max(1) as f64,
             false_alarms,
             nominal_steps,
@@ -457,12 +467,12 @@ pub fn text(r: &DetectReport) -> String {
         r.profile.seed
     );
     s += &format!(
-        "{:<14} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10} {:>10}\n",
-        "detector", "detected", "delay", "top-1", "top-2", "sensor", "actuator", "mode", "FA/10k", "FA/1k sh."
+        "{:<14} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>8} {:>10} {:>10}\n",
+        "detector", "detected", "delay", "top-1", "top-2", "sensor", "actuator", "mode", "mode+10", "FA/10k", "FA/1k sh."
     );
     for d in &r.detectors {
         s += &format!(
-            "{:<14} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10.2} {:>10.2}\n",
+            "{:<14} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>8} {:>10.2} {:>10.2}\n",
             d.detector,
             pct(Some(d.detection_rate)),
             d.median_delay_steps.map_or("—".into(), |x| format!("{x:.1}")),
@@ -471,6 +481,7 @@ pub fn text(r: &DetectReport) -> String {
             pct(d.isolation_top1_sensor),
             pct(d.isolation_top1_actuator),
             d.mode_correct.map_or("—".into(), |x| format!("{:.0} %", 100.0 * x)),
+            d.mode_correct_settled.map_or("—".into(), |x| format!("{:.0} %", 100.0 * x)),
             d.false_alarms_per_10k_steps,
             d.false_alarms_per_1k_steps_shifted,
         );
