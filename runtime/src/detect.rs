@@ -464,7 +464,7 @@ pub struct Detector<const O: usize, const N: usize, const A: usize> {
     apart_prev: [f32; O],
     have_apart: bool,
     /// Commissioning's per-feature correction: normal equations and solution.
-    gram: [[[f32; 4]; 4]; O],
+    gram: [[f32; 10]; O],
     rhs: [[f32; 4]; O],
     corr: [[f32; 4]; O],
     alarm: Option<u32>,
@@ -544,7 +544,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             apart: [0.0; O],
             apart_prev: [0.0; O],
             have_apart: false,
-            gram: [[[0.0; 4]; 4]; O],
+            gram: [[0.0; 10]; O],
             rhs: [[0.0; 4]; O],
             corr: [[0.0; 4]; O],
             alarm: None,
@@ -660,19 +660,24 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             let e = energy[c] - kappa * dim[c];
             self.s_sensor[c] = (self.s_sensor[c] + e).max(0.0);
             // Onset: the step after the CUSUM last sat below a tenth of its threshold; the
-            // residual there is the jump a bias makes. Mode statistics: the same recent window
-            // as isolation.
-            if self.s_sensor[c] < ONSET_SHARE * p.threshold(Fault::Sensor(c)) {
+            // residual there is the jump a bias makes. Mode statistics: the steps since.
+            let quiet = self.s_sensor[c] < ONSET_SHARE * p.threshold(Fault::Sensor(c));
+            if quiet {
                 self.start_sensor[c] = t.saturating_add(1);
             }
-            self.n_sensor[c] = lambda * self.n_sensor[c] + 1.0;
+            self.n_sensor[c] = if quiet { 0.0 } else { self.n_sensor[c] + 1.0 };
             for i in 0..no {
                 if policy.obs_component(i) == Some(c) {
-                    if self.start_sensor[c] == t {
-                        self.jump[i] = self.z[i] * p.sigma(i);
+                    if quiet {
+                        self.zsum[i] = 0.0;
+                        self.z2sum[i] = 0.0;
+                    } else {
+                        if self.start_sensor[c] == t {
+                            self.jump[i] = self.z[i] * p.sigma(i);
+                        }
+                        self.zsum[i] += self.z[i];
+                        self.z2sum[i] += self.z[i] * self.z[i];
                     }
-                    self.zsum[i] = lambda * self.zsum[i] + self.z[i];
-                    self.z2sum[i] = lambda * self.z2sum[i] + self.z[i] * self.z[i];
                 }
             }
             let zero = zero_any[c] && zero_ok[c];
@@ -707,17 +712,21 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             self.s_act[j] = (self.s_act[j] + e).max(0.0);
             if self.s_act[j] < ONSET_SHARE * p.threshold(Fault::Actuator(j)) {
                 self.start_act[j] = t.saturating_add(1);
+                self.act[j] = ActSums::default();
+                continue;
             }
-            // The command of the step that produced this observation, and what arrived.
+            // Since the onset: the command of the step that produced this observation, and
+            // what arrived.
             let a = self.prev_act[j];
             let rho = dot / dd;
             let u = a + rho;
             let m = &mut self.act[j];
-            for (v, add) in
-                [(&mut m.aa, a * a), (&mut m.ar, a * rho), (&mut m.rr, rho * rho), (&mut m.u, u), (&mut m.uu, u * u), (&mut m.n, 1.0)]
-            {
-                *v = lambda * *v + add;
-            }
+            m.aa += a * a;
+            m.ar += a * rho;
+            m.rr += rho * rho;
+            m.u += u;
+            m.uu += u * u;
+            m.n += 1.0;
         }
     }
 
@@ -764,18 +773,27 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
     fn learn_correction(&mut self, no: usize) {
         for i in 0..no {
             let u = [self.apart[i], self.apart_prev[i], self.prev_obs[i], 1.0];
+            // The normal equations' upper triangle, row by row.
             let g = &mut self.gram[i];
+            let mut k = 0;
             for r in 0..4 {
-                for c in 0..4 {
-                    g[r][c] += u[r] * u[c];
+                for c in r..4 {
+                    g[k] += u[r] * u[c];
+                    k += 1;
                 }
             }
             for (h, x) in self.rhs[i].iter_mut().zip(u) {
                 *h += x * self.raw[i];
             }
-            let mut m = *g;
-            for (k, row) in m.iter_mut().enumerate() {
-                row[k] = row[k] * 1.001 + 1e-12;
+            let mut m = [[0.0f32; 4]; 4];
+            let mut k = 0;
+            for r in 0..4 {
+                for c in r..4 {
+                    m[r][c] = g[k];
+                    m[c][r] = g[k];
+                    k += 1;
+                }
+                m[r][r] = m[r][r] * 1.001 + 1e-12;
             }
             if let Some(c) = solve4(m, self.rhs[i]) {
                 self.corr[i] = c;
