@@ -18,8 +18,7 @@
 //!
 //! Nominally `Σ z²` over `k` features is about `k`, so `κ > 1` makes every score drift down;
 //! a fault pushes its own hypothesis's score up by its unexplained energy. Each hypothesis runs a
-//! CUSUM, `S_h ← max(0, S_h + e_h)`, whose onset estimate is the step after it last sat below
-//! [`ONSET_SHARE`] of its threshold, and alarms when
+//! CUSUM, `S_h ← max(0, S_h + e_h)`, and alarms when
 //! `S_h` reaches its threshold `θ_h` (the profile's: the largest `S_h` seen on nominal episodes
 //! times a margin). The penalty per dimension (κ) is what lets a one-dimensional actuator
 //! explanation win over its component's two-or-more-dimensional sensor explanation when both fit.
@@ -33,7 +32,9 @@
 //! hypotheses by an uncapped statistic over one common recent window, the exponentially
 //! weighted penalised energy `I_h ← λ·I_h + (energy_h − κ·dim_h)` (memory λ), the suspect being
 //! the largest `I_h` (an exact signature before any statistic); **confidence** is its share of
-//! the top two's positive `I_h`. The **mode**: sensors — exact signatures give occluded and stuck; otherwise the
+//! the top two's positive `I_h`. A hypothesis's **onset** estimate is the step after it was last
+//! quiet — its CUSUM below [`ONSET_SHARE`] of its threshold, or its `I_h` not positive — and
+//! its mode statistics cover the steps since. The **mode**: sensors — exact signatures give occluded and stuck; otherwise the
 //! residual's consistency of sign since the onset (`Σ_i (Σ_t z_i)² / (n·Σ_i Σ_t z_i²)`, 1 for a
 //! constant offset, ≈ 1/n for white noise) tells biased (`b` from the jump at the onset, in
 //! nominal spreads) from noisy (`σ` from the residual's excess variance); actuators — the
@@ -91,8 +92,8 @@ pub const EXACT_SCORE: f32 = 1.0e6;
 /// A weak actuator whose estimated gain is below this, or a stuck one whose held command is
 /// below this share of the commands' RMS, is reported blocked.
 pub const BLOCKED_BELOW: f32 = 0.125;
-/// A hypothesis's onset estimate is the step after its CUSUM last sat below this share of its
-/// threshold.
+/// A hypothesis is quiet while its CUSUM is below this share of its threshold (or its isolation
+/// statistic is not positive); its onset estimate is the step after it last was.
 pub const ONSET_SHARE: f32 = 0.1;
 
 fn u16_at(b: &[u8], at: usize) -> u16 {
@@ -659,9 +660,10 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             self.iso_sensor[c] = lambda * self.iso_sensor[c] + (raw[c] - kappa_iso * dim[c]);
             let e = energy[c] - kappa * dim[c];
             self.s_sensor[c] = (self.s_sensor[c] + e).max(0.0);
-            // Onset: the step after the CUSUM last sat below a tenth of its threshold; the
-            // residual there is the jump a bias makes. Mode statistics: the steps since.
-            let quiet = self.s_sensor[c] < ONSET_SHARE * p.threshold(Fault::Sensor(c));
+            // Onset: the step after the hypothesis was last quiet — its CUSUM below a tenth of
+            // its threshold or its isolation statistic not positive; the residual there is the
+            // jump a bias makes. Mode statistics: the steps since.
+            let quiet = self.s_sensor[c] < ONSET_SHARE * p.threshold(Fault::Sensor(c)) || self.iso_sensor[c] <= 0.0;
             if quiet {
                 self.start_sensor[c] = t.saturating_add(1);
             }
@@ -710,7 +712,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             self.iso_act[j] = lambda * self.iso_act[j] + (dot_a * dot_a / dd_a - kappa_iso);
             let e = (dot_a * dot_a / dd_a).min(cap) - kappa;
             self.s_act[j] = (self.s_act[j] + e).max(0.0);
-            if self.s_act[j] < ONSET_SHARE * p.threshold(Fault::Actuator(j)) {
+            if self.s_act[j] < ONSET_SHARE * p.threshold(Fault::Actuator(j)) || self.iso_act[j] <= 0.0 {
                 self.start_act[j] = t.saturating_add(1);
                 self.act[j] = ActSums::default();
                 continue;

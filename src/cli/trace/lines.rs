@@ -11,7 +11,7 @@ use serde::Serialize;
 use std::io::{BufWriter, Write};
 
 /// Version of the trace line schema (docs/trace.md).
-pub const TRACE_SCHEMA: u32 = 2;
+pub const TRACE_SCHEMA: u32 = 3;
 
 /// Where the lines go: stdout (a closed pipe ends the trace quietly) or a staged file.
 pub enum Sink {
@@ -59,13 +59,49 @@ struct TraceLine<'a> {
 /// With a blob: the runtime's and the reference model's view of the step the runtime acted on.
 #[derive(Serialize)]
 pub struct Engines {
-    runtime_action: Vec<f64>,
+    pub(super) runtime_action: Vec<f64>,
     host_action: Vec<f64>,
     mu: Vec<f64>,
     host_mu: Vec<f64>,
     relevance: Vec<Vec<f64>>,
     relevance_absorbed: Vec<f64>,
     epsilon: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) detector: Option<DetectorState>,
+}
+
+/// The runtime detector's state after the step (a blob with a detector profile).
+#[derive(Serialize)]
+pub struct DetectorState {
+    verdict: &'static str,
+    alarm_step: Option<u32>,
+    suspect: Option<String>,
+    suspect_mode: Option<String>,
+    runner_up: Option<String>,
+    confidence: f64,
+    onset: Option<u32>,
+    score: Option<f64>,
+    explained: f64,
+}
+
+impl DetectorState {
+    /// The state of `status` in `graph`'s names.
+    pub fn of(status: &gnrel_runtime::Status, graph: &gnrel_models::RobotGraph) -> Self {
+        use gnrel_models::fault::{Injection, describe};
+        let name = |f| describe(Injection::zero(f), graph);
+        let mode = status.suspect.and_then(|s| s.mode.map(|m| Injection { fault: s.fault, mode: m, onset: 0 }.mode_name()));
+        DetectorState {
+            verdict: status.verdict.name(),
+            alarm_step: status.alarm_step,
+            suspect: status.suspect.map(|s| name(s.fault)),
+            suspect_mode: mode,
+            runner_up: status.runner_up.map(|s| name(s.fault)),
+            confidence: f64::from(status.confidence),
+            onset: status.suspect.map(|s| s.onset),
+            score: status.suspect.map(|s| f64::from(s.score)),
+            explained: f64::from(status.explained),
+        }
+    }
 }
 
 impl Lines<'_> {
@@ -144,6 +180,7 @@ pub fn engines(ctl: &ExplainedRuntime<'_>, host: &GnPolicy, rule: gnrel_runtime:
         host_mu: hf.mu,
         relevance: (0..na).map(|i| widen(rel.row(i))).collect(),
         relevance_absorbed: (0..na).map(|i| f64::from(rel.absorbed_bias(i) + rel.absorbed_stabilizer(i))).collect(),
+        detector: None,
         epsilon: rule.epsilon_in_force(p.epsilon()).map(f64::from),
     }
 }

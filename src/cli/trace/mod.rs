@@ -8,14 +8,14 @@
 use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_of};
 use anyhow::Result;
 use gnrel_files::Staged;
-use gnrel_models::controllers::{ExplainedRuntime, RandomController};
+use gnrel_models::controllers::{DetectedRuntime, ExplainedRuntime, RandomController};
 use gnrel_models::env::Env;
 use gnrel_models::episodes::nominal_spread;
 use gnrel_models::fault::{self, FaultyEnv};
 use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Controller, run_episode};
 use gnrel_reference::GnPolicy;
-use lines::{Engines, Lines, Sink, engines};
+use lines::{DetectorState, Engines, Lines, Sink, engines};
 use std::io::BufWriter;
 use std::path::PathBuf;
 
@@ -59,6 +59,7 @@ fn record<C: Controller>(
     steps: usize,
     lines: &mut Lines<'_>,
     mut extra: impl FnMut(&C) -> Result<Option<Engines>>,
+    mut new_episode: impl FnMut(&mut C),
 ) -> Result<()>
 where
     anyhow::Error: From<C::Error>,
@@ -70,6 +71,7 @@ where
         };
         ep.into_return()?;
         lines.episode += 1;
+        new_episode(ctl);
     }
     Ok(())
 }
@@ -119,12 +121,23 @@ pub fn run(args: Args) -> Result<()> {
     match &policy {
         Some(p) => {
             let host = GnPolicy::from_runtime(p);
-            let mut ctl = ExplainedRuntime::new(p.clone(), rule);
-            record(&mut env, &mut ctl, args.steps, &mut lines, |c| Ok(Some(engines(c, &host, rule))))?;
+            if p.detector().is_some() {
+                // The runtime's detector runs too; each line adds its state.
+                let mut ctl = DetectedRuntime::new(p.clone(), p.clone(), rule)?;
+                let extra = |c: &DetectedRuntime<'_>| {
+                    let mut e = engines(c.explained(), &host, rule);
+                    e.detector = c.status().map(|s| DetectorState::of(s, &graph));
+                    Ok(Some(e))
+                };
+                record(&mut env, &mut ctl, args.steps, &mut lines, extra, DetectedRuntime::reset)?;
+            } else {
+                let mut ctl = ExplainedRuntime::new(p.clone(), rule);
+                record(&mut env, &mut ctl, args.steps, &mut lines, |c| Ok(Some(engines(c, &host, rule))), |_| ())?;
+            }
         }
         None => {
             let mut ctl = RandomController::new(&graph, args.seed ^ 0x9e37_79b9_7f4a_7c15);
-            record(&mut env, &mut ctl, args.steps, &mut lines, |_| Ok(None))?;
+            record(&mut env, &mut ctl, args.steps, &mut lines, |_| Ok(None), |_| ())?;
         }
     }
     if lines.closed {
