@@ -3,7 +3,8 @@
 # (Cortex-M4F) with Debian's rustc-web 1.96 and its std source (-Zbuild-std=core), runs it in
 # QEMU's mps2-an386 board, and checks that
 #  1. its output (every step's action, relevance matrix, absorbed relevance; every fault's
-#     severity score and rank) is byte-identical to the x86-64 runtime's on the same blobs and
+#     severity score and rank, its assessment; the detector's status of every step of four
+#     passes) is byte-identical to the x86-64 runtime's on the same blobs and
 #     observations (firmware/check, run on the host);
 #  2. its instruction counts per call stay within 2 % of firmware/instructions.txt (the
 #     committed baseline; re-baseline on purpose with `scripts/firmware.sh --rebaseline`).
@@ -38,14 +39,14 @@ echo "firmware: $(grep -c '^t ' "$out/host.txt") steps of $(grep -c '^policy ' "
 grep '^board ' "$out/board.txt" | sed 's/^board /  /'
 
 baseline=firmware/instructions.txt
-grep '^board ' "$out/board.txt" | awk '{print $2, $5, $7, $9, $11}' > "$out/counts.txt"
+grep '^board ' "$out/board.txt" | awk '{print $2, $5, $7, $9, $11, $13}' > "$out/counts.txt"
 if [[ "${1:-}" == "--rebaseline" ]]; then
-  { echo "# policy act relevance accumulate_severity assess — Thumb-2 instructions per call (scripts/firmware.sh)"; cat "$out/counts.txt"; } > $baseline
+  { echo "# policy act relevance accumulate_severity assess detect — Thumb-2 instructions per call (scripts/firmware.sh)"; cat "$out/counts.txt"; } > $baseline
   echo "firmware: new baseline written to $baseline"
   exit 0
 fi
-awk -v tol=0.02 'NR == FNR { if ($1 !~ /^#/) { a[$1] = $2; r[$1] = $3; s[$1] = $4; q[$1] = $5 } next }
-  { for (k = 2; k <= 5; k++) { base = (k == 2 ? a[$1] : k == 3 ? r[$1] : k == 4 ? s[$1] : q[$1]);
+awk -v tol=0.02 'NR == FNR { if ($1 !~ /^#/) { a[$1] = $2; r[$1] = $3; s[$1] = $4; q[$1] = $5; x[$1] = $6 } next }
+  { for (k = 2; k <= 6; k++) { base = (k == 2 ? a[$1] : k == 3 ? r[$1] : k == 4 ? s[$1] : k == 5 ? q[$1] : x[$1]);
       if (base == "") { print "firmware: no baseline for " $1 > "/dev/stderr"; bad = 1; continue }
       d = ($k - base) / base; if (d > tol || d < -tol) { printf "firmware: %s instructions %d vs baseline %d (%+.1f %%, tolerance 2 %%)\n", $1, $k, base, 100 * d > "/dev/stderr"; bad = 1 } } }
   END { exit bad }' $baseline "$out/counts.txt"

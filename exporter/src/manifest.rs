@@ -8,7 +8,7 @@ use serde_json::Value;
 use sha2::{Digest, Sha256};
 
 /// Version of the JSON dump's schema.
-pub const JSON_SCHEMA_VERSION: u32 = 2;
+pub const JSON_SCHEMA_VERSION: u32 = 3;
 /// The largest manifest read.
 pub const MAX_MANIFEST_BYTES: u64 = 16 << 20;
 

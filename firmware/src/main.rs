@@ -2,7 +2,7 @@
 //! over their recorded observations: act, relevance, accumulator, severity), printed over
 //! semihosting, followed by what the board measured: instructions per call (QEMU `-icount`
 //! makes the SysTick count retired instructions) and the stack high-water mark of each call —
-//! act, relevance, accumulate + severity, and one fault assessment.
+//! act, relevance, accumulate + severity, one fault assessment, and one detector step.
 //!
 //! Run: `scripts/firmware.sh` (builds for `thumbv7em-none-eabihf`, runs under
 //! `qemu-system-arm -M mps2-an386`, compares with the host, checks the instruction counts).
@@ -33,9 +33,9 @@ const INSTRUCTIONS_PER_TICK: u64 = 40;
 /// the stack each phase used, by painting the stack below the current pointer beforehand.
 struct Board {
     started: u32,
-    ticks: [u64; 4],
-    calls: [u64; 4],
-    stack: [usize; 4],
+    ticks: [u64; 5],
+    calls: [u64; 5],
+    stack: [usize; 5],
 }
 
 /// Bytes below the stack pointer painted before each phase.
@@ -48,6 +48,7 @@ fn index(p: Phase) -> usize {
         Phase::Relevance => 1,
         Phase::Severity => 2,
         Phase::Assess => 3,
+        Phase::Detect => 4,
     }
 }
 
@@ -138,7 +139,7 @@ fn measure<const N: usize, const E: usize, const W: usize, const F: usize, const
     work: &mut Work<N, E, W, F, A>,
     out: &mut Out,
 ) -> Result<(), ()> {
-    let mut board = Board { started: 0, ticks: [0; 4], calls: [0; 4], stack: [0; 4] };
+    let mut board = Board { started: 0, ticks: [0; 5], calls: [0; 5], stack: [0; 5] };
     if let Err(e) = run(case, work, out, &mut board) {
         let _ = writeln!(out, "error {}: {e:?}", case.name);
         return Err(());
@@ -146,16 +147,18 @@ fn measure<const N: usize, const E: usize, const W: usize, const F: usize, const
     let per = |i: usize| board.ticks[i] * INSTRUCTIONS_PER_TICK / board.calls[i].max(1);
     let _ = writeln!(
         out,
-        "board {} instructions_per_call act {} relevance {} accumulate_severity {} assess {} stack_bytes act {} relevance {} accumulate_severity {} assess {}",
+        "board {} instructions_per_call act {} relevance {} accumulate_severity {} assess {} detect {} stack_bytes act {} relevance {} accumulate_severity {} assess {} detect {}",
         case.name,
         per(0),
         per(1),
         per(2),
         per(3),
+        per(4),
         board.stack[0],
         board.stack[1],
         board.stack[2],
-        board.stack[3]
+        board.stack[3],
+        board.stack[4]
     );
     Ok(())
 }

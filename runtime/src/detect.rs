@@ -455,7 +455,9 @@ pub struct Detector<const O: usize, const N: usize, const A: usize> {
     iso_sensor: [f32; N],
     iso_act: [f32; A],
     iso_total: f32,
-    /// Each feature's adapted residual level and variance (normalised units; 0 and 1 at first).
+    /// Each feature's adapted residual level and variance (normalised units; 0 at first — a
+    /// variance reads as at least the nominal 1 —, so that a new detector is all zeros and a
+    /// `static` one lies in `.bss`).
     level: [f32; O],
     var: [f32; O],
     learned: u32,
@@ -539,7 +541,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             iso_act: [0.0; A],
             iso_total: 0.0,
             level: [0.0; O],
-            var: [1.0; O],
+            var: [0.0; O],
             learned: 0,
             raw: [0.0; O],
             apart: [0.0; O],

@@ -153,8 +153,8 @@ fn framing_errors() {
     b[0] = b'X';
     assert!(matches!(parse(b), Err(BlobError::BadMagic { found }) if &found == b"XNRL"));
     let mut b = good.clone();
-    b[4] = 3;
-    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 3, supported: FORMAT_VERSION }));
+    b[4] = 4;
+    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 4, supported: FORMAT_VERSION }));
     let mut b = good.clone();
     let mid = b.len() / 2;
     b[mid] ^= 0x40;

@@ -159,8 +159,10 @@ fn trace_with_a_blob_adds_both_engines_mu_and_conserved_relevance() {
     let lines: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).expect("json")).collect();
     assert_eq!(lines.len(), 30);
     for l in &lines {
-        assert_eq!(l["schema"], 2);
+        assert_eq!(l["schema"], 3);
         assert_eq!(l["env"], "HalfCheetah-v5");
+        // The shipped blob has a detector profile: each line carries its state.
+        assert_eq!(l["detector"]["verdict"], "nominal", "no alarm on 30 nominal steps");
         assert_eq!(l["action"], l["runtime_action"]);
         let f = |k: &str| -> Vec<f64> { l[k].as_array().expect(k).iter().map(|x| x.as_f64().expect("number")).collect() };
         let (rt, host, mu, host_mu, absorbed) = (f("runtime_action"), f("host_action"), f("mu"), f("host_mu"), f("relevance_absorbed"));

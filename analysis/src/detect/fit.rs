@@ -261,7 +261,7 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
     let r2: Vec<f64> = resid.std().iter().zip(target.std()).map(|(r, t)| if t > 0.0 { 1.0 - (r / t).powi(2) } else { 0.0 }).collect();
     let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
     let model32 = f(&model);
-    let encode = |thresholds: &[f32]| -> Result<Vec<u8>> {
+    let encode = |thresholds: &[f32], adapt: f32| -> Result<Vec<u8>> {
         let spec = ProfileSpec {
             kappa: plan.kappa,
             cap: plan.cap,
@@ -271,7 +271,7 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
             bias_ratio: plan.bias_ratio,
             changed_share: plan.changed_share,
             memory: plan.memory,
-            adapt: plan.adapt,
+            adapt,
             kappa_isolation: plan.kappa_isolation,
             level: &f(&level),
             spread: &f(&spread),
@@ -287,7 +287,8 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
     };
     // Thresholds: replay the unperturbed steps through the runtime's detector with unit
     // thresholds and keep each hypothesis's largest CUSUM.
-    let provisional = encode(&vec![1.0; nc + na])?;
+    // The nominal profile as it is: no adaptation while its thresholds are measured.
+    let provisional = encode(&vec![1.0; nc + na], 0.0)?;
     let with = with_profile(policy, &provisional)?;
     let probe = HostPolicy::parse(&with).map_err(|e| Error::BadInput(format!("the provisional detector profile: {e}")))?;
     let mut det = Box::new(HostDetector::new());
@@ -303,7 +304,7 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
         }
     }
     let thresholds: Vec<f32> = nominal_max.iter().map(|m| (plan.margin * m.max(f64::from(plan.cap))) as f32).collect();
-    Ok(Fitted { bytes: encode(&thresholds)?, episodes: [n_fit, n_nom], steps: [fit_steps, recorded.len()], nominal_max, r2 })
+    Ok(Fitted { bytes: encode(&thresholds, plan.adapt)?, episodes: [n_fit, n_nom], steps: [fit_steps, recorded.len()], nominal_max, r2 })
 }
 
 /// `policy`'s blob with the detector section `detector` (its weights, thresholds and table

@@ -15,7 +15,10 @@
 #![deny(missing_docs)]
 
 use core::fmt::Write;
-use gnrel_runtime::{Accumulator, Fault, Mode, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Workspace};
+use gnrel_runtime::{Accumulator, Detector, Fault, Mode, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Status, Workspace};
+
+/// Observation features the check's detectors follow (the shipped robots have 17).
+pub const DETECTOR_OBS: usize = 32;
 
 /// The capacities of the shipped locomotion policies (HalfCheetah, Walker2d): 8 nodes, 7
 /// edges, width 32, 6 input features, 6 actions.
@@ -72,6 +75,8 @@ pub struct Work<const N: usize, const E: usize, const W: usize, const F: usize, 
     pub rel: Relevance<N, E, F, A>,
     /// Running means.
     pub acc: Accumulator<N, A>,
+    /// The online fault detector.
+    pub det: Detector<DETECTOR_OBS, N, A>,
 }
 
 /// The state of a [`ShippedPolicy`] run.
@@ -83,7 +88,7 @@ pub type ArmWork = Work<32, 31, 32, 6, 7>;
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Work<N, E, W, F, A> {
     /// Zeroed state (`const`, for a `static`).
     pub const fn new() -> Self {
-        Work { ws: Workspace::new(), rw: RelevanceWorkspace::new(), rel: Relevance::new(), acc: Accumulator::new() }
+        Work { ws: Workspace::new(), rw: RelevanceWorkspace::new(), rel: Relevance::new(), acc: Accumulator::new(), det: Detector::new() }
     }
 }
 
@@ -104,6 +109,8 @@ pub enum Phase {
     Severity,
     /// One `Policy::assess` query.
     Assess,
+    /// One `Detector::step`.
+    Detect,
 }
 
 /// Measures the phases (the firmware counts instructions; the host does nothing).
@@ -206,7 +213,98 @@ pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const
         }
         writeln!(out)?;
     }
-    assess(&policy, &work.acc, out, meter)
+    assess(&policy, &work.acc, out, meter)?;
+    detect(case, &policy, work, out, meter)
+}
+
+/// The recorded observation of step `t`.
+fn observation(case: &Case, t: usize, obs: &mut [f32; 64]) {
+    let row = &case.obs[4 * case.obs_dim * t..4 * case.obs_dim * (t + 1)];
+    for (o, c) in obs.iter_mut().zip(row.chunks_exact(4)) {
+        *o = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+    }
+}
+
+/// The step at which the check's faults start.
+pub const DETECT_ONSET: usize = 16;
+
+/// The detector (the blob's profile) over the recorded observations in four passes — nominal;
+/// component 1's sensors occluded from [`DETECT_ONSET`]; actuator 0 delivering half its command
+/// from then (the detector is told twice what produced the observations); commissioned on the
+/// steps before then, detecting after — printing every step's status.
+fn detect<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+    case: &Case,
+    policy: &Policy<'_, N, E, W, F, A>,
+    work: &mut Work<N, E, W, F, A>,
+    out: &mut impl Write,
+    meter: &mut impl Meter,
+) -> Result<(), CheckError> {
+    if policy.detector().is_none() {
+        writeln!(out, "detect none")?;
+        return Ok(());
+    }
+    let d = *policy.dims();
+    let steps = case.obs.len() / (4 * case.obs_dim);
+    let mut obs = [0.0f32; 64];
+    for pass in 0..4 {
+        work.det.forget();
+        write!(out, "detect {pass}")?;
+        for t in 0..steps {
+            observation(case, t, &mut obs);
+            if pass == 1 && t >= DETECT_ONSET {
+                for i in 0..case.obs_dim {
+                    if policy.obs_component(i) == Some(1) {
+                        obs[i] = 0.0;
+                    }
+                }
+            }
+            let mut command = [0.0f32; 8];
+            command[..d.actions].copy_from_slice(&policy.act(&obs[..case.obs_dim], &mut work.ws)?[..d.actions]);
+            if pass == 2 && t >= DETECT_ONSET {
+                command[0] *= 2.0;
+            }
+            if pass == 3 && t < DETECT_ONSET {
+                work.det.learn(policy, &obs[..case.obs_dim], &command[..d.actions])?;
+                continue;
+            }
+            meter.start(Phase::Detect);
+            let s = work.det.step(policy, &obs[..case.obs_dim], &command[..d.actions]);
+            meter.stop(Phase::Detect);
+            status(out, &s?)?;
+        }
+        writeln!(out)?;
+    }
+    Ok(())
+}
+
+/// A status as hex bits: verdict, alarm step, suspect (kind, index, mode code, strength, score,
+/// isolation, onset), confidence and explained share.
+fn status(out: &mut impl Write, s: &Status) -> core::fmt::Result {
+    let alarm = s.alarm_step.map_or(-1, |a| a as i64);
+    write!(out, " {}:{alarm}", s.verdict as u8)?;
+    if let Some(x) = s.suspect {
+        let (kind, index) = match x.fault {
+            Fault::Sensor(i) => (0, i),
+            Fault::Actuator(i) => (1, i),
+        };
+        let (code, strength) = match x.mode {
+            None => (9, 0.0),
+            Some(Mode::Zero) => (0, 0.0),
+            Some(Mode::Stuck) => (1, 0.0),
+            Some(Mode::Noisy(v)) => (2, v as f32),
+            Some(Mode::Biased(v)) => (3, v as f32),
+            Some(Mode::Weak(v)) => (4, v as f32),
+        };
+        write!(
+            out,
+            ":{kind}{index}:{code}:{:08x}:{:08x}:{:08x}:{}",
+            strength.to_bits(),
+            x.score.to_bits(),
+            x.isolation.to_bits(),
+            x.onset
+        )?;
+    }
+    write!(out, ":{:08x}:{:08x}", s.confidence.to_bits(), s.explained.to_bits())
 }
 
 /// A mode at `scale` × its severity: σ and b scaled, a weak actuator's weakness 1 − k scaled
