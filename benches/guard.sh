@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Instruction-count guard on x86-64 (issue #15): load, act and relevance (ε at the blob's own ε,
-# and z⁺) of the shipped policies, per call, by callgrind (Ir(ITERS) − Ir(0), divided by ITERS;
+# and z⁺), one fault assessment and one detector step of the shipped policies, per call, by callgrind (Ir(ITERS) − Ir(0), divided by ITERS;
 # deterministic for a given binary). Fails if any count moves more than 2 % from
 # benches/instructions-baseline.txt; `benches/guard.sh --rebaseline` rewrites the baseline on
 # purpose (commit it with the change that moved the counts, and say why).
@@ -22,7 +22,7 @@ count() {
 out="$(mktemp)"
 trap 'rm -f "$out"' EXIT
 for policy in half_cheetah walker2d; do
-  for op in load act relevance_eps relevance_zplus assess; do
+  for op in load act relevance_eps relevance_zplus assess detect; do
     per=$(( ($(count "$op" "$policy" "$iters") - $(count "$op" "$policy" 0)) / iters ))
     echo "$policy $op $per" >> "$out"
   done

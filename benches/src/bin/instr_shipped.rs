@@ -4,14 +4,16 @@
 //! same inputs the Cortex-M4F guard counts), after one untimed set-up. OP: `load` | `act` |
 //! `relevance_eps` (at the ε the blob carries) | `relevance_zplus` | `assess` (one
 //! `Policy::assess` query with the accumulated relevance of the 32 steps, cycling through the
-//! table's faults, each at its measured strength and at 0.8 × it: lookup, interpolation, drift).
+//! table's faults, each at its measured strength and at 0.8 × it: lookup, interpolation, drift)
+//! | `detect` (one `Detector::step` on the recorded observation and the action the policy took
+//! on it: residual, CUSUMs, isolation, mode estimates, status).
 use gnrel_firmware_check::{ShippedPolicy, ShippedWork};
 use gnrel_runtime::Rule;
 use std::hint::black_box;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: instr_shipped load|act|relevance_eps|relevance_zplus|assess half_cheetah|walker2d ITERS";
+    let usage = "usage: instr_shipped load|act|relevance_eps|relevance_zplus|assess|detect half_cheetah|walker2d ITERS";
     let (Some(op), Some(iters)) = (args.get(1), args.get(3).and_then(|s| s.parse::<usize>().ok())) else {
         eprintln!("{usage}");
         std::process::exit(2);
@@ -30,6 +32,9 @@ fn main() {
         .fault_table()
         .map(|t| t.records().flat_map(|r| [(r.fault, r.mode), (r.fault, gnrel_firmware_check::scaled(r.mode, 0.8))]).collect())
         .unwrap_or_default();
+    // The commands of the recorded steps, for `detect`.
+    let commands: Vec<Vec<f32>> = obs.iter().map(|o| policy.act(o, &mut w.ws).map(|a| a.to_vec()).unwrap_or_default()).collect();
+    let _ = w.det.step(&policy, &obs[0], &commands[0]);
     let mut sink = 0.0f32;
     for i in 0..iters {
         let o = &obs[i % steps];
@@ -40,6 +45,9 @@ fn main() {
                 let rule = if op == "relevance_eps" { Rule::BlobEpsilon } else { Rule::Z_PLUS };
                 let _ = policy.relevance(&w.ws, &mut w.rw, black_box(rule), &mut w.rel);
                 sink += w.rel.get(0, 0);
+            }
+            "detect" if policy.detector().is_some() => {
+                sink += w.det.step(&policy, black_box(o), black_box(&commands[i % steps])).map(|s| s.confidence).unwrap_or(0.0);
             }
             "assess" if !queries.is_empty() => {
                 let (fault, mode) = queries[i % queries.len()];
