@@ -1,8 +1,9 @@
-//! The typed products against the committed ones: every `faults.json`, `explain.json` and study
+//! The typed products against the committed ones: every `faults.json`, `detect.json`, `explain.json` and study
 //! `report.json` in `results/` deserialises into its type and serialises back to the very same
 //! bytes (so no field was renamed, dropped, reordered or reformatted), every `study.json` to
 //! the same JSON; and the field tables of the documentation name exactly the fields the types
 //! write, so a renamed field cannot drift from its documentation.
+use gnrel_analysis::detect::report::DetectReport;
 use gnrel_analysis::explain::ExplainReport;
 use gnrel_analysis::faults::FaultsReport;
 use gnrel_analysis::study::{StudyPlan, StudyReport};
@@ -44,6 +45,18 @@ fn every_committed_faults_report_reads_and_writes_back_byte_for_byte() {
         let report = FaultsReport::read(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         assert_eq!(report.to_json(), text(&f), "{}", f.display());
         assert_eq!(report.points().len(), report.faults.len());
+    }
+}
+
+#[test]
+fn every_committed_detect_report_writes_back_byte_for_byte() {
+    let files = committed("detect.json");
+    assert!(files.len() >= 12, "the detection sweeps of results/reports/detect: {}", files.len());
+    for f in files {
+        let r: DetectReport = serde_json::from_str(&text(&f)).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert_eq!(serde_json::to_string_pretty(&r).expect("json") + "\n", text(&f), "{}", f.display());
+        assert_eq!(r.detectors.len(), 4, "{}", f.display());
+        assert!(r.trials.iter().all(|t| t.calls.len() == 4));
     }
 }
 

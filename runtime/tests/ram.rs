@@ -1,6 +1,7 @@
 //! The RAM figures the docs state (HalfCheetah capacities `<8, 7, W, 6, 6>`): an act-only
-//! robot needs only the `Workspace`; relevance adds its own scratch and result.
-use gnrel_runtime::{Accumulator, Relevance, RelevanceWorkspace, Workspace};
+//! robot needs only the `Workspace`; relevance adds its own scratch and result; the detector
+//! its own state.
+use gnrel_runtime::{Accumulator, Detector, Relevance, RelevanceWorkspace, Workspace};
 
 #[test]
 fn documented_ram_figures() {
@@ -11,9 +12,12 @@ fn documented_ram_figures() {
         ("RelevanceWorkspace w32", RelevanceWorkspace::<8, 7, 32, 6, 6>::BYTES),
         ("Relevance", Relevance::<8, 7, 6, 6>::BYTES),
         ("Accumulator", Accumulator::<8, 6>::BYTES),
+        ("Detector 17 obs", Detector::<17, 8, 6>::BYTES),
+        ("Detector 32 obs (the firmware's)", Detector::<32, 8, 6>::BYTES),
     ];
     for (name, bytes) in figures {
         eprintln!("{name}: {bytes} B");
     }
-    assert_eq!(figures.map(|f| f.1), [17_856, 9_152, 34_584, 17_368, 2_440, 408]);
+    assert_eq!(figures.map(|f| f.1)[..6], [17_856, 9_152, 34_584, 17_368, 2_440, 408]);
+    assert!(figures[6].1 < 2_800 && figures[7].1 < 5_000, "detector RAM");
 }
