@@ -75,6 +75,7 @@
 use crate::error::{BlobError, ObsError, RunError};
 use crate::policy::Policy;
 use crate::severity::{Fault, Mode};
+use crate::table::{f32_at, u16_at, u32_at};
 
 /// Detector section version this runtime reads.
 pub const DETECTOR_VERSION: u8 = 1;
@@ -95,24 +96,6 @@ pub const BLOCKED_BELOW: f32 = 0.125;
 /// A hypothesis is quiet while its CUSUM is below this share of its threshold (or its isolation
 /// statistic is not positive); its onset estimate is the step after it last was.
 pub const ONSET_SHARE: f32 = 0.1;
-
-fn u16_at(b: &[u8], at: usize) -> u16 {
-    match b.get(at..at + 2) {
-        Some(&[x, y]) => u16::from_le_bytes([x, y]),
-        _ => 0,
-    }
-}
-
-fn u32_at(b: &[u8], at: usize) -> u32 {
-    match b.get(at..at + 4) {
-        Some(&[w, x, y, z]) => u32::from_le_bytes([w, x, y, z]),
-        _ => 0,
-    }
-}
-
-fn f32_at(b: &[u8], at: usize) -> f32 {
-    f32::from_bits(u32_at(b, at))
-}
 
 fn bad(what: &'static str) -> BlobError {
     BlobError::BadParameter { what }
@@ -160,7 +143,8 @@ impl<'a> Profile<'a> {
         if !(p.bias_ratio() > 0.0 && p.bias_ratio() < 1.0) {
             return Err(bad("detector bias ratio"));
         }
-        if !(p.changed_share() >= 0.0 && p.changed_share() < 1.0) || !(p.memory() > 0.0 && p.memory() < 1.0) {
+        let (share, memory) = (p.changed_share(), p.memory());
+        if !((0.0..1.0).contains(&share) && memory > 0.0 && memory < 1.0) {
             return Err(bad("detector changed share or memory"));
         }
         if !(p.adapt() >= 0.0 && p.adapt() < 1.0) {
@@ -482,7 +466,8 @@ fn solve4(mut m: [[f32; 4]; 4], mut b: [f32; 4]) -> Option<[f32; 4]> {
     }
     for k in 0..4 {
         let p = (k..4).fold(k, |best, r| if m[r][k].abs() > m[best][k].abs() { r } else { best });
-        if !(m[p][k].abs() > 1e-7 * scale) {
+        let pivot = m[p][k].abs();
+        if pivot.is_nan() || pivot <= 1e-7 * scale {
             return None;
         }
         m.swap(k, p);
@@ -940,7 +925,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
                 k += 1.0;
             }
         }
-        if !(total > 0.0) || k == 0.0 {
+        if total.is_nan() || total <= 0.0 || k == 0.0 {
             return None;
         }
         if consistent / (n * total) >= p.bias_ratio() {
@@ -952,7 +937,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
 
     fn actuator_mode(&self, j: usize) -> Option<Mode> {
         let m = self.act[j];
-        if m.n < 2.0 || !(m.aa > 0.0) {
+        if m.n < 2.0 || m.aa.is_nan() || m.aa <= 0.0 {
             return None;
         }
         let k = (1.0 + m.ar / m.aa).clamp(0.0, 1.0);

@@ -99,21 +99,24 @@ fn mode_of(code: u8, strength: f32) -> Option<Mode> {
     }
 }
 
-fn u16_at(b: &[u8], at: usize) -> u16 {
+/// Little-endian value at `at` (0 past the end; callers check lengths at parse).
+pub(crate) fn u16_at(b: &[u8], at: usize) -> u16 {
     match b.get(at..at + 2) {
         Some(&[x, y]) => u16::from_le_bytes([x, y]),
         _ => 0,
     }
 }
 
-fn u32_at(b: &[u8], at: usize) -> u32 {
+/// Little-endian value at `at` (0 past the end; callers check lengths at parse).
+pub(crate) fn u32_at(b: &[u8], at: usize) -> u32 {
     match b.get(at..at + 4) {
         Some(&[w, x, y, z]) => u32::from_le_bytes([w, x, y, z]),
         _ => 0,
     }
 }
 
-fn f32_at(b: &[u8], at: usize) -> f32 {
+/// Little-endian value at `at` (0 past the end; callers check lengths at parse).
+pub(crate) fn f32_at(b: &[u8], at: usize) -> f32 {
     f32::from_bits(u32_at(b, at))
 }
 

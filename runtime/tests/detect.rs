@@ -365,9 +365,6 @@ fn no_bytes_or_inputs_make_it_panic() {
     assert!(parsed > 100, "mutations that still parse are exercised ({parsed})");
 }
 
-#[test]
-fn its_memory_is_fixed_and_small() {
-    // A 32-feature, 9-component, 4-action detector.
-    println!("Detector<32, 9, 4>: {} bytes", D::BYTES);
-    assert!(D::BYTES < 6 * 1024, "{}", D::BYTES);
-}
+/// A 32-feature, 9-component, 4-action detector is under 6 KiB, whatever the blob (a compile-time
+/// check: its size is a constant).
+const _: () = assert!(D::BYTES < 6 * 1024);

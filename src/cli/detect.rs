@@ -139,9 +139,7 @@ pub fn run(a: Args) -> Result<()> {
     let profiled = HostPolicy::parse(&profiled_bytes).map_err(|e| anyhow::anyhow!("the profiled blob: {e}"))?;
     let Some(p) = profiled.detector() else { bad_input!("{name}: no detector profile") };
     // The baselines calibrate on the very episodes the profile's thresholds came from.
-    let base_plan =
-        FitPlan { seed: u64::from(p.seed()).wrapping_sub(fit_plan.steps.div_ceil(detect::episode_steps(robot)) as u64), ..fit_plan };
-    let baselines = Baselines::calibrate(&policy, &conditions, &base_plan)?;
+    let baselines = Baselines::calibrate(&policy, &conditions, u64::from(p.seed()), usize::from(p.episodes()), &fit_plan)?;
     let threads = gnrel_analysis::par::threads(a.threads);
     eprintln!("{name}: detection sweep, {episodes} episodes per fault and condition, on {threads} thread(s)");
     let trials = detect::run(&policy, &profiled, robot, &baselines, &Plan { episodes, seed, shifts, threads })?;

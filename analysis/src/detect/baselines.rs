@@ -120,14 +120,14 @@ fn shares(rel: &HostRelevance, components: usize, actions: usize) -> Vec<f64> {
 }
 
 impl Baselines {
-    /// Calibrated on the unperturbed episodes of `plan`'s fit (the same seeds as the runtime
-    /// detector's thresholds), with its κ, cap and margin.
-    pub fn calibrate(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> Result<Self> {
+    /// Calibrated on `episodes` nominal episodes from seed `first` (the ones the runtime
+    /// detector's thresholds were measured on: its profile's seed and episodes), with `plan`'s
+    /// κ, cap and margin.
+    pub fn calibrate(policy: &HostPolicy<'_>, conditions: &Conditions, first: u64, episodes: usize, plan: &FitPlan) -> Result<Self> {
         let d = *policy.dims();
         let (no, na, nc) = (d.obs, d.actions, d.components);
         let per = episode_steps(conditions.robot);
-        let n = plan.steps.div_ceil(per).max(1);
-        let first = plan.seed.wrapping_add(n as u64);
+        let n = episodes.max(1);
         let mut rec: Vec<Recorded> = Vec::new();
         {
             let mut ctl = ExplainedRuntime::new(policy.clone(), Rule::BlobEpsilon);

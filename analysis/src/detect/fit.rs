@@ -122,7 +122,7 @@ fn solve_ridge(a: &[f64], b: &[f64], d: usize, m: usize) -> Option<Vec<f64>> {
                 s -= l[i * d + k] * l[j * d + k];
             }
             if i == j {
-                if !(s > 0.0) {
+                if s.is_nan() || s <= 0.0 {
                     return None;
                 }
                 l[i * d + i] = s.sqrt();
@@ -178,7 +178,7 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
             })
             .collect::<Result<Vec<_>>>()?;
         let mut ctl =
-            Explore { runtime: HostRuntime::new(policy.clone()), noise, ranges, rng: Pcg64::seed_from_u64(plan.seed ^ 0xD37E_C7) };
+            Explore { runtime: HostRuntime::new(policy.clone()), noise, ranges, rng: Pcg64::seed_from_u64(plan.seed ^ 0x00D3_7EC7) };
         let mut env = conditions.env(plan.seed, None, None)?;
         let mut x = vec![0.0f64; dim];
         let mut watch = OnStep(|_, _: &mut Explore<'_>, tr: &Transition<'_>| -> Result<()> {
@@ -326,7 +326,8 @@ mod tests {
         // A = [[4, 2], [2, 3]], x = [[1, -1], [2, 0.5]] → b = A x.
         let a = [4.0, 2.0, 2.0, 3.0];
         let x = [1.0, -1.0, 2.0, 0.5];
-        let b = [4.0 * 1.0 + 2.0 * 2.0, 4.0 * -1.0 + 2.0 * 0.5, 2.0 * 1.0 + 3.0 * 2.0, 2.0 * -1.0 + 3.0 * 0.5];
+        // b = A x, row-major 2 × 2: [[4·1 + 2·2, 4·(−1) + 2·0.5], [2·1 + 3·2, 2·(−1) + 3·0.5]].
+        let b = [8.0, -3.0, 8.0, -0.5];
         let got = solve_ridge(&a, &b, 2, 2).expect("positive definite");
         for (g, w) in got.iter().zip(x) {
             assert!((g - w).abs() < 1e-5, "{g} vs {w}");

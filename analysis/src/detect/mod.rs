@@ -148,14 +148,13 @@ fn name_of(graph: &RobotGraph, f: Fault) -> String {
     gnrel_models::fault::describe(Injection::zero(f), graph)
 }
 
-fn mode_name(graph: &RobotGraph, f: Fault, m: Mode) -> String {
-    let name = Injection { fault: f, mode: m, onset: 0 }.mode_name();
-    let _ = graph;
+/// A told mode as written, its strength to two decimals (`noisy=0.53`, `blocked`).
+fn mode_name(f: Fault, m: Mode) -> String {
     match m {
         Mode::Noisy(s) => format!("noisy={s:.2}"),
         Mode::Biased(b) => format!("bias={b:.2}"),
         Mode::Weak(k) => format!("weak={k:.2}"),
-        _ => name,
+        _ => Injection { fault: f, mode: m, onset: 0 }.mode_name(),
     }
 }
 
@@ -169,7 +168,7 @@ impl Watch<'_> {
                 && t <= a + SETTLE_STEPS
                 && c.suspect.map(|f| name_of(self.graph, f)) == call.suspect
             {
-                call.mode_settled = c.suspect.zip(c.mode).map(|(f, m)| mode_name(self.graph, f, m));
+                call.mode_settled = c.suspect.zip(c.mode).map(|(f, m)| mode_name(f, m));
             }
             return false;
         }
@@ -195,8 +194,8 @@ impl Watch<'_> {
             verdict: Some(if c.changed { Verdict::ConditionsChanged } else { Verdict::Fault }.name().into()),
             suspect: c.suspect.map(|f| name_of(g, f)),
             runner_up: c.runner_up.map(|f| name_of(g, f)),
-            mode: c.suspect.zip(c.mode).map(|(f, m)| mode_name(g, f, m)),
-            mode_settled: c.suspect.zip(c.mode).map(|(f, m)| mode_name(g, f, m)),
+            mode: c.suspect.zip(c.mode).map(|(f, m)| mode_name(f, m)),
+            mode_settled: c.suspect.zip(c.mode).map(|(f, m)| mode_name(f, m)),
             confidence: Some(f64::from(c.confidence)),
             onset_estimate: Some(c.onset),
             explained: Some(f64::from(c.explained)),

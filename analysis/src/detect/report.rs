@@ -7,7 +7,7 @@ use crate::{Error, Result};
 use gnrel_models::RobotGraph;
 use gnrel_models::fault::{self, Fault, Injection};
 use gnrel_runtime::host::HostPolicy;
-use gnrel_runtime::{Mode, loss_level};
+use gnrel_runtime::loss_level;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -200,7 +200,9 @@ fn family(mode: &str) -> &str {
     mode.split('=').next().unwrap_or(mode)
 }
 
-/// The report of `trials` of `policy` (`path`, its bytes' SHA-256).
+/// The report of `trials` of `policy` (`path`, its bytes' SHA-256), swept with `episodes` per
+/// condition from `seed`.
+#[allow(clippy::too_many_arguments)]
 pub fn build(
     policy: &HostPolicy<'_>,
     graph: &RobotGraph,
@@ -491,10 +493,4 @@ pub fn text(r: &DetectReport) -> String {
         100.0 * COSTLY
     );
     s
-}
-
-/// `mode` of a call as the runtime's [`Mode`], for the assessment (`None` when not told).
-pub fn mode_of(graph: &RobotGraph, suspect: &str, mode: &str) -> Option<Mode> {
-    let written = if matches!(mode, "occluded" | "blocked") { suspect.to_owned() } else { format!("{suspect}:{mode}") };
-    fault::parse(&written, graph).ok().map(|i| i.mode)
 }

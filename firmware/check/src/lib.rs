@@ -252,9 +252,9 @@ fn detect<const N: usize, const E: usize, const W: usize, const F: usize, const 
         for t in 0..steps {
             observation(case, t, &mut obs);
             if pass == 1 && t >= DETECT_ONSET {
-                for i in 0..case.obs_dim {
+                for (i, o) in obs[..case.obs_dim].iter_mut().enumerate() {
                     if policy.obs_component(i) == Some(1) {
-                        obs[i] = 0.0;
+                        *o = 0.0;
                     }
                 }
             }
