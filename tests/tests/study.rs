@@ -174,6 +174,8 @@ fn bad_studies_are_refused_with_exit_2() {
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:nope\"]\n", "no sensor named 'nope'"),
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:torso:bias=1e300\"]\n", "mode 'bias=1e300'"),
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:torso\", \"sensor:torso\"]\n", "given twice"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:torso:stuck@x\"]\n", "an onset is @STEP"),
+        ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:torso@99999999\"]\n", "an onset is @STEP"),
         ("name = \"x\"\nrobot = \"ant\"\nseeds = [1]\nsteps = 10\n", "no gnrel environment"),
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\n[train]\nwidth = {a = 1}\n", "[train] width"),
     ] {

@@ -76,7 +76,7 @@ class Job:
 
 def condition_dir(condition: str) -> str:
     """A file-system name for a condition: `actuator:bthigh` -> `actuator-bthigh`."""
-    return condition.replace(":", "-").replace("=", "-").replace("/", "-")
+    return condition.replace(":", "-").replace("=", "-").replace("/", "-").replace("@", "-at-")
 
 
 def robot_graph(gnrel: Path, robot: str) -> dict:
@@ -108,17 +108,28 @@ SENSOR_MODES = re.compile(r"^(occluded|stuck|noisy=(?P<sigma>[^=]+)|bias=(?P<bia
 ACTUATOR_MODES = re.compile(r"^(blocked|stuck|weak=(?P<k>[^=]+))$")
 
 
+# The latest onset a fault may have (models/src/fault.rs, MAX_ONSET).
+MAX_ONSET = 1_000_000
+
+
 def check_fault(spec, graph: dict) -> str:
-    """A fault as `gnrel train --fault` takes it (`sensor:NAME[:MODE]`, `actuator:NAME[:MODE]`,
-    models/src/fault.rs): a name of this robot's and a mode of its kind with a strength in range;
+    """A fault as `gnrel train --fault` takes it (`sensor:NAME[:MODE][@STEP]`,
+    `actuator:NAME[:MODE][@STEP]`, models/src/fault.rs): a name of this robot's and a mode of its kind with a strength in range;
     refused before any job starts otherwise."""
     if not isinstance(spec, str):
         raise StudyError(f"fault {spec!r}: a fault is written as a string, e.g. \"sensor:torso\"")
-    kind, _, rest = spec.partition(":")
+    # An onset `@STEP` (digits after the last '@'; the fault starts at that step of each episode).
+    body, at, onset = spec.rpartition("@")
+    if at:
+        if not (onset.isascii() and onset.isdigit()) or int(onset) > MAX_ONSET:
+            raise StudyError(f"fault {spec!r}: an onset is @STEP, a step of the episode in 0..={MAX_ONSET}")
+    else:
+        body = spec
+    kind, _, rest = body.partition(":")
     names = {"sensor": {c["name"] for c in graph["components"]}, "actuator": {a["actuator"] for a in graph["actions"]}}
     names["actuator"] |= {a["joint"] for a in graph["actions"]}
     if kind not in names:
-        raise StudyError(f"fault {spec!r}: expected sensor:NAME[:MODE] or actuator:NAME[:MODE]")
+        raise StudyError(f"fault {spec!r}: expected sensor:NAME[:MODE][@STEP] or actuator:NAME[:MODE][@STEP]")
     # Names may hold ':' (the Fetch arm's robot0:…); a mode never does.
     name, mode = (rest, None) if rest in names[kind] or ":" not in rest else (rest.rpartition(":")[0], rest.rpartition(":")[2])
     if name not in names[kind]:
