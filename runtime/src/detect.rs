@@ -42,7 +42,16 @@
 //! and as a constant (stuck), and the better fit is the mode. When the suspect's `I_h` is less
 //! than [`Profile::changed_share`] of the whole residual's excess energy over the same window
 //! (`I ← λ·I + (Σ_i z_i² − O)`), no single fault explains the residual and the verdict is
-//! [`Verdict::ConditionsChanged`].
+//! [`Verdict::ConditionsChanged`] (off in the shipped profiles: measured, the share does not
+//! separate changed conditions from faults; docs/detect.md).
+//!
+//! **Commissioning** ([`Detector::learn`]): on a robot known healthy under its real conditions,
+//! the detector learns per feature the raw residual as a gain on the commands' predicted effect
+//! this step and the last, a gain on the feature's previous value and an offset (a weaker or
+//! lagging actuator, more damping, a load), then the level and scale of what remains; detection
+//! uses them from then on, and keeps adapting level and scale at rate `1 − λₐ` while no
+//! hypothesis is at half its threshold and no alarm is raised. [`Detector::reset`] (a new
+//! episode) keeps what was learned; [`Detector::forget`] drops it.
 //!
 //! # Section format, detector version 1 (little-endian; no alignment needed)
 //!
@@ -67,10 +76,12 @@
 //! | 44 + 16·O | 4·(C + A) | thresholds θ `f32` (finite, > 0): sensors by component, then actuators |
 //! | 44 + 16·O + 4·(C + A) | 4·(O + A + 1)·O | predictor `M`, row-major: row `k` is input `k` (features, then actions, then 1), column `i` the predicted feature |
 //!
-//! HalfCheetah and Walker2d (17 features, 6 actions, 7 components): 2,448 bytes.
+//! HalfCheetah and Walker2d (17 features, 6 actions, 7 components): 2,000 bytes, 1,632 of them
+//! the predictor.
 //!
 //! # Cost
-//! Per step `O·(O + A + 1) + 2·A·O` multiply-adds (HalfCheetah: 612, against 217,000 of `act`),
+//! Per step about `O·(O + A + 1) + 2·A·O` multiply-adds (HalfCheetah: 612, against the 55,168 of
+//! `act` at the shipped width 32; measured: 0.10 × act's instructions on a Cortex-M4F),
 //! and RAM [`Detector::BYTES`] for the capacities chosen; no allocation, no panic.
 use crate::error::{BlobError, ObsError, RunError};
 use crate::policy::Policy;
