@@ -138,8 +138,10 @@ pub fn run(a: Args) -> Result<()> {
     };
     let profiled = HostPolicy::parse(&profiled_bytes).map_err(|e| anyhow::anyhow!("the profiled blob: {e}"))?;
     let Some(p) = profiled.detector() else { bad_input!("{name}: no detector profile") };
-    // The baselines calibrate on the very episodes the profile's thresholds came from.
-    let baselines = Baselines::calibrate(&policy, &conditions, u64::from(p.seed()), usize::from(p.episodes()), &fit_plan)?;
+    // The baselines calibrate on the very episodes the profile's thresholds came from, with its
+    // penalty and cap (and the fit's margin).
+    let base_plan = FitPlan { kappa: p.kappa(), cap: p.cap(), ..fit_plan };
+    let baselines = Baselines::calibrate(&policy, &conditions, u64::from(p.seed()), usize::from(p.episodes()), &base_plan)?;
     let threads = gnrel_analysis::par::threads(a.threads);
     eprintln!("{name}: detection sweep, {episodes} episodes per fault and condition, on {threads} thread(s)");
     let trials = detect::run(&policy, &profiled, robot, &baselines, &Plan { episodes, seed, shifts, threads })?;
