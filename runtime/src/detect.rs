@@ -81,7 +81,7 @@
 //!
 //! # Cost
 //! Per step about `O·(O + A + 1) + 2·A·O` multiply-adds (HalfCheetah: 612, against the 55,168 of
-//! `act` at the shipped width 32; measured: 0.10 × act's instructions on a Cortex-M4F),
+//! `act` at the shipped width 32; measured: 0.09 × act's instructions on a Cortex-M4F),
 //! and RAM [`Detector::BYTES`] for the capacities chosen; no allocation, no panic.
 use crate::error::{BlobError, ObsError, RunError};
 use crate::policy::Policy;
@@ -651,6 +651,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             }
         }
         self.iso_total = lambda * self.iso_total + (total - no as f32);
+        let mut quiet = [false; N];
         for c in 0..nc {
             if dim[c] == 0.0 {
                 continue;
@@ -661,25 +662,11 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             // Onset: the step after the hypothesis was last quiet — its CUSUM below a tenth of
             // its threshold or its isolation statistic not positive; the residual there is the
             // jump a bias makes. Mode statistics: the steps since.
-            let quiet = self.s_sensor[c] < ONSET_SHARE * p.threshold(Fault::Sensor(c)) || self.iso_sensor[c] <= 0.0;
-            if quiet {
+            quiet[c] = self.s_sensor[c] < ONSET_SHARE * p.threshold(Fault::Sensor(c)) || self.iso_sensor[c] <= 0.0;
+            if quiet[c] {
                 self.start_sensor[c] = t.saturating_add(1);
             }
-            self.n_sensor[c] = if quiet { 0.0 } else { self.n_sensor[c] + 1.0 };
-            for i in 0..no {
-                if policy.obs_component(i) == Some(c) {
-                    if quiet {
-                        self.zsum[i] = 0.0;
-                        self.z2sum[i] = 0.0;
-                    } else {
-                        if self.start_sensor[c] == t {
-                            self.jump[i] = self.z[i] * p.sigma(i);
-                        }
-                        self.zsum[i] += self.z[i];
-                        self.z2sum[i] += self.z[i] * self.z[i];
-                    }
-                }
-            }
+            self.n_sensor[c] = if quiet[c] { 0.0 } else { self.n_sensor[c] + 1.0 };
             let zero = zero_any[c] && zero_ok[c];
             let repeat = !zero && repeat_any[c] && repeat_ok[c];
             if zero && self.zero_run[c] == 0 {
@@ -690,6 +677,20 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             }
             self.zero_run[c] = if zero { self.zero_run[c].saturating_add(1) } else { 0 };
             self.repeat_run[c] = if repeat { self.repeat_run[c].saturating_add(1) } else { 0 };
+        }
+        // Each feature's mode statistics, in its component's window (one pass over the features).
+        for i in 0..no {
+            let Some(c) = policy.obs_component(i).filter(|&c| c < nc) else { continue };
+            if quiet[c] {
+                self.zsum[i] = 0.0;
+                self.z2sum[i] = 0.0;
+            } else {
+                if self.start_sensor[c] == t {
+                    self.jump[i] = self.z[i] * p.sigma(i);
+                }
+                self.zsum[i] += self.z[i];
+                self.z2sum[i] += self.z[i] * self.z[i];
+            }
         }
         // Actuators: the residual along each one's effect.
         for j in 0..na {
@@ -882,12 +883,15 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
     }
 
     /// The hypothesis `h` (components, then actions) as a suspect.
+    /// The hypothesis `h` (components, then actions) as a suspect; its mode estimated only when
+    /// `with_mode` (the exact signatures' modes always: they are what ranks them).
     fn suspect<const E: usize, const W: usize, const F: usize>(
         &self,
         policy: &Policy<'_, N, E, W, F, A>,
         p: &Profile<'_>,
         h: usize,
         nc: usize,
+        with_mode: bool,
     ) -> Suspect {
         if h < nc {
             let c = h;
@@ -897,7 +901,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             } else if self.repeat_run[c] >= confirm {
                 (Some(Mode::Stuck), true)
             } else {
-                (self.sensor_mode(policy, p, c), false)
+                (if with_mode { self.sensor_mode(policy, p, c) } else { None }, false)
             };
             let score = if exact { EXACT_SCORE } else { self.s_sensor[c] / p.threshold(Fault::Sensor(c)) };
             let isolation = if exact { EXACT_SCORE } else { self.iso_sensor[c] };
@@ -906,7 +910,8 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         } else {
             let j = h - nc;
             let score = self.s_act[j] / p.threshold(Fault::Actuator(j));
-            Suspect { fault: Fault::Actuator(j), mode: self.actuator_mode(j), score, isolation: self.iso_act[j], onset: self.start_act[j] }
+            let mode = if with_mode { self.actuator_mode(j) } else { None };
+            Suspect { fault: Fault::Actuator(j), mode, score, isolation: self.iso_act[j], onset: self.start_act[j] }
         }
     }
 
@@ -974,27 +979,31 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         na: usize,
         nc: usize,
     ) -> Status {
-        // Alarm: any hypothesis's CUSUM over its threshold, or an exact signature.
-        let (mut best, mut second): (Option<Suspect>, Option<Suspect>) = (None, None);
+        // Alarm: any hypothesis's CUSUM over its threshold, or an exact signature. Ranked by the
+        // isolation statistic (ties keep the lower index); only the top two get a mode.
+        // (hypothesis, isolation statistic) of the top two.
+        let mut best: Option<(usize, f32)> = None;
+        let mut second: Option<(usize, f32)> = None;
         let mut alarmed = false;
         let mut elevated = 0u16;
         for h in 0..nc + na {
-            let s = self.suspect(policy, p, h, nc);
+            let s = self.suspect(policy, p, h, nc, false);
             alarmed |= s.score >= 1.0;
             elevated = elevated.saturating_add(u16::from(s.score >= 0.5));
-            // Ranked by the isolation statistic; ties keep the lower index.
             match best {
-                Some(b) if s.isolation <= b.isolation => {
-                    if second.is_none_or(|x| s.isolation > x.isolation) {
-                        second = Some(s);
+                Some((_, b)) if s.isolation <= b => {
+                    if second.is_none_or(|(_, x)| s.isolation > x) {
+                        second = Some((h, s.isolation));
                     }
                 }
                 _ => {
                     second = best;
-                    best = Some(s);
+                    best = Some((h, s.isolation));
                 }
             }
         }
+        let best = best.map(|(h, _)| self.suspect(policy, p, h, nc, true));
+        let second = second.map(|(h, _)| self.suspect(policy, p, h, nc, true));
         if alarmed && self.alarm.is_none() {
             self.alarm = Some(self.t.saturating_sub(1));
         }
