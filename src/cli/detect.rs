@@ -145,20 +145,7 @@ pub fn run(a: Args) -> Result<()> {
     let threads = gnrel_analysis::par::threads(a.threads);
     eprintln!("{name}: detection sweep, {episodes} episodes per fault and condition, on {threads} thread(s)");
     let trials = detect::run(&policy, &profiled, robot, &baselines, &Plan { episodes, seed, shifts, threads })?;
-    let record = ProfileRecord {
-        source: source.into(),
-        episodes: p.episodes(),
-        seed: p.seed(),
-        kappa: f64::from(p.kappa()),
-        kappa_isolation: f64::from(p.kappa_isolation()),
-        cap: f64::from(p.cap()),
-        confirm: p.confirm(),
-        bias_ratio: f64::from(p.bias_ratio()),
-        changed_share: f64::from(p.changed_share()),
-        memory: f64::from(p.memory()),
-        adapt: f64::from(p.adapt()),
-        bytes: p.bytes().len(),
-    };
+    let record = ProfileRecord::of(source, &p);
     let sha = gnrel_exporter::manifest::sha256_hex(file.bytes());
     let r = report::build(&policy, &graph, &name, &sha, record, trials, episodes, seed)?;
     let (names, m) = report::confusion(&r, &graph);

@@ -10,14 +10,11 @@
 //! * `relevance`: each component's and each action's share of the step's relevance magnitude
 //!   against its nominal mean and spread (names both).
 use super::fit::FitPlan;
-use super::{StepCall, episode_steps};
+use super::{StepCall, shares};
+use crate::Result;
 use crate::faults::Conditions;
-use crate::{Error, Result};
-use gnrel_models::controllers::ExplainedRuntime;
-use gnrel_models::episodes::{OnStep, run_episodes};
 use gnrel_models::fault::Fault;
-use gnrel_models::rollout::{Moments, Transition};
-use gnrel_runtime::Rule;
+use gnrel_models::rollout::Moments;
 use gnrel_runtime::host::{HostPolicy, HostRelevance};
 
 /// One CUSUM per hypothesis.
@@ -93,32 +90,6 @@ pub struct Baselines {
     t: usize,
 }
 
-/// One recorded nominal step.
-struct Recorded {
-    episode: usize,
-    obs: Vec<f32>,
-    action: Vec<f32>,
-    shares: Vec<f64>,
-}
-
-/// Each component's and each action's share of the step's relevance magnitude (components, then
-/// actions; zeros when the relevance is all zero).
-fn shares(rel: &HostRelevance, components: usize, actions: usize) -> Vec<f64> {
-    let mut v = vec![0.0; components + actions];
-    for a in 0..actions {
-        for c in 0..components {
-            let m = f64::from(rel.get(a, c).abs());
-            v[c] += m;
-            v[components + a] += m;
-        }
-    }
-    let total: f64 = v[components..].iter().sum();
-    if total > 0.0 {
-        v.iter_mut().for_each(|x| *x /= total);
-    }
-    v
-}
-
 impl Baselines {
     /// Calibrated on `episodes` nominal episodes from seed `first` (the ones the runtime
     /// detector's thresholds were measured on: its profile's seed and episodes), with `plan`'s
@@ -126,24 +97,7 @@ impl Baselines {
     pub fn calibrate(policy: &HostPolicy<'_>, conditions: &Conditions, first: u64, episodes: usize, plan: &FitPlan) -> Result<Self> {
         let d = *policy.dims();
         let (no, na, nc) = (d.obs, d.actions, d.components);
-        let per = episode_steps(conditions.robot);
-        let n = episodes.max(1);
-        let mut rec: Vec<Recorded> = Vec::new();
-        {
-            let mut ctl = ExplainedRuntime::new(policy.clone(), Rule::BlobEpsilon);
-            let mut env = conditions.env(first, None, None)?;
-            let mut watch = OnStep(|episode, ctl: &mut ExplainedRuntime<'_>, _: &Transition<'_>| -> Result<()> {
-                let rt = ctl.runtime();
-                rec.push(Recorded {
-                    episode,
-                    obs: rt.obs_f32().to_vec(),
-                    action: rt.workspace().action()[..na].to_vec(),
-                    shares: shares(ctl.relevance(), nc, na),
-                });
-                Ok(())
-            });
-            run_episodes::<_, _, Error>(&mut env, &mut ctl, (0..n as u64).map(|k| first.wrapping_add(k)), per, &mut watch)?;
-        }
+        let rec = super::record_nominal(policy, conditions, first, episodes.max(1))?;
         let (mut obs, mut da, mut sh) = (Moments::default(), Moments::default(), Moments::default());
         for (s, r) in rec.iter().enumerate() {
             obs.add(&r.obs.iter().map(|&x| f64::from(x)).collect::<Vec<_>>());

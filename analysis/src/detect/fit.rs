@@ -3,7 +3,7 @@
 //! actuator's effect is identifiable: a deterministic policy's command is a function of its
 //! observation), then the features' levels, spreads, residual scales and flags and every
 //! hypothesis's threshold on unperturbed episodes, replayed through the runtime's own detector.
-use super::episode_steps;
+use super::{Recorded, episode_steps};
 use crate::faults::Conditions;
 use crate::{Error, Result};
 use gnrel_models::controllers::HostRuntime;
@@ -151,13 +151,6 @@ fn solve_ridge(a: &[f64], b: &[f64], d: usize, m: usize) -> Option<Vec<f64>> {
     Some(x)
 }
 
-/// One recorded step of the unperturbed episodes: the runtime's f32 observation and command.
-struct Recorded {
-    episode: usize,
-    obs: Vec<f32>,
-    action: Vec<f32>,
-}
-
 /// Fits `policy`'s detector profile on `conditions`' robot by `plan`.
 pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> Result<Fitted> {
     let d = *policy.dims();
@@ -210,16 +203,7 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
     // Stage 2: unperturbed episodes, recorded as the runtime sees them.
     let second = plan.seed.wrapping_add(n_fit as u64);
     let n_nom = episodes_for(plan.steps, per);
-    let mut recorded: Vec<Recorded> = Vec::new();
-    {
-        let mut ctl = HostRuntime::new(policy.clone());
-        let mut env = conditions.env(second, None, None)?;
-        let mut watch = OnStep(|episode, ctl: &mut HostRuntime<'_>, _: &Transition<'_>| -> Result<()> {
-            recorded.push(Recorded { episode, obs: ctl.obs_f32().to_vec(), action: ctl.workspace().action()[..na].to_vec() });
-            Ok(())
-        });
-        run_episodes::<_, _, Error>(&mut env, &mut ctl, seeds(second, n_nom), per, &mut watch)?;
-    }
+    let recorded = super::record_nominal(policy, conditions, second, n_nom)?;
     let mut moments = Moments::default();
     let mut flags = vec![0u32; no];
     let mut resid = Moments::default();

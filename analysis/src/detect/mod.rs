@@ -32,6 +32,58 @@ pub fn episode_steps(robot: Robot) -> usize {
     }
 }
 
+/// One step of unperturbed nominal episodes as the runtime saw it: the f32 observation, the
+/// command it issued, and each component's and action's share of the step's relevance magnitude
+/// (what the profile's thresholds and the baselines are calibrated on).
+pub(crate) struct Recorded {
+    pub(crate) episode: usize,
+    pub(crate) obs: Vec<f32>,
+    pub(crate) action: Vec<f32>,
+    pub(crate) shares: Vec<f64>,
+}
+
+/// Each component's and each action's share of the step's relevance magnitude (components, then
+/// actions; zeros when the relevance is all zero).
+pub(crate) fn shares(rel: &gnrel_runtime::host::HostRelevance, components: usize, actions: usize) -> Vec<f64> {
+    let mut v = vec![0.0; components + actions];
+    for a in 0..actions {
+        for c in 0..components {
+            let m = f64::from(rel.get(a, c).abs());
+            v[c] += m;
+            v[components + a] += m;
+        }
+    }
+    let total: f64 = v[components..].iter().sum();
+    if total > 0.0 {
+        v.iter_mut().for_each(|x| *x /= total);
+    }
+    v
+}
+
+/// Every step of `episodes` unperturbed nominal episodes of `policy` from seed `first` on the
+/// runtime (the blob's ε-rule for the shares).
+pub(crate) fn record_nominal(policy: &HostPolicy<'_>, conditions: &Conditions, first: u64, episodes: usize) -> Result<Vec<Recorded>> {
+    let d = *policy.dims();
+    let (na, nc) = (d.actions, d.components);
+    let mut rec = Vec::new();
+    let mut ctl = gnrel_models::controllers::ExplainedRuntime::new(policy.clone(), Rule::BlobEpsilon);
+    let mut env = conditions.env(first, None, None)?;
+    let mut watch = gnrel_models::episodes::OnStep(
+        |episode, ctl: &mut gnrel_models::controllers::ExplainedRuntime<'_>, _: &Transition<'_>| -> Result<()> {
+            let rt = ctl.runtime();
+            rec.push(Recorded {
+                episode,
+                obs: rt.obs_f32().to_vec(),
+                action: rt.workspace().action()[..na].to_vec(),
+                shares: shares(ctl.relevance(), nc, na),
+            });
+            Ok(())
+        },
+    );
+    run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(first, episodes), episode_steps(conditions.robot), &mut watch)?;
+    Ok(rec)
+}
+
 /// Where the faults of a detection sweep start: these shares of the episode's length, episode
 /// `k` of a fault at share `k mod 4`.
 pub const ONSET_SHARES: [f64; 4] = [0.1, 0.3, 0.5, 0.7];

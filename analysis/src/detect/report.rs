@@ -135,6 +135,26 @@ pub struct ProfileRecord {
     pub bytes: usize,
 }
 
+impl ProfileRecord {
+    /// The record of profile `p`, from `source` (`blob` or `fitted`).
+    pub fn of(source: &str, p: &gnrel_runtime::Profile<'_>) -> Self {
+        ProfileRecord {
+            source: source.into(),
+            episodes: p.episodes(),
+            seed: p.seed(),
+            kappa: f64::from(p.kappa()),
+            kappa_isolation: f64::from(p.kappa_isolation()),
+            cap: f64::from(p.cap()),
+            confirm: p.confirm(),
+            bias_ratio: f64::from(p.bias_ratio()),
+            changed_share: f64::from(p.changed_share()),
+            memory: f64::from(p.memory()),
+            adapt: f64::from(p.adapt()),
+            bytes: p.bytes().len(),
+        }
+    }
+}
+
 /// `detect.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DetectReport {
