@@ -14,6 +14,16 @@ pub enum Error {
         /// The accepted names, comma separated.
         valid: String,
     },
+    /// A robot file that cannot be used: `key` is the TOML key (`-` for the file as a whole).
+    #[error("robot file {path}: {key}: {why}")]
+    RobotFile {
+        /// The robot file.
+        path: PathBuf,
+        /// The key that is wrong.
+        key: String,
+        /// What is wrong.
+        why: String,
+    },
     /// The robot's graph exists but gnrel has no environment (dynamics/reward) for it.
     #[error("'{name}' has a robot graph but no gnrel environment; environments exist for: {valid}")]
     NoEnvironment {

@@ -166,6 +166,13 @@ pub enum ObsSource {
     },
     /// Coordinate `k` of the task's goal position (x, y, z).
     Goal(usize),
+    /// `sensordata[adr]`: element `k` of a named MJCF sensor.
+    Sensor {
+        /// MuJoCo sensor id.
+        sensor: usize,
+        /// Index within the sensor's reading.
+        k: usize,
+    },
 }
 
 /// Where an observation element goes in the graph's input features.
@@ -266,7 +273,14 @@ impl RobotGraph {
         let (mut nodes, edges) = body_tree(model)?;
         let q_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nq()).sum::<usize>()).max().unwrap_or(0);
         let v_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nv()).sum::<usize>()).max().unwrap_or(0);
-        let obs = obs_map(model, layout, &nodes, &edges, q_slots)?;
+        let sensors = sensor_bodies(model, &nodes, layout.sensors)?;
+        let cfrc_width = if layout.cfrc_ext { 6 } else { 0 };
+        let mut per_body = vec![cfrc_width; nodes.len()];
+        for s in &sensors {
+            per_body[s.body] += s.dim;
+        }
+        let node_width = if layout.goal { 3 } else { per_body.iter().copied().max().unwrap_or(0).max(cfrc_width) };
+        let obs = obs_map(model, layout, &nodes, &edges, q_slots, &sensors)?;
         let (components, obs) = assign_components(layout, &mut nodes, obs);
         let actions = if layout.joints.is_empty() { action_map(model, &nodes)? } else { servo_map(layout, &nodes, &edges) };
         Ok(RobotGraph {
@@ -278,14 +292,28 @@ impl RobotGraph {
             actions,
             edge_qpos_slots: q_slots,
             edge_width: q_slots + v_slots,
-            node_width: if layout.cfrc_ext {
-                6
-            } else if layout.goal {
-                3
-            } else {
-                0
-            },
+            node_width,
         })
+    }
+
+    /// Whether the graph fits the host runtime's capacities ([`gnrel_runtime::host`]); what
+    /// does not, named with the capacity, if not.
+    pub fn fits_runtime(&self) -> Result<(), String> {
+        use gnrel_runtime::host::{MAX_ACTIONS, MAX_EDGES, MAX_FEATURES, MAX_NODES};
+        let checks = [
+            ("bodies (graph nodes, the world included)", self.nodes.len(), MAX_NODES, "MAX_NODES"),
+            ("links (graph edges)", self.edges.len(), MAX_EDGES, "MAX_EDGES"),
+            ("features per edge (the joints' qpos and qvel of one body)", self.edge_width, MAX_FEATURES, "MAX_FEATURES"),
+            ("features per node (contact forces and sensors of one body)", self.node_width, MAX_FEATURES, "MAX_FEATURES"),
+            ("actuators (action elements)", self.actions.len(), MAX_ACTIONS, "MAX_ACTIONS"),
+            ("components", self.components.len(), MAX_NODES, "MAX_NODES"),
+        ];
+        for (what, n, cap, name) in checks {
+            if n > cap {
+                return Err(format!("{n} {what}: the runtime holds at most {cap} (gnrel_runtime::host::{name})"));
+            }
+        }
+        Ok(())
     }
 
     /// Index of a component by name.
@@ -440,11 +468,19 @@ impl ObsIndex {
 
 /// Every observation element's body (its node), graph slot and source, in gymnasium's order;
 /// `component` is filled in by [`assign_components`].
-fn obs_map(model: &MjModel, layout: ObsLayout, nodes: &[Node], edges: &[Edge], q_slots: usize) -> Result<Vec<(usize, ObsFeature)>, Error> {
+fn obs_map(
+    model: &MjModel,
+    layout: ObsLayout,
+    nodes: &[Node],
+    edges: &[Edge],
+    q_slots: usize,
+    sensors: &[SensorAt],
+) -> Result<Vec<(usize, ObsFeature)>, Error> {
     let nbody = model.ffi().nbody as usize;
     let index = ObsIndex::new(model, layout, edges)?;
     let cfrc = if layout.cfrc_ext { 6 * (nbody - 1) } else { 0 };
-    let obs_len = index.joint_state + cfrc + if layout.goal { 3 } else { 0 };
+    let n_sensor: usize = sensors.iter().map(|s| s.dim).sum();
+    let obs_len = index.joint_state + cfrc + n_sensor + if layout.goal { 3 } else { 0 };
     let mut obs: Vec<Option<(usize, ObsFeature)>> = vec![None; obs_len];
     let mut place = |idx: usize, body: usize, feature: ObsFeature| -> Result<(), Error> {
         match obs.get_mut(idx) {
@@ -492,10 +528,26 @@ fn obs_map(model: &MjModel, layout: ObsLayout, nodes: &[Node], edges: &[Edge], q
             }
         }
     }
+    // Named sensors: node features of their body, after its contact forces.
+    let mut next = vec![if layout.cfrc_ext { 6 } else { 0 }; nbody];
+    let mut at = index.joint_state + cfrc;
+    for s in sensors {
+        for k in 0..s.dim {
+            let feature = ObsFeature {
+                label: format!("{}/{}[{k}]", nodes[s.body].name, s.name),
+                component: 0,
+                source: ObsSource::Sensor { sensor: s.id, k },
+                slot: Slot::Node { node: s.body, slot: next[s.body] },
+            };
+            place(at, s.body, feature)?;
+            next[s.body] += 1;
+            at += 1;
+        }
+    }
     if layout.goal {
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
             place(
-                index.joint_state + cfrc + k,
+                index.joint_state + cfrc + n_sensor + k,
                 0,
                 ObsFeature {
                     label: format!("goal/{axis}"),
@@ -526,8 +578,11 @@ fn assign_components(layout: ObsLayout, nodes: &mut [Node], obs: Vec<(usize, Obs
     for n in nodes.iter_mut() {
         n.component = bodies.iter().position(|&b| b == n.body);
     }
-    let mut components: Vec<Component> =
-        bodies.iter().map(|&b| Component { name: nodes[b].name.clone(), node: b, obs: Vec::new() }).collect();
+    let name_of = |b: usize| {
+        let body = nodes[b].name.as_str();
+        layout.rename.iter().find(|(from, _)| *from == body).map_or(body, |(_, to)| to).to_owned()
+    };
+    let mut components: Vec<Component> = bodies.iter().map(|&b| Component { name: name_of(b), node: b, obs: Vec::new() }).collect();
     if layout.goal {
         nodes[0].component = Some(components.len());
         components.push(Component { name: "goal".to_owned(), node: 0, obs: Vec::new() });
@@ -543,6 +598,46 @@ fn assign_components(layout: ObsLayout, nodes: &mut [Node], obs: Vec<(usize, Obs
         })
         .collect();
     (components, features)
+}
+
+/// A named sensor: its id, name, body, reading size.
+struct SensorAt {
+    id: usize,
+    name: &'static str,
+    body: usize,
+    dim: usize,
+}
+
+/// Each named sensor's body: the body of the site, joint, body, geom or actuator's joint it is
+/// attached to; a sensor on the world body or of another kind is refused.
+fn sensor_bodies(model: &MjModel, nodes: &[Node], names: &[&'static str]) -> Result<Vec<SensorAt>, Error> {
+    let (objtype, objid, dim) = (model.sensor_objtype(), model.sensor_objid(), model.sensor_dim());
+    let mut out = Vec::with_capacity(names.len());
+    for &name in names {
+        let id = model
+            .name_to_id(MjtObjBase::mjOBJ_SENSOR, name)
+            .ok_or_else(|| Error::UnsupportedModel(format!("the observed sensor '{name}' is not in the model")))?;
+        let obj = objid[id].max(0) as usize;
+        let body = match objtype[id] {
+            MjtObjBase::mjOBJ_SITE => model.site_bodyid()[obj] as usize,
+            MjtObjBase::mjOBJ_JOINT => model.jnt_bodyid()[obj] as usize,
+            MjtObjBase::mjOBJ_BODY | MjtObjBase::mjOBJ_XBODY => obj,
+            MjtObjBase::mjOBJ_GEOM => model.geom_bodyid()[obj] as usize,
+            MjtObjBase::mjOBJ_ACTUATOR if model.actuator_trntype()[obj] == MjtTrn::mjTRN_JOINT => {
+                model.jnt_bodyid()[model.actuator_trnid()[obj][0] as usize] as usize
+            }
+            other => {
+                return Err(Error::UnsupportedModel(format!(
+                    "the sensor '{name}' is attached to a {other:?}: gnrel observes sensors on a site, joint, body, geom or joint actuator"
+                )));
+            }
+        };
+        if body == 0 || body >= nodes.len() {
+            return Err(Error::UnsupportedModel(format!("the sensor '{name}' is attached to the world body, not to a body of the robot")));
+        }
+        out.push(SensorAt { id, name, body, dim: dim[id] as usize });
+    }
+    Ok(out)
 }
 
 /// The joint-space servo of every observed joint (the Fetch arm, whose model has no

@@ -1,10 +1,12 @@
 //! Robot models of gnrel: the host side's view of a MuJoCo robot.
 //!
-//! * [`robot`]: the table of supported gymnasium v5 robots and their names.
+//! * [`robot`]: the robots gnrel knows (built-in robot files, the Fetch arm, the user's robot
+//!   files) and their names; [`robot_file`]: the robot file format, parsed and checked.
 //! * [`sim`]: loading a compiled MuJoCo model (with MuJoCo's own error text) and the log hook.
 //! * [`graph`]: [`RobotGraph`], the graph view of a compiled model: bodies as nodes, links as
 //!   edges, components, and the observation and action maps.
-//! * [`env`]: Rust implementations of gymnasium's HalfCheetah-v5, Walker2d-v5 and Hopper-v5.
+//! * [`env`]: the environments: gymnasium's v5 locomotion robots (HalfCheetah, Walker2d,
+//!   Hopper, Ant, Swimmer) and any robot file's, and the Fetch arm's reaching task.
 //! * [`fault`]: sensor and actuator fault injection by component name (the runtime's `Fault`).
 //! * [`rollout`]: the one closed-loop episode over any [`Controller`]; [`episodes`]: the one
 //!   harness of K fixed-seed episodes observed per step; [`controllers`]: the no_std runtime
@@ -32,6 +34,7 @@ pub mod error;
 pub mod fault;
 pub mod graph;
 pub mod robot;
+pub mod robot_file;
 pub mod rollout;
 pub mod shift;
 pub mod sim;

@@ -44,9 +44,16 @@ pub fn robotics_assets_dir() -> Result<PathBuf, Error> {
 
 /// Path of a robot's MJCF file.
 pub fn model_path(robot: Robot) -> Result<PathBuf, Error> {
-    match robot.spec().assets {
-        crate::robot::Assets::Gymnasium => Ok(assets_dir()?.join(robot.spec().xml)),
-        crate::robot::Assets::Robotics => Ok(robotics_assets_dir()?.join(robot.spec().xml)),
+    mjcf_path(robot.spec().mjcf)
+}
+
+/// Path of an MJCF file: inside an installed package's assets, or on disk.
+pub fn mjcf_path(mjcf: crate::robot::Mjcf) -> Result<PathBuf, Error> {
+    use crate::robot::{Assets, Mjcf};
+    match mjcf {
+        Mjcf::Package { assets: Assets::Gymnasium, file } => Ok(assets_dir()?.join(file)),
+        Mjcf::Package { assets: Assets::Robotics, file } => Ok(robotics_assets_dir()?.join(file)),
+        Mjcf::Path(path) => Ok(path.to_owned()),
     }
 }
 

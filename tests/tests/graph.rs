@@ -106,7 +106,7 @@ fn observation_map_matches_the_simulation_state() {
             let want = match f.source {
                 ObsSource::Qpos(a) => env.qpos()[a],
                 ObsSource::Qvel(a) => env.qvel()[a].clamp(-10.0, 10.0),
-                ObsSource::CfrcExt { .. } => unreachable!("no contact forces in planar robots"),
+                ObsSource::CfrcExt { .. } | ObsSource::Sensor { .. } => unreachable!("no contact forces or sensors in these robots"),
                 ObsSource::Goal(k) => env.goal().expect("goal")[k] - start_grip.expect("arm")[k],
             };
             assert_eq!(obs[i], want, "{} obs[{i}] = {}", robot.id(), f.label);

@@ -1,4 +1,5 @@
-//! The Rust environments against gymnasium 1.4.0 (run from the repo-local venv): the same
+//! The Rust environments (every locomotion robot from its robot file, `robots/`) against
+//! gymnasium 1.4.0 (run from the repo-local venv): the same
 //! start state and the same actions give the same observation, reward, reward terms and
 //! episode end, step by step, for 5 random start states × 1000 steps per environment; and
 //! the Fetch arm against gymnasium-robotics 1.4.2's FetchReach-v4 and FetchReachDense-v4 (the
@@ -51,10 +52,15 @@ fn parity(robot: Robot) {
             worst = worst.max((s.reward - reward).abs());
             assert!((s.reward - reward).abs() <= TOL, "{} ep {e} step {t} reward {} vs {reward}", robot.id(), s.reward);
             let terms = &g["terms"];
-            let RewardTerms::Locomotion { reward_forward, reward_survive, reward_ctrl } = s.terms else {
+            let RewardTerms::Locomotion { reward_forward, reward_survive, reward_ctrl, reward_contact } = s.terms else {
                 panic!("{}: not locomotion terms", robot.id());
             };
-            let pairs = [("reward_forward", Some(reward_forward)), ("reward_ctrl", Some(reward_ctrl)), ("reward_survive", reward_survive)];
+            let pairs = [
+                ("reward_forward", Some(reward_forward)),
+                ("reward_ctrl", Some(reward_ctrl)),
+                ("reward_survive", reward_survive),
+                ("reward_contact", reward_contact),
+            ];
             for (name, ours) in pairs {
                 match (ours, terms.get(name).and_then(Value::as_f64)) {
                     (Some(a), Some(b)) => assert!((a - b).abs() <= TOL, "{name} at {e}/{t}: {a} vs {b}"),
@@ -76,7 +82,7 @@ fn parity(robot: Robot) {
         EPISODES,
         MAX_EPISODE_STEPS
     );
-    if robot != Robot::HalfCheetah {
+    if robot.spec().task.is_some_and(|t| t.health.is_some()) {
         assert!(terminations > 0, "random actions make {} fall: termination must be exercised", robot.id());
     }
 }
@@ -94,6 +100,19 @@ fn walker2d_matches_gymnasium() {
 #[test]
 fn hopper_matches_gymnasium() {
     parity(Robot::Hopper);
+}
+
+/// Ant-v5 from `robots/ant.toml`: a free root joint, the torso frame's x velocity, contact
+/// forces observed (clipped) and costed, the closed healthy height range.
+#[test]
+fn ant_matches_gymnasium() {
+    parity(Robot::Ant);
+}
+
+/// Swimmer-v5 from `robots/swimmer.toml`: the viscous fluid, no termination.
+#[test]
+fn swimmer_matches_gymnasium() {
+    parity(Robot::Swimmer);
 }
 
 fn fetch_parity(env_id: &str, reward: Reward) {

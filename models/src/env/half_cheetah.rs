@@ -40,16 +40,6 @@
 //!
 //! ## Version history
 //! * gnrel 0.1: matches gymnasium 1.4.0 `HalfCheetah-v5` with MuJoCo 3.17.0.
-use super::{Task, VelNoise};
-use crate::robot::Robot;
-
-/// HalfCheetah-v5's constants.
-pub const TASK: Task = Task {
-    robot: Robot::HalfCheetah,
-    frame_skip: 5,
-    forward_reward_weight: 1.0,
-    ctrl_cost_weight: 0.1,
-    reset_noise_scale: 0.1,
-    vel_noise: VelNoise::Normal,
-    health: None,
-};
+//!
+//! ## Constants
+//! The robot file `robots/half_cheetah.toml` (the built-in `--env` name reads it; `docs/robots.md`).

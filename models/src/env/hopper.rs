@@ -38,21 +38,6 @@
 //!
 //! ## Version history
 //! * gnrel 0.1: matches gymnasium 1.4.0 `Hopper-v5` with MuJoCo 3.17.0.
-use super::{Health, Task, VelNoise};
-use crate::robot::Robot;
-
-/// Hopper-v5's constants.
-pub const TASK: Task = Task {
-    robot: Robot::Hopper,
-    frame_skip: 4,
-    forward_reward_weight: 1.0,
-    ctrl_cost_weight: 1e-3,
-    reset_noise_scale: 5e-3,
-    vel_noise: VelNoise::Uniform,
-    health: Some(Health {
-        healthy_reward: 1.0,
-        z_range: (0.7, f64::INFINITY),
-        angle_range: (-0.2, 0.2),
-        state_range: Some((-100.0, 100.0)),
-    }),
-};
+//!
+//! ## Constants
+//! The robot file `robots/hopper.toml` (the built-in `--env` name reads it; `docs/robots.md`).

@@ -34,62 +34,139 @@ pub mod half_cheetah;
 pub mod hopper;
 pub mod walker2d;
 
+/// `(sensordata address, dimension)` of each named sensor.
+fn sensor_slices(model: &MjModel, names: &[&str]) -> Result<Vec<(usize, usize)>, Error> {
+    let (adr, dim) = (model.sensor_adr(), model.sensor_dim());
+    names
+        .iter()
+        .map(|name| {
+            let id = model
+                .name_to_id(MjtObjBase::mjOBJ_SENSOR, name)
+                .ok_or_else(|| Error::UnsupportedModel(format!("the observed sensor '{name}' is not in the model")))?;
+            Ok((adr[id] as usize, dim[id] as usize))
+        })
+        .collect()
+}
+
 /// Episode length limit (gymnasium's `max_episode_steps` for the locomotion environments; the
 /// longest episode of any environment: the Fetch arm's are [`fetch::EPISODE_STEPS`]).
 pub const MAX_EPISODE_STEPS: usize = 1000;
 
-/// Distribution of the reset noise added to `qvel`.
-#[derive(Clone, Copy, Debug)]
-pub enum VelNoise {
-    /// `scale · N(0, 1)` (HalfCheetah).
+/// Distribution of a reset noise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Noise {
+    /// `scale · N(0, 1)` (HalfCheetah's and Ant's `qvel`).
     Normal,
-    /// `U(−scale, scale)` (Walker2d, Hopper).
+    /// `U(−scale, scale)` (every `qpos`; Walker2d's, Hopper's and Swimmer's `qvel`).
     Uniform,
 }
 
-/// The "healthy" condition of the robots that can fall. All comparisons are strict, as in
-/// gymnasium's code (`min < x < max`).
-#[derive(Clone, Copy, Debug)]
+/// What the forward reward's velocity is the rate of change of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Position {
+    /// `qpos[i]` (the planar robots' root slider, Swimmer's front tip).
+    Qpos(usize),
+    /// The x coordinate of a body's frame, `xpos[body].x` (Ant-v5's `main_body`).
+    Body(&'static str),
+}
+
+/// The forward reward `weight · Δx / dt`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Forward {
+    /// Its weight.
+    pub weight: f64,
+    /// What x is.
+    pub of: Position,
+}
+
+/// The contact cost `weight · Σ clip(cfrc_ext, lo, hi)²` over every body (Ant-v5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactCost {
+    /// Its weight.
+    pub weight: f64,
+    /// The interval each contact force is clipped to.
+    pub clip: (f64, f64),
+}
+
+/// A state element (or elements) a healthy range bounds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StateRef {
+    /// `qpos[i]`.
+    Qpos(usize),
+    /// Every element of gymnasium's `state_vector()[from..]`, `[qpos, qvel][from..]` unclipped.
+    State {
+        /// The first element.
+        from: usize,
+    },
+}
+
+/// One healthy range: `lo < x < hi` (open, Walker2d and Hopper) or `lo ≤ x ≤ hi` (closed,
+/// Ant), as gymnasium's code compares.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HealthRange {
+    /// What is bounded.
+    pub of: StateRef,
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+    /// Whether the bounds are included.
+    pub closed: bool,
+}
+
+impl HealthRange {
+    fn holds(&self, x: f64) -> bool {
+        if self.closed { self.lo <= x && x <= self.hi } else { self.lo < x && x < self.hi }
+    }
+}
+
+/// The "healthy" condition of the robots that can fall: every range holds (and, with
+/// `finite`, every element of `[qpos, qvel]` is finite).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Health {
     /// Reward per step while healthy.
     pub healthy_reward: f64,
-    /// Open interval for the torso height `qpos[1]`.
-    pub z_range: (f64, f64),
-    /// Open interval for the torso angle `qpos[2]`.
-    pub angle_range: (f64, f64),
-    /// Open interval for every element of `[qpos[2..], qvel]` (unclipped), Hopper only.
-    pub state_range: Option<(f64, f64)>,
+    /// Whether the episode ends when the robot is unhealthy.
+    pub terminate_when_unhealthy: bool,
+    /// Whether every state element must be finite.
+    pub finite: bool,
+    /// The ranges.
+    pub ranges: &'static [HealthRange],
 }
 
-/// Constants of one environment.
-#[derive(Clone, Copy, Debug)]
+/// Constants of one locomotion environment: a robot file's `[task]` ([`crate::robot_file`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Task {
-    /// Which robot.
-    pub robot: Robot,
     /// MuJoCo steps per environment step.
     pub frame_skip: usize,
-    /// Weight of the forward-velocity reward.
-    pub forward_reward_weight: f64,
+    /// Steps of an episode (the time limit, at most [`MAX_EPISODE_STEPS`]).
+    pub episode_steps: usize,
+    /// The forward-velocity reward.
+    pub forward: Forward,
     /// Weight of the control cost `Σ a²`.
     pub ctrl_cost_weight: f64,
+    /// The contact cost, for robots that pay one.
+    pub contact_cost: Option<ContactCost>,
     /// Scale of the reset noise.
     pub reset_noise_scale: f64,
-    /// Distribution of the qvel reset noise (qpos noise is always uniform).
-    pub vel_noise: VelNoise,
-    /// Healthy condition, for robots that terminate when they fall.
+    /// Distribution of the qpos reset noise.
+    pub qpos_noise: Noise,
+    /// Distribution of the qvel reset noise.
+    pub vel_noise: Noise,
+    /// Healthy condition, for robots that can fall.
     pub health: Option<Health>,
 }
 
 impl Task {
-    /// The task of a locomotion environment gnrel implements.
+    /// The task of a locomotion robot.
     pub fn of(robot: Robot) -> Result<&'static Task, Error> {
-        match robot.require_env()? {
-            Robot::HalfCheetah => Ok(&half_cheetah::TASK),
-            Robot::Walker2d => Ok(&walker2d::TASK),
-            Robot::Hopper => Ok(&hopper::TASK),
-            Robot::Ant => Err(Error::NoEnvironment { name: "Ant-v5", valid: String::new() }),
-            Robot::FetchReach => Err(Error::UnsupportedModel("FetchReachJoints-v0 is a reaching task, not locomotion".into())),
-        }
+        robot.spec().task.as_ref().ok_or_else(|| Error::UnsupportedModel(format!("{} is a reaching task, not locomotion", robot.id())))
+    }
+
+    /// Whether MuJoCo's `cfrc_ext` must be computed after each step (the observation or the
+    /// reward reads it).
+    fn needs_contact_forces(&self, layout: &crate::robot::ObsLayout) -> bool {
+        self.contact_cost.is_some() || layout.cfrc_ext
     }
 }
 
@@ -106,6 +183,10 @@ pub enum RewardTerms {
         reward_survive: Option<f64>,
         /// `−ctrl_cost_weight · Σ a²`.
         reward_ctrl: f64,
+        /// `−contact_cost_weight · Σ clip(cfrc_ext)²` (robots that pay one; not serialised
+        /// otherwise).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        reward_contact: Option<f64>,
     },
     /// The Fetch arm.
     Reach {
@@ -116,11 +197,16 @@ pub enum RewardTerms {
 
 impl RewardTerms {
     /// The step reward: the terms summed in gymnasium's order, `(forward + survive) + ctrl`,
-    /// so that it equals gymnasium's `rewards − costs` exactly.
+    /// or `(forward + survive) − (ctrl cost + contact cost)` with a contact cost, so that it
+    /// equals gymnasium's `rewards − costs` exactly.
     pub fn total(&self) -> f64 {
         match *self {
-            RewardTerms::Locomotion { reward_forward, reward_survive: Some(s), reward_ctrl } => (reward_forward + s) + reward_ctrl,
-            RewardTerms::Locomotion { reward_forward, reward_survive: None, reward_ctrl } => reward_forward + reward_ctrl,
+            RewardTerms::Locomotion { reward_forward, reward_survive, reward_ctrl, reward_contact: Some(c) } => {
+                let rewards = reward_survive.map_or(reward_forward, |s| reward_forward + s);
+                rewards - (-reward_ctrl + -c)
+            }
+            RewardTerms::Locomotion { reward_forward, reward_survive: Some(s), reward_ctrl, reward_contact: None } => (reward_forward + s) + reward_ctrl,
+            RewardTerms::Locomotion { reward_forward, reward_survive: None, reward_ctrl, reward_contact: None } => reward_forward + reward_ctrl,
             RewardTerms::Reach { reward_distance } => reward_distance,
         }
     }
@@ -231,6 +317,14 @@ pub struct Env {
     dt: f64,
     steps: usize,
     warnings_seen: i64,
+    /// The observation layout.
+    layout: crate::robot::ObsLayout,
+    /// The body whose x the forward reward differentiates (`Position::Body`).
+    forward_body: Option<usize>,
+    /// `(sensordata address, dimension)` of every observed sensor, in observation order.
+    sensors: Vec<(usize, usize)>,
+    /// Whether `mj_rnePostConstraint` runs after each step (`cfrc_ext` is read).
+    contact_forces: bool,
 }
 
 const DIVERGENCE_WARNINGS: [(MjtWarning, &str); 3] = [
@@ -259,6 +353,7 @@ impl Env {
             let task = Task::of(robot)?;
             let model = if factors.physical() {
                 let mut m = crate::sim::load_xml_owned(&crate::sim::model_path(robot)?)?;
+                // (every robot's model is shifted the same way, whatever its file)
                 factors.apply(&mut m, true);
                 std::sync::Arc::new(m)
             } else {
@@ -273,7 +368,34 @@ impl Env {
             Dynamics::Reach(arm, _) => arm.qpos.clone(),
             Dynamics::Locomotion(_) => data.qpos().to_vec(),
         };
-        let mut env = Env { dynamics, graph, data, rng: Pcg64::seed_from_u64(seed), init_qpos, dt, steps: 0, warnings_seen: 0 };
+        let layout = robot.spec().obs;
+        let forward_body = match &dynamics {
+            Dynamics::Locomotion(Task { forward: Forward { of: Position::Body(name), .. }, .. }) => Some(
+                data.model()
+                    .name_to_id(MjtObjBase::mjOBJ_BODY, name)
+                    .ok_or_else(|| Error::UnsupportedModel(format!("the forward reward's body '{name}' is not in the model")))?,
+            ),
+            _ => None,
+        };
+        let sensors = sensor_slices(data.model(), layout.sensors)?;
+        let contact_forces = match &dynamics {
+            Dynamics::Locomotion(task) => task.needs_contact_forces(&layout),
+            Dynamics::Reach(..) => false,
+        };
+        let mut env = Env {
+            dynamics,
+            graph,
+            data,
+            rng: Pcg64::seed_from_u64(seed),
+            init_qpos,
+            dt,
+            steps: 0,
+            warnings_seen: 0,
+            layout,
+            forward_body,
+            sensors,
+            contact_forces,
+        };
         env.warnings_seen = env.warning_count();
         Ok(env)
     }
@@ -341,17 +463,17 @@ impl Env {
             }
         };
         let scale = task.reset_noise_scale;
-        let qpos: Vec<f64> = self.init_qpos.iter().map(|q| q + self.rng.random_range(-scale..=scale)).collect();
+        let rng = &mut self.rng;
+        let mut draw = |noise: Noise| match noise {
+            Noise::Normal => {
+                let n: f64 = StandardNormal.sample(rng);
+                scale * n
+            }
+            Noise::Uniform => rng.random_range(-scale..=scale),
+        };
+        let qpos: Vec<f64> = self.init_qpos.iter().map(|q| q + draw(task.qpos_noise)).collect();
         let nv = self.data.qvel().len();
-        let qvel: Vec<f64> = (0..nv)
-            .map(|_| match task.vel_noise {
-                VelNoise::Normal => {
-                    let n: f64 = StandardNormal.sample(&mut self.rng);
-                    scale * n
-                }
-                VelNoise::Uniform => self.rng.random_range(-scale..=scale),
-            })
-            .collect();
+        let qvel: Vec<f64> = (0..nv).map(|_| draw(task.vel_noise)).collect();
         // Lengths come from the model itself, so this cannot fail.
         self.reset_to(&qpos, &qvel).unwrap_or_default()
     }
@@ -370,28 +492,53 @@ impl Env {
         Ok(self.observe())
     }
 
-    /// The current observation (gymnasium's `_get_obs`).
+    /// The current observation (gymnasium's `_get_obs`): `qpos[skip..]`, `qvel` (clipped
+    /// where the robot clips), the contact forces of every body but the world (clipped where the
+    /// robot clips), then the named sensors' readings.
     pub fn observe(&self) -> Vec<f64> {
-        let task = match &self.dynamics {
-            Dynamics::Locomotion(task) => task,
-            Dynamics::Reach(arm, goal) => return arm.joint_observation(&self.data, goal),
-        };
-        let layout = task.robot.spec().obs;
+        if let Dynamics::Reach(arm, goal) = &self.dynamics {
+            return arm.joint_observation(&self.data, goal);
+        }
+        let layout = &self.layout;
         let mut obs = Vec::with_capacity(self.obs_dim());
         obs.extend_from_slice(&self.data.qpos()[layout.qpos_skip..]);
         match layout.qvel_clip {
             Some(c) => obs.extend(self.data.qvel().iter().map(|v| v.clamp(-c, c))),
             None => obs.extend_from_slice(self.data.qvel()),
         }
+        if layout.cfrc_ext {
+            let forces = self.data.cfrc_ext().iter().skip(1).flatten();
+            match layout.cfrc_clip {
+                Some((lo, hi)) => obs.extend(forces.map(|f| f.clamp(lo, hi))),
+                None => obs.extend(forces),
+            }
+        }
+        let data = self.data.sensordata();
+        for &(adr, dim) in &self.sensors {
+            obs.extend_from_slice(&data[adr..adr + dim]);
+        }
         obs
     }
 
     fn is_healthy(&self, h: &Health) -> bool {
-        let q = self.data.qpos();
-        let (z, angle) = (q[1], q[2]);
-        let inside = |x: f64, (lo, hi): (f64, f64)| lo < x && x < hi;
-        let state_ok = h.state_range.is_none_or(|r| q[2..].iter().chain(self.data.qvel()).all(|&x| inside(x, r)));
-        state_ok && inside(z, h.z_range) && inside(angle, h.angle_range)
+        let (q, v) = (self.data.qpos(), self.data.qvel());
+        if h.finite && !q.iter().chain(v).all(|x| x.is_finite()) {
+            return false;
+        }
+        h.ranges.iter().all(|r| match r.of {
+            StateRef::Qpos(i) => r.holds(q[i]),
+            StateRef::State { from } => q.iter().chain(v).skip(from).all(|&x| r.holds(x)),
+        })
+    }
+
+    /// The x that the forward reward differentiates.
+    fn forward_x(&self, of: Position) -> f64 {
+        match (of, self.forward_body) {
+            (Position::Body(_), Some(b)) => self.data.xpos()[b][0],
+            (Position::Qpos(i), _) => self.data.qpos()[i],
+            // `Env::shifted` resolves every body position; there is no other case.
+            (Position::Body(_), None) => f64::NAN,
+        }
     }
 
     /// Applies `action` for one environment step.
@@ -406,29 +553,40 @@ impl Env {
             Dynamics::Locomotion(task) => *task,
             Dynamics::Reach(arm, goal) => return reach_step(arm, goal, &mut self.data, &mut self.warnings_seen, &mut self.steps, action),
         };
-        let x_before = self.data.qpos()[0];
+        let x_before = self.forward_x(task.forward.of);
         self.data.ctrl_mut().copy_from_slice(action);
         for _ in 0..task.frame_skip {
             self.data.step();
             self.check_divergence()?;
         }
+        if self.contact_forces {
+            // gymnasium's `mj_rnePostConstraint` after stepping: it fills `cfrc_ext` (read by the
+            // observation or the contact cost), nothing that feeds back into the dynamics.
+            self.data.rne_post_constraint();
+        }
         self.steps += 1;
-        let x_after = self.data.qpos()[0];
+        let x_after = self.forward_x(task.forward.of);
         let x_velocity = (x_after - x_before) / self.dt;
         let squares: Vec<f64> = action.iter().map(|a| a * a).collect();
         let ctrl_cost = task.ctrl_cost_weight * numpy_sum(&squares);
+        let contact_cost = task.contact_cost.map(|c| {
+            let (lo, hi) = c.clip;
+            let squares: Vec<f64> = self.data.cfrc_ext().iter().flatten().map(|f| f.clamp(lo, hi)).map(|f| f * f).collect();
+            c.weight * numpy_sum(&squares)
+        });
         let healthy = task.health.map(|h| (h, self.is_healthy(&h)));
         let terms = RewardTerms::Locomotion {
-            reward_forward: task.forward_reward_weight * x_velocity,
+            reward_forward: task.forward.weight * x_velocity,
             reward_survive: healthy.map(|(h, ok)| if ok { h.healthy_reward } else { 0.0 }),
             reward_ctrl: -ctrl_cost,
+            reward_contact: contact_cost.map(|c| -c),
         };
         Ok(Step {
             obs: self.observe(),
             reward: terms.total(),
             terms,
-            terminated: healthy.is_some_and(|(_, ok)| !ok),
-            truncated: self.steps >= MAX_EPISODE_STEPS,
+            terminated: healthy.is_some_and(|(h, ok)| !ok && h.terminate_when_unhealthy),
+            truncated: self.steps >= task.episode_steps,
             x_velocity: Some(x_velocity),
             success: None,
         })

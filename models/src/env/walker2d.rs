@@ -42,16 +42,6 @@
 //!
 //! ## Version history
 //! * gnrel 0.1: matches gymnasium 1.4.0 `Walker2d-v5` with MuJoCo 3.17.0.
-use super::{Health, Task, VelNoise};
-use crate::robot::Robot;
-
-/// Walker2d-v5's constants.
-pub const TASK: Task = Task {
-    robot: Robot::Walker2d,
-    frame_skip: 4,
-    forward_reward_weight: 1.0,
-    ctrl_cost_weight: 1e-3,
-    reset_noise_scale: 5e-3,
-    vel_noise: VelNoise::Uniform,
-    health: Some(Health { healthy_reward: 1.0, z_range: (0.8, 2.0), angle_range: (-1.0, 1.0), state_range: None }),
-};
+//!
+//! ## Constants
+//! The robot file `robots/walker2d.toml` (the built-in `--env` name reads it; `docs/robots.md`).

@@ -1,0 +1,441 @@
+//! Robot files: a robot described by its MJCF and a small TOML file, format `gnrel-robot/1`.
+//!
+//! The reference, table by table, is `docs/robots.md`; the built-in robots' files are in
+//! `robots/`, the worked example of a robot in no benchmark in `examples/robots/`. A robot
+//! file is untrusted input: [`read`] takes a regular file of at most [`MAX_BYTES`], [`parse`]
+//! turns it into a [`RobotSpec`] (unknown keys, wrong types, out-of-range or non-finite
+//! numbers refused), [`check_model`] compiles its MJCF and checks every name and index it
+//! gives against the model and the graph against the runtime's capacities. Every refusal is
+//! [`Error::RobotFile`]: the file, the key, what is wrong.
+//!
+//! ```toml
+//! format = "gnrel-robot/1"
+//!
+//! [robot]
+//! name = "Ant-v5"                 # the id blobs, reports and --env use
+//! alias = "ant"                   # optional; default: the name
+//! mjcf = "gymnasium:ant.xml"      # or a path relative to this file
+//!
+//! [task]
+//! template = "locomotion"
+//! frame_skip = 5
+//! episode_steps = 1000
+//! forward_reward = { weight = 1.0, velocity_of = "body:torso" }   # or "qpos[0]"
+//! ctrl_cost = { weight = 0.5 }
+//! contact_cost = { weight = 5e-4, clip = [-1.0, 1.0] }           # optional
+//! healthy = { reward = 1.0, terminate_when_unhealthy = true, finite = true,
+//!             ranges = [{ of = "qpos[2]", closed = [0.2, 1.0] }] }  # optional
+//! reset_noise = { scale = 0.1, qpos = "uniform", qvel = "normal" }
+//!
+//! [observation]
+//! exclude_qpos = 2
+//! qvel_clip = 10.0                # optional
+//! cfrc_ext = { clip = [-1.0, 1.0] }   # optional: contact forces of every body but the world
+//! sensors = ["imu_gyro"]          # optional: named MJCF sensors
+//!
+//! [components]                    # optional: body name = component name
+//! torso = "body"
+//! ```
+use crate::env::{ContactCost, Forward, Health, HealthRange, Noise, Position, StateRef, Task};
+use crate::error::Error;
+use crate::robot::{Assets, Mjcf, ObsLayout, Robot, RobotSpec, Source};
+use mujoco_rs::prelude::MjtObjBase;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The format line every robot file starts with.
+pub const FORMAT: &str = "gnrel-robot/1";
+/// The largest robot file read (64 KiB: a robot file is a few dozen lines).
+pub const MAX_BYTES: u64 = 64 << 10;
+/// The most named sensors one robot file observes.
+pub const MAX_SENSORS: usize = 64;
+/// The largest `frame_skip`.
+pub const MAX_FRAME_SKIP: usize = 1000;
+
+/// The typed refusal of `path` at `key`.
+pub fn refuse(path: &Path, key: &str, why: impl Into<String>) -> Error {
+    Error::RobotFile { path: path.to_owned(), key: key.to_owned(), why: why.into() }
+}
+
+/// Reads a robot file: a regular file of at most [`MAX_BYTES`] of UTF-8; its text and SHA-256.
+pub fn read(path: &Path) -> Result<(String, [u8; 32]), Error> {
+    let no = |why: String| refuse(path, "-", why);
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(no("no such file".into())),
+        Err(e) => return Err(no(e.to_string())),
+        Ok(m) if m.is_dir() => return Err(no("a directory, not a robot file".into())),
+        Ok(m) if !m.is_file() => return Err(no("not a regular file (a FIFO or device is not read)".into())),
+        Ok(m) if m.len() > MAX_BYTES => return Err(no(format!("{} bytes, more than the {MAX_BYTES} a robot file may have", m.len()))),
+        Ok(_) => {}
+    }
+    let bytes = std::fs::read(path).map_err(|e| no(e.to_string()))?;
+    if bytes.len() as u64 > MAX_BYTES {
+        return Err(no(format!("more than the {MAX_BYTES} bytes a robot file may have")));
+    }
+    use sha2::Digest;
+    let sha256: [u8; 32] = sha2::Sha256::digest(&bytes).into();
+    let text = String::from_utf8(bytes).map_err(|_| no("not UTF-8 text (a robot file is TOML)".into()))?;
+    Ok((text, sha256))
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    format: String,
+    robot: RobotTable,
+    task: TaskTable,
+    observation: ObsTable,
+    #[serde(default)]
+    components: BTreeMap<String, String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotTable {
+    name: String,
+    alias: Option<String>,
+    mjcf: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskTable {
+    template: String,
+    frame_skip: usize,
+    episode_steps: usize,
+    forward_reward: ForwardTable,
+    ctrl_cost: CtrlTable,
+    contact_cost: Option<ContactTable>,
+    healthy: Option<HealthyTable>,
+    reset_noise: NoiseTable,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ForwardTable {
+    weight: f64,
+    velocity_of: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CtrlTable {
+    weight: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ContactTable {
+    weight: f64,
+    clip: [f64; 2],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HealthyTable {
+    reward: f64,
+    terminate_when_unhealthy: bool,
+    #[serde(default)]
+    finite: bool,
+    #[serde(default)]
+    ranges: Vec<RangeTable>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RangeTable {
+    of: String,
+    open: Option<[f64; 2]>,
+    closed: Option<[f64; 2]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NoiseTable {
+    scale: f64,
+    qpos: String,
+    qvel: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObsTable {
+    #[serde(default)]
+    exclude_qpos: usize,
+    qvel_clip: Option<f64>,
+    cfrc_ext: Option<CfrcTable>,
+    #[serde(default)]
+    sensors: Vec<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CfrcTable {
+    clip: Option<[f64; 2]>,
+}
+
+fn leak(s: &str) -> &'static str {
+    Box::leak(s.to_owned().into_boxed_str())
+}
+
+/// Parses a robot file's text into the robot's facts (no MJCF is read: [`check_model`] does
+/// that). `path` names the file in errors and anchors a relative `mjcf`.
+pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<RobotSpec, Error> {
+    let de = toml::Deserializer::parse(text).map_err(|e| toml_error(path, text, e))?;
+    let file: File = serde_path_to_error::deserialize(de).map_err(|e| {
+        let key = e.path().to_string();
+        let inner = e.into_inner();
+        refuse(path, if key == "." { "-" } else { &key }, toml_message(text, &inner))
+    })?;
+    let no = |key: &str, why: String| refuse(path, key, why);
+    if file.format != FORMAT {
+        return Err(no("format", format!("'{}' is not a format this gnrel reads (it reads \"{FORMAT}\")", file.format)));
+    }
+    let r = &file.robot;
+    let name_ok = |s: &str| !s.is_empty() && s.len() <= 64 && s.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+    if !name_ok(&r.name) {
+        return Err(no("robot.name", format!("'{}': 1–64 ASCII letters, digits, '-', '_' or '.'", r.name)));
+    }
+    let alias = r.alias.clone().unwrap_or_else(|| r.name.clone());
+    if !name_ok(&alias) {
+        return Err(no("robot.alias", format!("'{alias}': 1–64 ASCII letters, digits, '-', '_' or '.'")));
+    }
+    let mjcf = mjcf_of(&r.mjcf, path).map_err(|why| no("robot.mjcf", why))?;
+
+    let t = &file.task;
+    if t.template != "locomotion" {
+        return Err(no("task.template", format!("'{}' is not a template (templates: locomotion)", t.template)));
+    }
+    if !(1..=MAX_FRAME_SKIP).contains(&t.frame_skip) {
+        return Err(no("task.frame_skip", format!("{} is not in 1..={MAX_FRAME_SKIP}", t.frame_skip)));
+    }
+    if !(1..=crate::env::MAX_EPISODE_STEPS).contains(&t.episode_steps) {
+        return Err(no("task.episode_steps", format!("{} is not in 1..={}", t.episode_steps, crate::env::MAX_EPISODE_STEPS)));
+    }
+    let weight = |key: &str, w: f64| -> Result<f64, Error> {
+        if w.is_finite() && w.abs() <= 1e6 { Ok(w) } else { Err(no(key, format!("{w} is not a finite weight of at most 1e6 in magnitude"))) }
+    };
+    let forward = Forward {
+        weight: weight("task.forward_reward.weight", t.forward_reward.weight)?,
+        of: position_of(&t.forward_reward.velocity_of).map_err(|why| no("task.forward_reward.velocity_of", why))?,
+    };
+    let ctrl_cost_weight = weight("task.ctrl_cost.weight", t.ctrl_cost.weight)?;
+    if ctrl_cost_weight < 0.0 {
+        return Err(no("task.ctrl_cost.weight", format!("{ctrl_cost_weight} is negative (a cost's weight is ≥ 0)")));
+    }
+    let contact_cost = match &t.contact_cost {
+        None => None,
+        Some(c) => {
+            let w = weight("task.contact_cost.weight", c.weight)?;
+            if w < 0.0 {
+                return Err(no("task.contact_cost.weight", format!("{w} is negative (a cost's weight is ≥ 0)")));
+            }
+            Some(ContactCost { weight: w, clip: interval("task.contact_cost.clip", c.clip, path)? })
+        }
+    };
+    let health = match &t.healthy {
+        None => None,
+        Some(h) => {
+            let mut ranges = Vec::with_capacity(h.ranges.len());
+            for (i, r) in h.ranges.iter().enumerate() {
+                let key = format!("task.healthy.ranges[{i}]");
+                let of = state_ref(&r.of).map_err(|why| no(&format!("{key}.of"), why))?;
+                let (bounds, closed) = match (r.open, r.closed) {
+                    (Some(b), None) => (b, false),
+                    (None, Some(b)) => (b, true),
+                    _ => return Err(no(&key, "give exactly one of open = [lo, hi] (lo < x < hi) or closed = [lo, hi] (lo ≤ x ≤ hi)".into())),
+                };
+                let [lo, hi] = bounds;
+                if lo.is_nan() || hi.is_nan() || lo >= hi {
+                    return Err(no(&key, format!("[{lo}, {hi}] is not an interval (lo < hi, no NaN; ±inf allowed)")));
+                }
+                ranges.push(HealthRange { of, lo, hi, closed });
+            }
+            if ranges.is_empty() && !h.finite {
+                return Err(no("task.healthy", "a healthy condition needs ranges or finite = true".into()));
+            }
+            Some(Health {
+                healthy_reward: weight("task.healthy.reward", h.reward)?,
+                terminate_when_unhealthy: h.terminate_when_unhealthy,
+                finite: h.finite,
+                ranges: Box::leak(ranges.into_boxed_slice()),
+            })
+        }
+    };
+    let n = &t.reset_noise;
+    if !(n.scale.is_finite() && (0.0..=10.0).contains(&n.scale)) {
+        return Err(no("task.reset_noise.scale", format!("{} is not in [0, 10]", n.scale)));
+    }
+    let task = Task {
+        frame_skip: t.frame_skip,
+        episode_steps: t.episode_steps,
+        forward,
+        ctrl_cost_weight,
+        contact_cost,
+        reset_noise_scale: n.scale,
+        qpos_noise: noise(&n.qpos).map_err(|why| no("task.reset_noise.qpos", why))?,
+        vel_noise: noise(&n.qvel).map_err(|why| no("task.reset_noise.qvel", why))?,
+        health,
+    };
+
+    let o = &file.observation;
+    if let Some(c) = o.qvel_clip
+        && !(c.is_finite() && c > 0.0)
+    {
+        return Err(no("observation.qvel_clip", format!("{c} is not a finite bound > 0")));
+    }
+    if o.sensors.len() > MAX_SENSORS {
+        return Err(no("observation.sensors", format!("{} sensors, more than the {MAX_SENSORS} a robot file observes", o.sensors.len())));
+    }
+    for (i, s) in o.sensors.iter().enumerate() {
+        if s.is_empty() || o.sensors[..i].contains(s) {
+            return Err(no(&format!("observation.sensors[{i}]"), format!("'{s}' is empty or given twice")));
+        }
+    }
+    let cfrc_clip = match &o.cfrc_ext {
+        Some(CfrcTable { clip: Some(c) }) => Some(interval("observation.cfrc_ext.clip", *c, path)?),
+        _ => None,
+    };
+    let sensors: Vec<&'static str> = o.sensors.iter().map(|s| leak(s)).collect();
+    let rename: Vec<(&'static str, &'static str)> = file.components.iter().map(|(b, c)| (leak(b), leak(c))).collect();
+    for (body, name) in &rename {
+        if !name_ok(name) || *name == "goal" {
+            return Err(no(&format!("components.{body}"), format!("'{name}': 1–64 ASCII letters, digits, '-', '_' or '.' (not 'goal')")));
+        }
+    }
+    let obs = ObsLayout {
+        qpos_skip: o.exclude_qpos,
+        qvel_clip: o.qvel_clip,
+        cfrc_ext: o.cfrc_ext.is_some(),
+        cfrc_clip,
+        sensors: Box::leak(sensors.into_boxed_slice()),
+        joints: &[],
+        goal: false,
+        rename: Box::leak(rename.into_boxed_slice()),
+    };
+    Ok(RobotSpec { robot, id: leak(&r.name), alias: leak(&alias), mjcf, obs, task: Some(task), source })
+}
+
+fn interval(key: &str, [lo, hi]: [f64; 2], path: &Path) -> Result<(f64, f64), Error> {
+    if lo.is_nan() || hi.is_nan() || lo >= hi {
+        return Err(refuse(path, key, format!("[{lo}, {hi}] is not an interval (lo < hi, no NaN)")));
+    }
+    Ok((lo, hi))
+}
+
+fn mjcf_of(text: &str, path: &Path) -> Result<Mjcf, String> {
+    let package = |rest: &str, assets| -> Result<Mjcf, String> {
+        let file = Path::new(rest);
+        if rest.is_empty() || file.is_absolute() || file.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
+            return Err(format!("'{text}': a package file is a relative path inside its assets, without '..'"));
+        }
+        Ok(Mjcf::Package { assets, file: leak(rest) })
+    };
+    if let Some(rest) = text.strip_prefix("gymnasium:") {
+        return package(rest, Assets::Gymnasium);
+    }
+    if let Some(rest) = text.strip_prefix("gymnasium-robotics:") {
+        return package(rest, Assets::Robotics);
+    }
+    if text.is_empty() {
+        return Err("empty: the MJCF file's path, relative to the robot file (or gymnasium:FILE)".into());
+    }
+    let dir = path.parent().unwrap_or(Path::new(""));
+    Ok(Mjcf::Path(Box::leak(dir.join(text).into_boxed_path())))
+}
+
+/// `qpos[i]` → [`Position::Qpos`]; `body:NAME` → [`Position::Body`].
+fn position_of(text: &str) -> Result<Position, String> {
+    if let Some(name) = text.strip_prefix("body:") {
+        return if name.is_empty() { Err("body: needs a body name".into()) } else { Ok(Position::Body(leak(name))) };
+    }
+    index_of(text, "qpos").map(Position::Qpos).ok_or_else(|| format!("'{text}': expected qpos[INDEX] or body:NAME"))
+}
+
+/// `qpos[i]` → [`StateRef::Qpos`]; `state[i:]` → [`StateRef::State`] (`[qpos, qvel][i..]`).
+fn state_ref(text: &str) -> Result<StateRef, String> {
+    if let Some(from) = text.strip_prefix("state[").and_then(|r| r.strip_suffix(":]")) {
+        return from.parse().map(|from| StateRef::State { from }).map_err(|_| format!("'{text}': expected state[INDEX:]"));
+    }
+    index_of(text, "qpos").map(StateRef::Qpos).ok_or_else(|| format!("'{text}': expected qpos[INDEX] or state[INDEX:]"))
+}
+
+fn index_of(text: &str, array: &str) -> Option<usize> {
+    text.strip_prefix(array)?.strip_prefix('[')?.strip_suffix(']')?.parse().ok()
+}
+
+fn noise(text: &str) -> Result<Noise, String> {
+    match text {
+        "uniform" => Ok(Noise::Uniform),
+        "normal" => Ok(Noise::Normal),
+        _ => Err(format!("'{text}': expected uniform (U(−scale, scale)) or normal (scale · N(0, 1))")),
+    }
+}
+
+fn toml_message(text: &str, e: &toml::de::Error) -> String {
+    let at = e.span().map(|s| {
+        let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
+        format!(" (line {line})")
+    });
+    format!("{}{}", e.message().trim_end(), at.unwrap_or_default())
+}
+
+fn toml_error(path: &Path, text: &str, e: toml::de::Error) -> Error {
+    refuse(path, "-", format!("not valid TOML: {}", toml_message(text, &e)))
+}
+
+/// Compiles the robot's MJCF and checks the file against it: every named body, joint and
+/// sensor exists, every index is in range, every actuator drives a joint, and the graph fits
+/// the runtime's capacities. Nothing is simulated.
+pub fn check_model(spec: &RobotSpec, path: &Path) -> Result<(), Error> {
+    let no = |key: &str, why: String| refuse(path, key, why);
+    let mjcf_path = crate::sim::mjcf_path(spec.mjcf)?;
+    let model = crate::sim::load_xml(&mjcf_path).map_err(|e| no("robot.mjcf", e.to_string()))?;
+    let m = model.ffi();
+    let (nq, nv) = (m.nq as usize, m.nv as usize);
+    if spec.obs.qpos_skip > nq {
+        return Err(no("observation.exclude_qpos", format!("{} > the model's {nq} qpos coordinates", spec.obs.qpos_skip)));
+    }
+    let Some(task) = spec.task else { return Ok(()) };
+    match task.forward.of {
+        Position::Qpos(i) if i >= nq => return Err(no("task.forward_reward.velocity_of", format!("qpos[{i}]: the model has {nq} qpos coordinates"))),
+        Position::Body(b) if model.name_to_id(MjtObjBase::mjOBJ_BODY, b).is_none() => {
+            return Err(no("task.forward_reward.velocity_of", format!("the model has no body '{b}'")));
+        }
+        _ => {}
+    }
+    if let Some(h) = task.health {
+        for (i, r) in h.ranges.iter().enumerate() {
+            let bad = match r.of {
+                StateRef::Qpos(q) => (q >= nq).then(|| format!("qpos[{q}]: the model has {nq} qpos coordinates")),
+                StateRef::State { from } => (from >= nq + nv).then(|| format!("state[{from}:]: the state has {} elements", nq + nv)),
+            };
+            if let Some(why) = bad {
+                return Err(no(&format!("task.healthy.ranges[{i}].of"), why));
+            }
+        }
+    }
+    for (i, s) in spec.obs.sensors.iter().enumerate() {
+        if model.name_to_id(MjtObjBase::mjOBJ_SENSOR, s).is_none() {
+            return Err(no(&format!("observation.sensors[{i}]"), format!("the model has no sensor '{s}'")));
+        }
+    }
+    for (body, _) in spec.obs.rename {
+        if model.name_to_id(MjtObjBase::mjOBJ_BODY, body).is_none_or(|b| b == 0) {
+            return Err(no(&format!("components.{body}"), format!("the model has no body '{body}' (besides the world)")));
+        }
+    }
+    let graph = crate::graph::RobotGraph::from_model(&model, spec.id, spec.obs).map_err(|e| {
+        let key = match &e {
+            Error::UnsupportedModel(w) if w.contains("actuator") => "robot.mjcf (actuators)",
+            Error::UnsupportedModel(w) if w.contains("sensor") => "observation.sensors",
+            _ => "robot.mjcf",
+        };
+        no(key, e.to_string())
+    })?;
+    if graph.actions.is_empty() {
+        return Err(no("robot.mjcf (actuators)", "the model has no actuator: there is nothing to control".into()));
+    }
+    graph.fits_runtime().map_err(|why| no("robot.mjcf", why))
+}
