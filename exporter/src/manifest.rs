@@ -2,7 +2,7 @@
 //! came from) and the open JSON dump of topology and weights ([`PolicyJson`], schema:
 //! `docs/policy-json.md`).
 use crate::PolicyWeights;
-use gnrel_runtime::blob::{FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, FORMAT_VERSION_TABLE, LAYER_NAMES};
+use gnrel_runtime::blob::LAYER_NAMES;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -636,11 +636,11 @@ impl PolicyJson {
         PolicyJson {
             schema: "gnrel-policy-json".into(),
             schema_version: JSON_SCHEMA_VERSION,
-            blob_format_version: match (p.topology.fault_table.is_empty(), p.topology.detector.is_empty()) {
-                (_, false) => FORMAT_VERSION,
-                (false, true) => FORMAT_VERSION_TABLE,
-                (true, true) => FORMAT_VERSION_NO_TABLE,
-            },
+            blob_format_version: gnrel_runtime::blob::version_for(
+                !p.topology.fault_table.is_empty(),
+                !p.topology.detector.is_empty(),
+                !p.topology.robot_file.is_empty(),
+            ),
             environment: p.topology.robot.clone(),
             aggregation: p.aggregation.name().into(),
             width: p.width,

@@ -24,6 +24,12 @@ pub enum Error {
         /// What is wrong.
         why: String,
     },
+    /// A policy (or run, or report) of one robot given with another robot's file.
+    #[error("robot mismatch: {why}")]
+    RobotMismatch {
+        /// What differs.
+        why: String,
+    },
     /// The robot's graph exists but gnrel has no environment (dynamics/reward) for it.
     #[error("'{name}' has a robot graph but no gnrel environment; environments exist for: {valid}")]
     NoEnvironment {

@@ -244,6 +244,9 @@ pub struct RobotGraph {
     pub edge_width: usize,
     /// Feature width of every node.
     pub node_width: usize,
+    /// SHA-256 of the robot file, for a robot from a user's file (recorded in its blobs).
+    #[serde(skip)]
+    pub robot_file: Option<[u8; 32]>,
 }
 
 fn name_or(model: &MjModel, kind: MjtObjBase, id: usize, fallback: impl FnOnce() -> String) -> String {
@@ -256,8 +259,14 @@ fn name_or(model: &MjModel, kind: MjtObjBase, id: usize, fallback: impl FnOnce()
 impl RobotGraph {
     /// Loads the robot's model from the installed assets and builds its graph.
     pub fn for_robot(robot: Robot) -> Result<Self, Error> {
-        let model = crate::sim::load_robot(robot)?;
-        Self::from_model(&model, robot.id(), robot.spec().obs)
+        Self::of_robot(&*crate::sim::load_robot(robot)?, robot)
+    }
+
+    /// The graph of `robot` on its compiled (possibly changed) model.
+    pub fn of_robot(model: &MjModel, robot: Robot) -> Result<Self, Error> {
+        let mut g = Self::from_model(model, robot.id(), robot.spec().obs)?;
+        g.robot_file = robot.file_sha256();
+        Ok(g)
     }
 
     /// Builds the graph of a compiled model whose observation follows `layout`: the body tree,
@@ -293,6 +302,7 @@ impl RobotGraph {
             edge_qpos_slots: q_slots,
             edge_width: q_slots + v_slots,
             node_width,
+            robot_file: None,
         })
     }
 

@@ -228,6 +228,59 @@ impl Robot {
             .ok_or_else(|| Error::UnknownRobot { name: name.to_owned(), valid: valid_names() })
     }
 
+    /// How a run's configuration names this robot (its `env`): the built-in name, or for a
+    /// robot from a user's file `FILE@sha256:HEX` — the file's path and digest, so that a
+    /// resumed or exported run reads the same robot file or is refused.
+    pub fn config_name(self) -> String {
+        match self.spec().source {
+            Source::File { path, sha256 } => format!("{}@sha256:{}", path.display(), hex(&sha256)),
+            _ => self.spec().alias.to_owned(),
+        }
+    }
+
+    /// The robot a configuration's `env` names ([`Robot::config_name`]): a robot name, or a
+    /// robot file with its digest, loaded and checked to have that digest.
+    pub fn resolve(env: &str) -> Result<Self, Error> {
+        let Some((file, digest)) = env.rsplit_once("@sha256:") else { return Robot::from_name(env) };
+        let robot = Robot::load(Path::new(file))?;
+        let have = robot.file_sha256().map(|d| hex(&d)).unwrap_or_default();
+        if have != digest {
+            return Err(Error::RobotMismatch { why: format!("the run was made with {file} of SHA-256 {digest}; the file now has {have}") });
+        }
+        Ok(robot)
+    }
+
+    /// The robot a policy was exported for: its blob's robot name and robot file digest. A
+    /// built-in robot is found by name; a robot from a user's file must have been loaded
+    /// ([`Robot::load`], the CLI's `--robot FILE`) from a file with the digest the blob
+    /// records — any other is refused.
+    pub fn of_policy(name: &str, robot_file: Option<&[u8; 32]>) -> Result<Self, Error> {
+        let hex = |d: &[u8; 32]| hex(&d[..8]);
+        let found = Robot::from_name(name);
+        match (found, robot_file) {
+            (Ok(robot), None) if robot.file_sha256().is_none() => Ok(robot),
+            (Ok(robot), Some(want)) if robot.file_sha256().as_ref() == Some(want) => Ok(robot),
+            (Ok(robot), Some(want)) => Err(Error::RobotMismatch {
+                why: match robot.file_path() {
+                    Some(p) => format!(
+                        "the policy was exported for the robot file of '{name}' with SHA-256 {}…; {} has {}…",
+                        hex(want),
+                        p.display(),
+                        robot.file_sha256().map(|d| hex(&d)).unwrap_or_default()
+                    ),
+                    None => format!("the policy was exported for a robot file named '{name}', not for the built-in robot"),
+                },
+            }),
+            (Ok(robot), None) => Err(Error::RobotMismatch {
+                why: format!("the policy is for the built-in robot '{name}'; the robot file {} describes another", robot.file_path().map(|p| p.display().to_string()).unwrap_or_default()),
+            }),
+            (Err(_), Some(want)) => Err(Error::RobotMismatch {
+                why: format!("the policy is for '{name}', described by a robot file (SHA-256 {}…): give that file with --robot FILE", hex(want)),
+            }),
+            (Err(e), None) => Err(e),
+        }
+    }
+
     /// Reads, checks and registers a robot file (see [`crate::robot_file`]): a regular file of
     /// at most [`crate::robot_file::MAX_BYTES`], parsed into its type, its MJCF compiled and
     /// every name it gives checked against the model, its graph within the runtime's
@@ -304,6 +357,11 @@ impl Robot {
     pub fn require_env(self) -> Result<Self, Error> {
         Ok(self)
     }
+}
+
+/// Lower-case hexadecimal.
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 fn leak_path(path: &Path) -> &'static Path {

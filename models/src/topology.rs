@@ -45,6 +45,7 @@ impl RobotGraph {
             epsilon: DEFAULT_EPSILON,
             fault_table: Vec::new(),
             detector: Vec::new(),
+            robot_file: self.robot_file.map_or_else(Vec::new, |d| d.to_vec()),
         }
     }
 }

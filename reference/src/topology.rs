@@ -52,6 +52,8 @@ pub struct Topology {
     pub fault_table: Vec<u8>,
     /// The detector profile section (`gnrel_runtime::detect`), empty for none.
     pub detector: Vec<u8>,
+    /// SHA-256 of the robot file of a robot from a user's file; empty for a built-in robot.
+    pub robot_file: Vec<u8>,
 }
 
 impl Topology {
@@ -106,6 +108,7 @@ impl Topology {
             epsilon: DEFAULT_EPSILON,
             fault_table: Vec::new(),
             detector: Vec::new(),
+            robot_file: Vec::new(),
         }
     }
 }

@@ -88,6 +88,7 @@ impl PolicyWeights {
             epsilon: p.epsilon(),
             fault_table: p.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()),
             detector: p.detector().map_or_else(Vec::new, |d| d.bytes().to_vec()),
+            robot_file: p.robot_file().map_or_else(Vec::new, |d| d.to_vec()),
         };
         let layers = std::array::from_fn(|l| {
             p.layer(l).map_or_else(Vec::new, |layer| {
@@ -130,6 +131,7 @@ impl PolicyWeights {
             layers: std::array::from_fn(|l| self.layers[l].as_slice()),
             fault_table: &t.fault_table,
             detector: &t.detector,
+            robot_file: &t.robot_file,
         };
         let mut out = vec![0u8; encoded_len(&spec)?];
         encode(&spec, &mut out)?;

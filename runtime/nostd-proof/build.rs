@@ -54,6 +54,7 @@ fn main() {
         layers: [0, 1, 2, 3, 4, 5, 6, 7].map(|l| layers[l].as_slice()),
         fault_table: &[],
         detector: &[],
+        robot_file: &[],
     };
     let mut blob = vec![0u8; encoded_len(&spec).expect("length")];
     encode(&spec, &mut blob).expect("encode");

@@ -1,11 +1,11 @@
 //! The `.gnrl` blob: a compact, versioned, checksummed container of one policy.
 //!
-//! # Format, version 3 (all integers little-endian)
+//! # Format, version 4 (all integers little-endian)
 //!
 //! | offset          | size         | content                                             |
 //! |-----------------|--------------|-----------------------------------------------------|
 //! | 0               | 4            | magic `b"GNRL"`                                     |
-//! | 4               | 2            | format version `u16` (1, 2 or 3)                    |
+//! | 4               | 2            | format version `u16` (1, 2, 3 or 4)                 |
 //! | 6               | 4            | header length `H`, `u32`                            |
 //! | 10              | `H`          | header, a sequence of postcard values (below)       |
 //! | 10 + `H`        | 0–3          | zero padding to a multiple of 4 from the blob start |
@@ -29,14 +29,18 @@
 //! 10. `epsilon`: f32 — default ε of the LRP ε-rule (> 0).
 //! 11. 8 × (u16 rows, u16 cols, u16 bias_rows) — layer shapes, in the order below.
 //! 12. `weights_len`: u32 — `L`, bytes of the weight section.
-//! 13. (version 2 only) `fault_table`: bytes — empty, or the measured fault table
+//! 13. (version ≥ 2) `fault_table`: bytes — empty, or the measured fault table
 //!     ([`crate::table`]: its own section version, fixed-size records, read in place).
-//! 14. (version 3 only) `detector`: bytes — the nominal profile of the online fault detector
-//!     ([`crate::detect`]: its own section version, read in place).
+//! 14. (version ≥ 3) `detector`: bytes — empty, or the nominal profile of the online fault
+//!     detector ([`crate::detect`]: its own section version, read in place).
+//! 15. (version 4) `robot_file`: bytes — empty, or the SHA-256 (32 bytes) of the robot file
+//!     that described the robot (a robot from a user's file, not a built-in name): the host
+//!     refuses to run the policy on a robot file with another digest.
 //!
-//! A writer writes the lowest version that holds what the blob has — 1 without a fault table
-//! or detector, 2 with a table only, 3 with a detector — so that a blob without the newer
-//! sections is byte-identical to what earlier gnrel wrote; this runtime reads all three.
+//! A writer writes the lowest version that holds what the blob has — 1 without a fault table,
+//! detector or robot file, 2 with a table only, 3 with a detector, 4 with a robot file — so
+//! that a blob without the newer sections is byte-identical to what earlier gnrel wrote; this
+//! runtime reads all four.
 //!
 //! Layers (`W` = width, `A` = actions, `E` = edges, `N` = nodes); each is its weight matrix,
 //! `rows × cols` row-major (row = input, column = output), then its bias, `bias_rows × cols`
@@ -63,17 +67,34 @@
 //! * 1 — first version (gnrel 0.1).
 //! * 2 — the optional measured fault table (header field 13; issue #22).
 //! * 3 — the optional detector profile (header field 14; issue #25).
+//! * 4 — the optional robot file digest (header field 15; issue #24).
 use crate::crc::crc32;
 use crate::error::BlobError;
 
 /// The four magic bytes.
 pub const MAGIC: [u8; 4] = *b"GNRL";
 /// The newest format version this runtime reads and writes (it reads every version from 1).
-pub const FORMAT_VERSION: u16 = 3;
+pub const FORMAT_VERSION: u16 = 4;
+/// The version written for a blob with a detector and no robot file digest.
+pub const FORMAT_VERSION_DETECTOR: u16 = 3;
 /// The version written for a blob without a fault table or detector.
 pub const FORMAT_VERSION_NO_TABLE: u16 = 1;
 /// The version written for a blob with a fault table and no detector.
 pub const FORMAT_VERSION_TABLE: u16 = 2;
+/// The lowest format version that holds a blob with (or without) a fault table, a detector
+/// and a robot file digest.
+pub const fn version_for(table: bool, detector: bool, robot_file: bool) -> u16 {
+    if robot_file {
+        FORMAT_VERSION
+    } else if detector {
+        FORMAT_VERSION_DETECTOR
+    } else if table {
+        FORMAT_VERSION_TABLE
+    } else {
+        FORMAT_VERSION_NO_TABLE
+    }
+}
+
 /// Bytes before the header (magic, version, header length).
 pub const PREFIX_LEN: usize = 10;
 /// Default severity thresholds (minor, major, critical).

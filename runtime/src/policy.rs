@@ -72,7 +72,11 @@ pub struct Policy<'a, const N: usize, const E: usize, const W: usize, const F: u
     pub(crate) layers: [Layer<'a>; layer::COUNT],
     pub(crate) table: Option<FaultTable<'a>>,
     pub(crate) detector: Option<crate::detect::Profile<'a>>,
+    pub(crate) robot_file: Option<&'a [u8; 32]>,
 }
+
+/// The optional sections after the weight length: fault table, detector, robot file digest.
+type Sections<'a> = (Option<FaultTable<'a>>, Option<crate::detect::Profile<'a>>, Option<&'a [u8; 32]>);
 
 fn cap(what: &'static str, value: usize, capacity: usize) -> Result<usize, BlobError> {
     if value > capacity { Err(BlobError::OverCapacity { what, value, capacity }) } else { Ok(value) }
@@ -113,7 +117,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let (obs_slot, obs_component) = Self::parse_obs_map(&mut r, &dims)?;
         let (components, actions) = Self::parse_names(&mut r, &dims)?;
         let (thresholds, epsilon) = Self::parse_readout(&mut r)?;
-        let (layers, table, detector) = Self::parse_layers(&mut r, &dims, weights, version)?;
+        let (layers, (table, detector, robot_file)) = Self::parse_layers(&mut r, &dims, weights, version)?;
         Ok(Policy {
             robot,
             aggregation,
@@ -129,6 +133,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             layers,
             table,
             detector,
+            robot_file,
         })
     }
 
@@ -238,13 +243,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
 
     /// Layer shapes (as the dimensions imply), the weight section's length, the fault table
     /// (version 2; empty is none), and the weights themselves (finite), borrowed in place.
-    #[allow(clippy::type_complexity)]
-    fn parse_layers(
-        r: &mut Reader<'a>,
-        d: &Dims,
-        weights: &'a [u8],
-        version: u16,
-    ) -> Result<([Layer<'a>; layer::COUNT], Option<FaultTable<'a>>, Option<crate::detect::Profile<'a>>), BlobError> {
+    fn parse_layers(r: &mut Reader<'a>, d: &Dims, weights: &'a [u8], version: u16) -> Result<([Layer<'a>; layer::COUNT], Sections<'a>), BlobError> {
         let shapes = d.layer_shapes();
         let mut expected_len = 0usize;
         for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
@@ -262,6 +261,11 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let weights_len: u32 = r.take("weights_len")?;
         let table_bytes: &'a [u8] = if version >= 2 { r.take("fault_table")? } else { &[] };
         let detector_bytes: &'a [u8] = if version >= 3 { r.take("detector")? } else { &[] };
+        let robot_file: &'a [u8] = if version >= 4 { r.take("robot_file")? } else { &[] };
+        let robot_file: Option<&'a [u8; 32]> = match robot_file.len() {
+            0 => None,
+            _ => Some(robot_file.try_into().map_err(|_| BlobError::Malformed { field: "robot_file (a SHA-256: 32 bytes)" })?),
+        };
         if !r.is_empty() {
             return Err(BlobError::Malformed { field: "header end" });
         }
@@ -293,7 +297,13 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         } else {
             Some(crate::detect::Profile::parse(detector_bytes, d.obs, d.actions, d.components)?)
         };
-        Ok((layers, table, detector))
+        Ok((layers, (table, detector, robot_file)))
+    }
+
+    /// SHA-256 of the robot file the policy's robot was described by, for a robot from a
+    /// user's file (format 4, header field 15); `None` for the built-in robots.
+    pub fn robot_file(&self) -> Option<&'a [u8; 32]> {
+        self.robot_file
     }
 
     /// The blob's detector profile, if it has one ([`crate::detect`]).

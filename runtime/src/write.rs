@@ -4,7 +4,7 @@
 //! a caller's buffer. The exporter wraps these in a `Vec`; an on-robot tool could write
 //! into a static buffer. The header is written in postcard's wire format (varints, raw
 //! little-endian `f32`, length-prefixed strings) and read back with postcard itself.
-use crate::blob::{Aggregation, Dims, FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, FORMAT_VERSION_TABLE, MAGIC, PREFIX_LEN};
+use crate::blob::{Aggregation, Dims, FORMAT_VERSION, FORMAT_VERSION_DETECTOR, FORMAT_VERSION_TABLE, MAGIC, PREFIX_LEN};
 use crate::crc::crc32;
 use core::fmt;
 
@@ -56,6 +56,9 @@ pub struct BlobSpec<'s> {
     /// The detector section ([`crate::detect::encode`]); empty for none (then the blob is
     /// written in format version 1 or 2).
     pub detector: &'s [u8],
+    /// SHA-256 of the robot file of a robot from a user's file (32 bytes); empty for the
+    /// built-in robots (then the blob is written in format version 1, 2 or 3).
+    pub robot_file: &'s [u8],
 }
 
 /// Why a spec could not be encoded.
@@ -187,15 +190,25 @@ fn header(spec: &BlobSpec<'_>, s: &mut Sink<'_>) -> Result<(), EncodeError> {
     }
     let weights: usize = spec.layers.iter().map(|l| 4 * l.len()).sum();
     s.varint(u32::try_from(weights).map_err(|_| EncodeError::TooLarge { what: "weights" })?.into());
-    if !spec.fault_table.is_empty() || !spec.detector.is_empty() {
+    let version = version_of(spec);
+    if version >= FORMAT_VERSION_TABLE {
         s.varint(spec.fault_table.len() as u64);
         s.put(spec.fault_table);
     }
-    if !spec.detector.is_empty() {
+    if version >= FORMAT_VERSION_DETECTOR {
         s.varint(spec.detector.len() as u64);
         s.put(spec.detector);
     }
+    if version >= FORMAT_VERSION {
+        s.varint(spec.robot_file.len() as u64);
+        s.put(spec.robot_file);
+    }
     Ok(())
+}
+
+/// The lowest format version that holds what `spec` has ([`crate::blob`]).
+pub fn version_of(spec: &BlobSpec<'_>) -> u16 {
+    crate::blob::version_for(!spec.fault_table.is_empty(), !spec.detector.is_empty(), !spec.robot_file.is_empty())
 }
 
 fn validate(spec: &BlobSpec<'_>) -> Result<(), EncodeError> {
@@ -206,6 +219,9 @@ fn validate(spec: &BlobSpec<'_>) -> Result<(), EncodeError> {
     check("obs_component", d.obs, spec.obs_component.len())?;
     check("components", d.components, spec.components.len())?;
     check("actions", d.actions, spec.actions.len())?;
+    if !spec.robot_file.is_empty() {
+        check("robot_file", 32, spec.robot_file.len())?;
+    }
     for (layer, [r, c, b]) in spec.layers.iter().zip(d.layer_shapes()) {
         check("layer values", (r + b) * c, layer.len())?;
     }
@@ -219,12 +235,7 @@ fn write_all(spec: &BlobSpec<'_>, out: Option<&mut [u8]>) -> Result<usize, Encod
     let header_len = counter.at;
     let mut s = Sink { out, at: 0 };
     s.put(&MAGIC);
-    let version = match (spec.fault_table.is_empty(), spec.detector.is_empty()) {
-        (_, false) => FORMAT_VERSION,
-        (false, true) => FORMAT_VERSION_TABLE,
-        (true, true) => FORMAT_VERSION_NO_TABLE,
-    };
-    s.put(&version.to_le_bytes());
+    s.put(&version_of(spec).to_le_bytes());
     s.put(&u32::try_from(header_len).map_err(|_| EncodeError::TooLarge { what: "header" })?.to_le_bytes());
     header(spec, &mut s)?;
     debug_assert_eq!(s.at, PREFIX_LEN + header_len);

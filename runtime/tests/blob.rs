@@ -130,6 +130,32 @@ fn round_trip_keeps_everything() {
     assert!(blob.len() <= weights + 512, "{} bytes for {} of weights", blob.len(), weights);
 }
 
+/// A robot file's digest makes the blob format 4 (header field 15), read back as written and
+/// re-encoded to the same bytes; without one the blob stays the lower version it was.
+#[test]
+fn robot_file_digest_round_trips_as_format_4() {
+    let mut n = net();
+    let plain = blob(&n);
+    assert_eq!(u16::from_le_bytes([plain[4], plain[5]]), FORMAT_VERSION_NO_TABLE);
+    assert_eq!(parse(plain).expect("parse").robot_file(), None);
+    n.topology.robot_file = (0..32).collect();
+    let b = blob(&n);
+    assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION);
+    let p = parse(b.clone()).expect("parse");
+    assert_eq!(p.robot_file().map(|d| d.to_vec()), Some((0..32).collect::<Vec<u8>>()));
+    same_bytes(&gnrel_reference::PolicyWeights::from_policy(&p).to_blob().expect("re-encode"), &b);
+    // A digest of another length is refused by the writer, and by the reader.
+    n.topology.robot_file = vec![1; 31];
+    assert!(n.to_blob().is_err(), "a 31-byte digest must not be written");
+    let mut bad = b.clone();
+    let at = bad.windows(33).position(|w| w[0] == 32 && w[1..] == (0..32).collect::<Vec<u8>>()[..]).expect("the digest field");
+    bad[at] = 31;
+    // The header is one byte shorter in content, not in length: the reader finds the field
+    // malformed or the header's end wrong, never a digest.
+    refix_crc(&mut bad);
+    assert!(parse(bad).is_err());
+}
+
 #[test]
 fn golden_tiny_blob_is_current() {
     // runtime/testdata/tiny.gnrl backs the crate docs and the no_std proof binary.
@@ -153,8 +179,8 @@ fn framing_errors() {
     b[0] = b'X';
     assert!(matches!(parse(b), Err(BlobError::BadMagic { found }) if &found == b"XNRL"));
     let mut b = good.clone();
-    b[4] = 4;
-    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 4, supported: FORMAT_VERSION }));
+    b[4] = 5;
+    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 5, supported: FORMAT_VERSION }));
     let mut b = good.clone();
     let mid = b.len() / 2;
     b[mid] ^= 0x40;

@@ -31,6 +31,7 @@ fn tiny() -> Net {
         epsilon: 1e-6,
         fault_table: Vec::new(),
         detector: Vec::new(),
+        robot_file: Vec::new(),
     };
     Net {
         topology,

@@ -7,7 +7,7 @@
 //!
 //! `--policy FILE.gnrl` runs another blob; `--policy random` a randomly initialised GN, and
 //! every line of its output says so.
-use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_of};
+use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_arg, robot_of};
 use anyhow::{Context, Result};
 use gnrel_exporter::manifest::Calibration;
 use gnrel_exporter::{Manifest, manifest_path};
@@ -27,7 +27,8 @@ pub struct Args {
     /// The policy: a .gnrl blob (default: the shipped HalfCheetah policy), or `random`.
     #[arg(long)]
     policy: Option<String>,
-    /// Environment of `--policy random` (default half-cheetah; a blob names its own).
+    /// Environment of `--policy random` (default half-cheetah, or the --robot FILE's; a blob
+    /// names its own).
     #[arg(long)]
     env: Option<String>,
     /// Environment steps (1..=1000: at most one episode).
@@ -64,7 +65,7 @@ pub fn shipped_half_cheetah() -> PathBuf {
 fn policy_file(args: &Args) -> Result<(PolicyFile, &'static str, String)> {
     match args.policy.as_deref() {
         Some("random") => {
-            let robot = Robot::from_name(args.env.as_deref().unwrap_or("half-cheetah"))?.require_env()?;
+            let robot = robot_arg(args.env.as_deref())?.unwrap_or(Robot::HalfCheetah);
             if !(1..=256).contains(&args.width) {
                 bad_input!("--width must be in 1..=256, got {}", args.width);
             }
@@ -76,6 +77,11 @@ fn policy_file(args: &Args) -> Result<(PolicyFile, &'static str, String)> {
         other => {
             if let Some(env) = &args.env {
                 bad_input!("--env {env} applies to --policy random only: a blob names its own robot");
+            }
+            if other.is_none()
+                && let Some(r) = robot_arg(None)?
+            {
+                bad_input!("the shipped demo policy is HalfCheetah's; give --policy FILE (a blob of {}) or --policy random with --robot", r.id());
             }
             let path = other.map_or_else(shipped_half_cheetah, PathBuf::from);
             Ok((PolicyFile::read(&path)?, "", path.display().to_string()))

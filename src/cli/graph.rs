@@ -1,18 +1,19 @@
-//! `gnrel graph --env NAME [--xml FILE] [--out FILE.dot [--force]] [--json]`: the robot's
+//! `gnrel graph --env NAME | --robot FILE [--xml FILE] [--out FILE.dot [--force]] [--json]`: the robot's
 //! graph as tables (or JSON) on stdout; with `--out`, also its picture (DOT, and PNG beside it
 //! when Graphviz is installed), each file written whole or not at all.
-use super::shared::{check_file_outputs, print_stdout};
+use super::shared::{bad_input, check_file_outputs, print_stdout, robot_arg};
 use anyhow::Result;
 use gnrel_files::{Staged, write_atomic};
-use gnrel_models::{RobotGraph, robot::Robot};
+use gnrel_models::RobotGraph;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Robot, e.g. half-cheetah or HalfCheetah-v5 (also walker2d, hopper, ant).
+    /// Robot, e.g. half-cheetah or HalfCheetah-v5 (also walker2d, hopper, ant, swimmer,
+    /// fetch-reach); or give the robot with --robot FILE.
     #[arg(long)]
-    env: String,
+    env: Option<String>,
     /// Read the MJCF from this file instead of gymnasium's (e.g. a modified robot); the
     /// observation layout of --env applies.
     #[arg(long)]
@@ -29,9 +30,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let robot = Robot::from_name(&args.env)?;
+    let Some(robot) = robot_arg(args.env.as_deref())? else { bad_input!("--env NAME or --robot FILE is required") };
     let g = match &args.xml {
-        Some(path) => RobotGraph::from_model(&*gnrel_models::sim::load_xml(path)?, robot.id(), robot.spec().obs)?,
+        Some(path) => RobotGraph::of_robot(&*gnrel_models::sim::load_xml(path)?, robot)?,
         None => RobotGraph::for_robot(robot)?,
     };
     let png = args.out.as_ref().map(|d| d.with_extension("png"));

@@ -21,6 +21,10 @@ pub use shared::{BadBlob, BadInput};
 #[derive(Parser, Debug)]
 #[command(name = "gnrel", version, about)]
 pub struct Cli {
+    /// A robot file (TOML, docs/robots.md): the robot of this command, wherever a command
+    /// takes --env, and the robot a blob from such a file needs. Checked before any work.
+    #[arg(long, global = true, value_name = "FILE")]
+    robot: Option<std::path::PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -61,6 +65,9 @@ enum Command {
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    if let Some(path) = &cli.robot {
+        shared::load_robot_file(path)?;
+    }
     match cli.command {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Demo(a) => demo::run(a),

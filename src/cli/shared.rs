@@ -19,6 +19,34 @@ macro_rules! bad_input {
 }
 pub(crate) use bad_input;
 
+/// The robot of the command line's `--robot FILE` (every command takes it), once loaded.
+static ROBOT_FILE: std::sync::OnceLock<Robot> = std::sync::OnceLock::new();
+
+/// Loads `--robot FILE` ([`Robot::load`]: parsed, checked against its MJCF and the runtime's
+/// capacities, refused with exit 2 before any work) for the rest of the command.
+pub fn load_robot_file(path: &Path) -> Result<Robot> {
+    let robot = Robot::load(path)?;
+    let _ = ROBOT_FILE.set(robot);
+    Ok(robot)
+}
+
+/// The robot `--env NAME` and `--robot FILE` name together: either one, or both naming the
+/// same robot; `None` when neither is given.
+pub fn robot_arg(env: Option<&str>) -> Result<Option<Robot>> {
+    let file = ROBOT_FILE.get().copied();
+    match (env, file) {
+        (None, file) => Ok(file),
+        (Some(e), None) => Ok(Some(Robot::from_name(e)?.require_env()?)),
+        (Some(e), Some(f)) => {
+            let named = Robot::from_name(e)?;
+            if named != f {
+                bad_input!("--env {e} and --robot {} name different robots ({} and {})", f.file_path().map(|p| p.display().to_string()).unwrap_or_default(), named.id(), f.id());
+            }
+            Ok(Some(f))
+        }
+    }
+}
+
 /// Writes `text` to stdout; a closed pipe (`gnrel graph … | head`) is not an error.
 pub fn print_stdout(text: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();
@@ -112,9 +140,15 @@ impl PolicyFile {
     }
 }
 
-/// The robot a blob was exported for, checked to have an environment and the blob's sizes.
+/// The robot a blob was exported for (a robot file's only with `--robot FILE` of the same
+/// digest), checked to have the blob's sizes; with `--robot FILE` the blob must be of it.
 pub fn robot_of(policy: &HostPolicy<'_>, name: &str) -> Result<Robot> {
-    let robot = Robot::from_name(policy.robot())?.require_env()?;
+    let robot = Robot::of_policy(policy.robot(), policy.robot_file())?;
+    if let Some(f) = ROBOT_FILE.get()
+        && *f != robot
+    {
+        bad_input!("{name} is a policy for {}; --robot gives {}", robot.id(), f.id());
+    }
     let g = gnrel_models::RobotGraph::for_robot(robot)?;
     let d = policy.dims();
     if g.obs.len() != d.obs || g.actions.len() != d.actions {

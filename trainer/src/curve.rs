@@ -92,7 +92,7 @@ pub fn check(path: &Path, bytes: u64, step: u64) -> Result<(), TrainError> {
 /// Writes `curve.png` (training episodes and evaluations) atomically; a plotting failure is not
 /// fatal and leaves the previous picture.
 pub fn plot(out: &Path, cfg: &TrainConfig, episodes: &[(u64, f64)], evals: &[(u64, f64, f64)]) {
-    let env = Robot::from_name(&cfg.env).map_or(cfg.env.as_str(), |r| r.id());
+    let env = Robot::resolve(&cfg.env).map_or(cfg.env.as_str(), |r| r.id());
     let arch = match cfg.arch {
         Arch::Gn => format!("GN actor (width {})", cfg.width),
         Arch::Mlp => format!("MLP actor {:?}", cfg.actor_hidden),

@@ -93,7 +93,7 @@ fn from_checkpoint(sac: &mut Sac, cfg: &TrainConfig, path: &Path) -> Result<(), 
     let bad = |why: String| TrainError::Init { path: path.to_owned(), why };
     let old = load_checkpoint(path)?;
     let o = &old.config;
-    let same_robot = gnrel_models::robot::Robot::from_name(&o.env).ok() == gnrel_models::robot::Robot::from_name(&cfg.env).ok();
+    let same_robot = gnrel_models::robot::Robot::resolve(&o.env).ok() == gnrel_models::robot::Robot::resolve(&cfg.env).ok();
     if !same_robot {
         return Err(bad(format!("it is a run of {}, this run is of {}", o.env, cfg.env)));
     }

@@ -37,7 +37,7 @@ impl Critic {
     /// refused unless it was trained on `robot`.
     pub fn load(path: &Path, robot: gnrel_models::robot::Robot) -> Result<Self> {
         let state = gnrel_trainer::checkpoint::load_checkpoint(path)?;
-        let trained = gnrel_models::robot::Robot::from_name(&state.config.env).map_or(state.config.env.as_str(), |r| r.id());
+        let trained = gnrel_models::robot::Robot::resolve(&state.config.env).map_or(state.config.env.as_str(), |r| r.id());
         if trained != robot.id() {
             return Err(crate::Error::bad_product(path, format!("a checkpoint of {trained}, the policy is for {}", robot.id())));
         }

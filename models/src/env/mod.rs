@@ -361,7 +361,7 @@ impl Env {
             };
             (Dynamics::Locomotion(task), model, task.frame_skip)
         };
-        let graph = Arc::new(RobotGraph::from_model(&model, robot.id(), robot.spec().obs)?);
+        let graph = Arc::new(RobotGraph::of_robot(&model, robot)?);
         let dt = model.ffi().opt.timestep * frame_skip as f64;
         let data = MjData::new(model);
         let init_qpos = match &dynamics {

@@ -5,14 +5,13 @@
 //! blob, the runtime drives the robot and each line adds the runtime's and the reference
 //! model's actions, μ, and the runtime's ε-rule relevance matrix (the blob's ε unless
 //! `--epsilon` is given).
-use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_of};
+use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_arg, robot_of};
 use anyhow::Result;
 use gnrel_files::Staged;
 use gnrel_models::controllers::{DetectedRuntime, ExplainedRuntime, RandomController};
 use gnrel_models::env::Env;
 use gnrel_models::episodes::nominal_spread;
 use gnrel_models::fault::{self, FaultyEnv};
-use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Controller, run_episode};
 use gnrel_reference::GnPolicy;
 use lines::{DetectorState, Engines, Lines, Sink, engines};
@@ -88,15 +87,15 @@ pub fn run(args: Args) -> Result<()> {
         Some(PolicyFile::read(&path)?)
     };
     let policy = file.as_ref().map(PolicyFile::parse).transpose()?;
-    let robot = match (&args.env, &policy) {
-        (Some(e), _) => Robot::from_name(e)?.require_env()?,
-        (None, Some(p)) => robot_of(p, &args.policy)?,
-        (None, None) => bad_input!("--env is required with --policy random"),
+    let robot = match (robot_arg(args.env.as_deref())?, &policy) {
+        (Some(r), None) => r,
+        (_, Some(p)) => robot_of(p, &args.policy)?,
+        (None, None) => bad_input!("--env (or --robot FILE) is required with --policy random"),
     };
-    if let Some(p) = &policy
-        && Robot::from_name(p.robot()).ok() != Some(robot)
+    if let (Some(p), Some(named)) = (&policy, robot_arg(args.env.as_deref())?)
+        && named != robot
     {
-        bad_input!("{} is a {} policy, not {}", args.policy, p.robot(), robot.id());
+        bad_input!("{} is a {} policy, not {}", args.policy, p.robot(), named.id());
     }
     let env = Env::new(robot, args.seed)?;
     let graph = env.graph().clone();

@@ -3,7 +3,7 @@
 //! Stable-Baselines3, see `docs/train.md`); the run directory's files are described in
 //! `trainer/src/run.rs`; defaults come from `TrainConfig::default`. `--resume` continues from the last checkpoint (also after `kill -9`),
 //! `--force` replaces an existing run; without either an existing run is never touched.
-use super::shared::{PolicyFile, bad_input, print_stdout, robot_of};
+use super::shared::{PolicyFile, bad_input, print_stdout, robot_arg, robot_of};
 use anyhow::Result;
 use gnrel_models::episodes::nominal_spread;
 use gnrel_models::robot::Robot;
@@ -45,9 +45,10 @@ fn d() -> TrainConfig {
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Environment (half-cheetah, walker2d, hopper, fetch-reach, or the gymnasium id).
+    /// Environment (half-cheetah, walker2d, hopper, ant, swimmer, fetch-reach, or the
+    /// gymnasium id); or give the robot with --robot FILE.
     #[arg(long)]
-    env: String,
+    env: Option<String>,
     /// Actor architecture: gn (the thesis's graph network) or mlp.
     #[arg(long, default_value = d().arch.name(), value_parser = arch)]
     arch: Arch,
@@ -166,7 +167,7 @@ const SPREAD_EPISODES: usize = 5;
 /// The nominal spread a noisy or biased sensor fault needs, measured with `--spread-from` (or the
 /// `--init-from` blob); empty for other faults.
 fn fault_spread(fault: Option<&str>, spread_from: Option<&Path>, cfg: &TrainConfig) -> Result<Vec<f64>> {
-    let (Some(spec), Ok(robot)) = (fault, Robot::from_name(&cfg.env)) else { return Ok(Vec::new()) };
+    let (Some(spec), Ok(robot)) = (fault, Robot::resolve(&cfg.env)) else { return Ok(Vec::new()) };
     let graph = gnrel_models::RobotGraph::for_robot(robot)?;
     let Ok(injection) = gnrel_models::fault::parse(spec, &graph) else { return Ok(Vec::new()) };
     if !injection.needs_spread() {
@@ -187,7 +188,14 @@ mod progress;
 
 /// The run's configuration from the flags (defaults: `TrainConfig`'s).
 fn config(a: &Args) -> Result<TrainConfig> {
-    let mut cfg = TrainConfig::new(&a.env, a.arch, a.steps, a.seed);
+    // A robot file's run names it by path and digest (`Robot::config_name`), so that --resume
+    // and `gnrel export` read the same file or refuse.
+    let env = match (robot_arg(a.env.as_deref())?, &a.env) {
+        (Some(r), _) if r.file_sha256().is_some() => r.config_name(),
+        (_, Some(e)) => e.clone(),
+        (_, None) => bad_input!("--env NAME or --robot FILE is required"),
+    };
+    let mut cfg = TrainConfig::new(&env, a.arch, a.steps, a.seed);
     cfg.critic = a.critic;
     cfg.width = a.width;
     cfg.aggregation = a.aggregation;
