@@ -1,0 +1,175 @@
+//! Robot files (`docs/robots.md`): a robot from a file alone is the robot, a file robot's blob
+//! is bound to its file, and every malformed file is refused with exit 2 — naming the file,
+//! the key and what is wrong — before any work.
+use gnrel_models::env::Env;
+use gnrel_models::robot::Robot;
+use gnrel_tests::{gnrel, small_train};
+use rand::{Rng, SeedableRng};
+use std::path::{Path, PathBuf};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gnrel-robots-{}", std::process::id())).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("tmp dir");
+    d
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = gnrel().args(args).output().expect("run gnrel");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf8 path")
+}
+
+/// A copy of the shipped `robots/ant.toml` under another name is Ant-v5 step for step, bit
+/// for bit: nothing of a robot is in Rust but what its file says.
+#[test]
+fn a_robot_from_its_file_alone_is_the_robot() {
+    let dir = tmp("copy");
+    let text = std::fs::read_to_string(repo().join("robots/ant.toml")).expect("ant.toml");
+    let file = dir.join("my_ant.toml");
+    std::fs::write(&file, text.replace("name = \"Ant-v5\"", "name = \"MyAnt-v1\"").replace("alias = \"ant\"", "alias = \"my-ant\"")).expect("write");
+    let mine = Robot::load(&file).expect("the copy loads");
+    assert_eq!(Robot::from_name("my-ant").ok(), Some(mine));
+    assert_eq!(Robot::load(&file).ok(), Some(mine), "loading the same file again gives the same robot");
+    let (mut a, mut b) = (Env::new(Robot::Ant, 3).expect("ant"), Env::new(mine, 3).expect("file ant"));
+    assert_eq!(a.reset(), b.reset());
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
+    for t in 0..300 {
+        let action: Vec<f64> = (0..8).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let (x, y) = (a.step(&action).expect("step"), b.step(&action).expect("step"));
+        assert_eq!(x.obs, y.obs, "step {t}");
+        assert_eq!(x.reward.to_bits(), y.reward.to_bits(), "step {t}");
+        assert_eq!((x.terminated, x.truncated), (y.terminated, y.truncated), "step {t}");
+    }
+    // The copy records its digest; the built-in does not.
+    assert!(mine.file_sha256().is_some() && Robot::Ant.file_sha256().is_none());
+    assert_eq!(Env::new(mine, 0).expect("env").graph().topology().robot_file.len(), 32);
+}
+
+/// The built-in names read the shipped files: the example robot and the two new gymnasium
+/// robots trace through the command line as the others do.
+#[test]
+fn ant_swimmer_and_the_example_robot_trace_from_the_command_line() {
+    for args in [
+        vec!["trace", "--env", "ant", "--policy", "random", "--steps", "20"],
+        vec!["trace", "--env", "swimmer", "--policy", "random", "--steps", "20"],
+        vec!["--robot", "examples/robots/crawler/crawler.toml", "trace", "--policy", "random", "--steps", "20"],
+    ] {
+        let out = gnrel().current_dir(repo()).args(&args).output().expect("run");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert_eq!(String::from_utf8_lossy(&out.stdout).lines().count(), 20, "{args:?}");
+    }
+    let (code, out, err) = run(&["--robot", s(&repo().join("examples/robots/crawler/crawler.toml")), "graph"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("Crawler-v1: 10 nodes, 9 edges, 9 components, obs 28, actions 8"), "{out}");
+    assert!(out.contains("torso_gyro") && out.contains("fl_touch") && out.contains(" body "), "sensors and the renamed torso: {out}");
+}
+
+/// One variant of the example robot's file: `edit` rewrites its text; the MJCF is the
+/// example's (or `xml`).
+fn variant(dir: &Path, name: &str, edit: impl Fn(String) -> String, xml: Option<&str>) -> PathBuf {
+    let example = repo().join("examples/robots/crawler");
+    let text = std::fs::read_to_string(example.join("crawler.toml")).expect("crawler.toml");
+    let mjcf = match xml {
+        Some(x) => {
+            std::fs::write(dir.join(format!("{name}.xml")), x).expect("xml");
+            format!("{name}.xml")
+        }
+        None => s(&example.join("crawler.xml")).to_owned(),
+    };
+    let file = dir.join(format!("{name}.toml"));
+    std::fs::write(&file, edit(text.replace("mjcf = \"crawler.xml\"", &format!("mjcf = \"{mjcf}\"")))).expect("write");
+    file
+}
+
+#[test]
+fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
+    let dir = tmp("malformed");
+    let humanoid = "gymnasium:humanoid.xml";
+    let site_actuator = r#"<mujoco><worldbody><body name="b" pos="0 0 1"><joint name="j" type="hinge" axis="0 1 0"/>
+        <geom size="0.1"/><site name="s"/></body></worldbody>
+        <actuator><general name="push" site="s" gear="0 0 1 0 0 0"/></actuator></mujoco>"#;
+    let cases: Vec<(&str, Box<dyn Fn(String) -> String>, Option<&str>, &str, &str)> = vec![
+        ("frame-skip-0", Box::new(|t| t.replace("frame_skip = 5", "frame_skip = 0")), None, "task.frame_skip", "not in 1..="),
+        ("nan-weight", Box::new(|t| t.replace("weight = 0.05", "weight = nan")), None, "task.ctrl_cost.weight", "not a finite weight"),
+        ("unknown-joint", Box::new(|t| t.replace("velocity_of = \"qpos[0]\"", "velocity_of = \"joint:tail\"")), None, "task.forward_reward.velocity_of", "no joint 'tail'"),
+        ("unknown-body", Box::new(|t| t.replace("torso = \"body\"", "tail = \"body\"")), None, "components.tail", "no body 'tail'"),
+        ("missing-sensor", Box::new(|t| t.replace("\"br_touch\"]", "\"br_touch\", \"lidar\"]")), None, "observation.sensors[5]", "no sensor 'lidar'"),
+        ("unknown-key", Box::new(|t| t.replace("frame_skip = 5", "frame_skip = 5\nframeskip = 5")), None, "task.frameskip", "unknown field `frameskip`"),
+        ("bad-format", Box::new(|t| t.replace("gnrel-robot/1", "gnrel-robot/9")), None, "format", "not a format this gnrel reads"),
+        ("bad-range", Box::new(|t| t.replace("open = [-1.0, 1.0]", "open = [1.0, -1.0]")), None, "task.healthy.ranges[1]", "not an interval"),
+        ("qpos-out-of-range", Box::new(|t| t.replace("{ of = \"qpos[2]\"", "{ of = \"qpos[40]\"")), None, "task.healthy.ranges[1].of", "11 qpos"),
+        ("no-mjcf", Box::new(|t| t.replace("crawler/crawler.xml", "crawler/nothing.xml")), None, "robot.mjcf", "no such file"),
+        ("site-actuator", Box::new(|t| {
+                t.replace("sensors = [", "# sensors = [")
+                    .replace("torso = \"body\"", "")
+                    .replace("qpos[1]\", open = [-0.3, 0.5]", "qpos[0]\", open = [-3.0, 3.0]")
+                    .replace("qpos[2]\", open", "qpos[0]\", open")
+            }),
+            Some(site_actuator), "robot.mjcf (actuators)", "does not drive a joint"),
+        ("over-capacity", Box::new(move |t| t.replace("mjcf = \"", &format!("mjcf = \"{humanoid}\" # ")).replace("sensors = [", "# sensors = [").replace("torso = \"body\"", "")), None, "robot.mjcf", "MAX_ACTIONS"),
+        ("built-in-name", Box::new(|t| t.replace("name = \"Crawler-v1\"", "name = \"Ant-v5\"").replace("alias = \"crawler\"", "alias = \"ant\"")), None, "robot.name", "built-in robot"),
+    ];
+    for (name, edit, xml, key, why) in cases {
+        let file = variant(&dir, name, edit, xml);
+        let out = dir.join(format!("{name}-run"));
+        for args in [
+            vec!["--robot", s(&file), "train", "--steps", "10", "--out", s(&out)],
+            vec!["--robot", s(&file), "graph"],
+            vec!["--robot", s(&file), "trace", "--policy", "random", "--steps", "1"],
+        ] {
+            let (code, _, err) = run(&args);
+            assert_eq!(code, 2, "{name} {args:?}: {err}");
+            assert!(err.contains(s(&file)) && err.contains(&format!(": {key}: ")) && err.contains(why), "{name}: {err}");
+        }
+        assert!(!out.exists(), "{name}: nothing may be written for a refused robot file");
+    }
+    // Not a regular file, and too large.
+    let (code, _, err) = run(&["--robot", s(&dir), "graph"]);
+    assert!(code == 2 && err.contains("a directory, not a robot file"), "{err}");
+    let big = dir.join("big.toml");
+    std::fs::write(&big, vec![b'#'; 70_000]).expect("write");
+    let (code, _, err) = run(&["--robot", s(&big), "graph"]);
+    assert!(code == 2 && err.contains("more than the 65536"), "{err}");
+}
+
+/// Train a few hundred steps of the example robot, export it: the blob records the robot
+/// file's digest (format 4), runs only with that file, and is refused without it or with an
+/// edited one.
+#[test]
+fn a_file_robots_blob_is_bound_to_its_robot_file() {
+    let dir = tmp("bound");
+    let robot = repo().join("examples/robots/crawler/crawler.toml");
+    let run_dir = dir.join("run");
+    let mut args: Vec<String> = vec!["--robot".into(), s(&robot).into()];
+    let train = small_train(&["--steps", "400", "--out", s(&run_dir)]);
+    let skip: Vec<usize> = train.iter().position(|a| a == "--env").map(|i| vec![i, i + 1]).unwrap_or_default();
+    args.extend(train.into_iter().enumerate().filter(|(i, _)| !skip.contains(i)).map(|(_, a)| a));
+    let out = gnrel().args(&args).output().expect("train");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let config = std::fs::read_to_string(run_dir.join("config.json")).expect("config");
+    assert!(config.contains("crawler.toml@sha256:"), "the run names its robot file by path and digest: {config}");
+    let blob = dir.join("crawler.gnrl");
+    let (code, _, err) = run(&["export", s(&run_dir), "--out", s(&blob), "--eval-episodes", "1"]);
+    assert_eq!(code, 0, "export resolves the run's robot file itself: {err}");
+    let bytes = std::fs::read(&blob).expect("blob");
+    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 4, "a file robot's blob is format 4");
+    let (code, out, err) = run(&["--robot", s(&robot), "eval", "--policy", s(&blob), "--episodes", "1"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("Crawler-v1"), "{out}");
+    let (code, _, err) = run(&["eval", "--policy", s(&blob), "--episodes", "1"]);
+    assert!(code == 2 && err.contains("give that file with --robot FILE"), "{err}");
+    let edited = dir.join("crawler.toml");
+    let text = std::fs::read_to_string(&robot).expect("read").replace("mjcf = \"crawler.xml\"", &format!("mjcf = \"{}\"", s(&robot.with_file_name("crawler.xml"))));
+    std::fs::write(&edited, text + "\n# edited\n").expect("write");
+    let (code, _, err) = run(&["--robot", s(&edited), "eval", "--policy", s(&blob), "--episodes", "1"]);
+    assert!(code == 2 && err.contains("SHA-256"), "an edited robot file is another robot: {err}");
+}
