@@ -43,6 +43,9 @@ pub struct StudySpec {
     pub name: String,
     /// The robot.
     pub robot: String,
+    /// The robot file of a robot from a user's file (absolute path, as the driver resolved it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot_file: Option<String>,
     /// Seeds of every condition.
     pub seeds: Vec<u64>,
     /// `"all"` or a list of faults.
@@ -327,7 +330,13 @@ impl StudyPlan {
     }
 
     fn check(&self) -> std::result::Result<(), String> {
-        let robot = gnrel_models::robot::Robot::from_name(&self.study.robot).map_err(|e| e.to_string())?;
+        let robot = match &self.study.robot_file {
+            Some(file) => gnrel_models::robot::Robot::load(std::path::Path::new(file)).map_err(|e| e.to_string())?,
+            None => gnrel_models::robot::Robot::from_name(&self.study.robot).map_err(|e| e.to_string())?,
+        };
+        if self.study.robot_file.is_some() && robot.id() != self.study.robot {
+            return Err(format!("the robot file names {}, the study {}", robot.id(), self.study.robot));
+        }
         let graph = gnrel_models::RobotGraph::for_robot(robot).map_err(|e| e.to_string())?;
         if self.jobs.is_empty() {
             return Err("no jobs".into());

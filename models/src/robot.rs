@@ -305,7 +305,7 @@ impl Robot {
         if files.len() >= MAX_ROBOT_FILES {
             return Err(crate::robot_file::refuse(path, "-", format!("one process loads at most {MAX_ROBOT_FILES} robot files")));
         }
-        crate::robot_file::check_model(&spec, path)?;
+        let spec = crate::robot_file::check_model(spec, path)?;
         files.push(Box::leak(Box::new(spec)));
         Ok(next)
     }

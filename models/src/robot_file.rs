@@ -20,7 +20,7 @@
 //! template = "locomotion"
 //! frame_skip = 5
 //! episode_steps = 1000
-//! forward_reward = { weight = 1.0, velocity_of = "body:torso" }   # or "qpos[0]"
+//! forward_reward = { weight = 1.0, velocity_of = "body:torso" }   # or "qpos[0]", "joint:rootx"
 //! ctrl_cost = { weight = 0.5 }
 //! contact_cost = { weight = 5e-4, clip = [-1.0, 1.0] }           # optional
 //! healthy = { reward = 1.0, terminate_when_unhealthy = true, finite = true,
@@ -345,20 +345,37 @@ fn mjcf_of(text: &str, path: &Path) -> Result<Mjcf, String> {
     Ok(Mjcf::Path(Box::leak(dir.join(text).into_boxed_path())))
 }
 
-/// `qpos[i]` → [`Position::Qpos`]; `body:NAME` → [`Position::Body`].
+/// `qpos[i]` → [`Position::Qpos`]; `joint:NAME` → [`Position::Joint`]; `body:NAME` →
+/// [`Position::Body`].
 fn position_of(text: &str) -> Result<Position, String> {
     if let Some(name) = text.strip_prefix("body:") {
         return if name.is_empty() { Err("body: needs a body name".into()) } else { Ok(Position::Body(leak(name))) };
     }
-    index_of(text, "qpos").map(Position::Qpos).ok_or_else(|| format!("'{text}': expected qpos[INDEX] or body:NAME"))
+    if let Some(name) = text.strip_prefix("joint:") {
+        return if name.is_empty() { Err("joint: needs a joint name".into()) } else { Ok(Position::Joint(leak(name))) };
+    }
+    index_of(text, "qpos").map(Position::Qpos).ok_or_else(|| format!("'{text}': expected qpos[INDEX], joint:NAME or body:NAME"))
 }
 
-/// `qpos[i]` → [`StateRef::Qpos`]; `state[i:]` → [`StateRef::State`] (`[qpos, qvel][i..]`).
+/// `qpos[i]` → [`StateRef::Qpos`]; `joint:NAME` → [`StateRef::Joint`]; `state[i:]` →
+/// [`StateRef::State`] (`[qpos, qvel][i..]`).
 fn state_ref(text: &str) -> Result<StateRef, String> {
     if let Some(from) = text.strip_prefix("state[").and_then(|r| r.strip_suffix(":]")) {
         return from.parse().map(|from| StateRef::State { from }).map_err(|_| format!("'{text}': expected state[INDEX:]"));
     }
-    index_of(text, "qpos").map(StateRef::Qpos).ok_or_else(|| format!("'{text}': expected qpos[INDEX] or state[INDEX:]"))
+    if let Some(name) = text.strip_prefix("joint:") {
+        return if name.is_empty() { Err("joint: needs a joint name".into()) } else { Ok(StateRef::Joint(leak(name))) };
+    }
+    index_of(text, "qpos").map(StateRef::Qpos).ok_or_else(|| format!("'{text}': expected qpos[INDEX], joint:NAME or state[INDEX:]"))
+}
+
+/// The qpos address of a named slide or hinge joint.
+fn joint_qpos(model: &mujoco_rs::prelude::MjModel, name: &str) -> Result<usize, String> {
+    let id = model.name_to_id(MjtObjBase::mjOBJ_JOINT, name).ok_or_else(|| format!("the model has no joint '{name}'"))?;
+    match model.jnt_type()[id] {
+        mujoco_rs::prelude::MjtJoint::mjJNT_SLIDE | mujoco_rs::prelude::MjtJoint::mjJNT_HINGE => Ok(model.jnt_qposadr()[id] as usize),
+        other => Err(format!("the joint '{name}' is a {other:?}: joint:NAME names a slide or hinge (use qpos[INDEX] for a coordinate of a free or ball joint)")),
+    }
 }
 
 fn index_of(text: &str, array: &str) -> Option<usize> {
@@ -388,7 +405,7 @@ fn toml_error(path: &Path, text: &str, e: toml::de::Error) -> Error {
 /// Compiles the robot's MJCF and checks the file against it: every named body, joint and
 /// sensor exists, every index is in range, every actuator drives a joint, and the graph fits
 /// the runtime's capacities. Nothing is simulated.
-pub fn check_model(spec: &RobotSpec, path: &Path) -> Result<(), Error> {
+pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error> {
     let no = |key: &str, why: String| refuse(path, key, why);
     let mjcf_path = crate::sim::mjcf_path(spec.mjcf)?;
     let model = crate::sim::load_xml(&mjcf_path).map_err(|e| no("robot.mjcf", e.to_string()))?;
@@ -397,7 +414,20 @@ pub fn check_model(spec: &RobotSpec, path: &Path) -> Result<(), Error> {
     if spec.obs.qpos_skip > nq {
         return Err(no("observation.exclude_qpos", format!("{} > the model's {nq} qpos coordinates", spec.obs.qpos_skip)));
     }
-    let Some(task) = spec.task else { return Ok(()) };
+    let Some(mut task) = spec.task else { return Ok(spec) };
+    if let Position::Joint(name) = task.forward.of {
+        task.forward.of = Position::Qpos(joint_qpos(&model, name).map_err(|why| no("task.forward_reward.velocity_of", why))?);
+    }
+    if let Some(h) = &mut task.health {
+        let mut ranges = h.ranges.to_vec();
+        for (i, r) in ranges.iter_mut().enumerate() {
+            if let StateRef::Joint(name) = r.of {
+                r.of = StateRef::Qpos(joint_qpos(&model, name).map_err(|why| no(&format!("task.healthy.ranges[{i}].of"), why))?);
+            }
+        }
+        h.ranges = Box::leak(ranges.into_boxed_slice());
+    }
+    spec.task = Some(task);
     match task.forward.of {
         Position::Qpos(i) if i >= nq => return Err(no("task.forward_reward.velocity_of", format!("qpos[{i}]: the model has {nq} qpos coordinates"))),
         Position::Body(b) if model.name_to_id(MjtObjBase::mjOBJ_BODY, b).is_none() => {
@@ -409,6 +439,7 @@ pub fn check_model(spec: &RobotSpec, path: &Path) -> Result<(), Error> {
         for (i, r) in h.ranges.iter().enumerate() {
             let bad = match r.of {
                 StateRef::Qpos(q) => (q >= nq).then(|| format!("qpos[{q}]: the model has {nq} qpos coordinates")),
+                StateRef::Joint(_) => None,
                 StateRef::State { from } => (from >= nq + nv).then(|| format!("state[{from}:]: the state has {} elements", nq + nv)),
             };
             if let Some(why) = bad {
@@ -437,5 +468,6 @@ pub fn check_model(spec: &RobotSpec, path: &Path) -> Result<(), Error> {
     if graph.actions.is_empty() {
         return Err(no("robot.mjcf (actuators)", "the model has no actuator: there is nothing to control".into()));
     }
-    graph.fits_runtime().map_err(|why| no("robot.mjcf", why))
+    graph.fits_runtime().map_err(|why| no("robot.mjcf", why))?;
+    Ok(spec)
 }

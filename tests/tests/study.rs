@@ -176,7 +176,11 @@ fn bad_studies_are_refused_with_exit_2() {
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:torso\", \"sensor:torso\"]\n", "given twice"),
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:torso:stuck@x\"]\n", "an onset is @STEP"),
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\nfaults = [\"sensor:torso@99999999\"]\n", "an onset is @STEP"),
-        ("name = \"x\"\nrobot = \"ant\"\nseeds = [1]\nsteps = 10\n", "no gnrel environment"),
+        ("name = \"x\"\nrobot = \"humanoid\"\nseeds = [1]\nsteps = 10\n", "unknown environment 'humanoid'"),
+        ("name = \"x\"\nseeds = [1]\nsteps = 10\n", "exactly one"),
+        ("name = \"x\"\nrobot = \"ant\"\nrobot_file = \"examples/robots/crawler/crawler.toml\"\nseeds = [1]\nsteps = 10\n", "exactly one"),
+        ("name = \"x\"\nrobot_file = \"examples/robots/nothing.toml\"\nseeds = [1]\nsteps = 10\n", "not found"),
+        ("name = \"x\"\nrobot_file = \"robots/ant.toml\"\nseeds = [1]\nsteps = 10\n", "robot.name: 'Ant-v5' is the built-in robot"),
         ("name = \"x\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\n[train]\nwidth = {a = 1}\n", "[train] width"),
     ] {
         let f = dir.join("bad.toml");
@@ -192,6 +196,22 @@ fn bad_studies_are_refused_with_exit_2() {
     let o = run_driver(&f, &dir.join("run-out")).output().expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!dir.join("run-out").exists(), "a refused study wrote its directory");
+}
+
+/// A study of a robot from a file: every job trains with `--robot FILE`, the fault list is
+/// the file robot's.
+#[test]
+fn a_study_of_a_robot_file_passes_the_file_to_every_job() {
+    let dir = tmp("file");
+    let f = dir.join("crawler.toml");
+    let text = "name = \"crawler\"\nrobot_file = \"examples/robots/crawler/crawler.toml\"\nseeds = [1]\nfaults = [\"actuator:fl_knee\", \"sensor:body\"]\nsteps = 100\n";
+    std::fs::write(&f, text).expect("write");
+    let o = plan(&f, &dir.join("o"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let robot = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/robots/crawler/crawler.toml").canonicalize().expect("crawler");
+    assert_eq!(text.lines().count(), 3, "{text}");
+    assert!(text.lines().all(|l| l.contains(&format!("--robot {}", robot.display())) && !l.contains("--env")), "{text}");
 }
 
 #[test]

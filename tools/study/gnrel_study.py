@@ -4,7 +4,7 @@
 A study is a small TOML file (see tools/study/README.md and tools/study/*.toml):
 
     name = "half-cheetah-recovery"
-    robot = "half-cheetah"
+    robot = "half-cheetah"      # a built-in robot; or robot_file = "PATH" (a robot file, docs/robots.md)
     seeds = [11, 12, 13]
     faults = "all"              # "all" (every sensor and actuator fault), a list, or [] (nominal only)
     nominal = true              # also run the fault-free condition (default true)
@@ -53,7 +53,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 MODES = ("fine-tune", "scratch")
 # Flags the driver sets itself; a study's [train] table may not override them.
-OWN_FLAGS = {"env", "seed", "steps", "out", "fault", "init-from", "resume", "force", "threads", "eval-every", "eval-episodes"}
+OWN_FLAGS = {"env", "robot", "seed", "steps", "out", "fault", "init-from", "resume", "force", "threads", "eval-every", "eval-episodes"}
 
 
 class StudyError(Exception):
@@ -79,22 +79,29 @@ def condition_dir(condition: str) -> str:
     return condition.replace(":", "-").replace("=", "-").replace("/", "-").replace("@", "-at-")
 
 
-def robot_graph(gnrel: Path, robot: str) -> dict:
-    """`gnrel graph --env ROBOT --json`: the robot's components and actuators (an unknown robot
-    is refused by gnrel itself)."""
-    if not isinstance(robot, str):
+def robot_flags(robot: str | None, robot_file: Path | None) -> list[str]:
+    """How every gnrel command of the study names its robot: `--robot FILE` or `--env NAME`."""
+    return ["--robot", str(robot_file)] if robot_file is not None else ["--env", str(robot)]
+
+
+def robot_graph(gnrel: Path, robot: str | None, robot_file: Path | None = None) -> dict:
+    """`gnrel graph --env ROBOT --json` (or `--robot FILE`): the robot's components and actuators
+    (an unknown robot, or a malformed robot file, is refused by gnrel itself)."""
+    if robot_file is None and not isinstance(robot, str):
         raise StudyError(f"robot must be a name, got {robot!r}")
-    out = subprocess.run([str(gnrel), "graph", "--env", robot, "--json"], capture_output=True, text=True)
+    flags = robot_flags(robot, robot_file)
+    what = robot_file if robot_file is not None else robot
+    out = subprocess.run([str(gnrel), "graph", *flags, "--json"], capture_output=True, text=True)
     if out.returncode != 0:
-        raise StudyError(f"robot {robot!r}: {out.stderr.strip().removeprefix('error: ')}")
-    # A robot with a graph but no environment (ant) cannot be trained: one random step says so.
-    step = subprocess.run([str(gnrel), "trace", "--env", robot, "--policy", "random", "--steps", "1"], capture_output=True, text=True)
+        raise StudyError(f"robot {what!s}: {out.stderr.strip().removeprefix('error: ')}")
+    # One random step: the robot's environment runs.
+    step = subprocess.run([str(gnrel), "trace", *flags, "--policy", "random", "--steps", "1"], capture_output=True, text=True)
     if step.returncode != 0:
-        raise StudyError(f"robot {robot!r}: {step.stderr.strip().removeprefix('error: ')}")
+        raise StudyError(f"robot {what!s}: {step.stderr.strip().removeprefix('error: ')}")
     try:
         return json.loads(out.stdout)
     except json.JSONDecodeError as e:
-        raise StudyError(f"gnrel graph --env {robot}: {e}") from e
+        raise StudyError(f"gnrel graph {' '.join(flags)}: {e}") from e
 
 
 def robot_faults(graph: dict) -> list[str]:
@@ -181,13 +188,24 @@ def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
         spec = tomllib.loads(path.read_text())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise StudyError(f"{path}: {e}") from e
-    known = {"name", "robot", "seeds", "faults", "nominal", "mode", "policy", "steps", "eval_every", "eval_episodes", "train"}
+    known = {"name", "robot", "robot_file", "seeds", "faults", "nominal", "mode", "policy", "steps", "eval_every", "eval_episodes", "train"}
     unknown = sorted(set(spec) - known)
     if unknown:
         raise StudyError(f"{path}: unknown keys {unknown}; known: {sorted(known)}")
-    for key in ("name", "robot", "seeds", "steps"):
+    for key in ("name", "seeds", "steps"):
         if key not in spec:
             raise StudyError(f"{path}: missing key {key!r}")
+    if ("robot" in spec) == ("robot_file" in spec):
+        raise StudyError(f"{path}: give the robot as robot = \"NAME\" (a built-in) or robot_file = \"FILE\" (a robot file), exactly one")
+    robot_file = None
+    if "robot_file" in spec:
+        if not isinstance(spec["robot_file"], str) or not spec["robot_file"]:
+            raise StudyError(f"{path}: robot_file must be the path of a robot file")
+        robot_file = (path.parent / spec["robot_file"]).resolve()
+        if not robot_file.is_file():
+            robot_file = (ROOT / spec["robot_file"]).resolve()
+        if not robot_file.is_file():
+            raise StudyError(f"{path}: robot_file {spec['robot_file']} not found (relative to the study file or the repository)")
     if not isinstance(spec["name"], str) or not spec["name"]:
         raise StudyError(f"{path}: name must be a non-empty string")
     seeds = spec["seeds"]
@@ -201,9 +219,13 @@ def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
     if not isinstance(spec.get("nominal", True), bool):
         raise StudyError(f"{path}: nominal must be true or false")
     try:
-        graph = robot_graph(gnrel, spec["robot"])
+        graph = robot_graph(gnrel, spec.get("robot"), robot_file)
     except StudyError as e:
         raise StudyError(f"{path}: {e}") from e
+    if robot_file is not None:
+        # The robot's name, as its blobs, runs and reports name it; the file goes to every job.
+        spec["robot"] = graph["robot"]
+        spec["robot_file"] = str(robot_file)
     mode = spec.get("mode", "scratch")
     if mode not in MODES:
         raise StudyError(f"{path}: mode {mode!r}; valid: {', '.join(MODES)}")
@@ -255,7 +277,7 @@ def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
     for condition in conditions:
         for seed in seeds:
             rel = f"runs/{condition_dir(condition)}/seed-{seed}"
-            args = ["train", "--env", spec["robot"], "--seed", str(seed), "--steps", str(steps), "--threads", "1"]
+            args = ["train", *robot_flags(spec["robot"], robot_file), "--seed", str(seed), "--steps", str(steps), "--threads", "1"]
             args += ["--eval-every", str(spec.get("eval_every", 10_000)), "--eval-episodes", str(spec.get("eval_episodes", 5))]
             if condition != "nominal":
                 args += ["--fault", condition]

@@ -68,6 +68,9 @@ pub enum Position {
     Qpos(usize),
     /// The x coordinate of a body's frame, `xpos[body].x` (Ant-v5's `main_body`).
     Body(&'static str),
+    /// The qpos of a named one-coordinate joint (a slide or hinge); a robot file's
+    /// `joint:NAME`, resolved to [`Position::Qpos`] when the file is checked.
+    Joint(&'static str),
 }
 
 /// The forward reward `weight · Δx / dt`.
@@ -93,6 +96,9 @@ pub struct ContactCost {
 pub enum StateRef {
     /// `qpos[i]`.
     Qpos(usize),
+    /// The qpos of a named one-coordinate joint; resolved to [`StateRef::Qpos`] when the
+    /// robot file is checked.
+    Joint(&'static str),
     /// Every element of gymnasium's `state_vector()[from..]`, `[qpos, qvel][from..]` unclipped.
     State {
         /// The first element.
@@ -527,6 +533,8 @@ impl Env {
         }
         h.ranges.iter().all(|r| match r.of {
             StateRef::Qpos(i) => r.holds(q[i]),
+            // Resolved when the robot file is checked: never reaches a simulation.
+            StateRef::Joint(_) => false,
             StateRef::State { from } => q.iter().chain(v).skip(from).all(|&x| r.holds(x)),
         })
     }
@@ -536,8 +544,8 @@ impl Env {
         match (of, self.forward_body) {
             (Position::Body(_), Some(b)) => self.data.xpos()[b][0],
             (Position::Qpos(i), _) => self.data.qpos()[i],
-            // `Env::shifted` resolves every body position; there is no other case.
-            (Position::Body(_), None) => f64::NAN,
+            // `Env::shifted` resolves every body, the robot file's check every joint.
+            (Position::Body(_), None) | (Position::Joint(_), _) => f64::NAN,
         }
     }
 
