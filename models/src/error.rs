@@ -30,14 +30,6 @@ pub enum Error {
         /// What differs.
         why: String,
     },
-    /// The robot's graph exists but gnrel has no environment (dynamics/reward) for it.
-    #[error("'{name}' has a robot graph but no gnrel environment; environments exist for: {valid}")]
-    NoEnvironment {
-        /// The robot's gymnasium id.
-        name: &'static str,
-        /// The ids that have environments.
-        valid: String,
-    },
     /// A component (body) name that the robot does not have.
     #[error("unknown component '{name}' of {robot}; valid components: {valid}")]
     UnknownComponent {

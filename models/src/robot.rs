@@ -352,11 +352,6 @@ impl Robot {
     pub fn episode_steps(self) -> usize {
         self.spec().task.map_or(crate::env::fetch::EPISODE_STEPS, |t| t.episode_steps)
     }
-
-    /// Returns `self` if gnrel has an environment for it (every robot it knows now has).
-    pub fn require_env(self) -> Result<Self, Error> {
-        Ok(self)
-    }
 }
 
 /// Lower-case hexadecimal.

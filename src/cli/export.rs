@@ -108,7 +108,7 @@ pub fn run(a: Args) -> Result<()> {
     check_file_outputs(&[&ckpt, &ckpt.with_file_name("summary.json")], &outputs, a.force)?;
     let state = load_checkpoint(&ckpt)?;
     let cfg = &state.config;
-    let robot = Robot::resolve(&cfg.env)?.require_env()?;
+    let robot = Robot::resolve(&cfg.env)?;
     let graph = RobotGraph::for_robot(robot)?;
     let (params, which) = match (&state.best, a.best) {
         (Some((step, mean, p)), true) => {

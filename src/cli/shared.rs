@@ -36,7 +36,7 @@ pub fn robot_arg(env: Option<&str>) -> Result<Option<Robot>> {
     let file = ROBOT_FILE.get().copied();
     match (env, file) {
         (None, file) => Ok(file),
-        (Some(e), None) => Ok(Some(Robot::from_name(e)?.require_env()?)),
+        (Some(e), None) => Ok(Some(Robot::from_name(e)?)),
         (Some(e), Some(f)) => {
             let named = Robot::from_name(e)?;
             if named != f {

@@ -61,9 +61,9 @@ fn unknown_names_are_refused_with_the_valid_ones() {
     let (code, _, err) = run(&["graph", "--env", "humanoid"]);
     assert_eq!(code, 2);
     assert!(err.contains("unknown environment 'humanoid'") && err.contains("half-cheetah (HalfCheetah-v5)"), "{err}");
-    let (code, _, err) = run(&["trace", "--env", "ant", "--steps", "1"]);
+    let (code, _, err) = run(&["trace", "--env", "ant", "--steps", "1", "--policy", "policies/half_cheetah.gnrl"]);
     assert_eq!(code, 2);
-    assert!(err.contains("no gnrel environment") && err.contains("HalfCheetah-v5"), "{err}");
+    assert!(err.contains("HalfCheetah-v5 policy, not Ant-v5"), "{err}");
     let (code, _, err) = run(&["trace", "--env", "half-cheetah", "--steps", "1", "--fault", "sensor:tail"]);
     assert_eq!(code, 2);
     assert!(err.contains("unknown component 'tail'") && err.contains("bthigh"), "{err}");

@@ -176,7 +176,7 @@ impl TrainConfig {
 
     /// Checks every setting; returns the robot.
     pub fn validate(&self) -> Result<Robot, TrainError> {
-        let robot = Robot::resolve(&self.env)?.require_env()?;
+        let robot = Robot::resolve(&self.env)?;
         let bad = |m: String| Err(TrainError::Invalid(m));
         if self.steps == 0 {
             return bad("--steps must be at least 1".into());

@@ -720,7 +720,7 @@ impl FaultsReport {
         if self.env != robot {
             return Err(Error::bad_product(path, format!("a sweep of {}, the policy is for {robot}", self.env)));
         }
-        let graph = RobotGraph::for_robot(gnrel_models::robot::Robot::from_name(robot)?.require_env()?)?;
+        let graph = RobotGraph::for_robot(gnrel_models::robot::Robot::from_name(robot)?)?;
         let mut seen = std::collections::BTreeSet::new();
         let mut out = Vec::with_capacity(self.faults.len());
         for f in &self.faults {

@@ -350,7 +350,7 @@ impl Env {
     /// made to its model before anything runs on it (observation changes are
     /// [`crate::fault::FaultyEnv::shifted`]'s).
     pub fn shifted(robot: Robot, seed: u64, factors: &crate::shift::Factors) -> Result<Self, Error> {
-        let (dynamics, model, frame_skip) = if robot.require_env()? == Robot::FetchReach {
+        let (dynamics, model, frame_skip) = if robot == Robot::FetchReach {
             let arm = fetch::Arm::load_shifted(true, factors)?;
             let model = arm.model.clone();
             let goal = arm.initial_grip;
