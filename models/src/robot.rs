@@ -108,16 +108,8 @@ pub struct ObsLayout {
 
 impl ObsLayout {
     /// gymnasium v5's planar locomotion layout: `qpos[1..]`, `qvel`, nothing else.
-    pub const LOCOMOTION: ObsLayout = ObsLayout {
-        qpos_skip: 1,
-        qvel_clip: None,
-        cfrc_ext: false,
-        cfrc_clip: None,
-        sensors: &[],
-        joints: &[],
-        goal: false,
-        rename: &[],
-    };
+    pub const LOCOMOTION: ObsLayout =
+        ObsLayout { qpos_skip: 1, qvel_clip: None, cfrc_ext: false, cfrc_clip: None, sensors: &[], joints: &[], goal: false, rename: &[] };
 }
 
 /// The facts about one robot.
@@ -272,10 +264,16 @@ impl Robot {
                 },
             }),
             (Ok(robot), None) => Err(Error::RobotMismatch {
-                why: format!("the policy is for the built-in robot '{name}'; the robot file {} describes another", robot.file_path().map(|p| p.display().to_string()).unwrap_or_default()),
+                why: format!(
+                    "the policy is for the built-in robot '{name}'; the robot file {} describes another",
+                    robot.file_path().map(|p| p.display().to_string()).unwrap_or_default()
+                ),
             }),
             (Err(_), Some(want)) => Err(Error::RobotMismatch {
-                why: format!("the policy is for '{name}', described by a robot file (SHA-256 {}…): give that file with --robot FILE", hex(want)),
+                why: format!(
+                    "the policy is for '{name}', described by a robot file (SHA-256 {}…): give that file with --robot FILE",
+                    hex(want)
+                ),
             }),
             (Err(e), None) => Err(e),
         }
@@ -294,12 +292,18 @@ impl Robot {
         let spec = crate::robot_file::parse(&text, path, next, Source::File { path: leak_path(path), sha256 })?;
         let taken = |s: &RobotSpec| normalize(s.id) == normalize(spec.id) || normalize(s.alias) == normalize(spec.alias);
         if let Some(b) = built_in().iter().find(|s| taken(s)) {
-            return Err(crate::robot_file::refuse(path, "robot.name", format!("'{}' is the built-in robot {}; give the file another name", spec.id, b.id)));
+            return Err(crate::robot_file::refuse(
+                path,
+                "robot.name",
+                format!("'{}' is the built-in robot {}; give the file another name", spec.id, b.id),
+            ));
         }
         if let Some(s) = files.iter().find(|s| taken(s)) {
             return match s.source {
                 Source::File { sha256: d, .. } if d == sha256 => Ok(s.robot),
-                _ => Err(crate::robot_file::refuse(path, "robot.name", format!("a different robot file named '{}' is already loaded", s.id))),
+                _ => {
+                    Err(crate::robot_file::refuse(path, "robot.name", format!("a different robot file named '{}' is already loaded", s.id)))
+                }
             };
         }
         if files.len() >= MAX_ROBOT_FILES {

@@ -214,7 +214,11 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
         return Err(no("task.episode_steps", format!("{} is not in 1..={}", t.episode_steps, crate::env::MAX_EPISODE_STEPS)));
     }
     let weight = |key: &str, w: f64| -> Result<f64, Error> {
-        if w.is_finite() && w.abs() <= 1e6 { Ok(w) } else { Err(no(key, format!("{w} is not a finite weight of at most 1e6 in magnitude"))) }
+        if w.is_finite() && w.abs() <= 1e6 {
+            Ok(w)
+        } else {
+            Err(no(key, format!("{w} is not a finite weight of at most 1e6 in magnitude")))
+        }
     };
     let forward = Forward {
         weight: weight("task.forward_reward.weight", t.forward_reward.weight)?,
@@ -244,7 +248,9 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
                 let (bounds, closed) = match (r.open, r.closed) {
                     (Some(b), None) => (b, false),
                     (None, Some(b)) => (b, true),
-                    _ => return Err(no(&key, "give exactly one of open = [lo, hi] (lo < x < hi) or closed = [lo, hi] (lo ≤ x ≤ hi)".into())),
+                    _ => {
+                        return Err(no(&key, "give exactly one of open = [lo, hi] (lo < x < hi) or closed = [lo, hi] (lo ≤ x ≤ hi)".into()));
+                    }
                 };
                 let [lo, hi] = bounds;
                 if lo.is_nan() || hi.is_nan() || lo >= hi {
@@ -374,7 +380,9 @@ fn joint_qpos(model: &mujoco_rs::prelude::MjModel, name: &str) -> Result<usize, 
     let id = model.name_to_id(MjtObjBase::mjOBJ_JOINT, name).ok_or_else(|| format!("the model has no joint '{name}'"))?;
     match model.jnt_type()[id] {
         mujoco_rs::prelude::MjtJoint::mjJNT_SLIDE | mujoco_rs::prelude::MjtJoint::mjJNT_HINGE => Ok(model.jnt_qposadr()[id] as usize),
-        other => Err(format!("the joint '{name}' is a {other:?}: joint:NAME names a slide or hinge (use qpos[INDEX] for a coordinate of a free or ball joint)")),
+        other => Err(format!(
+            "the joint '{name}' is a {other:?}: joint:NAME names a slide or hinge (use qpos[INDEX] for a coordinate of a free or ball joint)"
+        )),
     }
 }
 
@@ -429,7 +437,9 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
     }
     spec.task = Some(task);
     match task.forward.of {
-        Position::Qpos(i) if i >= nq => return Err(no("task.forward_reward.velocity_of", format!("qpos[{i}]: the model has {nq} qpos coordinates"))),
+        Position::Qpos(i) if i >= nq => {
+            return Err(no("task.forward_reward.velocity_of", format!("qpos[{i}]: the model has {nq} qpos coordinates")));
+        }
         Position::Body(b) if model.name_to_id(MjtObjBase::mjOBJ_BODY, b).is_none() => {
             return Err(no("task.forward_reward.velocity_of", format!("the model has no body '{b}'")));
         }

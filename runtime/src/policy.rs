@@ -243,7 +243,12 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
 
     /// Layer shapes (as the dimensions imply), the weight section's length, the fault table
     /// (version 2; empty is none), and the weights themselves (finite), borrowed in place.
-    fn parse_layers(r: &mut Reader<'a>, d: &Dims, weights: &'a [u8], version: u16) -> Result<([Layer<'a>; layer::COUNT], Sections<'a>), BlobError> {
+    fn parse_layers(
+        r: &mut Reader<'a>,
+        d: &Dims,
+        weights: &'a [u8],
+        version: u16,
+    ) -> Result<([Layer<'a>; layer::COUNT], Sections<'a>), BlobError> {
         let shapes = d.layer_shapes();
         let mut expected_len = 0usize;
         for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {

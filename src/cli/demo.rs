@@ -81,7 +81,10 @@ fn policy_file(args: &Args) -> Result<(PolicyFile, &'static str, String)> {
             if other.is_none()
                 && let Some(r) = robot_arg(None)?
             {
-                bad_input!("the shipped demo policy is HalfCheetah's; give --policy FILE (a blob of {}) or --policy random with --robot", r.id());
+                bad_input!(
+                    "the shipped demo policy is HalfCheetah's; give --policy FILE (a blob of {}) or --policy random with --robot",
+                    r.id()
+                );
             }
             let path = other.map_or_else(shipped_half_cheetah, PathBuf::from);
             Ok((PolicyFile::read(&path)?, "", path.display().to_string()))

@@ -40,7 +40,12 @@ pub fn robot_arg(env: Option<&str>) -> Result<Option<Robot>> {
         (Some(e), Some(f)) => {
             let named = Robot::from_name(e)?;
             if named != f {
-                bad_input!("--env {e} and --robot {} name different robots ({} and {})", f.file_path().map(|p| p.display().to_string()).unwrap_or_default(), named.id(), f.id());
+                bad_input!(
+                    "--env {e} and --robot {} name different robots ({} and {})",
+                    f.file_path().map(|p| p.display().to_string()).unwrap_or_default(),
+                    named.id(),
+                    f.id()
+                );
             }
             Ok(Some(f))
         }

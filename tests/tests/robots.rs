@@ -34,7 +34,8 @@ fn a_robot_from_its_file_alone_is_the_robot() {
     let dir = tmp("copy");
     let text = std::fs::read_to_string(repo().join("robots/ant.toml")).expect("ant.toml");
     let file = dir.join("my_ant.toml");
-    std::fs::write(&file, text.replace("name = \"Ant-v5\"", "name = \"MyAnt-v1\"").replace("alias = \"ant\"", "alias = \"my-ant\"")).expect("write");
+    std::fs::write(&file, text.replace("name = \"Ant-v5\"", "name = \"MyAnt-v1\"").replace("alias = \"ant\"", "alias = \"my-ant\""))
+        .expect("write");
     let mine = Robot::load(&file).expect("the copy loads");
     assert_eq!(Robot::from_name("my-ant").ok(), Some(mine));
     assert_eq!(Robot::load(&file).ok(), Some(mine), "loading the same file again gives the same robot");
@@ -100,23 +101,74 @@ fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
     let cases: Vec<(&str, Box<dyn Fn(String) -> String>, Option<&str>, &str, &str)> = vec![
         ("frame-skip-0", Box::new(|t| t.replace("frame_skip = 5", "frame_skip = 0")), None, "task.frame_skip", "not in 1..="),
         ("nan-weight", Box::new(|t| t.replace("weight = 0.05", "weight = nan")), None, "task.ctrl_cost.weight", "not a finite weight"),
-        ("unknown-joint", Box::new(|t| t.replace("velocity_of = \"qpos[0]\"", "velocity_of = \"joint:tail\"")), None, "task.forward_reward.velocity_of", "no joint 'tail'"),
+        (
+            "unknown-joint",
+            Box::new(|t| t.replace("velocity_of = \"qpos[0]\"", "velocity_of = \"joint:tail\"")),
+            None,
+            "task.forward_reward.velocity_of",
+            "no joint 'tail'",
+        ),
         ("unknown-body", Box::new(|t| t.replace("torso = \"body\"", "tail = \"body\"")), None, "components.tail", "no body 'tail'"),
-        ("missing-sensor", Box::new(|t| t.replace("\"br_touch\"]", "\"br_touch\", \"lidar\"]")), None, "observation.sensors[5]", "no sensor 'lidar'"),
-        ("unknown-key", Box::new(|t| t.replace("frame_skip = 5", "frame_skip = 5\nframeskip = 5")), None, "task.frameskip", "unknown field `frameskip`"),
+        (
+            "missing-sensor",
+            Box::new(|t| t.replace("\"br_touch\"]", "\"br_touch\", \"lidar\"]")),
+            None,
+            "observation.sensors[5]",
+            "no sensor 'lidar'",
+        ),
+        (
+            "unknown-key",
+            Box::new(|t| t.replace("frame_skip = 5", "frame_skip = 5\nframeskip = 5")),
+            None,
+            "task.frameskip",
+            "unknown field `frameskip`",
+        ),
         ("bad-format", Box::new(|t| t.replace("gnrel-robot/1", "gnrel-robot/9")), None, "format", "not a format this gnrel reads"),
-        ("bad-range", Box::new(|t| t.replace("open = [-1.0, 1.0]", "open = [1.0, -1.0]")), None, "task.healthy.ranges[1]", "not an interval"),
-        ("qpos-out-of-range", Box::new(|t| t.replace("{ of = \"qpos[2]\"", "{ of = \"qpos[40]\"")), None, "task.healthy.ranges[1].of", "11 qpos"),
+        (
+            "bad-range",
+            Box::new(|t| t.replace("open = [-1.0, 1.0]", "open = [1.0, -1.0]")),
+            None,
+            "task.healthy.ranges[1]",
+            "not an interval",
+        ),
+        (
+            "qpos-out-of-range",
+            Box::new(|t| t.replace("{ of = \"qpos[2]\"", "{ of = \"qpos[40]\"")),
+            None,
+            "task.healthy.ranges[1].of",
+            "11 qpos",
+        ),
         ("no-mjcf", Box::new(|t| t.replace("crawler/crawler.xml", "crawler/nothing.xml")), None, "robot.mjcf", "no such file"),
-        ("site-actuator", Box::new(|t| {
+        (
+            "site-actuator",
+            Box::new(|t| {
                 t.replace("sensors = [", "# sensors = [")
                     .replace("torso = \"body\"", "")
                     .replace("qpos[1]\", open = [-0.3, 0.5]", "qpos[0]\", open = [-3.0, 3.0]")
                     .replace("qpos[2]\", open", "qpos[0]\", open")
             }),
-            Some(site_actuator), "robot.mjcf (actuators)", "does not drive a joint"),
-        ("over-capacity", Box::new(move |t| t.replace("mjcf = \"", &format!("mjcf = \"{humanoid}\" # ")).replace("sensors = [", "# sensors = [").replace("torso = \"body\"", "")), None, "robot.mjcf", "MAX_ACTIONS"),
-        ("built-in-name", Box::new(|t| t.replace("name = \"Crawler-v1\"", "name = \"Ant-v5\"").replace("alias = \"crawler\"", "alias = \"ant\"")), None, "robot.name", "built-in robot"),
+            Some(site_actuator),
+            "robot.mjcf (actuators)",
+            "does not drive a joint",
+        ),
+        (
+            "over-capacity",
+            Box::new(move |t| {
+                t.replace("mjcf = \"", &format!("mjcf = \"{humanoid}\" # "))
+                    .replace("sensors = [", "# sensors = [")
+                    .replace("torso = \"body\"", "")
+            }),
+            None,
+            "robot.mjcf",
+            "MAX_ACTIONS",
+        ),
+        (
+            "built-in-name",
+            Box::new(|t| t.replace("name = \"Crawler-v1\"", "name = \"Ant-v5\"").replace("alias = \"crawler\"", "alias = \"ant\"")),
+            None,
+            "robot.name",
+            "built-in robot",
+        ),
     ];
     for (name, edit, xml, key, why) in cases {
         let file = variant(&dir, name, edit, xml);
@@ -168,7 +220,9 @@ fn a_file_robots_blob_is_bound_to_its_robot_file() {
     let (code, _, err) = run(&["eval", "--policy", s(&blob), "--episodes", "1"]);
     assert!(code == 2 && err.contains("give that file with --robot FILE"), "{err}");
     let edited = dir.join("crawler.toml");
-    let text = std::fs::read_to_string(&robot).expect("read").replace("mjcf = \"crawler.xml\"", &format!("mjcf = \"{}\"", s(&robot.with_file_name("crawler.xml"))));
+    let text = std::fs::read_to_string(&robot)
+        .expect("read")
+        .replace("mjcf = \"crawler.xml\"", &format!("mjcf = \"{}\"", s(&robot.with_file_name("crawler.xml"))));
     std::fs::write(&edited, text + "\n# edited\n").expect("write");
     let (code, _, err) = run(&["--robot", s(&edited), "eval", "--policy", s(&blob), "--episodes", "1"]);
     assert!(code == 2 && err.contains("SHA-256"), "an edited robot file is another robot: {err}");

@@ -211,8 +211,12 @@ impl RewardTerms {
                 let rewards = reward_survive.map_or(reward_forward, |s| reward_forward + s);
                 rewards - (-reward_ctrl + -c)
             }
-            RewardTerms::Locomotion { reward_forward, reward_survive: Some(s), reward_ctrl, reward_contact: None } => (reward_forward + s) + reward_ctrl,
-            RewardTerms::Locomotion { reward_forward, reward_survive: None, reward_ctrl, reward_contact: None } => reward_forward + reward_ctrl,
+            RewardTerms::Locomotion { reward_forward, reward_survive: Some(s), reward_ctrl, reward_contact: None } => {
+                (reward_forward + s) + reward_ctrl
+            }
+            RewardTerms::Locomotion { reward_forward, reward_survive: None, reward_ctrl, reward_contact: None } => {
+                reward_forward + reward_ctrl
+            }
             RewardTerms::Reach { reward_distance } => reward_distance,
         }
     }
