@@ -249,7 +249,10 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
                     (Some(b), None) => (b, false),
                     (None, Some(b)) => (b, true),
                     _ => {
-                        return Err(no(&key, "give exactly one of open = [lo, hi] (lo < x < hi) or closed = [lo, hi] (lo ≤ x ≤ hi)".into()));
+                        return Err(no(
+                            &key,
+                            "give exactly one of open = [lo, hi] (lo < x < hi) or closed = [lo, hi] (lo ≤ x ≤ hi)".into(),
+                        ));
                     }
                 };
                 let [lo, hi] = bounds;
