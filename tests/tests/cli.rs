@@ -61,7 +61,8 @@ fn unknown_names_are_refused_with_the_valid_ones() {
     let (code, _, err) = run(&["graph", "--env", "humanoid"]);
     assert_eq!(code, 2);
     assert!(err.contains("unknown environment 'humanoid'") && err.contains("half-cheetah (HalfCheetah-v5)"), "{err}");
-    let (code, _, err) = run(&["trace", "--env", "ant", "--steps", "1", "--policy", "policies/half_cheetah.gnrl"]);
+    let hc = gnrel_tests::shipped(gnrel_models::robot::Robot::HalfCheetah);
+    let (code, _, err) = run(&["trace", "--env", "ant", "--steps", "1", "--policy", hc.to_str().expect("utf8")]);
     assert_eq!(code, 2);
     assert!(err.contains("HalfCheetah-v5 policy, not Ant-v5"), "{err}");
     let (code, _, err) = run(&["trace", "--env", "half-cheetah", "--steps", "1", "--fault", "sensor:tail"]);
