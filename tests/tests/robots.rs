@@ -91,6 +91,9 @@ fn variant(dir: &Path, name: &str, edit: impl Fn(String) -> String, xml: Option<
     file
 }
 
+/// A rewrite of a robot file's text.
+type Edit = Box<dyn Fn(String) -> String>;
+
 #[test]
 fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
     let dir = tmp("malformed");
@@ -98,7 +101,7 @@ fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
     let site_actuator = r#"<mujoco><worldbody><body name="b" pos="0 0 1"><joint name="j" type="hinge" axis="0 1 0"/>
         <geom size="0.1"/><site name="s"/></body></worldbody>
         <actuator><general name="push" site="s" gear="0 0 1 0 0 0"/></actuator></mujoco>"#;
-    let cases: Vec<(&str, Box<dyn Fn(String) -> String>, Option<&str>, &str, &str)> = vec![
+    let cases: Vec<(&str, Edit, Option<&str>, &str, &str)> = vec![
         ("frame-skip-0", Box::new(|t| t.replace("frame_skip = 5", "frame_skip = 0")), None, "task.frame_skip", "not in 1..="),
         ("nan-weight", Box::new(|t| t.replace("weight = 0.05", "weight = nan")), None, "task.ctrl_cost.weight", "not a finite weight"),
         (
