@@ -63,7 +63,7 @@ fn every_committed_detect_report_writes_back_byte_for_byte() {
 #[test]
 fn every_committed_explain_and_study_report_writes_back_byte_for_byte() {
     let explains = committed("explain.json");
-    assert_eq!(explains.len(), 3, "the three shipped policies' explain reports");
+    assert!(explains.len() >= 4, "the shipped policies' explain reports (the example robot's too): {}", explains.len());
     for f in explains {
         let r: ExplainReport = serde_json::from_str(&text(&f)).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         assert_eq!(r.to_json(), text(&f), "{}", f.display());

@@ -40,15 +40,19 @@ pub fn gnrel() -> Command {
     Command::new(exe)
 }
 
-/// The shipped trained policy of `robot` (`policies/<name>.gnrl`).
+/// The shipped trained policy of `robot` (`policies/<alias>.gnrl`, `-` as `_`: HalfCheetah,
+/// Walker2d, the Fetch arm, the example robot Crawler-v1).
 pub fn shipped(robot: gnrel_models::robot::Robot) -> PathBuf {
-    let name = match robot {
-        gnrel_models::robot::Robot::HalfCheetah => "half_cheetah",
-        gnrel_models::robot::Robot::Walker2d => "walker2d",
-        gnrel_models::robot::Robot::FetchReach => "fetch_reach",
-        other => panic!("no shipped policy for {}", other.id()),
-    };
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../policies").join(format!("{name}.gnrl"))
+    let name = robot.spec().alias.replace('-', "_");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../policies").join(format!("{name}.gnrl"));
+    assert!(path.is_file(), "no shipped policy for {} ({})", robot.id(), path.display());
+    path
+}
+
+/// The example robot of `examples/robots/crawler/` (docs/robots.md), loaded from its file.
+pub fn crawler() -> gnrel_models::robot::Robot {
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/robots/crawler/crawler.toml");
+    gnrel_models::robot::Robot::load(&file).expect("the example robot file loads")
 }
 
 /// The reference model (f64) of an exported policy: the same weights, topology and maps.

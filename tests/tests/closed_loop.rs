@@ -173,6 +173,15 @@ fn walker2d_runtime_equals_host_model() {
     }
 }
 
+/// The example robot from its robot file (`examples/robots/crawler/`): sensors as node
+/// features, its shipped policy bound to the file.
+#[test]
+fn crawler_runtime_equals_host_model() {
+    for source in SOURCES {
+        runtime_matches_host(gnrel_tests::crawler(), source);
+    }
+}
+
 #[test]
 fn fetch_reach_runtime_equals_host_model() {
     for source in SOURCES {
