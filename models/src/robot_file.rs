@@ -378,6 +378,26 @@ fn state_ref(text: &str) -> Result<StateRef, String> {
     index_of(text, "qpos").map(StateRef::Qpos).ok_or_else(|| format!("'{text}': expected qpos[INDEX], joint:NAME or state[INDEX:]"))
 }
 
+/// The task with every `joint:NAME` replaced by its qpos index; the key and why of the first
+/// joint that is not a slide or hinge of `model`.
+pub fn resolve_joints(mut task: Task, model: &mujoco_rs::prelude::MjModel) -> Result<Task, (String, String)> {
+    if let Position::Joint(name) = task.forward.of {
+        task.forward.of = Position::Qpos(joint_qpos(model, name).map_err(|why| ("task.forward_reward.velocity_of".to_owned(), why))?);
+    }
+    if let Some(h) = &mut task.health
+        && h.ranges.iter().any(|r| matches!(r.of, StateRef::Joint(_)))
+    {
+        let mut ranges = h.ranges.to_vec();
+        for (i, r) in ranges.iter_mut().enumerate() {
+            if let StateRef::Joint(name) = r.of {
+                r.of = StateRef::Qpos(joint_qpos(model, name).map_err(|why| (format!("task.healthy.ranges[{i}].of"), why))?);
+            }
+        }
+        h.ranges = Box::leak(ranges.into_boxed_slice());
+    }
+    Ok(task)
+}
+
 /// The qpos address of a named slide or hinge joint.
 fn joint_qpos(model: &mujoco_rs::prelude::MjModel, name: &str) -> Result<usize, String> {
     let id = model.name_to_id(MjtObjBase::mjOBJ_JOINT, name).ok_or_else(|| format!("the model has no joint '{name}'"))?;
@@ -425,19 +445,8 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
     if spec.obs.qpos_skip > nq {
         return Err(no("observation.exclude_qpos", format!("{} > the model's {nq} qpos coordinates", spec.obs.qpos_skip)));
     }
-    let Some(mut task) = spec.task else { return Ok(spec) };
-    if let Position::Joint(name) = task.forward.of {
-        task.forward.of = Position::Qpos(joint_qpos(&model, name).map_err(|why| no("task.forward_reward.velocity_of", why))?);
-    }
-    if let Some(h) = &mut task.health {
-        let mut ranges = h.ranges.to_vec();
-        for (i, r) in ranges.iter_mut().enumerate() {
-            if let StateRef::Joint(name) = r.of {
-                r.of = StateRef::Qpos(joint_qpos(&model, name).map_err(|why| no(&format!("task.healthy.ranges[{i}].of"), why))?);
-            }
-        }
-        h.ranges = Box::leak(ranges.into_boxed_slice());
-    }
+    let Some(task) = spec.task else { return Ok(spec) };
+    let task = resolve_joints(task, &model).map_err(|(key, why)| no(&key, why))?;
     spec.task = Some(task);
     match task.forward.of {
         Position::Qpos(i) if i >= nq => {

@@ -49,6 +49,27 @@ fn a_robot_from_its_file_alone_is_the_robot() {
         assert_eq!(x.reward.to_bits(), y.reward.to_bits(), "step {t}");
         assert_eq!((x.terminated, x.truncated), (y.terminated, y.truncated), "step {t}");
     }
+    // Joints by name are their qpos coordinates: the example robot with `joint:rootx` etc.
+    // steps as with `qpos[0]`.
+    let named = dir.join("crawler_named.toml");
+    let example = repo().join("examples/robots/crawler");
+    let text = std::fs::read_to_string(example.join("crawler.toml")).expect("crawler.toml");
+    let text = text
+        .replace("name = \"Crawler-v1\"", "name = \"NamedCrawler-v1\"")
+        .replace("alias = \"crawler\"", "alias = \"named-crawler\"")
+        .replace("mjcf = \"crawler.xml\"", &format!("mjcf = \"{}\"", s(&example.join("crawler.xml"))))
+        .replace("velocity_of = \"qpos[0]\"", "velocity_of = \"joint:rootx\"")
+        .replace("of = \"qpos[1]\"", "of = \"joint:rootz\"")
+        .replace("of = \"qpos[2]\"", "of = \"joint:rooty\"");
+    std::fs::write(&named, text).expect("write");
+    let (mut a, mut b) =
+        (Env::new(gnrel_tests::crawler(), 5).expect("crawler"), Env::new(Robot::load(&named).expect("named"), 5).expect("env"));
+    assert_eq!(a.reset(), b.reset());
+    for t in 0..300 {
+        let action: Vec<f64> = (0..8).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let (x, y) = (a.step(&action).expect("step"), b.step(&action).expect("step"));
+        assert_eq!((x.obs, x.reward.to_bits(), x.terminated), (y.obs, y.reward.to_bits(), y.terminated), "step {t}");
+    }
     // The copy records its digest; the built-in does not.
     assert!(mine.file_sha256().is_some() && Robot::Ant.file_sha256().is_none());
     assert_eq!(Env::new(mine, 0).expect("env").graph().topology().robot_file.len(), 32);

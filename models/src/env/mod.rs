@@ -363,11 +363,16 @@ impl Env {
             let task = Task::of(robot)?;
             let model = if factors.physical() {
                 let mut m = crate::sim::load_xml_owned(&crate::sim::model_path(robot)?)?;
-                // (every robot's model is shifted the same way, whatever its file)
                 factors.apply(&mut m, true);
                 std::sync::Arc::new(m)
             } else {
                 crate::sim::load_robot(robot)?
+            };
+            // A file's `joint:NAME` references are resolved on the model (a built-in file's too).
+            let task: &'static Task = match crate::robot_file::resolve_joints(*task, &model) {
+                Ok(t) if t == *task => task,
+                Ok(t) => Box::leak(Box::new(t)),
+                Err((key, why)) => return Err(Error::UnsupportedModel(format!("{}: {key}: {why}", robot.id()))),
             };
             (Dynamics::Locomotion(task), model, task.frame_skip)
         };
@@ -537,7 +542,7 @@ impl Env {
         }
         h.ranges.iter().all(|r| match r.of {
             StateRef::Qpos(i) => r.holds(q[i]),
-            // Resolved when the robot file is checked: never reaches a simulation.
+            // Resolved when the environment is built (`Env::shifted`).
             StateRef::Joint(_) => false,
             StateRef::State { from } => q.iter().chain(v).skip(from).all(|&x| r.holds(x)),
         })
@@ -548,7 +553,7 @@ impl Env {
         match (of, self.forward_body) {
             (Position::Body(_), Some(b)) => self.data.xpos()[b][0],
             (Position::Qpos(i), _) => self.data.qpos()[i],
-            // `Env::shifted` resolves every body, the robot file's check every joint.
+            // `Env::shifted` resolves every body and joint.
             (Position::Body(_), None) | (Position::Joint(_), _) => f64::NAN,
         }
     }
