@@ -491,5 +491,17 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
         return Err(no("robot.mjcf (actuators)", "the model has no actuator: there is nothing to control".into()));
     }
     graph.fits_runtime().map_err(|why| no("robot.mjcf", why))?;
+    // A fault names its component: two components of one name would make that ambiguous.
+    for (i, c) in graph.components.iter().enumerate() {
+        if graph.components[..i].iter().any(|d| d.name == c.name) {
+            let key = spec
+                .obs
+                .rename
+                .iter()
+                .find(|(_, to)| *to == c.name)
+                .map_or("robot.mjcf".to_owned(), |(body, _)| format!("components.{body}"));
+            return Err(no(&key, format!("two components are named '{}' (component names must be distinct)", c.name)));
+        }
+    }
     Ok(spec)
 }
