@@ -247,7 +247,7 @@ impl Robot {
     /// ([`Robot::load`], the CLI's `--robot FILE`) from a file with the digest the blob
     /// records — any other is refused.
     pub fn of_policy(name: &str, robot_file: Option<&[u8; 32]>) -> Result<Self, Error> {
-        let hex = |d: &[u8; 32]| hex(&d[..8]);
+        let short = |d: &[u8; 32]| hex(&d[..8]);
         let found = Robot::from_name(name);
         match (found, robot_file) {
             (Ok(robot), None) if robot.file_sha256().is_none() => Ok(robot),
@@ -256,9 +256,9 @@ impl Robot {
                 why: match robot.file_path() {
                     Some(p) => format!(
                         "the policy was exported for the robot file of '{name}' with SHA-256 {}…; {} has {}…",
-                        hex(want),
+                        short(want),
                         p.display(),
-                        robot.file_sha256().map(|d| hex(&d)).unwrap_or_default()
+                        robot.file_sha256().map(|d| short(&d)).unwrap_or_default()
                     ),
                     None => format!("the policy was exported for a robot file named '{name}', not for the built-in robot"),
                 },
@@ -320,7 +320,7 @@ impl Robot {
             Robot::File(n) => {
                 // A `File` robot exists only once `load` has registered it.
                 #[allow(clippy::expect_used)]
-                loaded().get(usize::from(n)).copied().expect("a Robot::File comes from Robot::load")
+                FILES.lock().unwrap_or_else(|e| e.into_inner()).get(usize::from(n)).copied().expect("a Robot::File comes from Robot::load")
             }
             builtin => {
                 // The table holds one entry per built-in variant, in `ALL` order.

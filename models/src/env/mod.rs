@@ -34,20 +34,6 @@ pub mod half_cheetah;
 pub mod hopper;
 pub mod walker2d;
 
-/// `(sensordata address, dimension)` of each named sensor.
-fn sensor_slices(model: &MjModel, names: &[&str]) -> Result<Vec<(usize, usize)>, Error> {
-    let (adr, dim) = (model.sensor_adr(), model.sensor_dim());
-    names
-        .iter()
-        .map(|name| {
-            let id = model
-                .name_to_id(MjtObjBase::mjOBJ_SENSOR, name)
-                .ok_or_else(|| Error::UnsupportedModel(format!("the observed sensor '{name}' is not in the model")))?;
-            Ok((adr[id] as usize, dim[id] as usize))
-        })
-        .collect()
-}
-
 /// Episode length limit (gymnasium's `max_episode_steps` for the locomotion environments; the
 /// longest episode of any environment: the Fetch arm's are [`fetch::EPISODE_STEPS`]).
 pub const MAX_EPISODE_STEPS: usize = 1000;
@@ -207,15 +193,12 @@ impl RewardTerms {
     /// equals gymnasium's `rewards − costs` exactly.
     pub fn total(&self) -> f64 {
         match *self {
-            RewardTerms::Locomotion { reward_forward, reward_survive, reward_ctrl, reward_contact: Some(c) } => {
+            RewardTerms::Locomotion { reward_forward, reward_survive, reward_ctrl, reward_contact } => {
                 let rewards = reward_survive.map_or(reward_forward, |s| reward_forward + s);
-                rewards - (-reward_ctrl + -c)
-            }
-            RewardTerms::Locomotion { reward_forward, reward_survive: Some(s), reward_ctrl, reward_contact: None } => {
-                (reward_forward + s) + reward_ctrl
-            }
-            RewardTerms::Locomotion { reward_forward, reward_survive: None, reward_ctrl, reward_contact: None } => {
-                reward_forward + reward_ctrl
+                match reward_contact {
+                    Some(c) => rewards - (-reward_ctrl + -c),
+                    None => rewards + reward_ctrl,
+                }
             }
             RewardTerms::Reach { reward_distance } => reward_distance,
         }
@@ -331,8 +314,9 @@ pub struct Env {
     layout: crate::robot::ObsLayout,
     /// The body whose x the forward reward differentiates (`Position::Body`).
     forward_body: Option<usize>,
-    /// `(sensordata address, dimension)` of every observed sensor, in observation order.
-    sensors: Vec<(usize, usize)>,
+    /// The `sensordata` index of every observed sensor element, in observation order (from
+    /// the graph's observation map, which resolved the sensors' names).
+    sensors: Vec<usize>,
     /// Whether `mj_rnePostConstraint` runs after each step (`cfrc_ext` is read).
     contact_forces: bool,
 }
@@ -392,7 +376,15 @@ impl Env {
             ),
             _ => None,
         };
-        let sensors = sensor_slices(data.model(), layout.sensors)?;
+        let adr = data.model().sensor_adr();
+        let sensors = graph
+            .obs
+            .iter()
+            .filter_map(|f| match f.source {
+                crate::graph::ObsSource::Sensor { sensor, k } => Some(adr[sensor] as usize + k),
+                _ => None,
+            })
+            .collect();
         let contact_forces = match &dynamics {
             Dynamics::Locomotion(task) => task.needs_contact_forces(&layout),
             Dynamics::Reach(..) => false,
@@ -529,9 +521,7 @@ impl Env {
             }
         }
         let data = self.data.sensordata();
-        for &(adr, dim) in &self.sensors {
-            obs.extend_from_slice(&data[adr..adr + dim]);
-        }
+        obs.extend(self.sensors.iter().map(|&i| data[i]));
         obs
     }
 

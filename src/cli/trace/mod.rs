@@ -87,12 +87,13 @@ pub fn run(args: Args) -> Result<()> {
         Some(PolicyFile::read(&path)?)
     };
     let policy = file.as_ref().map(PolicyFile::parse).transpose()?;
-    let robot = match (robot_arg(args.env.as_deref())?, &policy) {
+    let named = robot_arg(args.env.as_deref())?;
+    let robot = match (named, &policy) {
         (Some(r), None) => r,
         (_, Some(p)) => robot_of(p, &args.policy)?,
         (None, None) => bad_input!("--env (or --robot FILE) is required with --policy random"),
     };
-    if let (Some(p), Some(named)) = (&policy, robot_arg(args.env.as_deref())?)
+    if let (Some(p), Some(named)) = (&policy, named)
         && named != robot
     {
         bad_input!("{} is a {} policy, not {}", args.policy, p.robot(), named.id());
