@@ -102,16 +102,20 @@ struct EpisodeReadout {
     actuator: Vec<f64>,
 }
 
-/// Watches the steps: the whole run's accumulator, |μ| and |absorbed| per action; at each
-/// episode's end, the controller's own accumulator is read out and reset.
-struct Watch {
-    all: Box<HostAccumulator>,
-    abs_mu: Vec<f64>,
-    abs_absorbed: Vec<f64>,
-    episodes: Vec<EpisodeReadout>,
+/// One episode as the report needs it: every step's relevance matrix (`actions × components`,
+/// row-major), μ and absorbed relevance per action, and at its end the controller's own
+/// accumulator read out. Episodes are recorded on any thread and replayed in episode order, so
+/// the run's sums are added in the same order as on one thread, bit for bit.
+struct Recorder {
+    actions: usize,
+    components: usize,
+    relevance: Vec<f32>,
+    mu: Vec<f32>,
+    absorbed: Vec<f32>,
+    readout: Option<EpisodeReadout>,
 }
 
-impl<'b> Observer<ExplainedRuntime<'b>> for Watch {
+impl<'b> Observer<ExplainedRuntime<'b>> for Recorder {
     type Error = Error;
     /// The episode's own read-outs, from the controller's accumulator (reset for the next).
     fn end(&mut self, _: usize, ctl: &mut ExplainedRuntime<'b>, ep: &Episode) -> Result<()> {
@@ -121,7 +125,7 @@ impl<'b> Observer<ExplainedRuntime<'b>> for Watch {
             return Ok(());
         }
         let r = acc.readout()?;
-        self.episodes.push(EpisodeReadout {
+        self.readout = Some(EpisodeReadout {
             entity: widen(r.entity_importance()),
             joint: widen(r.joint_importance()),
             sensor: widen(r.sensor_scores()),
@@ -131,10 +135,10 @@ impl<'b> Observer<ExplainedRuntime<'b>> for Watch {
     }
     fn step(&mut self, _: usize, ctl: &mut ExplainedRuntime<'b>, _: &Transition<'_>) -> Result<()> {
         let rel = ctl.relevance();
-        self.all.add(rel);
-        for i in 0..self.abs_mu.len() {
-            self.abs_mu[i] += f64::from(rel.mu(i)).abs();
-            self.abs_absorbed[i] += f64::from(rel.absorbed_bias(i) + rel.absorbed_stabilizer(i)).abs();
+        for a in 0..self.actions {
+            self.relevance.extend((0..self.components).map(|c| rel.get(a, c)));
+            self.mu.push(rel.mu(a));
+            self.absorbed.push(rel.absorbed_bias(a) + rel.absorbed_stabilizer(a));
         }
         Ok(())
     }
@@ -150,29 +154,62 @@ fn widen(v: &[f32]) -> Vec<f64> {
     v.iter().map(|&x| f64::from(x)).collect()
 }
 
-/// Runs `episodes` episodes of `policy` (named `name`) on the runtime, explaining every step
-/// with `rule`, and reads them out.
-pub fn explain(policy: &HostPolicy<'_>, name: &str, robot: Robot, episodes: usize, seed: u64, rule: Rule) -> Result<ExplainReport> {
-    let (comps, acts) = (policy.components(), policy.actions());
-    let na = acts.len();
-    let mut env = FaultyEnv::nominal(Env::new(robot, seed)?);
+/// Episode `seed` of `policy` on `robot` (an environment made as the run's first episode's,
+/// `first`, then reseeded: what one thread running every episode in turn would see), explained
+/// at every step with `rule`.
+fn record(policy: &HostPolicy<'_>, robot: Robot, first: u64, seed: u64, rule: Rule) -> Result<(Recorder, Episode)> {
+    let (actions, components) = (policy.actions().len(), policy.components().len());
+    let mut env = FaultyEnv::nominal(Env::new(robot, first)?);
     let mut ctl = ExplainedRuntime::new(policy.clone(), rule);
-    let mut watch =
-        Watch { all: Box::new(HostAccumulator::new()), abs_mu: vec![0.0; na], abs_absorbed: vec![0.0; na], episodes: Vec::new() };
-    let eps = run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut watch)?;
-    let returns = eps.into_iter().map(|e| e.into_return()).collect::<Result<Vec<f64>, _>>()?;
-    let r = watch.all.readout()?;
+    let mut rec = Recorder { actions, components, relevance: Vec::new(), mu: Vec::new(), absorbed: Vec::new(), readout: None };
+    let mut eps = run_episodes::<_, _, Error>(&mut env, &mut ctl, [seed], MAX_EPISODE_STEPS, &mut rec)?;
+    let ep = eps.pop().ok_or_else(|| Error::BadInput("an episode run returned no episode".into()))?;
+    Ok((rec, ep))
+}
+
+/// Runs `episodes` episodes of `policy` (named `name`) on the runtime, explaining every step
+/// with `rule`, on `threads` threads, and reads them out. The report is byte-identical whatever
+/// the number of threads: each episode is a pure function of its seed, and the whole run's
+/// accumulator and sums are added in episode and step order after the episodes ran.
+pub fn explain(
+    policy: &HostPolicy<'_>,
+    name: &str,
+    robot: Robot,
+    (episodes, seed): (usize, u64),
+    rule: Rule,
+    threads: usize,
+) -> Result<ExplainReport> {
+    let (comps, acts) = (policy.components(), policy.actions());
+    let (na, nc) = (acts.len(), comps.len());
+    let seeds: Vec<u64> = fixed_seeds(seed, episodes).collect();
+    let recorded = crate::par::map(&seeds, threads, |&s| record(policy, robot, seed, s, rule))?;
+    let mut all = Box::new(HostAccumulator::new());
+    let (mut abs_mu, mut abs_absorbed) = (vec![0.0f64; na], vec![0.0f64; na]);
+    let mut readouts = Vec::with_capacity(episodes);
+    let mut returns = Vec::with_capacity(episodes);
+    for (rec, ep) in recorded {
+        for (t, rel) in rec.relevance.chunks_exact((na * nc).max(1)).enumerate() {
+            all.add_values(na, nc, |a, c| rel[a * nc + c]);
+            for i in 0..na {
+                abs_mu[i] += f64::from(rec.mu[t * na + i]).abs();
+                abs_absorbed[i] += f64::from(rec.absorbed[t * na + i]).abs();
+            }
+        }
+        readouts.extend(rec.readout);
+        returns.push(ep.into_return()?);
+    }
+    let r = all.readout()?;
     let heatmap: Vec<Vec<f64>> = (0..na).map(|i| (0..comps.len()).map(|c| f64::from(r.heat(i, c))).collect()).collect();
-    let pick = |f: fn(&EpisodeReadout) -> &Vec<f64>| spread(&watch.episodes.iter().map(f).collect::<Vec<_>>());
+    let pick = |f: fn(&EpisodeReadout) -> &Vec<f64>| spread(&readouts.iter().map(f).collect::<Vec<_>>());
     let (entity, entity_sd) = pick(|p| &p.entity);
     let (joint, joint_sd) = pick(|p| &p.joint);
     let (sensor, sensor_sd) = pick(|p| &p.sensor);
     let (actuator, actuator_sd) = pick(|p| &p.actuator);
-    let per_action: Vec<f64> = watch.abs_absorbed.iter().zip(&watch.abs_mu).map(|(b, m)| b / m.max(1e-12)).collect();
-    let all = watch.abs_absorbed.iter().sum::<f64>() / watch.abs_mu.iter().sum::<f64>().max(1e-12);
+    let per_action: Vec<f64> = abs_absorbed.iter().zip(&abs_mu).map(|(b, m)| b / m.max(1e-12)).collect();
+    let all_share = abs_absorbed.iter().sum::<f64>() / abs_mu.iter().sum::<f64>().max(1e-12);
     let (return_mean, return_std) = mean_std(&returns);
     let graph = gnrel_models::RobotGraph::for_robot(robot)?;
-    let assessment = crate::assessment::assess(policy, &graph, &crate::assessment::thesis_faults(&graph), Some(&watch.all))?;
+    let assessment = crate::assessment::assess(policy, &graph, &crate::assessment::thesis_faults(&graph), Some(&all))?;
     Ok(ExplainReport {
         schema: SCHEMA.into(),
         schema_version: SCHEMA_VERSION,
@@ -193,7 +230,7 @@ pub fn explain(policy: &HostPolicy<'_>, name: &str, robot: Robot, episodes: usiz
             joint_importance_std: joint_sd,
         },
         severity: SeverityScores { sensor, sensor_std: sensor_sd, actuator, actuator_std: actuator_sd },
-        unexplained_share: Unexplained { per_action, all },
+        unexplained_share: Unexplained { per_action, all: all_share },
         assessment: Some(assessment),
     })
 }

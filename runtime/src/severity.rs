@@ -91,17 +91,27 @@ impl<const N: usize, const A: usize> Accumulator<N, A> {
     /// Adds one step's matrix: `mean += (R − mean) / steps` (Welford's update, which stays
     /// accurate over long runs where a plain sum would lose precision). Saturates at `u32::MAX`
     /// steps.
+    #[inline]
     pub fn add<const E: usize, const F: usize>(&mut self, r: &Relevance<N, E, F, A>) {
-        if self.steps == 0 || self.actions != r.actions() || self.components != r.components() {
+        self.add_values(r.actions(), r.components(), |a, c| r.get(a, c));
+    }
+
+    /// [`Accumulator::add`] of a matrix given by its shape and its values `r(action, component)`
+    /// (a host replaying recorded steps in order gets the same bits as adding them live). A
+    /// shape over the capacities is clamped to them.
+    #[inline]
+    pub fn add_values(&mut self, actions: usize, components: usize, r: impl Fn(usize, usize) -> f32) {
+        let (actions, components) = (actions.min(A), components.min(N));
+        if self.steps == 0 || self.actions != actions || self.components != components {
             *self = Self::new();
-            self.actions = r.actions();
-            self.components = r.components();
+            self.actions = actions;
+            self.components = components;
         }
         self.steps = self.steps.saturating_add(1);
         let inv = 1.0 / self.steps as f32;
         for a in 0..self.actions {
             for c in 0..self.components {
-                let v = r.get(a, c);
+                let v = r(a, c);
                 let m = &mut self.mean[a][c];
                 *m += (v - *m) * inv;
                 let m = &mut self.abs_mean[a][c];

@@ -1,11 +1,11 @@
-//! `gnrel explain --policy FILE --episodes 20 --seed S --out DIR [--epsilon E]`: the thesis's
+//! `gnrel explain --policy FILE --episodes 20 --seed S --out DIR [--epsilon E] [--threads N]`: the thesis's
 //! Algorithm 4 — the policy's relevance averaged over closed-loop episodes on the no_std
 //! runtime — and beside it the runtime's severity. Writes `DIR/explain.json` (schema in
 //! docs/faults.md), `DIR/heatmap.csv`, `DIR/heatmap.png` (actions × components, colour bar,
 //! the unexplained share) and `DIR/importance.png` (entity and joint importance, thesis
 //! read-out beside the severity, ±1 standard deviation over episodes). The analysis is
 //! `gnrel_analysis::explain`.
-use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, epsilon_rule, print_stdout, robot_of};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, epsilon_rule, print_stdout, robot_of};
 use anyhow::Result;
 use gnrel_files::{ReportDir, Staged};
 use std::path::PathBuf;
@@ -17,11 +17,19 @@ pub struct Args {
     /// ε of the ε-rule (default: the blob's).
     #[arg(long)]
     epsilon: Option<f32>,
+    /// Threads the episodes run on (default: every core). The report is byte-identical
+    /// whatever the count.
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 pub fn run(a: Args) -> Result<()> {
     a.report.runs.validate()?;
     let rule = epsilon_rule(a.epsilon)?;
+    if a.threads == Some(0) {
+        bad_input!("--threads must be at least 1");
+    }
+    let threads = gnrel_analysis::par::threads(a.threads);
     let PolicyEpisodes { policy: path, episodes, seed } = &a.report.runs;
     let names = ["explain.json", "heatmap.csv", "heatmap.png", "importance.png"];
     let outs: Vec<PathBuf> = names.iter().map(|n| a.report.out.join(n)).collect();
@@ -33,7 +41,7 @@ pub fn run(a: Args) -> Result<()> {
     let robot = robot_of(&policy, &name)?;
     let _dir = ReportDir::open(&a.report.out)?;
     check_outputs(&[path], &flags, a.report.force)?;
-    let report = gnrel_analysis::explain::explain(&policy, &name, robot, *episodes, *seed, rule)?;
+    let report = gnrel_analysis::explain::explain(&policy, &name, robot, (*episodes, *seed), rule, threads)?;
 
     let (heatmap, importance) = (Staged::new(&outs[2])?, Staged::new(&outs[3])?);
     report.draw_heatmap(heatmap.tmp_path())?;

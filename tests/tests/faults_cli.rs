@@ -177,3 +177,38 @@ fn a_sweep_with_the_runs_critics_adds_their_value_loss() {
     assert!(!bad.join("faults.json").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `gnrel explain --threads N` runs the episodes on N threads and replays them in episode
+/// order: the committed HalfCheetah report (written on one thread, before explain had threads)
+/// is reproduced byte for byte on 1, 2 and 3 threads; `--threads 0` is refused with exit 2.
+#[test]
+fn explain_is_the_same_on_any_number_of_threads_and_reproduces_the_committed_report() {
+    let dir = std::env::temp_dir().join(format!("gnrel-explain-threads-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let policy = shipped(Robot::HalfCheetah);
+    // The report names the blob as given: run where the committed one was, with its path.
+    let root = policy.parent().and_then(|p| p.parent()).expect("repository").to_path_buf();
+    let committed = root.join("results/reports/explain/half_cheetah");
+    for t in ["1", "2", "3"] {
+        let out = dir.join(t);
+        let o = gnrel()
+            .current_dir(&root)
+            .args(["explain", "--policy", "policies/half_cheetah.gnrl", "--episodes", "20", "--seed", "0", "--threads", t, "--out"])
+            .arg(&out)
+            .output()
+            .expect("run");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        for f in ["explain.json", "heatmap.csv", "heatmap.png", "importance.png"] {
+            let (got, want) = (std::fs::read(out.join(f)).expect("written"), std::fs::read(committed.join(f)).expect("committed"));
+            assert!(got == want, "{f} on {t} thread(s) differs from results/reports/explain/half_cheetah/{f}");
+        }
+    }
+    let o = gnrel()
+        .args(["explain", "--policy", policy.to_str().expect("utf-8"), "--episodes", "1", "--threads", "0", "--out"])
+        .arg(dir.join("zero"))
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!dir.join("zero").exists(), "a refused run writes nothing");
+    let _ = std::fs::remove_dir_all(&dir);
+}
