@@ -15,6 +15,8 @@
 //! * [`calibration`]: `gnrel calibrate`'s fit of a blob's thresholds to sweeps, as its manifest
 //!   records it.
 //! * [`study`]: a Ray study's plan (`study.json`) and its report (`report.json`).
+//! * [`sweep_study`]: a sweep study's plan (policies × shifts × seeds of `gnrel faults`) and the
+//!   report over all of its sweeps.
 //! * [`stats`]: the statistics every report uses — confidence intervals, rank correlations with
 //!   permutation p-values, Welch's t-test — pure functions, tested against closed forms.
 //! * [`Ordered`]: a JSON object whose keys are data (predictor or mode names), in order.
@@ -34,6 +36,7 @@ mod ordered;
 pub mod par;
 pub mod stats;
 pub mod study;
+pub mod sweep_study;
 pub mod table;
 
 pub use error::{Error, Result};

@@ -314,6 +314,18 @@ impl Condition {
     }
 }
 
+/// A study's robot: the built-in `robot`, or the robot of `robot_file` (which must name `robot`).
+pub(crate) fn study_robot(robot: &str, robot_file: Option<&str>) -> std::result::Result<gnrel_models::robot::Robot, String> {
+    let r = match robot_file {
+        Some(file) => gnrel_models::robot::Robot::load(std::path::Path::new(file)).map_err(|e| e.to_string())?,
+        None => gnrel_models::robot::Robot::from_name(robot).map_err(|e| e.to_string())?,
+    };
+    if robot_file.is_some() && r.id() != robot {
+        return Err(format!("the robot file names {}, the study {robot}", r.id()));
+    }
+    Ok(r)
+}
+
 fn read(path: &Path, what: &'static str) -> Result<Vec<u8>> {
     gnrel_files::read_bounded(path, MAX_BYTES, what).map_err(|e| Error::BadInput(e.to_string()))
 }
@@ -330,13 +342,7 @@ impl StudyPlan {
     }
 
     fn check(&self) -> std::result::Result<(), String> {
-        let robot = match &self.study.robot_file {
-            Some(file) => gnrel_models::robot::Robot::load(std::path::Path::new(file)).map_err(|e| e.to_string())?,
-            None => gnrel_models::robot::Robot::from_name(&self.study.robot).map_err(|e| e.to_string())?,
-        };
-        if self.study.robot_file.is_some() && robot.id() != self.study.robot {
-            return Err(format!("the robot file names {}, the study {}", robot.id(), self.study.robot));
-        }
+        let robot = study_robot(&self.study.robot, self.study.robot_file.as_deref())?;
         let graph = gnrel_models::RobotGraph::for_robot(robot).map_err(|e| e.to_string())?;
         if self.jobs.is_empty() {
             return Err("no jobs".into());

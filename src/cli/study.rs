@@ -9,7 +9,11 @@
 //! `final.csv`, `welch.csv`, `curves.png` (or `curves_sensor.png` and `curves_actuator.png`
 //! when the study has faults of both kinds, each with the nominal condition) and `welch.png`.
 //! The analysis is `gnrel_analysis::study`.
-use super::shared::{check_outputs, print_stdout};
+//!
+//! A sweep study's directory (`kind = "sweep"`: policies × shifts × seeds of `gnrel faults`) gets
+//! the report over all of its sweeps instead: `report.json` (schema `gnrel-sweep-study-report`
+//! v1), `sweeps.csv`, `faults.csv`, `spearman.png` (`gnrel_analysis::sweep_study`).
+use super::shared::{bad_input, check_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_analysis::faults::FaultsReport;
 use gnrel_analysis::stats::mean_ci95;
@@ -103,6 +107,10 @@ fn summary(title: &str, report: &StudyReport, conditions: &[Condition], out: &Pa
 
 pub fn run(a: Args) -> Result<()> {
     let plan_path = a.study.join("study.json");
+    let head = gnrel_files::read_bounded(&plan_path, gnrel_analysis::study::MAX_BYTES, "study plan")?;
+    if gnrel_analysis::sweep_study::is_sweep_plan(&head) {
+        return sweeps(a, &plan_path);
+    }
     let plan = StudyPlan::read(&plan_path)?;
     let conditions = plan.load(&a.study)?;
     let out = a.out.clone().unwrap_or_else(|| a.study.join("report"));
@@ -146,4 +154,64 @@ pub fn run(a: Args) -> Result<()> {
     // A report replaced with --force keeps no picture of the old one's layout.
     dir.remove_others(&CURVE_PICTURES, &picture_names);
     print_stdout(&summary(&title, &report, &conditions, &out))
+}
+
+/// The report of a sweep study (`kind = "sweep"`): every job's `faults.json` checked against the
+/// plan, `report.json` (schema `gnrel-sweep-study-report` v1), `sweeps.csv`, `faults.csv` and
+/// `spearman.png` (the pooled ρ per policy and shift).
+fn sweeps(a: Args, plan_path: &Path) -> Result<()> {
+    use gnrel_analysis::sweep_study::{SweepPlan, SweepStudyReport};
+    if a.faults.is_some() {
+        bad_input!("--faults is the sweep a training study is compared with; a sweep study's report reads its own sweeps");
+    }
+    let plan = SweepPlan::read(plan_path)?;
+    let out = a.out.clone().unwrap_or_else(|| a.study.join("report"));
+    let names = ["report.json", "sweeps.csv", "faults.csv", "spearman.png"];
+    let paths: Vec<PathBuf> = names.iter().map(|n| out.join(n)).collect();
+    let outputs: Vec<(&'static str, &Path)> = paths.iter().map(|p| ("report file", p.as_path())).collect();
+    check_outputs(&[plan_path], &outputs, a.force)?;
+    let reports = plan.load(&a.study)?;
+    let _dir = ReportDir::open(&out)?;
+    check_outputs(&[plan_path], &outputs, a.force)?;
+    let report = SweepStudyReport::build(&plan, &reports, timing(&a.study));
+    let s = &plan.study;
+    let title = format!(
+        "{} ({}, {} policies × {} shifts × {} seeds, {} episodes)",
+        s.name,
+        s.robot,
+        s.labels.len(),
+        s.shifts.len(),
+        s.seeds.len(),
+        s.episodes
+    );
+    let picture = Staged::new(&paths[3])?;
+    let (rows, cols): (Vec<&str>, Vec<&str>) =
+        (s.labels.iter().map(String::as_str).collect(), s.shifts.iter().map(String::as_str).collect());
+    let note = "cell = Spearman ρ of the printed severity against the measured loss, every fault (mean over seeds)";
+    gnrel_plot::matrix(
+        picture.tmp_path(),
+        &format!("{}: ρ per policy and shift", s.name),
+        ("shift →", "policy ↓"),
+        &rows,
+        &cols,
+        &report.rho_matrix(),
+        note,
+    )
+    .map_err(|e| anyhow::anyhow!("spearman.png: {e}"))?;
+    commit_all(vec![
+        Staged::holding(&paths[0], report.to_json().as_bytes())?,
+        Staged::holding(&paths[1], report.sweeps_csv().as_bytes())?,
+        Staged::holding(&paths[2], report.faults_csv().as_bytes())?,
+        picture,
+    ])?;
+    let w = report.shifts.iter().map(|x| x.shift.chars().count()).max().unwrap_or(0).max(12);
+    let mut text = format!("{title}\n{:<w$} {:>6} {:>14} {:>22} {:>10}\n", "shift", "sweeps", "nominal", "pooled ρ (95 % CI)", "levels");
+    for x in &report.shifts {
+        let rho = match (x.pooled_spearman, x.pooled_spearman_ci95) {
+            (Some(m), Some([lo, hi])) => format!("{m:+.2} [{lo:+.2}, {hi:+.2}]"),
+            _ => "–".into(),
+        };
+        text += &format!("{:<w$} {:>6} {:>14.1} {rho:>22} {:>9.0} %\n", x.shift, x.sweeps, x.nominal_return, 100.0 * x.level_agreement);
+    }
+    print_stdout(&(text + &format!("report: {}\n", out.display())))
 }

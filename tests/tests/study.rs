@@ -234,3 +234,100 @@ fn a_fine_tuning_study_starts_every_job_from_its_own_copy() {
     assert!(lines.iter().all(|l| l.contains(&start)), "{text}");
     assert_eq!(lines.iter().filter(|l| l.contains("--fault actuator:bthigh")).count(), 2, "{text}");
 }
+
+/// A sweep study (`kind = "sweep"`): two policies (one by a glob) × two shifts, one `gnrel
+/// faults` task each on a local Ray cluster; every policy copied into the study; a job whose
+/// report is gone runs again and only that one; a finished study runs nothing; `gnrel
+/// study-report` reports over all four sweeps, and refuses a sweep of another blob.
+#[test]
+fn a_sweep_study_runs_one_faults_task_per_policy_and_shift_and_reports_over_all() {
+    let dir = tmp("sweep");
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").canonicalize().expect("repository");
+    let f = dir.join("sweep.toml");
+    let text = "name = \"sweep\"\nkind = \"sweep\"\nrobot = \"half-cheetah\"\n\
+                policies = [\"policies/half_cheetah.gnrl\", \"results/runs/half-cheetah-gn-s[2]/policy.gnrl\"]\n\
+                shifts = [\"none\", \"mass=1.2\"]\nseeds = [3]\nepisodes = 1\n[faults]\nthesis_modes = true\n";
+    std::fs::write(&f, text).expect("write");
+    let out = dir.join("out");
+    let o = plan(&f, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("fresh  gnrel faults")).count(), 4, "{text}");
+    assert!(text.contains(&format!("--policy {}", out.join("policies/half-cheetah-gn-s2.gnrl").display())), "{text}");
+    assert!(text.contains("--shift mass=1.2") && text.contains("--thesis-modes") && text.contains("--threads 1"), "{text}");
+
+    let o = run_driver(&f, &out).output().expect("driver");
+    assert!(o.status.success(), "{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert_eq!(jobs(&out).len(), 4);
+    let copy = std::fs::read(out.join("policies/half_cheetah.gnrl")).expect("the study's copy");
+    assert_eq!(copy, std::fs::read(root.join("policies/half_cheetah.gnrl")).expect("source"));
+    let report = |p: &str| out.join("sweeps").join(p).join("faults.json");
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(report("half_cheetah/mass-1.2/seed-3")).expect("sweep")).expect("json");
+    assert_eq!((r["seed"].as_u64(), r["episodes"].as_u64(), r["shift"]["spec"].as_str()), (Some(3), Some(1), Some("mass=1.2")));
+
+    // One report gone: that job alone runs again.
+    std::fs::remove_dir_all(report("half-cheetah-gn-s2/none/seed-3").parent().expect("dir")).expect("remove");
+    let o = run_driver(&f, &out).output().expect("driver");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("4 jobs, 3 already done, 1 to run"), "{}", String::from_utf8_lossy(&o.stdout));
+    let o = run_driver(&f, &out).output().expect("driver");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("4 already done, 0 to run"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert_eq!(jobs(&out).len(), 5);
+
+    let o = gnrel().args(["study-report", "--study"]).arg(&out).output().expect("report");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(out.join("report/report.json")).expect("report")).expect("json");
+    assert_eq!(r["schema"], "gnrel-sweep-study-report");
+    let sweeps = r["sweeps"].as_array().expect("sweeps");
+    assert_eq!(sweeps.len(), 4);
+    assert_eq!((sweeps[1]["policy"].as_str(), sweeps[1]["shift"].as_str()), (Some("half_cheetah"), Some("mass=1.2")));
+    assert!(sweeps.iter().all(|s| s["faults"] == 13 && s["nominal_return"].as_f64().is_some_and(f64::is_finite)), "{sweeps:?}");
+    let shifts = r["shifts"].as_array().expect("shifts");
+    assert_eq!(shifts.len(), 2);
+    assert!(shifts.iter().all(|s| s["sweeps"] == 2));
+    // Each fault per shift over both policies: 13 faults × 2 shifts.
+    let faults = r["faults"].as_array().expect("faults");
+    assert_eq!(faults.len(), 26);
+    assert!(faults.iter().all(|f| f["n"] == 2 && f["losses"].as_array().map(Vec::len) == Some(2)));
+    let csv = std::fs::read_to_string(out.join("report/faults.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 27);
+    assert_eq!(std::fs::read_to_string(out.join("report/sweeps.csv")).expect("csv").lines().count(), 5);
+    assert_eq!(&std::fs::read(out.join("report/spearman.png")).expect("png")[1..4], b"PNG");
+
+    // A sweep of another blob in a job's place is refused, naming it.
+    std::fs::copy(report("half_cheetah/none/seed-3"), report("half-cheetah-gn-s2/none/seed-3")).expect("swap");
+    let o = gnrel().args(["study-report", "--force", "--study"]).arg(&out).output().expect("report");
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("a sweep of another blob"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn bad_sweep_studies_are_refused_with_exit_2() {
+    let dir = tmp("bad-sweep");
+    let head = "name = \"x\"\nkind = \"sweep\"\nrobot = \"half-cheetah\"\nseeds = [0]\n";
+    for (body, needle) in [
+        ("policies = [\"policies/half_cheetah.gnrl\"]\nshifts = [\"mass=20\"]\n", "shift 'mass=20'"),
+        ("policies = [\"policies/half_cheetah.gnrl\"]\nshifts = [\"gravity=2\"]\n", "shift 'gravity=2'"),
+        ("policies = [\"policies/walker2d.gnrl\"]\n", "is a Walker2d-v5 policy, not HalfCheetah-v5"),
+        ("policies = [\"policies/nothing-*.gnrl\"]\n", "not found"),
+        ("policies = []\n", "non-empty list"),
+        ("policies = [\"policies/half_cheetah.gnrl\", \"policies/half_cheetah.gnrl\"]\n", "given twice"),
+        ("policies = [\"policies/half_cheetah.gnrl\"]\nshifts = [\"none\", \"none\"]\n", "shifts given twice"),
+        ("policies = [\"policies/half_cheetah.gnrl\"]\n[faults]\npolicy = \"x\"\n", "may not set policy"),
+        ("policies = [\"policies/half_cheetah.gnrl\"]\nsteps = 10\n", "unknown keys ['steps']"),
+        ("policies = [\"policies/half_cheetah.gnrl\"]\nepisodes = 0\n", "episodes must be a positive integer"),
+        ("", "missing key 'policies'"),
+    ] {
+        let f = dir.join("bad.toml");
+        std::fs::write(&f, format!("{head}{body}")).expect("write");
+        let o = plan(&f, &dir.join("o"));
+        assert_eq!(o.status.code(), Some(2), "{body}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle) && !err.contains("Traceback"), "{body}: {err}");
+    }
+    let f = dir.join("kind.toml");
+    std::fs::write(&f, "name = \"x\"\nkind = \"sweeps\"\nrobot = \"walker2d\"\nseeds = [1]\nsteps = 10\n").expect("write");
+    let o = plan(&f, &dir.join("o"));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("kind 'sweeps'; valid: train, sweep"));
+}

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""gnrel studies on Ray: seed populations and fault-recovery runs as independent `gnrel train` jobs.
+"""gnrel studies on Ray: seed populations and fault-recovery runs as independent `gnrel train` jobs, and
+fault sweeps (policies × shifts × seeds) as independent `gnrel faults` jobs.
 
 A study is a small TOML file (see tools/study/README.md and tools/study/*.toml):
 
@@ -16,7 +17,25 @@ A study is a small TOML file (see tools/study/README.md and tools/study/*.toml):
     [train]                     # any further `gnrel train` flags, by name without dashes
     width = 32
 
-`run` expands it into one job per (condition, seed): `gnrel train --env ROBOT --seed S --steps N
+A **sweep study** (`kind = "sweep"`) runs `gnrel faults` instead, one job per (policy, shift, seed):
+
+    name = "half-cheetah-shifts"
+    kind = "sweep"
+    robot = "half-cheetah"      # or robot_file = "PATH"
+    policies = ["results/studies/population-half-cheetah/runs/nominal/seed-*/policy.gnrl"]   # paths or globs
+    shifts = ["none", "mass=1.2", "obs-noise=0.1"]   # "none": the robot as built; else as gnrel faults --shift takes them
+    seeds = [0]                 # each sweep's --seed
+    episodes = 10               # each sweep's --episodes
+    [faults]                    # any further `gnrel faults` flags, by name without dashes
+    thesis_modes = true
+
+Every policy is copied into the study (`STUDY/policies/LABEL.gnrl`, SHA-256 in study.json) and each job
+`gnrel faults --policy STUDY/policies/LABEL.gnrl --episodes N --seed S [--shift X] --threads 1 --out
+STUDY/sweeps/LABEL/SHIFT/seed-S` is one Ray task; a job whose directory holds the `faults.json` of its
+own blob, seed, episodes and shift is done and never redone (a sweep writes its report whole or not at
+all, so an interrupted one runs again). `gnrel study-report` then reports over all of them.
+
+`run` expands a training study into one job per (condition, seed): `gnrel train --env ROBOT --seed S --steps N
 --threads 1 --out STUDY/runs/CONDITION/seed-S [--fault F] [--init-from POLICY] ...`, each a Ray
 task of one CPU. A job whose run directory holds a finished run of the asked length is skipped, one
 with a checkpoint is resumed (`--resume`), so a killed or interrupted study continues where it
@@ -30,7 +49,7 @@ RAY_ADDRESS) attaches to an existing one (see tools/study/README.md for starting
 machines: the study directory and the gnrel binary must then be at the same path on every node,
 e.g. on a shared file system).
 
-usage: gnrel_study.py run STUDY.toml --out DIR [--address ADDR] [--cpus N] [--gnrel PATH]
+usage: gnrel_study.py run STUDY.toml --out DIR [--address ADDR] [--cpus N] [--gnrel PATH]   (either kind)
        gnrel_study.py plan STUDY.toml --out DIR      (print the jobs, run nothing)
 """
 from __future__ import annotations
@@ -54,6 +73,11 @@ ROOT = Path(__file__).resolve().parents[2]
 MODES = ("fine-tune", "scratch")
 # Flags the driver sets itself; a study's [train] table may not override them.
 OWN_FLAGS = {"env", "robot", "seed", "steps", "out", "fault", "init-from", "resume", "force", "threads", "eval-every", "eval-episodes"}
+# The same of a sweep study's [faults] table.
+OWN_SWEEP_FLAGS = {"robot", "policy", "episodes", "seed", "shift", "out", "force", "threads", "critic"}
+KINDS = ("train", "sweep")
+# The most episodes per condition gnrel runs (src/cli/shared.rs, MAX_EPISODES).
+MAX_EPISODES = 100_000
 
 
 class StudyError(Exception):
@@ -72,6 +96,22 @@ class Job:
     @property
     def name(self) -> str:
         return f"{self.condition}/seed-{self.seed}"
+
+
+@dataclass
+class SweepJob:
+    """One `gnrel faults` run of a sweep study."""
+
+    policy: str  # the policy's label (its copy: policies/LABEL.gnrl)
+    shift: str  # "none" or the shift spec
+    seed: int
+    episodes: int
+    out: str  # report directory
+    args: list[str] = field(default_factory=list)  # gnrel faults arguments, without --force
+
+    @property
+    def name(self) -> str:
+        return f"{self.policy}/{self.shift}/seed-{self.seed}"
 
 
 def condition_dir(condition: str) -> str:
@@ -188,7 +228,12 @@ def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
         spec = tomllib.loads(path.read_text())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise StudyError(f"{path}: {e}") from e
-    known = {"name", "robot", "robot_file", "seeds", "faults", "nominal", "mode", "policy", "steps", "eval_every", "eval_episodes", "train"}
+    kind = spec.get("kind", "train")
+    if kind not in KINDS:
+        raise StudyError(f"{path}: kind {kind!r}; valid: {', '.join(KINDS)}")
+    if kind == "sweep":
+        return read_sweep_study(path, spec, gnrel, out)
+    known = {"name", "kind", "robot", "robot_file", "seeds", "faults", "nominal", "mode", "policy", "steps", "eval_every", "eval_episodes", "train"}
     unknown = sorted(set(spec) - known)
     if unknown:
         raise StudyError(f"{path}: unknown keys {unknown}; known: {sorted(known)}")
@@ -254,25 +299,7 @@ def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
     twice = sorted({c for c, d in zip(conditions, dirs) if dirs.count(d) > 1})
     if twice:
         raise StudyError(f"{path}: conditions given twice (or sharing a run directory): {', '.join(twice)}")
-    train = spec.get("train", {})
-    if not isinstance(train, dict):
-        raise StudyError(f"{path}: [train] must be a table of gnrel train flags")
-    for key, value in train.items():
-        scalar = (bool, int, float, str)
-        if not (isinstance(value, scalar) or (isinstance(value, list) and all(isinstance(v, scalar) and not isinstance(v, bool) for v in value))):
-            raise StudyError(f"{path}: [train] {key} = {value!r}: a flag's value is a number, a string, a boolean or a list of numbers")
-        if isinstance(value, float) and not math.isfinite(value):
-            raise StudyError(f"{path}: [train] {key} = {value!r} is not a finite number")
-    extra: list[str] = []
-    for key, value in train.items():
-        flag = key.replace("_", "-")
-        if flag in OWN_FLAGS:
-            raise StudyError(f"{path}: [train] may not set {flag} (the study sets it)")
-        if isinstance(value, bool):
-            if value:
-                extra.append(f"--{flag}")
-        else:
-            extra += [f"--{flag}", ",".join(map(str, value)) if isinstance(value, list) else str(value)]
+    extra = flag_args(path, "train", spec.get("train", {}), OWN_FLAGS)
     jobs = []
     for condition in conditions:
         for seed in seeds:
@@ -285,6 +312,205 @@ def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
                 args += ["--init-from", str(out.resolve() / f"start-{policy.name}")]
             jobs.append(Job(condition, seed, rel, args + extra))
     return spec, jobs, policy
+
+
+# `gnrel faults --shift` (models/src/shift.rs, Shift::parse): factors in 0.1..=10, noise σ in 0..=10.
+SHIFT = re.compile(r"^(?:(?P<kind>mass|friction|actuator|damping|obs-noise)=(?P<value>[^=]+)|obs-delay|random=(?P<seed>[0-9]+))$")
+
+
+def check_shift(spec) -> str:
+    """A shift as `gnrel faults --shift` takes it, or "none" (the robot as built)."""
+    if spec == "none":
+        return spec
+    m = SHIFT.match(spec) if isinstance(spec, str) else None
+    ok = m is not None
+    if m and m.group("kind"):
+        try:
+            v = float(m.group("value"))
+            lo, hi = (0.0, 10.0) if m.group("kind") == "obs-noise" else (0.1, 10.0)
+            ok = math.isfinite(v) and lo <= v <= hi
+        except ValueError:
+            ok = False
+    if m and m.group("seed") is not None:
+        ok = int(m.group("seed")) < 2**64
+    if not ok:
+        raise StudyError(f"shift {spec!r}: expected none, mass=K, friction=K, actuator=K, damping=K (K in 0.1..10), "
+                         "obs-noise=SIGMA (0..10), obs-delay or random=SEED")
+    return spec
+
+
+def same_shift(recorded, spec: str) -> bool:
+    """Whether a report's `shift` record is the study's shift `spec` (numbers compared as numbers:
+    gnrel writes `mass=1` for `mass=1.0`)."""
+    if spec == "none":
+        return recorded is None
+    if not isinstance(recorded, dict) or not isinstance(recorded.get("spec"), str):
+        return False
+    (k1, _, v1), (k2, _, v2) = recorded["spec"].partition("="), spec.partition("=")
+    if k1 != k2:
+        return False
+    try:
+        return float(v1) == float(v2) if v1 or v2 else True
+    except ValueError:
+        return v1 == v2
+
+
+def policy_labels(paths: list[Path]) -> list[str]:
+    """Short distinct names of the policies: the last components of each path (without `.gnrl`,
+    and without a final `policy` — a run's `RUN/policy.gnrl` is named by its run), as few as
+    keep them distinct, joined by `-` (`seed-2`, `seed-3`, `half_cheetah`)."""
+    stems = [p.with_suffix("") for p in paths]
+    parts = [(s.parent if s.name == "policy" else s).parts for s in stems]
+    for depth in range(1, max(len(p) for p in parts) + 1):
+        labels = ["-".join(p[-depth:]).lstrip("/") for p in parts]
+        if len(set(labels)) == len(labels):
+            return labels
+    return ["-".join(p).lstrip("/") for p in parts]
+
+
+def find_policies(path: Path, entries) -> list[Path]:
+    """The study's policies: each entry a path or a glob pattern, relative to the study file or
+    to the repository; every one a regular file, none twice."""
+    if not isinstance(entries, list) or not entries or not all(isinstance(e, str) and e for e in entries):
+        raise StudyError(f"{path}: policies must be a non-empty list of blob paths or glob patterns")
+    found: list[Path] = []
+    for entry in entries:
+        hits: list[Path] = []
+        for base in (path.parent, ROOT):
+            if any(c in entry for c in "*?["):
+                pattern = entry if Path(entry).is_absolute() else str(base / entry)
+                hits = sorted(Path(h).resolve() for h in __import__("glob").glob(pattern))
+            elif (base / entry).is_file():
+                hits = [(base / entry).resolve()]
+            if hits:
+                break
+        if not hits:
+            raise StudyError(f"{path}: policy {entry} not found (relative to the study file or the repository)")
+        for h in hits:
+            if not h.is_file():
+                raise StudyError(f"{path}: policy {h} is not a regular file")
+            if h.stat().st_size > 16 << 20:
+                raise StudyError(f"{path}: policy {h}: {h.stat().st_size} bytes, more than a blob may have")
+            if h in found:
+                raise StudyError(f"{path}: policy {h} given twice")
+            found.append(h)
+    return found
+
+
+def read_sweep_study(path: Path, spec: dict, gnrel: Path, out: Path) -> tuple[dict, list[SweepJob], None]:
+    """A sweep study (`kind = "sweep"`): its policies × shifts × seeds as `gnrel faults` jobs, every
+    policy checked to be a blob of the study's robot and every shift well formed before anything
+    runs. Jobs read the study's own copies of the policies, `out/policies/LABEL.gnrl`."""
+    known = {"name", "kind", "robot", "robot_file", "policies", "shifts", "seeds", "episodes", "faults"}
+    unknown = sorted(set(spec) - known)
+    if unknown:
+        raise StudyError(f"{path}: unknown keys {unknown}; known for a sweep study: {sorted(known)}")
+    for key in ("name", "policies", "seeds"):
+        if key not in spec:
+            raise StudyError(f"{path}: missing key {key!r}")
+    if not isinstance(spec["name"], str) or not spec["name"]:
+        raise StudyError(f"{path}: name must be a non-empty string")
+    if ("robot" in spec) == ("robot_file" in spec):
+        raise StudyError(f"{path}: give the robot as robot = \"NAME\" (a built-in) or robot_file = \"FILE\" (a robot file), exactly one")
+    robot_file = None
+    if "robot_file" in spec:
+        if not isinstance(spec["robot_file"], str) or not spec["robot_file"]:
+            raise StudyError(f"{path}: robot_file must be the path of a robot file")
+        robot_file = (path.parent / spec["robot_file"]).resolve()
+        if not robot_file.is_file():
+            robot_file = (ROOT / spec["robot_file"]).resolve()
+        if not robot_file.is_file():
+            raise StudyError(f"{path}: robot_file {spec['robot_file']} not found (relative to the study file or the repository)")
+    seeds = spec["seeds"]
+    seeds_ok = isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in seeds)
+    if not seeds_ok or len(set(seeds)) != len(seeds):
+        raise StudyError(f"{path}: seeds must be a non-empty list of distinct non-negative integers, got {seeds!r}")
+    episodes = positive_int(path, "episodes", spec.get("episodes", 10))
+    if episodes > MAX_EPISODES:
+        raise StudyError(f"{path}: episodes must be at most {MAX_EPISODES}, got {episodes}")
+    shifts = spec.get("shifts", ["none"])
+    if not isinstance(shifts, list) or not shifts:
+        raise StudyError(f"{path}: shifts must be a non-empty list (\"none\" for the robot as built)")
+    try:
+        shifts = [check_shift(x) for x in shifts]
+    except StudyError as e:
+        raise StudyError(f"{path}: {e}") from e
+    dirs = [condition_dir(x) for x in shifts]
+    twice = sorted({x for x, d in zip(shifts, dirs) if dirs.count(d) > 1})
+    if twice:
+        raise StudyError(f"{path}: shifts given twice: {', '.join(twice)}")
+    try:
+        graph = robot_graph(gnrel, spec.get("robot"), robot_file)
+    except StudyError as e:
+        raise StudyError(f"{path}: {e}") from e
+    spec["robot"] = graph["robot"]
+    if robot_file is not None:
+        spec["robot_file"] = str(robot_file)
+    policies = find_policies(path, spec["policies"])
+    labels = policy_labels(policies)
+    if len(set(labels)) != len(labels):
+        raise StudyError(f"{path}: two policies share the name {sorted({l for l in labels if labels.count(l) > 1})}")
+    # Each blob is one of this robot's: gnrel itself reads it and runs one step.
+    file_flags = ["--robot", str(robot_file)] if robot_file is not None else []
+    for p in policies:
+        env_flags = file_flags or ["--env", str(spec["robot"])]
+        step = subprocess.run([str(gnrel), "trace", *env_flags, "--policy", str(p), "--steps", "1"], capture_output=True, text=True)
+        if step.returncode != 0:
+            raise StudyError(f"{path}: policy {p}: {step.stderr.strip().splitlines()[-1].removeprefix('error: ') if step.stderr.strip() else 'refused'}")
+    extra = flag_args(path, "faults", spec.get("faults", {}), OWN_SWEEP_FLAGS)
+    spec["policies"] = [str(p) for p in policies]
+    spec["labels"] = labels
+    spec["shifts"] = shifts
+    spec["episodes"] = episodes
+    jobs = []
+    for label in labels:
+        for shift in shifts:
+            for seed in seeds:
+                rel = f"sweeps/{label}/{condition_dir(shift)}/seed-{seed}"
+                args = ["faults", *file_flags, "--policy", str(out.resolve() / "policies" / f"{label}.gnrl")]
+                args += ["--episodes", str(episodes), "--seed", str(seed), "--threads", "1"]
+                if shift != "none":
+                    args += ["--shift", shift]
+                jobs.append(SweepJob(label, shift, seed, episodes, rel, args + extra))
+    return spec, jobs, None
+
+
+def sweep_state(report: Path, job: dict, sha256: str) -> str:
+    """`done` when `report` holds the `faults.json` of the job's own blob (its SHA-256), seed,
+    episodes and shift; `fresh` otherwise (a sweep has no checkpoint: it runs again)."""
+    f = report / "faults.json"
+    try:
+        if f.is_file() and f.stat().st_size <= 64 << 20:
+            r = json.loads(f.read_text())
+            if (isinstance(r, dict) and r.get("policy_sha256") == sha256 and r.get("seed") == job["seed"]
+                    and r.get("episodes") == job["episodes"] and same_shift(r.get("shift"), job["shift"])):
+                return "done"
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        pass
+    return "fresh"
+
+
+def flag_args(path: Path, table: str, values, own: set[str]) -> list[str]:
+    """A study's table of further gnrel flags (`[train]`, `[faults]`) as arguments: values
+    numbers, strings, booleans (a switch) or lists of numbers; none of the driver's own flags."""
+    if not isinstance(values, dict):
+        raise StudyError(f"{path}: [{table}] must be a table of gnrel {table} flags")
+    extra: list[str] = []
+    for key, value in values.items():
+        scalar = (bool, int, float, str)
+        if not (isinstance(value, scalar) or (isinstance(value, list) and all(isinstance(v, scalar) and not isinstance(v, bool) for v in value))):
+            raise StudyError(f"{path}: [{table}] {key} = {value!r}: a flag's value is a number, a string, a boolean or a list of numbers")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise StudyError(f"{path}: [{table}] {key} = {value!r} is not a finite number")
+        flag = key.replace("_", "-")
+        if flag in own:
+            raise StudyError(f"{path}: [{table}] may not set {flag} (the study sets it)")
+        if isinstance(value, bool):
+            if value:
+                extra.append(f"--{flag}")
+        else:
+            extra += [f"--{flag}", ",".join(map(str, value)) if isinstance(value, list) else str(value)]
+    return extra
 
 
 def job_state(run: Path, steps: int) -> str:
@@ -310,16 +536,19 @@ def _die_with_parent() -> None:
         pass
 
 
-def run_job(gnrel: str, study_dir: str, job: dict, steps: int, submitted: float) -> dict:
-    """The body of one Ray task: runs (or resumes) one `gnrel train` job to completion."""
+def run_job(gnrel: str, study_dir: str, job: dict, steps: int, submitted: float, sha256: str | None = None) -> dict:
+    """The body of one Ray task: runs (or resumes) one `gnrel train` job to completion, or runs one
+    `gnrel faults` job of a sweep study (`sha256`: its blob's) unless its report is there."""
     started = time.time()
     run = Path(study_dir) / job["out"]
-    state = job_state(run, steps)
+    sweep = sha256 is not None
+    state = sweep_state(run, job, sha256) if sweep else job_state(run, steps)
     if state == "done":
         return {"job": job["out"], "status": "done", "returncode": 0, "queued_s": started - submitted, "train_s": 0.0,
                 "start_time": started, "end_time": time.time()}
     run.parent.mkdir(parents=True, exist_ok=True)
-    # A directory without a checkpoint holds at most a run that died before its first one.
+    # A directory without a checkpoint holds at most a run that died before its first one (or a
+    # sweep that died before its report).
     args = job["args"] + (["--resume"] if state == "resume" else ["--force"])
     with open(run.parent / f"{run.name}.log", "ab") as log:
         log.write(f"\n# {time.strftime('%Y-%m-%d %H:%M:%S')} {state}: gnrel {' '.join(args)} --out {run}\n".encode())
@@ -329,6 +558,26 @@ def run_job(gnrel: str, study_dir: str, job: dict, steps: int, submitted: float)
     status = "finished" if proc.returncode == 0 else f"failed ({proc.returncode})"
     return {"job": job["out"], "status": status, "returncode": proc.returncode, "queued_s": started - submitted, "train_s": ended - started,
             "started": state, "start_time": started, "end_time": ended}
+
+
+def snapshot_policies(out: Path, spec: dict, plan: dict) -> dict[str, str]:
+    """A sweep study's own copies of its policies (`out/policies/LABEL.gnrl`, written whole), their
+    sources and SHA-256 in the plan; returns each label's SHA-256 (of the copy, which the jobs read)."""
+    (out / "policies").mkdir(exist_ok=True)
+    sources, shas = [], {}
+    for label, src in zip(spec["labels"], spec["policies"]):
+        snapshot = out / "policies" / f"{label}.gnrl"
+        source = Path(src).read_bytes()
+        if not snapshot.is_file():
+            tmp = out / "policies" / f".tmp-{label}.gnrl"
+            tmp.write_bytes(source)
+            os.replace(tmp, snapshot)
+        elif snapshot.read_bytes() != source:
+            print(f"note: {src} changed since the study started; its jobs go on from the study's copy {snapshot}", flush=True)
+        shas[label] = hashlib.sha256(snapshot.read_bytes()).hexdigest()
+        sources.append({"label": label, "path": src, "sha256": shas[label]})
+    plan["policy_sources"] = sources
+    return shas
 
 
 def fmt_time(s: float) -> str:
@@ -372,6 +621,8 @@ def run(args: argparse.Namespace) -> int:
     lock.truncate()
     lock.write(f"{os.getpid()}\n")
     lock.flush()
+    sweep = spec.get("kind") == "sweep"
+    shas = snapshot_policies(out, spec, plan) if sweep else {}
     if policy is not None:
         snapshot = out / f"start-{policy.name}"
         if not snapshot.is_file():
@@ -387,8 +638,12 @@ def run(args: argparse.Namespace) -> int:
     tmp.write_text(json.dumps(plan, indent=2) + "\n")
     os.replace(tmp, recorded)
 
-    steps = spec["steps"]
-    todo = [j for j in jobs if job_state(out / j.out, steps) != "done"]
+    steps = spec.get("steps", 0)
+
+    def state(j) -> str:
+        return sweep_state(out / j.out, asdict(j), shas[j.policy]) if sweep else job_state(out / j.out, steps)
+
+    todo = [j for j in jobs if state(j) != "done"]
     print(f"study {spec['name']}: {len(jobs)} jobs, {len(jobs) - len(todo)} already done, {len(todo)} to run", flush=True)
     if not todo:
         return 0
@@ -398,7 +653,7 @@ def run(args: argparse.Namespace) -> int:
     ray_init_s = time.time() - t_init
     task = ray.remote(num_cpus=1, max_retries=0)(run_job)
     t0 = time.time()
-    pending = {task.remote(str(gnrel), str(out), asdict(j), steps, time.time()): j for j in todo}
+    pending = {task.remote(str(gnrel), str(out), asdict(j), steps, time.time(), shas.get(getattr(j, "policy", ""))): j for j in todo}
     cpus = int(ray.cluster_resources().get("CPU", 1))
     done, failed, train_s = 0, 0, []
     last = 0.0
@@ -441,7 +696,13 @@ def plan(args: argparse.Namespace) -> int:
     out = Path(args.out)
     spec, jobs, _ = load_study(Path(args.study), gnrel, out)
     for j in jobs:
-        print(f"{job_state(out / j.out, spec['steps']):>6}  gnrel {' '.join(j.args)} --out {out / j.out}")
+        if isinstance(j, SweepJob):
+            copy = out / "policies" / f"{j.policy}.gnrl"
+            sha = hashlib.sha256(copy.read_bytes()).hexdigest() if copy.is_file() else ""
+            state = sweep_state(out / j.out, asdict(j), sha)
+        else:
+            state = job_state(out / j.out, spec["steps"])
+        print(f"{state:>6}  gnrel {' '.join(j.args)} --out {out / j.out}")
     return 0
 
 
