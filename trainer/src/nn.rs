@@ -55,39 +55,53 @@ pub(crate) fn gemm(m: usize, n: usize, k: usize, a: &[f32], ta: bool, b: &[f32],
     general_mat_mul(1.0, &a, &b, beta, &mut c);
 }
 
-/// [`gemm`] through the `gemm` crate, whose raw-pointer interface is wrapped here once.
+/// [`gemm`] through the `gemm` project's f32 kernels (`gemm-f32`: the crate `gemm` dispatches
+/// f32 products to, without its f64 and complex kernels, which this trainer never runs), whose
+/// raw-pointer interface is wrapped here once.
+///
+/// The kernels prefer a column-major destination, so a row-major `C` (column stride 1, row
+/// stride `n`) is computed as its transpose, `Cᵀ = op(B)ᵀ·op(A)ᵀ`, with `m` and `n` and the
+/// operands swapped — the orientation the `gemm` crate's front end picks for it, so results are
+/// the same bits as through that front end (`n = 1` is already column-major and is not swapped).
 #[allow(clippy::too_many_arguments)]
 #[allow(unsafe_code)]
 fn gemm_crate(m: usize, n: usize, k: usize, a: &[f32], ta: bool, b: &[f32], tb: bool, beta: f32, c: &mut [f32]) {
     assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n, "gemm operand shapes");
     let (a_rs, a_cs) = if ta { (1, m as isize) } else { (k as isize, 1) };
     let (b_rs, b_cs) = if tb { (1, k as isize) } else { (n as isize, 1) };
+    // (rows, cols, dst column stride, dst row stride, lhs, its column and row strides, rhs, its
+    // column and row strides) of the product the kernels compute.
+    let (rows, cols, dst_cs, dst_rs, lhs, lhs_cs, lhs_rs, rhs, rhs_cs, rhs_rs) = if 1 < n {
+        (n, m, n as isize, 1, b.as_ptr(), b_rs, b_cs, a.as_ptr(), a_rs, a_cs)
+    } else {
+        (m, n, 1, n as isize, a.as_ptr(), a_cs, a_rs, b.as_ptr(), b_cs, b_rs)
+    };
     // SAFETY: the asserts above keep every index the strides reach inside its slice: element
     // (i, l) of op(A) is at i·a_rs + l·a_cs ≤ (m − 1)·k + (k − 1) < m·k (or the transposed
-    // bound), likewise for op(B) and C (row-major m × n, row stride n); `c` is borrowed mutably
-    // and does not alias `a` or `b`. The `gemm` crate computes dst = α·dst + β·lhs·rhs, reading
-    // dst only when `read_dst`.
+    // bound), likewise for op(B) and C (row-major m × n, row stride n); every stride is
+    // positive; `c` is borrowed mutably and does not alias `a` or `b`. The kernels compute
+    // dst = α·dst + β·lhs·rhs, reading dst only when `read_dst`.
     unsafe {
-        gemm::gemm(
-            m,
-            n,
+        gemm_f32::gemm::f32::get_gemm_fn()(
+            rows,
+            cols,
             k,
             c.as_mut_ptr(),
-            1,
-            n as isize,
+            dst_cs,
+            dst_rs,
             beta != 0.0,
-            a.as_ptr(),
-            a_cs,
-            a_rs,
-            b.as_ptr(),
-            b_cs,
-            b_rs,
+            lhs,
+            lhs_cs,
+            lhs_rs,
+            rhs,
+            rhs_cs,
+            rhs_rs,
             beta,
             1.0,
             false,
             false,
             false,
-            gemm::Parallelism::None,
+            gemm_common::Parallelism::None,
         );
     }
 }
