@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # One-time, idempotent, repo-local set-up for gnrel.
 #
-#  * .venv/           Python venv with the pinned mujoco + gymnasium (scripts/requirements.txt)
+#  * .venv/           Python venv with the pinned mujoco + gymnasium (scripts/requirements.txt);
+#                     with --with-ray also Ray (scripts/requirements-ray.txt), which the studies
+#                     and the test suite need and the demo does not
 #  * .mujoco/lib/     libmujoco.so (unversioned, for mujoco-rs) and libmujoco.so.3.17.0 (its
 #                     SONAME, found at run time through the rpath the build sets), both
 #                     symlinks into the wheel
@@ -15,10 +17,26 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
+with_ray=0
+for arg in "$@"; do
+  case "$arg" in
+    --with-ray) with_ray=1 ;;
+    *) echo "usage: scripts/setup.sh [--with-ray]" >&2; exit 2 ;;
+  esac
+done
 stamp=.mujoco/setup.stamp
+ray_stamp=.mujoco/setup-ray.stamp
 want="$(sha256sum scripts/requirements.txt scripts/setup.sh | sha256sum | cut -c1-16)"
+want_ray="$(sha256sum scripts/requirements-ray.txt | cut -c1-16)"
 
+ray_done() { [[ $with_ray -eq 0 || ( -f $ray_stamp && "$(cat "$ray_stamp")" == "$want_ray" ) ]]; }
 if [[ -f $stamp && "$(cat "$stamp")" == "$want" && -e .mujoco/lib/libmujoco.so && -e .mujoco/assets/half_cheetah.xml && -e .mujoco/robotics-assets/fetch/reach.xml ]]; then
+  if ray_done; then
+    exit 0
+  fi
+  .venv/bin/python -m pip install --quiet --disable-pip-version-check -r scripts/requirements-ray.txt
+  echo "$want_ray" > "$ray_stamp"
+  echo "gnrel set-up: Ray installed" >&2
   exit 0
 fi
 
@@ -27,7 +45,9 @@ py="${GNREL_BOOTSTRAP_PYTHON:-python3}"
 if [[ ! -x .venv/bin/python ]]; then
   "$py" -m venv .venv
 fi
-.venv/bin/python -m pip install --quiet --disable-pip-version-check -r scripts/requirements.txt
+reqs=(-r scripts/requirements.txt)
+[[ $with_ray -eq 1 ]] && reqs+=(-r scripts/requirements-ray.txt)
+.venv/bin/python -m pip install --quiet --disable-pip-version-check "${reqs[@]}"
 
 site="$(.venv/bin/python -c 'import mujoco, os; print(os.path.dirname(mujoco.__file__))')"
 lib="$site/libmujoco.so.3.17.0"
@@ -54,4 +74,7 @@ if ! command -v dot >/dev/null 2>&1; then
 fi
 
 echo "$want" > "$stamp"
+if [[ $with_ray -eq 1 ]]; then
+  echo "$want_ray" > "$ray_stamp"
+fi
 echo "gnrel set-up: done (MuJoCo $(.venv/bin/python -c 'import mujoco; print(mujoco.__version__)'))" >&2

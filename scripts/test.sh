@@ -7,7 +7,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-./scripts/setup.sh
+./scripts/setup.sh --with-ray
 
 echo "== cargo fmt --check (style: rustfmt.toml)"
 cargo fmt --all --check

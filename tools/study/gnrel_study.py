@@ -586,7 +586,10 @@ def fmt_time(s: float) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    import ray
+    try:
+        import ray
+    except ImportError:
+        raise StudyError("Ray is not installed in this Python: run scripts/setup.sh --with-ray (and this driver with .venv/bin/python)") from None
 
     gnrel = Path(args.gnrel).resolve()
     if not gnrel.is_file():
