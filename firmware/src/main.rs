@@ -134,9 +134,9 @@ fn report() -> Result<(), ()> {
 }
 
 /// Runs `case` on `work`, metered, and prints the board's figures after the check's output.
-fn measure<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+fn measure<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize>(
     case: &Case,
-    work: &mut Work<N, E, W, F, A>,
+    work: &mut Work<N, E, W, F, A, D>,
     out: &mut Out,
 ) -> Result<(), ()> {
     let mut board = Board { started: 0, ticks: [0; 5], calls: [0; 5], stack: [0; 5] };

@@ -17,8 +17,12 @@
 use core::fmt::Write;
 use gnrel_runtime::{Accumulator, Detector, Fault, Mode, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Status, Workspace};
 
-/// Observation features the check's detectors follow (the shipped robots have 17).
+/// Observation features the check's detectors follow by default (HalfCheetah, Walker2d and the
+/// arm have 17); a robot with more (Ant: 105) names its own capacity in [`Work`].
 pub const DETECTOR_OBS: usize = 32;
+
+/// The longest observation the check reads (Ant-v5's 105 elements fit).
+pub const MAX_OBS: usize = 128;
 
 /// The capacities of the shipped locomotion policies (HalfCheetah, Walker2d): 8 nodes, 7
 /// edges, width 32, 6 input features, 6 actions.
@@ -65,8 +69,9 @@ pub const ARM: Case = Case {
 };
 
 /// The caller-owned state of a run (RAM: the four runtime types at capacities `N` nodes, `E`
-/// edges, width `W`, `F` input features, `A` actions).
-pub struct Work<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
+/// edges, width `W`, `F` input features, `A` actions, and a detector of `D` observation
+/// features).
+pub struct Work<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize = DETECTOR_OBS> {
     /// Forward activations.
     pub ws: Workspace<N, E, W, F, A>,
     /// Relevance scratch.
@@ -76,7 +81,7 @@ pub struct Work<const N: usize, const E: usize, const W: usize, const F: usize, 
     /// Running means.
     pub acc: Accumulator<N, A>,
     /// The online fault detector.
-    pub det: Detector<DETECTOR_OBS, N, A>,
+    pub det: Detector<D, N, A>,
 }
 
 /// The state of a [`ShippedPolicy`] run.
@@ -85,14 +90,14 @@ pub type ShippedWork = Work<8, 7, 32, 6, 6>;
 /// The state of an [`ArmPolicy`] run.
 pub type ArmWork = Work<32, 31, 32, 6, 7>;
 
-impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Work<N, E, W, F, A> {
+impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize> Work<N, E, W, F, A, D> {
     /// Zeroed state (`const`, for a `static`).
     pub const fn new() -> Self {
         Work { ws: Workspace::new(), rw: RelevanceWorkspace::new(), rel: Relevance::new(), acc: Accumulator::new(), det: Detector::new() }
     }
 }
 
-impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Default for Work<N, E, W, F, A> {
+impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize> Default for Work<N, E, W, F, A, D> {
     fn default() -> Self {
         Self::new()
     }
@@ -160,9 +165,9 @@ fn hex(out: &mut impl Write, values: impl Iterator<Item = f32>) -> core::fmt::Re
 
 /// Runs `case` and prints, per step, the action, the relevance matrix and the absorbed
 /// relevance, then every fault's severity score and rank.
-pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize>(
     case: &Case,
-    work: &mut Work<N, E, W, F, A>,
+    work: &mut Work<N, E, W, F, A, D>,
     out: &mut impl Write,
     meter: &mut impl Meter,
 ) -> Result<(), CheckError> {
@@ -171,7 +176,7 @@ pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const
     work.acc.reset();
     let steps = case.obs.len() / (4 * case.obs_dim);
     writeln!(out, "policy {} steps {steps}", case.name)?;
-    let mut obs = [0.0f32; 64];
+    let mut obs = [0.0f32; MAX_OBS];
     for t in 0..steps {
         let row = &case.obs[4 * case.obs_dim * t..4 * case.obs_dim * (t + 1)];
         for (o, c) in obs.iter_mut().zip(row.chunks_exact(4)) {
@@ -218,7 +223,7 @@ pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const
 }
 
 /// The recorded observation of step `t`.
-fn observation(case: &Case, t: usize, obs: &mut [f32; 64]) {
+fn observation(case: &Case, t: usize, obs: &mut [f32; MAX_OBS]) {
     let row = &case.obs[4 * case.obs_dim * t..4 * case.obs_dim * (t + 1)];
     for (o, c) in obs.iter_mut().zip(row.chunks_exact(4)) {
         *o = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
@@ -232,10 +237,10 @@ pub const DETECT_ONSET: usize = 16;
 /// component 1's sensors occluded from [`DETECT_ONSET`]; actuator 0 delivering half its command
 /// from then (the detector is told twice what produced the observations); commissioned on the
 /// steps before then, detecting after — printing every step's status.
-fn detect<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+fn detect<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize>(
     case: &Case,
     policy: &Policy<'_, N, E, W, F, A>,
-    work: &mut Work<N, E, W, F, A>,
+    work: &mut Work<N, E, W, F, A, D>,
     out: &mut impl Write,
     meter: &mut impl Meter,
 ) -> Result<(), CheckError> {
@@ -245,7 +250,7 @@ fn detect<const N: usize, const E: usize, const W: usize, const F: usize, const 
     }
     let d = *policy.dims();
     let steps = case.obs.len() / (4 * case.obs_dim);
-    let mut obs = [0.0f32; 64];
+    let mut obs = [0.0f32; MAX_OBS];
     for pass in 0..4 {
         work.det.forget();
         write!(out, "detect {pass}")?;
