@@ -13,7 +13,7 @@ use core::fmt::Write;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
-use gnrel_firmware_check::{ARM, ArmWork, CASES, Case, Meter, Phase, ShippedWork, Work, run};
+use gnrel_firmware_check::{ANT, ARM, AntWork, ArmWork, CASES, Case, Meter, Phase, ShippedWork, Work, run};
 use panic_halt as _;
 
 /// Semihosting stdout as a `core::fmt::Write`.
@@ -121,13 +121,17 @@ fn report() -> Result<(), ()> {
     let mut out = Out(hio::hstdout()?);
     static mut WORK: ShippedWork = Work::new();
     static mut ARM_WORK: ArmWork = Work::new();
-    // Safety: `report` runs once, on the only thread; these are the one references to WORK
-    // and ARM_WORK.
-    let (work, arm) = unsafe { (&mut *core::ptr::addr_of_mut!(WORK), &mut *core::ptr::addr_of_mut!(ARM_WORK)) };
+    static mut ANT_WORK: AntWork = Work::new();
+    // Safety: `report` runs once, on the only thread; these are the one references to WORK,
+    // ARM_WORK and ANT_WORK.
+    let (work, arm, ant) = unsafe {
+        (&mut *core::ptr::addr_of_mut!(WORK), &mut *core::ptr::addr_of_mut!(ARM_WORK), &mut *core::ptr::addr_of_mut!(ANT_WORK))
+    };
     for case in &CASES {
         measure(case, work, &mut out)?;
     }
     measure(&ARM, arm, &mut out)?;
+    measure(&ANT, ant, &mut out)?;
     // SysTick keeps counting until the end; `syst` owned it all along.
     drop(syst);
     Ok(())

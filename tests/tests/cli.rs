@@ -243,7 +243,7 @@ fn shipped_fetch_reach_policy_reaches_its_goals() {
 #[test]
 fn firmware_observations_are_the_shipped_policies_own_trace() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    for name in ["half_cheetah", "walker2d", "fetch_reach"] {
+    for (name, dim) in [("half_cheetah", 17), ("walker2d", 17), ("fetch_reach", 17), ("ant", 105)] {
         let blob = root.join("policies").join(format!("{name}.gnrl"));
         let (code, out, err) = run(&["trace", "--policy", blob.to_str().expect("utf-8"), "--steps", "32", "--seed", "0"]);
         assert_eq!(code, 0, "{err}");
@@ -256,7 +256,7 @@ fn firmware_observations_are_the_shipped_policies_own_trace() {
             }
         }
         let recorded = std::fs::read(root.join("firmware/data").join(format!("{name}.obs"))).expect("recorded observations");
-        assert_eq!(recorded.len(), 32 * 17 * 4, "{name}: 32 steps of 17 observations");
+        assert_eq!(recorded.len(), 32 * dim * 4, "{name}: 32 steps of {dim} observations");
         assert!(recorded == expected, "{name}: firmware/data differs from the policy's trace; regenerate it");
     }
 }

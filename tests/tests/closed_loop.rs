@@ -19,9 +19,10 @@ use gnrel_runtime::{Aggregation, Policy, Relevance, RelevanceWorkspace, Rule, Ru
 
 /// Any failure of an episode (the runtime's, MuJoCo's).
 type Failure = Box<dyn std::error::Error + Send + Sync>;
-/// Capacities for every robot tested: the Fetch arm's 32 bodies, 31 links and 7 actions.
-type P = Policy<'static, 32, 32, 32, 6, 8>;
-type Runtime = RuntimeController<'static, 32, 32, 32, 6, 8>;
+/// Capacities for every robot tested: the Fetch arm's 32 bodies, 31 links and 7 actions, Ant's
+/// 13 edge features (its free root joint's 7 coordinates and 6 velocities) and 8 actions.
+type P = Policy<'static, 32, 32, 32, 16, 8>;
+type Runtime = RuntimeController<'static, 32, 32, 32, 16, 8>;
 const WIDTH: usize = 32;
 
 /// Which policy a test runs.
@@ -53,7 +54,7 @@ fn setup(robot: Robot, source: Source, seed: u64, env_seed: u64) -> (P, GnPolicy
 }
 
 /// Worst relevance difference of one step, as a fraction of the step's max |R| (of `want`).
-fn relevance_gap(rel: &Relevance<32, 32, 6, 8>, want: &[Vec<f64>]) -> f64 {
+fn relevance_gap(rel: &Relevance<32, 32, 16, 8>, want: &[Vec<f64>]) -> f64 {
     let max = want.iter().flatten().fold(0.0f64, |m, r| m.max(r.abs()));
     let mut worst = 0.0f64;
     for (a, row) in want.iter().enumerate() {
@@ -179,6 +180,15 @@ fn walker2d_runtime_equals_host_model() {
 fn crawler_runtime_equals_host_model() {
     for source in SOURCES {
         runtime_matches_host(gnrel_tests::crawler(), source);
+    }
+}
+
+/// Ant-v5 from its robot file (`robots/ant.toml`): a free root joint, contact forces in the
+/// observation (105 elements), 14 nodes.
+#[test]
+fn ant_runtime_equals_host_model() {
+    for source in SOURCES {
+        runtime_matches_host(Robot::Ant, source);
     }
 }
 

@@ -10,7 +10,8 @@
 //!
 //! Every number is printed as the hexadecimal bits of its f32, so equal text means equal bits.
 //! `no_std`, no allocation: all state is a caller-owned [`Work`], sized by the capacities of
-//! the policies it runs (the locomotion robots' 8-node graphs, the arm's 32-node one).
+//! the policies it runs (the locomotion robots' 8-node graphs, the arm's 32-node one, Ant's
+//! 14-node one with its 105-feature detector).
 #![no_std]
 #![deny(missing_docs)]
 
@@ -31,6 +32,14 @@ pub type ShippedPolicy<'a> = Policy<'a, 8, 7, 32, 6, 6>;
 /// The capacities of the shipped Fetch arm policy: 32 nodes (every body), 31 edges, width 32,
 /// 6 input features (the edges'), 7 actions (one per arm joint).
 pub type ArmPolicy<'a> = Policy<'a, 32, 31, 32, 6, 7>;
+
+/// The capacities of the shipped Ant policy: 14 nodes (the torso, four legs of two links and
+/// their hips), 13 edges, width 32, 13 input features (the free root joint's 7 coordinates and
+/// 6 velocities on its edge), 8 actions.
+pub type AntPolicy<'a> = Policy<'a, 14, 13, 32, 13, 8>;
+
+/// The observation features the Ant check's detector follows: its 105.
+pub const ANT_DETECTOR_OBS: usize = 105;
 
 /// One embedded policy and its recorded observations.
 pub struct Case {
@@ -68,6 +77,15 @@ pub const ARM: Case = Case {
     obs_dim: 17,
 };
 
+/// The shipped Ant policy (Ant-v5 through its robot file, `robots/ant.toml`), run at
+/// [`AntPolicy`]'s capacities.
+pub const ANT: Case = Case {
+    name: "ant",
+    blob: include_bytes!("../../../policies/ant.gnrl"),
+    obs: include_bytes!("../../data/ant.obs"),
+    obs_dim: 105,
+};
+
 /// The caller-owned state of a run (RAM: the four runtime types at capacities `N` nodes, `E`
 /// edges, width `W`, `F` input features, `A` actions, and a detector of `D` observation
 /// features).
@@ -89,6 +107,9 @@ pub type ShippedWork = Work<8, 7, 32, 6, 6>;
 
 /// The state of an [`ArmPolicy`] run.
 pub type ArmWork = Work<32, 31, 32, 6, 7>;
+
+/// The state of an [`AntPolicy`] run.
+pub type AntWork = Work<14, 13, 32, 13, 8, ANT_DETECTOR_OBS>;
 
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize> Work<N, E, W, F, A, D> {
     /// Zeroed state (`const`, for a `static`).

@@ -1,5 +1,5 @@
 //! The check on the host (x86-64): the text the firmware must print, bit for bit.
-use gnrel_firmware_check::{ARM, ArmWork, CASES, Case, CheckError, NoMeter, ShippedWork, run};
+use gnrel_firmware_check::{ANT, ARM, AntWork, ArmWork, CASES, Case, CheckError, NoMeter, ShippedWork, run};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -13,6 +13,10 @@ fn main() -> ExitCode {
     let mut arm = Box::new(ArmWork::new());
     if let Err(e) = run(&ARM, &mut arm, &mut out, &mut NoMeter) {
         return failed(&ARM, &e);
+    }
+    let mut ant = Box::new(AntWork::new());
+    if let Err(e) = run(&ANT, &mut ant, &mut out, &mut NoMeter) {
+        return failed(&ANT, &e);
     }
     print!("{out}");
     ExitCode::SUCCESS
