@@ -214,6 +214,36 @@ def load_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
         raise StudyError(f"{path}: malformed study file ({type(e).__name__}: {e})") from e
 
 
+def common_keys(path: Path, spec: dict, known: set[str], required: tuple[str, ...], kind: str) -> tuple[Path | None, list[int]]:
+    """What every study file has, checked: no unknown key, the required ones, a name, the robot
+    (`robot` or `robot_file`, exactly one; the file relative to the study file or the repository)
+    and distinct non-negative seeds. Returns the robot file (or None) and the seeds."""
+    unknown = sorted(set(spec) - known)
+    if unknown:
+        raise StudyError(f"{path}: unknown keys {unknown}; known{kind}: {sorted(known)}")
+    for key in required:
+        if key not in spec:
+            raise StudyError(f"{path}: missing key {key!r}")
+    if not isinstance(spec["name"], str) or not spec["name"]:
+        raise StudyError(f"{path}: name must be a non-empty string")
+    if ("robot" in spec) == ("robot_file" in spec):
+        raise StudyError(f"{path}: give the robot as robot = \"NAME\" (a built-in) or robot_file = \"FILE\" (a robot file), exactly one")
+    robot_file = None
+    if "robot_file" in spec:
+        if not isinstance(spec["robot_file"], str) or not spec["robot_file"]:
+            raise StudyError(f"{path}: robot_file must be the path of a robot file")
+        robot_file = (path.parent / spec["robot_file"]).resolve()
+        if not robot_file.is_file():
+            robot_file = (ROOT / spec["robot_file"]).resolve()
+        if not robot_file.is_file():
+            raise StudyError(f"{path}: robot_file {spec['robot_file']} not found (relative to the study file or the repository)")
+    seeds = spec["seeds"]
+    seeds_ok = isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in seeds)
+    if not seeds_ok or len(set(seeds)) != len(seeds):
+        raise StudyError(f"{path}: seeds must be a non-empty list of distinct non-negative integers, got {seeds!r}")
+    return robot_file, seeds
+
+
 def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Path | None]:
     """Reads and checks a study file; returns it, its jobs (run directories relative to the study
     directory `out`) and the policy it fine-tunes from (or None). Fine-tuning jobs start from the
@@ -234,29 +264,7 @@ def read_study(path: Path, gnrel: Path, out: Path) -> tuple[dict, list[Job], Pat
     if kind == "sweep":
         return read_sweep_study(path, spec, gnrel, out)
     known = {"name", "kind", "robot", "robot_file", "seeds", "faults", "nominal", "mode", "policy", "steps", "eval_every", "eval_episodes", "train"}
-    unknown = sorted(set(spec) - known)
-    if unknown:
-        raise StudyError(f"{path}: unknown keys {unknown}; known: {sorted(known)}")
-    for key in ("name", "seeds", "steps"):
-        if key not in spec:
-            raise StudyError(f"{path}: missing key {key!r}")
-    if ("robot" in spec) == ("robot_file" in spec):
-        raise StudyError(f"{path}: give the robot as robot = \"NAME\" (a built-in) or robot_file = \"FILE\" (a robot file), exactly one")
-    robot_file = None
-    if "robot_file" in spec:
-        if not isinstance(spec["robot_file"], str) or not spec["robot_file"]:
-            raise StudyError(f"{path}: robot_file must be the path of a robot file")
-        robot_file = (path.parent / spec["robot_file"]).resolve()
-        if not robot_file.is_file():
-            robot_file = (ROOT / spec["robot_file"]).resolve()
-        if not robot_file.is_file():
-            raise StudyError(f"{path}: robot_file {spec['robot_file']} not found (relative to the study file or the repository)")
-    if not isinstance(spec["name"], str) or not spec["name"]:
-        raise StudyError(f"{path}: name must be a non-empty string")
-    seeds = spec["seeds"]
-    seeds_ok = isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in seeds)
-    if not seeds_ok or len(set(seeds)) != len(seeds):
-        raise StudyError(f"{path}: seeds must be a non-empty list of distinct non-negative integers, got {seeds!r}")
+    robot_file, seeds = common_keys(path, spec, known, ("name", "seeds", "steps"), "")
     steps = positive_int(path, "steps", spec["steps"])
     for key in ("eval_every", "eval_episodes"):
         if key in spec:
@@ -402,29 +410,7 @@ def read_sweep_study(path: Path, spec: dict, gnrel: Path, out: Path) -> tuple[di
     policy checked to be a blob of the study's robot and every shift well formed before anything
     runs. Jobs read the study's own copies of the policies, `out/policies/LABEL.gnrl`."""
     known = {"name", "kind", "robot", "robot_file", "policies", "shifts", "seeds", "episodes", "faults"}
-    unknown = sorted(set(spec) - known)
-    if unknown:
-        raise StudyError(f"{path}: unknown keys {unknown}; known for a sweep study: {sorted(known)}")
-    for key in ("name", "policies", "seeds"):
-        if key not in spec:
-            raise StudyError(f"{path}: missing key {key!r}")
-    if not isinstance(spec["name"], str) or not spec["name"]:
-        raise StudyError(f"{path}: name must be a non-empty string")
-    if ("robot" in spec) == ("robot_file" in spec):
-        raise StudyError(f"{path}: give the robot as robot = \"NAME\" (a built-in) or robot_file = \"FILE\" (a robot file), exactly one")
-    robot_file = None
-    if "robot_file" in spec:
-        if not isinstance(spec["robot_file"], str) or not spec["robot_file"]:
-            raise StudyError(f"{path}: robot_file must be the path of a robot file")
-        robot_file = (path.parent / spec["robot_file"]).resolve()
-        if not robot_file.is_file():
-            robot_file = (ROOT / spec["robot_file"]).resolve()
-        if not robot_file.is_file():
-            raise StudyError(f"{path}: robot_file {spec['robot_file']} not found (relative to the study file or the repository)")
-    seeds = spec["seeds"]
-    seeds_ok = isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in seeds)
-    if not seeds_ok or len(set(seeds)) != len(seeds):
-        raise StudyError(f"{path}: seeds must be a non-empty list of distinct non-negative integers, got {seeds!r}")
+    robot_file, seeds = common_keys(path, spec, known, ("name", "policies", "seeds"), " for a sweep study")
     episodes = positive_int(path, "episodes", spec.get("episodes", 10))
     if episodes > MAX_EPISODES:
         raise StudyError(f"{path}: episodes must be at most {MAX_EPISODES}, got {episodes}")
