@@ -167,6 +167,9 @@ fn record(policy: &HostPolicy<'_>, robot: Robot, first: u64, seed: u64, rule: Ru
     Ok((rec, ep))
 }
 
+/// Episodes each thread runs before they are replayed into the run's sums.
+const EPISODES_PER_THREAD: usize = 4;
+
 /// Runs `episodes` episodes of `policy` (named `name`) on the runtime, explaining every step
 /// with `rule`, on `threads` threads, and reads them out. The report is byte-identical whatever
 /// the number of threads: each episode is a pure function of its seed, and the whole run's
@@ -182,21 +185,24 @@ pub fn explain(
     let (comps, acts) = (policy.components(), policy.actions());
     let (na, nc) = (acts.len(), comps.len());
     let seeds: Vec<u64> = fixed_seeds(seed, episodes).collect();
-    let recorded = crate::par::map(&seeds, threads, |&s| record(policy, robot, seed, s, rule))?;
     let mut all = Box::new(HostAccumulator::new());
     let (mut abs_mu, mut abs_absorbed) = (vec![0.0f64; na], vec![0.0f64; na]);
     let mut readouts = Vec::with_capacity(episodes);
     let mut returns = Vec::with_capacity(episodes);
-    for (rec, ep) in recorded {
-        for (t, rel) in rec.relevance.chunks_exact((na * nc).max(1)).enumerate() {
-            all.add_values(na, nc, |a, c| rel[a * nc + c]);
-            for i in 0..na {
-                abs_mu[i] += f64::from(rec.mu[t * na + i]).abs();
-                abs_absorbed[i] += f64::from(rec.absorbed[t * na + i]).abs();
+    // A few episodes per thread at a time, replayed before the next: what is held is a few
+    // episodes' steps, whatever `episodes` is.
+    for chunk in seeds.chunks(EPISODES_PER_THREAD * threads.max(1)) {
+        for (rec, ep) in crate::par::map(chunk, threads, |&s| record(policy, robot, seed, s, rule))? {
+            for (t, rel) in rec.relevance.chunks_exact((na * nc).max(1)).enumerate() {
+                all.add_values(na, nc, |a, c| rel[a * nc + c]);
+                for i in 0..na {
+                    abs_mu[i] += f64::from(rec.mu[t * na + i]).abs();
+                    abs_absorbed[i] += f64::from(rec.absorbed[t * na + i]).abs();
+                }
             }
+            readouts.extend(rec.readout);
+            returns.push(ep.into_return()?);
         }
-        readouts.extend(rec.readout);
-        returns.push(ep.into_return()?);
     }
     let r = all.readout()?;
     let heatmap: Vec<Vec<f64>> = (0..na).map(|i| (0..comps.len()).map(|c| f64::from(r.heat(i, c))).collect()).collect();
