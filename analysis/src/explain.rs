@@ -173,7 +173,7 @@ const EPISODES_PER_THREAD: usize = 4;
 /// Runs `episodes` episodes of `policy` (named `name`) on the runtime, explaining every step
 /// with `rule`, on `threads` threads, and reads them out. The report is byte-identical whatever
 /// the number of threads: each episode is a pure function of its seed, and the whole run's
-/// accumulator and sums are added in episode and step order after the episodes ran.
+/// accumulator and sums are added in episode and step order once each few episodes have run.
 pub fn explain(
     policy: &HostPolicy<'_>,
     name: &str,
