@@ -7,6 +7,7 @@ use gnrel_analysis::detect::report::DetectReport;
 use gnrel_analysis::explain::ExplainReport;
 use gnrel_analysis::faults::FaultsReport;
 use gnrel_analysis::study::{StudyPlan, StudyReport};
+use gnrel_analysis::sweep_study::{SweepPlan, SweepStudyReport, is_sweep_plan};
 use serde_json::Value;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -68,21 +69,38 @@ fn every_committed_explain_and_study_report_writes_back_byte_for_byte() {
         let r: ExplainReport = serde_json::from_str(&text(&f)).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         assert_eq!(r.to_json(), text(&f), "{}", f.display());
     }
-    let reports = committed("report.json");
+    let (sweeps, reports): (Vec<PathBuf>, Vec<PathBuf>) = committed("report.json").into_iter().partition(|f| is_sweep_report(f));
     assert!(reports.len() >= 7, "every committed study's report: {}", reports.len());
     for f in reports {
         let r: StudyReport = serde_json::from_str(&text(&f)).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         assert_eq!(r.to_json(), text(&f), "{}", f.display());
     }
+    assert!(!sweeps.is_empty(), "the committed sweep study's report");
+    for f in sweeps {
+        let r: SweepStudyReport = serde_json::from_str(&text(&f)).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert_eq!(r.to_json(), text(&f), "{}", f.display());
+    }
     // The driver (Python) writes study.json: the same JSON, not the same bytes.
     let plans = committed("study.json");
-    assert!(plans.len() >= 7);
+    assert!(plans.len() >= 8);
     for f in plans {
-        let plan = StudyPlan::read(&f).unwrap_or_else(|e| panic!("{e}"));
         let raw: Value = serde_json::from_str(&text(&f)).expect("JSON");
-        assert_eq!(serde_json::to_value(&plan).expect("plan"), raw, "{}", f.display());
-        assert!(!plan.jobs.is_empty());
+        if is_sweep_plan(text(&f).as_bytes()) {
+            let plan = SweepPlan::read(&f).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(serde_json::to_value(&plan).expect("plan"), raw, "{}", f.display());
+            assert!(!plan.jobs.is_empty());
+        } else {
+            let plan = StudyPlan::read(&f).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(serde_json::to_value(&plan).expect("plan"), raw, "{}", f.display());
+            assert!(!plan.jobs.is_empty());
+        }
     }
+}
+
+/// Whether a `report.json` is a sweep study's (schema `gnrel-sweep-study-report`).
+fn is_sweep_report(f: &Path) -> bool {
+    let v: Value = serde_json::from_str(&text(f)).expect("JSON");
+    v["schema"] == gnrel_analysis::sweep_study::SCHEMA
 }
 
 /// The names written in backticks in `md` (identifier-like runs inside each `…`).
@@ -174,8 +192,12 @@ fn the_documented_fields_are_the_fields_the_types_write() {
     let names = documented(&study_md);
     let mut written = BTreeSet::new();
     for f in committed("report.json") {
-        let r: StudyReport = serde_json::from_str(&text(&f)).expect("report");
-        keys_but(&serde_json::to_value(&r).expect("value"), &[], &["study"], &mut written);
+        let v = if is_sweep_report(&f) {
+            serde_json::to_value(serde_json::from_str::<SweepStudyReport>(&text(&f)).expect("report")).expect("value")
+        } else {
+            serde_json::to_value(serde_json::from_str::<StudyReport>(&text(&f)).expect("report")).expect("value")
+        };
+        keys_but(&v, &[], &["study"], &mut written);
     }
     let missing: Vec<&String> =
         written.iter().filter(|k| !names.contains(*k) && !["schema", "schema_version"].contains(&k.as_str())).collect();
