@@ -168,7 +168,7 @@ fn record(policy: &HostPolicy<'_>, robot: Robot, first: u64, seed: u64, rule: Ru
 }
 
 /// Episodes each thread runs before they are replayed into the run's sums.
-const EPISODES_PER_THREAD: usize = 4;
+const EPISODES_PER_THREAD: usize = 16;
 
 /// Runs `episodes` episodes of `policy` (named `name`) on the runtime, explaining every step
 /// with `rule`, on `threads` threads, and reads them out. The report is byte-identical whatever
