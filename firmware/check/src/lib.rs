@@ -79,12 +79,8 @@ pub const ARM: Case = Case {
 
 /// The shipped Ant policy (Ant-v5 through its robot file, `robots/ant.toml`), run at
 /// [`AntPolicy`]'s capacities.
-pub const ANT: Case = Case {
-    name: "ant",
-    blob: include_bytes!("../../../policies/ant.gnrl"),
-    obs: include_bytes!("../../data/ant.obs"),
-    obs_dim: 105,
-};
+pub const ANT: Case =
+    Case { name: "ant", blob: include_bytes!("../../../policies/ant.gnrl"), obs: include_bytes!("../../data/ant.obs"), obs_dim: 105 };
 
 /// The caller-owned state of a run (RAM: the four runtime types at capacities `N` nodes, `E`
 /// edges, width `W`, `F` input features, `A` actions, and a detector of `D` observation
