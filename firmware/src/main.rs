@@ -124,9 +124,8 @@ fn report() -> Result<(), ()> {
     static mut ANT_WORK: AntWork = Work::new();
     // Safety: `report` runs once, on the only thread; these are the one references to WORK,
     // ARM_WORK and ANT_WORK.
-    let (work, arm, ant) = unsafe {
-        (&mut *core::ptr::addr_of_mut!(WORK), &mut *core::ptr::addr_of_mut!(ARM_WORK), &mut *core::ptr::addr_of_mut!(ANT_WORK))
-    };
+    let (work, arm, ant) =
+        unsafe { (&mut *core::ptr::addr_of_mut!(WORK), &mut *core::ptr::addr_of_mut!(ARM_WORK), &mut *core::ptr::addr_of_mut!(ANT_WORK)) };
     for case in &CASES {
         measure(case, work, &mut out)?;
     }
