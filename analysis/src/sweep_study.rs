@@ -188,6 +188,12 @@ fn read(path: &Path) -> Result<Vec<u8>> {
     gnrel_files::read_bounded(path, crate::study::MAX_BYTES, "study plan").map_err(|e| Error::BadInput(e.to_string()))
 }
 
+/// Whether the `study.json` at `path` is a sweep study's: read as every input is (a regular
+/// file, size-capped; refused as bad input otherwise), then [`is_sweep_plan`].
+pub fn is_sweep_plan_file(path: &Path) -> Result<bool> {
+    Ok(is_sweep_plan(&read(path)?))
+}
+
 /// Whether `study.json`'s bytes are a sweep study's (`study.kind == "sweep"`).
 pub fn is_sweep_plan(bytes: &[u8]) -> bool {
     #[derive(Deserialize)]

@@ -107,8 +107,7 @@ fn summary(title: &str, report: &StudyReport, conditions: &[Condition], out: &Pa
 
 pub fn run(a: Args) -> Result<()> {
     let plan_path = a.study.join("study.json");
-    let head = gnrel_files::read_bounded(&plan_path, gnrel_analysis::study::MAX_BYTES, "study plan")?;
-    if gnrel_analysis::sweep_study::is_sweep_plan(&head) {
+    if gnrel_analysis::sweep_study::is_sweep_plan_file(&plan_path)? {
         return sweeps(a, &plan_path);
     }
     let plan = StudyPlan::read(&plan_path)?;
