@@ -427,6 +427,8 @@ mod tests {
             let spec = robot.spec();
             assert_eq!(spec.source, Source::BuiltIn { file });
             assert!(spec.task.is_some(), "{file}");
+            // Built-in files are parsed without their model: they index qpos, never by joint name.
+            assert_eq!(spec.task.and_then(|t| t.unresolved_joint()), None, "{file}");
         }
     }
 }

@@ -380,7 +380,7 @@ fn state_ref(text: &str) -> Result<StateRef, String> {
 
 /// The task with every `joint:NAME` replaced by its qpos index; the key and why of the first
 /// joint that is not a slide or hinge of `model`.
-pub fn resolve_joints(mut task: Task, model: &mujoco_rs::prelude::MjModel) -> Result<Task, (String, String)> {
+fn resolve_joints(mut task: Task, model: &mujoco_rs::prelude::MjModel) -> Result<Task, (String, String)> {
     if let Position::Joint(name) = task.forward.of {
         task.forward.of = Position::Qpos(joint_qpos(model, name).map_err(|why| ("task.forward_reward.velocity_of".to_owned(), why))?);
     }

@@ -155,6 +155,18 @@ impl Task {
         robot.spec().task.as_ref().ok_or_else(|| Error::UnsupportedModel(format!("{} is a reaching task, not locomotion", robot.id())))
     }
 
+    /// The first `joint:NAME` reference still in the task: none once a robot file is loaded
+    /// ([`crate::robot_file::check_model`] resolves them to qpos indices on the model) or for
+    /// the built-in files, which index qpos directly (tested).
+    pub fn unresolved_joint(&self) -> Option<&'static str> {
+        let forward = match self.forward.of {
+            Position::Joint(name) => Some(name),
+            _ => None,
+        };
+        let range = || self.health.iter().flat_map(|h| h.ranges).find_map(|r| if let StateRef::Joint(n) = r.of { Some(n) } else { None });
+        forward.or_else(range)
+    }
+
     /// Whether MuJoCo's `cfrc_ext` must be computed after each step (the observation or the
     /// reward reads it).
     fn needs_contact_forces(&self, layout: &crate::robot::ObsLayout) -> bool {
@@ -352,12 +364,9 @@ impl Env {
             } else {
                 crate::sim::load_robot(robot)?
             };
-            // A file's `joint:NAME` references are resolved on the model (a built-in file's too).
-            let task: &'static Task = match crate::robot_file::resolve_joints(*task, &model) {
-                Ok(t) if t == *task => task,
-                Ok(t) => Box::leak(Box::new(t)),
-                Err((key, why)) => return Err(Error::UnsupportedModel(format!("{}: {key}: {why}", robot.id()))),
-            };
+            if let Some(name) = task.unresolved_joint() {
+                return Err(Error::UnsupportedModel(format!("{}: joint '{name}' was never resolved to its qpos index", robot.id())));
+            }
             (Dynamics::Locomotion(task), model, task.frame_skip)
         };
         let graph = Arc::new(RobotGraph::of_robot(&model, robot)?);
@@ -532,7 +541,7 @@ impl Env {
         }
         h.ranges.iter().all(|r| match r.of {
             StateRef::Qpos(i) => r.holds(q[i]),
-            // Resolved when the environment is built (`Env::shifted`).
+            // Resolved when the robot file is loaded (`Env::shifted` refuses a task with one).
             StateRef::Joint(_) => false,
             StateRef::State { from } => q.iter().chain(v).skip(from).all(|&x| r.holds(x)),
         })
@@ -543,7 +552,7 @@ impl Env {
         match (of, self.forward_body) {
             (Position::Body(_), Some(b)) => self.data.xpos()[b][0],
             (Position::Qpos(i), _) => self.data.qpos()[i],
-            // `Env::shifted` resolves every body and joint.
+            // `Env::shifted` resolves every body; a loaded robot file has no joint left.
             (Position::Body(_), None) | (Position::Joint(_), _) => f64::NAN,
         }
     }
