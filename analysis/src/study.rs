@@ -326,7 +326,7 @@ pub(crate) fn study_robot(robot: &str, robot_file: Option<&str>) -> std::result:
     Ok(r)
 }
 
-fn read(path: &Path, what: &'static str) -> Result<Vec<u8>> {
+pub(crate) fn read(path: &Path, what: &'static str) -> Result<Vec<u8>> {
     gnrel_files::read_bounded(path, MAX_BYTES, what).map_err(|e| Error::BadInput(e.to_string()))
 }
 
@@ -335,8 +335,12 @@ impl StudyPlan {
     /// condition `nominal` or a fault of that robot, no (condition, seed) or run directory
     /// twice, and every run directory inside the study.
     pub fn read(path: &Path) -> Result<Self> {
-        let plan: StudyPlan =
-            serde_json::from_slice(&read(path, "study plan")?).map_err(|e| Error::bad_product(path, format!("not a study plan: {e}")))?;
+        Self::parse(path, &read(path, "study plan")?)
+    }
+
+    /// [`StudyPlan::read`] of bytes already read from `path`.
+    pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Self> {
+        let plan: StudyPlan = serde_json::from_slice(bytes).map_err(|e| Error::bad_product(path, format!("not a study plan: {e}")))?;
         plan.check().map_err(|what| Error::bad_product(path, what))?;
         Ok(plan)
     }

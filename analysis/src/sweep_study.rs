@@ -8,7 +8,7 @@
 //! confidence intervals.
 use crate::faults::FaultsReport;
 use crate::stats::mean_ci95;
-use crate::study::{FlagValue, Timing, study_robot};
+use crate::study::{FlagValue, StudyPlan, Timing, read, study_robot};
 use crate::{Error, Ordered, Result};
 use gnrel_models::shift::Shift;
 use serde::{Deserialize, Serialize};
@@ -184,14 +184,25 @@ pub struct FaultAcross {
     pub losses: Vec<f64>,
 }
 
-fn read(path: &Path) -> Result<Vec<u8>> {
-    gnrel_files::read_bounded(path, crate::study::MAX_BYTES, "study plan").map_err(|e| Error::BadInput(e.to_string()))
+/// A study directory's `study.json`, of either kind.
+pub enum AnyPlan {
+    /// A training study's ([`StudyPlan`]).
+    Train(StudyPlan),
+    /// A sweep study's ([`SweepPlan`]).
+    Sweep(SweepPlan),
 }
 
-/// Whether the `study.json` at `path` is a sweep study's: read as every input is (a regular
-/// file, size-capped; refused as bad input otherwise), then [`is_sweep_plan`].
-pub fn is_sweep_plan_file(path: &Path) -> Result<bool> {
-    Ok(is_sweep_plan(&read(path)?))
+impl AnyPlan {
+    /// Reads `study.json` once, as every input is (a regular file, size-capped), and parses it
+    /// as the kind it names ([`is_sweep_plan`]), checked.
+    pub fn read(path: &Path) -> Result<Self> {
+        let bytes = read(path, "study plan")?;
+        if is_sweep_plan(&bytes) {
+            SweepPlan::parse(path, &bytes).map(AnyPlan::Sweep)
+        } else {
+            StudyPlan::parse(path, &bytes).map(AnyPlan::Train)
+        }
+    }
 }
 
 /// Whether `study.json`'s bytes are a sweep study's (`study.kind == "sweep"`).
@@ -217,8 +228,12 @@ impl SweepPlan {
     /// job's policy one of the copies, its shift well formed, its episodes the study's, no
     /// (policy, shift, seed) or report directory twice, every directory inside the study.
     pub fn read(path: &Path) -> Result<Self> {
+        Self::parse(path, &read(path, "study plan")?)
+    }
+
+    fn parse(path: &Path, bytes: &[u8]) -> Result<Self> {
         let plan: SweepPlan =
-            serde_json::from_slice(&read(path)?).map_err(|e| Error::bad_product(path, format!("not a sweep study plan: {e}")))?;
+            serde_json::from_slice(bytes).map_err(|e| Error::bad_product(path, format!("not a sweep study plan: {e}")))?;
         plan.check().map_err(|what| Error::bad_product(path, what))?;
         Ok(plan)
     }

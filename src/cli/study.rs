@@ -17,7 +17,8 @@ use super::shared::{bad_input, check_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_analysis::faults::FaultsReport;
 use gnrel_analysis::stats::mean_ci95;
-use gnrel_analysis::study::{Condition, StudyPlan, StudyReport, severity, timing};
+use gnrel_analysis::study::{Condition, StudyReport, severity, timing};
+use gnrel_analysis::sweep_study::{AnyPlan, SweepPlan, SweepStudyReport};
 use gnrel_files::{ReportDir, Staged, commit_all};
 use std::path::{Path, PathBuf};
 
@@ -107,10 +108,10 @@ fn summary(title: &str, report: &StudyReport, conditions: &[Condition], out: &Pa
 
 pub fn run(a: Args) -> Result<()> {
     let plan_path = a.study.join("study.json");
-    if gnrel_analysis::sweep_study::is_sweep_plan_file(&plan_path)? {
-        return sweeps(a, &plan_path);
-    }
-    let plan = StudyPlan::read(&plan_path)?;
+    let plan = match AnyPlan::read(&plan_path)? {
+        AnyPlan::Sweep(plan) => return sweeps(a, &plan_path, &plan),
+        AnyPlan::Train(plan) => plan,
+    };
     let conditions = plan.load(&a.study)?;
     let out = a.out.clone().unwrap_or_else(|| a.study.join("report"));
     let (_, picture_names) = pictures(&conditions);
@@ -158,12 +159,10 @@ pub fn run(a: Args) -> Result<()> {
 /// The report of a sweep study (`kind = "sweep"`): every job's `faults.json` checked against the
 /// plan, `report.json` (schema `gnrel-sweep-study-report` v1), `sweeps.csv`, `faults.csv` and
 /// `spearman.png` (the pooled ρ per policy and shift).
-fn sweeps(a: Args, plan_path: &Path) -> Result<()> {
-    use gnrel_analysis::sweep_study::{SweepPlan, SweepStudyReport};
+fn sweeps(a: Args, plan_path: &Path, plan: &SweepPlan) -> Result<()> {
     if a.faults.is_some() {
         bad_input!("--faults is the sweep a training study is compared with; a sweep study's report reads its own sweeps");
     }
-    let plan = SweepPlan::read(plan_path)?;
     let out = a.out.clone().unwrap_or_else(|| a.study.join("report"));
     let names = ["report.json", "sweeps.csv", "faults.csv", "spearman.png"];
     let paths: Vec<PathBuf> = names.iter().map(|n| out.join(n)).collect();
@@ -172,7 +171,7 @@ fn sweeps(a: Args, plan_path: &Path) -> Result<()> {
     let reports = plan.load(&a.study)?;
     let _dir = ReportDir::open(&out)?;
     check_outputs(&[plan_path], &outputs, a.force)?;
-    let report = SweepStudyReport::build(&plan, &reports, timing(&a.study));
+    let report = SweepStudyReport::build(plan, &reports, timing(&a.study));
     let s = &plan.study;
     let title = format!(
         "{} ({}, {} policies × {} shifts × {} seeds, {} episodes)",

@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import argparse
 import fcntl
+import glob
 import hashlib
 import json
 import math
@@ -387,7 +388,7 @@ def find_policies(path: Path, entries) -> list[Path]:
         for base in (path.parent, ROOT):
             if any(c in entry for c in "*?["):
                 pattern = entry if Path(entry).is_absolute() else str(base / entry)
-                hits = sorted(Path(h).resolve() for h in __import__("glob").glob(pattern))
+                hits = sorted(Path(h).resolve() for h in glob.glob(pattern))
             elif (base / entry).is_file():
                 hits = [(base / entry).resolve()]
             if hits:
