@@ -39,8 +39,20 @@ pub struct Manifest {
     pub crc32: Option<String>,
     /// SHA-256 of the blob, lower-case hex.
     pub sha256: String,
+    /// What the weight matrices are stored as: `f32` (absent from the manifests of f32 blobs,
+    /// as before format 5), `f16` or `int8` (per-output-column scales; `gnrel_runtime::quant`).
+    #[serde(default = "f32_name", skip_serializing_if = "is_f32_name")]
+    pub weights: String,
     /// Where the weights came from.
     pub provenance: Provenance,
+}
+
+fn f32_name() -> String {
+    "f32".into()
+}
+
+fn is_f32_name(s: &str) -> bool {
+    s == "f32"
 }
 
 /// `graph`: the topology and maps, as in the JSON dump.
@@ -368,6 +380,7 @@ impl Manifest {
             bytes_over_4x_parameters: blob.len() as i64 - 4 * params as i64,
             crc32: crc.map(|c| format!("{c:08x}")),
             sha256: sha256_hex(blob),
+            weights: p.weights.name().into(),
             provenance,
         }
     }
@@ -412,6 +425,10 @@ pub struct PolicyJson {
     pub action: String,
     /// What the log-std head is.
     pub log_std: String,
+    /// What the blob stores the weights as (`f32` is not written: the dumps of f32 blobs are
+    /// as before format 5); `layers` holds the values the network computes with either way.
+    #[serde(default = "f32_name", skip_serializing_if = "is_f32_name")]
+    pub weights: String,
     /// Every layer.
     pub layers: Vec<LayerJson>,
     /// (version 2) The blob's measured fault table, when it carries one.
@@ -640,7 +657,9 @@ impl PolicyJson {
                 !p.topology.fault_table.is_empty(),
                 !p.topology.detector.is_empty(),
                 !p.topology.robot_file.is_empty(),
+                p.weights != gnrel_runtime::WeightType::F32,
             ),
+            weights: p.weights.name().into(),
             environment: p.topology.robot.clone(),
             aggregation: p.aggregation.name().into(),
             width: p.width,

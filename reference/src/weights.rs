@@ -2,7 +2,7 @@
 use crate::topology::{ActionRow, Topology};
 use gnrel_runtime::blob::layer;
 use gnrel_runtime::write::{ActionSpec, BlobSpec, EncodeError, encode, encoded_len};
-use gnrel_runtime::{Aggregation, Dims, Policy};
+use gnrel_runtime::{Aggregation, Dims, Policy, WeightType};
 use rand::{Rng, SeedableRng};
 
 /// Why a policy could not be written as a blob.
@@ -35,8 +35,12 @@ pub struct PolicyWeights {
     pub width: usize,
     /// Aggregation.
     pub aggregation: Aggregation,
-    /// Layer values, indexed by [`layer`].
+    /// Layer values, indexed by [`layer`]: the values the network computes with (a
+    /// quantised blob's dequantised weights).
     pub layers: [Vec<f32>; layer::COUNT],
+    /// What the blob stores the weight matrices as (quantised from `layers` when written;
+    /// quantising a quantised policy's values again gives the same blob).
+    pub weights: WeightType,
 }
 
 impl PolicyWeights {
@@ -49,7 +53,7 @@ impl PolicyWeights {
     /// and biases, seeded.
     pub fn random(topology: Topology, width: usize, aggregation: Aggregation, seed: u64) -> Self {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-        let mut p = PolicyWeights { topology, width, aggregation, layers: Default::default() };
+        let mut p = PolicyWeights { topology, width, aggregation, layers: Default::default(), weights: WeightType::F32 };
         let shapes = p.dims().layer_shapes();
         for (values, [r, c, b]) in p.layers.iter_mut().zip(shapes) {
             let bound = 1.0 / (r.max(1) as f32).sqrt();
@@ -98,7 +102,7 @@ impl PolicyWeights {
                 v
             })
         });
-        PolicyWeights { topology, width: d.width, aggregation: p.aggregation(), layers }
+        PolicyWeights { topology, width: d.width, aggregation: p.aggregation(), layers, weights: p.weight_type() }
     }
 
     /// The `.gnrl` blob.
@@ -132,6 +136,7 @@ impl PolicyWeights {
             fault_table: &t.fault_table,
             detector: &t.detector,
             robot_file: &t.robot_file,
+            weights: self.weights,
         };
         let mut out = vec![0u8; encoded_len(&spec)?];
         encode(&spec, &mut out)?;

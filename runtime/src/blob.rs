@@ -1,15 +1,15 @@
 //! The `.gnrl` blob: a compact, versioned, checksummed container of one policy.
 //!
-//! # Format, version 4 (all integers little-endian)
+//! # Format, version 5 (all integers little-endian)
 //!
 //! | offset          | size         | content                                             |
 //! |-----------------|--------------|-----------------------------------------------------|
 //! | 0               | 4            | magic `b"GNRL"`                                     |
-//! | 4               | 2            | format version `u16` (1, 2, 3 or 4)                 |
+//! | 4               | 2            | format version `u16` (1 to 5)                       |
 //! | 6               | 4            | header length `H`, `u32`                            |
 //! | 10              | `H`          | header, a sequence of postcard values (below)       |
 //! | 10 + `H`        | 0–3          | zero padding to a multiple of 4 from the blob start |
-//! | `P`             | `L`          | weights: `f32` little-endian, layer by layer        |
+//! | `P`             | `L`          | weights, layer by layer (f32, f16 or int8: below)   |
 //! | `P + L`         | 4            | CRC-32 (IEEE, as zlib) of bytes `0 .. P + L`        |
 //!
 //! The header holds, in order (postcard encoding: unsigned integers as varints, `f32` as 4
@@ -36,15 +36,19 @@
 //! 15. (version 4) `robot_file`: bytes — empty, or the SHA-256 (32 bytes) of the robot file
 //!     that described the robot (a robot from a user's file, not a built-in name): the host
 //!     refuses to run the policy on a robot file with another digest.
+//! 16. (version 5) `weights`: u8 — what the weight matrices are stored as: 1 f16, 2 int8
+//!     ([`crate::quant`]); version 5 is written only for these, so 0 (f32) is the type of every
+//!     blob of an older version and is refused here.
 //!
 //! A writer writes the lowest version that holds what the blob has — 1 without a fault table,
-//! detector or robot file, 2 with a table only, 3 with a detector, 4 with a robot file — so
-//! that a blob without the newer sections is byte-identical to what earlier gnrel wrote; this
-//! runtime reads all four.
+//! detector or robot file, 2 with a table only, 3 with a detector, 4 with a robot file, 5 with
+//! quantised weights — so that a blob without the newer sections is byte-identical to what
+//! earlier gnrel wrote; this runtime reads all five.
 //!
 //! Layers (`W` = width, `A` = actions, `E` = edges, `N` = nodes); each is its weight matrix,
-//! `rows × cols` row-major (row = input, column = output), then its bias, `bias_rows × cols`
-//! (one bias row per edge or node: the per-item bias breaks the symmetry between items of
+//! `rows × cols` row-major (row = input, column = output) in the blob's weight type (f32,
+//! f16, or int8 followed by its `cols` f32 column scales), then its bias, `bias_rows × cols`
+//! f32 (one bias row per edge or node: the per-item bias breaks the symmetry between items of
 //! identical topology, e.g. a robot's two legs):
 //!
 //! | # | layer   | rows                 | cols | bias rows | inputs (concatenated, in order)      |
@@ -68,24 +72,29 @@
 //! * 2 — the optional measured fault table (header field 13; issue #22).
 //! * 3 — the optional detector profile (header field 14; issue #25).
 //! * 4 — the optional robot file digest (header field 15; issue #24).
+//! * 5 — f16 and int8 weight sections (header field 16; issue #26).
 use crate::crc::crc32;
 use crate::error::BlobError;
 
 /// The four magic bytes.
 pub const MAGIC: [u8; 4] = *b"GNRL";
 /// The newest format version this runtime reads and writes (it reads every version from 1).
-pub const FORMAT_VERSION: u16 = 4;
+pub const FORMAT_VERSION: u16 = 5;
+/// The version written for a blob with a robot file digest and f32 weights.
+pub const FORMAT_VERSION_ROBOT_FILE: u16 = 4;
 /// The version written for a blob with a detector and no robot file digest.
 pub const FORMAT_VERSION_DETECTOR: u16 = 3;
 /// The version written for a blob without a fault table or detector.
 pub const FORMAT_VERSION_NO_TABLE: u16 = 1;
 /// The version written for a blob with a fault table and no detector.
 pub const FORMAT_VERSION_TABLE: u16 = 2;
-/// The lowest format version that holds a blob with (or without) a fault table, a detector
-/// and a robot file digest.
-pub const fn version_for(table: bool, detector: bool, robot_file: bool) -> u16 {
-    if robot_file {
+/// The lowest format version that holds a blob with (or without) a fault table, a detector,
+/// a robot file digest and quantised weights.
+pub const fn version_for(table: bool, detector: bool, robot_file: bool, quantised: bool) -> u16 {
+    if quantised {
         FORMAT_VERSION
+    } else if robot_file {
+        FORMAT_VERSION_ROBOT_FILE
     } else if detector {
         FORMAT_VERSION_DETECTOR
     } else if table {

@@ -14,7 +14,7 @@
 use crate::blob::Aggregation;
 use crate::blob::layer as id;
 use crate::error::{ObsError, RunError};
-use crate::kernel::dense;
+use crate::kernel::dense_layer;
 use crate::policy::{Layer, Policy};
 
 /// The forward activations of one step, for a policy of capacity `<N, E, W, F, A>`: all that
@@ -98,7 +98,7 @@ fn relu(v: &mut [f32]) {
 /// `y = ReLU(W·x + b_item)` for one edge, node or the global vector.
 #[inline]
 fn dense_relu<const W: usize>(l: &Layer<'_>, item: usize, w: usize, xs: &[&[f32]], y: &mut [f32; W]) {
-    dense(l.w, l.bias(item), l.rows, w, xs, y);
+    dense_layer(l, item, w, xs, y);
     relu(&mut y[..w]);
 }
 
@@ -199,7 +199,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
 
         // Mean head and squashing.
         let l = &self.layers[id::MEAN];
-        dense(l.w, l.bias(0), l.rows, d.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], &mut ws.mu);
+        dense_layer(l, 0, d.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], &mut ws.mu);
         if ws.mu[..d.actions].iter().any(|m| !m.is_finite()) {
             return Err(ObsError::Overflow.into());
         }
@@ -219,7 +219,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         self.check_ws(ws)?;
         let w = self.dims.width;
         let l = &self.layers[id::LOG_STD];
-        dense(l.w, l.bias(0), l.rows, self.dims.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], out);
+        dense_layer(l, 0, self.dims.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], out);
         Ok(())
     }
 

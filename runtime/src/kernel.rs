@@ -17,34 +17,86 @@
 //!   whose input is 0 are skipped (their relevance is `x · c = 0`).
 //! * [`dense_pm`] / [`dense_t_pm`]: the same with contributions split into positive and
 //!   negative parts, as the αβ rule needs.
+//! * Every kernel reads the weights as [`Cell`]s of the blob's type ([`crate::quant`]): f32
+//!   and f16 run the same float code; int8 runs [`dense_i8`]'s integer inner loop forward and,
+//!   backward, the float code on its codes with the column scales folded into the factors
+//!   (`w_ij = s_j q_ij`, so `Σ_j w_ij f_j = Σ_j q_ij (s_j f_j)`).
 use crate::blob::f32_at;
+use crate::policy::Layer;
+use crate::quant::WeightType;
 
-#[inline(always)]
-fn w4(c: &[u8]) -> f32 {
-    match c {
-        &[a, b, c, d] => f32::from_le_bytes([a, b, c, d]),
-        _ => 0.0,
+/// How one stored weight is read: the raw cell type and its value (an int8 cell's value is its
+/// code; the column scale is applied by the caller).
+pub(crate) trait Cell {
+    /// The stored cell.
+    type Raw: Copy;
+    /// A layer's weight bytes as cells (a trailing partial cell is dropped; parsed blobs have
+    /// none).
+    fn cells(w: &[u8]) -> &[Self::Raw];
+    /// A cell's value.
+    fn value(c: Self::Raw) -> f32;
+}
+
+/// f32 little-endian cells.
+pub(crate) struct F32Cell;
+/// f16 little-endian cells.
+pub(crate) struct F16Cell;
+/// int8 codes.
+pub(crate) struct I8Cell;
+
+impl Cell for F32Cell {
+    type Raw = [u8; 4];
+    #[inline(always)]
+    fn cells(w: &[u8]) -> &[[u8; 4]] {
+        w.as_chunks::<4>().0
+    }
+    #[inline(always)]
+    fn value(c: [u8; 4]) -> f32 {
+        f32::from_le_bytes(c)
+    }
+}
+
+impl Cell for F16Cell {
+    type Raw = [u8; 2];
+    #[inline(always)]
+    fn cells(w: &[u8]) -> &[[u8; 2]] {
+        w.as_chunks::<2>().0
+    }
+    #[inline(always)]
+    fn value(c: [u8; 2]) -> f32 {
+        crate::quant::f16_to_f32(u16::from_le_bytes(c))
+    }
+}
+
+impl Cell for I8Cell {
+    type Raw = u8;
+    #[inline(always)]
+    fn cells(w: &[u8]) -> &[u8] {
+        w
+    }
+    #[inline(always)]
+    fn value(c: u8) -> f32 {
+        f32::from(c as i8)
     }
 }
 
 #[inline(always)]
-fn tile<const T: usize>(w: &[u8], cols: usize, j0: usize, xs: &[&[f32]], y: &mut [f32]) {
+fn tile<C: Cell, const T: usize>(w: &[C::Raw], cols: usize, j0: usize, xs: &[&[f32]], y: &mut [f32]) {
     let mut acc = [0.0f32; T];
     if let Some(init) = y.get(j0..j0 + T) {
         acc.copy_from_slice(init);
     }
-    let stride = 4 * cols;
-    let mut at = 4 * j0;
+    let mut at = j0;
     for x in xs {
         for &xi in *x {
             if xi != 0.0
-                && let Some(row) = w.get(at..at + 4 * T)
+                && let Some(row) = w.get(at..at + T)
             {
-                for (a, c) in acc.iter_mut().zip(row.chunks_exact(4)) {
-                    *a += xi * w4(c);
+                for (a, &c) in acc.iter_mut().zip(row) {
+                    *a += xi * C::value(c);
                 }
             }
-            at += stride;
+            at += cols;
         }
     }
     if let Some(out) = y.get_mut(j0..j0 + T) {
@@ -53,10 +105,26 @@ fn tile<const T: usize>(w: &[u8], cols: usize, j0: usize, xs: &[&[f32]], y: &mut
 }
 
 /// `y[..cols] = bias + Σ_i x_i W[i, :]`, where `x` is the concatenation of `xs` (`rows`
-/// values in all); `w` and `bias` are the blob's little-endian bytes. Public so that
+/// values in all); `w` and `bias` are the blob's little-endian f32 bytes. Public so that
 /// benchmarks can count it against other matrix-vector products (`benches/nalgebra.sh`).
 #[inline]
 pub fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+    dense_cells::<F32Cell>(w, bias, cols, xs, y);
+}
+
+/// [`dense`] for a layer of any weight type, with the bias row of `item`.
+#[inline]
+pub(crate) fn dense_layer(l: &Layer<'_>, item: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+    let bias = l.bias(item);
+    match l.ty {
+        WeightType::F32 => dense_cells::<F32Cell>(l.w, bias, cols, xs, y),
+        WeightType::F16 => dense_cells::<F16Cell>(l.w, bias, cols, xs, y),
+        WeightType::Int8 => dense_i8(l.w, l.s, bias, cols, xs, y),
+    }
+}
+
+#[inline(always)]
+fn dense_cells<C: Cell>(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &mut [f32]) {
     let y = match y.get_mut(..cols) {
         Some(y) => y,
         None => return,
@@ -64,26 +132,74 @@ pub fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y:
     for (j, o) in y.iter_mut().enumerate() {
         *o = f32_at(bias, j);
     }
+    let w = C::cells(w);
     let mut j0 = 0;
     while j0 + 32 <= cols {
-        tile::<32>(w, cols, j0, xs, y);
+        tile::<C, 32>(w, cols, j0, xs, y);
         j0 += 32;
     }
     while j0 + 8 <= cols {
-        tile::<8>(w, cols, j0, xs, y);
+        tile::<C, 8>(w, cols, j0, xs, y);
         j0 += 8;
     }
     while j0 < cols {
-        tile::<1>(w, cols, j0, xs, y);
+        tile::<C, 1>(w, cols, j0, xs, y);
         j0 += 1;
     }
 }
 
-/// A layer's weights as 4-byte little-endian cells (a trailing partial cell is dropped; parsed
-/// blobs have none).
+/// The int8 forward product: `y[..cols] = bias + (s_x · s_j) · Σ_i x_q,i · q_ij`, with the
+/// input quantised to i16 at one scale `s_x = max |x| / 32767` and the sums in i32 (exact; no
+/// overflow for the ≤ [`crate::quant::MAX_INT8_ROWS`] rows a parsed blob has). Inputs that
+/// quantise to 0 (ReLU-inactive units among them) are skipped, which is exact.
+pub fn dense_i8(w: &[u8], scales: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+    let y = match y.get_mut(..cols) {
+        Some(y) => y,
+        None => return,
+    };
+    for (j, o) in y.iter_mut().enumerate() {
+        *o = f32_at(bias, j);
+    }
+    let m = xs.iter().flat_map(|x| x.iter()).fold(0.0f32, |m, v| m.max(v.abs()));
+    if !(m > 0.0 && m.is_finite()) {
+        return;
+    }
+    let (sx, inv) = (m / 32767.0, 32767.0 / m);
+    let mut j0 = 0;
+    while j0 + 32 <= cols {
+        tile_i8::<32>(w, scales, cols, j0, xs, (sx, inv), y);
+        j0 += 32;
+    }
+    while j0 + 8 <= cols {
+        tile_i8::<8>(w, scales, cols, j0, xs, (sx, inv), y);
+        j0 += 8;
+    }
+    while j0 < cols {
+        tile_i8::<1>(w, scales, cols, j0, xs, (sx, inv), y);
+        j0 += 1;
+    }
+}
+
 #[inline(always)]
-fn cells(w: &[u8]) -> &[[u8; 4]] {
-    w.as_chunks::<4>().0
+fn tile_i8<const T: usize>(w: &[u8], scales: &[u8], cols: usize, j0: usize, xs: &[&[f32]], (sx, inv): (f32, f32), y: &mut [f32]) {
+    let mut acc = [0i32; T];
+    let mut at = j0;
+    for x in xs {
+        for &xi in *x {
+            let q = libm::roundf(xi * inv).clamp(-32767.0, 32767.0) as i32;
+            if q != 0
+                && let Some(row) = w.get(at..at + T)
+            {
+                for (a, &c) in acc.iter_mut().zip(row) {
+                    *a += q * i32::from(c as i8);
+                }
+            }
+            at += cols;
+        }
+    }
+    for (k, (o, &a)) in y.iter_mut().skip(j0).take(T).zip(&acc).enumerate() {
+        *o += (sx * f32_at(scales, j0 + k)) * a as f32;
+    }
 }
 
 /// `c[i][a] = Σ_n W[off + i, j_n] · compact[n][a]` for the inputs `i` of the segment `x` (at
@@ -92,8 +208,27 @@ fn cells(w: &[u8]) -> &[[u8; 4]] {
 /// each `compact[n]` load serves several rows: 4 rows for up to 8 lanes (8 accumulators of
 /// 4-wide SSE registers, the factor vector in 2 more), 2 for wider lane counts so that the
 /// accumulators still fit the 16 vector registers (x86-64) without spilling.
+///
+/// For an int8 layer the factors must carry the column scales (`compact[n] = s_j · f_j`); the
+/// product is then over the codes.
 #[inline]
 pub(crate) fn dense_t<const A: usize>(
+    l: &Layer<'_>,
+    cols: usize,
+    off: usize,
+    x: &[f32],
+    factors: (&[u16], &[[f32; A]]),
+    c: &mut [[f32; A]],
+) {
+    match l.ty {
+        WeightType::F32 => dense_t_cells::<F32Cell, A>(l.w, cols, off, x, factors, c),
+        WeightType::F16 => dense_t_cells::<F16Cell, A>(l.w, cols, off, x, factors, c),
+        WeightType::Int8 => dense_t_cells::<I8Cell, A>(l.w, cols, off, x, factors, c),
+    }
+}
+
+#[inline(always)]
+fn dense_t_cells<C: Cell, const A: usize>(
     w: &[u8],
     cols: usize,
     off: usize,
@@ -102,15 +237,15 @@ pub(crate) fn dense_t<const A: usize>(
     c: &mut [[f32; A]],
 ) {
     if A <= 8 {
-        dense_t_blocks::<4, A>(w, cols, off, x, (active, compact), c);
+        dense_t_blocks::<C, 4, A>(w, cols, off, x, (active, compact), c);
     } else {
-        dense_t_blocks::<2, A>(w, cols, off, x, (active, compact), c);
+        dense_t_blocks::<C, 2, A>(w, cols, off, x, (active, compact), c);
     }
 }
 
 /// [`dense_t`] with the non-zero rows in blocks of `K`.
 #[inline(always)]
-fn dense_t_blocks<const K: usize, const A: usize>(
+fn dense_t_blocks<C: Cell, const K: usize, const A: usize>(
     w: &[u8],
     cols: usize,
     off: usize,
@@ -118,7 +253,7 @@ fn dense_t_blocks<const K: usize, const A: usize>(
     (active, compact): (&[u16], &[[f32; A]]),
     c: &mut [[f32; A]],
 ) {
-    let w = cells(w);
+    let w = C::cells(w);
     let row = |i: usize| w.get((off + i) * cols..(off + i + 1) * cols).unwrap_or(&[]);
     let mut block = [0usize; K];
     let mut held = 0;
@@ -128,7 +263,7 @@ fn dense_t_blocks<const K: usize, const A: usize>(
             block[held] = i;
             held += 1;
             if held == K {
-                let acc = rows_t(block.map(row), cols, active, compact);
+                let acc = rows_t::<C, K, A>(block.map(row), cols, active, compact);
                 for (&i, a) in block.iter().zip(acc) {
                     if let Some(ci) = c.get_mut(i) {
                         *ci = a;
@@ -139,7 +274,7 @@ fn dense_t_blocks<const K: usize, const A: usize>(
         }
     }
     for &i in &block[..held] {
-        let [acc] = rows_t([row(i)], cols, active, compact);
+        let [acc] = rows_t::<C, 1, A>([row(i)], cols, active, compact);
         if let Some(ci) = c.get_mut(i) {
             *ci = acc;
         }
@@ -149,7 +284,12 @@ fn dense_t_blocks<const K: usize, const A: usize>(
 /// The accumulators of `K` weight rows (each `cols` cells, or empty for a short blob) against
 /// the active units' factors.
 #[inline(always)]
-fn rows_t<const K: usize, const A: usize>(rows: [&[[u8; 4]]; K], cols: usize, active: &[u16], compact: &[[f32; A]]) -> [[f32; A]; K] {
+fn rows_t<C: Cell, const K: usize, const A: usize>(
+    rows: [&[C::Raw]; K],
+    cols: usize,
+    active: &[u16],
+    compact: &[[f32; A]],
+) -> [[f32; A]; K] {
     let mut acc = [[0.0f32; A]; K];
     if rows.iter().any(|r| r.len() != cols) {
         return acc;
@@ -160,7 +300,7 @@ fn rows_t<const K: usize, const A: usize>(rows: [&[[u8; 4]]; K], cols: usize, ac
             continue;
         }
         for (acc_k, r) in acc.iter_mut().zip(rows) {
-            let wv = f32::from_le_bytes(r[j]);
+            let wv = C::value(r[j]);
             for (o, sa) in acc_k.iter_mut().zip(s) {
                 *o += wv * sa;
             }
@@ -170,35 +310,70 @@ fn rows_t<const K: usize, const A: usize>(rows: [&[[u8; 4]]; K], cols: usize, ac
 }
 
 /// Positive and negative pre-activation parts: `zp[j] = b⁺ + Σ_i (x_i W[i,j])⁺`,
-/// `zn[j] = b⁻ + Σ_i (x_i W[i,j])⁻`.
-pub(crate) fn dense_pm(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
+/// `zn[j] = b⁻ + Σ_i (x_i W[i,j])⁻`, with `W` the layer's weights as the network computes with
+/// them (an int8 layer's `s_j q_ij`; `s_j ≥ 0`, so its parts are `s_j (x_i q_ij)^±`).
+pub(crate) fn dense_pm(l: &Layer<'_>, bias: &[u8], cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
+    match l.ty {
+        WeightType::F32 => dense_pm_cells::<F32Cell>(l.w, bias, cols, xs, zp, zn),
+        WeightType::F16 => dense_pm_cells::<F16Cell>(l.w, bias, cols, xs, zp, zn),
+        WeightType::Int8 => {
+            let (np, nn) = (cols.min(zp.len()), cols.min(zn.len()));
+            let (zp, zn) = (&mut zp[..np], &mut zn[..nn]);
+            dense_pm_cells::<I8Cell>(l.w, &[], cols, xs, zp, zn);
+            for (j, (p, n)) in zp.iter_mut().zip(zn.iter_mut()).enumerate() {
+                let (b, s) = (f32_at(bias, j), l.scale(j));
+                *p = b.max(0.0) + s * *p;
+                *n = b.min(0.0) + s * *n;
+            }
+        }
+    }
+}
+
+fn dense_pm_cells<C: Cell>(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
     for j in 0..cols.min(zp.len()).min(zn.len()) {
         let b = f32_at(bias, j);
         zp[j] = b.max(0.0);
         zn[j] = b.min(0.0);
     }
-    let stride = 4 * cols;
+    let w = C::cells(w);
     let mut at = 0;
     for x in xs {
         for &xi in *x {
             if xi != 0.0
-                && let Some(row) = w.get(at..at + stride)
+                && let Some(row) = w.get(at..at + cols)
             {
-                for ((p, n), c) in zp.iter_mut().zip(zn.iter_mut()).zip(row.chunks_exact(4)) {
-                    let z = xi * w4(c);
+                for ((p, n), &c) in zp.iter_mut().zip(zn.iter_mut()).zip(row) {
+                    let z = xi * C::value(c);
                     *p += z.max(0.0);
                     *n += z.min(0.0);
                 }
             }
-            at += stride;
+            at += cols;
         }
     }
 }
 
 /// The αβ transposed product over one input segment `x` (at row offset `off`): for `x_i > 0`,
 /// `c[i][a] = Σ_j W⁺[i,j] sp[j][a] − W⁻[i,j] sn[j][a]`; for `x_i < 0` the parts swap (there
-/// `(x w)⁺ = x w⁻`); zero inputs get 0. Actions are the lanes, as in [`dense_t`].
+/// `(x w)⁺ = x w⁻`); zero inputs get 0. Actions are the lanes, as in [`dense_t`]; for an int8
+/// layer `sp`, `sn` carry the column scales, as `dense_t`'s factors do.
 pub(crate) fn dense_t_pm<const A: usize>(
+    l: &Layer<'_>,
+    cols: usize,
+    off: usize,
+    x: &[f32],
+    factors: (&[[f32; A]], &[[f32; A]]),
+    active: &[u16],
+    c: &mut [[f32; A]],
+) {
+    match l.ty {
+        WeightType::F32 => dense_t_pm_cells::<F32Cell, A>(l.w, cols, off, x, factors, active, c),
+        WeightType::F16 => dense_t_pm_cells::<F16Cell, A>(l.w, cols, off, x, factors, active, c),
+        WeightType::Int8 => dense_t_pm_cells::<I8Cell, A>(l.w, cols, off, x, factors, active, c),
+    }
+}
+
+fn dense_t_pm_cells<C: Cell, const A: usize>(
     w: &[u8],
     cols: usize,
     off: usize,
@@ -207,7 +382,7 @@ pub(crate) fn dense_t_pm<const A: usize>(
     active: &[u16],
     c: &mut [[f32; A]],
 ) {
-    let w = cells(w);
+    let w = C::cells(w);
     for (i, (&xi, ci)) in x.iter().zip(c.iter_mut()).enumerate() {
         let mut acc = [0.0f32; A];
         if xi != 0.0
@@ -216,7 +391,7 @@ pub(crate) fn dense_t_pm<const A: usize>(
             for &j in active {
                 let j = usize::from(j);
                 let (Some(&cell), Some(p), Some(n)) = (row.get(j), sp.get(j), sn.get(j)) else { continue };
-                let wv = f32::from_le_bytes(cell);
+                let wv = C::value(cell);
                 let (pos, neg) = if xi > 0.0 { (wv.max(0.0), wv.min(0.0)) } else { (wv.min(0.0), wv.max(0.0)) };
                 for ((o, p), n) in acc.iter_mut().zip(p).zip(n) {
                     *o += pos * p - neg * n;

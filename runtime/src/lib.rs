@@ -20,7 +20,8 @@
 //! # let _ = r; Ok(()) }
 //! ```
 //!
-//! * [`blob`]: the `.gnrl` format (spec and version history) and [`mod@write`] its writer.
+//! * [`blob`]: the `.gnrl` format (spec and version history) and [`mod@write`] its writer;
+//!   [`quant`]: its f16 and int8 weight types.
 //! * [`Policy`]: a parsed, validated, borrowing view of a blob ([`policy`]).
 //! * [`Workspace`], [`Policy::act`]: the forward pass ([`forward`]).
 //! * [`Relevance`], [`RelevanceWorkspace`], [`Policy::relevance`], [`Rule`]: LRP ([`lrp`]).
@@ -48,6 +49,7 @@ pub mod host;
 pub mod kernel;
 pub mod lrp;
 pub mod policy;
+pub mod quant;
 pub mod severity;
 pub mod table;
 pub mod write;
@@ -60,6 +62,7 @@ pub use error::{BlobError, ObsError, RunError};
 pub use forward::Workspace;
 pub use lrp::{Relevance, RelevanceWorkspace, Rule};
 pub use policy::{ActionInfo, Policy};
+pub use quant::WeightType;
 pub use severity::{Accumulator, Fault, Level, Mode, Readout, Severity};
 pub use table::FaultTable;
 

@@ -273,14 +273,27 @@ fn sign1(z: f32) -> f32 {
 #[derive(Clone, Copy)]
 struct Back<'l> {
     rule: Resolved,
-    w: &'l [u8],
+    layer: crate::policy::Layer<'l>,
     bias: &'l [u8],
     cols: usize,
 }
 
 impl<'l> Back<'l> {
     fn new(rule: Resolved, l: &crate::policy::Layer<'l>, item: usize, cols: usize) -> Self {
-        Back { rule, w: l.w, bias: l.bias(item), cols }
+        Back { rule, layer: *l, bias: l.bias(item), cols }
+    }
+
+    /// Folds an int8 layer's column scale into unit `j`'s factors (the transposed products
+    /// run over its codes: [`crate::kernel::dense_t`]); the float types' factors are the weights'.
+    #[inline(always)]
+    fn scaled<const A: usize>(&self, j: usize, mut f: [f32; A]) -> [f32; A] {
+        if self.layer.ty == crate::quant::WeightType::Int8 {
+            let s = self.layer.scale(j);
+            for v in &mut f {
+                *v *= s;
+            }
+        }
+        f
     }
 
     /// Turns the relevance `r(j)` of the outputs (one lane per action; pre-activation `z(j)`,
@@ -316,9 +329,14 @@ impl<'l> Back<'l> {
                     }
                     sc.push(j, s);
                 }
+                if self.layer.ty == crate::quant::WeightType::Int8 {
+                    for n in 0..sc.n_active.min(W) {
+                        sc.compact[n] = self.scaled(usize::from(sc.active[n]), sc.compact[n]);
+                    }
+                }
             }
             Resolved::AlphaBeta { alpha, beta } => {
-                dense_pm(self.w, self.bias, cols, xs, &mut sc.zp, &mut sc.zn);
+                dense_pm(&self.layer, self.bias, cols, xs, &mut sc.zp, &mut sc.zn);
                 for j in 0..cols {
                     let rj = r(j);
                     let (zp, zn) = (sc.zp[j], sc.zn[j]);
@@ -340,6 +358,12 @@ impl<'l> Back<'l> {
                         sc.push(j, sp);
                     }
                 }
+                if self.layer.ty == crate::quant::WeightType::Int8 {
+                    for j in 0..cols {
+                        sc.s[j] = self.scaled(j, sc.s[j]);
+                        sc.sn[j] = self.scaled(j, sc.sn[j]);
+                    }
+                }
             }
         }
         for ((ab, b), t) in absorbed.iter_mut().zip(by_bias).zip(by_stab) {
@@ -354,8 +378,8 @@ impl<'l> Back<'l> {
     fn segment<const W: usize, const A: usize>(&self, sc: &Scratch<W, A>, off: usize, x: &[f32], out: &mut [[f32; A]]) {
         let n = sc.n_active.min(W);
         match self.rule {
-            Resolved::Epsilon(_) => dense_t(self.w, self.cols, off, x, (&sc.active[..n], &sc.compact[..n]), out),
-            Resolved::AlphaBeta { .. } => dense_t_pm(self.w, self.cols, off, x, (&sc.s, &sc.sn), &sc.active[..n], out),
+            Resolved::Epsilon(_) => dense_t(&self.layer, self.cols, off, x, (&sc.active[..n], &sc.compact[..n]), out),
+            Resolved::AlphaBeta { .. } => dense_t_pm(&self.layer, self.cols, off, x, (&sc.s, &sc.sn), &sc.active[..n], out),
         }
     }
 

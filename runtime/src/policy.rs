@@ -1,16 +1,21 @@
 //! [`Policy`]: a parsed, validated view of a blob, borrowing everything from it.
 use crate::blob::{self, Aggregation, Dims, LAYER_NAMES, Reader, U16Table, layer};
 use crate::error::BlobError;
+use crate::quant::{MAX_INT8_ROWS, WeightType};
 use crate::table::FaultTable;
 use heapless::Vec;
 
 /// One layer's parameters, borrowed from the blob.
 #[derive(Clone, Copy, Debug)]
 pub struct Layer<'a> {
-    /// `rows × cols` weights, row-major, `f32` little-endian.
+    /// `rows × cols` weights, row-major, little-endian cells of type `ty`.
     pub(crate) w: &'a [u8],
-    /// `bias_rows × cols` biases.
+    /// `bias_rows × cols` biases, `f32`.
     pub(crate) b: &'a [u8],
+    /// int8: the `cols` column scales (`f32`); empty otherwise.
+    pub(crate) s: &'a [u8],
+    /// What the weights are stored as.
+    pub(crate) ty: WeightType,
     /// Input width.
     pub rows: usize,
     /// Output width.
@@ -18,9 +23,34 @@ pub struct Layer<'a> {
 }
 
 impl<'a> Layer<'a> {
-    /// Weight from input `i` to output `j` (0 out of range).
+    /// Weight from input `i` to output `j`, as the network computes with it (an f16 weight's
+    /// exact value, an int8 weight's `s_j · q_ij`; 0 out of range).
     pub fn weight(&self, i: usize, j: usize) -> f32 {
-        if i < self.rows && j < self.cols { crate::blob::f32_at(self.w, i * self.cols + j) } else { 0.0 }
+        if i >= self.rows || j >= self.cols {
+            return 0.0;
+        }
+        let k = i * self.cols + j;
+        match self.ty {
+            WeightType::F32 => crate::blob::f32_at(self.w, k),
+            WeightType::F16 => match self.w.get(2 * k..2 * k + 2) {
+                Some(&[lo, hi]) => crate::quant::f16_to_f32(u16::from_le_bytes([lo, hi])),
+                _ => 0.0,
+            },
+            WeightType::Int8 => self.w.get(k).map_or(0.0, |&q| f32::from(q as i8) * self.scale(j)),
+        }
+    }
+    /// What the weights are stored as.
+    pub fn weight_type(&self) -> WeightType {
+        self.ty
+    }
+    /// The int8 scale of output column `j` (1 for the float types; 0 out of range).
+    #[inline]
+    pub fn scale(&self, j: usize) -> f32 {
+        match self.ty {
+            WeightType::Int8 => crate::blob::f32_at(self.s, j),
+            _ if j < self.cols => 1.0,
+            _ => 0.0,
+        }
     }
     /// Bias of output `j` for item `item` (0 out of range).
     pub fn bias_value(&self, item: usize, j: usize) -> f32 {
@@ -73,10 +103,12 @@ pub struct Policy<'a, const N: usize, const E: usize, const W: usize, const F: u
     pub(crate) table: Option<FaultTable<'a>>,
     pub(crate) detector: Option<crate::detect::Profile<'a>>,
     pub(crate) robot_file: Option<&'a [u8; 32]>,
+    pub(crate) weight_type: WeightType,
 }
 
-/// The optional sections after the weight length: fault table, detector, robot file digest.
-type Sections<'a> = (Option<FaultTable<'a>>, Option<crate::detect::Profile<'a>>, Option<&'a [u8; 32]>);
+/// The optional sections after the weight length: fault table, detector, robot file digest,
+/// and the weight type.
+type Sections<'a> = (Option<FaultTable<'a>>, Option<crate::detect::Profile<'a>>, Option<&'a [u8; 32]>, WeightType);
 
 fn cap(what: &'static str, value: usize, capacity: usize) -> Result<usize, BlobError> {
     if value > capacity { Err(BlobError::OverCapacity { what, value, capacity }) } else { Ok(value) }
@@ -93,6 +125,31 @@ fn first_non_finite(w: &[u8], b: &[u8]) -> Option<usize> {
         return None;
     }
     w.chunks_exact(4).chain(b.chunks_exact(4)).position(bad)
+}
+
+/// [`first_non_finite`] for a layer of type `ty` (weights, then biases; an int8 layer's
+/// scales count after its weights, and must also be ≥ 0). int8 codes are always finite.
+fn first_bad_value(ty: WeightType, w: &[u8], s: &[u8], b: &[u8]) -> Option<usize> {
+    match ty {
+        WeightType::F32 => first_non_finite(w, b),
+        WeightType::F16 => {
+            let bad = |c: &[u8]| u16::from_le_bytes([c[0], c[1]]) & 0x7C00 == 0x7C00;
+            match w.chunks_exact(2).position(bad) {
+                Some(i) => Some(i),
+                None => first_non_finite(&[], b).map(|i| i + w.len() / 2),
+            }
+        }
+        WeightType::Int8 => {
+            let bad_scale = s.chunks_exact(4).position(|c| {
+                let v = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+                !(v.is_finite() && v >= 0.0)
+            });
+            match bad_scale {
+                Some(j) => Some(w.len() + j),
+                None => first_non_finite(&[], b).map(|i| i + w.len() + s.len() / 4),
+            }
+        }
+    }
 }
 
 fn positive(what: &'static str, value: usize) -> Result<usize, BlobError> {
@@ -117,7 +174,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let (obs_slot, obs_component) = Self::parse_obs_map(&mut r, &dims)?;
         let (components, actions) = Self::parse_names(&mut r, &dims)?;
         let (thresholds, epsilon) = Self::parse_readout(&mut r)?;
-        let (layers, (table, detector, robot_file)) = Self::parse_layers(&mut r, &dims, weights, version)?;
+        let (layers, (table, detector, robot_file, weight_type)) = Self::parse_layers(&mut r, &dims, weights, version)?;
         Ok(Policy {
             robot,
             aggregation,
@@ -134,6 +191,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             table,
             detector,
             robot_file,
+            weight_type,
         })
     }
 
@@ -250,7 +308,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         version: u16,
     ) -> Result<([Layer<'a>; layer::COUNT], Sections<'a>), BlobError> {
         let shapes = d.layer_shapes();
-        let mut expected_len = 0usize;
+        let mut found_shapes = [[0usize; 3]; layer::COUNT];
         for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
             let found = [r.u16("layer shape")?, r.u16("layer shape")?, r.u16("layer shape")?];
             if found != [rows, cols, bias_rows] {
@@ -261,7 +319,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
                     found: narrow(found),
                 });
             }
-            expected_len += 4 * (rows + bias_rows) * cols;
+            found_shapes[l] = found;
         }
         let weights_len: u32 = r.take("weights_len")?;
         let table_bytes: &'a [u8] = if version >= 2 { r.take("fault_table")? } else { &[] };
@@ -271,9 +329,24 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             0 => None,
             _ => Some(robot_file.try_into().map_err(|_| BlobError::Malformed { field: "robot_file (a SHA-256: 32 bytes)" })?),
         };
+        let ty = if version >= 5 {
+            match WeightType::from_code(r.take("weights")?) {
+                // Format 5 exists for quantised weights; f32 is written as an older version.
+                Some(WeightType::F32) | None => return Err(BlobError::Malformed { field: "weights (1 f16 or 2 int8)" }),
+                Some(t) => t,
+            }
+        } else {
+            WeightType::F32
+        };
         if !r.is_empty() {
             return Err(BlobError::Malformed { field: "header end" });
         }
+        if ty == WeightType::Int8
+            && let Some((l, &[rows, _, _])) = found_shapes.iter().enumerate().find(|(_, s)| s[0] > MAX_INT8_ROWS)
+        {
+            return Err(BlobError::OverCapacity { what: LAYER_NAMES[l], value: rows, capacity: MAX_INT8_ROWS });
+        }
+        let expected_len: usize = shapes.iter().map(|&[rows, cols, bias_rows]| ty.layer_bytes(rows, cols, bias_rows)).sum();
         if weights_len as usize != expected_len {
             return Err(BlobError::WeightLength { expected: expected_len, actual: weights_len as usize });
         }
@@ -284,17 +357,22 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
                 Err(BlobError::WeightLength { expected: expected_len, actual: weights.len() })
             };
         }
-        let mut layers = [Layer { w: &[], b: &[], rows: 0, cols: 0 }; layer::COUNT];
+        let mut layers = [Layer { w: &[], b: &[], s: &[], ty, rows: 0, cols: 0 }; layer::COUNT];
         let mut at = 0;
         for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
-            let (wn, bn) = (4 * rows * cols, 4 * bias_rows * cols);
-            let w = &weights[at..at + wn];
-            let b = &weights[at + wn..at + wn + bn];
-            at += wn + bn;
-            if let Some(index) = first_non_finite(w, b) {
+            let wn = ty.weight_bytes() * rows * cols;
+            let sn = ty.layer_bytes(rows, cols, bias_rows) - wn - 4 * bias_rows * cols;
+            let bn = 4 * bias_rows * cols;
+            // In range: the section's length was checked against the sum of these above.
+            let part = |from: usize, n: usize| {
+                weights.get(from..from + n).ok_or(BlobError::WeightLength { expected: expected_len, actual: weights.len() })
+            };
+            let (w, s, b) = (part(at, wn)?, part(at + wn, sn)?, part(at + wn + sn, bn)?);
+            at += wn + sn + bn;
+            if let Some(index) = first_bad_value(ty, w, s, b) {
                 return Err(BlobError::NonFiniteWeight { layer: LAYER_NAMES[l], index });
             }
-            layers[l] = Layer { w, b, rows, cols };
+            layers[l] = Layer { w, b, s, ty, rows, cols };
         }
         let table = if table_bytes.is_empty() { None } else { Some(FaultTable::parse(table_bytes, d.components, d.actions)?) };
         let detector = if detector_bytes.is_empty() {
@@ -302,7 +380,12 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         } else {
             Some(crate::detect::Profile::parse(detector_bytes, d.obs, d.actions, d.components)?)
         };
-        Ok((layers, (table, detector, robot_file)))
+        Ok((layers, (table, detector, robot_file, ty)))
+    }
+
+    /// What the blob's weights are stored as (f32 for every blob before format 5).
+    pub fn weight_type(&self) -> WeightType {
+        self.weight_type
     }
 
     /// SHA-256 of the robot file the policy's robot was described by, for a robot from a

@@ -4,8 +4,11 @@
 //! a caller's buffer. The exporter wraps these in a `Vec`; an on-robot tool could write
 //! into a static buffer. The header is written in postcard's wire format (varints, raw
 //! little-endian `f32`, length-prefixed strings) and read back with postcard itself.
-use crate::blob::{Aggregation, Dims, FORMAT_VERSION, FORMAT_VERSION_DETECTOR, FORMAT_VERSION_TABLE, MAGIC, PREFIX_LEN};
+use crate::blob::{
+    Aggregation, Dims, FORMAT_VERSION, FORMAT_VERSION_DETECTOR, FORMAT_VERSION_ROBOT_FILE, FORMAT_VERSION_TABLE, MAGIC, PREFIX_LEN,
+};
 use crate::crc::crc32;
+use crate::quant::{MAX_INT8_ROWS, WeightType, f32_to_f16, int8_code, int8_scale};
 use core::fmt;
 
 /// One action element's description.
@@ -59,6 +62,10 @@ pub struct BlobSpec<'s> {
     /// SHA-256 of the robot file of a robot from a user's file (32 bytes); empty for the
     /// built-in robots (then the blob is written in format version 1, 2 or 3).
     pub robot_file: &'s [u8],
+    /// What to store the weight matrices as ([`crate::quant`]): f32 keeps the blob in the
+    /// lowest of formats 1–4 that holds it; f16 and int8 are format 5, quantised here from the
+    /// f32 values of `layers`.
+    pub weights: WeightType,
 }
 
 /// Why a spec could not be encoded.
@@ -84,6 +91,14 @@ pub enum EncodeError {
         /// Which dimension.
         what: &'static str,
     },
+    /// A value cannot be stored in the chosen weight type (a weight beyond f16's range, a
+    /// non-finite value, an int8 layer wider than [`MAX_INT8_ROWS`] inputs).
+    NotRepresentable {
+        /// Which layer.
+        layer: &'static str,
+        /// The weight type.
+        weights: WeightType,
+    },
 }
 
 impl fmt::Display for EncodeError {
@@ -94,6 +109,13 @@ impl fmt::Display for EncodeError {
                 write!(f, "{what} has {actual} entries, the dimensions need {expected}")
             }
             EncodeError::TooLarge { what } => write!(f, "{what} does not fit in u16"),
+            EncodeError::NotRepresentable { layer, weights } => {
+                write!(
+                    f,
+                    "layer {layer} cannot be stored as {} (a value out of range, or more than {MAX_INT8_ROWS} inputs for int8)",
+                    weights.name()
+                )
+            }
         }
     }
 }
@@ -188,7 +210,7 @@ fn header(spec: &BlobSpec<'_>, s: &mut Sink<'_>) -> Result<(), EncodeError> {
             s.varint(dim("layer shape", v)?);
         }
     }
-    let weights: usize = spec.layers.iter().map(|l| 4 * l.len()).sum();
+    let weights: usize = d.layer_shapes().iter().map(|&[r, c, b]| spec.weights.layer_bytes(r, c, b)).sum();
     s.varint(u32::try_from(weights).map_err(|_| EncodeError::TooLarge { what: "weights" })?.into());
     let version = version_of(spec);
     if version >= FORMAT_VERSION_TABLE {
@@ -199,16 +221,24 @@ fn header(spec: &BlobSpec<'_>, s: &mut Sink<'_>) -> Result<(), EncodeError> {
         s.varint(spec.detector.len() as u64);
         s.put(spec.detector);
     }
-    if version >= FORMAT_VERSION {
+    if version >= FORMAT_VERSION_ROBOT_FILE {
         s.varint(spec.robot_file.len() as u64);
         s.put(spec.robot_file);
+    }
+    if version >= FORMAT_VERSION {
+        s.put(&[spec.weights as u8]);
     }
     Ok(())
 }
 
 /// The lowest format version that holds what `spec` has ([`crate::blob`]).
 pub fn version_of(spec: &BlobSpec<'_>) -> u16 {
-    crate::blob::version_for(!spec.fault_table.is_empty(), !spec.detector.is_empty(), !spec.robot_file.is_empty())
+    crate::blob::version_for(
+        !spec.fault_table.is_empty(),
+        !spec.detector.is_empty(),
+        !spec.robot_file.is_empty(),
+        spec.weights != WeightType::F32,
+    )
 }
 
 fn validate(spec: &BlobSpec<'_>) -> Result<(), EncodeError> {
@@ -222,10 +252,37 @@ fn validate(spec: &BlobSpec<'_>) -> Result<(), EncodeError> {
     if !spec.robot_file.is_empty() {
         check("robot_file", 32, spec.robot_file.len())?;
     }
-    for (layer, [r, c, b]) in spec.layers.iter().zip(d.layer_shapes()) {
+    for (l, (layer, [r, c, b])) in spec.layers.iter().zip(d.layer_shapes()).enumerate() {
         check("layer values", (r + b) * c, layer.len())?;
+        let name = crate::blob::LAYER_NAMES[l];
+        let refuse = EncodeError::NotRepresentable { layer: name, weights: spec.weights };
+        match spec.weights {
+            WeightType::F16 if layer[..r * c].iter().any(|&v| f32_to_f16(v).is_none()) => return Err(refuse),
+            WeightType::Int8 if r > MAX_INT8_ROWS || layer[..r * c].iter().any(|v| !v.is_finite()) => return Err(refuse),
+            _ => {}
+        }
     }
     Ok(())
+}
+
+/// Writes one layer's values (`rows × cols` weights, then the biases) as `ty`.
+fn put_layer(s: &mut Sink<'_>, ty: WeightType, values: &[f32], [rows, cols, _]: [usize; 3]) {
+    let (w, b) = values.split_at((rows * cols).min(values.len()));
+    match ty {
+        WeightType::F32 => w.iter().for_each(|&v| s.f32(v)),
+        // Checked representable by `validate`.
+        WeightType::F16 => w.iter().for_each(|&v| s.put(&f32_to_f16(v).unwrap_or(0).to_le_bytes())),
+        WeightType::Int8 => {
+            let scale = |j: usize| int8_scale((0..rows).map(|i| w[i * cols + j].abs()).fold(0.0, f32::max));
+            for i in 0..rows {
+                for j in 0..cols {
+                    s.put(&[int8_code(w[i * cols + j], scale(j)) as u8]);
+                }
+            }
+            (0..cols).for_each(|j| s.f32(scale(j)));
+        }
+    }
+    b.iter().for_each(|&v| s.f32(v));
 }
 
 fn write_all(spec: &BlobSpec<'_>, out: Option<&mut [u8]>) -> Result<usize, EncodeError> {
@@ -242,10 +299,8 @@ fn write_all(spec: &BlobSpec<'_>, out: Option<&mut [u8]>) -> Result<usize, Encod
     while !s.at.is_multiple_of(4) {
         s.put(&[0]);
     }
-    for layer in spec.layers {
-        for &v in layer {
-            s.f32(v);
-        }
+    for (layer, shape) in spec.layers.iter().zip(spec.dims.layer_shapes()) {
+        put_layer(&mut s, spec.weights, layer, shape);
     }
     let body = s.at;
     let crc = match s.out.as_deref() {

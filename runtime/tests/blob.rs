@@ -2,7 +2,7 @@
 //! the same bytes, every error path, and the golden `testdata/tiny.gnrl`.
 mod common;
 use common::{Net, blob, leak, random_net, random_obs};
-use gnrel_runtime::blob::{FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, PREFIX_LEN};
+use gnrel_runtime::blob::{FORMAT_VERSION, FORMAT_VERSION_NO_TABLE, FORMAT_VERSION_ROBOT_FILE, PREFIX_LEN};
 use gnrel_runtime::{BlobError, ObsError, Policy, RunError, Workspace, crc32};
 use serde::Serialize;
 
@@ -124,7 +124,7 @@ fn round_trip_keeps_everything() {
     }
     // Weights are not copied: the layer slices point into the blob.
     let size = core::mem::size_of::<P>();
-    assert!(size < 1024, "Policy holds no weights ({size} bytes)");
+    assert!(size < 1280, "Policy holds no weights ({size} bytes)");
     // Blob size is the weights plus a small header.
     let weights = 4 * n.dims().parameters();
     assert!(blob.len() <= weights + 512, "{} bytes for {} of weights", blob.len(), weights);
@@ -140,7 +140,7 @@ fn robot_file_digest_round_trips_as_format_4() {
     assert_eq!(parse(plain).expect("parse").robot_file(), None);
     n.topology.robot_file = (0..32).collect();
     let b = blob(&n);
-    assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION);
+    assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION_ROBOT_FILE);
     let p = parse(b.clone()).expect("parse");
     assert_eq!(p.robot_file().map(|d| d.to_vec()), Some((0..32).collect::<Vec<u8>>()));
     same_bytes(&gnrel_reference::PolicyWeights::from_policy(&p).to_blob().expect("re-encode"), &b);
@@ -179,8 +179,8 @@ fn framing_errors() {
     b[0] = b'X';
     assert!(matches!(parse(b), Err(BlobError::BadMagic { found }) if &found == b"XNRL"));
     let mut b = good.clone();
-    b[4] = 5;
-    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 5, supported: FORMAT_VERSION }));
+    b[4] = 6;
+    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 6, supported: FORMAT_VERSION }));
     let mut b = good.clone();
     let mid = b.len() / 2;
     b[mid] ^= 0x40;

@@ -47,6 +47,7 @@ fn tiny() -> Net {
             vec![0.0, 0.0, 0.5, 0.25],     // mean
             vec![0.0, 0.0, 0.0, -1.0],     // log_std
         ],
+        weights: gnrel_runtime::WeightType::F32,
     }
 }
 

@@ -10,5 +10,5 @@ use gnrel_runtime::Aggregation;
 pub fn policy_weights(sac: &Sac, graph: &RobotGraph, width: usize, aggregation: Aggregation, params: &[f32]) -> Option<PolicyWeights> {
     let Net::Gn(gn) = &sac.actor else { return None };
     let layers = std::array::from_fn(|l| gn.layers[l].values(params).to_vec());
-    Some(PolicyWeights { topology: graph.topology(), width, aggregation, layers })
+    Some(PolicyWeights { topology: graph.topology(), width, aggregation, layers, weights: gnrel_runtime::WeightType::F32 })
 }

@@ -74,7 +74,7 @@ pub fn random_net(
         v.extend((0..b * c).map(|_| rng.random_range(-1.0..1.0) * bias));
         v
     });
-    PolicyWeights { topology, width, aggregation: agg, layers }
+    PolicyWeights { topology, width, aggregation: agg, layers, weights: gnrel_runtime::WeightType::F32 }
 }
 
 /// The blob of `net`.

@@ -1,0 +1,222 @@
+//! Quantised weight sections: what a blob's weights are stored as ([`WeightType`]), the
+//! conversions, and the exact rules the writer quantises by (so that a quantised blob
+//! re-encoded is the same blob, byte for byte).
+//!
+//! * **f32** — 4 bytes per weight, as every blob before format 5.
+//! * **f16** — IEEE 754 binary16, 2 bytes per weight, round to nearest even; a weight outside
+//!   f16's range (|w| > 65504) cannot be written. Read as the exact f32 of the half.
+//! * **int8** — symmetric, one scale per output column of each layer (`s_j`, f32, ≥ 0):
+//!   `w_ij ≈ s_j · q_ij`, `q_ij ∈ [−127, 127]`, `s_j = max_i |w_ij| / 127` rounded up to 17
+//!   significant bits, which makes `127 · s_j` exact in f32 — and so quantising the
+//!   dequantised weights again gives the same `q` and `s` (idempotent). Per output column
+//!   rather than per layer: the columns of a trained layer differ in range by 10× and more, and
+//!   one scale would spend the 8 bits of the small ones on the large one's range.
+//!
+//! Biases stay f32 in every type: they are `(items + 0)·cols` values against `rows·cols`
+//! weights, and a bias error shifts a unit for every input.
+//!
+//! The int8 forward pass ([`crate::kernel`]) multiplies integers: each input vector is
+//! quantised to i16 with one scale (`max |x| / 32767`), the products `x_q · q` are summed in
+//! i32, and each output is `b_j + (s_x · s_j) · Σ`. On a part without an FPU that is an integer
+//! multiply-accumulate per weight instead of two soft-float calls; on every target it is exact
+//! integer arithmetic, so bit-identical across them. A layer's input is at most
+//! [`MAX_INT8_ROWS`] values, so the sum cannot overflow (`32767 · 127 · 512 < 2³¹`).
+
+/// What a blob's weight matrices are stored as (header field 16 of format 5; blobs of older
+/// formats are f32).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum WeightType {
+    /// 32-bit IEEE floats.
+    #[default]
+    F32 = 0,
+    /// 16-bit IEEE floats.
+    F16 = 1,
+    /// 8-bit signed integers with one f32 scale per output column.
+    Int8 = 2,
+}
+
+/// The widest layer input of an int8 blob (see the module docs).
+pub const MAX_INT8_ROWS: usize = 512;
+
+impl WeightType {
+    /// Every type, in code order.
+    pub const ALL: [WeightType; 3] = [WeightType::F32, WeightType::F16, WeightType::Int8];
+
+    /// The name the CLI and manifests use: `f32`, `f16`, `int8`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            WeightType::F32 => "f32",
+            WeightType::F16 => "f16",
+            WeightType::Int8 => "int8",
+        }
+    }
+
+    /// The type named `name` ([`WeightType::name`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|t| t.name() == name)
+    }
+
+    /// The type of header code `code`.
+    pub const fn from_code(code: u8) -> Option<Self> {
+        match code {
+            0 => Some(WeightType::F32),
+            1 => Some(WeightType::F16),
+            2 => Some(WeightType::Int8),
+            _ => None,
+        }
+    }
+
+    /// Bytes per weight.
+    pub const fn weight_bytes(self) -> usize {
+        match self {
+            WeightType::F32 => 4,
+            WeightType::F16 => 2,
+            WeightType::Int8 => 1,
+        }
+    }
+
+    /// Bytes of one layer of `rows × cols` weights and `bias_rows × cols` biases: the matrix,
+    /// then (int8) the `cols` scales, then the f32 biases.
+    pub const fn layer_bytes(self, rows: usize, cols: usize, bias_rows: usize) -> usize {
+        let scales = match self {
+            WeightType::Int8 => 4 * cols,
+            _ => 0,
+        };
+        self.weight_bytes() * rows * cols + scales + 4 * bias_rows * cols
+    }
+}
+
+/// The f32 value of the binary16 `h` (exact; NaN and infinities are refused at parse time and
+/// read as the largest finite magnitude here, so nothing non-finite can come out).
+#[inline(always)]
+pub fn f16_to_f32(h: u16) -> f32 {
+    // Moving the 15 magnitude bits to an f32's exponent-and-mantissa position gives the value
+    // times 2^-112 for normal and subnormal halves alike; one multiplication by 2^112 restores
+    // it exactly.
+    let mag = u32::from(h & 0x7FFF).min(0x7BFF);
+    let v = f32::from_bits(mag << 13) * f32::from_bits(0x7780_0000);
+    if h & 0x8000 != 0 { -v } else { v }
+}
+
+/// The binary16 nearest to `v` (ties to even), or `None` if `v` is not finite or rounds
+/// beyond f16's largest finite value (65504).
+pub fn f32_to_f16(v: f32) -> Option<u16> {
+    if !v.is_finite() {
+        return None;
+    }
+    let bits = v.to_bits();
+    let sign = ((bits >> 16) & 0x8000) as u16;
+    let a = bits & 0x7FFF_FFFF;
+    let exp = (a >> 23) as i32 - 127;
+    let mag: u32 = if exp < -25 {
+        0
+    } else if exp < -14 {
+        // Subnormal half: the mantissa with its implicit bit, shifted to units of 2^-24.
+        let m = (a & 0x007F_FFFF) | 0x0080_0000;
+        // The value is m · 2^(exp − 23); in units of 2^-24 (the half's subnormal step) that is
+        // m >> (−exp − 1), a shift of 14 to 24.
+        round_shift(m, (-exp - 1) as u32)
+    } else {
+        // Normal: rebias the exponent, round the mantissa to 10 bits (a carry may bump the
+        // exponent, which is exactly right).
+        let rebased = a - ((127 - 15) << 23);
+        round_shift(rebased, 13)
+    };
+    if mag > 0x7BFF { None } else { Some(sign | mag as u16) }
+}
+
+/// `m >> s` rounded to nearest, ties to even.
+fn round_shift(m: u32, s: u32) -> u32 {
+    if s >= 32 {
+        return 0;
+    }
+    let q = m >> s;
+    let rem = m & ((1u32 << s) - 1);
+    let half = 1u32 << (s - 1);
+    if rem > half || (rem == half && q & 1 == 1) { q + 1 } else { q }
+}
+
+/// The int8 scale of a column whose largest magnitude is `max` (finite, ≥ 0): `max / 127`
+/// rounded up to 17 significant bits (see the module docs).
+pub fn int8_scale(max: f32) -> f32 {
+    let s = max / 127.0;
+    if s == 0.0 || !s.is_finite() {
+        return 0.0;
+    }
+    // Clear the low 7 of the 24 significant bits (17 remain: 127 = 7 bits, so 127·s has at
+    // most 24 and is exact), rounding up.
+    let low = (1u32 << 7) - 1;
+    let bits = s.to_bits();
+    let up = if bits & low == 0 { bits } else { (bits | low) + 1 };
+    f32::from_bits(up)
+}
+
+/// The int8 code of `w` at scale `s` (`round(w / s)`, within ±127; 0 for a zero scale).
+pub fn int8_code(w: f32, s: f32) -> i8 {
+    if s == 0.0 {
+        return 0;
+    }
+    libm::roundf(w / s).clamp(-127.0, 127.0) as i8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn f16_round_trips_every_finite_half() {
+        for h in 0..=u16::MAX {
+            if h & 0x7C00 == 0x7C00 {
+                continue;
+            }
+            let v = f16_to_f32(h);
+            let back = f32_to_f16(v).expect("a finite half's value is representable");
+            // ±0 both map to themselves.
+            assert_eq!(back, h, "half {h:#06x} → {v} → {back:#06x}");
+        }
+    }
+
+    #[test]
+    fn f16_rounds_to_nearest_even_and_refuses_out_of_range() {
+        assert_eq!(f32_to_f16(1.0), Some(0x3C00));
+        // 1 + 2^-11 is halfway between 1 and 1 + 2^-10: ties to even (1).
+        assert_eq!(f32_to_f16(1.0 + 2f32.powi(-11)), Some(0x3C00));
+        // 1 + 3·2^-11 is halfway between 1 + 2^-10 (odd) and 1 + 2^-9: rounds up.
+        assert_eq!(f32_to_f16(1.0 + 3.0 * 2f32.powi(-11)), Some(0x3C02));
+        assert_eq!(f32_to_f16(65504.0), Some(0x7BFF));
+        assert_eq!(f32_to_f16(65520.0), None);
+        assert_eq!(f32_to_f16(f32::NAN), None);
+        assert_eq!(f32_to_f16(1e-9), Some(0));
+        assert_eq!(f32_to_f16(-2f32.powi(-24)), Some(0x8001));
+        // Every f32 goes to its nearest half: check against f64 distance on a sweep.
+        let mut v = 1e-8f32;
+        while v < 6e4 {
+            let h = f32_to_f16(v).expect("in range");
+            let d = (f64::from(f16_to_f32(h)) - f64::from(v)).abs();
+            for n in [h.wrapping_sub(1), h + 1] {
+                if n & 0x7C00 != 0x7C00 {
+                    assert!(d <= (f64::from(f16_to_f32(n)) - f64::from(v)).abs(), "{v}: {h:#x} is not nearest");
+                }
+            }
+            v *= 1.0137;
+        }
+    }
+
+    #[test]
+    fn int8_quantisation_is_idempotent() {
+        let mut x = 0.3171f32;
+        for _ in 0..5000 {
+            x = (x * 7919.0 + 0.123).fract();
+            let max = x * 10f32.powi((x * 97.0) as i32 % 9 - 6);
+            let s = int8_scale(max);
+            assert!(s * 127.0 >= max && int8_code(max, s) == 127);
+            // The dequantised column's maximum is 127·s exactly, so the scale comes back.
+            assert_eq!(int8_scale(127.0 * s), s, "max {max}");
+            for q in [-127i8, -5, 0, 1, 64, 127] {
+                assert_eq!(int8_code(f32::from(q) * s, s), q);
+            }
+        }
+        assert_eq!(int8_scale(0.0), 0.0);
+        assert_eq!(int8_code(1.0, 0.0), 0);
+    }
+}
