@@ -46,10 +46,10 @@
 //! earlier gnrel wrote; this runtime reads all five.
 //!
 //! Layers (`W` = width, `A` = actions, `E` = edges, `N` = nodes); each is its weight matrix,
-//! `rows × cols` row-major (row = input, column = output) in the blob's weight type (f32,
-//! f16, or int8 followed by its `cols` f32 column scales), then its bias, `bias_rows × cols`
-//! f32 (one bias row per edge or node: the per-item bias breaks the symmetry between items of
-//! identical topology, e.g. a robot's two legs):
+//! `rows × cols` row-major (row = input, column = output), then its bias, `bias_rows × cols`
+//! (one bias row per edge or node: the per-item bias breaks the symmetry between items of
+//! identical topology, e.g. a robot's two legs), in the blob's weight type — f32, f16, or
+//! int8 codes followed by the layer's `cols` f32 weight scales and `cols` f32 bias scales:
 //!
 //! | # | layer   | rows                 | cols | bias rows | inputs (concatenated, in order)      |
 //! |---|---------|----------------------|------|-----------|--------------------------------------|

@@ -80,6 +80,35 @@ impl Cell for I8Cell {
     }
 }
 
+/// One bias row (of an edge, a node or the global vector) in the layer's type.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Bias<'a> {
+    pub(crate) ty: WeightType,
+    /// The row's `cols` cells.
+    pub(crate) row: &'a [u8],
+    /// int8: the layer's `cols` bias scales; empty otherwise.
+    pub(crate) scales: &'a [u8],
+}
+
+impl<'a> Bias<'a> {
+    /// An f32 row.
+    pub(crate) const fn f32(row: &'a [u8]) -> Self {
+        Bias { ty: WeightType::F32, row, scales: &[] }
+    }
+    /// Bias `j` (0 out of range).
+    #[inline(always)]
+    pub(crate) fn get(&self, j: usize) -> f32 {
+        match self.ty {
+            WeightType::F32 => f32_at(self.row, j),
+            WeightType::F16 => match self.row.get(2 * j..2 * j + 2) {
+                Some(&[lo, hi]) => crate::quant::f16_to_f32(u16::from_le_bytes([lo, hi])),
+                _ => 0.0,
+            },
+            WeightType::Int8 => self.row.get(j).map_or(0.0, |&q| f32::from(q as i8) * f32_at(self.scales, j)),
+        }
+    }
+}
+
 #[inline(always)]
 fn tile<C: Cell, const T: usize>(w: &[C::Raw], cols: usize, j0: usize, xs: &[&[f32]], y: &mut [f32]) {
     let mut acc = [0.0f32; T];
@@ -109,7 +138,7 @@ fn tile<C: Cell, const T: usize>(w: &[C::Raw], cols: usize, j0: usize, xs: &[&[f
 /// benchmarks can count it against other matrix-vector products (`benches/nalgebra.sh`).
 #[inline]
 pub fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
-    dense_cells::<F32Cell>(w, bias, cols, xs, y);
+    dense_cells::<F32Cell>(w, Bias::f32(bias), cols, xs, y);
 }
 
 /// [`dense`] for a layer of any weight type, with the bias row of `item`.
@@ -123,14 +152,20 @@ pub(crate) fn dense_layer(l: &Layer<'_>, item: usize, cols: usize, xs: &[&[f32]]
     }
 }
 
+/// The int8 forward product of the public benchmarks' form: codes `w`, the layer's `cols`
+/// weight scales, an f32 bias row.
+pub fn dense_i8_f32_bias(w: &[u8], scales: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+    dense_i8(w, scales, Bias::f32(bias), cols, xs, y);
+}
+
 #[inline(always)]
-fn dense_cells<C: Cell>(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+fn dense_cells<C: Cell>(w: &[u8], bias: Bias<'_>, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
     let y = match y.get_mut(..cols) {
         Some(y) => y,
         None => return,
     };
     for (j, o) in y.iter_mut().enumerate() {
-        *o = f32_at(bias, j);
+        *o = bias.get(j);
     }
     let w = C::cells(w);
     let mut j0 = 0;
@@ -148,17 +183,17 @@ fn dense_cells<C: Cell>(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &m
     }
 }
 
-/// The int8 forward product: `y[..cols] = bias + (s_x · s_j) · Σ_i x_q,i · q_ij`, with the
+/// The int8 forward product: `y[..cols] = b_j + (s_x · s_j) · Σ_i x_q,i · q_ij`, with the
 /// input quantised to i16 at one scale `s_x = max |x| / 32767` and the sums in i32 (exact; no
 /// overflow for the ≤ [`crate::quant::MAX_INT8_ROWS`] rows a parsed blob has). Inputs that
 /// quantise to 0 (ReLU-inactive units among them) are skipped, which is exact.
-pub fn dense_i8(w: &[u8], scales: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+pub(crate) fn dense_i8(w: &[u8], scales: &[u8], bias: Bias<'_>, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
     let y = match y.get_mut(..cols) {
         Some(y) => y,
         None => return,
     };
     for (j, o) in y.iter_mut().enumerate() {
-        *o = f32_at(bias, j);
+        *o = bias.get(j);
     }
     let m = xs.iter().flat_map(|x| x.iter()).fold(0.0f32, |m, v| m.max(v.abs()));
     if !(m > 0.0 && m.is_finite()) {
@@ -312,16 +347,16 @@ fn rows_t<C: Cell, const K: usize, const A: usize>(
 /// Positive and negative pre-activation parts: `zp[j] = b⁺ + Σ_i (x_i W[i,j])⁺`,
 /// `zn[j] = b⁻ + Σ_i (x_i W[i,j])⁻`, with `W` the layer's weights as the network computes with
 /// them (an int8 layer's `s_j q_ij`; `s_j ≥ 0`, so its parts are `s_j (x_i q_ij)^±`).
-pub(crate) fn dense_pm(l: &Layer<'_>, bias: &[u8], cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
+pub(crate) fn dense_pm(l: &Layer<'_>, bias: Bias<'_>, cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
     match l.ty {
         WeightType::F32 => dense_pm_cells::<F32Cell>(l.w, bias, cols, xs, zp, zn),
         WeightType::F16 => dense_pm_cells::<F16Cell>(l.w, bias, cols, xs, zp, zn),
         WeightType::Int8 => {
             let (np, nn) = (cols.min(zp.len()), cols.min(zn.len()));
             let (zp, zn) = (&mut zp[..np], &mut zn[..nn]);
-            dense_pm_cells::<I8Cell>(l.w, &[], cols, xs, zp, zn);
+            dense_pm_cells::<I8Cell>(l.w, Bias::f32(&[]), cols, xs, zp, zn);
             for (j, (p, n)) in zp.iter_mut().zip(zn.iter_mut()).enumerate() {
-                let (b, s) = (f32_at(bias, j), l.scale(j));
+                let (b, s) = (bias.get(j), l.scale(j));
                 *p = b.max(0.0) + s * *p;
                 *n = b.min(0.0) + s * *n;
             }
@@ -329,9 +364,9 @@ pub(crate) fn dense_pm(l: &Layer<'_>, bias: &[u8], cols: usize, xs: &[&[f32]], z
     }
 }
 
-fn dense_pm_cells<C: Cell>(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
+fn dense_pm_cells<C: Cell>(w: &[u8], bias: Bias<'_>, cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
     for j in 0..cols.min(zp.len()).min(zn.len()) {
-        let b = f32_at(bias, j);
+        let b = bias.get(j);
         zp[j] = b.max(0.0);
         zn[j] = b.min(0.0);
     }

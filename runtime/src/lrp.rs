@@ -274,7 +274,7 @@ fn sign1(z: f32) -> f32 {
 struct Back<'l> {
     rule: Resolved,
     layer: crate::policy::Layer<'l>,
-    bias: &'l [u8],
+    bias: crate::kernel::Bias<'l>,
     cols: usize,
 }
 
@@ -320,7 +320,7 @@ impl<'l> Back<'l> {
                     }
                     let zj = z(j);
                     let den = zj + eps * sign1(zj);
-                    let bj = crate::blob::f32_at(self.bias, j);
+                    let bj = self.bias.get(j);
                     let mut s = [0.0f32; A];
                     for (((s, &ra), b), t) in s.iter_mut().zip(&rj).zip(&mut by_bias).zip(&mut by_stab) {
                         *s = ra / den;
@@ -340,7 +340,7 @@ impl<'l> Back<'l> {
                 for j in 0..cols {
                     let rj = r(j);
                     let (zp, zn) = (sc.zp[j], sc.zn[j]);
-                    let bj = crate::blob::f32_at(self.bias, j);
+                    let bj = self.bias.get(j);
                     let (mut sp, mut sm) = ([0.0f32; A], [0.0f32; A]);
                     for a in 0..A {
                         let ra = rj[a];

@@ -10,9 +10,9 @@ use heapless::Vec;
 pub struct Layer<'a> {
     /// `rows × cols` weights, row-major, little-endian cells of type `ty`.
     pub(crate) w: &'a [u8],
-    /// `bias_rows × cols` biases, `f32`.
+    /// `bias_rows × cols` biases, cells of type `ty`.
     pub(crate) b: &'a [u8],
-    /// int8: the `cols` column scales (`f32`); empty otherwise.
+    /// int8: the `cols` weight scales then the `cols` bias scales (`f32`); empty otherwise.
     pub(crate) s: &'a [u8],
     /// What the weights are stored as.
     pub(crate) ty: WeightType,
@@ -52,19 +52,20 @@ impl<'a> Layer<'a> {
             _ => 0.0,
         }
     }
-    /// Bias of output `j` for item `item` (0 out of range).
+    /// Bias of output `j` for item `item`, as the network computes with it (0 out of range).
     pub fn bias_value(&self, item: usize, j: usize) -> f32 {
-        if j < self.cols { crate::blob::f32_at(self.bias(item), j) } else { 0.0 }
+        if j < self.cols { self.bias(item).get(j) } else { 0.0 }
     }
     /// Number of bias rows.
     pub fn bias_rows(&self) -> usize {
-        self.b.len() / (4 * self.cols.max(1))
+        self.b.len() / (self.ty.weight_bytes() * self.cols.max(1))
     }
     /// Bias row `item` (row 0 for single-row biases).
     #[inline]
-    pub(crate) fn bias(&self, item: usize) -> &'a [u8] {
-        let n = 4 * self.cols;
-        self.b.get(item * n..item * n + n).unwrap_or(&[])
+    pub(crate) fn bias(&self, item: usize) -> crate::kernel::Bias<'a> {
+        let n = self.ty.weight_bytes() * self.cols;
+        let row = self.b.get(item * n..item * n + n).unwrap_or(&[]);
+        crate::kernel::Bias { ty: self.ty, row, scales: self.s.get(4 * self.cols..).unwrap_or(&[]) }
     }
 }
 
@@ -127,28 +128,22 @@ fn first_non_finite(w: &[u8], b: &[u8]) -> Option<usize> {
     w.chunks_exact(4).chain(b.chunks_exact(4)).position(bad)
 }
 
-/// [`first_non_finite`] for a layer of type `ty` (weights, then biases; an int8 layer's
-/// scales count after its weights, and must also be ≥ 0). int8 codes are always finite.
+/// [`first_non_finite`] for a layer of type `ty`: the index among its weights, then biases,
+/// then (int8) scales, which must also be ≥ 0. int8 codes are always finite.
 fn first_bad_value(ty: WeightType, w: &[u8], s: &[u8], b: &[u8]) -> Option<usize> {
     match ty {
         WeightType::F32 => first_non_finite(w, b),
         WeightType::F16 => {
             let bad = |c: &[u8]| u16::from_le_bytes([c[0], c[1]]) & 0x7C00 == 0x7C00;
-            match w.chunks_exact(2).position(bad) {
-                Some(i) => Some(i),
-                None => first_non_finite(&[], b).map(|i| i + w.len() / 2),
-            }
+            w.chunks_exact(2).chain(b.chunks_exact(2)).position(bad)
         }
-        WeightType::Int8 => {
-            let bad_scale = s.chunks_exact(4).position(|c| {
+        WeightType::Int8 => s
+            .chunks_exact(4)
+            .position(|c| {
                 let v = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
                 !(v.is_finite() && v >= 0.0)
-            });
-            match bad_scale {
-                Some(j) => Some(w.len() + j),
-                None => first_non_finite(&[], b).map(|i| i + w.len() + s.len() / 4),
-            }
-        }
+            })
+            .map(|j| w.len() + b.len() + j),
     }
 }
 
@@ -360,15 +355,13 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let mut layers = [Layer { w: &[], b: &[], s: &[], ty, rows: 0, cols: 0 }; layer::COUNT];
         let mut at = 0;
         for (l, [rows, cols, bias_rows]) in shapes.iter().copied().enumerate() {
-            let wn = ty.weight_bytes() * rows * cols;
-            let sn = ty.layer_bytes(rows, cols, bias_rows) - wn - 4 * bias_rows * cols;
-            let bn = 4 * bias_rows * cols;
+            let (wn, bn, sn) = (ty.weight_bytes() * rows * cols, ty.weight_bytes() * bias_rows * cols, ty.scale_bytes(cols));
             // In range: the section's length was checked against the sum of these above.
             let part = |from: usize, n: usize| {
                 weights.get(from..from + n).ok_or(BlobError::WeightLength { expected: expected_len, actual: weights.len() })
             };
-            let (w, s, b) = (part(at, wn)?, part(at + wn, sn)?, part(at + wn + sn, bn)?);
-            at += wn + sn + bn;
+            let (w, b, s) = (part(at, wn)?, part(at + wn, bn)?, part(at + wn + bn, sn)?);
+            at += wn + bn + sn;
             if let Some(index) = first_bad_value(ty, w, s, b) {
                 return Err(BlobError::NonFiniteWeight { layer: LAYER_NAMES[l], index });
             }

@@ -12,8 +12,9 @@
 //!   rather than per layer: the columns of a trained layer differ in range by 10× and more, and
 //!   one scale would spend the 8 bits of the small ones on the large one's range.
 //!
-//! Biases stay f32 in every type: they are `(items + 0)·cols` values against `rows·cols`
-//! weights, and a bias error shifts a unit for every input.
+//! Biases are stored in the blob's type too (int8 with their own scale per column, over the
+//! layer's bias rows): the GN layers carry one bias row per edge or node, 8–25 % of a policy's
+//! parameters, and at f32 they alone would hold an int8 blob above 0.3× its f32 size.
 //!
 //! The int8 forward pass ([`crate::kernel`]) multiplies integers: each input vector is
 //! quantised to i16 with one scale (`max |x| / 32767`), the products `x_q · q` are summed in
@@ -75,14 +76,19 @@ impl WeightType {
         }
     }
 
-    /// Bytes of one layer of `rows × cols` weights and `bias_rows × cols` biases: the matrix,
-    /// then (int8) the `cols` scales, then the f32 biases.
+    /// Bytes of one layer of `rows × cols` weights and `bias_rows × cols` biases: the weight
+    /// cells, the bias cells, then (int8) the `cols` f32 weight scales and the `cols` f32 bias
+    /// scales.
     pub const fn layer_bytes(self, rows: usize, cols: usize, bias_rows: usize) -> usize {
-        let scales = match self {
-            WeightType::Int8 => 4 * cols,
+        self.weight_bytes() * (rows + bias_rows) * cols + self.scale_bytes(cols)
+    }
+
+    /// Bytes of a layer's scales (int8: weights' then biases', `cols` f32 each; none otherwise).
+    pub const fn scale_bytes(self, cols: usize) -> usize {
+        match self {
+            WeightType::Int8 => 8 * cols,
             _ => 0,
-        };
-        self.weight_bytes() * rows * cols + scales + 4 * bias_rows * cols
+        }
     }
 }
 

@@ -257,32 +257,41 @@ fn validate(spec: &BlobSpec<'_>) -> Result<(), EncodeError> {
         let name = crate::blob::LAYER_NAMES[l];
         let refuse = EncodeError::NotRepresentable { layer: name, weights: spec.weights };
         match spec.weights {
-            WeightType::F16 if layer[..r * c].iter().any(|&v| f32_to_f16(v).is_none()) => return Err(refuse),
-            WeightType::Int8 if r > MAX_INT8_ROWS || layer[..r * c].iter().any(|v| !v.is_finite()) => return Err(refuse),
+            WeightType::F16 if layer.iter().any(|&v| f32_to_f16(v).is_none()) => return Err(refuse),
+            WeightType::Int8 if r > MAX_INT8_ROWS || layer.iter().any(|v| !v.is_finite()) => return Err(refuse),
             _ => {}
         }
     }
     Ok(())
 }
 
-/// Writes one layer's values (`rows × cols` weights, then the biases) as `ty`.
-fn put_layer(s: &mut Sink<'_>, ty: WeightType, values: &[f32], [rows, cols, _]: [usize; 3]) {
+/// The int8 scale of column `j` of the `rows × cols` matrix `m`.
+fn column_scale(m: &[f32], rows: usize, cols: usize, j: usize) -> f32 {
+    int8_scale((0..rows).filter_map(|i| m.get(i * cols + j)).fold(0.0, |a: f32, v| a.max(v.abs())))
+}
+
+/// Writes one layer's values (`rows × cols` weights, then `bias_rows × cols` biases) as `ty`:
+/// the weight cells, the bias cells, then (int8) the weight and the bias column scales.
+fn put_layer(s: &mut Sink<'_>, ty: WeightType, values: &[f32], [rows, cols, bias_rows]: [usize; 3]) {
     let (w, b) = values.split_at((rows * cols).min(values.len()));
     match ty {
-        WeightType::F32 => w.iter().for_each(|&v| s.f32(v)),
+        WeightType::F32 => values.iter().for_each(|&v| s.f32(v)),
         // Checked representable by `validate`.
-        WeightType::F16 => w.iter().for_each(|&v| s.put(&f32_to_f16(v).unwrap_or(0).to_le_bytes())),
+        WeightType::F16 => values.iter().for_each(|&v| s.put(&f32_to_f16(v).unwrap_or(0).to_le_bytes())),
         WeightType::Int8 => {
-            let scale = |j: usize| int8_scale((0..rows).map(|i| w[i * cols + j].abs()).fold(0.0, f32::max));
-            for i in 0..rows {
-                for j in 0..cols {
-                    s.put(&[int8_code(w[i * cols + j], scale(j)) as u8]);
+            for (m, r) in [(w, rows), (b, bias_rows)] {
+                for i in 0..r {
+                    for j in 0..cols {
+                        let v = m.get(i * cols + j).copied().unwrap_or(0.0);
+                        s.put(&[int8_code(v, column_scale(m, r, cols, j)) as u8]);
+                    }
                 }
             }
-            (0..cols).for_each(|j| s.f32(scale(j)));
+            for (m, r) in [(w, rows), (b, bias_rows)] {
+                (0..cols).for_each(|j| s.f32(column_scale(m, r, cols, j)));
+            }
         }
     }
-    b.iter().for_each(|&v| s.f32(v));
 }
 
 fn write_all(spec: &BlobSpec<'_>, out: Option<&mut [u8]>) -> Result<usize, EncodeError> {

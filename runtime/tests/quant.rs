@@ -165,18 +165,16 @@ fn malformed_quantised_blobs_are_refused() {
     b[at] = 2;
     refix_crc(&mut b);
     assert!(matches!(P::parse(leak(b)), Err(BlobError::WeightLength { .. })));
-    // A NaN, infinite or negative column scale (edge1's scales follow its edge_in × W codes).
+    // A NaN, infinite or negative column scale (edge1's scales follow its edge_in × W weight
+    // codes and E × W bias codes; the second weight scale, and the first bias scale).
     let d = net.dims();
-    for bad in [f32::NAN, f32::INFINITY, -0.5] {
+    let codes = (d.edge_in + d.edges) * d.width;
+    for (bad, k) in [(f32::NAN, 1), (f32::INFINITY, d.width), (-0.5, 1)] {
         let mut b = int8.clone();
-        let at = weights_at(&b) + d.edge_in * d.width + 4;
+        let at = weights_at(&b) + codes + 4 * k;
         b[at..at + 4].copy_from_slice(&bad.to_le_bytes());
         refix_crc(&mut b);
-        assert_eq!(
-            P::parse(leak(b)).map(|_| ()),
-            Err(BlobError::NonFiniteWeight { layer: "edge1", index: d.edge_in * d.width + 1 }),
-            "scale {bad}"
-        );
+        assert_eq!(P::parse(leak(b)).map(|_| ()), Err(BlobError::NonFiniteWeight { layer: "edge1", index: codes + k }), "scale {bad}");
     }
     // A NaN or infinite half.
     for bad in [0x7C00u16, 0xFE00] {
