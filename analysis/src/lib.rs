@@ -12,6 +12,8 @@
 //!   [`explain::ExplainReport`]).
 //! * [`levels`]: the measured bands a severity level means, level agreement and the fit of a
 //!   blob's thresholds to sweeps ([`levels::fit_thresholds`]).
+//! * [`compare`]: two blobs of one robot side by side — actions and relevance on the same
+//!   inputs, closed-loop returns, and their sweeps' fault levels (`compare.json`).
 //! * [`calibration`]: `gnrel calibrate`'s fit of a blob's thresholds to sweeps, as its manifest
 //!   records it.
 //! * [`study`]: a Ray study's plan (`study.json`) and its report (`report.json`).
@@ -27,6 +29,7 @@
 
 pub mod assessment;
 pub mod calibration;
+pub mod compare;
 pub mod detect;
 mod error;
 pub mod explain;

@@ -191,6 +191,28 @@ pub struct Provenance {
     /// The detector profile's fit (`gnrel calibrate --detector`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub detector: Option<DetectorSource>,
+    /// The blob this one re-encodes in another weight type (`gnrel export BLOB --weights`);
+    /// `evaluation` and `evaluation_host` are then this blob's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantised: Option<Quantised>,
+}
+
+/// `quantised`: where a re-encoded blob's weights came from and how they were stored.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quantised {
+    /// The source blob.
+    pub from: String,
+    /// Its SHA-256.
+    pub from_sha256: String,
+    /// Its weight type.
+    pub from_weights: String,
+    /// This blob's weight type.
+    pub weights: String,
+    /// How: `f16` round to nearest even; `int8` symmetric per output column.
+    pub method: String,
+    /// The source's evaluation on the runtime (same seeds), when its manifest had one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_evaluation: Option<BlobEvaluation>,
 }
 
 /// `detector`: how a blob's detector profile was fitted (docs/detect.md).

@@ -1,20 +1,28 @@
-//! `gnrel export CHECKPOINT --out FILE.gnrl [--json FILE.json] [--best]`: the trained GN actor
-//! of a checkpoint as a runtime blob, with `FILE.manifest.json` beside it (format version,
-//! environment, graph, shapes, parameter count, bytes, CRC-32, SHA-256, provenance) and, with
-//! `--json`, the open dump of topology and weights (schema: docs/policy-json.md).
+//! `gnrel export CHECKPOINT --out FILE.gnrl [--json FILE.json] [--best] [--weights f32|f16|int8]`:
+//! the trained GN actor of a checkpoint as a runtime blob, with `FILE.manifest.json` beside it
+//! (format version, environment, graph, shapes, parameter count, bytes, CRC-32, SHA-256,
+//! provenance) and, with `--json`, the open dump of topology and weights (schema:
+//! docs/policy-json.md).
+//!
+//! `gnrel export BLOB.gnrl --weights f16|int8 --out NEW.gnrl` re-encodes a blob's weights in
+//! another type (`gnrel_runtime::quant`: f16, or int8 with one scale per output column) and
+//! keeps everything else — thresholds, fault table, detector, robot file digest — so a shipped,
+//! calibrated policy has its small-part twin. The manifest carries the source's provenance, a
+//! `quantised` record (source, its SHA-256 and evaluation) and the new blob's own evaluations.
 //!
 //! The manifest's evaluation returns are measured on the written blob itself: it is parsed by
 //! the no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes, on the
 //! runtime and on the f64 reference model built from it (the same seeds as `gnrel eval`).
-use super::shared::{MAX_EPISODES, PolicyFile, bad_input, check_file_outputs, print_stdout};
+use super::shared::{MAX_EPISODES, PolicyFile, bad_input, check_file_outputs, print_stdout, robot_of};
 use anyhow::{Context, Result};
-use gnrel_exporter::manifest::{BlobEvaluation, Exported, Provenance, Recorded};
-use gnrel_exporter::{Manifest, manifest_path, write_product};
+use gnrel_exporter::manifest::{BlobEvaluation, Exported, Provenance, Quantised, Recorded, sha256_hex};
+use gnrel_exporter::{Manifest, PolicyWeights, manifest_path, write_product};
 use gnrel_models::RobotGraph;
 use gnrel_models::env::Env;
 use gnrel_models::episodes::{Engine, blob_episodes};
 use gnrel_models::fault::FaultyEnv;
 use gnrel_models::robot::Robot;
+use gnrel_runtime::WeightType;
 use gnrel_trainer::checkpoint::{TrainState, load_checkpoint};
 use gnrel_trainer::evaluate::Evaluation;
 use gnrel_trainer::export::policy_weights;
@@ -23,8 +31,13 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A training checkpoint (results/runs/NAME/checkpoint.bin) or its run directory.
+    /// A training checkpoint (results/runs/NAME/checkpoint.bin) or its run directory, or a
+    /// blob (.gnrl) to re-encode with --weights.
     checkpoint: PathBuf,
+    /// What to store the weight matrices as: f32, f16 or int8 (symmetric, one scale per
+    /// output column). f16 and int8 blobs are format 5.
+    #[arg(long, default_value = "f32", value_parser = parse_weights)]
+    weights: WeightType,
     /// The blob to write (.gnrl); the manifest goes to the same name with .manifest.json.
     #[arg(long)]
     out: PathBuf,
@@ -86,7 +99,94 @@ fn provenance(
         calibration: None,
         fault_table: None,
         detector: None,
+        quantised: None,
     })
+}
+
+fn parse_weights(s: &str) -> Result<WeightType, String> {
+    WeightType::from_name(s).ok_or_else(|| format!("'{s}' is not a weight type: f32, f16 or int8"))
+}
+
+/// The source's description in messages and the `quantised` record.
+fn method(ty: WeightType) -> &'static str {
+    match ty {
+        WeightType::F32 => "f32",
+        WeightType::F16 => "f16, round to nearest even",
+        WeightType::Int8 => "int8, symmetric, one f32 scale per output column (max |w| / 127 rounded up to 17 bits)",
+    }
+}
+
+/// Runtime and host evaluations of `policy` for the manifest.
+fn evaluate(policy: &gnrel_runtime::host::HostPolicy<'_>, robot: Robot, a: &Args) -> Result<[Evaluation; 2]> {
+    let eval = |engine| -> Result<Evaluation> {
+        let env = FaultyEnv::nominal(Env::new(robot, a.eval_seed)?);
+        Ok(Evaluation::of_episodes(&blob_episodes(policy, env, engine, a.eval_episodes, a.eval_seed)?))
+    };
+    Ok([eval(Engine::Runtime)?, eval(Engine::Host)?])
+}
+
+/// `gnrel export BLOB.gnrl --weights T`: the blob's weights in type `T`, everything else kept.
+fn re_encode(a: &Args) -> Result<()> {
+    let mp = manifest_path(&a.out);
+    let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
+    outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
+    check_file_outputs(&[&a.checkpoint], &outputs, a.force)?;
+    if a.best {
+        bad_input!("--best chooses an actor of a checkpoint; {} is a blob", a.checkpoint.display());
+    }
+    let source = PolicyFile::read(&a.checkpoint)?;
+    let policy = source.parse()?;
+    let name = a.checkpoint.display().to_string();
+    let robot = robot_of(&policy, &name)?;
+    if policy.weight_type() == a.weights {
+        bad_input!("{name} already stores its weights as {}; give --weights f16 or int8 (or another type)", a.weights.name());
+    }
+    let mut weights = PolicyWeights::from_policy(&policy);
+    weights.weights = a.weights;
+    let blob = weights.to_blob()?;
+    let file = PolicyFile::from_bytes(&a.out.display().to_string(), blob);
+    let parsed = file.parse().context("the re-encoded blob does not parse")?;
+    if parsed.weight_type() != a.weights || PolicyWeights::from_policy(&parsed).topology != weights.topology {
+        anyhow::bail!("the re-encoded blob does not hold the source's tables and sections");
+    }
+    let [runtime, host] = evaluate(&parsed, robot, a)?;
+    let old = Manifest::read(&manifest_path(&a.checkpoint)).map(|m| m.provenance).unwrap_or_default();
+    let [ev_runtime, ev_host] = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(e, ev)| blob_evaluation(e, ev, a.eval_seed));
+    let from_evaluation = old.evaluation.clone().filter(|e| e.seed == a.eval_seed && e.episodes == a.eval_episodes);
+    let provenance = Provenance {
+        evaluation: Some(ev_runtime),
+        evaluation_host: Some(ev_host),
+        quantised: Some(Quantised {
+            from: name.clone(),
+            from_sha256: sha256_hex(source.bytes()),
+            from_weights: policy.weight_type().name().into(),
+            weights: a.weights.name().into(),
+            method: method(a.weights).into(),
+            from_evaluation: from_evaluation.clone(),
+        }),
+        ..old
+    };
+    let m = Manifest::new(&weights, file.bytes(), provenance);
+    write_product(&weights, &a.out, file.bytes(), &m, a.json.as_deref())?;
+    let was = from_evaluation.map_or(String::new(), |e| format!(" (the source: {:.1} ± {:.1})", e.return_mean, e.return_std));
+    print_stdout(&format!(
+        "{}: {} bytes ({} as {}; the source {} bytes), CRC-32 {}, from {}\nevaluation over {} episodes: runtime {:.1} ± {:.1}{}{was}, host model {:.1} ± {:.1}\nmanifest: {}\n{}",
+        a.out.display(),
+        file.bytes().len(),
+        m.parameters,
+        a.weights.name(),
+        source.bytes().len(),
+        m.crc32.as_deref().unwrap_or(""),
+        name,
+        runtime.episodes,
+        runtime.return_mean,
+        runtime.return_std,
+        runtime.success_text(),
+        host.return_mean,
+        host.return_std,
+        mp.display(),
+        a.json.as_ref().map_or(String::new(), |j| format!("json: {}\n", j.display())),
+    ))
 }
 
 /// The name a value serialises to (an architecture: `Gn`, `Mlp`, as the run's config writes it).
@@ -100,6 +200,9 @@ fn serde_name(v: impl serde::Serialize) -> Result<String> {
 pub fn run(a: Args) -> Result<()> {
     if !(1..=MAX_EPISODES).contains(&a.eval_episodes) {
         bad_input!("--eval-episodes must be in 1..={MAX_EPISODES}, got {}", a.eval_episodes);
+    }
+    if a.checkpoint.extension().is_some_and(|e| e == "gnrl") {
+        return re_encode(&a);
     }
     let ckpt = if a.checkpoint.is_dir() { a.checkpoint.join("checkpoint.bin") } else { a.checkpoint.clone() };
     let mp = manifest_path(&a.out);
@@ -123,14 +226,11 @@ pub fn run(a: Args) -> Result<()> {
     let Some(weights) = policy_weights(&state.sac, &graph, cfg.width, cfg.aggregation, params) else {
         bad_input!("{}: the actor is an MLP ({:?}); only GN actors have a blob format", ckpt.display(), cfg.arch);
     };
+    let weights = PolicyWeights { weights: a.weights, ..weights };
     let blob = weights.to_blob()?;
     let file = PolicyFile::from_bytes(&a.out.display().to_string(), blob);
     let policy = file.parse().context("the exported blob does not parse")?;
-    let eval = |engine| -> Result<Evaluation> {
-        let env = FaultyEnv::nominal(Env::new(robot, a.eval_seed)?);
-        Ok(Evaluation::of_episodes(&blob_episodes(&policy, env, engine, a.eval_episodes, a.eval_seed)?))
-    };
-    let (runtime, host) = (eval(Engine::Runtime)?, eval(Engine::Host)?);
+    let [runtime, host] = evaluate(&policy, robot, &a)?;
     let summary = Summary::read(&ckpt.with_file_name("summary.json"));
     let evaluations = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(engine, e)| blob_evaluation(engine, e, a.eval_seed));
     let provenance = provenance(&state, &ckpt, which, evaluations, summary)?;

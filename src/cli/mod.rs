@@ -3,6 +3,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 mod calibrate;
+mod compare;
 mod demo;
 mod detect;
 mod eval;
@@ -37,6 +38,9 @@ enum Command {
     /// Set a blob's severity thresholds from measured fault sweeps (gnrel faults reports of
     /// the robot), so that a printed level means a measured band of return loss.
     Calibrate(calibrate::Args),
+    /// Two blobs of one robot side by side (a quantised twin and its f32 source): actions and
+    /// relevance on the same inputs, both closed loops, and their fault sweeps' levels.
+    Compare(compare::Args),
     /// Measure the runtime's online fault detector: every fault in every mode at onsets spread
     /// over the episode, nominal episodes as built and under benign shifts, against three
     /// baselines: detect.json, confusion.csv, confusion.png.
@@ -70,6 +74,7 @@ pub fn run(cli: Cli) -> Result<()> {
     }
     match cli.command {
         Command::Calibrate(a) => calibrate::run(a),
+        Command::Compare(a) => compare::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Detect(a) => detect::run(a),
         Command::Eval(a) => eval::run(a),
