@@ -13,7 +13,7 @@ use core::fmt::Write;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
-use gnrel_firmware_check::{ANT, ARM, AntWork, ArmWork, CASES, Case, Meter, Phase, ShippedWork, Work, run};
+use gnrel_firmware_check::{ANTS, ARMS, AntWork, ArmWork, CASES, Case, Meter, Phase, ShippedWork, Work, run};
 use panic_halt as _;
 
 /// Semihosting stdout as a `core::fmt::Write`.
@@ -129,8 +129,12 @@ fn report() -> Result<(), ()> {
     for case in &CASES {
         measure(case, work, &mut out)?;
     }
-    measure(&ARM, arm, &mut out)?;
-    measure(&ANT, ant, &mut out)?;
+    for case in &ARMS {
+        measure(case, arm, &mut out)?;
+    }
+    for case in &ANTS {
+        measure(case, ant, &mut out)?;
+    }
     // SysTick keeps counting until the end; `syst` owned it all along.
     drop(syst);
     Ok(())

@@ -147,8 +147,8 @@ pub(crate) fn dense_layer(l: &Layer<'_>, item: usize, cols: usize, xs: &[&[f32]]
     let bias = l.bias(item);
     match l.ty {
         WeightType::F32 => dense_cells::<F32Cell>(l.w, bias, cols, xs, y),
-        WeightType::F16 => dense_cells::<F16Cell>(l.w, bias, cols, xs, y),
-        WeightType::Int8 => dense_i8(l.w, l.s, bias, cols, xs, y),
+        WeightType::F16 => outlined(|| dense_cells::<F16Cell>(l.w, bias, cols, xs, y)),
+        WeightType::Int8 => outlined(|| dense_i8(l.w, l.s, bias, cols, xs, y)),
     }
 }
 
@@ -257,9 +257,17 @@ pub(crate) fn dense_t<const A: usize>(
 ) {
     match l.ty {
         WeightType::F32 => dense_t_cells::<F32Cell, A>(l.w, cols, off, x, factors, c),
-        WeightType::F16 => dense_t_cells::<F16Cell, A>(l.w, cols, off, x, factors, c),
-        WeightType::Int8 => dense_t_cells::<I8Cell, A>(l.w, cols, off, x, factors, c),
+        WeightType::F16 => outlined(|| dense_t_cells::<F16Cell, A>(l.w, cols, off, x, factors, c)),
+        WeightType::Int8 => outlined(|| dense_t_cells::<I8Cell, A>(l.w, cols, off, x, factors, c)),
     }
+}
+
+/// Runs `f` out of line: the quantised types' kernels are called, so that only the f32 one is
+/// inlined where the kernels are used (three inlined copies cost the Cortex-M4F's f32
+/// relevance 12 % more instructions, measured: the callers' loops were no longer inlined).
+#[inline(never)]
+fn outlined<R>(f: impl FnOnce() -> R) -> R {
+    f()
 }
 
 #[inline(always)]
@@ -350,7 +358,7 @@ fn rows_t<C: Cell, const K: usize, const A: usize>(
 pub(crate) fn dense_pm(l: &Layer<'_>, bias: Bias<'_>, cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
     match l.ty {
         WeightType::F32 => dense_pm_cells::<F32Cell>(l.w, bias, cols, xs, zp, zn),
-        WeightType::F16 => dense_pm_cells::<F16Cell>(l.w, bias, cols, xs, zp, zn),
+        WeightType::F16 => outlined(|| dense_pm_cells::<F16Cell>(l.w, bias, cols, xs, zp, zn)),
         WeightType::Int8 => {
             let (np, nn) = (cols.min(zp.len()), cols.min(zn.len()));
             let (zp, zn) = (&mut zp[..np], &mut zn[..nn]);
@@ -403,8 +411,8 @@ pub(crate) fn dense_t_pm<const A: usize>(
 ) {
     match l.ty {
         WeightType::F32 => dense_t_pm_cells::<F32Cell, A>(l.w, cols, off, x, factors, active, c),
-        WeightType::F16 => dense_t_pm_cells::<F16Cell, A>(l.w, cols, off, x, factors, active, c),
-        WeightType::Int8 => dense_t_pm_cells::<I8Cell, A>(l.w, cols, off, x, factors, active, c),
+        WeightType::F16 => outlined(|| dense_t_pm_cells::<F16Cell, A>(l.w, cols, off, x, factors, active, c)),
+        WeightType::Int8 => outlined(|| dense_t_pm_cells::<I8Cell, A>(l.w, cols, off, x, factors, active, c)),
     }
 }
 

@@ -53,34 +53,73 @@ pub struct Case {
     pub obs_dim: usize,
 }
 
-/// The shipped locomotion policies, run at [`ShippedPolicy`]'s capacities.
-pub const CASES: [Case; 2] = [
-    Case {
-        name: "half_cheetah",
-        blob: include_bytes!("../../../policies/half_cheetah.gnrl"),
-        obs: include_bytes!("../../data/half_cheetah.obs"),
-        obs_dim: 17,
-    },
-    Case {
-        name: "walker2d",
-        blob: include_bytes!("../../../policies/walker2d.gnrl"),
-        obs: include_bytes!("../../data/walker2d.obs"),
-        obs_dim: 17,
-    },
+/// The shipped policy `$name` (`policies/$name.gnrl`, or its `$ty` twin
+/// `policies/$name.$ty.gnrl`) over its recorded observations (`obs_dim` per step; a twin acts
+/// on its f32 source's).
+macro_rules! case {
+    ($name:literal, $obs_dim:literal) => {
+        Case {
+            name: $name,
+            blob: include_bytes!(concat!("../../../policies/", $name, ".gnrl")),
+            obs: include_bytes!(concat!("../../data/", $name, ".obs")),
+            obs_dim: $obs_dim,
+        }
+    };
+    ($name:literal, $ty:literal, $obs_dim:literal) => {
+        Case {
+            name: concat!($name, ".", $ty),
+            blob: include_bytes!(concat!("../../../policies/", $name, ".", $ty, ".gnrl")),
+            obs: include_bytes!(concat!("../../data/", $name, ".obs")),
+            obs_dim: $obs_dim,
+        }
+    };
+}
+
+/// The shipped locomotion policies and their f16 and int8 twins, run at [`ShippedPolicy`]'s
+/// capacities.
+pub const CASES: [Case; 6] = [
+    case!("half_cheetah", 17),
+    case!("walker2d", 17),
+    case!("half_cheetah", "f16", 17),
+    case!("half_cheetah", "int8", 17),
+    case!("walker2d", "f16", 17),
+    case!("walker2d", "int8", 17),
 ];
 
-/// The shipped Fetch arm policy, run at [`ArmPolicy`]'s capacities.
-pub const ARM: Case = Case {
-    name: "fetch_reach",
-    blob: include_bytes!("../../../policies/fetch_reach.gnrl"),
-    obs: include_bytes!("../../data/fetch_reach.obs"),
-    obs_dim: 17,
-};
+/// The shipped Fetch arm policy and its twins, run at [`ArmPolicy`]'s capacities.
+pub const ARMS: [Case; 3] = [case!("fetch_reach", 17), case!("fetch_reach", "f16", 17), case!("fetch_reach", "int8", 17)];
 
-/// The shipped Ant policy (Ant-v5 through its robot file, `robots/ant.toml`), run at
-/// [`AntPolicy`]'s capacities.
-pub const ANT: Case =
-    Case { name: "ant", blob: include_bytes!("../../../policies/ant.gnrl"), obs: include_bytes!("../../data/ant.obs"), obs_dim: 105 };
+/// The shipped Ant policy (Ant-v5 through its robot file, `robots/ant.toml`) and its twins,
+/// run at [`AntPolicy`]'s capacities.
+pub const ANTS: [Case; 3] = [case!("ant", 105), case!("ant", "f16", 105), case!("ant", "int8", 105)];
+
+/// What the act-only check (the Cortex-M0+ build: no FPU, 16 KiB of RAM) runs: HalfCheetah's
+/// f32 blob and its int8 twin, Walker2d's int8 twin, at [`ShippedPolicy`]'s capacities.
+pub const ACT_ONLY: [Case; 3] = [case!("half_cheetah", 17), case!("half_cheetah", "int8", 17), case!("walker2d", "int8", 17)];
+
+/// Runs `case`'s policy on its recorded observations, acting only (the part that fits a
+/// Cortex-M0+: a [`Workspace`] alone), and prints every step's action.
+pub fn act_only<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize>(
+    case: &Case,
+    ws: &mut Workspace<N, E, W, F, A>,
+    out: &mut impl Write,
+    meter: &mut impl Meter,
+) -> Result<(), CheckError> {
+    let policy = Policy::<N, E, W, F, A>::parse(case.blob).map_err(CheckError::Blob)?;
+    let steps = case.obs.len() / (4 * case.obs_dim);
+    writeln!(out, "policy {} act-only steps {steps} weights {}", case.name, policy.weight_type().name())?;
+    let mut obs = [0.0f32; MAX_OBS];
+    for t in 0..steps {
+        observation(case, t, &mut obs);
+        meter.start(Phase::Act);
+        let action = policy.act(&obs[..case.obs_dim], ws);
+        meter.stop(Phase::Act);
+        write!(out, "t {t} a")?;
+        hex(out, action?.iter().copied())?;
+        writeln!(out)?;
+    }
+    Ok(())
+}
 
 /// The caller-owned state of a run (RAM: the four runtime types at capacities `N` nodes, `E`
 /// edges, width `W`, `F` input features, `A` actions, and a detector of `D` observation
