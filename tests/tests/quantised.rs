@@ -142,3 +142,28 @@ fn compare_reports_a_twin_against_its_source_and_refuses_mismatches() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("not a sweep of"), "{err}");
 }
+
+/// The committed comparisons (`results/reports/quantised/NAME-TYPE/compare.json`) are typed
+/// reports of the committed blobs: a twin or source that changed since makes them stale.
+#[test]
+fn committed_comparisons_are_of_the_committed_blobs() {
+    let dir = root().join("results/reports/quantised");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).expect("results/reports/quantised") {
+        let path = entry.expect("entry").path().join("compare.json");
+        if !path.exists() {
+            continue;
+        }
+        let r: gnrel_analysis::compare::CompareReport =
+            serde_json::from_slice(&std::fs::read(&path).expect("read")).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        for side in [&r.base, &r.other] {
+            let bytes = std::fs::read(root().join(&side.policy)).unwrap_or_else(|e| panic!("{}: {e}", side.policy));
+            assert_eq!(side.sha256, sha256(&bytes), "{}: stale for {}", path.display(), side.policy);
+        }
+        let f = r.faults.as_ref().expect("the sweeps' agreement");
+        assert!(f.relevance_tau >= 0.95, "{}: τ {}", path.display(), f.relevance_tau);
+        assert_eq!((f.predicted_tau, f.predicted_levels_same), (1.0, 1.0), "{}: the table's assessment is the twin's too", path.display());
+        seen += 1;
+    }
+    assert!(seen >= 8, "{seen} comparisons");
+}
