@@ -2,8 +2,8 @@
 # The whole test suite on a fresh machine: set-up (first use only), the format check, the
 # workspace's tests (unit, integration with MuJoCo and gymnasium, property and fuzz tests,
 # doc tests), the no_std proof binary (built with no allocator and panic = "abort", then run),
-# the microcontroller check (scripts/firmware.sh: Cortex-M4F firmware in QEMU against the
-# host, with its instruction-count guard), and clippy.
+# the microcontroller check (scripts/firmware.sh: Cortex-M4F firmware and the Cortex-M0
+# act-only check in QEMU against the host, with their instruction-count guards), and clippy.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -24,7 +24,7 @@ cargo build --release --quiet --manifest-path runtime/nostd-proof/Cargo.toml
 ./runtime/nostd-proof/target/release/gnrel-nostd-proof
 echo "== x86-64 instruction-count guard (load, act, relevance of the shipped policies)"
 ./benches/guard.sh
-echo "== microcontroller: firmware for Cortex-M4F in QEMU, bit-identical to x86-64, instruction-count guard"
+echo "== microcontroller: Cortex-M4F firmware and the Cortex-M0 act-only check in QEMU, bit-identical to x86-64, instruction-count guards"
 ./scripts/firmware.sh
 echo "== clippy"
 cargo clippy --workspace --all-targets --quiet -- -D warnings

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The structured fuzz suite (tests/tests/fuzz.rs) with as many cases as asked:
+# The structured fuzz suite (tests/tests/suite/fuzz.rs) with as many cases as asked:
 #   tools/fuzz.sh --cases 20000        # default 1200, as the test command runs it
 # Every format gnrel reads, mutated, fed to the command that reads it; the promise checked is
 # exit 0 or 2, no signal, no hang, no temporary or half product left.
@@ -14,4 +14,4 @@ while [ $# -gt 0 ]; do
 done
 ./scripts/setup.sh
 cargo build --workspace --bins --release --quiet
-GNREL_FUZZ_CASES="$cases" cargo test --release -p gnrel-tests --test fuzz -- --nocapture
+GNREL_FUZZ_CASES="$cases" cargo test --release -p gnrel-tests --test suite fuzz:: -- --nocapture

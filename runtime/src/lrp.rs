@@ -32,8 +32,8 @@
 //! of the f64 row, `|δμ_i|` ≤ 1e-5 (the runtime's μ tolerance). Accumulating the head in f64
 //! does not remove it (the rounding comes from every layer below, measured); an f64 forward pass
 //! would, at the price of software doubles on an M4F — not paid, as the rows concerned explain
-//! actions of 1e-5 of the control range. Tests: `tests/tests/closed_loop.rs`
-//! (`fetch_reach_resting_relevance_is_its_mu_rounding`) and `tests/tests/lrp_dump.rs`.
+//! actions of 1e-5 of the control range. Tests: `tests/tests/suite/closed_loop.rs`
+//! (`fetch_reach_resting_relevance_is_its_mu_rounding`) and `tests/tests/suite/lrp_dump.rs`.
 //!
 //! # Cost
 //! All action seeds go down together, and the forward activations are reused (a ReLU unit's

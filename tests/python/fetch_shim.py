@@ -8,7 +8,7 @@ longer matches it, so ``gym.make("FetchReach-v4")`` fails on an assertion in the
 ``jnt_type`` yields ``mujoco.mjtJoint`` values; nothing else changes (the functions' own code
 runs, with the same arithmetic). This file is the only place gnrel touches gymnasium-robotics,
 and it is used by the reference harness (``fetch_replay.py``) only, never by the Rust
-environment. ``tests/tests/parity.rs`` checks that the shim is still needed and that it works.
+environment. ``tests/tests/suite/parity.rs`` checks that the shim is still needed and that it works.
 """
 import mujoco
 from gymnasium_robotics.utils import mujoco_utils

@@ -1,7 +1,7 @@
 """The GN forward pass written from the JSON dump alone (docs/policy-json.md), in numpy.
 
 Reads {"dump": PATH, "obs": [[...], ...]} on stdin; prints {"mu": [...], "action": [...]}.
-Used by tests/tests/train_cli.rs to show that the dump is complete and readable as documented.
+Used by tests/tests/suite/train_cli.rs to show that the dump is complete and readable as documented.
 """
 import json
 import sys

@@ -7,7 +7,7 @@ matrix R[action][component], the relevance not reaching an input per action).
 
 "mu", when given, replaces the float64 μ as each action's seed *and* in the mean head's
 denominator: what the runtime computes when its float32 forward pass lands on another μ. That
-is how tests/tests/train_cli.rs separates the forward pass's rounding (which only μ carries to
+is how tests/tests/suite/train_cli.rs separates the forward pass's rounding (which only μ carries to
 the relevance in an ill-conditioned step) from how the relevance is propagated.
 
 The rule: seed μ_a for action a; every linear layer hands input i the share

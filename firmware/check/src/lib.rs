@@ -3,7 +3,7 @@
 //! byte: each shipped policy blob, embedded as `include_bytes!` (it stays in flash), acts on
 //! 32 recorded observations of its own closed loop (`firmware/data/*.obs`: f32 little-endian,
 //! the `obs` of `gnrel trace --policy policies/NAME.gnrl --steps 32 --seed 0`; a test in
-//! `tests/tests/cli.rs` re-derives them), computes the full ε-rule relevance matrix,
+//! `tests/tests/suite/cli.rs` re-derives them), computes the full ε-rule relevance matrix,
 //! accumulates it, ranks every fault by severity, and assesses every fault of the blob's
 //! measured fault table (`Policy::assess`: at each measured strength and between measured
 //! strengths, with the run's accumulator for the drift).

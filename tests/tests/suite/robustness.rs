@@ -268,7 +268,14 @@ fn huge_and_infinite_inputs_are_refused_at_once() {
     let (code, _, err) = gnrel_run(&["export", "/dev/zero", "--out", s(&big.with_file_name("x.gnrl"))]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("not a regular file"), "{err}");
-    let (code, _, err) = gnrel_run(&["export", s(&big), "--out", s(&big.with_file_name("x.gnrl"))]);
+    // A .gnrl given to export is a blob to re-encode, refused by the blob's size cap; anything
+    // else is a checkpoint, refused by its header.
+    let (code, _, err) = gnrel_run(&["export", s(&big), "--weights", "int8", "--out", s(&big.with_file_name("x.gnrl"))]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("more than any policy blob can be"), "{err}");
+    let big_ckpt = big.with_file_name("big.bin");
+    std::fs::File::create(&big_ckpt).and_then(|f| f.set_len(10 << 30)).expect("sparse 10 GB file");
+    let (code, _, err) = gnrel_run(&["export", s(&big_ckpt), "--out", s(&big.with_file_name("x.gnrl"))]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("not a gnrel checkpoint"), "{err}");
     assert!(t0.elapsed() < Duration::from_secs(20), "refusals must not read the inputs");
