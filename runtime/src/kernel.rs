@@ -152,12 +152,6 @@ pub(crate) fn dense_layer(l: &Layer<'_>, item: usize, cols: usize, xs: &[&[f32]]
     }
 }
 
-/// The int8 forward product of the public benchmarks' form: codes `w`, the layer's `cols`
-/// weight scales, an f32 bias row.
-pub fn dense_i8_f32_bias(w: &[u8], scales: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &mut [f32]) {
-    dense_i8(w, scales, Bias::f32(bias), cols, xs, y);
-}
-
 #[inline(always)]
 fn dense_cells<C: Cell>(w: &[u8], bias: Bias<'_>, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
     let y = match y.get_mut(..cols) {
