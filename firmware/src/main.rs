@@ -13,17 +13,9 @@ use core::fmt::Write;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
+use gnrel_firmware::Out;
 use gnrel_firmware_check::{ANTS, ARMS, AntWork, ArmWork, CASES, Case, Meter, Phase, ShippedWork, Work, run};
 use panic_halt as _;
-
-/// Semihosting stdout as a `core::fmt::Write`.
-struct Out(hio::HostStream);
-
-impl Write for Out {
-    fn write_str(&mut self, s: &str) -> core::fmt::Result {
-        self.0.write_all(s.as_bytes()).map_err(|_| core::fmt::Error)
-    }
-}
 
 /// SysTick ticks per retired instruction under `-icount shift=0` (1 ns per instruction) on the
 /// AN386's 25 MHz system clock: one tick per 40 instructions.

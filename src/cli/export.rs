@@ -170,23 +170,31 @@ fn re_encode(a: &Args) -> Result<()> {
     write_product(&weights, &a.out, file.bytes(), &m, a.json.as_deref())?;
     let was = from_evaluation.map_or(String::new(), |e| format!(" (the source: {:.1} ± {:.1})", e.return_mean, e.return_std));
     print_stdout(&format!(
-        "{}: {} bytes ({} as {}; the source {} bytes), CRC-32 {}, from {}\nevaluation over {} episodes: runtime {:.1} ± {:.1}{}{was}, host model {:.1} ± {:.1}\nmanifest: {}\n{}",
+        "{}: {} bytes ({} as {}; the source {} bytes), CRC-32 {}, from {name}\n{}",
         a.out.display(),
         file.bytes().len(),
         m.parameters,
         a.weights.name(),
         source.bytes().len(),
         m.crc32.as_deref().unwrap_or(""),
-        name,
+        outcome(&runtime, &host, &was, &mp, a.json.as_deref()),
+    ))
+}
+
+/// The evaluation and the files written, as both forms of export print them.
+fn outcome(runtime: &Evaluation, host: &Evaluation, was: &str, manifest: &Path, json: Option<&Path>) -> String {
+    format!(
+        "evaluation over {} episodes: runtime {:.1} ± {:.1}{}{was}, host model {:.1} ± {:.1}{}\nmanifest: {}\n{}",
         runtime.episodes,
         runtime.return_mean,
         runtime.return_std,
         runtime.success_text(),
         host.return_mean,
         host.return_std,
-        mp.display(),
-        a.json.as_ref().map_or(String::new(), |j| format!("json: {}\n", j.display())),
-    ))
+        host.success_text(),
+        manifest.display(),
+        json.map_or(String::new(), |j| format!("json: {}\n", j.display())),
+    )
 }
 
 /// The name a value serialises to (an architecture: `Gn`, `Mlp`, as the run's config writes it).
@@ -237,21 +245,13 @@ pub fn run(a: Args) -> Result<()> {
     let m = Manifest::new(&weights, file.bytes(), provenance);
     write_product(&weights, &a.out, file.bytes(), &m, a.json.as_deref())?;
     print_stdout(&format!(
-        "{}: {} bytes ({} parameters), CRC-32 {}, from {}: the actor of step {}\nevaluation over {} episodes: runtime {:.1} ± {:.1}{}, host model {:.1} ± {:.1}{}\nmanifest: {}\n{}",
+        "{}: {} bytes ({} parameters), CRC-32 {}, from {}: the actor of step {}\n{}",
         a.out.display(),
         file.bytes().len(),
         m.parameters,
         m.crc32.as_deref().unwrap_or(""),
         ckpt.display(),
         actor_step,
-        runtime.episodes,
-        runtime.return_mean,
-        runtime.return_std,
-        runtime.success_text(),
-        host.return_mean,
-        host.return_std,
-        host.success_text(),
-        mp.display(),
-        a.json.as_ref().map_or(String::new(), |j| format!("json: {}\n", j.display())),
+        outcome(&runtime, &host, "", &mp, a.json.as_deref()),
     ))
 }

@@ -14,17 +14,10 @@ use core::fmt::Write;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
+use gnrel_firmware::Out;
 use gnrel_firmware_check::{ACT_ONLY, Meter, Phase, act_only};
 use gnrel_runtime::Workspace;
 use panic_halt as _;
-
-struct Out(hio::HostStream);
-
-impl Write for Out {
-    fn write_str(&mut self, s: &str) -> core::fmt::Result {
-        self.0.write_all(s.as_bytes()).map_err(|_| core::fmt::Error)
-    }
-}
 
 /// QEMU's micro:bit runs its SysTick from the 16 MHz system clock, and `-icount shift=0`
 /// retires one instruction per nanosecond: 62.5 instructions per tick (counted as 125 per two).
