@@ -64,6 +64,12 @@ fn the_policy_json_document_names_the_dumps_fields() {
         serde_json::from_str(&std::fs::read_to_string(policies().join("half_cheetah.json")).expect("dump")).expect("json");
     let mut written = BTreeSet::new();
     keys(&dump, &mut written);
+    // A quantised blob's dump adds `weights` (the shipped dumps are of f32 blobs).
+    let int8 = std::fs::read(policies().join("half_cheetah.int8.gnrl")).expect("int8 twin");
+    let p = HostPolicy::parse(&int8).expect("parse");
+    let q: serde_json::Value = serde_json::from_str(&PolicyJson::of(&PolicyWeights::from_policy(&p)).to_json()).expect("json");
+    assert_eq!(q["weights"], "int8");
+    keys(&q, &mut written);
     let missing: Vec<&String> = written.iter().filter(|k| !names.contains(*k)).collect();
     assert!(missing.is_empty(), "dump fields not in docs/policy-json.md: {missing:?}");
     let table: BTreeSet<String> =
