@@ -90,11 +90,7 @@ pub(crate) struct Bias<'a> {
     pub(crate) scales: &'a [u8],
 }
 
-impl<'a> Bias<'a> {
-    /// An f32 row.
-    pub(crate) const fn f32(row: &'a [u8]) -> Self {
-        Bias { ty: WeightType::F32, row, scales: &[] }
-    }
+impl Bias<'_> {
     /// Bias `j` (0 out of range).
     #[inline(always)]
     pub(crate) fn get(&self, j: usize) -> f32 {
@@ -138,7 +134,7 @@ fn tile<C: Cell, const T: usize>(w: &[C::Raw], cols: usize, j0: usize, xs: &[&[f
 /// benchmarks can count it against other matrix-vector products (`benches/nalgebra.sh`).
 #[inline]
 pub fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
-    dense_cells::<F32Cell>(w, Bias::f32(bias), cols, xs, y);
+    dense_cells::<F32Cell>(w, bias, cols, xs, y);
 }
 
 /// [`dense`] for a layer of any weight type, with the bias row of `item`.
@@ -146,20 +142,23 @@ pub fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y:
 pub(crate) fn dense_layer(l: &Layer<'_>, item: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
     let bias = l.bias(item);
     match l.ty {
-        WeightType::F32 => dense_cells::<F32Cell>(l.w, bias, cols, xs, y),
-        WeightType::F16 => outlined(|| dense_cells::<F16Cell>(l.w, bias, cols, xs, y)),
+        WeightType::F32 => dense_cells::<F32Cell>(l.w, bias.row, cols, xs, y),
+        WeightType::F16 => outlined(|| dense_cells::<F16Cell>(l.w, bias.row, cols, xs, y)),
         WeightType::Int8 => outlined(|| dense_i8(l.w, l.s, bias, cols, xs, y)),
     }
 }
 
+/// The float product over weights of cell type `C`; `bias` is the row's cells of the same
+/// type (f32 and f16 layers store their biases as their weights).
 #[inline(always)]
-fn dense_cells<C: Cell>(w: &[u8], bias: Bias<'_>, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+fn dense_cells<C: Cell>(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], y: &mut [f32]) {
     let y = match y.get_mut(..cols) {
         Some(y) => y,
         None => return,
     };
+    let bias = C::cells(bias);
     for (j, o) in y.iter_mut().enumerate() {
-        *o = bias.get(j);
+        *o = bias.get(j).map_or(0.0, |&c| C::value(c));
     }
     let w = C::cells(w);
     let mut j0 = 0;
@@ -351,12 +350,13 @@ fn rows_t<C: Cell, const K: usize, const A: usize>(
 /// them (an int8 layer's `s_j q_ij`; `s_j ≥ 0`, so its parts are `s_j (x_i q_ij)^±`).
 pub(crate) fn dense_pm(l: &Layer<'_>, bias: Bias<'_>, cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
     match l.ty {
-        WeightType::F32 => dense_pm_cells::<F32Cell>(l.w, bias, cols, xs, zp, zn),
-        WeightType::F16 => outlined(|| dense_pm_cells::<F16Cell>(l.w, bias, cols, xs, zp, zn)),
+        WeightType::F32 => dense_pm_cells::<F32Cell>(l.w, bias.row, cols, xs, zp, zn),
+        WeightType::F16 => outlined(|| dense_pm_cells::<F16Cell>(l.w, bias.row, cols, xs, zp, zn)),
         WeightType::Int8 => {
             let (np, nn) = (cols.min(zp.len()), cols.min(zn.len()));
             let (zp, zn) = (&mut zp[..np], &mut zn[..nn]);
-            dense_pm_cells::<I8Cell>(l.w, Bias::f32(&[]), cols, xs, zp, zn);
+            // The int8 bias is added after the sums are scaled (its own scales: `bias.get`).
+            dense_pm_cells::<I8Cell>(l.w, &[], cols, xs, zp, zn);
             for (j, (p, n)) in zp.iter_mut().zip(zn.iter_mut()).enumerate() {
                 let (b, s) = (bias.get(j), l.scale(j));
                 *p = b.max(0.0) + s * *p;
@@ -366,9 +366,10 @@ pub(crate) fn dense_pm(l: &Layer<'_>, bias: Bias<'_>, cols: usize, xs: &[&[f32]]
     }
 }
 
-fn dense_pm_cells<C: Cell>(w: &[u8], bias: Bias<'_>, cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
+fn dense_pm_cells<C: Cell>(w: &[u8], bias: &[u8], cols: usize, xs: &[&[f32]], zp: &mut [f32], zn: &mut [f32]) {
+    let bias = C::cells(bias);
     for j in 0..cols.min(zp.len()).min(zn.len()) {
-        let b = bias.get(j);
+        let b = bias.get(j).map_or(0.0, |&c| C::value(c));
         zp[j] = b.max(0.0);
         zn[j] = b.min(0.0);
     }

@@ -283,17 +283,12 @@ impl<'l> Back<'l> {
         Back { rule, layer: *l, bias: l.bias(item), cols }
     }
 
-    /// Folds an int8 layer's column scale into unit `j`'s factors (the transposed products
-    /// run over its codes: [`crate::kernel::dense_t`]); the float types' factors are the weights'.
+    /// `f` times an int8 layer's column scale `s_j` (the transposed products run over its
+    /// codes: [`crate::kernel::dense_t`]); only int8 layers' factors are scaled.
     #[inline(always)]
-    fn scaled<const A: usize>(&self, j: usize, mut f: [f32; A]) -> [f32; A] {
-        if self.layer.ty == crate::quant::WeightType::Int8 {
-            let s = self.layer.scale(j);
-            for v in &mut f {
-                *v *= s;
-            }
-        }
-        f
+    fn scaled<const A: usize>(&self, j: usize, f: [f32; A]) -> [f32; A] {
+        let s = self.layer.scale(j);
+        f.map(|v| v * s)
     }
 
     /// Turns the relevance `r(j)` of the outputs (one lane per action; pre-activation `z(j)`,

@@ -1,10 +1,12 @@
 //! Quantised blobs (format 5, `gnrel_runtime::quant`): written and read back byte for byte,
 //! computing with exactly the weights they report, conserving relevance, close to the f32
-//! network they came from, and refused when malformed.
+//! network they came from, and refused when malformed; and the conversions themselves (every
+//! half, nearest-even rounding, int8 idempotence).
 mod common;
 use common::{Net, forward64, leak, random_net, random_obs};
 use gnrel_reference::PolicyWeights;
 use gnrel_runtime::blob::{FORMAT_VERSION, PREFIX_LEN};
+use gnrel_runtime::quant::{f16_to_f32, f32_to_f16, int8_code, int8_scale};
 use gnrel_runtime::write::EncodeError;
 use gnrel_runtime::{Aggregation, BlobError, Policy, Relevance, RelevanceWorkspace, Rule, WeightType, Workspace, crc32};
 
@@ -207,4 +209,61 @@ fn the_writer_refuses_what_a_type_cannot_hold() {
     );
     // int8 holds any finite range (the scale takes it).
     as_type(&net, WeightType::Int8).to_blob().expect("int8 holds 1e6");
+}
+
+#[test]
+fn f16_round_trips_every_finite_half() {
+    for h in 0..=u16::MAX {
+        if h & 0x7C00 == 0x7C00 {
+            continue;
+        }
+        let v = f16_to_f32(h);
+        let back = f32_to_f16(v).expect("a finite half's value is representable");
+        // ±0 both map to themselves.
+        assert_eq!(back, h, "half {h:#06x} → {v} → {back:#06x}");
+    }
+}
+
+#[test]
+fn f16_rounds_to_nearest_even_and_refuses_out_of_range() {
+    assert_eq!(f32_to_f16(1.0), Some(0x3C00));
+    // 1 + 2^-11 is halfway between 1 and 1 + 2^-10: ties to even (1).
+    assert_eq!(f32_to_f16(1.0 + 2f32.powi(-11)), Some(0x3C00));
+    // 1 + 3·2^-11 is halfway between 1 + 2^-10 (odd) and 1 + 2^-9: rounds up.
+    assert_eq!(f32_to_f16(1.0 + 3.0 * 2f32.powi(-11)), Some(0x3C02));
+    assert_eq!(f32_to_f16(65504.0), Some(0x7BFF));
+    assert_eq!(f32_to_f16(65520.0), None);
+    assert_eq!(f32_to_f16(f32::NAN), None);
+    assert_eq!(f32_to_f16(1e-9), Some(0));
+    assert_eq!(f32_to_f16(-2f32.powi(-24)), Some(0x8001));
+    // Every f32 goes to its nearest half: check against f64 distance on a sweep.
+    let mut v = 1e-8f32;
+    while v < 6e4 {
+        let h = f32_to_f16(v).expect("in range");
+        let d = (f64::from(f16_to_f32(h)) - f64::from(v)).abs();
+        for n in [h.wrapping_sub(1), h + 1] {
+            if n & 0x7C00 != 0x7C00 {
+                assert!(d <= (f64::from(f16_to_f32(n)) - f64::from(v)).abs(), "{v}: {h:#x} is not nearest");
+            }
+        }
+        v *= 1.0137;
+    }
+}
+
+#[test]
+fn int8_quantisation_is_idempotent() {
+    let mut x = 0.3171f32;
+    for _ in 0..5000 {
+        x = (x * 7919.0 + 0.123).fract();
+        let max = x * 10f32.powi((x * 97.0) as i32 % 9 - 6);
+        let s = int8_scale(max);
+        assert!(s * 127.0 >= max && int8_code(max, s) == 127);
+        // The dequantised column's maximum is 127·s exactly, so the scale comes back.
+        assert_eq!(int8_scale(127.0 * s), s, "max {max}");
+        for q in [-127i8, -5, 0, 1, 64, 127] {
+            assert_eq!(int8_code(f32::from(q) * s, s), q);
+        }
+    }
+    assert_eq!(int8_scale(0.0), 0.0);
+    assert_eq!(int8_code(1.0, 0.0), 0);
 }
