@@ -10,9 +10,7 @@
 #![no_main]
 
 use core::fmt::Write;
-use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
-use cortex_m_semihosting::{debug, hio};
 use gnrel_firmware::Out;
 use gnrel_firmware_check::{ANTS, ARMS, AntWork, ArmWork, CASES, Case, Meter, Phase, ShippedWork, Work, run};
 use panic_halt as _;
@@ -93,24 +91,11 @@ impl Meter for Board {
 
 #[entry]
 fn main() -> ! {
-    let code = match report() {
-        Ok(()) => debug::EXIT_SUCCESS,
-        Err(()) => debug::EXIT_FAILURE,
-    };
-    debug::exit(code);
-    loop {
-        cortex_m::asm::wfi();
-    }
+    gnrel_firmware::exit(report())
 }
 
 fn report() -> Result<(), ()> {
-    let p = cortex_m::Peripherals::take().ok_or(())?;
-    let mut syst = p.SYST;
-    syst.set_clock_source(SystClkSource::Core);
-    syst.set_reload(0x00FF_FFFF);
-    syst.clear_current();
-    syst.enable_counter();
-    let mut out = Out(hio::hstdout()?);
+    let (syst, mut out) = gnrel_firmware::start().ok_or(())?;
     static mut WORK: ShippedWork = Work::new();
     static mut ARM_WORK: ArmWork = Work::new();
     static mut ANT_WORK: AntWork = Work::new();

@@ -11,9 +11,7 @@
 #![no_main]
 
 use core::fmt::Write;
-use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
-use cortex_m_semihosting::{debug, hio};
 use gnrel_firmware::Out;
 use gnrel_firmware_check::{ACT_ONLY, Meter, Phase, act_only};
 use gnrel_runtime::Workspace;
@@ -64,21 +62,11 @@ impl Meter for Board {
 
 #[entry]
 fn main() -> ! {
-    let code = if report().is_ok() { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE };
-    debug::exit(code);
-    loop {
-        cortex_m::asm::wfi();
-    }
+    gnrel_firmware::exit(report())
 }
 
 fn report() -> Result<(), ()> {
-    let p = cortex_m::Peripherals::take().ok_or(())?;
-    let mut syst = p.SYST;
-    syst.set_clock_source(SystClkSource::Core);
-    syst.set_reload(0x00FF_FFFF);
-    syst.clear_current();
-    syst.enable_counter();
-    let mut out = Out(hio::hstdout()?);
+    let (syst, mut out) = gnrel_firmware::start().ok_or(())?;
     static mut WS: Workspace<8, 7, 32, 6, 6> = Workspace::new();
     // Safety: `report` runs once, on the only thread; this is the one reference to WS.
     let ws = unsafe { &mut *core::ptr::addr_of_mut!(WS) };
