@@ -214,7 +214,7 @@ impl TrainConfig {
             return bad("a nominal spread was given without a --fault".into());
         }
         if !(1..=2).contains(&self.threads) {
-            return bad(format!("--threads {} must be 1 or 2 (an update runs its two critics side by side)", self.threads));
+            return bad(format!("--threads {} must be 1 or 2 (an update splits its work over at most two threads)", self.threads));
         }
         if self.final_eval_episodes == 0 || self.updates_per_step == 0 {
             return bad("--final-eval-episodes and --updates-per-step must be at least 1".into());

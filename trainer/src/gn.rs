@@ -93,7 +93,7 @@ pub struct GnCache {
     /// global e2, global v2.
     arg: [Vec<u32>; 8],
     // Backward scratch.
-    d: [Vec<f32>; 12],
+    d: [Vec<f32>; 13],
 }
 
 const NONE: u32 = u32::MAX;
@@ -297,33 +297,99 @@ impl Gn {
     /// Backward pass from the heads' output gradients `dout[h]` (`b × heads[h]`): accumulates
     /// parameter gradients into `grads` when given, writes the input gradient (`b × input`)
     /// into `dx` when given.
-    pub fn backward(&self, params: &[f32], c: &mut GnCache, dout: &[&[f32]], mut grads: Option<&mut [f32]>, dx: Option<&mut Vec<f32>>) {
+    pub fn backward(&self, params: &[f32], c: &mut GnCache, dout: &[&[f32]], grads: Option<&mut [f32]>, dx: Option<&mut Vec<f32>>) {
+        self.backward_split(params, c, dout, grads, dx, false);
+    }
+
+    /// [`Gn::backward`], with the parameter gradients on a second thread when `split`: the
+    /// calling thread runs the chain of output gradients from the heads down (each layer's
+    /// `dz`, the input-side products, the aggregations' transposes) and hands each finished
+    /// layer's `(x, dz)` to a scoped thread that computes that layer's `xᵀ·dz` and `Σ dz`.
+    /// The two halves are about equal in products, every layer's gradient is the same call on
+    /// the same operands into its own slice of `grads`, so the result is bit-identical to one
+    /// thread (tested in `trainer/tests/gradients.rs`).
+    pub fn backward_split(
+        &self,
+        params: &[f32],
+        c: &mut GnCache,
+        dout: &[&[f32]],
+        grads: Option<&mut [f32]>,
+        dx: Option<&mut Vec<f32>>,
+        split: bool,
+    ) {
+        let layers = &self.layers;
+        match grads {
+            None => self.chain(params, c, dout, &mut |_, _, _, _| {}, dx),
+            Some(g) if !split => self.chain(params, c, dout, &mut |i, x, dz, m| layers[i].backward_params(x, dz, m, g), dx),
+            Some(g) => std::thread::scope(|scope| {
+                let (tx, rx) = std::sync::mpsc::channel::<(usize, &[f32], &[f32], usize)>();
+                scope.spawn(move || {
+                    for (i, x, dz, m) in rx {
+                        layers[i].backward_params(x, dz, m, g);
+                    }
+                });
+                // The worker only goes before the sender does if it panicked, and the scope
+                // passes that panic on when it joins it.
+                self.chain(
+                    params,
+                    c,
+                    dout,
+                    &mut |i, x, dz, m| {
+                        let _ = tx.send((i, x, dz, m));
+                    },
+                    dx,
+                );
+            }),
+        }
+    }
+
+    /// The output-gradient chain of the backward pass; `emit(layer, x, dz, rows)` receives every
+    /// layer's input and output gradient once that `dz` is final (it is only read afterwards).
+    fn chain<'a>(
+        &self,
+        params: &[f32],
+        c: &'a mut GnCache,
+        dout: &[&'a [f32]],
+        emit: &mut dyn FnMut(usize, &'a [f32], &'a [f32], usize),
+        dx: Option<&mut Vec<f32>>,
+    ) {
         let s = &self.spec;
         let (w, ne, nn, ein, nin) = (s.width, s.senders.len(), s.nodes, s.edge_in, s.node_in);
-        let b = c.b;
+        let GnCache { b, xe, e1, xn1, v1, xg1, u1, e2, xn2, v2, xg2, u2, xh, arg, d, .. } = c;
+        let b = *b;
+        let (xe, e1, xn1, v1, xg1, u1, e2, xn2, v2, xg2, u2, xh): (
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+            &'a [f32],
+        ) = (xe, e1, xn1, v1, xg1, u1, e2, xn2, v2, xg2, u2, xh);
         let l = &self.layers;
         let Groups { inc, out, all_e, all_v } = &self.groups;
-        let [a_in1, a_out1, a_ge1, a_gv1, a_in2, a_out2, a_ge2, a_gv2] = &c.arg;
-        let [dxh, dz, dxg2, de2, dv2, dxn2, dv1, dxg1, de1, dxn1, dxe, tmp] = &mut c.d;
-        let mut pgrad = |d: &Dense, x: &[f32], dz: &[f32], m: usize| {
-            if let Some(g) = grads.as_deref_mut() {
-                d.backward_params(x, dz, m, g);
-            }
-        };
+        let [a_in1, a_out1, a_ge1, a_gv1, a_in2, a_out2, a_ge2, a_gv2] = &*arg;
+        let [dxh, dz2, dz1, dxg2, de2, dv2, dxn2, dv1, dxg1, de1, dxn1, dxe, tmp] = d;
 
         // Heads.
         dxh.clear();
         dxh.resize(b * 3 * w, 0.0);
-        for (h, d) in dout.iter().enumerate() {
-            pgrad(&l[6 + h], &c.xh, d, b);
-            l[6 + h].backward_input(params, d, b, 1.0, dxh);
+        for (h, &dh) in dout.iter().enumerate() {
+            emit(6 + h, xh, dh, b);
+            l[6 + h].backward_input(params, dh, b, 1.0, dxh);
         }
         // Global 2.
-        dz.clear();
-        dz.extend((0..b).flat_map(|r| dxh[r * 3 * w + 2 * w..(r + 1) * 3 * w].iter().copied()));
-        relu_mask(dz, &c.u2);
-        pgrad(&l[5], &c.xg2, dz, b);
-        l[5].backward_input(params, dz, b, 0.0, dxg2);
+        dz2.clear();
+        dz2.extend((0..b).flat_map(|r| dxh[r * 3 * w + 2 * w..(r + 1) * 3 * w].iter().copied()));
+        relu_mask(dz2, u2);
+        let dz2: &'a [f32] = dz2;
+        emit(5, xg2, dz2, b);
+        l[5].backward_input(params, dz2, b, 0.0, dxg2);
         // ρ(e²), ρ(v²) feed both the heads and global 2 (columns 0..2w of both inputs).
         for r in 0..b {
             for (a, g) in dxg2[r * 3 * w..r * 3 * w + 2 * w].iter_mut().zip(&dxh[r * 3 * w..r * 3 * w + 2 * w]) {
@@ -337,35 +403,40 @@ impl Gn {
         self.aggregate_back(dxg2, Cols { cols: 3 * w, off: 0 }, ne, all_e, b, a_ge2, de2);
         self.aggregate_back(dxg2, Cols { cols: 3 * w, off: w }, nn, all_v, b, a_gv2, dv2);
         // Node 2.
-        relu_mask(dv2, &c.v2);
-        pgrad(&l[4], &c.xn2, dv2, b * nn);
+        relu_mask(dv2, v2);
+        let dv2: &'a [f32] = dv2;
+        emit(4, xn2, dv2, b * nn);
         l[4].backward_input(params, dv2, b * nn, 0.0, dxn2);
         self.aggregate_back(dxn2, Cols { cols: 3 * w, off: 0 }, ne, inc, b, a_in2, de2);
         self.aggregate_back(dxn2, Cols { cols: 3 * w, off: w }, ne, out, b, a_out2, de2);
         dv1.clear();
         dv1.extend((0..b * nn).flat_map(|r| dxn2[r * 3 * w + 2 * w..(r + 1) * 3 * w].iter().copied()));
         // Global 1 (its output u¹ feeds global 2).
-        dz.clear();
-        dz.extend((0..b).flat_map(|r| dxg2[r * 3 * w + 2 * w..(r + 1) * 3 * w].iter().copied()));
-        relu_mask(dz, &c.u1);
-        pgrad(&l[2], &c.xg1, dz, b);
-        l[2].backward_input(params, dz, b, 0.0, dxg1);
+        dz1.clear();
+        dz1.extend((0..b).flat_map(|r| dxg2[r * 3 * w + 2 * w..(r + 1) * 3 * w].iter().copied()));
+        relu_mask(dz1, u1);
+        let dz1: &'a [f32] = dz1;
+        emit(2, xg1, dz1, b);
+        l[2].backward_input(params, dz1, b, 0.0, dxg1);
         // Edge 2.
-        relu_mask(de2, &c.e2);
-        pgrad(&l[3], &c.e1, de2, b * ne);
+        relu_mask(de2, e2);
+        let de2: &'a [f32] = de2;
+        emit(3, e1, de2, b * ne);
         l[3].backward_input(params, de2, b * ne, 0.0, de1);
         self.aggregate_back(dxg1, Cols { cols: 2 * w, off: 0 }, ne, all_e, b, a_ge1, de1);
         self.aggregate_back(dxg1, Cols { cols: 2 * w, off: w }, nn, all_v, b, a_gv1, dv1);
         // Node 1.
-        relu_mask(dv1, &c.v1);
-        pgrad(&l[1], &c.xn1, dv1, b * nn);
+        relu_mask(dv1, v1);
+        let dv1: &'a [f32] = dv1;
+        emit(1, xn1, dv1, b * nn);
         l[1].backward_input(params, dv1, b * nn, 0.0, dxn1);
         let k1 = 2 * w + nin;
         self.aggregate_back(dxn1, Cols { cols: k1, off: 0 }, ne, inc, b, a_in1, de1);
         self.aggregate_back(dxn1, Cols { cols: k1, off: w }, ne, out, b, a_out1, de1);
         // Edge 1.
-        relu_mask(de1, &c.e1);
-        pgrad(&l[0], &c.xe, de1, b * ne);
+        relu_mask(de1, e1);
+        let de1: &'a [f32] = de1;
+        emit(0, xe, de1, b * ne);
         let Some(dx) = dx else { return };
         l[0].backward_input(params, de1, b * ne, 0.0, dxe);
         tmp.clear();

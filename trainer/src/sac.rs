@@ -109,6 +109,20 @@ impl Net {
 
     /// Backward pass of the last forward on `c` from `dout` (`b × output`).
     pub fn backward(&self, p: &[f32], c: &mut NetCache, dout: &[f32], grads: Option<&mut [f32]>, dx: Option<&mut Vec<f32>>) {
+        self.backward_split(p, c, dout, grads, dx, false);
+    }
+
+    /// [`Net::backward`]; a GN computes its parameter gradients on a second thread when
+    /// `split`, bit-identically ([`Gn::backward_split`]).
+    pub fn backward_split(
+        &self,
+        p: &[f32],
+        c: &mut NetCache,
+        dout: &[f32],
+        grads: Option<&mut [f32]>,
+        dx: Option<&mut Vec<f32>>,
+        split: bool,
+    ) {
         match self {
             Net::Mlp(m) => m.backward(p, &mut c.mlp, dout, grads, dx),
             Net::Gn(g) => {
@@ -123,7 +137,7 @@ impl Net {
                     col += hw;
                 }
                 let heads: Vec<&[f32]> = c.heads.iter().map(Vec::as_slice).collect();
-                g.backward(p, &mut c.gn, &heads, grads, dx);
+                g.backward_split(p, &mut c.gn, &heads, grads, dx, split);
             }
         }
     }
@@ -234,8 +248,10 @@ pub struct Sac {
     pub updates: u64,
     #[serde(skip)]
     s: Scratch,
-    /// Run the two critics' passes on two threads (results are bit-identical either way: each
-    /// critic's work is its own, and their outputs are combined in a fixed order).
+    /// Run an update on two threads: the two critics' passes side by side, the actor's two
+    /// forward passes side by side, the actor's backward chain beside its parameter gradients
+    /// (results are bit-identical either way: each piece of work is its own, writes only its
+    /// own outputs, and they are combined in a fixed order).
     #[serde(skip)]
     parallel: bool,
 }
@@ -251,7 +267,10 @@ struct CriticScratch {
 
 #[derive(Clone, Debug, Default)]
 struct Scratch {
+    /// The actor's pass on the observations (kept for its backward pass).
     actor: NetCache,
+    /// The actor's pass on the next observations (for the soft target).
+    next: NetCache,
     q: [CriticScratch; 2],
     qin: Vec<f32>,
     target: Vec<f32>,
@@ -318,8 +337,8 @@ impl Sac {
         self.critic.rebuild();
     }
 
-    /// Runs each update's two critics on `threads` threads (1 or 2; more are not used). The
-    /// updates are bit-identical whatever the setting; it is not saved with the learner.
+    /// Runs each update on `threads` threads (1 or 2; more are not used). The updates are
+    /// bit-identical whatever the setting; it is not saved with the learner.
     pub fn set_threads(&mut self, threads: usize) {
         self.parallel = threads >= 2;
     }
@@ -380,12 +399,17 @@ impl Sac {
     /// `a' ~ π(s')`, into the scratch (truncated transitions are stored with terminated = 0,
     /// so they bootstrap).
     fn soft_target(&mut self, batch: &Batch, rng: &mut impl Rng) {
+        self.actor.forward(&self.actor_p, &batch.next_obs, batch.len, &mut self.s.next);
+        self.soft_target_from_forward(batch, rng);
+    }
+
+    /// [`Sac::soft_target`] after the actor's pass on `batch.next_obs` is in `s.next`.
+    fn soft_target_from_forward(&mut self, batch: &Batch, rng: &mut impl Rng) {
         let b = batch.len;
         let (od, ad) = (batch.obs_dim, batch.act_dim);
         let (alpha, gamma) = (self.alpha(), self.cfg.gamma);
         let s = &mut self.s;
-        self.actor.forward(&self.actor_p, &batch.next_obs, b, &mut s.actor);
-        sample(&s.actor.out, b, &self.centre, &self.half, rng, &mut s.sampled);
+        sample(&s.next.out, b, &self.centre, &self.half, rng, &mut s.sampled);
         concat_rows(&batch.next_obs, od, &s.sampled.action, ad, b, &mut s.qin);
         let [q0, q1] = &mut s.q;
         let (critic, qin) = (&self.critic, &s.qin);
@@ -417,7 +441,9 @@ impl Sac {
     }
 
     /// Both critics' losses and gradients on `batch` against the scratch target, and (when
-    /// `step`) their Adam steps; returns (loss, mean Q) per critic.
+    /// `step`) their Adam steps and the Polyak averaging of their targets (the critics do not
+    /// change again in the update, and the targets are next read by the next update's soft
+    /// target); returns (loss, mean Q) per critic.
     fn critics_step(&mut self, batch: &Batch, step: bool) -> [(f32, f32); 2] {
         let b = batch.len;
         let s = &mut self.s;
@@ -425,13 +451,17 @@ impl Sac {
         let mut out = [(0.0, 0.0); 2];
         let [q0, q1] = &mut s.q;
         let [p0, p1] = &mut self.q_p;
+        let [t0, t1] = &mut self.q_target;
         let [o0, o1] = &mut self.opt_q;
         let [r0, r1] = &mut out;
-        let (critic, qin, target) = (&self.critic, &s.qin, &s.target);
-        both(self.parallel, [(p0, o0, q0, r0), (p1, o1, q1, r1)], |_, (p, opt, q, r)| {
+        let (critic, qin, target, tau) = (&self.critic, &s.qin, &s.target, self.cfg.tau);
+        both(self.parallel, [(p0, t0, o0, q0, r0), (p1, t1, o1, q1, r1)], |_, (p, t, opt, q, r)| {
             *r = Self::critic_grad(critic, p, qin, target, b, q);
             if step {
                 opt.step(p, &q.grads);
+                for (t, p) in t.iter_mut().zip(p.iter()) {
+                    *t += tau * (p - *t);
+                }
             }
         });
         out
@@ -441,10 +471,15 @@ impl Sac {
     /// with fresh ε from `rng`, and its gradient (left in the scratch); returns the loss (f64
     /// accumulation) and the mean log π.
     fn actor_grad(&mut self, obs: &[f32], b: usize, rng: &mut impl Rng) -> (f64, f32) {
+        self.actor.forward(&self.actor_p, obs, b, &mut self.s.actor);
+        self.actor_grad_from_forward(obs, b, rng)
+    }
+
+    /// [`Sac::actor_grad`] after the actor's pass on `obs` is in `s.actor`.
+    fn actor_grad_from_forward(&mut self, obs: &[f32], b: usize, rng: &mut impl Rng) -> (f64, f32) {
         let (od, ad) = (obs.len() / b.max(1), self.actions());
         let alpha = self.alpha();
         let s = &mut self.s;
-        self.actor.forward(&self.actor_p, obs, b, &mut s.actor);
         sample(&s.actor.out, b, &self.centre, &self.half, rng, &mut s.sampled);
         concat_rows(obs, od, &s.sampled.action, ad, b, &mut s.qin);
         let (critic, qin) = (&self.critic, &s.qin);
@@ -500,7 +535,7 @@ impl Sac {
         }
         s.grads.clear();
         s.grads.resize(self.actor_p.len(), 0.0);
-        self.actor.backward(&self.actor_p, &mut s.actor, &s.dout, Some(&mut s.grads), None);
+        self.actor.backward_split(&self.actor_p, &mut s.actor, &s.dout, Some(&mut s.grads), None, self.parallel);
         let mean_log_pi = (sm.log_pi.iter().map(|&l| f64::from(l)).sum::<f64>() / b as f64) as f32;
         (loss / b as f64, mean_log_pi)
     }
@@ -520,7 +555,7 @@ impl Sac {
         (loss, self.s.grads.clone())
     }
 
-    /// One SAC update on `batch`: critic step, actor step, temperature step, Polyak averaging;
+    /// One SAC update on `batch`: critic step, Polyak averaging, actor step, temperature step;
     /// `rng` draws the reparameterisation noise.
     pub fn update(&mut self, batch: &Batch, rng: &mut impl Rng) -> Losses {
         self.update_parts(batch, rng, true)
@@ -530,9 +565,14 @@ impl Sac {
     /// warm-up step otherwise: the actor's loss is still computed and reported).
     pub fn update_parts(&mut self, batch: &Batch, rng: &mut impl Rng, actor: bool) -> Losses {
         let mut losses = Losses { alpha: self.alpha(), ..Losses::default() };
-        self.soft_target(batch, rng);
+        // The actor is the same for both of its passes (it steps last), so they run side by
+        // side; the noise is still drawn in the same order (next observations first).
+        let s = &mut self.s;
+        let (net, p, b) = (&self.actor, &self.actor_p, batch.len);
+        both(self.parallel, [(&batch.next_obs, &mut s.next), (&batch.obs, &mut s.actor)], |_, (x, c)| net.forward(p, x, b, c));
+        self.soft_target_from_forward(batch, rng);
         [(losses.qf1, losses.qf1_values), (losses.qf2, losses.qf2_values)] = self.critics_step(batch, true);
-        let (actor_loss, mean_log_pi) = self.actor_grad(&batch.obs, batch.len, rng);
+        let (actor_loss, mean_log_pi) = self.actor_grad_from_forward(&batch.obs, batch.len, rng);
         if actor {
             self.opt_actor.step(&mut self.actor_p, &self.s.grads);
         }
@@ -549,13 +589,6 @@ impl Sac {
             self.log_alpha = la[0];
         }
 
-        // Polyak averaging of the targets.
-        let tau = self.cfg.tau;
-        for i in 0..2 {
-            for (t, p) in self.q_target[i].iter_mut().zip(&self.q_p[i]) {
-                *t += tau * (p - *t);
-            }
-        }
         self.updates += 1;
         losses
     }

@@ -124,6 +124,34 @@ fn graph_network_parameters_and_inputs() {
     }
 }
 
+/// The backward pass with its parameter gradients on a second thread gives the same bits as
+/// on one, for every aggregation, with and without the input gradient.
+#[test]
+fn graph_network_split_backward_is_bit_identical() {
+    for aggregation in [Aggregation::Sum, Aggregation::Mean, Aggregation::Max] {
+        let mut rng = Pcg64::seed_from_u64(12);
+        let net = Net::Gn(Gn::new(tree_spec(aggregation, vec![3, 2])));
+        let p = net.init(&mut rng);
+        let b = 7;
+        let x = randn(&mut rng, b * net.input(), 1.5);
+        let c = randn(&mut rng, b * net.output(), 1.0);
+        let run = |split: bool, with_dx: bool| {
+            let mut cache = gnrel_trainer::sac::NetCache::default();
+            net.forward(&p, &x, b, &mut cache);
+            let mut g = vec![0.25; p.len()];
+            let mut dx = Vec::new();
+            net.backward_split(&p, &mut cache, &c, Some(&mut g), with_dx.then_some(&mut dx), split);
+            (g.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), dx.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+        };
+        for with_dx in [false, true] {
+            let (one, two) = (run(false, with_dx), run(true, with_dx));
+            assert!(one.0.iter().any(|&v| v != 0.25f32.to_bits()), "{aggregation:?}: no gradient");
+            assert_eq!(one.1.is_empty(), !with_dx);
+            assert_eq!(one, two, "{aggregation:?}, input gradient {with_dx}");
+        }
+    }
+}
+
 /// Every layer's block of the GN gradient is checked on its own, so that a small layer's
 /// error cannot hide inside the norm of a big one.
 #[test]
