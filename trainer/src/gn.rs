@@ -355,25 +355,29 @@ impl Gn {
     ) {
         let s = &self.spec;
         let (w, ne, nn, ein, nin) = (s.width, s.senders.len(), s.nodes, s.edge_in, s.node_in);
-        let GnCache { b, xe, e1, xn1, v1, xg1, u1, e2, xn2, v2, xg2, u2, xh, arg, d, .. } = c;
-        let b = *b;
-        let (xe, e1, xn1, v1, xg1, u1, e2, xn2, v2, xg2, u2, xh): (
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-            &'a [f32],
-        ) = (xe, e1, xn1, v1, xg1, u1, e2, xn2, v2, xg2, u2, xh);
+        // The forward activations are only read (for as long as the parameter gradients may
+        // read them); the backward scratch is written.
+        let GnCache {
+            b,
+            ref xe,
+            ref e1,
+            ref xn1,
+            ref v1,
+            ref xg1,
+            ref u1,
+            ref e2,
+            ref xn2,
+            ref v2,
+            ref xg2,
+            ref u2,
+            ref xh,
+            ref arg,
+            ref mut d,
+            ..
+        } = *c;
         let l = &self.layers;
         let Groups { inc, out, all_e, all_v } = &self.groups;
-        let [a_in1, a_out1, a_ge1, a_gv1, a_in2, a_out2, a_ge2, a_gv2] = &*arg;
+        let [a_in1, a_out1, a_ge1, a_gv1, a_in2, a_out2, a_ge2, a_gv2] = arg;
         let [dxh, dz2, dz1, dxg2, de2, dv2, dxn2, dv1, dxg1, de1, dxn1, dxe, tmp] = d;
 
         // Heads.
