@@ -6,6 +6,8 @@
 # PyTorch CPU) on the same task, and the same SAC update in PyTorch (benches/python).
 #
 # usage: benches/train_sps.sh [ROUNDS] [STEPS]      (defaults 3 rounds of 3,000 steps)
+#        BASE_GNREL=/path/to/an/older/gnrel adds that build's GN run on 2 threads to every round
+#        (a baseline build side by side with this one)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -24,6 +26,11 @@ for r in $(seq "$rounds"); do
       --eval-every 0 --final-eval-episodes 1 --checkpoint-every 0 --log-every 250 --out "$out/$1-$2-$r" >/dev/null 2>&1
     echo "round $r gnrel train --arch $1 --threads $2: $(sps "$out/$1-$2-$r") env steps/s"
   done
+  if [ -n "${BASE_GNREL:-}" ]; then
+    "$BASE_GNREL" train --env half-cheetah --arch gn --width 32 --threads 2 --steps "$steps" --learning-starts "$starts" \
+      --eval-every 0 --final-eval-episodes 1 --checkpoint-every 0 --log-every 250 --out "$out/base-$r" >/dev/null 2>&1
+    echo "round $r baseline build (BASE_GNREL) --arch gn --threads 2: $(sps "$out/base-$r") env steps/s"
+  fi
   if [ -n "${SB3_PYTHON:-}" ]; then
     for t in 1 2; do echo "round $r $("$SB3_PYTHON" benches/python/sb3_sps.py HalfCheetah-v5 "$steps" "$starts" "$t" 2>/dev/null)"; done
     "$SB3_PYTHON" benches/python/torch_sac_update.py policies/half_cheetah.json --rounds 3 --updates 10 | sed "s/^/round $r /"
