@@ -202,9 +202,32 @@ pub(crate) fn dense_i8(w: &[u8], scales: &[u8], bias: Bias<'_>, cols: usize, xs:
         tile_i8::<8>(w, scales, cols, j0, xs, (sx, inv), y);
         j0 += 8;
     }
+    while j0 + 2 <= cols {
+        tile_i8::<2>(w, scales, cols, j0, xs, (sx, inv), y);
+        j0 += 2;
+    }
     while j0 < cols {
         tile_i8::<1>(w, scales, cols, j0, xs, (sx, inv), y);
         j0 += 1;
+    }
+}
+
+/// `libm::roundf(v) as i32` (half away from zero, saturating, NaN to 0), inline and without
+/// the call: `v as i32` truncates, and `v − trunc(v)` is exact (for |v| < 2²³ both are
+/// multiples of v's ulp and the difference is below 1; from 2²³ up v is an integer and the
+/// difference 0; beyond the i32 range the truncation saturates and so does the step).
+/// Tested equal to `roundf` on every 251st f32 bit pattern and on both sides of every
+/// half-integer to 70,000 (`runtime/tests/quant.rs`).
+#[inline(always)]
+pub fn round_to_i32(v: f32) -> i32 {
+    let t = v as i32;
+    let f = v - t as f32;
+    if f >= 0.5 {
+        t.saturating_add(1)
+    } else if f <= -0.5 {
+        t.saturating_sub(1)
+    } else {
+        t
     }
 }
 
@@ -214,7 +237,7 @@ fn tile_i8<const T: usize>(w: &[u8], scales: &[u8], cols: usize, j0: usize, xs: 
     let mut at = j0;
     for x in xs {
         for &xi in *x {
-            let q = libm::roundf(xi * inv).clamp(-32767.0, 32767.0) as i32;
+            let q = round_to_i32(xi * inv).clamp(-32767, 32767);
             if q != 0
                 && let Some(row) = w.get(at..at + T)
             {

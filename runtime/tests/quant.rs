@@ -267,3 +267,42 @@ fn int8_quantisation_is_idempotent() {
     assert_eq!(int8_scale(0.0), 0.0);
     assert_eq!(int8_code(1.0, 0.0), 0);
 }
+
+/// The int8 kernel's inline rounding of its inputs is `libm::roundf(v) as i32`, bit for bit:
+/// on every 251st f32 bit pattern (all exponents, both signs, NaNs and infinities among
+/// them), and on each side of every half-integer up to 70,000 (the kernel's inputs lie within
+/// ±32,767), where rounding goes wrong most easily.
+#[test]
+fn int8_input_rounding_is_roundf() {
+    use gnrel_runtime::kernel::round_to_i32;
+    let check = |v: f32| assert_eq!(round_to_i32(v), libm::roundf(v) as i32, "{v:e} ({:#010x})", v.to_bits());
+    for bits in (0..=u32::MAX).step_by(251) {
+        check(f32::from_bits(bits));
+    }
+    for n in 0..=70_000u32 {
+        for v in [n as f32, n as f32 + 0.5] {
+            for w in [v, f32::from_bits(v.to_bits() + 1), f32::from_bits(v.to_bits().saturating_sub(1))] {
+                check(w);
+                check(-w);
+            }
+        }
+    }
+    for v in [
+        0.499_999_97f32,
+        0.5,
+        1.5,
+        2.5,
+        8_388_607.5,
+        8_388_608.0,
+        2_147_483_500.0,
+        3e9,
+        f32::MAX,
+        f32::INFINITY,
+        f32::NAN,
+        f32::MIN_POSITIVE,
+        -0.0,
+    ] {
+        check(v);
+        check(-v);
+    }
+}
