@@ -387,13 +387,18 @@ impl Gn {
             emit(6 + h, xh, dh, b);
             l[6 + h].backward_input(params, dh, b, 1.0, dxh);
         }
+        // One layer below the heads: its output gradient masked by its ReLU output `y`, then,
+        // final, handed to `emit` and taken through the layer's weights into `out`.
+        let mut through = |i: usize, x: &'a [f32], dz: &'a mut Vec<f32>, y: &[f32], m: usize, out: &mut Vec<f32>| {
+            relu_mask(dz, y);
+            let dz: &'a [f32] = dz;
+            emit(i, x, dz, m);
+            l[i].backward_input(params, dz, m, 0.0, out);
+        };
         // Global 2.
         dz2.clear();
         dz2.extend((0..b).flat_map(|r| dxh[r * 3 * w + 2 * w..(r + 1) * 3 * w].iter().copied()));
-        relu_mask(dz2, u2);
-        let dz2: &'a [f32] = dz2;
-        emit(5, xg2, dz2, b);
-        l[5].backward_input(params, dz2, b, 0.0, dxg2);
+        through(5, xg2, dz2, u2, b, dxg2);
         // ρ(e²), ρ(v²) feed both the heads and global 2 (columns 0..2w of both inputs).
         for r in 0..b {
             for (a, g) in dxg2[r * 3 * w..r * 3 * w + 2 * w].iter_mut().zip(&dxh[r * 3 * w..r * 3 * w + 2 * w]) {
@@ -407,10 +412,7 @@ impl Gn {
         self.aggregate_back(dxg2, Cols { cols: 3 * w, off: 0 }, ne, all_e, b, a_ge2, de2);
         self.aggregate_back(dxg2, Cols { cols: 3 * w, off: w }, nn, all_v, b, a_gv2, dv2);
         // Node 2.
-        relu_mask(dv2, v2);
-        let dv2: &'a [f32] = dv2;
-        emit(4, xn2, dv2, b * nn);
-        l[4].backward_input(params, dv2, b * nn, 0.0, dxn2);
+        through(4, xn2, dv2, v2, b * nn, dxn2);
         self.aggregate_back(dxn2, Cols { cols: 3 * w, off: 0 }, ne, inc, b, a_in2, de2);
         self.aggregate_back(dxn2, Cols { cols: 3 * w, off: w }, ne, out, b, a_out2, de2);
         dv1.clear();
@@ -418,26 +420,17 @@ impl Gn {
         // Global 1 (its output u¹ feeds global 2).
         dz1.clear();
         dz1.extend((0..b).flat_map(|r| dxg2[r * 3 * w + 2 * w..(r + 1) * 3 * w].iter().copied()));
-        relu_mask(dz1, u1);
-        let dz1: &'a [f32] = dz1;
-        emit(2, xg1, dz1, b);
-        l[2].backward_input(params, dz1, b, 0.0, dxg1);
+        through(2, xg1, dz1, u1, b, dxg1);
         // Edge 2.
-        relu_mask(de2, e2);
-        let de2: &'a [f32] = de2;
-        emit(3, e1, de2, b * ne);
-        l[3].backward_input(params, de2, b * ne, 0.0, de1);
+        through(3, e1, de2, e2, b * ne, de1);
         self.aggregate_back(dxg1, Cols { cols: 2 * w, off: 0 }, ne, all_e, b, a_ge1, de1);
         self.aggregate_back(dxg1, Cols { cols: 2 * w, off: w }, nn, all_v, b, a_gv1, dv1);
         // Node 1.
-        relu_mask(dv1, v1);
-        let dv1: &'a [f32] = dv1;
-        emit(1, xn1, dv1, b * nn);
-        l[1].backward_input(params, dv1, b * nn, 0.0, dxn1);
+        through(1, xn1, dv1, v1, b * nn, dxn1);
         let k1 = 2 * w + nin;
         self.aggregate_back(dxn1, Cols { cols: k1, off: 0 }, ne, inc, b, a_in1, de1);
         self.aggregate_back(dxn1, Cols { cols: k1, off: w }, ne, out, b, a_out1, de1);
-        // Edge 1.
+        // Edge 1 (its input gradient only when asked for).
         relu_mask(de1, e1);
         let de1: &'a [f32] = de1;
         emit(0, xe, de1, b * ne);
