@@ -19,18 +19,15 @@ out="$(mktemp -d)"
 sps() { # median charts/SPS after learning starts of a run directory
   python3 -c "import json,sys; v=sorted(json.loads(l)['charts/SPS'] for l in open(sys.argv[1]) if 'charts/SPS' in l and json.loads(l)['step'] > $starts + 250); print(f'{v[len(v)//2]:.1f}')" "$1/curve.jsonl"
 }
+runs=("./target/release/gnrel gn 1" "./target/release/gnrel gn 2" "./target/release/gnrel mlp 2")
+[ -n "${BASE_GNREL:-}" ] && runs+=("$BASE_GNREL gn 2")
 for r in $(seq "$rounds"); do
-  for run in "gn 1" "gn 2" "mlp 2"; do
-    set -- $run
-    ./target/release/gnrel train --env half-cheetah --arch "$1" --width 32 --threads "$2" --steps "$steps" --learning-starts "$starts" \
-      --eval-every 0 --final-eval-episodes 1 --checkpoint-every 0 --log-every 250 --out "$out/$1-$2-$r" >/dev/null 2>&1
-    echo "round $r gnrel train --arch $1 --threads $2: $(sps "$out/$1-$2-$r") env steps/s"
+  for k in "${!runs[@]}"; do
+    set -- ${runs[$k]}
+    "$1" train --env half-cheetah --arch "$2" --width 32 --threads "$3" --steps "$steps" --learning-starts "$starts" \
+      --eval-every 0 --final-eval-episodes 1 --checkpoint-every 0 --log-every 250 --out "$out/$k-$r" >/dev/null 2>&1
+    echo "round $r $1 train --arch $2 --threads $3: $(sps "$out/$k-$r") env steps/s"
   done
-  if [ -n "${BASE_GNREL:-}" ]; then
-    "$BASE_GNREL" train --env half-cheetah --arch gn --width 32 --threads 2 --steps "$steps" --learning-starts "$starts" \
-      --eval-every 0 --final-eval-episodes 1 --checkpoint-every 0 --log-every 250 --out "$out/base-$r" >/dev/null 2>&1
-    echo "round $r baseline build (BASE_GNREL) --arch gn --threads 2: $(sps "$out/base-$r") env steps/s"
-  fi
   if [ -n "${SB3_PYTHON:-}" ]; then
     for t in 1 2; do echo "round $r $("$SB3_PYTHON" benches/python/sb3_sps.py HalfCheetah-v5 "$steps" "$starts" "$t" 2>/dev/null)"; done
     "$SB3_PYTHON" benches/python/torch_sac_update.py policies/half_cheetah.json --rounds 3 --updates 10 | sed "s/^/round $r /"
