@@ -182,8 +182,8 @@ fn same_inputs(
             a_max = a_max.max(e);
             a_sq += e * e;
         }
-        base.relevance(&wb, &mut rw, Rule::BlobEpsilon, &mut rb).map_err(runtime)?;
-        other.relevance(&wo, &mut rw, Rule::BlobEpsilon, &mut ro).map_err(runtime)?;
+        base.relevance_in(&wb, &mut rw, Rule::BlobEpsilon, &mut rb).map_err(runtime)?;
+        other.relevance_in(&wo, &mut rw, Rule::BlobEpsilon, &mut ro).map_err(runtime)?;
         let (mut scale, mut diff) = (0.0f64, 0.0f64);
         for a in 0..d.actions {
             let top = |r: &HostRelevance| (0..d.components).max_by(|&i, &j| r.get(a, i).abs().total_cmp(&r.get(a, j).abs()));

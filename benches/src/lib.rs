@@ -49,7 +49,8 @@ pub fn setup_humanoid(width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>,
     use rand::{Rng, SeedableRng};
     let xml = gnrel_models::sim::assets_dir().expect("assets (run scripts/setup.sh)").join("humanoid.xml");
     let model = gnrel_models::sim::load_xml(&xml).expect("humanoid.xml (run scripts/setup.sh)");
-    let graph = RobotGraph::from_model(&model, "Humanoid-v5", Robot::Ant.spec().obs).expect("humanoid graph");
+    let graph = RobotGraph::from_model(&model, "Humanoid-v5", Robot::Ant.spec().obs, gnrel_models::robot::ActionLayout::CTRL_RANGE, None)
+        .expect("humanoid graph");
     let weights = PolicyWeights::random(graph.topology(), width, Aggregation::Sum, seed);
     let dims = weights.dims();
     let blob: &'static [u8] = Box::leak(weights.to_blob().expect("blob").into_boxed_slice());

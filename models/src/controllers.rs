@@ -108,7 +108,7 @@ impl Controller for ExplainedRuntime<'_> {
     fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<(), RunError> {
         self.runtime.act(obs, action)?;
         let rt = &self.runtime;
-        rt.policy().relevance(rt.workspace(), &mut self.rw, self.rule, &mut self.rel)?;
+        rt.policy().relevance_in(rt.workspace(), &mut self.rw, self.rule, &mut self.rel)?;
         self.acc.add(&self.rel);
         Ok(())
     }

@@ -40,7 +40,7 @@
 //! slot (edge or node feature); [`RobotGraph::actions`] maps every action index to its
 //! actuator, the joint it drives and that joint's component.
 use crate::error::Error;
-use crate::robot::{ObsLayout, Robot};
+use crate::robot::{ActionCenter, ActionLayout, ObsLayout, Robot};
 use mujoco_rs::prelude::*;
 use serde::Serialize;
 
@@ -264,14 +264,22 @@ impl RobotGraph {
 
     /// The graph of `robot` on its compiled (possibly changed) model.
     pub fn of_robot(model: &MjModel, robot: Robot) -> Result<Self, Error> {
-        let mut g = Self::from_model(model, robot.id(), robot.spec().obs)?;
+        let spec = robot.spec();
+        let mut g = Self::from_model(model, robot.id(), spec.obs, spec.actions, spec.task.and_then(|t| t.keyframe))?;
         g.robot_file = robot.file_sha256();
         Ok(g)
     }
 
-    /// Builds the graph of a compiled model whose observation follows `layout`: the body tree,
-    /// the observation map, the components and the action map.
-    pub fn from_model(model: &MjModel, robot: &'static str, layout: ObsLayout) -> Result<Self, Error> {
+    /// Builds the graph of a compiled model whose observation follows `layout` and whose
+    /// actions follow `action_layout` (centered on `keyframe`'s controls where it says so): the
+    /// body tree, the observation map, the components and the action map.
+    pub fn from_model(
+        model: &MjModel,
+        robot: &'static str,
+        layout: ObsLayout,
+        action_layout: ActionLayout,
+        keyframe: Option<&str>,
+    ) -> Result<Self, Error> {
         let m = model.ffi();
         if (m.nbody as usize) < 2 {
             return Err(Error::UnsupportedModel("the model has no body besides the world".into()));
@@ -291,7 +299,8 @@ impl RobotGraph {
         let node_width = if layout.goal { 3 } else { per_body.iter().copied().max().unwrap_or(0).max(cfrc_width) };
         let obs = obs_map(model, layout, &nodes, &edges, q_slots, &sensors)?;
         let (components, obs) = assign_components(layout, &mut nodes, obs);
-        let actions = if layout.joints.is_empty() { action_map(model, &nodes)? } else { servo_map(layout, &nodes, &edges) };
+        let actions =
+            if layout.joints.is_empty() { action_map(model, &nodes, action_layout, keyframe)? } else { servo_map(layout, &nodes, &edges) };
         Ok(RobotGraph {
             robot,
             nodes,
@@ -309,7 +318,7 @@ impl RobotGraph {
     /// Whether the graph fits the host runtime's capacities ([`gnrel_runtime::host`]); what
     /// does not, named with the capacity, if not.
     pub fn fits_runtime(&self) -> Result<(), String> {
-        use gnrel_runtime::host::{MAX_ACTIONS, MAX_EDGES, MAX_FEATURES, MAX_NODES};
+        use gnrel_runtime::host::{MAX_ACTIONS, MAX_EDGES, MAX_FEATURES, MAX_NODES, MAX_OBS};
         let checks = [
             ("bodies (graph nodes, the world included)", self.nodes.len(), MAX_NODES, "MAX_NODES"),
             ("links (graph edges)", self.edges.len(), MAX_EDGES, "MAX_EDGES"),
@@ -317,6 +326,7 @@ impl RobotGraph {
             ("features per node (contact forces and sensors of one body)", self.node_width, MAX_FEATURES, "MAX_FEATURES"),
             ("actuators (action elements)", self.actions.len(), MAX_ACTIONS, "MAX_ACTIONS"),
             ("components", self.components.len(), MAX_NODES, "MAX_NODES"),
+            ("observation elements", self.obs.len(), MAX_OBS, "MAX_OBS"),
         ];
         for (what, n, cap, name) in checks {
             if n > cap {
@@ -670,12 +680,39 @@ fn servo_map(layout: ObsLayout, nodes: &[Node], edges: &[Edge]) -> Vec<ActionMap
         .collect()
 }
 
-/// Every actuator's joint, component, control range and gear.
-fn action_map(model: &MjModel, nodes: &[Node]) -> Result<Vec<ActionMap>, Error> {
+/// Every actuator's joint, component, action range and gear. An action spans the actuator's
+/// control range, or with a half-range `center ± half_range` clipped to it (the center: the
+/// control range's middle, or the keyframe's control).
+fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: Option<&str>) -> Result<Vec<ActionMap>, Error> {
     let nu = model.ffi().nu as usize;
     let (trn_type, trn_id) = (model.actuator_trntype(), model.actuator_trnid());
     let (ctrl_range, gear) = (model.actuator_ctrlrange(), model.actuator_gear());
     let jnt_body = model.jnt_bodyid();
+    let key_ctrl = match (layout.center, keyframe) {
+        (ActionCenter::Keyframe, Some(key)) => {
+            let k = model
+                .name_to_id(MjtObjBase::mjOBJ_KEY, key)
+                .ok_or_else(|| Error::UnsupportedModel(format!("the model has no keyframe '{key}'")))?;
+            Some(&model.key_ctrl()[k * nu..(k + 1) * nu])
+        }
+        (ActionCenter::Keyframe, None) => {
+            return Err(Error::UnsupportedModel("actions centered on a keyframe, but the task has none".into()));
+        }
+        (ActionCenter::CtrlRange, _) => None,
+    };
+    let range_of = |u: usize| -> Result<[f64; 2], Error> {
+        let [lo, hi] = ctrl_range[u];
+        let center = key_ctrl.map_or(0.5 * (lo + hi), |k| k[u]);
+        let Some(h) = layout.half_range else { return Ok([lo, hi]) };
+        let (a, b) = ((center - h).max(lo), (center + h).min(hi));
+        if a < b {
+            Ok([a, b])
+        } else {
+            Err(Error::UnsupportedModel(format!(
+                "actuator {u}: its action range {center} ± {h} lies outside its control range [{lo}, {hi}]"
+            )))
+        }
+    };
     let mut actions = Vec::with_capacity(nu);
     for u in 0..nu {
         if trn_type[u] != MjtTrn::mjTRN_JOINT {
@@ -690,7 +727,7 @@ fn action_map(model: &MjModel, nodes: &[Node]) -> Result<Vec<ActionMap>, Error> 
             actuator: name_or(model, MjtObjBase::mjOBJ_ACTUATOR, u, || joint_name.clone()),
             joint: joint_name,
             component,
-            ctrl_range: ctrl_range[u],
+            ctrl_range: range_of(u)?,
             gear: gear[u][0],
         });
     }

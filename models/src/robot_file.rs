@@ -36,9 +36,9 @@
 //! [components]                    # optional: body name = component name
 //! torso = "body"
 //! ```
-use crate::env::{ContactCost, Forward, Health, HealthRange, Noise, Position, StateRef, Task};
+use crate::env::{ContactCost, CtrlCostOf, Forward, Health, HealthRange, Noise, Position, StateRef, Task};
 use crate::error::Error;
-use crate::robot::{Assets, Mjcf, ObsLayout, Robot, RobotSpec, Source};
+use crate::robot::{ActionCenter, ActionLayout, Assets, Mjcf, ObsLayout, Robot, RobotSpec, Source};
 use mujoco_rs::prelude::MjtObjBase;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -86,8 +86,16 @@ struct File {
     robot: RobotTable,
     task: TaskTable,
     observation: ObsTable,
+    actions: Option<ActionsTable>,
     #[serde(default)]
     components: BTreeMap<String, String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ActionsTable {
+    center: Option<String>,
+    half_range: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -104,6 +112,7 @@ struct TaskTable {
     template: String,
     frame_skip: usize,
     episode_steps: usize,
+    keyframe: Option<String>,
     forward_reward: ForwardTable,
     ctrl_cost: CtrlTable,
     contact_cost: Option<ContactTable>,
@@ -122,6 +131,7 @@ struct ForwardTable {
 #[serde(deny_unknown_fields)]
 struct CtrlTable {
     weight: f64,
+    of: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -276,11 +286,49 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
     if !(n.scale.is_finite() && (0.0..=10.0).contains(&n.scale)) {
         return Err(no("task.reset_noise.scale", format!("{} is not in [0, 10]", n.scale)));
     }
+    let ctrl_cost_of = match t.ctrl_cost.of.as_deref() {
+        None | Some("ctrl") => CtrlCostOf::Ctrl,
+        Some("offset") => CtrlCostOf::Offset,
+        Some(other) => {
+            return Err(no(
+                "task.ctrl_cost.of",
+                format!("'{other}': expected ctrl (Σ ctrl², gymnasium's) or offset (Σ (ctrl − the action's center)²)"),
+            ));
+        }
+    };
+    let keyframe = match &t.keyframe {
+        None => None,
+        Some(k) if k.is_empty() || k.len() > 64 || k.chars().any(char::is_control) => {
+            return Err(no("task.keyframe", format!("{k:?}: a keyframe's name (1–64 characters)")));
+        }
+        Some(k) => Some(leak(k)),
+    };
+    let actions = match &file.actions {
+        None => ActionLayout::CTRL_RANGE,
+        Some(a) => {
+            let center = match a.center.as_deref() {
+                None | Some("ctrlrange") => ActionCenter::CtrlRange,
+                Some("keyframe") if keyframe.is_some() => ActionCenter::Keyframe,
+                Some("keyframe") => {
+                    return Err(no("actions.center", "'keyframe' needs task.keyframe (the keyframe whose controls are the centers)".into()));
+                }
+                Some(other) => return Err(no("actions.center", format!("'{other}': expected ctrlrange or keyframe"))),
+            };
+            if let Some(h) = a.half_range
+                && !(h.is_finite() && h > 0.0 && h <= 1e6)
+            {
+                return Err(no("actions.half_range", format!("{h} is not a finite half-range in (0, 1e6]")));
+            }
+            ActionLayout { center, half_range: a.half_range }
+        }
+    };
     let task = Task {
         frame_skip: t.frame_skip,
         episode_steps: t.episode_steps,
         forward,
         ctrl_cost_weight,
+        ctrl_cost_of,
+        keyframe,
         contact_cost,
         reset_noise_scale: n.scale,
         qpos_noise: noise(&n.qpos).map_err(|why| no("task.reset_noise.qpos", why))?,
@@ -323,7 +371,7 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
         goal: false,
         rename: Box::leak(rename.into_boxed_slice()),
     };
-    Ok(RobotSpec { robot, id: leak(&r.name), alias: leak(&alias), mjcf, obs, task: Some(task), source })
+    Ok(RobotSpec { robot, id: leak(&r.name), alias: leak(&alias), mjcf, obs, actions, task: Some(task), source })
 }
 
 fn interval(key: &str, [lo, hi]: [f64; 2], path: &Path) -> Result<(f64, f64), Error> {
@@ -346,6 +394,9 @@ fn mjcf_of(text: &str, path: &Path) -> Result<Mjcf, String> {
     }
     if let Some(rest) = text.strip_prefix("gymnasium-robotics:") {
         return package(rest, Assets::Robotics);
+    }
+    if let Some(rest) = text.strip_prefix("menagerie:") {
+        return package(rest, Assets::Menagerie);
     }
     if text.is_empty() {
         return Err("empty: the MJCF file's path, relative to the robot file (or gymnasium:FILE)".into());
@@ -372,10 +423,18 @@ fn state_ref(text: &str) -> Result<StateRef, String> {
     if let Some(from) = text.strip_prefix("state[").and_then(|r| r.strip_suffix(":]")) {
         return from.parse().map(|from| StateRef::State { from }).map_err(|_| format!("'{text}': expected state[INDEX:]"));
     }
+    if let Some(name) = text.strip_prefix("height:") {
+        return if name.is_empty() { Err("height: needs a body name".into()) } else { Ok(StateRef::Height(leak(name))) };
+    }
+    if let Some(name) = text.strip_prefix("upright:") {
+        return if name.is_empty() { Err("upright: needs a body name".into()) } else { Ok(StateRef::Upright(leak(name))) };
+    }
     if let Some(name) = text.strip_prefix("joint:") {
         return if name.is_empty() { Err("joint: needs a joint name".into()) } else { Ok(StateRef::Joint(leak(name))) };
     }
-    index_of(text, "qpos").map(StateRef::Qpos).ok_or_else(|| format!("'{text}': expected qpos[INDEX], joint:NAME or state[INDEX:]"))
+    index_of(text, "qpos")
+        .map(StateRef::Qpos)
+        .ok_or_else(|| format!("'{text}': expected qpos[INDEX], joint:NAME, state[INDEX:], height:BODY or upright:BODY"))
 }
 
 /// The task with every `joint:NAME` replaced by its qpos index; the key and why of the first
@@ -463,11 +522,20 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
                 StateRef::Qpos(q) => (q >= nq).then(|| format!("qpos[{q}]: the model has {nq} qpos coordinates")),
                 StateRef::Joint(_) => None,
                 StateRef::State { from } => (from >= nq + nv).then(|| format!("state[{from}:]: the state has {} elements", nq + nv)),
+                StateRef::Height(b) | StateRef::Upright(b) => model
+                    .name_to_id(MjtObjBase::mjOBJ_BODY, b)
+                    .is_none_or(|id| id == 0)
+                    .then(|| format!("the model has no body '{b}' (besides the world)")),
             };
             if let Some(why) = bad {
                 return Err(no(&format!("task.healthy.ranges[{i}].of"), why));
             }
         }
+    }
+    if let Some(key) = task.keyframe
+        && model.name_to_id(MjtObjBase::mjOBJ_KEY, key).is_none()
+    {
+        return Err(no("task.keyframe", format!("the model has no keyframe '{key}'")));
     }
     for (i, s) in spec.obs.sensors.iter().enumerate() {
         if model.name_to_id(MjtObjBase::mjOBJ_SENSOR, s).is_none() {
@@ -479,7 +547,7 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
             return Err(no(&format!("components.{body}"), format!("the model has no body '{body}' (besides the world)")));
         }
     }
-    let graph = crate::graph::RobotGraph::from_model(&model, spec.id, spec.obs).map_err(|e| {
+    let graph = crate::graph::RobotGraph::from_model(&model, spec.id, spec.obs, spec.actions, task.keyframe).map_err(|e| {
         let key = match &e {
             Error::UnsupportedModel(w) if w.contains("actuator") => "robot.mjcf (actuators)",
             Error::UnsupportedModel(w) if w.contains("sensor") => "observation.sensors",

@@ -42,6 +42,14 @@ pub fn robotics_assets_dir() -> Result<PathBuf, Error> {
     asset_dir("GNREL_ROBOTICS_ASSETS_DIR", option_env!("GNREL_ROBOTICS_ASSETS_DIR"), "fetch/reach.xml", "gymnasium-robotics")
 }
 
+/// Directory holding MuJoCo Menagerie's robots, one directory each (`unitree_go1/`,
+/// `franka_emika_panda/`, `unitree_h1/`, …): `$GNREL_MENAGERIE_DIR` at run time if set, else the
+/// one baked in at build time (`.mujoco/menagerie`, which `scripts/setup.sh` fills with links
+/// into the pinned asset wheels).
+pub fn menagerie_dir() -> Result<PathBuf, Error> {
+    asset_dir("GNREL_MENAGERIE_DIR", option_env!("GNREL_MENAGERIE_DIR"), "unitree_go1/go1.xml", "MuJoCo Menagerie")
+}
+
 /// Path of a robot's MJCF file.
 pub fn model_path(robot: Robot) -> Result<PathBuf, Error> {
     mjcf_path(robot.spec().mjcf)
@@ -53,6 +61,7 @@ pub fn mjcf_path(mjcf: crate::robot::Mjcf) -> Result<PathBuf, Error> {
     match mjcf {
         Mjcf::Package { assets: Assets::Gymnasium, file } => Ok(assets_dir()?.join(file)),
         Mjcf::Package { assets: Assets::Robotics, file } => Ok(robotics_assets_dir()?.join(file)),
+        Mjcf::Package { assets: Assets::Menagerie, file } => Ok(menagerie_dir()?.join(file)),
         Mjcf::Path(path) => Ok(path.to_owned()),
     }
 }

@@ -107,23 +107,25 @@ enum Resolved {
     AlphaBeta { alpha: f32, beta: f32 },
 }
 
-/// The scratch of one relevance pass, for a policy of capacity `<N, E, W, F, A>`: the
-/// accumulated factors `c` of every edge, node and global unit, the transposed products'
-/// outputs and the per-layer factors, each an `A`-lane vector (one lane per action, so that
-/// every action's relevance goes down the graph in the same vector instructions).
+/// The scratch of one relevance pass, for a policy of capacity `<N, E, W, F, _>`, with `L`
+/// lanes: the accumulated factors `c` of every edge, node and global unit, the transposed
+/// products' outputs and the per-layer factors, each an `L`-lane vector (one lane per action,
+/// so that `L` actions' relevance goes down the graph in the same vector instructions; a robot
+/// of more actions takes `⌈actions / L⌉` passes). A board sized for one robot takes `L` = its
+/// action capacity; the host takes [`crate::host::RELEVANCE_LANES`].
 /// Caller-owned (`const fn new`, may be a `static`), and needed only by a robot that computes
-/// relevance. RAM: [`RelevanceWorkspace::BYTES`] = `4·(A·(W·(E + N + 7) + F) + 2W) + 2W + 8`
+/// relevance. RAM: [`RelevanceWorkspace::BYTES`] = `4·(L·(W·(E + N + 7) + F) + 2W) + 2W + 8`
 /// bytes — 34,584 for HalfCheetah at width 64, 17,368 at width 32 (checked in `tests/ram.rs`).
 #[derive(Clone)]
-pub struct RelevanceWorkspace<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> {
+pub struct RelevanceWorkspace<const N: usize, const E: usize, const W: usize, const F: usize, const L: usize> {
     /// Accumulated `c` of every edge / node / global unit, per action lane.
-    ce: [[[f32; A]; W]; E],
-    cv: [[[f32; A]; W]; N],
-    cu: [[f32; A]; W],
+    ce: [[[f32; L]; W]; E],
+    cv: [[[f32; L]; W]; N],
+    cu: [[f32; L]; W],
     /// The transposed product's output, per input segment of a layer.
-    tmp: [[[f32; A]; W]; 3],
-    raw: [[f32; A]; F],
-    scratch: Scratch<W, A>,
+    tmp: [[[f32; L]; W]; 3],
+    raw: [[f32; L]; F],
+    scratch: Scratch<W, L>,
 }
 
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Default for RelevanceWorkspace<N, E, W, F, A> {
@@ -150,7 +152,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
 }
 
 /// The output of one relevance call, for a policy of capacity `<N, E, _, F, A>`: RAM
-/// [`Relevance::BYTES`] = `4·A·(N + F·(E + N) + 3)` bytes + 2 words (2,440 bytes for
+/// [`Relevance::BYTES`] = `4·A·(N + F·(E + N) + 3)` bytes + 6 words (2,472 bytes for
 /// HalfCheetah).
 #[derive(Clone, Debug)]
 pub struct Relevance<const N: usize, const E: usize, const F: usize, const A: usize> {
@@ -161,6 +163,9 @@ pub struct Relevance<const N: usize, const E: usize, const F: usize, const A: us
     pub(crate) mu: [f32; A],
     pub(crate) actions: usize,
     pub(crate) components: usize,
+    /// The live shape of `xe` and `xv` (edges, edge features, nodes, node features): what the
+    /// last pass wrote; the getters read nothing outside it.
+    pub(crate) inputs: [usize; 4],
 }
 
 impl<const N: usize, const E: usize, const F: usize, const A: usize> Default for Relevance<N, E, F, A> {
@@ -183,6 +188,7 @@ impl<const N: usize, const E: usize, const F: usize, const A: usize> Relevance<N
             mu: [0.0; A],
             actions: 0,
             components: 0,
+            inputs: [0; 4],
         }
     }
     /// Number of action rows.
@@ -199,26 +205,34 @@ impl<const N: usize, const E: usize, const F: usize, const A: usize> Relevance<N
     }
     /// Row `action` of the matrix (`components()` entries).
     pub fn row(&self, action: usize) -> &[f32] {
-        self.matrix.get(action).map_or(&[], |r| &r[..self.components])
+        if action < self.actions { self.matrix.get(action).map_or(&[], |r| &r[..self.components.min(N)]) } else { &[] }
     }
     /// The seed `μ_action`.
     pub fn mu(&self, action: usize) -> f32 {
-        self.mu.get(action).copied().unwrap_or(0.0)
+        if action < self.actions { self.mu.get(action).copied().unwrap_or(0.0) } else { 0.0 }
     }
     /// Relevance absorbed by biases for `action`.
     pub fn absorbed_bias(&self, action: usize) -> f32 {
-        self.absorbed.get(action).map_or(0.0, |a| a[0])
+        if action < self.actions { self.absorbed.get(action).map_or(0.0, |a| a[0]) } else { 0.0 }
     }
     /// Relevance absorbed by the stabiliser (ε) or a side without contributions (αβ).
     pub fn absorbed_stabilizer(&self, action: usize) -> f32 {
-        self.absorbed.get(action).map_or(0.0, |a| a[1])
+        if action < self.actions { self.absorbed.get(action).map_or(0.0, |a| a[1]) } else { 0.0 }
     }
     /// Relevance of edge `edge`'s input feature `slot` for `action`.
     pub fn edge_input(&self, action: usize, edge: usize, slot: usize) -> f32 {
+        let [ne, fe, _, _] = self.inputs;
+        if action >= self.actions || edge >= ne || slot >= fe {
+            return 0.0;
+        }
         self.xe.get(action).and_then(|r| r.get(edge)).and_then(|r| r.get(slot)).copied().unwrap_or(0.0)
     }
     /// Relevance of node `node`'s input feature `slot` for `action`.
     pub fn node_input(&self, action: usize, node: usize, slot: usize) -> f32 {
+        let [_, _, nn, fv] = self.inputs;
+        if action >= self.actions || node >= nn || slot >= fv {
+            return 0.0;
+        }
         self.xv.get(action).and_then(|r| r.get(node)).and_then(|r| r.get(slot)).copied().unwrap_or(0.0)
     }
 }
@@ -445,13 +459,13 @@ fn times<const A: usize>(v: f32, c: &[f32; A]) -> [f32; A] {
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize> Policy<'_, N, E, W, F, A> {
     /// Hands node `i`'s incoming- and outgoing-aggregate `c` back to those edges.
     #[inline]
-    fn distribute_node(
+    fn distribute_node<const L: usize>(
         &self,
         i: usize,
-        (c_in, c_out): (&[[f32; A]; W], &[[f32; A]; W]),
+        (c_in, c_out): (&[[f32; L]; W], &[[f32; L]; W]),
         edges: &[[f32; W]],
         aggs: &[[f32; W]; 2],
-        ce: &mut [[[f32; A]; W]; E],
+        ce: &mut [[[f32; L]; W]; E],
     ) {
         let (send, recv, w) = (&self.senders, &self.receivers, self.dims.width);
         distribute(self.aggregation, c_in, edges, &aggs[0], |k| usize::from(recv[k]) == i, w, ce);
@@ -461,7 +475,8 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
     /// Computes the relevance of every component to every action for the observation of the
     /// last successful [`Policy::act`] on `ws`, with `rule`, into `out`.
     ///
-    /// `rw` is the pass's scratch (see [`RelevanceWorkspace`]); `ws` is only read.
+    /// `rw` is the pass's scratch (see [`RelevanceWorkspace`]), one lane per action of the
+    /// capacity; `ws` is only read. [`Policy::relevance_in`] takes a scratch of fewer lanes.
     pub fn relevance(
         &self,
         ws: &Workspace<N, E, W, F, A>,
@@ -469,31 +484,89 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         rule: Rule,
         out: &mut Relevance<N, E, F, A>,
     ) -> Result<(), RunError> {
+        self.relevance_in(ws, rw, rule, out)
+    }
+
+    /// [`Policy::relevance`] in a scratch of `L` lanes: the actions go down the graph `L` at a
+    /// time, one pass for a robot of at most `L` actions, `⌈actions / L⌉` otherwise (a host
+    /// whose action capacity is large keeps a small robot's pass as cheap as on a board sized for
+    /// it). Each action's lane is computed by the same operations in the same order whatever its
+    /// group, so the result does not depend on `L`.
+    pub fn relevance_in<const L: usize>(
+        &self,
+        ws: &Workspace<N, E, W, F, A>,
+        rw: &mut RelevanceWorkspace<N, E, W, F, L>,
+        rule: Rule,
+        out: &mut Relevance<N, E, F, A>,
+    ) -> Result<(), RunError> {
         self.check_ws(ws)?;
         let rule = rule.resolve(self.epsilon)?;
+        if L == 0 {
+            return Err(RunError::OverCapacity { what: "relevance lanes", value: 1, capacity: 0 });
+        }
         let d = self.dims;
-        let (ne, nn, w, na, fe, fv) = (d.edges, d.nodes, d.width, d.actions, d.edge_in, d.node_in);
-        let agg = self.aggregation;
-        out.xe = [[[0.0; F]; E]; A];
-        out.xv = [[[0.0; F]; N]; A];
-        out.absorbed = [[0.0; 2]; A];
+        let (ne, nn, na, fe, fv) = (d.edges, d.nodes, d.actions, d.edge_in, d.node_in);
         out.mu = ws.mu;
         out.actions = na;
         out.components = d.components;
+        out.inputs = [ne, fe, nn, fv];
+        let mut first = 0;
+        while first < na {
+            let mut absorbed = [[0.0f32; 2]; L];
+            self.relevance_lanes(ws, rw, rule, first, &mut absorbed, out);
+            for (l, ab) in absorbed.iter().enumerate().take(na - first) {
+                if let Some(o) = out.absorbed.get_mut(first + l) {
+                    *o = *ab;
+                }
+            }
+            first += L;
+        }
+
+        // Per-component sums over each component's observation features.
+        for row in out.matrix.iter_mut().take(na) {
+            row.fill(0.0);
+        }
+        for i in 0..d.obs {
+            let c = self.obs_component.get(i);
+            for a in 0..na {
+                let r = self.obs_relevance(out, a, i);
+                if let Some(cell) = out.matrix[a].get_mut(c) {
+                    *cell += r;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// One group of the relevance pass: actions `first..first + L` (those that exist) in the
+    /// `L` lanes of `rw`, their input relevance into `out.xe` and `out.xv`, what biases and the
+    /// stabiliser absorb into `ab`.
+    fn relevance_lanes<const L: usize>(
+        &self,
+        ws: &Workspace<N, E, W, F, A>,
+        rw: &mut RelevanceWorkspace<N, E, W, F, L>,
+        rule: Resolved,
+        first: usize,
+        ab: &mut [[f32; 2]; L],
+        out: &mut Relevance<N, E, F, A>,
+    ) {
+        let d = self.dims;
+        let (ne, nn, w, na, fe, fv) = (d.edges, d.nodes, d.width, d.actions, d.edge_in, d.node_in);
+        let lanes = L.min(na.saturating_sub(first));
+        let agg = self.aggregation;
         // Only the live rows are read; zeroing the whole capacity would cost more than the pass
         // at small widths.
         for c in rw.ce.iter_mut().take(ne).chain(rw.cv.iter_mut().take(nn)) {
-            c[..w.min(W)].fill([0.0; A]);
+            c[..w.min(W)].fill([0.0; L]);
         }
-        let ab = &mut out.absorbed;
 
-        // Mean head: seed μ_a on output a only (lane a of unit a).
+        // Mean head: seed μ_a on output a only (lane a − first of unit a).
         let b = Back::new(rule, &self.layers[id::MEAN], 0, na);
         let mu = ws.mu;
         let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]];
         let seed = |j: usize| {
-            let mut r = [0.0f32; A];
-            if let (Some(r), Some(&m)) = (r.get_mut(j), mu.get(j)) {
+            let mut r = [0.0f32; L];
+            if let (Some(r), Some(&m)) = (j.checked_sub(first).and_then(|l| r.get_mut(l)), mu.get(j)) {
                 *r = m;
             }
             r
@@ -562,9 +635,9 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             self.distribute_node(i, (t0, t1), &ws.e1[..ne], &ws.agg1[i], &mut rw.ce);
             if fv > 0 {
                 b.segment(&rw.scratch, 2 * w, xs[2], &mut rw.raw);
-                for (a, o) in out.xv.iter_mut().enumerate() {
+                for (l, o) in out.xv.iter_mut().skip(first).take(lanes).enumerate() {
                     for f in 0..fv {
-                        o[i][f] = ws.xv[i][f] * rw.raw[f][a];
+                        o[i][f] = ws.xv[i][f] * rw.raw[f][l];
                     }
                 }
             }
@@ -578,24 +651,11 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             let xs: [&[f32]; 1] = [&ws.xe[k][..fe]];
             b.seeds(&xs, |j| e1[j], |j| times(e1[j], &ce[j]), &mut rw.scratch, ab);
             b.segment(&rw.scratch, 0, xs[0], &mut rw.raw);
-            for (a, o) in out.xe.iter_mut().enumerate() {
+            for (l, o) in out.xe.iter_mut().skip(first).take(lanes).enumerate() {
                 for f in 0..fe {
-                    o[k][f] = ws.xe[k][f] * rw.raw[f][a];
+                    o[k][f] = ws.xe[k][f] * rw.raw[f][l];
                 }
             }
         }
-
-        // Per-component sums over each component's observation features.
-        out.matrix = [[0.0; N]; A];
-        for i in 0..d.obs {
-            let c = self.obs_component.get(i);
-            for a in 0..na {
-                let r = self.obs_relevance(out, a, i);
-                if let Some(cell) = out.matrix[a].get_mut(c) {
-                    *cell += r;
-                }
-            }
-        }
-        Ok(())
     }
 }

@@ -18,6 +18,6 @@ fn documented_ram_figures() {
     for (name, bytes) in figures {
         eprintln!("{name}: {bytes} B");
     }
-    assert_eq!(figures.map(|f| f.1)[..6], [17_856, 9_152, 34_584, 17_368, 2_440, 408]);
+    assert_eq!(figures.map(|f| f.1)[..6], [17_856, 9_152, 34_584, 17_368, 2_472, 408]);
     assert!(figures[6].1 < 2_800 && figures[7].1 < 5_000, "detector RAM");
 }

@@ -1,9 +1,10 @@
 """Replay given start states and actions in gymnasium; print what gymnasium returns.
 
-stdin:  {"env": "HalfCheetah-v5", "episodes": [{"qpos": [...], "qvel": [...], "actions": [[...], ...]}]}
+stdin:  {"env": "HalfCheetah-v5", "kwargs": {...}, "episodes": [{"qpos": [...], "qvel": [...], "actions": [[...], ...]}]}
 stdout: {"episodes": [{"obs0": [...], "steps": [{"obs", "reward", "terms", "terminated", "truncated"}]}]}
 
-Each episode is gymnasium.make(env) -> reset(seed=0) -> unwrapped.set_state(qpos, qvel), then
+Each episode is gymnasium.make(env, **kwargs) (kwargs optional: e.g. Ant-v5 with xml_file set to
+another robot, gymnasium's "Load custom quadruped robot environments") -> reset(seed=0) -> unwrapped.set_state(qpos, qvel), then
 one env.step per action (stepping on after termination, to compare the dynamics further).
 """
 import json
@@ -15,7 +16,10 @@ import numpy as np
 
 warnings.filterwarnings("ignore")
 req = json.load(sys.stdin)
-env = gymnasium.make(req["env"])
+kwargs = req.get("kwargs", {})
+if "healthy_z_range" in kwargs:
+    kwargs["healthy_z_range"] = tuple(kwargs["healthy_z_range"])
+env = gymnasium.make(req["env"], **kwargs)
 out = []
 for ep in req["episodes"]:
     env.reset(seed=0)

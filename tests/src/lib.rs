@@ -55,6 +55,16 @@ pub fn crawler() -> gnrel_models::robot::Robot {
     gnrel_models::robot::Robot::load(&file).expect("the example robot file loads")
 }
 
+/// A path in the repository.
+pub fn repo_path(relative: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(relative)
+}
+
+/// A robot file of the repository (`examples/robots/…`), loaded.
+pub fn robot_file(relative: &str) -> gnrel_models::robot::Robot {
+    gnrel_models::robot::Robot::load(&repo_path(relative)).unwrap_or_else(|e| panic!("{relative} loads: {e}"))
+}
+
 /// The reference model (f64) of an exported policy: the same weights, topology and maps.
 pub fn host_model(p: &gnrel_reference::PolicyWeights) -> gnrel_reference::GnPolicy {
     gnrel_reference::GnPolicy::new(p)

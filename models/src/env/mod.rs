@@ -9,7 +9,8 @@
 //! `tests/`):
 //!
 //! * **reset**: `mj_resetData`, then qpos = `qpos0` + noise, qvel = 0 + noise (distribution
-//!   per environment), then `mj_forward`. The random streams differ from numpy's; the
+//!   per environment), then `mj_forward`; a task with a keyframe starts from the keyframe's
+//!   qpos and qvel instead, and its controls (a servo's home targets) are set. The random streams differ from numpy's; the
 //!   distributions and scales are the same.
 //! * **step**: `ctrl ← action` (unclipped: MuJoCo clamps to `ctrlrange` internally, the
 //!   control cost uses the action as given), `frame_skip` × `mj_step`, then the observation,
@@ -90,6 +91,32 @@ pub enum StateRef {
         /// The first element.
         from: usize,
     },
+    /// The height of a body's frame, `xpos[body].z` (m): a trunk that must stay up.
+    Height(&'static str),
+    /// How upright a body is: the world-z component of its z axis, `xmat[body][8]` (1 upright,
+    /// 0 on its side, −1 upside down).
+    Upright(&'static str),
+}
+
+impl StateRef {
+    /// The body a height or uprightness range reads.
+    pub fn body(&self) -> Option<&'static str> {
+        match *self {
+            StateRef::Height(b) | StateRef::Upright(b) => Some(b),
+            _ => None,
+        }
+    }
+}
+
+/// What the control cost `weight · Σ c²` squares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CtrlCostOf {
+    /// The control as commanded (gymnasium's `Σ action²`): torque units for a motor, target
+    /// angles for a position servo.
+    Ctrl,
+    /// The control's offset from its action's center (`robot::ActionLayout`): for a servo,
+    /// how far its target is from the home pose.
+    Offset,
 }
 
 /// One healthy range: `lo < x < hi` (open, Walker2d and Hopper) or `lo ≤ x ≤ hi` (closed,
@@ -137,6 +164,11 @@ pub struct Task {
     pub forward: Forward,
     /// Weight of the control cost `Σ a²`.
     pub ctrl_cost_weight: f64,
+    /// What the control cost squares.
+    pub ctrl_cost_of: CtrlCostOf,
+    /// The keyframe a reset starts from (its qpos, qvel and ctrl, then the reset noise);
+    /// `None`: the model's `qpos0` at rest, gymnasium's reset.
+    pub keyframe: Option<&'static str>,
     /// The contact cost, for robots that pay one.
     pub contact_cost: Option<ContactCost>,
     /// Scale of the reset noise.
@@ -319,6 +351,15 @@ pub struct Env {
     data: MjData<Arc<MjModel>>,
     rng: Pcg64,
     init_qpos: Vec<f64>,
+    /// The reset's qvel before noise (zeros, or the keyframe's).
+    init_qvel: Vec<f64>,
+    /// The controls a reset sets (the keyframe's servo targets); `None`: MuJoCo's zeros.
+    init_ctrl: Option<Vec<f64>>,
+    /// Each action's center, for a control cost of the offset from it.
+    action_center: Vec<f64>,
+    /// The body id of every healthy range that reads a body (height, uprightness), in range
+    /// order (`usize::MAX` for the others).
+    health_bodies: Vec<usize>,
     dt: f64,
     steps: usize,
     warnings_seen: i64,
@@ -372,9 +413,33 @@ impl Env {
         let graph = Arc::new(RobotGraph::of_robot(&model, robot)?);
         let dt = model.ffi().opt.timestep * frame_skip as f64;
         let data = MjData::new(model);
-        let init_qpos = match &dynamics {
-            Dynamics::Reach(arm, _) => arm.qpos.clone(),
-            Dynamics::Locomotion(_) => data.qpos().to_vec(),
+        let (nq, nv, nu) = (data.qpos().len(), data.qvel().len(), data.ctrl().len());
+        let (init_qpos, init_qvel, init_ctrl) = match &dynamics {
+            Dynamics::Reach(arm, _) => (arm.qpos.clone(), vec![0.0; nv], None),
+            Dynamics::Locomotion(Task { keyframe: Some(key), .. }) => {
+                let m = data.model();
+                let k = m
+                    .name_to_id(MjtObjBase::mjOBJ_KEY, key)
+                    .ok_or_else(|| Error::UnsupportedModel(format!("the model has no keyframe '{key}'")))?;
+                let at = |v: &[f64], n: usize| v[k * n..(k + 1) * n].to_vec();
+                (at(m.key_qpos(), nq), at(m.key_qvel(), nv), Some(at(m.key_ctrl(), nu)))
+            }
+            Dynamics::Locomotion(_) => (data.qpos().to_vec(), vec![0.0; nv], None),
+        };
+        let action_center = graph.actions.iter().map(|a| 0.5 * (a.ctrl_range[0] + a.ctrl_range[1])).collect();
+        let health_bodies = match &dynamics {
+            Dynamics::Locomotion(Task { health: Some(h), .. }) => h
+                .ranges
+                .iter()
+                .map(|r| match r.of.body() {
+                    None => Ok(usize::MAX),
+                    Some(b) => data
+                        .model()
+                        .name_to_id(MjtObjBase::mjOBJ_BODY, b)
+                        .ok_or_else(|| Error::UnsupportedModel(format!("the healthy range's body '{b}' is not in the model"))),
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+            _ => Vec::new(),
         };
         let layout = robot.spec().obs;
         let forward_body = match &dynamics {
@@ -404,6 +469,10 @@ impl Env {
             data,
             rng: Pcg64::seed_from_u64(seed),
             init_qpos,
+            init_qvel,
+            init_ctrl,
+            action_center,
+            health_bodies,
             dt,
             steps: 0,
             warnings_seen: 0,
@@ -488,10 +557,16 @@ impl Env {
             Noise::Uniform => rng.random_range(-scale..=scale),
         };
         let qpos: Vec<f64> = self.init_qpos.iter().map(|q| q + draw(task.qpos_noise)).collect();
-        let nv = self.data.qvel().len();
-        let qvel: Vec<f64> = (0..nv).map(|_| draw(task.vel_noise)).collect();
+        let qvel: Vec<f64> = self.init_qvel.iter().map(|v| v + draw(task.vel_noise)).collect();
         // Lengths come from the model itself, so this cannot fail.
-        self.reset_to(&qpos, &qvel).unwrap_or_default()
+        let obs = self.reset_to(&qpos, &qvel).unwrap_or_default();
+        if let Some(ctrl) = &self.init_ctrl {
+            // The keyframe's servo targets hold until the first action (what `mj_resetDataKeyframe`
+            // sets); the observation does not read controls.
+            self.data.ctrl_mut().copy_from_slice(ctrl);
+            self.data.forward();
+        }
+        obs
     }
 
     /// Resets to the given state exactly (`mj_resetData`, set, `mj_forward`); returns the
@@ -539,11 +614,14 @@ impl Env {
         if h.finite && !q.iter().chain(v).all(|x| x.is_finite()) {
             return false;
         }
-        h.ranges.iter().all(|r| match r.of {
+        let body = |i: usize| self.health_bodies.get(i).copied().filter(|&b| b < self.graph.nodes.len());
+        h.ranges.iter().enumerate().all(|(i, r)| match r.of {
             StateRef::Qpos(i) => r.holds(q[i]),
             // Resolved when the robot file is loaded (`Env::shifted` refuses a task with one).
             StateRef::Joint(_) => false,
             StateRef::State { from } => q.iter().chain(v).skip(from).all(|&x| r.holds(x)),
+            StateRef::Height(_) => body(i).is_some_and(|b| r.holds(self.data.xpos()[b][2])),
+            StateRef::Upright(_) => body(i).is_some_and(|b| r.holds(self.data.xmat()[b][8])),
         })
     }
 
@@ -583,7 +661,10 @@ impl Env {
         self.steps += 1;
         let x_after = self.forward_x(task.forward.of);
         let x_velocity = (x_after - x_before) / self.dt;
-        let squares: Vec<f64> = action.iter().map(|a| a * a).collect();
+        let squares: Vec<f64> = match task.ctrl_cost_of {
+            CtrlCostOf::Ctrl => action.iter().map(|a| a * a).collect(),
+            CtrlCostOf::Offset => action.iter().zip(&self.action_center).map(|(a, c)| (a - c) * (a - c)).collect(),
+        };
         let ctrl_cost = task.ctrl_cost_weight * numpy_sum(&squares);
         let contact_cost = task.contact_cost.map(|c| {
             let (lo, hi) = c.clip;

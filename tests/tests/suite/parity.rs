@@ -19,6 +19,11 @@ fn floats(v: &Value) -> Vec<f64> {
 }
 
 fn parity(robot: Robot) {
+    parity_with(robot, robot.id(), json!({}));
+}
+
+/// `robot` against gymnasium's `gym_env` made with `kwargs`.
+fn parity_with(robot: Robot, gym_env: &str, kwargs: Value) {
     let mut env = Env::new(robot, 7).expect("env");
     let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
     let mut episodes = Vec::new();
@@ -27,14 +32,16 @@ fn parity(robot: Robot) {
         env.reset();
         let (qpos, qvel) = (env.qpos().to_vec(), env.qvel().to_vec());
         // Actions a little outside the control range too: MuJoCo clamps, the cost does not.
-        let actions: Vec<Vec<f64>> =
-            (0..MAX_EPISODE_STEPS).map(|_| (0..env.action_dim()).map(|_| rng.random_range(-1.05..1.05)).collect()).collect();
+        let ranges: Vec<[f64; 2]> = env.graph().actions.iter().map(|a| a.ctrl_range).collect();
+        let actions: Vec<Vec<f64>> = (0..MAX_EPISODE_STEPS)
+            .map(|_| ranges.iter().map(|&[lo, hi]| rng.random_range(lo - 0.025 * (hi - lo)..hi + 0.025 * (hi - lo))).collect())
+            .collect();
         env.reset_to(&qpos, &qvel).expect("reset_to");
         let steps: Vec<_> = actions.iter().map(|a| env.step(a).expect("step")).collect();
         episodes.push(json!({ "qpos": qpos, "qvel": qvel, "actions": actions }));
         ours.push(steps);
     }
-    let gym = gnrel_tests::run_python("gym_replay.py", &json!({ "env": robot.id(), "episodes": episodes }));
+    let gym = gnrel_tests::run_python("gym_replay.py", &json!({ "env": gym_env, "kwargs": kwargs, "episodes": episodes }));
     let mut worst = 0.0f64;
     let mut terminations = 0;
     for (e, (steps, theirs)) in ours.iter().zip(gym["episodes"].as_array().expect("episodes")).enumerate() {
@@ -107,6 +114,32 @@ fn hopper_matches_gymnasium() {
 #[test]
 fn ant_matches_gymnasium() {
     parity(Robot::Ant);
+}
+
+/// MuJoCo Menagerie's Unitree Go1 from `examples/robots/menagerie/go1.toml` against gymnasium's
+/// own way of loading it (its tutorial "Load custom quadruped robot environments"): Ant-v5 with
+/// `xml_file` the Go1 scene and the tutorial's arguments. Twelve position servos, a free trunk,
+/// contact forces observed and costed, positions not excluded, frame skip 25.
+#[test]
+fn go1_matches_gymnasiums_tutorial() {
+    let file = gnrel_tests::repo_path("examples/robots/menagerie/go1.toml");
+    let robot = Robot::load(&file).expect("the Go1 robot file loads");
+    let xml = gnrel_models::sim::model_path(robot).expect("the Go1 scene");
+    let kwargs = json!({
+        "xml_file": xml.display().to_string(),
+        "forward_reward_weight": 1.0,
+        "ctrl_cost_weight": 0.05,
+        "contact_cost_weight": 5e-4,
+        "healthy_reward": 1.0,
+        "main_body": 1,
+        "healthy_z_range": [0.195, 0.75],
+        "include_cfrc_ext_in_observation": true,
+        "exclude_current_positions_from_observation": false,
+        "reset_noise_scale": 0.1,
+        "frame_skip": 25,
+        "max_episode_steps": 1000,
+    });
+    parity_with(robot, "Ant-v5", kwargs);
 }
 
 /// Swimmer-v5 from `robots/swimmer.toml`: the viscous fluid, no termination.
