@@ -610,6 +610,8 @@ impl FaultTableJson {
                     Mode::Noisy(_) => "noisy",
                     Mode::Biased(_) => "biased",
                     Mode::Weak(_) => "weak",
+                    Mode::Locked => "locked",
+                    Mode::Limp => "limp",
                 };
                 let strength = r.mode.strength().unwrap_or(0.0);
                 FaultTableRecord {

@@ -53,13 +53,25 @@ pub enum Error {
     /// A fault specification that does not parse.
     #[error(
         "invalid fault '{spec}': expected sensor:COMPONENT or actuator:ACTUATOR, optionally with a mode \
-         (sensor :occluded, :stuck, :noisy=SIGMA, :bias=B; actuator :blocked, :weak=K, :stuck; 0 <= SIGMA <= 100 and \
+         (sensor :occluded, :stuck, :noisy=SIGMA, :bias=B; actuator :blocked, :weak=K, :stuck, :locked, :limp; 0 <= SIGMA <= 100 and \
          -100 <= B <= 100 in units of the feature's nominal spread, 0 <= K <= 1), and optionally @STEP, the step of \
          the episode it starts at (default 0: from the first step)"
     )]
     BadFaultSpec {
         /// The text given.
         spec: String,
+    },
+    /// A fault mode the actuator's kind does not have (a blocked position servo).
+    #[error("invalid fault '{spec}': {actuator} is a {kind}: {why} (docs/faults.md, \"Actuator kinds\")")]
+    FaultModeRefused {
+        /// The text given.
+        spec: String,
+        /// The actuator.
+        actuator: String,
+        /// Its kind's name.
+        kind: &'static str,
+        /// Why the mode does not apply.
+        why: &'static str,
     },
     /// A `--shift` spec that does not parse or is out of range (`crate::shift`).
     #[error("bad shift {spec:?}: {why} (docs/faults.md, \"Domain shift\")")]

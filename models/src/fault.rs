@@ -12,9 +12,17 @@
 //! | `sensor:NAME:stuck` | [`Mode::Stuck`] | the features hold the value they read at the onset step |
 //! | `sensor:NAME:noisy=σ` | [`Mode::Noisy`] | each feature plus Gaussian noise of σ × that feature's nominal spread, fresh every step (0 ≤ σ ≤ 100) |
 //! | `sensor:NAME:bias=b` | [`Mode::Biased`] | each feature plus b × its nominal spread (\|b\| ≤ 100) |
-//! | `actuator:NAME` = `actuator:NAME:blocked` | [`Mode::Zero`] | control 0: a blocked joint no torque reaches (the thesis's actuator fault) |
-//! | `actuator:NAME:weak=k` | [`Mode::Weak`] | the commanded control × k (0 ≤ k ≤ 1) |
-//! | `actuator:NAME:stuck` | [`Mode::Stuck`] | the control holds the command of the onset step |
+//! | `actuator:NAME` = `actuator:NAME:blocked` | [`Mode::Zero`] | motors: control 0, a blocked joint no torque reaches (the thesis's actuator fault) |
+//! | `actuator:NAME:weak=k` | [`Mode::Weak`] | the force it gives × k (0 ≤ k ≤ 1): a motor's control × k, a servo's gain and bias × k |
+//! | `actuator:NAME:stuck` | [`Mode::Stuck`] | the control holds the command of the onset step (a servo: its target) |
+//! | `actuator:NAME:locked` | [`Mode::Locked`] | the joint seized where it was at the onset: its velocity 0 |
+//! | `actuator:NAME:limp` | [`Mode::Limp`] | no force at all (a power loss; a servo's gain and bias gone) |
+//!
+//! Which modes an actuator has depends on its kind ([`ActuatorKind`], docs/faults.md): a
+//! position servo has no `blocked` (a control of 0 is a target angle of 0, not a fault), an
+//! actuator with activation dynamics only `stuck` and `locked`, the Fetch arm's Rust servo the
+//! command-space modes. Weak and limp servos, and locked joints, act on the simulation in every
+//! physics step ([`crate::env::ActuatorFault`]); the other modes act on the command.
 //!
 //! `NAME` is a component ([`RobotGraph::components`]) for sensors and an actuator or the joint it
 //! drives for actuators. Step `t` of an episode is the `t`-th action (from 0): an onset `s` faults
@@ -24,7 +32,7 @@
 //! never altered, and the control cost is computed on the control actually applied.
 use crate::env::{Env, Step};
 use crate::error::Error;
-use crate::graph::RobotGraph;
+use crate::graph::{ActuatorKind, RobotGraph};
 pub use gnrel_runtime::{Fault, Mode};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -43,7 +51,7 @@ pub fn faulted_feature(mode: Mode, x: f64, spread: f64, held: f64, noise: &mut i
             x + sigma * spread * n
         }
         Mode::Biased(b) => x + b * spread,
-        Mode::Weak(_) => x,
+        Mode::Weak(_) | Mode::Locked | Mode::Limp => x,
     }
 }
 
@@ -54,7 +62,8 @@ pub fn faulted_command(mode: Mode, x: f64, first: f64) -> f64 {
         Mode::Zero => 0.0,
         Mode::Weak(k) => k * x,
         Mode::Stuck => first,
-        Mode::Noisy(_) | Mode::Biased(_) => x,
+        // Locked and limp act on the simulation, not on the command (`Env::set_actuator_fault`).
+        Mode::Noisy(_) | Mode::Biased(_) | Mode::Locked | Mode::Limp => x,
     }
 }
 
@@ -98,12 +107,42 @@ impl Injection {
         matches!(self.mode, Mode::Noisy(_) | Mode::Biased(_))
     }
 
-    /// Every mode of `fault`'s kind, each parametrised mode at [`SWEEP_STRENGTHS`]' three
-    /// strengths (so that the runtime can interpolate the strength a robot reports): sensors
-    /// occluded, stuck, noisy σ 0.25 / 0.5 / 1 spread, biased b 0.5 / 1 / 2 spreads; actuators
-    /// blocked, weak k 0.25 / 0.5 / 0.75, stuck.
-    pub fn sweep(fault: Fault) -> Vec<Injection> {
+    /// The thesis's fault of `fault` on `graph`: occluded sensors, a blocked motor; a servo
+    /// (which has no `blocked`) limp, an actuator with activation dynamics locked.
+    pub fn thesis(fault: Fault, graph: &RobotGraph) -> Self {
+        let mode = match fault {
+            Fault::Actuator(a) => match graph.actions.get(a).map(|x| x.kind) {
+                Some(ActuatorKind::Position | ActuatorKind::Velocity | ActuatorKind::General) => Mode::Limp,
+                Some(ActuatorKind::Dynamic) => Mode::Locked,
+                _ => Mode::Zero,
+            },
+            Fault::Sensor(_) => Mode::Zero,
+        };
+        Injection { fault, mode, onset: 0 }
+    }
+
+    /// Every mode of `fault`'s kind on `graph`, each parametrised mode at [`SWEEP_STRENGTHS`]'
+    /// three strengths (so that the runtime can interpolate the strength a robot reports):
+    /// sensors occluded, stuck, noisy σ 0.25 / 0.5 / 1 spread, biased b 0.5 / 1 / 2 spreads;
+    /// motors (and the Fetch arm's servo) blocked, weak k 0.25 / 0.5 / 0.75, stuck; servos and
+    /// general actuators limp, locked, weak k 0.25 / 0.5 / 0.75, stuck; an actuator with
+    /// activation dynamics locked and stuck.
+    pub fn sweep(fault: Fault, graph: &RobotGraph) -> Vec<Injection> {
+        let kind = match fault {
+            Fault::Actuator(a) => graph.actions.get(a).map(|x| x.kind),
+            Fault::Sensor(_) => None,
+        };
+        let servo = [
+            Mode::Limp,
+            Mode::Locked,
+            Mode::Weak(SWEEP_STRENGTHS.weak[0]),
+            Mode::Weak(SWEEP_STRENGTHS.weak[1]),
+            Mode::Weak(SWEEP_STRENGTHS.weak[2]),
+            Mode::Stuck,
+        ];
         let modes: &[Mode] = match fault {
+            Fault::Actuator(_) if matches!(kind, Some(ActuatorKind::Position | ActuatorKind::Velocity | ActuatorKind::General)) => &servo,
+            Fault::Actuator(_) if kind == Some(ActuatorKind::Dynamic) => &[Mode::Locked, Mode::Stuck],
             Fault::Sensor(_) => &[
                 Mode::Zero,
                 Mode::Stuck,
@@ -134,6 +173,8 @@ impl Injection {
             (_, Mode::Noisy(s)) => format!("noisy={s}"),
             (_, Mode::Biased(b)) => format!("bias={b}"),
             (_, Mode::Weak(k)) => format!("weak={k}"),
+            (_, Mode::Locked) => "locked".into(),
+            (_, Mode::Limp) => "limp".into(),
         }
     }
 }
@@ -178,14 +219,57 @@ pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
     };
     let value = |v: &str, ok: fn(f64) -> bool| v.parse::<f64>().ok().filter(|x| x.is_finite() && ok(*x)).ok_or_else(bad);
     let mode = match (fault, mode.map(|m| m.split_once('=').unwrap_or((m, "")))) {
+        (Fault::Actuator(_), None) => Injection::thesis(fault, graph).mode,
         (_, None) | (Fault::Sensor(_), Some(("occluded", ""))) | (Fault::Actuator(_), Some(("blocked", ""))) => Mode::Zero,
         (_, Some(("stuck", ""))) => Mode::Stuck,
         (Fault::Sensor(_), Some(("noisy", v))) => Mode::Noisy(value(v, |x| (0.0..=MAX_SPREADS).contains(&x))?),
         (Fault::Sensor(_), Some(("bias", v))) => Mode::Biased(value(v, |x| x.abs() <= MAX_SPREADS)?),
         (Fault::Actuator(_), Some(("weak", v))) => Mode::Weak(value(v, |x| (0.0..=1.0).contains(&x))?),
+        (Fault::Actuator(_), Some(("locked", ""))) => Mode::Locked,
+        (Fault::Actuator(_), Some(("limp", ""))) => Mode::Limp,
         _ => return Err(bad()),
     };
+    if let Fault::Actuator(a) = fault
+        && let Some(action) = graph.actions.get(a)
+        && let Some(why) = refused_mode(action.kind, mode)
+    {
+        return Err(Error::FaultModeRefused { spec: spec.to_owned(), actuator: action.actuator.clone(), kind: action.kind.name(), why });
+    }
     Ok(Injection { fault, mode, onset })
+}
+
+/// Why an actuator of `kind` has no `mode` (`None`: it has).
+fn refused_mode(kind: ActuatorKind, mode: Mode) -> Option<&'static str> {
+    use ActuatorKind as K;
+    match (kind, mode) {
+        (K::Position | K::Velocity | K::General | K::Dynamic, Mode::Zero) => {
+            Some("blocked is a motor's control of 0; a servo's control is a target, so use limp (no force) or locked (the joint seized)")
+        }
+        (K::Dynamic, Mode::Weak(_) | Mode::Limp) => {
+            Some("its force depends on its activation state, so only stuck and locked are simulated for it")
+        }
+        (K::TaskServo, Mode::Locked | Mode::Limp) => Some("the Fetch arm's joint servo takes blocked, weak and stuck"),
+        _ => None,
+    }
+}
+
+/// The fault `inj` acts on the simulation itself from step `t` (`None`: it acts on commands or
+/// readings, or not yet): a locked joint (seized at its coordinate now, `qpos`), a weakened or
+/// limp actuator of a kind whose force is its gain and bias.
+fn physical(inj: Injection, graph: &RobotGraph, qpos: &[f64]) -> Option<crate::env::ActuatorFault> {
+    let Fault::Actuator(a) = inj.fault else { return None };
+    let action = graph.actions.get(a)?;
+    let (qa, dof) = action.joint_adr;
+    let u = action.index?;
+    let servo = matches!(action.kind, ActuatorKind::Position | ActuatorKind::Velocity | ActuatorKind::General);
+    match inj.mode {
+        Mode::Locked => Some(crate::env::ActuatorFault::Locked { qpos: qa, dof, at: *qpos.get(qa)? }),
+        Mode::Limp if action.kind == ActuatorKind::Motor || servo => {
+            Some(crate::env::ActuatorFault::Force { actuator: u, qpos: qa, dof, k: 0.0 })
+        }
+        Mode::Weak(k) if servo => Some(crate::env::ActuatorFault::Force { actuator: u, qpos: qa, dof, k }),
+        _ => None,
+    }
 }
 
 /// The written form of `inj` (`sensor:NAME`, `actuator:NAME:weak=0.5`, …; an index out of range
@@ -322,7 +406,13 @@ impl FaultyEnv {
     pub fn step(&mut self, action: &[f64]) -> Result<(Step, Vec<f64>), Error> {
         let mut applied = action.to_vec();
         let t = self.t;
-        if let Some(Injection { fault: Fault::Actuator(a), mode, onset }) = self.injection
+        let acts_on_sim = self.injection.filter(|i| t >= i.onset).and_then(|i| physical(i, self.env.graph(), self.env.qpos()));
+        if let Some(fault) = acts_on_sim {
+            // Set once, at the onset: a locked joint seizes where it is then.
+            if self.env.actuator_fault().is_none() {
+                self.env.set_actuator_fault(Some(fault));
+            }
+        } else if let Some(Injection { fault: Fault::Actuator(a), mode, onset }) = self.injection
             && t >= onset
             && let Some(x) = applied.get_mut(a)
         {

@@ -207,6 +207,62 @@ pub struct ObsFeature {
     pub slot: Slot,
 }
 
+/// What kind of actuator an action element drives: what its control means and how it fails
+/// (docs/faults.md, "Actuator kinds").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum ActuatorKind {
+    /// Force = gain · control (`<motor>`, or `<general>` without a bias): the control is a
+    /// torque (or force) in gear units.
+    Motor,
+    /// A position servo (`<position>`, or `<general>` with bias `[0, −kp, −kv]`): force =
+    /// kp · (control − q) − kv · q̇, the control a target angle.
+    Position,
+    /// A velocity servo (`<velocity>`): force = kv · (control − q̇), the control a target
+    /// velocity.
+    Velocity,
+    /// Any other gain/bias actuator without activation dynamics: force = gain · control + bias,
+    /// gain and bias affine in the actuator's length and velocity.
+    General,
+    /// An actuator with activation dynamics (a filter, an integrator, a muscle): its force is
+    /// not a function of the state and control alone, so only `stuck` and `locked` apply.
+    Dynamic,
+    /// The Fetch arm's joint-space servo, written in Rust ([`crate::env::fetch`]): a target
+    /// offset per unit control.
+    TaskServo,
+}
+
+impl ActuatorKind {
+    /// The kind of actuator `u` of `model`.
+    pub fn of(model: &MjModel, u: usize) -> Self {
+        let (dyn_t, gain_t, bias_t) = (model.actuator_dyntype()[u], model.actuator_gaintype()[u], model.actuator_biastype()[u]);
+        let (g, b) = (model.actuator_gainprm()[u], model.actuator_biasprm()[u]);
+        if dyn_t != MjtDyn::mjDYN_NONE {
+            return ActuatorKind::Dynamic;
+        }
+        match (gain_t, bias_t) {
+            (MjtGain::mjGAIN_FIXED, MjtBias::mjBIAS_NONE) => ActuatorKind::Motor,
+            (MjtGain::mjGAIN_FIXED, MjtBias::mjBIAS_AFFINE) if b[0] == 0.0 && b[1] == -g[0] && g[0] != 0.0 => ActuatorKind::Position,
+            (MjtGain::mjGAIN_FIXED, MjtBias::mjBIAS_AFFINE) if b[0] == 0.0 && b[1] == 0.0 && b[2] == -g[0] && g[0] != 0.0 => {
+                ActuatorKind::Velocity
+            }
+            (MjtGain::mjGAIN_FIXED | MjtGain::mjGAIN_AFFINE, MjtBias::mjBIAS_NONE | MjtBias::mjBIAS_AFFINE) => ActuatorKind::General,
+            _ => ActuatorKind::Dynamic,
+        }
+    }
+
+    /// Its name as documented (`motor`, `position`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            ActuatorKind::Motor => "motor",
+            ActuatorKind::Position => "position servo",
+            ActuatorKind::Velocity => "velocity servo",
+            ActuatorKind::General => "general actuator",
+            ActuatorKind::Dynamic => "actuator with activation dynamics",
+            ActuatorKind::TaskServo => "joint servo",
+        }
+    }
+}
+
 /// One action element.
 #[derive(Clone, Debug, Serialize)]
 pub struct ActionMap {
@@ -221,6 +277,12 @@ pub struct ActionMap {
     /// Actuator gear: torque per unit control (a motor), or radians of servo target offset per
     /// unit control (the Fetch arm's joint servo).
     pub gear: f64,
+    /// What kind of actuator it is.
+    pub kind: ActuatorKind,
+    /// The MuJoCo actuator (`None` for the Fetch arm's Rust servo).
+    pub index: Option<usize>,
+    /// The qpos and qvel (dof) address of the joint it drives.
+    pub joint_adr: (usize, usize),
 }
 
 /// The graph view of a robot (see the module docs).
@@ -675,6 +737,9 @@ fn servo_map(layout: ObsLayout, nodes: &[Node], edges: &[Edge]) -> Vec<ActionMap
                 component: nodes[edge.receiver].component?,
                 ctrl_range: [-1.0, 1.0],
                 gear: crate::env::fetch::SERVO_STEP,
+                kind: ActuatorKind::TaskServo,
+                index: None,
+                joint_adr: edge.joints.iter().find(|j| j.name == *name).map_or((0, 0), |j| (j.qpos_adr, j.qvel_adr)),
             })
         })
         .collect()
@@ -729,6 +794,9 @@ fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: O
             component,
             ctrl_range: range_of(u)?,
             gear: gear[u][0],
+            kind: ActuatorKind::of(model, u),
+            index: Some(u),
+            joint_adr: (model.jnt_qposadr()[j] as usize, model.jnt_dofadr()[j] as usize),
         });
     }
     Ok(actions)

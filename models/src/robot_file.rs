@@ -310,7 +310,10 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
                 None | Some("ctrlrange") => ActionCenter::CtrlRange,
                 Some("keyframe") if keyframe.is_some() => ActionCenter::Keyframe,
                 Some("keyframe") => {
-                    return Err(no("actions.center", "'keyframe' needs task.keyframe (the keyframe whose controls are the centers)".into()));
+                    return Err(no(
+                        "actions.center",
+                        "'keyframe' needs task.keyframe (the keyframe whose controls are the centers)".into(),
+                    ));
                 }
                 Some(other) => return Err(no("actions.center", format!("'{other}': expected ctrlrange or keyframe"))),
             };

@@ -120,7 +120,7 @@ struct Point {
 /// A mode's strength on the worse-is-larger axis (module docs).
 fn weakness(mode: Mode) -> f32 {
     match mode {
-        Mode::Zero | Mode::Stuck => 0.0,
+        Mode::Zero | Mode::Stuck | Mode::Locked | Mode::Limp => 0.0,
         Mode::Noisy(s) => s as f32,
         Mode::Biased(b) => (b as f32).abs(),
         Mode::Weak(k) => 1.0 - k as f32,
@@ -189,7 +189,7 @@ fn from_table(table: &FaultTable<'_>, fault: Fault, mode: Mode) -> Option<(Point
     let (pts, n) = points(table, fault, mode);
     let pts = &pts[..n];
     let x = weakness(mode);
-    if matches!(mode, Mode::Zero | Mode::Stuck) {
+    if matches!(mode, Mode::Zero | Mode::Stuck | Mode::Locked | Mode::Limp) {
         return pts.first().map(|p| (*p, Source::Measured));
     }
     let last = *pts.last()?;
@@ -293,7 +293,12 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         mode.weight(fault)?;
         let (nc, na) = (self.dims.components, self.dims.actions);
         if let Some(table) = &self.table
-            && let Some((p, source)) = from_table(table, fault, mode)
+            && let Some((p, source)) = from_table(table, fault, mode).or_else(|| match (fault, mode) {
+                // An actuator the detector finds without effect ("blocked") is, for a servo whose
+                // table measured no blocked mode, one that gives no force: limp.
+                (Fault::Actuator(_), Mode::Zero) => from_table(table, fault, Mode::Limp),
+                _ => None,
+            })
         {
             return Ok(Assessment {
                 loss: p.loss,

@@ -238,8 +238,13 @@ pub enum Mode {
     Noisy(f64),
     /// Sensors only: plus b · spread.
     Biased(f64),
-    /// Actuators only: control × k.
+    /// Actuators only: the force it can give × k (a motor: its control × k; a servo: its gain
+    /// and bias × k).
     Weak(f64),
+    /// Actuators only: the joint seized where it was at the onset (velocity 0).
+    Locked,
+    /// Actuators only: no force at all (a power loss; a servo's gain and bias gone).
+    Limp,
 }
 
 impl Mode {
@@ -248,18 +253,20 @@ impl Mode {
     pub fn strength(self) -> Option<f64> {
         match self {
             Mode::Noisy(x) | Mode::Biased(x) | Mode::Weak(x) => Some(x),
-            Mode::Zero | Mode::Stuck => None,
+            Mode::Zero | Mode::Stuck | Mode::Locked | Mode::Limp => None,
         }
     }
 
     /// The expected size of this mode's perturbation relative to the signal's (module docs):
-    /// 1, √2, σ, |b|·√(π/2), 1 − k. [`RunError::BadMode`] for a mode of the other kind than
+    /// 1, √2, σ, |b|·√(π/2), 1 − k; locked √2 (as stuck), limp 1 (as zero). [`RunError::BadMode`] for a mode of the other kind than
     /// `fault`'s, a non-finite or negative σ, a non-finite b, or k outside \[0, 1\].
     pub fn weight(self, fault: Fault) -> Result<f32, RunError> {
         const SQRT_HALF_PI: f64 = 1.253_314_137_315_500_3;
         let w = match (fault, self) {
             (_, Mode::Zero) => 1.0,
             (_, Mode::Stuck) => core::f64::consts::SQRT_2,
+            (Fault::Actuator(_), Mode::Locked) => core::f64::consts::SQRT_2,
+            (Fault::Actuator(_), Mode::Limp) => 1.0,
             (Fault::Sensor(_), Mode::Noisy(sigma)) if sigma.is_finite() && sigma >= 0.0 => sigma,
             (Fault::Sensor(_), Mode::Biased(b)) if b.is_finite() => b.abs() * SQRT_HALF_PI,
             (Fault::Actuator(_), Mode::Weak(k)) if (0.0..=1.0).contains(&k) => 1.0 - k,

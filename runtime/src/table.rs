@@ -22,8 +22,8 @@
 //! | 32 + 4(C+A) | 24·R | records, sorted by (kind, index, mode, strength), no two alike |
 //!
 //! A record (24 bytes): `u8` kind (0 sensor, 1 actuator), `u8` mode (0 zero — occluded /
-//! blocked, 1 stuck, 2 noisy, 3 biased, 4 weak), `u16` index (component or action), `f32`
-//! strength (σ, b or k; 0 for zero and stuck), `f32` loss, `f32` its 95 % interval low, `f32`
+//! blocked, 1 stuck, 2 noisy, 3 biased, 4 weak, 5 locked, 6 limp), `u16` index (component or
+//! action), `f32` strength (σ, b or k; 0 for zero, stuck, locked and limp), `f32` loss, `f32` its 95 % interval low, `f32`
 //! high (finite, low ≤ loss ≤ high), `u16` episodes (≥ 1), `i16` success rate lost in
 //! 1/10,000 (`i16::MIN` when not a goal task).
 //!
@@ -83,6 +83,8 @@ pub(crate) fn mode_code(mode: Mode) -> (u8, f32) {
         Mode::Noisy(_) => 2,
         Mode::Biased(_) => 3,
         Mode::Weak(_) => 4,
+        Mode::Locked => 5,
+        Mode::Limp => 6,
     };
     (code, mode.strength().unwrap_or(0.0) as f32)
 }
@@ -95,6 +97,8 @@ fn mode_of(code: u8, strength: f32) -> Option<Mode> {
         2 => Some(Mode::Noisy(s)),
         3 => Some(Mode::Biased(s)),
         4 => Some(Mode::Weak(s)),
+        5 if strength == 0.0 => Some(Mode::Locked),
+        6 if strength == 0.0 => Some(Mode::Limp),
         _ => None,
     }
 }

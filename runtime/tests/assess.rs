@@ -90,6 +90,8 @@ fn a_table_round_trips_sorted_and_an_earlier_blob_still_parses() {
             Mode::Noisy(s) => (2, s),
             Mode::Biased(b) => (3, b),
             Mode::Weak(w) => (4, w),
+            Mode::Locked => (5, 0.0),
+            Mode::Limp => (6, 0.0),
         };
         (k, i, m, (s * 1e6) as i64)
     };

@@ -178,6 +178,8 @@ fn suspect_name(graph: &gnrel_models::RobotGraph, f: Fault, mode: Option<Mode>) 
         Some(Mode::Noisy(s)) => format!(" noisy σ≈{s:.2}"),
         Some(Mode::Biased(b)) => format!(" biased b≈{b:+.2}"),
         Some(Mode::Weak(k)) => format!(" weak k≈{k:.2}"),
+        Some(Mode::Locked) => " locked".into(),
+        Some(Mode::Limp) => " limp".into(),
     };
     written + &mode
 }

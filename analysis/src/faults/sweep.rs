@@ -16,10 +16,10 @@ pub struct Measured {
 }
 
 /// Every fault of `graph`: each component's sensors, then each actuator, each in every mode of
-/// its kind (`thesis_only`: occluded and blocked only).
+/// its kind (`thesis_only`: the thesis's occluded and blocked only — a servo limp).
 pub fn faults(graph: &RobotGraph, thesis_only: bool) -> Vec<Injection> {
     let all = (0..graph.components.len()).map(Fault::Sensor).chain((0..graph.actions.len()).map(Fault::Actuator));
-    all.flat_map(|f| if thesis_only { vec![Injection::zero(f)] } else { Injection::sweep(f) }).collect()
+    all.flat_map(|f| if thesis_only { vec![Injection::thesis(f, graph)] } else { Injection::sweep(f, graph) }).collect()
 }
 
 /// Runs `episodes` episodes of `policy` on the runtime under `injection` (noisy and biased

@@ -355,6 +355,8 @@ fn status(out: &mut impl Write, s: &Status) -> core::fmt::Result {
             Some(Mode::Noisy(v)) => (2, v as f32),
             Some(Mode::Biased(v)) => (3, v as f32),
             Some(Mode::Weak(v)) => (4, v as f32),
+            Some(Mode::Locked) => (5, 0.0),
+            Some(Mode::Limp) => (6, 0.0),
         };
         write!(
             out,

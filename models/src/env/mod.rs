@@ -249,6 +249,34 @@ impl RewardTerms {
     }
 }
 
+/// An actuator fault that acts on the simulation in every physics step rather than on the
+/// command (`crate::fault`): what a servo's lost power or a seized joint does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ActuatorFault {
+    /// Actuator `actuator`'s force × `k` on the joint dof `dof` it drives (limp: k = 0): the
+    /// rest of the force MuJoCo computes from its gain, bias and the current state is cancelled
+    /// by an applied joint force, before every physics step.
+    Force {
+        /// The MuJoCo actuator.
+        actuator: usize,
+        /// Its joint's qpos address (its length is `gear · qpos`).
+        qpos: usize,
+        /// Its joint's dof.
+        dof: usize,
+        /// The force kept.
+        k: f64,
+    },
+    /// The joint seized at `at`: its coordinate held and its velocity 0 around every physics step.
+    Locked {
+        /// The joint's qpos address.
+        qpos: usize,
+        /// Its dof.
+        dof: usize,
+        /// Where it seized.
+        at: f64,
+    },
+}
+
 /// What one environment step returns.
 #[derive(Clone, Debug)]
 pub struct Step {
@@ -372,6 +400,8 @@ pub struct Env {
     sensors: Vec<usize>,
     /// Whether `mj_rnePostConstraint` runs after each step (`cfrc_ext` is read).
     contact_forces: bool,
+    /// An actuator fault acting on the simulation (cleared by a reset).
+    actuator_fault: Option<ActuatorFault>,
 }
 
 const DIVERGENCE_WARNINGS: [(MjtWarning, &str); 3] = [
@@ -480,6 +510,7 @@ impl Env {
             forward_body,
             sensors,
             contact_forces,
+            actuator_fault: None,
         };
         env.warnings_seen = env.warning_count();
         Ok(env)
@@ -578,6 +609,7 @@ impl Env {
             Dynamics::Locomotion(_) => None,
         };
         set_state(&mut self.data, qpos, qvel, time)?;
+        self.actuator_fault = None;
         self.steps = 0;
         self.warnings_seen = self.warning_count();
         Ok(self.observe())
@@ -650,8 +682,15 @@ impl Env {
         let x_before = self.forward_x(task.forward.of);
         self.data.ctrl_mut().copy_from_slice(action);
         for _ in 0..task.frame_skip {
+            self.apply_actuator_fault();
             self.data.step();
+            self.hold_locked_joint();
             self.check_divergence()?;
+        }
+        if matches!(self.actuator_fault, Some(ActuatorFault::Locked { .. })) {
+            // The held coordinate changed the state after MuJoCo's last forward pass: make the
+            // positions, sensors and forces the observation reads agree with it.
+            self.data.forward();
         }
         if self.contact_forces {
             // gymnasium's `mj_rnePostConstraint` after stepping: it fills `cfrc_ext` (read by the
@@ -687,6 +726,85 @@ impl Env {
             x_velocity: Some(x_velocity),
             success: None,
         })
+    }
+
+    /// Sets (or clears) an actuator fault that acts on the simulation from the next physics
+    /// step on ([`ActuatorFault`]); a reset clears it.
+    pub fn set_actuator_fault(&mut self, fault: Option<ActuatorFault>) {
+        if fault.is_none() {
+            self.data.qfrc_applied_mut().fill(0.0);
+        }
+        self.actuator_fault = fault;
+    }
+
+    /// The fault in force.
+    pub fn actuator_fault(&self) -> Option<ActuatorFault> {
+        self.actuator_fault
+    }
+
+    /// The joint force on dof `dof` of the last physics step: what the actuators gave
+    /// (`qfrc_actuator`) and what was applied beside them (`qfrc_applied`: a weak or limp
+    /// actuator's cancelled force).
+    pub fn joint_forces(&self, dof: usize) -> (f64, f64) {
+        (self.data.qfrc_actuator().get(dof).copied().unwrap_or(0.0), self.data.qfrc_applied().get(dof).copied().unwrap_or(0.0))
+    }
+
+    /// The force actuator `u` gives in the current state, as MuJoCo computes it for an actuator
+    /// without activation dynamics driving a joint: `gain · clamp(ctrl) + bias`, gain and bias
+    /// affine in the length `gear · q` and velocity `gear · q̇`, clamped to the force range; then
+    /// as a joint force (`gear ·`), clamped to the joint's actuator-force range.
+    fn actuator_joint_force(&self, u: usize, qpos: usize, dof: usize) -> f64 {
+        let m = self.data.model();
+        let gear = m.actuator_gear()[u][0];
+        let (q, qd) = (self.data.qpos()[qpos], self.data.qvel()[dof]);
+        let (length, velocity) = (gear * q, gear * qd);
+        let mut ctrl = self.data.ctrl()[u];
+        if m.actuator_ctrllimited()[u] {
+            let [lo, hi] = m.actuator_ctrlrange()[u];
+            ctrl = ctrl.clamp(lo, hi);
+        }
+        let (g, b) = (m.actuator_gainprm()[u], m.actuator_biasprm()[u]);
+        let gain = match m.actuator_gaintype()[u] {
+            MjtGain::mjGAIN_AFFINE => g[0] + g[1] * length + g[2] * velocity,
+            _ => g[0],
+        };
+        let bias = match m.actuator_biastype()[u] {
+            MjtBias::mjBIAS_AFFINE => b[0] + b[1] * length + b[2] * velocity,
+            _ => 0.0,
+        };
+        let mut force = gain * ctrl + bias;
+        if m.actuator_forcelimited()[u] {
+            let [lo, hi] = m.actuator_forcerange()[u];
+            force = force.clamp(lo, hi);
+        }
+        let mut torque = gear * force;
+        let j = m.actuator_trnid()[u][0] as usize;
+        if m.jnt_actfrclimited()[j] {
+            let [lo, hi] = m.jnt_actfrcrange()[j];
+            torque = torque.clamp(lo, hi);
+        }
+        torque
+    }
+
+    /// Before a physics step: a weakened or limp actuator's lost force cancelled, a locked joint
+    /// held.
+    fn apply_actuator_fault(&mut self) {
+        match self.actuator_fault {
+            Some(ActuatorFault::Force { actuator, qpos, dof, k }) => {
+                let lost = (1.0 - k) * self.actuator_joint_force(actuator, qpos, dof);
+                self.data.qfrc_applied_mut()[dof] = -lost;
+            }
+            Some(ActuatorFault::Locked { .. }) => self.hold_locked_joint(),
+            None => {}
+        }
+    }
+
+    /// A locked joint's coordinate at where it seized and its velocity 0.
+    fn hold_locked_joint(&mut self) {
+        if let Some(ActuatorFault::Locked { qpos, dof, at }) = self.actuator_fault {
+            self.data.qpos_mut()[qpos] = at;
+            self.data.qvel_mut()[dof] = 0.0;
+        }
     }
 
     /// [`Error::Diverged`] if MuJoCo flagged the last physics step.

@@ -11,6 +11,7 @@ mod faults_cli;
 mod fuzz;
 mod graph;
 mod lrp_dump;
+mod menagerie;
 mod parity;
 mod quantised;
 mod robots;

@@ -1,0 +1,146 @@
+//! MuJoCo Menagerie's robots through robot files: keyframe resets, actions centred on the
+//! keyframe, health from a body's height and uprightness, and the actuator faults of position
+//! servos measured in MuJoCo to do what docs/faults.md says (a locked joint does not move, a
+//! limp servo gives no force, a weak one the given share of it).
+use gnrel_models::env::{ActuatorFault, Env};
+use gnrel_models::fault::{self, FaultyEnv, Injection, Mode};
+use gnrel_models::graph::ActuatorKind;
+use gnrel_models::robot::Robot;
+use gnrel_runtime::Fault;
+
+const GO1_HOME: &str = "examples/robots/menagerie/go1-home.toml";
+
+fn go1_home() -> Robot {
+    gnrel_tests::robot_file(GO1_HOME)
+}
+
+/// The home keyframe of Menagerie's go1.xml: trunk at 0.27 m, hips 0, thighs 0.9, knees −1.8.
+const HOME: [f64; 12] = [0.0, 0.9, -1.8, 0.0, 0.9, -1.8, 0.0, 0.9, -1.8, 0.0, 0.9, -1.8];
+
+#[test]
+fn go1_servos_are_position_servos_with_actions_around_home() {
+    let env = Env::new(go1_home(), 0).expect("env");
+    let g = env.graph();
+    assert_eq!(g.actions.len(), 12);
+    for (a, home) in g.actions.iter().zip(HOME) {
+        assert_eq!(a.kind, ActuatorKind::Position, "{}", a.actuator);
+        // Each action spans home ± 0.6 rad (within the control range): its middle is home.
+        let [lo, hi] = a.ctrl_range;
+        assert!((0.5 * (lo + hi) - home).abs() < 1e-12 && (hi - lo - 1.2).abs() < 1e-12, "{}: {lo}..{hi}", a.actuator);
+    }
+    // The gymnasium-equal file keeps gymnasium's action space: the control ranges themselves.
+    let plain = Env::new(gnrel_tests::robot_file("examples/robots/menagerie/go1.toml"), 0).expect("env");
+    assert_eq!(plain.graph().actions[2].ctrl_range, [-2.818, -0.888]);
+}
+
+#[test]
+fn a_keyframe_reset_starts_at_home_within_the_noise() {
+    let mut env = Env::new(go1_home(), 3).expect("env");
+    for _ in 0..5 {
+        env.reset();
+        let q = env.qpos();
+        assert!((q[2] - 0.27).abs() <= 0.05 + 1e-12, "trunk height {}", q[2]);
+        for (j, home) in HOME.iter().enumerate() {
+            assert!((q[7 + j] - home).abs() <= 0.05 + 1e-12, "joint {j}: {} vs home {home}", q[7 + j]);
+        }
+    }
+    // Standing still with the home targets, the robot stays up for a second (no fall).
+    env.reset();
+    for t in 0..20 {
+        let step = env.step(&HOME).expect("step");
+        assert!(!step.terminated, "fell at step {t} holding its home pose");
+    }
+}
+
+#[test]
+fn tipping_over_is_a_fall() {
+    let mut env = Env::new(go1_home(), 0).expect("env");
+    env.reset();
+    let (mut qpos, qvel) = (env.qpos().to_vec(), env.qvel().to_vec());
+    // Rolled 90° about x (the trunk on its side) at a healthy height: upright:trunk is 0.
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    qpos[3..7].copy_from_slice(&[h, h, 0.0, 0.0]);
+    qpos[2] = 0.3;
+    env.reset_to(&qpos, &qvel).expect("state");
+    assert!(env.step(&HOME).expect("step").terminated, "a trunk on its side is a fall");
+}
+
+fn knee(env: &Env) -> (usize, usize, usize) {
+    let a = env.graph().actuator("FR_calf").expect("FR_calf");
+    let (qpos, dof) = env.graph().actions[a].joint_adr;
+    (a, qpos, dof)
+}
+
+#[test]
+fn a_locked_joint_does_not_move() {
+    let env = Env::new(go1_home(), 1).expect("env");
+    let (a, qa, dof) = knee(&env);
+    let inj = fault::parse("actuator:FR_calf:locked@5", env.graph()).expect("parse");
+    assert_eq!(inj, Injection { fault: Fault::Actuator(a), mode: Mode::Locked, onset: 5 });
+    let mut env = FaultyEnv::new(env, Some(inj), None).expect("faulty");
+    env.reset();
+    let mut at = None;
+    for t in 0..60 {
+        // A swinging command: the other joints move, the locked knee must not.
+        let cmd: Vec<f64> = HOME.iter().map(|h| h + 0.4 * (0.3 * t as f64).sin()).collect();
+        env.step(&cmd).expect("step");
+        let (q, v) = (env.inner().qpos()[qa], env.inner().qvel()[dof]);
+        if t >= 5 {
+            let held = *at.get_or_insert(q);
+            assert_eq!(q, held, "the locked knee moved at step {t}");
+            assert_eq!(v, 0.0, "the locked knee has velocity at step {t}");
+        }
+    }
+    assert!(matches!(env.inner().actuator_fault(), Some(ActuatorFault::Locked { .. })));
+}
+
+/// After a physics step, the joint force MuJoCo's actuator gave (`qfrc_actuator`) and the force
+/// the fault applied (`qfrc_applied`) on the servo's dof: a limp servo's sum is 0, a weak one's
+/// k × MuJoCo's.
+fn net_force(mode: &str, k: f64) {
+    let env = Env::new(go1_home(), 2).expect("env");
+    let (_, _, dof) = knee(&env);
+    let inj = fault::parse(&format!("actuator:FR_calf:{mode}"), env.graph()).expect("parse");
+    let mut env = FaultyEnv::new(env, Some(inj), None).expect("faulty");
+    env.reset();
+    let mut seen = 0;
+    for t in 0..40 {
+        let cmd: Vec<f64> = HOME.iter().map(|h| h + 0.5 * (0.4 * t as f64).cos()).collect();
+        env.step(&cmd).expect("step");
+        let (actuator, applied) = env.inner().joint_forces(dof);
+        if actuator.abs() > 1e-3 {
+            seen += 1;
+        }
+        let net = actuator + applied;
+        assert!((net - k * actuator).abs() <= 1e-9 * (1.0 + actuator.abs()), "{mode} step {t}: MuJoCo {actuator}, applied {applied}");
+    }
+    assert!(seen > 20, "the servo must be working against something ({seen} steps)");
+}
+
+#[test]
+fn a_limp_servo_gives_no_force() {
+    net_force("limp", 0.0);
+}
+
+#[test]
+fn a_weak_servo_gives_its_share_of_the_force() {
+    net_force("weak=0.25", 0.25);
+}
+
+#[test]
+fn servo_faults_are_named_in_physical_terms() {
+    let env = Env::new(go1_home(), 0).expect("env");
+    let g = env.graph();
+    // blocked is a motor's mode: a servo's control of 0 is a target angle, not a fault.
+    let e = fault::parse("actuator:FR_calf:blocked", g).expect_err("refused").to_string();
+    assert!(e.contains("FR_calf is a position servo") && e.contains("limp"), "{e}");
+    // Without a mode, a servo's fault is the thesis's lost actuator in its terms: limp.
+    assert_eq!(fault::parse("actuator:FR_calf", g).expect("parse").mode, Mode::Limp);
+    // A sweep of a servo measures limp and locked, weak at three strengths and stuck.
+    let modes: Vec<String> = Injection::sweep(Fault::Actuator(0), g).iter().map(Injection::mode_name).collect();
+    assert_eq!(modes, ["limp", "locked", "weak=0.25", "weak=0.5", "weak=0.75", "stuck"]);
+    // A motor's sweep is as it always was.
+    let cheetah = Env::new(Robot::HalfCheetah, 0).expect("env");
+    let modes: Vec<String> = Injection::sweep(Fault::Actuator(0), cheetah.graph()).iter().map(Injection::mode_name).collect();
+    assert_eq!(modes, ["blocked", "weak=0.25", "weak=0.5", "weak=0.75", "stuck"]);
+}
