@@ -32,7 +32,7 @@
 //! never altered, and the control cost is computed on the control actually applied.
 use crate::env::{Env, Step};
 use crate::error::Error;
-use crate::graph::{ActuatorKind, RobotGraph};
+use crate::graph::{ActionMap, ActuatorKind, RobotGraph, Transmission};
 pub use gnrel_runtime::{Fault, Mode};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -107,18 +107,11 @@ impl Injection {
         matches!(self.mode, Mode::Noisy(_) | Mode::Biased(_))
     }
 
-    /// The thesis's fault of `fault` on `graph`: occluded sensors, a blocked motor; a servo
-    /// (which has no `blocked`) limp, an actuator with activation dynamics locked.
+    /// The thesis's fault of `fault` on `graph`, the first mode of its sweep: occluded sensors,
+    /// a blocked motor; a servo (which has no `blocked`) limp, an actuator with activation
+    /// dynamics locked, a tendon's general actuator stuck.
     pub fn thesis(fault: Fault, graph: &RobotGraph) -> Self {
-        let mode = match fault {
-            Fault::Actuator(a) => match graph.actions.get(a).map(|x| x.kind) {
-                Some(ActuatorKind::Position | ActuatorKind::Velocity | ActuatorKind::General) => Mode::Limp,
-                Some(ActuatorKind::Dynamic) => Mode::Locked,
-                _ => Mode::Zero,
-            },
-            Fault::Sensor(_) => Mode::Zero,
-        };
-        Injection { fault, mode, onset: 0 }
+        Injection::sweep(fault, graph).first().copied().unwrap_or(Injection::zero(fault))
     }
 
     /// Every mode of `fault`'s kind on `graph`, each parametrised mode at [`SWEEP_STRENGTHS`]'
@@ -161,7 +154,13 @@ impl Injection {
                 Mode::Stuck,
             ],
         };
-        modes.iter().map(|&mode| Injection { fault, mode, onset: 0 }).collect()
+        // Only the modes the actuator has (a gripper's tendon: no locked joint, no force
+        // scaling): the list above filtered by the one rule, `refused_mode`.
+        let has = |mode: Mode| match fault {
+            Fault::Actuator(a) => graph.actions.get(a).is_none_or(|x| refused_mode(x, mode).is_none()),
+            Fault::Sensor(_) => true,
+        };
+        modes.iter().filter(|&&mode| has(mode)).map(|&mode| Injection { fault, mode, onset: 0 }).collect()
     }
 
     /// The mode's name as written after the component (`occluded`, `stuck`, `noisy=0.5`, …).
@@ -231,17 +230,21 @@ pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
     };
     if let Fault::Actuator(a) = fault
         && let Some(action) = graph.actions.get(a)
-        && let Some(why) = refused_mode(action.kind, mode)
+        && let Some(why) = refused_mode(action, mode)
     {
         return Err(Error::FaultModeRefused { spec: spec.to_owned(), actuator: action.actuator.clone(), kind: action.kind.name(), why });
     }
     Ok(Injection { fault, mode, onset })
 }
 
-/// Why an actuator of `kind` has no `mode` (`None`: it has).
-fn refused_mode(kind: ActuatorKind, mode: Mode) -> Option<&'static str> {
+/// Why `action`'s actuator has no `mode` (`None`: it has).
+fn refused_mode(action: &ActionMap, mode: Mode) -> Option<&'static str> {
     use ActuatorKind as K;
-    match (kind, mode) {
+    let joint = action.transmission == Transmission::Joint;
+    if !joint && (matches!(mode, Mode::Locked | Mode::Limp) || matches!(mode, Mode::Weak(_)) && action.kind != K::Motor) {
+        return Some("it acts through a tendon or a site, so only its command's faults (stuck, and a motor's blocked and weak) are simulated");
+    }
+    match (action.kind, mode) {
         (K::Position | K::Velocity | K::General | K::Dynamic, Mode::Zero) => {
             Some("blocked is a motor's control of 0; a servo's control is a target, so use limp (no force) or locked (the joint seized)")
         }

@@ -263,6 +263,18 @@ impl ActuatorKind {
     }
 }
 
+/// What an actuator acts through.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Transmission {
+    /// A joint (`joint=`): its force is a joint torque or force.
+    Joint,
+    /// A tendon (`tendon=`: a gripper's fingers coupled by a fixed tendon); the action element
+    /// belongs to the body of the tendon's first joint.
+    Tendon,
+    /// A site (`site=`); the action element belongs to the site's body.
+    Site,
+}
+
 /// One action element.
 #[derive(Clone, Debug, Serialize)]
 pub struct ActionMap {
@@ -281,6 +293,8 @@ pub struct ActionMap {
     pub kind: ActuatorKind,
     /// The MuJoCo actuator (`None` for the Fetch arm's Rust servo).
     pub index: Option<usize>,
+    /// What it acts through.
+    pub transmission: Transmission,
     /// The qpos and qvel (dof) address of the joint it drives.
     pub joint_adr: (usize, usize),
 }
@@ -358,7 +372,7 @@ impl RobotGraph {
         for s in &sensors {
             per_body[s.body] += s.dim;
         }
-        let node_width = if layout.goal { 3 } else { per_body.iter().copied().max().unwrap_or(0).max(cfrc_width) };
+        let node_width = per_body.iter().copied().max().unwrap_or(0).max(cfrc_width).max(if layout.goal { 3 } else { 0 });
         let obs = obs_map(model, layout, &nodes, &edges, q_slots, &sensors)?;
         let (components, obs) = assign_components(layout, &mut nodes, obs);
         let actions =
@@ -646,17 +660,15 @@ fn obs_map(
         .collect()
 }
 
-/// The components and each feature's component. With the full gymnasium v5 observation every
-/// non-world body is one (component `b − 1` is body `b`, as the locomotion robots have always
-/// been numbered); with an explicit joint list only the bodies whose joints are observed are,
-/// in body order, followed by `goal` (the world node's features) when the task has a goal:
-/// a body nothing of which is observed would only ever carry zero relevance.
+/// The components and each feature's component: every non-world body something of which is
+/// observed, in body order (with gymnasium v5's observation that is every body of the
+/// built-in robots: component `b − 1` is body `b`, as they have always been numbered), followed
+/// by `goal` (the world node's features) when the task has a goal.
 fn assign_components(layout: ObsLayout, nodes: &mut [Node], obs: Vec<(usize, ObsFeature)>) -> (Vec<Component>, Vec<ObsFeature>) {
-    let bodies: Vec<usize> = if layout.joints.is_empty() {
-        (1..nodes.len()).collect()
-    } else {
-        (1..nodes.len()).filter(|b| obs.iter().any(|(body, _)| body == b)).collect()
-    };
+    // A body nothing of which is observed (a welded mount, a part without sensors) stays a node
+    // of the graph but is no component: it would only ever carry zero relevance, and a fault of
+    // its sensors would change nothing.
+    let bodies: Vec<usize> = (1..nodes.len()).filter(|b| obs.iter().any(|(body, _)| body == b)).collect();
     for n in nodes.iter_mut() {
         n.component = bodies.iter().position(|&b| b == n.body);
     }
@@ -739,6 +751,7 @@ fn servo_map(layout: ObsLayout, nodes: &[Node], edges: &[Edge]) -> Vec<ActionMap
                 gear: crate::env::fetch::SERVO_STEP,
                 kind: ActuatorKind::TaskServo,
                 index: None,
+                transmission: Transmission::Joint,
                 joint_adr: edge.joints.iter().find(|j| j.name == *name).map_or((0, 0), |j| (j.qpos_adr, j.qvel_adr)),
             })
         })
@@ -769,6 +782,8 @@ fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: O
         let [lo, hi] = ctrl_range[u];
         let center = key_ctrl.map_or(0.5 * (lo + hi), |k| k[u]);
         let Some(h) = layout.half_range else { return Ok([lo, hi]) };
+        // An unlimited control is not clipped (MuJoCo does not clamp it either).
+        let (lo, hi) = if model.actuator_ctrllimited()[u] { (lo, hi) } else { (f64::NEG_INFINITY, f64::INFINITY) };
         let (a, b) = ((center - h).max(lo), (center + h).min(hi));
         if a < b {
             Ok([a, b])
@@ -779,25 +794,64 @@ fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: O
         }
     };
     let mut actions = Vec::with_capacity(nu);
+    let mut refused = Vec::new();
+    let body_joint = |b: usize| (model.body_jntnum()[b] > 0).then(|| model.body_jntadr()[b] as usize);
     for u in 0..nu {
-        if trn_type[u] != MjtTrn::mjTRN_JOINT {
-            return Err(Error::UnsupportedModel(format!("actuator {u} does not drive a joint")));
-        }
-        let j = trn_id[u][0] as usize;
+        let name = name_or(model, MjtObjBase::mjOBJ_ACTUATOR, u, || format!("actuator {u}"));
+        let id = trn_id[u][0].max(0) as usize;
+        // The joint it moves (the tendon's first joint, the site's body's first joint) and what
+        // the action element is named after.
+        let (transmission, joint, through) = match trn_type[u] {
+            MjtTrn::mjTRN_JOINT => (Transmission::Joint, Some(id), None),
+            MjtTrn::mjTRN_TENDON => {
+                let (adr, num) = (model.tendon_adr()[id] as usize, model.tendon_num()[id] as usize);
+                let first = (adr..adr + num).find(|&w| model.wrap_type()[w] == MjtWrap::mjWRAP_JOINT).map(|w| model.wrap_objid()[w] as usize);
+                (Transmission::Tendon, first, Some(name_or(model, MjtObjBase::mjOBJ_TENDON, id, || format!("tendon{id}"))))
+            }
+            MjtTrn::mjTRN_SITE => {
+                let body = model.site_bodyid()[id] as usize;
+                (Transmission::Site, body_joint(body), Some(name_or(model, MjtObjBase::mjOBJ_SITE, id, || format!("site{id}"))))
+            }
+            other => {
+                refused.push(format!("actuator '{name}' acts through a {other:?}: gnrel takes joint, tendon and site transmissions"));
+                continue;
+            }
+        };
+        let Some(j) = joint else {
+            refused.push(format!("actuator '{name}' ({transmission:?} transmission) moves no joint gnrel can name (a spatial tendon, a site on a jointless body)"));
+            continue;
+        };
         let joint_name = name_or(model, MjtObjBase::mjOBJ_JOINT, j, || format!("joint{j}"));
-        let body = jnt_body[j] as usize;
-        let component =
-            nodes[body].component.ok_or_else(|| Error::UnsupportedModel(format!("actuator {u} drives a joint of the world")))?;
+        let Some(component) = nodes[jnt_body[j] as usize].component else {
+            refused.push(format!("actuator '{name}' moves a body that is not a component"));
+            continue;
+        };
+        let [lo, hi] = ctrl_range[u];
+        if !(model.actuator_ctrllimited()[u] && lo.is_finite() && hi.is_finite() && lo < hi) && layout.half_range.is_none() {
+            refused.push(format!("actuator '{name}' has no finite control range: give it ctrlrange in the MJCF, or actions.half_range in the robot file"));
+            continue;
+        }
+        let range = match range_of(u) {
+            Ok(r) => r,
+            Err(e) => {
+                refused.push(e.to_string());
+                continue;
+            }
+        };
         actions.push(ActionMap {
             actuator: name_or(model, MjtObjBase::mjOBJ_ACTUATOR, u, || joint_name.clone()),
-            joint: joint_name,
+            joint: through.unwrap_or(joint_name),
             component,
-            ctrl_range: range_of(u)?,
+            ctrl_range: range,
             gear: gear[u][0],
             kind: ActuatorKind::of(model, u),
             index: Some(u),
+            transmission,
             joint_adr: (model.jnt_qposadr()[j] as usize, model.jnt_dofadr()[j] as usize),
         });
+    }
+    if !refused.is_empty() {
+        return Err(Error::UnsupportedModel(format!("{} actuator(s) refused: {}", refused.len(), refused.join("; "))));
     }
     Ok(actions)
 }

@@ -36,7 +36,7 @@
 //! [components]                    # optional: body name = component name
 //! torso = "body"
 //! ```
-use crate::env::{ContactCost, CtrlCostOf, Forward, Health, HealthRange, Noise, Position, StateRef, Task};
+use crate::env::{ContactCost, CtrlCostOf, Forward, Health, HealthRange, Noise, Point, Position, Reach, StateRef, Task};
 use crate::error::Error;
 use crate::robot::{ActionCenter, ActionLayout, Assets, Mjcf, ObsLayout, Robot, RobotSpec, Source};
 use mujoco_rs::prelude::MjtObjBase;
@@ -113,11 +113,21 @@ struct TaskTable {
     frame_skip: usize,
     episode_steps: usize,
     keyframe: Option<String>,
-    forward_reward: ForwardTable,
+    forward_reward: Option<ForwardTable>,
+    reach: Option<ReachTable>,
     ctrl_cost: CtrlTable,
     contact_cost: Option<ContactTable>,
     healthy: Option<HealthyTable>,
     reset_noise: NoiseTable,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ReachTable {
+    point: String,
+    goal_low: [f64; 3],
+    goal_high: [f64; 3],
+    success_radius: f64,
 }
 
 #[derive(Deserialize)]
@@ -214,9 +224,11 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
     let mjcf = mjcf_of(&r.mjcf, path).map_err(|why| no("robot.mjcf", why))?;
 
     let t = &file.task;
-    if t.template != "locomotion" {
-        return Err(no("task.template", format!("'{}' is not a template (templates: locomotion)", t.template)));
-    }
+    let reach_template = match t.template.as_str() {
+        "locomotion" => false,
+        "reach" => true,
+        other => return Err(no("task.template", format!("'{other}' is not a template (templates: locomotion, reach)"))),
+    };
     if !(1..=MAX_FRAME_SKIP).contains(&t.frame_skip) {
         return Err(no("task.frame_skip", format!("{} is not in 1..={MAX_FRAME_SKIP}", t.frame_skip)));
     }
@@ -230,10 +242,41 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
             Err(no(key, format!("{w} is not a finite weight of at most 1e6 in magnitude")))
         }
     };
-    let forward = Forward {
-        weight: weight("task.forward_reward.weight", t.forward_reward.weight)?,
-        of: position_of(&t.forward_reward.velocity_of).map_err(|why| no("task.forward_reward.velocity_of", why))?,
+    let forward = match (&t.forward_reward, reach_template) {
+        (Some(f), false) => Forward {
+            weight: weight("task.forward_reward.weight", f.weight)?,
+            of: position_of(&f.velocity_of).map_err(|why| no("task.forward_reward.velocity_of", why))?,
+        },
+        (None, false) => return Err(no("task.forward_reward", "the locomotion template needs a forward reward".into())),
+        (Some(_), true) => return Err(no("task.forward_reward", "the reach template has no forward reward (its reward is −distance)".into())),
+        (None, true) => Forward { weight: 0.0, of: Position::Qpos(0) },
     };
+    let reach = match (&t.reach, reach_template) {
+        (Some(r), true) => {
+            let point = if let Some(b) = r.point.strip_prefix("body:").filter(|b| !b.is_empty()) {
+                Point::Body(leak(b))
+            } else if let Some(s) = r.point.strip_prefix("site:").filter(|s| !s.is_empty()) {
+                Point::Site(leak(s))
+            } else {
+                return Err(no("task.reach.point", format!("'{}': expected body:NAME or site:NAME", r.point)));
+            };
+            for (k, (lo, hi)) in r.goal_low.iter().zip(&r.goal_high).enumerate() {
+                if !(lo.is_finite() && hi.is_finite() && lo <= hi && lo.abs() <= 1e3 && hi.abs() <= 1e3) {
+                    return Err(no("task.reach.goal_low", format!("axis {k}: [{lo}, {hi}] is not a finite interval within ±1000 m")));
+                }
+            }
+            if !(r.success_radius.is_finite() && r.success_radius > 0.0 && r.success_radius <= 10.0) {
+                return Err(no("task.reach.success_radius", format!("{} is not in (0, 10] m", r.success_radius)));
+            }
+            Some(Reach { point, goal_low: r.goal_low, goal_high: r.goal_high, radius: r.success_radius })
+        }
+        (None, true) => return Err(no("task.reach", "the reach template needs [task.reach] (point, goal_low, goal_high, success_radius)".into())),
+        (Some(_), false) => return Err(no("task.reach", "[task.reach] belongs to the reach template".into())),
+        (None, false) => None,
+    };
+    if reach_template && (t.healthy.is_some() || t.contact_cost.is_some()) {
+        return Err(no(if t.healthy.is_some() { "task.healthy" } else { "task.contact_cost" }, "the reach template has no health or contact cost".into()));
+    }
     let ctrl_cost_weight = weight("task.ctrl_cost.weight", t.ctrl_cost.weight)?;
     if ctrl_cost_weight < 0.0 {
         return Err(no("task.ctrl_cost.weight", format!("{ctrl_cost_weight} is negative (a cost's weight is ≥ 0)")));
@@ -337,6 +380,7 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
         qpos_noise: noise(&n.qpos).map_err(|why| no("task.reset_noise.qpos", why))?,
         vel_noise: noise(&n.qvel).map_err(|why| no("task.reset_noise.qvel", why))?,
         health,
+        reach,
     };
 
     let o = &file.observation;
@@ -371,7 +415,7 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
         cfrc_clip,
         sensors: Box::leak(sensors.into_boxed_slice()),
         joints: &[],
-        goal: false,
+        goal: reach_template,
         rename: Box::leak(rename.into_boxed_slice()),
     };
     Ok(RobotSpec { robot, id: leak(&r.name), alias: leak(&alias), mjcf, obs, actions, task: Some(task), source })
@@ -533,6 +577,15 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
             if let Some(why) = bad {
                 return Err(no(&format!("task.healthy.ranges[{i}].of"), why));
             }
+        }
+    }
+    if let Some(r) = task.reach {
+        let (kind, name, what) = match r.point {
+            crate::env::Point::Body(b) => (MjtObjBase::mjOBJ_BODY, b, "body"),
+            crate::env::Point::Site(s) => (MjtObjBase::mjOBJ_SITE, s, "site"),
+        };
+        if model.name_to_id(kind, name).is_none() {
+            return Err(no("task.reach.point", format!("the model has no {what} '{name}'")));
         }
     }
     if let Some(key) = task.keyframe

@@ -153,7 +153,31 @@ pub struct Health {
     pub ranges: &'static [HealthRange],
 }
 
-/// Constants of one locomotion environment: a robot file's `[task]` ([`crate::robot_file`]).
+/// What a reaching task's point is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Point {
+    /// A body's frame origin (`xpos`).
+    Body(&'static str),
+    /// A site (`site_xpos`).
+    Site(&'static str),
+}
+
+/// A robot file's `reach` template: a point of the robot to a goal sampled uniformly in a box
+/// at every reset; reward `−‖point − goal‖` (m) per step, success within `radius`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reach {
+    /// The point that must reach the goal.
+    pub point: Point,
+    /// The goal box's low corner (world frame, m).
+    pub goal_low: [f64; 3],
+    /// Its high corner.
+    pub goal_high: [f64; 3],
+    /// The success radius (m).
+    pub radius: f64,
+}
+
+/// Constants of one robot file's task: a robot file's `[task]` ([`crate::robot_file`]):
+/// locomotion (`reach` = `None`) or reaching.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Task {
     /// MuJoCo steps per environment step.
@@ -179,6 +203,8 @@ pub struct Task {
     pub vel_noise: Noise,
     /// Healthy condition, for robots that can fall.
     pub health: Option<Health>,
+    /// The reaching task, for the `reach` template (then the forward reward is unused).
+    pub reach: Option<Reach>,
 }
 
 impl Task {
@@ -224,10 +250,14 @@ pub enum RewardTerms {
         #[serde(skip_serializing_if = "Option::is_none")]
         reward_contact: Option<f64>,
     },
-    /// The Fetch arm.
+    /// The Fetch arm, and a robot file's `reach` template.
     Reach {
         /// `−‖grip − goal‖` (m).
         reward_distance: f64,
+        /// `−ctrl_cost_weight · Σ a²` (a robot file's reach task; not serialised for the Fetch
+        /// arm, which pays none).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        reward_ctrl: Option<f64>,
     },
 }
 
@@ -244,7 +274,7 @@ impl RewardTerms {
                     None => rewards + reward_ctrl,
                 }
             }
-            RewardTerms::Reach { reward_distance } => reward_distance,
+            RewardTerms::Reach { reward_distance, reward_ctrl } => reward_ctrl.map_or(reward_distance, |c| reward_distance + c),
         }
     }
 }
@@ -402,6 +432,10 @@ pub struct Env {
     contact_forces: bool,
     /// An actuator fault acting on the simulation (cleared by a reset).
     actuator_fault: Option<ActuatorFault>,
+    /// A reach task's point (`true`: a site) and its current goal.
+    reach: Option<((bool, usize), [f64; 3])>,
+    /// The MuJoCo actuator of every action element, in action order.
+    ctrl_of: Vec<usize>,
 }
 
 const DIVERGENCE_WARNINGS: [(MjtWarning, &str); 3] = [
@@ -489,6 +523,19 @@ impl Env {
                 _ => None,
             })
             .collect();
+        let reach = match &dynamics {
+            Dynamics::Locomotion(Task { reach: Some(r), .. }) => {
+                let m = data.model();
+                let point = match r.point {
+                    Point::Body(b) => (false, m.name_to_id(MjtObjBase::mjOBJ_BODY, b)),
+                    Point::Site(s) => (true, m.name_to_id(MjtObjBase::mjOBJ_SITE, s)),
+                };
+                let id = point.1.ok_or_else(|| Error::UnsupportedModel(format!("the reach task's point {:?} is not in the model", r.point)))?;
+                Some(((point.0, id), [0.5 * (r.goal_low[0] + r.goal_high[0]), 0.5 * (r.goal_low[1] + r.goal_high[1]), 0.5 * (r.goal_low[2] + r.goal_high[2])]))
+            }
+            _ => None,
+        };
+        let ctrl_of = graph.actions.iter().enumerate().map(|(i, a)| a.index.unwrap_or(i)).collect();
         let contact_forces = match &dynamics {
             Dynamics::Locomotion(task) => task.needs_contact_forces(&layout),
             Dynamics::Reach(..) => false,
@@ -511,6 +558,8 @@ impl Env {
             sensors,
             contact_forces,
             actuator_fault: None,
+            reach,
+            ctrl_of,
         };
         env.warnings_seen = env.warning_count();
         Ok(env)
@@ -524,11 +573,12 @@ impl Env {
         }
     }
 
-    /// The Fetch arm's current goal (world frame), `None` for the locomotion robots.
+    /// The current goal of a reaching task (world frame): the Fetch arm's, a robot file's
+    /// `reach`; `None` for the locomotion robots.
     pub fn goal(&self) -> Option<[f64; 3]> {
         match &self.dynamics {
             Dynamics::Reach(_, goal) => Some(*goal),
-            Dynamics::Locomotion(_) => None,
+            Dynamics::Locomotion(_) => self.reach.map(|(_, g)| g),
         }
     }
 
@@ -589,6 +639,11 @@ impl Env {
         };
         let qpos: Vec<f64> = self.init_qpos.iter().map(|q| q + draw(task.qpos_noise)).collect();
         let qvel: Vec<f64> = self.init_qvel.iter().map(|v| v + draw(task.vel_noise)).collect();
+        if let (Some((_, goal)), Some(r)) = (self.reach.as_mut(), task.reach) {
+            for (k, g) in goal.iter_mut().enumerate() {
+                *g = self.rng.random_range(r.goal_low[k]..=r.goal_high[k]);
+            }
+        }
         // Lengths come from the model itself, so this cannot fail.
         let obs = self.reset_to(&qpos, &qvel).unwrap_or_default();
         if let Some(ctrl) = &self.init_ctrl {
@@ -638,6 +693,9 @@ impl Env {
         }
         let data = self.data.sensordata();
         obs.extend(self.sensors.iter().map(|&i| data[i]));
+        if let Some((_, goal)) = &self.reach {
+            obs.extend_from_slice(goal);
+        }
         obs
     }
 
@@ -680,7 +738,12 @@ impl Env {
             Dynamics::Reach(arm, goal) => return reach_step(arm, goal, &mut self.data, &mut self.warnings_seen, &mut self.steps, action),
         };
         let x_before = self.forward_x(task.forward.of);
-        self.data.ctrl_mut().copy_from_slice(action);
+        let ctrl = self.data.ctrl_mut();
+        for (&u, &a) in self.ctrl_of.iter().zip(action) {
+            if let Some(c) = ctrl.get_mut(u) {
+                *c = a;
+            }
+        }
         for _ in 0..task.frame_skip {
             self.apply_actuator_fault();
             self.data.step();
@@ -710,6 +773,20 @@ impl Env {
             let squares: Vec<f64> = self.data.cfrc_ext().iter().flatten().map(|f| f.clamp(lo, hi)).map(|f| f * f).collect();
             c.weight * numpy_sum(&squares)
         });
+        if let (Some(((site, id), goal)), Some(r)) = (self.reach, task.reach) {
+            let p = if site { self.data.site_xpos()[id] } else { self.data.xpos()[id] };
+            let d = ((p[0] - goal[0]).powi(2) + (p[1] - goal[1]).powi(2) + (p[2] - goal[2]).powi(2)).sqrt();
+            let terms = RewardTerms::Reach { reward_distance: -d, reward_ctrl: Some(-ctrl_cost) };
+            return Ok(Step {
+                obs: self.observe(),
+                reward: terms.total(),
+                terms,
+                terminated: false,
+                truncated: self.steps >= task.episode_steps,
+                x_velocity: None,
+                success: Some(d < r.radius),
+            });
+        }
         let healthy = task.health.map(|h| (h, self.is_healthy(&h)));
         let terms = RewardTerms::Locomotion {
             reward_forward: task.forward.weight * x_velocity,
@@ -828,7 +905,7 @@ fn reach_step(
     arm.block_gripper(data);
     *steps += 1;
     let d = fetch::distance(&arm.grip(data), goal);
-    let terms = RewardTerms::Reach { reward_distance: fetch::Reward::Dense.of(d) };
+    let terms = RewardTerms::Reach { reward_distance: fetch::Reward::Dense.of(d), reward_ctrl: None };
     Ok(Step {
         obs: arm.joint_observation(data, goal),
         reward: terms.total(),
