@@ -242,7 +242,9 @@ fn refused_mode(action: &ActionMap, mode: Mode) -> Option<&'static str> {
     use ActuatorKind as K;
     let joint = action.transmission == Transmission::Joint;
     if !joint && (matches!(mode, Mode::Locked | Mode::Limp) || matches!(mode, Mode::Weak(_)) && action.kind != K::Motor) {
-        return Some("it acts through a tendon or a site, so only its command's faults (stuck, and a motor's blocked and weak) are simulated");
+        return Some(
+            "it acts through a tendon or a site, so only its command's faults (stuck, and a motor's blocked and weak) are simulated",
+        );
     }
     match (action.kind, mode) {
         (K::Position | K::Velocity | K::General | K::Dynamic, Mode::Zero) => {

@@ -404,12 +404,13 @@ impl RobotGraph {
             ("components", self.components.len(), MAX_NODES, "MAX_NODES"),
             ("observation elements", self.obs.len(), MAX_OBS, "MAX_OBS"),
         ];
-        for (what, n, cap, name) in checks {
-            if n > cap {
-                return Err(format!("{n} {what}: the runtime holds at most {cap} (gnrel_runtime::host::{name})"));
-            }
-        }
-        Ok(())
+        // Every capacity the graph exceeds, not only the first.
+        let over: Vec<String> = checks
+            .iter()
+            .filter(|(_, n, cap, _)| n > cap)
+            .map(|(what, n, cap, name)| format!("{n} {what}: the runtime holds at most {cap} (gnrel_runtime::host::{name})"))
+            .collect();
+        if over.is_empty() { Ok(()) } else { Err(over.join("; ")) }
     }
 
     /// Index of a component by name.
@@ -805,7 +806,8 @@ fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: O
             MjtTrn::mjTRN_JOINT => (Transmission::Joint, Some(id), None),
             MjtTrn::mjTRN_TENDON => {
                 let (adr, num) = (model.tendon_adr()[id] as usize, model.tendon_num()[id] as usize);
-                let first = (adr..adr + num).find(|&w| model.wrap_type()[w] == MjtWrap::mjWRAP_JOINT).map(|w| model.wrap_objid()[w] as usize);
+                let first =
+                    (adr..adr + num).find(|&w| model.wrap_type()[w] == MjtWrap::mjWRAP_JOINT).map(|w| model.wrap_objid()[w] as usize);
                 (Transmission::Tendon, first, Some(name_or(model, MjtObjBase::mjOBJ_TENDON, id, || format!("tendon{id}"))))
             }
             MjtTrn::mjTRN_SITE => {
@@ -828,7 +830,9 @@ fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: O
         };
         let [lo, hi] = ctrl_range[u];
         if !(model.actuator_ctrllimited()[u] && lo.is_finite() && hi.is_finite() && lo < hi) && layout.half_range.is_none() {
-            refused.push(format!("actuator '{name}' has no finite control range: give it ctrlrange in the MJCF, or actions.half_range in the robot file"));
+            refused.push(format!(
+                "actuator '{name}' has no finite control range: give it ctrlrange in the MJCF, or actions.half_range in the robot file"
+            ));
             continue;
         }
         let range = match range_of(u) {

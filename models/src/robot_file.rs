@@ -248,7 +248,9 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
             of: position_of(&f.velocity_of).map_err(|why| no("task.forward_reward.velocity_of", why))?,
         },
         (None, false) => return Err(no("task.forward_reward", "the locomotion template needs a forward reward".into())),
-        (Some(_), true) => return Err(no("task.forward_reward", "the reach template has no forward reward (its reward is −distance)".into())),
+        (Some(_), true) => {
+            return Err(no("task.forward_reward", "the reach template has no forward reward (its reward is −distance)".into()));
+        }
         (None, true) => Forward { weight: 0.0, of: Position::Qpos(0) },
     };
     let reach = match (&t.reach, reach_template) {
@@ -270,12 +272,17 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
             }
             Some(Reach { point, goal_low: r.goal_low, goal_high: r.goal_high, radius: r.success_radius })
         }
-        (None, true) => return Err(no("task.reach", "the reach template needs [task.reach] (point, goal_low, goal_high, success_radius)".into())),
+        (None, true) => {
+            return Err(no("task.reach", "the reach template needs [task.reach] (point, goal_low, goal_high, success_radius)".into()));
+        }
         (Some(_), false) => return Err(no("task.reach", "[task.reach] belongs to the reach template".into())),
         (None, false) => None,
     };
     if reach_template && (t.healthy.is_some() || t.contact_cost.is_some()) {
-        return Err(no(if t.healthy.is_some() { "task.healthy" } else { "task.contact_cost" }, "the reach template has no health or contact cost".into()));
+        return Err(no(
+            if t.healthy.is_some() { "task.healthy" } else { "task.contact_cost" },
+            "the reach template has no health or contact cost".into(),
+        ));
     }
     let ctrl_cost_weight = weight("task.ctrl_cost.weight", t.ctrl_cost.weight)?;
     if ctrl_cost_weight < 0.0 {

@@ -109,7 +109,11 @@ impl fmt::Display for BlobError {
             BlobError::TrailingBytes { count } => write!(f, "blob has {count} unexpected bytes after the weights"),
             BlobError::Malformed { field } => write!(f, "blob header malformed at field '{field}'"),
             BlobError::OverCapacity { what, value, capacity } => {
-                write!(f, "blob needs {what} = {value}, this runtime was built for at most {capacity}")
+                write!(
+                    f,
+                    "blob needs {what} = {value}, this runtime was built for at most {capacity} \
+                     (build it with larger capacities: the const parameters of Policy<'_, N, E, W, F, A>)"
+                )
             }
             BlobError::BadValue { what, value } => write!(f, "blob field '{what}' has invalid value {value}"),
             BlobError::InconsistentTopology { what, index } => write!(f, "blob topology inconsistent: {what} (index {index})"),

@@ -46,7 +46,7 @@ pub type HostDetector = Detector<MAX_OBS, MAX_NODES, MAX_ACTIONS>;
 pub type HostAccumulator = Accumulator<MAX_NODES, MAX_ACTIONS>;
 
 /// The largest blob file the host reads: the weights of a network at every capacity of
-/// [`HostPolicy`] plus 1 MiB for the header's tables and names (4,147,264 bytes). A larger file
+/// [`HostPolicy`] plus 1 MiB for the header's tables and names (4,458,752 bytes). A larger file
 /// (or a device such as `/dev/zero`) is refused before it is read.
 pub fn max_blob_bytes() -> u64 {
     let d = Dims {

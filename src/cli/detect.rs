@@ -145,6 +145,15 @@ pub fn run(a: Args) -> Result<()> {
     let threads = gnrel_analysis::par::threads(a.threads);
     eprintln!("{name}: detection sweep, {episodes} episodes per fault and condition, on {threads} thread(s)");
     let trials = detect::run(&policy, &profiled, robot, &baselines, &Plan { episodes, seed, shifts, threads })?;
+    let faulted: Vec<&detect::Trial> = trials.iter().filter(|t| t.fault.is_some()).collect();
+    let unreached = faulted.iter().filter(|t| t.steps <= t.onset).count();
+    if unreached > 0 {
+        eprintln!(
+            "warning: {unreached} of {} faulted episodes ended (the robot fell) before their fault's onset: \
+             those faults never happened and are not counted as detected; a policy that stays up longer is needed to measure them",
+            faulted.len()
+        );
+    }
     let record = ProfileRecord::of(source, &p);
     let sha = gnrel_exporter::manifest::sha256_hex(file.bytes());
     let r = report::build(&policy, &graph, &name, &sha, record, trials, episodes, seed)?;

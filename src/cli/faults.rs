@@ -135,6 +135,14 @@ pub fn run(a: Args) -> Result<()> {
     let csv = Staged::holding(&csv_path, report::csv(&sweep.rows).as_bytes())?;
     gnrel_files::commit_all(vec![json, csv, png])?;
 
+    if report.nominal.return_mean <= sweep.random.return_mean {
+        eprintln!(
+            "warning: the policy's nominal return {:.1} is no better than a random policy's {:.1} on the same seeds: \
+             the loss scale (0 nominal, 1 random) runs backwards, so the losses and levels below mean nothing; \
+             sweep a trained policy",
+            report.nominal.return_mean, sweep.random.return_mean
+        );
+    }
     let c = &report.correlation;
     let fmt = |x: &Correlation| format!("{:+.2} (p {:.4})", x.spearman.unwrap_or(f64::NAN), x.p_value.unwrap_or(f64::NAN));
     print_stdout(&format!(

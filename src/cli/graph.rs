@@ -99,12 +99,19 @@ fn tables(g: &RobotGraph) -> String {
     for (i, f) in g.obs.iter().enumerate() {
         let _ = writeln!(s, "  {:>4}  {:<12} {:<26} {:?}  {:?}", i, g.components[f.component].name, f.label, f.slot, f.source);
     }
-    let _ = writeln!(s, "\naction map (index -> actuator, joint, component, ctrl range, gear)");
+    let _ = writeln!(s, "\naction map (index -> actuator, joint, component, action range, gear, kind)");
     for (i, a) in g.actions.iter().enumerate() {
         let _ = writeln!(
             s,
-            "  {:>4}  {:<18} {:<18} {:<12} [{}, {}]  {}",
-            i, a.actuator, a.joint, g.components[a.component].name, a.ctrl_range[0], a.ctrl_range[1], a.gear
+            "  {:>4}  {:<18} {:<18} {:<12} [{}, {}]  {}  {}",
+            i,
+            a.actuator,
+            a.joint,
+            g.components[a.component].name,
+            a.ctrl_range[0],
+            a.ctrl_range[1],
+            a.gear,
+            a.kind.name()
         );
     }
     s

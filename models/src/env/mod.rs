@@ -530,8 +530,16 @@ impl Env {
                     Point::Body(b) => (false, m.name_to_id(MjtObjBase::mjOBJ_BODY, b)),
                     Point::Site(s) => (true, m.name_to_id(MjtObjBase::mjOBJ_SITE, s)),
                 };
-                let id = point.1.ok_or_else(|| Error::UnsupportedModel(format!("the reach task's point {:?} is not in the model", r.point)))?;
-                Some(((point.0, id), [0.5 * (r.goal_low[0] + r.goal_high[0]), 0.5 * (r.goal_low[1] + r.goal_high[1]), 0.5 * (r.goal_low[2] + r.goal_high[2])]))
+                let id =
+                    point.1.ok_or_else(|| Error::UnsupportedModel(format!("the reach task's point {:?} is not in the model", r.point)))?;
+                Some((
+                    (point.0, id),
+                    [
+                        0.5 * (r.goal_low[0] + r.goal_high[0]),
+                        0.5 * (r.goal_low[1] + r.goal_high[1]),
+                        0.5 * (r.goal_low[2] + r.goal_high[2]),
+                    ],
+                ))
             }
             _ => None,
         };

@@ -229,6 +229,13 @@ fn config(a: &Args) -> Result<TrainConfig> {
 
 pub fn run(a: Args) -> Result<()> {
     let cfg = config(&a)?;
+    if cfg.steps <= cfg.learning_starts && cfg.init_from.is_none() {
+        eprintln!(
+            "warning: --steps {} does not pass --learning-starts {}: every step acts at random and no gradient update runs, \
+             so this run will not learn (its evaluations are of the untrained actor)",
+            cfg.steps, cfg.learning_starts
+        );
+    }
     let start = if a.resume {
         Start::Resume
     } else if a.force {

@@ -144,3 +144,103 @@ fn servo_faults_are_named_in_physical_terms() {
     let modes: Vec<String> = Injection::sweep(Fault::Actuator(0), cheetah.graph()).iter().map(Injection::mode_name).collect();
     assert_eq!(modes, ["blocked", "weak=0.25", "weak=0.5", "weak=0.75", "stuck"]);
 }
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = gnrel_tests::gnrel().current_dir(gnrel_tests::repo_path("")).args(args).output().expect("run gnrel");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// Every command on a Menagerie robot file, from the command line: graph, trace, a short train,
+/// export, explain, faults (a servo's sweep: limp, locked, weak, stuck), detect, calibrate
+/// (table and detector) and demo with a locked joint, on the file with its episodes cut to
+/// `steps` (so that the sweeps take seconds).
+fn every_command(file: &str, steps: usize, actuator: &str, name: &str) {
+    let dir = std::env::temp_dir().join(format!("gnrel-menagerie-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let p = |x: &str| dir.join(x).display().to_string();
+    let text = std::fs::read_to_string(gnrel_tests::repo_path(file)).expect("robot file");
+    let short = text
+        .replace("episode_steps = 1000", &format!("episode_steps = {steps}"))
+        .replace("episode_steps = 100\n", &format!("episode_steps = {steps}\n"));
+    let short = short.replacen("name = \"", "name = \"short-", 1).replacen("alias = \"", "alias = \"short-", 1);
+    assert_ne!(short, text);
+    let file = p("robot.toml");
+    std::fs::write(&file, short).expect("write");
+    let file = file.as_str();
+    let ok = |args: &[&str]| {
+        let (code, out, err) = run(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        out
+    };
+    let out = ok(&["--robot", file, "graph"]);
+    assert!(out.contains("position servo") || out.contains("general actuator"), "{out}");
+    assert_eq!(ok(&["--robot", file, "trace", "--policy", "random", "--steps", "30"]).lines().count(), 30);
+    let run_dir = p("run");
+    ok(&[
+        "--robot",
+        file,
+        "train",
+        "--arch",
+        "gn",
+        "--width",
+        "8",
+        "--critic-hidden",
+        "32,32",
+        "--batch-size",
+        "32",
+        "--learning-starts",
+        "100",
+        "--buffer-size",
+        "2000",
+        "--eval-every",
+        "0",
+        "--final-eval-episodes",
+        "1",
+        "--log-every",
+        "100",
+        "--steps",
+        "300",
+        "--seed",
+        "1",
+        "--out",
+        &run_dir,
+    ]);
+    let blob = p("policy.gnrl");
+    ok(&["export", &run_dir, "--out", &blob]);
+    ok(&["--robot", file, "explain", "--policy", &blob, "--episodes", "1", "--out", &p("explain")]);
+    let faults = ok(&["--robot", file, "faults", "--policy", &blob, "--episodes", "1", "--out", &p("faults")]);
+    assert!(faults.contains("faults ×"), "{faults}");
+    let report = std::fs::read_to_string(dir.join("faults/faults.json")).expect("faults.json");
+    for mode in ["\"limp\"", "\"locked\""] {
+        assert!(report.contains(mode), "{name}: the sweep has no {mode} fault");
+    }
+    ok(&["--robot", file, "detect", "--policy", &blob, "--episodes", "1", "--shifts", "none", "--out", &p("detect")]);
+    let tabled = p("tabled.gnrl");
+    ok(&["--robot", file, "calibrate", "--policy", &blob, "--table", &p("faults/faults.json"), "--detector", "--out", &tabled]);
+    let demo = ok(&[
+        "--robot",
+        file,
+        "demo",
+        "--policy",
+        &tabled,
+        "--steps",
+        &steps.to_string(),
+        "--fault",
+        &format!("actuator:{actuator}:locked@20"),
+        "--heatmap",
+        &p("heatmap.png"),
+    ]);
+    assert!(demo.contains(&format!("fault actuator:{actuator}:locked@20 starts")), "{demo}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn go1_runs_every_command() {
+    every_command(GO1_HOME, 60, "FR_calf", "go1");
+}
+
+#[test]
+fn panda_runs_every_command() {
+    every_command("examples/robots/menagerie/panda.toml", 40, "actuator4", "panda");
+}

@@ -118,7 +118,19 @@ type Edit = Box<dyn Fn(String) -> String>;
 #[test]
 fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
     let dir = tmp("malformed");
-    let humanoid = "gymnasium:humanoid.xml";
+    // 33 hinged links in a chain, a motor each: one actuator over the host's 32.
+    let chain = {
+        let mut x = String::from("<mujoco><worldbody>");
+        for i in 0..33 {
+            x += &format!("<body name=\"l{i}\" pos=\"0 0 0.1\"><joint name=\"j{i}\" axis=\"0 1 0\"/><geom size=\"0.05\"/>");
+        }
+        x += &"</body>".repeat(33);
+        x += "</worldbody><actuator>";
+        for i in 0..33 {
+            x += &format!("<motor joint=\"j{i}\" ctrlrange=\"-1 1\"/>");
+        }
+        x + "</actuator></mujoco>"
+    };
     let site_actuator = r#"<mujoco><worldbody><body name="b" pos="0 0 1"><joint name="j" type="hinge" axis="0 1 0"/>
         <geom size="0.1"/><site name="s"/></body></worldbody>
         <actuator><general name="push" site="s" gear="0 0 1 0 0 0"/></actuator></mujoco>"#;
@@ -173,18 +185,19 @@ fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
             }),
             Some(site_actuator),
             "robot.mjcf (actuators)",
-            "does not drive a joint",
+            "actuator 'push' has no finite control range",
         ),
         (
             "over-capacity",
-            Box::new(move |t| {
-                t.replace("mjcf = \"", &format!("mjcf = \"{humanoid}\" # "))
-                    .replace("sensors = [", "# sensors = [")
+            Box::new(|t| {
+                t.replace("sensors = [", "# sensors = [")
                     .replace("torso = \"body\"", "")
+                    .replace("qpos[1]\", open = [-0.3, 0.5]", "qpos[0]\", open = [-3.0, 3.0]")
+                    .replace("qpos[2]\", open", "qpos[0]\", open")
             }),
-            None,
+            Some(chain.as_str()),
             "robot.mjcf",
-            "MAX_ACTIONS",
+            "33 actuators (action elements): the runtime holds at most 32 (gnrel_runtime::host::MAX_ACTIONS)",
         ),
         (
             "built-in-name",

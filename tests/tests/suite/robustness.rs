@@ -264,7 +264,7 @@ fn huge_and_infinite_inputs_are_refused_at_once() {
     std::fs::File::create(&big).and_then(|f| f.set_len(10 << 30)).expect("sparse 10 GB file");
     let (code, _, err) = gnrel_run(&["eval", "--policy", s(&big)]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("10737418240 bytes is more than any policy blob can be (at most 4147264 bytes)"), "{err}");
+    assert!(err.contains("10737418240 bytes is more than any policy blob can be (at most 4458752 bytes)"), "{err}");
     let (code, _, err) = gnrel_run(&["export", "/dev/zero", "--out", s(&big.with_file_name("x.gnrl"))]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("not a regular file"), "{err}");
