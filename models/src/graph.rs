@@ -799,6 +799,10 @@ fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: O
     let body_joint = |b: usize| (model.body_jntnum()[b] > 0).then(|| model.body_jntadr()[b] as usize);
     for u in 0..nu {
         let name = name_or(model, MjtObjBase::mjOBJ_ACTUATOR, u, || format!("actuator {u}"));
+        if layout.fixed.iter().any(|(f, _)| *f == name) {
+            // Held at its fixed control by the environment: no action element.
+            continue;
+        }
         let id = trn_id[u][0].max(0) as usize;
         // The joint it moves (the tendon's first joint, the site's body's first joint) and what
         // the action element is named after.

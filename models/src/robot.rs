@@ -135,11 +135,14 @@ pub struct ActionLayout {
     pub center: ActionCenter,
     /// Half the span of every action, in the actuator's units (`None`: the control range).
     pub half_range: Option<f64>,
+    /// Actuators held at a fixed control, out of the policy: `(actuator name, control)` (a
+    /// gripper kept open while the arm reaches).
+    pub fixed: &'static [(&'static str, f64)],
 }
 
 impl ActionLayout {
     /// gymnasium's action space: every actuator's control range.
-    pub const CTRL_RANGE: ActionLayout = ActionLayout { center: ActionCenter::CtrlRange, half_range: None };
+    pub const CTRL_RANGE: ActionLayout = ActionLayout { center: ActionCenter::CtrlRange, half_range: None, fixed: &[] };
 }
 
 /// The facts about one robot.

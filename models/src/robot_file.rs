@@ -96,6 +96,8 @@ struct File {
 struct ActionsTable {
     center: Option<String>,
     half_range: Option<f64>,
+    #[serde(default)]
+    fixed: BTreeMap<String, f64>,
 }
 
 #[derive(Deserialize)]
@@ -372,7 +374,13 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
             {
                 return Err(no("actions.half_range", format!("{h} is not a finite half-range in (0, 1e6]")));
             }
-            ActionLayout { center, half_range: a.half_range }
+            for (name, c) in &a.fixed {
+                if !(c.is_finite() && c.abs() <= 1e6) {
+                    return Err(no(&format!("actions.fixed.{name}"), format!("{c} is not a finite control of at most 1e6 in magnitude")));
+                }
+            }
+            let fixed: Vec<(&'static str, f64)> = a.fixed.iter().map(|(n, c)| (leak(n), *c)).collect();
+            ActionLayout { center, half_range: a.half_range, fixed: Box::leak(fixed.into_boxed_slice()) }
         }
     };
     let task = Task {
@@ -593,6 +601,11 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
         };
         if model.name_to_id(kind, name).is_none() {
             return Err(no("task.reach.point", format!("the model has no {what} '{name}'")));
+        }
+    }
+    for (name, _) in spec.actions.fixed {
+        if model.name_to_id(MjtObjBase::mjOBJ_ACTUATOR, name).is_none() {
+            return Err(no(&format!("actions.fixed.{name}"), format!("the model has no actuator '{name}'")));
         }
     }
     if let Some(key) = task.keyframe

@@ -186,7 +186,12 @@ fn points(table: &FaultTable<'_>, fault: Fault, mode: Mode) -> ([Point; MAX_POIN
 
 /// The table's figure for `fault` in `mode`, or `None` when it has no record of them.
 fn from_table(table: &FaultTable<'_>, fault: Fault, mode: Mode) -> Option<(Point, Source)> {
-    let (pts, n) = points(table, fault, mode);
+    let (mut pts, mut n) = points(table, fault, mode);
+    if n == 0 && mode == Mode::Zero && matches!(fault, Fault::Actuator(_)) {
+        // An actuator the detector finds without effect ("blocked") is, for a servo whose table
+        // measured no blocked mode, one that gives no force: limp.
+        (pts, n) = points(table, fault, Mode::Limp);
+    }
     let pts = &pts[..n];
     let x = weakness(mode);
     if matches!(mode, Mode::Zero | Mode::Stuck | Mode::Locked | Mode::Limp) {
@@ -293,12 +298,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         mode.weight(fault)?;
         let (nc, na) = (self.dims.components, self.dims.actions);
         if let Some(table) = &self.table
-            && let Some((p, source)) = from_table(table, fault, mode).or_else(|| match (fault, mode) {
-                // An actuator the detector finds without effect ("blocked") is, for a servo whose
-                // table measured no blocked mode, one that gives no force: limp.
-                (Fault::Actuator(_), Mode::Zero) => from_table(table, fault, Mode::Limp),
-                _ => None,
-            })
+            && let Some((p, source)) = from_table(table, fault, mode)
         {
             return Ok(Assessment {
                 loss: p.loss,

@@ -151,8 +151,15 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             return Err(ObsError::NonFinite { index }.into());
         }
         let (ne, nn, w, fe, fv) = (d.edges, d.nodes, d.width, d.edge_in, d.node_in);
-        ws.xe = [[0.0; F]; E];
-        ws.xv = [[0.0; F]; N];
+        // Only the live rows and slots are read: zeroing the whole capacity would cost a large
+        // host's small robots more than their act (64 × 32 slots of each, against HalfCheetah's
+        // 7 × 6).
+        for row in ws.xe.iter_mut().take(ne) {
+            row[..fe.min(F)].fill(0.0);
+        }
+        for row in ws.xv.iter_mut().take(nn) {
+            row[..fv.min(F)].fill(0.0);
+        }
         let edge_slots = d.edge_slots();
         for (i, &x) in obs.iter().enumerate() {
             let s = self.obs_slot.get(i);

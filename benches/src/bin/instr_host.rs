@@ -10,6 +10,8 @@
 //! * `host-wide`: today's capacities with relevance in 32 lanes, one per action of the capacity
 //!   (what the larger capacity would cost without the lane groups).
 //!
+//! `instr_host sizes` prints the bytes of the host's types at each set.
+//!
 //! `benches/capacity.sh` runs it under callgrind at two ITERS and divides the difference, so the
 //! set-up cost cancels, every set side by side in one run.
 use gnrel_models::robot::Robot;
@@ -39,8 +41,26 @@ fn run<const N: usize, const E: usize, const F: usize, const A: usize, const L: 
     sink
 }
 
+/// The bytes of the host's types at one capacity set (`instr_host sizes`).
+fn sizes<const N: usize, const E: usize, const F: usize, const A: usize, const L: usize>(name: &str) {
+    println!(
+        "{name}: Workspace {} RelevanceWorkspace {} Relevance {} Detector {} Accumulator {}",
+        Workspace::<N, E, 256, F, A>::BYTES,
+        RelevanceWorkspace::<N, E, 256, F, L>::BYTES,
+        Relevance::<N, E, F, A>::BYTES,
+        gnrel_runtime::Detector::<{ gnrel_runtime::host::MAX_OBS }, N, A>::BYTES,
+        gnrel_runtime::Accumulator::<N, A>::BYTES
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(String::as_str) == Some("sizes") {
+        sizes::<32, 32, 16, 8, 8>("before");
+        sizes::<64, 64, 32, 32, RELEVANCE_LANES>("host");
+        sizes::<64, 64, 32, 32, 32>("host-wide");
+        return;
+    }
     let usage = "usage: instr_host act|relevance_eps before|host|host-wide ROBOT ITERS";
     let (Some(op), Some(set), Some(robot), Some(iters)) =
         (args.get(1), args.get(2), args.get(3), args.get(4).and_then(|s| s.parse::<usize>().ok()))

@@ -436,6 +436,8 @@ pub struct Env {
     reach: Option<((bool, usize), [f64; 3])>,
     /// The MuJoCo actuator of every action element, in action order.
     ctrl_of: Vec<usize>,
+    /// Actuators held at a fixed control (a robot file's `actions.fixed`): `(actuator, control)`.
+    fixed_ctrl: Vec<(usize, f64)>,
 }
 
 const DIVERGENCE_WARNINGS: [(MjtWarning, &str); 3] = [
@@ -544,6 +546,18 @@ impl Env {
             _ => None,
         };
         let ctrl_of = graph.actions.iter().enumerate().map(|(i, a)| a.index.unwrap_or(i)).collect();
+        let fixed_ctrl = robot
+            .spec()
+            .actions
+            .fixed
+            .iter()
+            .map(|(name, c)| {
+                data.model()
+                    .name_to_id(MjtObjBase::mjOBJ_ACTUATOR, name)
+                    .map(|u| (u, *c))
+                    .ok_or_else(|| Error::UnsupportedModel(format!("the fixed actuator '{name}' is not in the model")))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let contact_forces = match &dynamics {
             Dynamics::Locomotion(task) => task.needs_contact_forces(&layout),
             Dynamics::Reach(..) => false,
@@ -568,6 +582,7 @@ impl Env {
             actuator_fault: None,
             reach,
             ctrl_of,
+            fixed_ctrl,
         };
         env.warnings_seen = env.warning_count();
         Ok(env)
@@ -614,6 +629,10 @@ impl Env {
     pub fn qvel(&self) -> &[f64] {
         self.data.qvel()
     }
+    /// Current controls, one per MuJoCo actuator (fixed actuators included).
+    pub fn ctrl(&self) -> &[f64] {
+        self.data.ctrl()
+    }
 
     fn warning_count(&self) -> i64 {
         warning_count(&self.data)
@@ -658,6 +677,7 @@ impl Env {
             // The keyframe's servo targets hold until the first action (what `mj_resetDataKeyframe`
             // sets); the observation does not read controls.
             self.data.ctrl_mut().copy_from_slice(ctrl);
+            self.hold_fixed_controls();
             self.data.forward();
         }
         obs
@@ -672,6 +692,10 @@ impl Env {
             Dynamics::Locomotion(_) => None,
         };
         set_state(&mut self.data, qpos, qvel, time)?;
+        if !self.fixed_ctrl.is_empty() {
+            self.hold_fixed_controls();
+            self.data.forward();
+        }
         self.actuator_fault = None;
         self.steps = 0;
         self.warnings_seen = self.warning_count();
@@ -881,6 +905,16 @@ impl Env {
             }
             Some(ActuatorFault::Locked { .. }) => self.hold_locked_joint(),
             None => {}
+        }
+    }
+
+    /// The fixed actuators at their controls (a reset zeroes every control).
+    fn hold_fixed_controls(&mut self) {
+        let ctrl = self.data.ctrl_mut();
+        for &(u, c) in &self.fixed_ctrl {
+            if let Some(x) = ctrl.get_mut(u) {
+                *x = c;
+            }
         }
     }
 

@@ -244,3 +244,42 @@ fn go1_runs_every_command() {
 fn panda_runs_every_command() {
     every_command("examples/robots/menagerie/panda.toml", 40, "actuator4", "panda");
 }
+
+/// An actuator held at a fixed control is no action element: the Panda with its gripper held
+/// open (`actions.fixed`) has the seven arm joints' actions, the gripper's control stays 255.
+#[test]
+fn a_fixed_actuator_is_held_out_of_the_policy() {
+    let dir = std::env::temp_dir().join(format!("gnrel-menagerie-fixed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let text = std::fs::read_to_string(gnrel_tests::repo_path("examples/robots/menagerie/panda.toml")).expect("panda.toml");
+    let text = text
+        .replace("name = \"Panda-reach\"", "name = \"Panda-fixed-gripper\"")
+        .replace("alias = \"panda\"", "alias = \"panda-fixed\"")
+        .replace("half_range = 0.5", "half_range = 0.5\nfixed = { actuator8 = 255.0 }");
+    let file = dir.join("panda-fixed.toml");
+    std::fs::write(&file, text).expect("write");
+    let robot = Robot::load(&file).expect("loads");
+    let mut env = Env::new(robot, 0).expect("env");
+    assert_eq!(env.action_dim(), 7);
+    assert!(env.graph().actions.iter().all(|a| a.actuator != "actuator8"));
+    env.reset();
+    for _ in 0..5 {
+        let action: Vec<f64> = env.graph().actions.iter().map(|a| 0.5 * (a.ctrl_range[0] + a.ctrl_range[1])).collect();
+        let step = env.step(&action).expect("step");
+        assert!(step.success.is_some() && step.x_velocity.is_none(), "a reach step");
+        assert_eq!(env.ctrl()[7], 255.0);
+    }
+    // A fixed actuator the model does not have is refused naming the key.
+    std::fs::write(
+        dir.join("bad.toml"),
+        std::fs::read_to_string(&file)
+            .expect("read")
+            .replace("actuator8 = 255.0", "gripper = 1.0")
+            .replace("Panda-fixed-gripper", "Panda-bad")
+            .replace("panda-fixed", "panda-bad"),
+    )
+    .expect("write");
+    let e = Robot::load(&dir.join("bad.toml")).expect_err("refused").to_string();
+    assert!(e.contains("actions.fixed.gripper") && e.contains("no actuator 'gripper'"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
