@@ -323,6 +323,11 @@ pub struct RobotGraph {
     /// SHA-256 of the robot file, for a robot from a user's file (recorded in its blobs).
     #[serde(skip)]
     pub robot_file: Option<[u8; 32]>,
+    /// The elements of the environment's raw observation (`qpos[skip..]`, `qvel`, contact
+    /// forces, sensors, goal) that the observation keeps: `None` when it keeps them all; else one
+    /// flag per raw element (a robot file's `observation.exclude`).
+    #[serde(skip)]
+    pub kept: Option<Vec<bool>>,
 }
 
 fn name_or(model: &MjModel, kind: MjtObjBase, id: usize, fallback: impl FnOnce() -> String) -> String {
@@ -374,6 +379,19 @@ impl RobotGraph {
         }
         let node_width = per_body.iter().copied().max().unwrap_or(0).max(cfrc_width).max(if layout.goal { 3 } else { 0 });
         let obs = obs_map(model, layout, &nodes, &edges, q_slots, &sensors)?;
+        // Elements left out by label keep their graph slot, masked (always 0), as a leading qpos
+        // coordinate left out does.
+        let (obs, kept) = if layout.exclude.is_empty() {
+            (obs, None)
+        } else {
+            if let Some(missing) = layout.exclude.iter().find(|e| !obs.iter().any(|(_, f)| f.label == **e)) {
+                return Err(Error::UnsupportedModel(format!(
+                    "observation.exclude: no observation element is labelled '{missing}' (gnrel graph lists the labels)"
+                )));
+            }
+            let kept: Vec<bool> = obs.iter().map(|(_, f)| !layout.exclude.contains(&f.label.as_str())).collect();
+            (obs.into_iter().zip(&kept).filter(|(_, k)| **k).map(|(o, _)| o).collect(), Some(kept))
+        };
         let (components, obs) = assign_components(layout, &mut nodes, obs);
         let actions =
             if layout.joints.is_empty() { action_map(model, &nodes, action_layout, keyframe)? } else { servo_map(layout, &nodes, &edges) };
@@ -388,6 +406,7 @@ impl RobotGraph {
             edge_width: q_slots + v_slots,
             node_width,
             robot_file: None,
+            kept,
         })
     }
 

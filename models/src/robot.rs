@@ -108,12 +108,24 @@ pub struct ObsLayout {
     pub goal: bool,
     /// Components renamed: `(body, component name)` pairs (a robot file's `[components]`).
     pub rename: &'static [(&'static str, &'static str)],
+    /// Observation elements left out by label (`gnrel graph` prints the labels, e.g.
+    /// `trunk/joint0:x`): a robot file's `observation.exclude`.
+    pub exclude: &'static [&'static str],
 }
 
 impl ObsLayout {
     /// gymnasium v5's planar locomotion layout: `qpos[1..]`, `qvel`, nothing else.
-    pub const LOCOMOTION: ObsLayout =
-        ObsLayout { qpos_skip: 1, qvel_clip: None, cfrc_ext: false, cfrc_clip: None, sensors: &[], joints: &[], goal: false, rename: &[] };
+    pub const LOCOMOTION: ObsLayout = ObsLayout {
+        qpos_skip: 1,
+        qvel_clip: None,
+        cfrc_ext: false,
+        cfrc_clip: None,
+        sensors: &[],
+        joints: &[],
+        goal: false,
+        rename: &[],
+        exclude: &[],
+    };
 }
 
 /// Where an action's zero is: the middle of the range it spans.

@@ -185,6 +185,8 @@ struct NoiseTable {
 struct ObsTable {
     #[serde(default)]
     exclude_qpos: usize,
+    #[serde(default)]
+    exclude: Vec<String>,
     qvel_clip: Option<f64>,
     cfrc_ext: Option<CfrcTable>,
     #[serde(default)]
@@ -432,6 +434,7 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
         joints: &[],
         goal: reach_template,
         rename: Box::leak(rename.into_boxed_slice()),
+        exclude: Box::leak(o.exclude.iter().map(|e| leak(e)).collect::<Vec<_>>().into_boxed_slice()),
     };
     Ok(RobotSpec { robot, id: leak(&r.name), alias: leak(&alias), mjcf, obs, actions, task: Some(task), source })
 }
@@ -625,6 +628,7 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
     }
     let graph = crate::graph::RobotGraph::from_model(&model, spec.id, spec.obs, spec.actions, task.keyframe).map_err(|e| {
         let key = match &e {
+            Error::UnsupportedModel(w) if w.starts_with("observation.exclude") => "observation.exclude",
             Error::UnsupportedModel(w) if w.contains("actuator") => "robot.mjcf (actuators)",
             Error::UnsupportedModel(w) if w.contains("sensor") => "observation.sensors",
             _ => "robot.mjcf",

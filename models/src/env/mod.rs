@@ -728,6 +728,10 @@ impl Env {
         if let Some((_, goal)) = &self.reach {
             obs.extend_from_slice(goal);
         }
+        if let Some(kept) = &self.graph.kept {
+            let mut k = kept.iter();
+            obs.retain(|_| k.next().copied().unwrap_or(false));
+        }
         obs
     }
 

@@ -283,3 +283,36 @@ fn a_fixed_actuator_is_held_out_of_the_policy() {
     assert!(e.contains("actions.fixed.gripper") && e.contains("no actuator 'gripper'"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Observation elements left out by label: Go1 without its trunk's x and y (where it is says
+/// nothing about how to walk) observes 113 elements, the other 113 as before, in order.
+#[test]
+fn observation_elements_are_excluded_by_label() {
+    let dir = std::env::temp_dir().join(format!("gnrel-menagerie-exclude-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let text = std::fs::read_to_string(gnrel_tests::repo_path(GO1_HOME)).expect("go1-home.toml");
+    let text = text.replace("name = \"Go1-home\"", "name = \"Go1-no-xy\"").replace("alias = \"go1-home\"", "alias = \"go1-no-xy\"");
+    let file = dir.join("go1-no-xy.toml");
+    std::fs::write(&file, text.replace("exclude_qpos = 0", "exclude_qpos = 0\nexclude = [\"trunk/joint0:x\", \"trunk/joint0:y\"]"))
+        .expect("write");
+    let (mut all, mut some) = (Env::new(go1_home(), 4).expect("env"), Env::new(Robot::load(&file).expect("loads"), 4).expect("env"));
+    assert_eq!((all.obs_dim(), some.obs_dim()), (115, 113));
+    assert!(some.graph().obs.iter().all(|f| f.label != "trunk/joint0:x" && f.label != "trunk/joint0:y"));
+    let (a, b) = (all.reset(), some.reset());
+    assert_eq!(&a[2..], &b[..]);
+    let s = some.step(&HOME).expect("step");
+    assert_eq!(&all.step(&HOME).expect("step").obs[2..], &s.obs[..]);
+    // A label the robot does not have is refused naming the key.
+    std::fs::write(
+        dir.join("bad.toml"),
+        std::fs::read_to_string(&file)
+            .expect("read")
+            .replace("joint0:y", "joint9:q")
+            .replace("Go1-no-xy", "Go1-bad")
+            .replace("go1-no-xy", "go1-bad"),
+    )
+    .expect("write");
+    let e = Robot::load(&dir.join("bad.toml")).expect_err("refused").to_string();
+    assert!(e.contains("observation.exclude") && e.contains("trunk/joint9:q"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
