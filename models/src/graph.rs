@@ -778,6 +778,10 @@ fn servo_map(layout: ObsLayout, nodes: &[Node], edges: &[Edge]) -> Vec<ActionMap
         .collect()
 }
 
+/// The largest control-range bound and gear accepted (a motor's torque of 1e6 N·m is far past any
+/// robot's; 1e308 made the random policy's uniform draw overflow).
+pub const MAX_CONTROL: f64 = 1e6;
+
 /// Every actuator's joint, component, action range and gear. An action spans the actuator's
 /// control range, or with a half-range `center ± half_range` clipped to it (the center: the
 /// control range's middle, or the keyframe's control).
@@ -852,10 +856,22 @@ fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: O
             continue;
         };
         let [lo, hi] = ctrl_range[u];
-        if !(model.actuator_ctrllimited()[u] && lo.is_finite() && hi.is_finite() && lo < hi) && layout.half_range.is_none() {
+        let limited = model.actuator_ctrllimited()[u];
+        if limited && !(lo.is_finite() && hi.is_finite() && lo < hi && lo.abs() <= MAX_CONTROL && hi.abs() <= MAX_CONTROL) {
+            refused.push(format!(
+                "actuator '{name}' has the control range [{lo:e}, {hi:e}]: a control range is finite, lo < hi, within ±{MAX_CONTROL:e}"
+            ));
+            continue;
+        }
+        if !limited && layout.half_range.is_none() {
             refused.push(format!(
                 "actuator '{name}' has no finite control range: give it ctrlrange in the MJCF, or actions.half_range in the robot file"
             ));
+            continue;
+        }
+        let g = gear[u][0];
+        if !(g.is_finite() && g != 0.0 && g.abs() <= MAX_CONTROL) {
+            refused.push(format!("actuator '{name}' has the gear {g:e}: a gear is finite, non-zero, within ±{MAX_CONTROL:e}"));
             continue;
         }
         let range = match range_of(u) {

@@ -134,6 +134,9 @@ fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
     let site_actuator = r#"<mujoco><worldbody><body name="b" pos="0 0 1"><joint name="j" type="hinge" axis="0 1 0"/>
         <geom size="0.1"/><site name="s"/></body></worldbody>
         <actuator><general name="push" site="s" gear="0 0 1 0 0 0"/></actuator></mujoco>"#;
+    let huge_range = r#"<mujoco><worldbody><body name="b" pos="0 0 1"><joint name="j" type="hinge" axis="0 1 0"/>
+        <geom size="0.1"/></body></worldbody>
+        <actuator><motor name="m" joint="j" ctrlrange="-1e308 1e308"/></actuator></mujoco>"#;
     let cases: Vec<(&str, Edit, Option<&str>, &str, &str)> = vec![
         ("frame-skip-0", Box::new(|t| t.replace("frame_skip = 5", "frame_skip = 0")), None, "task.frame_skip", "not in 1..="),
         ("nan-weight", Box::new(|t| t.replace("weight = 0.05", "weight = nan")), None, "task.ctrl_cost.weight", "not a finite weight"),
@@ -186,6 +189,18 @@ fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
             Some(site_actuator),
             "robot.mjcf (actuators)",
             "actuator 'push' has no finite control range",
+        ),
+        (
+            "huge-control-range",
+            Box::new(|t| {
+                t.replace("sensors = [", "# sensors = [")
+                    .replace("torso = \"body\"", "")
+                    .replace("qpos[1]\", open = [-0.3, 0.5]", "qpos[0]\", open = [-3.0, 3.0]")
+                    .replace("qpos[2]\", open", "qpos[0]\", open")
+            }),
+            Some(huge_range),
+            "robot.mjcf (actuators)",
+            "actuator 'm' has the control range [-1e308, 1e308]",
         ),
         (
             "over-capacity",
