@@ -71,7 +71,7 @@ pub fn recover(outputs: &[&Path]) {
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             match pid_of(&name) {
-                Some(pid) if !alive(pid) && name.ends_with(SUFFIX) => replay(&e.path()),
+                Some(pid) if !alive(pid) && name.ends_with(SUFFIX) => replay(&e.path(), pid, &dirs),
                 Some(pid) if !alive(pid) => temporaries.push((name, e.path())),
                 _ => {}
             }
@@ -86,13 +86,40 @@ pub fn recover(outputs: &[&Path]) {
     }
 }
 
-fn replay(journal: &Path) {
-    let Ok(text) = std::fs::read_to_string(journal) else { return };
+/// The largest journal read (a product is a few files).
+const MAX_JOURNAL_BYTES: u64 = 64 << 10;
+
+/// Whether `(tmp, dest)` is a pair gnrel's own commit of process `pid` writes: the destination
+/// in one of `dirs` (the directories of the outputs being recovered), the temporary beside it
+/// and named `.tmp-PID-NAME` after it, no `..` anywhere.
+fn ours(pid: u32, tmp: &Path, dest: &Path, dirs: &[PathBuf]) -> bool {
+    let plain = |p: &Path| p.is_absolute() && !p.components().any(|c| matches!(c, std::path::Component::ParentDir));
+    let (Some(dir), Some(name)) = (dest.parent(), dest.file_name().map(|n| n.to_string_lossy().into_owned())) else { return false };
+    plain(tmp)
+        && plain(dest)
+        && !name.starts_with(TMP_PREFIX)
+        && dirs.iter().any(|d| d == dir)
+        && tmp.parent() == Some(dir)
+        && tmp.file_name().map(|n| n.to_string_lossy().into_owned()) == Some(format!("{TMP_PREFIX}{pid}-{name}"))
+}
+
+/// Replays the journal of dead process `pid` if gnrel wrote it ([`ours`] for every pair, a
+/// regular file of at most [`MAX_JOURNAL_BYTES`]); any other is left alone and reported.
+fn replay(journal: &Path, pid: u32, dirs: &[PathBuf]) {
+    let refuse = |why: &str| eprintln!("warning: {}: {why}; left alone (remove it if it is not yours)", journal.display());
+    match std::fs::symlink_metadata(journal) {
+        Ok(m) if m.is_file() && m.len() <= MAX_JOURNAL_BYTES => {}
+        _ => return refuse("not a regular file of at most 64 KiB, so not a commit journal gnrel wrote"),
+    }
+    let Ok(text) = std::fs::read_to_string(journal) else { return refuse("not readable UTF-8 text") };
     let mut lines = text.lines();
     if lines.next() != Some(HEADER) {
-        return;
+        return refuse("not a gnrel commit journal (its first line)");
     }
     let pairs: Vec<(&str, &str)> = lines.clone().take_while(|l| *l != "end").filter_map(|l| l.split_once('\t')).collect();
+    if let Some((tmp, dest)) = pairs.iter().find(|(t, d)| !ours(pid, Path::new(t), Path::new(d), dirs)) {
+        return refuse(&format!("it names {tmp} -> {dest}, which is not a temporary of this process beside an output here"));
+    }
     let whole = lines.any(|l| l == "end");
     for (tmp, dest) in pairs {
         let tmp = Path::new(tmp);

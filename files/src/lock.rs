@@ -37,7 +37,25 @@ impl RunLock {
     pub fn acquire(dir: &Path) -> Result<Self, LockError> {
         let path = dir.join(".lock");
         let io = |error: std::io::Error| LockError::Io { path: path.clone(), error };
+        let not_regular = || io(std::io::Error::other("not a regular file (a lock is never followed through a symlink)"));
+        // A lock that is a symlink, a FIFO or a device is refused, not followed: the file it
+        // names would be emptied and given this pid.
+        match std::fs::symlink_metadata(&path) {
+            Ok(m) if m.file_type().is_file() => {}
+            Ok(_) => return Err(not_regular()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(io(e)),
+        }
         let mut file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
+        // Nothing is written before the opened file is known to be the regular file the path
+        // names (a link planted between the check and the open is refused here).
+        {
+            use std::os::unix::fs::MetadataExt;
+            let (opened, named) = (file.metadata().map_err(io)?, std::fs::symlink_metadata(&path).map_err(io)?);
+            if !named.file_type().is_file() || (opened.dev(), opened.ino()) != (named.dev(), named.ino()) {
+                return Err(not_regular());
+            }
+        }
         match file.try_lock() {
             Ok(()) => {}
             Err(TryLockError::WouldBlock) => {

@@ -76,3 +76,50 @@ fn a_report_directory_is_one_runs_and_a_file_is_not_one() {
     let e = gnrel_files::ReportDir::open(&dir.join("file")).expect_err("a file");
     assert!(e.to_string().contains("not a directory"), "{e}");
 }
+
+/// A journal gnrel did not write — one naming paths outside the outputs' directory, or
+/// temporaries not named after their destinations — is left alone: nothing it lists is renamed
+/// or removed.
+#[test]
+fn a_planted_journal_is_left_alone() {
+    let dir = tmp("planted");
+    let elsewhere = tmp("planted-elsewhere");
+    std::fs::write(elsewhere.join("precious"), "keep").expect("write");
+    std::fs::write(dir.join("victim"), "keep too").expect("write");
+    let text = format!(
+        "gnrel commit journal 1\n{}\t{}\n{}\t{}\nend\n",
+        elsewhere.join("precious").display(),
+        elsewhere.join("moved").display(),
+        dir.join("victim").display(),
+        dir.join("p.gnrl").display()
+    );
+    std::fs::write(dir.join(format!(".tmp-{DEAD}-gnrel-commit")), &text).expect("journal");
+    gnrel_files::recover(&[&dir.join("p.gnrl")]);
+    assert_eq!(std::fs::read_to_string(elsewhere.join("precious")).expect("still there"), "keep");
+    assert!(!elsewhere.join("moved").exists());
+    assert_eq!(std::fs::read_to_string(dir.join("victim")).expect("still there"), "keep too");
+    // A torn one (no `end`) naming files to remove: nothing is removed either.
+    std::fs::write(dir.join(format!(".tmp-{DEAD}-gnrel-commit")), text.replace("end\n", "")).expect("journal");
+    gnrel_files::recover(&[&dir.join("p.gnrl")]);
+    assert!(elsewhere.join("precious").exists() && dir.join("victim").exists());
+}
+
+/// A run directory's `.lock` that is a symlink is never followed: the file it points to keeps
+/// its bytes, and the lock is refused.
+#[test]
+fn a_lock_that_is_a_symlink_is_refused_not_followed() {
+    let dir = tmp("lock-link");
+    let victim = dir.join("victim.txt");
+    std::fs::write(&victim, "precious").expect("write");
+    let run = dir.join("run");
+    std::fs::create_dir_all(&run).expect("run dir");
+    std::os::unix::fs::symlink(&victim, run.join(".lock")).expect("symlink");
+    let e = gnrel_files::RunLock::acquire(&run).expect_err("refused");
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+    assert_eq!(std::fs::read_to_string(&victim).expect("victim"), "precious");
+    // A dangling link is refused too, and creates nothing where it points.
+    std::fs::remove_file(run.join(".lock")).expect("rm");
+    std::os::unix::fs::symlink(dir.join("nowhere"), run.join(".lock")).expect("symlink");
+    assert!(gnrel_files::RunLock::acquire(&run).is_err());
+    assert!(!dir.join("nowhere").exists());
+}
