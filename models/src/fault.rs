@@ -268,7 +268,7 @@ fn physical(inj: Injection, graph: &RobotGraph, qpos: &[f64]) -> Option<crate::e
     let u = action.index?;
     let servo = matches!(action.kind, ActuatorKind::Position | ActuatorKind::Velocity | ActuatorKind::General);
     match inj.mode {
-        Mode::Locked => Some(crate::env::ActuatorFault::Locked { qpos: qa, dof, at: *qpos.get(qa)? }),
+        Mode::Locked => Some(crate::env::ActuatorFault::Locked { actuator: u, qpos: qa, dof, at: *qpos.get(qa)? }),
         Mode::Limp if action.kind == ActuatorKind::Motor || servo => {
             Some(crate::env::ActuatorFault::Force { actuator: u, qpos: qa, dof, k: 0.0 })
         }

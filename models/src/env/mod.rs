@@ -296,8 +296,13 @@ pub enum ActuatorFault {
         /// The force kept.
         k: f64,
     },
-    /// The joint seized at `at`: its coordinate held and its velocity 0 around every physics step.
+    /// The joint seized at `at`: its coordinate held and its velocity 0 around every physics
+    /// step, and its actuator's force cancelled (a seized gearbox passes no drive; a servo still
+    /// pushing a joint held in place would put energy into the robot every step, measured:
+    /// Spot's locked `hl_hy` made the simulation diverge).
     Locked {
+        /// The MuJoCo actuator driving the joint.
+        actuator: usize,
         /// The joint's qpos address.
         qpos: usize,
         /// Its dof.
@@ -907,7 +912,11 @@ impl Env {
                 let lost = (1.0 - k) * self.actuator_joint_force(actuator, qpos, dof);
                 self.data.qfrc_applied_mut()[dof] = -lost;
             }
-            Some(ActuatorFault::Locked { .. }) => self.hold_locked_joint(),
+            Some(ActuatorFault::Locked { actuator, qpos, dof, .. }) => {
+                self.hold_locked_joint();
+                let force = self.actuator_joint_force(actuator, qpos, dof);
+                self.data.qfrc_applied_mut()[dof] = -force;
+            }
             None => {}
         }
     }
@@ -924,7 +933,7 @@ impl Env {
 
     /// A locked joint's coordinate at where it seized and its velocity 0.
     fn hold_locked_joint(&mut self) {
-        if let Some(ActuatorFault::Locked { qpos, dof, at }) = self.actuator_fault {
+        if let Some(ActuatorFault::Locked { qpos, dof, at, .. }) = self.actuator_fault {
             self.data.qpos_mut()[qpos] = at;
             self.data.qvel_mut()[dof] = 0.0;
         }
