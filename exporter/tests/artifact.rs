@@ -11,7 +11,7 @@ fn policies() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies")
 }
 
-const SHIPPED: [&str; 4] = ["half_cheetah", "walker2d", "fetch_reach", "go1"];
+const SHIPPED: [&str; 5] = ["half_cheetah", "walker2d", "fetch_reach", "go1", "panda"];
 
 #[test]
 fn shipped_manifests_and_dumps_round_trip_and_match_their_blobs() {
