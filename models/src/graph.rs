@@ -795,7 +795,7 @@ fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: O
             let k = model
                 .name_to_id(MjtObjBase::mjOBJ_KEY, key)
                 .ok_or_else(|| Error::UnsupportedModel(format!("the model has no keyframe '{key}'")))?;
-            Some(&model.key_ctrl()[k * nu..(k + 1) * nu])
+            model.key_ctrl().get(k * nu..(k + 1) * nu)
         }
         (ActionCenter::Keyframe, None) => {
             return Err(Error::UnsupportedModel("actions centered on a keyframe, but the task has none".into()));

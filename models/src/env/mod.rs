@@ -10,8 +10,8 @@
 //!
 //! * **reset**: `mj_resetData`, then qpos = `qpos0` + noise, qvel = 0 + noise (distribution
 //!   per environment), then `mj_forward`; a task with a keyframe starts from the keyframe's
-//!   qpos and qvel instead, and its controls (a servo's home targets) are set. The random streams differ from numpy's; the
-//!   distributions and scales are the same.
+//!   qpos and qvel instead, and its controls (a servo's home targets) are set. The random
+//!   streams differ from numpy's; the distributions and scales are the same.
 //! * **step**: `ctrl ← action` (unclipped: MuJoCo clamps to `ctrlrange` internally, the
 //!   control cost uses the action as given), `frame_skip` × `mj_step`, then the observation,
 //!   reward terms and episode end. gymnasium also calls `mj_rnePostConstraint` after
@@ -492,7 +492,7 @@ impl Env {
                 let k = m
                     .name_to_id(MjtObjBase::mjOBJ_KEY, key)
                     .ok_or_else(|| Error::UnsupportedModel(format!("the model has no keyframe '{key}'")))?;
-                let at = |v: &[f64], n: usize| v[k * n..(k + 1) * n].to_vec();
+                let at = |v: &[f64], n: usize| v.get(k * n..(k + 1) * n).map(<[f64]>::to_vec).unwrap_or_else(|| vec![0.0; n]);
                 (at(m.key_qpos(), nq), at(m.key_qvel(), nv), Some(at(m.key_ctrl(), nu)))
             }
             Dynamics::Locomotion(_) => (data.qpos().to_vec(), vec![0.0; nv], None),
