@@ -56,6 +56,34 @@ proptest! {
         }
     }
 
+    /// The relevance does not depend on how many actions go down the graph together: a scratch
+    /// of 1 or 3 lanes (4 and 2 passes of a 4-action net) gives the 4-lane result bit for bit.
+    #[test]
+    fn relevance_does_not_depend_on_the_lanes(net in net(), obs_seed in any::<u64>(), rule_pick in 0u8..3) {
+        let p = P::parse(leak(blob(&net))).expect("parse");
+        let mut ws = Workspace::new();
+        p.act(&random_obs(&net, obs_seed), &mut ws).expect("act");
+        let rule = match rule_pick { 0 => Rule::Epsilon(1e-2), 1 => Rule::Z_PLUS, _ => Rule::AlphaBeta { alpha: 2.0, beta: 1.0 } };
+        let mut wide = Relevance::new();
+        p.relevance(&ws, &mut RelevanceWorkspace::new(), rule, &mut wide).expect("relevance");
+        let (mut one, mut three) = (Relevance::new(), Relevance::new());
+        p.relevance_in(&ws, &mut RelevanceWorkspace::<9, 8, 16, 5, 1>::new(), rule, &mut one).expect("1 lane");
+        p.relevance_in(&ws, &mut RelevanceWorkspace::<9, 8, 16, 5, 3>::new(), rule, &mut three).expect("3 lanes");
+        let d = net.dims();
+        for r in [&one, &three] {
+            for a in 0..d.actions {
+                prop_assert_eq!(r.absorbed_bias(a).to_bits(), wide.absorbed_bias(a).to_bits());
+                prop_assert_eq!(r.absorbed_stabilizer(a).to_bits(), wide.absorbed_stabilizer(a).to_bits());
+                for c in 0..d.components {
+                    prop_assert_eq!(r.get(a, c).to_bits(), wide.get(a, c).to_bits(), "action {} component {}", a, c);
+                }
+                for i in 0..d.obs {
+                    prop_assert_eq!(p.obs_relevance(r, a, i).to_bits(), p.obs_relevance(&wide, a, i).to_bits());
+                }
+            }
+        }
+    }
+
     #[test]
     fn epsilon_to_zero_is_gradient_times_input(net in net(), obs_seed in any::<u64>()) {
         let obs32 = random_obs(&net, obs_seed);
