@@ -17,9 +17,10 @@
 //! mjcf = "gymnasium:ant.xml"      # or a path relative to this file
 //!
 //! [task]
-//! template = "locomotion"
+//! template = "locomotion"          # or "reach", with [task.reach] instead of the forward reward
 //! frame_skip = 5
 //! episode_steps = 1000
+//! keyframe = "home"               # optional: resets start from this MJCF keyframe
 //! forward_reward = { weight = 1.0, velocity_of = "body:torso" }   # or "qpos[0]", "joint:rootx"
 //! ctrl_cost = { weight = 0.5 }
 //! contact_cost = { weight = 5e-4, clip = [-1.0, 1.0] }           # optional
@@ -32,6 +33,11 @@
 //! qvel_clip = 10.0                # optional
 //! cfrc_ext = { clip = [-1.0, 1.0] }   # optional: contact forces of every body but the world
 //! sensors = ["imu_gyro"]          # optional: named MJCF sensors
+//!
+//! [actions]                       # optional: actions around a keyframe's controls
+//! center = "keyframe"
+//! half_range = 0.6                # in each actuator's own units
+//! fixed = { gripper = 255.0 }     # held at a control, out of the policy
 //!
 //! [components]                    # optional: body name = component name
 //! torso = "body"
