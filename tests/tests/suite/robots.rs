@@ -115,6 +115,15 @@ fn variant(dir: &Path, name: &str, edit: impl Fn(String) -> String, xml: Option<
 /// A rewrite of a robot file's text.
 type Edit = Box<dyn Fn(String) -> String>;
 
+/// The example's file made fit for a one-joint model of a test's own: no sensors, no renamed
+/// torso, the health ranges on `qpos[0]`.
+fn for_one_joint_model(t: String) -> String {
+    t.replace("sensors = [", "# sensors = [")
+        .replace("torso = \"body\"", "")
+        .replace("qpos[1]\", open = [-0.3, 0.5]", "qpos[0]\", open = [-3.0, 3.0]")
+        .replace("qpos[2]\", open", "qpos[0]\", open")
+}
+
 #[test]
 fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
     let dir = tmp("malformed");
@@ -180,36 +189,21 @@ fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
         ("no-mjcf", Box::new(|t| t.replace("crawler/crawler.xml", "crawler/nothing.xml")), None, "robot.mjcf", "no such file"),
         (
             "site-actuator",
-            Box::new(|t| {
-                t.replace("sensors = [", "# sensors = [")
-                    .replace("torso = \"body\"", "")
-                    .replace("qpos[1]\", open = [-0.3, 0.5]", "qpos[0]\", open = [-3.0, 3.0]")
-                    .replace("qpos[2]\", open", "qpos[0]\", open")
-            }),
+            Box::new(for_one_joint_model),
             Some(site_actuator),
             "robot.mjcf (actuators)",
             "actuator 'push' has no finite control range",
         ),
         (
             "huge-control-range",
-            Box::new(|t| {
-                t.replace("sensors = [", "# sensors = [")
-                    .replace("torso = \"body\"", "")
-                    .replace("qpos[1]\", open = [-0.3, 0.5]", "qpos[0]\", open = [-3.0, 3.0]")
-                    .replace("qpos[2]\", open", "qpos[0]\", open")
-            }),
+            Box::new(for_one_joint_model),
             Some(huge_range),
             "robot.mjcf (actuators)",
             "actuator 'm' has the control range [-1e308, 1e308]",
         ),
         (
             "over-capacity",
-            Box::new(|t| {
-                t.replace("sensors = [", "# sensors = [")
-                    .replace("torso = \"body\"", "")
-                    .replace("qpos[1]\", open = [-0.3, 0.5]", "qpos[0]\", open = [-3.0, 3.0]")
-                    .replace("qpos[2]\", open", "qpos[0]\", open")
-            }),
+            Box::new(for_one_joint_model),
             Some(chain.as_str()),
             "robot.mjcf",
             "33 actuators (action elements): the runtime holds at most 32 (gnrel_runtime::host::MAX_ACTIONS)",
