@@ -22,11 +22,11 @@ struct Read {
 /// The `(score, measured band)` points of one sweep, refused unless it is a sweep of `robot`:
 /// its `env`, and every fault a distinct fault of that robot's graph, of the kind and target
 /// it says.
-pub fn points(path: &Path, robot: &str) -> Result<Vec<Point>> {
+pub fn points(path: &Path, robot: &gnrel_models::robot::Robot) -> Result<Vec<Point>> {
     Ok(read(path, robot)?.points)
 }
 
-fn read(path: &Path, robot: &str) -> Result<Read> {
+fn read(path: &Path, robot: &gnrel_models::robot::Robot) -> Result<Read> {
     let (r, bytes) = FaultsReport::read_with_bytes(path)?;
     r.injections(path, robot)?;
     for f in &r.faults {
@@ -56,8 +56,8 @@ pub struct Input<'a> {
     pub path: &'a Path,
     /// Its bytes (digested into the record).
     pub bytes: &'a [u8],
-    /// Its robot's gymnasium id.
-    pub robot: &'a str,
+    /// Its robot.
+    pub robot: &'a gnrel_models::robot::Robot,
     /// Its thresholds before the fit.
     pub thresholds: [f32; 3],
 }

@@ -129,7 +129,7 @@ pub struct Blob<'p, 'b> {
     pub bytes: &'p [u8],
 }
 
-fn side(b: &Blob<'_, '_>, robot: Robot, episodes: usize, seed: u64) -> Result<Side, Error> {
+fn side(b: &Blob<'_, '_>, robot: &Robot, episodes: usize, seed: u64) -> Result<Side, Error> {
     let env = FaultyEnv::nominal(Env::new(robot, seed)?);
     let outcomes = blob_episodes(b.policy, env, Engine::Runtime, episodes, seed)?;
     let returns: Vec<f64> = outcomes.iter().map(|o| o.0).collect();
@@ -153,7 +153,7 @@ fn same_inputs(
     (episodes, seed): (usize, u64),
     every: usize,
 ) -> Result<SameInputs, Error> {
-    let mut env = FaultyEnv::nominal(Env::new(robot, seed)?);
+    let mut env = FaultyEnv::nominal(Env::new(&robot, seed)?);
     let mut recorded: Vec<Vec<f32>> = Vec::new();
     let mut record = OnStep(|_: usize, ctl: &mut HostRuntime<'_>, tr: &gnrel_models::rollout::Transition<'_>| -> Result<(), Error> {
         if tr.t.is_multiple_of(every) {
@@ -285,8 +285,8 @@ pub fn compare(
     if every == 0 {
         return Err(Error::BadInput("--every must be at least 1".into()));
     }
-    let inputs = same_inputs(b, o, robot, (episodes, seed), every)?;
-    let (sb, so) = (side(base, robot, episodes, seed)?, side(other, robot, episodes, seed)?);
+    let inputs = same_inputs(b, o, robot.clone(), (episodes, seed), every)?;
+    let (sb, so) = (side(base, &robot, episodes, seed)?, side(other, &robot, episodes, seed)?);
     Ok(CompareReport {
         schema: SCHEMA.into(),
         schema_version: SCHEMA_VERSION,

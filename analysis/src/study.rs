@@ -347,7 +347,7 @@ impl StudyPlan {
 
     fn check(&self) -> std::result::Result<(), String> {
         let robot = study_robot(&self.study.robot, self.study.robot_file.as_deref())?;
-        let graph = gnrel_models::RobotGraph::for_robot(robot).map_err(|e| e.to_string())?;
+        let graph = gnrel_models::RobotGraph::for_robot(&robot).map_err(|e| e.to_string())?;
         if self.jobs.is_empty() {
             return Err("no jobs".into());
         }
@@ -377,8 +377,8 @@ impl StudyPlan {
     }
 
     /// The robot's gymnasium id.
-    pub fn robot_id(&self) -> &'static str {
-        gnrel_models::robot::Robot::from_name(&self.study.robot).map_or("?", |r| r.id())
+    pub fn robot_id(&self) -> String {
+        gnrel_models::robot::Robot::from_name(&self.study.robot).map_or_else(|_| self.study.robot.clone(), |r| r.id().to_owned())
     }
 
     /// Every condition's runs, in the study's order; a job without a finished run is an error

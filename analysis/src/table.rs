@@ -12,7 +12,13 @@ use std::path::Path;
 /// report (no loss scale), a report of another robot or shape, a fault that is not one of the
 /// robot's or given twice ([`FaultsReport::injections`]), more faults than a table holds,
 /// numbers that are not finite.
-pub fn from_report(report: &FaultsReport, path: &Path, robot: &str, components: usize, actions: usize) -> Result<Vec<u8>> {
+pub fn from_report(
+    report: &FaultsReport,
+    path: &Path,
+    robot: &gnrel_models::robot::Robot,
+    components: usize,
+    actions: usize,
+) -> Result<Vec<u8>> {
     let bad = |why: String| Error::bad_product(path, why);
     let (Some(random), Some(profile), Some(drift)) = (&report.random, &report.profile, &report.drift) else {
         return Err(bad("a faults report without a loss scale (schema version 2): re-run `gnrel faults` with this gnrel".into()));

@@ -3,10 +3,10 @@
 //! Walker2d-sized configurations, widths 32 / 64 / 128. `cargo bench -p gnrel-benches`.
 use criterion::{BenchmarkId, Criterion, black_box, criterion_group, criterion_main};
 use gnrel_benches::setup;
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::{BuiltIn, Robot};
 use gnrel_runtime::{Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 
-fn bench_width<const W: usize>(c: &mut Criterion, robot: Robot) {
+fn bench_width<const W: usize>(c: &mut Criterion, robot: &Robot) {
     let (blob, obs, _) = setup(robot, W, 1);
     let name = format!("{}/w{W}", robot.spec().alias);
     let mut g = c.benchmark_group(name);
@@ -35,10 +35,10 @@ fn bench_width<const W: usize>(c: &mut Criterion, robot: Robot) {
 }
 
 fn runtime(c: &mut Criterion) {
-    bench_width::<32>(c, Robot::HalfCheetah);
-    bench_width::<64>(c, Robot::HalfCheetah);
-    bench_width::<128>(c, Robot::HalfCheetah);
-    bench_width::<64>(c, Robot::Walker2d);
+    bench_width::<32>(c, &BuiltIn::HalfCheetah.robot());
+    bench_width::<64>(c, &BuiltIn::HalfCheetah.robot());
+    bench_width::<128>(c, &BuiltIn::HalfCheetah.robot());
+    bench_width::<64>(c, &BuiltIn::Walker2d.robot());
 }
 
 criterion_group! {

@@ -1,14 +1,14 @@
 //! Shared set-up of the benchmarks: randomly initialised GN policies on real robot graphs.
 use gnrel_firmware_check::{Case, ShippedPolicy};
 use gnrel_models::RobotGraph;
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::{BuiltIn, Robot};
 use gnrel_reference::PolicyWeights;
 use gnrel_runtime::{Aggregation, Dims};
 
 /// A randomly initialised policy blob for `robot` at `width`, and a batch of observations
 /// from the robot's own closed loop under a constant action (so ReLU activity is realistic);
 /// for a robot with a graph but no environment (Ant), uniform observations in [−1, 1].
-pub fn setup(robot: Robot, width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>, Dims) {
+pub fn setup(robot: &Robot, width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>, Dims) {
     let graph = RobotGraph::for_robot(robot).expect("robot graph (run scripts/setup.sh)");
     let weights = PolicyWeights::random(graph.topology(), width, Aggregation::Sum, seed);
     let dims = weights.dims();
@@ -49,8 +49,14 @@ pub fn setup_humanoid(width: usize, seed: u64) -> (&'static [u8], Vec<Vec<f32>>,
     use rand::{Rng, SeedableRng};
     let xml = gnrel_models::sim::assets_dir().expect("assets (run scripts/setup.sh)").join("humanoid.xml");
     let model = gnrel_models::sim::load_xml(&xml).expect("humanoid.xml (run scripts/setup.sh)");
-    let graph = RobotGraph::from_model(&model, "Humanoid-v5", Robot::Ant.spec().obs, gnrel_models::robot::ActionLayout::CTRL_RANGE, None)
-        .expect("humanoid graph");
+    let graph = RobotGraph::from_model(
+        &model,
+        "Humanoid-v5",
+        &BuiltIn::Ant.robot().spec().obs,
+        &gnrel_models::robot::ActionLayout::CTRL_RANGE,
+        None,
+    )
+    .expect("humanoid graph");
     let weights = PolicyWeights::random(graph.topology(), width, Aggregation::Sum, seed);
     let dims = weights.dims();
     let blob: &'static [u8] = Box::leak(weights.to_blob().expect("blob").into_boxed_slice());

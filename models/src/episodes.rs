@@ -143,7 +143,7 @@ pub fn random_episodes(env: FaultyEnv, episodes: usize, seed: u64) -> Result<Vec
 /// Each observation feature's nominal spread: its standard deviation over `episodes` fault-free
 /// episodes of `policy` on the runtime (seeds [`fixed_seeds`]`(seed, episodes)`), the unit of
 /// noisy and biased sensor faults.
-pub fn nominal_spread(policy: &HostPolicy<'_>, robot: Robot, episodes: usize, seed: u64) -> Result<Vec<f64>, Error> {
+pub fn nominal_spread(policy: &HostPolicy<'_>, robot: &Robot, episodes: usize, seed: u64) -> Result<Vec<f64>, Error> {
     let mut env = FaultyEnv::nominal(Env::new(robot, seed)?);
     let mut moments = Moments::default();
     let mut ctl = HostRuntime::new(policy.clone());

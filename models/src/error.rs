@@ -34,7 +34,7 @@ pub enum Error {
     #[error("unknown component '{name}' of {robot}; valid components: {valid}")]
     UnknownComponent {
         /// The robot's gymnasium id.
-        robot: &'static str,
+        robot: String,
         /// What the user asked for.
         name: String,
         /// The valid names, comma separated.
@@ -44,7 +44,7 @@ pub enum Error {
     #[error("unknown actuator '{name}' of {robot}; valid actuators: {valid}")]
     UnknownActuator {
         /// The robot's gymnasium id.
-        robot: &'static str,
+        robot: String,
         /// What the user asked for.
         name: String,
         /// The valid names, comma separated.

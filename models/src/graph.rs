@@ -303,7 +303,7 @@ pub struct ActionMap {
 #[derive(Clone, Debug, Serialize)]
 pub struct RobotGraph {
     /// The gymnasium id of the robot.
-    pub robot: &'static str,
+    pub robot: String,
     /// Nodes, indexed by body id.
     pub nodes: Vec<Node>,
     /// Edges; edge `e` leads to node `e + 1`.
@@ -339,14 +339,14 @@ fn name_or(model: &MjModel, kind: MjtObjBase, id: usize, fallback: impl FnOnce()
 
 impl RobotGraph {
     /// Loads the robot's model from the installed assets and builds its graph.
-    pub fn for_robot(robot: Robot) -> Result<Self, Error> {
+    pub fn for_robot(robot: &Robot) -> Result<Self, Error> {
         Self::of_robot(&*crate::sim::load_robot(robot)?, robot)
     }
 
     /// The graph of `robot` on its compiled (possibly changed) model.
-    pub fn of_robot(model: &MjModel, robot: Robot) -> Result<Self, Error> {
+    pub fn of_robot(model: &MjModel, robot: &Robot) -> Result<Self, Error> {
         let spec = robot.spec();
-        let mut g = Self::from_model(model, robot.id(), spec.obs, spec.actions, spec.task.and_then(|t| t.keyframe))?;
+        let mut g = Self::from_model(model, robot.id(), &spec.obs, &spec.actions, spec.task.as_ref().and_then(|t| t.keyframe.as_deref()))?;
         g.robot_file = robot.file_sha256();
         Ok(g)
     }
@@ -356,9 +356,9 @@ impl RobotGraph {
     /// body tree, the observation map, the components and the action map.
     pub fn from_model(
         model: &MjModel,
-        robot: &'static str,
-        layout: ObsLayout,
-        action_layout: ActionLayout,
+        robot: &str,
+        layout: &ObsLayout,
+        action_layout: &ActionLayout,
         keyframe: Option<&str>,
     ) -> Result<Self, Error> {
         let m = model.ffi();
@@ -371,7 +371,7 @@ impl RobotGraph {
         let (mut nodes, edges) = body_tree(model)?;
         let q_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nq()).sum::<usize>()).max().unwrap_or(0);
         let v_slots = edges.iter().map(|e| e.joints.iter().map(|j| j.kind.nv()).sum::<usize>()).max().unwrap_or(0);
-        let sensors = sensor_bodies(model, &nodes, layout.sensors)?;
+        let sensors = sensor_bodies(model, &nodes, &layout.sensors)?;
         let cfrc_width = if layout.cfrc_ext { 6 } else { 0 };
         let mut per_body = vec![cfrc_width; nodes.len()];
         for s in &sensors {
@@ -389,14 +389,14 @@ impl RobotGraph {
                     "observation.exclude: no observation element is labelled '{missing}' (gnrel graph lists the labels)"
                 )));
             }
-            let kept: Vec<bool> = obs.iter().map(|(_, f)| !layout.exclude.contains(&f.label.as_str())).collect();
+            let kept: Vec<bool> = obs.iter().map(|(_, f)| !layout.exclude.contains(&f.label)).collect();
             (obs.into_iter().zip(&kept).filter(|(_, k)| **k).map(|(o, _)| o).collect(), Some(kept))
         };
         let (components, obs) = assign_components(layout, &mut nodes, obs);
         let actions =
             if layout.joints.is_empty() { action_map(model, &nodes, action_layout, keyframe)? } else { servo_map(layout, &nodes, &edges) };
         Ok(RobotGraph {
-            robot,
+            robot: robot.to_owned(),
             nodes,
             edges,
             components,
@@ -435,7 +435,7 @@ impl RobotGraph {
     /// Index of a component by name.
     pub fn component(&self, name: &str) -> Result<usize, Error> {
         self.components.iter().position(|c| c.name == name).ok_or_else(|| Error::UnknownComponent {
-            robot: self.robot,
+            robot: self.robot.clone(),
             name: name.to_owned(),
             valid: self.components.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", "),
         })
@@ -444,7 +444,7 @@ impl RobotGraph {
     /// Index of an action element by actuator (or joint) name.
     pub fn actuator(&self, name: &str) -> Result<usize, Error> {
         self.actions.iter().position(|a| a.actuator == name || a.joint == name).ok_or_else(|| Error::UnknownActuator {
-            robot: self.robot,
+            robot: self.robot.clone(),
             name: name.to_owned(),
             valid: self.actions.iter().map(|a| a.actuator.as_str()).collect::<Vec<_>>().join(", "),
         })
@@ -544,7 +544,7 @@ struct ObsIndex {
 }
 
 impl ObsIndex {
-    fn new(model: &MjModel, layout: ObsLayout, edges: &[Edge]) -> Result<Self, Error> {
+    fn new(model: &MjModel, layout: &ObsLayout, edges: &[Edge]) -> Result<Self, Error> {
         let (nq, nv) = (model.ffi().nq as usize, model.ffi().nv as usize);
         if layout.joints.is_empty() {
             let n_qpos_obs = nq - layout.qpos_skip;
@@ -552,7 +552,7 @@ impl ObsIndex {
         }
         let joints: Vec<&Joint> = edges.iter().flat_map(|e| &e.joints).collect();
         let mut found = Vec::with_capacity(layout.joints.len());
-        for name in layout.joints {
+        for name in &layout.joints {
             let j = joints
                 .iter()
                 .find(|j| j.name == *name)
@@ -586,7 +586,7 @@ impl ObsIndex {
 /// `component` is filled in by [`assign_components`].
 fn obs_map(
     model: &MjModel,
-    layout: ObsLayout,
+    layout: &ObsLayout,
     nodes: &[Node],
     edges: &[Edge],
     q_slots: usize,
@@ -684,7 +684,7 @@ fn obs_map(
 /// observed, in body order (with gymnasium v5's observation that is every body of the
 /// built-in robots: component `b − 1` is body `b`, as they have always been numbered), followed
 /// by `goal` (the world node's features) when the task has a goal.
-fn assign_components(layout: ObsLayout, nodes: &mut [Node], obs: Vec<(usize, ObsFeature)>) -> (Vec<Component>, Vec<ObsFeature>) {
+fn assign_components(layout: &ObsLayout, nodes: &mut [Node], obs: Vec<(usize, ObsFeature)>) -> (Vec<Component>, Vec<ObsFeature>) {
     // A body nothing of which is observed (a welded mount, a part without sensors) stays a node
     // of the graph but is no component: it would only ever carry zero relevance, and a fault of
     // its sensors would change nothing.
@@ -694,7 +694,7 @@ fn assign_components(layout: ObsLayout, nodes: &mut [Node], obs: Vec<(usize, Obs
     }
     let name_of = |b: usize| {
         let body = nodes[b].name.as_str();
-        layout.rename.iter().find(|(from, _)| *from == body).map_or(body, |(_, to)| to).to_owned()
+        layout.rename.iter().find(|(from, _)| from == body).map_or(body, |(_, to)| to).to_owned()
     };
     let mut components: Vec<Component> = bodies.iter().map(|&b| Component { name: name_of(b), node: b, obs: Vec::new() }).collect();
     if layout.goal {
@@ -715,19 +715,19 @@ fn assign_components(layout: ObsLayout, nodes: &mut [Node], obs: Vec<(usize, Obs
 }
 
 /// A named sensor: its id, name, body, reading size.
-struct SensorAt {
+struct SensorAt<'a> {
     id: usize,
-    name: &'static str,
+    name: &'a str,
     body: usize,
     dim: usize,
 }
 
 /// Each named sensor's body: the body of the site, joint, body, geom or actuator's joint it is
 /// attached to; a sensor on the world body or of another kind is refused.
-fn sensor_bodies(model: &MjModel, nodes: &[Node], names: &[&'static str]) -> Result<Vec<SensorAt>, Error> {
+fn sensor_bodies<'a>(model: &MjModel, nodes: &[Node], names: &'a [String]) -> Result<Vec<SensorAt<'a>>, Error> {
     let (objtype, objid, dim) = (model.sensor_objtype(), model.sensor_objid(), model.sensor_dim());
     let mut out = Vec::with_capacity(names.len());
-    for &name in names {
+    for name in names {
         let id = model
             .name_to_id(MjtObjBase::mjOBJ_SENSOR, name)
             .ok_or_else(|| Error::UnsupportedModel(format!("the observed sensor '{name}' is not in the model")))?;
@@ -757,7 +757,7 @@ fn sensor_bodies(model: &MjModel, nodes: &[Node], names: &[&'static str]) -> Res
 /// The joint-space servo of every observed joint (the Fetch arm, whose model has no
 /// actuators: [`crate::env::fetch`]): one action element per joint, in the observation's joint
 /// order, a target offset of [`crate::env::fetch::SERVO_STEP`] rad per unit.
-fn servo_map(layout: ObsLayout, nodes: &[Node], edges: &[Edge]) -> Vec<ActionMap> {
+fn servo_map(layout: &ObsLayout, nodes: &[Node], edges: &[Edge]) -> Vec<ActionMap> {
     layout
         .joints
         .iter()
@@ -785,7 +785,7 @@ pub const MAX_CONTROL: f64 = 1e6;
 /// Every actuator's joint, component, action range and gear. An action spans the actuator's
 /// control range, or with a half-range `center ± half_range` clipped to it (the center: the
 /// control range's middle, or the keyframe's control).
-fn action_map(model: &MjModel, nodes: &[Node], layout: ActionLayout, keyframe: Option<&str>) -> Result<Vec<ActionMap>, Error> {
+fn action_map(model: &MjModel, nodes: &[Node], layout: &ActionLayout, keyframe: Option<&str>) -> Result<Vec<ActionMap>, Error> {
     let nu = model.ffi().nu as usize;
     let (trn_type, trn_id) = (model.actuator_trntype(), model.actuator_trnid());
     let (ctrl_range, gear) = (model.actuator_ctrlrange(), model.actuator_gear());

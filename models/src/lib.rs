@@ -1,7 +1,9 @@
 //! Robot models of gnrel: the host side's view of a MuJoCo robot.
 //!
-//! * [`robot`]: the robots gnrel knows (built-in robot files, the Fetch arm, the user's robot
-//!   files) and their names; [`robot_file`]: the robot file format, parsed and checked.
+//! * [`robot`]: what a robot is ([`robot::Robot`], a value loaded and checked once);
+//!   [`catalog`]: where one comes from (a built-in's name, a user's robot file, a run's or a
+//!   blob's record); [`robot_file`]: the robot file format, parsed and checked; [`task`]: what
+//!   a robot is asked to do.
 //! * [`sim`]: loading a compiled MuJoCo model (with MuJoCo's own error text) and the log hook.
 //! * [`graph`]: [`RobotGraph`], the graph view of a compiled model: bodies as nodes, links as
 //!   edges, components, and the observation and action maps.
@@ -17,7 +19,7 @@
 //! ```no_run
 //! use gnrel_models::{env::Env, robot::Robot};
 //! let robot = Robot::from_name("half-cheetah")?;
-//! let mut env = Env::new(robot, 0)?;
+//! let mut env = Env::new(&robot, 0)?;
 //! let obs = env.reset();
 //! let step = env.step(&vec![0.0; env.action_dim()])?;
 //! assert_eq!(obs.len(), step.obs.len());
@@ -27,6 +29,7 @@
 // The only unsafe calls are the documented MuJoCo log-hook installation in `sim`.
 #![allow(unsafe_code)]
 
+pub mod catalog;
 pub mod controllers;
 pub mod env;
 pub mod episodes;
@@ -38,6 +41,7 @@ pub mod robot_file;
 pub mod rollout;
 pub mod shift;
 pub mod sim;
+pub mod task;
 pub mod topology;
 
 pub use error::Error;

@@ -42,9 +42,11 @@
 //! [components]                    # optional: body name = component name
 //! torso = "body"
 //! ```
-use crate::env::{ContactCost, CtrlCostOf, Forward, Health, HealthRange, Noise, Point, Position, Reach, StateRef, Task};
 use crate::error::Error;
-use crate::robot::{ActionCenter, ActionLayout, Assets, Mjcf, ObsLayout, Robot, RobotSpec, Source};
+use crate::robot::{ActionCenter, ActionLayout, Assets, Mjcf, ObsLayout, RobotSpec, Source};
+use crate::task::{
+    ContactCost, CtrlCostOf, Forward, Health, HealthRange, MAX_EPISODE_STEPS, Noise, Point, Position, Reach, StateRef, Task,
+};
 use mujoco_rs::prelude::MjtObjBase;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -205,13 +207,9 @@ struct CfrcTable {
     clip: Option<[f64; 2]>,
 }
 
-fn leak(s: &str) -> &'static str {
-    Box::leak(s.to_owned().into_boxed_str())
-}
-
 /// Parses a robot file's text into the robot's facts (no MJCF is read: [`check_model`] does
 /// that). `path` names the file in errors and anchors a relative `mjcf`.
-pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<RobotSpec, Error> {
+pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error> {
     let de = toml::Deserializer::parse(text).map_err(|e| toml_error(path, text, e))?;
     let file: File = serde_path_to_error::deserialize(de).map_err(|e| {
         let key = e.path().to_string();
@@ -242,8 +240,8 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
     if !(1..=MAX_FRAME_SKIP).contains(&t.frame_skip) {
         return Err(no("task.frame_skip", format!("{} is not in 1..={MAX_FRAME_SKIP}", t.frame_skip)));
     }
-    if !(1..=crate::env::MAX_EPISODE_STEPS).contains(&t.episode_steps) {
-        return Err(no("task.episode_steps", format!("{} is not in 1..={}", t.episode_steps, crate::env::MAX_EPISODE_STEPS)));
+    if !(1..=MAX_EPISODE_STEPS).contains(&t.episode_steps) {
+        return Err(no("task.episode_steps", format!("{} is not in 1..={}", t.episode_steps, MAX_EPISODE_STEPS)));
     }
     let weight = |key: &str, w: f64| -> Result<f64, Error> {
         if w.is_finite() && w.abs() <= 1e6 {
@@ -266,9 +264,9 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
     let reach = match (&t.reach, reach_template) {
         (Some(r), true) => {
             let point = if let Some(b) = r.point.strip_prefix("body:").filter(|b| !b.is_empty()) {
-                Point::Body(leak(b))
+                Point::Body(b.to_owned())
             } else if let Some(s) = r.point.strip_prefix("site:").filter(|s| !s.is_empty()) {
-                Point::Site(leak(s))
+                Point::Site(s.to_owned())
             } else {
                 return Err(no("task.reach.point", format!("'{}': expected body:NAME or site:NAME", r.point)));
             };
@@ -338,7 +336,7 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
                 healthy_reward: weight("task.healthy.reward", h.reward)?,
                 terminate_when_unhealthy: h.terminate_when_unhealthy,
                 finite: h.finite,
-                ranges: Box::leak(ranges.into_boxed_slice()),
+                ranges,
             })
         }
     };
@@ -361,7 +359,7 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
         Some(k) if k.is_empty() || k.len() > 64 || k.chars().any(char::is_control) => {
             return Err(no("task.keyframe", format!("{k:?}: a keyframe's name (1–64 characters)")));
         }
-        Some(k) => Some(leak(k)),
+        Some(k) => Some(k.clone()),
     };
     let actions = match &file.actions {
         None => ActionLayout::CTRL_RANGE,
@@ -387,8 +385,7 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
                     return Err(no(&format!("actions.fixed.{name}"), format!("{c} is not a finite control of at most 1e6 in magnitude")));
                 }
             }
-            let fixed: Vec<(&'static str, f64)> = a.fixed.iter().map(|(n, c)| (leak(n), *c)).collect();
-            ActionLayout { center, half_range: a.half_range, fixed: Box::leak(fixed.into_boxed_slice()) }
+            ActionLayout { center, half_range: a.half_range, fixed: a.fixed.iter().map(|(n, c)| (n.clone(), *c)).collect() }
         }
     };
     let task = Task {
@@ -424,10 +421,9 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
         Some(CfrcTable { clip: Some(c) }) => Some(interval("observation.cfrc_ext.clip", *c, path)?),
         _ => None,
     };
-    let sensors: Vec<&'static str> = o.sensors.iter().map(|s| leak(s)).collect();
-    let rename: Vec<(&'static str, &'static str)> = file.components.iter().map(|(b, c)| (leak(b), leak(c))).collect();
+    let rename: Vec<(String, String)> = file.components.into_iter().collect();
     for (body, name) in &rename {
-        if !name_ok(name) || *name == "goal" {
+        if !name_ok(name) || name == "goal" {
             return Err(no(&format!("components.{body}"), format!("'{name}': 1–64 ASCII letters, digits, '-', '_' or '.' (not 'goal')")));
         }
     }
@@ -436,13 +432,14 @@ pub fn parse(text: &str, path: &Path, robot: Robot, source: Source) -> Result<Ro
         qvel_clip: o.qvel_clip,
         cfrc_ext: o.cfrc_ext.is_some(),
         cfrc_clip,
-        sensors: Box::leak(sensors.into_boxed_slice()),
-        joints: &[],
+        sensors: o.sensors.clone(),
+        joints: Vec::new(),
         goal: reach_template,
-        rename: Box::leak(rename.into_boxed_slice()),
-        exclude: Box::leak(o.exclude.iter().map(|e| leak(e)).collect::<Vec<_>>().into_boxed_slice()),
+        rename,
+        exclude: o.exclude.clone(),
     };
-    Ok(RobotSpec { robot, id: leak(&r.name), alias: leak(&alias), mjcf, obs, actions, task: Some(task), source })
+    let episode_steps = task.episode_steps;
+    Ok(RobotSpec { id: r.name.clone(), alias, mjcf, obs, actions, task: Some(task), episode_steps, source })
 }
 
 fn interval(key: &str, [lo, hi]: [f64; 2], path: &Path) -> Result<(f64, f64), Error> {
@@ -458,7 +455,7 @@ fn mjcf_of(text: &str, path: &Path) -> Result<Mjcf, String> {
         if rest.is_empty() || file.is_absolute() || file.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
             return Err(format!("'{text}': a package file is a relative path inside its assets, without '..'"));
         }
-        Ok(Mjcf::Package { assets, file: leak(rest) })
+        Ok(Mjcf::Package { assets, file: rest.to_owned() })
     };
     if let Some(rest) = text.strip_prefix("gymnasium:") {
         return package(rest, Assets::Gymnasium);
@@ -473,17 +470,17 @@ fn mjcf_of(text: &str, path: &Path) -> Result<Mjcf, String> {
         return Err("empty: the MJCF file's path, relative to the robot file (or gymnasium:FILE)".into());
     }
     let dir = path.parent().unwrap_or(Path::new(""));
-    Ok(Mjcf::Path(Box::leak(dir.join(text).into_boxed_path())))
+    Ok(Mjcf::Path(dir.join(text)))
 }
 
 /// `qpos[i]` → [`Position::Qpos`]; `joint:NAME` → [`Position::Joint`]; `body:NAME` →
 /// [`Position::Body`].
 fn position_of(text: &str) -> Result<Position, String> {
     if let Some(name) = text.strip_prefix("body:") {
-        return if name.is_empty() { Err("body: needs a body name".into()) } else { Ok(Position::Body(leak(name))) };
+        return if name.is_empty() { Err("body: needs a body name".into()) } else { Ok(Position::Body(name.to_owned())) };
     }
     if let Some(name) = text.strip_prefix("joint:") {
-        return if name.is_empty() { Err("joint: needs a joint name".into()) } else { Ok(Position::Joint(leak(name))) };
+        return if name.is_empty() { Err("joint: needs a joint name".into()) } else { Ok(Position::Joint(name.to_owned())) };
     }
     index_of(text, "qpos").map(Position::Qpos).ok_or_else(|| format!("'{text}': expected qpos[INDEX], joint:NAME or body:NAME"))
 }
@@ -495,13 +492,13 @@ fn state_ref(text: &str) -> Result<StateRef, String> {
         return from.parse().map(|from| StateRef::State { from }).map_err(|_| format!("'{text}': expected state[INDEX:]"));
     }
     if let Some(name) = text.strip_prefix("height:") {
-        return if name.is_empty() { Err("height: needs a body name".into()) } else { Ok(StateRef::Height(leak(name))) };
+        return if name.is_empty() { Err("height: needs a body name".into()) } else { Ok(StateRef::Height(name.to_owned())) };
     }
     if let Some(name) = text.strip_prefix("upright:") {
-        return if name.is_empty() { Err("upright: needs a body name".into()) } else { Ok(StateRef::Upright(leak(name))) };
+        return if name.is_empty() { Err("upright: needs a body name".into()) } else { Ok(StateRef::Upright(name.to_owned())) };
     }
     if let Some(name) = text.strip_prefix("joint:") {
-        return if name.is_empty() { Err("joint: needs a joint name".into()) } else { Ok(StateRef::Joint(leak(name))) };
+        return if name.is_empty() { Err("joint: needs a joint name".into()) } else { Ok(StateRef::Joint(name.to_owned())) };
     }
     index_of(text, "qpos")
         .map(StateRef::Qpos)
@@ -511,19 +508,15 @@ fn state_ref(text: &str) -> Result<StateRef, String> {
 /// The task with every `joint:NAME` replaced by its qpos index; the key and why of the first
 /// joint that is not a slide or hinge of `model`.
 fn resolve_joints(mut task: Task, model: &mujoco_rs::prelude::MjModel) -> Result<Task, (String, String)> {
-    if let Position::Joint(name) = task.forward.of {
+    if let Position::Joint(name) = &task.forward.of {
         task.forward.of = Position::Qpos(joint_qpos(model, name).map_err(|why| ("task.forward_reward.velocity_of".to_owned(), why))?);
     }
-    if let Some(h) = &mut task.health
-        && h.ranges.iter().any(|r| matches!(r.of, StateRef::Joint(_)))
-    {
-        let mut ranges = h.ranges.to_vec();
-        for (i, r) in ranges.iter_mut().enumerate() {
-            if let StateRef::Joint(name) = r.of {
+    if let Some(h) = &mut task.health {
+        for (i, r) in h.ranges.iter_mut().enumerate() {
+            if let StateRef::Joint(name) = &r.of {
                 r.of = StateRef::Qpos(joint_qpos(model, name).map_err(|why| (format!("task.healthy.ranges[{i}].of"), why))?);
             }
         }
-        h.ranges = Box::leak(ranges.into_boxed_slice());
     }
     Ok(task)
 }
@@ -568,18 +561,17 @@ fn toml_error(path: &Path, text: &str, e: toml::de::Error) -> Error {
 /// the runtime's capacities. Nothing is simulated.
 pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error> {
     let no = |key: &str, why: String| refuse(path, key, why);
-    let mjcf_path = crate::sim::mjcf_path(spec.mjcf)?;
+    let mjcf_path = crate::sim::mjcf_path(&spec.mjcf)?;
     let model = crate::sim::load_xml(&mjcf_path).map_err(|e| no("robot.mjcf", e.to_string()))?;
     let m = model.ffi();
     let (nq, nv) = (m.nq as usize, m.nv as usize);
     if spec.obs.qpos_skip > nq {
         return Err(no("observation.exclude_qpos", format!("{} > the model's {nq} qpos coordinates", spec.obs.qpos_skip)));
     }
-    let Some(task) = spec.task else { return Ok(spec) };
+    let Some(task) = spec.task.take() else { return Ok(spec) };
     let task = resolve_joints(task, &model).map_err(|(key, why)| no(&key, why))?;
-    spec.task = Some(task);
-    match task.forward.of {
-        Position::Qpos(i) if i >= nq => {
+    match &task.forward.of {
+        Position::Qpos(i) if *i >= nq => {
             return Err(no("task.forward_reward.velocity_of", format!("qpos[{i}]: the model has {nq} qpos coordinates")));
         }
         Position::Body(b) if model.name_to_id(MjtObjBase::mjOBJ_BODY, b).is_none() => {
@@ -587,12 +579,12 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
         }
         _ => {}
     }
-    if let Some(h) = task.health {
+    if let Some(h) = &task.health {
         for (i, r) in h.ranges.iter().enumerate() {
-            let bad = match r.of {
-                StateRef::Qpos(q) => (q >= nq).then(|| format!("qpos[{q}]: the model has {nq} qpos coordinates")),
+            let bad = match &r.of {
+                StateRef::Qpos(q) => (*q >= nq).then(|| format!("qpos[{q}]: the model has {nq} qpos coordinates")),
                 StateRef::Joint(_) => None,
-                StateRef::State { from } => (from >= nq + nv).then(|| format!("state[{from}:]: the state has {} elements", nq + nv)),
+                StateRef::State { from } => (*from >= nq + nv).then(|| format!("state[{from}:]: the state has {} elements", nq + nv)),
                 StateRef::Height(b) | StateRef::Upright(b) => model
                     .name_to_id(MjtObjBase::mjOBJ_BODY, b)
                     .is_none_or(|id| id == 0)
@@ -603,21 +595,21 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
             }
         }
     }
-    if let Some(r) = task.reach {
-        let (kind, name, what) = match r.point {
-            crate::env::Point::Body(b) => (MjtObjBase::mjOBJ_BODY, b, "body"),
-            crate::env::Point::Site(s) => (MjtObjBase::mjOBJ_SITE, s, "site"),
+    if let Some(r) = &task.reach {
+        let (kind, name, what) = match &r.point {
+            Point::Body(b) => (MjtObjBase::mjOBJ_BODY, b, "body"),
+            Point::Site(s) => (MjtObjBase::mjOBJ_SITE, s, "site"),
         };
         if model.name_to_id(kind, name).is_none() {
             return Err(no("task.reach.point", format!("the model has no {what} '{name}'")));
         }
     }
-    for (name, _) in spec.actions.fixed {
+    for (name, _) in &spec.actions.fixed {
         if model.name_to_id(MjtObjBase::mjOBJ_ACTUATOR, name).is_none() {
             return Err(no(&format!("actions.fixed.{name}"), format!("the model has no actuator '{name}'")));
         }
     }
-    if let Some(key) = task.keyframe
+    if let Some(key) = &task.keyframe
         && model.name_to_id(MjtObjBase::mjOBJ_KEY, key).is_none()
     {
         return Err(no("task.keyframe", format!("the model has no keyframe '{key}'")));
@@ -627,20 +619,21 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
             return Err(no(&format!("observation.sensors[{i}]"), format!("the model has no sensor '{s}'")));
         }
     }
-    for (body, _) in spec.obs.rename {
+    for (body, _) in &spec.obs.rename {
         if model.name_to_id(MjtObjBase::mjOBJ_BODY, body).is_none_or(|b| b == 0) {
             return Err(no(&format!("components.{body}"), format!("the model has no body '{body}' (besides the world)")));
         }
     }
-    let graph = crate::graph::RobotGraph::from_model(&model, spec.id, spec.obs, spec.actions, task.keyframe).map_err(|e| {
-        let key = match &e {
-            Error::UnsupportedModel(w) if w.starts_with("observation.exclude") => "observation.exclude",
-            Error::UnsupportedModel(w) if w.contains("actuator") => "robot.mjcf (actuators)",
-            Error::UnsupportedModel(w) if w.contains("sensor") => "observation.sensors",
-            _ => "robot.mjcf",
-        };
-        no(key, e.to_string())
-    })?;
+    let graph =
+        crate::graph::RobotGraph::from_model(&model, &spec.id, &spec.obs, &spec.actions, task.keyframe.as_deref()).map_err(|e| {
+            let key = match &e {
+                Error::UnsupportedModel(w) if w.starts_with("observation.exclude") => "observation.exclude",
+                Error::UnsupportedModel(w) if w.contains("actuator") => "robot.mjcf (actuators)",
+                Error::UnsupportedModel(w) if w.contains("sensor") => "observation.sensors",
+                _ => "robot.mjcf",
+            };
+            no(key, e.to_string())
+        })?;
     if graph.actions.is_empty() {
         return Err(no("robot.mjcf (actuators)", "the model has no actuator: there is nothing to control".into()));
     }
@@ -657,5 +650,6 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
             return Err(no(&key, format!("two components are named '{}' (component names must be distinct)", c.name)));
         }
     }
+    spec.task = Some(task);
     Ok(spec)
 }

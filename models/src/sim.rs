@@ -51,18 +51,18 @@ pub fn menagerie_dir() -> Result<PathBuf, Error> {
 }
 
 /// Path of a robot's MJCF file.
-pub fn model_path(robot: Robot) -> Result<PathBuf, Error> {
-    mjcf_path(robot.spec().mjcf)
+pub fn model_path(robot: &Robot) -> Result<PathBuf, Error> {
+    mjcf_path(&robot.spec().mjcf)
 }
 
 /// Path of an MJCF file: inside an installed package's assets, or on disk.
-pub fn mjcf_path(mjcf: crate::robot::Mjcf) -> Result<PathBuf, Error> {
+pub fn mjcf_path(mjcf: &crate::robot::Mjcf) -> Result<PathBuf, Error> {
     use crate::robot::{Assets, Mjcf};
     match mjcf {
         Mjcf::Package { assets: Assets::Gymnasium, file } => Ok(assets_dir()?.join(file)),
         Mjcf::Package { assets: Assets::Robotics, file } => Ok(robotics_assets_dir()?.join(file)),
         Mjcf::Package { assets: Assets::Menagerie, file } => Ok(menagerie_dir()?.join(file)),
-        Mjcf::Path(path) => Ok(path.to_owned()),
+        Mjcf::Path(path) => Ok(path.clone()),
     }
 }
 
@@ -110,7 +110,7 @@ pub fn load_xml_owned(path: &Path) -> Result<MjModel, Error> {
 }
 
 /// Loads a robot's model from the installed gymnasium assets.
-pub fn load_robot(robot: Robot) -> Result<Arc<MjModel>, Error> {
+pub fn load_robot(robot: &Robot) -> Result<Arc<MjModel>, Error> {
     load_xml(&model_path(robot)?)
 }
 
@@ -146,4 +146,21 @@ fn print_message(message: &MjLogMessage) {
     if level == "error" {
         eprintln!("gnrel: MuJoCo cannot continue after this error; exiting with status 1");
     }
+}
+
+/// `mj_resetData`, then the given state (and time), then `mj_forward`; the lengths are
+/// checked against the model.
+pub(crate) fn set_state(data: &mut MjData<Arc<MjModel>>, qpos: &[f64], qvel: &[f64], time: Option<f64>) -> Result<(), Error> {
+    let (nq, nv) = (data.qpos().len(), data.qvel().len());
+    if qpos.len() != nq || qvel.len() != nv {
+        return Err(Error::BadState(format!("expected qpos of {nq} and qvel of {nv} values, got {} and {}", qpos.len(), qvel.len())));
+    }
+    data.reset();
+    if let Some(t) = time {
+        data.set_time(t);
+    }
+    data.qpos_mut().copy_from_slice(qpos);
+    data.qvel_mut().copy_from_slice(qvel);
+    data.forward();
+    Ok(())
 }

@@ -30,6 +30,7 @@ use gnrel_analysis::calibration::{Input, fit};
 use gnrel_analysis::faults::FaultsReport;
 use gnrel_exporter::manifest::{Calibration, DetectorSource, Provenance, TableSource, sha256_hex};
 use gnrel_exporter::{Manifest, manifest_path, rewrite, write_product};
+use gnrel_models::robot::Robot;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -66,7 +67,7 @@ pub struct Args {
     force: bool,
 }
 
-pub fn run(a: Args) -> Result<()> {
+pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let mp = manifest_path(&a.out);
     let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
     outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
@@ -78,14 +79,15 @@ pub fn run(a: Args) -> Result<()> {
     let file = PolicyFile::read(&a.policy)?;
     let policy = file.parse()?;
     let before = policy.thresholds();
-    let input = Input { path: &a.policy, bytes: file.bytes(), robot: policy.robot(), thresholds: before };
+    let robot = super::shared::robot_of(&policy, &a.policy.display().to_string(), given)?;
+    let input = Input { path: &a.policy, bytes: file.bytes(), robot: &robot, thresholds: before };
     let (thresholds, calibration) = match a.faults.is_empty() {
         true => (before, None),
         false => fit(&input, &a.faults, &a.held_out).map(|(t, c)| (t, Some(c)))?,
     };
     let (table, source) = match &a.table {
         Some(path) => {
-            let (bytes, source) = read_table(path, &policy, &file)?;
+            let (bytes, source) = read_table(path, &policy, &file, &robot)?;
             (bytes, Some(source))
         }
         None => (policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()), None),
@@ -93,8 +95,7 @@ pub fn run(a: Args) -> Result<()> {
     let (detector, detector_source) = match a.detector {
         true => {
             let plan = a.fit.plan()?;
-            let robot = super::shared::robot_of(&policy, &a.policy.display().to_string())?;
-            let fitted = gnrel_analysis::detect::fit::fit(&policy, &gnrel_analysis::faults::Conditions::nominal(robot), &plan)?;
+            let fitted = gnrel_analysis::detect::fit::fit(&policy, &gnrel_analysis::faults::Conditions::nominal(&robot), &plan)?;
             let source = DetectorSource {
                 seed: plan.seed,
                 episodes: fitted.episodes,
@@ -140,7 +141,12 @@ pub fn run(a: Args) -> Result<()> {
 
 /// The fault table of `--table`: a sweep of this very blob (its bytes' SHA-256), refused
 /// otherwise.
-fn read_table(path: &Path, policy: &gnrel_runtime::host::HostPolicy<'_>, file: &PolicyFile) -> Result<(Vec<u8>, TableSource)> {
+fn read_table(
+    path: &Path,
+    policy: &gnrel_runtime::host::HostPolicy<'_>,
+    file: &PolicyFile,
+    robot: &Robot,
+) -> Result<(Vec<u8>, TableSource)> {
     let (report, bytes) = FaultsReport::read_with_bytes(path)?;
     let sha = sha256_hex(file.bytes());
     if report.policy_sha256.as_deref() != Some(sha.as_str()) {
@@ -153,7 +159,7 @@ fn read_table(path: &Path, policy: &gnrel_runtime::host::HostPolicy<'_>, file: &
         .into());
     }
     let d = policy.dims();
-    let table = gnrel_analysis::table::from_report(&report, path, policy.robot(), d.components, d.actions)?;
+    let table = gnrel_analysis::table::from_report(&report, path, robot, d.components, d.actions)?;
     let source = TableSource {
         faults: path.display().to_string(),
         sha256: sha256_hex(&bytes),

@@ -11,6 +11,7 @@ use gnrel_analysis::compare::{Blob, compare, faults_agreement};
 use gnrel_analysis::faults::FaultsReport;
 use gnrel_exporter::manifest::sha256_hex;
 use gnrel_files::{ReportDir, Staged};
+use gnrel_models::robot::Robot;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -39,7 +40,7 @@ pub struct Args {
     force: bool,
 }
 
-pub fn run(a: Args) -> Result<()> {
+pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     if !(1..=super::shared::MAX_EPISODES).contains(&a.episodes) {
         bad_input!("--episodes must be in 1..={}, got {}", super::shared::MAX_EPISODES, a.episodes);
     }
@@ -53,8 +54,8 @@ pub fn run(a: Args) -> Result<()> {
     let (fb, fo) = (PolicyFile::read(&a.base)?, PolicyFile::read(&a.other)?);
     let (pb, po) = (fb.parse()?, fo.parse()?);
     let (nb, no) = (a.base.display().to_string(), a.other.display().to_string());
-    let robot = robot_of(&pb, &nb)?;
-    if robot_of(&po, &no)? != robot || pb.dims() != po.dims() {
+    let robot = robot_of(&pb, &nb, given)?;
+    if robot_of(&po, &no, given)? != robot || pb.dims() != po.dims() {
         bad_input!("{no} is not a policy of {nb}'s robot and network ({})", pb.robot());
     }
     let faults = match a.faults.as_slice() {

@@ -15,7 +15,7 @@ use gnrel_files::Staged;
 use gnrel_models::controllers::{DetectedRuntime, ExplainedRuntime};
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
 use gnrel_models::fault::{self, FaultyEnv, Injection};
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::{BuiltIn, Robot};
 use gnrel_models::rollout::run_episode;
 use gnrel_reference::PolicyWeights;
 use gnrel_runtime::host::{HostAccumulator, HostPolicy};
@@ -62,14 +62,14 @@ pub fn shipped_half_cheetah() -> PathBuf {
 }
 
 /// The blob to run, its label on every line, and its name.
-fn policy_file(args: &Args) -> Result<(PolicyFile, &'static str, String)> {
+fn policy_file(args: &Args, given: Option<&Robot>) -> Result<(PolicyFile, &'static str, String)> {
     match args.policy.as_deref() {
         Some("random") => {
-            let robot = robot_arg(args.env.as_deref())?.unwrap_or(Robot::HalfCheetah);
+            let robot = robot_arg(args.env.as_deref(), given)?.unwrap_or(BuiltIn::HalfCheetah.robot());
             if !(1..=256).contains(&args.width) {
                 bad_input!("--width must be in 1..=256, got {}", args.width);
             }
-            let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+            let graph = gnrel_models::RobotGraph::for_robot(&robot)?;
             let weights = PolicyWeights::random(graph.topology(), args.width, Aggregation::Sum, args.seed);
             let name = format!("random GN width {}", args.width);
             Ok((PolicyFile::from_bytes(&name, weights.to_blob()?), " [RANDOMLY INITIALISED policy, untrained]", name))
@@ -79,7 +79,7 @@ fn policy_file(args: &Args) -> Result<(PolicyFile, &'static str, String)> {
                 bad_input!("--env {env} applies to --policy random only: a blob names its own robot");
             }
             if other.is_none()
-                && let Some(r) = robot_arg(None)?
+                && let Some(r) = robot_arg(None, given)?
             {
                 bad_input!(
                     "the shipped demo policy is HalfCheetah's; give --policy FILE (a blob of {}) or --policy random with --robot",
@@ -92,27 +92,27 @@ fn policy_file(args: &Args) -> Result<(PolicyFile, &'static str, String)> {
     }
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     let rule = epsilon_rule(args.epsilon)?;
     if !(1..=MAX_EPISODE_STEPS).contains(&args.steps) {
         bad_input!("--steps must be in 1..={MAX_EPISODE_STEPS} (one episode), got {}", args.steps);
     }
-    let (file, label, name) = policy_file(&args)?;
+    let (file, label, name) = policy_file(&args, given)?;
     check_file_outputs(&[&file.path], &[("--heatmap", &args.heatmap)], args.force)?;
     // Staged now, so that a place the PNG cannot be written fails before the run.
     let png = Staged::new(&args.heatmap)?;
     let policy = file.parse().context("the runtime refused the blob")?;
-    let robot = robot_of(&policy, &name)?;
+    let robot = robot_of(&policy, &name, given)?;
     let (d, agg) = (policy.dims(), policy.aggregation().name());
     println!("gnrel demo: {} — {name} (GN width {}, {agg} aggregation) on the no_std runtime{label}", robot.id(), d.width);
 
-    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+    let graph = gnrel_models::RobotGraph::for_robot(&robot)?;
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
     let spread = match fault {
-        Some(f) if f.needs_spread() => Some(gnrel_models::episodes::nominal_spread(&policy, robot, 1, args.seed)?),
+        Some(f) if f.needs_spread() => Some(gnrel_models::episodes::nominal_spread(&policy, &robot, 1, args.seed)?),
         _ => None,
     };
-    let mut env = FaultyEnv::new(Env::new(robot, args.seed)?, fault, spread)?;
+    let mut env = FaultyEnv::new(Env::new(&robot, args.seed)?, fault, spread)?;
     let (ep, acc) = match policy.detector() {
         Some(_) => {
             let mut ctl = DetectedRuntime::new(policy.clone(), policy.clone(), rule)?;

@@ -17,6 +17,7 @@ use gnrel_analysis::detect::{self, BENIGN_SHIFTS, Plan};
 use gnrel_analysis::faults::Conditions;
 use gnrel_files::{ReportDir, Staged};
 use gnrel_models::RobotGraph;
+use gnrel_models::robot::Robot;
 use gnrel_runtime::host::HostPolicy;
 use std::path::Path;
 
@@ -96,7 +97,7 @@ impl FitArgs {
     }
 }
 
-pub fn run(a: Args) -> Result<()> {
+pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     a.report.runs.validate()?;
     let PolicyEpisodes { policy: path, episodes, seed } = &a.report.runs;
     let (episodes, seed) = (*episodes, *seed);
@@ -118,12 +119,12 @@ pub fn run(a: Args) -> Result<()> {
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
-    let robot = robot_of(&policy, &name)?;
-    let graph = RobotGraph::for_robot(robot)?;
+    let robot = robot_of(&policy, &name, given)?;
+    let graph = RobotGraph::for_robot(&robot)?;
     let _dir = ReportDir::open(out)?;
     check_outputs(&[path.as_path()], &outputs, a.report.force)?;
 
-    let conditions = Conditions::nominal(robot);
+    let conditions = Conditions::nominal(&robot);
     let fit_plan = a.fit.plan()?;
     let (profiled_bytes, source) = match policy.detector() {
         Some(_) if !a.refit => (file.bytes().to_vec(), "blob"),
@@ -144,7 +145,7 @@ pub fn run(a: Args) -> Result<()> {
     let baselines = Baselines::calibrate(&policy, &conditions, u64::from(p.seed()), usize::from(p.episodes()), &base_plan)?;
     let threads = gnrel_analysis::par::threads(a.threads);
     eprintln!("{name}: detection sweep, {episodes} episodes per fault and condition, on {threads} thread(s)");
-    let trials = detect::run(&policy, &profiled, robot, &baselines, &Plan { episodes, seed, shifts, threads })?;
+    let trials = detect::run(&policy, &profiled, &robot, &baselines, &Plan { episodes, seed, shifts, threads })?;
     let faulted: Vec<&detect::Trial> = trials.iter().filter(|t| t.fault.is_some()).collect();
     let unreached = faulted.iter().filter(|t| t.steps <= t.onset).count();
     if unreached > 0 {

@@ -15,6 +15,7 @@ use gnrel_analysis::faults::report::Scale;
 use gnrel_models::env::Env;
 use gnrel_models::episodes::{blob_episodes, nominal_spread};
 use gnrel_models::fault::{self, FaultyEnv};
+use gnrel_models::robot::Robot;
 use gnrel_models::rollout::mean_std;
 use serde::Serialize;
 
@@ -56,24 +57,24 @@ struct EvalJson<'a> {
     measured_loss: Option<f64>,
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     args.runs.validate()?;
     let PolicyEpisodes { policy: path, episodes, seed } = &args.runs;
     let (episodes, seed) = (*episodes, *seed);
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
-    let robot = robot_of(&policy, &name)?;
-    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+    let robot = robot_of(&policy, &name, given)?;
+    let graph = gnrel_models::RobotGraph::for_robot(&robot)?;
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
     let fault_name = fault.map(|f| fault::describe(f, &graph));
     // Noisy and biased sensors are in units of each feature's spread over nominal episodes.
     let spread = match fault {
-        Some(f) if f.needs_spread() => Some(nominal_spread(&policy, robot, episodes, seed)?),
+        Some(f) if f.needs_spread() => Some(nominal_spread(&policy, &robot, episodes, seed)?),
         _ => None,
     };
     let engine = args.engine.engine();
-    let env = FaultyEnv::new(Env::new(robot, seed)?, fault, spread)?;
+    let env = FaultyEnv::new(Env::new(&robot, seed)?, fault, spread)?;
     let outcomes = blob_episodes(&policy, env, engine, episodes, seed)?;
     let returns: Vec<f64> = outcomes.iter().map(|e| e.0).collect();
     let rate = success_rate(&outcomes);

@@ -8,6 +8,7 @@
 use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, epsilon_rule, print_stdout, robot_of};
 use anyhow::Result;
 use gnrel_files::{ReportDir, Staged};
+use gnrel_models::robot::Robot;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -23,7 +24,7 @@ pub struct Args {
     threads: Option<usize>,
 }
 
-pub fn run(a: Args) -> Result<()> {
+pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     a.report.runs.validate()?;
     let rule = epsilon_rule(a.epsilon)?;
     if a.threads == Some(0) {
@@ -38,10 +39,10 @@ pub fn run(a: Args) -> Result<()> {
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
-    let robot = robot_of(&policy, &name)?;
+    let robot = robot_of(&policy, &name, given)?;
     let _dir = ReportDir::open(&a.report.out)?;
     check_outputs(&[path], &flags, a.report.force)?;
-    let report = gnrel_analysis::explain::explain(&policy, &name, robot, (*episodes, *seed), rule, threads)?;
+    let report = gnrel_analysis::explain::explain(&policy, &name, robot.clone(), (*episodes, *seed), rule, threads)?;
 
     let (heatmap, importance) = (Staged::new(&outs[2])?, Staged::new(&outs[3])?);
     report.draw_heatmap(heatmap.tmp_path())?;

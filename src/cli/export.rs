@@ -117,7 +117,7 @@ fn method(ty: WeightType) -> &'static str {
 }
 
 /// Runtime and host evaluations of `policy` for the manifest.
-fn evaluate(policy: &gnrel_runtime::host::HostPolicy<'_>, robot: Robot, a: &Args) -> Result<[Evaluation; 2]> {
+fn evaluate(policy: &gnrel_runtime::host::HostPolicy<'_>, robot: &Robot, a: &Args) -> Result<[Evaluation; 2]> {
     let eval = |engine| -> Result<Evaluation> {
         let env = FaultyEnv::nominal(Env::new(robot, a.eval_seed)?);
         Ok(Evaluation::of_episodes(&blob_episodes(policy, env, engine, a.eval_episodes, a.eval_seed)?))
@@ -126,7 +126,7 @@ fn evaluate(policy: &gnrel_runtime::host::HostPolicy<'_>, robot: Robot, a: &Args
 }
 
 /// `gnrel export BLOB.gnrl --weights T`: the blob's weights in type `T`, everything else kept.
-fn re_encode(a: &Args) -> Result<()> {
+fn re_encode(a: &Args, given: Option<&Robot>) -> Result<()> {
     let mp = manifest_path(&a.out);
     let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
     outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
@@ -137,7 +137,7 @@ fn re_encode(a: &Args) -> Result<()> {
     let source = PolicyFile::read(&a.checkpoint)?;
     let policy = source.parse()?;
     let name = a.checkpoint.display().to_string();
-    let robot = robot_of(&policy, &name)?;
+    let robot = robot_of(&policy, &name, given)?;
     if policy.weight_type() == a.weights {
         bad_input!("{name} already stores its weights as {}; give --weights f16 or int8 (or another type)", a.weights.name());
     }
@@ -149,7 +149,7 @@ fn re_encode(a: &Args) -> Result<()> {
     if parsed.weight_type() != a.weights || PolicyWeights::from_policy(&parsed).topology != weights.topology {
         anyhow::bail!("the re-encoded blob does not hold the source's tables and sections");
     }
-    let [runtime, host] = evaluate(&parsed, robot, a)?;
+    let [runtime, host] = evaluate(&parsed, &robot, a)?;
     let old = Manifest::read(&manifest_path(&a.checkpoint)).map(|m| m.provenance).unwrap_or_default();
     let [ev_runtime, ev_host] = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(e, ev)| blob_evaluation(e, ev, a.eval_seed));
     let from_evaluation = old.evaluation.clone().filter(|e| e.seed == a.eval_seed && e.episodes == a.eval_episodes);
@@ -205,22 +205,21 @@ fn serde_name(v: impl serde::Serialize) -> Result<String> {
     }
 }
 
-pub fn run(a: Args) -> Result<()> {
+pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     if !(1..=MAX_EPISODES).contains(&a.eval_episodes) {
         bad_input!("--eval-episodes must be in 1..={MAX_EPISODES}, got {}", a.eval_episodes);
     }
     if a.checkpoint.extension().is_some_and(|e| e == "gnrl") {
-        return re_encode(&a);
+        return re_encode(&a, given);
     }
     let ckpt = if a.checkpoint.is_dir() { a.checkpoint.join("checkpoint.bin") } else { a.checkpoint.clone() };
     let mp = manifest_path(&a.out);
     let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
     outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
     check_file_outputs(&[&ckpt, &ckpt.with_file_name("summary.json")], &outputs, a.force)?;
-    let state = load_checkpoint(&ckpt)?;
+    let (state, robot) = load_checkpoint(&ckpt, given)?;
     let cfg = &state.config;
-    let robot = Robot::resolve(&cfg.env)?;
-    let graph = RobotGraph::for_robot(robot)?;
+    let graph = RobotGraph::for_robot(&robot)?;
     let (params, which) = match (&state.best, a.best) {
         (Some((step, mean, p)), true) => {
             (p.as_slice(), Exported { actor: "best periodic evaluation".into(), step: *step, eval_return_mean: Some(*mean) })
@@ -238,7 +237,7 @@ pub fn run(a: Args) -> Result<()> {
     let blob = weights.to_blob()?;
     let file = PolicyFile::from_bytes(&a.out.display().to_string(), blob);
     let policy = file.parse().context("the exported blob does not parse")?;
-    let [runtime, host] = evaluate(&policy, robot, &a)?;
+    let [runtime, host] = evaluate(&policy, &robot, &a)?;
     let summary = Summary::read(&ckpt.with_file_name("summary.json"));
     let evaluations = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(engine, e)| blob_evaluation(engine, e, a.eval_seed));
     let provenance = provenance(&state, &ckpt, which, evaluations, summary)?;

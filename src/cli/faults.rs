@@ -14,6 +14,7 @@ use gnrel_analysis::faults::{self as analysis, FaultsReport, critic};
 use gnrel_analysis::stats::Correlation;
 use gnrel_files::{ReportDir, Staged};
 use gnrel_models::RobotGraph;
+use gnrel_models::robot::Robot;
 use indicatif::ProgressBar;
 use std::path::{Path, PathBuf};
 
@@ -45,7 +46,7 @@ pub struct Args {
 }
 
 /// The critics of `--critic`, checked to fit the policy.
-fn load_critic(path: &Path, robot: gnrel_models::robot::Robot, obs: usize, actions: usize) -> Result<critic::Critic> {
+fn load_critic(path: &Path, robot: &gnrel_models::robot::Robot, obs: usize, actions: usize) -> Result<critic::Critic> {
     let c = critic::Critic::load(path, robot).map_err(|e| anyhow::Error::new(e).context("--critic"))?;
     if c.dims() != (obs, actions) {
         bad_input!(
@@ -83,7 +84,7 @@ impl analysis::Progress for Bar {
     }
 }
 
-pub fn run(a: Args) -> Result<()> {
+pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     a.report.runs.validate()?;
     let PolicyEpisodes { policy: policy_path, episodes, seed } = &a.report.runs;
     let (episodes, seed) = (*episodes, *seed);
@@ -95,13 +96,13 @@ pub fn run(a: Args) -> Result<()> {
     let file = PolicyFile::read(policy_path)?;
     let policy = file.parse()?;
     let name = policy_path.display().to_string();
-    let robot = robot_of(&policy, &name)?;
-    let graph = RobotGraph::for_robot(robot)?;
+    let robot = robot_of(&policy, &name, given)?;
+    let graph = RobotGraph::for_robot(&robot)?;
     let shift = a.shift.as_deref().map(gnrel_models::shift::Shift::parse).transpose()?;
     if a.critic.is_some() {
         critic_fits_in_memory(episodes, policy.dims().obs, graph.actions.len())?;
     }
-    let mut critic = a.critic.as_deref().map(|p| load_critic(p, robot, policy.dims().obs, graph.actions.len())).transpose()?;
+    let mut critic = a.critic.as_deref().map(|p| load_critic(p, &robot, policy.dims().obs, graph.actions.len())).transpose()?;
 
     // The report directory, held before the sweep: a place that cannot take the report, or
     // another run writing into it, is refused now, not after the work.
@@ -110,8 +111,8 @@ pub fn run(a: Args) -> Result<()> {
     let faults = analysis::sweep::faults(&graph, a.thesis_modes).len();
     let bar = Bar(progress_bar(analysis::work(episodes, faults)));
     let conditions = match shift {
-        Some(s) => analysis::Conditions::shifted(&policy, robot, s, episodes, seed)?,
-        None => analysis::Conditions::nominal(robot),
+        Some(s) => analysis::Conditions::shifted(&policy, &robot, s, episodes, seed)?,
+        None => analysis::Conditions::nominal(&robot),
     };
     if a.threads == Some(0) {
         bad_input!("--threads must be at least 1");

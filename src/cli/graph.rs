@@ -5,6 +5,7 @@ use super::shared::{bad_input, check_file_outputs, print_stdout, robot_arg};
 use anyhow::Result;
 use gnrel_files::{Staged, write_atomic};
 use gnrel_models::RobotGraph;
+use gnrel_models::robot::Robot;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -29,11 +30,11 @@ pub struct Args {
     json: bool,
 }
 
-pub fn run(args: Args) -> Result<()> {
-    let Some(robot) = robot_arg(args.env.as_deref())? else { bad_input!("--env NAME or --robot FILE is required") };
+pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
+    let Some(robot) = robot_arg(args.env.as_deref(), given)? else { bad_input!("--env NAME or --robot FILE is required") };
     let g = match &args.xml {
-        Some(path) => RobotGraph::of_robot(&*gnrel_models::sim::load_xml(path)?, robot)?,
-        None => RobotGraph::for_robot(robot)?,
+        Some(path) => RobotGraph::of_robot(&*gnrel_models::sim::load_xml(path)?, &robot)?,
+        None => RobotGraph::for_robot(&robot)?,
     };
     let png = args.out.as_ref().map(|d| d.with_extension("png"));
     if let (Some(dot), Some(png)) = (&args.out, &png) {

@@ -69,21 +69,22 @@ enum Command {
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
-    if let Some(path) = &cli.robot {
-        shared::load_robot_file(path)?;
-    }
+    // `--robot FILE`: read, parsed and checked against its MJCF and the runtime's capacities
+    // once, before any work (refused with exit 2), then passed to the command.
+    let given = cli.robot.as_deref().map(gnrel_models::robot::Robot::load).transpose()?;
+    let given = given.as_ref();
     match cli.command {
-        Command::Calibrate(a) => calibrate::run(a),
-        Command::Compare(a) => compare::run(a),
-        Command::Demo(a) => demo::run(a),
-        Command::Detect(a) => detect::run(a),
-        Command::Eval(a) => eval::run(a),
-        Command::Explain(a) => explain::run(a),
-        Command::Export(a) => export::run(a),
-        Command::Faults(a) => faults::run(a),
-        Command::Graph(a) => graph::run(a),
+        Command::Calibrate(a) => calibrate::run(a, given),
+        Command::Compare(a) => compare::run(a, given),
+        Command::Demo(a) => demo::run(a, given),
+        Command::Detect(a) => detect::run(a, given),
+        Command::Eval(a) => eval::run(a, given),
+        Command::Explain(a) => explain::run(a, given),
+        Command::Export(a) => export::run(a, given),
+        Command::Faults(a) => faults::run(a, given),
+        Command::Graph(a) => graph::run(a, given),
         Command::StudyReport(a) => study::run(a),
-        Command::Trace(a) => trace::run(a),
-        Command::Train(a) => train::run(*a),
+        Command::Trace(a) => trace::run(a, given),
+        Command::Train(a) => train::run(*a, given),
     }
 }

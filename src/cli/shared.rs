@@ -19,27 +19,15 @@ macro_rules! bad_input {
 }
 pub(crate) use bad_input;
 
-/// The robot of the command line's `--robot FILE` (every command takes it), once loaded.
-static ROBOT_FILE: std::sync::OnceLock<Robot> = std::sync::OnceLock::new();
-
-/// Loads `--robot FILE` ([`Robot::load`]: parsed, checked against its MJCF and the runtime's
-/// capacities, refused with exit 2 before any work) for the rest of the command.
-pub fn load_robot_file(path: &Path) -> Result<Robot> {
-    let robot = Robot::load(path)?;
-    let _ = ROBOT_FILE.set(robot);
-    Ok(robot)
-}
-
-/// The robot `--env NAME` and `--robot FILE` name together: either one, or both naming the
-/// same robot; `None` when neither is given.
-pub fn robot_arg(env: Option<&str>) -> Result<Option<Robot>> {
-    let file = ROBOT_FILE.get().copied();
-    match (env, file) {
-        (None, file) => Ok(file),
+/// The robot `--env NAME` and `--robot FILE` (`given`, loaded once for the command) name
+/// together: either one, or both naming the same robot; `None` when neither is given.
+pub fn robot_arg(env: Option<&str>, given: Option<&Robot>) -> Result<Option<Robot>> {
+    match (env, given) {
+        (None, given) => Ok(given.cloned()),
         (Some(e), None) => Ok(Some(Robot::from_name(e)?)),
         (Some(e), Some(f)) => {
-            let named = Robot::from_name(e)?;
-            if named != f {
+            let named = Robot::named(e, Some(f))?;
+            if named != *f {
                 bad_input!(
                     "--env {e} and --robot {} name different robots ({} and {})",
                     f.file_path().map(|p| p.display().to_string()).unwrap_or_default(),
@@ -47,7 +35,7 @@ pub fn robot_arg(env: Option<&str>) -> Result<Option<Robot>> {
                     f.id()
                 );
             }
-            Ok(Some(f))
+            Ok(Some(named))
         }
     }
 }
@@ -147,14 +135,14 @@ impl PolicyFile {
 
 /// The robot a blob was exported for (a robot file's only with `--robot FILE` of the same
 /// digest), checked to have the blob's sizes; with `--robot FILE` the blob must be of it.
-pub fn robot_of(policy: &HostPolicy<'_>, name: &str) -> Result<Robot> {
-    let robot = Robot::of_policy(policy.robot(), policy.robot_file())?;
-    if let Some(f) = ROBOT_FILE.get()
+pub fn robot_of(policy: &HostPolicy<'_>, name: &str, given: Option<&Robot>) -> Result<Robot> {
+    let robot = Robot::of_policy(policy.robot(), policy.robot_file(), given)?;
+    if let Some(f) = given
         && *f != robot
     {
         bad_input!("{name} is a policy for {}; --robot gives {}", robot.id(), f.id());
     }
-    let g = gnrel_models::RobotGraph::for_robot(robot)?;
+    let g = gnrel_models::RobotGraph::for_robot(&robot)?;
     let d = policy.dims();
     if g.obs.len() != d.obs || g.actions.len() != d.actions {
         bad_input!(

@@ -7,6 +7,7 @@ use crate::config::TrainConfig;
 use crate::error::{TrainError, io};
 use crate::replay::Replay;
 use crate::sac::Sac;
+use gnrel_models::robot::Robot;
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Seek};
@@ -276,23 +277,25 @@ fn read_payload(path: &Path) -> Result<(u32, Vec<u8>), TrainError> {
     Ok((version, payload))
 }
 
-/// Reads and verifies a checkpoint.
-pub fn load_checkpoint(path: &Path) -> Result<TrainState, TrainError> {
+/// Reads and verifies a checkpoint; the state and its run's robot ([`TrainConfig::robot`]:
+/// `given`, the robot file the caller loaded, where the run is of it).
+pub fn load_checkpoint(path: &Path, given: Option<&Robot>) -> Result<(TrainState, Robot), TrainError> {
     let (version, payload) = read_payload(path)?;
     let corrupt = |why: String| TrainError::Corrupt { path: path.to_owned(), why };
     let decoded =
         if version == 1 { postcard::from_bytes::<v1::State>(&payload).map(TrainState::from) } else { postcard::from_bytes(&payload) };
     let mut state: TrainState = decoded.map_err(|e| corrupt(format!("decoding: {e}")))?;
     state.sac.rebuild();
-    check_structure(&state).map_err(corrupt)?;
-    Ok(state)
+    let robot = state.config.robot(given)?;
+    check_structure(&state, &robot).map_err(corrupt)?;
+    Ok((state, robot))
 }
 
 /// A decoded state is refused unless its learner and buffer have exactly the shapes its own
 /// configuration builds for its robot (a checkpoint with a valid CRC can still be made
 /// inconsistent on purpose; nothing downstream may index by shapes it did not check).
-fn check_structure(s: &TrainState) -> Result<(), String> {
-    let robot = s.config.validate().map_err(|e| format!("its configuration: {e}"))?;
+fn check_structure(s: &TrainState, robot: &Robot) -> Result<(), String> {
+    s.config.validate(robot).map_err(|e| format!("its configuration: {e}"))?;
     let env = gnrel_models::env::Env::new(robot, 0).map_err(|e| e.to_string())?;
     let fresh = crate::learner::initial_learner(&s.config, &env);
     let (a, b) = (&s.sac, &fresh);
@@ -319,7 +322,7 @@ mod tests {
 
     /// A small valid state of a Hopper run.
     fn state() -> TrainState {
-        let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::Hopper, 0).expect("env");
+        let env = gnrel_models::env::Env::new(&gnrel_models::robot::BuiltIn::Hopper.robot(), 0).expect("env");
         let cfg = TrainConfig::smoke("hopper", 100, 5);
         TrainState::initial(&cfg, crate::learner::initial_learner(&cfg, &env), &env)
     }
@@ -330,7 +333,7 @@ mod tests {
         std::fs::create_dir_all(&dir).expect("dir");
         let path = dir.join("checkpoint.bin");
         save_checkpoint(&path, &state()).expect("save");
-        load_checkpoint(&path).expect("a consistent checkpoint loads");
+        load_checkpoint(&path, None).expect("a consistent checkpoint loads");
         type Alteration = (&'static str, fn(&mut TrainState));
         let alter: [Alteration; 4] = [
             ("a critic's parameters", |s| {
@@ -344,7 +347,7 @@ mod tests {
             let mut s = state();
             f(&mut s);
             save_checkpoint(&path, &s).expect("save");
-            let e = load_checkpoint(&path).err().unwrap_or_else(|| panic!("{what}: accepted"));
+            let e = load_checkpoint(&path, None).err().unwrap_or_else(|| panic!("{what}: accepted"));
             assert!(e.to_string().contains("shapes"), "{what}: {e}");
         }
         let _ = std::fs::remove_dir_all(&dir);
@@ -352,7 +355,7 @@ mod tests {
 
     #[test]
     fn a_version_1_checkpoint_is_read_with_the_new_settings_at_their_defaults() {
-        let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::Hopper, 0).expect("env");
+        let env = gnrel_models::env::Env::new(&gnrel_models::robot::BuiltIn::Hopper.robot(), 0).expect("env");
         let cfg = TrainConfig { threads: 2, ..TrainConfig::smoke("hopper", 100, 5) };
         let sac = crate::learner::initial_learner(&cfg, &env);
         let state = TrainState {
@@ -383,14 +386,14 @@ mod tests {
         bytes.extend_from_slice(&gnrel_runtime::crc32(&payload).to_le_bytes());
         bytes.extend_from_slice(&payload);
         std::fs::write(&path, &bytes).expect("write");
-        let read = load_checkpoint(&path).expect("a version-1 checkpoint loads");
+        let read = load_checkpoint(&path, None).expect("a version-1 checkpoint loads").0;
         assert_eq!(read.config, TrainConfig { threads: 1, ..cfg });
         assert_eq!(read.sac.actor_p, state.sac.actor_p);
         assert_eq!((read.step, read.curve_bytes, read.episode_history), (42, 7, vec![(40, 1.5)]));
         // Another version is refused with both readable ones named.
         bytes[4] = 9;
         std::fs::write(&path, &bytes).expect("write");
-        let e = load_checkpoint(&path).expect_err("version 9");
+        let e = load_checkpoint(&path, None).expect_err("version 9");
         assert!(e.to_string().contains("reads versions 1 and 2"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -174,9 +174,18 @@ impl TrainConfig {
         }
     }
 
-    /// Checks every setting; returns the robot.
-    pub fn validate(&self) -> Result<Robot, TrainError> {
-        let robot = Robot::resolve(&self.env)?;
+    /// The robot the configuration's `env` names ([`Robot::resolve`]): `given` (the robot file
+    /// the caller loaded) where the run is of it, else a built-in, or the robot file the run
+    /// records, read and checked against its digest.
+    pub fn robot(&self, given: Option<&Robot>) -> Result<Robot, TrainError> {
+        Ok(Robot::resolve(&self.env, given)?)
+    }
+
+    /// Checks every setting against the run's robot (which must be the one `env` names).
+    pub fn validate(&self, robot: &Robot) -> Result<(), TrainError> {
+        if self.robot(Some(robot))? != *robot {
+            return Err(TrainError::Invalid(format!("the run is of {}, the robot given is {}", self.env, robot.config_name())));
+        }
         let bad = |m: String| Err(TrainError::Invalid(m));
         if self.steps == 0 {
             return bad("--steps must be at least 1".into());
@@ -235,12 +244,12 @@ impl TrainConfig {
             return bad(format!("--width {} is wider than the runtime reads ({MAX_WIDTH}); a run that trains must export", self.width));
         }
         self.check_memory(robot)?;
-        Ok(robot)
+        Ok(())
     }
 
     /// Refuses a run whose learner and replay buffer would not fit in this machine's memory
     /// (a rough lower bound: parameters with Adam moments and gradients, and the buffer).
-    fn check_memory(&self, robot: Robot) -> Result<(), TrainError> {
+    fn check_memory(&self, robot: &Robot) -> Result<(), TrainError> {
         let g = gnrel_models::RobotGraph::for_robot(robot)?;
         let (od, ad) = (g.obs.len(), g.actions.len());
         let mlp = |input: usize, hidden: &[usize], out: usize| -> f64 {

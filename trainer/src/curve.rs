@@ -2,7 +2,6 @@
 //! …}`; names in `docs/train.md`) and its picture `curve.png`.
 use crate::config::{Arch, TrainConfig};
 use crate::error::{TrainError, io};
-use gnrel_models::robot::Robot;
 use serde::ser::{SerializeMap, Serializer};
 use std::io::{Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -91,8 +90,7 @@ pub fn check(path: &Path, bytes: u64, step: u64) -> Result<(), TrainError> {
 
 /// Writes `curve.png` (training episodes and evaluations) atomically; a plotting failure is not
 /// fatal and leaves the previous picture.
-pub fn plot(out: &Path, cfg: &TrainConfig, episodes: &[(u64, f64)], evals: &[(u64, f64, f64)]) {
-    let env = Robot::resolve(&cfg.env).map_or(cfg.env.as_str(), |r| r.id());
+pub fn plot(out: &Path, cfg: &TrainConfig, env: &str, episodes: &[(u64, f64)], evals: &[(u64, f64, f64)]) {
     let arch = match cfg.arch {
         Arch::Gn => format!("GN actor (width {})", cfg.width),
         Arch::Mlp => format!("MLP actor {:?}", cfg.actor_hidden),

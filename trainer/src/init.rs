@@ -38,7 +38,7 @@ impl InitFrom {
 }
 
 /// Sets `sac`'s networks from `cfg.init_from` (nothing when it is `None`).
-pub fn apply(sac: &mut Sac, cfg: &TrainConfig, graph: &RobotGraph) -> Result<(), TrainError> {
+pub fn apply(sac: &mut Sac, cfg: &TrainConfig, robot: &gnrel_models::robot::Robot, graph: &RobotGraph) -> Result<(), TrainError> {
     let Some(init) = &cfg.init_from else { return Ok(()) };
     let path = Path::new(&init.path);
     let bad = |why: String| TrainError::Init { path: path.to_owned(), why };
@@ -48,7 +48,7 @@ pub fn apply(sac: &mut Sac, cfg: &TrainConfig, graph: &RobotGraph) -> Result<(),
     }
     match init.kind {
         InitKind::Blob => from_blob(sac, cfg, graph, path),
-        InitKind::Checkpoint => from_checkpoint(sac, cfg, path),
+        InitKind::Checkpoint => from_checkpoint(sac, cfg, robot, path),
     }
 }
 
@@ -89,12 +89,11 @@ fn from_blob(sac: &mut Sac, cfg: &TrainConfig, graph: &RobotGraph, path: &Path) 
     Ok(())
 }
 
-fn from_checkpoint(sac: &mut Sac, cfg: &TrainConfig, path: &Path) -> Result<(), TrainError> {
+fn from_checkpoint(sac: &mut Sac, cfg: &TrainConfig, robot: &gnrel_models::robot::Robot, path: &Path) -> Result<(), TrainError> {
     let bad = |why: String| TrainError::Init { path: path.to_owned(), why };
-    let old = load_checkpoint(path)?;
+    let (old, trained) = load_checkpoint(path, Some(robot)).map_err(|e| bad(e.to_string()))?;
     let o = &old.config;
-    let same_robot = gnrel_models::robot::Robot::resolve(&o.env).ok() == gnrel_models::robot::Robot::resolve(&cfg.env).ok();
-    if !same_robot {
+    if trained != *robot {
         return Err(bad(format!("it is a run of {}, this run is of {}", o.env, cfg.env)));
     }
     let shape = |c: &TrainConfig| {

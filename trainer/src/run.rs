@@ -79,13 +79,13 @@ const RUN_FILES: [&str; 8] =
 ///
 /// Every setting is validated before anything is created; the run directory is locked
 /// ([`RunLock`]) for as long as the run lasts; every file is written atomically.
-pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Progress) -> Result<Summary, TrainError> {
-    let robot = cfg.validate()?;
+pub fn train(cfg: &TrainConfig, robot: &Robot, out: &Path, start: Start, progress: &mut dyn Progress) -> Result<Summary, TrainError> {
+    cfg.validate(robot)?;
     let (state, _lock) = match start {
-        Start::Resume => resume(cfg, out)?,
+        Start::Resume => resume(cfg, robot, out)?,
         Start::Fresh | Start::Force => fresh(cfg, out, robot, start)?,
     };
-    let mut run = Loop::new(state, robot, out, progress)?;
+    let mut run = Loop::new(state, robot.clone(), out, progress)?;
     let mut env = faulty_env(&run.cfg, robot)?;
     while run.state.step < run.cfg.steps {
         env.reseed(mix(run.cfg.seed, stream::TRAIN, run.state.episode));
@@ -107,7 +107,7 @@ pub fn train(cfg: &TrainConfig, out: &Path, start: Start, progress: &mut dyn Pro
 }
 
 /// The run's environment: the robot, under the run's fault if it has one.
-pub fn faulty_env(cfg: &TrainConfig, robot: Robot) -> Result<FaultyEnv, TrainError> {
+pub fn faulty_env(cfg: &TrainConfig, robot: &Robot) -> Result<FaultyEnv, TrainError> {
     let env = Env::new(robot, 0)?;
     let injection = cfg.fault.as_deref().map(|spec| gnrel_models::fault::parse(spec, env.graph())).transpose()?;
     let spread = (!cfg.fault_spread.is_empty()).then(|| cfg.fault_spread.clone());
@@ -116,7 +116,7 @@ pub fn faulty_env(cfg: &TrainConfig, robot: Robot) -> Result<FaultyEnv, TrainErr
 
 /// The checkpointed state of the run in `out`, checked against `cfg` and against the run's
 /// other products (`config.json`, `curve.jsonl`), with the directory locked.
-fn resume(cfg: &TrainConfig, out: &Path) -> Result<(TrainState, RunLock), TrainError> {
+fn resume(cfg: &TrainConfig, robot: &Robot, out: &Path) -> Result<(TrainState, RunLock), TrainError> {
     let ckpt = out.join("checkpoint.bin");
     if !ckpt.exists() {
         let why = "nothing to resume from: the run has not reached its first checkpoint, or --out is wrong";
@@ -124,7 +124,7 @@ fn resume(cfg: &TrainConfig, out: &Path) -> Result<(TrainState, RunLock), TrainE
     }
     let lock = RunLock::acquire(out)?;
     gnrel_files::remove_stale_temporaries(out);
-    let mut s = load_checkpoint(&ckpt)?;
+    let (mut s, _) = load_checkpoint(&ckpt, Some(robot))?;
     let diff = s.config.differences(cfg);
     if !diff.is_empty() {
         return Err(TrainError::Mismatch(diff.join("; ")));
@@ -167,11 +167,11 @@ fn check_config_json(path: &Path, cfg: &TrainConfig) -> Result<(), TrainError> {
 
 /// A new run in `out` (replacing one only with [`Start::Force`]): `config.json` and the
 /// initial state, with the directory locked.
-fn fresh(cfg: &TrainConfig, out: &Path, robot: Robot, start: Start) -> Result<(TrainState, RunLock), TrainError> {
+fn fresh(cfg: &TrainConfig, out: &Path, robot: &Robot, start: Start) -> Result<(TrainState, RunLock), TrainError> {
     // The learner first: an --init-from that does not fit is refused before anything exists.
     let env = Env::new(robot, 0)?;
     let mut sac = initial_learner(cfg, &env);
-    crate::init::apply(&mut sac, cfg, env.graph())?;
+    crate::init::apply(&mut sac, cfg, robot, env.graph())?;
     std::fs::create_dir_all(out).map_err(io(out))?;
     let lock = RunLock::acquire(out)?;
     gnrel_files::remove_stale_temporaries(out);
@@ -249,7 +249,7 @@ impl<'a> Loop<'a> {
         state.sac.set_threads(state.config.threads);
         let curve = Curve::open(&out.join("curve.jsonl"), state.curve_bytes)?;
         let recent = state.episode_history.iter().rev().take(10).map(|e| e.1).collect();
-        let graph = gnrel_models::RobotGraph::for_robot(robot)?;
+        let graph = gnrel_models::RobotGraph::for_robot(&robot)?;
         let ctrl = graph.actions.iter().map(|a| a.ctrl_range.map(|x| x as f32)).collect();
         Ok(Loop {
             graph,
@@ -347,7 +347,7 @@ impl<'a> Loop<'a> {
 
     fn periodic_eval(&mut self, now: u64) -> Result<(), TrainError> {
         let s = &mut self.state;
-        let e = evaluate(&mut s.sac, &mut faulty_env(&self.cfg, self.robot)?, self.cfg.seed, s.evals, self.cfg.eval_episodes)?;
+        let e = evaluate(&mut s.sac, &mut faulty_env(&self.cfg, &self.robot)?, self.cfg.seed, s.evals, self.cfg.eval_episodes)?;
         s.evals += 1;
         s.eval_history.push((now, e.return_mean, e.return_std));
         let mut m = vec![("eval/return_mean", e.return_mean), ("eval/return_std", e.return_std)];
@@ -356,7 +356,7 @@ impl<'a> Loop<'a> {
         if s.best.as_ref().is_none_or(|b| e.return_mean > b.1) {
             s.best = Some((now, e.return_mean, s.sac.actor_p.clone()));
         }
-        curve::plot(self.out, &self.cfg, &s.episode_history, &s.eval_history);
+        curve::plot(self.out, &self.cfg, self.robot.id(), &s.episode_history, &s.eval_history);
         let text = format!(
             "step {now}: deterministic evaluation {:.1} ± {:.1} over {} episodes{}",
             e.return_mean,
@@ -398,11 +398,11 @@ impl<'a> Loop<'a> {
     fn finish(mut self) -> Result<Summary, TrainError> {
         self.checkpoint()?;
         let s = &mut self.state;
-        let e = evaluate(&mut s.sac, &mut faulty_env(&self.cfg, self.robot)?, self.cfg.seed, u64::MAX >> 8, self.cfg.final_eval_episodes)?;
+        let e = evaluate(&mut s.sac, &mut faulty_env(&self.cfg, &self.robot)?, self.cfg.seed, u64::MAX >> 8, self.cfg.final_eval_episodes)?;
         let mut m = vec![("eval/final_return_mean", e.return_mean), ("eval/final_return_std", e.return_std)];
         m.extend(e.success_rate.map(|r| ("eval/final_success_rate", r)));
         self.curve.log(s.step, &m)?;
-        curve::plot(self.out, &self.cfg, &s.episode_history, &s.eval_history);
+        curve::plot(self.out, &self.cfg, self.robot.id(), &s.episode_history, &s.eval_history);
         let best_periodic_eval = self.write_blobs()?;
         let s = &self.state;
         let summary = Summary {

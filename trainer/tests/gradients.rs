@@ -296,7 +296,7 @@ fn two_threads_give_bit_identical_updates() {
 /// batch 256).
 #[test]
 fn two_threads_give_bit_identical_updates_at_full_size() {
-    let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::HalfCheetah, 0).expect("env");
+    let env = gnrel_models::env::Env::new(&gnrel_models::robot::BuiltIn::HalfCheetah.robot(), 0).expect("env");
     let cfg = gnrel_trainer::TrainConfig { width: 32, ..gnrel_trainer::TrainConfig::new("half-cheetah", gnrel_trainer::Arch::Gn, 1, 0) };
     let base = gnrel_trainer::learner::learner(&cfg, &env, &mut Pcg64::seed_from_u64(1));
     let runs: Vec<Sac> = [1, 2]

@@ -155,7 +155,7 @@ fn solve_ridge(a: &[f64], b: &[f64], d: usize, m: usize) -> Option<Vec<f64>> {
 pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> Result<Fitted> {
     let d = *policy.dims();
     let (no, na, nc) = (d.obs, d.actions, d.components);
-    let per = episode_steps(conditions.robot);
+    let per = episode_steps(&conditions.robot);
     let n_fit = episodes_for(plan.steps, per);
     let seeds = |from: u64, n: usize| (0..n as u64).map(move |k| from.wrapping_add(k));
     // Stage 1: the predictor, from perturbed episodes.

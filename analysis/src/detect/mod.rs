@@ -25,11 +25,8 @@ use gnrel_runtime::host::HostPolicy;
 use gnrel_runtime::{Mode, Verdict};
 
 /// Steps of one of `robot`'s episodes at most (its time limit).
-pub fn episode_steps(robot: Robot) -> usize {
-    match robot {
-        Robot::FetchReach => gnrel_models::env::fetch::EPISODE_STEPS,
-        _ => gnrel_models::env::MAX_EPISODE_STEPS,
-    }
+pub fn episode_steps(robot: &Robot) -> usize {
+    robot.episode_steps().min(gnrel_models::env::MAX_EPISODE_STEPS)
 }
 
 /// One step of unperturbed nominal episodes as the runtime saw it: the f32 observation, the
@@ -80,7 +77,7 @@ pub(crate) fn record_nominal(policy: &HostPolicy<'_>, conditions: &Conditions, f
             Ok(())
         },
     );
-    run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(first, episodes), episode_steps(conditions.robot), &mut watch)?;
+    run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(first, episodes), episode_steps(&conditions.robot), &mut watch)?;
     Ok(rec)
 }
 
@@ -89,7 +86,7 @@ pub(crate) fn record_nominal(policy: &HostPolicy<'_>, conditions: &Conditions, f
 pub const ONSET_SHARES: [f64; 4] = [0.1, 0.3, 0.5, 0.7];
 
 /// The onset of episode `k` of a fault on `robot`.
-pub fn onset(robot: Robot, k: usize) -> usize {
+pub fn onset(robot: &Robot, k: usize) -> usize {
     (ONSET_SHARES[k % ONSET_SHARES.len()] * episode_steps(robot) as f64).round() as usize
 }
 
@@ -315,7 +312,7 @@ struct Item {
 
 /// Runs the detection sweep of `policy` (whose detector profile `profiled` holds: the same
 /// weights) on `robot`, with `baselines` calibrated beforehand; every trial in sweep order.
-pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: Robot, baselines: &Baselines, plan: &Plan) -> Result<Vec<Trial>> {
+pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: &Robot, baselines: &Baselines, plan: &Plan) -> Result<Vec<Trial>> {
     let graph = RobotGraph::for_robot(robot)?;
     let nominal = Conditions::nominal(robot);
     let spread = gnrel_models::episodes::nominal_spread(policy, robot, plan.episodes, plan.seed)?;

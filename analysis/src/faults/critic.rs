@@ -35,11 +35,10 @@ pub struct Critic {
 impl Critic {
     /// Loads the learner of the checkpoint at `path` (a `gnrel train` run's `checkpoint.bin`),
     /// refused unless it was trained on `robot`.
-    pub fn load(path: &Path, robot: gnrel_models::robot::Robot) -> Result<Self> {
-        let state = gnrel_trainer::checkpoint::load_checkpoint(path)?;
-        let trained = gnrel_models::robot::Robot::resolve(&state.config.env).map_or(state.config.env.as_str(), |r| r.id());
-        if trained != robot.id() {
-            return Err(crate::Error::bad_product(path, format!("a checkpoint of {trained}, the policy is for {}", robot.id())));
+    pub fn load(path: &Path, robot: &gnrel_models::robot::Robot) -> Result<Self> {
+        let (state, trained) = gnrel_trainer::checkpoint::load_checkpoint(path, Some(robot))?;
+        if trained != *robot {
+            return Err(crate::Error::bad_product(path, format!("a checkpoint of {}, the policy is for {}", trained.id(), robot.id())));
         }
         Ok(Critic { sac: state.sac })
     }

@@ -39,17 +39,17 @@ pub struct Conditions {
 
 impl Conditions {
     /// `robot` as built.
-    pub fn nominal(robot: Robot) -> Self {
-        Conditions { robot, shift: None, factors: Factors::NONE, unit: None }
+    pub fn nominal(robot: &Robot) -> Self {
+        Conditions { robot: robot.clone(), shift: None, factors: Factors::NONE, unit: None }
     }
 
     /// `robot` under `shift`; an observation-noise shift measures its unit, `policy`'s nominal
     /// spread on the robot as built, over `episodes` episodes from `seed`.
-    pub fn shifted(policy: &HostPolicy<'_>, robot: Robot, shift: Shift, episodes: usize, seed: u64) -> Result<Self> {
+    pub fn shifted(policy: &HostPolicy<'_>, robot: &Robot, shift: Shift, episodes: usize, seed: u64) -> Result<Self> {
         let factors = shift.factors();
         let unit =
             if factors.obs_noise > 0.0 { Some(gnrel_models::episodes::nominal_spread(policy, robot, episodes, seed)?) } else { None };
-        Ok(Conditions { robot, shift: Some(shift), factors, unit })
+        Ok(Conditions { robot: robot.clone(), shift: Some(shift), factors, unit })
     }
 
     /// What the shift changes.
@@ -60,7 +60,7 @@ impl Conditions {
     /// The environment of an episode batch from `seed`, with `injection` (noisy and biased
     /// sensors in units of `spread`).
     pub fn env(&self, seed: u64, injection: Option<Injection>, spread: Option<Vec<f64>>) -> Result<FaultyEnv> {
-        let env = Env::shifted(self.robot, seed, &self.factors)?;
+        let env = Env::shifted(&self.robot, seed, &self.factors)?;
         Ok(FaultyEnv::new(env, injection, spread)?.shifted(&self.factors, self.unit.clone())?)
     }
 }
@@ -120,7 +120,7 @@ pub fn run(
     progress: &(dyn Progress + Sync),
 ) -> Result<Sweep> {
     let Plan { episodes, seed, thesis_only, threads, onset } = plan;
-    let graph = RobotGraph::for_robot(conditions.robot)?;
+    let graph = RobotGraph::for_robot(&conditions.robot)?;
     let faults: Vec<Injection> = sweep::faults(&graph, thesis_only).into_iter().map(|f| f.at(onset)).collect();
     // Each fault's episodes are a pure function of their own seeds, and results are kept in
     // sweep order, so the report is the same on any number of threads. The faults that need no

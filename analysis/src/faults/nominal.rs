@@ -107,7 +107,7 @@ pub fn measure(
     record_steps: bool,
     progress: &dyn Fn(),
 ) -> Result<Nominal> {
-    let graph = RobotGraph::for_robot(conditions.robot)?;
+    let graph = RobotGraph::for_robot(&conditions.robot)?;
     let mut env = conditions.env(seed, None, None)?;
     let mut ctl = ExplainedRuntime::new(policy.clone(), Rule::BlobEpsilon);
     let mut watch = Watch {

@@ -716,11 +716,12 @@ impl FaultsReport {
     /// id): refused unless it is a sweep of that robot — its `env`, and every fault a distinct
     /// fault of the robot's graph, of the kind and target it says. What every reader of a sweep
     /// (calibration, a fault table) checks first.
-    pub fn injections(&self, path: &Path, robot: &str) -> Result<Vec<Injection>> {
-        if self.env != robot {
-            return Err(Error::bad_product(path, format!("a sweep of {}, the policy is for {robot}", self.env)));
+    pub fn injections(&self, path: &Path, robot: &gnrel_models::robot::Robot) -> Result<Vec<Injection>> {
+        if self.env != robot.id() {
+            return Err(Error::bad_product(path, format!("a sweep of {}, the policy is for {}", self.env, robot.id())));
         }
-        let graph = RobotGraph::for_robot(gnrel_models::robot::Robot::from_name(robot)?)?;
+        let graph = RobotGraph::for_robot(robot)?;
+        let robot = robot.id();
         let mut seen = std::collections::BTreeSet::new();
         let mut out = Vec::with_capacity(self.faults.len());
         for f in &self.faults {

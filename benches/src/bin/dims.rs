@@ -19,7 +19,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let robot = Robot::from_name(args.get(1).map_or("half-cheetah", String::as_str)).expect("robot");
     let width: usize = args.get(2).map_or("64", String::as_str).parse().expect("width");
-    let (blob, _, d) = setup(robot, width, 1);
+    let (blob, _, d) = setup(&robot, width, 1);
     let (ws, rws, rel, acc, pol) = match width {
         32 => ram::<32>(),
         64 => ram::<64>(),

@@ -36,7 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Ok(());
     }
     let robot = Robot::from_name(name)?;
-    let env = Env::new(robot, 0)?;
+    let env = Env::new(&robot, 0)?;
     let mut ctl = RandomController::new(env.graph(), 0);
     let mut env = FaultyEnv::nominal(env);
     let start = Instant::now();

@@ -12,7 +12,7 @@ use gnrel_runtime::{Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 use std::hint::black_box;
 
 fn run<const W: usize, const A: usize>(op: &str, robot: Option<Robot>, iters: usize) -> f32 {
-    let (blob, obs, _) = robot.map_or_else(|| setup_humanoid(W, 1), |r| setup(r, W, 1));
+    let (blob, obs, _) = robot.map_or_else(|| setup_humanoid(W, 1), |r| setup(&r, W, 1));
     let p = Policy::<16, 16, W, 16, A>::parse(blob).expect("parse (humanoid needs 20 action lanes)");
     let mut ws = Box::new(Workspace::<16, 16, W, 16, A>::new());
     let mut rw = Box::new(RelevanceWorkspace::<16, 16, W, 16, A>::new());

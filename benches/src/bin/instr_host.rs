@@ -19,7 +19,7 @@ use gnrel_runtime::host::RELEVANCE_LANES;
 use gnrel_runtime::{Policy, Relevance, RelevanceWorkspace, Rule, Workspace};
 use std::hint::black_box;
 
-fn run<const N: usize, const E: usize, const F: usize, const A: usize, const L: usize>(op: &str, robot: Robot, iters: usize) -> f32 {
+fn run<const N: usize, const E: usize, const F: usize, const A: usize, const L: usize>(op: &str, robot: &Robot, iters: usize) -> f32 {
     let (blob, obs, _) = gnrel_benches::setup(robot, 32, 1);
     let p = Policy::<N, E, 256, F, A>::parse(blob).expect("parse");
     let mut ws = Box::new(Workspace::<N, E, 256, F, A>::new());
@@ -74,9 +74,9 @@ fn main() {
         Robot::from_name(robot).expect("a robot name")
     };
     let sink = match set.as_str() {
-        "before" => run::<32, 32, 16, 8, 8>(op, robot, iters),
-        "host" => run::<64, 64, 32, 32, RELEVANCE_LANES>(op, robot, iters),
-        "host-wide" => run::<64, 64, 32, 32, 32>(op, robot, iters),
+        "before" => run::<32, 32, 16, 8, 8>(op, &robot, iters),
+        "host" => run::<64, 64, 32, 32, RELEVANCE_LANES>(op, &robot, iters),
+        "host-wide" => run::<64, 64, 32, 32, 32>(op, &robot, iters),
         _ => {
             eprintln!("{usage}");
             std::process::exit(2);

@@ -20,7 +20,7 @@ fn main() {
     let robot = Robot::from_name(args.get(1).map_or("half-cheetah", String::as_str)).expect("robot");
     let rounds: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5);
     let updates: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(20);
-    let env = Env::new(robot, 0).expect("env");
+    let env = Env::new(&robot, 0).expect("env");
     let (od, ad) = (env.obs_dim(), env.action_dim());
     let configs: Vec<(String, TrainConfig, Backend)> = [
         ("GN w32 actor, MLP 256x256 critics (default): gemm, 1 thread", Arch::Gn, Arch::Mlp, 32, 256, 1, Backend::Gemm),

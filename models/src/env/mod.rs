@@ -24,6 +24,10 @@
 use crate::error::Error;
 use crate::graph::RobotGraph;
 use crate::robot::Robot;
+use crate::sim::set_state;
+pub use crate::task::{
+    ContactCost, CtrlCostOf, Forward, Health, HealthRange, MAX_EPISODE_STEPS, Noise, Point, Position, Reach, StateRef, Task,
+};
 use mujoco_rs::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
@@ -34,203 +38,6 @@ pub mod fetch;
 pub mod half_cheetah;
 pub mod hopper;
 pub mod walker2d;
-
-/// Episode length limit (gymnasium's `max_episode_steps` for the locomotion environments; the
-/// longest episode of any environment: the Fetch arm's are [`fetch::EPISODE_STEPS`]).
-pub const MAX_EPISODE_STEPS: usize = 1000;
-
-/// Distribution of a reset noise.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Noise {
-    /// `scale · N(0, 1)` (HalfCheetah's and Ant's `qvel`).
-    Normal,
-    /// `U(−scale, scale)` (every `qpos`; Walker2d's, Hopper's and Swimmer's `qvel`).
-    Uniform,
-}
-
-/// What the forward reward's velocity is the rate of change of.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Position {
-    /// `qpos[i]` (the planar robots' root slider, Swimmer's front tip).
-    Qpos(usize),
-    /// The x coordinate of a body's frame, `xpos[body].x` (Ant-v5's `main_body`).
-    Body(&'static str),
-    /// The qpos of a named one-coordinate joint (a slide or hinge); a robot file's
-    /// `joint:NAME`, resolved to [`Position::Qpos`] when the file is checked.
-    Joint(&'static str),
-}
-
-/// The forward reward `weight · Δx / dt`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Forward {
-    /// Its weight.
-    pub weight: f64,
-    /// What x is.
-    pub of: Position,
-}
-
-/// The contact cost `weight · Σ clip(cfrc_ext, lo, hi)²` over every body (Ant-v5).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ContactCost {
-    /// Its weight.
-    pub weight: f64,
-    /// The interval each contact force is clipped to.
-    pub clip: (f64, f64),
-}
-
-/// A state element (or elements) a healthy range bounds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum StateRef {
-    /// `qpos[i]`.
-    Qpos(usize),
-    /// The qpos of a named one-coordinate joint; resolved to [`StateRef::Qpos`] when the
-    /// robot file is checked.
-    Joint(&'static str),
-    /// Every element of gymnasium's `state_vector()[from..]`, `[qpos, qvel][from..]` unclipped.
-    State {
-        /// The first element.
-        from: usize,
-    },
-    /// The height of a body's frame, `xpos[body].z` (m): a trunk that must stay up.
-    Height(&'static str),
-    /// How upright a body is: the world-z component of its z axis, `xmat[body][8]` (1 upright,
-    /// 0 on its side, −1 upside down).
-    Upright(&'static str),
-}
-
-impl StateRef {
-    /// The body a height or uprightness range reads.
-    pub fn body(&self) -> Option<&'static str> {
-        match *self {
-            StateRef::Height(b) | StateRef::Upright(b) => Some(b),
-            _ => None,
-        }
-    }
-}
-
-/// What the control cost `weight · Σ c²` squares.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CtrlCostOf {
-    /// The control as commanded (gymnasium's `Σ action²`): torque units for a motor, target
-    /// angles for a position servo.
-    Ctrl,
-    /// The control's offset from its action's center (`robot::ActionLayout`): for a servo,
-    /// how far its target is from the home pose.
-    Offset,
-}
-
-/// One healthy range: `lo < x < hi` (open, Walker2d and Hopper) or `lo ≤ x ≤ hi` (closed,
-/// Ant), as gymnasium's code compares.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HealthRange {
-    /// What is bounded.
-    pub of: StateRef,
-    /// Lower bound.
-    pub lo: f64,
-    /// Upper bound.
-    pub hi: f64,
-    /// Whether the bounds are included.
-    pub closed: bool,
-}
-
-impl HealthRange {
-    fn holds(&self, x: f64) -> bool {
-        if self.closed { self.lo <= x && x <= self.hi } else { self.lo < x && x < self.hi }
-    }
-}
-
-/// The "healthy" condition of the robots that can fall: every range holds (and, with
-/// `finite`, every element of `[qpos, qvel]` is finite).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Health {
-    /// Reward per step while healthy.
-    pub healthy_reward: f64,
-    /// Whether the episode ends when the robot is unhealthy.
-    pub terminate_when_unhealthy: bool,
-    /// Whether every state element must be finite.
-    pub finite: bool,
-    /// The ranges.
-    pub ranges: &'static [HealthRange],
-}
-
-/// What a reaching task's point is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Point {
-    /// A body's frame origin (`xpos`).
-    Body(&'static str),
-    /// A site (`site_xpos`).
-    Site(&'static str),
-}
-
-/// A robot file's `reach` template: a point of the robot to a goal sampled uniformly in a box
-/// at every reset; reward `−‖point − goal‖` (m) per step, success within `radius`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Reach {
-    /// The point that must reach the goal.
-    pub point: Point,
-    /// The goal box's low corner (world frame, m).
-    pub goal_low: [f64; 3],
-    /// Its high corner.
-    pub goal_high: [f64; 3],
-    /// The success radius (m).
-    pub radius: f64,
-}
-
-/// Constants of one robot file's task: a robot file's `[task]` ([`crate::robot_file`]):
-/// locomotion (`reach` = `None`) or reaching.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Task {
-    /// MuJoCo steps per environment step.
-    pub frame_skip: usize,
-    /// Steps of an episode (the time limit, at most [`MAX_EPISODE_STEPS`]).
-    pub episode_steps: usize,
-    /// The forward-velocity reward.
-    pub forward: Forward,
-    /// Weight of the control cost `Σ a²`.
-    pub ctrl_cost_weight: f64,
-    /// What the control cost squares.
-    pub ctrl_cost_of: CtrlCostOf,
-    /// The keyframe a reset starts from (its qpos, qvel and ctrl, then the reset noise);
-    /// `None`: the model's `qpos0` at rest, gymnasium's reset.
-    pub keyframe: Option<&'static str>,
-    /// The contact cost, for robots that pay one.
-    pub contact_cost: Option<ContactCost>,
-    /// Scale of the reset noise.
-    pub reset_noise_scale: f64,
-    /// Distribution of the qpos reset noise.
-    pub qpos_noise: Noise,
-    /// Distribution of the qvel reset noise.
-    pub vel_noise: Noise,
-    /// Healthy condition, for robots that can fall.
-    pub health: Option<Health>,
-    /// The reaching task, for the `reach` template (then the forward reward is unused).
-    pub reach: Option<Reach>,
-}
-
-impl Task {
-    /// The task of a locomotion robot.
-    pub fn of(robot: Robot) -> Result<&'static Task, Error> {
-        robot.spec().task.as_ref().ok_or_else(|| Error::UnsupportedModel(format!("{} is a reaching task, not locomotion", robot.id())))
-    }
-
-    /// The first `joint:NAME` reference still in the task: none once a robot file is loaded
-    /// ([`crate::robot_file::check_model`] resolves them to qpos indices on the model) or for
-    /// the built-in files, which index qpos directly (tested).
-    pub fn unresolved_joint(&self) -> Option<&'static str> {
-        let forward = match self.forward.of {
-            Position::Joint(name) => Some(name),
-            _ => None,
-        };
-        let range = || self.health.iter().flat_map(|h| h.ranges).find_map(|r| if let StateRef::Joint(n) = r.of { Some(n) } else { None });
-        forward.or_else(range)
-    }
-
-    /// Whether MuJoCo's `cfrc_ext` must be computed after each step (the observation or the
-    /// reward reads it).
-    fn needs_contact_forces(&self, layout: &crate::robot::ObsLayout) -> bool {
-        self.contact_cost.is_some() || layout.cfrc_ext
-    }
-}
 
 /// The reward of one step, term by term (gymnasium's `info["reward_*"]`); serialised as the
 /// plain object of the variant's fields.
@@ -367,7 +174,7 @@ fn numpy_sum(a: &[f64]) -> f64 {
 /// What moves the robot and what it is rewarded for.
 enum Dynamics {
     /// A gymnasium v5 locomotion task.
-    Locomotion(&'static Task),
+    Locomotion(Arc<Task>),
     /// FetchReachJoints-v0: the arm, its current goal.
     Reach(Box<fetch::Arm>, [f64; 3]),
 }
@@ -387,23 +194,6 @@ fn check_divergence(data: &MjData<Arc<MjModel>>, seen: &mut i64, step: usize) ->
         let warning = DIVERGENCE_WARNINGS.iter().find(|(k, _)| w[*k as usize].number > 0).map_or("a divergence warning", |(_, name)| name);
         return Err(Error::Diverged { step, time: data.ffi().time, warning });
     }
-    Ok(())
-}
-
-/// `mj_resetData`, then the given state (and time), then `mj_forward`; the lengths are
-/// checked against the model.
-pub(crate) fn set_state(data: &mut MjData<Arc<MjModel>>, qpos: &[f64], qvel: &[f64], time: Option<f64>) -> Result<(), Error> {
-    let (nq, nv) = (data.qpos().len(), data.qvel().len());
-    if qpos.len() != nq || qvel.len() != nv {
-        return Err(Error::BadState(format!("expected qpos of {nq} and qvel of {nv} values, got {} and {}", qpos.len(), qvel.len())));
-    }
-    data.reset();
-    if let Some(t) = time {
-        data.set_time(t);
-    }
-    data.qpos_mut().copy_from_slice(qpos);
-    data.qvel_mut().copy_from_slice(qvel);
-    data.forward();
     Ok(())
 }
 
@@ -454,21 +244,21 @@ const DIVERGENCE_WARNINGS: [(MjtWarning, &str); 3] = [
 impl Env {
     /// Creates the environment of `robot`, loading its MJCF from the installed gymnasium
     /// assets; `seed` seeds the reset noise. Call [`Env::reset`] before stepping.
-    pub fn new(robot: Robot, seed: u64) -> Result<Self, Error> {
+    pub fn new(robot: &Robot, seed: u64) -> Result<Self, Error> {
         Env::shifted(robot, seed, &crate::shift::Factors::NONE)
     }
 
     /// [`Env::new`] of a changed robot: the physical changes of `factors` (`crate::shift`)
     /// made to its model before anything runs on it (observation changes are
     /// [`crate::fault::FaultyEnv::shifted`]'s).
-    pub fn shifted(robot: Robot, seed: u64, factors: &crate::shift::Factors) -> Result<Self, Error> {
-        let (dynamics, model, frame_skip) = if robot == Robot::FetchReach {
+    pub fn shifted(robot: &Robot, seed: u64, factors: &crate::shift::Factors) -> Result<Self, Error> {
+        let (dynamics, model, frame_skip) = if robot.built_in() == Some(crate::robot::BuiltIn::FetchReach) {
             let arm = fetch::Arm::load_shifted(true, factors)?;
             let model = arm.model.clone();
             let goal = arm.initial_grip;
             (Dynamics::Reach(Box::new(arm), goal), model, fetch::N_SUBSTEPS)
         } else {
-            let task = Task::of(robot)?;
+            let task = Arc::new(robot.task()?.clone());
             let model = if factors.physical() {
                 let mut m = crate::sim::load_xml_owned(&crate::sim::model_path(robot)?)?;
                 factors.apply(&mut m, true);
@@ -479,7 +269,8 @@ impl Env {
             if let Some(name) = task.unresolved_joint() {
                 return Err(Error::UnsupportedModel(format!("{}: joint '{name}' was never resolved to its qpos index", robot.id())));
             }
-            (Dynamics::Locomotion(task), model, task.frame_skip)
+            let frame_skip = task.frame_skip;
+            (Dynamics::Locomotion(task), model, frame_skip)
         };
         let graph = Arc::new(RobotGraph::of_robot(&model, robot)?);
         let dt = model.ffi().opt.timestep * frame_skip as f64;
@@ -487,7 +278,8 @@ impl Env {
         let (nq, nv, nu) = (data.qpos().len(), data.qvel().len(), data.ctrl().len());
         let (init_qpos, init_qvel, init_ctrl) = match &dynamics {
             Dynamics::Reach(arm, _) => (arm.qpos.clone(), vec![0.0; nv], None),
-            Dynamics::Locomotion(Task { keyframe: Some(key), .. }) => {
+            Dynamics::Locomotion(task) if task.keyframe.is_some() => {
+                let key = task.keyframe.as_deref().unwrap_or_default();
                 let m = data.model();
                 let k = m
                     .name_to_id(MjtObjBase::mjOBJ_KEY, key)
@@ -499,9 +291,10 @@ impl Env {
         };
         let action_center = graph.actions.iter().map(|a| 0.5 * (a.ctrl_range[0] + a.ctrl_range[1])).collect();
         let health_bodies = match &dynamics {
-            Dynamics::Locomotion(Task { health: Some(h), .. }) => h
-                .ranges
+            Dynamics::Locomotion(task) => task
+                .health
                 .iter()
+                .flat_map(|h| &h.ranges)
                 .map(|r| match r.of.body() {
                     None => Ok(usize::MAX),
                     Some(b) => data
@@ -512,9 +305,9 @@ impl Env {
                 .collect::<Result<Vec<_>, _>>()?,
             _ => Vec::new(),
         };
-        let layout = robot.spec().obs;
+        let layout = robot.spec().obs.clone();
         let forward_body = match &dynamics {
-            Dynamics::Locomotion(Task { forward: Forward { of: Position::Body(name), .. }, .. }) => Some(
+            Dynamics::Locomotion(task) if let Position::Body(name) = &task.forward.of => Some(
                 data.model()
                     .name_to_id(MjtObjBase::mjOBJ_BODY, name)
                     .ok_or_else(|| Error::UnsupportedModel(format!("the forward reward's body '{name}' is not in the model")))?,
@@ -531,9 +324,9 @@ impl Env {
             })
             .collect();
         let reach = match &dynamics {
-            Dynamics::Locomotion(Task { reach: Some(r), .. }) => {
+            Dynamics::Locomotion(task) if let Some(r) = &task.reach => {
                 let m = data.model();
-                let point = match r.point {
+                let point = match &r.point {
                     Point::Body(b) => (false, m.name_to_id(MjtObjBase::mjOBJ_BODY, b)),
                     Point::Site(s) => (true, m.name_to_id(MjtObjBase::mjOBJ_SITE, s)),
                 };
@@ -564,7 +357,7 @@ impl Env {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let contact_forces = match &dynamics {
-            Dynamics::Locomotion(task) => task.needs_contact_forces(&layout),
+            Dynamics::Locomotion(task) => task.contact_cost.is_some() || layout.cfrc_ext,
             Dynamics::Reach(..) => false,
         };
         let mut env = Env {
@@ -594,8 +387,8 @@ impl Env {
     }
 
     /// The locomotion task's constants (`None` for the Fetch arm).
-    pub fn task(&self) -> Option<&'static Task> {
-        match self.dynamics {
+    pub fn task(&self) -> Option<&Task> {
+        match &self.dynamics {
             Dynamics::Locomotion(task) => Some(task),
             Dynamics::Reach(..) => None,
         }
@@ -653,7 +446,7 @@ impl Env {
     /// start state, with a new goal); returns the observation.
     pub fn reset(&mut self) -> Vec<f64> {
         let task = match &mut self.dynamics {
-            Dynamics::Locomotion(task) => *task,
+            Dynamics::Locomotion(task) => Arc::clone(task),
             Dynamics::Reach(arm, goal) => {
                 *goal = arm.sample_goal(&mut self.rng);
                 let (qpos, qvel) = (arm.qpos.clone(), arm.qvel.clone());
@@ -671,7 +464,7 @@ impl Env {
         };
         let qpos: Vec<f64> = self.init_qpos.iter().map(|q| q + draw(task.qpos_noise)).collect();
         let qvel: Vec<f64> = self.init_qvel.iter().map(|v| v + draw(task.vel_noise)).collect();
-        if let (Some((_, goal)), Some(r)) = (self.reach.as_mut(), task.reach) {
+        if let (Some((_, goal)), Some(r)) = (self.reach.as_mut(), &task.reach) {
             for (k, g) in goal.iter_mut().enumerate() {
                 *g = self.rng.random_range(r.goal_low[k]..=r.goal_high[k]);
             }
@@ -757,10 +550,10 @@ impl Env {
     }
 
     /// The x that the forward reward differentiates.
-    fn forward_x(&self, of: Position) -> f64 {
+    fn forward_x(&self, of: &Position) -> f64 {
         match (of, self.forward_body) {
             (Position::Body(_), Some(b)) => self.data.xpos()[b][0],
-            (Position::Qpos(i), _) => self.data.qpos()[i],
+            (Position::Qpos(i), _) => self.data.qpos()[*i],
             // `Env::shifted` resolves every body; a loaded robot file has no joint left.
             (Position::Body(_), None) | (Position::Joint(_), _) => f64::NAN,
         }
@@ -775,10 +568,10 @@ impl Env {
             return Err(Error::BadAction(format!("element {i} is {} (must be finite)", action[i])));
         }
         let task = match &self.dynamics {
-            Dynamics::Locomotion(task) => *task,
+            Dynamics::Locomotion(task) => Arc::clone(task),
             Dynamics::Reach(arm, goal) => return reach_step(arm, goal, &mut self.data, &mut self.warnings_seen, &mut self.steps, action),
         };
-        let x_before = self.forward_x(task.forward.of);
+        let x_before = self.forward_x(&task.forward.of);
         let ctrl = self.data.ctrl_mut();
         for (&u, &a) in self.ctrl_of.iter().zip(action) {
             if let Some(c) = ctrl.get_mut(u) {
@@ -802,7 +595,7 @@ impl Env {
             self.data.rne_post_constraint();
         }
         self.steps += 1;
-        let x_after = self.forward_x(task.forward.of);
+        let x_after = self.forward_x(&task.forward.of);
         let x_velocity = (x_after - x_before) / self.dt;
         let squares: Vec<f64> = match task.ctrl_cost_of {
             CtrlCostOf::Ctrl => action.iter().map(|a| a * a).collect(),
@@ -814,7 +607,7 @@ impl Env {
             let squares: Vec<f64> = self.data.cfrc_ext().iter().flatten().map(|f| f.clamp(lo, hi)).map(|f| f * f).collect();
             c.weight * numpy_sum(&squares)
         });
-        if let (Some(((site, id), goal)), Some(r)) = (self.reach, task.reach) {
+        if let (Some(((site, id), goal)), Some(r)) = (self.reach, &task.reach) {
             let p = if site { self.data.site_xpos()[id] } else { self.data.xpos()[id] };
             let d = ((p[0] - goal[0]).powi(2) + (p[1] - goal[1]).powi(2) + (p[2] - goal[2]).powi(2)).sqrt();
             let terms = RewardTerms::Reach { reward_distance: -d, reward_ctrl: Some(-ctrl_cost) };
@@ -828,7 +621,7 @@ impl Env {
                 success: Some(d < r.radius),
             });
         }
-        let healthy = task.health.map(|h| (h, self.is_healthy(&h)));
+        let healthy = task.health.as_ref().map(|h| (h, self.is_healthy(h)));
         let terms = RewardTerms::Locomotion {
             reward_forward: task.forward.weight * x_velocity,
             reward_survive: healthy.map(|(h, ok)| if ok { h.healthy_reward } else { 0.0 }),
@@ -991,10 +784,11 @@ mod tests {
 #[cfg(test)]
 mod divergence_tests {
     use super::*;
+    use crate::robot::BuiltIn;
 
     #[test]
     fn a_diverging_simulation_is_reported_not_silently_reset() {
-        let mut env = Env::new(Robot::HalfCheetah, 0).expect("env");
+        let mut env = Env::new(&BuiltIn::HalfCheetah.robot(), 0).expect("env");
         env.reset();
         let qpos = env.qpos().to_vec();
         let qvel = vec![1e30; env.qvel().len()];
@@ -1009,7 +803,7 @@ mod divergence_tests {
 
     #[test]
     fn bad_actions_are_typed_errors() {
-        let mut env = Env::new(Robot::Walker2d, 0).expect("env");
+        let mut env = Env::new(&BuiltIn::Walker2d.robot(), 0).expect("env");
         env.reset();
         assert!(matches!(env.step(&[0.0; 5]), Err(Error::BadAction(_))));
         assert!(matches!(env.step(&[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0]), Err(Error::BadAction(_))));

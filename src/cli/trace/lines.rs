@@ -24,7 +24,7 @@ pub struct Lines<'a> {
     pub out: Sink,
     /// The reader of stdout went away (`gnrel trace | head`).
     pub closed: bool,
-    pub env: &'static str,
+    pub env: &'a str,
     pub policy: &'a str,
     pub fault: Option<String>,
     pub episode: usize,

@@ -12,6 +12,7 @@ use gnrel_models::controllers::{DetectedRuntime, ExplainedRuntime, RandomControl
 use gnrel_models::env::Env;
 use gnrel_models::episodes::nominal_spread;
 use gnrel_models::fault::{self, FaultyEnv};
+use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Controller, run_episode};
 use gnrel_reference::GnPolicy;
 use lines::{DetectorState, Engines, Lines, Sink, engines};
@@ -75,7 +76,7 @@ where
     Ok(())
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     let rule = epsilon_rule(args.epsilon)?;
     let file = if args.policy == "random" {
         None
@@ -87,10 +88,10 @@ pub fn run(args: Args) -> Result<()> {
         Some(PolicyFile::read(&path)?)
     };
     let policy = file.as_ref().map(PolicyFile::parse).transpose()?;
-    let named = robot_arg(args.env.as_deref())?;
-    let robot = match (named, &policy) {
+    let named = robot_arg(args.env.as_deref(), given)?;
+    let robot = match (named.clone(), &policy) {
         (Some(r), None) => r,
-        (_, Some(p)) => robot_of(p, &args.policy)?,
+        (_, Some(p)) => robot_of(p, &args.policy, given)?,
         (None, None) => bad_input!("--env (or --robot FILE) is required with --policy random"),
     };
     if let (Some(p), Some(named)) = (&policy, named)
@@ -98,11 +99,11 @@ pub fn run(args: Args) -> Result<()> {
     {
         bad_input!("{} is a {} policy, not {}", args.policy, p.robot(), named.id());
     }
-    let env = Env::new(robot, args.seed)?;
+    let env = Env::new(&robot, args.seed)?;
     let graph = env.graph().clone();
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
     let spread = match (fault, &policy) {
-        (Some(f), Some(p)) if f.needs_spread() => Some(nominal_spread(p, robot, 1, args.seed)?),
+        (Some(f), Some(p)) if f.needs_spread() => Some(nominal_spread(p, &robot, 1, args.seed)?),
         (Some(f), None) if f.needs_spread() => bad_input!("noisy and biased sensors need a policy blob (their unit is its nominal spread)"),
         _ => None,
     };

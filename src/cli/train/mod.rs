@@ -166,8 +166,14 @@ const SPREAD_EPISODES: usize = 5;
 
 /// The nominal spread a noisy or biased sensor fault needs, measured with `--spread-from` (or the
 /// `--init-from` blob); empty for other faults.
-fn fault_spread(fault: Option<&str>, spread_from: Option<&Path>, cfg: &TrainConfig) -> Result<Vec<f64>> {
-    let (Some(spec), Ok(robot)) = (fault, Robot::resolve(&cfg.env)) else { return Ok(Vec::new()) };
+fn fault_spread(
+    fault: Option<&str>,
+    spread_from: Option<&Path>,
+    cfg: &TrainConfig,
+    robot: &Robot,
+    given: Option<&Robot>,
+) -> Result<Vec<f64>> {
+    let Some(spec) = fault else { return Ok(Vec::new()) };
     let graph = gnrel_models::RobotGraph::for_robot(robot)?;
     let Ok(injection) = gnrel_models::fault::parse(spec, &graph) else { return Ok(Vec::new()) };
     if !injection.needs_spread() {
@@ -178,7 +184,7 @@ fn fault_spread(fault: Option<&str>, spread_from: Option<&Path>, cfg: &TrainConf
     let file = PolicyFile::read(&source)?;
     let policy = file.parse()?;
     let name = source.display().to_string();
-    if robot_of(&policy, &name)? != robot {
+    if robot_of(&policy, &name, given)? != *robot {
         bad_input!("{name} is a policy for {}; this run is of {}", policy.robot(), robot.id());
     }
     Ok(nominal_spread(&policy, robot, SPREAD_EPISODES, cfg.seed)?)
@@ -186,14 +192,14 @@ fn fault_spread(fault: Option<&str>, spread_from: Option<&Path>, cfg: &TrainConf
 
 mod progress;
 
-/// The run's configuration from the flags (defaults: `TrainConfig`'s).
-fn config(a: &Args) -> Result<TrainConfig> {
+/// The run's configuration from the flags (defaults: `TrainConfig`'s) and its robot.
+fn config(a: &Args, given: Option<&Robot>) -> Result<(TrainConfig, Robot)> {
     // A robot file's run names it by path and digest (`Robot::config_name`), so that --resume
     // and `gnrel export` read the same file or refuse.
-    let env = match (robot_arg(a.env.as_deref())?, &a.env) {
-        (Some(r), _) if r.file_sha256().is_some() => r.config_name(),
-        (_, Some(e)) => e.clone(),
-        (_, None) => bad_input!("--env NAME or --robot FILE is required"),
+    let Some(robot) = robot_arg(a.env.as_deref(), given)? else { bad_input!("--env NAME or --robot FILE is required") };
+    let env = match &a.env {
+        Some(e) if robot.file_sha256().is_none() => e.clone(),
+        _ => robot.config_name(),
     };
     let mut cfg = TrainConfig::new(&env, a.arch, a.steps, a.seed);
     cfg.critic = a.critic;
@@ -223,12 +229,12 @@ fn config(a: &Args) -> Result<TrainConfig> {
     cfg.init_from = a.init_from.as_deref().map(InitFrom::read).transpose()?;
     let from_blob = cfg.init_from.as_ref().is_some_and(|i| i.kind == InitKind::Blob);
     cfg.critic_warmup = a.critic_warmup.unwrap_or(if from_blob { BLOB_CRITIC_WARMUP } else { 0 });
-    cfg.fault_spread = fault_spread(a.fault.as_deref(), a.spread_from.as_deref(), &cfg)?;
-    Ok(cfg)
+    cfg.fault_spread = fault_spread(a.fault.as_deref(), a.spread_from.as_deref(), &cfg, &robot, given)?;
+    Ok((cfg, robot))
 }
 
-pub fn run(a: Args) -> Result<()> {
-    let cfg = config(&a)?;
+pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
+    let (cfg, robot) = config(&a, given)?;
     if cfg.steps <= cfg.learning_starts && cfg.init_from.is_none() {
         eprintln!(
             "warning: --steps {} does not pass --learning-starts {}: every step acts at random and no gradient update runs, \
@@ -244,7 +250,7 @@ pub fn run(a: Args) -> Result<()> {
         Start::Fresh
     };
     let mut progress = progress::Bar::new(a.steps)?;
-    let result = gnrel_trainer::train(&cfg, &a.out, start, &mut progress);
+    let result = gnrel_trainer::train(&cfg, &robot, &a.out, start, &mut progress);
     progress.finish();
     let summary = result?;
     let fe = &summary.final_eval;

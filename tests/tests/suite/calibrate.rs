@@ -1,7 +1,7 @@
 //! `gnrel calibrate` from the outside: thresholds fitted to other seeds' sweeps, written into a
 //! copy of the blob that holds the same weights, recorded in its manifest, and what the demo
 //! then says the levels mean.
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::BuiltIn;
 use gnrel_reference::PolicyWeights;
 use gnrel_runtime::host::HostPolicy;
 use gnrel_tests::{gnrel, shipped};
@@ -39,7 +39,7 @@ fn calibration_fits_other_seeds_and_keeps_the_weights() {
     let out = dir.join("hc.gnrl");
     let o = gnrel()
         .args(["calibrate", "--policy"])
-        .arg(shipped(Robot::HalfCheetah))
+        .arg(shipped(BuiltIn::HalfCheetah.robot()))
         .arg("--faults")
         .arg(report("half_cheetah_s2"))
         .arg("--faults")
@@ -52,7 +52,7 @@ fn calibration_fits_other_seeds_and_keeps_the_weights() {
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("held out"), "{}", String::from_utf8_lossy(&o.stdout));
-    let before = std::fs::read(shipped(Robot::HalfCheetah)).expect("shipped");
+    let before = std::fs::read(shipped(BuiltIn::HalfCheetah.robot())).expect("shipped");
     let after = std::fs::read(&out).expect("calibrated");
     let (p0, p1) = (HostPolicy::parse(&before).expect("parse"), HostPolicy::parse(&after).expect("parse"));
     assert_eq!(PolicyWeights::from_policy(&p0).layers, PolicyWeights::from_policy(&p1).layers, "weights changed");
@@ -123,7 +123,7 @@ fn calibration_refuses_other_robots_and_non_reports() {
     {
         let o = gnrel()
             .args(["calibrate", "--policy"])
-            .arg(shipped(Robot::HalfCheetah))
+            .arg(shipped(BuiltIn::HalfCheetah.robot()))
             .arg("--faults")
             .arg(&faults)
             .arg("--out")

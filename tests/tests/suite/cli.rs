@@ -61,7 +61,7 @@ fn unknown_names_are_refused_with_the_valid_ones() {
     let (code, _, err) = run(&["graph", "--env", "humanoid"]);
     assert_eq!(code, 2);
     assert!(err.contains("unknown environment 'humanoid'") && err.contains("half-cheetah (HalfCheetah-v5)"), "{err}");
-    let hc = gnrel_tests::shipped(gnrel_models::robot::Robot::HalfCheetah);
+    let hc = gnrel_tests::shipped(gnrel_models::robot::BuiltIn::HalfCheetah.robot());
     let (code, _, err) = run(&["trace", "--env", "ant", "--steps", "1", "--policy", hc.to_str().expect("utf8")]);
     assert_eq!(code, 2);
     assert!(err.contains("HalfCheetah-v5 policy, not Ant-v5"), "{err}");
@@ -96,7 +96,7 @@ fn missing_setup_names_the_fixing_command() {
 
 /// A randomly initialised HalfCheetah policy blob written to a file.
 fn random_blob_file(name: &str) -> std::path::PathBuf {
-    let env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::HalfCheetah, 0).expect("env");
+    let env = gnrel_models::env::Env::new(&gnrel_models::robot::BuiltIn::HalfCheetah.robot(), 0).expect("env");
     let tables = env.graph().topology();
     let blob = gnrel_exporter::PolicyWeights::random(tables, 32, gnrel_runtime::Aggregation::Sum, 5).to_blob().expect("blob");
     let path = tmp(name);
@@ -154,7 +154,7 @@ fn eval_refuses_corrupt_blobs_with_the_typed_error() {
 
 #[test]
 fn trace_with_a_blob_adds_both_engines_mu_and_conserved_relevance() {
-    let blob = gnrel_tests::shipped(gnrel_models::robot::Robot::HalfCheetah);
+    let blob = gnrel_tests::shipped(gnrel_models::robot::BuiltIn::HalfCheetah.robot());
     let (code, out, err) = run(&["trace", "--policy", blob.to_str().expect("utf-8"), "--steps", "30", "--seed", "2"]);
     assert_eq!(code, 0, "{err}");
     let lines: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).expect("json")).collect();
@@ -220,7 +220,7 @@ fn demo_runs_the_shipped_policy_and_names_its_heatmap() {
 /// demo runs it and says whether the goal was reached.
 #[test]
 fn shipped_fetch_reach_policy_reaches_its_goals() {
-    let blob = gnrel_tests::shipped(gnrel_models::robot::Robot::FetchReach);
+    let blob = gnrel_tests::shipped(gnrel_models::robot::BuiltIn::FetchReach.robot());
     let blob = blob.to_str().expect("utf-8");
     let (code, out, err) = run(&["eval", "--policy", blob, "--episodes", "100", "--json"]);
     assert_eq!(code, 0, "{err}");

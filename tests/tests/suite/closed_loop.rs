@@ -12,7 +12,7 @@
 use gnrel_models::controllers::RuntimeController;
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
 use gnrel_models::fault::FaultyEnv;
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::{BuiltIn, Robot};
 use gnrel_models::rollout::{Controller, run_episode};
 use gnrel_reference::{GnPolicy, PolicyWeights};
 use gnrel_runtime::{Aggregation, Policy, Relevance, RelevanceWorkspace, Rule, RunError};
@@ -37,7 +37,7 @@ enum Source {
 /// The policy (random weights seeded by `seed`), its reference model, and the environment
 /// with reset noise seeded by `env_seed`.
 fn setup(robot: Robot, source: Source, seed: u64, env_seed: u64) -> (P, GnPolicy, FaultyEnv) {
-    let env = Env::new(robot, env_seed).expect("env");
+    let env = Env::new(&robot, env_seed).expect("env");
     let p = match source {
         Source::Shipped => {
             let blob: &'static [u8] = Box::leak(std::fs::read(gnrel_tests::shipped(robot)).expect("shipped blob").into_boxed_slice());
@@ -85,7 +85,7 @@ struct Gaps {
 /// Up to `episodes` episodes follow each other from the one reset seed until `steps` steps are
 /// run.
 fn compare(robot: Robot, source: Source, env_seed: u64, episodes: usize, steps: usize, every: usize) -> Gaps {
-    let (p, host, mut env) = setup(robot, source, 3, env_seed);
+    let (p, host, mut env) = setup(robot.clone(), source, 3, env_seed);
     let (mut rw, mut rel) = (Box::new(RelevanceWorkspace::new()), Box::new(Relevance::new()));
     let mut g = Gaps { steps: 0, checked: 0, action: 0.0, mu: 0.0, propagation: 0.0, f64_mu: 0.0 };
     let mut rt = Runtime::new(p);
@@ -131,11 +131,11 @@ fn compare(robot: Robot, source: Source, env_seed: u64, episodes: usize, steps: 
 }
 
 fn runtime_matches_host(robot: Robot, source: Source) {
-    let g = compare(robot, source, 3, 1, MAX_EPISODE_STEPS, 5);
+    let g = compare(robot.clone(), source, 3, 1, MAX_EPISODE_STEPS, 5);
     assert!(g.action <= 1e-5, "actions differ by {}", g.action);
     assert!(g.mu <= 1e-5, "μ differs by {}", g.mu);
     assert!(g.propagation <= 1e-4, "relevance differs by {} × max |R|", g.propagation);
-    if robot == Robot::HalfCheetah {
+    if robot == BuiltIn::HalfCheetah.robot() {
         assert_eq!(g.steps, 1000, "a full episode");
     }
 }
@@ -148,7 +148,7 @@ fn runtime_matches_host(robot: Robot, source: Source) {
 /// not a difference in how the graph is propagated.
 #[test]
 fn fetch_reach_resting_relevance_is_its_mu_rounding() {
-    let g = compare(Robot::FetchReach, Source::Shipped, 77, 3, 150, 1);
+    let g = compare(BuiltIn::FetchReach.robot(), Source::Shipped, 77, 3, 150, 1);
     assert_eq!(g.checked, 150);
     assert!(g.mu <= 1e-5, "μ differs by {}", g.mu);
     assert!(g.propagation <= 1e-4, "relevance vs the f64 propagation of the runtime's μ: {} × max |R|", g.propagation);
@@ -163,14 +163,14 @@ const SOURCES: [Source; 4] =
 #[test]
 fn half_cheetah_runtime_equals_host_model() {
     for source in SOURCES {
-        runtime_matches_host(Robot::HalfCheetah, source);
+        runtime_matches_host(BuiltIn::HalfCheetah.robot(), source);
     }
 }
 
 #[test]
 fn walker2d_runtime_equals_host_model() {
     for source in SOURCES {
-        runtime_matches_host(Robot::Walker2d, source);
+        runtime_matches_host(BuiltIn::Walker2d.robot(), source);
     }
 }
 
@@ -188,14 +188,14 @@ fn crawler_runtime_equals_host_model() {
 #[test]
 fn ant_runtime_equals_host_model() {
     for source in SOURCES {
-        runtime_matches_host(Robot::Ant, source);
+        runtime_matches_host(BuiltIn::Ant.robot(), source);
     }
 }
 
 #[test]
 fn fetch_reach_runtime_equals_host_model() {
     for source in SOURCES {
-        runtime_matches_host(Robot::FetchReach, source);
+        runtime_matches_host(BuiltIn::FetchReach.robot(), source);
     }
 }
 
@@ -268,16 +268,16 @@ fn close_steps(a: &[Vec<f64>], b: &[Vec<f64>]) -> usize {
 /// and their mean return must agree within 1 % or as closely as the twin's.
 #[test]
 fn runtime_and_host_driven_episodes_agree() {
-    for (robot, source) in [Robot::HalfCheetah, Robot::Walker2d, Robot::FetchReach]
+    for (robot, source) in [BuiltIn::HalfCheetah.robot(), BuiltIn::Walker2d.robot(), BuiltIn::FetchReach.robot()]
         .into_iter()
-        .flat_map(|r| [(r, Source::Random(Aggregation::Sum)), (r, Source::Shipped)])
+        .flat_map(|r| [(r.clone(), Source::Random(Aggregation::Sum)), (r, Source::Shipped)])
     {
         let (mut sum_rt, mut sum_host, mut sum_twin) = (0.0, 0.0, 0.0);
         let (mut close_total, mut twin_total) = (0, 0);
         for seed in 0..5 {
-            let (s_rt, r_rt) = episode(robot, source, seed, Engine::Runtime);
-            let (s_host, r_host) = episode(robot, source, seed, Engine::Host);
-            let (s_twin, r_twin) = episode(robot, source, seed, Engine::NudgedRuntime);
+            let (s_rt, r_rt) = episode(robot.clone(), source, seed, Engine::Runtime);
+            let (s_host, r_host) = episode(robot.clone(), source, seed, Engine::Host);
+            let (s_twin, r_twin) = episode(robot.clone(), source, seed, Engine::NudgedRuntime);
             let (close, twin) = (close_steps(&s_rt, &s_host), close_steps(&s_rt, &s_twin));
             let n = s_rt.len().min(s_host.len());
             let rel = (r_rt - r_host).abs() / r_host.abs().max(1.0);

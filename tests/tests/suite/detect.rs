@@ -3,7 +3,7 @@
 //! and PNG, the same bytes on one and two threads; `demo --fault …@STEP` prints the alarm, the
 //! isolated fault and its assessment; `calibrate --detector` writes a profile `detect` then
 //! uses; bad inputs exit 2 before any work.
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::BuiltIn;
 use gnrel_tests::{gnrel, shipped};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -31,7 +31,7 @@ fn s(p: &Path) -> &str {
 #[test]
 fn a_short_detection_sweep_of_the_shipped_half_cheetah() {
     let out = tmp("hc");
-    let blob = shipped(Robot::HalfCheetah);
+    let blob = shipped(BuiltIn::HalfCheetah.robot());
     let o = run(&["detect", "--policy", s(&blob), "--episodes", "1", "--seed", "0", "--shifts", "mass=1.25", "--out", s(&out)]);
     let (stdout, stderr) = text(&o);
     assert!(o.status.success(), "{stderr}");
@@ -69,7 +69,7 @@ fn a_short_detection_sweep_of_the_shipped_half_cheetah() {
 
 #[test]
 fn the_report_is_the_same_on_one_and_two_threads() {
-    let blob = shipped(Robot::FetchReach);
+    let blob = shipped(BuiltIn::FetchReach.robot());
     let mut bytes = Vec::new();
     for threads in ["1", "2"] {
         let out = tmp(&format!("fetch-{threads}"));
@@ -94,7 +94,7 @@ fn demo_reports_a_mid_run_fault_and_its_assessment() {
     let step: usize = alarm.trim().trim_start_matches("step ").split(':').next().and_then(|n| n.parse().ok()).expect("step");
     assert!((300..=310).contains(&step), "{alarm}");
     // A trace carries the detector's state per step, and its alarm.
-    let o = run(&["trace", "--policy", s(&shipped(Robot::HalfCheetah)), "--steps", "320", "--fault", "actuator:fthigh@300"]);
+    let o = run(&["trace", "--policy", s(&shipped(BuiltIn::HalfCheetah.robot())), "--steps", "320", "--fault", "actuator:fthigh@300"]);
     let last: Value = serde_json::from_str(text(&o).0.lines().last().expect("lines")).expect("json");
     assert_eq!((last["detector"]["verdict"].as_str(), last["detector"]["suspect"].as_str()), (Some("fault"), Some("actuator:fthigh")));
 }
@@ -127,7 +127,7 @@ fn calibrate_writes_a_detector_profile_detect_uses() {
 #[test]
 fn bad_inputs_exit_2_before_any_work() {
     let dir = tmp("bad");
-    let blob = shipped(Robot::HalfCheetah);
+    let blob = shipped(BuiltIn::HalfCheetah.robot());
     let not_blob = dir.join("x.gnrl");
     std::fs::write(&not_blob, b"not a blob").expect("write");
     let cases = [

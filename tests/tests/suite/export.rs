@@ -3,7 +3,7 @@
 use gnrel_models::controllers::RuntimeController;
 use gnrel_models::env::Env;
 use gnrel_models::fault::FaultyEnv;
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::BuiltIn;
 use gnrel_models::rollout::run_episode;
 use gnrel_trainer::checkpoint::load_checkpoint;
 use gnrel_trainer::export::policy_weights;
@@ -16,14 +16,17 @@ type P<'a> = gnrel_runtime::Policy<'a, 8, 7, 32, 6, 6>;
 
 #[test]
 fn blob_on_the_runtime_equals_checkpoint_on_the_host_model_and_trainer() {
-    for (robot, agg) in [(Robot::HalfCheetah, Aggregation::Sum), (Robot::Walker2d, Aggregation::Mean), (Robot::Walker2d, Aggregation::Max)]
-    {
+    for (robot, agg) in [
+        (BuiltIn::HalfCheetah.robot(), Aggregation::Sum),
+        (BuiltIn::Walker2d.robot(), Aggregation::Mean),
+        (BuiltIn::Walker2d.robot(), Aggregation::Max),
+    ] {
         let cfg = TrainConfig { width: 16, aggregation: agg, eval_every: 0, buffer_size: 1000, ..TrainConfig::smoke(robot.id(), 600, 11) };
         let dir = std::env::temp_dir().join(format!("gnrel-export-{}-{}-{agg:?}", std::process::id(), robot.id()));
         let _ = std::fs::remove_dir_all(&dir);
-        train(&cfg, &dir, Start::Fresh, &mut Quiet).expect("train");
-        let mut state = load_checkpoint(&dir.join("checkpoint.bin")).expect("checkpoint");
-        let env = Env::new(robot, 2).expect("env");
+        train(&cfg, &robot, &dir, Start::Fresh, &mut Quiet).expect("train");
+        let mut state = load_checkpoint(&dir.join("checkpoint.bin"), None).expect("checkpoint").0;
+        let env = Env::new(&robot, 2).expect("env");
         let weights = policy_weights(&state.sac, env.graph(), cfg.width, cfg.aggregation, &state.sac.actor_p).expect("GN actor");
         let blob = weights.to_blob().expect("blob");
         let host = gnrel_tests::host_model(&weights);

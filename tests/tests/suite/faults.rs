@@ -1,15 +1,15 @@
 //! Sensor and actuator fault injection by component name.
 use gnrel_models::env::Env;
 use gnrel_models::fault::{self, Fault, FaultyEnv, Injection, Mode};
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::BuiltIn;
 
 #[test]
 fn sensor_fault_zeros_exactly_that_components_features() {
-    let env = Env::new(Robot::HalfCheetah, 1).expect("env");
+    let env = Env::new(&BuiltIn::HalfCheetah.robot(), 1).expect("env");
     let g = env.graph().clone();
     let fault = fault::parse("sensor:bthigh", &g).expect("fault");
     assert_eq!(fault, Injection::zero(Fault::Sensor(1)));
-    let mut clean = Env::new(Robot::HalfCheetah, 1).expect("env");
+    let mut clean = Env::new(&BuiltIn::HalfCheetah.robot(), 1).expect("env");
     let mut faulty = FaultyEnv::new(env, Some(fault), None).expect("faulty env");
     let (o_clean, o_faulty) = (clean.reset(), faulty.reset());
     let action = [0.3, -0.2, 0.5, 0.1, -0.4, 0.2];
@@ -28,11 +28,11 @@ fn sensor_fault_zeros_exactly_that_components_features() {
 
 #[test]
 fn actuator_fault_blocks_that_control() {
-    let env = Env::new(Robot::Walker2d, 2).expect("env");
+    let env = Env::new(&BuiltIn::Walker2d.robot(), 2).expect("env");
     let fault = fault::parse("actuator:leg_left_joint", env.graph()).expect("fault");
     assert_eq!(fault, Injection::zero(Fault::Actuator(4)));
     let mut faulty = FaultyEnv::new(env, Some(fault), None).expect("faulty env");
-    let mut reference = Env::new(Robot::Walker2d, 2).expect("env");
+    let mut reference = Env::new(&BuiltIn::Walker2d.robot(), 2).expect("env");
     faulty.reset();
     reference.reset();
     let action = [0.5; 6];
@@ -45,7 +45,7 @@ fn actuator_fault_blocks_that_control() {
 
 #[test]
 fn unknown_names_list_the_valid_ones() {
-    let env = Env::new(Robot::HalfCheetah, 0).expect("env");
+    let env = Env::new(&BuiltIn::HalfCheetah.robot(), 0).expect("env");
     let e = fault::parse("sensor:tail", env.graph()).expect_err("must be refused").to_string();
     assert!(e.contains("tail") && e.contains("torso, bthigh"), "{e}");
     let e = fault::parse("actuator:tail", env.graph()).expect_err("must be refused").to_string();
@@ -58,10 +58,10 @@ fn unknown_names_list_the_valid_ones() {
 /// host injects, for every component and every actuator (and joint) name of every shipped robot.
 #[test]
 fn runtime_resolves_fault_names_as_the_host_parses_them() {
-    for robot in [Robot::HalfCheetah, Robot::Walker2d, Robot::FetchReach] {
-        let bytes = std::fs::read(gnrel_tests::shipped(robot)).expect("shipped blob");
+    for robot in [BuiltIn::HalfCheetah.robot(), BuiltIn::Walker2d.robot(), BuiltIn::FetchReach.robot()] {
+        let bytes = std::fs::read(gnrel_tests::shipped(robot.clone())).expect("shipped blob");
         let policy = gnrel_runtime::host::HostPolicy::parse(&bytes).expect("parse");
-        let g = gnrel_models::RobotGraph::for_robot(robot).expect("graph");
+        let g = gnrel_models::RobotGraph::for_robot(&robot).expect("graph");
         for c in &g.components {
             let host = fault::parse(&format!("sensor:{}", c.name), &g).expect("host");
             assert_eq!(policy.sensor_fault(&c.name), Ok(host.fault));
@@ -80,7 +80,7 @@ fn runtime_resolves_fault_names_as_the_host_parses_them() {
 /// Every fault mode does what docs/faults.md says, and the grammar round-trips.
 #[test]
 fn fault_modes_of_a_real_robot() {
-    let g = Env::new(Robot::HalfCheetah, 0).expect("env").graph().clone();
+    let g = Env::new(&BuiltIn::HalfCheetah.robot(), 0).expect("env").graph().clone();
     for spec in [
         "sensor:bthigh",
         "sensor:bthigh:stuck",
@@ -112,8 +112,9 @@ fn fault_modes_of_a_real_robot() {
     let action = [0.3, -0.2, 0.5, 0.1, -0.4, 0.2];
     let run = |spec: &str, steps: usize| {
         let inj = fault::parse(spec, &g).expect(spec);
-        let mut clean = Env::new(Robot::HalfCheetah, 5).expect("env");
-        let mut env = FaultyEnv::new(Env::new(Robot::HalfCheetah, 5).expect("env"), Some(inj), Some(spread.clone())).expect("env");
+        let mut clean = Env::new(&BuiltIn::HalfCheetah.robot(), 5).expect("env");
+        let mut env =
+            FaultyEnv::new(Env::new(&BuiltIn::HalfCheetah.robot(), 5).expect("env"), Some(inj), Some(spread.clone())).expect("env");
         let mut rows = vec![(clean.reset(), env.reset(), action.to_vec())];
         for t in 0..steps {
             let a: Vec<f64> = action.iter().map(|x| x * (1.0 + t as f64)).collect();
@@ -159,7 +160,7 @@ fn fault_modes_of_a_real_robot() {
 /// written form round-trips.
 #[test]
 fn fault_names_with_colons() {
-    let g = Env::new(Robot::FetchReach, 0).expect("env").graph().clone();
+    let g = Env::new(&BuiltIn::FetchReach.robot(), 0).expect("env").graph().clone();
     for spec in [
         "sensor:robot0:shoulder_pan_link",
         "sensor:robot0:shoulder_pan_link:stuck",
@@ -178,10 +179,10 @@ fn fault_names_with_colons() {
 
 #[test]
 fn a_fault_in_units_of_the_spread_is_refused_without_one() {
-    let g = Env::new(Robot::HalfCheetah, 0).expect("env").graph().clone();
+    let g = Env::new(&BuiltIn::HalfCheetah.robot(), 0).expect("env").graph().clone();
     for spec in ["sensor:torso:noisy=0.5", "sensor:torso:bias=1"] {
         let inj = fault::parse(spec, &g).expect(spec);
-        let env = || Env::new(Robot::HalfCheetah, 0).expect("env");
+        let env = || Env::new(&BuiltIn::HalfCheetah.robot(), 0).expect("env");
         for spread in [None, Some(vec![0.1; g.obs.len() - 1]), Some(vec![f64::NAN; g.obs.len()])] {
             let e = FaultyEnv::new(env(), Some(inj), spread).err().expect("refused").to_string();
             assert!(e.contains(spec) && e.contains("spread"), "{spec}: {e}");
@@ -190,7 +191,7 @@ fn a_fault_in_units_of_the_spread_is_refused_without_one() {
     }
     // Modes that need no spread ignore its absence.
     let blocked = fault::parse("actuator:bthigh", &g).expect("fault");
-    assert!(FaultyEnv::new(Env::new(Robot::HalfCheetah, 0).expect("env"), Some(blocked), None).is_ok());
+    assert!(FaultyEnv::new(Env::new(&BuiltIn::HalfCheetah.robot(), 0).expect("env"), Some(blocked), None).is_ok());
 }
 
 /// A fault with an onset (`@STEP`) leaves every step before it exactly as without the fault
@@ -198,7 +199,7 @@ fn a_fault_in_units_of_the_spread_is_refused_without_one() {
 /// mode, sensors and actuators. Stuck holds the value of the onset step.
 #[test]
 fn faults_with_an_onset_start_at_their_step_in_every_mode() {
-    let g = Env::new(Robot::HalfCheetah, 0).expect("env").graph().clone();
+    let g = Env::new(&BuiltIn::HalfCheetah.robot(), 0).expect("env").graph().clone();
     let spread: Vec<f64> = (0..g.obs.len()).map(|i| 0.1 + i as f64 * 0.01).collect();
     let onset = 4;
     let specs = [
@@ -213,7 +214,7 @@ fn faults_with_an_onset_start_at_their_step_in_every_mode() {
     // (observation acted on, control applied) of every step under `inj`, driven by a command
     // that changes every step.
     let run = |inj: Option<Injection>| {
-        let mut env = FaultyEnv::new(Env::new(Robot::HalfCheetah, 5).expect("env"), inj, Some(spread.clone())).expect("env");
+        let mut env = FaultyEnv::new(Env::new(&BuiltIn::HalfCheetah.robot(), 5).expect("env"), inj, Some(spread.clone())).expect("env");
         let mut obs = env.reset();
         let mut rows = Vec::new();
         for t in 0..10 {

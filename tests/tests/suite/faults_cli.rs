@@ -1,6 +1,6 @@
 //! `gnrel faults` from the outside: a short sweep on the shipped HalfCheetah policy writes the
 //! report (schema in docs/faults.md) whole, and its figures are consistent with `gnrel eval`.
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::BuiltIn;
 use gnrel_tests::{gnrel, shipped};
 use serde_json::Value;
 
@@ -8,7 +8,7 @@ use serde_json::Value;
 fn a_short_sweep_writes_the_report() {
     let out = std::env::temp_dir().join(format!("gnrel-faults-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let policy = shipped(Robot::HalfCheetah);
+    let policy = shipped(BuiltIn::HalfCheetah.robot());
     let o = gnrel()
         .args(["faults", "--policy", policy.to_str().expect("utf-8"), "--episodes", "1", "--seed", "4", "--thesis-modes", "--out"])
         .arg(&out)
@@ -77,7 +77,7 @@ fn a_short_sweep_writes_the_report() {
 fn explain_writes_the_thesis_read_out_beside_the_severity() {
     let out = std::env::temp_dir().join(format!("gnrel-explain-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let policy = shipped(Robot::Walker2d);
+    let policy = shipped(BuiltIn::Walker2d.robot());
     let o = gnrel()
         .args(["explain", "--policy", policy.to_str().expect("utf-8"), "--episodes", "2", "--seed", "1", "--out"])
         .arg(&out)
@@ -185,7 +185,7 @@ fn a_sweep_with_the_runs_critics_adds_their_value_loss() {
 fn explain_is_the_same_on_any_number_of_threads_and_reproduces_the_committed_report() {
     let dir = std::env::temp_dir().join(format!("gnrel-explain-threads-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let policy = shipped(Robot::HalfCheetah);
+    let policy = shipped(BuiltIn::HalfCheetah.robot());
     // The report names the blob as given: run where the committed one was, with its path.
     let root = policy.parent().and_then(|p| p.parent()).expect("repository").to_path_buf();
     let committed = root.join("results/reports/explain/half_cheetah");

@@ -10,7 +10,7 @@
 //! `/dev/zero`). Seeded: a failure names its case and reproduces. `GNREL_FUZZ_CASES` sets the
 //! number of cases (default 1,200, a minute or two on two cores); `tools/fuzz.sh --cases N`
 //! runs a long one.
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::BuiltIn;
 use gnrel_tests::{gnrel, python, shipped, small_train};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -279,8 +279,8 @@ fn reseal_blob(b: &mut [u8]) {
 #[test]
 fn blobs() {
     let dir = tmp("blobs");
-    let hc = std::fs::read(shipped(Robot::HalfCheetah)).expect("blob");
-    let arm = shipped(Robot::FetchReach);
+    let hc = std::fs::read(shipped(BuiltIn::HalfCheetah.robot())).expect("blob");
+    let arm = shipped(BuiltIn::FetchReach.robot());
     let mut rng = Pcg64::seed_from_u64(1);
     let n = cases() / 4;
     let mut inputs: Vec<PathBuf> = specials(&dir);
@@ -328,7 +328,7 @@ fn mutated_sweeps(dir: &Path, prefix: &str, seed: u64, count: usize, extra: &[Pa
 #[test]
 fn faults_reports_given_to_calibrate_and_study_report() {
     let dir = tmp("faults");
-    let policy = shipped(Robot::HalfCheetah);
+    let policy = shipped(BuiltIn::HalfCheetah.robot());
     let extra = [root().join("results/reports/faults/walker2d_s2/faults.json")];
     let inputs = mutated_sweeps(&dir, "m", 2, cases() / 3, &extra);
     let out = dir.join("out");

@@ -2,7 +2,7 @@
 use gnrel_models::RobotGraph;
 use gnrel_models::env::Env;
 use gnrel_models::graph::{ObsSource, Slot};
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::BuiltIn;
 
 /// Structural facts that hold for every robot: every observation index has exactly one
 /// component and one graph slot, slots are unique, components partition the observation.
@@ -42,7 +42,7 @@ fn names(g: &RobotGraph) -> Vec<&str> {
 
 #[test]
 fn half_cheetah_graph() {
-    let g = RobotGraph::for_robot(Robot::HalfCheetah).expect("graph");
+    let g = RobotGraph::for_robot(&BuiltIn::HalfCheetah.robot()).expect("graph");
     check_invariants(&g);
     assert_eq!(names(&g), ["torso", "bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot"]);
     assert_eq!((g.obs.len(), g.actions.len(), g.edge_width, g.node_width), (17, 6, 6, 0));
@@ -57,7 +57,7 @@ fn half_cheetah_graph() {
 
 #[test]
 fn walker2d_graph() {
-    let g = RobotGraph::for_robot(Robot::Walker2d).expect("graph");
+    let g = RobotGraph::for_robot(&BuiltIn::Walker2d.robot()).expect("graph");
     check_invariants(&g);
     assert_eq!(names(&g), ["torso", "thigh", "leg", "foot", "thigh_left", "leg_left", "foot_left"]);
     assert_eq!((g.obs.len(), g.actions.len()), (17, 6));
@@ -68,7 +68,7 @@ fn walker2d_graph() {
 
 #[test]
 fn hopper_graph() {
-    let g = RobotGraph::for_robot(Robot::Hopper).expect("graph");
+    let g = RobotGraph::for_robot(&BuiltIn::Hopper.robot()).expect("graph");
     check_invariants(&g);
     assert_eq!(names(&g), ["torso", "thigh", "leg", "foot"]);
     assert_eq!((g.obs.len(), g.actions.len()), (11, 3));
@@ -76,7 +76,7 @@ fn hopper_graph() {
 
 #[test]
 fn ant_graph_has_free_joint_welds_and_contact_forces() {
-    let g = RobotGraph::for_robot(Robot::Ant).expect("graph");
+    let g = RobotGraph::for_robot(&BuiltIn::Ant.robot()).expect("graph");
     check_invariants(&g);
     assert_eq!(g.obs.len(), 105, "Ant-v5: 13 qpos + 14 qvel + 78 cfrc_ext");
     assert_eq!((g.edge_qpos_slots, g.edge_width, g.node_width), (7, 13, 6));
@@ -92,8 +92,8 @@ fn ant_graph_has_free_joint_welds_and_contact_forces() {
 
 #[test]
 fn observation_map_matches_the_simulation_state() {
-    for robot in [Robot::HalfCheetah, Robot::Walker2d, Robot::Hopper, Robot::FetchReach] {
-        let mut env = Env::new(robot, 3).expect("env");
+    for robot in [BuiltIn::HalfCheetah.robot(), BuiltIn::Walker2d.robot(), BuiltIn::Hopper.robot(), BuiltIn::FetchReach.robot()] {
+        let mut env = Env::new(&robot, 3).expect("env");
         env.reset();
         // A state that moves: a few steps of a fixed action.
         let mut obs = Vec::new();
@@ -127,7 +127,7 @@ fn observation_map_matches_the_simulation_state() {
 
 #[test]
 fn fetch_arm_graph_has_the_seven_joints_and_the_goal() {
-    let g = RobotGraph::for_robot(Robot::FetchReach).expect("graph");
+    let g = RobotGraph::for_robot(&BuiltIn::FetchReach.robot()).expect("graph");
     // Every body is a node (cameras, table and mocap included), every link an edge.
     assert_eq!((g.nodes.len(), g.edges.len()), (32, 31));
     // The base's three slides make the widest edge: 3 qpos + 3 qvel slots.

@@ -5,7 +5,7 @@
 use gnrel_models::env::{ActuatorFault, Env};
 use gnrel_models::fault::{self, FaultyEnv, Injection, Mode};
 use gnrel_models::graph::ActuatorKind;
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::{BuiltIn, Robot};
 use gnrel_runtime::Fault;
 
 const GO1_HOME: &str = "examples/robots/menagerie/go1-home.toml";
@@ -19,7 +19,7 @@ const HOME: [f64; 12] = [0.0, 0.9, -1.8, 0.0, 0.9, -1.8, 0.0, 0.9, -1.8, 0.0, 0.
 
 #[test]
 fn go1_servos_are_position_servos_with_actions_around_home() {
-    let env = Env::new(go1_home(), 0).expect("env");
+    let env = Env::new(&go1_home(), 0).expect("env");
     let g = env.graph();
     assert_eq!(g.actions.len(), 12);
     for (a, home) in g.actions.iter().zip(HOME) {
@@ -29,13 +29,13 @@ fn go1_servos_are_position_servos_with_actions_around_home() {
         assert!((0.5 * (lo + hi) - home).abs() < 1e-12 && (hi - lo - 1.2).abs() < 1e-12, "{}: {lo}..{hi}", a.actuator);
     }
     // The gymnasium-equal file keeps gymnasium's action space: the control ranges themselves.
-    let plain = Env::new(gnrel_tests::robot_file("examples/robots/menagerie/go1.toml"), 0).expect("env");
+    let plain = Env::new(&gnrel_tests::robot_file("examples/robots/menagerie/go1.toml"), 0).expect("env");
     assert_eq!(plain.graph().actions[2].ctrl_range, [-2.818, -0.888]);
 }
 
 #[test]
 fn a_keyframe_reset_starts_at_home_within_the_noise() {
-    let mut env = Env::new(go1_home(), 3).expect("env");
+    let mut env = Env::new(&go1_home(), 3).expect("env");
     for _ in 0..5 {
         env.reset();
         let q = env.qpos();
@@ -54,7 +54,7 @@ fn a_keyframe_reset_starts_at_home_within_the_noise() {
 
 #[test]
 fn tipping_over_is_a_fall() {
-    let mut env = Env::new(go1_home(), 0).expect("env");
+    let mut env = Env::new(&go1_home(), 0).expect("env");
     env.reset();
     let (mut qpos, qvel) = (env.qpos().to_vec(), env.qvel().to_vec());
     // Rolled 90° about x (the trunk on its side) at a healthy height: upright:trunk is 0.
@@ -73,7 +73,7 @@ fn knee(env: &Env) -> (usize, usize, usize) {
 
 #[test]
 fn a_locked_joint_does_not_move() {
-    let env = Env::new(go1_home(), 1).expect("env");
+    let env = Env::new(&go1_home(), 1).expect("env");
     let (a, qa, dof) = knee(&env);
     let inj = fault::parse("actuator:FR_calf:locked@5", env.graph()).expect("parse");
     assert_eq!(inj, Injection { fault: Fault::Actuator(a), mode: Mode::Locked, onset: 5 });
@@ -98,7 +98,7 @@ fn a_locked_joint_does_not_move() {
 /// the fault applied (`qfrc_applied`) on the servo's dof: a limp servo's sum is 0, a weak one's
 /// k × MuJoCo's.
 fn net_force(mode: &str, k: f64) {
-    let env = Env::new(go1_home(), 2).expect("env");
+    let env = Env::new(&go1_home(), 2).expect("env");
     let (_, _, dof) = knee(&env);
     let inj = fault::parse(&format!("actuator:FR_calf:{mode}"), env.graph()).expect("parse");
     let mut env = FaultyEnv::new(env, Some(inj), None).expect("faulty");
@@ -129,7 +129,7 @@ fn a_weak_servo_gives_its_share_of_the_force() {
 
 #[test]
 fn servo_faults_are_named_in_physical_terms() {
-    let env = Env::new(go1_home(), 0).expect("env");
+    let env = Env::new(&go1_home(), 0).expect("env");
     let g = env.graph();
     // blocked is a motor's mode: a servo's control of 0 is a target angle, not a fault.
     let e = fault::parse("actuator:FR_calf:blocked", g).expect_err("refused").to_string();
@@ -140,7 +140,7 @@ fn servo_faults_are_named_in_physical_terms() {
     let modes: Vec<String> = Injection::sweep(Fault::Actuator(0), g).iter().map(Injection::mode_name).collect();
     assert_eq!(modes, ["limp", "locked", "weak=0.25", "weak=0.5", "weak=0.75", "stuck"]);
     // A motor's sweep is as it always was.
-    let cheetah = Env::new(Robot::HalfCheetah, 0).expect("env");
+    let cheetah = Env::new(&BuiltIn::HalfCheetah.robot(), 0).expect("env");
     let modes: Vec<String> = Injection::sweep(Fault::Actuator(0), cheetah.graph()).iter().map(Injection::mode_name).collect();
     assert_eq!(modes, ["blocked", "weak=0.25", "weak=0.5", "weak=0.75", "stuck"]);
 }
@@ -259,7 +259,7 @@ fn a_fixed_actuator_is_held_out_of_the_policy() {
     let file = dir.join("panda-fixed.toml");
     std::fs::write(&file, text).expect("write");
     let robot = Robot::load(&file).expect("loads");
-    let mut env = Env::new(robot, 0).expect("env");
+    let mut env = Env::new(&robot, 0).expect("env");
     assert_eq!(env.action_dim(), 7);
     assert!(env.graph().actions.iter().all(|a| a.actuator != "actuator8"));
     env.reset();
@@ -295,7 +295,7 @@ fn observation_elements_are_excluded_by_label() {
     let file = dir.join("go1-no-xy.toml");
     std::fs::write(&file, text.replace("exclude_qpos = 0", "exclude_qpos = 0\nexclude = [\"trunk/joint0:x\", \"trunk/joint0:y\"]"))
         .expect("write");
-    let (mut all, mut some) = (Env::new(go1_home(), 4).expect("env"), Env::new(Robot::load(&file).expect("loads"), 4).expect("env"));
+    let (mut all, mut some) = (Env::new(&go1_home(), 4).expect("env"), Env::new(&Robot::load(&file).expect("loads"), 4).expect("env"));
     assert_eq!((all.obs_dim(), some.obs_dim()), (115, 113));
     assert!(some.graph().obs.iter().all(|f| f.label != "trunk/joint0:x" && f.label != "trunk/joint0:y"));
     let (a, b) = (all.reset(), some.reset());

@@ -7,7 +7,7 @@
 //! goal, reward, success and truncation, 8 episodes × 50 steps).
 use gnrel_models::env::fetch::{self, MocapReach, Reward};
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS, RewardTerms};
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::{BuiltIn, Robot};
 use rand::{Rng, SeedableRng};
 use serde_json::{Value, json};
 
@@ -19,12 +19,12 @@ fn floats(v: &Value) -> Vec<f64> {
 }
 
 fn parity(robot: Robot) {
-    parity_with(robot, robot.id(), json!({}));
+    parity_with(robot.clone(), robot.id(), json!({}));
 }
 
 /// `robot` against gymnasium's `gym_env` made with `kwargs`.
 fn parity_with(robot: Robot, gym_env: &str, kwargs: Value) {
-    let mut env = Env::new(robot, 7).expect("env");
+    let mut env = Env::new(&robot, 7).expect("env");
     let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
     let mut episodes = Vec::new();
     let mut ours = Vec::new();
@@ -89,31 +89,31 @@ fn parity_with(robot: Robot, gym_env: &str, kwargs: Value) {
         EPISODES,
         MAX_EPISODE_STEPS
     );
-    if robot.spec().task.is_some_and(|t| t.health.is_some()) {
+    if robot.spec().task.clone().is_some_and(|t| t.health.is_some()) {
         assert!(terminations > 0, "random actions make {} fall: termination must be exercised", robot.id());
     }
 }
 
 #[test]
 fn half_cheetah_matches_gymnasium() {
-    parity(Robot::HalfCheetah);
+    parity(BuiltIn::HalfCheetah.robot());
 }
 
 #[test]
 fn walker2d_matches_gymnasium() {
-    parity(Robot::Walker2d);
+    parity(BuiltIn::Walker2d.robot());
 }
 
 #[test]
 fn hopper_matches_gymnasium() {
-    parity(Robot::Hopper);
+    parity(BuiltIn::Hopper.robot());
 }
 
 /// Ant-v5 from `robots/ant.toml`: a free root joint, the torso frame's x velocity, contact
 /// forces observed (clipped) and costed, the closed healthy height range.
 #[test]
 fn ant_matches_gymnasium() {
-    parity(Robot::Ant);
+    parity(BuiltIn::Ant.robot());
 }
 
 /// MuJoCo Menagerie's Unitree Go1 from `examples/robots/menagerie/go1.toml` against gymnasium's
@@ -124,7 +124,7 @@ fn ant_matches_gymnasium() {
 fn go1_matches_gymnasiums_tutorial() {
     let file = gnrel_tests::repo_path("examples/robots/menagerie/go1.toml");
     let robot = Robot::load(&file).expect("the Go1 robot file loads");
-    let xml = gnrel_models::sim::model_path(robot).expect("the Go1 scene");
+    let xml = gnrel_models::sim::model_path(&robot).expect("the Go1 scene");
     let kwargs = json!({
         "xml_file": xml.display().to_string(),
         "forward_reward_weight": 1.0,
@@ -145,7 +145,7 @@ fn go1_matches_gymnasiums_tutorial() {
 /// Swimmer-v5 from `robots/swimmer.toml`: the viscous fluid, no termination.
 #[test]
 fn swimmer_matches_gymnasium() {
-    parity(Robot::Swimmer);
+    parity(BuiltIn::Swimmer.robot());
 }
 
 fn fetch_parity(env_id: &str, reward: Reward) {

@@ -2,7 +2,7 @@
 //! is bound to its file, and every malformed file is refused with exit 2 — naming the file,
 //! the key and what is wrong — before any work.
 use gnrel_models::env::Env;
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::{BuiltIn, Robot};
 use gnrel_tests::{gnrel, small_train};
 use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
@@ -37,9 +37,11 @@ fn a_robot_from_its_file_alone_is_the_robot() {
     std::fs::write(&file, text.replace("name = \"Ant-v5\"", "name = \"MyAnt-v1\"").replace("alias = \"ant\"", "alias = \"my-ant\""))
         .expect("write");
     let mine = Robot::load(&file).expect("the copy loads");
-    assert_eq!(Robot::from_name("my-ant").ok(), Some(mine));
-    assert_eq!(Robot::load(&file).ok(), Some(mine), "loading the same file again gives the same robot");
-    let (mut a, mut b) = (Env::new(Robot::Ant, 3).expect("ant"), Env::new(mine, 3).expect("file ant"));
+    // A name finds a robot file's robot only where that file is given: no process remembers it.
+    assert_eq!(Robot::named("my-ant", Some(&mine)).ok(), Some(mine.clone()));
+    assert!(Robot::from_name("my-ant").is_err(), "a robot file's name is not a built-in's");
+    assert_eq!(Robot::load(&file).ok(), Some(mine.clone()), "loading the same file again gives the same robot");
+    let (mut a, mut b) = (Env::new(&BuiltIn::Ant.robot(), 3).expect("ant"), Env::new(&mine, 3).expect("file ant"));
     assert_eq!(a.reset(), b.reset());
     let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
     for t in 0..300 {
@@ -63,7 +65,7 @@ fn a_robot_from_its_file_alone_is_the_robot() {
         .replace("of = \"qpos[2]\"", "of = \"joint:rooty\"");
     std::fs::write(&named, text).expect("write");
     let (mut a, mut b) =
-        (Env::new(gnrel_tests::crawler(), 5).expect("crawler"), Env::new(Robot::load(&named).expect("named"), 5).expect("env"));
+        (Env::new(&gnrel_tests::crawler(), 5).expect("crawler"), Env::new(&Robot::load(&named).expect("named"), 5).expect("env"));
     assert_eq!(a.reset(), b.reset());
     for t in 0..300 {
         let action: Vec<f64> = (0..8).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -71,8 +73,8 @@ fn a_robot_from_its_file_alone_is_the_robot() {
         assert_eq!((x.obs, x.reward.to_bits(), x.terminated), (y.obs, y.reward.to_bits(), y.terminated), "step {t}");
     }
     // The copy records its digest; the built-in does not.
-    assert!(mine.file_sha256().is_some() && Robot::Ant.file_sha256().is_none());
-    assert_eq!(Env::new(mine, 0).expect("env").graph().topology().robot_file.len(), 32);
+    assert!(mine.file_sha256().is_some() && BuiltIn::Ant.robot().file_sha256().is_none());
+    assert_eq!(Env::new(&mine, 0).expect("env").graph().topology().robot_file.len(), 32);
 }
 
 /// The built-in names read the shipped files: the example robot and the two new gymnasium

@@ -3,7 +3,7 @@
 //! mount namespace), clobbering, outputs equal to inputs, huge and infinite inputs, settings
 //! that cannot work, interrupts. Each case asserts the exit status, the message, and that
 //! nothing was lost or left half-written.
-use gnrel_models::robot::Robot;
+use gnrel_models::robot::BuiltIn;
 use gnrel_tests::{gnrel, shipped, small_train};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -162,7 +162,7 @@ fn on_full_disk(size: &str, prefill_kb: usize, args: &[&str], copy: &Path) -> (i
 
 #[test]
 fn a_full_disk_leaves_nothing_half_written() {
-    let policy = shipped(Robot::HalfCheetah);
+    let policy = shipped(BuiltIn::HalfCheetah.robot());
     let run_dir = finished_run("full-disk-export");
 
     // trace: 300 lines with relevance do not fit in 64 KiB; the file is whole or absent.
@@ -215,7 +215,7 @@ fn a_full_disk_leaves_nothing_half_written() {
 fn existing_outputs_need_force_and_inputs_are_never_outputs() {
     let dir = tmp("clobber");
     let blob = dir.join("p.gnrl");
-    std::fs::copy(shipped(Robot::HalfCheetah), &blob).expect("copy");
+    std::fs::copy(shipped(BuiltIn::HalfCheetah.robot()), &blob).expect("copy");
     let original = std::fs::read(&blob).expect("blob");
     for force in [false, true] {
         let mut args = vec!["trace", "--policy", s(&blob), "--steps", "3", "--out", s(&blob)];
@@ -301,7 +301,7 @@ fn settings_that_cannot_work_are_refused_before_anything_is_created() {
         assert!(err.contains(want), "{extra:?}: {err}");
         assert!(!out.exists(), "{extra:?}: the run directory was created");
     }
-    let (code, _, err) = gnrel_run(&["eval", "--policy", s(&shipped(Robot::HalfCheetah)), "--episodes", "0"]);
+    let (code, _, err) = gnrel_run(&["eval", "--policy", s(&shipped(BuiltIn::HalfCheetah.robot())), "--episodes", "0"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--episodes must be in 1..=100000, got 0"), "{err}");
 }
@@ -310,7 +310,7 @@ fn settings_that_cannot_work_are_refused_before_anything_is_created() {
 fn a_file_output_into_a_missing_directory_is_refused_before_the_work() {
     let base = tmp("no-parent");
     let missing = base.join("missing");
-    let blob = shipped(Robot::HalfCheetah);
+    let blob = shipped(BuiltIn::HalfCheetah.robot());
     let file = missing.join("out");
     let cases: [&[&str]; 3] = [
         &["trace", "--policy", s(&blob), "--steps", "5", "--out", s(&file)],
@@ -328,7 +328,7 @@ fn a_file_output_into_a_missing_directory_is_refused_before_the_work() {
 
 #[test]
 fn demo_refuses_what_it_cannot_do() {
-    let walker = shipped(Robot::Walker2d);
+    let walker = shipped(BuiltIn::Walker2d.robot());
     let png = tmp("demo").join("h.png");
     let cases: [(Vec<&str>, i32, &str); 4] = [
         (vec!["--steps", "20", "--heatmap", "/proc/x.png"], 1, "/proc/x.png"),
@@ -445,7 +445,7 @@ fn names_in(dir: &Path) -> Vec<String> {
 fn counts_and_strengths_that_cannot_work_are_refused_before_any_episode() {
     let t0 = Instant::now();
     let out = tmp("counts");
-    let hc = shipped(Robot::HalfCheetah);
+    let hc = shipped(BuiltIn::HalfCheetah.robot());
     for episodes in ["1000000000000", "18446744073709551615", "100001"] {
         let (code, _, err) = gnrel_run(&["faults", "--policy", s(&hc), "--episodes", episodes, "--out", s(&out.join("r"))]);
         assert_eq!(code, 2, "{episodes}: {err}");
@@ -471,7 +471,7 @@ fn a_report_directory_is_held_by_one_run_and_cleans_what_a_killed_one_left() {
     let dir = tmp("held");
     let out = dir.join("report");
     std::fs::create_dir_all(&out).expect("dir");
-    let hc = shipped(Robot::HalfCheetah);
+    let hc = shipped(BuiltIn::HalfCheetah.robot());
     let args = ["explain", "--policy", s(&hc), "--episodes", "1", "--out", s(&out)];
     {
         let _held = gnrel_files::ReportDir::open(&out).expect("another run holds it");
@@ -490,7 +490,7 @@ fn a_report_directory_is_held_by_one_run_and_cleans_what_a_killed_one_left() {
 #[test]
 fn calibration_refuses_sweeps_that_are_not_what_they_say() {
     let dir = tmp("calibrate");
-    let hc = shipped(Robot::HalfCheetah);
+    let hc = shipped(BuiltIn::HalfCheetah.robot());
     // The blob and its manifest as an input pair, in a directory of their own.
     let blob = dir.join("p.gnrl");
     std::fs::copy(&hc, &blob).expect("blob");
@@ -631,7 +631,7 @@ fn the_critics_must_come_from_the_policys_robot_and_a_refused_init_leaves_nothin
     let (code, _, err) = gnrel_run(&[
         "faults",
         "--policy",
-        s(&shipped(Robot::HalfCheetah)),
+        s(&shipped(BuiltIn::HalfCheetah.robot())),
         "--episodes",
         "1",
         "--critic",
@@ -644,7 +644,7 @@ fn the_critics_must_come_from_the_policys_robot_and_a_refused_init_leaves_nothin
     assert!(!dir.join("r").exists(), "refused before the report directory was made");
     // A Walker2d run from the HalfCheetah blob: refused, and no run directory (nor .lock) left.
     let out = dir.join("init");
-    let (code, _, err) = run(&mut train_cmd(300, &out, &["--init-from", s(&shipped(Robot::HalfCheetah))]));
+    let (code, _, err) = run(&mut train_cmd(300, &out, &["--init-from", s(&shipped(BuiltIn::HalfCheetah.robot()))]));
     assert_eq!(code, 2, "{err}");
     assert!(!out.exists(), "{err}");
 }
@@ -671,7 +671,7 @@ fn mjcf_paths_that_are_not_files_say_what_they_are() {
 fn a_blob_whose_weights_overflow_on_the_robots_observations_is_bad_input() {
     // Found by the fuzz suite: a blob with a valid checksum whose weights are finite but huge
     // exited 1 mid-episode, as if gnrel had failed.
-    let graph = gnrel_models::RobotGraph::for_robot(Robot::HalfCheetah).expect("graph");
+    let graph = gnrel_models::RobotGraph::for_robot(&BuiltIn::HalfCheetah.robot()).expect("graph");
     let mut w = gnrel_reference::PolicyWeights::random(graph.topology(), 8, gnrel_runtime::Aggregation::Sum, 1);
     for layer in &mut w.layers {
         for x in layer.iter_mut() {

@@ -79,7 +79,7 @@ fn resume_after_kill_9_loses_nothing_beyond_the_checkpoint() {
     let t0 = Instant::now();
     // Kill once a checkpoint past step 600 exists (the run keeps going meanwhile).
     loop {
-        if let Ok(s) = gnrel_trainer::checkpoint::load_checkpoint(&ckpt)
+        if let Ok((s, _)) = gnrel_trainer::checkpoint::load_checkpoint(&ckpt, None)
             && s.step >= 600
         {
             break;
@@ -156,7 +156,7 @@ fn export_writes_blob_manifest_and_a_json_dump_numpy_can_run() {
     // numpy, from the JSON dump alone, computes the runtime's actions.
     type P<'a> = gnrel_runtime::Policy<'a, 8, 7, 32, 6, 6>;
     let policy = P::parse(&blob).expect("parse");
-    let mut env = gnrel_models::env::Env::new(gnrel_models::robot::Robot::Walker2d, 5).expect("env");
+    let mut env = gnrel_models::env::Env::new(&gnrel_models::robot::BuiltIn::Walker2d.robot(), 5).expect("env");
     let mut ws = Box::new(gnrel_runtime::Workspace::new());
     let mut obs = vec![];
     let mut actions = vec![];
