@@ -756,7 +756,7 @@ fn sensor_bodies<'a>(model: &MjModel, nodes: &[Node], names: &'a [String]) -> Re
 
 /// The joint-space servo of every observed joint (the Fetch arm, whose model has no
 /// actuators: [`crate::env::fetch`]): one action element per joint, in the observation's joint
-/// order, a target offset of [`crate::env::fetch::SERVO_STEP`] rad per unit.
+/// order, a target offset of [`crate::robot::FETCH_SERVO_STEP`] rad per unit.
 fn servo_map(layout: &ObsLayout, nodes: &[Node], edges: &[Edge]) -> Vec<ActionMap> {
     layout
         .joints
@@ -768,7 +768,7 @@ fn servo_map(layout: &ObsLayout, nodes: &[Node], edges: &[Edge]) -> Vec<ActionMa
                 joint: (*name).to_owned(),
                 component: nodes[edge.receiver].component?,
                 ctrl_range: [-1.0, 1.0],
-                gear: crate::env::fetch::SERVO_STEP,
+                gear: crate::robot::FETCH_SERVO_STEP,
                 kind: ActuatorKind::TaskServo,
                 index: None,
                 transmission: Transmission::Joint,

@@ -186,6 +186,10 @@ pub const FETCH_ARM_JOINTS: [&str; 7] = [
     "robot0:wrist_roll_joint",
 ];
 
+/// Servo target offset per unit action (rad) of FetchReachJoints-v0 (`crate::env::fetch`): how
+/// its graph's actions scale.
+pub const FETCH_SERVO_STEP: f64 = 0.1;
+
 /// One robot: its facts, parsed and checked once ([`crate::catalog`]) and shared by every
 /// clone, so that passing it on is cheap. Two robots are equal when they are the same built-in
 /// or come from robot files of the same name and bytes.

@@ -170,6 +170,8 @@ struct HealthyTable {
     finite: bool,
     #[serde(default)]
     ranges: Vec<RangeTable>,
+    #[serde(default)]
+    ground_contact: Vec<String>,
 }
 
 #[derive(Deserialize)]
@@ -329,14 +331,20 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
                 }
                 ranges.push(HealthRange { of, lo, hi, closed });
             }
-            if ranges.is_empty() && !h.finite {
-                return Err(no("task.healthy", "a healthy condition needs ranges or finite = true".into()));
+            if ranges.is_empty() && !h.finite && h.ground_contact.is_empty() {
+                return Err(no("task.healthy", "a healthy condition needs ranges, ground_contact or finite = true".into()));
+            }
+            for (i, b) in h.ground_contact.iter().enumerate() {
+                if b.is_empty() || h.ground_contact[..i].contains(b) {
+                    return Err(no(&format!("task.healthy.ground_contact[{i}]"), format!("'{b}' is empty or given twice")));
+                }
             }
             Some(Health {
                 healthy_reward: weight("task.healthy.reward", h.reward)?,
                 terminate_when_unhealthy: h.terminate_when_unhealthy,
                 finite: h.finite,
                 ranges,
+                ground_contact: h.ground_contact.clone(),
             })
         }
     };
@@ -592,6 +600,11 @@ pub fn check_model(mut spec: RobotSpec, path: &Path) -> Result<RobotSpec, Error>
             };
             if let Some(why) = bad {
                 return Err(no(&format!("task.healthy.ranges[{i}].of"), why));
+            }
+        }
+        for (i, b) in h.ground_contact.iter().enumerate() {
+            if model.name_to_id(MjtObjBase::mjOBJ_BODY, b).is_none_or(|id| id == 0) {
+                return Err(no(&format!("task.healthy.ground_contact[{i}]"), format!("the model has no body '{b}' (besides the world)")));
             }
         }
     }

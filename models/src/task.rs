@@ -107,7 +107,8 @@ impl HealthRange {
 }
 
 /// The "healthy" condition of the robots that can fall: every range holds (and, with
-/// `finite`, every element of `[qpos, qvel]` is finite).
+/// `finite`, every element of `[qpos, qvel]` is finite; with `ground_contact`, none of those
+/// bodies touches the ground).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Health {
     /// Reward per step while healthy.
@@ -118,6 +119,9 @@ pub struct Health {
     pub finite: bool,
     /// The ranges.
     pub ranges: Vec<HealthRange>,
+    /// Bodies that may not touch the ground — a geom of the world body: the floor and anything
+    /// fixed to it (a trunk or a head on the floor is a fall, whatever its height says).
+    pub ground_contact: Vec<String>,
 }
 
 /// What a reaching task's point is.

@@ -87,8 +87,7 @@ pub const N_SUBSTEPS: usize = 20;
 pub const DISTANCE_THRESHOLD: f64 = 0.05;
 /// Half-width of the goal's uniform box around `initial_gripper_xpos` (m).
 pub const TARGET_RANGE: f64 = 0.15;
-/// Servo target offset per unit action (rad) of FetchReachJoints-v0.
-pub const SERVO_STEP: f64 = 0.1;
+pub use crate::robot::FETCH_SERVO_STEP as SERVO_STEP;
 /// Servo stiffness (N·m/rad).
 pub const SERVO_KP: f64 = 1000.0;
 /// Servo torque limit (N·m).

@@ -213,6 +213,9 @@ pub struct Env {
     /// The body id of every healthy range that reads a body (height, uprightness), in range
     /// order (`usize::MAX` for the others).
     health_bodies: Vec<usize>,
+    /// Whether each body may not touch the ground (`Health::ground_contact`), by body id;
+    /// empty when none is listed.
+    off_ground: Vec<bool>,
     dt: f64,
     steps: usize,
     warnings_seen: i64,
@@ -305,6 +308,20 @@ impl Env {
                 .collect::<Result<Vec<_>, _>>()?,
             _ => Vec::new(),
         };
+        let mut off_ground = Vec::new();
+        if let Dynamics::Locomotion(task) = &dynamics
+            && let Some(h) = task.health.as_ref().filter(|h| !h.ground_contact.is_empty())
+        {
+            let m = data.model();
+            off_ground = vec![false; m.ffi().nbody as usize];
+            for b in &h.ground_contact {
+                let id = m
+                    .name_to_id(MjtObjBase::mjOBJ_BODY, b)
+                    .filter(|&id| id > 0)
+                    .ok_or_else(|| Error::UnsupportedModel(format!("the healthy condition's body '{b}' is not in the model")))?;
+                off_ground[id] = true;
+            }
+        }
         let layout = robot.spec().obs.clone();
         let forward_body = match &dynamics {
             Dynamics::Locomotion(task) if let Position::Body(name) = &task.forward.of => Some(
@@ -370,6 +387,7 @@ impl Env {
             init_ctrl,
             action_center,
             health_bodies,
+            off_ground,
             dt,
             steps: 0,
             warnings_seen: 0,
@@ -538,6 +556,9 @@ impl Env {
         if h.finite && !q.iter().chain(v).all(|x| x.is_finite()) {
             return false;
         }
+        if self.touches_ground() {
+            return false;
+        }
         let body = |i: usize| self.health_bodies.get(i).copied().filter(|&b| b < self.graph.nodes.len());
         h.ranges.iter().enumerate().all(|(i, r)| match r.of {
             StateRef::Qpos(i) => r.holds(q[i]),
@@ -546,6 +567,21 @@ impl Env {
             StateRef::State { from } => q.iter().chain(v).skip(from).all(|&x| r.holds(x)),
             StateRef::Height(_) => body(i).is_some_and(|b| r.holds(self.data.xpos()[b][2])),
             StateRef::Upright(_) => body(i).is_some_and(|b| r.holds(self.data.xmat()[b][8])),
+        })
+    }
+
+    /// Whether a body that may not touch the ground does: a contact between one of its geoms
+    /// and a geom of the world body.
+    fn touches_ground(&self) -> bool {
+        if self.off_ground.is_empty() {
+            return false;
+        }
+        let geom_body = self.data.model().geom_bodyid();
+        let body = |g: i32| usize::try_from(g).ok().and_then(|g| geom_body.get(g)).and_then(|&b| usize::try_from(b).ok());
+        let off = |b: Option<usize>| b.and_then(|b| self.off_ground.get(b)).copied().unwrap_or(false);
+        self.data.contact().iter().any(|c| {
+            let (a, b) = (body(c.geom[0]), body(c.geom[1]));
+            (a == Some(0) && off(b)) || (b == Some(0) && off(a))
         })
     }
 

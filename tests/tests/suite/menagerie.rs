@@ -316,3 +316,33 @@ fn observation_elements_are_excluded_by_label() {
     assert!(e.contains("observation.exclude") && e.contains("trunk/joint9:q"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Contact termination: a body listed in `healthy.ground_contact` that touches the floor makes
+/// the robot unhealthy. Go1 standing at home has its feet (geoms of the calves) on the floor and
+/// its trunk off it: listing a calf ends the first step, listing the trunk does not; a body the
+/// model lacks is refused naming the key.
+#[test]
+fn a_body_on_the_ground_ends_the_episode() {
+    let dir = std::env::temp_dir().join(format!("gnrel-menagerie-contact-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let text = std::fs::read_to_string(gnrel_tests::repo_path(GO1_HOME)).expect("go1-home.toml");
+    let with = |name: &str, bodies: &str| {
+        let file = dir.join(format!("{name}.toml"));
+        let t = text
+            .replace("name = \"Go1-home\"", &format!("name = \"{name}\""))
+            .replace("alias = \"go1-home\"", &format!("alias = \"{name}\""))
+            .replace("finite = true\n", &format!("finite = true\nground_contact = [{bodies}]\n"));
+        std::fs::write(&file, t).expect("write");
+        file
+    };
+    let steps_to_end = |file: &std::path::Path| {
+        let mut env = Env::new(&Robot::load(file).expect("loads"), 5).expect("env");
+        env.reset();
+        (1..=20).find(|_| env.step(&HOME).expect("step").terminated)
+    };
+    assert_eq!(steps_to_end(&with("go1-calf", "\"FR_calf\"")), Some(1), "a foot is on the floor");
+    assert_eq!(steps_to_end(&with("go1-trunk", "\"trunk\"")), None, "the trunk stays off the floor");
+    let e = Robot::load(&with("go1-bad", "\"tail\"")).expect_err("refused").to_string();
+    assert!(e.contains("task.healthy.ground_contact[0]") && e.contains("tail"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
