@@ -33,6 +33,9 @@ pub struct SweepPlan {
     pub jobs: Vec<SweepJob>,
     /// The study's copy of every policy (`policies/LABEL.gnrl`): its label, source and SHA-256.
     pub policy_sources: Vec<PolicyCopy>,
+    /// The study's robot, loaded once when the plan is read (not in the file).
+    #[serde(skip)]
+    pub robot: Option<gnrel_models::robot::Robot>,
 }
 
 /// A sweep study file's settings (tools/study/README.md), as the driver resolved them.
@@ -232,17 +235,18 @@ impl SweepPlan {
     }
 
     fn parse(path: &Path, bytes: &[u8]) -> Result<Self> {
-        let plan: SweepPlan =
+        let mut plan: SweepPlan =
             serde_json::from_slice(bytes).map_err(|e| Error::bad_product(path, format!("not a sweep study plan: {e}")))?;
-        plan.check().map_err(|what| Error::bad_product(path, what))?;
+        plan.robot = Some(plan.check().map_err(|what| Error::bad_product(path, what))?);
         Ok(plan)
     }
 
-    fn check(&self) -> std::result::Result<(), String> {
+    /// The plan's robot, once every check passes.
+    fn check(&self) -> std::result::Result<gnrel_models::robot::Robot, String> {
         if self.study.kind != KIND {
             return Err(format!("kind {:?}, not a sweep study", self.study.kind));
         }
-        study_robot(&self.study.robot, self.study.robot_file.as_deref())?;
+        let robot = study_robot(&self.study.robot, self.study.robot_file.as_deref())?;
         if self.jobs.is_empty() {
             return Err("no jobs".into());
         }
@@ -272,14 +276,17 @@ impl SweepPlan {
                 return Err(format!("two jobs share the report directory {:?}", j.out));
             }
         }
-        Ok(())
+        Ok(robot)
     }
 
     /// Every job's `faults.json`, in the plan's order, each checked to be the sweep the job asked
     /// for: the study's robot, the job's blob (SHA-256 of the study's copy), seed, episodes and
     /// shift. A job without its report is an error (the report is of a whole study).
     pub fn load(&self, study: &Path) -> Result<Vec<FaultsReport>> {
-        let robot = study_robot(&self.study.robot, self.study.robot_file.as_deref()).map_err(Error::BadInput)?;
+        let robot = match &self.robot {
+            Some(r) => r.clone(),
+            None => study_robot(&self.study.robot, self.study.robot_file.as_deref()).map_err(Error::BadInput)?,
+        };
         let mut reports = Vec::with_capacity(self.jobs.len());
         for j in &self.jobs {
             let path = study.join(&j.out).join("faults.json");
