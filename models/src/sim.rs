@@ -91,11 +91,12 @@ pub fn load_xml_owned(path: &Path) -> Result<MjModel, Error> {
         Ok(_) => {}
     }
     // MJCF is XML in UTF-8; names that are not would stop mujoco-rs (it unwraps them as UTF-8).
-    match std::fs::read(path) {
-        Ok(bytes) if std::str::from_utf8(&bytes).is_err() => return refuse("not UTF-8 text (an MJCF file is XML in UTF-8)".into()),
-        Ok(_) => {}
+    let text = match std::fs::read(path).map(String::from_utf8) {
+        Ok(Ok(text)) => text,
+        Ok(Err(_)) => return refuse("not UTF-8 text (an MJCF file is XML in UTF-8)".into()),
         Err(e) => return refuse(e.to_string()),
-    }
+    };
+    check_model_files(path, &text)?;
     // MuJoCo's XML parser and compiler are not meant to run on two threads at once (a sweep
     // loads one model per fault batch, on every core): one load at a time.
     static LOAD: Mutex<()> = Mutex::new(());
@@ -162,5 +163,88 @@ pub(crate) fn set_state(data: &mut MjData<Arc<MjModel>>, qpos: &[f64], qvel: &[f
     data.qpos_mut().copy_from_slice(qpos);
     data.qvel_mut().copy_from_slice(qvel);
     data.forward();
+    Ok(())
+}
+
+/// The largest file an MJCF file makes MuJoCo read (an included MJCF file, a mesh, a texture,
+/// a height field or a skin): 64 MiB (Menagerie's largest mesh is a few MB).
+pub const MAX_ASSET_BYTES: u64 = 64 << 20;
+/// The deepest chain of `<include>`s followed.
+pub const MAX_INCLUDE_DEPTH: usize = 16;
+/// The most files one model reads (includes and assets together).
+pub const MAX_MODEL_FILES: usize = 4096;
+
+/// Every file MuJoCo would read through the MJCF file at `path` (of text `text`) — its `<include>`s, followed
+/// recursively, and the files of its meshes, textures, height fields and skins — checked to be a
+/// regular file of at most [`MAX_ASSET_BYTES`] (an included MJCF file also UTF-8) before MuJoCo
+/// opens any: a FIFO would hang the load, a device or a huge file would be read whole. A
+/// missing file is left to MuJoCo, whose error names it.
+pub fn check_model_files(path: &Path, text: &str) -> Result<(), Error> {
+    let dir = path.parent().unwrap_or(Path::new("")).to_owned();
+    let mut dirs = AssetDirs { mesh: dir.clone(), texture: dir.clone(), main: dir };
+    check_mjcf(path, text, &mut dirs, 0, &mut 0)
+}
+
+/// Where relative asset paths resolve: the main file's directory, with `<compiler>`'s
+/// `assetdir`, `meshdir` and `texturedir` (MuJoCo resolves those and `<include>`s against the
+/// main file's directory, whichever file they stand in).
+struct AssetDirs {
+    main: PathBuf,
+    mesh: PathBuf,
+    texture: PathBuf,
+}
+
+fn check_mjcf(path: &Path, text: &str, dirs: &mut AssetDirs, depth: usize, seen: &mut usize) -> Result<(), Error> {
+    let refuse = |message: String| Error::ModelLoad { path: path.to_owned(), message };
+    let doc = roxmltree::Document::parse(text).map_err(|e| refuse(format!("not well-formed XML: {e}")))?;
+    for node in doc.descendants().filter(roxmltree::Node::is_element) {
+        let name = node.tag_name().name();
+        if name == "compiler" {
+            if let Some(d) = node.attribute("assetdir") {
+                (dirs.mesh, dirs.texture) = (dirs.main.join(d), dirs.main.join(d));
+            }
+            if let Some(d) = node.attribute("meshdir") {
+                dirs.mesh = dirs.main.join(d);
+            }
+            if let Some(d) = node.attribute("texturedir") {
+                dirs.texture = dirs.main.join(d);
+            }
+            continue;
+        }
+        let base = match name {
+            "include" => dirs.main.clone(),
+            "mesh" | "hfield" | "skin" => dirs.mesh.clone(),
+            "texture" => dirs.texture.clone(),
+            _ => continue,
+        };
+        let files = ["file", "fileright", "fileleft", "fileup", "filedown", "filefront", "fileback"];
+        for file in files.iter().filter_map(|a| node.attribute(*a)).filter(|f| !f.is_empty()) {
+            let target = base.join(file);
+            *seen += 1;
+            if *seen > MAX_MODEL_FILES {
+                return Err(refuse(format!("it makes MuJoCo read more than {MAX_MODEL_FILES} files")));
+            }
+            let what = if name == "include" { "included file" } else { name };
+            let m = match std::fs::metadata(&target) {
+                Err(_) => continue,
+                Ok(m) => m,
+            };
+            let shown = target.display();
+            if !m.is_file() {
+                return Err(refuse(format!("its {what} {shown} is not a regular file (a FIFO or device is not read)")));
+            }
+            if m.len() > MAX_ASSET_BYTES {
+                return Err(refuse(format!("its {what} {shown} has {} bytes, more than the {MAX_ASSET_BYTES} gnrel reads", m.len())));
+            }
+            if name == "include" {
+                if depth + 1 >= MAX_INCLUDE_DEPTH {
+                    return Err(refuse(format!("<include>s nested deeper than {MAX_INCLUDE_DEPTH} ({shown})")));
+                }
+                let bytes = std::fs::read(&target).map_err(|e| refuse(format!("its included file {shown}: {e}")))?;
+                let inner = String::from_utf8(bytes).map_err(|_| refuse(format!("its included file {shown} is not UTF-8 text")))?;
+                check_mjcf(&target, &inner, dirs, depth + 1, seen)?;
+            }
+        }
+    }
     Ok(())
 }

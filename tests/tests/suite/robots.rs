@@ -275,3 +275,64 @@ fn a_file_robots_blob_is_bound_to_its_robot_file() {
     let (code, _, err) = run(&["--robot", s(&edited), "eval", "--policy", s(&blob), "--episodes", "1"]);
     assert!(code == 2 && err.contains("SHA-256"), "an edited robot file is another robot: {err}");
 }
+
+/// Every file an MJCF file makes MuJoCo read — its `<include>`s and its assets' files — is
+/// checked before MuJoCo opens any: an include or a mesh that is a FIFO (which would hang the
+/// load) and an include over the size cap are refused with exit 2, naming the file, in seconds.
+#[test]
+fn files_an_mjcf_makes_mujoco_read_are_checked_before_it_reads_them() {
+    let dir = tmp("mjcf-files");
+    let robot = |name: &str, xml: &str| {
+        let d = dir.join(name);
+        std::fs::create_dir_all(d.join("meshes")).expect("dir");
+        std::fs::write(d.join("model.xml"), xml).expect("write");
+        let file = d.join("robot.toml");
+        let text = format!(
+            "format = \"gnrel-robot/1\"\n[robot]\nname = \"Files-{name}\"\nmjcf = \"model.xml\"\n[task]\ntemplate = \"locomotion\"\n\
+             frame_skip = 1\nepisode_steps = 10\nforward_reward = {{ weight = 1.0, velocity_of = \"body:b\" }}\n\
+             ctrl_cost = {{ weight = 0.0 }}\nreset_noise = {{ scale = 0.0, qpos = \"uniform\", qvel = \"uniform\" }}\n\
+             [observation]\nexclude_qpos = 0\n"
+        );
+        std::fs::write(&file, text).expect("write");
+        (d, file)
+    };
+    let body = r#"<worldbody><body name="b" pos="0 0 1"><joint name="j" axis="0 1 0"/><geom size="0.1"/></body></worldbody>
+        <actuator><motor joint="j" ctrlrange="-1 1"/></actuator>"#;
+    let mkfifo = |p: &Path| assert!(std::process::Command::new("mkfifo").arg(p).status().expect("mkfifo").success());
+    let (inc, inc_file) = robot("include-fifo", &format!("<mujoco><include file=\"part.xml\"/>{body}</mujoco>"));
+    mkfifo(&inc.join("part.xml"));
+    let (mesh, mesh_file) = robot(
+        "mesh-fifo",
+        &format!("<mujoco><compiler meshdir=\"meshes\"/><asset><mesh name=\"m\" file=\"m.stl\"/></asset>{body}</mujoco>"),
+    );
+    mkfifo(&mesh.join("meshes/m.stl"));
+    let (big, big_file) = robot("include-huge", &format!("<mujoco><include file=\"part.xml\"/>{body}</mujoco>"));
+    std::fs::File::create(big.join("part.xml")).expect("create").set_len((64 << 20) + 1).expect("sparse");
+    for (file, what, why) in [
+        (&inc_file, "included file", "not a regular file"),
+        (&mesh_file, "mesh", "not a regular file"),
+        (&big_file, "included file", "more than the 67108864"),
+    ] {
+        let mut child = gnrel()
+            .args(["--robot", s(file), "graph"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        let start = std::time::Instant::now();
+        let status = loop {
+            if let Some(status) = child.try_wait().expect("wait") {
+                break status;
+            }
+            if start.elapsed() > std::time::Duration::from_secs(60) {
+                let _ = child.kill();
+                panic!("{}: still loading after 60 s (reading a FIFO?)", file.display());
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().expect("stderr"), &mut err).expect("stderr");
+        assert_eq!(status.code(), Some(2), "{err}");
+        assert!(err.contains("robot.mjcf") && err.contains(what) && err.contains(why), "{err}");
+    }
+}
