@@ -511,9 +511,12 @@ pub struct DetectorFeature {
 
 impl DetectorJson {
     /// The open form of a detector section (`None` when it does not parse for these dimensions).
-    pub fn of(bytes: &[u8], obs: usize, actions: usize, components: usize) -> Option<Self> {
+    /// `obs_component` is the policy's observation → component map.
+    pub fn of(bytes: &[u8], actions: usize, components: usize, obs_component: &[u16]) -> Option<Self> {
         use gnrel_runtime::detect::{FLAG_MAY_REPEAT, FLAG_MAY_ZERO, Profile};
-        let p = Profile::parse(bytes, obs, actions, components).ok()?;
+        let map: Vec<u8> = obs_component.iter().flat_map(|c| c.to_le_bytes()).collect();
+        let obs = obs_component.len();
+        let p = Profile::parse(bytes, obs, actions, components, gnrel_runtime::blob::U16Table::new(&map)).ok()?;
         let features = (0..obs)
             .map(|i| DetectorFeature {
                 level: f64::from(p.level(i)),
@@ -694,7 +697,7 @@ impl PolicyJson {
             log_std: "raw head output; the trainer's log sigma is -5 + 3.5 * (tanh(raw) + 1)".into(),
             layers,
             fault_table: FaultTableJson::of(&p.topology.fault_table, d.components, d.actions),
-            detector: DetectorJson::of(&p.topology.detector, d.obs, d.actions, d.components),
+            detector: DetectorJson::of(&p.topology.detector, d.actions, d.components, &p.topology.obs_component),
         }
     }
 

@@ -122,6 +122,8 @@ pub struct DetectedRuntime<'b> {
     /// The policy whose detector profile is used (the driving one, or the same weights with a
     /// profile fitted on the host).
     profiled: HostPolicy<'b>,
+    /// Its detector profile.
+    profile: gnrel_runtime::Profile<'b>,
     detector: Box<HostDetector>,
     status: Option<Status>,
     learning: bool,
@@ -134,10 +136,11 @@ impl<'b> DetectedRuntime<'b> {
         if profiled.dims() != policy.dims() {
             return Err(RunError::WorkspaceMismatch);
         }
-        profiled.detector().ok_or(RunError::NoDetector)?;
+        let profile = profiled.detector().ok_or(RunError::NoDetector)?;
         Ok(DetectedRuntime {
             explained: ExplainedRuntime::new(policy, rule),
             profiled,
+            profile,
             detector: Box::new(HostDetector::new()),
             status: None,
             learning: false,
@@ -184,9 +187,9 @@ impl Controller for DetectedRuntime<'_> {
         let rt = self.explained.runtime();
         let n = rt.policy().dims().actions;
         if self.learning {
-            self.detector.learn(&self.profiled, rt.obs_f32(), &rt.workspace().action()[..n])?;
+            self.detector.learn(&self.profile, rt.obs_f32(), &rt.workspace().action()[..n])?;
         } else {
-            self.status = Some(self.detector.step(&self.profiled, rt.obs_f32(), &rt.workspace().action()[..n])?);
+            self.status = Some(self.detector.step(&self.profile, rt.obs_f32(), &rt.workspace().action()[..n])?);
         }
         Ok(())
     }

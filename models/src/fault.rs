@@ -165,23 +165,11 @@ impl Injection {
 
     /// The mode's name as written after the component (`occluded`, `stuck`, `noisy=0.5`, …).
     pub fn mode_name(&self) -> String {
-        match (self.fault, self.mode) {
-            (Fault::Sensor(_), Mode::Zero) => "occluded".into(),
-            (Fault::Actuator(_), Mode::Zero) => "blocked".into(),
-            (_, Mode::Stuck) => "stuck".into(),
-            (_, Mode::Noisy(s)) => format!("noisy={s}"),
-            (_, Mode::Biased(b)) => format!("bias={b}"),
-            (_, Mode::Weak(k)) => format!("weak={k}"),
-            (_, Mode::Locked) => "locked".into(),
-            (_, Mode::Limp) => "limp".into(),
-        }
+        self.mode.written(self.fault).to_string()
     }
 }
 
-/// The largest noise σ and bias |b| a fault may have, in nominal spreads: a hundred times a
-/// feature's spread already reads as nonsense to any policy, and larger values only make the
-/// simulation diverge (a bias of 1e300 did, after a whole sweep's set-up).
-pub const MAX_SPREADS: f64 = 100.0;
+pub use gnrel_runtime::fault::MAX_SPREADS;
 
 /// The latest onset a fault may have: past any episode's length (1,000 steps; the Fetch arm's
 /// 50), so that an onset never reached is written, not refused.
@@ -216,17 +204,10 @@ pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
         "actuator" => Fault::Actuator(graph.actuator(name)?),
         _ => return Err(bad()),
     };
-    let value = |v: &str, ok: fn(f64) -> bool| v.parse::<f64>().ok().filter(|x| x.is_finite() && ok(*x)).ok_or_else(bad);
-    let mode = match (fault, mode.map(|m| m.split_once('=').unwrap_or((m, "")))) {
+    let mode = match (fault, mode) {
         (Fault::Actuator(_), None) => Injection::thesis(fault, graph).mode,
-        (_, None) | (Fault::Sensor(_), Some(("occluded", ""))) | (Fault::Actuator(_), Some(("blocked", ""))) => Mode::Zero,
-        (_, Some(("stuck", ""))) => Mode::Stuck,
-        (Fault::Sensor(_), Some(("noisy", v))) => Mode::Noisy(value(v, |x| (0.0..=MAX_SPREADS).contains(&x))?),
-        (Fault::Sensor(_), Some(("bias", v))) => Mode::Biased(value(v, |x| x.abs() <= MAX_SPREADS)?),
-        (Fault::Actuator(_), Some(("weak", v))) => Mode::Weak(value(v, |x| (0.0..=1.0).contains(&x))?),
-        (Fault::Actuator(_), Some(("locked", ""))) => Mode::Locked,
-        (Fault::Actuator(_), Some(("limp", ""))) => Mode::Limp,
-        _ => return Err(bad()),
+        (Fault::Sensor(_), None) => Mode::Zero,
+        (_, Some(m)) => Mode::parse(fault, m).ok_or_else(bad)?,
     };
     if let Fault::Actuator(a) = fault
         && let Some(action) = graph.actions.get(a)

@@ -32,8 +32,9 @@
 //! a live accumulator) one pass over its `A × N` magnitudes: no allocation, bounded time, no
 //! panic (measured instructions per query: `benches/README.md`).
 use crate::error::RunError;
+use crate::fault::{Fault, Mode};
 use crate::policy::Policy;
-use crate::severity::{Accumulator, Fault, Level, Mode};
+use crate::severity::{Accumulator, Level};
 use crate::table::{FaultTable, mode_code};
 
 /// Loss bands `[minor, major, critical]` of the table scale: a level means a measured band of

@@ -269,6 +269,10 @@ pub struct U16Table<'a> {
 }
 
 impl<'a> U16Table<'a> {
+    /// The little-endian `u16` values of `bytes` (an odd trailing byte is not a value).
+    pub const fn new(bytes: &'a [u8]) -> Self {
+        U16Table { bytes }
+    }
     /// Number of values.
     pub fn len(&self) -> usize {
         self.bytes.len() / 2
@@ -325,11 +329,32 @@ pub(crate) fn frame(blob: &[u8]) -> Result<(u16, &[u8], &[u8]), BlobError> {
     Ok((version, &blob[PREFIX_LEN..header_end], &blob[weights_at..body_len]))
 }
 
-/// Reads little-endian `f32` value `i` of a weight byte slice.
+/// Reads little-endian `f32` element `i` (at byte `4·i`) of a weight byte slice (0 past the end).
 #[inline(always)]
-pub(crate) fn f32_at(bytes: &[u8], i: usize) -> f32 {
+pub(crate) fn f32_element(bytes: &[u8], i: usize) -> f32 {
     match bytes.get(4 * i..4 * i + 4) {
         Some(&[a, b, c, d]) => f32::from_le_bytes([a, b, c, d]),
         _ => 0.0,
     }
+}
+
+/// Little-endian `u16` at byte offset `at` (0 past the end; callers check lengths at parse).
+pub(crate) fn u16_le(b: &[u8], at: usize) -> u16 {
+    match b.get(at..at + 2) {
+        Some(&[x, y]) => u16::from_le_bytes([x, y]),
+        _ => 0,
+    }
+}
+
+/// Little-endian `u32` at byte offset `at` (0 past the end; callers check lengths at parse).
+pub(crate) fn u32_le(b: &[u8], at: usize) -> u32 {
+    match b.get(at..at + 4) {
+        Some(&[w, x, y, z]) => u32::from_le_bytes([w, x, y, z]),
+        _ => 0,
+    }
+}
+
+/// Little-endian `f32` at byte offset `at` (0 past the end; callers check lengths at parse).
+pub(crate) fn f32_le(b: &[u8], at: usize) -> f32 {
+    f32::from_bits(u32_le(b, at))
 }

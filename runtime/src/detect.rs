@@ -83,22 +83,12 @@
 //! Per step about `O·(O + A + 1) + 2·A·O` multiply-adds (HalfCheetah: 612, against the 55,168 of
 //! `act` at the shipped width 32; measured: 0.09 × act's instructions on a Cortex-M4F),
 //! and RAM [`Detector::BYTES`] for the capacities chosen; no allocation, no panic.
-use crate::error::{BlobError, ObsError, RunError};
-use crate::policy::Policy;
-use crate::severity::{Fault, Mode};
-use crate::table::{f32_at, u16_at, u32_at};
+use crate::error::{ObsError, RunError};
+use crate::fault::{Fault, Mode};
+pub use crate::profile::{
+    DETECTOR_VERSION, FEATURE_BYTES, FLAG_MAY_REPEAT, FLAG_MAY_ZERO, HEAD_BYTES, Profile, ProfileSpec, encode, encoded_len, section_len,
+};
 
-/// Detector section version this runtime reads.
-pub const DETECTOR_VERSION: u8 = 1;
-/// Bytes of the section head.
-pub const HEAD_BYTES: usize = 44;
-/// Bytes per observation feature.
-pub const FEATURE_BYTES: usize = 16;
-/// Feature flag: the feature read exactly 0 on nominal episodes (left out of the occlusion check).
-pub const FLAG_MAY_ZERO: u32 = 1;
-/// Feature flag: the feature repeated its previous value exactly on nominal episodes (left out
-/// of the stuck check).
-pub const FLAG_MAY_REPEAT: u32 = 2;
 /// Normalised score of an exact signature (occluded, stuck): above any statistic's.
 pub const EXACT_SCORE: f32 = 1.0e6;
 /// A weak actuator whose estimated gain is below this, or a stuck one whose held command is
@@ -107,248 +97,6 @@ pub const BLOCKED_BELOW: f32 = 0.125;
 /// A hypothesis is quiet while its CUSUM is below this share of its threshold (or its isolation
 /// statistic is not positive); its onset estimate is the step after it last was.
 pub const ONSET_SHARE: f32 = 0.1;
-
-fn bad(what: &'static str) -> BlobError {
-    BlobError::BadParameter { what }
-}
-
-/// A blob's nominal profile for detection, borrowed and validated ([`Profile::parse`]).
-#[derive(Clone, Copy, Debug)]
-pub struct Profile<'a> {
-    bytes: &'a [u8],
-    obs: usize,
-    actions: usize,
-    components: usize,
-}
-
-/// Bytes of a section for `obs` features, `actions` actions and `components` components.
-pub const fn section_len(obs: usize, actions: usize, components: usize) -> usize {
-    HEAD_BYTES + FEATURE_BYTES * obs + 4 * (components + actions) + 4 * (obs + actions + 1) * obs
-}
-
-impl<'a> Profile<'a> {
-    /// Validates a section against the blob's dimensions: version, sizes, every parameter
-    /// finite and in range. Nothing panics, whatever the bytes.
-    pub fn parse(bytes: &'a [u8], obs: usize, actions: usize, components: usize) -> Result<Self, BlobError> {
-        if bytes.len() < HEAD_BYTES {
-            return Err(BlobError::Malformed { field: "detector" });
-        }
-        if bytes[0] != DETECTOR_VERSION || bytes[1] != 0 {
-            return Err(BlobError::BadValue { what: "detector version", value: bytes[0].into() });
-        }
-        let dims = [usize::from(u16_at(bytes, 2)), usize::from(u16_at(bytes, 4)), usize::from(u16_at(bytes, 6))];
-        if dims != [obs, actions, components] {
-            return Err(bad("detector dimensions"));
-        }
-        if bytes.len() != section_len(obs, actions, components) {
-            return Err(BlobError::Malformed { field: "detector length" });
-        }
-        let p = Profile { bytes, obs, actions, components };
-        let positive = |x: f32| x.is_finite() && x > 0.0;
-        if !positive(p.kappa()) || !positive(p.cap()) || !positive(p.kappa_isolation()) {
-            return Err(bad("detector kappa or cap"));
-        }
-        if p.confirm() == 0 || p.episodes() == 0 {
-            return Err(bad("detector confirm or episodes"));
-        }
-        if !(p.bias_ratio() > 0.0 && p.bias_ratio() < 1.0) {
-            return Err(bad("detector bias ratio"));
-        }
-        let (share, memory) = (p.changed_share(), p.memory());
-        if !((0.0..1.0).contains(&share) && memory > 0.0 && memory < 1.0) {
-            return Err(bad("detector changed share or memory"));
-        }
-        if !(p.adapt() >= 0.0 && p.adapt() < 1.0) {
-            return Err(bad("detector adaptation"));
-        }
-        for i in 0..obs {
-            let ok = p.level(i).is_finite() && p.spread(i).is_finite() && p.spread(i) >= 0.0 && positive(p.sigma(i));
-            if !ok || p.flags(i) & !(FLAG_MAY_ZERO | FLAG_MAY_REPEAT) != 0 {
-                return Err(bad("detector feature"));
-            }
-        }
-        if !(0..components + actions).all(|h| positive(p.threshold_at(h))) {
-            return Err(bad("detector threshold"));
-        }
-        let model = HEAD_BYTES + FEATURE_BYTES * obs + 4 * (components + actions);
-        if (0..(obs + actions + 1) * obs).any(|k| !f32_at(bytes, model + 4 * k).is_finite()) {
-            return Err(bad("detector predictor"));
-        }
-        Ok(p)
-    }
-    /// The section's bytes (what the writer copies into a rewritten blob).
-    pub fn bytes(&self) -> &'a [u8] {
-        self.bytes
-    }
-    /// Observation features.
-    pub fn obs(&self) -> usize {
-        self.obs
-    }
-    /// Penalty per dimension of a hypothesis.
-    pub fn kappa(&self) -> f32 {
-        f32_at(self.bytes, 8)
-    }
-    /// Penalty per dimension of the isolation statistics.
-    pub fn kappa_isolation(&self) -> f32 {
-        f32_at(self.bytes, 40)
-    }
-    /// Cap of one feature's squared normalised residual per step.
-    pub fn cap(&self) -> f32 {
-        f32_at(self.bytes, 12)
-    }
-    /// Steps an exact signature must last.
-    pub fn confirm(&self) -> u16 {
-        u16_at(self.bytes, 16)
-    }
-    /// Nominal episodes behind the profile.
-    pub fn episodes(&self) -> u16 {
-        u16_at(self.bytes, 18)
-    }
-    /// Their first seed.
-    pub fn seed(&self) -> u32 {
-        u32_at(self.bytes, 20)
-    }
-    /// Sign consistency at or above which a sensor fault is called biased.
-    pub fn bias_ratio(&self) -> f32 {
-        f32_at(self.bytes, 24)
-    }
-    /// Below this share of the excess energy explained by the suspect, "conditions changed"
-    /// (0: never).
-    pub fn changed_share(&self) -> f32 {
-        f32_at(self.bytes, 28)
-    }
-    /// Decay per step of the isolation statistics.
-    pub fn memory(&self) -> f32 {
-        f32_at(self.bytes, 32)
-    }
-    /// Decay per step of the residuals' adapted level and scale (0: no adaptation).
-    pub fn adapt(&self) -> f32 {
-        f32_at(self.bytes, 36)
-    }
-    fn feature(&self, i: usize, k: usize) -> u32 {
-        u32_at(self.bytes, HEAD_BYTES + FEATURE_BYTES * i + 4 * k)
-    }
-    /// Feature `i`'s nominal level (mean).
-    pub fn level(&self, i: usize) -> f32 {
-        f32::from_bits(self.feature(i, 0))
-    }
-    /// Feature `i`'s nominal spread (standard deviation): the unit of noisy and biased sensors.
-    pub fn spread(&self, i: usize) -> f32 {
-        f32::from_bits(self.feature(i, 1))
-    }
-    /// Feature `i`'s nominal one-step residual scale.
-    pub fn sigma(&self, i: usize) -> f32 {
-        f32::from_bits(self.feature(i, 2))
-    }
-    /// Feature `i`'s flags ([`FLAG_MAY_ZERO`], [`FLAG_MAY_REPEAT`]).
-    pub fn flags(&self, i: usize) -> u32 {
-        self.feature(i, 3)
-    }
-    fn threshold_at(&self, h: usize) -> f32 {
-        f32_at(self.bytes, HEAD_BYTES + FEATURE_BYTES * self.obs + 4 * h)
-    }
-    /// The alarm threshold of `fault`'s hypothesis (0 for an index out of range).
-    pub fn threshold(&self, fault: Fault) -> f32 {
-        match fault {
-            Fault::Sensor(c) if c < self.components => self.threshold_at(c),
-            Fault::Actuator(a) if a < self.actions => self.threshold_at(self.components + a),
-            _ => 0.0,
-        }
-    }
-    /// Predictor weight of input `k` (features, actions, then the constant) on feature `i`.
-    #[inline]
-    pub fn weight(&self, k: usize, i: usize) -> f32 {
-        let model = HEAD_BYTES + FEATURE_BYTES * self.obs + 4 * (self.components + self.actions);
-        f32_at(self.bytes, model + 4 * (k * self.obs + i))
-    }
-}
-
-/// What a writer puts into a detector section ([`encode`]).
-#[derive(Clone, Copy, Debug)]
-pub struct ProfileSpec<'s> {
-    /// Penalty per dimension.
-    pub kappa: f32,
-    /// Cap of a feature's z² per step.
-    pub cap: f32,
-    /// Steps an exact signature must last.
-    pub confirm: u16,
-    /// Nominal episodes behind the profile.
-    pub episodes: u16,
-    /// Their first seed.
-    pub seed: u32,
-    /// Sign consistency of a biased sensor.
-    pub bias_ratio: f32,
-    /// Share of the excess energy below which conditions changed (0: never).
-    pub changed_share: f32,
-    /// Decay per step of the isolation statistics.
-    pub memory: f32,
-    /// Decay per step of the residuals' adapted level and scale (0: none).
-    pub adapt: f32,
-    /// Penalty per dimension of the isolation statistics.
-    pub kappa_isolation: f32,
-    /// Per feature: level.
-    pub level: &'s [f32],
-    /// Per feature: spread.
-    pub spread: &'s [f32],
-    /// Per feature: residual scale.
-    pub sigma: &'s [f32],
-    /// Per feature: flags.
-    pub flags: &'s [u32],
-    /// Thresholds: components, then actions.
-    pub thresholds: &'s [f32],
-    /// Predictor, `(O + A + 1) × O` row-major.
-    pub model: &'s [f32],
-    /// Actions `A`.
-    pub actions: usize,
-}
-
-/// Bytes [`encode`] writes for `spec`.
-pub fn encoded_len(spec: &ProfileSpec<'_>) -> usize {
-    let obs = spec.level.len();
-    section_len(obs, spec.actions, spec.thresholds.len().saturating_sub(spec.actions))
-}
-
-/// Writes `spec` as a detector section into `out`; `None` when the lengths disagree, a count
-/// exceeds `u16` or `out` is too short. The result is validated by [`Profile::parse`] only when
-/// read.
-pub fn encode(spec: &ProfileSpec<'_>, out: &mut [u8]) -> Option<usize> {
-    let obs = spec.level.len();
-    let components = spec.thresholds.len().checked_sub(spec.actions)?;
-    let same = [spec.spread.len(), spec.sigma.len(), spec.flags.len()].iter().all(|&n| n == obs);
-    if !same || spec.model.len() != (obs + spec.actions + 1) * obs {
-        return None;
-    }
-    let n = encoded_len(spec);
-    let out = out.get_mut(..n)?;
-    let u16_of = |v: usize| u16::try_from(v).ok();
-    out.fill(0);
-    out[0] = DETECTOR_VERSION;
-    out[2..4].copy_from_slice(&u16_of(obs)?.to_le_bytes());
-    out[4..6].copy_from_slice(&u16_of(spec.actions)?.to_le_bytes());
-    out[6..8].copy_from_slice(&u16_of(components)?.to_le_bytes());
-    out[8..12].copy_from_slice(&spec.kappa.to_le_bytes());
-    out[12..16].copy_from_slice(&spec.cap.to_le_bytes());
-    out[16..18].copy_from_slice(&spec.confirm.to_le_bytes());
-    out[18..20].copy_from_slice(&spec.episodes.to_le_bytes());
-    out[20..24].copy_from_slice(&spec.seed.to_le_bytes());
-    out[24..28].copy_from_slice(&spec.bias_ratio.to_le_bytes());
-    out[28..32].copy_from_slice(&spec.changed_share.to_le_bytes());
-    out[32..36].copy_from_slice(&spec.memory.to_le_bytes());
-    out[36..40].copy_from_slice(&spec.adapt.to_le_bytes());
-    out[40..44].copy_from_slice(&spec.kappa_isolation.to_le_bytes());
-    let mut at = HEAD_BYTES;
-    for i in 0..obs {
-        for v in [spec.level[i].to_bits(), spec.spread[i].to_bits(), spec.sigma[i].to_bits(), spec.flags[i]] {
-            out[at..at + 4].copy_from_slice(&v.to_le_bytes());
-            at += 4;
-        }
-    }
-    for v in spec.thresholds.iter().chain(spec.model) {
-        out[at..at + 4].copy_from_slice(&v.to_le_bytes());
-        at += 4;
-    }
-    Some(at)
-}
 
 /// What the detector says of the robot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -583,41 +331,28 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         &self.z
     }
 
-    /// Processes one control step: `obs` the observation the policy acted on, `action` the
-    /// command it issued. Errors: the policy has no detector profile, its dimensions exceed
-    /// this detector's capacities, or the inputs have the wrong length or are not finite.
-    pub fn step<const E: usize, const W: usize, const F: usize>(
-        &mut self,
-        policy: &Policy<'_, N, E, W, F, A>,
-        obs: &[f32],
-        action: &[f32],
-    ) -> Result<Status, RunError> {
-        let p = policy.detector().ok_or(RunError::NoDetector)?;
+    /// Processes one control step against `profile` (the blob's, [`crate::Policy::detector`]):
+    /// `obs` the observation the policy acted on, `action` the command it issued. Errors: the
+    /// profile's dimensions exceed this detector's capacities, or the inputs have the wrong
+    /// length or are not finite.
+    pub fn step(&mut self, profile: &Profile<'_>, obs: &[f32], action: &[f32]) -> Result<Status, RunError> {
+        let p = *profile;
         let (no, na, nc) = (p.obs, p.actions, p.components);
         self.check(&p, obs, action)?;
         let t = self.t;
         self.t = self.t.saturating_add(1);
         if self.have_prev {
-            self.update(policy, &p, obs, t, no, na, nc);
+            self.update(&p, obs, t, no, na, nc);
             self.adapt(&p, no, na, nc);
         }
         self.have_prev = true;
         self.prev_obs[..no].copy_from_slice(obs);
         self.prev_act[..na].copy_from_slice(action);
-        Ok(self.status(policy, &p, no, na, nc))
+        Ok(self.status(&p, no, na, nc))
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn update<const E: usize, const W: usize, const F: usize>(
-        &mut self,
-        policy: &Policy<'_, N, E, W, F, A>,
-        p: &Profile<'_>,
-        obs: &[f32],
-        t: u32,
-        no: usize,
-        na: usize,
-        nc: usize,
-    ) {
+    fn update(&mut self, p: &Profile<'_>, obs: &[f32], t: u32, no: usize, na: usize, nc: usize) {
         self.compute_residual(p, obs, no, na);
         let (kappa, cap) = (p.kappa(), p.cap());
         // Sensor groups: energy of their features; exact signatures.
@@ -636,7 +371,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         for i in 0..no {
             let z = (self.z[i] - self.level[i]) / scale[i];
             total += z * z;
-            let Some(c) = policy.obs_component(i).filter(|&c| c < nc) else { continue };
+            let Some(c) = p.component_of(i).filter(|&c| c < nc) else { continue };
             energy[c] += (z * z).min(cap);
             raw[c] += z * z;
             dim[c] += 1.0;
@@ -680,7 +415,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         }
         // Each feature's mode statistics, in its component's window (one pass over the features).
         for i in 0..no {
-            let Some(c) = policy.obs_component(i).filter(|&c| c < nc) else { continue };
+            let Some(c) = p.component_of(i).filter(|&c| c < nc) else { continue };
             if quiet[c] {
                 self.zsum[i] = 0.0;
                 self.z2sum[i] = 0.0;
@@ -806,13 +541,8 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
     /// The detector learns each feature's residual level and scale there (a running mean over
     /// the commissioning steps, then the profile's adaptation rate) and raises nothing; the
     /// statistics of [`Detector::step`] are untouched. Errors as [`Detector::step`].
-    pub fn learn<const E: usize, const W: usize, const F: usize>(
-        &mut self,
-        policy: &Policy<'_, N, E, W, F, A>,
-        obs: &[f32],
-        action: &[f32],
-    ) -> Result<(), RunError> {
-        let p = policy.detector().ok_or(RunError::NoDetector)?;
+    pub fn learn(&mut self, profile: &Profile<'_>, obs: &[f32], action: &[f32]) -> Result<(), RunError> {
+        let p = *profile;
         let (no, na) = (p.obs, p.actions);
         self.check(&p, obs, action)?;
         if self.have_prev {
@@ -846,9 +576,15 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
     }
 
     fn check(&self, p: &Profile<'_>, obs: &[f32], action: &[f32]) -> Result<(), RunError> {
-        let (no, na) = (p.obs, p.actions);
+        let (no, na, nc) = (p.obs, p.actions, p.components);
         if no > O {
             return Err(RunError::OverCapacity { what: "detector observation features", value: no, capacity: O });
+        }
+        if nc > N {
+            return Err(RunError::OverCapacity { what: "detector components", value: nc, capacity: N });
+        }
+        if na > A {
+            return Err(RunError::OverCapacity { what: "detector actions", value: na, capacity: A });
         }
         if obs.len() != no {
             return Err(ObsError::WrongLength { expected: no, actual: obs.len() }.into());
@@ -885,14 +621,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
     /// The hypothesis `h` (components, then actions) as a suspect.
     /// The hypothesis `h` (components, then actions) as a suspect; its mode estimated only when
     /// `with_mode` (the exact signatures' modes always: they are what ranks them).
-    fn suspect<const E: usize, const W: usize, const F: usize>(
-        &self,
-        policy: &Policy<'_, N, E, W, F, A>,
-        p: &Profile<'_>,
-        h: usize,
-        nc: usize,
-        with_mode: bool,
-    ) -> Suspect {
+    fn suspect(&self, p: &Profile<'_>, h: usize, nc: usize, with_mode: bool) -> Suspect {
         if h < nc {
             let c = h;
             let confirm = p.confirm();
@@ -901,7 +630,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             } else if self.repeat_run[c] >= confirm {
                 (Some(Mode::Stuck), true)
             } else {
-                (if with_mode { self.sensor_mode(policy, p, c) } else { None }, false)
+                (if with_mode { self.sensor_mode(p, c) } else { None }, false)
             };
             let score = if exact { EXACT_SCORE } else { self.s_sensor[c] / p.threshold(Fault::Sensor(c)) };
             let isolation = if exact { EXACT_SCORE } else { self.iso_sensor[c] };
@@ -915,19 +644,14 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         }
     }
 
-    fn sensor_mode<const E: usize, const W: usize, const F: usize>(
-        &self,
-        policy: &Policy<'_, N, E, W, F, A>,
-        p: &Profile<'_>,
-        c: usize,
-    ) -> Option<Mode> {
+    fn sensor_mode(&self, p: &Profile<'_>, c: usize) -> Option<Mode> {
         let n = self.n_sensor[c];
         if n < 2.0 {
             return None;
         }
         let (mut consistent, mut total, mut b, mut var, mut k) = (0.0f32, 0.0f32, 0.0f32, 0.0f32, 0.0f32);
         for i in 0..p.obs {
-            if policy.obs_component(i) != Some(c) {
+            if p.component_of(i) != Some(c) {
                 continue;
             }
             consistent += self.zsum[i] * self.zsum[i];
@@ -971,14 +695,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         })
     }
 
-    fn status<const E: usize, const W: usize, const F: usize>(
-        &mut self,
-        policy: &Policy<'_, N, E, W, F, A>,
-        p: &Profile<'_>,
-        _no: usize,
-        na: usize,
-        nc: usize,
-    ) -> Status {
+    fn status(&mut self, p: &Profile<'_>, _no: usize, na: usize, nc: usize) -> Status {
         // Alarm: any hypothesis's CUSUM over its threshold, or an exact signature. Ranked by the
         // isolation statistic (ties keep the lower index); only the top two get a mode.
         // (hypothesis, isolation statistic) of the top two.
@@ -987,7 +704,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         let mut alarmed = false;
         let mut elevated = 0u16;
         for h in 0..nc + na {
-            let s = self.suspect(policy, p, h, nc, false);
+            let s = self.suspect(p, h, nc, false);
             alarmed |= s.score >= 1.0;
             elevated = elevated.saturating_add(u16::from(s.score >= 0.5));
             match best {
@@ -1002,8 +719,8 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
                 }
             }
         }
-        let best = best.map(|(h, _)| self.suspect(policy, p, h, nc, true));
-        let second = second.map(|(h, _)| self.suspect(policy, p, h, nc, true));
+        let best = best.map(|(h, _)| self.suspect(p, h, nc, true));
+        let second = second.map(|(h, _)| self.suspect(p, h, nc, true));
         if alarmed && self.alarm.is_none() {
             self.alarm = Some(self.t.saturating_sub(1));
         }

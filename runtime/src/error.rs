@@ -231,3 +231,10 @@ impl fmt::Display for RunError {
 impl core::error::Error for BlobError {}
 impl core::error::Error for ObsError {}
 impl core::error::Error for RunError {}
+
+impl BlobError {
+    /// A section parameter out of its range.
+    pub(crate) const fn bad(what: &'static str) -> Self {
+        BlobError::BadParameter { what }
+    }
+}

@@ -21,9 +21,9 @@
 //!   and f16 run the same float code; int8 runs [`dense_i8`]'s integer inner loop forward and,
 //!   backward, the float code on its codes with the column scales folded into the factors
 //!   (`w_ij = s_j q_ij`, so `Σ_j w_ij f_j = Σ_j q_ij (s_j f_j)`).
-use crate::blob::f32_at;
-use crate::policy::Layer;
+use crate::blob::f32_element;
 use crate::quant::WeightType;
+use crate::weights::{Bias, Layer};
 
 /// How one stored weight is read: the raw cell type and its value (an int8 cell's value is its
 /// code; the column scale is applied by the caller).
@@ -77,31 +77,6 @@ impl Cell for I8Cell {
     #[inline(always)]
     fn value(c: u8) -> f32 {
         f32::from(c as i8)
-    }
-}
-
-/// One bias row (of an edge, a node or the global vector) in the layer's type.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Bias<'a> {
-    pub(crate) ty: WeightType,
-    /// The row's `cols` cells.
-    pub(crate) row: &'a [u8],
-    /// int8: the layer's `cols` bias scales; empty otherwise.
-    pub(crate) scales: &'a [u8],
-}
-
-impl Bias<'_> {
-    /// Bias `j` (0 out of range).
-    #[inline(always)]
-    pub(crate) fn get(&self, j: usize) -> f32 {
-        match self.ty {
-            WeightType::F32 => f32_at(self.row, j),
-            WeightType::F16 => match self.row.get(2 * j..2 * j + 2) {
-                Some(&[lo, hi]) => crate::quant::f16_to_f32(u16::from_le_bytes([lo, hi])),
-                _ => 0.0,
-            },
-            WeightType::Int8 => self.row.get(j).map_or(0.0, |&q| f32::from(q as i8) * f32_at(self.scales, j)),
-        }
     }
 }
 
@@ -249,7 +224,7 @@ fn tile_i8<const T: usize>(w: &[u8], scales: &[u8], cols: usize, j0: usize, xs: 
         }
     }
     for (k, (o, &a)) in y.iter_mut().skip(j0).take(T).zip(&acc).enumerate() {
-        *o += (sx * f32_at(scales, j0 + k)) * a as f32;
+        *o += (sx * f32_element(scales, j0 + k)) * a as f32;
     }
 }
 

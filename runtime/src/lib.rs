@@ -44,14 +44,17 @@ pub mod blob;
 mod crc;
 pub mod detect;
 pub mod error;
+pub mod fault;
 pub mod forward;
 pub mod host;
 pub mod kernel;
 pub mod lrp;
 pub mod policy;
+pub mod profile;
 pub mod quant;
 pub mod severity;
 pub mod table;
+pub mod weights;
 pub mod write;
 
 pub use assess::{Assessment, Drift, LOSS_BANDS, Source, drift_between, loss_level};
@@ -59,11 +62,12 @@ pub use blob::{Aggregation, Dims};
 pub use crc::{Crc32, crc32};
 pub use detect::{Detector, Profile, Status, Suspect, Verdict};
 pub use error::{BlobError, ObsError, RunError};
+pub use fault::{Fault, Mode};
 pub use forward::Workspace;
 pub use lrp::{Relevance, RelevanceWorkspace, Rule};
 pub use policy::{ActionInfo, Policy};
 pub use quant::WeightType;
-pub use severity::{Accumulator, Fault, Level, Mode, Readout, Severity};
+pub use severity::{Accumulator, Level, Readout, Severity};
 pub use table::FaultTable;
 
 /// The eight layers' indices, count and names ([`blob::layer`]).

@@ -287,13 +287,13 @@ fn sign1(z: f32) -> f32 {
 #[derive(Clone, Copy)]
 struct Back<'l> {
     rule: Resolved,
-    layer: crate::policy::Layer<'l>,
-    bias: crate::kernel::Bias<'l>,
+    layer: crate::weights::Layer<'l>,
+    bias: crate::weights::Bias<'l>,
     cols: usize,
 }
 
 impl<'l> Back<'l> {
-    fn new(rule: Resolved, l: &crate::policy::Layer<'l>, item: usize, cols: usize) -> Self {
+    fn new(rule: Resolved, l: &crate::weights::Layer<'l>, item: usize, cols: usize) -> Self {
         Back { rule, layer: *l, bias: l.bias(item), cols }
     }
 

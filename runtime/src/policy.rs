@@ -3,71 +3,8 @@ use crate::blob::{self, Aggregation, Dims, LAYER_NAMES, Reader, U16Table, layer}
 use crate::error::BlobError;
 use crate::quant::{MAX_INT8_ROWS, WeightType};
 use crate::table::FaultTable;
+pub use crate::weights::Layer;
 use heapless::Vec;
-
-/// One layer's parameters, borrowed from the blob.
-#[derive(Clone, Copy, Debug)]
-pub struct Layer<'a> {
-    /// `rows × cols` weights, row-major, little-endian cells of type `ty`.
-    pub(crate) w: &'a [u8],
-    /// `bias_rows × cols` biases, cells of type `ty`.
-    pub(crate) b: &'a [u8],
-    /// int8: the `cols` weight scales then the `cols` bias scales (`f32`); empty otherwise.
-    pub(crate) s: &'a [u8],
-    /// What the weights are stored as.
-    pub(crate) ty: WeightType,
-    /// Input width.
-    pub rows: usize,
-    /// Output width.
-    pub cols: usize,
-}
-
-impl<'a> Layer<'a> {
-    /// Weight from input `i` to output `j`, as the network computes with it (an f16 weight's
-    /// exact value, an int8 weight's `s_j · q_ij`; 0 out of range).
-    pub fn weight(&self, i: usize, j: usize) -> f32 {
-        if i >= self.rows || j >= self.cols {
-            return 0.0;
-        }
-        let k = i * self.cols + j;
-        match self.ty {
-            WeightType::F32 => crate::blob::f32_at(self.w, k),
-            WeightType::F16 => match self.w.get(2 * k..2 * k + 2) {
-                Some(&[lo, hi]) => crate::quant::f16_to_f32(u16::from_le_bytes([lo, hi])),
-                _ => 0.0,
-            },
-            WeightType::Int8 => self.w.get(k).map_or(0.0, |&q| f32::from(q as i8) * self.scale(j)),
-        }
-    }
-    /// What the weights are stored as.
-    pub fn weight_type(&self) -> WeightType {
-        self.ty
-    }
-    /// The int8 scale of output column `j` (1 for the float types; 0 out of range).
-    #[inline]
-    pub fn scale(&self, j: usize) -> f32 {
-        match self.ty {
-            WeightType::Int8 => crate::blob::f32_at(self.s, j),
-            _ if j < self.cols => 1.0,
-            _ => 0.0,
-        }
-    }
-    /// Bias of output `j` for item `item`, as the network computes with it (0 out of range).
-    pub fn bias_value(&self, item: usize, j: usize) -> f32 {
-        if j < self.cols { self.bias(item).get(j) } else { 0.0 }
-    }
-    /// Number of bias rows.
-    pub fn bias_rows(&self) -> usize {
-        self.b.len() / (self.ty.weight_bytes() * self.cols.max(1))
-    }
-    /// Bias row `item` (row 0 for single-row biases).
-    #[inline]
-    pub(crate) fn bias(&self, item: usize) -> crate::kernel::Bias<'a> {
-        let n = self.ty.weight_bytes() * self.cols;
-        let row = self.b.get(item * n..item * n + n).unwrap_or(&[]);
-        crate::kernel::Bias { ty: self.ty, row, scales: self.s.get(4 * self.cols..).unwrap_or(&[]) }
-    }
-}
 
 /// One action element.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,14 +39,14 @@ pub struct Policy<'a, const N: usize, const E: usize, const W: usize, const F: u
     pub(crate) epsilon: f32,
     pub(crate) layers: [Layer<'a>; layer::COUNT],
     pub(crate) table: Option<FaultTable<'a>>,
-    pub(crate) detector: Option<crate::detect::Profile<'a>>,
+    pub(crate) detector: Option<crate::profile::Profile<'a>>,
     pub(crate) robot_file: Option<&'a [u8; 32]>,
     pub(crate) weight_type: WeightType,
 }
 
 /// The optional sections after the weight length: fault table, detector, robot file digest,
 /// and the weight type.
-type Sections<'a> = (Option<FaultTable<'a>>, Option<crate::detect::Profile<'a>>, Option<&'a [u8; 32]>, WeightType);
+type Sections<'a> = (Option<FaultTable<'a>>, Option<crate::profile::Profile<'a>>, Option<&'a [u8; 32]>, WeightType);
 
 fn cap(what: &'static str, value: usize, capacity: usize) -> Result<usize, BlobError> {
     if value > capacity { Err(BlobError::OverCapacity { what, value, capacity }) } else { Ok(value) }
@@ -169,7 +106,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let (obs_slot, obs_component) = Self::parse_obs_map(&mut r, &dims)?;
         let (components, actions) = Self::parse_names(&mut r, &dims)?;
         let (thresholds, epsilon) = Self::parse_readout(&mut r)?;
-        let (layers, (table, detector, robot_file, weight_type)) = Self::parse_layers(&mut r, &dims, weights, version)?;
+        let (layers, (table, detector, robot_file, weight_type)) = Self::parse_layers(&mut r, &dims, weights, version, obs_component)?;
         Ok(Policy {
             robot,
             aggregation,
@@ -301,6 +238,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         d: &Dims,
         weights: &'a [u8],
         version: u16,
+        obs_component: U16Table<'a>,
     ) -> Result<([Layer<'a>; layer::COUNT], Sections<'a>), BlobError> {
         let shapes = d.layer_shapes();
         let mut found_shapes = [[0usize; 3]; layer::COUNT];
@@ -371,7 +309,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let detector = if detector_bytes.is_empty() {
             None
         } else {
-            Some(crate::detect::Profile::parse(detector_bytes, d.obs, d.actions, d.components)?)
+            Some(crate::profile::Profile::parse(detector_bytes, d.obs, d.actions, d.components, obs_component)?)
         };
         Ok((layers, (table, detector, robot_file, ty)))
     }
@@ -387,8 +325,8 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         self.robot_file
     }
 
-    /// The blob's detector profile, if it has one ([`crate::detect`]).
-    pub fn detector(&self) -> Option<crate::detect::Profile<'a>> {
+    /// The blob's detector profile, if it has one ([`crate::profile`], run by [`crate::detect`]).
+    pub fn detector(&self) -> Option<crate::profile::Profile<'a>> {
         self.detector
     }
     /// Gymnasium id of the environment the policy was trained on.

@@ -58,6 +58,7 @@
 //! Cost: [`Accumulator::add`] is `2·A·N` multiply-adds per step (the signed and the absolute
 //! running means), negligible against the relevance pass; RAM `8·A·N` bytes plus 24.
 use crate::error::RunError;
+use crate::fault::{Fault, Mode};
 use crate::lrp::Relevance;
 use crate::policy::Policy;
 
@@ -211,68 +212,6 @@ impl<const N: usize, const A: usize> Readout<N, A> {
     /// Severity score of each actuator fault: the action's share of relevance magnitude.
     pub fn actuator_scores(&self) -> &[f32] {
         &self.actuator[..self.actions]
-    }
-}
-
-/// A component fault, by index: the one fault type of gnrel (the host's fault injection in
-/// `gnrel_models::fault` applies the same values). A robot that reports faults by name
-/// resolves them with [`Policy::sensor_fault`] and [`Policy::actuator_fault`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum Fault {
-    /// Component `.0`'s sensors are lost.
-    Sensor(usize),
-    /// Action element `.0`'s actuator is blocked.
-    Actuator(usize),
-}
-
-/// How a faulted component fails (the host's fault injection, `gnrel_models::fault`, applies
-/// the same modes; the strengths are the units it uses: σ and b in the feature's nominal
-/// spread, k a gain).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub enum Mode {
-    /// Sensors read 0 (occluded); actuator control 0 (blocked).
-    Zero,
-    /// Sensors hold their value at the onset; the actuator holds its first command.
-    Stuck,
-    /// Sensors only: plus N(0, (σ · spread)²).
-    Noisy(f64),
-    /// Sensors only: plus b · spread.
-    Biased(f64),
-    /// Actuators only: the force it can give × k (a motor: its control × k; a servo: its gain
-    /// and bias × k).
-    Weak(f64),
-    /// Actuators only: the joint seized where it was at the onset (velocity 0).
-    Locked,
-    /// Actuators only: no force at all (a power loss; a servo's gain and bias gone).
-    Limp,
-}
-
-impl Mode {
-    /// The strength of a parametrised mode (σ of noisy, b of biased, k of weak); `None` for
-    /// zero and stuck.
-    pub fn strength(self) -> Option<f64> {
-        match self {
-            Mode::Noisy(x) | Mode::Biased(x) | Mode::Weak(x) => Some(x),
-            Mode::Zero | Mode::Stuck | Mode::Locked | Mode::Limp => None,
-        }
-    }
-
-    /// The expected size of this mode's perturbation relative to the signal's (module docs):
-    /// 1, √2, σ, |b|·√(π/2), 1 − k; locked √2 (as stuck), limp 1 (as zero). [`RunError::BadMode`] for a mode of the other kind than
-    /// `fault`'s, a non-finite or negative σ, a non-finite b, or k outside \[0, 1\].
-    pub fn weight(self, fault: Fault) -> Result<f32, RunError> {
-        const SQRT_HALF_PI: f64 = 1.253_314_137_315_500_3;
-        let w = match (fault, self) {
-            (_, Mode::Zero) => 1.0,
-            (_, Mode::Stuck) => core::f64::consts::SQRT_2,
-            (Fault::Actuator(_), Mode::Locked) => core::f64::consts::SQRT_2,
-            (Fault::Actuator(_), Mode::Limp) => 1.0,
-            (Fault::Sensor(_), Mode::Noisy(sigma)) if sigma.is_finite() && sigma >= 0.0 => sigma,
-            (Fault::Sensor(_), Mode::Biased(b)) if b.is_finite() => b.abs() * SQRT_HALF_PI,
-            (Fault::Actuator(_), Mode::Weak(k)) if (0.0..=1.0).contains(&k) => 1.0 - k,
-            _ => return Err(RunError::BadMode),
-        };
-        Ok(w as f32)
     }
 }
 

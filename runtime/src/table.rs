@@ -34,8 +34,9 @@
 //!
 //! Capacity: [`MAX_RECORDS`] records; a 53-fault table with 14 components and actions is
 //! 32 + 56 + 1,272 = 1,360 bytes of flash. Nothing is copied: [`FaultTable`] borrows the bytes.
+use crate::blob::{f32_le, u16_le, u32_le};
 use crate::error::BlobError;
-use crate::severity::{Fault, Mode};
+use crate::fault::{Fault, Mode};
 
 /// Table section version this runtime reads.
 pub const TABLE_VERSION: u8 = 1;
@@ -103,27 +104,6 @@ fn mode_of(code: u8, strength: f32) -> Option<Mode> {
     }
 }
 
-/// Little-endian value at `at` (0 past the end; callers check lengths at parse).
-pub(crate) fn u16_at(b: &[u8], at: usize) -> u16 {
-    match b.get(at..at + 2) {
-        Some(&[x, y]) => u16::from_le_bytes([x, y]),
-        _ => 0,
-    }
-}
-
-/// Little-endian value at `at` (0 past the end; callers check lengths at parse).
-pub(crate) fn u32_at(b: &[u8], at: usize) -> u32 {
-    match b.get(at..at + 4) {
-        Some(&[w, x, y, z]) => u32::from_le_bytes([w, x, y, z]),
-        _ => 0,
-    }
-}
-
-/// Little-endian value at `at` (0 past the end; callers check lengths at parse).
-pub(crate) fn f32_at(b: &[u8], at: usize) -> f32 {
-    f32::from_bits(u32_at(b, at))
-}
-
 /// A blob's fault table, borrowed and validated ([`FaultTable::parse`]).
 #[derive(Clone, Copy, Debug)]
 pub struct FaultTable<'a> {
@@ -140,10 +120,6 @@ fn key(kind: u8, index: u16, mode: u8, strength: f32) -> (u8, u16, u8, i32) {
     (kind, index, mode, if bits < 0 { !(bits & i32::MAX) } else { bits })
 }
 
-fn bad(what: &'static str) -> BlobError {
-    BlobError::BadParameter { what }
-}
-
 impl<'a> FaultTable<'a> {
     /// Validates a table section for a policy of `components` components and `actions`
     /// actions; every malformed table is a typed error.
@@ -157,14 +133,14 @@ impl<'a> FaultTable<'a> {
         if bytes[1] & !1 != 0 {
             return Err(BlobError::BadValue { what: "fault table flags", value: bytes[1].into() });
         }
-        let records = usize::from(u16_at(bytes, 2));
+        let records = usize::from(u16_le(bytes, 2));
         if records > MAX_RECORDS {
             return Err(BlobError::OverCapacity { what: "fault table records", value: records, capacity: MAX_RECORDS });
         }
-        if u16_at(bytes, 4) == 0 {
+        if u16_le(bytes, 4) == 0 {
             return Err(BlobError::BadValue { what: "fault table episodes", value: 0 });
         }
-        if usize::from(u16_at(bytes, 6)) != components || usize::from(u16_at(bytes, 8)) != actions {
+        if usize::from(u16_le(bytes, 6)) != components || usize::from(u16_le(bytes, 8)) != actions {
             return Err(BlobError::InconsistentTopology { what: "fault table is for other dimensions", index: 0 });
         }
         let len = HEAD_BYTES + 4 * (components + actions) + RECORD_BYTES * records;
@@ -172,28 +148,28 @@ impl<'a> FaultTable<'a> {
             return Err(BlobError::Malformed { field: "fault table length" });
         }
         let t = FaultTable { bytes, records, components, actions };
-        let strength = f32_at(bytes, 12);
-        if !strength.is_finite() || (u16_at(bytes, 10) == 0 && strength != 0.0) {
-            return Err(bad("fault table conditions"));
+        let strength = f32_le(bytes, 12);
+        if !strength.is_finite() || (u16_le(bytes, 10) == 0 && strength != 0.0) {
+            return Err(BlobError::bad("fault table conditions"));
         }
-        if !(f32_at(bytes, 20).is_finite() && f32_at(bytes, 24).is_finite()) {
-            return Err(bad("fault table returns"));
+        if !(f32_le(bytes, 20).is_finite() && f32_le(bytes, 24).is_finite()) {
+            return Err(BlobError::bad("fault table returns"));
         }
-        let threshold = f32_at(bytes, 28);
+        let threshold = f32_le(bytes, 28);
         if !(threshold.is_finite() && threshold > 0.0) {
-            return Err(bad("fault table drift threshold"));
+            return Err(BlobError::bad("fault table drift threshold"));
         }
         if (0..components + actions).any(|i| {
-            let p = f32_at(bytes, HEAD_BYTES + 4 * i);
+            let p = f32_le(bytes, HEAD_BYTES + 4 * i);
             !(p.is_finite() && p >= 0.0)
         }) {
-            return Err(bad("fault table profile"));
+            return Err(BlobError::bad("fault table profile"));
         }
         let goal = t.goal_task();
         let mut previous: Option<(u8, u16, u8, i32)> = None;
         for i in 0..records {
             let r = t.at(i);
-            let (kind, mode, index, s) = (r[0], r[1], u16_at(r, 2), f32_at(r, 4));
+            let (kind, mode, index, s) = (r[0], r[1], u16_le(r, 2), f32_le(r, 4));
             let count = if kind == 0 { components } else { actions };
             if kind > 1 || usize::from(index) >= count {
                 return Err(BlobError::InconsistentTopology { what: "fault table record names no fault", index: i });
@@ -203,14 +179,14 @@ impl<'a> FaultTable<'a> {
             if !s.is_finite() || mode_of(mode, s).is_none_or(|m| m.weight(fault).is_err()) {
                 return Err(BlobError::InconsistentTopology { what: "fault table record has no valid mode", index: i });
             }
-            let (loss, lo, hi) = (f32_at(r, 8), f32_at(r, 12), f32_at(r, 16));
+            let (loss, lo, hi) = (f32_le(r, 8), f32_le(r, 12), f32_le(r, 16));
             if !(loss.is_finite() && lo.is_finite() && hi.is_finite() && lo <= loss && loss <= hi) {
                 return Err(BlobError::InconsistentTopology { what: "fault table record has no finite loss in its interval", index: i });
             }
-            if u16_at(r, 20) == 0 {
+            if u16_le(r, 20) == 0 {
                 return Err(BlobError::InconsistentTopology { what: "fault table record has no episodes", index: i });
             }
-            let success = u16_at(r, 22) as i16;
+            let success = u16_le(r, 22) as i16;
             if (success == NO_SUCCESS) == goal || !(-10_000..=10_000).contains(&success) && success != NO_SUCCESS {
                 return Err(BlobError::InconsistentTopology { what: "fault table record's success rate", index: i });
             }
@@ -246,35 +222,35 @@ impl<'a> FaultTable<'a> {
     }
     /// Nominal episodes behind the table.
     pub fn episodes(&self) -> u16 {
-        u16_at(self.bytes, 4)
+        u16_le(self.bytes, 4)
     }
     /// The conditions the table was measured under.
     pub fn conditions(&self) -> Conditions {
-        Conditions { shift: u16_at(self.bytes, 10), strength: f32_at(self.bytes, 12) }
+        Conditions { shift: u16_le(self.bytes, 10), strength: f32_le(self.bytes, 12) }
     }
     /// Seed of the first episode.
     pub fn seed(&self) -> u32 {
-        u32_at(self.bytes, 16)
+        u32_le(self.bytes, 16)
     }
     /// Mean nominal return.
     pub fn nominal_return(&self) -> f32 {
-        f32_at(self.bytes, 20)
+        f32_le(self.bytes, 20)
     }
     /// Mean return of a uniformly random policy on the same seeds.
     pub fn random_return(&self) -> f32 {
-        f32_at(self.bytes, 24)
+        f32_le(self.bytes, 24)
     }
     /// The drift figure above which the live conditions are said to have left the table's.
     pub fn drift_threshold(&self) -> f32 {
-        f32_at(self.bytes, 28)
+        f32_le(self.bytes, 28)
     }
     /// Recorded share of relevance magnitude of component `c`'s sensors (0 out of range).
     pub fn sensor_profile(&self, c: usize) -> f32 {
-        if c < self.components { f32_at(self.bytes, HEAD_BYTES + 4 * c) } else { 0.0 }
+        if c < self.components { f32_le(self.bytes, HEAD_BYTES + 4 * c) } else { 0.0 }
     }
     /// Recorded share of action `a` (0 out of range).
     pub fn actuator_profile(&self, a: usize) -> f32 {
-        if a < self.actions { f32_at(self.bytes, HEAD_BYTES + 4 * (self.components + a)) } else { 0.0 }
+        if a < self.actions { f32_le(self.bytes, HEAD_BYTES + 4 * (self.components + a)) } else { 0.0 }
     }
     /// Record `i` (`None` out of range).
     pub fn record(&self, i: usize) -> Option<Record> {
@@ -282,16 +258,16 @@ impl<'a> FaultTable<'a> {
             return None;
         }
         let r = self.at(i);
-        let index = usize::from(u16_at(r, 2));
+        let index = usize::from(u16_le(r, 2));
         let fault = if r[0] == 0 { Fault::Sensor(index) } else { Fault::Actuator(index) };
-        let mode = mode_of(r[1], f32_at(r, 4))?;
-        let success = u16_at(r, 22) as i16;
+        let mode = mode_of(r[1], f32_le(r, 4))?;
+        let success = u16_le(r, 22) as i16;
         Some(Record {
             fault,
             mode,
-            loss: f32_at(r, 8),
-            interval: [f32_at(r, 12), f32_at(r, 16)],
-            episodes: u16_at(r, 20),
+            loss: f32_le(r, 8),
+            interval: [f32_le(r, 12), f32_le(r, 16)],
+            episodes: u16_le(r, 20),
             success_lost: (success != NO_SUCCESS).then(|| f32::from(success) / 10_000.0),
         })
     }
@@ -302,7 +278,7 @@ impl<'a> FaultTable<'a> {
             return None;
         }
         let r = self.at(i);
-        Some((r[0], u16_at(r, 2), r[1]))
+        Some((r[0], u16_le(r, 2), r[1]))
     }
 
     /// Every record, in table order.

@@ -14,6 +14,11 @@ use rand_pcg::Pcg64;
 type P = Policy<'static, 9, 8, 16, 5, 4>;
 type D = Detector<32, 9, 4>;
 
+/// The detector profile of a test blob.
+fn profile(p: &P) -> gnrel_runtime::Profile<'static> {
+    p.detector().expect("the blob has a detector profile")
+}
+
 /// 6 nodes → 5 components; 3 actions.
 fn net() -> Net {
     random_net(11, 6, 3, 0, 12, 3, Aggregation::Sum, 0.2)
@@ -99,7 +104,7 @@ fn drive(
     for t in 0..steps {
         let u: Vec<f32> = (0..d.actions).map(|j| (0.05 * t as f32 + j as f32).sin()).collect();
         let (seen, applied) = fault(t, &x, &u);
-        out.push(det.step(p, &seen, &u).expect("step"));
+        out.push(det.step(&profile(p), &seen, &u).expect("step"));
         x = sys.next(&x, &applied, gain, &mut rng);
     }
     out
@@ -172,13 +177,13 @@ fn quiet_on_nominal_steps_and_refuses_bad_inputs() {
     let statuses = drive(&p, &mut det, 5_000, 1, 1.0, nominal);
     assert!(statuses.iter().all(|s| s.verdict == Verdict::Nominal && s.alarm_step.is_none()), "no alarm on 5,000 nominal steps");
     let o = p.dims().obs;
-    assert!(matches!(det.step(&p, &vec![0.0; o - 1], &[0.0; 3]), Err(RunError::Obs(_))));
-    assert!(matches!(det.step(&p, &vec![f32::NAN; o], &[0.0; 3]), Err(RunError::Obs(_))));
-    assert!(matches!(det.step(&p, &vec![0.0; o], &[0.0; 2]), Err(RunError::UnknownIndex { .. })));
+    assert!(matches!(det.step(&profile(&p), &vec![0.0; o - 1], &[0.0; 3]), Err(RunError::Obs(_))));
+    assert!(matches!(det.step(&profile(&p), &vec![f32::NAN; o], &[0.0; 3]), Err(RunError::Obs(_))));
+    assert!(matches!(det.step(&profile(&p), &vec![0.0; o], &[0.0; 2]), Err(RunError::UnknownIndex { .. })));
     let mut small = Detector::<4, 9, 4>::new();
-    assert!(matches!(small.step(&p, &vec![0.0; o], &[0.0; 3]), Err(RunError::OverCapacity { .. })));
+    assert!(matches!(small.step(&profile(&p), &vec![0.0; o], &[0.0; 3]), Err(RunError::OverCapacity { .. })));
     let bare = P::parse(leak(blob(&net()))).expect("parse");
-    assert_eq!(D::new().step(&bare, &vec![0.0; o], &[0.0; 3]), Err(RunError::NoDetector));
+    assert!(bare.detector().is_none(), "a blob without a detector section has no profile to detect with");
 }
 
 /// The first alarm's status.
@@ -285,7 +290,7 @@ fn commissioning_learns_changed_conditions() {
         let mut x = vec![0.0f32; d.obs];
         for t in 0..2_000 {
             let u: Vec<f32> = (0..d.actions).map(|j| (0.05 * t as f32 + j as f32).sin()).collect();
-            det.learn(&p, &x, &u).expect("learn");
+            det.learn(&profile(&p), &x, &u).expect("learn");
             x = sys.next(&x, &u, weaker, &mut rng);
         }
     }
@@ -350,15 +355,16 @@ fn no_bytes_or_inputs_make_it_panic() {
         }
         let Ok(p) = P::parse(leak(with_profile(b))) else { continue };
         parsed += 1;
+        let Some(prof) = p.detector() else { continue };
         let mut det = D::new();
         let o = p.dims().obs;
         for t in 0..50 {
             let obs: Vec<f32> = (0..o).map(|_| rng.random_range(-1e3..1e3)).collect();
             let act: Vec<f32> = (0..3).map(|_| rng.random_range(-1e3..1e3)).collect();
             if t % 7 == 0 {
-                let _ = det.learn(&p, &obs, &act);
+                let _ = det.learn(&prof, &obs, &act);
             } else {
-                let _ = det.step(&p, &obs, &act);
+                let _ = det.step(&prof, &obs, &act);
             }
         }
     }

@@ -275,6 +275,7 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
     let provisional = encode(&vec![1.0; nc + na], 0.0)?;
     let with = with_profile(policy, &provisional)?;
     let probe = HostPolicy::parse(&with).map_err(|e| Error::BadInput(format!("the provisional detector profile: {e}")))?;
+    let profile = probe.detector().ok_or_else(|| Error::BadInput("the provisional blob has no detector profile".into()))?;
     let mut det = Box::new(HostDetector::new());
     let mut nominal_max = vec![0.0f64; nc + na];
     let hyps: Vec<Fault> = (0..nc).map(Fault::Sensor).chain((0..na).map(Fault::Actuator)).collect();
@@ -282,7 +283,7 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
         if s == 0 || recorded[s - 1].episode != r.episode {
             det.reset();
         }
-        det.step(&probe, &r.obs, &r.action)?;
+        det.step(&profile, &r.obs, &r.action)?;
         for (m, h) in nominal_max.iter_mut().zip(&hyps) {
             *m = m.max(f64::from(det.evidence(*h)));
         }

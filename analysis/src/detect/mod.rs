@@ -199,12 +199,7 @@ fn name_of(graph: &RobotGraph, f: Fault) -> String {
 
 /// A told mode as written, its strength to two decimals (`noisy=0.53`, `blocked`).
 fn mode_name(f: Fault, m: Mode) -> String {
-    match m {
-        Mode::Noisy(s) => format!("noisy={s:.2}"),
-        Mode::Biased(b) => format!("bias={b:.2}"),
-        Mode::Weak(k) => format!("weak={k:.2}"),
-        _ => Injection { fault: f, mode: m, onset: 0 }.mode_name(),
-    }
+    format!("{:.2}", m.written(f))
 }
 
 impl Watch<'_> {

@@ -293,7 +293,7 @@ pub fn build(
                     .filter(|t| {
                         let call = &t.trial.calls[d];
                         let told = if settled { &call.mode_settled } else { &call.mode };
-                        told.as_deref().map(family) == Some(family(&Injection { onset: 0, ..t.inj }.mode_name()))
+                        told.as_deref().map(family) == Some(t.inj.mode.family(t.inj.fault))
                     })
                     .count();
                 share(right, isolated.len())

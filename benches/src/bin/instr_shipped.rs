@@ -34,7 +34,10 @@ fn main() {
         .unwrap_or_default();
     // The commands of the recorded steps, for `detect`.
     let commands: Vec<Vec<f32>> = obs.iter().map(|o| policy.act(o, &mut w.ws).map(|a| a.to_vec()).unwrap_or_default()).collect();
-    let _ = w.det.step(&policy, &obs[0], &commands[0]);
+    let profile = policy.detector();
+    if let Some(p) = &profile {
+        let _ = w.det.step(p, &obs[0], &commands[0]);
+    }
     let mut sink = 0.0f32;
     for i in 0..iters {
         let o = &obs[i % steps];
@@ -46,8 +49,8 @@ fn main() {
                 let _ = policy.relevance(&w.ws, &mut w.rw, black_box(rule), &mut w.rel);
                 sink += w.rel.get(0, 0);
             }
-            "detect" if policy.detector().is_some() => {
-                sink += w.det.step(&policy, black_box(o), black_box(&commands[i % steps])).map(|s| s.confidence).unwrap_or(0.0);
+            "detect" if let Some(p) = &profile => {
+                sink += w.det.step(p, black_box(o), black_box(&commands[i % steps])).map(|s| s.confidence).unwrap_or(0.0);
             }
             "assess" if !queries.is_empty() => {
                 let (fault, mode) = queries[i % queries.len()];

@@ -300,10 +300,10 @@ fn detect<const N: usize, const E: usize, const W: usize, const F: usize, const 
     out: &mut impl Write,
     meter: &mut impl Meter,
 ) -> Result<(), CheckError> {
-    if policy.detector().is_none() {
+    let Some(profile) = policy.detector() else {
         writeln!(out, "detect none")?;
         return Ok(());
-    }
+    };
     let d = *policy.dims();
     let steps = case.obs.len() / (4 * case.obs_dim);
     let mut obs = [0.0f32; MAX_OBS];
@@ -325,11 +325,11 @@ fn detect<const N: usize, const E: usize, const W: usize, const F: usize, const 
                 command[0] *= 2.0;
             }
             if pass == 3 && t < DETECT_ONSET {
-                work.det.learn(policy, &obs[..case.obs_dim], &command[..d.actions])?;
+                work.det.learn(&profile, &obs[..case.obs_dim], &command[..d.actions])?;
                 continue;
             }
             meter.start(Phase::Detect);
-            let s = work.det.step(policy, &obs[..case.obs_dim], &command[..d.actions]);
+            let s = work.det.step(&profile, &obs[..case.obs_dim], &command[..d.actions]);
             meter.stop(Phase::Detect);
             status(out, &s?)?;
         }

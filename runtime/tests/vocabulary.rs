@@ -1,0 +1,47 @@
+//! The fault vocabulary's one name and one parser: every mode of either kind is read back from
+//! what it writes, and what no mode writes is refused.
+use gnrel_runtime::{Fault, Mode};
+
+#[test]
+fn every_mode_reads_back_from_what_it_writes() {
+    let (s, a) = (Fault::Sensor(2), Fault::Actuator(1));
+    let cases = [
+        (s, Mode::Zero, "occluded"),
+        (a, Mode::Zero, "blocked"),
+        (s, Mode::Stuck, "stuck"),
+        (a, Mode::Stuck, "stuck"),
+        (s, Mode::Noisy(0.5), "noisy=0.5"),
+        (s, Mode::Biased(-1.25), "bias=-1.25"),
+        (a, Mode::Weak(0.3), "weak=0.3"),
+        (a, Mode::Locked, "locked"),
+        (a, Mode::Limp, "limp"),
+    ];
+    for (fault, mode, text) in cases {
+        assert_eq!(mode.written(fault).to_string(), text);
+        assert_eq!(Mode::parse(fault, text), Some(mode), "{text}");
+    }
+    assert_eq!(format!("{:.2}", Mode::Noisy(0.53125).written(s)), "noisy=0.53");
+    assert_eq!(format!("{:.2}", Mode::Locked.written(a)), "locked");
+}
+
+#[test]
+fn what_no_mode_writes_is_refused() {
+    let (s, a) = (Fault::Sensor(0), Fault::Actuator(0));
+    for (fault, text) in [
+        (s, "blocked"),
+        (a, "occluded"),
+        (a, "noisy=0.5"),
+        (s, "weak=0.5"),
+        (s, "locked"),
+        (a, "weak=1.5"),
+        (s, "noisy=-1"),
+        (s, "bias=101"),
+        (s, "noisy=nan"),
+        (s, "noisy="),
+        (s, "stuck=1"),
+        (a, "zero"),
+        (s, "biased=1"),
+    ] {
+        assert_eq!(Mode::parse(fault, text), None, "{text}");
+    }
+}
