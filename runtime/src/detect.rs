@@ -105,8 +105,9 @@ pub enum Verdict {
     Nominal,
     /// A single fault explains what is seen ([`Status::suspect`]).
     Fault,
-    /// Several hypotheses are over their thresholds at once: the conditions changed (a
-    /// different load, floor, wear) rather than one component failing.
+    /// An alarm whose best single hypothesis explains less than [`Profile::changed_share`] of
+    /// the residual's excess energy: no one component's fault accounts for what is seen, the
+    /// conditions changed (a different load, floor, wear). Off in the shipped profiles (share 0).
     ConditionsChanged,
 }
 
@@ -337,25 +338,37 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
     /// length or are not finite.
     pub fn step(&mut self, profile: &Profile<'_>, obs: &[f32], action: &[f32]) -> Result<Status, RunError> {
         let p = *profile;
-        let (no, na, nc) = (p.obs, p.actions, p.components);
+        let (no, na) = (p.obs, p.actions);
         self.check(&p, obs, action)?;
         let t = self.t;
         self.t = self.t.saturating_add(1);
         if self.have_prev {
-            self.update(&p, obs, t, no, na, nc);
-            self.adapt(&p, no, na, nc);
+            self.update(&p, obs, t);
+            self.adapt(&p);
         }
         self.have_prev = true;
         self.prev_obs[..no].copy_from_slice(obs);
         self.prev_act[..na].copy_from_slice(action);
-        Ok(self.status(&p, no, na, nc))
+        Ok(self.status(&p))
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn update(&mut self, p: &Profile<'_>, obs: &[f32], t: u32, no: usize, na: usize, nc: usize) {
+    fn update(&mut self, p: &Profile<'_>, obs: &[f32], t: u32) {
+        let (no, na) = (p.obs, p.actions);
         self.compute_residual(p, obs, no, na);
+        // Adapted scale of each feature (never below the nominal: adaptation only desensitises).
+        let mut scale = [1.0f32; O];
+        for (s, v) in scale[..no].iter_mut().zip(&self.var[..no]) {
+            *s = libm::sqrtf(v.max(1.0));
+        }
+        self.update_sensors(p, obs, t, &scale);
+        self.update_actuators(p, t, &scale);
+    }
+
+    /// Sensor groups: the energy of their features, their exact signatures, and each feature's
+    /// mode statistics since its group's onset.
+    fn update_sensors(&mut self, p: &Profile<'_>, obs: &[f32], t: u32, scale: &[f32; O]) {
+        let (no, nc) = (p.obs, p.components);
         let (kappa, cap) = (p.kappa(), p.cap());
-        // Sensor groups: energy of their features; exact signatures.
         let (lambda, kappa_iso) = (p.memory(), p.kappa_isolation());
         let mut energy = [0.0f32; N];
         let mut raw = [0.0f32; N];
@@ -363,11 +376,6 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         let mut dim = [0.0f32; N];
         let (mut zero_ok, mut repeat_ok) = ([true; N], [true; N]);
         let (mut zero_any, mut repeat_any) = ([false; N], [false; N]);
-        // Adapted scale of each feature (never below the nominal: adaptation only desensitises).
-        let mut scale = [1.0f32; O];
-        for (s, v) in scale[..no].iter_mut().zip(&self.var[..no]) {
-            *s = libm::sqrtf(v.max(1.0));
-        }
         for i in 0..no {
             let z = (self.z[i] - self.level[i]) / scale[i];
             total += z * z;
@@ -427,7 +435,14 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
                 self.z2sum[i] += self.z[i] * self.z[i];
             }
         }
-        // Actuators: the residual along each one's effect.
+    }
+
+    /// Actuators: the residual along each one's effect, and since its onset the commands that
+    /// arrived against those issued.
+    fn update_actuators(&mut self, p: &Profile<'_>, t: u32, scale: &[f32; O]) {
+        let (no, na) = (p.obs, p.actions);
+        let (kappa, cap) = (p.kappa(), p.cap());
+        let (lambda, kappa_iso) = (p.memory(), p.kappa_isolation());
         for j in 0..na {
             // Along the actuator's effect: in adapted units for the evidence, in nominal units
             // for the estimate of the command that did not arrive.
@@ -601,7 +616,8 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
     /// Adapts each feature's residual level and scale to what the robot shows while no
     /// hypothesis is at half its threshold and no alarm is raised: conditions the robot runs
     /// under persistently are absorbed, a fault in progress is not.
-    fn adapt(&mut self, p: &Profile<'_>, no: usize, na: usize, nc: usize) {
+    fn adapt(&mut self, p: &Profile<'_>) {
+        let (no, na, nc) = (p.obs, p.actions, p.components);
         let rate = 1.0 - p.adapt();
         if rate >= 1.0 || self.alarm.is_some() {
             return;
@@ -695,7 +711,8 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
         })
     }
 
-    fn status(&mut self, p: &Profile<'_>, _no: usize, na: usize, nc: usize) -> Status {
+    fn status(&mut self, p: &Profile<'_>) -> Status {
+        let (na, nc) = (p.actions, p.components);
         // Alarm: any hypothesis's CUSUM over its threshold, or an exact signature. Ranked by the
         // isolation statistic (ties keep the lower index); only the top two get a mode.
         // (hypothesis, isolation statistic) of the top two.
