@@ -149,7 +149,7 @@ fn side(b: &Blob<'_, '_>, robot: &Robot, episodes: usize, seed: u64) -> Result<S
 fn same_inputs(
     base: &HostPolicy<'_>,
     other: &HostPolicy<'_>,
-    robot: Robot,
+    robot: &Robot,
     (episodes, seed): (usize, u64),
     every: usize,
 ) -> Result<SameInputs, Error> {
@@ -273,7 +273,7 @@ pub fn faults_agreement(base: &FaultsReport, base_name: &str, other: &FaultsRepo
 pub fn compare(
     base: &Blob<'_, '_>,
     other: &Blob<'_, '_>,
-    robot: Robot,
+    robot: &Robot,
     (episodes, seed): (usize, u64),
     every: usize,
     faults: Option<FaultsAgreement>,
@@ -285,8 +285,8 @@ pub fn compare(
     if every == 0 {
         return Err(Error::BadInput("--every must be at least 1".into()));
     }
-    let inputs = same_inputs(b, o, robot.clone(), (episodes, seed), every)?;
-    let (sb, so) = (side(base, &robot, episodes, seed)?, side(other, &robot, episodes, seed)?);
+    let inputs = same_inputs(b, o, robot, (episodes, seed), every)?;
+    let (sb, so) = (side(base, robot, episodes, seed)?, side(other, robot, episodes, seed)?);
     Ok(CompareReport {
         schema: SCHEMA.into(),
         schema_version: SCHEMA_VERSION,

@@ -177,7 +177,7 @@ const EPISODES_PER_THREAD: usize = 16;
 pub fn explain(
     policy: &HostPolicy<'_>,
     name: &str,
-    robot: Robot,
+    robot: &Robot,
     (episodes, seed): (usize, u64),
     rule: Rule,
     threads: usize,

@@ -75,7 +75,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     check_outputs(&inputs, &[("compare.json", out.as_path())], a.force)?;
     let base = Blob { policy: &pb, name: nb, bytes: fb.bytes() };
     let other = Blob { policy: &po, name: no, bytes: fo.bytes() };
-    let report = compare(&base, &other, robot, (a.episodes, a.seed), a.every, faults)?;
+    let report = compare(&base, &other, &robot, (a.episodes, a.seed), a.every, faults)?;
     gnrel_files::commit_all(vec![Staged::holding(&out, report.to_json().as_bytes())?])?;
     print_stdout(&format!("{}report: {}\n", report.text(), out.display()))
 }

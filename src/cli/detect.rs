@@ -31,7 +31,7 @@ pub struct Args {
     #[arg(long, value_name = "SPECS")]
     shifts: Option<String>,
     /// Threads (default: every core). The report is byte-identical whatever the count.
-    #[arg(long)]
+    #[arg(long, value_parser = super::shared::at_least_one)]
     threads: Option<usize>,
     /// Fit a profile here even when the blob has one.
     #[arg(long)]
@@ -105,9 +105,6 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let (json_path, csv_path, png_path) = (out.join("detect.json"), out.join("confusion.csv"), out.join("confusion.png"));
     let outputs = [("detect.json", json_path.as_path()), ("confusion.csv", &csv_path), ("confusion.png", &png_path)];
     check_outputs(&[path.as_path()], &outputs, a.report.force)?;
-    if a.threads == Some(0) {
-        bad_input!("--threads must be at least 1");
-    }
     let shifts: Vec<String> = match a.shifts.as_deref() {
         None => BENIGN_SHIFTS.iter().map(|s| (*s).to_owned()).collect(),
         Some("none") => Vec::new(),

@@ -5,7 +5,7 @@
 //! the unexplained share) and `DIR/importance.png` (entity and joint importance, thesis
 //! read-out beside the severity, ±1 standard deviation over episodes). The analysis is
 //! `gnrel_analysis::explain`.
-use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, epsilon_rule, print_stdout, robot_of};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, epsilon_rule, print_stdout, robot_of};
 use anyhow::Result;
 use gnrel_files::{ReportDir, Staged};
 use gnrel_models::robot::Robot;
@@ -20,16 +20,13 @@ pub struct Args {
     epsilon: Option<f32>,
     /// Threads the episodes run on (default: every core). The report is byte-identical
     /// whatever the count.
-    #[arg(long)]
+    #[arg(long, value_parser = super::shared::at_least_one)]
     threads: Option<usize>,
 }
 
 pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     a.report.runs.validate()?;
     let rule = epsilon_rule(a.epsilon)?;
-    if a.threads == Some(0) {
-        bad_input!("--threads must be at least 1");
-    }
     let threads = gnrel_analysis::par::threads(a.threads);
     let PolicyEpisodes { policy: path, episodes, seed } = &a.report.runs;
     let names = ["explain.json", "heatmap.csv", "heatmap.png", "importance.png"];
@@ -42,7 +39,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let robot = robot_of(&policy, &name, given)?;
     let _dir = ReportDir::open(&a.report.out)?;
     check_outputs(&[path], &flags, a.report.force)?;
-    let report = gnrel_analysis::explain::explain(&policy, &name, robot.clone(), (*episodes, *seed), rule, threads)?;
+    let report = gnrel_analysis::explain::explain(&policy, &name, &robot, (*episodes, *seed), rule, threads)?;
 
     let (heatmap, importance) = (Staged::new(&outs[2])?, Staged::new(&outs[3])?);
     report.draw_heatmap(heatmap.tmp_path())?;

@@ -36,7 +36,7 @@ pub struct Args {
     shift: Option<String>,
     /// Threads the faults are swept on (default: every core). The report is byte-identical
     /// whatever the count.
-    #[arg(long)]
+    #[arg(long, value_parser = super::shared::at_least_one)]
     threads: Option<usize>,
     /// Start every fault at this step of each episode (default 0: from the first step; a sweep
     /// with an onset is refused as a fault table or a calibration, which measure faults from
@@ -114,9 +114,6 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
         Some(s) => analysis::Conditions::shifted(&policy, &robot, s, episodes, seed)?,
         None => analysis::Conditions::nominal(&robot),
     };
-    if a.threads == Some(0) {
-        bad_input!("--threads must be at least 1");
-    }
     let threads = gnrel_analysis::par::threads(a.threads);
     let plan = analysis::Plan { episodes, seed, thesis_only: a.thesis_modes, threads, onset: a.onset };
     let sweep = analysis::run(&policy, &conditions, plan, critic.as_mut(), &bar)?;

@@ -40,6 +40,15 @@ pub fn robot_arg(env: Option<&str>, given: Option<&Robot>) -> Result<Option<Robo
     }
 }
 
+/// `--threads N`: a count of at least 1 (refused by the parser, exit 2, before any work).
+pub fn at_least_one(text: &str) -> std::result::Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// Writes `text` to stdout; a closed pipe (`gnrel graph … | head`) is not an error.
 pub fn print_stdout(text: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();

@@ -141,7 +141,7 @@ impl Default for TrainConfig {
             final_eval_episodes: 10,
             checkpoint_every: 5_000,
             log_every: 1_000,
-            threads: 2,
+            threads: default_threads(),
             fault: None,
             fault_spread: Vec::new(),
             init_from: None,
@@ -331,4 +331,10 @@ pub mod stream {
     pub const TRAIN: u64 = 1;
     /// Evaluation episodes' reset noise.
     pub const EVAL: u64 = 2;
+}
+
+/// Threads of an update unless told: two where the machine has them, else one (the result is
+/// bit-identical either way).
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
 }

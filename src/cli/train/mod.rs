@@ -136,7 +136,7 @@ pub struct Args {
     /// Threads per SAC update: 2 runs the twin critics side by side, 1 keeps the run on one
     /// core (for studies that run a job per core). Results are bit-identical either way.
     /// Default: 2 where the machine has two cores or more, else 1.
-    #[arg(long)]
+    #[arg(long, value_parser = super::shared::at_least_one)]
     threads: Option<usize>,
     /// Train (and evaluate) under a fault, written as `gnrel eval --fault` takes it:
     /// `sensor:NAME[:occluded|stuck|noisy=σ|bias=b]`, `actuator:NAME[:blocked|weak=k|stuck]`.
@@ -224,7 +224,7 @@ fn config(a: &Args, given: Option<&Robot>) -> Result<(TrainConfig, Robot)> {
     cfg.final_eval_episodes = a.final_eval_episodes;
     cfg.checkpoint_every = a.checkpoint_every;
     cfg.log_every = a.log_every;
-    cfg.threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get().min(2)));
+    cfg.threads = a.threads.unwrap_or(cfg.threads);
     cfg.fault = a.fault.clone();
     cfg.init_from = a.init_from.as_deref().map(InitFrom::read).transpose()?;
     let from_blob = cfg.init_from.as_ref().is_some_and(|i| i.kind == InitKind::Blob);
