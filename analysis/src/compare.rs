@@ -153,7 +153,7 @@ fn same_inputs(
     (episodes, seed): (usize, u64),
     every: usize,
 ) -> Result<SameInputs, Error> {
-    let mut env = FaultyEnv::nominal(Env::new(&robot, seed)?);
+    let mut env = FaultyEnv::nominal(Env::new(robot, seed)?);
     let mut recorded: Vec<Vec<f32>> = Vec::new();
     let mut record = OnStep(|_: usize, ctl: &mut HostRuntime<'_>, tr: &gnrel_models::rollout::Transition<'_>| -> Result<(), Error> {
         if tr.t.is_multiple_of(every) {

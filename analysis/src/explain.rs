@@ -192,7 +192,7 @@ pub fn explain(
     // A few episodes per thread at a time, replayed before the next: what is held is a few
     // episodes' steps, whatever `episodes` is.
     for chunk in seeds.chunks(EPISODES_PER_THREAD * threads.max(1)) {
-        for (rec, ep) in crate::par::map(chunk, threads, |&s| record(policy, &robot, seed, s, rule))? {
+        for (rec, ep) in crate::par::map(chunk, threads, |&s| record(policy, robot, seed, s, rule))? {
             for (t, rel) in rec.relevance.chunks_exact((na * nc).max(1)).enumerate() {
                 all.add_values(na, nc, |a, c| rel[a * nc + c]);
                 for i in 0..na {
@@ -214,7 +214,7 @@ pub fn explain(
     let per_action: Vec<f64> = abs_absorbed.iter().zip(&abs_mu).map(|(b, m)| b / m.max(1e-12)).collect();
     let all_share = abs_absorbed.iter().sum::<f64>() / abs_mu.iter().sum::<f64>().max(1e-12);
     let (return_mean, return_std) = mean_std(&returns);
-    let graph = gnrel_models::RobotGraph::for_robot(&robot)?;
+    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
     let assessment = crate::assessment::assess(policy, &graph, &crate::assessment::thesis_faults(&graph), Some(&all))?;
     Ok(ExplainReport {
         schema: SCHEMA.into(),
