@@ -2,7 +2,7 @@
 # The whole test suite on a fresh machine: set-up (first use only), the format check, the
 # workspace's tests (unit, integration with MuJoCo and gymnasium, property and fuzz tests,
 # doc tests), the no_std proof binary (built with no allocator and panic = "abort", then run),
-# the microcontroller check (scripts/firmware.sh: Cortex-M4F firmware and the Cortex-M0
+# the module-circle check of every crate, the microcontroller check (scripts/firmware.sh: Cortex-M4F firmware and the Cortex-M0
 # act-only check in QEMU against the host, with their instruction-count guards), and clippy.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -13,6 +13,8 @@ echo "== cargo fmt --check (style: rustfmt.toml)"
 cargo fmt --all --check
 cargo fmt --check --manifest-path runtime/nostd-proof/Cargo.toml
 cargo fmt --check --manifest-path firmware/Cargo.toml
+echo "== no module circle in any crate (tools/house/module_circles.py)"
+python3 tools/house/module_circles.py
 echo "== cargo build (binaries the CLI tests run)"
 cargo build --workspace --bins --release --quiet
 echo "== cargo test (workspace)"
