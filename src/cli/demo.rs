@@ -3,7 +3,8 @@
 //! episode return, the relevance heatmap (thesis read-out) as a table and as a PNG it names,
 //! the assessment of every lost sensor and blocked actuator (`Policy::assess`: the blob's
 //! measured loss, its interval, level and source, and the drift of this run's relevance from
-//! the table's conditions), and beside it the relevance severity rankings.
+//! the table's conditions), then the relevance shares it is computed beside (a share, never a
+//! second level).
 //!
 //! `--policy FILE.gnrl` runs another blob; `--policy random` a randomly initialised GN, and
 //! every line of its output says so.
@@ -141,7 +142,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     print_heatmap(&policy, &acc)?;
     let assessed = gnrel_analysis::assessment::assess(&policy, &graph, &gnrel_analysis::assessment::thesis_faults(&graph), Some(&acc))?;
     print!("\n{}", assessed.text());
-    print_severity(&policy, &acc, calibration(&file.path, policy.thresholds()).as_ref())?;
+    print_shares(&policy, &acc, calibration(&file.path, policy.thresholds()).as_ref(), label)?;
 
     let readout = acc.readout()?;
     let (comps, acts) = (policy.components(), policy.actions());
@@ -289,43 +290,47 @@ fn print_heatmap(policy: &HostPolicy<'_>, acc: &HostAccumulator) -> Result<()> {
     Ok(())
 }
 
-/// Both relevance severity rankings (the runtime's live read-out beside the assessment), with
-/// what their levels mean.
-fn print_severity(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Option<&Calibration>) -> Result<()> {
+/// The relevance shares — the runtime's live read-out, shown as what it is: each component's and
+/// action's share of the relevance magnitude, not a level (the assessment above is the one
+/// answer to "what does this fault cost") — and how the assessment reads them where its table
+/// has no row.
+fn print_shares(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: Option<&Calibration>, label: &str) -> Result<()> {
     let (comps, acts) = (policy.components(), policy.actions());
     let t = policy.thresholds();
     println!(
-        "\nrelevance severity (beside the assessment; not a measured loss): a component's or action's share of the relevance magnitude (scores sum to 1 per kind; docs/faults.md),\n  listed for lost sensors (occluded) and blocked actuators; a fault in another mode scores the share × the mode's\n  relative size (stuck √2, noisy=σ σ, bias=b 1.25·|b|, weak=k 1 − k)"
+        "\nrelevance shares (the runtime's live read-out, not a level){label}: each component's and action's share of the relevance\n  magnitude, mean |R| per step (each kind sums to 100 %; docs/faults.md)"
     );
-    let bands = "negligible < 10 %, minor 10–30 %, major 30–60 %, critical > 60 % of the return lost";
-    match calibration {
-        Some(c) => println!(
-            "severity levels from this blob's calibrated thresholds (minor ≥ {:.3}, major ≥ {:.3}, critical ≥ {:.3}):\n  a level predicts the band of return the fault costs ({bands});\n  fitted with `gnrel calibrate` on {} measured faults of its sweeps, {} of them in their band there (in sample){}",
-            t[0],
-            t[1],
-            t[2],
-            c.of,
-            c.matching,
-            held_out_text(c)
-        ),
-        None => println!(
-            "severity levels from this blob's thresholds (minor ≥ {}, major ≥ {}, critical ≥ {}), NOT calibrated: a level is only a score range\n  until `gnrel calibrate` fits the thresholds to measured fault sweeps; then it predicts a band ({bands})",
-            t[0], t[1], t[2]
-        ),
-    }
     let rank = |fault: fn(usize) -> Fault, n: usize| -> Result<Vec<(usize, Severity)>> {
         let mut v: Vec<_> = (0..n).map(|i| Ok((i, policy.severity(acc, fault(i))?))).collect::<Result<_>>()?;
         v.sort_by_key(|(_, s)| s.rank);
         Ok(v)
     };
-    println!("\nsensor-fault severity (the component's share of relevance magnitude, mean |R| per step), most severe first:");
     let nw = comps.iter().map(|c| c.len()).chain(acts.iter().map(|a| a.actuator.len())).max().unwrap_or(0).max(14);
+    println!("  sensors (components), largest first:");
     for (c, s) in rank(Fault::Sensor, comps.len())? {
-        println!("  {:>2}. {:<nw$} score {:.3}  {}", s.rank, comps[c], s.score, s.level.name());
+        println!("  {:>2}. {:<nw$} {:>5.1} %", s.rank, comps[c], 100.0 * s.score);
     }
-    println!("\nactuator-fault severity (the action's share of relevance magnitude), most severe first:");
+    println!("  actuators (actions), largest first:");
     for (a, s) in rank(Fault::Actuator, acts.len())? {
-        println!("  {:>2}. {:<nw$} score {:.3}  {}", s.rank, acts[a].actuator, s.score, s.level.name());
+        println!("  {:>2}. {:<nw$} {:>5.1} %", s.rank, acts[a].actuator, 100.0 * s.score);
+    }
+    let bands = "negligible < 10 %, minor 10–30 %, major 30–60 %, critical > 60 % of the return lost";
+    match calibration {
+        Some(c) => println!(
+            "  a fault the table has no row for is assessed from its share (× its mode's relative size) through this blob's\n  calibrated thresholds (minor ≥ {:.1} %, major ≥ {:.1} %, critical ≥ {:.1} %), which predict the band it costs ({bands});\n  fitted with `gnrel calibrate` on {} measured faults of its sweeps, {} of them in their band there (in sample){}",
+            100.0 * t[0],
+            100.0 * t[1],
+            100.0 * t[2],
+            c.of,
+            c.matching,
+            held_out_text(c)
+        ),
+        None => println!(
+            "  a fault the table has no row for is assessed from its share through this blob's thresholds (minor ≥ {:.1} %, major ≥ {:.1} %,\n  critical ≥ {:.1} %), NOT calibrated: a score range until `gnrel calibrate` fits them to measured fault sweeps ({bands})",
+            100.0 * t[0],
+            100.0 * t[1],
+            100.0 * t[2]
+        ),
     }
     Ok(())
 }

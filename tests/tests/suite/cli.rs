@@ -196,9 +196,13 @@ fn demo_runs_the_shipped_policy_and_names_its_heatmap() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("half_cheetah.gnrl") && !out.contains("RANDOMLY"), "{out}");
     assert!(out.contains("episode: 200 steps, return"), "{out}");
-    assert!(out.contains("relevance heatmap") && out.contains("fault severity"), "{out}");
-    // The shipped blob's levels are calibrated (gnrel calibrate, docs/faults.md).
-    assert!(out.contains("severity levels from this blob's calibrated thresholds") && out.contains("measured faults"), "{out}");
+    assert!(out.contains("relevance heatmap") && out.contains("relevance shares (the runtime's live read-out, not a level)"), "{out}");
+    // One level per fault: the assessment's; the shares print none of their own.
+    let shares = &out[out.find("relevance shares").expect("shares")..];
+    let listed = &shares[..shares.find("a fault the table has no row for").expect("the fallback's note")];
+    assert!(["negligible", "minor", "major", "critical"].iter().all(|l| !listed.contains(l)), "{listed}");
+    // The shipped blob's fallback thresholds are calibrated (gnrel calibrate, docs/faults.md).
+    assert!(out.contains("this blob's\n  calibrated thresholds") && out.contains("measured faults"), "{out}");
     assert!(out.contains(&format!("heatmap PNG: {}", png.display())), "{out}");
     let bytes = std::fs::read(&png).expect("png written");
     assert_eq!(&bytes[1..4], b"PNG");
