@@ -366,6 +366,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
 
     /// Sensor groups: the energy of their features, their exact signatures, and each feature's
     /// mode statistics since its group's onset.
+    #[inline(always)]
     fn update_sensors(&mut self, p: &Profile<'_>, obs: &[f32], t: u32, scale: &[f32; O]) {
         let (no, nc) = (p.obs, p.components);
         let (kappa, cap) = (p.kappa(), p.cap());
@@ -439,6 +440,7 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
 
     /// Actuators: the residual along each one's effect, and since its onset the commands that
     /// arrived against those issued.
+    #[inline(always)]
     fn update_actuators(&mut self, p: &Profile<'_>, t: u32, scale: &[f32; O]) {
         let (no, na) = (p.obs, p.actions);
         let (kappa, cap) = (p.kappa(), p.cap());

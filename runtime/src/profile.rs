@@ -89,6 +89,7 @@ impl<'a> Profile<'a> {
         Ok(p)
     }
     /// The section's bytes (what the writer copies into a rewritten blob).
+    #[inline]
     pub fn bytes(&self) -> &'a [u8] {
         self.bytes
     }
@@ -98,73 +99,91 @@ impl<'a> Profile<'a> {
         (i < self.obs).then(|| self.obs_component.get(i))
     }
     /// Observation features.
+    #[inline]
     pub fn obs(&self) -> usize {
         self.obs
     }
     /// Penalty per dimension of a hypothesis.
+    #[inline]
     pub fn kappa(&self) -> f32 {
         f32_le(self.bytes, 8)
     }
     /// Penalty per dimension of the isolation statistics.
+    #[inline]
     pub fn kappa_isolation(&self) -> f32 {
         f32_le(self.bytes, 40)
     }
     /// Cap of one feature's squared normalised residual per step.
+    #[inline]
     pub fn cap(&self) -> f32 {
         f32_le(self.bytes, 12)
     }
     /// Steps an exact signature must last.
+    #[inline]
     pub fn confirm(&self) -> u16 {
         u16_le(self.bytes, 16)
     }
     /// Nominal episodes behind the profile.
+    #[inline]
     pub fn episodes(&self) -> u16 {
         u16_le(self.bytes, 18)
     }
     /// Their first seed.
+    #[inline]
     pub fn seed(&self) -> u32 {
         u32_le(self.bytes, 20)
     }
     /// Sign consistency at or above which a sensor fault is called biased.
+    #[inline]
     pub fn bias_ratio(&self) -> f32 {
         f32_le(self.bytes, 24)
     }
     /// Below this share of the excess energy explained by the suspect, "conditions changed"
     /// (0: never).
+    #[inline]
     pub fn changed_share(&self) -> f32 {
         f32_le(self.bytes, 28)
     }
     /// Decay per step of the isolation statistics.
+    #[inline]
     pub fn memory(&self) -> f32 {
         f32_le(self.bytes, 32)
     }
     /// Decay per step of the residuals' adapted level and scale (0: no adaptation).
+    #[inline]
     pub fn adapt(&self) -> f32 {
         f32_le(self.bytes, 36)
     }
+    #[inline]
     fn feature(&self, i: usize, k: usize) -> u32 {
         u32_le(self.bytes, HEAD_BYTES + FEATURE_BYTES * i + 4 * k)
     }
     /// Feature `i`'s nominal level (mean).
+    #[inline]
     pub fn level(&self, i: usize) -> f32 {
         f32::from_bits(self.feature(i, 0))
     }
     /// Feature `i`'s nominal spread (standard deviation): the unit of noisy and biased sensors.
+    #[inline]
     pub fn spread(&self, i: usize) -> f32 {
         f32::from_bits(self.feature(i, 1))
     }
     /// Feature `i`'s nominal one-step residual scale.
+    #[inline]
     pub fn sigma(&self, i: usize) -> f32 {
         f32::from_bits(self.feature(i, 2))
     }
     /// Feature `i`'s flags ([`FLAG_MAY_ZERO`], [`FLAG_MAY_REPEAT`]).
+    #[inline]
     pub fn flags(&self, i: usize) -> u32 {
         self.feature(i, 3)
     }
+    #[inline]
     fn threshold_at(&self, h: usize) -> f32 {
         f32_le(self.bytes, HEAD_BYTES + FEATURE_BYTES * self.obs + 4 * h)
     }
     /// The alarm threshold of `fault`'s hypothesis (0 for an index out of range).
+    #[inline]
     pub fn threshold(&self, fault: Fault) -> f32 {
         match fault {
             Fault::Sensor(c) if c < self.components => self.threshold_at(c),

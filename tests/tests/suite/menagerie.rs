@@ -154,7 +154,7 @@ fn run(args: &[&str]) -> (i32, String, String) {
 /// export, explain, faults (a servo's sweep: limp, locked, weak, stuck), detect, calibrate
 /// (table and detector) and demo with a locked joint, on the file with its episodes cut to
 /// `steps` (so that the sweeps take seconds).
-fn every_command(file: &str, steps: usize, actuator: &str, name: &str) {
+fn every_command(file: &str, steps: usize, actuator: &str, modes: &[&str], name: &str) {
     let dir = std::env::temp_dir().join(format!("gnrel-menagerie-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("tmp");
@@ -174,7 +174,7 @@ fn every_command(file: &str, steps: usize, actuator: &str, name: &str) {
         out
     };
     let out = ok(&["--robot", file, "graph"]);
-    assert!(out.contains("position servo") || out.contains("general actuator"), "{out}");
+    assert!(["position servo", "general actuator", "motor"].iter().any(|k| out.contains(k)), "{out}");
     assert_eq!(ok(&["--robot", file, "trace", "--policy", "random", "--steps", "30"]).lines().count(), 30);
     let run_dir = p("run");
     ok(&[
@@ -212,8 +212,8 @@ fn every_command(file: &str, steps: usize, actuator: &str, name: &str) {
     let faults = ok(&["--robot", file, "faults", "--policy", &blob, "--episodes", "1", "--out", &p("faults")]);
     assert!(faults.contains("faults ×"), "{faults}");
     let report = std::fs::read_to_string(dir.join("faults/faults.json")).expect("faults.json");
-    for mode in ["\"limp\"", "\"locked\""] {
-        assert!(report.contains(mode), "{name}: the sweep has no {mode} fault");
+    for mode in modes {
+        assert!(report.contains(&format!("\"actuator:{actuator}:{mode}\"")), "{name}: the sweep has no {actuator}:{mode} fault");
     }
     ok(&["--robot", file, "detect", "--policy", &blob, "--episodes", "1", "--shifts", "none", "--out", &p("detect")]);
     let tabled = p("tabled.gnrl");
@@ -237,12 +237,20 @@ fn every_command(file: &str, steps: usize, actuator: &str, name: &str) {
 
 #[test]
 fn go1_runs_every_command() {
-    every_command(GO1_HOME, 60, "FR_calf", "go1");
+    every_command(GO1_HOME, 60, "FR_calf", &["limp", "locked"], "go1");
+}
+
+/// Unitree H1: 19 torque motors on a free pelvis, from its home keyframe (a motor is swept
+/// blocked — written bare, `actuator:NAME` — weak and stuck: docs/faults.md, "Actuator kinds";
+/// the demo locks its knee).
+#[test]
+fn h1_runs_every_command() {
+    every_command("examples/robots/menagerie/h1.toml", 40, "left_knee", &["weak=0.5", "stuck"], "h1");
 }
 
 #[test]
 fn panda_runs_every_command() {
-    every_command("examples/robots/menagerie/panda.toml", 40, "actuator4", "panda");
+    every_command("examples/robots/menagerie/panda.toml", 40, "actuator4", &["limp", "locked"], "panda");
 }
 
 /// An actuator held at a fixed control is no action element: the Panda with its gripper held
