@@ -135,7 +135,9 @@ struct TaskTable {
 #[serde(deny_unknown_fields)]
 struct ReachTable {
     point: String,
+    #[serde(deserialize_with = "exactly")]
     goal_low: [f64; 3],
+    #[serde(deserialize_with = "exactly")]
     goal_high: [f64; 3],
     success_radius: f64,
 }
@@ -158,6 +160,7 @@ struct CtrlTable {
 #[serde(deny_unknown_fields)]
 struct ContactTable {
     weight: f64,
+    #[serde(deserialize_with = "exactly")]
     clip: [f64; 2],
 }
 
@@ -178,7 +181,9 @@ struct HealthyTable {
 #[serde(deny_unknown_fields)]
 struct RangeTable {
     of: String,
+    #[serde(default, deserialize_with = "exactly_some")]
     open: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "exactly_some")]
     closed: Option<[f64; 2]>,
 }
 
@@ -206,7 +211,20 @@ struct ObsTable {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct CfrcTable {
+    #[serde(default, deserialize_with = "exactly_some")]
     clip: Option<[f64; 2]>,
+}
+
+/// An array of exactly `N` numbers (serde's fixed arrays ignore what follows the `N`-th).
+fn exactly<'de, D: serde::Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let v: Vec<f64> = Vec::deserialize(d)?;
+    let n = v.len();
+    v.try_into().map_err(|_| serde::de::Error::invalid_length(n, &format!("an array of {N} numbers").as_str()))
+}
+
+/// [`exactly`], of a key that may be left out.
+fn exactly_some<'de, D: serde::Deserializer<'de>, const N: usize>(d: D) -> Result<Option<[f64; N]>, D::Error> {
+    exactly(d).map(Some)
 }
 
 /// Parses a robot file's text into the robot's facts (no MJCF is read: [`check_model`] does

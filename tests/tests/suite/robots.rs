@@ -182,6 +182,13 @@ fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
             "not an interval",
         ),
         (
+            "long-array",
+            Box::new(|t| t.replace("open = [-1.0, 1.0]", "open = [-1.0, 1.0, 5.0]")),
+            None,
+            "task.healthy.ranges[1].open",
+            "invalid length 3, expected an array of 2 numbers",
+        ),
+        (
             "qpos-out-of-range",
             Box::new(|t| t.replace("{ of = \"qpos[2]\"", "{ of = \"qpos[40]\"")),
             None,
