@@ -113,6 +113,8 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     for s in &shifts {
         gnrel_models::shift::Shift::parse(s)?;
     }
+    // Every flag is checked before the report directory exists.
+    let fit_plan = a.fit.plan()?;
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
@@ -122,7 +124,6 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     check_outputs(&[path.as_path()], &outputs, a.report.force)?;
 
     let conditions = Conditions::nominal(&robot);
-    let fit_plan = a.fit.plan()?;
     let (profiled_bytes, source) = match policy.detector() {
         Some(_) if !a.refit => (file.bytes().to_vec(), "blob"),
         _ => {

@@ -135,6 +135,8 @@ fn bad_inputs_exit_2_before_any_work() {
         (vec!["--episodes", "1", "--shifts", "mass=0"], "shift"),
         (vec!["--episodes", "1", "--threads", "0"], "--threads"),
         (vec!["--episodes", "1", "--kappa=-1"], "--kappa"),
+        (vec!["--episodes", "1", "--kappa", "nan"], "--kappa"),
+        (vec!["--episodes", "1", "--refit", "--cap", "0"], "--cap"),
     ];
     for (k, (args, says)) in cases.into_iter().enumerate() {
         let out = dir.join(format!("o{k}"));
@@ -143,7 +145,7 @@ fn bad_inputs_exit_2_before_any_work() {
         let o = run(&a);
         assert_eq!(o.status.code(), Some(2), "{a:?}: {}", text(&o).1);
         assert!(text(&o).1.contains(says), "{a:?}: {}", text(&o).1);
-        assert!(!out.join("detect.json").exists());
+        assert!(!out.exists(), "{a:?}: refused flags leave no report directory behind");
     }
     let o = run(&["detect", "--policy", s(&not_blob), "--episodes", "1", "--out", s(&dir.join("n"))]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
