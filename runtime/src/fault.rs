@@ -6,7 +6,7 @@ use crate::error::RunError;
 
 /// A component fault, by index: the one fault type of gnrel (the host's fault injection in
 /// `gnrel_models::fault` applies the same values). A robot that reports faults by name
-/// resolves them with [`Policy::sensor_fault`] and [`Policy::actuator_fault`].
+/// resolves them with [`crate::Policy::sensor_fault`] and [`crate::Policy::actuator_fault`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Fault {
     /// Component `.0`'s sensors are lost.

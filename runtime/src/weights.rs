@@ -1,6 +1,6 @@
 //! A layer's parameters as the blob stores them — f32, f16 or int8 cells with their column
 //! scales — borrowed, and read as the values the network computes with ([`Layer::weight`],
-//! [`Bias::get`]). The kernels (`crate::kernel`) run on these views.
+//! `Bias::get`). The kernels (`crate::kernel`) run on these views.
 use crate::blob::f32_element;
 use crate::quant::WeightType;
 

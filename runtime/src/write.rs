@@ -56,7 +56,7 @@ pub struct BlobSpec<'s> {
     /// The fault table section ([`crate::table::encode`]); empty for none (then the blob is
     /// written in format version 1).
     pub fault_table: &'s [u8],
-    /// The detector section ([`crate::detect::encode`]); empty for none (then the blob is
+    /// The detector section ([`crate::profile::encode`]); empty for none (then the blob is
     /// written in format version 1 or 2).
     pub detector: &'s [u8],
     /// SHA-256 of the robot file of a robot from a user's file (32 bytes); empty for the
