@@ -130,7 +130,9 @@ fn re_encode(a: &Args, given: Option<&Robot>) -> Result<()> {
     let mp = manifest_path(&a.out);
     let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
     outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
-    check_file_outputs(&[&a.checkpoint], &outputs, a.force)?;
+    // The input blob's manifest belongs to the input: never an output.
+    let input_manifest = manifest_path(&a.checkpoint);
+    check_file_outputs(&[&a.checkpoint, &input_manifest], &outputs, a.force)?;
     if a.best {
         bad_input!("--best chooses an actor of a checkpoint; {} is a blob", a.checkpoint.display());
     }

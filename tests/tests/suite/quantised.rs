@@ -96,6 +96,18 @@ fn export_refuses_what_it_cannot_re_encode() {
         assert!(err.contains(why), "{args:?}: {err}");
         assert!(!out.exists(), "a refused export wrote {}", out.display());
     }
+    // The input blob's manifest is the input's: never an output, even with --force.
+    let copy = tmp("input.gnrl");
+    std::fs::copy(&source, &copy).expect("copy");
+    let input_manifest = copy.with_extension("manifest.json");
+    std::fs::copy(root().join("policies/half_cheetah.manifest.json"), &input_manifest).expect("copy manifest");
+    let before = std::fs::read(&input_manifest).expect("manifest");
+    let args = ["export", s(&copy), "--weights", "f16", "--out", s(&out), "--json", s(&input_manifest), "--force"];
+    let (code, _, err) = run(&[], &args);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is also an input"), "{err}");
+    assert_eq!(std::fs::read(&input_manifest).expect("manifest"), before, "the input's manifest was replaced");
+    assert!(!out.exists());
     // A corrupt blob is refused before any work, naming it.
     let bad = tmp("corrupt.gnrl");
     let mut b = std::fs::read(&source).expect("source");
