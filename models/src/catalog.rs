@@ -104,7 +104,6 @@ impl Robot {
     pub fn resolve(env: &str, given: Option<&Robot>) -> Result<Self, Error> {
         let Some((file, digest)) = env.rsplit_once("@sha256:") else { return Robot::named(env, given) };
         let robot = match given {
-            Some(r) if r.file_sha256().is_some_and(|d| hex(&d) == digest) => return Ok(r.clone()),
             Some(r) => r.clone(),
             None => Robot::load(Path::new(file))?,
         };
