@@ -5,7 +5,8 @@
 use crate::Result;
 use crate::faults::Kind;
 use gnrel_models::RobotGraph;
-use gnrel_models::fault::{self, Fault, Injection};
+use gnrel_models::fault::{Fault, Injection};
+use gnrel_models::written::FaultName;
 use gnrel_runtime::host::{HostAccumulator, HostPolicy};
 use gnrel_runtime::{Assessment, Level, Source};
 use serde::{Deserialize, Serialize};
@@ -14,7 +15,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AssessedFault {
     /// `sensor:NAME[:MODE]` / `actuator:NAME[:MODE]`.
-    pub fault: String,
+    pub fault: FaultName,
     /// Sensor or actuator.
     pub kind: Kind,
     /// The component or actuator.
@@ -76,7 +77,7 @@ pub struct AssessmentRecord {
     /// Faults the table lacks, asked without the run's relevance (that the relevance fallback
     /// needs): `eval --fault` of an unmeasured fault.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub unassessed: Vec<String>,
+    pub unassessed: Vec<FaultName>,
 }
 
 fn record(inj: Injection, graph: &RobotGraph, a: &Assessment) -> AssessedFault {
@@ -85,7 +86,7 @@ fn record(inj: Injection, graph: &RobotGraph, a: &Assessment) -> AssessedFault {
         Fault::Actuator(i) => graph.actions[i].actuator.clone(),
     };
     AssessedFault {
-        fault: fault::describe(inj, graph),
+        fault: FaultName::of(inj, graph),
         kind: Kind::of(inj.fault),
         target,
         loss: f64::from(a.loss),
@@ -113,7 +114,7 @@ pub fn assess(
     for &inj in injections {
         let a = match policy.assess(inj.fault, inj.mode, live) {
             Err(gnrel_runtime::RunError::EmptyAccumulator) if live.is_none() => {
-                unassessed.push(fault::describe(inj, graph));
+                unassessed.push(FaultName::of(inj, graph));
                 continue;
             }
             other => other?,
@@ -166,7 +167,7 @@ impl AssessmentRecord {
             None if self.table.is_some() => s += "drift: not measured (needs the run's relevance)\n",
             None => {}
         }
-        let w = self.faults.iter().map(|f| f.fault.len()).max().unwrap_or(0);
+        let w = self.faults.iter().map(|f| f.fault.to_string().chars().count()).max().unwrap_or(0);
         for kind in Kind::ALL {
             let of: Vec<&AssessedFault> = self.faults.iter().filter(|f| f.kind == kind).collect();
             if of.is_empty() {
@@ -193,7 +194,7 @@ impl AssessmentRecord {
         if !self.unassessed.is_empty() {
             s += &format!(
                 "  not in the blob's table (its relevance fallback needs the robot's nominal run: `gnrel demo`, `gnrel explain`): {}\n",
-                self.unassessed.join(", ")
+                self.unassessed.iter().map(FaultName::to_string).collect::<Vec<_>>().join(", ")
             );
         }
         s

@@ -38,7 +38,7 @@ pub struct Side {
     /// SHA-256 of its bytes.
     pub sha256: String,
     /// Its weight type (`f32`, `f16`, `int8`).
-    pub weights: String,
+    pub weights: gnrel_runtime::WeightType,
     /// Bytes of the blob.
     pub bytes: usize,
     /// Its closed-loop episodes on the runtime.
@@ -137,7 +137,7 @@ fn side(b: &Blob<'_, '_>, robot: &Robot, episodes: usize, seed: u64) -> Result<S
     Ok(Side {
         policy: b.name.clone(),
         sha256: gnrel_exporter::manifest::sha256_hex(b.bytes),
-        weights: b.policy.weight_type().name().into(),
+        weights: b.policy.weight_type(),
         bytes: b.bytes.len(),
         return_mean: mean(&returns),
         returns,
@@ -318,10 +318,10 @@ impl CompareReport {
              closed loop over {} episodes from seed {}: {:.1}{} against {:.1}{} ({:+.2} %)\n",
             self.env,
             self.other.policy,
-            self.other.weights,
+            self.other.weights.name(),
             self.other.bytes,
             self.base.policy,
-            self.base.weights,
+            self.base.weights.name(),
             self.base.bytes,
             i.steps,
             self.base.policy,

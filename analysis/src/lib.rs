@@ -14,6 +14,8 @@
 //!   blob's thresholds to sweeps ([`levels::fit_thresholds`]).
 //! * [`compare`]: two blobs of one robot side by side — actions and relevance on the same
 //!   inputs, closed-loop returns, and their sweeps' fault levels (`compare.json`).
+//! * [`trace`]: the typed lines of `gnrel trace`, with the runtime's and the reference model's
+//!   view of each step.
 //! * [`calibration`]: `gnrel calibrate`'s fit of a blob's thresholds to sweeps, as its manifest
 //!   records it.
 //! * [`study`]: a Ray study's plan (`study.json`) and its report (`report.json`).
@@ -41,6 +43,7 @@ pub mod stats;
 pub mod study;
 pub mod sweep_study;
 pub mod table;
+pub mod trace;
 
 pub use error::{Error, Result};
 pub use ordered::Ordered;

@@ -497,7 +497,8 @@ pub fn severity(path: &Path, report: &FaultsReport, plan: &StudyPlan, conditions
     };
     let mut rows = Vec::new();
     for c in conditions.iter().filter(|c| c.kind() != "nominal") {
-        let Some(e) = report.faults.iter().find(|e| e.fault == c.name) else { continue };
+        // The condition as the study file names it, the fault as the sweep wrote it.
+        let Some(e) = report.faults.iter().find(|e| e.fault.to_string() == c.name) else { continue };
         let adapted = (nominal - mean(&c.finals())) / nominal.abs().max(1e-9);
         rows.push(SeverityRow {
             condition: c.name.clone(),

@@ -174,7 +174,7 @@ pub struct ShiftSummary {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FaultAcross {
     /// `sensor:NAME:MODE` / `actuator:NAME:MODE`.
-    pub fault: String,
+    pub fault: gnrel_models::written::FaultName,
     /// `none` or the shift.
     pub shift: String,
     /// Sweeps that measured it.
@@ -332,6 +332,21 @@ fn interval(v: &[f64]) -> (f64, [f64; 2]) {
 }
 
 impl SweepStudyReport {
+    /// Its figures per shift as text under `title` (what `gnrel study-report` prints).
+    pub fn text(&self, title: &str) -> String {
+        let w = self.shifts.iter().map(|x| x.shift.chars().count()).max().unwrap_or(0).max(12);
+        let mut text =
+            format!("{title}\n{:<w$} {:>6} {:>14} {:>22} {:>10}\n", "shift", "sweeps", "nominal", "pooled ρ (95 % CI)", "levels");
+        for x in &self.shifts {
+            let rho = match (x.pooled_spearman, x.pooled_spearman_ci95) {
+                (Some(m), Some([lo, hi])) => format!("{m:+.2} [{lo:+.2}, {hi:+.2}]"),
+                _ => "–".into(),
+            };
+            text += &format!("{:<w$} {:>6} {:>14.1} {rho:>22} {:>9.0} %\n", x.shift, x.sweeps, x.nominal_return, 100.0 * x.level_agreement);
+        }
+        text
+    }
+
     /// The report of `plan`'s sweeps (`reports`, in the plan's order, from [`SweepPlan::load`]).
     pub fn build(plan: &SweepPlan, reports: &[FaultsReport], timing: Timing) -> Self {
         let sweeps: Vec<SweepRow> = plan
@@ -378,7 +393,7 @@ impl SweepStudyReport {
         // Faults in the order of the first sweep that measured them, per shift.
         let mut faults: Vec<FaultAcross> = Vec::new();
         for shift in &plan.study.shifts {
-            let mut order: Vec<String> = Vec::new();
+            let mut order: Vec<gnrel_models::written::FaultName> = Vec::new();
             for (_, r) in plan.jobs.iter().zip(reports).filter(|(j, _)| &j.shift == shift) {
                 for f in &r.faults {
                     if !order.contains(&f.fault) {

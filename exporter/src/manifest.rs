@@ -2,13 +2,15 @@
 //! came from) and the open JSON dump of topology and weights ([`PolicyJson`], schema:
 //! `docs/policy-json.md`).
 use crate::PolicyWeights;
+use gnrel_reference::Engine;
 use gnrel_runtime::blob::LAYER_NAMES;
+use gnrel_runtime::{Aggregation, Family, Kind, WeightType};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 
 /// Version of the JSON dump's schema.
-pub const JSON_SCHEMA_VERSION: u32 = 3;
+pub const JSON_SCHEMA_VERSION: u32 = 4;
 /// The largest manifest read.
 pub const MAX_MANIFEST_BYTES: u64 = 16 << 20;
 
@@ -22,7 +24,8 @@ pub struct Manifest {
     /// The robot's gymnasium id.
     pub environment: String,
     /// `sum`, `mean` or `max`.
-    pub aggregation: String,
+    #[serde(with = "aggregation_name")]
+    pub aggregation: Aggregation,
     /// Hidden width.
     pub width: usize,
     /// The graph and its maps.
@@ -41,18 +44,26 @@ pub struct Manifest {
     pub sha256: String,
     /// What the weight matrices are stored as: `f32` (absent from the manifests of f32 blobs,
     /// as before format 5), `f16` or `int8` (per-output-column scales; `gnrel_runtime::quant`).
-    #[serde(default = "f32_name", skip_serializing_if = "is_f32_name")]
-    pub weights: String,
+    #[serde(default, skip_serializing_if = "is_f32")]
+    pub weights: WeightType,
     /// Where the weights came from.
     pub provenance: Provenance,
 }
 
-fn f32_name() -> String {
-    "f32".into()
+fn is_f32(w: &WeightType) -> bool {
+    *w == WeightType::F32
 }
 
-fn is_f32_name(s: &str) -> bool {
-    s == "f32"
+/// An aggregation by its lower-case name (`sum`), as the manifest and the dump write it.
+mod aggregation_name {
+    use gnrel_runtime::Aggregation;
+    pub(super) fn serialize<S: serde::Serializer>(a: &Aggregation, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(a.name())
+    }
+    pub(super) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Aggregation, D::Error> {
+        let text: String = serde::Deserialize::deserialize(d)?;
+        Aggregation::from_name(&text).ok_or_else(|| serde::de::Error::custom(format!("no aggregation {text:?} (sum, mean, max)")))
+    }
 }
 
 /// `graph`: the topology and maps, as in the JSON dump.
@@ -205,9 +216,9 @@ pub struct Quantised {
     /// Its SHA-256.
     pub from_sha256: String,
     /// Its weight type.
-    pub from_weights: String,
+    pub from_weights: WeightType,
     /// This blob's weight type.
-    pub weights: String,
+    pub weights: WeightType,
     /// How: `f16` round to nearest even; `int8` symmetric per output column.
     pub method: String,
     /// The source's evaluation on the runtime (same seeds), when its manifest had one.
@@ -255,7 +266,7 @@ pub struct TableSource {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Exported {
     /// `latest` or `best periodic evaluation`.
-    pub actor: String,
+    pub actor: Actor,
     /// Its step.
     pub step: u64,
     /// The periodic evaluation that made it the best.
@@ -263,11 +274,22 @@ pub struct Exported {
     pub eval_return_mean: Option<f64>,
 }
 
+/// Which of a checkpoint's actors a blob holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Actor {
+    /// The actor at the checkpoint's last step.
+    #[serde(rename = "latest")]
+    Latest,
+    /// The actor of the best periodic evaluation.
+    #[serde(rename = "best periodic evaluation")]
+    BestPeriodic,
+}
+
 /// A deterministic evaluation of the written blob.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BlobEvaluation {
     /// `runtime` or `host`.
-    pub engine: String,
+    pub engine: Engine,
     /// Episodes.
     pub episodes: usize,
     /// First seed (episode k: seed + k).
@@ -389,7 +411,7 @@ impl Manifest {
             format: "gnrl".into(),
             format_version: u16::from_le_bytes([blob.get(4).copied().unwrap_or(0), blob.get(5).copied().unwrap_or(0)]),
             environment: p.topology.robot.clone(),
-            aggregation: p.aggregation.name().into(),
+            aggregation: p.aggregation,
             width: p.width,
             graph: Graph::of(p),
             layers: LAYER_NAMES
@@ -402,7 +424,7 @@ impl Manifest {
             bytes_over_4x_parameters: blob.len() as i64 - 4 * params as i64,
             crc32: crc.map(|c| format!("{c:08x}")),
             sha256: sha256_hex(blob),
-            weights: p.weights.name().into(),
+            weights: p.weights,
             provenance,
         }
     }
@@ -434,7 +456,8 @@ pub struct PolicyJson {
     /// The robot's gymnasium id.
     pub environment: String,
     /// `sum`, `mean` or `max`.
-    pub aggregation: String,
+    #[serde(with = "aggregation_name")]
+    pub aggregation: Aggregation,
     /// Hidden width.
     pub width: usize,
     /// The graph and its maps.
@@ -449,8 +472,8 @@ pub struct PolicyJson {
     pub log_std: String,
     /// What the blob stores the weights as (`f32` is not written: the dumps of f32 blobs are
     /// as before format 5); `layers` holds the values the network computes with either way.
-    #[serde(default = "f32_name", skip_serializing_if = "is_f32_name")]
-    pub weights: String,
+    #[serde(default, skip_serializing_if = "is_f32")]
+    pub weights: WeightType,
     /// Every layer.
     pub layers: Vec<LayerJson>,
     /// (version 2) The blob's measured fault table, when it carries one.
@@ -470,22 +493,9 @@ pub struct DetectorJson {
     pub episodes: u16,
     /// See `episodes`.
     pub seed: u32,
-    /// Penalty per dimension κ.
-    pub kappa: f64,
-    /// Penalty per dimension of the isolation statistics κᵢ.
-    pub kappa_isolation: f64,
-    /// Cap of a feature's squared normalised residual per step.
-    pub cap: f64,
-    /// Steps an exact signature lasts before it alarms.
-    pub confirm: u16,
-    /// Sign consistency of a biased sensor.
-    pub bias_ratio: f64,
-    /// Share of the excess energy below which conditions changed (0: never).
-    pub changed_share: f64,
-    /// Decay per step of the isolation statistics.
-    pub memory: f64,
-    /// Decay per step of the residuals' adapted level and scale (0: none).
-    pub adapt: f64,
+    /// Its parameters: κ, κᵢ, cap, confirm, bias ratio, changed share, memory, adaptation.
+    #[serde(flatten)]
+    pub params: gnrel_runtime::DetectorParams,
     /// Per feature: nominal level, spread, residual scale σ, flags.
     pub features: Vec<DetectorFeature>,
     /// Alarm thresholds: one per component (sensor), then one per action (actuator).
@@ -531,14 +541,7 @@ impl DetectorJson {
             detector_version: bytes[0],
             episodes: p.episodes(),
             seed: p.seed(),
-            kappa: f64::from(p.kappa()),
-            kappa_isolation: f64::from(p.kappa_isolation()),
-            cap: f64::from(p.cap()),
-            confirm: p.confirm(),
-            bias_ratio: f64::from(p.bias_ratio()),
-            changed_share: f64::from(p.changed_share()),
-            memory: f64::from(p.memory()),
-            adapt: f64::from(p.adapt()),
+            params: p.params(),
             features,
             thresholds: faults.map(|f| f64::from(p.threshold(f))).collect(),
             model: (0..obs + actions + 1).map(|k| (0..obs).map(|i| f64::from(p.weight(k, i))).collect()).collect(),
@@ -575,13 +578,16 @@ pub struct FaultTableJson {
 
 /// One measured fault of `fault_table.records`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RecordText")]
 pub struct FaultTableRecord {
     /// `sensor` or `actuator`.
-    pub kind: String,
+    pub kind: Kind,
     /// Component (sensor) or action (actuator) index.
     pub index: usize,
-    /// `zero`, `stuck`, `noisy`, `biased` or `weak`.
-    pub mode: String,
+    /// The mode's family: `occluded`, `blocked`, `stuck`, `noisy`, `bias`, `weak`, `locked` or
+    /// `limp` (dumps of schema 3 wrote the runtime's variant names, `zero` and `biased`: read
+    /// as occluded or blocked, and bias).
+    pub mode: Family,
     /// σ, b or k (0 for zero and stuck).
     pub strength: f64,
     /// Loss (0 nominal, 1 random policy).
@@ -595,32 +601,49 @@ pub struct FaultTableRecord {
     pub success_lost: Option<f64>,
 }
 
+/// A record as read, before its mode is checked against its kind.
+#[derive(Deserialize)]
+struct RecordText {
+    kind: Kind,
+    index: usize,
+    mode: String,
+    strength: f64,
+    loss: f64,
+    interval: [f64; 2],
+    episodes: u16,
+    #[serde(default)]
+    success_lost: Option<f64>,
+}
+
+impl TryFrom<RecordText> for FaultTableRecord {
+    type Error = String;
+    fn try_from(r: RecordText) -> Result<Self, String> {
+        let mode = match (r.kind, r.mode.as_str()) {
+            (Kind::Sensor, "zero") => Family::Occluded,
+            (Kind::Actuator, "zero") => Family::Blocked,
+            (_, "biased") => Family::Bias,
+            (_, m) => Family::parse(m).ok_or_else(|| format!("no mode {m:?}"))?,
+        };
+        if !mode.fits(r.kind) {
+            return Err(format!("a {} has no mode {mode}", r.kind));
+        }
+        let RecordText { kind, index, strength, loss, interval, episodes, success_lost, .. } = r;
+        Ok(FaultTableRecord { kind, index, mode, strength, loss, interval, episodes, success_lost })
+    }
+}
+
 impl FaultTableJson {
     /// The open form of a table section (`None` when it does not parse for these dimensions).
     pub fn of(bytes: &[u8], components: usize, actions: usize) -> Option<Self> {
-        use gnrel_runtime::{Fault, Mode};
         let t = gnrel_runtime::FaultTable::parse(bytes, components, actions).ok()?;
         let records = t
             .records()
             .map(|r| {
-                let (kind, index) = match r.fault {
-                    Fault::Sensor(i) => ("sensor", i),
-                    Fault::Actuator(i) => ("actuator", i),
-                };
-                let mode = match r.mode {
-                    Mode::Zero => "zero",
-                    Mode::Stuck => "stuck",
-                    Mode::Noisy(_) => "noisy",
-                    Mode::Biased(_) => "biased",
-                    Mode::Weak(_) => "weak",
-                    Mode::Locked => "locked",
-                    Mode::Limp => "limp",
-                };
                 let strength = r.mode.strength().unwrap_or(0.0);
                 FaultTableRecord {
-                    kind: kind.into(),
-                    index,
-                    mode: mode.into(),
+                    kind: r.fault.kind(),
+                    index: r.fault.index(),
+                    mode: r.mode.family(r.fault),
                     strength,
                     loss: f64::from(r.loss),
                     interval: r.interval.map(f64::from),
@@ -686,9 +709,9 @@ impl PolicyJson {
                 !p.topology.robot_file.is_empty(),
                 p.weights != gnrel_runtime::WeightType::F32,
             ),
-            weights: p.weights.name().into(),
+            weights: p.weights,
             environment: p.topology.robot.clone(),
-            aggregation: p.aggregation.name().into(),
+            aggregation: p.aggregation,
             width: p.width,
             graph: Graph::of(p),
             thresholds: p.topology.thresholds.map(f64::from),

@@ -77,3 +77,23 @@ fn the_policy_json_document_names_the_dumps_fields() {
     let stale: Vec<&String> = table.iter().filter(|k| !written.contains(*k)).collect();
     assert!(stale.is_empty(), "docs/policy-json.md documents fields the dump does not have: {stale:?}");
 }
+
+#[test]
+fn fault_table_records_of_schema_3_dumps_still_read() {
+    use gnrel_exporter::manifest::FaultTableRecord;
+    use gnrel_runtime::{Family, Kind};
+    let record = |kind: &str, mode: &str| {
+        format!(r#"{{"kind":"{kind}","index":1,"mode":"{mode}","strength":0.5,"loss":0.2,"interval":[0.1,0.3],"episodes":10}}"#)
+    };
+    let read = |kind: &str, mode: &str| serde_json::from_str::<FaultTableRecord>(&record(kind, mode)).map(|r| (r.kind, r.mode));
+    // Schema 3 wrote the runtime's variant names; schema 4 the families every report writes.
+    assert_eq!(read("sensor", "zero").expect("reads"), (Kind::Sensor, Family::Occluded));
+    assert_eq!(read("actuator", "zero").expect("reads"), (Kind::Actuator, Family::Blocked));
+    assert_eq!(read("sensor", "biased").expect("reads"), (Kind::Sensor, Family::Bias));
+    assert_eq!(read("sensor", "bias").expect("reads"), (Kind::Sensor, Family::Bias));
+    assert_eq!(read("actuator", "limp").expect("reads"), (Kind::Actuator, Family::Limp));
+    // A mode of the other kind, or none at all, is refused.
+    for (kind, mode) in [("sensor", "weak"), ("actuator", "noisy"), ("actuator", "occluded"), ("sensor", "broken")] {
+        assert!(read(kind, mode).is_err(), "{kind} {mode}");
+    }
+}

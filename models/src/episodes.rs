@@ -80,30 +80,7 @@ where
     Ok(episodes)
 }
 
-/// Which engine computes a blob's actions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Engine {
-    /// The no_std runtime (f32).
-    Runtime,
-    /// The f64 reference model built from the same blob.
-    Host,
-}
-
-impl Engine {
-    /// Both, by their names.
-    pub const ALL: [Engine; 2] = [Engine::Runtime, Engine::Host];
-    /// The engine named `name` (`runtime`, `host`).
-    pub fn from_name(name: &str) -> Option<Self> {
-        Engine::ALL.into_iter().find(|e| e.name() == name)
-    }
-    /// The CLI name (`--engine`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Engine::Runtime => "runtime",
-            Engine::Host => "host",
-        }
-    }
-}
+pub use gnrel_reference::Engine;
 
 /// One episode's return and final success (goal-conditioned tasks, else `None`).
 pub type Outcome = (f64, Option<bool>);

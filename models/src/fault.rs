@@ -33,6 +33,7 @@
 use crate::env::{Env, Step};
 use crate::error::Error;
 use crate::graph::{ActionMap, ActuatorKind, RobotGraph, Transmission};
+pub use crate::written::{FaultName, ModeName};
 pub use gnrel_runtime::{Fault, Mode};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -171,9 +172,7 @@ impl Injection {
 
 pub use gnrel_runtime::fault::MAX_SPREADS;
 
-/// The latest onset a fault may have: past any episode's length (1,000 steps; the Fetch arm's
-/// 50), so that an onset never reached is written, not refused.
-pub const MAX_ONSET: usize = 1_000_000;
+pub use crate::written::MAX_ONSET;
 
 /// Parses `sensor:NAME[:MODE][@STEP]` / `actuator:NAME[:MODE][@STEP]` against `graph` (modes in
 /// the module table; no mode is the thesis's: occluded, blocked; no `@STEP`: from the first
@@ -209,13 +208,18 @@ pub fn parse(spec: &str, graph: &RobotGraph) -> Result<Injection, Error> {
         (Fault::Sensor(_), None) => Mode::Zero,
         (_, Some(m)) => Mode::parse(fault, m).ok_or_else(bad)?,
     };
-    if let Fault::Actuator(a) = fault
+    admit(Injection { fault, mode, onset }, graph, spec)
+}
+
+/// `inj` if its actuator has its mode ([`Error::FaultModeRefused`] if not), `spec` its text.
+pub(crate) fn admit(inj: Injection, graph: &RobotGraph, spec: &str) -> Result<Injection, Error> {
+    if let Fault::Actuator(a) = inj.fault
         && let Some(action) = graph.actions.get(a)
-        && let Some(why) = refused_mode(action, mode)
+        && let Some(why) = refused_mode(action, inj.mode)
     {
         return Err(Error::FaultModeRefused { spec: spec.to_owned(), actuator: action.actuator.clone(), kind: action.kind.name(), why });
     }
-    Ok(Injection { fault, mode, onset })
+    Ok(inj)
 }
 
 /// Why `action`'s actuator has no `mode` (`None`: it has).
@@ -258,15 +262,29 @@ fn physical(inj: Injection, graph: &RobotGraph, qpos: &[f64]) -> Option<crate::e
     }
 }
 
-/// The written form of `inj` (`sensor:NAME`, `actuator:NAME:weak=0.5`, …; an index out of range
-/// is written as the index).
+impl FaultName {
+    /// The name of `inj` on `graph`: the zero mode is not written.
+    pub fn of(inj: Injection, graph: &RobotGraph) -> Self {
+        let mode = (inj.mode != Mode::Zero).then(|| ModeName::of(inj.fault, inj.mode));
+        FaultName { mode, onset: inj.onset, ..FaultName::target(inj.fault, graph) }
+    }
+
+    /// The fault, mode and onset it names on `graph`, refused as [`parse`]
+    /// refuses a mode the actuator does not have.
+    pub fn injection(&self, graph: &RobotGraph) -> Result<Injection, Error> {
+        let fault = self.fault(graph)?;
+        let mode = match &self.mode {
+            None => Mode::Zero,
+            Some(m) => m.mode().ok_or_else(|| Error::BadFaultSpec { spec: self.to_string() })?,
+        };
+        admit(Injection { fault, mode, onset: self.onset }, graph, &self.to_string())
+    }
+}
+
+/// The written form of `inj` (`sensor:NAME`, `actuator:NAME:weak=0.5`, …, then `@STEP` after
+/// a later onset; an index out of range is written as the index): [`crate::written::FaultName`].
 pub fn describe(inj: Injection, graph: &RobotGraph) -> String {
-    let name = match inj.fault {
-        Fault::Sensor(c) => format!("sensor:{}", graph.components.get(c).map_or_else(|| c.to_string(), |x| x.name.clone())),
-        Fault::Actuator(a) => format!("actuator:{}", graph.actions.get(a).map_or_else(|| a.to_string(), |x| x.actuator.clone())),
-    };
-    let name = if inj.mode == Mode::Zero { name } else { format!("{name}:{}", inj.mode_name()) };
-    if inj.onset == 0 { name } else { format!("{name}@{}", inj.onset) }
+    FaultName::of(inj, graph).to_string()
 }
 
 /// An environment with an optional fault: what the policy observes and what reaches the

@@ -43,6 +43,7 @@ pub mod shift;
 pub mod sim;
 pub mod task;
 pub mod topology;
+pub mod written;
 
 pub use error::Error;
 pub use graph::RobotGraph;

@@ -32,3 +32,29 @@ pub mod weights;
 pub use model::{Forward, GnPolicy, HostRelevance};
 pub use topology::{ActionRow, Topology};
 pub use weights::{ExportError, PolicyWeights};
+
+/// Which engine computes a blob's actions (written in products by its [`Engine::name`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Engine {
+    /// The no_std runtime (f32).
+    Runtime,
+    /// The f64 reference model built from the same blob.
+    Host,
+}
+
+impl Engine {
+    /// Both, by their names.
+    pub const ALL: [Engine; 2] = [Engine::Runtime, Engine::Host];
+    /// The engine named `name` (`runtime`, `host`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Engine::ALL.into_iter().find(|e| e.name() == name)
+    }
+    /// The CLI name (`--engine`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Runtime => "runtime",
+            Engine::Host => "host",
+        }
+    }
+}

@@ -86,7 +86,8 @@
 use crate::error::{ObsError, RunError};
 use crate::fault::{Fault, Mode};
 pub use crate::profile::{
-    DETECTOR_VERSION, FEATURE_BYTES, FLAG_MAY_REPEAT, FLAG_MAY_ZERO, HEAD_BYTES, Profile, ProfileSpec, encode, encoded_len, section_len,
+    DETECTOR_VERSION, DetectorParams, FEATURE_BYTES, FLAG_MAY_REPEAT, FLAG_MAY_ZERO, HEAD_BYTES, Profile, ProfileSpec, encode, encoded_len,
+    section_len,
 };
 
 /// Normalised score of an exact signature (occluded, stuck): above any statistic's.
@@ -98,8 +99,9 @@ pub const BLOCKED_BELOW: f32 = 0.125;
 /// statistic is not positive); its onset estimate is the step after it last was.
 pub const ONSET_SHARE: f32 = 0.1;
 
-/// What the detector says of the robot.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// What the detector says of the robot (written in reports by its [`Verdict::name`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Verdict {
     /// No alarm.
     Nominal,

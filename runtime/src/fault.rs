@@ -15,6 +15,148 @@ pub enum Fault {
     Actuator(usize),
 }
 
+/// Sensor or actuator: a [`Fault`]'s kind (written in reports by its lower-case
+/// [`Kind::name`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Kind {
+    /// A component's sensors.
+    Sensor,
+    /// An actuator.
+    Actuator,
+}
+
+impl Kind {
+    /// Both, in report order.
+    pub const ALL: [Kind; 2] = [Kind::Sensor, Kind::Actuator];
+
+    /// The kind of `fault`.
+    pub const fn of(fault: Fault) -> Self {
+        match fault {
+            Fault::Sensor(_) => Kind::Sensor,
+            Fault::Actuator(_) => Kind::Actuator,
+        }
+    }
+
+    /// `sensor` or `actuator`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Kind::Sensor => "sensor",
+            Kind::Actuator => "actuator",
+        }
+    }
+
+    /// The kind named `name` ([`Kind::name`]).
+    pub fn parse(name: &str) -> Option<Kind> {
+        Kind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+impl Fault {
+    /// Its kind.
+    pub const fn kind(self) -> Kind {
+        Kind::of(self)
+    }
+
+    /// The component (sensor) or action (actuator) index.
+    pub const fn index(self) -> usize {
+        match self {
+            Fault::Sensor(i) | Fault::Actuator(i) => i,
+        }
+    }
+}
+
+impl core::fmt::Display for Kind {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A mode's name as written after a component, without its strength ([`Mode::family`]): the
+/// one spelling of every mode in gnrel's flags, reports, traces, dumps and study files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Family {
+    /// A sensor's [`Mode::Zero`].
+    Occluded,
+    /// An actuator's [`Mode::Zero`].
+    Blocked,
+    /// [`Mode::Stuck`].
+    Stuck,
+    /// [`Mode::Noisy`].
+    Noisy,
+    /// [`Mode::Biased`].
+    Bias,
+    /// [`Mode::Weak`].
+    Weak,
+    /// [`Mode::Locked`].
+    Locked,
+    /// [`Mode::Limp`].
+    Limp,
+}
+
+impl Family {
+    /// Every family, sensors' first.
+    pub const ALL: [Family; 8] =
+        [Family::Occluded, Family::Stuck, Family::Noisy, Family::Bias, Family::Blocked, Family::Weak, Family::Locked, Family::Limp];
+
+    /// Its name: `occluded`, `blocked`, `stuck`, `noisy`, `bias`, `weak`, `locked`, `limp`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Family::Occluded => "occluded",
+            Family::Blocked => "blocked",
+            Family::Stuck => "stuck",
+            Family::Noisy => "noisy",
+            Family::Bias => "bias",
+            Family::Weak => "weak",
+            Family::Locked => "locked",
+            Family::Limp => "limp",
+        }
+    }
+
+    /// The family named `name` ([`Family::name`]).
+    pub fn parse(name: &str) -> Option<Family> {
+        Family::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// Whether a fault of `kind` can fail so (stuck: both kinds).
+    pub const fn fits(self, kind: Kind) -> bool {
+        matches!(
+            (kind, self),
+            (_, Family::Stuck)
+                | (Kind::Sensor, Family::Occluded | Family::Noisy | Family::Bias)
+                | (Kind::Actuator, Family::Blocked | Family::Weak | Family::Locked | Family::Limp)
+        )
+    }
+
+    /// Whether its modes carry a strength (`=S`).
+    pub const fn has_strength(self) -> bool {
+        matches!(self, Family::Noisy | Family::Bias | Family::Weak)
+    }
+
+    /// The mode of this family with strength `s` (ignored by the families without one), or
+    /// `None` when `s` is out of the family's range: σ in \[0, [`MAX_SPREADS`]\], |b| ≤
+    /// [`MAX_SPREADS`], k in \[0, 1\], each finite.
+    pub fn mode(self, s: f64) -> Option<Mode> {
+        let ok = |inside: bool| (s.is_finite() && inside).then_some(s);
+        match self {
+            Family::Occluded | Family::Blocked => Some(Mode::Zero),
+            Family::Stuck => Some(Mode::Stuck),
+            Family::Locked => Some(Mode::Locked),
+            Family::Limp => Some(Mode::Limp),
+            Family::Noisy => ok((0.0..=MAX_SPREADS).contains(&s)).map(Mode::Noisy),
+            Family::Bias => ok(s.abs() <= MAX_SPREADS).map(Mode::Biased),
+            Family::Weak => ok((0.0..=1.0).contains(&s)).map(Mode::Weak),
+        }
+    }
+}
+
+impl core::fmt::Display for Family {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// How a faulted component fails (the host's fault injection, `gnrel_models::fault`, applies
 /// the same modes; the strengths are the units it uses: σ and b in the feature's nominal
 /// spread, k a gain).
@@ -72,19 +214,18 @@ impl Mode {
 pub const MAX_SPREADS: f64 = 100.0;
 
 impl Mode {
-    /// The mode's name as written after a component of `fault`'s kind, without its strength:
-    /// `occluded` (a sensor's zero), `blocked` (an actuator's), `stuck`, `noisy`, `bias`,
-    /// `weak`, `locked`, `limp`.
-    pub fn family(self, fault: Fault) -> &'static str {
+    /// The mode's [`Family`] after a component of `fault`'s kind: a sensor's zero is occluded,
+    /// an actuator's blocked.
+    pub const fn family(self, fault: Fault) -> Family {
         match (fault, self) {
-            (Fault::Sensor(_), Mode::Zero) => "occluded",
-            (Fault::Actuator(_), Mode::Zero) => "blocked",
-            (_, Mode::Stuck) => "stuck",
-            (_, Mode::Noisy(_)) => "noisy",
-            (_, Mode::Biased(_)) => "bias",
-            (_, Mode::Weak(_)) => "weak",
-            (_, Mode::Locked) => "locked",
-            (_, Mode::Limp) => "limp",
+            (Fault::Sensor(_), Mode::Zero) => Family::Occluded,
+            (Fault::Actuator(_), Mode::Zero) => Family::Blocked,
+            (_, Mode::Stuck) => Family::Stuck,
+            (_, Mode::Noisy(_)) => Family::Noisy,
+            (_, Mode::Biased(_)) => Family::Bias,
+            (_, Mode::Weak(_)) => Family::Weak,
+            (_, Mode::Locked) => Family::Locked,
+            (_, Mode::Limp) => Family::Limp,
         }
     }
 
@@ -101,16 +242,14 @@ impl Mode {
     /// both. `None` for anything else (another kind's mode, a strength out of range or not a
     /// finite number).
     pub fn parse(fault: Fault, text: &str) -> Option<Mode> {
-        let (family, value) = text.split_once('=').unwrap_or((text, ""));
-        let strength = |ok: fn(f64) -> bool| value.parse::<f64>().ok().filter(|x| x.is_finite() && ok(*x));
-        match (fault, family, value.is_empty()) {
-            (Fault::Sensor(_), "occluded", true) | (Fault::Actuator(_), "blocked", true) => Some(Mode::Zero),
-            (_, "stuck", true) => Some(Mode::Stuck),
-            (Fault::Sensor(_), "noisy", _) => strength(|x| (0.0..=MAX_SPREADS).contains(&x)).map(Mode::Noisy),
-            (Fault::Sensor(_), "bias", _) => strength(|x| x.abs() <= MAX_SPREADS).map(Mode::Biased),
-            (Fault::Actuator(_), "weak", _) => strength(|x| (0.0..=1.0).contains(&x)).map(Mode::Weak),
-            (Fault::Actuator(_), "locked", true) => Some(Mode::Locked),
-            (Fault::Actuator(_), "limp", true) => Some(Mode::Limp),
+        let (name, value) = match text.split_once('=') {
+            Some((n, v)) => (n, Some(v)),
+            None => (text, None),
+        };
+        let family = Family::parse(name).filter(|f| f.fits(fault.kind()))?;
+        match (family.has_strength(), value) {
+            (true, Some(v)) => family.mode(v.parse::<f64>().ok()?),
+            (false, None) => family.mode(0.0),
             _ => None,
         }
     }
@@ -125,7 +264,7 @@ pub struct Written {
 
 impl core::fmt::Display for Written {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(self.mode.family(self.fault))?;
+        f.write_str(self.mode.family(self.fault).name())?;
         match (self.mode.strength(), f.precision()) {
             (None, _) => Ok(()),
             (Some(s), None) => write!(f, "={s}"),

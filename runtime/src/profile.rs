@@ -57,21 +57,9 @@ impl<'a> Profile<'a> {
         }
         let p = Profile { bytes, obs, actions, components, obs_component };
         let positive = |x: f32| x.is_finite() && x > 0.0;
-        if !positive(p.kappa()) || !positive(p.cap()) || !positive(p.kappa_isolation()) {
-            return Err(BlobError::bad("detector kappa or cap"));
-        }
-        if p.confirm() == 0 || p.episodes() == 0 {
+        p.params().check().map_err(BlobError::bad)?;
+        if p.episodes() == 0 {
             return Err(BlobError::bad("detector confirm or episodes"));
-        }
-        if !(p.bias_ratio() > 0.0 && p.bias_ratio() < 1.0) {
-            return Err(BlobError::bad("detector bias ratio"));
-        }
-        let (share, memory) = (p.changed_share(), p.memory());
-        if !((0.0..1.0).contains(&share) && memory > 0.0 && memory < 1.0) {
-            return Err(BlobError::bad("detector changed share or memory"));
-        }
-        if !(p.adapt() >= 0.0 && p.adapt() < 1.0) {
-            return Err(BlobError::bad("detector adaptation"));
         }
         for i in 0..obs {
             let ok = p.level(i).is_finite() && p.spread(i).is_finite() && p.spread(i) >= 0.0 && positive(p.sigma(i));
@@ -103,24 +91,38 @@ impl<'a> Profile<'a> {
     pub fn obs(&self) -> usize {
         self.obs
     }
+    /// Its parameters.
+    #[inline]
+    pub fn params(&self) -> DetectorParams {
+        DetectorParams {
+            kappa: self.kappa(),
+            kappa_isolation: self.kappa_isolation(),
+            cap: self.cap(),
+            confirm: self.confirm(),
+            bias_ratio: self.bias_ratio(),
+            changed_share: self.changed_share(),
+            memory: self.memory(),
+            adapt: self.adapt(),
+        }
+    }
     /// Penalty per dimension of a hypothesis.
     #[inline]
-    pub fn kappa(&self) -> f32 {
+    pub(crate) fn kappa(&self) -> f32 {
         f32_le(self.bytes, 8)
     }
     /// Penalty per dimension of the isolation statistics.
     #[inline]
-    pub fn kappa_isolation(&self) -> f32 {
+    pub(crate) fn kappa_isolation(&self) -> f32 {
         f32_le(self.bytes, 40)
     }
     /// Cap of one feature's squared normalised residual per step.
     #[inline]
-    pub fn cap(&self) -> f32 {
+    pub(crate) fn cap(&self) -> f32 {
         f32_le(self.bytes, 12)
     }
     /// Steps an exact signature must last.
     #[inline]
-    pub fn confirm(&self) -> u16 {
+    pub(crate) fn confirm(&self) -> u16 {
         u16_le(self.bytes, 16)
     }
     /// Nominal episodes behind the profile.
@@ -135,23 +137,23 @@ impl<'a> Profile<'a> {
     }
     /// Sign consistency at or above which a sensor fault is called biased.
     #[inline]
-    pub fn bias_ratio(&self) -> f32 {
+    pub(crate) fn bias_ratio(&self) -> f32 {
         f32_le(self.bytes, 24)
     }
     /// Below this share of the excess energy explained by the suspect, "conditions changed"
     /// (0: never).
     #[inline]
-    pub fn changed_share(&self) -> f32 {
+    pub(crate) fn changed_share(&self) -> f32 {
         f32_le(self.bytes, 28)
     }
     /// Decay per step of the isolation statistics.
     #[inline]
-    pub fn memory(&self) -> f32 {
+    pub(crate) fn memory(&self) -> f32 {
         f32_le(self.bytes, 32)
     }
     /// Decay per step of the residuals' adapted level and scale (0: no adaptation).
     #[inline]
-    pub fn adapt(&self) -> f32 {
+    pub(crate) fn adapt(&self) -> f32 {
         f32_le(self.bytes, 36)
     }
     #[inline]
@@ -199,29 +201,95 @@ impl<'a> Profile<'a> {
     }
 }
 
+/// The parameters of the detector a profile carries beside its fitted statistics, with their
+/// one range check ([`DetectorParams::check`]). Serialized with its figures widened to f64,
+/// as every product writes them.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DetectorParams {
+    /// Penalty per dimension of a hypothesis (κ).
+    #[serde(with = "wide")]
+    pub kappa: f32,
+    /// Penalty per dimension of the isolation statistics (κᵢ).
+    #[serde(with = "wide")]
+    pub kappa_isolation: f32,
+    /// Cap of one feature's squared normalised residual per step.
+    #[serde(with = "wide")]
+    pub cap: f32,
+    /// Steps an exact signature (all zeros, all repeated) must last.
+    pub confirm: u16,
+    /// Sign consistency at or above which a sensor fault is called biased.
+    #[serde(with = "wide")]
+    pub bias_ratio: f32,
+    /// Below this share of the excess energy explained by the suspect, "conditions changed"
+    /// (0: never).
+    #[serde(with = "wide")]
+    pub changed_share: f32,
+    /// Decay per step of the isolation statistics (λ).
+    #[serde(with = "wide")]
+    pub memory: f32,
+    /// Decay per step of the residuals' adapted level and scale (0: no adaptation).
+    #[serde(with = "wide")]
+    pub adapt: f32,
+}
+
+impl DetectorParams {
+    /// What `gnrel detect` and `gnrel calibrate --detector` fit with unless told otherwise
+    /// (docs/detect.md).
+    pub const DEFAULT: DetectorParams = DetectorParams {
+        kappa: 2.0,
+        kappa_isolation: 2.5,
+        cap: 25.0,
+        confirm: 2,
+        bias_ratio: 0.25,
+        changed_share: 0.0,
+        memory: 0.9,
+        adapt: 0.999,
+    };
+
+    /// `Ok` when every parameter is in its range: κ, κᵢ and the cap finite and > 0, confirm
+    /// ≥ 1, the bias ratio in (0, 1), the changed share in \[0, 1), the memory in (0, 1), the
+    /// adaptation in \[0, 1); else what is out of range.
+    pub fn check(&self) -> Result<(), &'static str> {
+        let positive = |x: f32| x.is_finite() && x > 0.0;
+        if !positive(self.kappa) || !positive(self.cap) || !positive(self.kappa_isolation) {
+            return Err("detector kappa or cap");
+        }
+        if self.confirm == 0 {
+            return Err("detector confirm or episodes");
+        }
+        if !(self.bias_ratio > 0.0 && self.bias_ratio < 1.0) {
+            return Err("detector bias ratio");
+        }
+        if !((0.0..1.0).contains(&self.changed_share) && self.memory > 0.0 && self.memory < 1.0) {
+            return Err("detector changed share or memory");
+        }
+        if !(self.adapt >= 0.0 && self.adapt < 1.0) {
+            return Err("detector adaptation");
+        }
+        Ok(())
+    }
+}
+
+/// An f32 written and read as an f64 (what the products hold).
+mod wide {
+    pub(super) fn serialize<S: serde::Serializer>(x: &f32, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_f64(f64::from(*x))
+    }
+    pub(super) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
+        let x: f64 = serde::Deserialize::deserialize(d)?;
+        Ok(x as f32)
+    }
+}
+
 /// What a writer puts into a detector section ([`encode`]).
 #[derive(Clone, Copy, Debug)]
 pub struct ProfileSpec<'s> {
-    /// Penalty per dimension.
-    pub kappa: f32,
-    /// Cap of a feature's z² per step.
-    pub cap: f32,
-    /// Steps an exact signature must last.
-    pub confirm: u16,
+    /// The parameters.
+    pub params: DetectorParams,
     /// Nominal episodes behind the profile.
     pub episodes: u16,
     /// Their first seed.
     pub seed: u32,
-    /// Sign consistency of a biased sensor.
-    pub bias_ratio: f32,
-    /// Share of the excess energy below which conditions changed (0: never).
-    pub changed_share: f32,
-    /// Decay per step of the isolation statistics.
-    pub memory: f32,
-    /// Decay per step of the residuals' adapted level and scale (0: none).
-    pub adapt: f32,
-    /// Penalty per dimension of the isolation statistics.
-    pub kappa_isolation: f32,
     /// Per feature: level.
     pub level: &'s [f32],
     /// Per feature: spread.
@@ -262,16 +330,17 @@ pub fn encode(spec: &ProfileSpec<'_>, out: &mut [u8]) -> Option<usize> {
     out[2..4].copy_from_slice(&u16_of(obs)?.to_le_bytes());
     out[4..6].copy_from_slice(&u16_of(spec.actions)?.to_le_bytes());
     out[6..8].copy_from_slice(&u16_of(components)?.to_le_bytes());
-    out[8..12].copy_from_slice(&spec.kappa.to_le_bytes());
-    out[12..16].copy_from_slice(&spec.cap.to_le_bytes());
-    out[16..18].copy_from_slice(&spec.confirm.to_le_bytes());
+    let k = &spec.params;
+    out[8..12].copy_from_slice(&k.kappa.to_le_bytes());
+    out[12..16].copy_from_slice(&k.cap.to_le_bytes());
+    out[16..18].copy_from_slice(&k.confirm.to_le_bytes());
     out[18..20].copy_from_slice(&spec.episodes.to_le_bytes());
     out[20..24].copy_from_slice(&spec.seed.to_le_bytes());
-    out[24..28].copy_from_slice(&spec.bias_ratio.to_le_bytes());
-    out[28..32].copy_from_slice(&spec.changed_share.to_le_bytes());
-    out[32..36].copy_from_slice(&spec.memory.to_le_bytes());
-    out[36..40].copy_from_slice(&spec.adapt.to_le_bytes());
-    out[40..44].copy_from_slice(&spec.kappa_isolation.to_le_bytes());
+    out[24..28].copy_from_slice(&k.bias_ratio.to_le_bytes());
+    out[28..32].copy_from_slice(&k.changed_share.to_le_bytes());
+    out[32..36].copy_from_slice(&k.memory.to_le_bytes());
+    out[36..40].copy_from_slice(&k.adapt.to_le_bytes());
+    out[40..44].copy_from_slice(&k.kappa_isolation.to_le_bytes());
     let mut at = HEAD_BYTES;
     for i in 0..obs {
         for v in [spec.level[i].to_bits(), spec.spread[i].to_bits(), spec.sigma[i].to_bits(), spec.flags[i]] {

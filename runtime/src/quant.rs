@@ -25,7 +25,8 @@
 
 /// What a blob's weight matrices are stored as (header field 16 of format 5; blobs of older
 /// formats are f32).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum WeightType {
     /// 32-bit IEEE floats.
     #[default]

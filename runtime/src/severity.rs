@@ -230,6 +230,9 @@ pub enum Level {
 }
 
 impl Level {
+    /// Every level, the least severe first.
+    pub const ALL: [Level; 4] = [Level::Negligible, Level::Minor, Level::Major, Level::Critical];
+
     /// The level of `score` under thresholds `[minor, major, critical]`: negligible below
     /// minor, critical at or above critical.
     pub fn of(score: f32, thresholds: [f32; 3]) -> Level {

@@ -53,16 +53,9 @@ fn profile_bytes(n: &Net, thresholds: f32, adapt: f32) -> Vec<u8> {
         }
     }
     let spec = ProfileSpec {
-        kappa: 2.0,
-        cap: 25.0,
-        confirm: 2,
+        params: gnrel_runtime::DetectorParams { adapt, ..gnrel_runtime::DetectorParams::DEFAULT },
         episodes: 4,
         seed: 7,
-        bias_ratio: 0.25,
-        changed_share: 0.0,
-        memory: 0.9,
-        adapt,
-        kappa_isolation: 2.5,
         level: &vec![0.0; o],
         spread: &vec![0.1; o],
         sigma: &vec![0.01; o],
@@ -126,7 +119,8 @@ fn a_profile_round_trips_as_format_3_and_earlier_blobs_still_parse() {
     assert_eq!(u16::from_le_bytes([b[4], b[5]]), 3, "a blob with a detector is format version 3");
     let p = P::parse(leak(b)).expect("parse");
     let prof = p.detector().expect("profile");
-    assert_eq!((prof.kappa(), prof.kappa_isolation(), prof.cap(), prof.confirm(), prof.episodes(), prof.seed()), (2.0, 2.5, 25.0, 2, 4, 7));
+    let k = prof.params();
+    assert_eq!((k.kappa, k.kappa_isolation, k.cap, k.confirm, prof.episodes(), prof.seed()), (2.0, 2.5, 25.0, 2, 4, 7));
     assert_eq!(prof.threshold(Fault::Actuator(2)), 50.0);
     assert_eq!(prof.threshold(Fault::Actuator(9)), 0.0);
     assert_eq!(prof.weight(0, 0), 0.9);

@@ -10,17 +10,18 @@
 //! every line of its output says so.
 use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_arg, robot_of};
 use anyhow::{Context, Result};
+use gnrel_analysis::detect::story::Story;
 use gnrel_exporter::manifest::Calibration;
 use gnrel_exporter::{Manifest, manifest_path};
 use gnrel_files::Staged;
 use gnrel_models::controllers::{DetectedRuntime, ExplainedRuntime};
 use gnrel_models::env::{Env, MAX_EPISODE_STEPS};
-use gnrel_models::fault::{self, FaultyEnv, Injection};
+use gnrel_models::fault::{self, FaultyEnv};
 use gnrel_models::robot::{BuiltIn, Robot};
 use gnrel_models::rollout::run_episode;
 use gnrel_reference::PolicyWeights;
 use gnrel_runtime::host::{HostAccumulator, HostPolicy};
-use gnrel_runtime::{Aggregation, Fault, Mode, Severity, Status, Verdict};
+use gnrel_runtime::{Aggregation, Fault, Severity};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -117,7 +118,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     let (ep, acc) = match policy.detector() {
         Some(_) => {
             let mut ctl = DetectedRuntime::new(policy.clone(), policy.clone(), rule)?;
-            let mut log = DetectionLog::default();
+            let mut log = Story::default();
             let ep = run_episode(&mut env, &mut ctl, args.steps, |ctl, tr| -> Result<()> {
                 log.step(&policy, &graph, fault, tr.t, ctl.status());
                 Ok(())
@@ -154,99 +155,6 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     png.commit()?;
     println!("\nheatmap PNG: {}{label}", args.heatmap.display());
     Ok(())
-}
-
-/// What the demo prints of the detector as the run goes: the onset (the demo knows it), the
-/// alarm with the isolated fault and its assessment, and each later change of suspect or mode.
-#[derive(Default)]
-struct DetectionLog {
-    text: String,
-    alarm: Option<u32>,
-    last: Option<(Fault, Option<Mode>)>,
-    revisions: usize,
-}
-
-/// The written name of a suspect in its mode (`actuator:fthigh:weak=0.42`).
-fn suspect_name(graph: &gnrel_models::RobotGraph, f: Fault, mode: Option<Mode>) -> String {
-    let written = fault::describe(fault::Injection::zero(f), graph);
-    let mode = match mode {
-        None => " (mode not told yet)".to_owned(),
-        Some(Mode::Zero) => match f {
-            Fault::Sensor(_) => " occluded".into(),
-            Fault::Actuator(_) => " blocked".into(),
-        },
-        Some(Mode::Stuck) => " stuck".into(),
-        Some(Mode::Noisy(s)) => format!(" noisy σ≈{s:.2}"),
-        Some(Mode::Biased(b)) => format!(" biased b≈{b:+.2}"),
-        Some(Mode::Weak(k)) => format!(" weak k≈{k:.2}"),
-        Some(Mode::Locked) => " locked".into(),
-        Some(Mode::Limp) => " limp".into(),
-    };
-    written + &mode
-}
-
-impl DetectionLog {
-    const MAX_REVISIONS: usize = 5;
-
-    fn step(
-        &mut self,
-        policy: &HostPolicy<'_>,
-        graph: &gnrel_models::RobotGraph,
-        fault: Option<Injection>,
-        t: usize,
-        status: Option<&Status>,
-    ) {
-        if let Some(f) = fault.filter(|f| f.onset == t) {
-            self.text += &format!("step {t}: fault {} starts (injected; the detector is not told)\n", fault::describe(f, graph));
-        }
-        let Some(s) = status else { return };
-        let (Some(alarm), Some(sus)) = (s.alarm_step, s.suspect) else { return };
-        let now = (sus.fault, sus.mode.map(|m| std::mem::discriminant(&m)));
-        let changed = self.last.is_none_or(|(f, m)| (f, m.map(|m| std::mem::discriminant(&m))) != now);
-        if self.alarm.is_some() && (!changed || self.revisions >= Self::MAX_REVISIONS) {
-            return;
-        }
-        let verdict = if s.verdict == Verdict::ConditionsChanged { " — conditions changed rather than one fault" } else { "" };
-        let what = suspect_name(graph, sus.fault, sus.mode);
-        let assessment = match policy.assess(sus.fault, sus.mode.unwrap_or(Mode::Zero), None) {
-            Ok(a) => format!(
-                ", expected loss {:.0} % [{:.0}, {:.0} %] — {}{}",
-                100.0 * a.loss,
-                100.0 * a.interval[0],
-                100.0 * a.interval[1],
-                match a.levels {
-                    [lo, hi] if lo != hi => format!("{}–{}", lo.name(), hi.name()),
-                    _ => a.level.name().to_owned(),
-                },
-                if sus.mode.is_none() { " (as if lost)" } else { "" }
-            ),
-            Err(e) => format!(" (no assessment: {e})"),
-        };
-        let onset = format!("onset ≈ step {}", sus.onset);
-        if self.alarm.is_none() {
-            self.text += &format!("step {t}: ALARM — {what} (p {:.2}, {onset}){assessment}{verdict}\n", s.confidence);
-            self.alarm = Some(alarm);
-        } else {
-            self.revisions += 1;
-            self.text += &format!("step {t}: revised — {what} (p {:.2}, {onset}){assessment}{verdict}\n", s.confidence);
-        }
-        self.last = Some((sus.fault, sus.mode));
-    }
-
-    fn finish(mut self, graph: &gnrel_models::RobotGraph, fault: Option<Injection>, steps: usize) -> String {
-        let head = "detector (the runtime's, from the blob's profile; docs/detect.md):\n";
-        if self.alarm.is_none() {
-            self.text += &format!(
-                "no alarm in {steps} steps{}\n",
-                match fault {
-                    Some(f) if f.onset < steps => format!(" (the fault {} went unnoticed)", fault::describe(f, graph)),
-                    Some(_) => " (the fault's onset was not reached)".into(),
-                    None => String::new(),
-                }
-            );
-        }
-        format!("{head}{}", self.text.lines().map(|l| format!("  {l}\n")).collect::<String>())
-    }
 }
 
 /// The `calibration` record of the blob's manifest (`FILE.manifest.json`, written by

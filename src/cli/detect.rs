@@ -12,12 +12,14 @@ use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_out
 use anyhow::Result;
 use gnrel_analysis::detect::baselines::Baselines;
 use gnrel_analysis::detect::fit::{self, FitPlan};
-use gnrel_analysis::detect::report::{self, ProfileRecord};
+use gnrel_analysis::detect::report::{self, ProfileRecord, ProfileSource};
 use gnrel_analysis::detect::{self, BENIGN_SHIFTS, Plan};
 use gnrel_analysis::faults::Conditions;
 use gnrel_files::{ReportDir, Staged};
 use gnrel_models::RobotGraph;
 use gnrel_models::robot::Robot;
+use gnrel_models::shift::Shift;
+use gnrel_runtime::DetectorParams;
 use gnrel_runtime::host::HostPolicy;
 use std::path::Path;
 
@@ -41,30 +43,31 @@ pub struct Args {
 }
 
 /// How a detector profile is fitted (`gnrel detect` for a blob without one or with `--refit`,
-/// `gnrel calibrate --detector`); defaults: docs/detect.md.
+/// `gnrel calibrate --detector`): flags of [`DetectorParams`] and of the fit; defaults:
+/// docs/detect.md.
 #[derive(clap::Args, Debug, Clone)]
 pub struct FitArgs {
     /// Penalty per dimension of a hypothesis (κ).
-    #[arg(long, default_value_t = FitPlan::default().kappa)]
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.kappa)]
     pub kappa: f32,
     /// Penalty per dimension of the isolation statistics (κᵢ).
-    #[arg(long, default_value_t = FitPlan::default().kappa_isolation)]
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.kappa_isolation)]
     pub kappa_isolation: f32,
     /// Cap of one feature's squared normalised residual per step.
-    #[arg(long, default_value_t = FitPlan::default().cap)]
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.cap)]
     pub cap: f32,
     /// Threshold margin over the largest nominal CUSUM.
     #[arg(long, default_value_t = FitPlan::default().margin)]
     pub margin: f64,
     /// Decay per step of the isolation statistics (λ).
-    #[arg(long, default_value_t = FitPlan::default().memory)]
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.memory)]
     pub memory: f32,
     /// Share of the residual's excess energy below which the verdict is "conditions changed"
     /// (0: never).
-    #[arg(long, default_value_t = FitPlan::default().changed_share)]
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.changed_share)]
     pub changed_share: f32,
     /// Decay per step of each feature's adapted residual level and scale (0: no adaptation).
-    #[arg(long, default_value_t = FitPlan::default().adapt)]
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.adapt)]
     pub adapt: f32,
     /// Perturbation of the commands while fitting the predictor (share of the half-range).
     #[arg(long, default_value_t = FitPlan::default().explore)]
@@ -74,26 +77,22 @@ pub struct FitArgs {
 impl FitArgs {
     /// The fit plan of these flags (the rest: defaults).
     pub fn plan(&self) -> Result<FitPlan> {
-        let ok = self.kappa.is_finite() && self.kappa > 0.0 && self.cap.is_finite() && self.cap > 0.0;
-        let ok = ok && self.margin.is_finite() && self.margin >= 1.0 && self.memory > 0.0 && self.memory < 1.0;
-        let ok = ok && (0.0..1.0).contains(&self.changed_share) && (0.0..=1.0).contains(&self.explore) && self.explore > 0.0;
-        let ok = ok && (0.0..1.0).contains(&self.adapt) && self.kappa_isolation.is_finite() && self.kappa_isolation > 0.0;
-        if !ok {
-            bad_input!(
-                "detector fit: --kappa and --cap must be > 0, --margin >= 1, --memory in (0, 1), --changed-share and --adapt in [0, 1), --explore in (0, 1]"
-            );
-        }
-        Ok(FitPlan {
+        let params = DetectorParams {
             kappa: self.kappa,
+            kappa_isolation: self.kappa_isolation,
             cap: self.cap,
-            margin: self.margin,
             memory: self.memory,
             changed_share: self.changed_share,
             adapt: self.adapt,
-            kappa_isolation: self.kappa_isolation,
-            explore: self.explore,
-            ..FitPlan::default()
-        })
+            ..DetectorParams::DEFAULT
+        };
+        let fit_ok = self.margin.is_finite() && self.margin >= 1.0 && self.explore > 0.0 && self.explore <= 1.0;
+        if params.check().is_err() || !fit_ok {
+            bad_input!(
+                "detector fit: --kappa, --kappa-isolation and --cap must be > 0, --margin >= 1, --memory in (0, 1), --changed-share and --adapt in [0, 1), --explore in (0, 1]"
+            );
+        }
+        Ok(FitPlan { params, margin: self.margin, explore: self.explore, ..FitPlan::default() })
     }
 }
 
@@ -105,14 +104,11 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let (json_path, csv_path, png_path) = (out.join("detect.json"), out.join("confusion.csv"), out.join("confusion.png"));
     let outputs = [("detect.json", json_path.as_path()), ("confusion.csv", &csv_path), ("confusion.png", &png_path)];
     check_outputs(&[path.as_path()], &outputs, a.report.force)?;
-    let shifts: Vec<String> = match a.shifts.as_deref() {
-        None => BENIGN_SHIFTS.iter().map(|s| (*s).to_owned()).collect(),
+    let shifts: Vec<Shift> = match a.shifts.as_deref() {
+        None => BENIGN_SHIFTS.to_vec(),
         Some("none") => Vec::new(),
-        Some(list) => list.split(',').map(|s| s.trim().to_owned()).collect(),
+        Some(list) => list.split(',').map(|s| Shift::parse(s.trim())).collect::<Result<_, _>>()?,
     };
-    for s in &shifts {
-        gnrel_models::shift::Shift::parse(s)?;
-    }
     // Every flag is checked before the report directory exists.
     let fit_plan = a.fit.plan()?;
     let file = PolicyFile::read(path)?;
@@ -125,21 +121,22 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
 
     let conditions = Conditions::nominal(&robot);
     let (profiled_bytes, source) = match policy.detector() {
-        Some(_) if !a.refit => (file.bytes().to_vec(), "blob"),
+        Some(_) if !a.refit => (file.bytes().to_vec(), ProfileSource::Blob),
         _ => {
             eprintln!(
                 "{name}: fitting a detector profile from nominal episodes at seed {} (gnrel calibrate --detector writes it into the blob)",
                 fit_plan.seed
             );
             let fitted = fit::fit(&policy, &conditions, &fit_plan)?;
-            (fit::with_profile(&policy, &fitted.bytes)?, "fitted")
+            (fit::with_profile(&policy, &fitted.bytes)?, ProfileSource::Fitted)
         }
     };
     let profiled = HostPolicy::parse(&profiled_bytes).map_err(|e| anyhow::anyhow!("the profiled blob: {e}"))?;
     let Some(p) = profiled.detector() else { bad_input!("{name}: no detector profile") };
     // The baselines calibrate on the very episodes the profile's thresholds came from, with its
     // penalty and cap (and the fit's margin).
-    let base_plan = FitPlan { kappa: p.kappa(), cap: p.cap(), ..fit_plan };
+    let k = p.params();
+    let base_plan = FitPlan { params: DetectorParams { kappa: k.kappa, cap: k.cap, ..fit_plan.params }, ..fit_plan };
     let baselines = Baselines::calibrate(&policy, &conditions, u64::from(p.seed()), usize::from(p.episodes()), &base_plan)?;
     let threads = gnrel_analysis::par::threads(a.threads);
     eprintln!("{name}: detection sweep, {episodes} episodes per fault and condition, on {threads} thread(s)");

@@ -15,7 +15,7 @@
 //! runtime and on the f64 reference model built from it (the same seeds as `gnrel eval`).
 use super::shared::{MAX_EPISODES, PolicyFile, bad_input, check_file_outputs, print_stdout, robot_of};
 use anyhow::{Context, Result};
-use gnrel_exporter::manifest::{BlobEvaluation, Exported, Provenance, Quantised, Recorded, sha256_hex};
+use gnrel_exporter::manifest::{Actor, BlobEvaluation, Exported, Provenance, Quantised, Recorded, sha256_hex};
 use gnrel_exporter::{Manifest, PolicyWeights, manifest_path, write_product};
 use gnrel_models::RobotGraph;
 use gnrel_models::env::Env;
@@ -61,7 +61,7 @@ pub struct Args {
 /// A deterministic evaluation of the written blob as the manifest records it.
 fn blob_evaluation(engine: Engine, e: &Evaluation, seed: u64) -> BlobEvaluation {
     BlobEvaluation {
-        engine: engine.name().into(),
+        engine,
         episodes: e.episodes,
         seed,
         return_mean: e.return_mean,
@@ -161,8 +161,8 @@ fn re_encode(a: &Args, given: Option<&Robot>) -> Result<()> {
         quantised: Some(Quantised {
             from: name.clone(),
             from_sha256: sha256_hex(source.bytes()),
-            from_weights: policy.weight_type().name().into(),
-            weights: a.weights.name().into(),
+            from_weights: policy.weight_type(),
+            weights: a.weights,
             method: method(a.weights).into(),
             from_evaluation: from_evaluation.clone(),
         }),
@@ -224,12 +224,12 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let graph = RobotGraph::for_robot(&robot)?;
     let (params, which) = match (&state.best, a.best) {
         (Some((step, mean, p)), true) => {
-            (p.as_slice(), Exported { actor: "best periodic evaluation".into(), step: *step, eval_return_mean: Some(*mean) })
+            (p.as_slice(), Exported { actor: Actor::BestPeriodic, step: *step, eval_return_mean: Some(*mean) })
         }
         (None, true) => {
             bad_input!("{}: the run has no periodic evaluation yet, so there is no best actor; export without --best", ckpt.display())
         }
-        (_, false) => (state.sac.actor_p.as_slice(), Exported { actor: "latest".into(), step: state.step, eval_return_mean: None }),
+        (_, false) => (state.sac.actor_p.as_slice(), Exported { actor: Actor::Latest, step: state.step, eval_return_mean: None }),
     };
     let actor_step = which.step;
     let Some(weights) = policy_weights(&state.sac, &graph, cfg.width, cfg.aggregation, params) else {

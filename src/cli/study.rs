@@ -202,14 +202,5 @@ fn sweeps(a: Args, plan_path: &Path, plan: &SweepPlan) -> Result<()> {
         Staged::holding(&paths[2], report.faults_csv().as_bytes())?,
         picture,
     ])?;
-    let w = report.shifts.iter().map(|x| x.shift.chars().count()).max().unwrap_or(0).max(12);
-    let mut text = format!("{title}\n{:<w$} {:>6} {:>14} {:>22} {:>10}\n", "shift", "sweeps", "nominal", "pooled ρ (95 % CI)", "levels");
-    for x in &report.shifts {
-        let rho = match (x.pooled_spearman, x.pooled_spearman_ci95) {
-            (Some(m), Some([lo, hi])) => format!("{m:+.2} [{lo:+.2}, {hi:+.2}]"),
-            _ => "–".into(),
-        };
-        text += &format!("{:<w$} {:>6} {:>14.1} {rho:>22} {:>9.0} %\n", x.shift, x.sweeps, x.nominal_return, 100.0 * x.level_agreement);
-    }
-    print_stdout(&(text + &format!("report: {}\n", out.display())))
+    print_stdout(&(report.text(&title) + &format!("report: {}\n", out.display())))
 }

@@ -115,8 +115,8 @@ impl Baselines {
         let sensors: Vec<Fault> = (0..nc).map(Fault::Sensor).collect();
         let actuators: Vec<Fault> = (0..na).map(Fault::Actuator).collect();
         let mut b = Baselines {
-            kappa: f64::from(plan.kappa),
-            cap: f64::from(plan.cap),
+            kappa: f64::from(plan.params.kappa),
+            cap: f64::from(plan.params.cap),
             components: nc,
             actions: na,
             obs_component,

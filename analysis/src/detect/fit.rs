@@ -9,7 +9,7 @@ use crate::{Error, Result};
 use gnrel_models::controllers::HostRuntime;
 use gnrel_models::episodes::{OnStep, run_episodes};
 use gnrel_models::rollout::{Controller, Moments, Transition};
-use gnrel_runtime::detect::{self, FLAG_MAY_REPEAT, FLAG_MAY_ZERO, ProfileSpec};
+use gnrel_runtime::detect::{self, DetectorParams, FLAG_MAY_REPEAT, FLAG_MAY_ZERO, ProfileSpec};
 use gnrel_runtime::host::{HostDetector, HostPolicy};
 use gnrel_runtime::{Fault, RunError};
 use rand::SeedableRng;
@@ -30,22 +30,8 @@ pub struct FitPlan {
     /// A hypothesis's threshold: this margin times the largest CUSUM seen on the unperturbed
     /// episodes (at least `cap`).
     pub margin: f64,
-    /// Penalty per dimension.
-    pub kappa: f32,
-    /// Cap of a feature's squared normalised residual per step.
-    pub cap: f32,
-    /// Steps an exact signature lasts.
-    pub confirm: u16,
-    /// Sign consistency of a biased sensor.
-    pub bias_ratio: f32,
-    /// Share of the excess energy below which the conditions changed (0: never).
-    pub changed_share: f32,
-    /// Decay per step of the isolation statistics.
-    pub memory: f32,
-    /// Decay per step of the residuals' adapted level and scale (0: none).
-    pub adapt: f32,
-    /// Penalty per dimension of the isolation statistics.
-    pub kappa_isolation: f32,
+    /// The detector's parameters the profile carries.
+    pub params: DetectorParams,
 }
 
 /// The seed the CLI fits profiles from: far from every seed a sweep or a table uses.
@@ -53,20 +39,7 @@ pub const FIT_SEED: u64 = 5_000_000;
 
 impl Default for FitPlan {
     fn default() -> Self {
-        FitPlan {
-            seed: FIT_SEED,
-            steps: 20_000,
-            explore: 0.3,
-            margin: 1.5,
-            kappa: 2.0,
-            cap: 25.0,
-            confirm: 2,
-            bias_ratio: 0.25,
-            changed_share: 0.0,
-            memory: 0.9,
-            adapt: 0.999,
-            kappa_isolation: 2.5,
-        }
+        FitPlan { seed: FIT_SEED, steps: 20_000, explore: 0.3, margin: 1.5, params: DetectorParams::DEFAULT }
     }
 }
 
@@ -247,16 +220,9 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
     let model32 = f(&model);
     let encode = |thresholds: &[f32], adapt: f32| -> Result<Vec<u8>> {
         let spec = ProfileSpec {
-            kappa: plan.kappa,
-            cap: plan.cap,
-            confirm: plan.confirm,
+            params: DetectorParams { adapt, ..plan.params },
             episodes: u16::try_from(n_nom).unwrap_or(u16::MAX),
             seed: second as u32,
-            bias_ratio: plan.bias_ratio,
-            changed_share: plan.changed_share,
-            memory: plan.memory,
-            adapt,
-            kappa_isolation: plan.kappa_isolation,
             level: &f(&level),
             spread: &f(&spread),
             sigma: &f(&sigma),
@@ -288,8 +254,14 @@ pub fn fit(policy: &HostPolicy<'_>, conditions: &Conditions, plan: &FitPlan) -> 
             *m = m.max(f64::from(det.evidence(*h)));
         }
     }
-    let thresholds: Vec<f32> = nominal_max.iter().map(|m| (plan.margin * m.max(f64::from(plan.cap))) as f32).collect();
-    Ok(Fitted { bytes: encode(&thresholds, plan.adapt)?, episodes: [n_fit, n_nom], steps: [fit_steps, recorded.len()], nominal_max, r2 })
+    let thresholds: Vec<f32> = nominal_max.iter().map(|m| (plan.margin * m.max(f64::from(plan.params.cap))) as f32).collect();
+    Ok(Fitted {
+        bytes: encode(&thresholds, plan.params.adapt)?,
+        episodes: [n_fit, n_nom],
+        steps: [fit_steps, recorded.len()],
+        nominal_max,
+        r2,
+    })
 }
 
 /// `policy`'s blob with the detector section `detector` (its weights, thresholds and table

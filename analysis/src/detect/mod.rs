@@ -7,9 +7,11 @@
 //! * [`baselines`]: the per-feature z-score, action-change and relevance-only detectors.
 //! * [`report`]: detection, delay, isolation and false alarms (`detect.json`:
 //!   [`report::DetectReport`]), the confusion matrix.
+//! * [`story`]: what the detector said in one run, as `gnrel demo` tells it.
 pub mod baselines;
 pub mod fit;
 pub mod report;
+pub mod story;
 
 use crate::faults::Conditions;
 use crate::{Error, Result};
@@ -20,6 +22,8 @@ use gnrel_models::episodes::{Observer, fixed_seeds, run_episodes};
 use gnrel_models::fault::{Fault, Injection};
 use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Episode, Transition};
+use gnrel_models::shift::Shift;
+use gnrel_models::written::{FaultName, ModeName};
 use gnrel_runtime::Rule;
 use gnrel_runtime::host::HostPolicy;
 use gnrel_runtime::{Mode, Verdict};
@@ -92,7 +96,8 @@ pub fn onset(robot: &Robot, k: usize) -> usize {
 
 /// The shifts the nominal episodes are also run under by default: the assessment's single-factor
 /// shifts (docs/faults.md, "Domain shift"), under which a detector must not report a fault.
-pub const BENIGN_SHIFTS: [&str; 6] = ["mass=1.25", "friction=0.7", "actuator=0.8", "damping=2", "obs-noise=0.1", "obs-delay"];
+pub const BENIGN_SHIFTS: [Shift; 6] =
+    [Shift::Mass(1.25), Shift::Friction(0.7), Shift::Actuator(0.8), Shift::Damping(2.0), Shift::ObsNoise(0.1), Shift::ObsDelay];
 
 /// What one detector said in one episode.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -107,16 +112,16 @@ pub struct Call {
     /// Those of them whose verdict was "conditions changed".
     pub changed_alarms: usize,
     /// The verdict at the alarm (`fault` or `conditions_changed`).
-    pub verdict: Option<String>,
+    pub verdict: Option<Verdict>,
     /// Its suspect and runner-up (`sensor:NAME`, `actuator:NAME`).
-    pub suspect: Option<String>,
+    pub suspect: Option<FaultName>,
     /// See `suspect`.
-    pub runner_up: Option<String>,
-    /// The suspect's mode (`occluded`, `stuck`, `noisy=…`, `bias=…`, `blocked`, `weak=…`), when
-    /// told.
-    pub mode: Option<String>,
+    pub runner_up: Option<FaultName>,
+    /// The suspect's mode (`occluded`, `stuck`, `noisy=…`, `bias=…`, `blocked`, `weak=…`,
+    /// `locked`, `limp`; strengths to two decimals), when told.
+    pub mode: Option<ModeName>,
     /// The mode told [`SETTLE_STEPS`] steps after the alarm (or at the episode's end if sooner).
-    pub mode_settled: Option<String>,
+    pub mode_settled: Option<ModeName>,
     /// Confidence at the alarm.
     pub confidence: Option<f64>,
     /// Estimated onset.
@@ -154,7 +159,7 @@ pub struct StepCall {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Trial {
     /// The fault (`None`: a nominal episode).
-    pub fault: Option<String>,
+    pub fault: Option<FaultName>,
     /// Its onset.
     pub onset: usize,
     /// The reset seed.
@@ -163,8 +168,9 @@ pub struct Trial {
     pub steps: usize,
     /// Whether it ended early (the robot fell).
     pub terminated: bool,
-    /// The shift of a nominal episode under changed conditions.
-    pub shift: Option<String>,
+    /// The shift of a nominal episode under changed conditions (as `--shift` takes it).
+    #[serde(with = "shift_text")]
+    pub shift: Option<Shift>,
     /// Each detector's call, in [`DETECTORS`] order.
     pub calls: Vec<Call>,
     /// A nominal episode under a shift follows one commissioning episode under it (the robot
@@ -180,8 +186,55 @@ pub const WARMUP_SEED_OFFSET: u64 = 1_000_000;
 /// statistics need a few steps of the fault.
 pub const SETTLE_STEPS: usize = 10;
 
+/// A detector of a sweep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Detector {
+    /// The runtime's ([`gnrel_runtime::Detector`]).
+    Runtime,
+    /// The per-feature z-score baseline.
+    Zscore,
+    /// The action-change baseline.
+    ActionChange,
+    /// The relevance-only baseline.
+    Relevance,
+}
+
+impl Detector {
+    /// Its name in reports: `runtime`, `zscore`, `action_change`, `relevance`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Detector::Runtime => "runtime",
+            Detector::Zscore => "zscore",
+            Detector::ActionChange => "action_change",
+            Detector::Relevance => "relevance",
+        }
+    }
+}
+
+impl std::fmt::Display for Detector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
 /// The detectors of a sweep, in report order: the runtime's, then the baselines.
-pub const DETECTORS: [&str; 4] = ["runtime", "zscore", "action_change", "relevance"];
+pub const DETECTORS: [Detector; 4] = [Detector::Runtime, Detector::Zscore, Detector::ActionChange, Detector::Relevance];
+
+/// A shift written as `--shift` takes it (`mass=1.25`), in a trial.
+mod shift_text {
+    use gnrel_models::shift::Shift;
+    pub(super) fn serialize<S: serde::Serializer>(v: &Option<Shift>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(x) => s.serialize_some(&x.name()),
+            None => s.serialize_none(),
+        }
+    }
+    pub(super) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Shift>, D::Error> {
+        let text: Option<String> = serde::Deserialize::deserialize(d)?;
+        text.map(|t| Shift::parse(&t).map_err(serde::de::Error::custom)).transpose()
+    }
+}
 
 /// Watches one episode: every detector's calls.
 struct Watch<'g> {
@@ -193,13 +246,13 @@ struct Watch<'g> {
     done: Vec<bool>,
 }
 
-fn name_of(graph: &RobotGraph, f: Fault) -> String {
-    gnrel_models::fault::describe(Injection::zero(f), graph)
+fn name_of(graph: &RobotGraph, f: Fault) -> FaultName {
+    FaultName::target(f, graph)
 }
 
 /// A told mode as written, its strength to two decimals (`noisy=0.53`, `blocked`).
-fn mode_name(f: Fault, m: Mode) -> String {
-    format!("{:.2}", m.written(f))
+fn mode_name(f: Fault, m: Mode) -> ModeName {
+    ModeName::rounded(f, m, 2)
 }
 
 impl Watch<'_> {
@@ -235,7 +288,7 @@ impl Watch<'_> {
             alarm: (!early).then_some(t),
             false_alarms: self.calls[d].false_alarms,
             changed_alarms: self.calls[d].changed_alarms,
-            verdict: Some(if c.changed { Verdict::ConditionsChanged } else { Verdict::Fault }.name().into()),
+            verdict: Some(if c.changed { Verdict::ConditionsChanged } else { Verdict::Fault }),
             suspect: c.suspect.map(|f| name_of(g, f)),
             runner_up: c.runner_up.map(|f| name_of(g, f)),
             mode: c.suspect.zip(c.mode).map(|(f, m)| mode_name(f, m)),
@@ -294,7 +347,7 @@ pub struct Plan {
     /// First reset seed.
     pub seed: u64,
     /// The shifts nominal episodes also run under.
-    pub shifts: Vec<String>,
+    pub shifts: Vec<Shift>,
     /// Threads (the report is the same on any number).
     pub threads: usize,
 }
@@ -302,7 +355,7 @@ pub struct Plan {
 /// The episodes of one item of work: a fault (or none) on a condition.
 struct Item {
     fault: Option<Injection>,
-    shift: Option<String>,
+    shift: Option<Shift>,
 }
 
 /// Runs the detection sweep of `policy` (whose detector profile `profiled` holds: the same
@@ -314,10 +367,10 @@ pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: &Robot, ba
     let mut items: Vec<Item> =
         crate::faults::sweep::faults(&graph, false).into_iter().map(|f| Item { fault: Some(f), shift: None }).collect();
     items.push(Item { fault: None, shift: None });
-    items.extend(plan.shifts.iter().map(|s| Item { fault: None, shift: Some(s.clone()) }));
+    items.extend(plan.shifts.iter().map(|s| Item { fault: None, shift: Some(*s) }));
     let trials = crate::par::map(&items, plan.threads, |item| -> Result<Vec<Trial>> {
         let conditions = match &item.shift {
-            Some(s) => Conditions::shifted(policy, robot, gnrel_models::shift::Shift::parse(s)?, plan.episodes, plan.seed)?,
+            Some(s) => Conditions::shifted(policy, robot, *s, plan.episodes, plan.seed)?,
             None => nominal.clone(),
         };
         let mut out = Vec::with_capacity(plan.episodes);
@@ -354,12 +407,12 @@ pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: &Robot, ba
             let eps = run_episodes::<_, _, Error>(&mut env, &mut ctl, std::iter::once(seed), episode_steps(robot), &mut watch)?;
             let ep = eps.into_iter().next().ok_or_else(|| Error::BadInput("no episode ran".into()))?;
             out.push(Trial {
-                fault: inj.map(|f| gnrel_models::fault::describe(Injection { onset: 0, ..f }, &graph)),
+                fault: inj.map(|f| FaultName::of(f.at(0), &graph)),
                 onset: if inj.is_some() { at } else { 0 },
                 seed,
                 steps: ep.steps,
                 terminated: matches!(ep.end, gnrel_models::rollout::End::Terminated),
-                shift: item.shift.clone(),
+                shift: item.shift,
                 calls: watch.calls,
                 commissioned_steps,
             });

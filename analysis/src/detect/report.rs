@@ -2,12 +2,14 @@
 //! by cost band, the delay, top-1 and top-2 isolation, the mode told, false alarms on nominal
 //! steps and under shifts; per fault its rows; every trial; and the runtime detector's
 //! confusion matrix (CSV, PNG).
-use super::{DETECTORS, Trial};
+use super::{DETECTORS, Detector, Trial};
 use crate::{Error, Result};
 use gnrel_models::RobotGraph;
-use gnrel_models::fault::{self, Fault, Injection};
+use gnrel_models::fault::{Fault, Injection};
+use gnrel_models::shift::Shift;
+use gnrel_models::written::FaultName;
 use gnrel_runtime::host::HostPolicy;
-use gnrel_runtime::loss_level;
+use gnrel_runtime::{DetectorParams, Level, loss_level};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -21,7 +23,7 @@ pub const COSTLY: f64 = 0.30;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BandRate {
     /// `negligible`, `minor`, `major`, `critical` (the table's loss of the fault).
-    pub band: String,
+    pub band: Level,
     /// Fault episodes.
     pub trials: usize,
     /// Detected at or after the onset.
@@ -33,8 +35,9 @@ pub struct BandRate {
 /// False alarms of nominal episodes under one shift.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShiftRate {
-    /// The shift (`gnrel faults --shift`).
-    pub shift: String,
+    /// The shift (as `gnrel faults --shift` takes it).
+    #[serde(with = "shift_name")]
+    pub shift: Shift,
     /// Nominal steps under it.
     pub steps: usize,
     /// Alarms that named a fault.
@@ -49,7 +52,7 @@ pub struct ShiftRate {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DetectorFigures {
     /// `runtime`, `zscore`, `action_change`, `relevance`.
-    pub detector: String,
+    pub detector: Detector,
     /// Faults costing ≥ 30 %: share of their episodes detected at or after the onset.
     pub detection_rate: f64,
     /// By the table's cost band.
@@ -91,11 +94,12 @@ pub struct DetectorFigures {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FaultRow {
     /// The fault (`sensor:NAME:MODE`; its onsets in the trials).
-    pub fault: String,
+    pub fault: FaultName,
     /// The table's loss of the fault (from the first step), `null` without a table record.
     pub loss: Option<f64>,
-    /// Its band.
-    pub band: String,
+    /// Its band (`unknown` without a loss).
+    #[serde(with = "band_or_unknown")]
+    pub band: Option<Level>,
     /// Episodes.
     pub trials: usize,
     /// Per detector ([`DETECTORS`] order): episodes detected.
@@ -110,48 +114,22 @@ pub struct FaultRow {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ProfileRecord {
     /// `blob` (the blob's own) or `fitted` (fitted by `gnrel detect`, the blob has none).
-    pub source: String,
+    pub source: ProfileSource,
     /// Nominal episodes behind it and their first seed.
     pub episodes: u16,
     /// See `episodes`.
     pub seed: u32,
-    /// κ, cap, confirm, bias ratio, changed share, memory.
-    pub kappa: f64,
-    /// See `kappa`.
-    pub kappa_isolation: f64,
-    /// See `kappa`.
-    pub cap: f64,
-    /// See `kappa`.
-    pub confirm: u16,
-    /// See `kappa`.
-    pub bias_ratio: f64,
-    /// See `kappa`.
-    pub changed_share: f64,
-    /// See `kappa`.
-    pub memory: f64,
-    /// See `kappa`.
-    pub adapt: f64,
+    /// Its parameters: κ, κᵢ, cap, confirm, bias ratio, changed share, memory, adaptation.
+    #[serde(flatten)]
+    pub params: DetectorParams,
     /// Bytes of the section.
     pub bytes: usize,
 }
 
 impl ProfileRecord {
-    /// The record of profile `p`, from `source` (`blob` or `fitted`).
-    pub fn of(source: &str, p: &gnrel_runtime::Profile<'_>) -> Self {
-        ProfileRecord {
-            source: source.into(),
-            episodes: p.episodes(),
-            seed: p.seed(),
-            kappa: f64::from(p.kappa()),
-            kappa_isolation: f64::from(p.kappa_isolation()),
-            cap: f64::from(p.cap()),
-            confirm: p.confirm(),
-            bias_ratio: f64::from(p.bias_ratio()),
-            changed_share: f64::from(p.changed_share()),
-            memory: f64::from(p.memory()),
-            adapt: f64::from(p.adapt()),
-            bytes: p.bytes().len(),
-        }
+    /// The record of profile `p`, from `source`.
+    pub fn of(source: ProfileSource, p: &gnrel_runtime::Profile<'_>) -> Self {
+        ProfileRecord { source, episodes: p.episodes(), seed: p.seed(), params: p.params(), bytes: p.bytes().len() }
     }
 }
 
@@ -188,13 +166,69 @@ pub struct DetectReport {
     pub false_alarms_per_10k_steps: f64,
     /// Where the costs come from: `table` (the blob's fault table) or `none` (every fault
     /// counts as costly).
-    pub cost_from: String,
+    pub cost_from: CostFrom,
     /// Every detector, the runtime's first.
     pub detectors: Vec<DetectorFigures>,
     /// Every fault.
     pub faults: Vec<FaultRow>,
     /// Every episode.
     pub trials: Vec<Trial>,
+}
+
+/// Where a sweep's detector profile came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ProfileSource {
+    /// The blob's own.
+    Blob,
+    /// Fitted by `gnrel detect` (the blob has none, or `--refit`).
+    Fitted,
+}
+
+impl std::fmt::Display for ProfileSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ProfileSource::Blob => "blob",
+            ProfileSource::Fitted => "fitted",
+        })
+    }
+}
+
+/// Where a detection sweep's fault costs come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CostFrom {
+    /// The blob's fault table.
+    Table,
+    /// Nowhere: every fault counts as costly.
+    None,
+}
+
+/// A shift written as `--shift` takes it.
+mod shift_name {
+    use gnrel_models::shift::Shift;
+    pub(super) fn serialize<S: serde::Serializer>(v: &Shift, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&v.name())
+    }
+    pub(super) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Shift, D::Error> {
+        let text: String = serde::Deserialize::deserialize(d)?;
+        Shift::parse(&text).map_err(serde::de::Error::custom)
+    }
+}
+
+/// A band, `unknown` for none.
+mod band_or_unknown {
+    use gnrel_runtime::Level;
+    pub(super) fn serialize<S: serde::Serializer>(v: &Option<Level>, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(v.map_or("unknown", Level::name))
+    }
+    pub(super) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Level>, D::Error> {
+        let text: String = serde::Deserialize::deserialize(d)?;
+        match text.as_str() {
+            "unknown" => Ok(None),
+            t => Level::ALL.into_iter().find(|l| l.name() == t).map(Some).ok_or_else(|| serde::de::Error::custom(format!("no band {t:?}"))),
+        }
+    }
 }
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
@@ -215,11 +249,6 @@ fn share(n: usize, of: usize) -> Option<f64> {
     (of > 0).then(|| n as f64 / of as f64)
 }
 
-/// The family of a mode's written name (`noisy=0.50` → `noisy`).
-fn family(mode: &str) -> &str {
-    mode.split('=').next().unwrap_or(mode)
-}
-
 /// The report of `trials` of `policy` (`path`, its bytes' SHA-256), swept with `episodes` per
 /// condition from `seed`.
 #[allow(clippy::too_many_arguments)]
@@ -235,7 +264,7 @@ pub fn build(
 ) -> Result<DetectReport> {
     let has_table = policy.fault_table().is_some();
     // Each fault's cost and its parsed form.
-    let parse = |f: &str| fault::parse(f, graph).map_err(|e| Error::BadInput(format!("trial fault {f}: {e}")));
+    let resolve = |f: &FaultName| f.injection(graph).map_err(|e| Error::BadInput(format!("trial fault {f}: {e}")));
     let loss_of = |inj: Injection| -> Option<f64> {
         let a = policy.assess(inj.fault, inj.mode, None).ok()?;
         (a.source != gnrel_runtime::Source::Relevance).then_some(f64::from(a.loss))
@@ -247,26 +276,25 @@ pub fn build(
     }
     let mut faulted = Vec::new();
     for t in trials.iter().filter(|t| t.fault.is_some()) {
-        let inj = parse(t.fault.as_deref().unwrap_or_default())?;
+        let Some(f) = &t.fault else { continue };
+        let inj = resolve(f)?;
         faulted.push(T { trial: t, inj, loss: loss_of(inj) });
     }
     let costly = |t: &T<'_>| !has_table || t.loss.is_some_and(|l| l >= COSTLY);
-    let name = |f: Fault| fault::describe(Injection::zero(f), graph);
+    // A named suspect is the fault when it resolves to the same one on the graph.
+    let is = |named: &Option<FaultName>, f: Fault| named.as_ref().and_then(|n| n.fault(graph).ok()) == Some(f);
+    let component = |f: Fault| match f {
+        Fault::Sensor(c) => Some(c),
+        Fault::Actuator(a) => graph.actions.get(a).map(|x| x.component),
+    };
     let mut detectors = Vec::new();
-    for (d, dname) in DETECTORS.iter().enumerate() {
+    for (d, &detector) in DETECTORS.iter().enumerate() {
         let detected = |t: &T<'_>| t.trial.calls[d].alarm.is_some();
-        let top1 = |t: &T<'_>| t.trial.calls[d].suspect.as_deref() == Some(name(t.inj.fault).as_str());
-        let top2 = |t: &T<'_>| top1(t) || t.trial.calls[d].runner_up.as_deref() == Some(name(t.inj.fault).as_str());
+        let top1 = |t: &T<'_>| is(&t.trial.calls[d].suspect, t.inj.fault);
+        let top2 = |t: &T<'_>| top1(t) || is(&t.trial.calls[d].runner_up, t.inj.fault);
         let comp = |t: &T<'_>| {
-            let want = match t.inj.fault {
-                Fault::Sensor(c) => c,
-                Fault::Actuator(a) => graph.actions[a].component,
-            };
-            let got = t.trial.calls[d].suspect.as_deref().and_then(|s| fault::parse(s, graph).ok()).map(|i| match i.fault {
-                Fault::Sensor(c) => c,
-                Fault::Actuator(a) => graph.actions[a].component,
-            });
-            got == Some(want)
+            let got = t.trial.calls[d].suspect.as_ref().and_then(|s| s.fault(graph).ok()).and_then(component);
+            got.is_some() && got == component(t.inj.fault)
         };
         let c: Vec<&T<'_>> = faulted.iter().filter(|t| costly(t)).collect();
         let det: Vec<&T<'_>> = c.iter().copied().filter(|t| detected(t)).collect();
@@ -277,12 +305,12 @@ pub fn build(
             let of: Vec<_> = det.iter().filter(|t| k(&t.inj.fault)).collect();
             share(of.iter().filter(|t| top1(t)).count(), of.len())
         };
-        let bands = ["negligible", "minor", "major", "critical"]
-            .iter()
-            .map(|b| {
-                let of: Vec<_> = faulted.iter().filter(|t| t.loss.map(|l| loss_level(l as f32).name()) == Some(*b)).collect();
+        let bands = Level::ALL
+            .into_iter()
+            .map(|band| {
+                let of: Vec<_> = faulted.iter().filter(|t| t.loss.map(|l| loss_level(l as f32)) == Some(band)).collect();
                 let n = of.iter().filter(|t| detected(t)).count();
-                BandRate { band: (*b).into(), trials: of.len(), detected: n, rate: share(n, of.len()).unwrap_or(0.0) }
+                BandRate { band, trials: of.len(), detected: n, rate: share(n, of.len()).unwrap_or(0.0) }
             })
             .collect();
         let isolated: Vec<_> = det.iter().filter(|t| top1(t)).collect();
@@ -293,7 +321,7 @@ pub fn build(
                     .filter(|t| {
                         let call = &t.trial.calls[d];
                         let told = if settled { &call.mode_settled } else { &call.mode };
-                        told.as_deref().map(family) == Some(t.inj.mode.family(t.inj.fault))
+                        told.map(|m| m.family) == Some(t.inj.mode.family(t.inj.fault))
                     })
                     .count();
                 share(right, isolated.len())
@@ -306,18 +334,18 @@ pub fn build(
             built.iter().map(|t| t.steps).sum::<usize>() + faulted.iter().map(|t| t.trial.onset.min(t.trial.steps)).sum::<usize>();
         let false_alarms: usize = built.iter().map(|t| t.calls[d].false_alarms).sum::<usize>()
             + faulted.iter().map(|t| t.trial.calls[d].false_alarms).sum::<usize>();
-        let mut shifts: Vec<String> = trials.iter().filter_map(|t| t.shift.clone()).collect();
+        let mut shifts: Vec<Shift> = trials.iter().filter_map(|t| t.shift).collect();
         shifts.dedup();
         let shifted: Vec<ShiftRate> = shifts
             .iter()
             .map(|s| {
-                let of: Vec<&Trial> = trials.iter().filter(|t| t.shift.as_deref() == Some(s.as_str())).collect();
+                let of: Vec<&Trial> = trials.iter().filter(|t| t.shift == Some(*s)).collect();
                 let steps: usize = of.iter().map(|t| t.steps).sum();
                 let changed: usize = of.iter().map(|t| t.calls[d].changed_alarms).sum();
                 let all: usize = of.iter().map(|t| t.calls[d].false_alarms).sum();
                 let fault_alarms = all - changed;
                 ShiftRate {
-                    shift: s.clone(),
+                    shift: *s,
                     steps,
                     fault_alarms,
                     changed_alarms: changed,
@@ -328,7 +356,7 @@ pub fn build(
         let shifted_steps: usize = shifted.iter().map(|s| s.steps).sum();
         let shifted_alarms: usize = shifted.iter().map(|s| s.fault_alarms).sum();
         detectors.push(DetectorFigures {
-            detector: (*dname).into(),
+            detector,
             detection_rate: share(det.len(), c.len()).unwrap_or(0.0),
             detection_by_band: bands,
             median_delay_steps: quantiles.map(|q| q[2]),
@@ -350,12 +378,12 @@ pub fn build(
     // Fault rows, in sweep order.
     let mut faults: Vec<FaultRow> = Vec::new();
     for t in &faulted {
-        let f = t.trial.fault.clone().unwrap_or_default();
-        if faults.last().map(|r| &r.fault) != Some(&f) {
+        let Some(f) = &t.trial.fault else { continue };
+        if faults.last().map(|r| &r.fault) != Some(f) {
             faults.push(FaultRow {
-                fault: f,
+                fault: f.clone(),
                 loss: t.loss,
-                band: t.loss.map_or("unknown", |l| loss_level(l as f32).name()).into(),
+                band: t.loss.map(|l| loss_level(l as f32)),
                 trials: 0,
                 detected: vec![0; DETECTORS.len()],
                 top1: vec![0; DETECTORS.len()],
@@ -368,7 +396,7 @@ pub fn build(
             if t.trial.calls[d].alarm.is_some() {
                 row.detected[d] += 1;
             }
-            if t.trial.calls[d].suspect.as_deref() == Some(name(t.inj.fault).as_str()) && t.trial.calls[d].alarm.is_some() {
+            if is(&t.trial.calls[d].suspect, t.inj.fault) && t.trial.calls[d].alarm.is_some() {
                 row.top1[d] += 1;
             }
         }
@@ -377,7 +405,7 @@ pub fn build(
         for d in 0..DETECTORS.len() {
             let mut v: Vec<f64> = faulted
                 .iter()
-                .filter(|t| t.trial.fault.as_deref() == Some(row.fault.as_str()))
+                .filter(|t| t.trial.fault.as_ref() == Some(&row.fault))
                 .filter_map(|t| t.trial.calls[d].alarm.map(|a| (a - t.trial.onset) as f64))
                 .collect();
             row.median_delay[d] = median(&mut v);
@@ -402,36 +430,34 @@ pub fn build(
         isolation_top1: ours.isolation_top1,
         isolation_top2: ours.isolation_top2,
         false_alarms_per_10k_steps: ours.false_alarms_per_10k_steps,
-        cost_from: if has_table { "table" } else { "none" }.into(),
+        cost_from: if has_table { CostFrom::Table } else { CostFrom::None },
         detectors,
         faults,
         trials,
     })
 }
 
-/// The hypotheses' names (sensors by component, then actuators): the confusion matrix's rows.
-pub fn hypotheses(graph: &RobotGraph) -> Vec<String> {
-    let all = (0..graph.components.len()).map(Fault::Sensor).chain((0..graph.actions.len()).map(Fault::Actuator));
-    all.map(|f| fault::describe(Injection::zero(f), graph)).collect()
+/// Every hypothesis (sensors by component, then actuators): the confusion matrix's rows.
+fn hypotheses(graph: &RobotGraph) -> Vec<Fault> {
+    (0..graph.components.len()).map(Fault::Sensor).chain((0..graph.actions.len()).map(Fault::Actuator)).collect()
 }
 
 /// The runtime detector's confusion matrix over every fault episode: rows the true fault
 /// (kind and component or actuator), columns the suspect at the alarm, and a last column
-/// `missed`; counts.
+/// `missed`; the rows' names and the counts.
 pub fn confusion(report: &DetectReport, graph: &RobotGraph) -> (Vec<String>, Vec<Vec<usize>>) {
-    let names = hypotheses(graph);
-    let mut m = vec![vec![0usize; names.len() + 1]; names.len()];
-    for t in report.trials.iter().filter(|t| t.fault.is_some()) {
-        let Some(inj) = t.fault.as_deref().and_then(|f| fault::parse(f, graph).ok()) else { continue };
-        let row = fault::describe(Injection::zero(inj.fault), graph);
-        let Some(r) = names.iter().position(|n| *n == row) else { continue };
+    let all = hypotheses(graph);
+    let mut m = vec![vec![0usize; all.len() + 1]; all.len()];
+    for t in &report.trials {
+        let Some(f) = t.fault.as_ref().and_then(|f| f.fault(graph).ok()) else { continue };
+        let Some(r) = all.iter().position(|&h| h == f) else { continue };
         let col = match (&t.calls[0].alarm, &t.calls[0].suspect) {
-            (Some(_), Some(s)) => names.iter().position(|n| n == s).unwrap_or(names.len()),
-            _ => names.len(),
+            (Some(_), Some(s)) => s.fault(graph).ok().and_then(|s| all.iter().position(|&h| h == s)).unwrap_or(all.len()),
+            _ => all.len(),
         };
         m[r][col] += 1;
     }
-    (names, m)
+    (all.into_iter().map(|f| FaultName::target(f, graph).to_string()).collect(), m)
 }
 
 /// Writes the confusion matrix as CSV (`true,SUSPECT…,missed`).

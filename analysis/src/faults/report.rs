@@ -7,7 +7,9 @@ use crate::levels::{Agreement, Bands, Point, band, fit_thresholds};
 use crate::stats::{Correlation, mean_ci95};
 use crate::{Error, Ordered, Result, seeds};
 use gnrel_models::RobotGraph;
-use gnrel_models::fault::{self, Fault, Injection};
+use gnrel_models::fault::{Fault, Injection};
+use gnrel_models::written::{FaultName, ModeName};
+use gnrel_reference::Engine;
 use gnrel_runtime::host::HostPolicy;
 use gnrel_runtime::{Assessment, Level, Severity, Source};
 use serde::{Deserialize, Serialize};
@@ -26,41 +28,15 @@ pub const CRITIC_IN_MODE: &str = "critic_value_loss_in_mode";
 /// The per-component score of the critics (their blocked / occluded fault's value loss).
 pub const CRITIC_COMPONENT: &str = "critic_value_loss";
 
-/// Sensor or actuator fault.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Kind {
-    /// A component's sensors.
-    Sensor,
-    /// An actuator.
-    Actuator,
-}
-
-impl Kind {
-    /// The kind of `fault`.
-    pub fn of(fault: Fault) -> Self {
-        match fault {
-            Fault::Sensor(_) => Kind::Sensor,
-            Fault::Actuator(_) => Kind::Actuator,
-        }
-    }
-    /// `sensor` or `actuator`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Kind::Sensor => "sensor",
-            Kind::Actuator => "actuator",
-        }
-    }
-    /// Both, in report order.
-    pub const ALL: [Kind; 2] = [Kind::Sensor, Kind::Actuator];
-}
+/// Sensor or actuator fault (the runtime's vocabulary).
+pub use gnrel_runtime::Kind;
 
 /// One fault's row before it is written: the fault, what was measured and what was predicted.
 pub struct Row {
     /// The fault and its mode (the runtime's `Fault` and `Mode`).
     pub injection: Injection,
-    /// `sensor:NAME[:MODE]`.
-    pub name: String,
+    /// `sensor:NAME[:MODE][@STEP]`.
+    pub name: FaultName,
     /// The component or actuator.
     pub target: String,
     /// Mean return and its 95 % CI half-width.
@@ -136,8 +112,8 @@ impl Row {
         }
     }
     /// The mode's name (`occluded`, `weak=0.5`, …).
-    pub fn mode(&self) -> String {
-        self.injection.mode_name()
+    pub fn mode(&self) -> ModeName {
+        ModeName::of(self.injection.fault, self.injection.mode)
     }
 }
 
@@ -155,7 +131,7 @@ pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, scal
             let drop = nominal_mean - mean;
             Ok(Row {
                 injection: m.injection,
-                name: fault::describe(m.injection, graph),
+                name: FaultName::of(m.injection, graph),
                 target,
                 mean,
                 ci95,
@@ -203,7 +179,7 @@ pub struct FaultsReport {
     /// The environment's gymnasium id.
     pub env: String,
     /// `runtime`: what computed the actions.
-    pub engine: String,
+    pub engine: Engine,
     /// Episodes per condition.
     pub episodes: usize,
     /// Seed of the first episode (episode k: seed + k).
@@ -419,14 +395,14 @@ pub struct FittedThresholds {
 /// One fault in `faults`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FaultRecord {
-    /// `sensor:NAME[:MODE]` / `actuator:NAME[:MODE]`.
-    pub fault: String,
+    /// `sensor:NAME[:MODE][@STEP]` / `actuator:NAME[:MODE][@STEP]`.
+    pub fault: FaultName,
     /// Sensor or actuator.
     pub kind: Kind,
     /// The component or actuator.
     pub target: String,
     /// The mode's name.
-    pub mode: String,
+    pub mode: ModeName,
     /// The mode's weight in the severity.
     pub mode_weight: f64,
     /// Mean return under the fault.
@@ -582,12 +558,12 @@ impl FaultsReport {
         let severity = |r: &Row| Some(f64::from(r.assessment.loss));
         let correlation = kind_correlations(rows, |r| f64::from(r.assessment.loss));
         // By name: `actuator:…` before `sensor:…`, modes alphabetically.
-        let mut modes: Vec<(&str, String)> = rows.iter().map(|r| (r.kind().name(), r.mode())).collect();
+        let mut modes: Vec<(&str, String)> = rows.iter().map(|r| (r.kind().name(), r.mode().to_string())).collect();
         modes.sort_unstable();
         modes.dedup();
         let mut correlation_by_mode = Ordered::default();
         for (kind, mode) in modes {
-            let (x, y) = pairs(rows.iter().filter(|r| r.kind().name() == kind && r.mode() == mode), severity);
+            let (x, y) = pairs(rows.iter().filter(|r| r.kind().name() == kind && r.mode().to_string() == mode), severity);
             correlation_by_mode.push(format!("{kind}:{mode}"), Correlation::of(&x, &y, seeds::SEVERITY_BY_MODE));
         }
         // Every predictor's correlation per kind: of its mode-blind component scores, and (the
@@ -631,7 +607,7 @@ impl FaultsReport {
         FaultsReport {
             policy: head.policy,
             env: head.env,
-            engine: "runtime".into(),
+            engine: Engine::Runtime,
             episodes: head.episodes,
             seed: head.seed,
             epsilon: f64::from(head.epsilon),
@@ -725,26 +701,26 @@ impl FaultsReport {
         let mut seen = std::collections::BTreeSet::new();
         let mut out = Vec::with_capacity(self.faults.len());
         for f in &self.faults {
-            let inj = fault::parse(&f.fault, &graph)
-                .map_err(|e| Error::bad_product(path, format!("fault {:?} is not one of {robot}'s: {e}", f.fault)))?;
-            let target = match inj.fault {
-                Fault::Sensor(c) => &graph.components[c].name,
-                Fault::Actuator(a) => &graph.actions[a].actuator,
-            };
-            if Kind::of(inj.fault) != f.kind || *target != f.target {
-                return Err(Error::bad_product(path, format!("fault {:?} says kind {:?}, target {:?}", f.fault, f.kind, f.target)));
+            let written = f.fault.to_string();
+            let inj = f
+                .fault
+                .injection(&graph)
+                .map_err(|e| Error::bad_product(path, format!("fault {written:?} is not one of {robot}'s: {e}")))?;
+            let canonical = FaultName::of(inj, &graph);
+            if inj.fault.kind() != f.kind || canonical.target != f.target || f.mode != ModeName::of(inj.fault, inj.mode) {
+                return Err(Error::bad_product(
+                    path,
+                    format!("fault {written:?} says kind {}, target {:?}, mode {}", f.kind, f.target, f.mode),
+                ));
             }
             if inj.onset != 0 {
                 return Err(Error::bad_product(
                     path,
-                    format!(
-                        "fault {:?} starts at step {}: a table and a calibration measure faults from the first step",
-                        f.fault, inj.onset
-                    ),
+                    format!("fault {written:?} starts at step {}: a table and a calibration measure faults from the first step", inj.onset),
                 ));
             }
-            if !seen.insert(fault::describe(inj, &graph)) {
-                return Err(Error::bad_product(path, format!("fault {:?} appears twice", f.fault)));
+            if !seen.insert(canonical.to_string()) {
+                return Err(Error::bad_product(path, format!("fault {written:?} appears twice")));
             }
             out.push(inj);
         }

@@ -7,6 +7,7 @@
 //! `--epsilon` is given).
 use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_arg, robot_of};
 use anyhow::Result;
+use gnrel_analysis::trace::{DetectorState, Engines, engines};
 use gnrel_files::Staged;
 use gnrel_models::controllers::{DetectedRuntime, ExplainedRuntime, RandomController};
 use gnrel_models::env::Env;
@@ -15,7 +16,7 @@ use gnrel_models::fault::{self, FaultyEnv};
 use gnrel_models::robot::Robot;
 use gnrel_models::rollout::{Controller, run_episode};
 use gnrel_reference::GnPolicy;
-use lines::{DetectorState, Engines, Lines, Sink, engines};
+use lines::{Lines, Sink};
 use std::io::BufWriter;
 use std::path::PathBuf;
 
@@ -117,7 +118,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
         None => Sink::Stdout(BufWriter::new(std::io::stdout().lock())),
     };
     let policy_name = if policy.is_some() { args.policy.as_str() } else { "random" };
-    let fault_name = fault.map(|f| fault::describe(f, &graph));
+    let fault_name = fault.map(|f| gnrel_models::written::FaultName::of(f, &graph));
     let mut lines = Lines { out, closed: false, env: robot.id(), policy: policy_name, fault: fault_name, episode: 0, step: 0 };
     match &policy {
         Some(p) => {

@@ -140,7 +140,7 @@ fn compare_reports_a_twin_against_its_source_and_refuses_mismatches() {
     let r: gnrel_analysis::compare::CompareReport =
         serde_json::from_slice(&std::fs::read(dir.join("compare.json")).expect("report")).expect("a compare report");
     assert_eq!(r.schema, gnrel_analysis::compare::SCHEMA);
-    assert_eq!((r.base.weights.as_str(), r.other.weights.as_str()), ("f32", "f16"));
+    assert_eq!((r.base.weights.name(), r.other.weights.name()), ("f32", "f16"));
     assert_eq!(r.inputs.steps, 20, "every 50th of 1000 steps");
     // f16 weights: actions within 2 % of the half-range, the same most relevant component nearly always.
     assert!(r.inputs.action_max_abs < 0.02 && r.inputs.top_component_same > 0.95, "{:?}", r.inputs);
