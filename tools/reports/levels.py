@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Level agreement out of sample, from the committed fault sweeps (docs/faults.md, "Calibrated
+"""Level agreement out of sample, from the committed fault sweeps (results/history/faults.md, "Calibrated
 levels"): for every robot with several seeds' sweeps, each seed is held out in turn, `gnrel
 calibrate` fits the thresholds to the other seeds' faults (`--faults`) and checks them on the
 held-out seed's (`--held-out`), and the agreement it records is read back from the manifest it

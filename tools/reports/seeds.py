@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Across independently trained policies (docs/faults.md, "Held-out seeds"): for every robot
+"""Across independently trained policies (results/history/faults.md, "Held-out seeds"): for every robot
 with several seeds' fault sweeps, each predictor's Spearman ρ with the measured drop per seed,
 their mean ± standard deviation, and one ρ pooled over every policy's faults (the runtime's
 severity against the drop as a share of that policy's nominal return), with a permutation
