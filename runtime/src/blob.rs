@@ -69,10 +69,10 @@
 //!
 //! # Version history
 //! * 1 — first version (gnrel 0.1).
-//! * 2 — the optional measured fault table (header field 13; issue #22).
-//! * 3 — the optional detector profile (header field 14; issue #25).
-//! * 4 — the optional robot file digest (header field 15; issue #24).
-//! * 5 — f16 and int8 weight sections (header field 16; issue #26).
+//! * 2 — the optional measured fault table (header field 13).
+//! * 3 — the optional detector profile (header field 14).
+//! * 4 — the optional robot file digest (header field 15).
+//! * 5 — f16 and int8 weight sections (header field 16).
 use crate::crc::crc32;
 use crate::error::BlobError;
 

@@ -220,7 +220,7 @@ fn demo_runs_the_shipped_policy_and_names_its_heatmap() {
 }
 
 /// The shipped Fetch arm policy reaches its goal in ≥ 95 % of 100 deterministic episodes (the
-/// issue's goal; episodes 0–99 are not the ones it was selected on), on the runtime, and the
+/// goal; episodes 0–99 are not the ones it was selected on), on the runtime, and the
 /// demo runs it and says whether the goal was reached.
 #[test]
 fn shipped_fetch_reach_policy_reaches_its_goals() {

@@ -1,4 +1,4 @@
-//! The structured fuzz suite (issue #23): mutations of real files of every format gnrel reads —
+//! The structured fuzz suite: mutations of real files of every format gnrel reads —
 //! blobs, checkpoints, `faults.json`, a study's `study.json`, `summary.json`, `curve.jsonl` and
 //! `jobs.jsonl`, study files (TOML, through the Ray driver), MJCF — fed to the command that
 //! reads each. The promise checked is the README's: the command exits 0 or 2 — never another

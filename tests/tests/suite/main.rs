@@ -4,6 +4,7 @@ mod assess;
 mod calibrate;
 mod cli;
 mod closed_loop;
+mod design;
 mod detect;
 mod export;
 mod faults;

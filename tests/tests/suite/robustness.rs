@@ -1,4 +1,4 @@
-//! Fault injection against everything gnrel writes and reads (issue #11): concurrent trainers,
+//! Fault injection against everything gnrel writes and reads: concurrent trainers,
 //! missing or truncated products before `--resume`, a full disk (a small tmpfs in a private
 //! mount namespace), clobbering, outputs equal to inputs, huge and infinite inputs, settings
 //! that cannot work, interrupts. Each case asserts the exit status, the message, and that
@@ -419,7 +419,7 @@ fn small_things_say_what_they_mean() {
     assert_eq!(std::fs::read_dir(&cwd).expect("cwd").count(), 0, "graph --json wrote files");
 }
 
-// ---- The analysis surfaces (issue #23): calibrate, faults --critic, study-report, explain. ----
+// ---- The analysis surfaces: calibrate, faults --critic, study-report, explain. ----
 
 fn committed_sweep(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/reports/faults").join(name).join("faults.json")
