@@ -30,6 +30,15 @@ pub enum OutputError {
         /// Its parent directory.
         dir: PathBuf,
     },
+    /// The output exists and is not a regular file (a directory, a FIFO, a device, a socket):
+    /// `--force` replaces regular files only.
+    #[error("{path} exists and is not a regular file ({what}); --force replaces regular files only")]
+    NotRegular {
+        /// The output.
+        path: PathBuf,
+        /// What it is.
+        what: &'static str,
+    },
     /// Two outputs are the same file.
     #[error("{a} and {b} name the same file {path}; each output needs its own path")]
     Duplicate {
@@ -72,10 +81,34 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force:
             return Err(OutputError::Duplicate { path: path.to_path_buf(), a: outputs[j].0, b: flag });
         }
     }
-    if !force && let Some((_, path)) = outputs.iter().find(|(_, p)| p.exists()) {
-        return Err(OutputError::Exists { path: path.to_path_buf() });
+    for (_, path) in outputs {
+        // Not followed through a symlink: what would be replaced is the link's target.
+        let Ok(meta) = std::fs::metadata(path) else { continue };
+        if !force {
+            return Err(OutputError::Exists { path: path.to_path_buf() });
+        }
+        if !meta.is_file() {
+            return Err(OutputError::NotRegular { path: path.to_path_buf(), what: kind_of(&meta) });
+        }
     }
     Ok(())
+}
+
+/// What a file that is not a regular one is, in a message.
+fn kind_of(meta: &std::fs::Metadata) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_block_device() || t.is_char_device() {
+        "a device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a regular file"
+    }
 }
 
 /// Refuses a file output whose parent directory does not exist, before any work (the command

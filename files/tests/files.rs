@@ -1,7 +1,8 @@
 //! The file rules on a real directory: atomic replacement, products, clobber checks, bounded
 //! reads, the lock.
 use gnrel_files::{OutputError, ReadError, RunLock, Staged, check_outputs, commit_all, read_bounded, write_atomic};
-use std::path::PathBuf;
+use std::os::unix::fs::FileTypeExt;
+use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("gnrel-files-{}-{name}", std::process::id()));
@@ -54,6 +55,15 @@ fn outputs_are_checked_against_inputs_each_other_and_existing_files() {
     std::fs::write(&out, b"{}").expect("write");
     assert!(matches!(check_outputs(&[&input], &[("--out", &out)], false), Err(OutputError::Exists { .. })));
     check_outputs(&[&input], &[("--out", &out)], true).expect("--force replaces");
+    // --force replaces regular files only: never a FIFO, a device or a directory.
+    let fifo = d.join("fifo");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().expect("mkfifo").success());
+    for path in [fifo.as_path(), Path::new("/dev/null"), d.as_path()] {
+        let e = check_outputs(&[], &[("--out", path)], true).expect_err("refused");
+        assert!(matches!(e, OutputError::NotRegular { .. }), "{}: {e}", path.display());
+        assert!(matches!(check_outputs(&[], &[("--out", path)], false), Err(OutputError::Exists { .. })));
+    }
+    assert!(std::fs::metadata(&fifo).expect("kept").file_type().is_fifo() && Path::new("/dev/null").exists());
 }
 
 #[test]

@@ -101,13 +101,50 @@ pub fn load_xml_owned(path: &Path) -> Result<MjModel, Error> {
     // loads one model per fault batch, on every core): one load at a time.
     static LOAD: Mutex<()> = Mutex::new(());
     let _one = LOAD.lock().unwrap_or_else(|e| e.into_inner());
-    MjModel::from_xml(path).map_err(|e| Error::ModelLoad {
+    let model = MjModel::from_xml(path).map_err(|e| Error::ModelLoad {
         path: path.to_owned(),
         message: match e {
             MjModelError::LoadFailed(text) => text,
             other => other.to_string(),
         },
-    })
+    })?;
+    check_physics(&model).map_or(Ok(model), refuse)
+}
+
+/// The largest timestep a model may have (s): a second per physics step simulates nothing a
+/// policy could control.
+pub const MAX_TIMESTEP: f64 = 1.0;
+
+/// What in a compiled model's physics no simulation can run on, named (`None`: nothing): a
+/// timestep that is not in (0, [`MAX_TIMESTEP`]] s, a body's mass or inertia that is negative or
+/// not finite, an actuator's gear, gain or bias parameter or force range that is not finite
+/// (MuJoCo compiles them; a NaN runs until the first step diverges).
+pub fn check_physics(model: &MjModel) -> Option<String> {
+    let dt = model.opt().timestep;
+    if !(dt.is_finite() && dt > 0.0 && dt <= MAX_TIMESTEP) {
+        return Some(format!("the timestep is {dt:e} s: a timestep is finite, > 0 and at most {MAX_TIMESTEP} s"));
+    }
+    let bad = |x: &f64| !x.is_finite();
+    for (b, (m, i)) in model.body_mass().iter().zip(model.body_inertia()).enumerate() {
+        if bad(m) || *m < 0.0 || i.iter().any(|x| bad(x) || *x < 0.0) {
+            return Some(format!("body {b} has mass {m:e} and inertia {i:?}: each is finite and ≥ 0"));
+        }
+    }
+    let parameters = [
+        ("gear", model.actuator_gear().iter().map(|v| v.as_slice()).collect::<Vec<_>>()),
+        ("gain parameter", model.actuator_gainprm().iter().map(|v| v.as_slice()).collect()),
+        ("bias parameter", model.actuator_biasprm().iter().map(|v| v.as_slice()).collect()),
+    ];
+    for (what, values) in parameters {
+        if let Some(u) = values.iter().position(|v| v.iter().any(bad)) {
+            return Some(format!("actuator {u} has a {what} that is not finite ({:?})", values[u]));
+        }
+    }
+    let forces = model.actuator_forcerange();
+    if let Some(u) = (0..forces.len()).find(|&u| model.actuator_forcelimited()[u] && forces[u].iter().any(|x| x.is_nan())) {
+        return Some(format!("actuator {u} has the force range {:?}: a limited force range is a number", forces[u]));
+    }
+    None
 }
 
 /// Loads a robot's model from the installed gymnasium assets.

@@ -115,6 +115,11 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let policy = file.parse()?;
     let name = path.display().to_string();
     let robot = robot_of(&policy, &name, given)?;
+    if policy.detector().is_some() && !a.refit && fit_plan != FitPlan::default() {
+        bad_input!(
+            "{name} has its own detector profile, which this sweep measures: the fit's flags (--kappa, --cap, --margin, …) take effect only with --refit"
+        );
+    }
     let graph = RobotGraph::for_robot(&robot)?;
     let _dir = ReportDir::open(out)?;
     check_outputs(&[path.as_path()], &outputs, a.report.force)?;

@@ -41,7 +41,7 @@ pub struct Args {
     /// Start every fault at this step of each episode (default 0: from the first step; a sweep
     /// with an onset is refused as a fault table or a calibration, which measure faults from
     /// the first step).
-    #[arg(long, value_name = "STEP", default_value_t = 0)]
+    #[arg(long, value_name = "STEP", default_value_t = 0, value_parser = super::shared::onset)]
     onset: usize,
 }
 

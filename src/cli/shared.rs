@@ -49,6 +49,18 @@ pub fn at_least_one(text: &str) -> std::result::Result<usize, String> {
     }
 }
 
+/// An onset `--onset STEP`: at most [`gnrel_models::fault::MAX_ONSET`] (past every episode's
+/// length, so that an onset never reached is measured, not refused, and every report gnrel
+/// writes reads back).
+pub fn onset(text: &str) -> std::result::Result<usize, String> {
+    let max = gnrel_models::fault::MAX_ONSET;
+    match text.parse::<usize>() {
+        Ok(n) if n <= max => Ok(n),
+        Ok(_) => Err(format!("must be at most {max}")),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// Writes `text` to stdout; a closed pipe (`gnrel graph … | head`) is not an error.
 pub fn print_stdout(text: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();

@@ -30,12 +30,12 @@ pub fn run_python(name: &str, input: &serde_json::Value) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("python JSON")
 }
 
-/// The `gnrel` binary built by cargo for this test run.
+/// The `gnrel` binary built by cargo for this test run (in `CARGO_TARGET_DIR` when the run
+/// gives one).
 pub fn gnrel() -> Command {
-    let exe = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../target")
-        .join(if cfg!(debug_assertions) { "debug" } else { "release" })
-        .join("gnrel");
+    let target =
+        std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target"), PathBuf::from);
+    let exe = target.join(if cfg!(debug_assertions) { "debug" } else { "release" }).join("gnrel");
     assert!(exe.exists(), "{} missing: build it first (cargo build)", exe.display());
     Command::new(exe)
 }

@@ -153,6 +153,12 @@ fn a_sweep_is_the_same_on_any_number_of_threads() {
     assert!(reports.windows(2).all(|w| w[0] == w[1]), "the report depends on the thread count");
     let o = sweep(&shipped, &dir.join("zero"), &["--threads", "0"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+    // An onset is bounded (past every episode's length), so that every report reads back.
+    for onset in ["1000001", "18446744073709551615"] {
+        let o = sweep(&shipped, &dir.join("late"), &["--onset", onset]);
+        assert_eq!(o.status.code(), Some(2), "--onset {onset}: {}", text(&o).1);
+        assert!(text(&o).1.contains("must be at most 1000000") && !dir.join("late").exists(), "{}", text(&o).1);
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

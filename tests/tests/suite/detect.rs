@@ -137,6 +137,9 @@ fn bad_inputs_exit_2_before_any_work() {
         (vec!["--episodes", "1", "--kappa=-1"], "--kappa"),
         (vec!["--episodes", "1", "--kappa", "nan"], "--kappa"),
         (vec!["--episodes", "1", "--refit", "--cap", "0"], "--cap"),
+        // The shipped blob has its own profile: a fit flag without --refit could not take effect.
+        (vec!["--episodes", "1", "--kappa", "3"], "take effect only with --refit"),
+        (vec!["--episodes", "1", "--margin", "2"], "take effect only with --refit"),
     ];
     for (k, (args, says)) in cases.into_iter().enumerate() {
         let out = dir.join(format!("o{k}"));

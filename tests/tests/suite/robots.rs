@@ -148,7 +148,31 @@ fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
     let huge_range = r#"<mujoco><worldbody><body name="b" pos="0 0 1"><joint name="j" type="hinge" axis="0 1 0"/>
         <geom size="0.1"/></body></worldbody>
         <actuator><motor name="m" joint="j" ctrlrange="-1e308 1e308"/></actuator></mujoco>"#;
+    let one_joint = |option: &str, motor: &str| {
+        format!(
+            r#"<mujoco>{option}<worldbody><body name="b" pos="0 0 1"><joint name="j" type="hinge" axis="0 1 0"/>
+        <geom size="0.1"/></body></worldbody><actuator><motor name="m" joint="j" ctrlrange="-1 1" {motor}/></actuator></mujoco>"#
+        )
+    };
+    let (zero_dt, negative_dt, nan_gear, nan_gain) = (
+        one_joint(r#"<option timestep="0"/>"#, ""),
+        one_joint(r#"<option timestep="-0.01"/>"#, ""),
+        one_joint("", r#"gear="nan""#),
+        r#"<mujoco><worldbody><body name="b" pos="0 0 1"><joint name="j" type="hinge" axis="0 1 0"/>
+        <geom size="0.1"/></body></worldbody><actuator><position name="m" joint="j" ctrlrange="-1 1" kp="inf"/></actuator></mujoco>"#
+            .to_owned(),
+    );
     let cases: Vec<(&str, Edit, Option<&str>, &str, &str)> = vec![
+        ("timestep-0", Box::new(for_one_joint_model), Some(zero_dt.as_str()), "robot.mjcf", "the timestep is 0e0 s"),
+        ("timestep-negative", Box::new(for_one_joint_model), Some(negative_dt.as_str()), "robot.mjcf", "the timestep is -1e-2 s"),
+        ("nan-gear", Box::new(for_one_joint_model), Some(nan_gear.as_str()), "robot.mjcf", "actuator 0 has a gear that is not finite"),
+        (
+            "infinite-gain",
+            Box::new(for_one_joint_model),
+            Some(nan_gain.as_str()),
+            "robot.mjcf",
+            "actuator 0 has a gain parameter that is not finite",
+        ),
         ("frame-skip-0", Box::new(|t| t.replace("frame_skip = 5", "frame_skip = 0")), None, "task.frame_skip", "not in 1..="),
         ("nan-weight", Box::new(|t| t.replace("weight = 0.05", "weight = nan")), None, "task.ctrl_cost.weight", "not a finite weight"),
         (
