@@ -53,6 +53,15 @@ impl WeightType {
         }
     }
 
+    /// How weights are stored in this type, as a manifest describes it.
+    pub const fn method(self) -> &'static str {
+        match self {
+            WeightType::F32 => "f32",
+            WeightType::F16 => "f16, round to nearest even",
+            WeightType::Int8 => "int8, symmetric, one f32 scale per output column (max |w| / 127 rounded up to 17 bits)",
+        }
+    }
+
     /// The type named `name` ([`WeightType::name`]).
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|t| t.name() == name)

@@ -15,7 +15,7 @@
 //! runtime and on the f64 reference model built from it (the same seeds as `gnrel eval`).
 use super::shared::{MAX_EPISODES, PolicyFile, bad_input, check_file_outputs, print_stdout, robot_of};
 use anyhow::{Context, Result};
-use gnrel_exporter::manifest::{Actor, BlobEvaluation, Exported, Provenance, Quantised, Recorded, sha256_hex};
+use gnrel_exporter::manifest::{Actor, Exported, Provenance, Quantised, sha256_hex};
 use gnrel_exporter::{Manifest, PolicyWeights, manifest_path, write_product};
 use gnrel_models::RobotGraph;
 use gnrel_models::env::Env;
@@ -23,7 +23,7 @@ use gnrel_models::episodes::{Engine, blob_episodes};
 use gnrel_models::fault::FaultyEnv;
 use gnrel_models::robot::Robot;
 use gnrel_runtime::WeightType;
-use gnrel_trainer::checkpoint::{TrainState, load_checkpoint};
+use gnrel_trainer::checkpoint::load_checkpoint;
 use gnrel_trainer::evaluate::Evaluation;
 use gnrel_trainer::export::policy_weights;
 use gnrel_trainer::summary::Summary;
@@ -58,62 +58,8 @@ pub struct Args {
     force: bool,
 }
 
-/// A deterministic evaluation of the written blob as the manifest records it.
-fn blob_evaluation(engine: Engine, e: &Evaluation, seed: u64) -> BlobEvaluation {
-    BlobEvaluation {
-        engine,
-        episodes: e.episodes,
-        seed,
-        return_mean: e.return_mean,
-        return_std: e.return_std,
-        returns: e.returns.clone(),
-        success_rate: e.success_rate,
-    }
-}
-
-/// Where the exported weights came from: the checkpoint, which actor, the run's records and the
-/// written blob's evaluations (runtime, host).
-fn provenance(
-    state: &TrainState,
-    ckpt: &Path,
-    which: Exported,
-    [runtime, host]: [BlobEvaluation; 2],
-    summary: Option<Summary>,
-) -> Result<Provenance> {
-    let cfg = &state.config;
-    let record = |v: Result<serde_json::Value, serde_json::Error>| v.context("recording the run's configuration");
-    Ok(Provenance {
-        checkpoint: Some(ckpt.display().to_string()),
-        exported: Some(which),
-        arch: Some(serde_name(cfg.arch)?),
-        critic: Some(serde_name(cfg.critic)?),
-        steps: Some(state.step),
-        updates: Some(state.sac.updates),
-        seed: Some(cfg.seed),
-        fault: Recorded::Present(cfg.fault.clone()),
-        init_from: Recorded::Present(record(serde_json::to_value(&cfg.init_from))?),
-        config: Some(cfg.to_json()),
-        evaluation: Some(runtime),
-        evaluation_host: Some(host),
-        training_final_eval: Recorded::Present(record(serde_json::to_value(summary.map(|s| s.final_eval)))?),
-        calibration: None,
-        fault_table: None,
-        detector: None,
-        quantised: None,
-    })
-}
-
 fn parse_weights(s: &str) -> Result<WeightType, String> {
     WeightType::from_name(s).ok_or_else(|| format!("'{s}' is not a weight type: f32, f16 or int8"))
-}
-
-/// The source's description in messages and the `quantised` record.
-fn method(ty: WeightType) -> &'static str {
-    match ty {
-        WeightType::F32 => "f32",
-        WeightType::F16 => "f16, round to nearest even",
-        WeightType::Int8 => "int8, symmetric, one f32 scale per output column (max |w| / 127 rounded up to 17 bits)",
-    }
 }
 
 /// Runtime and host evaluations of `policy` for the manifest.
@@ -153,7 +99,7 @@ fn re_encode(a: &Args, given: Option<&Robot>) -> Result<()> {
     }
     let [runtime, host] = evaluate(&parsed, &robot, a)?;
     let old = Manifest::read(&manifest_path(&a.checkpoint)).map(|m| m.provenance).unwrap_or_default();
-    let [ev_runtime, ev_host] = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(e, ev)| blob_evaluation(e, ev, a.eval_seed));
+    let [ev_runtime, ev_host] = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(e, ev)| ev.for_manifest(e, a.eval_seed));
     let from_evaluation = old.evaluation.clone().filter(|e| e.seed == a.eval_seed && e.episodes == a.eval_episodes);
     let provenance = Provenance {
         evaluation: Some(ev_runtime),
@@ -163,7 +109,7 @@ fn re_encode(a: &Args, given: Option<&Robot>) -> Result<()> {
             from_sha256: sha256_hex(source.bytes()),
             from_weights: policy.weight_type(),
             weights: a.weights,
-            method: method(a.weights).into(),
+            method: a.weights.method().into(),
             from_evaluation: from_evaluation.clone(),
         }),
         ..old
@@ -197,14 +143,6 @@ fn outcome(runtime: &Evaluation, host: &Evaluation, was: &str, manifest: &Path, 
         manifest.display(),
         json.map_or(String::new(), |j| format!("json: {}\n", j.display())),
     )
-}
-
-/// The name a value serialises to (an architecture: `Gn`, `Mlp`, as the run's config writes it).
-fn serde_name(v: impl serde::Serialize) -> Result<String> {
-    match serde_json::to_value(v)? {
-        serde_json::Value::String(s) => Ok(s),
-        other => anyhow::bail!("not a name: {other}"),
-    }
 }
 
 pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
@@ -241,8 +179,8 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let policy = file.parse().context("the exported blob does not parse")?;
     let [runtime, host] = evaluate(&policy, &robot, &a)?;
     let summary = Summary::read(&ckpt.with_file_name("summary.json"));
-    let evaluations = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(engine, e)| blob_evaluation(engine, e, a.eval_seed));
-    let provenance = provenance(&state, &ckpt, which, evaluations, summary)?;
+    let evaluations = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(engine, e)| e.for_manifest(engine, a.eval_seed));
+    let provenance = gnrel_trainer::export::provenance(&state, &ckpt, which, evaluations, summary)?;
     let m = Manifest::new(&weights, file.bytes(), provenance);
     write_product(&weights, &a.out, file.bytes(), &m, a.json.as_deref())?;
     print_stdout(&format!(

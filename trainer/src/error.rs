@@ -69,6 +69,9 @@ pub enum TrainError {
     /// Blob export error.
     #[error(transparent)]
     Export(#[from] gnrel_reference::ExportError),
+    /// The run's records could not be written into a manifest.
+    #[error("recording the run in the manifest: {0}")]
+    Record(String),
     /// File system error.
     #[error("{path}: {error}")]
     Io {
@@ -83,7 +86,7 @@ impl TrainError {
     /// True for errors in what the user gave (exit status 2), false for failures while running.
     pub fn is_bad_input(&self) -> bool {
         match self {
-            TrainError::Io { .. } | TrainError::Export(_) | TrainError::Interrupted { .. } => false,
+            TrainError::Io { .. } | TrainError::Export(_) | TrainError::Interrupted { .. } | TrainError::Record(_) => false,
             TrainError::Env(e) => e.is_bad_input(),
             _ => true,
         }

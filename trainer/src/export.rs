@@ -1,4 +1,5 @@
-//! A GN learner's actor as blob weights (the runtime's eight layers, in blob order).
+//! A GN learner's actor as blob weights (the runtime's eight layers, in blob order), and where
+//! an exported blob came from, as its manifest records it.
 use crate::sac::{Net, Sac};
 use gnrel_models::RobotGraph;
 use gnrel_reference::PolicyWeights;
@@ -11,4 +12,68 @@ pub fn policy_weights(sac: &Sac, graph: &RobotGraph, width: usize, aggregation: 
     let Net::Gn(gn) = &sac.actor else { return None };
     let layers = std::array::from_fn(|l| gn.layers[l].values(params).to_vec());
     Some(PolicyWeights { topology: graph.topology(), width, aggregation, layers, weights: gnrel_runtime::WeightType::F32 })
+}
+
+use crate::checkpoint::TrainState;
+use crate::evaluate::Evaluation;
+use crate::summary::Summary;
+use gnrel_exporter::manifest::{BlobEvaluation, Exported, Provenance, Recorded};
+use gnrel_reference::Engine;
+use std::path::Path;
+
+impl Evaluation {
+    /// This evaluation of a written blob as its manifest records it: on `engine`, episodes from
+    /// `seed`.
+    pub fn for_manifest(&self, engine: Engine, seed: u64) -> BlobEvaluation {
+        BlobEvaluation {
+            engine,
+            episodes: self.episodes,
+            seed,
+            return_mean: self.return_mean,
+            return_std: self.return_std,
+            returns: self.returns.clone(),
+            success_rate: self.success_rate,
+        }
+    }
+}
+
+/// Where the exported weights came from: the checkpoint, which actor, the run's records and the
+/// written blob's evaluations (runtime, host).
+pub fn provenance(
+    state: &TrainState,
+    ckpt: &Path,
+    which: Exported,
+    [runtime, host]: [BlobEvaluation; 2],
+    summary: Option<Summary>,
+) -> Result<Provenance, crate::TrainError> {
+    let cfg = &state.config;
+    let record = |v: Result<serde_json::Value, serde_json::Error>| v.map_err(|e| crate::TrainError::Record(e.to_string()));
+    Ok(Provenance {
+        checkpoint: Some(ckpt.display().to_string()),
+        exported: Some(which),
+        arch: Some(serde_name(cfg.arch)?),
+        critic: Some(serde_name(cfg.critic)?),
+        steps: Some(state.step),
+        updates: Some(state.sac.updates),
+        seed: Some(cfg.seed),
+        fault: Recorded::Present(cfg.fault.clone()),
+        init_from: Recorded::Present(record(serde_json::to_value(&cfg.init_from))?),
+        config: Some(cfg.to_json()),
+        evaluation: Some(runtime),
+        evaluation_host: Some(host),
+        training_final_eval: Recorded::Present(record(serde_json::to_value(summary.map(|s| s.final_eval)))?),
+        calibration: None,
+        fault_table: None,
+        detector: None,
+        quantised: None,
+    })
+}
+
+/// The name a value serialises to (an architecture: `Gn`, `Mlp`, as the run's config writes it).
+fn serde_name(v: impl serde::Serialize) -> Result<String, crate::TrainError> {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => Ok(s),
+        Ok(other) => Err(crate::TrainError::Record(format!("not a name: {other}"))),
+        Err(e) => Err(crate::TrainError::Record(e.to_string())),
+    }
 }
