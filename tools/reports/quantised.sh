@@ -19,6 +19,8 @@ trap 'rm -rf "$tmp"' EXIT
 for n in "${names[@]}"; do
   robot=()
   [[ $n == crawler ]] && robot=(--robot examples/robots/crawler/crawler.toml)
+  [[ $n == go1 ]] && robot=(--robot examples/robots/menagerie/go1-home.toml)
+  [[ $n == panda ]] && robot=(--robot examples/robots/menagerie/panda.toml)
   for t in f16 int8; do
     "$bin" "${robot[@]}" export "policies/$n.gnrl" --weights $t --out "$tmp/$n.$t.gnrl" --eval-episodes 1 > /dev/null 2>&1
     cmp -s "$tmp/$n.$t.gnrl" "policies/$n.$t.gnrl" || { echo "quantised: policies/$n.$t.gnrl is not what export writes" >&2; exit 1; }
