@@ -33,7 +33,7 @@ build $target gnrel-firmware
 
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
-timeout 120 qemu-system-arm -M mps2-an386 -cpu cortex-m4 -nographic -monitor none -serial none \
+timeout 300 qemu-system-arm -M mps2-an386 -cpu cortex-m4 -nographic -monitor none -serial none \
   -semihosting-config enable=on,target=native -icount shift=0 -kernel "$elf" > "$out/board.txt"
 cargo run --release --quiet -p gnrel-firmware-check --bin host > "$out/host.txt"
 grep -v '^board ' "$out/board.txt" > "$out/board-check.txt"

@@ -12,7 +12,9 @@
 use core::fmt::Write;
 use cortex_m_rt::entry;
 use gnrel_firmware::Out;
-use gnrel_firmware_check::{ANTS, ARMS, AntWork, ArmWork, CASES, Case, Meter, Phase, ShippedWork, Work, run};
+use gnrel_firmware_check::{
+    ANTS, ARMS, AntWork, ArmWork, CASES, Case, GO1S, Go1Work, Meter, PANDAS, PandaWork, Phase, ShippedWork, Work, run,
+};
 use panic_halt as _;
 
 /// SysTick ticks per retired instruction under `-icount shift=0` (1 ns per instruction) on the
@@ -99,10 +101,13 @@ fn report() -> Result<(), ()> {
     static mut WORK: ShippedWork = Work::new();
     static mut ARM_WORK: ArmWork = Work::new();
     static mut ANT_WORK: AntWork = Work::new();
+    static mut GO1_WORK: Go1Work = Work::new();
+    static mut PANDA_WORK: PandaWork = Work::new();
     // Safety: `report` runs once, on the only thread; these are the one references to WORK,
-    // ARM_WORK and ANT_WORK.
+    // ARM_WORK, ANT_WORK, GO1_WORK and PANDA_WORK.
     let (work, arm, ant) =
         unsafe { (&mut *core::ptr::addr_of_mut!(WORK), &mut *core::ptr::addr_of_mut!(ARM_WORK), &mut *core::ptr::addr_of_mut!(ANT_WORK)) };
+    let (go1, panda) = unsafe { (&mut *core::ptr::addr_of_mut!(GO1_WORK), &mut *core::ptr::addr_of_mut!(PANDA_WORK)) };
     for case in &CASES {
         measure(case, work, &mut out)?;
     }
@@ -111,6 +116,12 @@ fn report() -> Result<(), ()> {
     }
     for case in &ANTS {
         measure(case, ant, &mut out)?;
+    }
+    for case in &GO1S {
+        measure(case, go1, &mut out)?;
+    }
+    for case in &PANDAS {
+        measure(case, panda, &mut out)?;
     }
     // SysTick keeps counting until the end; `syst` owned it all along.
     drop(syst);

@@ -66,7 +66,7 @@ impl core::fmt::Display for ModeName {
 
 impl core::str::FromStr for ModeName {
     type Err = String;
-    /// A family, then `=S` for the parametrised ones (in the family's range).
+    /// A family, then `=S` (a finite number) for the parametrised ones.
     fn from_str(text: &str) -> Result<Self, String> {
         let bad = || format!("{text:?} is no mode (occluded, blocked, stuck, noisy=S, bias=B, weak=K, locked, limp)");
         let (name, value) = match text.split_once('=') {
@@ -76,8 +76,9 @@ impl core::str::FromStr for ModeName {
         let family = Family::parse(name).ok_or_else(bad)?;
         let (strength, decimals) = match (family.has_strength(), value) {
             (true, Some(v)) => {
-                let s: f64 = v.parse().map_err(|_| bad())?;
-                family.mode(s).ok_or_else(bad)?;
+                // Any finite strength reads (a detector may estimate one past a flag's range);
+                // [`ModeName::mode`] says whether it is a mode a fault can be injected in.
+                let s: f64 = v.parse().ok().filter(|s: &f64| s.is_finite()).ok_or_else(bad)?;
                 (Some(s), v.split_once('.').map(|(_, d)| d.len()))
             }
             (false, None) => (None, None),
@@ -202,8 +203,13 @@ mod tests {
             let m: ModeName = text.parse().expect("reads back");
             assert_eq!(m.to_string(), text);
         }
-        for bad in ["zero", "biased", "noisy", "noisy=nan", "weak=1.5", "stuck=1", "bias=1e9", ""] {
+        for bad in ["zero", "biased", "noisy", "noisy=nan", "weak=inf", "stuck=1", ""] {
             assert!(bad.parse::<ModeName>().is_err(), "{bad}");
+        }
+        // A strength past the flags' range reads (a detector's estimate may be), but names no
+        // mode a fault is injected in.
+        for far in ["weak=1.5", "bias=1e9"] {
+            assert_eq!(far.parse::<ModeName>().expect("reads").mode(), None, "{far}");
         }
         let told = ModeName::rounded(Fault::Sensor(0), Mode::Noisy(0.5349), 2);
         assert_eq!(told.to_string(), "noisy=0.53");

@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
-# The quantised twins of the shipped policies, measured (issue #26, item 4): for each policy
+# The quantised twins of the shipped policies, measured: for each policy
 # NAME, re-derives policies/NAME.{f16,int8}.gnrl from policies/NAME.gnrl (checked byte for byte
 # against the committed twins), sweeps every fault on the f32 blob and on each twin with
-# `gnrel faults` (seeds 0-4, 5 episodes: the same conditions for all three), and compares each
+# `gnrel faults` (seeds 0-4, 5 episodes, or EPISODES=K: the same conditions for all three), and compares each
 # twin with its source (`gnrel compare`: actions and relevance on the same inputs, both closed
 # loops, the sweeps' levels), into results/reports/quantised/NAME-TYPE/. Finished sweeps are not
 # redone (delete a directory to redo it). Prints the table of benches/README.md.
 # Usage: tools/reports/quantised.sh [NAME ...]   (default: every shipped policy)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/../.."
-cargo build --release --quiet --bin gnrel
-bin=target/release/gnrel
+[[ -n ${GNREL:-} ]] || cargo build --release --quiet --bin gnrel
+bin=${GNREL:-target/release/gnrel}
 out=results/reports/quantised
 names=("$@")
 [[ ${#names[@]} -eq 0 ]] && names=(half_cheetah walker2d fetch_reach crawler ant)
@@ -28,7 +28,7 @@ for n in "${names[@]}"; do
   for t in f32 f16 int8; do
     p=policies/$n.gnrl
     [[ $t != f32 ]] && p=policies/$n.$t.gnrl
-    [[ -f $out/$n-$t/faults.json ]] || "$bin" "${robot[@]}" faults --policy "$p" --episodes 5 --out "$out/$n-$t" --force 2>/dev/null | tail -1
+    [[ -f $out/$n-$t/faults.json ]] || "$bin" "${robot[@]}" faults --policy "$p" --episodes "${EPISODES:-5}" --out "$out/$n-$t" --force 2>/dev/null | tail -1
   done
   for t in f16 int8; do
     "$bin" "${robot[@]}" compare "policies/$n.gnrl" "policies/$n.$t.gnrl" --episodes 10 --out "$out/$n-$t" --force \

@@ -169,7 +169,7 @@ pub struct Trial {
     /// Whether it ended early (the robot fell).
     pub terminated: bool,
     /// The shift of a nominal episode under changed conditions (as `--shift` takes it).
-    #[serde(with = "shift_text")]
+    #[serde(with = "shift_text::option")]
     pub shift: Option<Shift>,
     /// Each detector's call, in [`DETECTORS`] order.
     pub calls: Vec<Call>,
@@ -221,18 +221,29 @@ impl std::fmt::Display for Detector {
 /// The detectors of a sweep, in report order: the runtime's, then the baselines.
 pub const DETECTORS: [Detector; 4] = [Detector::Runtime, Detector::Zscore, Detector::ActionChange, Detector::Relevance];
 
-/// A shift written as `--shift` takes it (`mass=1.25`), in a trial.
-mod shift_text {
+/// A shift written as `--shift` takes it (`mass=1.25`), in the trials and the report's rows.
+pub(crate) mod shift_text {
     use gnrel_models::shift::Shift;
-    pub(super) fn serialize<S: serde::Serializer>(v: &Option<Shift>, s: S) -> Result<S::Ok, S::Error> {
-        match v {
-            Some(x) => s.serialize_some(&x.name()),
-            None => s.serialize_none(),
-        }
+    pub(crate) fn serialize<S: serde::Serializer>(v: &Shift, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&v.name())
     }
-    pub(super) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Shift>, D::Error> {
-        let text: Option<String> = serde::Deserialize::deserialize(d)?;
-        text.map(|t| Shift::parse(&t).map_err(serde::de::Error::custom)).transpose()
+    pub(crate) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Shift, D::Error> {
+        let text: String = serde::Deserialize::deserialize(d)?;
+        Shift::parse(&text).map_err(serde::de::Error::custom)
+    }
+    /// The same of an optional shift.
+    pub(crate) mod option {
+        use gnrel_models::shift::Shift;
+        pub(crate) fn serialize<S: serde::Serializer>(v: &Option<Shift>, s: S) -> Result<S::Ok, S::Error> {
+            match v {
+                Some(x) => s.serialize_some(&x.name()),
+                None => s.serialize_none(),
+            }
+        }
+        pub(crate) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Shift>, D::Error> {
+            let text: Option<String> = serde::Deserialize::deserialize(d)?;
+            text.map(|t| Shift::parse(&t).map_err(serde::de::Error::custom)).transpose()
+        }
     }
 }
 

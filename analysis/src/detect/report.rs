@@ -36,7 +36,7 @@ pub struct BandRate {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShiftRate {
     /// The shift (as `gnrel faults --shift` takes it).
-    #[serde(with = "shift_name")]
+    #[serde(with = "super::shift_text")]
     pub shift: Shift,
     /// Nominal steps under it.
     pub steps: usize,
@@ -202,18 +202,6 @@ pub enum CostFrom {
     Table,
     /// Nowhere: every fault counts as costly.
     None,
-}
-
-/// A shift written as `--shift` takes it.
-mod shift_name {
-    use gnrel_models::shift::Shift;
-    pub(super) fn serialize<S: serde::Serializer>(v: &Shift, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(&v.name())
-    }
-    pub(super) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Shift, D::Error> {
-        let text: String = serde::Deserialize::deserialize(d)?;
-        Shift::parse(&text).map_err(serde::de::Error::custom)
-    }
 }
 
 /// A band, `unknown` for none.

@@ -11,7 +11,8 @@
 //! Every number is printed as the hexadecimal bits of its f32, so equal text means equal bits.
 //! `no_std`, no allocation: all state is a caller-owned [`Work`], sized by the capacities of
 //! the policies it runs (the locomotion robots' 8-node graphs, the arm's 32-node one, Ant's
-//! 14-node one with its 105-feature detector).
+//! 14-node one with its 105-feature detector, the Go1's with 12 servos and 115 features, the
+//! Panda's 12-node one).
 #![no_std]
 #![deny(missing_docs)]
 
@@ -93,6 +94,24 @@ pub const ARMS: [Case; 3] = [case!("fetch_reach", 17), case!("fetch_reach", "f16
 /// run at [`AntPolicy`]'s capacities.
 pub const ANTS: [Case; 3] = [case!("ant", 105), case!("ant", "f16", 105), case!("ant", "int8", 105)];
 
+/// The capacities of the shipped Unitree Go1 policy (MuJoCo Menagerie's, `go1-home.toml`): 14
+/// nodes (the trunk and four legs of three links), 13 edges, width 32, 13 input features (the
+/// free joint's 7 coordinates and 6 velocities), 12 position servos.
+pub type Go1Policy<'a> = Policy<'a, 14, 13, 32, 13, 12>;
+
+/// The observation features the Go1 check's detector follows: its 115.
+pub const GO1_DETECTOR_OBS: usize = 115;
+
+/// The capacities of the shipped Franka Panda policy (`panda.toml`): 12 nodes, 11 edges, width
+/// 32, 3 input features, 8 actions (7 joint servos and the gripper's tendon).
+pub type PandaPolicy<'a> = Policy<'a, 12, 11, 32, 3, 8>;
+
+/// The shipped Go1 policy and its twins, run at [`Go1Policy`]'s capacities.
+pub const GO1S: [Case; 3] = [case!("go1", 115), case!("go1", "f16", 115), case!("go1", "int8", 115)];
+
+/// The shipped Panda policy and its twins, run at [`PandaPolicy`]'s capacities.
+pub const PANDAS: [Case; 3] = [case!("panda", 21), case!("panda", "f16", 21), case!("panda", "int8", 21)];
+
 /// What the act-only check (the Cortex-M0+ build: no FPU, 16 KiB of RAM) runs: HalfCheetah's
 /// f32 blob and its int8 twin, Walker2d's int8 twin, at [`ShippedPolicy`]'s capacities.
 pub const ACT_ONLY: [Case; 3] = [case!("half_cheetah", 17), case!("half_cheetah", "int8", 17), case!("walker2d", "int8", 17)];
@@ -145,6 +164,12 @@ pub type ArmWork = Work<32, 31, 32, 6, 7>;
 
 /// The state of an [`AntPolicy`] run.
 pub type AntWork = Work<14, 13, 32, 13, 8, ANT_DETECTOR_OBS>;
+
+/// The Go1 check's state ([`Go1Policy`]'s capacities).
+pub type Go1Work = Work<14, 13, 32, 13, 12, GO1_DETECTOR_OBS>;
+
+/// The Panda check's state ([`PandaPolicy`]'s capacities).
+pub type PandaWork = Work<12, 11, 32, 3, 8>;
 
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize> Work<N, E, W, F, A, D> {
     /// Zeroed state (`const`, for a `static`).
@@ -319,7 +344,7 @@ fn detect<const N: usize, const E: usize, const W: usize, const F: usize, const 
                     }
                 }
             }
-            let mut command = [0.0f32; 8];
+            let mut command = [0.0f32; A];
             command[..d.actions].copy_from_slice(&policy.act(&obs[..case.obs_dim], &mut work.ws)?[..d.actions]);
             if pass == 2 && t >= DETECT_ONSET {
                 command[0] *= 2.0;

@@ -243,13 +243,28 @@ fn shipped_fetch_reach_policy_reaches_its_goals() {
 
 /// The firmware check's recorded observations (`firmware/data/NAME.obs`, embedded in the
 /// Cortex-M4F image) are what they say: the `obs` of the shipped policy's own closed loop,
-/// `gnrel trace --policy policies/NAME.gnrl --steps 32 --seed 0`, as f32 little-endian.
+/// `gnrel [--robot FILE] trace --policy policies/NAME.gnrl --steps 32 --seed 0`, as f32
+/// little-endian.
 #[test]
 fn firmware_observations_are_the_shipped_policies_own_trace() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    for (name, dim) in [("half_cheetah", 17), ("walker2d", 17), ("fetch_reach", 17), ("ant", 105)] {
+    let menagerie = |file: &str| Some(root.join("examples/robots/menagerie").join(file));
+    let shipped = [
+        ("half_cheetah", 17, None),
+        ("walker2d", 17, None),
+        ("fetch_reach", 17, None),
+        ("ant", 105, None),
+        ("go1", 115, menagerie("go1-home.toml")),
+        ("panda", 21, menagerie("panda.toml")),
+    ];
+    for (name, dim, robot) in shipped {
         let blob = root.join("policies").join(format!("{name}.gnrl"));
-        let (code, out, err) = run(&["trace", "--policy", blob.to_str().expect("utf-8"), "--steps", "32", "--seed", "0"]);
+        let mut args = Vec::new();
+        if let Some(r) = &robot {
+            args.extend(["--robot", r.to_str().expect("utf-8")]);
+        }
+        args.extend(["trace", "--policy", blob.to_str().expect("utf-8"), "--steps", "32", "--seed", "0"]);
+        let (code, out, err) = run(&args);
         assert_eq!(code, 0, "{err}");
         let mut expected = Vec::new();
         for line in out.lines() {

@@ -1,6 +1,8 @@
 //! The check on the host (x86-64): the text the firmware must print, bit for bit.
 //! With `--act-only`: the act-only check of the Cortex-M0+ build (`ACT_ONLY`).
-use gnrel_firmware_check::{ACT_ONLY, ANTS, ARMS, AntWork, ArmWork, CASES, Case, CheckError, NoMeter, ShippedWork, act_only, run};
+use gnrel_firmware_check::{
+    ACT_ONLY, ANTS, ARMS, AntWork, ArmWork, CASES, Case, CheckError, GO1S, Go1Work, NoMeter, PANDAS, PandaWork, ShippedWork, act_only, run,
+};
 use gnrel_runtime::Workspace;
 use std::process::ExitCode;
 
@@ -31,6 +33,18 @@ fn main() -> ExitCode {
     let mut ant = Box::new(AntWork::new());
     for case in &ANTS {
         if let Err(e) = run(case, &mut ant, &mut out, &mut NoMeter) {
+            return failed(case, &e);
+        }
+    }
+    let mut go1 = Box::new(Go1Work::new());
+    for case in &GO1S {
+        if let Err(e) = run(case, &mut go1, &mut out, &mut NoMeter) {
+            return failed(case, &e);
+        }
+    }
+    let mut panda = Box::new(PandaWork::new());
+    for case in &PANDAS {
+        if let Err(e) = run(case, &mut panda, &mut out, &mut NoMeter) {
             return failed(case, &e);
         }
     }
