@@ -34,9 +34,7 @@ pub fn from_report(
         return Err(bad("a sweep of no fault: a table holds the faults a sweep measured".into()));
     }
     let (nominal, floor) = (report.nominal.return_mean, random.return_mean);
-    // Above by more than rounding (a NaN is not above).
-    let above = nominal - floor > 1e-6 * nominal.abs().max(floor.abs()).max(1.0);
-    if !above {
+    if !(nominal - floor > 1e-6 * nominal.abs().max(floor.abs()).max(1.0)) {
         return Err(bad(format!(
             "the nominal return {nominal} is not above the random policy's {floor}: the loss scale (0 nominal, 1 random) measures nothing"
         )));
