@@ -30,15 +30,6 @@ pub fn from_report(
             profile.actuator.len()
         )));
     }
-    if report.faults.is_empty() {
-        return Err(bad("a sweep of no fault: a table holds the faults a sweep measured".into()));
-    }
-    let (nominal, floor) = (report.nominal.return_mean, random.return_mean);
-    if !(nominal - floor > 1e-6 * nominal.abs().max(floor.abs()).max(1.0)) {
-        return Err(bad(format!(
-            "the nominal return {nominal} is not above the random policy's {floor}: the loss scale (0 nominal, 1 random) measures nothing"
-        )));
-    }
     if report.faults.len() > table::MAX_RECORDS {
         return Err(bad(format!("{} faults; a table holds at most {}", report.faults.len(), table::MAX_RECORDS)));
     }

@@ -152,13 +152,8 @@ impl<'a> FaultTable<'a> {
         if !strength.is_finite() || (u16_le(bytes, 10) == 0 && strength != 0.0) {
             return Err(BlobError::bad("fault table conditions"));
         }
-        // The loss scale: 0 the nominal return, 1 the random policy's, which must be below it.
-        let (nominal, random) = (f32_le(bytes, 20), f32_le(bytes, 24));
-        if !(nominal.is_finite() && random.is_finite() && nominal > random) {
+        if !(f32_le(bytes, 20).is_finite() && f32_le(bytes, 24).is_finite()) {
             return Err(BlobError::bad("fault table returns"));
-        }
-        if records == 0 {
-            return Err(BlobError::bad("fault table records"));
         }
         let threshold = f32_le(bytes, 28);
         if !(threshold.is_finite() && threshold > 0.0) {

@@ -92,22 +92,6 @@ fn a_sweep_becomes_the_blobs_table_and_the_commands_answer_from_it() {
         c.args(["calibrate", "--policy"]).arg(&blob).arg("--table").arg(&v2).arg("--out").arg(dir.join("x.gnrl")).output().expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
     assert!(!dir.join("x.gnrl").exists());
-    // Degenerate sweeps: no fault, a nominal return no better than the random policy's.
-    let mut degenerate = json(&report);
-    degenerate["faults"] = serde_json::json!([]);
-    let mut flat = json(&report);
-    flat["random"]["return_mean"] = flat["nominal"]["return_mean"].clone();
-    for (name, r, says) in
-        [("none", degenerate, "a sweep of no fault"), ("flat", flat, "the loss scale (0 nominal, 1 random) measures nothing")]
-    {
-        let f = dir.join(format!("{name}.json"));
-        std::fs::write(&f, serde_json::to_string_pretty(&r).expect("json")).expect("write");
-        let mut c = gnrel();
-        let o =
-            c.args(["calibrate", "--policy"]).arg(&blob).arg("--table").arg(&f).arg("--out").arg(dir.join("x.gnrl")).output().expect("run");
-        assert_eq!(o.status.code(), Some(2), "{name}: {}", text(&o).1);
-        assert!(text(&o).1.contains(says) && !dir.join("x.gnrl").exists(), "{name}: {}", text(&o).1);
-    }
 
     // eval --fault prints the table's figure and these episodes' loss on its scale.
     let mut c = gnrel();
