@@ -147,6 +147,7 @@ struct ReachTable {
 struct ForwardTable {
     weight: f64,
     velocity_of: String,
+    target_velocity: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -274,12 +275,18 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
         (Some(f), false) => Forward {
             weight: weight("task.forward_reward.weight", f.weight)?,
             of: position_of(&f.velocity_of).map_err(|why| no("task.forward_reward.velocity_of", why))?,
+            target: match f.target_velocity {
+                Some(t) if !(t.is_finite() && t > 0.0 && t <= 100.0) => {
+                    return Err(no("task.forward_reward.target_velocity", format!("{t} is not a velocity in (0, 100] m/s")));
+                }
+                t => t,
+            },
         },
         (None, false) => return Err(no("task.forward_reward", "the locomotion template needs a forward reward".into())),
         (Some(_), true) => {
             return Err(no("task.forward_reward", "the reach template has no forward reward (its reward is −distance)".into()));
         }
-        (None, true) => Forward { weight: 0.0, of: Position::Qpos(0) },
+        (None, true) => Forward { weight: 0.0, of: Position::Qpos(0), target: None },
     };
     let reach = match (&t.reach, reach_template) {
         (Some(r), true) => {

@@ -27,13 +27,27 @@ pub enum Position {
     Joint(String),
 }
 
-/// The forward reward `weight · Δx / dt`.
+/// The forward reward `weight · v` with `v = Δx / dt`, or with a target velocity `t`
+/// `weight · (t − |v − t|)`: it peaks at `t` and pays less for running faster (a walking gait,
+/// not a sprint).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Forward {
     /// Its weight.
     pub weight: f64,
     /// What x is.
     pub of: Position,
+    /// The velocity the term peaks at (m/s; finite, > 0), if any.
+    pub target: Option<f64>,
+}
+
+impl Forward {
+    /// The term for a forward velocity `v`.
+    pub fn reward(&self, v: f64) -> f64 {
+        match self.target {
+            None => self.weight * v,
+            Some(t) => self.weight * (t - (v - t).abs()),
+        }
+    }
 }
 
 /// The contact cost `weight · Σ clip(cfrc_ext, lo, hi)²` over every body (Ant-v5).

@@ -4,8 +4,11 @@
 //! * A **blob** (`.gnrl`) sets the GN actor's weights; its robot, graph, width and aggregation
 //!   must be the run's. The critics, having no blob form, start from the run's seed.
 //! * A **checkpoint** (`checkpoint.bin` of a run) sets the actor, both critics, their targets and
-//!   the temperature; its robot and networks must be the run's. The optimisers' moments and the
-//!   replay buffer start afresh (they belong to the old run's data).
+//!   the temperature; its robot's graph and action scaling and its networks must be the run's.
+//!   Its task may differ (another reward, reset or world: fine-tuning to a new task), so the
+//!   checkpoint's own robot file is read, checked by its recorded digest, and compared by graph.
+//!   The optimisers' moments and the replay buffer start afresh (they belong to the old run's
+//!   data).
 //!
 //! Either way the run's warm-up steps (`--learning-starts`) act with the loaded actor rather than
 //! uniformly at random, so that the buffer fills with the behaviour being fine-tuned.
@@ -48,7 +51,7 @@ pub fn apply(sac: &mut Sac, cfg: &TrainConfig, robot: &gnrel_models::robot::Robo
     }
     match init.kind {
         InitKind::Blob => from_blob(sac, cfg, graph, path),
-        InitKind::Checkpoint => from_checkpoint(sac, cfg, robot, path),
+        InitKind::Checkpoint => from_checkpoint(sac, cfg, robot, graph, path),
     }
 }
 
@@ -89,12 +92,37 @@ fn from_blob(sac: &mut Sac, cfg: &TrainConfig, graph: &RobotGraph, path: &Path) 
     Ok(())
 }
 
-fn from_checkpoint(sac: &mut Sac, cfg: &TrainConfig, robot: &gnrel_models::robot::Robot, path: &Path) -> Result<(), TrainError> {
+fn from_checkpoint(
+    sac: &mut Sac,
+    cfg: &TrainConfig,
+    robot: &gnrel_models::robot::Robot,
+    graph: &RobotGraph,
+    path: &Path,
+) -> Result<(), TrainError> {
     let bad = |why: String| TrainError::Init { path: path.to_owned(), why };
-    let (old, trained) = load_checkpoint(path, Some(robot)).map_err(|e| bad(e.to_string()))?;
+    // The checkpoint's own robot: this run's when its configuration names the same one, else the
+    // file it recorded (refused if its digest changed).
+    let (old, trained) = match load_checkpoint(path, Some(robot)) {
+        Ok(loaded) => loaded,
+        Err(_) => load_checkpoint(path, None).map_err(|e| bad(e.to_string()))?,
+    };
     let o = &old.config;
+    let mut old_graph = RobotGraph::for_robot(&trained).map_err(|e| bad(e.to_string()))?.topology();
+    let want = graph.topology();
+    // The robot's name and its file's digest are not its graph (a task of its own renames it).
+    old_graph.robot.clone_from(&want.robot);
+    old_graph.robot_file.clone_from(&want.robot_file);
     if trained != *robot {
-        return Err(bad(format!("it is a run of {}, this run is of {}", o.env, cfg.env)));
+        let differs = if old_graph != want {
+            Some("graph")
+        } else if old.sac.centre != sac.centre || old.sac.half != sac.half {
+            Some("action ranges")
+        } else {
+            None
+        };
+        if let Some(what) = differs {
+            return Err(bad(format!("it is a run of {}, whose {what} differ from this run's ({})", o.env, cfg.env)));
+        }
     }
     let shape = |c: &TrainConfig| {
         let gn = c.arch == Arch::Gn || c.critic == Arch::Gn;

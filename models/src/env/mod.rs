@@ -46,7 +46,7 @@ pub mod walker2d;
 pub enum RewardTerms {
     /// The locomotion robots.
     Locomotion {
-        /// `forward_reward_weight · Δx / dt`.
+        /// `forward_reward_weight · Δx / dt` (or its target-velocity form, [`crate::task::Forward`]).
         reward_forward: f64,
         /// `healthy_reward` while healthy, else 0 (robots that can fall; `None` otherwise).
         reward_survive: Option<f64>,
@@ -659,7 +659,7 @@ impl Env {
         }
         let healthy = task.health.as_ref().map(|h| (h, self.is_healthy(h)));
         let terms = RewardTerms::Locomotion {
-            reward_forward: task.forward.weight * x_velocity,
+            reward_forward: task.forward.reward(x_velocity),
             reward_survive: healthy.map(|(h, ok)| if ok { h.healthy_reward } else { 0.0 }),
             reward_ctrl: -ctrl_cost,
             reward_contact: contact_cost.map(|c| -c),

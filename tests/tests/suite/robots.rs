@@ -1,7 +1,7 @@
 //! Robot files (`docs/robots.md`): a robot from a file alone is the robot, a file robot's blob
 //! is bound to its file, and every malformed file is refused with exit 2 — naming the file,
 //! the key and what is wrong — before any work.
-use gnrel_models::env::Env;
+use gnrel_models::env::{Env, RewardTerms};
 use gnrel_models::robot::{BuiltIn, Robot};
 use gnrel_tests::{gnrel, small_train};
 use rand::{Rng, SeedableRng};
@@ -63,7 +63,7 @@ fn a_robot_from_its_file_alone_is_the_robot() {
         .replace("velocity_of = \"qpos[0]\"", "velocity_of = \"joint:rootx\"")
         .replace("of = \"qpos[1]\"", "of = \"joint:rootz\"")
         .replace("of = \"qpos[2]\"", "of = \"joint:rooty\"");
-    std::fs::write(&named, text).expect("write");
+    std::fs::write(&named, &text).expect("write");
     let (mut a, mut b) =
         (Env::new(&gnrel_tests::crawler(), 5).expect("crawler"), Env::new(&Robot::load(&named).expect("named"), 5).expect("env"));
     assert_eq!(a.reset(), b.reset());
@@ -72,6 +72,37 @@ fn a_robot_from_its_file_alone_is_the_robot() {
         let (x, y) = (a.step(&action).expect("step"), b.step(&action).expect("step"));
         assert_eq!((x.obs, x.reward.to_bits(), x.terminated), (y.obs, y.reward.to_bits(), y.terminated), "step {t}");
     }
+    // A target velocity t: the forward term peaks at t, weight · (t − |v − t|); the others stay.
+    let target = dir.join("crawler_target.toml");
+    let text = text
+        .replace("name = \"NamedCrawler-v1\"", "name = \"TargetCrawler-v1\"")
+        .replace("alias = \"named-crawler\"", "alias = \"target-crawler\"");
+    std::fs::write(&target, text.replace("velocity_of = \"joint:rootx\"", "velocity_of = \"joint:rootx\"\ntarget_velocity = 0.05"))
+        .expect("write");
+    let (mut a, mut c) =
+        (Env::new(&gnrel_tests::crawler(), 5).expect("crawler"), Env::new(&Robot::load(&target).expect("target"), 5).expect("env"));
+    assert_eq!(a.reset(), c.reset());
+    let (mut faster, mut slower) = (0, 0);
+    for t in 0..300 {
+        let action: Vec<f64> = (0..8).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let (x, y) = (a.step(&action).expect("step"), c.step(&action).expect("step"));
+        assert_eq!(x.obs, y.obs, "step {t}: a reward term changes no dynamics");
+        let (
+            RewardTerms::Locomotion { reward_forward: v, reward_survive: s1, reward_ctrl: c1, .. },
+            RewardTerms::Locomotion { reward_forward: f, reward_survive: s2, reward_ctrl: c2, .. },
+        ) = (x.terms, y.terms)
+        else {
+            panic!("locomotion terms");
+        };
+        // The crawler's forward weight is 1: its plain term is the velocity itself.
+        assert!((f - (0.05 - (v - 0.05).abs())).abs() < 1e-12 && (s1, c1) == (s2, c2), "step {t}: {v} {f}");
+        faster += usize::from(v > 0.05);
+        slower += usize::from(v < 0.05);
+        if x.terminated || x.truncated {
+            break;
+        }
+    }
+    assert!(faster > 0 && slower > 0, "both sides of the peak: {faster} faster, {slower} slower");
     // The copy records its digest; the built-in does not.
     assert!(mine.file_sha256().is_some() && BuiltIn::Ant.robot().file_sha256().is_none());
     assert_eq!(Env::new(&mine, 0).expect("env").graph().topology().robot_file.len(), 32);
@@ -175,6 +206,13 @@ fn malformed_robot_files_exit_2_naming_the_file_and_the_key_before_any_work() {
         ),
         ("frame-skip-0", Box::new(|t| t.replace("frame_skip = 5", "frame_skip = 0")), None, "task.frame_skip", "not in 1..="),
         ("nan-weight", Box::new(|t| t.replace("weight = 0.05", "weight = nan")), None, "task.ctrl_cost.weight", "not a finite weight"),
+        (
+            "zero-target-velocity",
+            Box::new(|t| t.replace("velocity_of = \"qpos[0]\"", "velocity_of = \"qpos[0]\"\ntarget_velocity = 0.0")),
+            None,
+            "task.forward_reward.target_velocity",
+            "not a velocity in (0, 100] m/s",
+        ),
         (
             "unknown-joint",
             Box::new(|t| t.replace("velocity_of = \"qpos[0]\"", "velocity_of = \"joint:tail\"")),

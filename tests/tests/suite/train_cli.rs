@@ -246,3 +246,64 @@ fn a_fine_tuning_run_under_a_fault_records_both() {
         assert!(stderr(&o).contains(needle), "{extra:?}: {}", stderr(&o));
     }
 }
+
+/// A checkpoint of one task starts a run of another task of the same robot (the example
+/// crawler, then a copy of its file with a target velocity): fine-tuning to a new reward. A
+/// checkpoint of another graph is refused, naming it.
+#[test]
+fn a_checkpoint_starts_a_run_of_another_task_with_the_same_graph() {
+    let dir = tmp("other-task");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/robots/crawler");
+    let text = std::fs::read_to_string(example.join("crawler.toml")).expect("crawler.toml");
+    let walk = dir.join("crawler-walk.toml");
+    let xml = example.join("crawler.xml");
+    std::fs::write(
+        &walk,
+        text.replace("mjcf = \"crawler.xml\"", &format!("mjcf = \"{}\"", xml.display()))
+            .replace("name = \"Crawler-v1\"", "name = \"CrawlerWalk-v1\"")
+            .replace("alias = \"crawler\"", "alias = \"crawler-walk\"")
+            .replace("velocity_of = \"qpos[0]\"", "velocity_of = \"qpos[0]\"\ntarget_velocity = 0.5"),
+    )
+    .expect("write");
+    let base =
+        ["train", "--width", "8", "--critic-hidden", "16,16", "--batch-size", "16", "--eval-every", "0", "--final-eval-episodes", "1"];
+    let first = dir.join("first");
+    let o = gnrel()
+        .arg("--robot")
+        .arg(example.join("crawler.toml"))
+        .args(base)
+        .args(["--steps", "200", "--learning-starts", "100", "--out"])
+        .arg(&first)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let checkpoint = first.join("checkpoint.bin");
+    let second = dir.join("second");
+    let o = gnrel()
+        .arg("--robot")
+        .arg(&walk)
+        .args(base)
+        .args(["--steps", "60", "--learning-starts", "30", "--init-from"])
+        .arg(&checkpoint)
+        .arg("--out")
+        .arg(&second)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c: Value = serde_json::from_str(&std::fs::read_to_string(second.join("config.json")).expect("config")).expect("json");
+    assert_eq!(c["config"]["init_from"]["kind"], "checkpoint");
+    assert!(c["config"]["env"].as_str().is_some_and(|e| e.contains("crawler-walk.toml@sha256:")), "{c}");
+    // Another robot, another graph.
+    let o = gnrel()
+        .args(base)
+        .args(["--env", "hopper", "--steps", "60", "--init-from"])
+        .arg(&checkpoint)
+        .arg("--out")
+        .arg(dir.join("third"))
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("cannot start from it") && stderr(&o).contains("graph"), "{}", stderr(&o));
+    assert!(!dir.join("third").exists());
+}
