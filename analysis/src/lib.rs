@@ -39,6 +39,7 @@ pub mod faults;
 pub mod levels;
 mod ordered;
 pub mod par;
+pub mod readout;
 pub mod stats;
 pub mod study;
 pub mod sweep_study;

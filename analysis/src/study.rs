@@ -531,7 +531,77 @@ pub fn severity(path: &Path, report: &FaultsReport, plan: &StudyPlan, conditions
     })
 }
 
+/// Every curve picture a `gnrel study-report` may have.
+pub const CURVE_PICTURES: [&str; 3] = ["curves.png", "curves_sensor.png", "curves_actuator.png"];
+
+/// The picture files: one of curves, or one per fault kind (each with the nominal condition).
+pub fn pictures(conditions: &[Condition]) -> (Vec<&'static str>, Vec<&'static str>) {
+    let kinds: Vec<&'static str> = ["sensor", "actuator"].into_iter().filter(|k| conditions.iter().any(|c| c.kind() == *k)).collect();
+    let names = if kinds.len() == 2 { CURVE_PICTURES[1..].to_vec() } else { CURVE_PICTURES[..1].to_vec() };
+    (kinds, names)
+}
+
 impl StudyReport {
+    /// Draws `gnrel study-report`'s curves and the p-value matrix into `staging`; returns
+    /// `(file name, path)` of each.
+    pub fn draw(&self, staging: &Path, title: &str, conditions: &[Condition]) -> Result<Vec<(String, std::path::PathBuf)>> {
+        let report = self;
+        let (kinds, names) = pictures(conditions);
+        let steps = report.steps;
+        let curve_of = |c: &Condition| (c.name.clone(), c.curve(steps).iter().map(|p| (p.step as f64, p.mean, p.std_err)).collect());
+        let nominal: Vec<gnrel_plot::Curve> = conditions.iter().filter(|c| c.kind() == "nominal").map(curve_of).collect();
+        let mut drawn = Vec::new();
+        for (k, name) in names.iter().enumerate() {
+            let series: Vec<gnrel_plot::Curve> = if kinds.len() == 2 {
+                nominal.iter().cloned().chain(conditions.iter().filter(|c| c.kind() == kinds[k]).map(curve_of)).collect()
+            } else {
+                conditions.iter().map(curve_of).collect()
+            };
+            let which = if kinds.len() == 2 { format!(" — {} faults", kinds[k]) } else { String::new() };
+            let path = staging.join(name);
+            gnrel_plot::curves(&path, &format!("{title}{which}"), "evaluation return (mean ± s.e. over seeds)", &series)
+                .map_err(|e| Error::plot(&path, e))?;
+            drawn.push(((*name).to_owned(), path));
+        }
+        // The p-values themselves in the cells (NaN where undefined: the diagonal), darker where
+        // larger; short labels so that the columns do not overlap.
+        let cells: Vec<Vec<f64>> = report.welch.p.iter().map(|r| r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect();
+        let short: Vec<String> = report.welch.conditions.iter().map(|l| l.replace("sensor:", "s:").replace("actuator:", "a:")).collect();
+        let short: Vec<&str> = short.iter().map(String::as_str).collect();
+        let welch_png = staging.join("welch.png");
+        let note = "cell = Welch t-test p of the final returns over seeds (light: the conditions differ); s: sensor, a: actuator fault";
+        gnrel_plot::matrix(&welch_png, &format!("{title}: p-values"), ("condition →", "condition ↓"), &short, &short, &cells, note)
+            .map_err(|e| Error::plot(&welch_png, e))?;
+        drawn.push(("welch.png".into(), welch_png));
+        Ok(drawn)
+    }
+
+    /// The printed summary (`gnrel study-report`): one line per condition, as wide as the longest condition (the arm's
+    /// are `sensor:robot0:shoulder_lift_link`), two decimals when the returns are small (the arm's
+    /// are a few units below 0), and the severity's correlations.
+    pub fn text(&self, title: &str, conditions: &[Condition]) -> String {
+        let report = self;
+        let w = conditions.iter().map(|c| c.name.chars().count()).max().unwrap_or(0).max(28);
+        let small = conditions.iter().flat_map(|c| c.finals()).all(|x| x.abs() < 100.0);
+        let d = if small { 2 } else { 1 };
+        let mut text = format!("{title}\n{:<w$} {:>5} {:>12} {:>22}\n", "condition", "seeds", "final mean", "95 % CI");
+        for c in conditions {
+            let (m, h) = mean_ci95(&c.finals());
+            text += &format!("{:<w$} {:>5} {m:>12.d$} {:>22}\n", c.name, c.runs.len(), format!("[{:.d$}, {:.d$}]", m - h, m + h));
+        }
+        if let Some(s) = &report.severity {
+            for (kind, set) in [("sensor", &s.spearman.sensor), ("actuator", &s.spearman.actuator), ("pooled", &s.spearman.pooled)] {
+                let f = |r: &Option<Rho>| r.map_or("–".to_owned(), |r| format!("{:+.2} (p {:.3})", r.rho, r.p));
+                text += &format!(
+                    "severity ρ, {kind}: vs zero-shot drop {}, vs drop after adaptation {}\n",
+                    f(&set.predicted_vs_zero_shot),
+                    f(&set.predicted_vs_adapted)
+                );
+            }
+        }
+        text
+    }
+
     /// The report of a loaded study, with its severity section when given.
     pub fn build(plan: &StudyPlan, conditions: &[Condition], severity: Option<SeveritySection>, timing: Timing) -> Self {
         let steps = plan.study.steps;

@@ -4,8 +4,43 @@
 //! runtime reads it (`gnrel_runtime::table`).
 use crate::faults::FaultsReport;
 use crate::{Error, Result};
+use gnrel_exporter::manifest::{TableSource, sha256_hex};
 use gnrel_runtime::table::{self, Conditions, Record, TableSpec};
 use std::path::Path;
+
+/// The table section of the sweep at `path` — which must be a `gnrel faults` sweep of this very
+/// blob (`blob`: its bytes; its SHA-256 is the report's `policy_sha256`) — and the manifest's
+/// record of where it came from (`gnrel calibrate --table`).
+pub fn for_blob(
+    path: &Path,
+    policy: &gnrel_runtime::host::HostPolicy<'_>,
+    blob: (&Path, &[u8]),
+    robot: &gnrel_models::robot::Robot,
+) -> Result<(Vec<u8>, TableSource)> {
+    let (report, bytes) = FaultsReport::read_with_bytes(path)?;
+    let sha = sha256_hex(blob.1);
+    if report.policy_sha256.as_deref() != Some(sha.as_str()) {
+        return Err(Error::bad_product(
+            path,
+            format!(
+                "a sweep of another blob (policy_sha256 {}); --table takes a `gnrel faults` sweep of {} itself",
+                report.policy_sha256.as_deref().unwrap_or("absent: a version 2 report"),
+                blob.0.display()
+            ),
+        ));
+    }
+    let d = policy.dims();
+    let table = from_report(&report, path, robot, d.components, d.actions)?;
+    let source = TableSource {
+        faults: path.display().to_string(),
+        sha256: sha256_hex(&bytes),
+        records: report.faults.len(),
+        bytes: table.len(),
+        seed: report.seed,
+        episodes: report.episodes,
+    };
+    Ok((table, source))
+}
 
 /// The table section of the sweep `report` (read from `path`) of a policy of `robot` (a
 /// gymnasium id) with `components` components and `actions` actions. Refused: a version 2

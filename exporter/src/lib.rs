@@ -18,4 +18,4 @@ pub mod product;
 
 pub use gnrel_reference::{ActionRow, ExportError, PolicyWeights, Topology};
 pub use manifest::Manifest;
-pub use product::{Sections, manifest_path, rewrite, with_thresholds, write_product};
+pub use product::{Sections, manifest_path, re_encode, rewrite, with_thresholds, write_product};

@@ -36,9 +36,27 @@ pub enum RewriteError {
     /// The written blob does not parse (e.g. a threshold the format refuses).
     #[error("the rewritten blob does not parse: {0}")]
     Parse(BlobError),
-    /// The written blob does not hold the input's weights and the new thresholds.
-    #[error("the rewritten blob does not hold the input's weights and the new thresholds")]
+    /// The written blob does not hold the input's weights (or their new type), thresholds and
+    /// sections.
+    #[error("the rewritten blob does not hold the input's weights, thresholds and sections")]
     Changed,
+}
+
+/// `policy`'s weights re-encoded as `weights` (`gnrel export BLOB --weights T`), everything else
+/// kept, and their blob, parsed back and checked to hold that type and the same tables and
+/// sections.
+pub fn re_encode(policy: &HostPolicy<'_>, weights: gnrel_runtime::WeightType) -> Result<(PolicyWeights, Vec<u8>), RewriteError> {
+    let mut w = PolicyWeights::from_policy(policy);
+    w.weights = weights;
+    let blob = w.to_blob()?;
+    let same = {
+        let check = HostPolicy::parse(&blob).map_err(RewriteError::Parse)?;
+        check.weight_type() == weights && PolicyWeights::from_policy(&check).topology == w.topology
+    };
+    if !same {
+        return Err(RewriteError::Changed);
+    }
+    Ok((w, blob))
 }
 
 /// `policy`'s weights with severity thresholds `thresholds`, and their blob: everything but the

@@ -154,6 +154,32 @@ impl Robot {
         }
     }
 
+    /// The robot of a blob named `name` in messages ([`Robot::of_policy`]), checked to have the
+    /// blob's observation and action sizes; with `--robot FILE` (`given`) the blob must be of it.
+    pub fn of_blob(policy: &gnrel_runtime::host::HostPolicy<'_>, name: &str, given: Option<&Robot>) -> Result<Self, Error> {
+        let robot = Robot::of_policy(policy.robot(), policy.robot_file(), given)?;
+        if let Some(f) = given
+            && *f != robot
+        {
+            return Err(Error::RobotMismatch { why: format!("{name} is a policy for {}; --robot gives {}", robot.id(), f.id()) });
+        }
+        let g = crate::RobotGraph::for_robot(&robot)?;
+        let d = policy.dims();
+        if g.obs.len() != d.obs || g.actions.len() != d.actions {
+            return Err(Error::RobotMismatch {
+                why: format!(
+                    "{name} was exported for {} with {} observations and {} actions; the environment has {} and {}",
+                    policy.robot(),
+                    d.obs,
+                    d.actions,
+                    g.obs.len(),
+                    g.actions.len()
+                ),
+            });
+        }
+        Ok(robot)
+    }
+
     /// Reads and checks a robot file (see [`crate::robot_file`]): a regular file of at most
     /// [`crate::robot_file::MAX_BYTES`], parsed into its type, its MJCF compiled and every
     /// name it gives checked against the model, its graph within the runtime's capacities —

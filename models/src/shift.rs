@@ -105,6 +105,14 @@ const FACTOR: std::ops::RangeInclusive<f64> = 0.1..=10.0;
 const NOISE: std::ops::RangeInclusive<f64> = 0.0..=10.0;
 
 impl Shift {
+    /// Comma-separated specs of the module table (`gnrel detect --shifts`), or `none`.
+    pub fn parse_list(specs: &str) -> Result<Vec<Shift>, Error> {
+        match specs.trim() {
+            "none" => Ok(Vec::new()),
+            list => list.split(',').map(|s| Shift::parse(s.trim())).collect(),
+        }
+    }
+
     /// Parses a spec of the module table.
     pub fn parse(spec: &str) -> Result<Shift, Error> {
         let bad = |why: &str| Error::BadShiftSpec { spec: spec.to_owned(), why: why.to_owned() };

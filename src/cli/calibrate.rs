@@ -24,11 +24,10 @@
 //! checked to hold the same weights). The manifest beside the input (`FILE.manifest.json`), when there is
 //! one, is carried over with the new size and checksums and a `calibration` record in its
 //! provenance; `--json` writes the open dump too.
-use super::shared::{BadInput, PolicyFile, check_file_outputs, print_stdout};
+use super::shared::{PolicyFile, check_file_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_analysis::calibration::{Input, fit};
-use gnrel_analysis::faults::FaultsReport;
-use gnrel_exporter::manifest::{Calibration, DetectorSource, Provenance, TableSource, sha256_hex};
+use gnrel_exporter::manifest::{Calibration, Provenance};
 use gnrel_exporter::{Manifest, manifest_path, rewrite, write_product};
 use gnrel_models::robot::Robot;
 use std::path::{Path, PathBuf};
@@ -75,11 +74,11 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let input_manifest = manifest_path(&a.policy);
     let mut inputs: Vec<&Path> = vec![a.policy.as_path(), input_manifest.as_path()];
     inputs.extend(a.faults.iter().chain(&a.held_out).chain(&a.table).map(PathBuf::as_path));
-    check_file_outputs(&inputs, &outputs, a.force)?;
+    let _locked = check_file_outputs(&inputs, &outputs, a.force)?;
     let file = PolicyFile::read(&a.policy)?;
     let policy = file.parse()?;
     let before = policy.thresholds();
-    let robot = super::shared::robot_of(&policy, &a.policy.display().to_string(), given)?;
+    let robot = Robot::of_blob(&policy, &a.policy.display().to_string(), given)?;
     let input = Input { path: &a.policy, bytes: file.bytes(), robot: &robot, thresholds: before };
     let (thresholds, calibration) = match a.faults.is_empty() {
         true => (before, None),
@@ -87,7 +86,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     };
     let (table, source) = match &a.table {
         Some(path) => {
-            let (bytes, source) = read_table(path, &policy, &file, &robot)?;
+            let (bytes, source) = gnrel_analysis::table::for_blob(path, &policy, (&file.path, file.bytes()), &robot)?;
             (bytes, Some(source))
         }
         None => (policy.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()), None),
@@ -96,15 +95,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
         true => {
             let plan = a.fit.plan()?;
             let fitted = gnrel_analysis::detect::fit::fit(&policy, &gnrel_analysis::faults::Conditions::nominal(&robot), &plan)?;
-            let source = DetectorSource {
-                seed: plan.seed,
-                episodes: fitted.episodes,
-                steps: fitted.steps,
-                explore: plan.explore,
-                margin: plan.margin,
-                r2_min: fitted.r2.iter().copied().fold(f64::INFINITY, f64::min),
-                bytes: fitted.bytes.len(),
-            };
+            let source = fitted.source(&plan);
             (fitted.bytes, Some(source))
         }
         false => (policy.detector().map_or_else(Vec::new, |d| d.bytes().to_vec()), None),
@@ -137,38 +128,6 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
         );
     }
     print_stdout(&text)
-}
-
-/// The fault table of `--table`: a sweep of this very blob (its bytes' SHA-256), refused
-/// otherwise.
-fn read_table(
-    path: &Path,
-    policy: &gnrel_runtime::host::HostPolicy<'_>,
-    file: &PolicyFile,
-    robot: &Robot,
-) -> Result<(Vec<u8>, TableSource)> {
-    let (report, bytes) = FaultsReport::read_with_bytes(path)?;
-    let sha = sha256_hex(file.bytes());
-    if report.policy_sha256.as_deref() != Some(sha.as_str()) {
-        return Err(BadInput(format!(
-            "{}: a sweep of another blob (policy_sha256 {}); --table takes a `gnrel faults` sweep of {} itself",
-            path.display(),
-            report.policy_sha256.as_deref().unwrap_or("absent: a version 2 report"),
-            file.path.display()
-        ))
-        .into());
-    }
-    let d = policy.dims();
-    let table = gnrel_analysis::table::from_report(&report, path, robot, d.components, d.actions)?;
-    let source = TableSource {
-        faults: path.display().to_string(),
-        sha256: sha256_hex(&bytes),
-        records: report.faults.len(),
-        bytes: table.len(),
-        seed: report.seed,
-        episodes: report.episodes,
-    };
-    Ok((table, source))
 }
 
 /// What `calibrate` prints.

@@ -8,11 +8,10 @@
 //! The detector's profile is the blob's (`gnrel calibrate --detector` writes it); a blob
 //! without one gets a profile fitted here from nominal episodes at seeds from
 //! [`FIT_SEED`](gnrel_analysis::detect::fit::FIT_SEED), and the report says so.
-use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout, robot_of};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout};
 use anyhow::Result;
-use gnrel_analysis::detect::baselines::Baselines;
-use gnrel_analysis::detect::fit::{self, FitPlan};
-use gnrel_analysis::detect::report::{self, ProfileRecord, ProfileSource};
+use gnrel_analysis::detect::fit::FitPlan;
+use gnrel_analysis::detect::report::{self, ProfileRecord};
 use gnrel_analysis::detect::{self, BENIGN_SHIFTS, Plan};
 use gnrel_analysis::faults::Conditions;
 use gnrel_files::{ReportDir, Staged};
@@ -104,17 +103,13 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let (json_path, csv_path, png_path) = (out.join("detect.json"), out.join("confusion.csv"), out.join("confusion.png"));
     let outputs = [("detect.json", json_path.as_path()), ("confusion.csv", &csv_path), ("confusion.png", &png_path)];
     check_outputs(&[path.as_path()], &outputs, a.report.force)?;
-    let shifts: Vec<Shift> = match a.shifts.as_deref() {
-        None => BENIGN_SHIFTS.to_vec(),
-        Some("none") => Vec::new(),
-        Some(list) => list.split(',').map(|s| Shift::parse(s.trim())).collect::<Result<_, _>>()?,
-    };
+    let shifts = a.shifts.as_deref().map_or_else(|| Ok(BENIGN_SHIFTS.to_vec()), Shift::parse_list)?;
     // Every flag is checked before the report directory exists.
     let fit_plan = a.fit.plan()?;
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
-    let robot = robot_of(&policy, &name, given)?;
+    let robot = Robot::of_blob(&policy, &name, given)?;
     if policy.detector().is_some() && !a.refit && fit_plan != FitPlan::default() {
         bad_input!(
             "{name} has its own detector profile, which this sweep measures: the fit's flags (--kappa, --cap, --margin, …) take effect only with --refit"
@@ -125,24 +120,9 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     check_outputs(&[path.as_path()], &outputs, a.report.force)?;
 
     let conditions = Conditions::nominal(&robot);
-    let (profiled_bytes, source) = match policy.detector() {
-        Some(_) if !a.refit => (file.bytes().to_vec(), ProfileSource::Blob),
-        _ => {
-            eprintln!(
-                "{name}: fitting a detector profile from nominal episodes at seed {} (gnrel calibrate --detector writes it into the blob)",
-                fit_plan.seed
-            );
-            let fitted = fit::fit(&policy, &conditions, &fit_plan)?;
-            (fit::with_profile(&policy, &fitted.bytes)?, ProfileSource::Fitted)
-        }
-    };
+    let (profiled_bytes, source, baselines) = detect::prepare(&policy, file.bytes(), &name, a.refit, &fit_plan, &conditions)?;
     let profiled = HostPolicy::parse(&profiled_bytes).map_err(|e| anyhow::anyhow!("the profiled blob: {e}"))?;
     let Some(p) = profiled.detector() else { bad_input!("{name}: no detector profile") };
-    // The baselines calibrate on the very episodes the profile's thresholds came from, with its
-    // penalty and cap (and the fit's margin).
-    let k = p.params();
-    let base_plan = FitPlan { params: DetectorParams { kappa: k.kappa, cap: k.cap, ..fit_plan.params }, ..fit_plan };
-    let baselines = Baselines::calibrate(&policy, &conditions, u64::from(p.seed()), usize::from(p.episodes()), &base_plan)?;
     let threads = gnrel_analysis::par::threads(a.threads);
     eprintln!("{name}: detection sweep, {episodes} episodes per fault and condition, on {threads} thread(s)");
     let trials = detect::run(&policy, &profiled, &robot, &baselines, &Plan { episodes, seed, shifts, threads })?;

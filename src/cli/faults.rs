@@ -7,11 +7,10 @@
 //! Writes `DIR/faults.json` (schema: docs/faults.md), `DIR/faults.csv` and `DIR/faults.png`.
 //! The analysis is `gnrel_analysis::faults`; this file holds the flags, the staging and the
 //! printing.
-use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout, progress_bar, robot_of};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout, progress_bar};
 use anyhow::Result;
 use gnrel_analysis::faults::report::{self, CriticRecord, Head};
 use gnrel_analysis::faults::{self as analysis, FaultsReport, critic};
-use gnrel_analysis::stats::Correlation;
 use gnrel_files::{ReportDir, Staged};
 use gnrel_models::RobotGraph;
 use gnrel_models::robot::Robot;
@@ -96,7 +95,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let file = PolicyFile::read(policy_path)?;
     let policy = file.parse()?;
     let name = policy_path.display().to_string();
-    let robot = robot_of(&policy, &name, given)?;
+    let robot = Robot::of_blob(&policy, &name, given)?;
     let graph = RobotGraph::for_robot(&robot)?;
     let shift = a.shift.as_deref().map(gnrel_models::shift::Shift::parse).transpose()?;
     if a.critic.is_some() {
@@ -141,37 +140,5 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
             report.nominal.return_mean, sweep.random.return_mean
         );
     }
-    let c = &report.correlation;
-    let fmt = |x: &Correlation| format!("{:+.2} (p {:.4})", x.spearman.unwrap_or(f64::NAN), x.p_value.unwrap_or(f64::NAN));
-    print_stdout(&format!(
-        "{}: nominal return {:.1}, random policy {:.1} (the loss scale: 0 and 1); {} faults × {episodes} episodes\n{}Spearman ρ (assessment vs drop): sensor {}, actuator {}, pooled {}\nlevels within the measured band: {}/{}\nreport: {}\n",
-        robot.id(),
-        report.nominal.return_mean,
-        sweep.random.return_mean,
-        sweep.rows.len(),
-        table_line(report.table.as_ref()),
-        fmt(&c.sensor),
-        fmt(&c.actuator),
-        fmt(&c.pooled),
-        report.level_agreement.matching,
-        report.level_agreement.of,
-        out.display()
-    ))
-}
-
-/// What `faults` prints of the swept blob's own fault table.
-fn table_line(t: Option<&report::TableRecord>) -> String {
-    match t {
-        None => "the blob has no fault table: the assessment is the relevance severity\n".into(),
-        Some(t) => format!(
-            "the blob's fault table: {} records from {} episodes at seed {} ({}); drift of these episodes {:.4} (threshold {:.4}{})\n",
-            t.records,
-            t.episodes,
-            t.seed,
-            if t.in_sample { "these seeds: in sample" } else { "other seeds" },
-            t.drift,
-            t.drift_threshold,
-            if t.drift_exceeded { ", exceeded" } else { "" }
-        ),
-    }
+    print_stdout(&(report.text(robot.id(), sweep.random.return_mean, sweep.rows.len()) + &format!("report: {}\n", out.display())))
 }

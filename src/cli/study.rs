@@ -16,8 +16,7 @@
 use super::shared::{bad_input, check_outputs, print_stdout};
 use anyhow::{Context, Result};
 use gnrel_analysis::faults::FaultsReport;
-use gnrel_analysis::stats::mean_ci95;
-use gnrel_analysis::study::{Condition, StudyReport, severity, timing};
+use gnrel_analysis::study::{StudyReport, severity, timing};
 use gnrel_analysis::sweep_study::{AnyPlan, SweepPlan, SweepStudyReport};
 use gnrel_files::{ReportDir, Staged, commit_all};
 use std::path::{Path, PathBuf};
@@ -39,73 +38,6 @@ pub struct Args {
     force: bool,
 }
 
-/// Every curve picture a report may have.
-const CURVE_PICTURES: [&str; 3] = ["curves.png", "curves_sensor.png", "curves_actuator.png"];
-
-/// The picture files: one of curves, or one per fault kind (each with the nominal condition).
-fn pictures(conditions: &[Condition]) -> (Vec<&'static str>, Vec<&'static str>) {
-    let kinds: Vec<&'static str> = ["sensor", "actuator"].into_iter().filter(|k| conditions.iter().any(|c| c.kind() == *k)).collect();
-    let names = if kinds.len() == 2 { CURVE_PICTURES[1..].to_vec() } else { CURVE_PICTURES[..1].to_vec() };
-    (kinds, names)
-}
-
-/// Draws the curves and the p-value matrix into `staging`; returns `(file name, path)` of each.
-fn draw(staging: &Path, title: &str, report: &StudyReport, conditions: &[Condition]) -> Result<Vec<(String, PathBuf)>> {
-    let (kinds, names) = pictures(conditions);
-    let steps = report.steps;
-    let curve_of = |c: &Condition| (c.name.clone(), c.curve(steps).iter().map(|p| (p.step as f64, p.mean, p.std_err)).collect());
-    let nominal: Vec<gnrel_plot::Curve> = conditions.iter().filter(|c| c.kind() == "nominal").map(curve_of).collect();
-    let mut drawn = Vec::new();
-    for (k, name) in names.iter().enumerate() {
-        let series: Vec<gnrel_plot::Curve> = if kinds.len() == 2 {
-            nominal.iter().cloned().chain(conditions.iter().filter(|c| c.kind() == kinds[k]).map(curve_of)).collect()
-        } else {
-            conditions.iter().map(curve_of).collect()
-        };
-        let which = if kinds.len() == 2 { format!(" — {} faults", kinds[k]) } else { String::new() };
-        let path = staging.join(name);
-        gnrel_plot::curves(&path, &format!("{title}{which}"), "evaluation return (mean ± s.e. over seeds)", &series)
-            .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
-        drawn.push(((*name).to_owned(), path));
-    }
-    // The p-values themselves in the cells (NaN where undefined: the diagonal), darker where
-    // larger; short labels so that the columns do not overlap.
-    let cells: Vec<Vec<f64>> = report.welch.p.iter().map(|r| r.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect();
-    let short: Vec<String> = report.welch.conditions.iter().map(|l| l.replace("sensor:", "s:").replace("actuator:", "a:")).collect();
-    let short: Vec<&str> = short.iter().map(String::as_str).collect();
-    let welch_png = staging.join("welch.png");
-    let note = "cell = Welch t-test p of the final returns over seeds (light: the conditions differ); s: sensor, a: actuator fault";
-    gnrel_plot::matrix(&welch_png, &format!("{title}: p-values"), ("condition →", "condition ↓"), &short, &short, &cells, note)
-        .map_err(|e| anyhow::anyhow!("welch.png: {e}"))?;
-    drawn.push(("welch.png".into(), welch_png));
-    Ok(drawn)
-}
-
-/// The printed summary: one line per condition, as wide as the longest condition (the arm's
-/// are `sensor:robot0:shoulder_lift_link`), two decimals when the returns are small (the arm's
-/// are a few units below 0), and the severity's correlations.
-fn summary(title: &str, report: &StudyReport, conditions: &[Condition], out: &Path) -> String {
-    let w = conditions.iter().map(|c| c.name.chars().count()).max().unwrap_or(0).max(28);
-    let small = conditions.iter().flat_map(|c| c.finals()).all(|x| x.abs() < 100.0);
-    let d = if small { 2 } else { 1 };
-    let mut text = format!("{title}\n{:<w$} {:>5} {:>12} {:>22}\n", "condition", "seeds", "final mean", "95 % CI");
-    for c in conditions {
-        let (m, h) = mean_ci95(&c.finals());
-        text += &format!("{:<w$} {:>5} {m:>12.d$} {:>22}\n", c.name, c.runs.len(), format!("[{:.d$}, {:.d$}]", m - h, m + h));
-    }
-    if let Some(s) = &report.severity {
-        for (kind, set) in [("sensor", &s.spearman.sensor), ("actuator", &s.spearman.actuator), ("pooled", &s.spearman.pooled)] {
-            let f = |r: &Option<gnrel_analysis::study::Rho>| r.map_or("–".to_owned(), |r| format!("{:+.2} (p {:.3})", r.rho, r.p));
-            text += &format!(
-                "severity ρ, {kind}: vs zero-shot drop {}, vs drop after adaptation {}\n",
-                f(&set.predicted_vs_zero_shot),
-                f(&set.predicted_vs_adapted)
-            );
-        }
-    }
-    text + &format!("report: {}\n", out.display())
-}
-
 pub fn run(a: Args) -> Result<()> {
     let plan_path = a.study.join("study.json");
     let plan = match AnyPlan::read(&plan_path)? {
@@ -114,7 +46,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let conditions = plan.load(&a.study)?;
     let out = a.out.clone().unwrap_or_else(|| a.study.join("report"));
-    let (_, picture_names) = pictures(&conditions);
+    let (_, picture_names) = gnrel_analysis::study::pictures(&conditions);
     let names = ["report.json", "final.csv", "welch.csv", "welch.png"].into_iter().chain(picture_names.iter().copied());
     let paths: Vec<PathBuf> = names.map(|n| out.join(n)).collect();
     let outputs: Vec<(&'static str, &Path)> = paths.iter().map(|p| ("report file", p.as_path())).collect();
@@ -136,7 +68,7 @@ pub fn run(a: Args) -> Result<()> {
     let staging = out.join(format!("{}study-report-{}", gnrel_files::TMP_PREFIX, std::process::id()));
     let _ = std::fs::remove_dir_all(&staging);
     std::fs::create_dir_all(&staging).with_context(|| format!("creating {}", staging.display()))?;
-    let drawn = draw(&staging, &title, &report, &conditions);
+    let drawn = report.draw(&staging, &title, &conditions).map_err(anyhow::Error::from);
     let committed = drawn.and_then(|drawn| {
         let stage = |name: &str, bytes: &[u8]| Staged::holding(&out.join(name), bytes);
         let mut parts = vec![
@@ -152,8 +84,8 @@ pub fn run(a: Args) -> Result<()> {
     let _ = std::fs::remove_dir_all(&staging);
     committed?;
     // A report replaced with --force keeps no picture of the old one's layout.
-    dir.remove_others(&CURVE_PICTURES, &picture_names);
-    print_stdout(&summary(&title, &report, &conditions, &out))
+    dir.remove_others(&gnrel_analysis::study::CURVE_PICTURES, &picture_names);
+    print_stdout(&(report.text(&title, &conditions) + &format!("report: {}\n", out.display())))
 }
 
 /// The report of a sweep study (`kind = "sweep"`): every job's `faults.json` checked against the

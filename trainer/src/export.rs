@@ -15,11 +15,37 @@ pub fn policy_weights(sac: &Sac, graph: &RobotGraph, width: usize, aggregation: 
 }
 
 use crate::checkpoint::TrainState;
+use crate::error::TrainError;
 use crate::evaluate::Evaluation;
 use crate::summary::Summary;
-use gnrel_exporter::manifest::{BlobEvaluation, Exported, Provenance, Recorded};
+use gnrel_exporter::manifest::{Actor, BlobEvaluation, Exported, Provenance, Recorded};
 use gnrel_reference::Engine;
 use std::path::Path;
+
+/// The actor `gnrel export` writes from a checkpoint (`ckpt`, named in refusals): the best
+/// periodically evaluated one with `best`, else the latest, as blob weights of `graph`, and the
+/// manifest's record of which. Refused: `best` without a periodic evaluation, an MLP actor.
+pub fn actor(state: &TrainState, graph: &RobotGraph, best: bool, ckpt: &Path) -> Result<(PolicyWeights, Exported), TrainError> {
+    let (params, which) = match (&state.best, best) {
+        (Some((step, mean, p)), true) => {
+            (p.as_slice(), Exported { actor: Actor::BestPeriodic, step: *step, eval_return_mean: Some(*mean) })
+        }
+        (None, true) => {
+            return Err(TrainError::Invalid(format!(
+                "{}: the run has no periodic evaluation yet, so there is no best actor; export without --best",
+                ckpt.display()
+            )));
+        }
+        (_, false) => (state.sac.actor_p.as_slice(), Exported { actor: Actor::Latest, step: state.step, eval_return_mean: None }),
+    };
+    let cfg = &state.config;
+    match policy_weights(&state.sac, graph, cfg.width, cfg.aggregation, params) {
+        Some(w) => Ok((w, which)),
+        None => {
+            Err(TrainError::Invalid(format!("{}: the actor is an MLP ({:?}); only GN actors have a blob format", ckpt.display(), cfg.arch)))
+        }
+    }
+}
 
 impl Evaluation {
     /// This evaluation of a written blob as its manifest records it: on `engine`, episodes from

@@ -151,3 +151,33 @@ fn from_checkpoint(
     sac.log_alpha = old.sac.log_alpha;
     Ok(())
 }
+
+/// Episodes of the reference policy that measure the nominal spread of a noisy or biased fault.
+const SPREAD_EPISODES: usize = 5;
+
+/// The nominal spread a noisy or biased sensor fault (`fault`, as `--fault` writes it) needs,
+/// measured on [`SPREAD_EPISODES`] fault-free episodes of the policy blob at `source` (a policy
+/// of `robot`; `given`: the robot file the caller loaded); empty for other faults, or without a
+/// source (the run then refuses the fault, naming `--spread-from`).
+pub fn fault_spread(
+    fault: Option<&str>,
+    source: Option<&Path>,
+    seed: u64,
+    robot: &gnrel_models::robot::Robot,
+    given: Option<&gnrel_models::robot::Robot>,
+) -> Result<Vec<f64>, TrainError> {
+    let (Some(spec), Some(source)) = (fault, source) else { return Ok(Vec::new()) };
+    let graph = RobotGraph::for_robot(robot)?;
+    let Ok(injection) = gnrel_models::fault::parse(spec, &graph) else { return Ok(Vec::new()) };
+    if !injection.needs_spread() {
+        return Ok(Vec::new());
+    }
+    let name = source.display().to_string();
+    let bad = |why: String| TrainError::Invalid(format!("{name}: {why}"));
+    let bytes = gnrel_files::read_bounded(source, max_blob_bytes(), "policy blob").map_err(|e| TrainError::Invalid(e.to_string()))?;
+    let policy = HostPolicy::parse(&bytes).map_err(|e| bad(e.to_string()))?;
+    if gnrel_models::robot::Robot::of_blob(&policy, &name, given)? != *robot {
+        return Err(bad(format!("a policy for {}; this run is of {}", policy.robot(), robot.id())));
+    }
+    Ok(gnrel_models::episodes::nominal_spread(&policy, robot, SPREAD_EPISODES, seed)?)
+}

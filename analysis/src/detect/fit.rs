@@ -58,6 +58,21 @@ pub struct Fitted {
     pub r2: Vec<f64>,
 }
 
+impl Fitted {
+    /// The manifest's record of this fit by `plan`.
+    pub fn source(&self, plan: &FitPlan) -> gnrel_exporter::manifest::DetectorSource {
+        gnrel_exporter::manifest::DetectorSource {
+            seed: plan.seed,
+            episodes: self.episodes,
+            steps: self.steps,
+            explore: plan.explore,
+            margin: plan.margin,
+            r2_min: self.r2.iter().copied().fold(f64::INFINITY, f64::min),
+            bytes: self.bytes.len(),
+        }
+    }
+}
+
 /// The runtime acting with Gaussian perturbation of its commands, clamped to the control range.
 struct Explore<'b> {
     runtime: HostRuntime<'b>,

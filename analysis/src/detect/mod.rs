@@ -369,6 +369,40 @@ struct Item {
     shift: Option<Shift>,
 }
 
+/// The detector `gnrel detect` measures on `policy` (its blob's bytes `blob`, named `name`): the
+/// blob's own profile, or with `refit` (or none in the blob) one fitted here by `plan` from
+/// nominal episodes; the blob with that profile, where it came from, and the baselines,
+/// calibrated on the very episodes the profile's thresholds came from with its penalty and cap
+/// (and the fit's margin).
+pub fn prepare(
+    policy: &HostPolicy<'_>,
+    blob: &[u8],
+    name: &str,
+    refit: bool,
+    plan: &fit::FitPlan,
+    conditions: &Conditions,
+) -> Result<(Vec<u8>, report::ProfileSource, Baselines)> {
+    let (bytes, source) = match policy.detector() {
+        Some(_) if !refit => (blob.to_vec(), report::ProfileSource::Blob),
+        _ => {
+            eprintln!(
+                "{name}: fitting a detector profile from nominal episodes at seed {} (gnrel calibrate --detector writes it into the blob)",
+                plan.seed
+            );
+            let fitted = fit::fit(policy, conditions, plan)?;
+            (fit::with_profile(policy, &fitted.bytes)?, report::ProfileSource::Fitted)
+        }
+    };
+    let baselines = {
+        let profiled = HostPolicy::parse(&bytes).map_err(|e| Error::BadInput(format!("{name}: the profiled blob: {e}")))?;
+        let Some(p) = profiled.detector() else { return Err(Error::BadInput(format!("{name}: no detector profile"))) };
+        let k = p.params();
+        let base_plan = fit::FitPlan { params: gnrel_runtime::DetectorParams { kappa: k.kappa, cap: k.cap, ..plan.params }, ..*plan };
+        Baselines::calibrate(policy, conditions, u64::from(p.seed()), usize::from(p.episodes()), &base_plan)?
+    };
+    Ok((bytes, source, baselines))
+}
+
 /// Runs the detection sweep of `policy` (whose detector profile `profiled` holds: the same
 /// weights) on `robot`, with `baselines` calibrated beforehand; every trial in sweep order.
 pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: &Robot, baselines: &Baselines, plan: &Plan) -> Result<Vec<Trial>> {

@@ -552,6 +552,36 @@ fn pairs<'r>(rows: impl Iterator<Item = &'r Row>, f: impl Fn(&Row) -> Option<f64
 }
 
 impl FaultsReport {
+    /// What `gnrel faults` prints of this sweep of `faults` faults on `robot` (the random
+    /// policy's mean return `random`: the loss scale's 1).
+    pub fn text(&self, robot: &str, random: f64, faults: usize) -> String {
+        let c = &self.correlation;
+        let fmt = |x: &Correlation| format!("{:+.2} (p {:.4})", x.spearman.unwrap_or(f64::NAN), x.p_value.unwrap_or(f64::NAN));
+        let table = match &self.table {
+            None => "the blob has no fault table: the assessment is the relevance severity\n".into(),
+            Some(t) => format!(
+                "the blob's fault table: {} records from {} episodes at seed {} ({}); drift of these episodes {:.4} (threshold {:.4}{})\n",
+                t.records,
+                t.episodes,
+                t.seed,
+                if t.in_sample { "these seeds: in sample" } else { "other seeds" },
+                t.drift,
+                t.drift_threshold,
+                if t.drift_exceeded { ", exceeded" } else { "" }
+            ),
+        };
+        format!(
+            "{robot}: nominal return {:.1}, random policy {random:.1} (the loss scale: 0 and 1); {faults} faults × {} episodes\n{table}Spearman ρ (assessment vs drop): sensor {}, actuator {}, pooled {}\nlevels within the measured band: {}/{}\n",
+            self.nominal.return_mean,
+            self.episodes,
+            fmt(&c.sensor),
+            fmt(&c.actuator),
+            fmt(&c.pooled),
+            self.level_agreement.matching,
+            self.level_agreement.of,
+        )
+    }
+
     /// The report of a sweep, `random` the random policy's episodes (the loss scale's 1).
     pub fn build(head: Head, rows: &[Row], nominal: &Nominal, random: NominalRecord) -> Self {
         let of_kind = |k: Kind| rows.iter().filter(move |r| r.kind() == k);

@@ -3,14 +3,13 @@
 //! Stable-Baselines3, see `docs/train.md`); the run directory's files are described in
 //! `trainer/src/run.rs`; defaults come from `TrainConfig::default`. `--resume` continues from the last checkpoint (also after `kill -9`),
 //! `--force` replaces an existing run; without either an existing run is never touched.
-use super::shared::{PolicyFile, bad_input, print_stdout, robot_arg, robot_of};
+use super::shared::{bad_input, print_stdout, robot_arg};
 use anyhow::Result;
-use gnrel_models::episodes::nominal_spread;
 use gnrel_models::robot::Robot;
 use gnrel_trainer::config::{InitFrom, InitKind};
 use gnrel_trainer::run::Start;
 use gnrel_trainer::{Aggregation, Arch, TrainConfig};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 fn arch(s: &str) -> Result<Arch, String> {
     Arch::from_name(s).ok_or_else(|| format!("unknown architecture {s:?}; valid: gn, mlp"))
@@ -161,35 +160,6 @@ pub struct Args {
 /// Critic-only updates before a run that starts from a blob moves its actor.
 const BLOB_CRITIC_WARMUP: u64 = 10_000;
 
-/// Episodes of the reference policy that measure the nominal spread of a noisy or biased fault.
-const SPREAD_EPISODES: usize = 5;
-
-/// The nominal spread a noisy or biased sensor fault needs, measured with `--spread-from` (or the
-/// `--init-from` blob); empty for other faults.
-fn fault_spread(
-    fault: Option<&str>,
-    spread_from: Option<&Path>,
-    cfg: &TrainConfig,
-    robot: &Robot,
-    given: Option<&Robot>,
-) -> Result<Vec<f64>> {
-    let Some(spec) = fault else { return Ok(Vec::new()) };
-    let graph = gnrel_models::RobotGraph::for_robot(robot)?;
-    let Ok(injection) = gnrel_models::fault::parse(spec, &graph) else { return Ok(Vec::new()) };
-    if !injection.needs_spread() {
-        return Ok(Vec::new());
-    }
-    let blob_init = cfg.init_from.as_ref().filter(|i| i.kind == InitKind::Blob).map(|i| PathBuf::from(&i.path));
-    let Some(source) = spread_from.map(Path::to_owned).or(blob_init) else { return Ok(Vec::new()) };
-    let file = PolicyFile::read(&source)?;
-    let policy = file.parse()?;
-    let name = source.display().to_string();
-    if robot_of(&policy, &name, given)? != *robot {
-        bad_input!("{name} is a policy for {}; this run is of {}", policy.robot(), robot.id());
-    }
-    Ok(nominal_spread(&policy, robot, SPREAD_EPISODES, cfg.seed)?)
-}
-
 mod progress;
 
 /// The run's configuration from the flags (defaults: `TrainConfig`'s) and its robot.
@@ -229,7 +199,9 @@ fn config(a: &Args, given: Option<&Robot>) -> Result<(TrainConfig, Robot)> {
     cfg.init_from = a.init_from.as_deref().map(InitFrom::read).transpose()?;
     let from_blob = cfg.init_from.as_ref().is_some_and(|i| i.kind == InitKind::Blob);
     cfg.critic_warmup = a.critic_warmup.unwrap_or(if from_blob { BLOB_CRITIC_WARMUP } else { 0 });
-    cfg.fault_spread = fault_spread(a.fault.as_deref(), a.spread_from.as_deref(), &cfg, &robot, given)?;
+    let blob_init = cfg.init_from.as_ref().filter(|i| i.kind == InitKind::Blob).map(|i| PathBuf::from(&i.path));
+    let spread_from = a.spread_from.clone().or(blob_init);
+    cfg.fault_spread = gnrel_trainer::init::fault_spread(a.fault.as_deref(), spread_from.as_deref(), cfg.seed, &robot, given)?;
     Ok((cfg, robot))
 }
 

@@ -102,3 +102,23 @@ fn the_products_table_states_the_versions_the_code_writes() {
         assert_eq!(stated(&design, file, word), code, "docs/design.md's {file} row against the code");
     }
 }
+
+/// The binary stays flags, staging and printing: `src/` within the ceiling docs/design.md states.
+#[test]
+fn the_binary_stays_within_its_ceiling() {
+    fn lines(dir: &Path) -> usize {
+        std::fs::read_dir(dir)
+            .expect("src")
+            .map(|e| e.expect("entry").path())
+            .map(|p| match p.is_dir() {
+                true => lines(&p),
+                false if p.extension().is_some_and(|e| e == "rs") => std::fs::read_to_string(&p).expect("read").lines().count(),
+                false => 0,
+            })
+            .sum()
+    }
+    const CEILING: usize = 2_200;
+    assert!(read("docs/design.md").contains("a ceiling of 2,200"), "docs/design.md states the ceiling");
+    let n = lines(&root().join("src"));
+    assert!(n <= CEILING, "src/ has {n} lines, over the {CEILING} of docs/design.md: move analysis into the libraries");
+}
