@@ -2,7 +2,7 @@
 //! libraries (`gnrel-analysis` holds the analyses, `gnrel-exporter` the policy artifact).
 //!
 //! Raw arguments are parsed by clap into [`cli::Cli`], validated into each command's own
-//! configuration, and run; every error is printed once with its cause chain and maps to exit
+//! configuration, and run; every error is printed once, on one line with its cause chain, and maps to exit
 //! status 2 (bad input), 130 (training interrupted by SIGINT/SIGTERM, after its checkpoint) or 1
 //! (any other failure while running).
 use clap::Parser;
@@ -15,10 +15,17 @@ fn main() -> ExitCode {
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", one_line(&format!("{e:#}")));
             ExitCode::from(exit_status(&e))
         }
     }
+}
+
+/// A message on one line whatever it quotes (a file name, a parser's report): lines joined by
+/// ` | `, other control characters escaped (`\u{1b}`): a name cannot forge a line or drive the terminal.
+fn one_line(text: &str) -> String {
+    let joined = text.lines().map(str::trim_end).filter(|l| !l.trim().is_empty()).collect::<Vec<_>>().join(" | ");
+    joined.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 /// 2 for bad input, 130 for a run interrupted by a signal (after its checkpoint), 1 for any

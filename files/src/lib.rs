@@ -24,7 +24,7 @@ pub use atomic::{Staged, TMP_PREFIX, commit_all, write_atomic};
 pub use bounded::{ReadError, read_bounded};
 pub use clobber::{OutputError, check_outputs, check_parents};
 pub use journal::recover;
-pub use lock::{LockError, RunLock};
+pub use lock::{LockError, OutputLock, RunLock};
 pub use report::ReportDir;
 
 /// Removes the temporaries ([`TMP_PREFIX`]) that killed processes left in `dir`; call it only

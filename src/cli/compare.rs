@@ -5,7 +5,7 @@
 //! actions and relevance on the same recorded inputs, both closed loops on the same seeds, and,
 //! with `--faults`, how much of what the runtime prints about faults is preserved (Kendall's τ
 //! of the scores, the share of unchanged levels, the faults that changed).
-use super::shared::{BadInput, PolicyFile, bad_input, check_outputs, print_stdout, robot_of};
+use super::shared::{BadInput, PolicyFile, bad_input, check_outputs, print_stdout};
 use anyhow::Result;
 use gnrel_analysis::compare::{Blob, compare, faults_agreement};
 use gnrel_analysis::faults::FaultsReport;
@@ -54,8 +54,8 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let (fb, fo) = (PolicyFile::read(&a.base)?, PolicyFile::read(&a.other)?);
     let (pb, po) = (fb.parse()?, fo.parse()?);
     let (nb, no) = (a.base.display().to_string(), a.other.display().to_string());
-    let robot = robot_of(&pb, &nb, given)?;
-    if robot_of(&po, &no, given)? != robot || pb.dims() != po.dims() {
+    let robot = Robot::of_blob(&pb, &nb, given)?;
+    if Robot::of_blob(&po, &no, given)? != robot || pb.dims() != po.dims() {
         bad_input!("{no} is not a policy of {nb}'s robot and network ({})", pb.robot());
     }
     let faults = match a.faults.as_slice() {

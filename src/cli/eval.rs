@@ -9,7 +9,7 @@
 //! `--engine runtime` (default) runs the blob on the no_std runtime; `--engine host` on the
 //! f64 reference model built from the same blob. A corrupt, truncated or wrong-version blob
 //! is refused with the runtime's typed error message and exit status 2.
-use super::shared::{EngineArg, PolicyEpisodes, PolicyFile, goal_text, print_stdout, robot_of, success_rate};
+use super::shared::{EngineArg, PolicyEpisodes, PolicyFile, goal_text, print_stdout, success_rate};
 use anyhow::Result;
 use gnrel_analysis::faults::report::Scale;
 use gnrel_models::env::Env;
@@ -64,7 +64,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
-    let robot = robot_of(&policy, &name, given)?;
+    let robot = Robot::of_blob(&policy, &name, given)?;
     let graph = gnrel_models::RobotGraph::for_robot(&robot)?;
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
     let fault_name = fault.map(|f| fault::describe(f, &graph));

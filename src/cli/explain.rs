@@ -5,7 +5,7 @@
 //! the unexplained share) and `DIR/importance.png` (entity and joint importance, thesis
 //! read-out beside the severity, ±1 standard deviation over episodes). The analysis is
 //! `gnrel_analysis::explain`.
-use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, epsilon_rule, print_stdout, robot_of};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, epsilon_rule, print_stdout};
 use anyhow::Result;
 use gnrel_files::{ReportDir, Staged};
 use gnrel_models::robot::Robot;
@@ -36,7 +36,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
-    let robot = robot_of(&policy, &name, given)?;
+    let robot = Robot::of_blob(&policy, &name, given)?;
     let _dir = ReportDir::open(&a.report.out)?;
     check_outputs(&[path], &flags, a.report.force)?;
     let report = gnrel_analysis::explain::explain(&policy, &name, &robot, (*episodes, *seed), rule, threads)?;

@@ -13,9 +13,9 @@
 //! The manifest's evaluation returns are measured on the written blob itself: it is parsed by
 //! the no_std runtime and run closed-loop for `--eval-episodes` deterministic episodes, on the
 //! runtime and on the f64 reference model built from it (the same seeds as `gnrel eval`).
-use super::shared::{MAX_EPISODES, PolicyFile, bad_input, check_file_outputs, print_stdout, robot_of};
+use super::shared::{MAX_EPISODES, PolicyFile, bad_input, check_file_outputs, print_stdout};
 use anyhow::{Context, Result};
-use gnrel_exporter::manifest::{Actor, Exported, Provenance, Quantised, sha256_hex};
+use gnrel_exporter::manifest::{Provenance, Quantised, sha256_hex};
 use gnrel_exporter::{Manifest, PolicyWeights, manifest_path, write_product};
 use gnrel_models::RobotGraph;
 use gnrel_models::env::Env;
@@ -25,7 +25,6 @@ use gnrel_models::robot::Robot;
 use gnrel_runtime::WeightType;
 use gnrel_trainer::checkpoint::load_checkpoint;
 use gnrel_trainer::evaluate::Evaluation;
-use gnrel_trainer::export::policy_weights;
 use gnrel_trainer::summary::Summary;
 use std::path::{Path, PathBuf};
 
@@ -78,25 +77,20 @@ fn re_encode(a: &Args, given: Option<&Robot>) -> Result<()> {
     outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
     // The input blob's manifest belongs to the input: never an output.
     let input_manifest = manifest_path(&a.checkpoint);
-    check_file_outputs(&[&a.checkpoint, &input_manifest], &outputs, a.force)?;
+    let _locked = check_file_outputs(&[&a.checkpoint, &input_manifest], &outputs, a.force)?;
     if a.best {
         bad_input!("--best chooses an actor of a checkpoint; {} is a blob", a.checkpoint.display());
     }
     let source = PolicyFile::read(&a.checkpoint)?;
     let policy = source.parse()?;
     let name = a.checkpoint.display().to_string();
-    let robot = robot_of(&policy, &name, given)?;
+    let robot = Robot::of_blob(&policy, &name, given)?;
     if policy.weight_type() == a.weights {
         bad_input!("{name} already stores its weights as {}; give --weights f16 or int8 (or another type)", a.weights.name());
     }
-    let mut weights = PolicyWeights::from_policy(&policy);
-    weights.weights = a.weights;
-    let blob = weights.to_blob()?;
+    let (weights, blob) = gnrel_exporter::re_encode(&policy, a.weights).context("the re-encoded blob")?;
     let file = PolicyFile::from_bytes(&a.out.display().to_string(), blob);
-    let parsed = file.parse().context("the re-encoded blob does not parse")?;
-    if parsed.weight_type() != a.weights || PolicyWeights::from_policy(&parsed).topology != weights.topology {
-        anyhow::bail!("the re-encoded blob does not hold the source's tables and sections");
-    }
+    let parsed = file.parse()?;
     let [runtime, host] = evaluate(&parsed, &robot, a)?;
     let old = Manifest::read(&manifest_path(&a.checkpoint)).map(|m| m.provenance).unwrap_or_default();
     let [ev_runtime, ev_host] = [(Engine::Runtime, &runtime), (Engine::Host, &host)].map(|(e, ev)| ev.for_manifest(e, a.eval_seed));
@@ -156,23 +150,11 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let mp = manifest_path(&a.out);
     let mut outputs = vec![("--out", a.out.as_path()), ("the manifest", mp.as_path())];
     outputs.extend(a.json.as_deref().map(|j| ("--json", j)));
-    check_file_outputs(&[&ckpt, &ckpt.with_file_name("summary.json")], &outputs, a.force)?;
+    let _locked = check_file_outputs(&[&ckpt, &ckpt.with_file_name("summary.json")], &outputs, a.force)?;
     let (state, robot) = load_checkpoint(&ckpt, given)?;
-    let cfg = &state.config;
     let graph = RobotGraph::for_robot(&robot)?;
-    let (params, which) = match (&state.best, a.best) {
-        (Some((step, mean, p)), true) => {
-            (p.as_slice(), Exported { actor: Actor::BestPeriodic, step: *step, eval_return_mean: Some(*mean) })
-        }
-        (None, true) => {
-            bad_input!("{}: the run has no periodic evaluation yet, so there is no best actor; export without --best", ckpt.display())
-        }
-        (_, false) => (state.sac.actor_p.as_slice(), Exported { actor: Actor::Latest, step: state.step, eval_return_mean: None }),
-    };
+    let (weights, which) = gnrel_trainer::export::actor(&state, &graph, a.best, &ckpt)?;
     let actor_step = which.step;
-    let Some(weights) = policy_weights(&state.sac, &graph, cfg.width, cfg.aggregation, params) else {
-        bad_input!("{}: the actor is an MLP ({:?}); only GN actors have a blob format", ckpt.display(), cfg.arch);
-    };
     let weights = PolicyWeights { weights: a.weights, ..weights };
     let blob = weights.to_blob()?;
     let file = PolicyFile::from_bytes(&a.out.display().to_string(), blob);

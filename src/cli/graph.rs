@@ -37,10 +37,13 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
         None => RobotGraph::for_robot(&robot)?,
     };
     let png = args.out.as_ref().map(|d| d.with_extension("png"));
-    if let (Some(dot), Some(png)) = (&args.out, &png) {
-        let inputs: Vec<&Path> = args.xml.iter().map(PathBuf::as_path).collect();
-        check_file_outputs(&inputs, &[("--out", dot), ("the PNG", png)], args.force)?;
-    }
+    let _locked = match (&args.out, &png) {
+        (Some(dot), Some(png)) => {
+            let inputs: Vec<&Path> = args.xml.iter().map(PathBuf::as_path).collect();
+            check_file_outputs(&inputs, &[("--out", dot), ("the PNG", png)], args.force)?
+        }
+        _ => Vec::new(),
+    };
     let text = if args.json { serde_json::to_string_pretty(&g)? + "\n" } else { tables(&g) };
     print_stdout(&text)?;
     let (Some(dot), Some(png)) = (&args.out, &png) else { return Ok(()) };

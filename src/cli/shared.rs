@@ -154,30 +154,6 @@ impl PolicyFile {
     }
 }
 
-/// The robot a blob was exported for (a robot file's only with `--robot FILE` of the same
-/// digest), checked to have the blob's sizes; with `--robot FILE` the blob must be of it.
-pub fn robot_of(policy: &HostPolicy<'_>, name: &str, given: Option<&Robot>) -> Result<Robot> {
-    let robot = Robot::of_policy(policy.robot(), policy.robot_file(), given)?;
-    if let Some(f) = given
-        && *f != robot
-    {
-        bad_input!("{name} is a policy for {}; --robot gives {}", robot.id(), f.id());
-    }
-    let g = gnrel_models::RobotGraph::for_robot(&robot)?;
-    let d = policy.dims();
-    if g.obs.len() != d.obs || g.actions.len() != d.actions {
-        bad_input!(
-            "{name} was exported for {} with {} observations and {} actions; the environment has {} and {}",
-            policy.robot(),
-            d.obs,
-            d.actions,
-            g.obs.len(),
-            g.actions.len()
-        );
-    }
-    Ok(robot)
-}
-
 /// `--engine`: which engine computes a blob's actions.
 #[derive(clap::Args, Debug)]
 pub struct EngineArg {
@@ -200,10 +176,16 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force:
 }
 
 /// [`check_outputs`] for outputs that are single files (not in a report directory): their
-/// directory must exist too.
-pub fn check_file_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force: bool) -> Result<()> {
+/// directory must exist too. Each is locked ([`gnrel_files::OutputLock`]) until the returned
+/// guards drop, and checked again once locked, so that two gnrel processes never write one file
+/// (the later would replace the earlier without `--force`).
+#[must_use = "the outputs are locked only while the guards live"]
+pub fn check_file_outputs(inputs: &[&Path], outputs: &[(&'static str, &Path)], force: bool) -> Result<Vec<gnrel_files::OutputLock>> {
     gnrel_files::check_parents(outputs).map_err(|e| BadInput(e.to_string()))?;
-    check_outputs(inputs, outputs, force)
+    check_outputs(inputs, outputs, force)?;
+    let locks = outputs.iter().map(|(_, p)| gnrel_files::OutputLock::acquire(p)).collect::<Result<Vec<_>, _>>()?;
+    check_outputs(inputs, outputs, force)?;
+    Ok(locks)
 }
 
 /// The relevance rule of `--epsilon`: the blob's ε unless one is given (checked by the

@@ -5,7 +5,7 @@
 //! blob, the runtime drives the robot and each line adds the runtime's and the reference
 //! model's actions, μ, and the runtime's ε-rule relevance matrix (the blob's ε unless
 //! `--epsilon` is given).
-use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_arg, robot_of};
+use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_arg};
 use anyhow::Result;
 use gnrel_analysis::trace::{DetectorState, Engines, engines};
 use gnrel_files::Staged;
@@ -92,7 +92,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     let named = robot_arg(args.env.as_deref(), given)?;
     let robot = match (named.clone(), &policy) {
         (Some(r), None) => r,
-        (_, Some(p)) => robot_of(p, &args.policy, given)?,
+        (_, Some(p)) => Robot::of_blob(p, &args.policy, given)?,
         (None, None) => bad_input!("--env (or --robot FILE) is required with --policy random"),
     };
     if let (Some(p), Some(named)) = (&policy, named)
@@ -109,10 +109,11 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
         _ => None,
     };
     let mut env = FaultyEnv::new(env, fault, spread)?;
+    let mut _locked = Vec::new();
     let out = match &args.out {
         Some(p) => {
             let inputs: Vec<&std::path::Path> = file.iter().map(|f| f.path.as_path()).collect();
-            check_file_outputs(&inputs, &[("--out", p)], args.force)?;
+            _locked = check_file_outputs(&inputs, &[("--out", p)], args.force)?;
             Sink::File(BufWriter::new(Staged::new(p)?))
         }
         None => Sink::Stdout(BufWriter::new(std::io::stdout().lock())),

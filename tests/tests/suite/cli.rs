@@ -279,3 +279,23 @@ fn firmware_observations_are_the_shipped_policies_own_trace() {
         assert!(recorded == expected, "{name}: firmware/data differs from the policy's trace; regenerate it");
     }
 }
+
+/// Every error is one line, whatever it quotes: a file name with a newline (joined, ` | `) and a
+/// terminal escape (escaped) cannot forge a second line or reach the terminal raw; a parser's multi-line report (a robot
+/// file's TOML error) is joined.
+#[test]
+fn errors_are_one_line_with_control_characters_escaped() {
+    let dir = tmp("one-line");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let forged = dir.join("policy\nerror: forged\u{1b}[2J.gnrl");
+    std::fs::write(&forged, b"not a blob").expect("write");
+    let (code, _, err) = run(&["eval", "--policy", forged.to_str().expect("utf-8"), "--episodes", "1"]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.lines().count(), 1, "{err:?}");
+    assert!(err.contains("policy | error: forged\\u{1b}[2J.gnrl") && !err.contains('\u{1b}'), "{err:?}");
+    let toml = dir.join("robot.toml");
+    std::fs::write(&toml, "format = \"gnrel-robot/1\"\n[robot\nname = 1\n").expect("write");
+    let (code, _, err) = run(&["--robot", toml.to_str().expect("utf-8"), "graph"]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.lines().count(), 1, "{err:?}");
+}

@@ -513,3 +513,71 @@ fn study_files_given_to_the_driver() {
     }
     tally.report("study files", 1, 3);
 }
+
+/// Robot files — the example crawler and the Menagerie Go1 and Panda, with their keyframes,
+/// servo actions around a keyframe, a fixed gripper, a target velocity, health ranges and
+/// sensors — with a key's value replaced by a hostile one, a line deleted or doubled, or bytes
+/// mutated, given to `trace` (which builds the robot, resets from its keyframe and steps it).
+#[test]
+fn robot_files_given_to_trace() {
+    let dir = tmp("robot-files");
+    let crawler = root().join("examples/robots/crawler");
+    let crawler_text = std::fs::read_to_string(crawler.join("crawler.toml"))
+        .expect("crawler.toml")
+        .replace("mjcf = \"crawler.xml\"", &format!("mjcf = \"{}\"", crawler.join("crawler.xml").display()));
+    let menagerie = root().join("examples/robots/menagerie");
+    let goods: Vec<String> = std::iter::once(crawler_text)
+        .chain(["go1-walk.toml", "panda.toml"].iter().map(|f| std::fs::read_to_string(menagerie.join(f)).expect("robot file")))
+        .collect();
+    let values = [
+        "true",
+        "-5",
+        "0",
+        "1e308",
+        "-1e308",
+        "nan",
+        "inf",
+        "\"\"",
+        "[]",
+        "{}",
+        "[1.0, 2.0, 3.0]",
+        "\"keyframe\"",
+        "\"body:nope\"",
+        "\"qpos[99999]\"",
+        "18446744073709551616",
+        "\"../../etc/passwd\"",
+        "\"menagerie:../x.xml\"",
+    ];
+    let mut rng = Pcg64::seed_from_u64(8);
+    let mut inputs = specials(&dir);
+    for k in 0..cases() / 12 {
+        let good = &goods[k % goods.len()];
+        let mut lines: Vec<String> = good.lines().filter(|l| !l.trim_start().starts_with('#')).map(str::to_owned).collect();
+        let i = rng.random_range(0..lines.len());
+        match k % 4 {
+            0 | 1 => {
+                if let Some((key, _)) = lines[i].split_once(" = ") {
+                    lines[i] = format!("{key} = {}", values[rng.random_range(0..values.len())]);
+                }
+            }
+            2 => {
+                if rng.random_bool(0.5) {
+                    lines.remove(i);
+                } else {
+                    let l = lines[i].clone();
+                    lines.insert(i, l);
+                }
+            }
+            _ => lines = String::from_utf8_lossy(&mutate_bytes(good.as_bytes(), &mut rng)).lines().map(str::to_owned).collect(),
+        }
+        let f = dir.join(format!("r{k}.toml"));
+        std::fs::write(&f, lines.join("\n") + "\n").expect("write");
+        inputs.push(f);
+    }
+    let tally = feed("robot files", &inputs, &dir, &dir, &[], |f| {
+        let mut c = gnrel();
+        c.arg("--robot").arg(f).args(["trace", "--policy", "random", "--steps", "3"]);
+        c
+    });
+    tally.report("robot files", 1, 5);
+}

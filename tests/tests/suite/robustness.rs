@@ -331,7 +331,7 @@ fn demo_refuses_what_it_cannot_do() {
     let walker = shipped(BuiltIn::Walker2d.robot());
     let png = tmp("demo").join("h.png");
     let cases: [(Vec<&str>, i32, &str); 4] = [
-        (vec!["--steps", "20", "--heatmap", "/proc/x.png"], 1, "/proc/x.png"),
+        (vec!["--steps", "20", "--heatmap", "/proc/x.png"], 2, "/proc/x.png: cannot lock"),
         (
             vec!["--policy", s(&walker), "--env", "half-cheetah", "--heatmap", s(&png)],
             2,
@@ -485,6 +485,28 @@ fn a_report_directory_is_held_by_one_run_and_cleans_what_a_killed_one_left() {
     let (code, _, err) = gnrel_run(&args);
     assert_eq!(code, 0, "{err}");
     assert_eq!(names_in(&out), [".lock", "explain.json", "heatmap.csv", "heatmap.png", "importance.png"]);
+}
+
+/// One writer per output file: while another gnrel holds a blob's path (and its manifest's),
+/// `export` and `calibrate` into it are refused before any work, and write nothing; once it is
+/// free they write, and leave no lock file behind.
+#[test]
+fn an_output_file_is_written_by_one_process_at_a_time() {
+    let dir = tmp("one-writer");
+    let hc = shipped(BuiltIn::HalfCheetah.robot());
+    let out = dir.join("twin.gnrl");
+    let export = ["export", s(&hc), "--weights", "f16", "--out", s(&out), "--eval-episodes", "1"];
+    let calibrate = ["calibrate", "--policy", s(&hc), "--detector", "--out", s(&out)];
+    for (what, args) in [("export", &export[..]), ("calibrate", &calibrate[..])] {
+        let _held = gnrel_files::OutputLock::acquire(&out.with_extension("manifest.json")).expect("another writer holds the manifest");
+        let (code, _, err) = gnrel_run(args);
+        assert_eq!(code, 2, "{what}: {err}");
+        assert!(err.contains("twin.manifest.json is in use by another gnrel process"), "{what}: {err}");
+        assert!(!out.exists(), "{what}: nothing written");
+    }
+    let (code, _, err) = gnrel_run(&export);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(names_in(&dir), ["twin.gnrl", "twin.manifest.json"], "no lock file stays");
 }
 
 #[test]
