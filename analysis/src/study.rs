@@ -5,7 +5,7 @@
 //! `tools/study/README.md`): learning curves with standard errors, final returns with 95 %
 //! confidence intervals, Welch p-value matrices, and the runtime's severity against the
 //! zero-shot and the adapted drop.
-use crate::faults::{FaultsReport, Kind};
+use crate::faults::FaultsReport;
 use crate::stats::{mean, mean_ci95, permutation_p, spearman, std_err, welch};
 use crate::{Error, Ordered, Result, seeds};
 use gnrel_trainer::summary::Summary;
@@ -146,7 +146,7 @@ pub struct ConditionReport {
     /// Its name.
     pub condition: String,
     /// `nominal`, `sensor` or `actuator`.
-    pub kind: String,
+    pub kind: ConditionKind,
     /// Its seeds.
     pub seeds: Vec<u64>,
     /// Each seed's final mean return.
@@ -204,7 +204,7 @@ pub struct SeverityRow {
     /// The condition.
     pub condition: String,
     /// `sensor` or `actuator`.
-    pub kind: String,
+    pub kind: ConditionKind,
     /// The runtime's severity score.
     pub predicted: f64,
     /// Zero-shot drop share (from the sweep).
@@ -283,13 +283,36 @@ pub struct Condition {
     pub runs: Vec<Run>,
 }
 
+/// What a study's condition is: the nominal one, or a fault of a kind (serialised `nominal`,
+/// `sensor`, `actuator`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ConditionKind {
+    /// No fault.
+    Nominal,
+    /// A sensor fault.
+    Sensor,
+    /// An actuator fault.
+    Actuator,
+}
+
+impl std::fmt::Display for ConditionKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ConditionKind::Nominal => "nominal",
+            ConditionKind::Sensor => "sensor",
+            ConditionKind::Actuator => "actuator",
+        })
+    }
+}
+
 impl Condition {
-    /// `nominal`, `sensor` or `actuator`.
-    pub fn kind(&self) -> &'static str {
+    /// Nominal, or the kind of the condition's fault.
+    pub fn kind(&self) -> ConditionKind {
         match self.name.split(':').next() {
-            Some("sensor") => Kind::Sensor.name(),
-            Some("actuator") => Kind::Actuator.name(),
-            _ => "nominal",
+            Some("sensor") => ConditionKind::Sensor,
+            Some("actuator") => ConditionKind::Actuator,
+            _ => ConditionKind::Nominal,
         }
     }
     /// Each seed's final return.
@@ -491,24 +514,24 @@ pub fn severity(path: &Path, report: &FaultsReport, plan: &StudyPlan, conditions
     if report.env != plan.robot_id() {
         return Err(Error::bad_product(path, format!("a sweep of {}, the study is of {}", report.env, plan.robot_id())));
     }
-    let nominal = conditions.iter().find(|c| c.kind() == "nominal").map(|c| mean(&c.finals()));
+    let nominal = conditions.iter().find(|c| c.kind() == ConditionKind::Nominal).map(|c| mean(&c.finals()));
     let Some(nominal) = nominal else {
         return Err(Error::BadInput("the study has no nominal condition to measure the drop after adaptation against".into()));
     };
     let mut rows = Vec::new();
-    for c in conditions.iter().filter(|c| c.kind() != "nominal") {
+    for c in conditions.iter().filter(|c| c.kind() != ConditionKind::Nominal) {
         // The condition as the study file names it, the fault as the sweep wrote it.
         let Some(e) = report.faults.iter().find(|e| e.fault.to_string() == c.name) else { continue };
         let adapted = (nominal - mean(&c.finals())) / nominal.abs().max(1e-9);
         rows.push(SeverityRow {
             condition: c.name.clone(),
-            kind: c.kind().into(),
+            kind: c.kind(),
             predicted: e.predicted.score,
             zero_shot_drop: e.drop_share,
             adapted_drop: adapted,
         });
     }
-    let set = |kind: Option<&str>| {
+    let set = |kind: Option<ConditionKind>| {
         let r: Vec<&SeverityRow> = rows.iter().filter(|r| kind.is_none_or(|k| r.kind == k)).collect();
         let (p, z, a): (Vec<f64>, Vec<f64>, Vec<f64>) = (
             r.iter().map(|r| r.predicted).collect(),
@@ -521,7 +544,8 @@ pub fn severity(path: &Path, report: &FaultsReport, plan: &StudyPlan, conditions
             zero_shot_vs_adapted: rho(&z, &a, seeds::STUDY_ZERO_VS_ADAPTED),
         }
     };
-    let spearman = SeveritySpearman { sensor: set(Some("sensor")), actuator: set(Some("actuator")), pooled: set(None) };
+    let spearman =
+        SeveritySpearman { sensor: set(Some(ConditionKind::Sensor)), actuator: set(Some(ConditionKind::Actuator)), pooled: set(None) };
     Ok(SeveritySection {
         faults_report: path.display().to_string(),
         policy: report.policy.clone(),
@@ -535,8 +559,9 @@ pub fn severity(path: &Path, report: &FaultsReport, plan: &StudyPlan, conditions
 pub const CURVE_PICTURES: [&str; 3] = ["curves.png", "curves_sensor.png", "curves_actuator.png"];
 
 /// The picture files: one of curves, or one per fault kind (each with the nominal condition).
-pub fn pictures(conditions: &[Condition]) -> (Vec<&'static str>, Vec<&'static str>) {
-    let kinds: Vec<&'static str> = ["sensor", "actuator"].into_iter().filter(|k| conditions.iter().any(|c| c.kind() == *k)).collect();
+pub fn pictures(conditions: &[Condition]) -> (Vec<ConditionKind>, Vec<&'static str>) {
+    let kinds: Vec<ConditionKind> =
+        [ConditionKind::Sensor, ConditionKind::Actuator].into_iter().filter(|k| conditions.iter().any(|c| c.kind() == *k)).collect();
     let names = if kinds.len() == 2 { CURVE_PICTURES[1..].to_vec() } else { CURVE_PICTURES[..1].to_vec() };
     (kinds, names)
 }
@@ -549,7 +574,7 @@ impl StudyReport {
         let (kinds, names) = pictures(conditions);
         let steps = report.steps;
         let curve_of = |c: &Condition| (c.name.clone(), c.curve(steps).iter().map(|p| (p.step as f64, p.mean, p.std_err)).collect());
-        let nominal: Vec<gnrel_plot::Curve> = conditions.iter().filter(|c| c.kind() == "nominal").map(curve_of).collect();
+        let nominal: Vec<gnrel_plot::Curve> = conditions.iter().filter(|c| c.kind() == ConditionKind::Nominal).map(curve_of).collect();
         let mut drawn = Vec::new();
         for (k, name) in names.iter().enumerate() {
             let series: Vec<gnrel_plot::Curve> = if kinds.len() == 2 {
@@ -612,7 +637,7 @@ impl StudyReport {
                 let (m, h) = mean_ci95(&f);
                 ConditionReport {
                     condition: c.name.clone(),
-                    kind: c.kind().into(),
+                    kind: c.kind(),
                     seeds: c.runs.iter().map(|r| r.seed).collect(),
                     final_std_err: std_err(&f),
                     final_returns: f,
