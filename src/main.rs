@@ -5,14 +5,15 @@
 //! configuration, and run; every error is printed once, on one line with its cause chain, and maps to exit
 //! status 2 (bad input), 130 (training interrupted by SIGINT/SIGTERM, after its checkpoint) or 1
 //! (any other failure while running).
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches};
 use std::process::ExitCode;
 
 mod cli;
 
 fn main() -> ExitCode {
-    let args = cli::Cli::parse();
-    match cli::run(args) {
+    let matches = cli::Cli::command().get_matches();
+    let args = cli::Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    match cli::run(args, &matches) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", one_line(&format!("{e:#}")));

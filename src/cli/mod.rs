@@ -67,8 +67,8 @@ enum Command {
     Train(Box<train::Args>),
 }
 
-/// Runs the parsed command line.
-pub fn run(cli: Cli) -> Result<()> {
+/// Runs the parsed command line (`matches`: which flags were given, for `train --resume`).
+pub fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
     // `--robot FILE`: read, parsed and checked against its MJCF and the runtime's capacities
     // once, before any work (refused with exit 2), then passed to the command.
     let given = cli.robot.as_deref().map(gnrel_models::robot::Robot::load).transpose()?;
@@ -85,6 +85,6 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Graph(a) => graph::run(a, given),
         Command::StudyReport(a) => study::run(a),
         Command::Trace(a) => trace::run(a, given),
-        Command::Train(a) => train::run(*a, given),
+        Command::Train(a) => train::run(*a, given, matches.subcommand_matches("train")),
     }
 }

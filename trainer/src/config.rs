@@ -31,6 +31,27 @@ impl Arch {
     }
 }
 
+/// Hidden layer widths, written `256,256` (`gnrel train --actor-hidden`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Layers(pub Vec<usize>);
+
+impl std::fmt::Display for Layers {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let parts: Vec<String> = self.0.iter().map(usize::to_string).collect();
+        f.write_str(&parts.join(","))
+    }
+}
+
+impl std::str::FromStr for Layers {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        s.split(',')
+            .map(|p| p.trim().parse::<usize>().map_err(|e| format!("{p:?} in {s:?}: {e} (expected e.g. 256,256)")))
+            .collect::<Result<_, _>>()
+            .map(Layers)
+    }
+}
+
 /// Everything that defines a run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
@@ -292,6 +313,22 @@ impl TrainConfig {
             .filter(|(k, v)| !RESUMABLE.contains(&k.as_str()) && b.get(k.as_str()) != Some(v))
             .map(|(k, v)| format!("{k}: checkpoint {v}, given {}", b.get(k.as_str()).unwrap_or(&Value::Null)))
             .collect()
+    }
+
+    /// This configuration with every setting `given` says the user did not give (by its
+    /// `config.json` key; `sac` for the SAC settings) taken from `recorded`, the run's own:
+    /// a resumed run continues with its settings, and only a setting given anew can differ
+    /// (refused by the resume unless it is one of [`RESUMABLE`]).
+    pub fn resumed_from(&self, recorded: &TrainConfig, given: impl Fn(&str) -> bool) -> Result<TrainConfig, TrainError> {
+        let (Value::Object(mut mine), Value::Object(old)) = (self.to_json(), recorded.to_json()) else {
+            return Ok(self.clone());
+        };
+        for (k, v) in old {
+            if !given(&k) {
+                mine.insert(k, v);
+            }
+        }
+        serde_json::from_value(Value::Object(mine)).map_err(|e| TrainError::Invalid(format!("the recorded configuration: {e}")))
     }
 
     /// The configuration as JSON with its f32 fields in their shortest form (0.99, not

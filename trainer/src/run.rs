@@ -153,6 +153,14 @@ struct ConfigRecord {
     config: TrainConfig,
 }
 
+/// The configuration `config.json` of the run in `out` records (what `--resume` continues).
+pub fn recorded_config(out: &Path) -> Result<TrainConfig, TrainError> {
+    let path = out.join("config.json");
+    let bad = |why: String| TrainError::Products { path: path.clone(), why };
+    let bytes = gnrel_files::read_bounded(&path, 1 << 20, "run configuration").map_err(|e| bad(e.to_string()))?;
+    Ok(serde_json::from_slice::<ConfigRecord>(&bytes).map_err(|e| bad(format!("no run configuration in it: {e}")))?.config)
+}
+
 /// `config.json` must exist and record the checkpoint's configuration.
 fn check_config_json(path: &Path, cfg: &TrainConfig) -> Result<(), TrainError> {
     let bad = |why: String| TrainError::Products { path: path.to_owned(), why };

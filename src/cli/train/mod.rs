@@ -6,7 +6,7 @@
 use super::shared::{bad_input, print_stdout, robot_arg};
 use anyhow::Result;
 use gnrel_models::robot::Robot;
-use gnrel_trainer::config::{InitFrom, InitKind};
+use gnrel_trainer::config::{InitFrom, InitKind, Layers};
 use gnrel_trainer::run::Start;
 use gnrel_trainer::{Aggregation, Arch, TrainConfig};
 use std::path::PathBuf;
@@ -17,24 +17,6 @@ fn arch(s: &str) -> Result<Arch, String> {
 
 fn aggregation(s: &str) -> Result<Aggregation, String> {
     Aggregation::from_name(s).ok_or_else(|| format!("unknown aggregation {s:?}; valid: sum, mean, max"))
-}
-
-/// Hidden layer widths, written `256,256`.
-#[derive(Clone, Debug)]
-struct Layers(Vec<usize>);
-
-impl std::fmt::Display for Layers {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let parts: Vec<String> = self.0.iter().map(usize::to_string).collect();
-        f.write_str(&parts.join(","))
-    }
-}
-
-fn layers(s: &str) -> Result<Layers, String> {
-    s.split(',')
-        .map(|p| p.trim().parse::<usize>().map_err(|e| format!("{p:?} in {s:?}: {e} (expected e.g. 256,256)")))
-        .collect::<Result<_, _>>()
-        .map(Layers)
 }
 
 /// The one source of every default: [`TrainConfig::default`].
@@ -76,10 +58,10 @@ pub struct Args {
     #[arg(long, default_value = d().aggregation.name(), value_parser = aggregation)]
     aggregation: Aggregation,
     /// MLP actor hidden layers.
-    #[arg(long, default_value_t = Layers(d().actor_hidden), value_parser = layers)]
+    #[arg(long, default_value_t = Layers(d().actor_hidden), value_parser = str::parse::<Layers>)]
     actor_hidden: Layers,
     /// MLP critic hidden layers.
-    #[arg(long, default_value_t = Layers(d().critic_hidden), value_parser = layers)]
+    #[arg(long, default_value_t = Layers(d().critic_hidden), value_parser = str::parse::<Layers>)]
     critic_hidden: Layers,
     /// Replay buffer capacity (transitions).
     #[arg(long, default_value_t = d().buffer_size)]
@@ -205,8 +187,24 @@ fn config(a: &Args, given: Option<&Robot>) -> Result<(TrainConfig, Robot)> {
     Ok((cfg, robot))
 }
 
-pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
-    let (cfg, robot) = config(&a, given)?;
+/// Whether the user gave the flags of `config.json`'s `key` (`sac`: any SAC setting).
+fn given(matches: Option<&clap::ArgMatches>, key: &str) -> bool {
+    let flags: &[&str] = match key {
+        "sac" => &["batch_size", "gamma", "tau", "actor_lr", "critic_lr", "alpha_lr", "alpha", "no_autotune", "target_entropy"],
+        "fault_spread" => &["fault", "spread_from"],
+        "critic_warmup" => &["critic_warmup", "init_from"],
+        other => &[other],
+    };
+    let explicit = |id: &&str| matches.and_then(|m| m.value_source(id)).is_some_and(|s| s == clap::parser::ValueSource::CommandLine);
+    key == "env" || flags.iter().any(explicit)
+}
+
+pub fn run(a: Args, given_robot: Option<&Robot>, matches: Option<&clap::ArgMatches>) -> Result<()> {
+    let (mut cfg, robot) = config(&a, given_robot)?;
+    // A resumed run keeps its recorded settings: only the flags given anew can differ.
+    if a.resume && a.out.join("config.json").is_file() {
+        cfg = cfg.resumed_from(&gnrel_trainer::run::recorded_config(&a.out)?, |k| given(matches, k))?;
+    }
     if cfg.steps <= cfg.learning_starts && cfg.init_from.is_none() {
         eprintln!(
             "warning: --steps {} does not pass --learning-starts {}: every step acts at random and no gradient update runs, \

@@ -307,3 +307,24 @@ fn a_checkpoint_starts_a_run_of_another_task_with_the_same_graph() {
     assert!(stderr(&o).contains("cannot start from it") && stderr(&o).contains("graph"), "{}", stderr(&o));
     assert!(!dir.join("third").exists());
 }
+
+/// `--resume` continues with the run's own settings: the flags not given again are the
+/// recorded ones, not the defaults; a setting given anew that differs is refused, naming it.
+#[test]
+fn a_resumed_run_keeps_the_settings_it_was_started_with() {
+    let out = tmp("resume-settings");
+    let o = train(300, &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let config = || -> Value { serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).expect("config")).expect("json") };
+    let before = config();
+    let o = gnrel().args(["train", "--env", "walker2d", "--steps", "400", "--resume", "--out"]).arg(&out).output().expect("run");
+    assert!(o.status.success(), "only --env, --steps and --out given: {}", stderr(&o));
+    let after = config();
+    for key in ["width", "critic_hidden", "buffer_size", "learning_starts", "eval_every", "seed"] {
+        assert_eq!(after["config"][key], before["config"][key], "{key}");
+    }
+    assert_eq!(after["config"]["sac"], before["config"]["sac"]);
+    let o = gnrel().args(["train", "--env", "walker2d", "--steps", "500", "--resume", "--batch-size", "64", "--out"]).arg(&out).output().expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("sac: checkpoint"), "{}", stderr(&o));
+}
