@@ -19,7 +19,7 @@ trap 'rm -rf "$tmp"' EXIT
 for n in "${names[@]}"; do
   robot=()
   [[ $n == crawler ]] && robot=(--robot examples/robots/crawler/crawler.toml)
-  [[ $n == go1 ]] && robot=(--robot examples/robots/menagerie/go1-home.toml)
+  [[ $n == go1 ]] && robot=(--robot examples/robots/menagerie/go1-walk.toml)
   [[ $n == panda ]] && robot=(--robot examples/robots/menagerie/panda.toml)
   for t in f16 int8; do
     "$bin" "${robot[@]}" export "policies/$n.gnrl" --weights $t --out "$tmp/$n.$t.gnrl" --eval-episodes 1 > /dev/null 2>&1

@@ -5,7 +5,7 @@
 # scripts/setup.sh and `cargo build --release`, from the repository's root:
 #
 #   tools/reports/shipped.sh NAME ROBOT_FILE EXPORTED_BLOB EPISODES DETECT_EPISODES [THREADS [ASSESS_EPISODES]]
-#   tools/reports/shipped.sh go1 examples/robots/menagerie/go1-home.toml results/runs/go1-gn/go1.gnrl 5 4
+#   tools/reports/shipped.sh go1 examples/robots/menagerie/go1-walk.toml results/runs/go1-walk/go1.gnrl 5 2
 #
 # EXPORTED_BLOB is the blob `gnrel export` wrote (no table, no profile); policies/NAME.gnrl
 # becomes the tabled, profiled one (`gnrel calibrate --table … --detector`). Every product goes to

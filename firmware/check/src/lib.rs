@@ -94,7 +94,7 @@ pub const ARMS: [Case; 3] = [case!("fetch_reach", 17), case!("fetch_reach", "f16
 /// run at [`AntPolicy`]'s capacities.
 pub const ANTS: [Case; 3] = [case!("ant", 105), case!("ant", "f16", 105), case!("ant", "int8", 105)];
 
-/// The capacities of the shipped Unitree Go1 policy (MuJoCo Menagerie's, `go1-home.toml`): 14
+/// The capacities of the shipped Unitree Go1 policy (MuJoCo Menagerie's, `go1-walk.toml`): 14
 /// nodes (the trunk and four legs of three links), 13 edges, width 32, 13 input features (the
 /// free joint's 7 coordinates and 6 velocities), 12 position servos.
 pub type Go1Policy<'a> = Policy<'a, 14, 13, 32, 13, 12>;

@@ -12,7 +12,6 @@
 
 use core::fmt::Write;
 use cortex_m_rt::entry;
-use gnrel_firmware::Out;
 use gnrel_firmware_check::{ACT_ONLY, Meter, Phase, act_only};
 use gnrel_runtime::Workspace;
 use panic_halt as _;

@@ -254,7 +254,7 @@ fn firmware_observations_are_the_shipped_policies_own_trace() {
         ("walker2d", 17, None),
         ("fetch_reach", 17, None),
         ("ant", 105, None),
-        ("go1", 115, menagerie("go1-home.toml")),
+        ("go1", 115, menagerie("go1-walk.toml")),
         ("panda", 21, menagerie("panda.toml")),
     ];
     for (name, dim, robot) in shipped {
