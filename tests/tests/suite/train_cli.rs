@@ -324,7 +324,11 @@ fn a_resumed_run_keeps_the_settings_it_was_started_with() {
         assert_eq!(after["config"][key], before["config"][key], "{key}");
     }
     assert_eq!(after["config"]["sac"], before["config"]["sac"]);
-    let o = gnrel().args(["train", "--env", "walker2d", "--steps", "500", "--resume", "--batch-size", "64", "--out"]).arg(&out).output().expect("run");
+    let o = gnrel()
+        .args(["train", "--env", "walker2d", "--steps", "500", "--resume", "--batch-size", "64", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("sac: checkpoint"), "{}", stderr(&o));
 }
