@@ -39,10 +39,6 @@
 #![no_std]
 #![deny(missing_docs)]
 
-// The `clap` feature (host only) derives the detector's parameters as flags; clap needs std.
-#[cfg(feature = "clap")]
-extern crate std;
-
 pub mod assess;
 pub mod blob;
 mod crc;

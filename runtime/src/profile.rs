@@ -201,47 +201,34 @@ impl<'a> Profile<'a> {
     }
 }
 
-// What clap's derive names from std's prelude (the `clap` feature only).
-#[cfg(feature = "clap")]
-use std::string::String;
-
 /// The parameters of the detector a profile carries beside its fitted statistics, with their
 /// one range check ([`DetectorParams::check`]). Serialized with its figures widened to f64,
 /// as every product writes them.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct DetectorParams {
     /// Penalty per dimension of a hypothesis (κ).
     #[serde(with = "wide")]
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DetectorParams::DEFAULT.kappa))]
     pub kappa: f32,
     /// Penalty per dimension of the isolation statistics (κᵢ).
     #[serde(with = "wide")]
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DetectorParams::DEFAULT.kappa_isolation))]
     pub kappa_isolation: f32,
     /// Cap of one feature's squared normalised residual per step.
     #[serde(with = "wide")]
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DetectorParams::DEFAULT.cap))]
     pub cap: f32,
     /// Steps an exact signature (all zeros, all repeated) must last.
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DetectorParams::DEFAULT.confirm))]
     pub confirm: u16,
     /// Sign consistency at or above which a sensor fault is called biased.
     #[serde(with = "wide")]
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DetectorParams::DEFAULT.bias_ratio))]
     pub bias_ratio: f32,
     /// Below this share of the excess energy explained by the suspect, "conditions changed"
     /// (0: never).
     #[serde(with = "wide")]
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DetectorParams::DEFAULT.changed_share))]
     pub changed_share: f32,
     /// Decay per step of the isolation statistics (λ).
     #[serde(with = "wide")]
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DetectorParams::DEFAULT.memory))]
     pub memory: f32,
     /// Decay per step of the residuals' adapted level and scale (0: no adaptation).
     #[serde(with = "wide")]
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DetectorParams::DEFAULT.adapt))]
     pub adapt: f32,
 }
 

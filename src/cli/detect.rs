@@ -42,15 +42,32 @@ pub struct Args {
 }
 
 /// How a detector profile is fitted (`gnrel detect` for a blob without one or with `--refit`,
-/// `gnrel calibrate --detector`): [`DetectorParams`] flattened into flags, and the fit's own;
-/// defaults: docs/detect.md.
+/// `gnrel calibrate --detector`): flags of [`DetectorParams`] and of the fit; defaults:
+/// docs/detect.md.
 #[derive(clap::Args, Debug, Clone)]
 pub struct FitArgs {
-    #[command(flatten)]
-    pub params: DetectorParams,
+    /// Penalty per dimension of a hypothesis (κ).
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.kappa)]
+    pub kappa: f32,
+    /// Penalty per dimension of the isolation statistics (κᵢ).
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.kappa_isolation)]
+    pub kappa_isolation: f32,
+    /// Cap of one feature's squared normalised residual per step.
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.cap)]
+    pub cap: f32,
     /// Threshold margin over the largest nominal CUSUM.
     #[arg(long, default_value_t = FitPlan::default().margin)]
     pub margin: f64,
+    /// Decay per step of the isolation statistics (λ).
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.memory)]
+    pub memory: f32,
+    /// Share of the residual's excess energy below which the verdict is "conditions changed"
+    /// (0: never).
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.changed_share)]
+    pub changed_share: f32,
+    /// Decay per step of each feature's adapted residual level and scale (0: no adaptation).
+    #[arg(long, default_value_t = DetectorParams::DEFAULT.adapt)]
+    pub adapt: f32,
     /// Perturbation of the commands while fitting the predictor (share of the half-range).
     #[arg(long, default_value_t = FitPlan::default().explore)]
     pub explore: f64,
@@ -59,13 +76,22 @@ pub struct FitArgs {
 impl FitArgs {
     /// The fit plan of these flags (the rest: defaults).
     pub fn plan(&self) -> Result<FitPlan> {
+        let params = DetectorParams {
+            kappa: self.kappa,
+            kappa_isolation: self.kappa_isolation,
+            cap: self.cap,
+            memory: self.memory,
+            changed_share: self.changed_share,
+            adapt: self.adapt,
+            ..DetectorParams::DEFAULT
+        };
         let fit_ok = self.margin.is_finite() && self.margin >= 1.0 && self.explore > 0.0 && self.explore <= 1.0;
-        if self.params.check().is_err() || !fit_ok {
+        if params.check().is_err() || !fit_ok {
             bad_input!(
-                "detector fit: --kappa, --kappa-isolation and --cap must be > 0, --confirm >= 1, --bias-ratio in (0, 1), --margin >= 1, --memory in (0, 1), --changed-share and --adapt in [0, 1), --explore in (0, 1]"
+                "detector fit: --kappa, --kappa-isolation and --cap must be > 0, --margin >= 1, --memory in (0, 1), --changed-share and --adapt in [0, 1), --explore in (0, 1]"
             );
         }
-        Ok(FitPlan { params: self.params, margin: self.margin, explore: self.explore, ..FitPlan::default() })
+        Ok(FitPlan { params, margin: self.margin, explore: self.explore, ..FitPlan::default() })
     }
 }
 
