@@ -45,8 +45,9 @@ pub fn for_blob(
 /// The table section of the sweep `report` (read from `path`) of a policy of `robot` (a
 /// gymnasium id) with `components` components and `actions` actions. Refused: a version 2
 /// report (no loss scale), a report of another robot or shape, a fault that is not one of the
-/// robot's or given twice ([`FaultsReport::injections`]), more faults than a table holds,
-/// numbers that are not finite.
+/// robot's, given twice or whose mode disagrees with its name ([`FaultsReport::injections`]),
+/// no fault or more faults than a table holds, numbers that are not finite, a nominal return
+/// not above the random one ([`table::has_loss_scale`]).
 pub fn from_report(
     report: &FaultsReport,
     path: &Path,
@@ -64,6 +65,9 @@ pub fn from_report(
             profile.sensor.len(),
             profile.actuator.len()
         )));
+    }
+    if report.faults.is_empty() {
+        return Err(bad("a sweep of no fault: a table holds the measured faults of a sweep that has some".into()));
     }
     if report.faults.len() > table::MAX_RECORDS {
         return Err(bad(format!("{} faults; a table holds at most {}", report.faults.len(), table::MAX_RECORDS)));
@@ -95,6 +99,12 @@ pub fn from_report(
     let values = [report.nominal.return_mean, random.return_mean, drift.threshold];
     if !values.iter().all(|v| v.is_finite() && v.abs() < 1e30) || drift.threshold <= 0.0 {
         return Err(bad("nominal or random return, or drift threshold, not a finite number".into()));
+    }
+    if !table::has_loss_scale(report.nominal.return_mean as f32, random.return_mean as f32) {
+        return Err(bad(format!(
+            "the nominal return {:.4} is not above the random policy's {:.4}: the losses have no scale (a policy no better than random has no fault table)",
+            report.nominal.return_mean, random.return_mean
+        )));
     }
     let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
     let (sensor, actuator) = (f32s(&profile.sensor), f32s(&profile.actuator));

@@ -120,6 +120,13 @@ fn key(kind: u8, index: u16, mode: u8, strength: f32) -> (u8, u16, u8, i32) {
     (kind, index, mode, if bits < 0 { !(bits & i32::MAX) } else { bits })
 }
 
+/// Whether a table's returns give its losses a scale: both finite, the nominal mean return above
+/// the random policy's by more than 1e-6 · (1 + |nominal|) (a loss is the share of that gap a
+/// fault takes; a policy no better than random has none).
+pub fn has_loss_scale(nominal: f32, random: f32) -> bool {
+    nominal.is_finite() && random.is_finite() && nominal - random > 1e-6 * (1.0 + nominal.abs())
+}
+
 impl<'a> FaultTable<'a> {
     /// Validates a table section for a policy of `components` components and `actions`
     /// actions; every malformed table is a typed error.
@@ -152,8 +159,11 @@ impl<'a> FaultTable<'a> {
         if !strength.is_finite() || (u16_le(bytes, 10) == 0 && strength != 0.0) {
             return Err(BlobError::bad("fault table conditions"));
         }
-        if !(f32_le(bytes, 20).is_finite() && f32_le(bytes, 24).is_finite()) {
-            return Err(BlobError::bad("fault table returns"));
+        if records == 0 {
+            return Err(BlobError::BadValue { what: "fault table records", value: 0 });
+        }
+        if !has_loss_scale(f32_le(bytes, 20), f32_le(bytes, 24)) {
+            return Err(BlobError::bad("fault table returns (finite, the nominal above the random policy's)"));
         }
         let threshold = f32_le(bytes, 28);
         if !(threshold.is_finite() && threshold > 0.0) {

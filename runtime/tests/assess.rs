@@ -122,6 +122,11 @@ fn malformed_tables_are_refused() {
     assert!(matches!(edit(&|t| t[28..32].copy_from_slice(&f32::NAN.to_le_bytes())), Err(BlobError::BadParameter { .. })));
     assert!(matches!(edit(&|t| t[32..36].copy_from_slice(&(-0.1f32).to_le_bytes())), Err(BlobError::BadParameter { .. })));
     assert!(matches!(edit(&|t| t[4..6].copy_from_slice(&0u16.to_le_bytes())), Err(BlobError::BadValue { .. })));
+    // Degenerate: no record; a random return equal to or above the nominal one (no loss scale).
+    assert!(matches!(parse(table_bytes(&[])), Err(BlobError::BadValue { what: "fault table records", value: 0 })));
+    assert!(matches!(edit(&|t| t[24..28].copy_from_slice(&100.0f32.to_le_bytes())), Err(BlobError::BadParameter { .. })));
+    assert!(matches!(edit(&|t| t[24..28].copy_from_slice(&150.0f32.to_le_bytes())), Err(BlobError::BadParameter { .. })));
+    assert!(edit(&|t| t[24..28].copy_from_slice(&99.0f32.to_le_bytes())).is_ok(), "a scale of 1 in 100 is a scale");
     let first = table::HEAD_BYTES + 4 * 8;
     let bad_record = |what: &'static str, f: &dyn Fn(&mut [u8])| {
         let r = edit(&|t| f(&mut t[first..first + table::RECORD_BYTES]));

@@ -92,6 +92,28 @@ fn a_sweep_becomes_the_blobs_table_and_the_commands_answer_from_it() {
         c.args(["calibrate", "--policy"]).arg(&blob).arg("--table").arg(&v2).arg("--out").arg(dir.join("x.gnrl")).output().expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
     assert!(!dir.join("x.gnrl").exists());
+    // Degenerate sweeps: a random policy as good as the nominal one (no loss scale), no fault.
+    let mut flat = r.clone();
+    flat["random"]["return_mean"] = flat["nominal"]["return_mean"].clone();
+    let mut empty = r.clone();
+    empty["faults"] = serde_json::json!([]);
+    for (doctored, needle) in [(flat, "not above the random policy's"), (empty, "a sweep of no fault")] {
+        let path = dir.join("doctored.json");
+        std::fs::write(&path, doctored.to_string()).expect("write");
+        let mut c = gnrel();
+        let o = c
+            .args(["calibrate", "--policy"])
+            .arg(&blob)
+            .arg("--table")
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.join("x.gnrl"))
+            .output()
+            .expect("run");
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+        assert!(text(&o).1.contains(needle), "{}", text(&o).1);
+        assert!(!dir.join("x.gnrl").exists());
+    }
 
     // eval --fault prints the table's figure and these episodes' loss on its scale.
     let mut c = gnrel();

@@ -153,8 +153,9 @@ fn run(args: &[&str]) -> (i32, String, String) {
 /// Every command on a Menagerie robot file, from the command line: graph, trace, a short train,
 /// export, explain, faults (a servo's sweep: limp, locked, weak, stuck), detect, calibrate
 /// (table and detector) and demo with a locked joint, on the file with its episodes cut to
-/// `steps` (so that the sweeps take seconds).
-fn every_command(file: &str, steps: usize, actuator: &str, modes: &[&str], name: &str) {
+/// `steps` (so that the sweeps take seconds). `better_than_random`: whether the 300-step policy
+/// returns more than the random one on its sweep (else its table is refused).
+fn every_command(file: &str, steps: usize, actuator: &str, modes: &[&str], name: &str, better_than_random: bool) {
     let dir = std::env::temp_dir().join(format!("gnrel-menagerie-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("tmp");
@@ -217,7 +218,17 @@ fn every_command(file: &str, steps: usize, actuator: &str, modes: &[&str], name:
     }
     ok(&["--robot", file, "detect", "--policy", &blob, "--episodes", "1", "--shifts", "none", "--out", &p("detect")]);
     let tabled = p("tabled.gnrl");
-    ok(&["--robot", file, "calibrate", "--policy", &blob, "--table", &p("faults/faults.json"), "--detector", "--out", &tabled]);
+    let calibrate = ["--robot", file, "calibrate", "--policy", &blob, "--table", &p("faults/faults.json"), "--detector", "--out", &tabled];
+    if !better_than_random {
+        // A policy no better than the random one has no loss scale, so no table: refused,
+        // nothing written; its detector alone is calibrated.
+        let (code, _, err) = run(&calibrate);
+        assert!(code == 2 && err.contains("not above the random policy's"), "{name}: {code} {err}");
+        assert!(!std::path::Path::new(&tabled).exists());
+        ok(&["--robot", file, "calibrate", "--policy", &blob, "--detector", "--out", &tabled]);
+    } else {
+        ok(&calibrate);
+    }
     let demo = ok(&[
         "--robot",
         file,
@@ -237,7 +248,7 @@ fn every_command(file: &str, steps: usize, actuator: &str, modes: &[&str], name:
 
 #[test]
 fn go1_runs_every_command() {
-    every_command(GO1_HOME, 60, "FR_calf", &["limp", "locked"], "go1");
+    every_command(GO1_HOME, 60, "FR_calf", &["limp", "locked"], "go1", true);
 }
 
 /// Unitree H1: 19 torque motors on a free pelvis, from its home keyframe (a motor is swept
@@ -245,12 +256,12 @@ fn go1_runs_every_command() {
 /// the demo locks its knee).
 #[test]
 fn h1_runs_every_command() {
-    every_command("examples/robots/menagerie/h1.toml", 40, "left_knee", &["weak=0.5", "stuck"], "h1");
+    every_command("examples/robots/menagerie/h1.toml", 40, "left_knee", &["weak=0.5", "stuck"], "h1", false);
 }
 
 #[test]
 fn panda_runs_every_command() {
-    every_command("examples/robots/menagerie/panda.toml", 40, "actuator4", &["limp", "locked"], "panda");
+    every_command("examples/robots/menagerie/panda.toml", 40, "actuator4", &["limp", "locked"], "panda", false);
 }
 
 /// An actuator held at a fixed control is no action element: the Panda with its gripper held
