@@ -11,6 +11,16 @@ pub fn threads(given: Option<usize>) -> usize {
     given.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1)
 }
 
+/// A `--threads N` value: a count of at least 1 (the CLI's parser refuses 0, exit 2, before any
+/// work).
+pub fn parse_threads(text: &str) -> std::result::Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// `f` of every item, on `threads` threads (items handed out one at a time, so that uneven
 /// items balance), the results in the items' order; the first error by item order is returned.
 pub fn map<I: Sync, T: Send>(items: &[I], threads: usize, f: impl Fn(&I) -> Result<T> + Sync) -> Result<Vec<T>> {

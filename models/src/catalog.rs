@@ -180,6 +180,24 @@ impl Robot {
         Ok(robot)
     }
 
+    /// What a blob's record of the model it was trained on (format 6) says of this robot's
+    /// model: `None` when their physics digests ([`crate::sim::physics_sha256`]) agree or the
+    /// blob records none; else the report every command prints (the blob `name`d) — its actions,
+    /// relevance and fault table are of the other model.
+    pub fn model_change(&self, policy: &gnrel_runtime::host::HostPolicy<'_>, name: &str) -> Result<Option<String>, Error> {
+        let Some(want) = policy.model() else { return Ok(None) };
+        let have = crate::sim::physics_sha256(&*crate::sim::load_robot(self)?);
+        Ok((have != *want).then(|| {
+            format!(
+                "{name} was trained on a model of {} with physics SHA-256 {}…; this model has {}… (an edited MJCF, mesh or include): \
+                 the policy runs on it, but its fault table was measured on the other model",
+                self.id(),
+                hex(&want[..8]),
+                hex(&have[..8])
+            )
+        }))
+    }
+
     /// Reads and checks a robot file (see [`crate::robot_file`]): a regular file of at most
     /// [`crate::robot_file::MAX_BYTES`], parsed into its type, its MJCF compiled and every
     /// name it gives checked against the model, its graph within the runtime's capacities —

@@ -174,6 +174,16 @@ pub use gnrel_runtime::fault::MAX_SPREADS;
 
 pub use crate::written::MAX_ONSET;
 
+/// An onset `--onset STEP`: at most [`MAX_ONSET`] (past every episode's length, so that an
+/// onset never reached is measured, not refused, and every report gnrel writes reads back).
+pub fn parse_onset(text: &str) -> std::result::Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if n <= MAX_ONSET => Ok(n),
+        Ok(_) => Err(format!("must be at most {MAX_ONSET}")),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// Parses `sensor:NAME[:MODE][@STEP]` / `actuator:NAME[:MODE][@STEP]` against `graph` (modes in
 /// the module table; no mode is the thesis's: occluded, blocked; no `@STEP`: from the first
 /// step).

@@ -323,6 +323,10 @@ pub struct RobotGraph {
     /// SHA-256 of the robot file, for a robot from a user's file (recorded in its blobs).
     #[serde(skip)]
     pub robot_file: Option<[u8; 32]>,
+    /// SHA-256 of the physical content of the compiled model the graph was built on
+    /// ([`crate::sim::physics_sha256`], recorded in its blobs as the model they were trained on).
+    #[serde(skip)]
+    pub model: Option<[u8; 32]>,
     /// The elements of the environment's raw observation (`qpos[skip..]`, `qvel`, contact
     /// forces, sensors, goal) that the observation keeps: `None` when it keeps them all; else one
     /// flag per raw element (a robot file's `observation.exclude`).
@@ -348,6 +352,7 @@ impl RobotGraph {
         let spec = robot.spec();
         let mut g = Self::from_model(model, robot.id(), &spec.obs, &spec.actions, spec.task.as_ref().and_then(|t| t.keyframe.as_deref()))?;
         g.robot_file = robot.file_sha256();
+        g.model = Some(crate::sim::physics_sha256(model));
         Ok(g)
     }
 
@@ -406,6 +411,7 @@ impl RobotGraph {
             edge_width: q_slots + v_slots,
             node_width,
             robot_file: None,
+            model: None,
             kept,
         })
     }

@@ -147,6 +147,133 @@ pub fn check_physics(model: &MjModel) -> Option<String> {
     None
 }
 
+/// SHA-256 of a compiled model's physical content: its sizes, options (timestep, gravity,
+/// integrator, solver), bodies (tree, poses, masses, inertias), joints and their degrees of
+/// freedom (axes, ranges, stiffness, damping, armature, friction loss), geoms (shapes, sizes,
+/// poses, friction, contact parameters) and the meshes they use, tendons, equality
+/// constraints, actuators (transmission, gear, gain, bias, dynamics, ranges) and keyframes —
+/// not names, colours or cameras. Each array is hashed under its name and length, its values as
+/// little-endian bytes; equal for one MJCF compiled twice, different for an edited mass, gear or
+/// mesh. A blob records it as the model its policy was trained on.
+pub fn physics_sha256(model: &MjModel) -> [u8; 32] {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    let mut put = |name: &str, bytes: &mut dyn Iterator<Item = [u8; 8]>| {
+        h.update(name.as_bytes());
+        let mut n = 0u64;
+        for b in bytes {
+            h.update(b);
+            n += 1;
+        }
+        h.update(n.to_le_bytes());
+    };
+    let f = |v: &[f64]| v.iter().map(|x| x.to_le_bytes()).collect::<Vec<_>>().into_iter();
+    let i = |v: &mut dyn Iterator<Item = i64>| v.map(i64::to_le_bytes).collect::<Vec<_>>().into_iter();
+    let m = model.ffi();
+    let sizes = [m.nq, m.nv, m.nu, m.na, m.nbody, m.njnt, m.ngeom, m.nmesh, m.ntendon, m.neq, m.nkey, m.nmeshvert, m.nmeshface];
+    put("sizes", &mut i(&mut sizes.iter().copied()));
+    let o = model.opt();
+    let options = [o.timestep, o.impratio, o.tolerance, o.density, o.viscosity, o.o_margin];
+    put("opt", &mut f(&options).chain(f(&o.gravity)).chain(f(&o.wind)).chain(f(&o.magnetic)));
+    let modes = [
+        o.integrator as i64,
+        o.cone as i64,
+        o.jacobian as i64,
+        o.solver as i64,
+        i64::from(o.iterations),
+        i64::from(o.disableflags),
+        i64::from(o.enableflags),
+    ];
+    put("opt modes", &mut i(&mut modes.into_iter()));
+    put("body_parentid", &mut i(&mut model.body_parentid().iter().map(|&x| i64::from(x))));
+    for (name, v) in [
+        ("body_pos", model.body_pos().as_flattened()),
+        ("body_quat", model.body_quat().as_flattened()),
+        ("body_ipos", model.body_ipos().as_flattened()),
+        ("body_iquat", model.body_iquat().as_flattened()),
+        ("body_mass", model.body_mass()),
+        ("body_inertia", model.body_inertia().as_flattened()),
+        ("body_gravcomp", model.body_gravcomp()),
+        ("jnt_pos", model.jnt_pos().as_flattened()),
+        ("jnt_axis", model.jnt_axis().as_flattened()),
+        ("jnt_stiffness", model.jnt_stiffness()),
+        ("jnt_range", model.jnt_range().as_flattened()),
+        ("jnt_margin", model.jnt_margin()),
+        ("jnt_solref", model.jnt_solref().as_flattened()),
+        ("jnt_solimp", model.jnt_solimp().as_flattened()),
+        ("dof_damping", model.dof_damping()),
+        ("dof_armature", model.dof_armature()),
+        ("dof_frictionloss", model.dof_frictionloss()),
+        ("geom_size", model.geom_size().as_flattened()),
+        ("geom_pos", model.geom_pos().as_flattened()),
+        ("geom_quat", model.geom_quat().as_flattened()),
+        ("geom_friction", model.geom_friction().as_flattened()),
+        ("geom_solref", model.geom_solref().as_flattened()),
+        ("geom_solimp", model.geom_solimp().as_flattened()),
+        ("geom_solmix", model.geom_solmix()),
+        ("geom_margin", model.geom_margin()),
+        ("geom_gap", model.geom_gap()),
+        ("tendon_range", model.tendon_range().as_flattened()),
+        ("tendon_stiffness", model.tendon_stiffness()),
+        ("tendon_damping", model.tendon_damping()),
+        ("tendon_lengthspring", model.tendon_lengthspring().as_flattened()),
+        ("eq_data", model.eq_data().as_flattened()),
+        ("eq_solref", model.eq_solref().as_flattened()),
+        ("actuator_gear", model.actuator_gear().as_flattened()),
+        ("actuator_gainprm", model.actuator_gainprm().as_flattened()),
+        ("actuator_biasprm", model.actuator_biasprm().as_flattened()),
+        ("actuator_dynprm", model.actuator_dynprm().as_flattened()),
+        ("actuator_ctrlrange", model.actuator_ctrlrange().as_flattened()),
+        ("actuator_forcerange", model.actuator_forcerange().as_flattened()),
+        ("key_qpos", model.key_qpos()),
+        ("key_qvel", model.key_qvel()),
+        ("key_ctrl", model.key_ctrl()),
+    ] {
+        put(name, &mut f(v));
+    }
+    let ints: [(&str, Vec<i64>); 16] = [
+        ("jnt_type", model.jnt_type().iter().map(|&t| t as i64).collect()),
+        ("jnt_bodyid", model.jnt_bodyid().iter().map(|&x| i64::from(x)).collect()),
+        ("jnt_limited", model.jnt_limited().iter().map(|&x| i64::from(x)).collect()),
+        ("geom_type", model.geom_type().iter().map(|&t| t as i64).collect()),
+        ("geom_bodyid", model.geom_bodyid().iter().map(|&x| i64::from(x)).collect()),
+        ("geom_dataid", model.geom_dataid().iter().map(|&x| i64::from(x)).collect()),
+        ("geom_contype", model.geom_contype().iter().map(|&x| i64::from(x)).collect()),
+        ("geom_conaffinity", model.geom_conaffinity().iter().map(|&x| i64::from(x)).collect()),
+        ("geom_condim", model.geom_condim().iter().map(|&x| i64::from(x)).collect()),
+        ("geom_priority", model.geom_priority().iter().map(|&x| i64::from(x)).collect()),
+        ("mesh_face", model.mesh_face().as_flattened().iter().map(|&x| i64::from(x)).collect()),
+        ("eq_type", model.eq_type().iter().map(|&t| t as i64).collect()),
+        (
+            "actuator_types",
+            model
+                .actuator_trntype()
+                .iter()
+                .zip(model.actuator_dyntype())
+                .zip(model.actuator_gaintype())
+                .zip(model.actuator_biastype())
+                .flat_map(|(((a, b), c), d)| [*a as i64, *b as i64, *c as i64, *d as i64])
+                .collect(),
+        ),
+        ("actuator_trnid", model.actuator_trnid().as_flattened().iter().map(|&x| i64::from(x)).collect()),
+        (
+            "actuator_limited",
+            model
+                .actuator_ctrllimited()
+                .iter()
+                .zip(model.actuator_forcelimited())
+                .flat_map(|(a, b)| [i64::from(*a), i64::from(*b)])
+                .collect(),
+        ),
+        ("tendon_limited", model.tendon_limited().iter().map(|&x| i64::from(x)).collect()),
+    ];
+    for (name, v) in ints {
+        put(name, &mut i(&mut v.into_iter()));
+    }
+    put("mesh_vert", &mut model.mesh_vert().as_flattened().iter().map(|x| f64::from(*x).to_le_bytes()).collect::<Vec<_>>().into_iter());
+    h.finalize().into()
+}
+
 /// Loads a robot's model from the installed gymnasium assets.
 pub fn load_robot(robot: &Robot) -> Result<Arc<MjModel>, Error> {
     load_xml(&model_path(robot)?)

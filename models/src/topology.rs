@@ -46,6 +46,7 @@ impl RobotGraph {
             fault_table: Vec::new(),
             detector: Vec::new(),
             robot_file: self.robot_file.map_or_else(Vec::new, |d| d.to_vec()),
+            model: self.model.map_or_else(Vec::new, |d| d.to_vec()),
         }
     }
 }

@@ -54,6 +54,8 @@ pub struct Topology {
     pub detector: Vec<u8>,
     /// SHA-256 of the robot file of a robot from a user's file; empty for a built-in robot.
     pub robot_file: Vec<u8>,
+    /// SHA-256 of the physical content of the model the policy was trained on; empty for none.
+    pub model: Vec<u8>,
 }
 
 impl Topology {
@@ -109,6 +111,7 @@ impl Topology {
             fault_table: Vec::new(),
             detector: Vec::new(),
             robot_file: Vec::new(),
+            model: Vec::new(),
         }
     }
 }

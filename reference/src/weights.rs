@@ -93,6 +93,7 @@ impl PolicyWeights {
             fault_table: p.fault_table().map_or_else(Vec::new, |t| t.bytes().to_vec()),
             detector: p.detector().map_or_else(Vec::new, |d| d.bytes().to_vec()),
             robot_file: p.robot_file().map_or_else(Vec::new, |d| d.to_vec()),
+            model: p.model().map_or_else(Vec::new, |d| d.to_vec()),
         };
         let layers = std::array::from_fn(|l| {
             p.layer(l).map_or_else(Vec::new, |layer| {
@@ -136,6 +137,7 @@ impl PolicyWeights {
             fault_table: &t.fault_table,
             detector: &t.detector,
             robot_file: &t.robot_file,
+            model: &t.model,
             weights: self.weights,
         };
         let mut out = vec![0u8; encoded_len(&spec)?];

@@ -55,6 +55,7 @@ fn main() {
         fault_table: &[],
         detector: &[],
         robot_file: &[],
+        model: &[],
         weights: gnrel_runtime::WeightType::F32,
     };
     let mut blob = vec![0u8; encoded_len(&spec).expect("length")];

@@ -1,11 +1,11 @@
 //! The `.gnrl` blob: a compact, versioned, checksummed container of one policy.
 //!
-//! # Format, version 5 (all integers little-endian)
+//! # Format, version 6 (all integers little-endian)
 //!
 //! | offset          | size         | content                                             |
 //! |-----------------|--------------|-----------------------------------------------------|
 //! | 0               | 4            | magic `b"GNRL"`                                     |
-//! | 4               | 2            | format version `u16` (1 to 5)                       |
+//! | 4               | 2            | format version `u16` (1 to 6)                       |
 //! | 6               | 4            | header length `H`, `u32`                            |
 //! | 10              | `H`          | header, a sequence of postcard values (below)       |
 //! | 10 + `H`        | 0–3          | zero padding to a multiple of 4 from the blob start |
@@ -36,14 +36,19 @@
 //! 15. (version 4) `robot_file`: bytes — empty, or the SHA-256 (32 bytes) of the robot file
 //!     that described the robot (a robot from a user's file, not a built-in name): the host
 //!     refuses to run the policy on a robot file with another digest.
-//! 16. (version 5) `weights`: u8 — what the weight matrices are stored as: 1 f16, 2 int8
-//!     ([`crate::quant`]); version 5 is written only for these, so 0 (f32) is the type of every
-//!     blob of an older version and is refused here.
+//! 16. (version ≥ 5) `weights`: u8 — what the weight matrices are stored as: 0 f32, 1 f16,
+//!     2 int8 ([`crate::quant`]); version 5 is written only for f16 and int8, so its 0 is
+//!     refused (f32 is the type of every blob of an older version).
+//! 17. (version 6) `model`: bytes — empty, or the SHA-256 (32 bytes) of the physical content of
+//!     the compiled model the policy was trained on (masses, inertias, geometry, friction,
+//!     joints, actuators, timestep, keyframes: `gnrel_models::sim::physics_sha256`): the host
+//!     reports a policy run on a model with another digest, whose fault table was measured on
+//!     the other model.
 //!
 //! A writer writes the lowest version that holds what the blob has — 1 without a fault table,
 //! detector or robot file, 2 with a table only, 3 with a detector, 4 with a robot file, 5 with
-//! quantised weights — so that a blob without the newer sections is byte-identical to what
-//! earlier gnrel wrote; this runtime reads all five.
+//! quantised weights, 6 with a model digest — so that a blob without the newer sections is
+//! byte-identical to what earlier gnrel wrote; this runtime reads all six.
 //!
 //! Layers (`W` = width, `A` = actions, `E` = edges, `N` = nodes); each is its weight matrix,
 //! `rows × cols` row-major (row = input, column = output), then its bias, `bias_rows × cols`
@@ -73,13 +78,16 @@
 //! * 3 — the optional detector profile (header field 14).
 //! * 4 — the optional robot file digest (header field 15).
 //! * 5 — f16 and int8 weight sections (header field 16).
+//! * 6 — the optional model digest (header field 17).
 use crate::crc::crc32;
 use crate::error::BlobError;
 
 /// The four magic bytes.
 pub const MAGIC: [u8; 4] = *b"GNRL";
 /// The newest format version this runtime reads and writes (it reads every version from 1).
-pub const FORMAT_VERSION: u16 = 5;
+pub const FORMAT_VERSION: u16 = 6;
+/// The version written for a blob with quantised weights and no model digest.
+pub const FORMAT_VERSION_QUANTISED: u16 = 5;
 /// The version written for a blob with a robot file digest and f32 weights.
 pub const FORMAT_VERSION_ROBOT_FILE: u16 = 4;
 /// The version written for a blob with a detector and no robot file digest.
@@ -89,10 +97,12 @@ pub const FORMAT_VERSION_NO_TABLE: u16 = 1;
 /// The version written for a blob with a fault table and no detector.
 pub const FORMAT_VERSION_TABLE: u16 = 2;
 /// The lowest format version that holds a blob with (or without) a fault table, a detector,
-/// a robot file digest and quantised weights.
-pub const fn version_for(table: bool, detector: bool, robot_file: bool, quantised: bool) -> u16 {
-    if quantised {
+/// a robot file digest, quantised weights and a model digest.
+pub const fn version_for(table: bool, detector: bool, robot_file: bool, quantised: bool, model: bool) -> u16 {
+    if model {
         FORMAT_VERSION
+    } else if quantised {
+        FORMAT_VERSION_QUANTISED
     } else if robot_file {
         FORMAT_VERSION_ROBOT_FILE
     } else if detector {

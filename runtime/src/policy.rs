@@ -41,12 +41,13 @@ pub struct Policy<'a, const N: usize, const E: usize, const W: usize, const F: u
     pub(crate) table: Option<FaultTable<'a>>,
     pub(crate) detector: Option<crate::profile::Profile<'a>>,
     pub(crate) robot_file: Option<&'a [u8; 32]>,
+    pub(crate) model: Option<&'a [u8; 32]>,
     pub(crate) weight_type: WeightType,
 }
 
 /// The optional sections after the weight length: fault table, detector, robot file digest,
 /// and the weight type.
-type Sections<'a> = (Option<FaultTable<'a>>, Option<crate::profile::Profile<'a>>, Option<&'a [u8; 32]>, WeightType);
+type Sections<'a> = (Option<FaultTable<'a>>, Option<crate::profile::Profile<'a>>, Option<&'a [u8; 32]>, WeightType, Option<&'a [u8; 32]>);
 
 fn cap(what: &'static str, value: usize, capacity: usize) -> Result<usize, BlobError> {
     if value > capacity { Err(BlobError::OverCapacity { what, value, capacity }) } else { Ok(value) }
@@ -106,7 +107,8 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let (obs_slot, obs_component) = Self::parse_obs_map(&mut r, &dims)?;
         let (components, actions) = Self::parse_names(&mut r, &dims)?;
         let (thresholds, epsilon) = Self::parse_readout(&mut r)?;
-        let (layers, (table, detector, robot_file, weight_type)) = Self::parse_layers(&mut r, &dims, weights, version, obs_component)?;
+        let (layers, (table, detector, robot_file, weight_type, model)) =
+            Self::parse_layers(&mut r, &dims, weights, version, obs_component)?;
         Ok(Policy {
             robot,
             aggregation,
@@ -123,6 +125,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             table,
             detector,
             robot_file,
+            model,
             weight_type,
         })
     }
@@ -265,11 +268,17 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         let ty = if version >= 5 {
             match WeightType::from_code(r.take("weights")?) {
                 // Format 5 exists for quantised weights; f32 is written as an older version.
-                Some(WeightType::F32) | None => return Err(BlobError::Malformed { field: "weights (1 f16 or 2 int8)" }),
+                Some(WeightType::F32) if version == 5 => return Err(BlobError::Malformed { field: "weights (1 f16 or 2 int8)" }),
+                None => return Err(BlobError::Malformed { field: "weights (0 f32, 1 f16 or 2 int8)" }),
                 Some(t) => t,
             }
         } else {
             WeightType::F32
+        };
+        let model: &'a [u8] = if version >= 6 { r.take("model")? } else { &[] };
+        let model: Option<&'a [u8; 32]> = match model.len() {
+            0 => None,
+            _ => Some(model.try_into().map_err(|_| BlobError::Malformed { field: "model (a SHA-256: 32 bytes)" })?),
         };
         if !r.is_empty() {
             return Err(BlobError::Malformed { field: "header end" });
@@ -311,7 +320,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
         } else {
             Some(crate::profile::Profile::parse(detector_bytes, d.obs, d.actions, d.components, obs_component)?)
         };
-        Ok((layers, (table, detector, robot_file, ty)))
+        Ok((layers, (table, detector, robot_file, ty, model)))
     }
 
     /// What the blob's weights are stored as (f32 for every blob before format 5).
@@ -323,6 +332,12 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
     /// user's file (format 4, header field 15); `None` for the built-in robots.
     pub fn robot_file(&self) -> Option<&'a [u8; 32]> {
         self.robot_file
+    }
+
+    /// SHA-256 of the physical content of the model the policy was trained on (format 6,
+    /// header field 17); `None` for a blob that does not record it.
+    pub fn model(&self) -> Option<&'a [u8; 32]> {
+        self.model
     }
 
     /// The blob's detector profile, if it has one ([`crate::profile`], run by [`crate::detect`]).

@@ -5,7 +5,8 @@
 //! into a static buffer. The header is written in postcard's wire format (varints, raw
 //! little-endian `f32`, length-prefixed strings) and read back with postcard itself.
 use crate::blob::{
-    Aggregation, Dims, FORMAT_VERSION, FORMAT_VERSION_DETECTOR, FORMAT_VERSION_ROBOT_FILE, FORMAT_VERSION_TABLE, MAGIC, PREFIX_LEN,
+    Aggregation, Dims, FORMAT_VERSION, FORMAT_VERSION_DETECTOR, FORMAT_VERSION_QUANTISED, FORMAT_VERSION_ROBOT_FILE, FORMAT_VERSION_TABLE,
+    MAGIC, PREFIX_LEN,
 };
 use crate::crc::crc32;
 use crate::quant::{MAX_INT8_ROWS, WeightType, f32_to_f16, int8_code, int8_scale};
@@ -62,8 +63,12 @@ pub struct BlobSpec<'s> {
     /// SHA-256 of the robot file of a robot from a user's file (32 bytes); empty for the
     /// built-in robots (then the blob is written in format version 1, 2 or 3).
     pub robot_file: &'s [u8],
+    /// SHA-256 of the physical content of the model the policy was trained on (32 bytes);
+    /// empty for none (then the blob is written in a format before 6).
+    pub model: &'s [u8],
     /// What to store the weight matrices as ([`crate::quant`]): f32 keeps the blob in the
-    /// lowest of formats 1–4 that holds it; f16 and int8 are format 5, quantised here from the
+    /// lowest of formats 1–4 that holds it; f16 and int8 are format 5 (both are format 6 with a
+    /// model digest), quantised here from the
     /// f32 values of `layers`.
     pub weights: WeightType,
 }
@@ -225,8 +230,12 @@ fn header(spec: &BlobSpec<'_>, s: &mut Sink<'_>) -> Result<(), EncodeError> {
         s.varint(spec.robot_file.len() as u64);
         s.put(spec.robot_file);
     }
-    if version >= FORMAT_VERSION {
+    if version >= FORMAT_VERSION_QUANTISED {
         s.put(&[spec.weights as u8]);
+    }
+    if version >= FORMAT_VERSION {
+        s.varint(spec.model.len() as u64);
+        s.put(spec.model);
     }
     Ok(())
 }
@@ -238,6 +247,7 @@ pub fn version_of(spec: &BlobSpec<'_>) -> u16 {
         !spec.detector.is_empty(),
         !spec.robot_file.is_empty(),
         spec.weights != WeightType::F32,
+        !spec.model.is_empty(),
     )
 }
 
@@ -251,6 +261,9 @@ fn validate(spec: &BlobSpec<'_>) -> Result<(), EncodeError> {
     check("actions", d.actions, spec.actions.len())?;
     if !spec.robot_file.is_empty() {
         check("robot_file", 32, spec.robot_file.len())?;
+    }
+    if !spec.model.is_empty() {
+        check("model", 32, spec.model.len())?;
     }
     for (l, (layer, [r, c, b])) in spec.layers.iter().zip(d.layer_shapes()).enumerate() {
         check("layer values", (r + b) * c, layer.len())?;

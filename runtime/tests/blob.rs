@@ -156,6 +156,32 @@ fn robot_file_digest_round_trips_as_format_4() {
     assert!(parse(bad).is_err());
 }
 
+/// A model digest makes the blob format 6 (header field 17) whatever its weight type, read
+/// back as written and re-encoded to the same bytes; a digest of another length is refused by
+/// the writer and the reader.
+#[test]
+fn model_digest_round_trips_as_format_6() {
+    for weights in [gnrel_runtime::WeightType::F32, gnrel_runtime::WeightType::Int8] {
+        let mut n = net();
+        n.weights = weights;
+        assert_eq!(parse(blob(&n)).expect("parse").model(), None);
+        n.topology.model = (100..132).collect();
+        let b = blob(&n);
+        assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION);
+        let p = parse(b.clone()).expect("parse");
+        assert_eq!(p.model().map(|d| d.to_vec()), Some((100..132).collect::<Vec<u8>>()));
+        assert_eq!(p.weight_type(), weights);
+        same_bytes(&gnrel_reference::PolicyWeights::from_policy(&p).to_blob().expect("re-encode"), &b);
+        n.topology.model = vec![1; 33];
+        assert!(n.to_blob().is_err(), "a 33-byte digest must not be written");
+        let mut bad = b.clone();
+        let at = bad.windows(33).position(|w| w[0] == 32 && w[1..] == (100..132).collect::<Vec<u8>>()[..]).expect("the digest field");
+        bad[at] = 31;
+        refix_crc(&mut bad);
+        assert!(parse(bad).is_err());
+    }
+}
+
 #[test]
 fn golden_tiny_blob_is_current() {
     // runtime/testdata/tiny.gnrl backs the crate docs and the no_std proof binary.
@@ -179,8 +205,8 @@ fn framing_errors() {
     b[0] = b'X';
     assert!(matches!(parse(b), Err(BlobError::BadMagic { found }) if &found == b"XNRL"));
     let mut b = good.clone();
-    b[4] = 6;
-    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 6, supported: FORMAT_VERSION }));
+    b[4] = 7;
+    assert_eq!(parse(b).map(|_| ()), Err(BlobError::UnsupportedVersion { found: 7, supported: FORMAT_VERSION }));
     let mut b = good.clone();
     let mid = b.len() / 2;
     b[mid] ^= 0x40;

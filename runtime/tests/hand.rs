@@ -32,6 +32,7 @@ fn tiny() -> Net {
         fault_table: Vec::new(),
         detector: Vec::new(),
         robot_file: Vec::new(),
+        model: Vec::new(),
     };
     Net {
         topology,

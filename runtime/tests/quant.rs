@@ -5,7 +5,7 @@
 mod common;
 use common::{Net, forward64, leak, random_net, random_obs};
 use gnrel_reference::PolicyWeights;
-use gnrel_runtime::blob::{FORMAT_VERSION, PREFIX_LEN};
+use gnrel_runtime::blob::{FORMAT_VERSION_QUANTISED, PREFIX_LEN};
 use gnrel_runtime::quant::{f16_to_f32, f32_to_f16, int8_code, int8_scale};
 use gnrel_runtime::write::EncodeError;
 use gnrel_runtime::{Aggregation, BlobError, Policy, Relevance, RelevanceWorkspace, Rule, WeightType, Workspace, crc32};
@@ -50,7 +50,7 @@ fn quantised_blobs_are_format_5_and_re_encode_to_the_same_bytes() {
     for net in nets() {
         for ty in QUANTISED {
             let b = as_type(&net, ty).to_blob().expect("encode");
-            assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION);
+            assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION_QUANTISED);
             let p = P::parse(leak(b.clone())).expect("parse");
             assert_eq!(p.weight_type(), ty);
             // What the blob holds, written again (the calibrate and export paths), is the blob.

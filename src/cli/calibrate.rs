@@ -78,7 +78,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let file = PolicyFile::read(&a.policy)?;
     let policy = file.parse()?;
     let before = policy.thresholds();
-    let robot = Robot::of_blob(&policy, &a.policy.display().to_string(), given)?;
+    let robot = super::shared::robot_of(&policy, &a.policy.display().to_string(), given)?;
     let input = Input { path: &a.policy, bytes: file.bytes(), robot: &robot, thresholds: before };
     let (thresholds, calibration) = match a.faults.is_empty() {
         true => (before, None),

@@ -54,8 +54,8 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let (fb, fo) = (PolicyFile::read(&a.base)?, PolicyFile::read(&a.other)?);
     let (pb, po) = (fb.parse()?, fo.parse()?);
     let (nb, no) = (a.base.display().to_string(), a.other.display().to_string());
-    let robot = Robot::of_blob(&pb, &nb, given)?;
-    if Robot::of_blob(&po, &no, given)? != robot || pb.dims() != po.dims() {
+    let robot = super::shared::robot_of(&pb, &nb, given)?;
+    if super::shared::robot_of(&po, &no, given)? != robot || pb.dims() != po.dims() {
         bad_input!("{no} is not a policy of {nb}'s robot and network ({})", pb.robot());
     }
     let faults = match a.faults.as_slice() {

@@ -101,7 +101,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     // Staged now, so that a place the PNG cannot be written fails before the run.
     let png = Staged::new(&args.heatmap)?;
     let policy = file.parse().context("the runtime refused the blob")?;
-    let robot = Robot::of_blob(&policy, &name, given)?;
+    let robot = super::shared::robot_of(&policy, &name, given)?;
     let (d, agg) = (policy.dims(), policy.aggregation().name());
     println!("gnrel demo: {} — {name} (GN width {}, {agg} aggregation) on the no_std runtime{label}", robot.id(), d.width);
 

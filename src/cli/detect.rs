@@ -32,7 +32,7 @@ pub struct Args {
     #[arg(long, value_name = "SPECS")]
     shifts: Option<String>,
     /// Threads (default: every core). The report is byte-identical whatever the count.
-    #[arg(long, value_parser = super::shared::at_least_one)]
+    #[arg(long, value_parser = gnrel_analysis::par::parse_threads)]
     threads: Option<usize>,
     /// Fit a profile here even when the blob has one.
     #[arg(long)]
@@ -109,7 +109,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
-    let robot = Robot::of_blob(&policy, &name, given)?;
+    let robot = super::shared::robot_of(&policy, &name, given)?;
     if policy.detector().is_some() && !a.refit && fit_plan != FitPlan::default() {
         bad_input!(
             "{name} has its own detector profile, which this sweep measures: the fit's flags (--kappa, --cap, --margin, …) take effect only with --refit"

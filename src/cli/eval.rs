@@ -64,7 +64,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
-    let robot = Robot::of_blob(&policy, &name, given)?;
+    let robot = super::shared::robot_of(&policy, &name, given)?;
     let graph = gnrel_models::RobotGraph::for_robot(&robot)?;
     let fault = args.fault.as_deref().map(|f| fault::parse(f, &graph)).transpose()?;
     let fault_name = fault.map(|f| fault::describe(f, &graph));

@@ -20,7 +20,7 @@ pub struct Args {
     epsilon: Option<f32>,
     /// Threads the episodes run on (default: every core). The report is byte-identical
     /// whatever the count.
-    #[arg(long, value_parser = super::shared::at_least_one)]
+    #[arg(long, value_parser = gnrel_analysis::par::parse_threads)]
     threads: Option<usize>,
 }
 
@@ -36,7 +36,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let file = PolicyFile::read(path)?;
     let policy = file.parse()?;
     let name = path.display().to_string();
-    let robot = Robot::of_blob(&policy, &name, given)?;
+    let robot = super::shared::robot_of(&policy, &name, given)?;
     let _dir = ReportDir::open(&a.report.out)?;
     check_outputs(&[path], &flags, a.report.force)?;
     let report = gnrel_analysis::explain::explain(&policy, &name, &robot, (*episodes, *seed), rule, threads)?;

@@ -84,7 +84,7 @@ fn re_encode(a: &Args, given: Option<&Robot>) -> Result<()> {
     let source = PolicyFile::read(&a.checkpoint)?;
     let policy = source.parse()?;
     let name = a.checkpoint.display().to_string();
-    let robot = Robot::of_blob(&policy, &name, given)?;
+    let robot = super::shared::robot_of(&policy, &name, given)?;
     if policy.weight_type() == a.weights {
         bad_input!("{name} already stores its weights as {}; give --weights f16 or int8 (or another type)", a.weights.name());
     }

@@ -35,12 +35,12 @@ pub struct Args {
     shift: Option<String>,
     /// Threads the faults are swept on (default: every core). The report is byte-identical
     /// whatever the count.
-    #[arg(long, value_parser = super::shared::at_least_one)]
+    #[arg(long, value_parser = gnrel_analysis::par::parse_threads)]
     threads: Option<usize>,
     /// Start every fault at this step of each episode (default 0: from the first step; a sweep
     /// with an onset is refused as a fault table or a calibration, which measure faults from
     /// the first step).
-    #[arg(long, value_name = "STEP", default_value_t = 0, value_parser = super::shared::onset)]
+    #[arg(long, value_name = "STEP", default_value_t = 0, value_parser = gnrel_models::fault::parse_onset)]
     onset: usize,
 }
 
@@ -95,7 +95,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let file = PolicyFile::read(policy_path)?;
     let policy = file.parse()?;
     let name = policy_path.display().to_string();
-    let robot = Robot::of_blob(&policy, &name, given)?;
+    let robot = super::shared::robot_of(&policy, &name, given)?;
     let graph = RobotGraph::for_robot(&robot)?;
     let shift = a.shift.as_deref().map(gnrel_models::shift::Shift::parse).transpose()?;
     if a.critic.is_some() {

@@ -40,25 +40,14 @@ pub fn robot_arg(env: Option<&str>, given: Option<&Robot>) -> Result<Option<Robo
     }
 }
 
-/// `--threads N`: a count of at least 1 (refused by the parser, exit 2, before any work).
-pub fn at_least_one(text: &str) -> std::result::Result<usize, String> {
-    match text.parse::<usize>() {
-        Ok(0) => Err("must be at least 1".into()),
-        Ok(n) => Ok(n),
-        Err(e) => Err(e.to_string()),
+/// The robot of a blob ([`Robot::of_blob`]); a blob trained on another model than this robot's
+/// ([`Robot::model_change`]) is reported on stderr, `warning: …`, and the command goes on.
+pub fn robot_of(policy: &HostPolicy<'_>, name: &str, given: Option<&Robot>) -> Result<Robot> {
+    let robot = Robot::of_blob(policy, name, given)?;
+    if let Some(why) = robot.model_change(policy, name)? {
+        eprintln!("warning: {why}");
     }
-}
-
-/// An onset `--onset STEP`: at most [`gnrel_models::fault::MAX_ONSET`] (past every episode's
-/// length, so that an onset never reached is measured, not refused, and every report gnrel
-/// writes reads back).
-pub fn onset(text: &str) -> std::result::Result<usize, String> {
-    let max = gnrel_models::fault::MAX_ONSET;
-    match text.parse::<usize>() {
-        Ok(n) if n <= max => Ok(n),
-        Ok(_) => Err(format!("must be at most {max}")),
-        Err(e) => Err(e.to_string()),
-    }
+    Ok(robot)
 }
 
 /// Writes `text` to stdout; a closed pipe (`gnrel graph … | head`) is not an error.

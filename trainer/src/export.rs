@@ -24,7 +24,9 @@ use std::path::Path;
 
 /// The actor `gnrel export` writes from a checkpoint (`ckpt`, named in refusals): the best
 /// periodically evaluated one with `best`, else the latest, as blob weights of `graph`, and the
-/// manifest's record of which. Refused: `best` without a periodic evaluation, an MLP actor.
+/// manifest's record of which. The blob records the model the run trained on: the physics
+/// digest its `config.json` beside the checkpoint records, else `graph`'s model's. Refused:
+/// `best` without a periodic evaluation, an MLP actor.
 pub fn actor(state: &TrainState, graph: &RobotGraph, best: bool, ckpt: &Path) -> Result<(PolicyWeights, Exported), TrainError> {
     let (params, which) = match (&state.best, best) {
         (Some((step, mean, p)), true) => {
@@ -40,7 +42,14 @@ pub fn actor(state: &TrainState, graph: &RobotGraph, best: bool, ckpt: &Path) ->
     };
     let cfg = &state.config;
     match policy_weights(&state.sac, graph, cfg.width, cfg.aggregation, params) {
-        Some(w) => Ok((w, which)),
+        Some(mut w) => {
+            // The model the run trained on, as it recorded it (else the one the graph is of).
+            let run = ckpt.parent().filter(|d| d.join("config.json").is_file());
+            if let Some(model) = run.map(crate::run::recorded_model).transpose()?.flatten() {
+                w.topology.model = model.to_vec();
+            }
+            Ok((w, which))
+        }
         None => {
             Err(TrainError::Invalid(format!("{}: the actor is an MLP ({:?}); only GN actors have a blob format", ckpt.display(), cfg.arch)))
         }
@@ -77,8 +86,8 @@ pub fn provenance(
     Ok(Provenance {
         checkpoint: Some(ckpt.display().to_string()),
         exported: Some(which),
-        arch: Some(serde_name(cfg.arch)?),
-        critic: Some(serde_name(cfg.critic)?),
+        arch: Some(cfg.arch),
+        critic: Some(cfg.critic),
         steps: Some(state.step),
         updates: Some(state.sac.updates),
         seed: Some(cfg.seed),
@@ -93,13 +102,4 @@ pub fn provenance(
         detector: None,
         quantised: None,
     })
-}
-
-/// The name a value serialises to (an architecture: `Gn`, `Mlp`, as the run's config writes it).
-fn serde_name(v: impl serde::Serialize) -> Result<String, crate::TrainError> {
-    match serde_json::to_value(v) {
-        Ok(serde_json::Value::String(s)) => Ok(s),
-        Ok(other) => Err(crate::TrainError::Record(format!("not a name: {other}"))),
-        Err(e) => Err(crate::TrainError::Record(e.to_string())),
-    }
 }

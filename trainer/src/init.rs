@@ -64,10 +64,12 @@ fn from_blob(sac: &mut Sac, cfg: &TrainConfig, graph: &RobotGraph, path: &Path) 
     let policy = HostPolicy::parse(&bytes).map_err(|e| bad(format!("not a valid policy blob: {e}")))?;
     let w = PolicyWeights::from_policy(&policy);
     let mut want = graph.topology();
-    // Read-out parameters, the fault table and the detector are not the graph.
+    // Read-out parameters, the fault table, the detector and the physics' digest are not the
+    // graph.
     want.thresholds = w.topology.thresholds;
     want.fault_table.clone_from(&w.topology.fault_table);
     want.detector.clone_from(&w.topology.detector);
+    want.model.clone_from(&w.topology.model);
     if w.topology != want {
         return Err(bad(format!("the blob is for another robot or graph ({}; this run: {})", w.topology.robot, want.robot)));
     }
@@ -109,9 +111,11 @@ fn from_checkpoint(
     let o = &old.config;
     let mut old_graph = RobotGraph::for_robot(&trained).map_err(|e| bad(e.to_string()))?.topology();
     let want = graph.topology();
-    // The robot's name and its file's digest are not its graph (a task of its own renames it).
+    // The robot's name, its file's digest and its physics' digest are not its graph (a task of
+    // its own renames it).
     old_graph.robot.clone_from(&want.robot);
     old_graph.robot_file.clone_from(&want.robot_file);
+    old_graph.model.clone_from(&want.model);
     if trained != *robot {
         let differs = if old_graph != want {
             Some("graph")

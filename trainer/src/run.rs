@@ -130,6 +130,17 @@ fn resume(cfg: &TrainConfig, robot: &Robot, out: &Path) -> Result<(TrainState, R
         return Err(TrainError::Mismatch(diff.join("; ")));
     }
     check_config_json(&out.join("config.json"), &s.config)?;
+    if let Some(was) = recorded_model(out)? {
+        let now = gnrel_models::sim::physics_sha256(&*gnrel_models::sim::load_robot(robot)?);
+        if now != was {
+            let short = |d: &[u8; 32]| gnrel_models::robot::hex(&d[..8]);
+            return Err(TrainError::Mismatch(format!(
+                "the robot's model changed since the run started (its physics SHA-256 was {}…, is {}…: an edited MJCF, mesh or include); a run continues on the model it started on",
+                short(&was),
+                short(&now)
+            )));
+        }
+    }
     curve::check(&out.join("curve.jsonl"), s.curve_bytes, s.step)?;
     s.config.steps = cfg.steps;
     s.config.checkpoint_every = cfg.checkpoint_every;
@@ -145,12 +156,30 @@ struct ConfigFile {
     actor_params: usize,
     critic_params: usize,
     target_entropy: f64,
+    /// The physics digest of the model the run trains on ([`gnrel_models::sim::physics_sha256`]).
+    model_sha256: String,
 }
 
 /// What a resumed run reads of `config.json`.
 #[derive(serde::Deserialize)]
 struct ConfigRecord {
     config: TrainConfig,
+    /// Absent in the records of runs started before gnrel recorded it.
+    #[serde(default)]
+    model_sha256: Option<String>,
+}
+
+/// The physics digest of the model the run in `out` was started on, as its `config.json`
+/// records it; `None` for a run started before gnrel recorded it.
+pub fn recorded_model(out: &Path) -> Result<Option<[u8; 32]>, TrainError> {
+    let path = out.join("config.json");
+    let bad = |why: String| TrainError::Products { path: path.clone(), why };
+    let bytes = gnrel_files::read_bounded(&path, 1 << 20, "run configuration").map_err(|e| bad(e.to_string()))?;
+    let record = serde_json::from_slice::<ConfigRecord>(&bytes).map_err(|e| bad(format!("no run configuration in it: {e}")))?;
+    match record.model_sha256 {
+        None => Ok(None),
+        Some(h) => gnrel_models::robot::sha256_of_hex(&h).map(Some).ok_or_else(|| bad(format!("model_sha256 '{h}' is not a SHA-256"))),
+    }
 }
 
 /// The configuration `config.json` of the run in `out` records (what `--resume` continues).
@@ -202,6 +231,7 @@ fn fresh(cfg: &TrainConfig, out: &Path, robot: &Robot, start: Start) -> Result<(
         actor_params: sac.actor_p.len(),
         critic_params: sac.q_p[0].len(),
         target_entropy: f64::from(sac.target_entropy()),
+        model_sha256: env.graph().model.map(|d| gnrel_models::robot::hex(&d)).unwrap_or_default(),
     })
     .unwrap_or_default();
     write_atomic(&out.join("config.json"), (config_json + "\n").as_bytes())?;

@@ -67,6 +67,7 @@ pub fn random_net(
         fault_table: Vec::new(),
         detector: Vec::new(),
         robot_file: Vec::new(),
+        model: Vec::new(),
     };
     let layers = topology.dims(width).layer_shapes().map(|[r, c, b]| {
         let scale = (2.0 / r.max(1) as f32).sqrt();

@@ -92,7 +92,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     let named = robot_arg(args.env.as_deref(), given)?;
     let robot = match (named.clone(), &policy) {
         (Some(r), None) => r,
-        (_, Some(p)) => Robot::of_blob(p, &args.policy, given)?,
+        (_, Some(p)) => crate::cli::shared::robot_of(p, &args.policy, given)?,
         (None, None) => bad_input!("--env (or --robot FILE) is required with --policy random"),
     };
     if let (Some(p), Some(named)) = (&policy, named)

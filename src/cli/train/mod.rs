@@ -117,7 +117,7 @@ pub struct Args {
     /// Threads per SAC update: 2 runs the twin critics side by side, 1 keeps the run on one
     /// core (for studies that run a job per core). Results are bit-identical either way.
     /// Default: 2 where the machine has two cores or more, else 1.
-    #[arg(long, value_parser = super::shared::at_least_one)]
+    #[arg(long, value_parser = gnrel_analysis::par::parse_threads)]
     threads: Option<usize>,
     /// Train (and evaluate) under a fault, written as `gnrel eval --fault` takes it:
     /// `sensor:NAME[:occluded|stuck|noisy=σ|bias=b]`, `actuator:NAME[:blocked|weak=k|stuck]`.

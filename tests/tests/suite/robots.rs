@@ -330,7 +330,7 @@ fn a_file_robots_blob_is_bound_to_its_robot_file() {
     let (code, _, err) = run(&["export", s(&run_dir), "--out", s(&blob), "--eval-episodes", "1"]);
     assert_eq!(code, 0, "export resolves the run's robot file itself: {err}");
     let bytes = std::fs::read(&blob).expect("blob");
-    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 4, "a file robot's blob is format 4");
+    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 6, "a file robot's blob records its file and model: format 6");
     let (code, out, err) = run(&["--robot", s(&robot), "eval", "--policy", s(&blob), "--episodes", "1"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("Crawler-v1"), "{out}");

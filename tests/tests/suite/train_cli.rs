@@ -130,7 +130,7 @@ fn export_writes_blob_manifest_and_a_json_dump_numpy_can_run() {
     assert!(o.status.success(), "{}", stderr(&o));
     let blob = std::fs::read(&blob_path).expect("blob");
     let m: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("walker.manifest.json")).expect("manifest")).expect("json");
-    assert_eq!(m["format_version"], 1);
+    assert_eq!(m["format_version"], 6, "an exported blob records the model it was trained on");
     assert_eq!(m["environment"], "Walker2d-v5");
     assert_eq!(m["bytes"], blob.len());
     assert_eq!(m["graph"]["nodes"], 8);
@@ -331,4 +331,68 @@ fn a_resumed_run_keeps_the_settings_it_was_started_with() {
         .expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("sac: checkpoint"), "{}", stderr(&o));
+}
+
+/// The model is part of the policy's identity: a run records its model's physics digest, its
+/// blobs carry it (format 6), and a blob run on an edited model (the crawler's MJCF with a hip
+/// gear × 10 under an unchanged robot file) is reported by every command, which goes on; a
+/// resumed run refuses the changed model.
+#[test]
+fn a_policy_run_on_an_edited_model_is_reported_and_its_run_does_not_resume() {
+    let dir = tmp("edited-model");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/robots/crawler");
+    for f in ["crawler.toml", "crawler.xml"] {
+        std::fs::copy(example.join(f), dir.join(f)).expect("copy");
+    }
+    let robot = dir.join("crawler.toml");
+    let run = dir.join("run");
+    let train = |extra: &[&str]| {
+        gnrel()
+            .arg("--robot")
+            .arg(&robot)
+            .args(["train", "--width", "8", "--critic-hidden", "16,16", "--batch-size", "16", "--eval-every", "0"])
+            .args(["--final-eval-episodes", "1", "--learning-starts", "100", "--checkpoint-every", "100", "--out"])
+            .arg(&run)
+            .args(extra)
+            .output()
+            .expect("run")
+    };
+    let o = train(&["--steps", "200"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c: Value = serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).expect("config")).expect("json");
+    let recorded = c["model_sha256"].as_str().expect("model_sha256").to_owned();
+    assert_eq!(recorded.len(), 64, "{c}");
+    let blob = std::fs::read(run.join("policy.gnrl")).expect("blob");
+    assert_eq!(u16::from_le_bytes([blob[4], blob[5]]), 6, "a blob with a model digest is format 6");
+    let eval =
+        |policy: &Path| gnrel().arg("--robot").arg(&robot).args(["eval", "--episodes", "1", "--policy"]).arg(policy).output().expect("run");
+    let o = eval(&run.join("policy.gnrl"));
+    assert!(o.status.success() && !stderr(&o).contains("warning"), "{}", stderr(&o));
+
+    let xml = std::fs::read_to_string(dir.join("crawler.xml")).expect("xml");
+    std::fs::write(dir.join("crawler.xml"), xml.replace("<motor gear=\"40\" joint=\"fl_hip\"", "<motor gear=\"400\" joint=\"fl_hip\""))
+        .expect("edit");
+    let o = eval(&run.join("policy.gnrl"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = stderr(&o);
+    assert!(said.contains("warning:") && said.contains("trained on a model") && said.contains(&recorded[..16]), "{said}");
+    assert!(said.contains("fault table was measured on the other model"), "{said}");
+    // Exported now, the blob still records the model the run trained on.
+    let exported = dir.join("exported.gnrl");
+    let o = gnrel()
+        .arg("--robot")
+        .arg(&robot)
+        .arg("export")
+        .arg(&run)
+        .arg("--out")
+        .arg(&exported)
+        .args(["--eval-episodes", "1"])
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&eval(&exported)).contains(&recorded[..16]));
+    let o = train(&["--steps", "300", "--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("model changed since the run started"), "{}", stderr(&o));
 }
