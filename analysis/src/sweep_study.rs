@@ -19,8 +19,16 @@ use std::path::Path;
 pub const SCHEMA: &str = "gnrel-sweep-study-report";
 /// Its version.
 pub const SCHEMA_VERSION: u32 = 1;
-/// What a sweep study's `kind` is.
-pub const KIND: &str = "sweep";
+/// What a study is (`kind` in its file and in `study.json`; tools/study/README.md): training
+/// runs under faults (`train`, the default) or fault sweeps of given policies (`sweep`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StudyKind {
+    /// `gnrel train` jobs: one per (condition, seed).
+    Train,
+    /// `gnrel faults` jobs: one per (policy, shift, seed).
+    Sweep,
+}
 
 /// `study.json` of a sweep study, as the driver writes it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -43,8 +51,8 @@ pub struct SweepPlan {
 pub struct SweepSpec {
     /// The study's name.
     pub name: String,
-    /// [`KIND`].
-    pub kind: String,
+    /// [`StudyKind::Sweep`].
+    pub kind: StudyKind,
     /// The robot's gymnasium id.
     pub robot: String,
     /// The robot file of a robot from a user's file (absolute path).
@@ -216,9 +224,9 @@ pub fn is_sweep_plan(bytes: &[u8]) -> bool {
     }
     #[derive(Deserialize)]
     struct Kind {
-        kind: Option<String>,
+        kind: Option<StudyKind>,
     }
-    serde_json::from_slice::<Head>(bytes).is_ok_and(|h| h.study.kind.as_deref() == Some(KIND))
+    serde_json::from_slice::<Head>(bytes).is_ok_and(|h| h.study.kind == Some(StudyKind::Sweep))
 }
 
 /// The shift a job names, parsed (`None`: the robot as built).
@@ -243,7 +251,7 @@ impl SweepPlan {
 
     /// The plan's robot, once every check passes.
     fn check(&self) -> std::result::Result<gnrel_models::robot::Robot, String> {
-        if self.study.kind != KIND {
+        if self.study.kind != StudyKind::Sweep {
             return Err(format!("kind {:?}, not a sweep study", self.study.kind));
         }
         let robot = study_robot(&self.study.robot, self.study.robot_file.as_deref())?;

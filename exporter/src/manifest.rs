@@ -149,6 +149,30 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for Recorded<T> {
     }
 }
 
+/// Actor or critic architecture (the trainer's `--arch` and `--critic`; a run's configuration and
+/// a manifest's provenance write it `Gn` or `Mlp`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Arch {
+    /// The thesis's graph network.
+    Gn,
+    /// A multi-layer perceptron on the flat observation.
+    Mlp,
+}
+
+impl Arch {
+    /// The CLI name (`gn`, `mlp`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Arch::Gn => "gn",
+            Arch::Mlp => "mlp",
+        }
+    }
+    /// The architecture named `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Arch::Gn, Arch::Mlp].into_iter().find(|a| a.name() == name)
+    }
+}
+
 /// `provenance`: where the weights came from (`gnrel export`), and what was done to them since
 /// (`gnrel calibrate`). Records the trainer owns (its configuration, the `--init-from` record,
 /// its final evaluation) are kept as the trainer serialised them.
@@ -162,10 +186,10 @@ pub struct Provenance {
     pub exported: Option<Exported>,
     /// Actor architecture.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub arch: Option<String>,
+    pub arch: Option<Arch>,
     /// Critic architecture.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub critic: Option<String>,
+    pub critic: Option<Arch>,
     /// Environment steps of the run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub steps: Option<u64>,
@@ -708,6 +732,7 @@ impl PolicyJson {
                 !p.topology.detector.is_empty(),
                 !p.topology.robot_file.is_empty(),
                 p.weights != gnrel_runtime::WeightType::F32,
+                !p.topology.model.is_empty(),
             ),
             weights: p.weights,
             environment: p.topology.robot.clone(),

@@ -8,28 +8,7 @@ use gnrel_runtime::host::MAX_WIDTH;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-/// Actor or critic architecture.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Arch {
-    /// The thesis's graph network.
-    Gn,
-    /// A multi-layer perceptron on the flat observation.
-    Mlp,
-}
-
-impl Arch {
-    /// The CLI name (`gn`, `mlp`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Arch::Gn => "gn",
-            Arch::Mlp => "mlp",
-        }
-    }
-    /// The architecture named `name`.
-    pub fn from_name(name: &str) -> Option<Self> {
-        [Arch::Gn, Arch::Mlp].into_iter().find(|a| a.name() == name)
-    }
-}
+pub use gnrel_exporter::manifest::Arch;
 
 /// Hidden layer widths, written `256,256` (`gnrel train --actor-hidden`).
 #[derive(Clone, Debug, PartialEq, Eq)]
