@@ -244,6 +244,17 @@ fn hex(out: &mut impl Write, values: impl Iterator<Item = f32>) -> core::fmt::Re
     Ok(())
 }
 
+/// Runs every case of `cases` on `work` in turn ([`run`]); the first that fails is returned with
+/// its error.
+pub fn run_all<'c, const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize>(
+    cases: &'c [Case],
+    work: &mut Work<N, E, W, F, A, D>,
+    out: &mut impl Write,
+    meter: &mut impl Meter,
+) -> Result<(), (&'c Case, CheckError)> {
+    cases.iter().try_for_each(|case| run(case, work, out, meter).map_err(|e| (case, e)))
+}
+
 /// Runs `case` and prints, per step, the action, the relevance matrix and the absorbed
 /// relevance, then every fault's severity score and rank.
 pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize>(

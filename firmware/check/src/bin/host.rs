@@ -1,7 +1,8 @@
 //! The check on the host (x86-64): the text the firmware must print, bit for bit.
 //! With `--act-only`: the act-only check of the Cortex-M0+ build (`ACT_ONLY`).
 use gnrel_firmware_check::{
-    ACT_ONLY, ANTS, ARMS, AntWork, ArmWork, CASES, Case, CheckError, GO1S, Go1Work, NoMeter, PANDAS, PandaWork, ShippedWork, act_only, run,
+    ACT_ONLY, ANTS, ARMS, AntWork, ArmWork, CASES, Case, CheckError, GO1S, Go1Work, NoMeter, PANDAS, PandaWork, ShippedWork, act_only,
+    run_all,
 };
 use gnrel_runtime::Workspace;
 use std::process::ExitCode;
@@ -18,35 +19,14 @@ fn main() -> ExitCode {
         print!("{out}");
         return ExitCode::SUCCESS;
     }
-    let mut work = Box::new(ShippedWork::new());
-    for case in &CASES {
-        if let Err(e) = run(case, &mut work, &mut out, &mut NoMeter) {
-            return failed(case, &e);
-        }
-    }
-    let mut arm = Box::new(ArmWork::new());
-    for case in &ARMS {
-        if let Err(e) = run(case, &mut arm, &mut out, &mut NoMeter) {
-            return failed(case, &e);
-        }
-    }
-    let mut ant = Box::new(AntWork::new());
-    for case in &ANTS {
-        if let Err(e) = run(case, &mut ant, &mut out, &mut NoMeter) {
-            return failed(case, &e);
-        }
-    }
-    let mut go1 = Box::new(Go1Work::new());
-    for case in &GO1S {
-        if let Err(e) = run(case, &mut go1, &mut out, &mut NoMeter) {
-            return failed(case, &e);
-        }
-    }
-    let mut panda = Box::new(PandaWork::new());
-    for case in &PANDAS {
-        if let Err(e) = run(case, &mut panda, &mut out, &mut NoMeter) {
-            return failed(case, &e);
-        }
+    // Each robot's policies on that robot's workspace (boxed: the host's main stack is small).
+    let checked = run_all(&CASES, &mut Box::new(ShippedWork::new()), &mut out, &mut NoMeter)
+        .and_then(|()| run_all(&ARMS, &mut Box::new(ArmWork::new()), &mut out, &mut NoMeter))
+        .and_then(|()| run_all(&ANTS, &mut Box::new(AntWork::new()), &mut out, &mut NoMeter))
+        .and_then(|()| run_all(&GO1S, &mut Box::new(Go1Work::new()), &mut out, &mut NoMeter))
+        .and_then(|()| run_all(&PANDAS, &mut Box::new(PandaWork::new()), &mut out, &mut NoMeter));
+    if let Err((case, e)) = checked {
+        return failed(case, &e);
     }
     print!("{out}");
     ExitCode::SUCCESS
