@@ -24,10 +24,15 @@ fn exercise(bytes: Vec<u8>, obs: &[f32]) {
 }
 
 fn seeds() -> Vec<Vec<u8>> {
+    // The fourth: format 6, with a robot file digest and a model digest in its header.
+    let mut recorded = random_net(4, 5, 3, 0, 8, 3, Aggregation::Sum, 0.1);
+    recorded.topology.robot_file = (0..32).collect();
+    recorded.topology.model = (32..64).collect();
     vec![
         blob(&random_net(1, 5, 3, 0, 8, 3, Aggregation::Sum, 0.1)),
         blob(&random_net(2, 9, 5, 3, 16, 4, Aggregation::Max, 0.1)),
         blob(&random_net(3, 2, 1, 0, 1, 1, Aggregation::Mean, 0.0)),
+        blob(&recorded),
     ]
 }
 
@@ -48,7 +53,7 @@ proptest! {
     }
 
     #[test]
-    fn mutated_blobs_never_panic(which in 0usize..3, edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..6),
+    fn mutated_blobs_never_panic(which in 0usize..4, edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..6),
                                  cut in any::<prop::sample::Index>(), fix_crc in any::<bool>(), obs in proptest::collection::vec(-10.0f32..10.0, 1..8)) {
         let mut b = seeds()[which].clone();
         // Mutate the header region mostly: that is where structure lives.
