@@ -232,6 +232,34 @@ pub struct DetectorParams {
     pub adapt: f32,
 }
 
+/// One of the detector's parameters as a front end names, shows and sets it
+/// ([`DetectorParams::PARAMS`]).
+#[derive(Clone, Copy)]
+pub struct Param {
+    /// The field's name (its key in the products' JSON).
+    pub name: &'static str,
+    /// Its flag (`--kappa-isolation`: the name in kebab-case).
+    pub flag: &'static str,
+    /// What it is.
+    pub doc: &'static str,
+    /// Its value in a parameter set (for showing it, e.g. a default).
+    pub get: fn(&DetectorParams) -> f64,
+    /// Sets it from its text (a number of the field's type); false when the text is not one.
+    /// The ranges are [`DetectorParams::check`]'s.
+    pub set: fn(&mut DetectorParams, &str) -> bool,
+}
+
+impl core::fmt::Debug for Param {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name)
+    }
+}
+
+/// Parses `text` into `field`; false (and `field` unchanged) when it is not a value of its type.
+fn parse<T: core::str::FromStr>(text: &str, field: &mut T) -> bool {
+    text.parse().map(|v| *field = v).is_ok()
+}
+
 impl DetectorParams {
     /// What `gnrel detect` and `gnrel calibrate --detector` fit with unless told otherwise
     /// (docs/detect.md).
@@ -249,6 +277,68 @@ impl DetectorParams {
     /// `Ok` when every parameter is in its range: κ, κᵢ and the cap finite and > 0, confirm
     /// ≥ 1, the bias ratio in (0, 1), the changed share in \[0, 1), the memory in (0, 1), the
     /// adaptation in \[0, 1); else what is out of range.
+    /// Every parameter as a front end names and sets it (the CLI's `--kappa`, … flags are made
+    /// from this list), in field order.
+    pub const PARAMS: [Param; 8] = [
+        Param {
+            name: "kappa",
+            flag: "kappa",
+            doc: "Penalty per dimension of a hypothesis (κ)",
+            get: |p| p.kappa as f64,
+            set: |p, t| parse(t, &mut p.kappa),
+        },
+        Param {
+            name: "kappa_isolation",
+            flag: "kappa-isolation",
+            doc: "Penalty per dimension of the isolation statistics (κᵢ)",
+            get: |p| p.kappa_isolation as f64,
+            set: |p, t| parse(t, &mut p.kappa_isolation),
+        },
+        Param {
+            name: "cap",
+            flag: "cap",
+            doc: "Cap of one feature's squared normalised residual per step",
+            get: |p| p.cap as f64,
+            set: |p, t| parse(t, &mut p.cap),
+        },
+        Param {
+            name: "confirm",
+            flag: "confirm",
+            doc: "Steps an exact signature (all zeros, all repeated) must last",
+            get: |p| p.confirm as f64,
+            set: |p, t| parse(t, &mut p.confirm),
+        },
+        Param {
+            name: "bias_ratio",
+            flag: "bias-ratio",
+            doc: "Sign consistency at or above which a sensor fault is called biased",
+            get: |p| p.bias_ratio as f64,
+            set: |p, t| parse(t, &mut p.bias_ratio),
+        },
+        Param {
+            name: "changed_share",
+            flag: "changed-share",
+            doc: "Share of the residual's excess energy below which the verdict is \"conditions changed\" (0: never)",
+            get: |p| p.changed_share as f64,
+            set: |p, t| parse(t, &mut p.changed_share),
+        },
+        Param {
+            name: "memory",
+            flag: "memory",
+            doc: "Decay per step of the isolation statistics (λ)",
+            get: |p| p.memory as f64,
+            set: |p, t| parse(t, &mut p.memory),
+        },
+        Param {
+            name: "adapt",
+            flag: "adapt",
+            doc: "Decay per step of each feature's adapted residual level and scale (0: no adaptation)",
+            get: |p| p.adapt as f64,
+            set: |p, t| parse(t, &mut p.adapt),
+        },
+    ];
+
+    /// The range checks of every parameter.
     pub fn check(&self) -> Result<(), &'static str> {
         let positive = |x: f32| x.is_finite() && x > 0.0;
         if !positive(self.kappa) || !positive(self.cap) || !positive(self.kappa_isolation) {

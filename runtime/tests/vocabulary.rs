@@ -45,3 +45,26 @@ fn what_no_mode_writes_is_refused() {
         assert_eq!(Mode::parse(fault, text), None, "{text}");
     }
 }
+
+/// The detector's parameter list names every field once, in kebab-case for its flag, and each
+/// entry reads and sets its own field only; a text that is not a number of the field's type is
+/// refused, the field unchanged.
+#[test]
+fn every_detector_parameter_is_listed_once_and_sets_its_own_field() {
+    use gnrel_runtime::DetectorParams;
+    let params = DetectorParams::PARAMS;
+    for (i, p) in params.iter().enumerate() {
+        assert_eq!(p.flag, p.name.replace('_', "-"));
+        assert!(params[..i].iter().all(|q| q.name != p.name), "{} twice", p.name);
+        let mut set = DetectorParams::DEFAULT;
+        assert!((p.set)(&mut set, "7"));
+        for q in &params {
+            let want = if q.name == p.name { 7.0 } else { (q.get)(&DetectorParams::DEFAULT) };
+            assert_eq!((q.get)(&set), want, "setting {} changed {}", p.name, q.name);
+        }
+        assert!(!(p.set)(&mut set, "seven") && (p.get)(&set) == 7.0);
+    }
+    // Eight fields, eight entries: a new field without an entry fails here.
+    assert_eq!(params.len(), 8);
+    assert_eq!(core::mem::size_of::<DetectorParams>(), 7 * 4 + 4);
+}

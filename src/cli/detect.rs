@@ -42,53 +42,65 @@ pub struct Args {
 }
 
 /// How a detector profile is fitted (`gnrel detect` for a blob without one or with `--refit`,
-/// `gnrel calibrate --detector`): flags of [`DetectorParams`] and of the fit; defaults:
-/// docs/detect.md.
+/// `gnrel calibrate --detector`): a flag per [`DetectorParams::PARAMS`] and the fit's own two;
+/// defaults: docs/detect.md.
 #[derive(clap::Args, Debug, Clone)]
 pub struct FitArgs {
-    /// Penalty per dimension of a hypothesis (κ).
-    #[arg(long, default_value_t = DetectorParams::DEFAULT.kappa)]
-    pub kappa: f32,
-    /// Penalty per dimension of the isolation statistics (κᵢ).
-    #[arg(long, default_value_t = DetectorParams::DEFAULT.kappa_isolation)]
-    pub kappa_isolation: f32,
-    /// Cap of one feature's squared normalised residual per step.
-    #[arg(long, default_value_t = DetectorParams::DEFAULT.cap)]
-    pub cap: f32,
+    #[command(flatten)]
+    params: DetectorFlags,
     /// Threshold margin over the largest nominal CUSUM.
     #[arg(long, default_value_t = FitPlan::default().margin)]
     pub margin: f64,
-    /// Decay per step of the isolation statistics (λ).
-    #[arg(long, default_value_t = DetectorParams::DEFAULT.memory)]
-    pub memory: f32,
-    /// Share of the residual's excess energy below which the verdict is "conditions changed"
-    /// (0: never).
-    #[arg(long, default_value_t = DetectorParams::DEFAULT.changed_share)]
-    pub changed_share: f32,
-    /// Decay per step of each feature's adapted residual level and scale (0: no adaptation).
-    #[arg(long, default_value_t = DetectorParams::DEFAULT.adapt)]
-    pub adapt: f32,
     /// Perturbation of the commands while fitting the predictor (share of the half-range).
     #[arg(long, default_value_t = FitPlan::default().explore)]
     pub explore: f64,
 }
 
+/// The detector's parameters as flags, made from the runtime's one list of them.
+#[derive(Debug, Clone)]
+struct DetectorFlags(DetectorParams);
+
+impl clap::Args for DetectorFlags {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        DetectorParams::PARAMS.iter().fold(cmd, |c, p| {
+            let help = format!("{} [default: {}]", p.doc, (p.get)(&DetectorParams::DEFAULT) as f32);
+            c.arg(clap::Arg::new(p.name).long(p.flag).value_name("VALUE").help(help))
+        })
+    }
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
+}
+
+impl clap::FromArgMatches for DetectorFlags {
+    fn from_arg_matches(m: &clap::ArgMatches) -> std::result::Result<Self, clap::Error> {
+        let mut flags = DetectorFlags(DetectorParams::DEFAULT);
+        flags.update_from_arg_matches(m)?;
+        Ok(flags)
+    }
+    fn update_from_arg_matches(&mut self, m: &clap::ArgMatches) -> std::result::Result<(), clap::Error> {
+        for p in &DetectorParams::PARAMS {
+            if let Some(text) = m.get_one::<String>(p.name)
+                && !(p.set)(&mut self.0, text)
+            {
+                return Err(clap::Error::raw(
+                    clap::error::ErrorKind::ValueValidation,
+                    format!("invalid value '{text}' for '--{}'\n", p.flag),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl FitArgs {
     /// The fit plan of these flags (the rest: defaults).
     pub fn plan(&self) -> Result<FitPlan> {
-        let params = DetectorParams {
-            kappa: self.kappa,
-            kappa_isolation: self.kappa_isolation,
-            cap: self.cap,
-            memory: self.memory,
-            changed_share: self.changed_share,
-            adapt: self.adapt,
-            ..DetectorParams::DEFAULT
-        };
+        let params = self.params.0;
         let fit_ok = self.margin.is_finite() && self.margin >= 1.0 && self.explore > 0.0 && self.explore <= 1.0;
         if params.check().is_err() || !fit_ok {
             bad_input!(
-                "detector fit: --kappa, --kappa-isolation and --cap must be > 0, --margin >= 1, --memory in (0, 1), --changed-share and --adapt in [0, 1), --explore in (0, 1]"
+                "detector fit: --kappa, --kappa-isolation and --cap must be > 0, --confirm >= 1, --bias-ratio in (0, 1), --margin >= 1, --memory in (0, 1), --changed-share and --adapt in [0, 1), --explore in (0, 1]"
             );
         }
         Ok(FitPlan { params, margin: self.margin, explore: self.explore, ..FitPlan::default() })
