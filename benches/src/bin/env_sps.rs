@@ -1,5 +1,5 @@
 //! Environment steps per second with uniformly random actions, resetting as episodes end:
-//! `env_sps ROBOT STEPS`. Prints `ROBOT rust STEPS/s`. The gymnasium counterpart is
+//! `env_sps ROBOT STEPS` (ROBOT a built-in robot's name or a robot file). Prints `ROBOT rust STEPS/s`. The gymnasium counterpart is
 //! `benches/python/gym_sps.py`; `benches/env_sps.sh` runs both in turn. The steps run through
 //! the one rollout loop (`gnrel_models::rollout`), as every closed-loop run in gnrel does;
 //! `FetchReach-v4` (the mocap arm, which has no graph and no rollout seam: it is the reference
@@ -35,7 +35,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("FetchReach-v4 rust {:.0}", mocap_reach(steps)?);
         return Ok(());
     }
-    let robot = Robot::from_name(name)?;
+    // A robot file (`examples/robots/menagerie/go1.toml`) or a built-in robot's name.
+    let robot = if name.ends_with(".toml") { Robot::load(std::path::Path::new(name))? } else { Robot::from_name(name)? };
     let env = Env::new(&robot, 0)?;
     let mut ctl = RandomController::new(env.graph(), 0);
     let mut env = FaultyEnv::nominal(env);
