@@ -280,14 +280,31 @@ fn read_payload(path: &Path) -> Result<(u32, Vec<u8>), TrainError> {
 /// Reads and verifies a checkpoint; the state and its run's robot ([`TrainConfig::robot`]:
 /// `given`, the robot file the caller loaded, where the run is of it).
 pub fn load_checkpoint(path: &Path, given: Option<&Robot>) -> Result<(TrainState, Robot), TrainError> {
+    let state = decode(path)?;
+    let robot = state.config.robot(given)?;
+    checked(path, state, robot)
+}
+
+/// [`load_checkpoint`] of a checkpoint that may be of another robot file than `given` (a run of
+/// another task, `train --init-from`): its run's robot is `given` where the run is of it, else
+/// the file its configuration records (checked against the digest recorded). Read once.
+pub fn load_checkpoint_of_its_robot(path: &Path, given: Option<&Robot>) -> Result<(TrainState, Robot), TrainError> {
+    let state = decode(path)?;
+    let robot = state.config.robot(given).or_else(|_| state.config.robot(None))?;
+    checked(path, state, robot)
+}
+
+fn decode(path: &Path) -> Result<TrainState, TrainError> {
     let (version, payload) = read_payload(path)?;
-    let corrupt = |why: String| TrainError::Corrupt { path: path.to_owned(), why };
     let decoded =
         if version == 1 { postcard::from_bytes::<v1::State>(&payload).map(TrainState::from) } else { postcard::from_bytes(&payload) };
-    let mut state: TrainState = decoded.map_err(|e| corrupt(format!("decoding: {e}")))?;
+    let mut state: TrainState = decoded.map_err(|e| TrainError::Corrupt { path: path.to_owned(), why: format!("decoding: {e}") })?;
     state.sac.rebuild();
-    let robot = state.config.robot(given)?;
-    check_structure(&state, &robot).map_err(corrupt)?;
+    Ok(state)
+}
+
+fn checked(path: &Path, state: TrainState, robot: Robot) -> Result<(TrainState, Robot), TrainError> {
+    check_structure(&state, &robot).map_err(|why| TrainError::Corrupt { path: path.to_owned(), why })?;
     Ok((state, robot))
 }
 

@@ -14,7 +14,7 @@
 //! uniformly at random, so that the buffer fills with the behaviour being fine-tuned.
 //! [`InitFrom::read`] records the file with its CRC-32; [`apply`] checks the bytes again, so a
 //! run and its `--resume` start from the same file.
-use crate::checkpoint::load_checkpoint;
+use crate::checkpoint::load_checkpoint_of_its_robot;
 use crate::config::{Arch, InitFrom, InitKind, TrainConfig};
 use crate::error::TrainError;
 use crate::sac::{Net, Sac};
@@ -104,10 +104,7 @@ fn from_checkpoint(
     let bad = |why: String| TrainError::Init { path: path.to_owned(), why };
     // The checkpoint's own robot: this run's when its configuration names the same one, else the
     // file it recorded (refused if its digest changed).
-    let (old, trained) = match load_checkpoint(path, Some(robot)) {
-        Ok(loaded) => loaded,
-        Err(_) => load_checkpoint(path, None).map_err(|e| bad(e.to_string()))?,
-    };
+    let (old, trained) = load_checkpoint_of_its_robot(path, Some(robot)).map_err(|e| bad(e.to_string()))?;
     let o = &old.config;
     let mut old_graph = RobotGraph::for_robot(&trained).map_err(|e| bad(e.to_string()))?.topology();
     let want = graph.topology();
