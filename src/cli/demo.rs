@@ -42,8 +42,8 @@ pub struct Args {
     /// ε of the ε-rule (default: the blob's).
     #[arg(long)]
     epsilon: Option<f32>,
-    /// Where to write the heatmap PNG.
-    #[arg(long, default_value = "gnrel-heatmap.png")]
+    /// Where to write the heatmap PNG (a name ending in .png).
+    #[arg(long, default_value = "gnrel-heatmap.png", value_parser = gnrel_plot::png_name)]
     heatmap: PathBuf,
     /// Replace an existing heatmap PNG.
     #[arg(long)]

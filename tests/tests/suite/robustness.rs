@@ -330,7 +330,8 @@ fn a_file_output_into_a_missing_directory_is_refused_before_the_work() {
 fn demo_refuses_what_it_cannot_do() {
     let walker = shipped(BuiltIn::Walker2d.robot());
     let png = tmp("demo").join("h.png");
-    let cases: [(Vec<&str>, i32, &str); 4] = [
+    let (jpg, bare) = (png.with_extension("jpg").display().to_string(), png.with_extension("").display().to_string());
+    let cases: [(Vec<&str>, i32, &str); 6] = [
         (vec!["--steps", "20", "--heatmap", "/proc/x.png"], 2, "/proc/x.png: cannot lock"),
         (
             vec!["--policy", s(&walker), "--env", "half-cheetah", "--heatmap", s(&png)],
@@ -339,6 +340,10 @@ fn demo_refuses_what_it_cannot_do() {
         ),
         (vec!["--steps", "0", "--heatmap", s(&png)], 2, "--steps must be in 1..=1000"),
         (vec!["--steps", "2000", "--heatmap", s(&png)], 2, "--steps must be in 1..=1000"),
+        // Not a PNG name: refused before the episode (a .jpg was written as a JPEG, a name
+        // without an extension failed after the episode with exit 1).
+        (vec!["--steps", "20", "--heatmap", &jpg], 2, "is not a PNG file name"),
+        (vec!["--steps", "20", "--heatmap", &bare], 2, "is not a PNG file name"),
     ];
     for (args, want_code, want) in cases {
         let (code, out, err) = run(gnrel().arg("demo").args(&args));
@@ -346,7 +351,7 @@ fn demo_refuses_what_it_cannot_do() {
         assert!(err.contains(want) && !err.contains("Os {"), "{args:?}: {err}");
         assert!(!out.contains("relevance heatmap"), "{args:?}: no half report");
     }
-    assert!(!png.exists());
+    assert!(!png.exists() && !Path::new(&jpg).exists() && !Path::new(&bare).exists());
 }
 
 #[test]
