@@ -88,6 +88,13 @@ pub enum BlobError {
         /// Index of the value within the layer (weights, then bias).
         index: usize,
     },
+    /// An int8 layer's scale is not a finite number ≥ 0.
+    BadScale {
+        /// Which layer.
+        layer: &'static str,
+        /// Index of the scale within the layer (the weight scales, then the bias scales).
+        index: usize,
+    },
     /// A control range or threshold that is NaN, infinite or out of order.
     BadParameter {
         /// Which parameter.
@@ -122,6 +129,7 @@ impl fmt::Display for BlobError {
             }
             BlobError::WeightLength { expected, actual } => write!(f, "weight section is {actual} bytes, the shapes need {expected}"),
             BlobError::NonFiniteWeight { layer, index } => write!(f, "layer {layer} value {index} is NaN or infinite"),
+            BlobError::BadScale { layer, index } => write!(f, "layer {layer} int8 scale {index} is not a finite number ≥ 0"),
             BlobError::BadParameter { what } => write!(f, "blob parameter '{what}' is not finite or out of order"),
         }
     }

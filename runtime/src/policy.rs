@@ -310,7 +310,12 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             let (w, b, s) = (part(at, wn)?, part(at + wn, bn)?, part(at + wn + bn, sn)?);
             at += wn + bn + sn;
             if let Some(index) = first_bad_value(ty, w, s, b) {
-                return Err(BlobError::NonFiniteWeight { layer: LAYER_NAMES[l], index });
+                let layer = LAYER_NAMES[l];
+                // Past the codes: an int8 column scale, which is finite and ≥ 0.
+                return Err(match index.checked_sub(w.len() + b.len()) {
+                    Some(scale) if ty == WeightType::Int8 => BlobError::BadScale { layer, index: scale },
+                    _ => BlobError::NonFiniteWeight { layer, index },
+                });
             }
             layers[l] = Layer { w, b, s, ty, rows, cols };
         }

@@ -176,7 +176,7 @@ fn malformed_quantised_blobs_are_refused() {
         let at = weights_at(&b) + codes + 4 * k;
         b[at..at + 4].copy_from_slice(&bad.to_le_bytes());
         refix_crc(&mut b);
-        assert_eq!(P::parse(leak(b)).map(|_| ()), Err(BlobError::NonFiniteWeight { layer: "edge1", index: codes + k }), "scale {bad}");
+        assert_eq!(P::parse(leak(b)).map(|_| ()), Err(BlobError::BadScale { layer: "edge1", index: k }), "scale {bad}");
     }
     // A NaN or infinite half.
     for bad in [0x7C00u16, 0xFE00] {
