@@ -7,6 +7,7 @@ use gnrel_runtime::Aggregation;
 use gnrel_runtime::host::MAX_WIDTH;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use std::path::Path;
 
 pub use gnrel_exporter::manifest::Arch;
 
@@ -353,4 +354,39 @@ pub mod stream {
 /// bit-identical either way).
 pub fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
+}
+
+/// What a resumed run reads of `config.json`.
+#[derive(serde::Deserialize)]
+pub(crate) struct ConfigRecord {
+    pub(crate) config: TrainConfig,
+    /// Absent in the records of runs started before gnrel recorded it.
+    #[serde(default)]
+    pub(crate) model_sha256: Option<String>,
+}
+
+/// `config.json` of the run in `out`, read and parsed.
+fn record(out: &Path) -> Result<(ConfigRecord, std::path::PathBuf), TrainError> {
+    let path = out.join("config.json");
+    let bad = |why: String| TrainError::Products { path: path.clone(), why };
+    let bytes = gnrel_files::read_bounded(&path, 1 << 20, "run configuration").map_err(|e| bad(e.to_string()))?;
+    let record = serde_json::from_slice::<ConfigRecord>(&bytes).map_err(|e| bad(format!("no run configuration in it: {e}")))?;
+    Ok((record, path))
+}
+
+/// The physics digest of the model the run in `out` was started on, as its `config.json`
+/// records it; `None` for a run started before gnrel recorded it.
+pub fn recorded_model(out: &Path) -> Result<Option<[u8; 32]>, TrainError> {
+    let (record, path) = record(out)?;
+    match record.model_sha256 {
+        None => Ok(None),
+        Some(h) => gnrel_models::robot::sha256_of_hex(&h)
+            .map(Some)
+            .ok_or_else(|| TrainError::Products { path, why: format!("model_sha256 '{h}' is not a SHA-256") }),
+    }
+}
+
+/// The configuration `config.json` of the run in `out` records (what `--resume` continues).
+pub fn recorded_config(out: &Path) -> Result<TrainConfig, TrainError> {
+    Ok(record(out)?.0.config)
 }

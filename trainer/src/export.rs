@@ -45,7 +45,7 @@ pub fn actor(state: &TrainState, graph: &RobotGraph, best: bool, ckpt: &Path) ->
         Some(mut w) => {
             // The model the run trained on, as it recorded it (else the one the graph is of).
             let run = ckpt.parent().filter(|d| d.join("config.json").is_file());
-            if let Some(model) = run.map(crate::run::recorded_model).transpose()?.flatten() {
+            if let Some(model) = run.map(crate::config::recorded_model).transpose()?.flatten() {
                 w.topology.model = model.to_vec();
             }
             Ok((w, which))

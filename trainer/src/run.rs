@@ -21,7 +21,8 @@
 //! Only the wall-clock metric `charts/SPS` differs. The end of a run is checkpointed too, so
 //! `--resume --steps M` extends a finished run (from a new episode if it ended mid-episode).
 use crate::checkpoint::{LOSS_NAMES, LOSSES, TrainState, load_checkpoint, save_checkpoint};
-use crate::config::{TrainConfig, mix, stream};
+use crate::config::{ConfigRecord, TrainConfig, mix, stream};
+pub use crate::config::{recorded_config, recorded_model};
 use crate::curve::{self, Curve};
 use crate::error::{TrainError, io};
 use crate::evaluate::evaluate;
@@ -158,36 +159,6 @@ struct ConfigFile {
     target_entropy: f64,
     /// The physics digest of the model the run trains on ([`gnrel_models::sim::physics_sha256`]).
     model_sha256: String,
-}
-
-/// What a resumed run reads of `config.json`.
-#[derive(serde::Deserialize)]
-struct ConfigRecord {
-    config: TrainConfig,
-    /// Absent in the records of runs started before gnrel recorded it.
-    #[serde(default)]
-    model_sha256: Option<String>,
-}
-
-/// The physics digest of the model the run in `out` was started on, as its `config.json`
-/// records it; `None` for a run started before gnrel recorded it.
-pub fn recorded_model(out: &Path) -> Result<Option<[u8; 32]>, TrainError> {
-    let path = out.join("config.json");
-    let bad = |why: String| TrainError::Products { path: path.clone(), why };
-    let bytes = gnrel_files::read_bounded(&path, 1 << 20, "run configuration").map_err(|e| bad(e.to_string()))?;
-    let record = serde_json::from_slice::<ConfigRecord>(&bytes).map_err(|e| bad(format!("no run configuration in it: {e}")))?;
-    match record.model_sha256 {
-        None => Ok(None),
-        Some(h) => gnrel_models::robot::sha256_of_hex(&h).map(Some).ok_or_else(|| bad(format!("model_sha256 '{h}' is not a SHA-256"))),
-    }
-}
-
-/// The configuration `config.json` of the run in `out` records (what `--resume` continues).
-pub fn recorded_config(out: &Path) -> Result<TrainConfig, TrainError> {
-    let path = out.join("config.json");
-    let bad = |why: String| TrainError::Products { path: path.clone(), why };
-    let bytes = gnrel_files::read_bounded(&path, 1 << 20, "run configuration").map_err(|e| bad(e.to_string()))?;
-    Ok(serde_json::from_slice::<ConfigRecord>(&bytes).map_err(|e| bad(format!("no run configuration in it: {e}")))?.config)
 }
 
 /// `config.json` must exist and record the checkpoint's configuration.
