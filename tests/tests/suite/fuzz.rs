@@ -581,3 +581,60 @@ fn robot_files_given_to_trace() {
     });
     tally.report("robot files", 1, 5);
 }
+
+/// Fault specs — the servo modes (`limp`, `locked`, `weak=K`, `stuck`) and the sensor modes of
+/// the Go1, with onsets — mutated (a part replaced by a hostile one, bytes flipped, cut) and given
+/// to `trace --fault` on the Go1: every one exits 0 or 2, none hangs.
+#[test]
+fn fault_specs_given_to_trace() {
+    let robot = root().join("examples/robots/menagerie/go1-walk.toml");
+    let goods = [
+        "actuator:FR_calf:locked@300",
+        "actuator:FL_thigh:limp",
+        "actuator:RR_hip:weak=0.5@10",
+        "actuator:RL_calf:stuck",
+        "sensor:trunk:noisy=0.5",
+        "sensor:FR_calf:bias=-1.25@7",
+    ];
+    let parts = [
+        "",
+        ":",
+        "@",
+        "@-1",
+        "@18446744073709551616",
+        "weak=nan",
+        "weak=1e308",
+        "noisy=-1",
+        "bias=inf",
+        "locked=2",
+        "FR_calf\u{1b}[2J",
+        "trunk:",
+        "::",
+        "sensor",
+        "actuator",
+    ];
+    let mut rng = Pcg64::seed_from_u64(9);
+    let (mut accepted, mut refused) = (0, 0);
+    for k in 0..cases() / 30 {
+        let good = goods[k % goods.len()];
+        let spec = match k % 4 {
+            // The spec as written: each mode of the vocabulary runs.
+            3 => good.to_owned(),
+            0 => {
+                let mut pieces: Vec<&str> = good.split(':').collect();
+                let i = rng.random_range(0..pieces.len());
+                pieces[i] = parts[rng.random_range(0..parts.len())];
+                pieces.join(":")
+            }
+            1 => String::from_utf8_lossy(&mutate_bytes(good.as_bytes(), &mut rng)).into_owned(),
+            _ => good[..rng.random_range(0..good.len())].to_owned() + parts[rng.random_range(0..parts.len())],
+        };
+        let mut c = gnrel();
+        c.arg("--robot").arg(&robot).args(["trace", "--policy", "random", "--steps", "3", "--fault", &spec]);
+        let (code, err) = run_limited(c, Duration::from_secs(60));
+        assert!(matches!(code, Some(0 | 2)), "fault {spec:?}: exit {code:?}: {err}");
+        if code == Some(0) { accepted += 1 } else { refused += 1 }
+    }
+    eprintln!("fault specs: {accepted} accepted, {refused} refused");
+    assert!(accepted > 0 && refused > 0, "{accepted} accepted, {refused} refused: the mutations test one side only");
+}
