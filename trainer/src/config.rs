@@ -378,7 +378,7 @@ fn record(out: &Path) -> Result<(ConfigRecord, std::path::PathBuf), TrainError> 
 /// records it; `None` for a run started before gnrel recorded it.
 pub fn recorded_model(out: &Path) -> Result<Option<[u8; 32]>, TrainError> {
     let (record, path) = record(out)?;
-    match record.model_sha256 {
+    match record.model_sha256.filter(|h| !h.is_empty()) {
         None => Ok(None),
         Some(h) => gnrel_models::robot::sha256_of_hex(&h)
             .map(Some)
