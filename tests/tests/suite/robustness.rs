@@ -311,10 +311,10 @@ fn a_file_output_into_a_missing_directory_is_refused_before_the_work() {
     let base = tmp("no-parent");
     let missing = base.join("missing");
     let blob = shipped(BuiltIn::HalfCheetah.robot());
-    let file = missing.join("out");
+    let (file, png) = (missing.join("out"), missing.join("out.png"));
     let cases: [&[&str]; 3] = [
         &["trace", "--policy", s(&blob), "--steps", "5", "--out", s(&file)],
-        &["demo", "--policy", s(&blob), "--steps", "5", "--heatmap", s(&file)],
+        &["demo", "--policy", s(&blob), "--steps", "5", "--heatmap", s(&png)],
         &["graph", "--env", "half-cheetah", "--out", s(&file)],
     ];
     for args in cases {
