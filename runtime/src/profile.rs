@@ -255,6 +255,13 @@ impl core::fmt::Debug for Param {
     }
 }
 
+/// The [`Param`] of field `$field` of [`DetectorParams`], flagged `--$flag`.
+macro_rules! param {
+    ($field:ident, $flag:literal, $doc:literal) => {
+        Param { name: stringify!($field), flag: $flag, doc: $doc, get: |p| p.$field as f64, set: |p, t| parse(t, &mut p.$field) }
+    };
+}
+
 /// Parses `text` into `field`; false (and `field` unchanged) when it is not a value of its type.
 fn parse<T: core::str::FromStr>(text: &str, field: &mut T) -> bool {
     text.parse().map(|v| *field = v).is_ok()
@@ -280,62 +287,18 @@ impl DetectorParams {
     /// Every parameter as a front end names and sets it (the CLI's `--kappa`, … flags are made
     /// from this list), in field order.
     pub const PARAMS: [Param; 8] = [
-        Param {
-            name: "kappa",
-            flag: "kappa",
-            doc: "Penalty per dimension of a hypothesis (κ)",
-            get: |p| p.kappa as f64,
-            set: |p, t| parse(t, &mut p.kappa),
-        },
-        Param {
-            name: "kappa_isolation",
-            flag: "kappa-isolation",
-            doc: "Penalty per dimension of the isolation statistics (κᵢ)",
-            get: |p| p.kappa_isolation as f64,
-            set: |p, t| parse(t, &mut p.kappa_isolation),
-        },
-        Param {
-            name: "cap",
-            flag: "cap",
-            doc: "Cap of one feature's squared normalised residual per step",
-            get: |p| p.cap as f64,
-            set: |p, t| parse(t, &mut p.cap),
-        },
-        Param {
-            name: "confirm",
-            flag: "confirm",
-            doc: "Steps an exact signature (all zeros, all repeated) must last",
-            get: |p| p.confirm as f64,
-            set: |p, t| parse(t, &mut p.confirm),
-        },
-        Param {
-            name: "bias_ratio",
-            flag: "bias-ratio",
-            doc: "Sign consistency at or above which a sensor fault is called biased",
-            get: |p| p.bias_ratio as f64,
-            set: |p, t| parse(t, &mut p.bias_ratio),
-        },
-        Param {
-            name: "changed_share",
-            flag: "changed-share",
-            doc: "Share of the residual's excess energy below which the verdict is \"conditions changed\" (0: never)",
-            get: |p| p.changed_share as f64,
-            set: |p, t| parse(t, &mut p.changed_share),
-        },
-        Param {
-            name: "memory",
-            flag: "memory",
-            doc: "Decay per step of the isolation statistics (λ)",
-            get: |p| p.memory as f64,
-            set: |p, t| parse(t, &mut p.memory),
-        },
-        Param {
-            name: "adapt",
-            flag: "adapt",
-            doc: "Decay per step of each feature's adapted residual level and scale (0: no adaptation)",
-            get: |p| p.adapt as f64,
-            set: |p, t| parse(t, &mut p.adapt),
-        },
+        param!(kappa, "kappa", "Penalty per dimension of a hypothesis (κ)"),
+        param!(kappa_isolation, "kappa-isolation", "Penalty per dimension of the isolation statistics (κᵢ)"),
+        param!(cap, "cap", "Cap of one feature's squared normalised residual per step"),
+        param!(confirm, "confirm", "Steps an exact signature (all zeros, all repeated) must last"),
+        param!(bias_ratio, "bias-ratio", "Sign consistency at or above which a sensor fault is called biased"),
+        param!(
+            changed_share,
+            "changed-share",
+            "Share of the residual's excess energy below which the verdict is \"conditions changed\" (0: never)"
+        ),
+        param!(memory, "memory", "Decay per step of the isolation statistics (λ)"),
+        param!(adapt, "adapt", "Decay per step of each feature's adapted residual level and scale (0: no adaptation)"),
     ];
 
     /// The range checks of every parameter.
