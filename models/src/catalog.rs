@@ -157,6 +157,18 @@ impl Robot {
     /// The robot of a blob named `name` in messages ([`Robot::of_policy`]), checked to have the
     /// blob's observation and action sizes; with `--robot FILE` (`given`) the blob must be of it.
     pub fn of_blob(policy: &gnrel_runtime::host::HostPolicy<'_>, name: &str, given: Option<&Robot>) -> Result<Self, Error> {
+        Self::of_blob_and_model(policy, name, given).map(|(robot, _)| robot)
+    }
+
+    /// [`Robot::of_blob`], and what the blob's record of the model it was trained on (format 6)
+    /// says of this robot's model, from the same compile: `None` when their physics digests
+    /// ([`crate::sim::physics_sha256`]) agree or the blob records none; else the report every
+    /// command prints — the policy runs, but its fault table was measured on the other model.
+    pub fn of_blob_and_model(
+        policy: &gnrel_runtime::host::HostPolicy<'_>,
+        name: &str,
+        given: Option<&Robot>,
+    ) -> Result<(Self, Option<String>), Error> {
         let robot = Robot::of_policy(policy.robot(), policy.robot_file(), given)?;
         if let Some(f) = given
             && *f != robot
@@ -177,25 +189,16 @@ impl Robot {
                 ),
             });
         }
-        Ok(robot)
-    }
-
-    /// What a blob's record of the model it was trained on (format 6) says of this robot's
-    /// model: `None` when their physics digests ([`crate::sim::physics_sha256`]) agree or the
-    /// blob records none; else the report every command prints (the blob `name`d) — its actions,
-    /// relevance and fault table are of the other model.
-    pub fn model_change(&self, policy: &gnrel_runtime::host::HostPolicy<'_>, name: &str) -> Result<Option<String>, Error> {
-        let Some(want) = policy.model() else { return Ok(None) };
-        let have = crate::sim::physics_sha256(&*crate::sim::load_robot(self)?);
-        Ok((have != *want).then(|| {
+        let changed = policy.model().zip(g.model).filter(|(want, have)| *want != have).map(|(want, have)| {
             format!(
                 "{name} was trained on a model of {} with physics SHA-256 {}…; this model has {}… (an edited MJCF, mesh or include): \
                  the policy runs on it, but its fault table was measured on the other model",
-                self.id(),
+                robot.id(),
                 hex(&want[..8]),
                 hex(&have[..8])
             )
-        }))
+        });
+        Ok((robot, changed))
     }
 
     /// Reads and checks a robot file (see [`crate::robot_file`]): a regular file of at most

@@ -169,6 +169,7 @@ pub fn physics_sha256(model: &MjModel) -> [u8; 32] {
     };
     let f = |v: &[f64]| v.iter().map(|x| x.to_le_bytes()).collect::<Vec<_>>().into_iter();
     let i = |v: &mut dyn Iterator<Item = i64>| v.map(i64::to_le_bytes).collect::<Vec<_>>().into_iter();
+    let wide = |v: &[i32]| v.iter().map(|&x| i64::from(x)).collect::<Vec<_>>();
     let m = model.ffi();
     let sizes = [m.nq, m.nv, m.nu, m.na, m.nbody, m.njnt, m.ngeom, m.nmesh, m.ntendon, m.neq, m.nkey, m.nmeshvert, m.nmeshface];
     put("sizes", &mut i(&mut sizes.iter().copied()));
@@ -185,7 +186,7 @@ pub fn physics_sha256(model: &MjModel) -> [u8; 32] {
         i64::from(o.enableflags),
     ];
     put("opt modes", &mut i(&mut modes.into_iter()));
-    put("body_parentid", &mut i(&mut model.body_parentid().iter().map(|&x| i64::from(x))));
+    put("body_parentid", &mut i(&mut wide(model.body_parentid()).into_iter()));
     for (name, v) in [
         ("body_pos", model.body_pos().as_flattened()),
         ("body_quat", model.body_quat().as_flattened()),
@@ -233,16 +234,16 @@ pub fn physics_sha256(model: &MjModel) -> [u8; 32] {
     }
     let ints: [(&str, Vec<i64>); 16] = [
         ("jnt_type", model.jnt_type().iter().map(|&t| t as i64).collect()),
-        ("jnt_bodyid", model.jnt_bodyid().iter().map(|&x| i64::from(x)).collect()),
+        ("jnt_bodyid", wide(model.jnt_bodyid())),
         ("jnt_limited", model.jnt_limited().iter().map(|&x| i64::from(x)).collect()),
         ("geom_type", model.geom_type().iter().map(|&t| t as i64).collect()),
-        ("geom_bodyid", model.geom_bodyid().iter().map(|&x| i64::from(x)).collect()),
-        ("geom_dataid", model.geom_dataid().iter().map(|&x| i64::from(x)).collect()),
-        ("geom_contype", model.geom_contype().iter().map(|&x| i64::from(x)).collect()),
-        ("geom_conaffinity", model.geom_conaffinity().iter().map(|&x| i64::from(x)).collect()),
-        ("geom_condim", model.geom_condim().iter().map(|&x| i64::from(x)).collect()),
-        ("geom_priority", model.geom_priority().iter().map(|&x| i64::from(x)).collect()),
-        ("mesh_face", model.mesh_face().as_flattened().iter().map(|&x| i64::from(x)).collect()),
+        ("geom_bodyid", wide(model.geom_bodyid())),
+        ("geom_dataid", wide(model.geom_dataid())),
+        ("geom_contype", wide(model.geom_contype())),
+        ("geom_conaffinity", wide(model.geom_conaffinity())),
+        ("geom_condim", wide(model.geom_condim())),
+        ("geom_priority", wide(model.geom_priority())),
+        ("mesh_face", wide(model.mesh_face().as_flattened())),
         ("eq_type", model.eq_type().iter().map(|&t| t as i64).collect()),
         (
             "actuator_types",
@@ -255,7 +256,7 @@ pub fn physics_sha256(model: &MjModel) -> [u8; 32] {
                 .flat_map(|(((a, b), c), d)| [*a as i64, *b as i64, *c as i64, *d as i64])
                 .collect(),
         ),
-        ("actuator_trnid", model.actuator_trnid().as_flattened().iter().map(|&x| i64::from(x)).collect()),
+        ("actuator_trnid", wide(model.actuator_trnid().as_flattened())),
         (
             "actuator_limited",
             model

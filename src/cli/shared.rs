@@ -41,10 +41,10 @@ pub fn robot_arg(env: Option<&str>, given: Option<&Robot>) -> Result<Option<Robo
 }
 
 /// The robot of a blob ([`Robot::of_blob`]); a blob trained on another model than this robot's
-/// ([`Robot::model_change`]) is reported on stderr, `warning: …`, and the command goes on.
+/// ([`Robot::of_blob_and_model`]) is reported on stderr, `warning: …`, and the command goes on.
 pub fn robot_of(policy: &HostPolicy<'_>, name: &str, given: Option<&Robot>) -> Result<Robot> {
-    let robot = Robot::of_blob(policy, name, given)?;
-    if let Some(why) = robot.model_change(policy, name)? {
+    let (robot, changed) = Robot::of_blob_and_model(policy, name, given)?;
+    if let Some(why) = changed {
         eprintln!("warning: {why}");
     }
     Ok(robot)
