@@ -99,3 +99,31 @@ pub fn shares_text(policy: &HostPolicy<'_>, acc: &HostAccumulator, calibration: 
     };
     Ok(text)
 }
+
+/// What a robot could tell of its conditions over the episodes just run (`gnrel eval
+/// --shift`): the relevance drift from the fault table (what says whether the table's assessment
+/// holds: docs/faults.md, "Under domain shift") and the detector's physics read-out.
+pub fn conditions_text(watched: &[crate::faults::Watched]) -> String {
+    let mut t = String::new();
+    let drifts: Vec<f64> = watched.iter().filter_map(|w| w.drift).collect();
+    if !drifts.is_empty() {
+        let over = watched.iter().filter(|w| w.drift_exceeded == Some(true)).count();
+        let (lo, hi) = drifts.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), d| (lo.min(*d), hi.max(*d)));
+        let _ = writeln!(
+            t,
+            "conditions: relevance drift from the fault table {lo:.4} … {hi:.4}, over its threshold in {over}/{} episodes",
+            drifts.len()
+        );
+        if over > 0 {
+            t += "  these are not the conditions the fault table was measured in: its assessment is unreliable here (re-measure: gnrel faults --shift)\n";
+        }
+    }
+    if let Some(last) = watched.last() {
+        let _ = writeln!(
+            t,
+            "physics: the detector's as-built model leaves {:.2} × its nominal residual energy (1: the conditions it was fitted in)",
+            last.physics
+        );
+    }
+    t
+}

@@ -172,6 +172,12 @@ impl<'b> DetectedRuntime<'b> {
         self.detector.reset();
         self.status = None;
     }
+    /// A new robot: the detector forgets what it adapted to and its conditions monitor starts
+    /// afresh ([`gnrel_runtime::Detector::forget`]).
+    pub fn forget(&mut self) {
+        self.detector.forget();
+        self.status = None;
+    }
     /// Commissioning (`true`): the robot is known healthy, the detector learns its conditions
     /// ([`gnrel_runtime::Detector::learn`]) and reports nothing; `false`: it detects.
     pub fn set_learning(&mut self, learning: bool) {

@@ -15,7 +15,7 @@ pub enum Error {
         valid: String,
     },
     /// A robot file that cannot be used: `key` is the TOML key (`-` for the file as a whole).
-    #[error("robot file {path}: {key}: {why}")]
+    #[error("robot file {path}: {}{why}", at_key(key))]
     RobotFile {
         /// The robot file.
         path: PathBuf,
@@ -174,4 +174,9 @@ impl From<std::convert::Infallible> for Error {
     fn from(e: std::convert::Infallible) -> Self {
         match e {}
     }
+}
+
+/// `key: ` before a robot file's refusal, or nothing when it is about the file as a whole (`-`).
+fn at_key(key: &str) -> String {
+    if key == "-" { String::new() } else { format!("{key}: ") }
 }

@@ -325,7 +325,7 @@ impl FaultyEnv {
     /// the noisy value; a sensor fault then acts on that reading, and the delay on what the
     /// policy receives.
     pub fn shifted(mut self, factors: &crate::shift::Factors, unit: Option<Vec<f64>>) -> Result<Self, Error> {
-        if factors.obs_noise == 0.0 && !factors.obs_delay {
+        if !factors.observational() {
             return Ok(self);
         }
         let obs = self.env.graph().obs.len();

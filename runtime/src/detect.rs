@@ -98,6 +98,8 @@ pub const BLOCKED_BELOW: f32 = 0.125;
 /// A hypothesis is quiet while its CUSUM is below this share of its threshold (or its isolation
 /// statistic is not positive); its onset estimate is the step after it last was.
 pub const ONSET_SHARE: f32 = 0.1;
+/// The physics read-out's memory: decay per step of its mean (about the last 1,000 steps).
+pub const CONDITIONS_MEMORY: f32 = 0.999;
 
 /// What the detector says of the robot (written in reports by its [`Verdict::name`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -160,6 +162,9 @@ pub struct Status {
     pub explained: f32,
     /// Hypotheses whose CUSUM is at least half their threshold.
     pub elevated: u16,
+    /// The physics read-out: the mean residual energy per feature the profile's as-built model
+    /// leaves ([`Detector::conditions`]; 1 on the nominal episodes it was fitted on).
+    pub conditions: f32,
 }
 
 /// Per-actuator sums since the hypothesis's onset (mode estimation).
@@ -217,6 +222,9 @@ pub struct Detector<const O: usize, const N: usize, const A: usize> {
     rhs: [[f32; 4]; O],
     corr: [[f32; 4]; O],
     alarm: Option<u32>,
+    /// The physics read-out: its mean and the steps behind it (kept over episodes).
+    cond_mean: f32,
+    cond_steps: u32,
 }
 
 /// Solves a 4 × 4 system by Gaussian elimination with partial pivoting; `None` when (nearly)
@@ -298,15 +306,21 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             rhs: [[0.0; 4]; O],
             corr: [[0.0; 4]; O],
             alarm: None,
+            cond_mean: 0.0,
+            cond_steps: 0,
         }
     }
 
     /// A new episode: the statistics and the alarm start afresh; what the detector adapted to
-    /// (each feature's residual level and scale) is kept, as the robot's conditions are.
+    /// (each feature's residual level and scale) and its physics read-out are kept, as the
+    /// robot's conditions are.
     pub fn reset(&mut self) {
         let (level, var, learned) = (self.level, self.var, self.learned);
         let (gram, rhs, corr) = (self.gram, self.rhs, self.corr);
+        let (cond_mean, cond_steps) = (self.cond_mean, self.cond_steps);
         *self = Self::new();
+        self.cond_mean = cond_mean;
+        self.cond_steps = cond_steps;
         self.level = level;
         self.var = var;
         self.learned = learned;
@@ -509,16 +523,37 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             self.apart[i] = apart[i];
         }
         self.have_apart = true;
-        self.normalise(p, no);
+        let energy = self.normalise(p, no);
+        // The physics read-out: what the as-built model leaves, while no fault is alarmed.
+        if self.alarm.is_none() && no > 0 {
+            self.cond_steps = self.cond_steps.saturating_add(1);
+            let rate = (1.0 / self.cond_steps as f32).max(1.0 - CONDITIONS_MEMORY);
+            self.cond_mean += rate * (energy / no as f32 - self.cond_mean);
+        }
     }
 
-    /// `z` from the raw residual, less what commissioning learned to expect of it.
-    fn normalise(&mut self, p: &Profile<'_>, no: usize) {
+    /// `z` from the raw residual, less what commissioning learned to expect of it; returns the
+    /// raw residual's energy `Σ min((raw_i / σ_i)², cap)` (the physics read-out's).
+    fn normalise(&mut self, p: &Profile<'_>, no: usize) -> f32 {
+        let cap = p.cap();
+        let mut energy = 0.0f32;
         for i in 0..no {
             let [c0, c1, c2, c3] = self.corr[i];
             let expected = c0 * self.apart[i] + c1 * self.apart_prev[i] + c2 * self.prev_obs[i] + c3;
-            self.z[i] = (self.raw[i] - expected) / p.sigma(i);
+            let sigma = p.sigma(i);
+            self.z[i] = (self.raw[i] - expected) / sigma;
+            let r = self.raw[i] / sigma;
+            energy += (r * r).min(cap);
         }
+        energy
+    }
+
+    /// The physics read-out (module docs, "Conditions"): the mean residual energy per feature
+    /// the profile's as-built model leaves over the last steps (about [`CONDITIONS_MEMORY`]'s
+    /// thousand; not while a fault is alarmed), and the steps behind it. Kept over episodes;
+    /// [`Detector::forget`] starts it afresh.
+    pub fn conditions(&self) -> (f32, u32) {
+        (self.cond_mean, self.cond_steps)
     }
 
     /// Learns, per feature, the raw residual as a linear function of the command's predicted
@@ -760,6 +795,16 @@ impl<const O: usize, const N: usize, const A: usize> Detector<O, N, A> {
             (Some(b), Some(s)) if b.isolation > 0.0 && s.isolation > 0.0 => b.isolation / (b.isolation + s.isolation),
             _ => 1.0,
         };
-        Status { t: self.t, verdict, alarm_step: self.alarm, suspect: best, runner_up: second, confidence, explained, elevated }
+        Status {
+            t: self.t,
+            verdict,
+            alarm_step: self.alarm,
+            suspect: best,
+            runner_up: second,
+            confidence,
+            explained,
+            elevated,
+            conditions: self.cond_mean,
+        }
     }
 }

@@ -60,7 +60,7 @@ pub mod write;
 pub use assess::{Assessment, Drift, LOSS_BANDS, Source, drift_between, loss_level};
 pub use blob::{Aggregation, Dims};
 pub use crc::{Crc32, crc32};
-pub use detect::{Detector, DetectorParams, Profile, Status, Suspect, Verdict};
+pub use detect::{CONDITIONS_MEMORY, Detector, DetectorParams, Profile, Status, Suspect, Verdict};
 pub use error::{BlobError, ObsError, RunError};
 pub use fault::{Family, Fault, Kind, Mode};
 pub use forward::Workspace;

@@ -11,12 +11,13 @@
 //! is refused with the runtime's typed error message and exit status 2.
 use super::shared::{EngineArg, PolicyEpisodes, PolicyFile, goal_text, print_stdout, success_rate};
 use anyhow::Result;
+use gnrel_analysis::faults::Watched;
 use gnrel_analysis::faults::report::Scale;
-use gnrel_models::env::Env;
-use gnrel_models::episodes::{blob_episodes, nominal_spread};
-use gnrel_models::fault::{self, FaultyEnv};
+use gnrel_models::episodes::{Engine, blob_episodes, nominal_spread};
+use gnrel_models::fault;
 use gnrel_models::robot::Robot;
 use gnrel_models::rollout::mean_std;
+use gnrel_models::shift::Shift;
 use serde::Serialize;
 
 #[derive(clap::Args, Debug)]
@@ -28,6 +29,11 @@ pub struct Args {
     /// episode (docs/faults.md).
     #[arg(long)]
     fault: Option<String>,
+    /// Run on a changed robot (a `gnrel faults --shift` spec; docs/faults.md, "Domain shift"). With
+    /// a detector profile in the blob, the runtime's conditions monitor says whether it sees
+    /// conditions other than the table's.
+    #[arg(long, value_parser = Shift::parse)]
+    shift: Option<Shift>,
     #[command(flatten)]
     engine: EngineArg,
     /// Print JSON instead of text.
@@ -55,6 +61,10 @@ struct EvalJson<'a> {
     assessment: Option<&'a gnrel_analysis::assessment::AssessedFault>,
     #[serde(skip_serializing_if = "Option::is_none")]
     measured_loss: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    shift: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    conditions: Option<&'a [Watched]>,
 }
 
 pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
@@ -74,8 +84,14 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
         _ => None,
     };
     let engine = args.engine.engine();
-    let env = FaultyEnv::new(Env::new(&robot, seed)?, fault, spread)?;
-    let outcomes = blob_episodes(&policy, env, engine, episodes, seed)?;
+    let conditions = match args.shift.clone() {
+        Some(s) => gnrel_analysis::faults::Conditions::shifted(&policy, &robot, s, episodes, seed)?,
+        None => gnrel_analysis::faults::Conditions::nominal(&robot),
+    };
+    let (outcomes, monitor) = match (engine, fault, &args.shift, policy.detector()) {
+        (Engine::Runtime, None, Some(_), Some(_)) => conditions.watched(&policy, episodes, seed).map(|(o, w)| (o, Some(w)))?,
+        _ => (blob_episodes(&policy, conditions.env(seed, fault, spread)?, engine, episodes, seed)?, None),
+    };
     let returns: Vec<f64> = outcomes.iter().map(|e| e.0).collect();
     let rate = success_rate(&outcomes);
     let (mean, std) = mean_std(&returns);
@@ -99,6 +115,8 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
             successes: rate.map(|_| outcomes.iter().map(|e| e.1).collect()),
             assessment: assessed.as_ref().and_then(|a| a.faults.first()),
             measured_loss,
+            shift: args.shift.as_ref().map(Shift::name),
+            conditions: monitor.as_deref(),
         };
         print_stdout(&(serde_json::to_string_pretty(&out)? + "\n"))
     } else {
@@ -113,6 +131,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
             text += &format!("; success {n}/{} ({:.0} %)", outcomes.len(), 100.0 * rate);
         }
         text += "\n";
+        text += &monitor.map(|m| gnrel_analysis::readout::conditions_text(&m)).unwrap_or_default();
         if let Some(a) = &assessed {
             text += &a.text();
             if let Some(l) = measured_loss {

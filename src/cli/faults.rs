@@ -7,7 +7,7 @@
 //! Writes `DIR/faults.json` (schema: docs/faults.md), `DIR/faults.csv` and `DIR/faults.png`.
 //! The analysis is `gnrel_analysis::faults`; this file holds the flags, the staging and the
 //! printing.
-use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, bad_input, check_outputs, print_stdout, progress_bar};
+use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, print_stdout, progress_bar};
 use anyhow::Result;
 use gnrel_analysis::faults::report::{self, CriticRecord, Head};
 use gnrel_analysis::faults::{self as analysis, FaultsReport, critic};
@@ -30,9 +30,11 @@ pub struct Args {
     #[arg(long, value_name = "CHECKPOINT")]
     critic: Option<PathBuf>,
     /// Sweep a changed robot (domain shift): mass=K, friction=K, actuator=K, damping=K,
-    /// obs-noise=SIGMA, obs-delay or random=SEED (docs/faults.md, "Domain shift").
-    #[arg(long, value_name = "SPEC")]
-    shift: Option<String>,
+    /// obs-noise=SIGMA, obs-delay, random=SEED, slope=DEG, gravity=K, payload=KG[@BODY],
+    /// joint-friction=F, latency=N, dropout=P, or several joined by + (docs/faults.md, "Domain
+    /// shift").
+    #[arg(long, value_name = "SPEC", value_parser = gnrel_models::shift::Shift::parse)]
+    shift: Option<gnrel_models::shift::Shift>,
     /// Threads the faults are swept on (default: every core). The report is byte-identical
     /// whatever the count.
     #[arg(long, value_parser = gnrel_analysis::par::parse_threads)]
@@ -42,33 +44,6 @@ pub struct Args {
     /// the first step).
     #[arg(long, value_name = "STEP", default_value_t = 0, value_parser = gnrel_models::fault::parse_onset)]
     onset: usize,
-}
-
-/// The critics of `--critic`, checked to fit the policy.
-fn load_critic(path: &Path, robot: &gnrel_models::robot::Robot, obs: usize, actions: usize) -> Result<critic::Critic> {
-    let c = critic::Critic::load(path, robot).map_err(|e| anyhow::Error::new(e).context("--critic"))?;
-    if c.dims() != (obs, actions) {
-        bad_input!(
-            "--critic {}: its critics take {} observations and {} actions, the policy {obs} and {actions}",
-            path.display(),
-            c.dims().0,
-            c.dims().1,
-        );
-    }
-    Ok(c)
-}
-
-/// `--critic` records every nominal step: refused up front when that would not fit in memory.
-fn critic_fits_in_memory(episodes: usize, obs: usize, actions: usize) -> Result<()> {
-    let bytes = analysis::steps::recorded_bytes(episodes * gnrel_models::env::MAX_EPISODE_STEPS, obs, actions);
-    if bytes > analysis::steps::MAX_RECORDED_BYTES {
-        bad_input!(
-            "--critic records every nominal step: {episodes} episodes would take {:.1} GiB, more than {} GiB; use fewer episodes",
-            bytes as f64 / f64::from(1 << 30),
-            analysis::steps::MAX_RECORDED_BYTES >> 30
-        );
-    }
-    Ok(())
 }
 
 /// The sweep's progress on a bar.
@@ -97,11 +72,12 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let name = policy_path.display().to_string();
     let robot = super::shared::robot_of(&policy, &name, given)?;
     let graph = RobotGraph::for_robot(&robot)?;
-    let shift = a.shift.as_deref().map(gnrel_models::shift::Shift::parse).transpose()?;
-    if a.critic.is_some() {
-        critic_fits_in_memory(episodes, policy.dims().obs, graph.actions.len())?;
-    }
-    let mut critic = a.critic.as_deref().map(|p| load_critic(p, &robot, policy.dims().obs, graph.actions.len())).transpose()?;
+    let shift = a.shift.clone();
+    shift.as_ref().map(|s| analysis::Conditions::check(&robot, s)).transpose()?;
+    let (obs, actions) = (policy.dims().obs, graph.actions.len());
+    let load =
+        |p: &Path| critic::Critic::for_sweep(p, &robot, episodes, obs, actions).map_err(|e| anyhow::Error::new(e).context("--critic"));
+    let mut critic = a.critic.as_deref().map(load).transpose()?;
 
     // The report directory, held before the sweep: a place that cannot take the report, or
     // another run writing into it, is refused now, not after the work.
@@ -109,8 +85,8 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     check_outputs(&inputs, &outputs, a.report.force)?;
     let faults = analysis::sweep::faults(&graph, a.thesis_modes).len();
     let bar = Bar(progress_bar(analysis::work(episodes, faults)));
-    let conditions = match shift {
-        Some(s) => analysis::Conditions::shifted(&policy, &robot, s, episodes, seed)?,
+    let conditions = match &shift {
+        Some(s) => analysis::Conditions::shifted(&policy, &robot, s.clone(), episodes, seed)?,
         None => analysis::Conditions::nominal(&robot),
     };
     let threads = gnrel_analysis::par::threads(a.threads);

@@ -412,10 +412,10 @@ pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: &Robot, ba
     let mut items: Vec<Item> =
         crate::faults::sweep::faults(&graph, false).into_iter().map(|f| Item { fault: Some(f), shift: None }).collect();
     items.push(Item { fault: None, shift: None });
-    items.extend(plan.shifts.iter().map(|s| Item { fault: None, shift: Some(*s) }));
+    items.extend(plan.shifts.iter().map(|s| Item { fault: None, shift: Some(s.clone()) }));
     let trials = crate::par::map(&items, plan.threads, |item| -> Result<Vec<Trial>> {
         let conditions = match &item.shift {
-            Some(s) => Conditions::shifted(policy, robot, *s, plan.episodes, plan.seed)?,
+            Some(s) => Conditions::shifted(policy, robot, s.clone(), plan.episodes, plan.seed)?,
             None => nominal.clone(),
         };
         let mut out = Vec::with_capacity(plan.episodes);
@@ -457,7 +457,7 @@ pub fn run(policy: &HostPolicy<'_>, profiled: &HostPolicy<'_>, robot: &Robot, ba
                 seed,
                 steps: ep.steps,
                 terminated: matches!(ep.end, gnrel_models::rollout::End::Terminated),
-                shift: item.shift,
+                shift: item.shift.clone(),
                 calls: watch.calls,
                 commissioned_steps,
             });

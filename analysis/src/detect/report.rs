@@ -322,18 +322,18 @@ pub fn build(
             built.iter().map(|t| t.steps).sum::<usize>() + faulted.iter().map(|t| t.trial.onset.min(t.trial.steps)).sum::<usize>();
         let false_alarms: usize = built.iter().map(|t| t.calls[d].false_alarms).sum::<usize>()
             + faulted.iter().map(|t| t.trial.calls[d].false_alarms).sum::<usize>();
-        let mut shifts: Vec<Shift> = trials.iter().filter_map(|t| t.shift).collect();
+        let mut shifts: Vec<Shift> = trials.iter().filter_map(|t| t.shift.clone()).collect();
         shifts.dedup();
         let shifted: Vec<ShiftRate> = shifts
             .iter()
             .map(|s| {
-                let of: Vec<&Trial> = trials.iter().filter(|t| t.shift == Some(*s)).collect();
+                let of: Vec<&Trial> = trials.iter().filter(|t| t.shift.as_ref() == Some(s)).collect();
                 let steps: usize = of.iter().map(|t| t.steps).sum();
                 let changed: usize = of.iter().map(|t| t.calls[d].changed_alarms).sum();
                 let all: usize = of.iter().map(|t| t.calls[d].false_alarms).sum();
                 let fault_alarms = all - changed;
                 ShiftRate {
-                    shift: *s,
+                    shift: s.clone(),
                     steps,
                     fault_alarms,
                     changed_alarms: changed,

@@ -43,6 +43,30 @@ impl Critic {
         Ok(Critic { sac: state.sac })
     }
 
+    /// [`Critic::load`] for `--critic PATH` of a sweep of `episodes` of a policy of `obs` and
+    /// `actions`: refused when the critics take other widths, or when recording every nominal
+    /// step for them would not fit in memory ([`super::steps::MAX_RECORDED_BYTES`]).
+    pub fn for_sweep(path: &Path, robot: &gnrel_models::robot::Robot, episodes: usize, obs: usize, actions: usize) -> Result<Self> {
+        use super::steps::{MAX_RECORDED_BYTES, recorded_bytes};
+        let bytes = recorded_bytes(episodes * gnrel_models::env::MAX_EPISODE_STEPS, obs, actions);
+        if bytes > MAX_RECORDED_BYTES {
+            return Err(crate::Error::BadInput(format!(
+                "--critic records every nominal step: {episodes} episodes would take {:.1} GiB, more than {} GiB; use fewer episodes",
+                bytes as f64 / f64::from(1 << 30),
+                MAX_RECORDED_BYTES >> 30
+            )));
+        }
+        let c = Critic::load(path, robot)?;
+        if c.dims() != (obs, actions) {
+            let (o, a) = c.dims();
+            return Err(crate::Error::BadInput(format!(
+                "--critic {}: its critics take {o} observations and {a} actions, the policy {obs} and {actions}",
+                path.display()
+            )));
+        }
+        Ok(c)
+    }
+
     /// Observation and action widths the critics take.
     pub fn dims(&self) -> (usize, usize) {
         let a = self.sac.actions();

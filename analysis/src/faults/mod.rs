@@ -19,11 +19,29 @@ pub use report::{FaultRecord, FaultsReport, Kind};
 
 use crate::Result;
 use gnrel_models::RobotGraph;
+use gnrel_models::controllers::DetectedRuntime;
 use gnrel_models::env::Env;
+use gnrel_models::env::MAX_EPISODE_STEPS;
+use gnrel_models::episodes::{Outcome, Unobserved, fixed_seeds, run_episodes};
 use gnrel_models::fault::{FaultyEnv, Injection};
 use gnrel_models::robot::Robot;
 use gnrel_models::shift::{Factors, Shift};
+use gnrel_runtime::Rule;
 use gnrel_runtime::host::HostPolicy;
+
+/// What a robot can tell of its conditions after one more fault-free episode
+/// ([`Conditions::watched`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Watched {
+    /// The detector's physics read-out so far ([`gnrel_runtime::Detector::conditions`]: the
+    /// as-built model's mean residual energy per feature, 1 nominally; kept over the episodes).
+    pub physics: f64,
+    /// This episode's relevance drift from the fault table's profile (with a table).
+    pub drift: Option<f64>,
+    /// Whether it exceeds the table's drift threshold: the table's assessment is not for
+    /// these conditions.
+    pub drift_exceeded: Option<bool>,
+}
 
 /// The robot a sweep runs on: as built, or under a domain shift (`gnrel_models::shift`).
 #[derive(Clone, Debug)]
@@ -44,8 +62,11 @@ impl Conditions {
     }
 
     /// `robot` under `shift`; an observation-noise shift measures its unit, `policy`'s nominal
-    /// spread on the robot as built, over `episodes` episodes from `seed`.
+    /// spread on the robot as built, over `episodes` episodes from `seed`. A physical change the
+    /// robot's model cannot take (a payload on a body it does not have) is refused here, before
+    /// any episode.
     pub fn shifted(policy: &HostPolicy<'_>, robot: &Robot, shift: Shift, episodes: usize, seed: u64) -> Result<Self> {
+        Self::check(robot, &shift)?;
         let factors = shift.factors();
         let unit =
             if factors.obs_noise > 0.0 { Some(gnrel_models::episodes::nominal_spread(policy, robot, episodes, seed)?) } else { None };
@@ -55,6 +76,48 @@ impl Conditions {
     /// What the shift changes.
     pub fn factors(&self) -> &Factors {
         &self.factors
+    }
+
+    /// Refuses a physical change `robot`'s model cannot take (a payload on a body it does not
+    /// have): the model is loaded and changed once, before any episode.
+    pub fn check(robot: &Robot, shift: &Shift) -> Result<()> {
+        let factors = shift.factors();
+        if factors.physical() {
+            Env::shifted(robot, 0, &factors)?;
+        }
+        Ok(())
+    }
+
+    /// Fault-free episodes of `policy` under these conditions on the runtime, watched as a
+    /// robot would watch them while commissioned (`gnrel eval --shift`): the outcomes and, per
+    /// episode, [`Watched`]. Refused for a blob without a detector profile.
+    pub fn watched(&self, policy: &HostPolicy<'_>, episodes: usize, seed: u64) -> Result<(Vec<Outcome>, Vec<Watched>)> {
+        let mut env = self.env(seed, None, None)?;
+        let mut ctl = DetectedRuntime::new(policy.clone(), policy.clone(), Rule::BlobEpsilon)?;
+        ctl.set_learning(true);
+        let (mut outcomes, mut watched) = (Vec::with_capacity(episodes), Vec::with_capacity(episodes));
+        for s in fixed_seeds(seed, episodes) {
+            ctl.reset();
+            for ep in run_episodes::<_, _, crate::Error>(&mut env, &mut ctl, std::iter::once(s), MAX_EPISODE_STEPS, &mut Unobserved)? {
+                let success = ep.success;
+                outcomes.push((ep.into_return()?, success));
+            }
+            let acc = ctl.explained_mut().take_accumulator();
+            let drift = match (policy.fault_table(), nominal::Profile::of(&acc)) {
+                (Some(t), Some(live)) => {
+                    let recorded = report::TableRecord::recorded_profile(t, live.sensor.len(), live.actuator.len());
+                    let d = live.drift_from(&recorded);
+                    Some((d, d > f64::from(t.drift_threshold())))
+                }
+                _ => None,
+            };
+            watched.push(Watched {
+                physics: f64::from(ctl.detector().conditions().0),
+                drift: drift.map(|d| d.0),
+                drift_exceeded: drift.map(|d| d.1),
+            });
+        }
+        Ok((outcomes, watched))
     }
 
     /// The environment of an episode batch from `seed`, with `injection` (noisy and biased

@@ -281,15 +281,20 @@ pub struct TableRecord {
 }
 
 impl TableRecord {
+    /// The relevance profile table `t` recorded, of `components` and `actions`.
+    pub fn recorded_profile(t: &gnrel_runtime::FaultTable<'_>, components: usize, actions: usize) -> Profile {
+        let f = |v: Vec<f32>| v.into_iter().map(f64::from).collect();
+        Profile {
+            sensor: f((0..components).map(|c| t.sensor_profile(c)).collect()),
+            actuator: f((0..actions).map(|a| t.actuator_profile(a)).collect()),
+        }
+    }
+
     /// The record of `policy`'s fault table (`None` without one) for a sweep of `episodes`
     /// episodes from `seed` whose nominal relevance profile is `profile`.
     pub fn of(policy: &HostPolicy<'_>, seed: u64, episodes: usize, profile: &Profile, episode_profiles: &[Profile]) -> Option<Self> {
         let t = policy.fault_table()?;
-        let f = |v: Vec<f32>| v.into_iter().map(f64::from).collect();
-        let recorded = Profile {
-            sensor: f((0..profile.sensor.len()).map(|c| t.sensor_profile(c)).collect()),
-            actuator: f((0..profile.actuator.len()).map(|a| t.actuator_profile(a)).collect()),
-        };
+        let recorded = Self::recorded_profile(t, profile.sensor.len(), profile.actuator.len());
         let drift = profile.drift_from(&recorded);
         let episode_drifts: Vec<f64> = episode_profiles.iter().map(|p| p.drift_from(&recorded)).collect();
         let threshold = f64::from(t.drift_threshold());

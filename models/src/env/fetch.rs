@@ -166,7 +166,7 @@ impl Arm {
     pub fn load_shifted(joint_servo: bool, factors: &crate::shift::Factors) -> Result<Arm, Error> {
         let path = crate::sim::robotics_assets_dir()?.join("fetch/reach.xml");
         let mut model = crate::sim::load_xml_owned(&path)?;
-        factors.apply(&mut model, false);
+        factors.apply(&mut model, false)?;
         let joint = |m: &MjModel, name: &str| -> Result<(usize, usize), Error> {
             let j = id(m, MjtObjBase::mjOBJ_JOINT, name)?;
             Ok((m.jnt_qposadr()[j] as usize, m.jnt_dofadr()[j] as usize))

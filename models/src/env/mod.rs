@@ -264,7 +264,7 @@ impl Env {
             let task = Arc::new(robot.task()?.clone());
             let model = if factors.physical() {
                 let mut m = crate::sim::load_xml_owned(&crate::sim::model_path(robot)?)?;
-                factors.apply(&mut m, true);
+                factors.apply(&mut m, true)?;
                 std::sync::Arc::new(m)
             } else {
                 crate::sim::load_robot(robot)?

@@ -188,7 +188,7 @@ fn a_sweep_is_the_same_on_any_number_of_threads() {
 fn a_short_shift_sweep_records_the_changed_robot_and_its_drift() {
     let dir = tmp("shift");
     let shipped = root().join("policies/half_cheetah.gnrl");
-    for spec in ["gravity=2", "mass=0", "mass=NaN", "obs-delay=3"] {
+    for spec in ["gravity=20", "mass=0", "mass=NaN", "obs-delay=3", "payload=3@nothing", "latency=0", "mass=1.2+mass=1.1"] {
         let out = dir.join(spec);
         let o = sweep(&shipped, &out, &["--shift", spec]);
         assert_eq!(o.status.code(), Some(2), "{spec}: {}", text(&o).1);
