@@ -242,7 +242,6 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
         return Err(no("format", format!("'{}' is not a format this gnrel reads (it reads \"{FORMAT}\")", file.format)));
     }
     let r = &file.robot;
-    let name_ok = |s: &str| !s.is_empty() && s.len() <= 64 && s.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
     if !name_ok(&r.name) {
         return Err(no("robot.name", format!("'{}': 1–64 ASCII letters, digits, '-', '_' or '.'", r.name)));
     }
@@ -252,7 +251,17 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
     }
     let mjcf = mjcf_of(&r.mjcf, path).map_err(|why| no("robot.mjcf", why))?;
 
-    let t = &file.task;
+    let (task, actions, reach_template) = task_of(&file.task, file.actions.as_ref(), path)?;
+    let obs = obs_of(&file.observation, file.components, reach_template, path)?;
+    let episode_steps = task.episode_steps;
+    Ok(RobotSpec { id: r.name.clone(), alias, mjcf, obs, actions, task: Some(task), episode_steps, source })
+}
+
+/// `[task]` (and `[actions]`, whose centers may be the task's keyframe): the task, the action
+/// layout, and whether it is the reach template.
+fn task_of(t: &TaskTable, actions: Option<&ActionsTable>, path: &Path) -> Result<(Task, ActionLayout, bool), Error> {
+    let no = |key: &str, why: String| refuse(path, key, why);
+    let weight = |key: &str, w: f64| weight(path, key, w);
     let reach_template = match t.template.as_str() {
         "locomotion" => false,
         "reach" => true,
@@ -264,13 +273,6 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
     if !(1..=MAX_EPISODE_STEPS).contains(&t.episode_steps) {
         return Err(no("task.episode_steps", format!("{} is not in 1..={}", t.episode_steps, MAX_EPISODE_STEPS)));
     }
-    let weight = |key: &str, w: f64| -> Result<f64, Error> {
-        if w.is_finite() && w.abs() <= 1e6 {
-            Ok(w)
-        } else {
-            Err(no(key, format!("{w} is not a finite weight of at most 1e6 in magnitude")))
-        }
-    };
     let forward = match (&t.forward_reward, reach_template) {
         (Some(f), false) => Forward {
             weight: weight("task.forward_reward.weight", f.weight)?,
@@ -289,24 +291,7 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
         (None, true) => Forward { weight: 0.0, of: Position::Qpos(0), target: None },
     };
     let reach = match (&t.reach, reach_template) {
-        (Some(r), true) => {
-            let point = if let Some(b) = r.point.strip_prefix("body:").filter(|b| !b.is_empty()) {
-                Point::Body(b.to_owned())
-            } else if let Some(s) = r.point.strip_prefix("site:").filter(|s| !s.is_empty()) {
-                Point::Site(s.to_owned())
-            } else {
-                return Err(no("task.reach.point", format!("'{}': expected body:NAME or site:NAME", r.point)));
-            };
-            for (k, (lo, hi)) in r.goal_low.iter().zip(&r.goal_high).enumerate() {
-                if !(lo.is_finite() && hi.is_finite() && lo <= hi && lo.abs() <= 1e3 && hi.abs() <= 1e3) {
-                    return Err(no("task.reach.goal_low", format!("axis {k}: [{lo}, {hi}] is not a finite interval within ±1000 m")));
-                }
-            }
-            if !(r.success_radius.is_finite() && r.success_radius > 0.0 && r.success_radius <= 10.0) {
-                return Err(no("task.reach.success_radius", format!("{} is not in (0, 10] m", r.success_radius)));
-            }
-            Some(Reach { point, goal_low: r.goal_low, goal_high: r.goal_high, radius: r.success_radius })
-        }
+        (Some(r), true) => Some(reach_of(r, path)?),
         (None, true) => {
             return Err(no("task.reach", "the reach template needs [task.reach] (point, goal_low, goal_high, success_radius)".into()));
         }
@@ -335,43 +320,7 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
     };
     let health = match &t.healthy {
         None => None,
-        Some(h) => {
-            let mut ranges = Vec::with_capacity(h.ranges.len());
-            for (i, r) in h.ranges.iter().enumerate() {
-                let key = format!("task.healthy.ranges[{i}]");
-                let of = state_ref(&r.of).map_err(|why| no(&format!("{key}.of"), why))?;
-                let (bounds, closed) = match (r.open, r.closed) {
-                    (Some(b), None) => (b, false),
-                    (None, Some(b)) => (b, true),
-                    _ => {
-                        return Err(no(
-                            &key,
-                            "give exactly one of open = [lo, hi] (lo < x < hi) or closed = [lo, hi] (lo ≤ x ≤ hi)".into(),
-                        ));
-                    }
-                };
-                let [lo, hi] = bounds;
-                if lo.is_nan() || hi.is_nan() || lo >= hi {
-                    return Err(no(&key, format!("[{lo}, {hi}] is not an interval (lo < hi, no NaN; ±inf allowed)")));
-                }
-                ranges.push(HealthRange { of, lo, hi, closed });
-            }
-            if ranges.is_empty() && !h.finite && h.ground_contact.is_empty() {
-                return Err(no("task.healthy", "a healthy condition needs ranges, ground_contact or finite = true".into()));
-            }
-            for (i, b) in h.ground_contact.iter().enumerate() {
-                if b.is_empty() || h.ground_contact[..i].contains(b) {
-                    return Err(no(&format!("task.healthy.ground_contact[{i}]"), format!("'{b}' is empty or given twice")));
-                }
-            }
-            Some(Health {
-                healthy_reward: weight("task.healthy.reward", h.reward)?,
-                terminate_when_unhealthy: h.terminate_when_unhealthy,
-                finite: h.finite,
-                ranges,
-                ground_contact: h.ground_contact.clone(),
-            })
-        }
+        Some(h) => Some(health_of(h, path)?),
     };
     let n = &t.reset_noise;
     if !(n.scale.is_finite() && (0.0..=10.0).contains(&n.scale)) {
@@ -394,33 +343,7 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
         }
         Some(k) => Some(k.clone()),
     };
-    let actions = match &file.actions {
-        None => ActionLayout::CTRL_RANGE,
-        Some(a) => {
-            let center = match a.center.as_deref() {
-                None | Some("ctrlrange") => ActionCenter::CtrlRange,
-                Some("keyframe") if keyframe.is_some() => ActionCenter::Keyframe,
-                Some("keyframe") => {
-                    return Err(no(
-                        "actions.center",
-                        "'keyframe' needs task.keyframe (the keyframe whose controls are the centers)".into(),
-                    ));
-                }
-                Some(other) => return Err(no("actions.center", format!("'{other}': expected ctrlrange or keyframe"))),
-            };
-            if let Some(h) = a.half_range
-                && !(h.is_finite() && h > 0.0 && h <= 1e6)
-            {
-                return Err(no("actions.half_range", format!("{h} is not a finite half-range in (0, 1e6]")));
-            }
-            for (name, c) in &a.fixed {
-                if !(c.is_finite() && c.abs() <= 1e6) {
-                    return Err(no(&format!("actions.fixed.{name}"), format!("{c} is not a finite control of at most 1e6 in magnitude")));
-                }
-            }
-            ActionLayout { center, half_range: a.half_range, fixed: a.fixed.iter().map(|(n, c)| (n.clone(), *c)).collect() }
-        }
-    };
+    let actions = actions_of(actions, keyframe.is_some(), path)?;
     let task = Task {
         frame_skip: t.frame_skip,
         episode_steps: t.episode_steps,
@@ -435,8 +358,109 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
         health,
         reach,
     };
+    Ok((task, actions, reach_template))
+}
 
-    let o = &file.observation;
+/// A robot's or a component's name: 1–64 ASCII letters, digits, '-', '_' or '.'.
+fn name_ok(s: &str) -> bool {
+    !s.is_empty() && s.len() <= 64 && s.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+}
+
+/// A reward or cost weight: finite, at most 1e6 in magnitude.
+fn weight(path: &Path, key: &str, w: f64) -> Result<f64, Error> {
+    if w.is_finite() && w.abs() <= 1e6 {
+        Ok(w)
+    } else {
+        Err(refuse(path, key, format!("{w} is not a finite weight of at most 1e6 in magnitude")))
+    }
+}
+
+/// `[task.reach]` of the reach template.
+fn reach_of(r: &ReachTable, path: &Path) -> Result<Reach, Error> {
+    let no = |key: &str, why: String| refuse(path, key, why);
+    let point = if let Some(b) = r.point.strip_prefix("body:").filter(|b| !b.is_empty()) {
+        Point::Body(b.to_owned())
+    } else if let Some(s) = r.point.strip_prefix("site:").filter(|s| !s.is_empty()) {
+        Point::Site(s.to_owned())
+    } else {
+        return Err(no("task.reach.point", format!("'{}': expected body:NAME or site:NAME", r.point)));
+    };
+    for (k, (lo, hi)) in r.goal_low.iter().zip(&r.goal_high).enumerate() {
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi && lo.abs() <= 1e3 && hi.abs() <= 1e3) {
+            return Err(no("task.reach.goal_low", format!("axis {k}: [{lo}, {hi}] is not a finite interval within ±1000 m")));
+        }
+    }
+    if !(r.success_radius.is_finite() && r.success_radius > 0.0 && r.success_radius <= 10.0) {
+        return Err(no("task.reach.success_radius", format!("{} is not in (0, 10] m", r.success_radius)));
+    }
+    Ok(Reach { point, goal_low: r.goal_low, goal_high: r.goal_high, radius: r.success_radius })
+}
+
+/// `[task.healthy]`: when a locomotion task's robot is healthy.
+fn health_of(h: &HealthyTable, path: &Path) -> Result<Health, Error> {
+    let no = |key: &str, why: String| refuse(path, key, why);
+    let mut ranges = Vec::with_capacity(h.ranges.len());
+    for (i, r) in h.ranges.iter().enumerate() {
+        let key = format!("task.healthy.ranges[{i}]");
+        let of = state_ref(&r.of).map_err(|why| no(&format!("{key}.of"), why))?;
+        let (bounds, closed) = match (r.open, r.closed) {
+            (Some(b), None) => (b, false),
+            (None, Some(b)) => (b, true),
+            _ => {
+                return Err(no(&key, "give exactly one of open = [lo, hi] (lo < x < hi) or closed = [lo, hi] (lo ≤ x ≤ hi)".into()));
+            }
+        };
+        let [lo, hi] = bounds;
+        if lo.is_nan() || hi.is_nan() || lo >= hi {
+            return Err(no(&key, format!("[{lo}, {hi}] is not an interval (lo < hi, no NaN; ±inf allowed)")));
+        }
+        ranges.push(HealthRange { of, lo, hi, closed });
+    }
+    if ranges.is_empty() && !h.finite && h.ground_contact.is_empty() {
+        return Err(no("task.healthy", "a healthy condition needs ranges, ground_contact or finite = true".into()));
+    }
+    for (i, b) in h.ground_contact.iter().enumerate() {
+        if b.is_empty() || h.ground_contact[..i].contains(b) {
+            return Err(no(&format!("task.healthy.ground_contact[{i}]"), format!("'{b}' is empty or given twice")));
+        }
+    }
+    Ok(Health {
+        healthy_reward: weight(path, "task.healthy.reward", h.reward)?,
+        terminate_when_unhealthy: h.terminate_when_unhealthy,
+        finite: h.finite,
+        ranges,
+        ground_contact: h.ground_contact.clone(),
+    })
+}
+
+/// `[actions]`: how the policy's actions map to controls (`keyframe`: the task names one).
+fn actions_of(a: Option<&ActionsTable>, keyframe: bool, path: &Path) -> Result<ActionLayout, Error> {
+    let no = |key: &str, why: String| refuse(path, key, why);
+    let Some(a) = a else { return Ok(ActionLayout::CTRL_RANGE) };
+    let center = match a.center.as_deref() {
+        None | Some("ctrlrange") => ActionCenter::CtrlRange,
+        Some("keyframe") if keyframe => ActionCenter::Keyframe,
+        Some("keyframe") => {
+            return Err(no("actions.center", "'keyframe' needs task.keyframe (the keyframe whose controls are the centers)".into()));
+        }
+        Some(other) => return Err(no("actions.center", format!("'{other}': expected ctrlrange or keyframe"))),
+    };
+    if let Some(h) = a.half_range
+        && !(h.is_finite() && h > 0.0 && h <= 1e6)
+    {
+        return Err(no("actions.half_range", format!("{h} is not a finite half-range in (0, 1e6]")));
+    }
+    for (name, c) in &a.fixed {
+        if !(c.is_finite() && c.abs() <= 1e6) {
+            return Err(no(&format!("actions.fixed.{name}"), format!("{c} is not a finite control of at most 1e6 in magnitude")));
+        }
+    }
+    Ok(ActionLayout { center, half_range: a.half_range, fixed: a.fixed.iter().map(|(n, c)| (n.clone(), *c)).collect() })
+}
+
+/// `[observation]` and `[components]` (`goal`: the reach template observes its goal).
+fn obs_of(o: &ObsTable, components: BTreeMap<String, String>, goal: bool, path: &Path) -> Result<ObsLayout, Error> {
+    let no = |key: &str, why: String| refuse(path, key, why);
     if let Some(c) = o.qvel_clip
         && !(c.is_finite() && c > 0.0)
     {
@@ -454,25 +478,23 @@ pub fn parse(text: &str, path: &Path, source: Source) -> Result<RobotSpec, Error
         Some(CfrcTable { clip: Some(c) }) => Some(interval("observation.cfrc_ext.clip", *c, path)?),
         _ => None,
     };
-    let rename: Vec<(String, String)> = file.components.into_iter().collect();
+    let rename: Vec<(String, String)> = components.into_iter().collect();
     for (body, name) in &rename {
         if !name_ok(name) || name == "goal" {
             return Err(no(&format!("components.{body}"), format!("'{name}': 1–64 ASCII letters, digits, '-', '_' or '.' (not 'goal')")));
         }
     }
-    let obs = ObsLayout {
+    Ok(ObsLayout {
         qpos_skip: o.exclude_qpos,
         qvel_clip: o.qvel_clip,
         cfrc_ext: o.cfrc_ext.is_some(),
         cfrc_clip,
         sensors: o.sensors.clone(),
         joints: Vec::new(),
-        goal: reach_template,
+        goal,
         rename,
         exclude: o.exclude.clone(),
-    };
-    let episode_steps = task.episode_steps;
-    Ok(RobotSpec { id: r.name.clone(), alias, mjcf, obs, actions, task: Some(task), episode_steps, source })
+    })
 }
 
 fn interval(key: &str, [lo, hi]: [f64; 2], path: &Path) -> Result<(f64, f64), Error> {
