@@ -53,6 +53,20 @@
 //! hypothesis is at half its threshold and no alarm is raised. [`Detector::reset`] (a new
 //! episode) keeps what was learned; [`Detector::forget`] drops it.
 //!
+//! # Conditions
+//! The **physics read-out** ([`Detector::conditions`], [`Status::conditions`]) is how well the
+//! profile's as-built model still predicts the robot: the mean over the features of
+//! `min((raw_i / σ_i)², cap)`, the raw residual before anything commissioning learned, as an
+//! exponentially weighted mean (memory [`CONDITIONS_MEMORY`], a plain mean over the first
+//! thousand steps) over the steps with no alarm raised, kept over episodes. It is 1 on the
+//! nominal episodes the profile was fitted on and grows when the robot's dynamics or sensing
+//! differ from them (a load, damping, a weaker motor, noise, a delay). It is a figure, not a
+//! verdict: measured on the shipped policies it rises as much where the fault table still holds
+//! (the Fetch arm's servo absorbs what its one-step model sees) as where it does not
+//! (docs/detect.md, "The physics read-out"); whether the table's assessment holds is what the
+//! relevance drift says ([`crate::assess`]). Cost: one division, one multiply-add and one
+//! comparison per feature per step.
+//!
 //! # Section format, detector version 1 (little-endian; no alignment needed)
 //!
 //! | offset | size | content |

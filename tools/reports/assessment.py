@@ -26,6 +26,12 @@ LEVELS = ["negligible", "minor", "major", "critical"]
 # Shift types the live adjustment is chosen on; the others are held out of every choice.
 DESIGN = ["mass", "friction", "actuator", "damping", "obs-noise"]
 HELD_OUT = ["obs-delay", "random"]
+# Kinds of change added after every choice above was made: held out of all of them.
+NEW_KINDS = ["slope", "gravity", "payload", "joint-friction", "latency", "dropout", "combination"]
+
+
+def kind_of(spec):
+    return "combination" if "+" in spec else spec.split("=")[0]
 
 
 def level(loss):
@@ -155,7 +161,7 @@ def shifts():
         r = load(p)
         base = load(os.path.join(R, "faults", robot, "faults.json"))
         c = candidates(r, base)
-        kind = spec.split("=")[0]
+        kind = kind_of(spec)
         rows.append((robot, spec, kind, r, {k: score(r, v) for k, v in c.items()}))
     if not rows:
         print("(no shift sweeps yet)\n")
@@ -209,6 +215,45 @@ def shifts():
     print()
 
 
+def conditions():
+    """What the robot itself can tell (`gnrel eval --shift`, eval.json beside each shift sweep):
+    per condition, the share of single episodes whose relevance drift exceeds the table's
+    threshold, the detector's physics read-out, against whether the table's levels hold."""
+    print("## What the robot can tell of its conditions (`gnrel eval --shift`, eval.json beside each sweep)\n")
+    print("| robot | shift | group | nominal return (as built) | table levels in band | episodes over the drift threshold | physics read-out | says |")
+    print("|---|---|---|---|---|---|---|---|")
+    groups = {}
+    for p in sorted(glob.glob(os.path.join(R, "shifts", "*", "*", "eval.json"))):
+        d = os.path.dirname(p)
+        robot, spec = os.path.basename(os.path.dirname(d)), os.path.basename(d)
+        fj = os.path.join(d, "faults.json")
+        if not os.path.exists(fj):
+            continue
+        r, e = load(fj), load(p)
+        base = load(os.path.join(R, "faults", robot, "faults.json"))
+        lv = score(r, candidates(r, base)["table"])[0]
+        kind = kind_of(spec)
+        group = "design" if kind in DESIGN else ("held out (new kinds)" if kind in NEW_KINDS else "held out")
+        eps = e.get("conditions") or []
+        over = sum(1 for w in eps if w.get("drift_exceeded"))
+        says = over * 2 > len(eps)
+        ret, built = r["nominal"]["return_mean"], base["nominal"]["return_mean"]
+        performs = built <= 0 or ret >= 0.5 * built
+        physics = eps[-1]["physics"] if eps else float("nan")
+        g = groups.setdefault(group, {"fail": [0, 0], "hold": [0, 0]})
+        if lv is not None:
+            k = "fail" if lv < 0.8 else "hold"
+            g[k][1] += 1
+            g[k][0] += says
+        print(f"| {robot} | {spec} | {group} | {ret:.1f} ({built:.1f}){'' if performs else ', falls below half'} | {fmt(lv, True)} | {over}/{len(eps)} | {physics:.2f} | {'changed: assessment unreliable' if says else 'as measured'} |")
+    print()
+    for group, g in groups.items():
+        f, h = g["fail"], g["hold"]
+        print(f"- {group}: of the conditions where the table's levels fall below 80 %, {f[0]}/{f[1]} said changed; of those where they hold, {h[0]}/{h[1]}")
+    print()
+
+
 if __name__ == "__main__":
     in_distribution()
     shifts()
+    conditions()

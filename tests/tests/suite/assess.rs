@@ -215,3 +215,46 @@ fn a_short_shift_sweep_records_the_changed_robot_and_its_drift() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `gnrel eval --shift` runs the changed robot as if commissioned and says what the robot itself
+/// can tell: on the robot as built (a factor of 1) no episode's relevance drift exceeds the
+/// table's threshold and the detector's physics read-out is about 1; under damping × 2 (where
+/// the shipped HalfCheetah's table has 55 % of its levels in band, results/reports/shifts/) every
+/// episode's does, the read-out rises and the text says the assessment is unreliable. The host
+/// engine has no detector: no read-out. A change the model cannot take is refused with exit 2.
+#[test]
+fn eval_on_a_changed_robot_says_whether_the_tables_conditions_hold() {
+    let shipped = root().join("policies/half_cheetah.gnrl");
+    let eval = |extra: &[&str]| {
+        let mut args = vec!["eval", "--episodes", "2", "--seed", "2000", "--policy"];
+        args.push(shipped.to_str().expect("utf-8"));
+        args.extend_from_slice(extra);
+        run(&args, &[])
+    };
+    let as_built = eval(&["--shift", "damping=1", "--json"]);
+    assert!(as_built.status.success(), "{}", text(&as_built).1);
+    let v: Value = serde_json::from_slice(&as_built.stdout).expect("json");
+    let c = v["conditions"].as_array().expect("conditions");
+    assert_eq!(c.len(), 2);
+    for w in c {
+        assert_eq!(w["drift_exceeded"], false, "{w}");
+        assert!(w["physics"].as_f64().is_some_and(|p| (0.8..1.25).contains(&p)), "{w}");
+    }
+    let changed = eval(&["--shift", "damping=2", "--json"]);
+    let v: Value = serde_json::from_slice(&changed.stdout).expect("json");
+    assert_eq!(v["shift"], "damping=2");
+    for w in v["conditions"].as_array().expect("conditions") {
+        assert_eq!(w["drift_exceeded"], true, "{w}");
+        assert!(w["physics"].as_f64().is_some_and(|p| p > 2.0), "{w}");
+    }
+    let said = text(&eval(&["--shift", "damping=2"])).0;
+    assert!(said.contains("its assessment is unreliable here") && said.contains("physics:"), "{said}");
+    let host = eval(&["--shift", "damping=2", "--engine", "host", "--json"]);
+    let v: Value = serde_json::from_slice(&host.stdout).expect("json");
+    assert!(v.get("conditions").is_none(), "{v}");
+    for bad in ["payload=2@nothing", "slope=90", "latency=0", "mass=1.1+mass=1.2"] {
+        let o = eval(&["--shift", bad]);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {}", text(&o).1);
+        assert!(text(&o).1.contains("bad shift"), "{bad}: {}", text(&o).1);
+    }
+}
