@@ -252,153 +252,19 @@ pub fn build(
 ) -> Result<DetectReport> {
     let has_table = policy.fault_table().is_some();
     // Each fault's cost and its parsed form.
-    let resolve = |f: &FaultName| f.injection(graph).map_err(|e| Error::BadInput(format!("trial fault {f}: {e}")));
     let loss_of = |inj: Injection| -> Option<f64> {
         let a = policy.assess(inj.fault, inj.mode, None).ok()?;
         (a.source != gnrel_runtime::Source::Relevance).then_some(f64::from(a.loss))
     };
-    struct T<'a> {
-        trial: &'a Trial,
-        inj: Injection,
-        loss: Option<f64>,
-    }
     let mut faulted = Vec::new();
     for t in trials.iter().filter(|t| t.fault.is_some()) {
         let Some(f) = &t.fault else { continue };
-        let inj = resolve(f)?;
-        faulted.push(T { trial: t, inj, loss: loss_of(inj) });
+        let inj = f.injection(graph).map_err(|e| Error::BadInput(format!("trial fault {f}: {e}")))?;
+        faulted.push(Faulted { trial: t, inj, loss: loss_of(inj) });
     }
-    let costly = |t: &T<'_>| !has_table || t.loss.is_some_and(|l| l >= COSTLY);
-    // A named suspect is the fault when it resolves to the same one on the graph.
-    let is = |named: &Option<FaultName>, f: Fault| named.as_ref().and_then(|n| n.fault(graph).ok()) == Some(f);
-    let component = |f: Fault| match f {
-        Fault::Sensor(c) => Some(c),
-        Fault::Actuator(a) => graph.actions.get(a).map(|x| x.component),
-    };
-    let mut detectors = Vec::new();
-    for (d, &detector) in DETECTORS.iter().enumerate() {
-        let detected = |t: &T<'_>| t.trial.calls[d].alarm.is_some();
-        let top1 = |t: &T<'_>| is(&t.trial.calls[d].suspect, t.inj.fault);
-        let top2 = |t: &T<'_>| top1(t) || is(&t.trial.calls[d].runner_up, t.inj.fault);
-        let comp = |t: &T<'_>| {
-            let got = t.trial.calls[d].suspect.as_ref().and_then(|s| s.fault(graph).ok()).and_then(component);
-            got.is_some() && got == component(t.inj.fault)
-        };
-        let c: Vec<&T<'_>> = faulted.iter().filter(|t| costly(t)).collect();
-        let det: Vec<&T<'_>> = c.iter().copied().filter(|t| detected(t)).collect();
-        let mut delays: Vec<f64> = det.iter().filter_map(|t| t.trial.calls[d].alarm.map(|a| (a - t.trial.onset) as f64)).collect();
-        delays.sort_by(f64::total_cmp);
-        let quantiles = (!delays.is_empty()).then(|| [0.1, 0.25, 0.5, 0.75, 0.9].map(|q| quantile(&delays, q)));
-        let kind = |k: fn(&Fault) -> bool| {
-            let of: Vec<_> = det.iter().filter(|t| k(&t.inj.fault)).collect();
-            share(of.iter().filter(|t| top1(t)).count(), of.len())
-        };
-        let bands = Level::ALL
-            .into_iter()
-            .map(|band| {
-                let of: Vec<_> = faulted.iter().filter(|t| t.loss.map(|l| loss_level(l as f32)) == Some(band)).collect();
-                let n = of.iter().filter(|t| detected(t)).count();
-                BandRate { band, trials: of.len(), detected: n, rate: share(n, of.len()).unwrap_or(0.0) }
-            })
-            .collect();
-        let isolated: Vec<_> = det.iter().filter(|t| top1(t)).collect();
-        let mode_share = |settled: bool| {
-            (d == 0).then(|| {
-                let right = isolated
-                    .iter()
-                    .filter(|t| {
-                        let call = &t.trial.calls[d];
-                        let told = if settled { &call.mode_settled } else { &call.mode };
-                        told.map(|m| m.family) == Some(t.inj.mode.family(t.inj.fault))
-                    })
-                    .count();
-                share(right, isolated.len())
-            })
-        };
-        let (mode_correct, mode_correct_settled) = (mode_share(false), mode_share(true));
-        // Nominal steps: nominal episodes as built and fault episodes before their onsets.
-        let built: Vec<&Trial> = trials.iter().filter(|t| t.fault.is_none() && t.shift.is_none()).collect();
-        let nominal_steps: usize =
-            built.iter().map(|t| t.steps).sum::<usize>() + faulted.iter().map(|t| t.trial.onset.min(t.trial.steps)).sum::<usize>();
-        let false_alarms: usize = built.iter().map(|t| t.calls[d].false_alarms).sum::<usize>()
-            + faulted.iter().map(|t| t.trial.calls[d].false_alarms).sum::<usize>();
-        let mut shifts: Vec<Shift> = trials.iter().filter_map(|t| t.shift.clone()).collect();
-        shifts.dedup();
-        let shifted: Vec<ShiftRate> = shifts
-            .iter()
-            .map(|s| {
-                let of: Vec<&Trial> = trials.iter().filter(|t| t.shift.as_ref() == Some(s)).collect();
-                let steps: usize = of.iter().map(|t| t.steps).sum();
-                let changed: usize = of.iter().map(|t| t.calls[d].changed_alarms).sum();
-                let all: usize = of.iter().map(|t| t.calls[d].false_alarms).sum();
-                let fault_alarms = all - changed;
-                ShiftRate {
-                    shift: s.clone(),
-                    steps,
-                    fault_alarms,
-                    changed_alarms: changed,
-                    fault_alarms_per_1k_steps: 1000.0 * fault_alarms as f64 / steps.max(1) as f64,
-                }
-            })
-            .collect();
-        let shifted_steps: usize = shifted.iter().map(|s| s.steps).sum();
-        let shifted_alarms: usize = shifted.iter().map(|s| s.fault_alarms).sum();
-        detectors.push(DetectorFigures {
-            detector,
-            detection_rate: share(det.len(), c.len()).unwrap_or(0.0),
-            detection_by_band: bands,
-            median_delay_steps: quantiles.map(|q| q[2]),
-            delay_quantiles: quantiles,
-            isolation_top1: share(isolated.len(), det.len()),
-            isolation_top2: share(det.iter().filter(|t| top2(t)).count(), det.len()),
-            isolation_top1_sensor: kind(|f| matches!(f, Fault::Sensor(_))),
-            isolation_top1_actuator: kind(|f| matches!(f, Fault::Actuator(_))),
-            component_top1: share(det.iter().filter(|t| comp(t)).count(), det.len()),
-            mode_correct: mode_correct.flatten(),
-            mode_correct_settled: mode_correct_settled.flatten(),
-            false_alarms_per_10k_steps: 10_000.0 * false_alarms as f64 / nominal_steps.max(1) as f64,
-            false_alarms,
-            nominal_steps,
-            false_alarms_per_1k_steps_shifted: 1000.0 * shifted_alarms as f64 / shifted_steps.max(1) as f64,
-            shifted,
-        });
-    }
-    // Fault rows, in sweep order.
-    let mut faults: Vec<FaultRow> = Vec::new();
-    for t in &faulted {
-        let Some(f) = &t.trial.fault else { continue };
-        if faults.last().map(|r| &r.fault) != Some(f) {
-            faults.push(FaultRow {
-                fault: f.clone(),
-                loss: t.loss,
-                band: t.loss.map(|l| loss_level(l as f32)),
-                trials: 0,
-                detected: vec![0; DETECTORS.len()],
-                top1: vec![0; DETECTORS.len()],
-                median_delay: vec![None; DETECTORS.len()],
-            });
-        }
-        let Some(row) = faults.last_mut() else { continue };
-        row.trials += 1;
-        for d in 0..DETECTORS.len() {
-            if t.trial.calls[d].alarm.is_some() {
-                row.detected[d] += 1;
-            }
-            if is(&t.trial.calls[d].suspect, t.inj.fault) && t.trial.calls[d].alarm.is_some() {
-                row.top1[d] += 1;
-            }
-        }
-    }
-    for row in &mut faults {
-        for d in 0..DETECTORS.len() {
-            let mut v: Vec<f64> = faulted
-                .iter()
-                .filter(|t| t.trial.fault.as_ref() == Some(&row.fault))
-                .filter_map(|t| t.trial.calls[d].alarm.map(|a| (a - t.trial.onset) as f64))
-                .collect();
-            row.median_delay[d] = median(&mut v);
-        }
-    }
+    let detectors: Vec<DetectorFigures> =
+        DETECTORS.iter().enumerate().map(|(d, &detector)| figures(d, detector, &faulted, &trials, graph, has_table)).collect();
+    let faults = fault_rows(&faulted, graph);
     let ours = detectors.first().cloned().ok_or_else(|| Error::BadInput("no detector".into()))?;
     let mut onsets: Vec<usize> = faulted.iter().map(|t| t.trial.onset).collect();
     onsets.sort_unstable();
@@ -423,6 +289,171 @@ pub fn build(
         faults,
         trials,
     })
+}
+
+/// A fault trial with its fault resolved on the graph and its cost from the table (`None`
+/// without one).
+struct Faulted<'a> {
+    trial: &'a Trial,
+    inj: Injection,
+    loss: Option<f64>,
+}
+
+/// Whether a named suspect is `f` (it resolves to the same fault on the graph).
+fn names(graph: &RobotGraph, named: &Option<FaultName>, f: Fault) -> bool {
+    named.as_ref().and_then(|n| n.fault(graph).ok()) == Some(f)
+}
+
+/// The component a fault is of (an actuator's is the component it drives).
+fn component_of(graph: &RobotGraph, f: Fault) -> Option<usize> {
+    match f {
+        Fault::Sensor(c) => Some(c),
+        Fault::Actuator(a) => graph.actions.get(a).map(|x| x.component),
+    }
+}
+
+/// Detector `d`'s figures over the sweep: detection of the costly faults, delays, isolation,
+/// modes, false alarms as built and under each shift.
+fn figures(
+    d: usize,
+    detector: Detector,
+    faulted: &[Faulted<'_>],
+    trials: &[Trial],
+    graph: &RobotGraph,
+    has_table: bool,
+) -> DetectorFigures {
+    let costly = |t: &Faulted<'_>| !has_table || t.loss.is_some_and(|l| l >= COSTLY);
+    let detected = |t: &Faulted<'_>| t.trial.calls[d].alarm.is_some();
+    let top1 = |t: &Faulted<'_>| names(graph, &t.trial.calls[d].suspect, t.inj.fault);
+    let top2 = |t: &Faulted<'_>| top1(t) || names(graph, &t.trial.calls[d].runner_up, t.inj.fault);
+    let comp = |t: &Faulted<'_>| {
+        let got = t.trial.calls[d].suspect.as_ref().and_then(|s| s.fault(graph).ok()).and_then(|f| component_of(graph, f));
+        got.is_some() && got == component_of(graph, t.inj.fault)
+    };
+    let c: Vec<&Faulted<'_>> = faulted.iter().filter(|t| costly(t)).collect();
+    let det: Vec<&Faulted<'_>> = c.iter().copied().filter(|t| detected(t)).collect();
+    let mut delays: Vec<f64> = det.iter().filter_map(|t| t.trial.calls[d].alarm.map(|a| (a - t.trial.onset) as f64)).collect();
+    delays.sort_by(f64::total_cmp);
+    let quantiles = (!delays.is_empty()).then(|| [0.1, 0.25, 0.5, 0.75, 0.9].map(|q| quantile(&delays, q)));
+    let kind = |k: fn(&Fault) -> bool| {
+        let of: Vec<_> = det.iter().filter(|t| k(&t.inj.fault)).collect();
+        share(of.iter().filter(|t| top1(t)).count(), of.len())
+    };
+    let bands = Level::ALL
+        .into_iter()
+        .map(|band| {
+            let of: Vec<_> = faulted.iter().filter(|t| t.loss.map(|l| loss_level(l as f32)) == Some(band)).collect();
+            let n = of.iter().filter(|t| detected(t)).count();
+            BandRate { band, trials: of.len(), detected: n, rate: share(n, of.len()).unwrap_or(0.0) }
+        })
+        .collect();
+    let isolated: Vec<_> = det.iter().filter(|t| top1(t)).collect();
+    let mode_share = |settled: bool| {
+        (d == 0).then(|| {
+            let right = isolated
+                .iter()
+                .filter(|t| {
+                    let call = &t.trial.calls[d];
+                    let told = if settled { &call.mode_settled } else { &call.mode };
+                    told.map(|m| m.family) == Some(t.inj.mode.family(t.inj.fault))
+                })
+                .count();
+            share(right, isolated.len())
+        })
+    };
+    let (mode_correct, mode_correct_settled) = (mode_share(false), mode_share(true));
+    // Nominal steps: nominal episodes as built and fault episodes before their onsets.
+    let built: Vec<&Trial> = trials.iter().filter(|t| t.fault.is_none() && t.shift.is_none()).collect();
+    let nominal_steps: usize =
+        built.iter().map(|t| t.steps).sum::<usize>() + faulted.iter().map(|t| t.trial.onset.min(t.trial.steps)).sum::<usize>();
+    let false_alarms: usize =
+        built.iter().map(|t| t.calls[d].false_alarms).sum::<usize>() + faulted.iter().map(|t| t.trial.calls[d].false_alarms).sum::<usize>();
+    let shifted = shift_rates(trials, d);
+    let shifted_steps: usize = shifted.iter().map(|s| s.steps).sum();
+    let shifted_alarms: usize = shifted.iter().map(|s| s.fault_alarms).sum();
+    DetectorFigures {
+        detector,
+        detection_rate: share(det.len(), c.len()).unwrap_or(0.0),
+        detection_by_band: bands,
+        median_delay_steps: quantiles.map(|q| q[2]),
+        delay_quantiles: quantiles,
+        isolation_top1: share(isolated.len(), det.len()),
+        isolation_top2: share(det.iter().filter(|t| top2(t)).count(), det.len()),
+        isolation_top1_sensor: kind(|f| matches!(f, Fault::Sensor(_))),
+        isolation_top1_actuator: kind(|f| matches!(f, Fault::Actuator(_))),
+        component_top1: share(det.iter().filter(|t| comp(t)).count(), det.len()),
+        mode_correct: mode_correct.flatten(),
+        mode_correct_settled: mode_correct_settled.flatten(),
+        false_alarms_per_10k_steps: 10_000.0 * false_alarms as f64 / nominal_steps.max(1) as f64,
+        false_alarms,
+        nominal_steps,
+        false_alarms_per_1k_steps_shifted: 1000.0 * shifted_alarms as f64 / shifted_steps.max(1) as f64,
+        shifted,
+    }
+}
+
+/// Detector `d`'s false alarms on the shifted nominal episodes, one row per shift in sweep order.
+fn shift_rates(trials: &[Trial], d: usize) -> Vec<ShiftRate> {
+    let mut shifts: Vec<Shift> = trials.iter().filter_map(|t| t.shift.clone()).collect();
+    shifts.dedup();
+    shifts
+        .iter()
+        .map(|s| {
+            let of: Vec<&Trial> = trials.iter().filter(|t| t.shift.as_ref() == Some(s)).collect();
+            let steps: usize = of.iter().map(|t| t.steps).sum();
+            let changed: usize = of.iter().map(|t| t.calls[d].changed_alarms).sum();
+            let all: usize = of.iter().map(|t| t.calls[d].false_alarms).sum();
+            let fault_alarms = all - changed;
+            ShiftRate {
+                shift: s.clone(),
+                steps,
+                fault_alarms,
+                changed_alarms: changed,
+                fault_alarms_per_1k_steps: 1000.0 * fault_alarms as f64 / steps.max(1) as f64,
+            }
+        })
+        .collect()
+}
+
+/// One row per fault, in sweep order: its cost, trials, and per detector its detections,
+/// top-1 isolations and median delay.
+fn fault_rows(faulted: &[Faulted<'_>], graph: &RobotGraph) -> Vec<FaultRow> {
+    let mut faults: Vec<FaultRow> = Vec::new();
+    for t in faulted {
+        let Some(f) = &t.trial.fault else { continue };
+        if faults.last().map(|r| &r.fault) != Some(f) {
+            faults.push(FaultRow {
+                fault: f.clone(),
+                loss: t.loss,
+                band: t.loss.map(|l| loss_level(l as f32)),
+                trials: 0,
+                detected: vec![0; DETECTORS.len()],
+                top1: vec![0; DETECTORS.len()],
+                median_delay: vec![None; DETECTORS.len()],
+            });
+        }
+        let Some(row) = faults.last_mut() else { continue };
+        row.trials += 1;
+        for d in 0..DETECTORS.len() {
+            if t.trial.calls[d].alarm.is_some() {
+                row.detected[d] += 1;
+            }
+            if names(graph, &t.trial.calls[d].suspect, t.inj.fault) && t.trial.calls[d].alarm.is_some() {
+                row.top1[d] += 1;
+            }
+        }
+    }
+    for row in &mut faults {
+        for d in 0..DETECTORS.len() {
+            let mut v: Vec<f64> = faulted
+                .iter()
+                .filter(|t| t.trial.fault.as_ref() == Some(&row.fault))
+                .filter_map(|t| t.trial.calls[d].alarm.map(|a| (a - t.trial.onset) as f64))
+                .collect();
+            row.median_delay[d] = median(&mut v);
+        }
+    }
+    faults
 }
 
 /// Every hypothesis (sensors by component, then actuators): the confusion matrix's rows.
