@@ -44,6 +44,10 @@ pub struct Args {
     /// the first step).
     #[arg(long, value_name = "STEP", default_value_t = 0, value_parser = gnrel_models::fault::parse_onset)]
     onset: usize,
+    /// Settle every fault's level: more batches of --episodes episodes (the next seeds) while
+    /// its loss interval spans a band edge, up to this many episodes in all (docs/faults.md).
+    #[arg(long, value_name = "EPISODES")]
+    settle: Option<usize>,
 }
 
 /// The sweep's progress on a bar.
@@ -74,6 +78,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let graph = RobotGraph::for_robot(&robot)?;
     let shift = a.shift.clone();
     shift.as_ref().map(|s| analysis::Conditions::check(&robot, s)).transpose()?;
+    analysis::check_settle(a.settle, episodes)?;
     let (obs, actions) = (policy.dims().obs, graph.actions.len());
     let load =
         |p: &Path| critic::Critic::for_sweep(p, &robot, episodes, obs, actions).map_err(|e| anyhow::Error::new(e).context("--critic"));
@@ -90,7 +95,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
         None => analysis::Conditions::nominal(&robot),
     };
     let threads = gnrel_analysis::par::threads(a.threads);
-    let plan = analysis::Plan { episodes, seed, thesis_only: a.thesis_modes, threads, onset: a.onset };
+    let plan = analysis::Plan { episodes, seed, thesis_only: a.thesis_modes, threads, onset: a.onset, settle: a.settle };
     let sweep = analysis::run(&policy, &conditions, plan, critic.as_mut(), &bar)?;
     bar.0.finish_and_clear();
     let critic = a.critic.as_ref().zip(sweep.critic.as_ref());

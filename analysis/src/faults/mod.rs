@@ -165,6 +165,55 @@ pub struct Plan {
     pub threads: usize,
     /// The step every fault starts at (0: the first).
     pub onset: usize,
+    /// Settle every fault's level: more batches of `episodes` episodes (the next seeds) while
+    /// its loss interval spans a band edge, up to this many episodes in all ([`settle`]).
+    pub settle: Option<usize>,
+}
+
+/// Refuses a `--settle` cap below the first batch of `episodes` (it could never add one).
+pub fn check_settle(cap: Option<usize>, episodes: usize) -> Result<()> {
+    match cap {
+        Some(c) if c < episodes => Err(crate::Error::BadInput(format!("--settle {c} is fewer episodes than --episodes {episodes}"))),
+        _ => Ok(()),
+    }
+}
+
+/// Whether `returns`' loss interval on `scale` lies inside one band.
+pub fn decided(returns: &[f64], scale: report::Scale) -> bool {
+    let (mean, ci95) = crate::stats::mean_ci95(returns);
+    let (loss, half) = (scale.loss(mean), scale.loss_ci95(ci95));
+    gnrel_runtime::loss_level((loss - half) as f32) == gnrel_runtime::loss_level((loss + half) as f32)
+}
+
+/// Runs more episodes of every fault of `measured` whose level is not [`decided`] on `scale`: a
+/// batch of `batch` episodes at a time on the seeds after its last, until it is decided or has
+/// `cap` episodes. Deterministic: a fault's batches depend on its own returns alone.
+#[allow(clippy::too_many_arguments)]
+pub fn settle(
+    policy: &HostPolicy<'_>,
+    conditions: &Conditions,
+    mut measured: Vec<sweep::Measured>,
+    scale: report::Scale,
+    (batch, seed, cap): (usize, u64, usize),
+    spread: &[f64],
+    threads: usize,
+    progress: &(dyn Progress + Sync),
+) -> Result<Vec<sweep::Measured>> {
+    loop {
+        let open: Vec<usize> =
+            (0..measured.len()).filter(|&i| measured[i].returns.len() < cap && !decided(&measured[i].returns, scale)).collect();
+        if open.is_empty() || batch == 0 {
+            return Ok(measured);
+        }
+        progress.stage(&format!("settling {} fault level(s) (up to {cap} episodes each)", open.len()));
+        let more = crate::par::map(&open, threads, |&i| {
+            let have = measured[i].returns.len();
+            sweep::measure(policy, conditions, measured[i].injection, batch.min(cap - have), seed + have as u64, spread)
+        })?;
+        for (&i, m) in open.iter().zip(more) {
+            measured[i].extend(m);
+        }
+    }
 }
 
 /// Units of work a sweep of `faults` faults over `episodes` episodes reports.
@@ -182,7 +231,7 @@ pub fn run(
     critic: Option<&mut critic::Critic>,
     progress: &(dyn Progress + Sync),
 ) -> Result<Sweep> {
-    let Plan { episodes, seed, thesis_only, threads, onset } = plan;
+    let Plan { episodes, seed, thesis_only, threads, onset, settle: cap } = plan;
     let graph = RobotGraph::for_robot(&conditions.robot)?;
     let faults: Vec<Injection> = sweep::faults(&graph, thesis_only).into_iter().map(|f| f.at(onset)).collect();
     // Each fault's episodes are a pure function of their own seeds, and results are kept in
@@ -223,6 +272,12 @@ pub fn run(
         slots[*i] = Some(m);
     }
     let measured: Vec<sweep::Measured> = slots.into_iter().flatten().collect();
+    let (nominal_mean, nominal_ci95) = crate::stats::mean_ci95(&nominal.returns);
+    let scale = report::Scale { nominal: nominal_mean, nominal_ci95, random: random.return_mean };
+    let measured = match cap {
+        Some(cap) => settle(policy, conditions, measured, scale, (episodes, seed, cap), &nominal.spread, threads, progress)?,
+        None => measured,
+    };
     let evaluation = match (critic, &nominal.steps) {
         (Some(c), Some(steps)) => {
             progress.stage("the critics' value loss of every fault in its mode");
@@ -234,8 +289,6 @@ pub fn run(
     if let Some(e) = &evaluation {
         nominal.predictors.push((report::CRITIC_COMPONENT, e.component.clone()));
     }
-    let (nominal_mean, nominal_ci95) = crate::stats::mean_ci95(&nominal.returns);
-    let scale = report::Scale { nominal: nominal_mean, nominal_ci95, random: random.return_mean };
     let mut rows = report::rows(policy, &graph, &nominal, scale, &measured)?;
     for (row, &loss) in rows.iter_mut().zip(evaluation.iter().flat_map(|e| &e.in_mode)) {
         row.critic_in_mode = Some(loss);

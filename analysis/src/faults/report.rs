@@ -51,6 +51,8 @@ pub struct Row {
     pub share: f64,
     /// Share of the faulted episodes that end at the goal (goal-conditioned tasks).
     pub success_rate: Option<f64>,
+    /// Faulted episodes that ended in a fall.
+    pub falls: usize,
     /// The runtime's severity of the fault in its mode.
     pub severity: Severity,
     /// The mode's weight (`gnrel_runtime::Mode::weight`): the severity is the share × this.
@@ -139,6 +141,7 @@ pub fn rows(policy: &HostPolicy<'_>, graph: &RobotGraph, nominal: &Nominal, scal
                 drop,
                 share: drop / nominal_mean.abs().max(1e-9),
                 success_rate: m.success_rate,
+                falls: m.falls,
                 severity: policy.severity_in(&nominal.acc, m.injection.fault, m.injection.mode)?,
                 weight: f64::from(m.injection.mode.weight(m.injection.fault)?),
                 critic_in_mode: None,
@@ -444,6 +447,9 @@ pub struct FaultRecord {
     /// (v3) The relevance severity (what `predicted` was in version 2).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relevance_severity: Option<Predicted>,
+    /// Share of its episodes that ended in a fall (absent: none did).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fall_rate: Option<f64>,
 }
 
 /// `predicted`: what the runtime prints for a fault — in version 3 its assessment
@@ -800,6 +806,7 @@ impl FaultRecord {
             loss_ci95: Some([r.loss - r.loss_ci95, r.loss + r.loss_ci95]),
             success_lost: r.success_lost,
             relevance_severity: Some(Predicted::of_severity(&r.severity)),
+            fall_rate: (r.falls > 0).then(|| r.falls as f64 / r.returns.len().max(1) as f64),
         }
     }
 }

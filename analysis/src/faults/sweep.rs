@@ -1,8 +1,11 @@
 //! Every single fault of a robot, in every mode, on the nominal episodes' reset seeds.
 use crate::Result;
 use gnrel_models::RobotGraph;
-use gnrel_models::episodes::{Engine, blob_episodes};
+use gnrel_models::controllers::HostRuntime;
+use gnrel_models::env::MAX_EPISODE_STEPS;
+use gnrel_models::episodes::{Unobserved, fixed_seeds, run_episodes};
 use gnrel_models::fault::{Fault, Injection};
+use gnrel_models::rollout::End;
 use gnrel_runtime::host::HostPolicy;
 
 /// One fault's measured returns.
@@ -13,6 +16,21 @@ pub struct Measured {
     pub returns: Vec<f64>,
     /// Share of the episodes that end at the goal (goal-conditioned tasks).
     pub success_rate: Option<f64>,
+    /// Episodes that ended in a fall (terminated inside the task).
+    pub falls: usize,
+}
+
+impl Measured {
+    /// These episodes and `more` of the same fault.
+    pub fn extend(&mut self, more: Measured) {
+        let (n, m) = (self.returns.len() as f64, more.returns.len() as f64);
+        self.success_rate = match (self.success_rate, more.success_rate) {
+            (Some(a), Some(b)) => Some((a * n + b * m) / (n + m).max(1.0)),
+            (a, b) => a.or(b),
+        };
+        self.returns.extend(more.returns);
+        self.falls += more.falls;
+    }
 }
 
 /// Every fault of `graph`: each component's sensors, then each actuator, each in every mode of
@@ -32,11 +50,19 @@ pub fn measure(
     seed: u64,
     spread: &[f64],
 ) -> Result<Measured> {
-    let env = conditions.env(seed, Some(injection), Some(spread.to_vec()))?;
-    let outcomes = blob_episodes(policy, env, Engine::Runtime, episodes, seed)?;
+    let mut env = conditions.env(seed, Some(injection), Some(spread.to_vec()))?;
+    let mut ctl = HostRuntime::new(policy.clone());
+    let eps = run_episodes::<_, _, crate::Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut Unobserved)?;
+    let falls = eps.iter().filter(|e| matches!(e.end, End::Terminated)).count();
+    let mut outcomes = Vec::with_capacity(eps.len());
+    for ep in eps {
+        let success = ep.success;
+        outcomes.push((ep.into_return()?, success));
+    }
     Ok(Measured {
         injection,
         returns: outcomes.iter().map(|e| e.0).collect(),
         success_rate: gnrel_trainer::evaluate::success_rate(&outcomes),
+        falls,
     })
 }

@@ -212,3 +212,49 @@ fn explain_is_the_same_on_any_number_of_threads_and_reproduces_the_committed_rep
     assert!(!dir.join("zero").exists(), "a refused run writes nothing");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `gnrel faults --settle CAP` runs more episodes of each fault whose loss interval spans a band
+/// edge, a batch of `--episodes` at a time, up to CAP: every fault ends with its level decided
+/// or at the cap, the same on one thread or two; a fault whose episodes fell records its fall
+/// rate. A cap below the first batch is refused with exit 2 before any work.
+#[test]
+fn a_settled_sweep_decides_each_level_or_stops_at_its_cap() {
+    let dir = std::env::temp_dir().join(format!("gnrel-settle-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let policy = shipped(BuiltIn::Walker2d.robot());
+    let sweep = |threads: &str, out: &std::path::Path, settle: &str| {
+        gnrel()
+            .args(["faults", "--policy", policy.to_str().expect("utf-8"), "--episodes", "2", "--seed", "0", "--thesis-modes"])
+            .args(["--settle", settle, "--threads", threads, "--out"])
+            .arg(out)
+            .output()
+            .expect("run")
+    };
+    let o = sweep("1", &dir.join("one"), "6");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let two = sweep("2", &dir.join("two"), "6");
+    assert!(two.status.success(), "{}", String::from_utf8_lossy(&two.stderr));
+    let bytes = |d: &str| std::fs::read(dir.join(d).join("faults.json")).expect("report");
+    assert_eq!(bytes("one"), bytes("two"), "the same settled sweep on one thread and two");
+    let r: Value = serde_json::from_slice(&bytes("one")).expect("json");
+    let bands = [0.10, 0.30, 0.60];
+    let band = |x: f64| bands.iter().filter(|&&b| x >= b).count();
+    let (mut grew, mut fell) = (0, 0);
+    for f in r["faults"].as_array().expect("faults") {
+        let n = f["returns"].as_array().expect("returns").len();
+        let ci = f["loss_ci95"].as_array().expect("interval");
+        let (lo, hi) = (ci[0].as_f64().expect("lo"), ci[1].as_f64().expect("hi"));
+        assert!(n == 6 || band(lo) == band(hi), "{}: {n} episodes, interval [{lo}, {hi}] undecided below the cap", f["fault"]);
+        assert!(n % 2 == 0 && (2..=6).contains(&n), "{}: {n} episodes", f["fault"]);
+        grew += usize::from(n > 2);
+        if let Some(rate) = f.get("fall_rate").and_then(Value::as_f64) {
+            assert!(rate > 0.0 && rate <= 1.0, "{rate}");
+            fell += 1;
+        }
+    }
+    assert!(grew > 0, "some level needed more episodes");
+    assert!(fell > 0, "the walker falls under some faults, and says so");
+    let refused = sweep("1", &dir.join("refused"), "1");
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(!dir.join("refused").exists(), "refused before the report directory");
+}
