@@ -22,9 +22,10 @@ target=thumbv7em-none-eabihf
 elf=firmware/target/$target/release/gnrel-firmware
 
 # The Debian compiler is for this command only: set globally it would build the whole
-# project. rustup's stable cargo drives it; RUSTC_BOOTSTRAP allows -Zbuild-std.
+# project. rustup's stable cargo drives it; RUSTC_BOOTSTRAP allows -Zbuild-std. The images go
+# to firmware/target whatever CARGO_TARGET_DIR says (the boards run them from there).
 build() { # target bin
-  (cd firmware && RUSTC="$tc/bin/rustc" RUSTC_BOOTSTRAP=1 LD_LIBRARY_PATH="$tc/lib/x86_64-linux-gnu" \
+  (cd firmware && env -u CARGO_TARGET_DIR RUSTC="$tc/bin/rustc" RUSTC_BOOTSTRAP=1 LD_LIBRARY_PATH="$tc/lib/x86_64-linux-gnu" \
     CARGO_TARGET_THUMBV7EM_NONE_EABIHF_LINKER="$tc/bin/arm-none-eabi-ld" \
     CARGO_TARGET_THUMBV6M_NONE_EABI_LINKER="$tc/bin/arm-none-eabi-ld" \
     cargo +stable build --release --quiet -Zbuild-std=core --target "$1" --bin "$2")

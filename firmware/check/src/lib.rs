@@ -375,7 +375,7 @@ fn detect<const N: usize, const E: usize, const W: usize, const F: usize, const 
 }
 
 /// A status as hex bits: verdict, alarm step, suspect (kind, index, mode code, strength, score,
-/// isolation, onset), confidence and explained share.
+/// isolation, onset), confidence, explained share and the physics read-out.
 fn status(out: &mut impl Write, s: &Status) -> core::fmt::Result {
     let alarm = s.alarm_step.map_or(-1, |a| a as i64);
     write!(out, " {}:{alarm}", s.verdict as u8)?;
@@ -403,7 +403,7 @@ fn status(out: &mut impl Write, s: &Status) -> core::fmt::Result {
             x.onset
         )?;
     }
-    write!(out, ":{:08x}:{:08x}", s.confidence.to_bits(), s.explained.to_bits())
+    write!(out, ":{:08x}:{:08x}:{:08x}", s.confidence.to_bits(), s.explained.to_bits(), s.conditions.to_bits())
 }
 
 /// A mode at `scale` × its severity: σ and b scaled, a weak actuator's weakness 1 − k scaled
