@@ -109,7 +109,7 @@ pub fn from_report(
     let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
     let (sensor, actuator) = (f32s(&profile.sensor), f32s(&profile.actuator));
     let spec = TableSpec {
-        episodes: narrow("episodes", report.episodes)?,
+        episodes: narrow("episodes", report.nominal.returns.len().max(report.episodes))?,
         conditions: report
             .shift
             .as_ref()

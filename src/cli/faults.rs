@@ -8,7 +8,7 @@
 //! The analysis is `gnrel_analysis::faults`; this file holds the flags, the staging and the
 //! printing.
 use super::shared::{PolicyEpisodes, PolicyFile, ReportArgs, check_outputs, print_stdout, progress_bar};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use gnrel_analysis::faults::report::{self, CriticRecord, Head};
 use gnrel_analysis::faults::{self as analysis, FaultsReport, critic};
 use gnrel_files::{ReportDir, Staged};
@@ -44,8 +44,9 @@ pub struct Args {
     /// the first step).
     #[arg(long, value_name = "STEP", default_value_t = 0, value_parser = gnrel_models::fault::parse_onset)]
     onset: usize,
-    /// Settle every fault's level: more batches of --episodes episodes (the next seeds) while
-    /// its loss interval spans a band edge, up to this many episodes in all (docs/faults.md).
+    /// Settle the levels: the nominal and random runs take this many episodes, and each fault
+    /// more batches of --episodes (the next seeds) while its own loss interval spans a band
+    /// edge, up to this many (docs/faults.md).
     #[arg(long, value_name = "EPISODES")]
     settle: Option<usize>,
 }
@@ -78,10 +79,9 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let graph = RobotGraph::for_robot(&robot)?;
     let shift = a.shift.clone();
     shift.as_ref().map(|s| analysis::Conditions::check(&robot, s)).transpose()?;
-    analysis::check_settle(a.settle, episodes)?;
+    let nominal_episodes = analysis::check_settle(a.settle, episodes)?;
     let (obs, actions) = (policy.dims().obs, graph.actions.len());
-    let load =
-        |p: &Path| critic::Critic::for_sweep(p, &robot, episodes, obs, actions).map_err(|e| anyhow::Error::new(e).context("--critic"));
+    let load = |p: &Path| critic::Critic::for_sweep(p, &robot, nominal_episodes, obs, actions).context("--critic");
     let mut critic = a.critic.as_deref().map(load).transpose()?;
 
     // The report directory, held before the sweep: a place that cannot take the report, or

@@ -165,23 +165,27 @@ pub struct Plan {
     pub threads: usize,
     /// The step every fault starts at (0: the first).
     pub onset: usize,
-    /// Settle every fault's level: more batches of `episodes` episodes (the next seeds) while
-    /// its loss interval spans a band edge, up to this many episodes in all ([`settle`]).
+    /// Settle the levels ([`settle`]): the nominal and random runs take this many episodes, and
+    /// each fault gets more batches of `episodes` (the next seeds) while its loss interval spans
+    /// a band edge, up to this many in all.
     pub settle: Option<usize>,
 }
 
-/// Refuses a `--settle` cap below the first batch of `episodes` (it could never add one).
-pub fn check_settle(cap: Option<usize>, episodes: usize) -> Result<()> {
+/// Refuses a `--settle` cap below the first batch of `episodes` (it could never add one);
+/// returns the episodes of the nominal run (the cap when settling).
+pub fn check_settle(cap: Option<usize>, episodes: usize) -> Result<usize> {
     match cap {
         Some(c) if c < episodes => Err(crate::Error::BadInput(format!("--settle {c} is fewer episodes than --episodes {episodes}"))),
-        _ => Ok(()),
+        c => Ok(c.unwrap_or(episodes)),
     }
 }
 
-/// Whether `returns`' loss interval on `scale` lies inside one band.
+/// Whether the fault's own loss interval — its returns' on `scale`, without the nominal mean's
+/// uncertainty, which every fault shares and the settled nominal run bounds — lies inside one
+/// band.
 pub fn decided(returns: &[f64], scale: report::Scale) -> bool {
     let (mean, ci95) = crate::stats::mean_ci95(returns);
-    let (loss, half) = (scale.loss(mean), scale.loss_ci95(ci95));
+    let (loss, half) = (scale.loss(mean), report::Scale { nominal_ci95: 0.0, ..scale }.loss_ci95(ci95));
     gnrel_runtime::loss_level((loss - half) as f32) == gnrel_runtime::loss_level((loss + half) as f32)
 }
 
@@ -232,6 +236,8 @@ pub fn run(
     progress: &(dyn Progress + Sync),
 ) -> Result<Sweep> {
     let Plan { episodes, seed, thesis_only, threads, onset, settle: cap } = plan;
+    // The loss scale's runs: settled, the cap's episodes.
+    let scale_episodes = cap.unwrap_or(episodes).max(episodes);
     let graph = RobotGraph::for_robot(&conditions.robot)?;
     let faults: Vec<Injection> = sweep::faults(&graph, thesis_only).into_iter().map(|f| f.at(onset)).collect();
     // Each fault's episodes are a pure function of their own seeds, and results are kept in
@@ -245,7 +251,7 @@ pub fn run(
         Ok(m)
     };
     let random_run = || -> Result<report::NominalRecord> {
-        let r = gnrel_models::episodes::random_episodes(conditions.env(seed, None, None)?, episodes, seed)?;
+        let r = gnrel_models::episodes::random_episodes(conditions.env(seed, None, None)?, scale_episodes, seed)?;
         progress.advance();
         Ok(report::NominalRecord::of(&r))
     };
@@ -253,14 +259,14 @@ pub fn run(
     let record = critic.is_some();
     let (nominal, early, random) = if threads > 1 {
         std::thread::scope(|s| {
-            let nominal = s.spawn(|| nominal::measure(policy, conditions, episodes, seed, record, &|| progress.advance()));
+            let nominal = s.spawn(|| nominal::measure(policy, conditions, scale_episodes, seed, record, &|| progress.advance()));
             let random = random_run();
             let early = crate::par::map(&free, threads - 1, |i| measure_at(i, &[]));
             let nominal = nominal.join().map_err(|_| crate::Error::BadInput("the nominal episodes' thread panicked".into()))?;
             Ok::<_, crate::Error>((nominal?, early?, random?))
         })?
     } else {
-        let nominal = nominal::measure(policy, conditions, episodes, seed, record, &|| progress.advance())?;
+        let nominal = nominal::measure(policy, conditions, scale_episodes, seed, record, &|| progress.advance())?;
         let random = random_run()?;
         let early = crate::par::map(&free, 1, |i| measure_at(i, &[]))?;
         (nominal, early, random)

@@ -237,14 +237,25 @@ fn a_settled_sweep_decides_each_level_or_stops_at_its_cap() {
     let bytes = |d: &str| std::fs::read(dir.join(d).join("faults.json")).expect("report");
     assert_eq!(bytes("one"), bytes("two"), "the same settled sweep on one thread and two");
     let r: Value = serde_json::from_slice(&bytes("one")).expect("json");
+    // The loss scale's runs take the cap; each fault is decided on its own interval.
+    assert_eq!(r["nominal"]["returns"].as_array().expect("nominal").len(), 6);
+    let (nominal, random) = (r["nominal"]["return_mean"].as_f64().expect("nominal"), r["random"]["return_mean"].as_f64().expect("random"));
     let bands = [0.10, 0.30, 0.60];
     let band = |x: f64| bands.iter().filter(|&&b| x >= b).count();
     let (mut grew, mut fell) = (0, 0);
     for f in r["faults"].as_array().expect("faults") {
-        let n = f["returns"].as_array().expect("returns").len();
-        let ci = f["loss_ci95"].as_array().expect("interval");
-        let (lo, hi) = (ci[0].as_f64().expect("lo"), ci[1].as_f64().expect("hi"));
-        assert!(n == 6 || band(lo) == band(hi), "{}: {n} episodes, interval [{lo}, {hi}] undecided below the cap", f["fault"]);
+        let returns: Vec<f64> = f["returns"].as_array().expect("returns").iter().filter_map(Value::as_f64).collect();
+        let n = returns.len();
+        let mean = returns.iter().sum::<f64>() / n as f64;
+        let sd = (returns.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+        let t = match n - 1 {
+            1 => 12.706,
+            3 => 3.182,
+            _ => 2.571,
+        };
+        let (loss, half) = ((nominal - mean) / (nominal - random), t * sd / (n as f64).sqrt() / (nominal - random));
+        let (lo, hi) = (loss - half, loss + half);
+        assert!(n == 6 || band(lo) == band(hi), "{}: {n} episodes, its interval [{lo}, {hi}] undecided below the cap", f["fault"]);
         assert!(n % 2 == 0 && (2..=6).contains(&n), "{}: {n} episodes", f["fault"]);
         grew += usize::from(n > 2);
         if let Some(rate) = f.get("fall_rate").and_then(Value::as_f64) {
