@@ -256,7 +256,7 @@ fn a_settled_sweep_decides_each_level_or_stops_at_its_cap() {
         let (loss, half) = ((nominal - mean) / (nominal - random), t * sd / (n as f64).sqrt() / (nominal - random));
         let (lo, hi) = (loss - half, loss + half);
         assert!(n == 6 || band(lo) == band(hi), "{}: {n} episodes, its interval [{lo}, {hi}] undecided below the cap", f["fault"]);
-        assert!(n % 2 == 0 && (2..=6).contains(&n), "{}: {n} episodes", f["fault"]);
+        assert!(n.is_multiple_of(2) && (2..=6).contains(&n), "{}: {n} episodes", f["fault"]);
         grew += usize::from(n > 2);
         if let Some(rate) = f.get("fall_rate").and_then(Value::as_f64) {
             assert!(rate > 0.0 && rate <= 1.0, "{rate}");
