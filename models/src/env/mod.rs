@@ -293,35 +293,7 @@ impl Env {
             Dynamics::Locomotion(_) => (data.qpos().to_vec(), vec![0.0; nv], None),
         };
         let action_center = graph.actions.iter().map(|a| 0.5 * (a.ctrl_range[0] + a.ctrl_range[1])).collect();
-        let health_bodies = match &dynamics {
-            Dynamics::Locomotion(task) => task
-                .health
-                .iter()
-                .flat_map(|h| &h.ranges)
-                .map(|r| match r.of.body() {
-                    None => Ok(usize::MAX),
-                    Some(b) => data
-                        .model()
-                        .name_to_id(MjtObjBase::mjOBJ_BODY, b)
-                        .ok_or_else(|| Error::UnsupportedModel(format!("the healthy range's body '{b}' is not in the model"))),
-                })
-                .collect::<Result<Vec<_>, _>>()?,
-            _ => Vec::new(),
-        };
-        let mut off_ground = Vec::new();
-        if let Dynamics::Locomotion(task) = &dynamics
-            && let Some(h) = task.health.as_ref().filter(|h| !h.ground_contact.is_empty())
-        {
-            let m = data.model();
-            off_ground = vec![false; m.ffi().nbody as usize];
-            for b in &h.ground_contact {
-                let id = m
-                    .name_to_id(MjtObjBase::mjOBJ_BODY, b)
-                    .filter(|&id| id > 0)
-                    .ok_or_else(|| Error::UnsupportedModel(format!("the healthy condition's body '{b}' is not in the model")))?;
-                off_ground[id] = true;
-            }
-        }
+        let (health_bodies, off_ground) = health_bodies(data.model(), &dynamics)?;
         let layout = robot.spec().obs.clone();
         let forward_body = match &dynamics {
             Dynamics::Locomotion(task) if let Position::Body(name) = &task.forward.of => Some(
@@ -340,39 +312,9 @@ impl Env {
                 _ => None,
             })
             .collect();
-        let reach = match &dynamics {
-            Dynamics::Locomotion(task) if let Some(r) = &task.reach => {
-                let m = data.model();
-                let point = match &r.point {
-                    Point::Body(b) => (false, m.name_to_id(MjtObjBase::mjOBJ_BODY, b)),
-                    Point::Site(s) => (true, m.name_to_id(MjtObjBase::mjOBJ_SITE, s)),
-                };
-                let id =
-                    point.1.ok_or_else(|| Error::UnsupportedModel(format!("the reach task's point {:?} is not in the model", r.point)))?;
-                Some((
-                    (point.0, id),
-                    [
-                        0.5 * (r.goal_low[0] + r.goal_high[0]),
-                        0.5 * (r.goal_low[1] + r.goal_high[1]),
-                        0.5 * (r.goal_low[2] + r.goal_high[2]),
-                    ],
-                ))
-            }
-            _ => None,
-        };
+        let reach = reach_point(data.model(), &dynamics)?;
         let ctrl_of = graph.actions.iter().enumerate().map(|(i, a)| a.index.unwrap_or(i)).collect();
-        let fixed_ctrl = robot
-            .spec()
-            .actions
-            .fixed
-            .iter()
-            .map(|(name, c)| {
-                data.model()
-                    .name_to_id(MjtObjBase::mjOBJ_ACTUATOR, name)
-                    .map(|u| (u, *c))
-                    .ok_or_else(|| Error::UnsupportedModel(format!("the fixed actuator '{name}' is not in the model")))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let fixed_ctrl = fixed_controls(data.model(), robot)?;
         let contact_forces = match &dynamics {
             Dynamics::Locomotion(task) => task.contact_cost.is_some() || layout.cfrc_ext,
             Dynamics::Reach(..) => false,
@@ -799,6 +741,64 @@ fn reach_step(
         x_velocity: None,
         success: Some(d < fetch::DISTANCE_THRESHOLD),
     })
+}
+
+/// The bodies a locomotion task's healthy ranges name (`usize::MAX` for a range of no body), and
+/// which bodies must stay off the ground (by body id; empty when none must).
+fn health_bodies(m: &MjModel, dynamics: &Dynamics) -> Result<(Vec<usize>, Vec<bool>), Error> {
+    let Dynamics::Locomotion(task) = dynamics else { return Ok((Vec::new(), Vec::new())) };
+    let health_bodies = task
+        .health
+        .iter()
+        .flat_map(|h| &h.ranges)
+        .map(|r| match r.of.body() {
+            None => Ok(usize::MAX),
+            Some(b) => m
+                .name_to_id(MjtObjBase::mjOBJ_BODY, b)
+                .ok_or_else(|| Error::UnsupportedModel(format!("the healthy range's body '{b}' is not in the model"))),
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut off_ground = Vec::new();
+    if let Some(h) = task.health.as_ref().filter(|h| !h.ground_contact.is_empty()) {
+        off_ground = vec![false; m.ffi().nbody as usize];
+        for b in &h.ground_contact {
+            let id = m
+                .name_to_id(MjtObjBase::mjOBJ_BODY, b)
+                .filter(|&id| id > 0)
+                .ok_or_else(|| Error::UnsupportedModel(format!("the healthy condition's body '{b}' is not in the model")))?;
+            off_ground[id] = true;
+        }
+    }
+    Ok((health_bodies, off_ground))
+}
+
+/// A reach task's point (a site or not, its id) and the centre of its goal box.
+#[allow(clippy::type_complexity)]
+fn reach_point(m: &MjModel, dynamics: &Dynamics) -> Result<Option<((bool, usize), [f64; 3])>, Error> {
+    let Dynamics::Locomotion(task) = dynamics else { return Ok(None) };
+    let Some(r) = &task.reach else { return Ok(None) };
+    let point = match &r.point {
+        Point::Body(b) => (false, m.name_to_id(MjtObjBase::mjOBJ_BODY, b)),
+        Point::Site(s) => (true, m.name_to_id(MjtObjBase::mjOBJ_SITE, s)),
+    };
+    let id = point.1.ok_or_else(|| Error::UnsupportedModel(format!("the reach task's point {:?} is not in the model", r.point)))?;
+    let centre = [0.5 * (r.goal_low[0] + r.goal_high[0]), 0.5 * (r.goal_low[1] + r.goal_high[1]), 0.5 * (r.goal_low[2] + r.goal_high[2])];
+    Ok(Some(((point.0, id), centre)))
+}
+
+/// The actuators a robot file holds at a fixed control, by actuator id.
+fn fixed_controls(m: &MjModel, robot: &Robot) -> Result<Vec<(usize, f64)>, Error> {
+    robot
+        .spec()
+        .actions
+        .fixed
+        .iter()
+        .map(|(name, c)| {
+            m.name_to_id(MjtObjBase::mjOBJ_ACTUATOR, name)
+                .map(|u| (u, *c))
+                .ok_or_else(|| Error::UnsupportedModel(format!("the fixed actuator '{name}' is not in the model")))
+        })
+        .collect()
 }
 
 #[cfg(test)]
