@@ -37,7 +37,7 @@ pub fn for_blob(
         records: report.faults.len(),
         bytes: table.len(),
         seed: report.seed,
-        episodes: report.episodes,
+        episodes: report.nominal.returns.len().max(report.episodes),
     };
     Ok((table, source))
 }
