@@ -94,7 +94,7 @@ pub struct Factors {
     /// Dry friction added to every hinge and slide joint.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub joint_friction: f64,
-    /// Steps of observation delay beyond `obs_delay`'s one (the delay is the larger of the two).
+    /// Steps of observation delay (`latency=N`); the delay is the larger of this and `obs_delay`'s one.
     #[serde(default, skip_serializing_if = "is_zero_u32")]
     pub latency: u32,
     /// Probability that a feature is lost in a step.

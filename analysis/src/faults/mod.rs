@@ -166,8 +166,8 @@ pub struct Plan {
     /// The step every fault starts at (0: the first).
     pub onset: usize,
     /// Settle the levels ([`settle`]): the nominal and random runs take this many episodes, and
-    /// each fault gets more batches of `episodes` (the next seeds) while its loss interval spans
-    /// a band edge, up to this many in all.
+    /// each fault gets more batches of `episodes` (the next seeds) while its own loss interval
+    /// ([`decided`]) spans a band edge, up to this many in all.
     pub settle: Option<usize>,
 }
 
