@@ -368,3 +368,32 @@ fn no_bytes_or_inputs_make_it_panic() {
 /// A 32-feature, 9-component, 4-action detector is under 6 KiB, whatever the blob (a compile-time
 /// check: its size is a constant).
 const _: () = assert!(D::BYTES < 6 * 1024);
+
+#[test]
+fn the_physics_read_out_rises_with_changed_dynamics_and_is_kept_over_episodes() {
+    let p = policy(60.0, 0.999);
+    let mut nominal_det = D::new();
+    let st = drive(&p, &mut nominal_det, 2_000, 21, 1.0, nominal);
+    let (as_built, steps) = nominal_det.conditions();
+    assert_eq!(steps, 1_999, "every step after the first, none alarmed");
+    assert_eq!(st.last().expect("status").conditions, as_built);
+    // Actuators 30 % weaker: the as-built model no longer fits, whatever commissioning learns.
+    let mut det = D::new();
+    {
+        let d = *p.dims();
+        let sys = System { obs: d.obs, actions: d.actions };
+        let mut rng = Pcg64::seed_from_u64(22);
+        let mut x = vec![0.0f32; d.obs];
+        for t in 0..2_000 {
+            let u: Vec<f32> = (0..d.actions).map(|j| (0.05 * t as f32 + j as f32).sin()).collect();
+            det.learn(&profile(&p), &x, &u).expect("learn");
+            x = sys.next(&x, &u, 0.7, &mut rng);
+        }
+    }
+    let (changed, _) = det.conditions();
+    assert!(as_built.is_finite() && changed > 1.5 * as_built, "as built {as_built}, weaker actuators {changed}");
+    det.reset();
+    assert_eq!(det.conditions().0, changed, "a new episode keeps the read-out");
+    det.forget();
+    assert_eq!(det.conditions(), (0.0, 0));
+}
