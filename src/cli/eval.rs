@@ -1,5 +1,5 @@
-//! `gnrel eval --policy FILE --episodes K --seed S [--fault sensor:NAME|actuator:NAME]
-//! [--engine runtime|host] [--json]`: per-episode returns, mean and std of a `.gnrl` policy.
+//! `gnrel eval --policy FILE --episodes K --seed S [--fault F] [--shift SPEC] [--engine runtime|host]
+//! [--json]`: per-episode returns, mean and std (`--shift`: and what the robot can tell, docs/faults.md).
 //!
 //! With `--fault`, it prints the runtime's assessment of the fault (`Policy::assess` from the
 //! blob's fault table; `--json`: `assessment`) and, when the blob has a table, the loss these
