@@ -85,17 +85,10 @@ pub use gnrel_reference::Engine;
 /// One episode's return and final success (goal-conditioned tasks, else `None`).
 pub type Outcome = (f64, Option<bool>);
 
-/// The outcomes of fixed-seed episodes ([`fixed_seeds`]`(seed, episodes)`) of `policy` on
-/// `engine`, under an optional fault (`env` says which, with its spread): a diverged episode
-/// is an error.
-pub fn blob_episodes(policy: &HostPolicy<'_>, env: FaultyEnv, engine: Engine, episodes: usize, seed: u64) -> Result<Vec<Outcome>, Error> {
-    let mut env = env;
-    let seeds = fixed_seeds(seed, episodes);
-    let run: Result<_, Error> = match engine {
-        Engine::Runtime => run_episodes(&mut env, &mut HostRuntime::new(policy.clone()), seeds, MAX_EPISODE_STEPS, &mut Unobserved),
-        Engine::Host => run_episodes(&mut env, &mut GnPolicy::from_runtime(policy), seeds, MAX_EPISODE_STEPS, &mut Unobserved),
-    };
-    run?.into_iter()
+/// Each episode's return and final success: a diverged episode is an error.
+pub fn outcomes(episodes: Vec<Episode>) -> Result<Vec<Outcome>, Error> {
+    episodes
+        .into_iter()
         .map(|ep| {
             let success = ep.success;
             Ok((ep.into_return()?, success))
@@ -103,18 +96,32 @@ pub fn blob_episodes(policy: &HostPolicy<'_>, env: FaultyEnv, engine: Engine, ep
         .collect()
 }
 
+/// Fixed-seed episodes ([`fixed_seeds`]`(seed, episodes)`) of `policy` on the runtime in `env`,
+/// whole (how each ended, too).
+pub fn runtime_episodes(policy: &HostPolicy<'_>, env: &mut FaultyEnv, episodes: usize, seed: u64) -> Result<Vec<Episode>, Error> {
+    run_episodes(env, &mut HostRuntime::new(policy.clone()), fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut Unobserved)
+}
+
+/// The outcomes of fixed-seed episodes ([`fixed_seeds`]`(seed, episodes)`) of `policy` on
+/// `engine`, under an optional fault (`env` says which, with its spread): a diverged episode
+/// is an error.
+pub fn blob_episodes(policy: &HostPolicy<'_>, env: FaultyEnv, engine: Engine, episodes: usize, seed: u64) -> Result<Vec<Outcome>, Error> {
+    let mut env = env;
+    let run = match engine {
+        Engine::Runtime => runtime_episodes(policy, &mut env, episodes, seed),
+        Engine::Host => {
+            run_episodes(&mut env, &mut GnPolicy::from_runtime(policy), fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut Unobserved)
+        }
+    };
+    outcomes(run?)
+}
+
 /// The outcomes of fixed-seed episodes of a uniformly random policy on `env` (the actions
 /// seeded by `seed`): the loss scale's 1 (a fault that costs as much as acting at random).
 pub fn random_episodes(env: FaultyEnv, episodes: usize, seed: u64) -> Result<Vec<Outcome>, Error> {
     let mut ctl = crate::controllers::RandomController::new(env.inner().graph(), seed);
     let mut env = env;
-    run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut Unobserved)?
-        .into_iter()
-        .map(|ep| {
-            let success = ep.success;
-            Ok((ep.into_return()?, success))
-        })
-        .collect()
+    outcomes(run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut Unobserved)?)
 }
 
 /// Each observation feature's nominal spread: its standard deviation over `episodes` fault-free

@@ -103,6 +103,20 @@ fn drive(
     out
 }
 
+/// Commissioning: `steps` steps of the healthy system (actuator `gain`) from rest, from `seed`,
+/// learned by `det`.
+fn commission(p: &P, det: &mut D, steps: usize, seed: u64, gain: f32) {
+    let d = *p.dims();
+    let sys = System { obs: d.obs, actions: d.actions };
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let mut x = vec![0.0f32; d.obs];
+    for t in 0..steps {
+        let u: Vec<f32> = (0..d.actions).map(|j| (0.05 * t as f32 + j as f32).sin()).collect();
+        det.learn(&profile(p), &x, &u).expect("learn");
+        x = sys.next(&x, &u, gain, &mut rng);
+    }
+}
+
 fn nominal(_: usize, x: &[f32], u: &[f32]) -> (Vec<f32>, Vec<f32>) {
     (x.to_vec(), u.to_vec())
 }
@@ -277,17 +291,7 @@ fn commissioning_learns_changed_conditions() {
     let st = drive(&p, &mut fresh, 2_000, 9, weaker, nominal);
     assert!(st.iter().any(|s| s.alarm_step.is_some()), "unlearned, the change alarms");
     let mut det = D::new();
-    {
-        let d = *p.dims();
-        let sys = System { obs: d.obs, actions: d.actions };
-        let mut rng = Pcg64::seed_from_u64(10);
-        let mut x = vec![0.0f32; d.obs];
-        for t in 0..2_000 {
-            let u: Vec<f32> = (0..d.actions).map(|j| (0.05 * t as f32 + j as f32).sin()).collect();
-            det.learn(&profile(&p), &x, &u).expect("learn");
-            x = sys.next(&x, &u, weaker, &mut rng);
-        }
-    }
+    commission(&p, &mut det, 2_000, 10, weaker);
     assert_eq!(det.learned(), 1_999);
     // The command's effect is slow here: this step's and the last's gains share it.
     let c = det.correction(0);
@@ -379,17 +383,7 @@ fn the_physics_read_out_rises_with_changed_dynamics_and_is_kept_over_episodes() 
     assert_eq!(st.last().expect("status").conditions, as_built);
     // Actuators 30 % weaker: the as-built model no longer fits, whatever commissioning learns.
     let mut det = D::new();
-    {
-        let d = *p.dims();
-        let sys = System { obs: d.obs, actions: d.actions };
-        let mut rng = Pcg64::seed_from_u64(22);
-        let mut x = vec![0.0f32; d.obs];
-        for t in 0..2_000 {
-            let u: Vec<f32> = (0..d.actions).map(|j| (0.05 * t as f32 + j as f32).sin()).collect();
-            det.learn(&profile(&p), &x, &u).expect("learn");
-            x = sys.next(&x, &u, 0.7, &mut rng);
-        }
-    }
+    commission(&p, &mut det, 2_000, 22, 0.7);
     let (changed, _) = det.conditions();
     assert!(as_built.is_finite() && changed > 1.5 * as_built, "as built {as_built}, weaker actuators {changed}");
     det.reset();

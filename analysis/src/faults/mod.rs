@@ -98,10 +98,8 @@ impl Conditions {
         let (mut outcomes, mut watched) = (Vec::with_capacity(episodes), Vec::with_capacity(episodes));
         for s in fixed_seeds(seed, episodes) {
             ctl.reset();
-            for ep in run_episodes::<_, _, crate::Error>(&mut env, &mut ctl, std::iter::once(s), MAX_EPISODE_STEPS, &mut Unobserved)? {
-                let success = ep.success;
-                outcomes.push((ep.into_return()?, success));
-            }
+            let eps = run_episodes::<_, _, crate::Error>(&mut env, &mut ctl, std::iter::once(s), MAX_EPISODE_STEPS, &mut Unobserved)?;
+            outcomes.extend(gnrel_models::episodes::outcomes(eps)?);
             let acc = ctl.explained_mut().take_accumulator();
             let drift = match (policy.fault_table(), nominal::Profile::of(&acc)) {
                 (Some(t), Some(live)) => {
@@ -237,7 +235,7 @@ pub fn run(
 ) -> Result<Sweep> {
     let Plan { episodes, seed, thesis_only, threads, onset, settle: cap } = plan;
     // The loss scale's runs: settled, the cap's episodes.
-    let scale_episodes = cap.unwrap_or(episodes).max(episodes);
+    let scale_episodes = check_settle(cap, episodes)?;
     let graph = RobotGraph::for_robot(&conditions.robot)?;
     let faults: Vec<Injection> = sweep::faults(&graph, thesis_only).into_iter().map(|f| f.at(onset)).collect();
     // Each fault's episodes are a pure function of their own seeds, and results are kept in

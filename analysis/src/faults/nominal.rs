@@ -119,11 +119,7 @@ pub fn measure(
         progress,
     };
     let eps = run_episodes::<_, _, Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut watch)?;
-    let mut outcomes = Vec::with_capacity(eps.len());
-    for ep in eps {
-        let success = ep.success;
-        outcomes.push((ep.into_return()?, success));
-    }
+    let outcomes = gnrel_models::episodes::outcomes(eps)?;
     let acc = ctl.take_accumulator();
     let profile = Profile::of(&acc).ok_or_else(|| Error::BadInput("the nominal episodes took no step".into()))?;
     let episode_drifts = watch.profiles.iter().map(|p| p.drift_from(&profile)).collect();

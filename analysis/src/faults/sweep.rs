@@ -1,9 +1,7 @@
 //! Every single fault of a robot, in every mode, on the nominal episodes' reset seeds.
 use crate::Result;
 use gnrel_models::RobotGraph;
-use gnrel_models::controllers::HostRuntime;
-use gnrel_models::env::MAX_EPISODE_STEPS;
-use gnrel_models::episodes::{Unobserved, fixed_seeds, run_episodes};
+use gnrel_models::episodes::{outcomes, runtime_episodes};
 use gnrel_models::fault::{Fault, Injection};
 use gnrel_models::rollout::End;
 use gnrel_runtime::host::HostPolicy;
@@ -51,14 +49,9 @@ pub fn measure(
     spread: &[f64],
 ) -> Result<Measured> {
     let mut env = conditions.env(seed, Some(injection), Some(spread.to_vec()))?;
-    let mut ctl = HostRuntime::new(policy.clone());
-    let eps = run_episodes::<_, _, crate::Error>(&mut env, &mut ctl, fixed_seeds(seed, episodes), MAX_EPISODE_STEPS, &mut Unobserved)?;
+    let eps = runtime_episodes(policy, &mut env, episodes, seed)?;
     let falls = eps.iter().filter(|e| matches!(e.end, End::Terminated)).count();
-    let mut outcomes = Vec::with_capacity(eps.len());
-    for ep in eps {
-        let success = ep.success;
-        outcomes.push((ep.into_return()?, success));
-    }
+    let outcomes = outcomes(eps)?;
     Ok(Measured {
         injection,
         returns: outcomes.iter().map(|e| e.0).collect(),
