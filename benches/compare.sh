@@ -59,8 +59,10 @@ for name, v in rows.items():
     print(f"{name:52} {med[name]:>12.2f} ({min(v):.2f}–{max(v):.2f}){'':>4} {ratio:>9.2f}× {rss[name] / 1024:>8.1f} MB")
 if "act_flop" in flop:
     a_f, r_f = float(flop["act_flop"]), float(flop["relevance_flop"]) + float(flop["act_flop"])
+    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
+    mhz = next((float(l.split(":", 1)[1]) for l in open("/proc/cpuinfo") if l.startswith("cpu MHz")), 0.0)
     print(f"runtime dense FLOP rate: act {a_f / act / 1e3:.2f} GFLOP/s, act + relevance {r_f / rel / 1e3:.2f} GFLOP/s "
-          "(single-core FP32 peak here: SSE2 43, AVX2+FMA 108–114, AVX-512 216 GFLOP/s; the default target is SSE2)")
+          f"on {cpu} at {mhz:.0f} MHz (its peak per core: benches/README.md, \"Host SIMD\")")
 if check:
     print(f"peers checked against the runtime: actions to {check['action_max_abs_err']:.1e}, μ to {check['mu_max_abs_err']:.1e}, "
           f"Zennit's relevance to {check['zennit_relevance_max_err_over_max_abs']:.1e} of max |R|")

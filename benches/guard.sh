@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Instruction-count guard on x86-64 (issue #15): load, act and relevance (ε at the blob's own ε,
-# and z⁺), one fault assessment and one detector step of the shipped policies, per call, by callgrind (Ir(ITERS) − Ir(0), divided by ITERS;
+# and z⁺), one fault assessment and one detector step of the shipped policies, per call, on the
+# portable (SSE2) build, and act and ε-relevance on the AVX2 build where the CPU has it (`@avx2`),
+# by callgrind (Ir(ITERS) − Ir(0), divided by ITERS;
 # deterministic for a given binary). Fails if any count moves more than 2 % from
 # benches/instructions-baseline.txt; `benches/guard.sh --rebaseline` rewrites the baseline on
 # purpose (commit it with the change that moved the counts, and say why).
@@ -26,6 +28,14 @@ for policy in half_cheetah walker2d; do
     per=$(( ($(count "$op" "$policy" "$iters") - $(count "$op" "$policy" 0)) / iters ))
     echo "$policy $op $per" >> "$out"
   done
+  # The AVX2 build of act and the ε-relevance (gnrel_runtime::cpu), on a CPU that has it: its
+  # rows are checked when they are measured.
+  if "$target/release/instr_shipped" act "$policy" 1 avx2 >/dev/null 2>&1; then
+    for op in act relevance_eps; do
+      per=$(( ($(count "$op" "$policy" "$iters" avx2) - $(count "$op" "$policy" 0 avx2)) / iters ))
+      echo "$policy $op@avx2 $per" >> "$out"
+    done
+  fi
 done
 baseline=benches/instructions-baseline.txt
 if [[ "${1:-}" == "--rebaseline" ]]; then

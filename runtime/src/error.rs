@@ -209,6 +209,11 @@ pub enum RunError {
         /// The capacity.
         capacity: usize,
     },
+    /// A build of the float passes this CPU or OS cannot run ([`crate::Kernels::available`]).
+    KernelsUnavailable {
+        /// The build's name.
+        kernels: &'static str,
+    },
 }
 
 impl From<ObsError> for RunError {
@@ -229,6 +234,7 @@ impl fmt::Display for RunError {
             RunError::UnknownName { what } => write!(f, "no {what} of this policy has that name"),
             RunError::NoDetector => write!(f, "the blob has no detector profile: write one with `gnrel calibrate --detector`"),
             RunError::OverCapacity { what, value, capacity } => write!(f, "{what}: {value} over this build's capacity {capacity}"),
+            RunError::KernelsUnavailable { kernels } => write!(f, "this CPU cannot run the {kernels} kernels"),
             RunError::BadMode => {
                 write!(f, "fault mode does not apply: noisy (σ ≥ 0) and bias are sensor modes, weak (0 ≤ k ≤ 1) an actuator mode")
             }

@@ -14,7 +14,7 @@
 use crate::blob::Aggregation;
 use crate::blob::layer as id;
 use crate::error::{ObsError, RunError};
-use crate::kernel::dense_layer;
+use crate::kernel::{dense_layer, dense_layer_in};
 use crate::policy::{Layer, Policy};
 
 /// The forward activations of one step, for a policy of capacity `<N, E, W, F, A>`: all that
@@ -96,9 +96,9 @@ fn relu(v: &mut [f32]) {
 }
 
 /// `y = ReLU(W·x + b_item)` for one edge, node or the global vector.
-#[inline]
-fn dense_relu<const W: usize>(l: &Layer<'_>, item: usize, w: usize, xs: &[&[f32]], y: &mut [f32; W]) {
-    dense_layer(l, item, w, xs, y);
+#[inline(always)]
+fn dense_relu<const WIDE: bool, const W: usize>(l: &Layer<'_>, item: usize, w: usize, xs: &[&[f32]], y: &mut [f32; W]) {
+    dense_layer_in::<WIDE>(l, item, w, xs, y);
     relu(&mut y[..w]);
 }
 
@@ -142,6 +142,27 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
     /// [`ObsError::Overflow`]; so NaN never reaches the torques. The caller then applies
     /// [`Policy::safe_action`] (or holds its last action) and raises a sensor fault.
     pub fn act<'w>(&self, obs: &[f32], ws: &'w mut Workspace<N, E, W, F, A>) -> Result<&'w [f32], RunError> {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernels == crate::Kernels::Avx2 {
+            #[allow(unsafe_code)]
+            // Safety: a policy holds `Kernels::Avx2` only after `Kernels::available` saw AVX2,
+            // FMA and the OS's YMM state on this CPU (`Kernels::detect`, `Policy::set_kernels`).
+            return unsafe { self.act_avx2(obs, ws) };
+        }
+        self.act_in::<false>(obs, ws)
+    }
+
+    /// [`Policy::act`] compiled for AVX2 and FMA ([`crate::cpu`]): the pass with its kernels
+    /// inlined, so that they are compiled for this function's features.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn act_avx2<'w>(&self, obs: &[f32], ws: &'w mut Workspace<N, E, W, F, A>) -> Result<&'w [f32], RunError> {
+        self.act_in::<true>(obs, ws)
+    }
+
+    /// The forward pass itself, inlined into each build; `WIDE` inlines the kernels too.
+    #[inline(always)]
+    fn act_in<'w, const WIDE: bool>(&self, obs: &[f32], ws: &'w mut Workspace<N, E, W, F, A>) -> Result<&'w [f32], RunError> {
         let d = self.dims;
         ws.valid = false;
         if obs.len() != d.obs {
@@ -175,38 +196,38 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         // Block 1.
         let l = &self.layers[id::EDGE1];
         for k in 0..ne {
-            dense_relu(l, k, w, &[&ws.xe[k][..fe]], &mut ws.e1[k]);
+            dense_relu::<WIDE, W>(l, k, w, &[&ws.xe[k][..fe]], &mut ws.e1[k]);
         }
         self.node_aggregates(&ws.e1[..ne], w, &mut ws.agg1[..nn]);
         let l = &self.layers[id::NODE1];
         for i in 0..nn {
             let [inc, out] = &ws.agg1[i];
-            dense_relu(l, i, w, &[&inc[..w], &out[..w], &ws.xv[i][..fv]], &mut ws.v1[i]);
+            dense_relu::<WIDE, W>(l, i, w, &[&inc[..w], &out[..w], &ws.xv[i][..fv]], &mut ws.v1[i]);
         }
         let [ge, gv] = &mut ws.gagg1;
         aggregate(agg, &ws.e1[..ne], w, |_| true, ge);
         aggregate(agg, &ws.v1[..nn], w, |_| true, gv);
-        dense_relu(&self.layers[id::GLOBAL1], 0, w, &[&ws.gagg1[0][..w], &ws.gagg1[1][..w]], &mut ws.u1);
+        dense_relu::<WIDE, W>(&self.layers[id::GLOBAL1], 0, w, &[&ws.gagg1[0][..w], &ws.gagg1[1][..w]], &mut ws.u1);
 
         // Block 2.
         let l = &self.layers[id::EDGE2];
         for k in 0..ne {
-            dense_relu(l, k, w, &[&ws.e1[k][..w]], &mut ws.e2[k]);
+            dense_relu::<WIDE, W>(l, k, w, &[&ws.e1[k][..w]], &mut ws.e2[k]);
         }
         self.node_aggregates(&ws.e2[..ne], w, &mut ws.agg2[..nn]);
         let l = &self.layers[id::NODE2];
         for i in 0..nn {
             let [inc, out] = &ws.agg2[i];
-            dense_relu(l, i, w, &[&inc[..w], &out[..w], &ws.v1[i][..w]], &mut ws.v2[i]);
+            dense_relu::<WIDE, W>(l, i, w, &[&inc[..w], &out[..w], &ws.v1[i][..w]], &mut ws.v2[i]);
         }
         let [ge, gv] = &mut ws.gagg2;
         aggregate(agg, &ws.e2[..ne], w, |_| true, ge);
         aggregate(agg, &ws.v2[..nn], w, |_| true, gv);
-        dense_relu(&self.layers[id::GLOBAL2], 0, w, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]], &mut ws.u2);
+        dense_relu::<WIDE, W>(&self.layers[id::GLOBAL2], 0, w, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]], &mut ws.u2);
 
         // Mean head and squashing.
         let l = &self.layers[id::MEAN];
-        dense_layer(l, 0, d.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], &mut ws.mu);
+        dense_layer_in::<WIDE>(l, 0, d.actions, &[&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u2[..w]], &mut ws.mu);
         if ws.mu[..d.actions].iter().any(|m| !m.is_finite()) {
             return Err(ObsError::Overflow.into());
         }

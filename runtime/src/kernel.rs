@@ -115,6 +115,16 @@ pub fn dense(w: &[u8], bias: &[u8], _rows: usize, cols: usize, xs: &[&[f32]], y:
 /// [`dense`] for a layer of any weight type, with the bias row of `item`.
 #[inline]
 pub(crate) fn dense_layer(l: &Layer<'_>, item: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+    dense_layer_in::<true>(l, item, cols, xs, y);
+}
+
+/// [`dense_layer`] inlined into its caller when `INLINE` (the AVX2 build, whose caller is
+/// compiled for AVX2: `crate::cpu`); called as the portable build always called it otherwise.
+#[inline(always)]
+pub(crate) fn dense_layer_in<const INLINE: bool>(l: &Layer<'_>, item: usize, cols: usize, xs: &[&[f32]], y: &mut [f32]) {
+    if !INLINE {
+        return dense_layer(l, item, cols, xs, y);
+    }
     let bias = l.bias(item);
     match l.ty {
         WeightType::F32 => dense_cells::<F32Cell>(l.w, bias.row, cols, xs, y),
@@ -246,6 +256,22 @@ pub(crate) fn dense_t<const A: usize>(
     factors: (&[u16], &[[f32; A]]),
     c: &mut [[f32; A]],
 ) {
+    dense_t_in::<true, A>(l, cols, off, x, factors, c);
+}
+
+/// [`dense_t`] inlined into its caller when `INLINE` (as [`dense_layer_in`]).
+#[inline(always)]
+pub(crate) fn dense_t_in<const INLINE: bool, const A: usize>(
+    l: &Layer<'_>,
+    cols: usize,
+    off: usize,
+    x: &[f32],
+    factors: (&[u16], &[[f32; A]]),
+    c: &mut [[f32; A]],
+) {
+    if !INLINE {
+        return dense_t(l, cols, off, x, factors, c);
+    }
     match l.ty {
         WeightType::F32 => dense_t_cells::<F32Cell, A>(l.w, cols, off, x, factors, c),
         WeightType::F16 => outlined(|| dense_t_cells::<F16Cell, A>(l.w, cols, off, x, factors, c)),

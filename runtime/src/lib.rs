@@ -31,6 +31,7 @@
 //!   ([`table`]), its level and the drift of the live conditions ([`assess`]).
 //! * [`Detector`]: online fault detection and isolation from each step's observation and action
 //!   against the blob's nominal profile ([`detect`]).
+//! * [`Kernels`]: the build of the float passes, chosen for the CPU at parse ([`cpu`]).
 //! * [`error`]: typed errors.
 //! * [`host`]: the one set of capacities every host command reads blobs with.
 //!
@@ -41,6 +42,7 @@
 
 pub mod assess;
 pub mod blob;
+pub mod cpu;
 mod crc;
 pub mod detect;
 pub mod error;
@@ -59,6 +61,7 @@ pub mod write;
 
 pub use assess::{Assessment, Drift, LOSS_BANDS, Source, drift_between, loss_level};
 pub use blob::{Aggregation, Dims};
+pub use cpu::Kernels;
 pub use crc::{Crc32, crc32};
 pub use detect::{CONDITIONS_MEMORY, Detector, DetectorParams, Profile, Status, Suspect, Verdict};
 pub use error::{BlobError, ObsError, RunError};

@@ -47,7 +47,7 @@ use crate::blob::Aggregation;
 use crate::blob::layer as id;
 use crate::error::RunError;
 use crate::forward::Workspace;
-use crate::kernel::{dense_pm, dense_t, dense_t_pm};
+use crate::kernel::{dense_pm, dense_t_in, dense_t_pm};
 use crate::policy::Policy;
 
 /// A relevance rule.
@@ -383,21 +383,21 @@ impl<'l> Back<'l> {
 
     /// The transposed product over the input segment `x` at offset `off` into `out[..]`:
     /// `out[i][a] = c[off + i][a]`, with `R_input = x · c`.
-    #[inline]
-    fn segment<const W: usize, const A: usize>(&self, sc: &Scratch<W, A>, off: usize, x: &[f32], out: &mut [[f32; A]]) {
+    #[inline(always)]
+    fn segment<const WIDE: bool, const W: usize, const A: usize>(&self, sc: &Scratch<W, A>, off: usize, x: &[f32], out: &mut [[f32; A]]) {
         let n = sc.n_active.min(W);
         match self.rule {
-            Resolved::Epsilon(_) => dense_t(&self.layer, self.cols, off, x, (&sc.active[..n], &sc.compact[..n]), out),
+            Resolved::Epsilon(_) => dense_t_in::<WIDE, A>(&self.layer, self.cols, off, x, (&sc.active[..n], &sc.compact[..n]), out),
             Resolved::AlphaBeta { .. } => dense_t_pm(&self.layer, self.cols, off, x, (&sc.s, &sc.sn), &sc.active[..n], out),
         }
     }
 
     /// [`Back::segment`] for each W-wide input segment of `xs` in turn, into `tmp[0..]`.
-    #[inline]
-    fn segments<const W: usize, const A: usize>(&self, sc: &Scratch<W, A>, xs: &[&[f32]], tmp: &mut [[[f32; A]; W]; 3]) {
+    #[inline(always)]
+    fn segments<const WIDE: bool, const W: usize, const A: usize>(&self, sc: &Scratch<W, A>, xs: &[&[f32]], tmp: &mut [[[f32; A]; W]; 3]) {
         let mut off = 0;
         for (x, t) in xs.iter().zip(tmp.iter_mut()) {
-            self.segment(sc, off, x, t);
+            self.segment::<WIDE, W, A>(sc, off, x, t);
             off += x.len();
         }
     }
@@ -499,6 +499,38 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         rule: Rule,
         out: &mut Relevance<N, E, F, A>,
     ) -> Result<(), RunError> {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernels == crate::Kernels::Avx2 {
+            #[allow(unsafe_code)]
+            // Safety: a policy holds `Kernels::Avx2` only after `Kernels::available` saw AVX2,
+            // FMA and the OS's YMM state on this CPU (`Kernels::detect`, `Policy::set_kernels`).
+            return unsafe { self.relevance_avx2(ws, rw, rule, out) };
+        }
+        self.relevance_body::<false, L>(ws, rw, rule, out)
+    }
+
+    /// [`Policy::relevance_in`] compiled for AVX2 and FMA ([`crate::cpu`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn relevance_avx2<const L: usize>(
+        &self,
+        ws: &Workspace<N, E, W, F, A>,
+        rw: &mut RelevanceWorkspace<N, E, W, F, L>,
+        rule: Rule,
+        out: &mut Relevance<N, E, F, A>,
+    ) -> Result<(), RunError> {
+        self.relevance_body::<true, L>(ws, rw, rule, out)
+    }
+
+    /// The relevance pass itself, inlined into each build; `WIDE` inlines the kernels too.
+    #[inline(always)]
+    fn relevance_body<const WIDE: bool, const L: usize>(
+        &self,
+        ws: &Workspace<N, E, W, F, A>,
+        rw: &mut RelevanceWorkspace<N, E, W, F, L>,
+        rule: Rule,
+        out: &mut Relevance<N, E, F, A>,
+    ) -> Result<(), RunError> {
         self.check_ws(ws)?;
         let rule = rule.resolve(self.epsilon)?;
         if L == 0 {
@@ -513,7 +545,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let mut first = 0;
         while first < na {
             let mut absorbed = [[0.0f32; 2]; L];
-            self.relevance_lanes(ws, rw, rule, first, &mut absorbed, out);
+            self.relevance_lanes::<WIDE, L>(ws, rw, rule, first, &mut absorbed, out);
             for (l, ab) in absorbed.iter().enumerate().take(na - first) {
                 if let Some(o) = out.absorbed.get_mut(first + l) {
                     *o = *ab;
@@ -540,8 +572,36 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
 
     /// One group of the relevance pass: actions `first..first + L` (those that exist) in the
     /// `L` lanes of `rw`, their input relevance into `out.xe` and `out.xv`, what biases and the
-    /// stabiliser absorb into `ab`.
-    fn relevance_lanes<const L: usize>(
+    /// stabiliser absorb into `ab`. `WIDE` (the AVX2 build) inlines the pass and its kernels
+    /// into the caller; the portable build calls it.
+    #[inline(always)]
+    fn relevance_lanes<const WIDE: bool, const L: usize>(
+        &self,
+        ws: &Workspace<N, E, W, F, A>,
+        rw: &mut RelevanceWorkspace<N, E, W, F, L>,
+        rule: Resolved,
+        first: usize,
+        ab: &mut [[f32; 2]; L],
+        out: &mut Relevance<N, E, F, A>,
+    ) {
+        if WIDE { self.lanes::<true, L>(ws, rw, rule, first, ab, out) } else { self.lanes_portable(ws, rw, rule, first, ab, out) }
+    }
+
+    /// The portable build's group pass, out of line.
+    fn lanes_portable<const L: usize>(
+        &self,
+        ws: &Workspace<N, E, W, F, A>,
+        rw: &mut RelevanceWorkspace<N, E, W, F, L>,
+        rule: Resolved,
+        first: usize,
+        ab: &mut [[f32; 2]; L],
+        out: &mut Relevance<N, E, F, A>,
+    ) {
+        self.lanes::<false, L>(ws, rw, rule, first, ab, out)
+    }
+
+    #[inline(always)]
+    fn lanes<const WIDE: bool, const L: usize>(
         &self,
         ws: &Workspace<N, E, W, F, A>,
         rw: &mut RelevanceWorkspace<N, E, W, F, L>,
@@ -572,7 +632,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             r
         };
         b.seeds(&xs, |j| mu[j], seed, &mut rw.scratch, ab);
-        b.segments(&rw.scratch, &xs, &mut rw.tmp);
+        b.segments::<WIDE, W, L>(&rw.scratch, &xs, &mut rw.tmp);
         let [t0, t1, t2] = &rw.tmp;
         distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut rw.ce);
         distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut rw.cv);
@@ -583,7 +643,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let (u2, cu) = (&ws.u2, &rw.cu);
         let xs: [&[f32]; 3] = [&ws.gagg2[0][..w], &ws.gagg2[1][..w], &ws.u1[..w]];
         b.seeds(&xs, |j| u2[j], |j| times(u2[j], &cu[j]), &mut rw.scratch, ab);
-        b.segments(&rw.scratch, &xs, &mut rw.tmp);
+        b.segments::<WIDE, W, L>(&rw.scratch, &xs, &mut rw.tmp);
         let [t0, t1, t2] = &rw.tmp;
         distribute(agg, t0, &ws.e2[..ne], &ws.gagg2[0], |_| true, w, &mut rw.ce);
         distribute(agg, t1, &ws.v2[..nn], &ws.gagg2[1], |_| true, w, &mut rw.cv);
@@ -596,7 +656,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             let (v2, cv) = (&ws.v2[i], &rw.cv[i]);
             let xs: [&[f32]; 3] = [&ws.agg2[i][0][..w], &ws.agg2[i][1][..w], &ws.v1[i][..w]];
             b.seeds(&xs, |j| v2[j], |j| times(v2[j], &cv[j]), &mut rw.scratch, ab);
-            b.segments(&rw.scratch, &xs, &mut rw.tmp);
+            b.segments::<WIDE, W, L>(&rw.scratch, &xs, &mut rw.tmp);
             let [t0, t1, t2] = &rw.tmp;
             self.distribute_node(i, (t0, t1), &ws.e2[..ne], &ws.agg2[i], &mut rw.ce);
             rw.cv[i] = *t2;
@@ -609,7 +669,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             let (e2, ce) = (&ws.e2[k], &rw.ce[k]);
             let xs: [&[f32]; 1] = [&ws.e1[k][..w]];
             b.seeds(&xs, |j| e2[j], |j| times(e2[j], &ce[j]), &mut rw.scratch, ab);
-            b.segments(&rw.scratch, &xs, &mut rw.tmp);
+            b.segments::<WIDE, W, L>(&rw.scratch, &xs, &mut rw.tmp);
             rw.ce[k] = rw.tmp[0];
         }
 
@@ -618,7 +678,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let (u1, cu) = (&ws.u1, &rw.cu);
         let xs: [&[f32]; 2] = [&ws.gagg1[0][..w], &ws.gagg1[1][..w]];
         b.seeds(&xs, |j| u1[j], |j| times(u1[j], &cu[j]), &mut rw.scratch, ab);
-        b.segments(&rw.scratch, &xs, &mut rw.tmp);
+        b.segments::<WIDE, W, L>(&rw.scratch, &xs, &mut rw.tmp);
         let [t0, t1, _] = &rw.tmp;
         distribute(agg, t0, &ws.e1[..ne], &ws.gagg1[0], |_| true, w, &mut rw.ce);
         distribute(agg, t1, &ws.v1[..nn], &ws.gagg1[1], |_| true, w, &mut rw.cv);
@@ -630,11 +690,11 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             let (v1, cv) = (&ws.v1[i], &rw.cv[i]);
             let xs: [&[f32]; 3] = [&ws.agg1[i][0][..w], &ws.agg1[i][1][..w], &ws.xv[i][..fv]];
             b.seeds(&xs, |j| v1[j], |j| times(v1[j], &cv[j]), &mut rw.scratch, ab);
-            b.segments(&rw.scratch, &xs[..2], &mut rw.tmp);
+            b.segments::<WIDE, W, L>(&rw.scratch, &xs[..2], &mut rw.tmp);
             let [t0, t1, _] = &rw.tmp;
             self.distribute_node(i, (t0, t1), &ws.e1[..ne], &ws.agg1[i], &mut rw.ce);
             if fv > 0 {
-                b.segment(&rw.scratch, 2 * w, xs[2], &mut rw.raw);
+                b.segment::<WIDE, W, L>(&rw.scratch, 2 * w, xs[2], &mut rw.raw);
                 for (l, o) in out.xv.iter_mut().skip(first).take(lanes).enumerate() {
                     for f in 0..fv {
                         o[i][f] = ws.xv[i][f] * rw.raw[f][l];
@@ -650,7 +710,7 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
             let (e1, ce) = (&ws.e1[k], &rw.ce[k]);
             let xs: [&[f32]; 1] = [&ws.xe[k][..fe]];
             b.seeds(&xs, |j| e1[j], |j| times(e1[j], &ce[j]), &mut rw.scratch, ab);
-            b.segment(&rw.scratch, 0, xs[0], &mut rw.raw);
+            b.segment::<WIDE, W, L>(&rw.scratch, 0, xs[0], &mut rw.raw);
             for (l, o) in out.xe.iter_mut().skip(first).take(lanes).enumerate() {
                 for f in 0..fe {
                     o[k][f] = ws.xe[k][f] * rw.raw[f][l];

@@ -1,6 +1,7 @@
 //! [`Policy`]: a parsed, validated view of a blob, borrowing everything from it.
 use crate::blob::{self, Aggregation, Dims, LAYER_NAMES, Reader, U16Table, layer};
-use crate::error::BlobError;
+use crate::cpu::Kernels;
+use crate::error::{BlobError, RunError};
 use crate::quant::{MAX_INT8_ROWS, WeightType};
 use crate::table::FaultTable;
 pub use crate::weights::Layer;
@@ -43,6 +44,8 @@ pub struct Policy<'a, const N: usize, const E: usize, const W: usize, const F: u
     pub(crate) robot_file: Option<&'a [u8; 32]>,
     pub(crate) model: Option<&'a [u8; 32]>,
     pub(crate) weight_type: WeightType,
+    /// The build of the float passes `act` and `relevance` run ([`Kernels::detect`] at parse).
+    pub(crate) kernels: Kernels,
 }
 
 /// The optional sections after the weight length: fault table, detector, robot file digest,
@@ -127,6 +130,7 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
             robot_file,
             model,
             weight_type,
+            kernels: Kernels::detect(),
         })
     }
 
@@ -331,6 +335,23 @@ impl<'a, const N: usize, const E: usize, const W: usize, const F: usize, const A
     /// What the blob's weights are stored as (f32 for every blob before format 5).
     pub fn weight_type(&self) -> WeightType {
         self.weight_type
+    }
+
+    /// The build of the float passes `act` and `relevance` run: the fastest this CPU has
+    /// ([`Kernels::detect`]) unless [`Policy::set_kernels`] chose another. Every build gives the
+    /// same bits ([`crate::cpu`]).
+    pub fn kernels(&self) -> Kernels {
+        self.kernels
+    }
+
+    /// Runs `act` and `relevance` on the build `kernels` from now on; one this CPU cannot run is
+    /// refused with [`RunError::KernelsUnavailable`] and the policy keeps its build.
+    pub fn set_kernels(&mut self, kernels: Kernels) -> Result<(), RunError> {
+        if !kernels.available() {
+            return Err(RunError::KernelsUnavailable { kernels: kernels.name() });
+        }
+        self.kernels = kernels;
+        Ok(())
     }
 
     /// SHA-256 of the robot file the policy's robot was described by, for a robot from a

@@ -1,6 +1,7 @@
 //! The runtime's and the f64 reference model's side of `benches/compare.sh`: wall time per call
 //! of `act`, `act` + full ε-relevance (the runtime at the blob's own capacity `<8, 7, 32, 6, 6>`,
-//! as a robot would build it), the reference model's forward pass and relevance, on a shipped
+//! as a robot would build it) on the build of the float passes this CPU runs and on the portable
+//! one beside it, the reference model's forward pass and relevance, on a shipped
 //! policy's 32 recorded observations (`firmware/data/`).
 //!
 //! `compare POLICY ROUNDS CALLS [--dump FILE]`: `ROUNDS` rounds of `CALLS` calls each; prints one
@@ -10,7 +11,7 @@
 //! (`benches/python/peers.py`).
 use gnrel_firmware_check::ShippedWork;
 use gnrel_reference::GnPolicy;
-use gnrel_runtime::Rule;
+use gnrel_runtime::{Kernels, Rule};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -56,11 +57,22 @@ fn main() {
 
     let mut sink = 0.0f64;
     // One round of every row after another, so that drift hits all rows alike.
-    let mut rows: Vec<(&str, Vec<f64>)> =
-        ["runtime act", "runtime act + relevance (ε, all actions)", "reference f64 act", "reference f64 relevance (ε, all actions)"]
-            .into_iter()
-            .map(|r| (r, Vec::new()))
-            .collect();
+    let mut rows: Vec<(&str, Vec<f64>)> = [
+        "runtime act",
+        "runtime act + relevance (ε, all actions)",
+        "runtime act, portable build (SSE2)",
+        "runtime act + relevance, portable build (SSE2)",
+        "reference f64 act",
+        "reference f64 relevance (ε, all actions)",
+    ]
+    .into_iter()
+    .map(|r| (r, Vec::new()))
+    .collect();
+    // The same blob on the portable build of the float passes, beside the build this CPU runs
+    // (`Kernels::detect`: AVX2 where it has it).
+    let mut portable = policy.clone();
+    portable.set_kernels(Kernels::Portable).expect("every CPU runs the portable build");
+    eprintln!("(runtime build: {})", policy.kernels().name());
     for _ in 0..rounds.max(1) {
         let one = |f: &mut dyn FnMut(usize)| {
             let t = Instant::now();
@@ -75,8 +87,14 @@ fn main() {
             let _ = policy.relevance(&w.ws, &mut w.rw, Rule::BlobEpsilon, &mut w.rel);
             sink += f64::from(w.rel.get(0, 0));
         }));
-        rows[2].1.push(one(&mut |i| sink += reference.forward(black_box(&obs64[i])).action[0]));
-        rows[3].1.push(one(&mut |i| sink += reference.relevance(black_box(&obs64[i]), eps).matrix[0][0]));
+        rows[2].1.push(one(&mut |i| sink += f64::from(portable.act(black_box(&obs[i]), &mut w.ws).map_or(0.0, |a| a[0]))));
+        rows[3].1.push(one(&mut |i| {
+            let _ = portable.act(black_box(&obs[i]), &mut w.ws);
+            let _ = portable.relevance(&w.ws, &mut w.rw, Rule::BlobEpsilon, &mut w.rel);
+            sink += f64::from(w.rel.get(0, 0));
+        }));
+        rows[4].1.push(one(&mut |i| sink += reference.forward(black_box(&obs64[i])).action[0]));
+        rows[5].1.push(one(&mut |i| sink += reference.relevance(black_box(&obs64[i]), eps).matrix[0][0]));
     }
     let rss = rss_kb();
     for (row, us) in rows {

@@ -6,19 +6,34 @@
 //! `Policy::assess` query with the accumulated relevance of the 32 steps, cycling through the
 //! table's faults, each at its measured strength and at 0.8 × it: lookup, interpolation, drift)
 //! | `detect` (one `Detector::step` on the recorded observation and the action the policy took
-//! on it: residual, CUSUMs, isolation, mode estimates, status).
+//! on it: residual, CUSUMs, isolation, mode estimates, status). `instr_shipped OP POLICY ITERS
+//! avx2` counts `act` and relevance on the AVX2 build of the float passes instead of the
+//! portable one (the default here, so that the guard's baseline is the SSE2 code whatever CPU
+//! it runs on).
 use gnrel_firmware_check::{ShippedPolicy, ShippedWork};
-use gnrel_runtime::Rule;
+use gnrel_runtime::{Kernels, Rule};
 use std::hint::black_box;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: instr_shipped load|act|relevance_eps|relevance_zplus|assess|detect half_cheetah|walker2d ITERS";
+    let usage = "usage: instr_shipped load|act|relevance_eps|relevance_zplus|assess|detect half_cheetah|walker2d ITERS [portable|avx2]";
     let (Some(op), Some(iters)) = (args.get(1), args.get(3).and_then(|s| s.parse::<usize>().ok())) else {
         eprintln!("{usage}");
         std::process::exit(2);
     };
-    let (case, policy, obs) = gnrel_benches::shipped_or_exit(args.get(2), usage);
+    let (case, mut policy, obs) = gnrel_benches::shipped_or_exit(args.get(2), usage);
+    let kernels = match args.get(4).map(String::as_str) {
+        None | Some("portable") => Kernels::Portable,
+        Some("avx2") => Kernels::Avx2,
+        Some(_) => {
+            eprintln!("{usage}");
+            std::process::exit(2);
+        }
+    };
+    if let Err(e) = policy.set_kernels(kernels) {
+        eprintln!("instr_shipped: {e}");
+        std::process::exit(2);
+    }
     let steps = obs.len();
     let mut w = Box::new(ShippedWork::new());
     let _ = policy.act(&obs[0], &mut w.ws);

@@ -17,7 +17,9 @@
 #![deny(missing_docs)]
 
 use core::fmt::Write;
-use gnrel_runtime::{Accumulator, Detector, Fault, Mode, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Status, Workspace};
+use gnrel_runtime::{
+    Accumulator, Detector, Fault, Kernels, Mode, Policy, Relevance, RelevanceWorkspace, Rule, RunError, Status, Workspace,
+};
 
 /// Observation features the check's detectors follow by default (HalfCheetah, Walker2d and the
 /// arm have 17); a robot with more (Ant: 105) names its own capacity in [`Work`].
@@ -154,6 +156,10 @@ pub struct Work<const N: usize, const E: usize, const W: usize, const F: usize, 
     pub acc: Accumulator<N, A>,
     /// The online fault detector.
     pub det: Detector<D, N, A>,
+    /// The build of the float passes the policies run ([`Kernels::Portable`] unless the caller
+    /// picks another: the host's check runs [`Kernels::detect`]'s, and every build prints the
+    /// same text).
+    pub kernels: Kernels,
 }
 
 /// The state of a [`ShippedPolicy`] run.
@@ -174,7 +180,14 @@ pub type PandaWork = Work<12, 11, 32, 3, 8>;
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize> Work<N, E, W, F, A, D> {
     /// Zeroed state (`const`, for a `static`).
     pub const fn new() -> Self {
-        Work { ws: Workspace::new(), rw: RelevanceWorkspace::new(), rel: Relevance::new(), acc: Accumulator::new(), det: Detector::new() }
+        Work {
+            ws: Workspace::new(),
+            rw: RelevanceWorkspace::new(),
+            rel: Relevance::new(),
+            acc: Accumulator::new(),
+            det: Detector::new(),
+            kernels: Kernels::Portable,
+        }
     }
 }
 
@@ -263,7 +276,8 @@ pub fn run<const N: usize, const E: usize, const W: usize, const F: usize, const
     out: &mut impl Write,
     meter: &mut impl Meter,
 ) -> Result<(), CheckError> {
-    let policy = Policy::<N, E, W, F, A>::parse(case.blob).map_err(CheckError::Blob)?;
+    let mut policy = Policy::<N, E, W, F, A>::parse(case.blob).map_err(CheckError::Blob)?;
+    policy.set_kernels(work.kernels)?;
     let d = *policy.dims();
     work.acc.reset();
     let steps = case.obs.len() / (4 * case.obs_dim);
