@@ -81,10 +81,13 @@ pub fn shipped_or_exit(name: Option<&String>, usage: &str) -> (&'static Case, Sh
 /// A shipped case and its recorded observations (`f32` rows).
 pub fn shipped_case(name: &str) -> Option<(&'static gnrel_firmware_check::Case, Vec<Vec<f32>>)> {
     let case = gnrel_firmware_check::CASES.iter().find(|c| c.name == name)?;
-    let obs = case
-        .obs
+    Some((case, observations(case)))
+}
+
+/// A case's recorded observations, one `f32` vector per step.
+pub fn observations(case: &Case) -> Vec<Vec<f32>> {
+    case.obs
         .chunks_exact(4 * case.obs_dim)
         .map(|step| step.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
-        .collect();
-    Some((case, obs))
+        .collect()
 }

@@ -600,6 +600,8 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         self.lanes::<false, L>(ws, rw, rule, first, ab, out)
     }
 
+    /// The group pass itself: the head, then block 2 and block 1 backwards, each layer's
+    /// factors, transposed products and distribution to the aggregates' members.
     #[inline(always)]
     fn lanes<const WIDE: bool, const L: usize>(
         &self,
