@@ -105,7 +105,7 @@ pub fn run(a: Args, given: Option<&Robot>) -> Result<()> {
     let shift = shift.map(|s| report::ShiftRecord { spec: s.name(), code: s.code(), strength: s.strength(), factors: s.factors() });
     let head =
         Head { policy: name, env: robot.id().into(), episodes, seed, epsilon: policy.epsilon(), critic, policy_sha256, table, shift };
-    let report = FaultsReport::build(head, &sweep.rows, &sweep.nominal, sweep.random.clone());
+    let report = FaultsReport::build(head, &sweep.rows, &sweep.nominal, sweep.random.clone(), threads);
 
     let png = Staged::new(&png_path)?;
     report::scatter(png.tmp_path(), robot.id(), episodes, &sweep.rows)?;

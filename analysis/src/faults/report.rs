@@ -543,17 +543,94 @@ fn measured(r: &Row) -> Level {
     band(r.loss)
 }
 
-/// The severity's correlations (`score`) with the drop per kind and pooled.
-fn kind_correlations(rows: &[Row], score: impl Fn(&Row) -> f64) -> KindCorrelations {
+/// The severity's correlations (`score`) with the drop per kind and pooled, each by `of`.
+fn kind_correlations(rows: &[Row], score: impl Fn(&Row) -> f64, of: &Correlate<'_>) -> KindCorrelations {
     let by_kind = |k: Kind, seed| {
         let (x, y) = pairs(rows.iter().filter(|r| r.kind() == k), |r| Some(score(r)));
-        Correlation::of(&x, &y, seed)
+        of(&x, &y, seed)
     };
     let (x, y) = pairs(rows.iter(), |r| Some(score(r)));
     KindCorrelations {
         sensor: by_kind(Kind::Sensor, seeds::SEVERITY_SENSOR),
         actuator: by_kind(Kind::Actuator, seeds::SEVERITY_ACTUATOR),
-        pooled: Correlation::of(&x, &y, seeds::SEVERITY_POOLED),
+        pooled: of(&x, &y, seeds::SEVERITY_POOLED),
+    }
+}
+
+/// How a report's correlation of `x` with `y` (its permutations seeded by the `u64`) is had.
+type Correlate<'c> = dyn Fn(&[f64], &[f64], u64) -> Correlation + 'c;
+
+/// Every correlation of a report, in the order [`Correlations::of`] asks for them.
+struct Correlations {
+    assessment: KindCorrelations,
+    by_mode: Ordered<Correlation>,
+    predictors: Ordered<PerKind>,
+    weighted: Ordered<PerKind>,
+    relevance: KindCorrelations,
+}
+
+impl Correlations {
+    /// The report's correlations, each by `of`.
+    fn with(rows: &[Row], nominal: &Nominal, of: &Correlate<'_>) -> Self {
+        let of_kind = |k: Kind| rows.iter().filter(move |r| r.kind() == k);
+        let severity = |r: &Row| Some(f64::from(r.assessment.loss));
+        let assessment = kind_correlations(rows, |r| f64::from(r.assessment.loss), of);
+        // By name: `actuator:…` before `sensor:…`, modes alphabetically.
+        let mut modes: Vec<(&str, String)> = rows.iter().map(|r| (r.kind().name(), r.mode().to_string())).collect();
+        modes.sort_unstable();
+        modes.dedup();
+        let mut by_mode = Ordered::default();
+        for (kind, mode) in modes {
+            let (x, y) = pairs(rows.iter().filter(|r| r.kind().name() == kind && r.mode().to_string() == mode), severity);
+            by_mode.push(format!("{kind}:{mode}"), of(&x, &y, seeds::SEVERITY_BY_MODE));
+        }
+        // Every predictor's correlation per kind: of its mode-blind component scores, and (the
+        // severity's footing, so that no read-out is favoured by knowing the mode) of those
+        // scores times the fault's mode weight.
+        let predictor_correlations = |weighted: bool, seed: u64| {
+            let mut out = Ordered::default();
+            for (name, scores) in &nominal.predictors {
+                let per = |k: Kind| {
+                    let v = scores.of_kind(k == Kind::Sensor);
+                    (!v.is_empty()).then(|| {
+                        let (x, y) = pairs(of_kind(k), |r| v.get(r.index()).map(|s| if weighted { s * r.weight } else { *s }));
+                        of(&x, &y, seed)
+                    })
+                };
+                out.push(*name, PerKind { sensor: per(Kind::Sensor), actuator: per(Kind::Actuator) });
+            }
+            out
+        };
+        let (mut predictors, mut weighted) =
+            (predictor_correlations(false, seeds::PREDICTORS), predictor_correlations(true, seeds::PREDICTORS_MODE_WEIGHTED));
+        // A per-fault score (it knows the mode already): the same record in both maps.
+        if rows.iter().any(|r| r.critic_in_mode.is_some()) {
+            let per = |k: Kind| {
+                let (x, y) = pairs(of_kind(k), |r| r.critic_in_mode);
+                Some(of(&x, &y, seeds::CRITIC_IN_MODE))
+            };
+            let record = PerKind { sensor: per(Kind::Sensor), actuator: per(Kind::Actuator) };
+            predictors.push(CRITIC_IN_MODE, record.clone());
+            weighted.push(CRITIC_IN_MODE, record);
+        }
+        let relevance = kind_correlations(rows, |r| f64::from(r.severity.score), of);
+        Correlations { assessment, by_mode, predictors, weighted, relevance }
+    }
+
+    /// The report's correlations on `threads` threads: what [`Correlations::with`] asks for is
+    /// listed first, then computed (each a pure function of its points and seed), then handed
+    /// out in the order asked — the same values as one after another.
+    fn of(rows: &[Row], nominal: &Nominal, threads: usize) -> Self {
+        let asked = std::cell::RefCell::new(Vec::new());
+        Self::with(rows, nominal, &|x, y, seed| {
+            asked.borrow_mut().push((x.to_vec(), y.to_vec(), seed));
+            Correlation::of(&[], &[], seed)
+        });
+        let asked = asked.into_inner();
+        let done = crate::par::map(&asked, threads, |(x, y, seed)| Ok(Correlation::of(x, y, *seed)))
+            .unwrap_or_else(|_| asked.iter().map(|(x, y, seed)| Correlation::of(x, y, *seed)).collect());
+        let next = std::cell::RefCell::new(done.into_iter());
+        Self::with(rows, nominal, &|x, y, seed| next.borrow_mut().next().unwrap_or_else(|| Correlation::of(x, y, seed)))
     }
 }
 
@@ -593,52 +670,14 @@ impl FaultsReport {
         )
     }
 
-    /// The report of a sweep, `random` the random policy's episodes (the loss scale's 1).
-    pub fn build(head: Head, rows: &[Row], nominal: &Nominal, random: NominalRecord) -> Self {
-        let of_kind = |k: Kind| rows.iter().filter(move |r| r.kind() == k);
-        let severity = |r: &Row| Some(f64::from(r.assessment.loss));
-        let correlation = kind_correlations(rows, |r| f64::from(r.assessment.loss));
-        // By name: `actuator:…` before `sensor:…`, modes alphabetically.
-        let mut modes: Vec<(&str, String)> = rows.iter().map(|r| (r.kind().name(), r.mode().to_string())).collect();
-        modes.sort_unstable();
-        modes.dedup();
-        let mut correlation_by_mode = Ordered::default();
-        for (kind, mode) in modes {
-            let (x, y) = pairs(rows.iter().filter(|r| r.kind().name() == kind && r.mode().to_string() == mode), severity);
-            correlation_by_mode.push(format!("{kind}:{mode}"), Correlation::of(&x, &y, seeds::SEVERITY_BY_MODE));
-        }
-        // Every predictor's correlation per kind: of its mode-blind component scores, and (the
-        // severity's footing, so that no read-out is favoured by knowing the mode) of those
-        // scores times the fault's mode weight.
-        let predictor_correlations = |weighted: bool, seed: u64| {
-            let mut out = Ordered::default();
-            for (name, scores) in &nominal.predictors {
-                let per = |k: Kind| {
-                    let v = scores.of_kind(k == Kind::Sensor);
-                    (!v.is_empty()).then(|| {
-                        let (x, y) = pairs(of_kind(k), |r| v.get(r.index()).map(|s| if weighted { s * r.weight } else { *s }));
-                        Correlation::of(&x, &y, seed)
-                    })
-                };
-                out.push(*name, PerKind { sensor: per(Kind::Sensor), actuator: per(Kind::Actuator) });
-            }
-            out
-        };
-        let (mut predictors, mut weighted) =
-            (predictor_correlations(false, seeds::PREDICTORS), predictor_correlations(true, seeds::PREDICTORS_MODE_WEIGHTED));
-        // A per-fault score (it knows the mode already): the same record in both maps.
-        if rows.iter().any(|r| r.critic_in_mode.is_some()) {
-            let per = |k: Kind| {
-                let (x, y) = pairs(of_kind(k), |r| r.critic_in_mode);
-                Some(Correlation::of(&x, &y, seeds::CRITIC_IN_MODE))
-            };
-            let record = PerKind { sensor: per(Kind::Sensor), actuator: per(Kind::Actuator) };
-            predictors.push(CRITIC_IN_MODE, record.clone());
-            weighted.push(CRITIC_IN_MODE, record);
-        }
+    /// The report of a sweep, `random` the random policy's episodes (the loss scale's 1), its
+    /// correlations computed on `threads` threads (the same report on any number).
+    pub fn build(head: Head, rows: &[Row], nominal: &Nominal, random: NominalRecord, threads: usize) -> Self {
+        let Correlations { assessment: correlation, by_mode: correlation_by_mode, predictors, weighted, relevance } =
+            Correlations::of(rows, nominal, threads);
         let agree = rows.iter().filter(|r| r.assessment.level == measured(r)).count();
         let relevance = RelevanceRecord {
-            correlation: kind_correlations(rows, |r| f64::from(r.severity.score)),
+            correlation: relevance,
             level_agreement: Agreement::new(rows.iter().filter(|r| r.severity.level == measured(r)).count(), rows.len()),
         };
         let points: Vec<Point> = rows.iter().map(|r| (r.severity.score, measured(r))).collect();
