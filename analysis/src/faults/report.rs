@@ -560,7 +560,7 @@ fn kind_correlations(rows: &[Row], score: impl Fn(&Row) -> f64, of: &Correlate<'
 /// How a report's correlation of `x` with `y` (its permutations seeded by the `u64`) is had.
 type Correlate<'c> = dyn Fn(&[f64], &[f64], u64) -> Correlation + 'c;
 
-/// Every correlation of a report, in the order [`Correlations::of`] asks for them.
+/// Every correlation of a report, as [`Correlations::with`] asks for them.
 struct Correlations {
     assessment: KindCorrelations,
     by_mode: Ordered<Correlation>,
