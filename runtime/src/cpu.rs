@@ -7,11 +7,12 @@
 //! time with 8-wide vectors and three-operand instructions, and every output is the same
 //! sequence of f32 operations in the same order (Rust never fuses a multiply and an add into an
 //! FMA by itself, and no kernel asks for one). So both builds give bit-identical actions and
-//! relevance (`runtime/tests/kernels.rs`, every shipped blob), and the Cortex-M4F check stays
-//! bit-identical to x86-64 whichever the host picked. What the wider vectors save is measured
-//! in `benches/README.md` ("Host SIMD").
+//! relevance (`firmware/check/tests/kernels.rs`, every shipped blob and twin), and the
+//! Cortex-M4F check stays bit-identical to x86-64 whichever the host picked. What the wider
+//! vectors save is measured in `benches/README.md` ("Host SIMD").
 //!
-//! The one `unsafe` of the choice: calling the AVX2 build is sound only on a CPU that has AVX2
+//! The `unsafe` of the choice (reading XCR0, and the two calls into the AVX2 build of `act`
+//! and of relevance): calling the AVX2 build is sound only on a CPU that has AVX2
 //! and FMA and an OS that saves the YMM registers. [`Kernels::Avx2`] reaches a policy only
 //! through [`Kernels::detect`] or [`Policy::set_kernels`](crate::Policy::set_kernels), which
 //! both check exactly that (CPUID leaves 1 and 7, XCR0).
