@@ -545,7 +545,11 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         let mut first = 0;
         while first < na {
             let mut absorbed = [[0.0f32; 2]; L];
-            self.relevance_lanes::<WIDE, L>(ws, rw, rule, first, &mut absorbed, out);
+            if WIDE {
+                self.relevance_lanes::<true, L>(ws, rw, rule, first, &mut absorbed, out);
+            } else {
+                self.relevance_lanes_portable(ws, rw, rule, first, &mut absorbed, out);
+            }
             for (l, ab) in absorbed.iter().enumerate().take(na - first) {
                 if let Some(o) = out.absorbed.get_mut(first + l) {
                     *o = *ab;
@@ -570,40 +574,25 @@ impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: us
         Ok(())
     }
 
+    /// [`Policy::relevance_lanes`] out of line: the portable build calls it, as it always did
+    /// (the AVX2 build inlines the pass and its kernels instead: `crate::cpu`).
+    fn relevance_lanes_portable<const L: usize>(
+        &self,
+        ws: &Workspace<N, E, W, F, A>,
+        rw: &mut RelevanceWorkspace<N, E, W, F, L>,
+        rule: Resolved,
+        first: usize,
+        ab: &mut [[f32; 2]; L],
+        out: &mut Relevance<N, E, F, A>,
+    ) {
+        self.relevance_lanes::<false, L>(ws, rw, rule, first, ab, out)
+    }
+
     /// One group of the relevance pass: actions `first..first + L` (those that exist) in the
     /// `L` lanes of `rw`, their input relevance into `out.xe` and `out.xv`, what biases and the
-    /// stabiliser absorb into `ab`. `WIDE` (the AVX2 build) inlines the pass and its kernels
-    /// into the caller; the portable build calls it.
+    /// stabiliser absorb into `ab`; `WIDE` inlines the kernels too.
     #[inline(always)]
     fn relevance_lanes<const WIDE: bool, const L: usize>(
-        &self,
-        ws: &Workspace<N, E, W, F, A>,
-        rw: &mut RelevanceWorkspace<N, E, W, F, L>,
-        rule: Resolved,
-        first: usize,
-        ab: &mut [[f32; 2]; L],
-        out: &mut Relevance<N, E, F, A>,
-    ) {
-        if WIDE { self.lanes::<true, L>(ws, rw, rule, first, ab, out) } else { self.lanes_portable(ws, rw, rule, first, ab, out) }
-    }
-
-    /// The portable build's group pass, out of line.
-    fn lanes_portable<const L: usize>(
-        &self,
-        ws: &Workspace<N, E, W, F, A>,
-        rw: &mut RelevanceWorkspace<N, E, W, F, L>,
-        rule: Resolved,
-        first: usize,
-        ab: &mut [[f32; 2]; L],
-        out: &mut Relevance<N, E, F, A>,
-    ) {
-        self.lanes::<false, L>(ws, rw, rule, first, ab, out)
-    }
-
-    /// The group pass itself: the head, then block 2 and block 1 backwards, each layer's
-    /// factors, transposed products and distribution to the aggregates' members.
-    #[inline(always)]
-    fn lanes<const WIDE: bool, const L: usize>(
         &self,
         ws: &Workspace<N, E, W, F, A>,
         rw: &mut RelevanceWorkspace<N, E, W, F, L>,

@@ -178,15 +178,20 @@ pub type Go1Work = Work<14, 13, 32, 13, 12, GO1_DETECTOR_OBS>;
 pub type PandaWork = Work<12, 11, 32, 3, 8>;
 
 impl<const N: usize, const E: usize, const W: usize, const F: usize, const A: usize, const D: usize> Work<N, E, W, F, A, D> {
-    /// Zeroed state (`const`, for a `static`).
+    /// Zeroed state (`const`, for a `static`), on the portable build.
     pub const fn new() -> Self {
+        Self::with_kernels(Kernels::Portable)
+    }
+
+    /// Zeroed state whose policies run on `kernels`.
+    pub const fn with_kernels(kernels: Kernels) -> Self {
         Work {
             ws: Workspace::new(),
             rw: RelevanceWorkspace::new(),
             rel: Relevance::new(),
             acc: Accumulator::new(),
             det: Detector::new(),
-            kernels: Kernels::Portable,
+            kernels,
         }
     }
 }

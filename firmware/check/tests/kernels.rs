@@ -1,29 +1,15 @@
 //! Every build of the float passes prints the same check: the shipped policies, their f16 and
 //! int8 twins, every step's action, relevance matrix and absorbed relevance, every fault's
-//! severity, assessment and detector status, as f32 bits — on the portable (SSE2) build and,
-//! where this CPU has it, the AVX2 one (`gnrel_runtime::cpu`).
-use gnrel_firmware_check::{ANTS, ARMS, AntWork, ArmWork, CASES, GO1S, Go1Work, NoMeter, PANDAS, PandaWork, ShippedWork, run_all};
+//! severity, assessment and detector status, as f32 bits — the host check (`src/bin/host.rs`)
+//! on the portable (SSE2) build and, where this CPU has it, the AVX2 one (`gnrel_runtime::cpu`).
+use gnrel_firmware_check::CASES;
 use gnrel_runtime::Kernels;
+use std::process::Command;
 
 fn check(kernels: Kernels) -> String {
-    let mut out = String::new();
-    let (mut shipped, mut arm, mut ant, mut go1, mut panda) = (
-        Box::new(ShippedWork::new()),
-        Box::new(ArmWork::new()),
-        Box::new(AntWork::new()),
-        Box::new(Go1Work::new()),
-        Box::new(PandaWork::new()),
-    );
-    (shipped.kernels, arm.kernels, ant.kernels, go1.kernels, panda.kernels) = (kernels, kernels, kernels, kernels, kernels);
-    let ran = run_all(&CASES, &mut shipped, &mut out, &mut NoMeter)
-        .and_then(|()| run_all(&ARMS, &mut arm, &mut out, &mut NoMeter))
-        .and_then(|()| run_all(&ANTS, &mut ant, &mut out, &mut NoMeter))
-        .and_then(|()| run_all(&GO1S, &mut go1, &mut out, &mut NoMeter))
-        .and_then(|()| run_all(&PANDAS, &mut panda, &mut out, &mut NoMeter));
-    if let Err((case, e)) = ran {
-        panic!("{}: {e:?}", case.name);
-    }
-    out
+    let out = Command::new(env!("CARGO_BIN_EXE_host")).args(["--kernels", kernels.name()]).output().expect("run the host check");
+    assert!(out.status.success(), "the host check on {}: {}", kernels.name(), String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).expect("text")
 }
 
 #[test]

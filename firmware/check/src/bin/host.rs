@@ -1,5 +1,6 @@
 //! The check on the host (x86-64): the text the firmware must print, bit for bit.
-//! With `--act-only`: the act-only check of the Cortex-M0+ build (`ACT_ONLY`).
+//! With `--act-only`: the act-only check of the Cortex-M0+ build (`ACT_ONLY`); with
+//! `--kernels portable|avx2`: on that build of the float passes (default: the CPU's fastest).
 use gnrel_firmware_check::{
     ACT_ONLY, ANTS, ARMS, AntWork, ArmWork, CASES, Case, CheckError, GO1S, Go1Work, NoMeter, PANDAS, PandaWork, ShippedWork, act_only,
     run_all,
@@ -20,21 +21,22 @@ fn main() -> ExitCode {
         return ExitCode::SUCCESS;
     }
     // Each robot's policies on that robot's workspace (boxed: the host's main stack is small),
-    // on the fastest build of the float passes this CPU has: the text must not depend on it.
-    let kernels = Kernels::detect();
-    let (mut shipped, mut arm, mut ant, mut go1, mut panda) = (
-        Box::new(ShippedWork::new()),
-        Box::new(ArmWork::new()),
-        Box::new(AntWork::new()),
-        Box::new(Go1Work::new()),
-        Box::new(PandaWork::new()),
-    );
-    (shipped.kernels, arm.kernels, ant.kernels, go1.kernels, panda.kernels) = (kernels, kernels, kernels, kernels, kernels);
-    let checked = run_all(&CASES, &mut shipped, &mut out, &mut NoMeter)
-        .and_then(|()| run_all(&ARMS, &mut arm, &mut out, &mut NoMeter))
-        .and_then(|()| run_all(&ANTS, &mut ant, &mut out, &mut NoMeter))
-        .and_then(|()| run_all(&GO1S, &mut go1, &mut out, &mut NoMeter))
-        .and_then(|()| run_all(&PANDAS, &mut panda, &mut out, &mut NoMeter));
+    // on the fastest build of the float passes this CPU has unless `--kernels` names one: the
+    // text must not depend on it (`tests/kernels.rs`).
+    let kernels = match std::env::args().skip_while(|a| a != "--kernels").nth(1).as_deref() {
+        None => Kernels::detect(),
+        Some("portable") => Kernels::Portable,
+        Some("avx2") => Kernels::Avx2,
+        Some(other) => {
+            eprintln!("host: --kernels {other}: portable or avx2");
+            return ExitCode::from(2);
+        }
+    };
+    let checked = run_all(&CASES, &mut Box::new(ShippedWork::with_kernels(kernels)), &mut out, &mut NoMeter)
+        .and_then(|()| run_all(&ARMS, &mut Box::new(ArmWork::with_kernels(kernels)), &mut out, &mut NoMeter))
+        .and_then(|()| run_all(&ANTS, &mut Box::new(AntWork::with_kernels(kernels)), &mut out, &mut NoMeter))
+        .and_then(|()| run_all(&GO1S, &mut Box::new(Go1Work::with_kernels(kernels)), &mut out, &mut NoMeter))
+        .and_then(|()| run_all(&PANDAS, &mut Box::new(PandaWork::with_kernels(kernels)), &mut out, &mut NoMeter));
     if let Err((case, e)) = checked {
         return failed(case, &e);
     }
