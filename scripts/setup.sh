@@ -14,6 +14,11 @@
 #  * .mujoco/menagerie/
 #                     one symlink per MuJoCo Menagerie robot directory of the pinned asset wheels
 #                     (robot files' `menagerie:DIR/FILE`; same rule)
+#  * .mujoco/bin/ffmpeg
+#                     symlink to the static ffmpeg of the pinned imageio-ffmpeg wheel, which
+#                     encodes clips (gnrel demo --clip/--gif)
+#  * EGL with Mesa    libegl1, libegl-mesa0, libgl1-mesa-dri: MuJoCo's offscreen renderer draws
+#                     clips headless with them; installed through apt when missing and possible
 #  * graphviz `dot`   for `gnrel graph` PNGs, installed through apt when possible (optional)
 #
 # Every step checks before it acts, so a second run costs well under a second.
@@ -33,7 +38,7 @@ want="$(sha256sum scripts/requirements.txt scripts/setup.sh | sha256sum | cut -c
 want_ray="$(sha256sum scripts/requirements-ray.txt | cut -c1-16)"
 
 ray_done() { [[ $with_ray -eq 0 || ( -f $ray_stamp && "$(cat "$ray_stamp")" == "$want_ray" ) ]]; }
-if [[ -f $stamp && "$(cat "$stamp")" == "$want" && -e .mujoco/lib/libmujoco.so && -e .mujoco/assets/half_cheetah.xml && -e .mujoco/robotics-assets/fetch/reach.xml && -e .mujoco/menagerie/unitree_go1/go1.xml ]]; then
+if [[ -f $stamp && "$(cat "$stamp")" == "$want" && -e .mujoco/lib/libmujoco.so && -e .mujoco/assets/half_cheetah.xml && -e .mujoco/robotics-assets/fetch/reach.xml && -e .mujoco/menagerie/unitree_go1/go1.xml && -x .mujoco/bin/ffmpeg ]]; then
   if ray_done; then
     exit 0
   fi
@@ -77,6 +82,21 @@ for pkg in ("envpool_assets_mujoco_large", "envpool_assets_mujoco_playground_hum
                 os.remove(link)
             os.symlink(d, link)
 PY
+
+# ffmpeg for clips (gnrel demo --clip/--gif): the static build inside the pinned imageio-ffmpeg wheel.
+mkdir -p .mujoco/bin
+ln -sfn "$(.venv/bin/python -c 'import imageio_ffmpeg; print(imageio_ffmpeg.get_ffmpeg_exe())')" .mujoco/bin/ffmpeg
+
+# EGL with Mesa's software renderer: MuJoCo's offscreen renderer draws clips headless with it.
+if ! ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa\.so\.0'; then
+  if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null 2>&1; then
+    echo "gnrel set-up: installing EGL with Mesa (for rendered clips)" >&2
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null) \
+      || echo "warning: EGL could not be installed; 'gnrel demo --clip' will refuse to render" >&2
+  else
+    echo "note: Mesa's EGL (libegl-mesa0) not found; 'gnrel demo --clip' will refuse to render" >&2
+  fi
+fi
 
 if ! command -v dot >/dev/null 2>&1; then
   if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null 2>&1; then

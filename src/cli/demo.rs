@@ -8,7 +8,7 @@
 //!
 //! `--policy FILE.gnrl` runs another blob; `--policy random` a randomly initialised GN, and
 //! every line of its output says so.
-use super::shared::{PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_arg};
+use super::shared::{BadInput, PolicyFile, bad_input, check_file_outputs, epsilon_rule, robot_arg};
 use anyhow::{Context, Result};
 use gnrel_analysis::detect::story::Story;
 use gnrel_files::Staged;
@@ -53,6 +53,25 @@ pub struct Args {
     /// profile) reports, step by step, the alarm, the isolated fault and its assessment.
     #[arg(long)]
     fault: Option<String>,
+    /// Write a clip of the episode (MP4): MuJoCo's renderer, the components coloured by their
+    /// relevance share, the detector's story on the frame (docs/render.md).
+    #[arg(long, value_parser = |t: &str| gnrel_render::clip_name(t, "mp4"))]
+    clip: Option<PathBuf>,
+    /// Write the clip as a GIF too (or only), `--gif-width` pixels wide.
+    #[arg(long, value_parser = |t: &str| gnrel_render::clip_name(t, "gif"))]
+    gif: Option<PathBuf>,
+    /// The clip's frame size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "480x360", value_parser = gnrel_render::frame_size)]
+    clip_size: (u32, u32),
+    /// The clip's first step (its frames from there to the episode's end).
+    #[arg(long, default_value_t = 0)]
+    clip_from: usize,
+    /// The GIF's width in pixels (its height keeps the frame's shape).
+    #[arg(long, default_value_t = 360, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    gif_width: u32,
+    /// The ffmpeg that encodes the clip (default: set-up's, .mujoco/bin/ffmpeg).
+    #[arg(long)]
+    ffmpeg: Option<PathBuf>,
 }
 
 /// The shipped HalfCheetah policy.
@@ -97,9 +116,14 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
         bad_input!("--steps must be in 1..={MAX_EPISODE_STEPS} (one episode), got {}", args.steps);
     }
     let (file, label, name) = policy_file(&args, given)?;
-    let _locked = check_file_outputs(&[&file.path], &[("--heatmap", &args.heatmap)], args.force)?;
-    // Staged now, so that a place the PNG cannot be written fails before the run.
+    let clips = [("--clip", args.clip.as_deref()), ("--gif", args.gif.as_deref())];
+    let outputs: Vec<_> =
+        [("--heatmap", Some(args.heatmap.as_path()))].into_iter().chain(clips).filter_map(|(f, p)| Some((f, p?))).collect();
+    let _locked = check_file_outputs(&[&file.path], &outputs, args.force)?;
+    // Staged now, so that a place a file cannot be written fails before the run.
     let png = Staged::new(&args.heatmap)?;
+    let [mp4, gif] = clips.map(|(_, p)| p.map(Staged::new).transpose());
+    let (mp4, gif) = (mp4?, gif?);
     let policy = file.parse().context("the runtime refused the blob")?;
     let robot = super::shared::robot_of(&policy, &name, given)?;
     let (d, agg) = (policy.dims(), policy.aggregation().name());
@@ -112,12 +136,22 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
         _ => None,
     };
     let mut env = FaultyEnv::new(Env::new(&robot, args.seed)?, fault, spread)?;
+    // The renderer is made before the run: a machine without OpenGL or ffmpeg is refused first.
+    let ffmpeg = args.ffmpeg.clone().unwrap_or_else(gnrel_render::default_ffmpeg);
+    let ready = || gnrel_render::ready(env.inner().model(), graph.components.len(), args.clip_size, &ffmpeg);
+    let mut scene = (mp4.is_some() || gif.is_some()).then(ready).transpose().map_err(|e| BadInput(e.to_string()))?;
+    let names = graph.components.iter().map(|c| c.name.clone()).collect();
+    let title = format!("{} · {}", robot.id(), file.path.file_name().map_or(name.clone(), |f| f.to_string_lossy().into()));
+    let mut clip = scene.is_some().then(|| gnrel_render::Clip::new(title, names, env.inner().dt(), args.clip_from));
     let (ep, acc) = match policy.detector() {
         Some(_) => {
             let mut ctl = DetectedRuntime::new(policy.clone(), policy.clone(), rule)?;
             let mut log = Story::default();
             let ep = run_episode(&mut env, &mut ctl, args.steps, |ctl, tr| -> Result<()> {
                 log.step(&policy, &graph, fault, tr.t, ctl.status());
+                if let Some(c) = clip.as_mut() {
+                    c.record(tr.t, tr.qpos, ctl.explained().relevance(), log.told());
+                }
                 Ok(())
             })?;
             print!("{}", log.finish(&graph, fault, ep.steps));
@@ -130,7 +164,12 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
                 );
             }
             let mut ctl = ExplainedRuntime::new(policy.clone(), rule);
-            let ep = run_episode(&mut env, &mut ctl, args.steps, |_, _| Ok::<(), anyhow::Error>(()))?;
+            let ep = run_episode(&mut env, &mut ctl, args.steps, |ctl, tr| {
+                if let Some(c) = clip.as_mut() {
+                    c.record(tr.t, tr.qpos, ctl.relevance(), "");
+                }
+                Ok::<(), anyhow::Error>(())
+            })?;
             (ep, ctl.take_accumulator())
         }
     };
@@ -147,5 +186,13 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
         .map_err(|e| anyhow::anyhow!("{}: the heatmap PNG could not be written: {e}", args.heatmap.display()))?;
     png.commit()?;
     println!("\nheatmap PNG: {}{label}", args.heatmap.display());
+    if let (Some(clip), Some(scene)) = (clip, scene.as_mut()) {
+        let (m, g) = (mp4.as_ref().map(|s| s.tmp_path()), gif.as_ref().map(|s| (s.tmp_path(), args.gif_width)));
+        let n = clip.encode(scene, &gnrel_render::Encoding { ffmpeg: &ffmpeg, mp4: m, gif: g })?;
+        gnrel_files::commit_all(mp4.into_iter().chain(gif).collect())?;
+        let written = clips.iter().filter_map(|(_, p)| p.map(|p| p.display().to_string())).collect::<Vec<_>>().join(", ");
+        let (w, h) = args.clip_size;
+        println!("clip: {n} frames, {w}×{h} at {:.1} fps (real time) → {written}{label}", clip.fps());
+    }
     Ok(())
 }

@@ -73,6 +73,12 @@ impl Story {
         self.last = Some((sus.fault, sus.mode));
     }
 
+    /// What has been told so far: one line per event, each starting `step T:` (a clip writes
+    /// the last ones on its frames).
+    pub fn told(&self) -> &str {
+        &self.text
+    }
+
     /// The story told, after `steps` steps.
     pub fn finish(mut self, graph: &RobotGraph, fault: Option<Injection>, steps: usize) -> String {
         let head = "detector (the runtime's, from the blob's profile; docs/detect.md):\n";

@@ -375,6 +375,10 @@ impl Env {
     pub fn action_dim(&self) -> usize {
         self.graph.actions.len()
     }
+    /// The compiled model the robot runs on (what a renderer draws).
+    pub fn model(&self) -> &MjModel {
+        self.data.model()
+    }
     /// Time between actions, `timestep · frame_skip`.
     pub fn dt(&self) -> f64 {
         self.dt

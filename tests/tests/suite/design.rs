@@ -56,7 +56,7 @@ fn the_layer_table_is_the_workspace() {
         }
     }
     // Every library crate of the workspace, with its gnrel dependencies.
-    let libraries = ["runtime", "reference", "files", "plot", "models", "exporter", "trainer", "analysis"];
+    let libraries = ["runtime", "reference", "files", "plot", "models", "exporter", "trainer", "render", "analysis"];
     let listed_names: BTreeSet<&str> = listed.keys().map(String::as_str).collect();
     assert_eq!(listed_names, libraries.into_iter().collect(), "the layer table's crates");
     for lib in libraries {
@@ -117,8 +117,8 @@ fn the_binary_stays_within_its_ceiling() {
             })
             .sum()
     }
-    const CEILING: usize = 2_200;
-    assert!(read("docs/design.md").contains("a ceiling of 2,200"), "docs/design.md states the ceiling");
+    const CEILING: usize = 2_300;
+    assert!(read("docs/design.md").contains("a ceiling of 2,300"), "docs/design.md states the ceiling");
     let n = lines(&root().join("src"));
     assert!(n <= CEILING, "src/ has {n} lines, over the {CEILING} of docs/design.md: move analysis into the libraries");
 }

@@ -15,6 +15,7 @@ mod lrp_dump;
 mod menagerie;
 mod parity;
 mod quantised;
+mod render;
 mod robots;
 mod robustness;
 mod study;
