@@ -471,7 +471,9 @@ impl RobotGraph {
         }
     }
 
-    /// Graphviz DOT text: nodes labelled with their names, edges with their joints.
+    /// Graphviz DOT text: nodes labelled with their names, edges with their joints, each
+    /// component's sensors (its observation features) and every actuator with its kind, attached
+    /// to the body they read and drive.
     pub fn to_dot(&self) -> String {
         let mut s = format!("digraph \"{}\" {{\n  rankdir=TB;\n  node [shape=box, style=rounded];\n", self.robot);
         for n in &self.nodes {
@@ -486,6 +488,32 @@ impl RobotGraph {
             };
             let style = if e.welded() { ", style=dashed" } else { "" };
             s += &format!("  n{} -> n{} [label=\"{label}\"{style}];\n", e.sender, e.receiver);
+        }
+        // Each component's sensors (its observation features, blue) and each actuator (orange,
+        // with its kind), attached to the body they read and drive.
+        const LISTED: usize = 6;
+        let body = |c: usize| self.nodes.iter().find(|n| n.component == Some(c)).map_or(0, |n| n.body);
+        for (c, comp) in self.components.iter().enumerate() {
+            let labels: Vec<&str> = self.obs.iter().filter(|f| f.component == c).map(|f| f.label.as_str()).collect();
+            if labels.is_empty() {
+                continue;
+            }
+            let more = labels.len().saturating_sub(LISTED);
+            let mut text = format!("{} sensor{}: ", labels.len(), if labels.len() == 1 { "" } else { "s" });
+            text += &labels[..labels.len().min(LISTED)].join("\\n");
+            if more > 0 {
+                text += &format!("\\n… {more} more");
+            }
+            s += &format!("  s{c} [label=\"{text}\", shape=note, color=\"#3465a4\", fontcolor=\"#204a87\", fontsize=10];\n");
+            s += &format!("  s{c} -> n{} [color=\"#3465a4\", style=dotted, arrowhead=dot, tooltip=\"{}\"];\n", body(c), comp.name);
+        }
+        for (i, a) in self.actions.iter().enumerate() {
+            s += &format!(
+                "  a{i} [label=\"action {i}: {}\\n{}\", shape=box, style=filled, fillcolor=\"#fcd9a8\", color=\"#ce5c00\", fontsize=10];\n",
+                a.actuator,
+                a.kind.name()
+            );
+            s += &format!("  a{i} -> n{} [color=\"#ce5c00\", label=\"{}\", fontsize=9];\n", body(a.component), a.joint);
         }
         s + "}\n"
     }

@@ -1,4 +1,4 @@
-//! `gnrel graph --env NAME | --robot FILE [--xml FILE] [--out FILE.dot [--force]] [--json]`: the robot's
+//! `gnrel graph --env NAME | --robot FILE [--xml FILE] [--out FILE.dot|FILE.png [--force]] [--json]`: the robot's
 //! graph as tables (or JSON) on stdout; with `--out`, also its picture (DOT, and PNG beside it
 //! when Graphviz is installed), each file written whole or not at all.
 use super::shared::{bad_input, check_file_outputs, print_stdout, robot_arg};
@@ -19,7 +19,8 @@ pub struct Args {
     /// observation layout of --env applies.
     #[arg(long)]
     xml: Option<PathBuf>,
-    /// Also write the picture: DOT here, PNG beside it (same name, .png).
+    /// Also write the picture: DOT here, PNG beside it (same name, .png); or a name ending in
+    /// .png: the PNG here (Graphviz `dot` needed), the DOT beside it.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Replace existing picture files.
@@ -36,17 +37,22 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
         Some(path) => RobotGraph::of_robot(&*gnrel_models::sim::load_xml(path)?, &robot)?,
         None => RobotGraph::for_robot(&robot)?,
     };
-    let png = args.out.as_ref().map(|d| d.with_extension("png"));
-    let _locked = match (&args.out, &png) {
+    let png_asked = args.out.as_ref().is_some_and(|o| o.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")));
+    let (dot, png) = args.out.as_ref().map(|o| (o.with_extension("dot"), o.with_extension("png"))).unzip();
+    if png_asked && !Command::new("dot").arg("-V").output().is_ok_and(|o| o.status.success()) {
+        bad_input!("--out names a PNG, which Graphviz `dot` draws, and `dot` does not run here: install graphviz, or give --out FILE.dot");
+    }
+    let _locked = match (&dot, &png) {
         (Some(dot), Some(png)) => {
             let inputs: Vec<&Path> = args.xml.iter().map(PathBuf::as_path).collect();
-            check_file_outputs(&inputs, &[("--out", dot), ("the PNG", png)], args.force)?
+            let names = if png_asked { [("the DOT", dot.as_path()), ("--out", png)] } else { [("--out", dot.as_path()), ("the PNG", png)] };
+            check_file_outputs(&inputs, &names, args.force)?
         }
         _ => Vec::new(),
     };
     let text = if args.json { serde_json::to_string_pretty(&g)? + "\n" } else { tables(&g) };
     print_stdout(&text)?;
-    let (Some(dot), Some(png)) = (&args.out, &png) else { return Ok(()) };
+    let (Some(dot), Some(png)) = (&dot, &png) else { return Ok(()) };
     write_atomic(dot, g.to_dot().as_bytes())?;
     let staged = Staged::new(png)?;
     match Command::new("dot").arg("-Tpng").arg(dot).arg("-o").arg(staged.tmp_path()).status() {
@@ -54,6 +60,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
             staged.commit()?;
             eprintln!("wrote {} and {}", dot.display(), png.display());
         }
+        Ok(s) if png_asked => anyhow::bail!("wrote {}, but Graphviz dot failed with {s}: no PNG", dot.display()),
         Ok(s) => eprintln!("wrote {} (Graphviz dot failed with {s}; no PNG)", dot.display()),
         Err(_) => eprintln!("wrote {} (Graphviz dot not installed; no PNG)", dot.display()),
     }

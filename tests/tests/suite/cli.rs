@@ -32,6 +32,21 @@ fn graph_prints_maps_and_writes_dot_for_every_robot() {
     }
 }
 
+/// `--out g.png` writes the picture there (the DOT beside it): bodies, joints, each
+/// component's sensors and every actuator with its kind.
+#[test]
+fn graph_out_png_draws_the_sensors_and_the_actuators() {
+    let png = tmp("go1-graph.png");
+    let robot = gnrel_tests::repo_path("examples/robots/menagerie/go1-walk.toml");
+    let (code, _, err) = run(&["--robot", robot.to_str().expect("utf8"), "graph", "--out", png.to_str().expect("utf8")]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(&std::fs::read(&png).expect("the PNG")[1..4], b"PNG");
+    let dot = std::fs::read_to_string(png.with_extension("dot")).expect("the DOT beside it");
+    assert_eq!(dot.matches("position servo").count(), 12, "the Go1's 12 servos: {dot}");
+    assert_eq!(dot.matches("shape=note").count(), 13, "one sensor group per component: {dot}");
+    assert!(dot.contains("a2 -> n") && dot.contains("label=\"FR_calf_joint\""), "{dot}");
+}
+
 #[test]
 fn trace_writes_one_json_line_per_step_with_the_schema_fields() {
     let (code, out, err) =
