@@ -21,24 +21,6 @@ const SHOWN_LINES: usize = 4;
 /// The components the bar panel lists (the largest shares).
 const BARS: usize = 5;
 
-/// Each component's share of a step's relevance magnitude, `Σ_a |R[a][c]| / Σ_a Σ_c |R[a][c]|`
-/// (all zero when the step has none).
-pub fn shares<'r>(rows: impl IntoIterator<Item = &'r [f32]>, components: usize) -> Vec<f32> {
-    let mut s = vec![0.0_f32; components];
-    for row in rows {
-        for (s, r) in s.iter_mut().zip(row) {
-            *s += r.abs();
-        }
-    }
-    let total: f32 = s.iter().sum();
-    if total.is_finite() && total > 0.0 {
-        s.iter_mut().for_each(|x| *x /= total);
-    } else {
-        s.fill(0.0);
-    }
-    s
-}
-
 /// One frame: the step, the robot's state, the smoothed shares, the story's last lines.
 struct Frame {
     t: usize,
@@ -88,7 +70,8 @@ impl Clip {
         self.frames.len()
     }
 
-    /// Step `t`: the robot at `qpos` (before the step), the relevance of its action `rel`, the
+    /// Step `t`: the robot at `qpos` (before the step), the relevance of its action `rel` (a
+    /// frame colours by each component's share, [`Relevance::shares_into`], smoothed), the
     /// detector's story told so far (`gnrel_analysis`'s `Story::told`).
     pub fn record<const N: usize, const E: usize, const F: usize, const A: usize>(
         &mut self,
@@ -97,7 +80,8 @@ impl Clip {
         rel: &Relevance<N, E, F, A>,
         story: &str,
     ) {
-        let shares = shares((0..rel.actions()).map(|i| rel.row(i)), self.names.len());
+        let mut shares = vec![0.0; self.names.len()];
+        rel.shares_into(&mut shares);
         for (s, x) in self.smooth.iter_mut().zip(&shares) {
             *s = if t == 0 { *x } else { SMOOTHING * *s + (1.0 - SMOOTHING) * x };
         }

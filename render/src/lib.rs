@@ -16,7 +16,7 @@
 mod clip;
 mod scene;
 
-pub use clip::{Clip, Encoding, shares};
+pub use clip::{Clip, Encoding};
 pub use scene::{Scene, heat_colour};
 
 use std::path::PathBuf;

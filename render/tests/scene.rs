@@ -66,7 +66,4 @@ fn heat_runs_from_blue_to_red_and_names_are_checked() {
     }
     assert!(gnrel_render::clip_name("a/b.MP4", "mp4").is_ok());
     assert!(gnrel_render::clip_name("a/b.gif", "mp4").is_err());
-    let s = gnrel_render::shares([[1.0_f32, -3.0].as_slice(), [0.0, 0.0].as_slice()], 2);
-    assert_eq!(s, vec![0.25, 0.75]);
-    assert_eq!(gnrel_render::shares([[0.0_f32, 0.0].as_slice()], 2), vec![0.0, 0.0]);
 }

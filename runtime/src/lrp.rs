@@ -211,6 +211,22 @@ impl<const N: usize, const E: usize, const F: usize, const A: usize> Relevance<N
     pub fn mu(&self, action: usize) -> f32 {
         if action < self.actions { self.mu.get(action).copied().unwrap_or(0.0) } else { 0.0 }
     }
+    /// Each component's share of the relevance magnitude of every action,
+    /// `Σ_a |R[a][c]| / Σ_a Σ_c |R[a][c]|`, written to `out` (its first `components()` entries,
+    /// all 0 when the matrix is; entries past them are left): the components written.
+    pub fn shares_into(&self, out: &mut [f32]) -> usize {
+        let n = self.components.min(N).min(out.len());
+        out[..n].fill(0.0);
+        for row in self.matrix.iter().take(self.actions.min(A)) {
+            for (s, r) in out[..n].iter_mut().zip(row) {
+                *s += r.abs();
+            }
+        }
+        let total: f32 = out[..n].iter().sum();
+        let inv = if total.is_finite() && total > 0.0 { 1.0 / total } else { 0.0 };
+        out[..n].iter_mut().for_each(|s| *s *= inv);
+        n
+    }
     /// Relevance absorbed by biases for `action`.
     pub fn absorbed_bias(&self, action: usize) -> f32 {
         if action < self.actions { self.absorbed.get(action).map_or(0.0, |a| a[0]) } else { 0.0 }

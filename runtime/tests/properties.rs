@@ -54,6 +54,19 @@ proptest! {
             let absorbed = f64::from(rel.absorbed_bias(a)) + f64::from(rel.absorbed_stabilizer(a));
             prop_assert!((by_component + absorbed - mu).abs() <= tol);
         }
+        // Each component's share of the magnitude: Σ_a |R[a][c]| over the whole matrix's,
+        // summing to 1 (or all 0 when the matrix is), entries past the components untouched.
+        let nc = net.dims().components;
+        let mut shares = [7.0_f32; 10];
+        prop_assert_eq!(rel.shares_into(&mut shares), nc);
+        let magnitude = |c: usize| (0..net.dims().actions).map(|a| f64::from(rel.get(a, c).abs())).sum::<f64>();
+        let whole: f64 = (0..nc).map(magnitude).sum();
+        for c in 0..nc {
+            let want = if whole > 0.0 { magnitude(c) / whole } else { 0.0 };
+            prop_assert!((f64::from(shares[c]) - want).abs() <= 1e-5, "component {c}: {} against {want}", shares[c]);
+        }
+        prop_assert!(shares[nc..].iter().all(|&s| s == 7.0));
+        prop_assert_eq!(rel.shares_into(&mut shares[..1]), 1.min(nc));
     }
 
     /// The relevance does not depend on how many actions go down the graph together: a scratch
