@@ -140,11 +140,6 @@ pub fn thesis_faults(graph: &RobotGraph) -> Vec<Injection> {
     sensors.chain((0..graph.actions.len()).map(|a| Injection::zero(Fault::Actuator(a)))).collect()
 }
 
-/// `major` or, when the interval reaches another band, `major–critical`.
-pub fn levels_text(f: &AssessedFault) -> String {
-    if f.levels[0] == f.levels[1] { f.level.name().into() } else { format!("{}–{}", f.levels[0].name(), f.levels[1].name()) }
-}
-
 impl AssessmentRecord {
     /// The text `gnrel demo`, `eval --fault` and `explain` print.
     pub fn text(&self) -> String {
@@ -187,7 +182,7 @@ impl AssessmentRecord {
                     f.loss,
                     f.interval[0],
                     f.interval[1],
-                    levels_text(f)
+                    gnrel_runtime::LevelSpan { level: f.level, levels: f.levels }.to_string()
                 );
             }
         }

@@ -12,7 +12,7 @@
 use crate::monitor::Observed;
 use crate::msg::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Level, Time};
 use gnrel_runtime::host::HostPolicy;
-use gnrel_runtime::{Assessment, Fault, Mode, Suspect, Verdict};
+use gnrel_runtime::{Fault, Mode, Suspect, Verdict};
 
 /// Where a step is: its index in the run, its episode and its step within the episode (the
 /// detector's clock: its onsets and alarm steps count from the episode's start).
@@ -92,14 +92,6 @@ fn common(o: &Observed, at: At, c: usize) -> Vec<KeyValue> {
     v
 }
 
-/// The level names of an assessment: one band, or the lowest and highest its interval reaches.
-fn level_names(a: &Assessment) -> String {
-    match a.levels {
-        [lo, hi] if lo != hi => format!("{}–{}", lo.name(), hi.name()),
-        _ => a.level.name().to_owned(),
-    }
-}
-
 /// The ERROR status's message and key-values for the isolated `sus`.
 fn isolated(policy: &HostPolicy<'_>, o: &Observed, sus: &Suspect) -> (String, Vec<KeyValue>) {
     let s = &o.status;
@@ -137,7 +129,7 @@ fn isolated(policy: &HostPolicy<'_>, o: &Observed, sus: &Suspect) -> (String, Ve
             v.push(KeyValue::new("expected_loss", a.loss));
             v.push(KeyValue::new("interval_lo", a.interval[0]));
             v.push(KeyValue::new("interval_hi", a.interval[1]));
-            v.push(KeyValue::new("level", level_names(&a)));
+            v.push(KeyValue::new("level", a.level_span().to_string()));
             v.push(KeyValue::new("source", a.source.name()));
             if let Some(x) = a.success_lost {
                 v.push(KeyValue::new("success_lost", x));
@@ -150,7 +142,7 @@ fn isolated(policy: &HostPolicy<'_>, o: &Observed, sus: &Suspect) -> (String, Ve
                 100.0 * a.loss,
                 100.0 * a.interval[0],
                 100.0 * a.interval[1],
-                level_names(&a),
+                a.level_span(),
                 if sus.mode.is_none() { " (as if lost)" } else { "" }
             )
         }

@@ -107,6 +107,14 @@ pub struct Assessment {
     pub drift: Option<Drift>,
 }
 
+impl Assessment {
+    /// Its level as gnrel writes it (`major`, or `major–critical` when the interval reaches
+    /// into other bands).
+    pub fn level_span(&self) -> crate::LevelSpan {
+        crate::LevelSpan { level: self.level, levels: self.levels }
+    }
+}
+
 /// A measured point: strength on the worse-is-larger axis, loss, interval, success lost.
 #[derive(Clone, Copy)]
 struct Point {

@@ -70,7 +70,7 @@ pub use forward::Workspace;
 pub use lrp::{Relevance, RelevanceWorkspace, Rule};
 pub use policy::{ActionInfo, Policy};
 pub use quant::WeightType;
-pub use severity::{Accumulator, Level, Readout, Severity};
+pub use severity::{Accumulator, Level, LevelSpan, Readout, Severity};
 pub use table::FaultTable;
 
 /// The eight layers' indices, count and names ([`blob::layer`]).

@@ -258,6 +258,26 @@ impl Level {
     }
 }
 
+/// An assessment's level as gnrel writes it: the level of its expected loss (`major`), or, when
+/// its interval reaches into other bands, the lowest and the highest of them (`major–critical`):
+/// [`crate::Assessment::level`] and [`crate::Assessment::levels`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LevelSpan {
+    /// The level of the expected loss.
+    pub level: Level,
+    /// The lowest and highest level within the interval.
+    pub levels: [Level; 2],
+}
+
+impl core::fmt::Display for LevelSpan {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.levels {
+            [lo, hi] if lo != hi => write!(f, "{}–{}", lo.name(), hi.name()),
+            _ => f.write_str(self.level.name()),
+        }
+    }
+}
+
 /// How severe a fault is for the running policy.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Severity {

@@ -156,3 +156,16 @@ fn a_fault_in_a_mode_scores_its_share_times_the_modes_relative_size() {
     }
     assert!(matches!(p.severity_in(&acc, Fault::Sensor(4), Mode::Stuck), Err(RunError::UnknownIndex { .. })));
 }
+
+/// An assessment's level as every report writes it: one name, or the span its interval reaches.
+#[test]
+fn a_level_span_is_written_as_one_level_or_its_two_ends() {
+    use gnrel_runtime::LevelSpan;
+    let one = LevelSpan { level: Level::Major, levels: [Level::Major, Level::Major] };
+    assert_eq!(one.to_string(), "major");
+    let span = LevelSpan { level: Level::Major, levels: [Level::Minor, Level::Critical] };
+    assert_eq!(span.to_string(), "minor–critical");
+    // One band at both ends writes the expected loss's level.
+    let held = LevelSpan { level: Level::Critical, levels: [Level::Major, Level::Major] };
+    assert_eq!(held.to_string(), "critical");
+}

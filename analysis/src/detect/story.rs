@@ -54,10 +54,7 @@ impl Story {
                 100.0 * a.loss,
                 100.0 * a.interval[0],
                 100.0 * a.interval[1],
-                match a.levels {
-                    [lo, hi] if lo != hi => format!("{}–{}", lo.name(), hi.name()),
-                    _ => a.level.name().to_owned(),
-                },
+                a.level_span(),
                 if sus.mode.is_none() { " (as if lost)" } else { "" }
             ),
             Err(e) => format!(" (no assessment: {e})"),
