@@ -8,8 +8,8 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 
 /// The frame rate a clip aims at: every `round(1 / (dt · 30))`-th step is a frame, so that the
-/// clip plays in real time at about 30 frames per second (HalfCheetah, 20 Hz: every step; the
-/// Go1, 50 Hz: every second step).
+/// clip plays in real time at about 30 frames per second (HalfCheetah and the Go1, 20 Hz: every
+/// step; Walker2d, 125 Hz: every fourth).
 const TARGET_FPS: f64 = 30.0;
 /// Memory of the relevance shares a frame colours by (exponential, per step): a step's shares
 /// flicker with its action; the clip shows their last few steps.
@@ -96,6 +96,9 @@ impl Clip {
     /// the number of frames written.
     pub fn encode(&self, scene: &mut Scene, out: &Encoding<'_>) -> Result<usize, RenderError> {
         let fail = |message: String| RenderError::Ffmpeg { path: out.ffmpeg.to_owned(), message };
+        if self.frames.is_empty() {
+            return Err(RenderError::Draw(format!("no frame to encode: the episode ended before step {}", self.from)));
+        }
         let (w, h) = scene.size();
         let fps = format!("{:.6}", self.fps());
         let mut args: Vec<String> =

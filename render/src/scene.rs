@@ -62,7 +62,8 @@ impl Scene {
         // the Go1's time per 480×360 frame (0.80 s → 0.39 s; docs/render.md, "Cost").
         let q = &mut model.vis_mut().quality;
         (q.shadowsize, q.offsamples) = (1024, 0);
-        let mut camera = MjvCamera::new_tracking(1);
+        // The root body (body 1) is tracked; a model of the world alone gets the free camera.
+        let mut camera = if model.ffi().nbody > 1 { MjvCamera::new_tracking(1) } else { MjvCamera::new_free(&model) };
         camera.distance = 3.2 * robot_radius(&model);
         camera.elevation = -18.0;
         camera.azimuth = 135.0;

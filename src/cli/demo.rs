@@ -117,6 +117,9 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     }
     let (file, label, name) = policy_file(&args, given)?;
     let clips = [("--clip", args.clip.as_deref()), ("--gif", args.gif.as_deref())];
+    if (args.clip.is_some() || args.gif.is_some()) && args.clip_from >= args.steps {
+        bad_input!("--clip-from {} is not before the run's end (--steps {})", args.clip_from, args.steps);
+    }
     let outputs: Vec<_> =
         [("--heatmap", Some(args.heatmap.as_path()))].into_iter().chain(clips).filter_map(|(f, p)| Some((f, p?))).collect();
     let _locked = check_file_outputs(&[&file.path], &outputs, args.force)?;

@@ -91,8 +91,14 @@ fn a_clip_without_opengl_or_ffmpeg_is_refused_before_the_run() {
     assert!(stderr.contains("ffmpeg (/nonexistent/ffmpeg)"), "{stderr}");
     assert!(!mp4.exists() && !png.exists(), "nothing written");
     // Names and sizes are checked as flags.
-    for bad in [["--clip", "clip.avi"], ["--gif", "clip.png"], ["--clip-size", "480x361"]] {
-        let out = gnrel().args(["demo", "--steps", "5"]).args(bad).output().expect("run gnrel");
+    for bad in [
+        &["--clip", "clip.avi"][..],
+        &["--gif", "clip.png"],
+        &["--clip-size", "480x361"],
+        &["--gif", utf8(&mp4.with_extension("gif")), "--clip-from", "5"],
+    ] {
+        let out = gnrel().args(["demo", "--steps", "5", "--heatmap", utf8(&png), "--force"]).args(bad).output().expect("run gnrel");
         assert_eq!(out.status.code(), Some(2), "{bad:?}");
     }
+    assert!(!png.exists(), "nothing written");
 }
