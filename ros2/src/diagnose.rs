@@ -137,14 +137,7 @@ fn isolated(policy: &HostPolicy<'_>, o: &Observed, sus: &Suspect) -> (String, Ve
             if sus.mode.is_none() {
                 v.push(KeyValue::new("assessed_as", format!("{} (as if lost)", Mode::Zero.family(f))));
             }
-            format!(
-                "expected loss {:.0} % [{:.0}, {:.0} %], {}{}",
-                100.0 * a.loss,
-                100.0 * a.interval[0],
-                100.0 * a.interval[1],
-                a.level_span(),
-                if sus.mode.is_none() { " (as if lost)" } else { "" }
-            )
+            format!("expected loss {}, {}{}", a.loss_text(), a.level_span(), if sus.mode.is_none() { " (as if lost)" } else { "" })
         }
     };
     let message = format!("{told}: {assessed} (p {:.2}, onset step {})", s.confidence, sus.onset);

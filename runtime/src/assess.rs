@@ -113,6 +113,25 @@ impl Assessment {
     pub fn level_span(&self) -> crate::LevelSpan {
         crate::LevelSpan { level: self.level, levels: self.levels }
     }
+    /// Its loss and interval as gnrel writes them, in percent: `54 % [53, 55 %]`.
+    pub fn loss_text(&self) -> LossText {
+        LossText { loss: self.loss, interval: self.interval }
+    }
+}
+
+/// An assessment's loss and its interval, written in percent ([`Assessment::loss_text`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LossText {
+    /// The expected loss.
+    pub loss: f32,
+    /// Its 95 % interval.
+    pub interval: [f32; 2],
+}
+
+impl core::fmt::Display for LossText {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{:.0} % [{:.0}, {:.0} %]", 100.0 * self.loss, 100.0 * self.interval[0], 100.0 * self.interval[1])
+    }
 }
 
 /// A measured point: strength on the worse-is-larger axis, loss, interval, success lost.

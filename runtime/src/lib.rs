@@ -59,7 +59,7 @@ pub mod table;
 pub mod weights;
 pub mod write;
 
-pub use assess::{Assessment, Drift, LOSS_BANDS, Source, drift_between, loss_level};
+pub use assess::{Assessment, Drift, LOSS_BANDS, LossText, Source, drift_between, loss_level};
 pub use blob::{Aggregation, Dims};
 pub use cpu::Kernels;
 pub use crc::{Crc32, crc32};

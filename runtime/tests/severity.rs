@@ -169,3 +169,10 @@ fn a_level_span_is_written_as_one_level_or_its_two_ends() {
     let held = LevelSpan { level: Level::Critical, levels: [Level::Major, Level::Major] };
     assert_eq!(held.to_string(), "critical");
 }
+
+/// An assessment's loss as every report writes it: percent, rounded, with its interval.
+#[test]
+fn a_loss_is_written_in_percent_with_its_interval() {
+    let text = gnrel_runtime::LossText { loss: 0.27, interval: [-0.21, 0.754] };
+    assert_eq!(text.to_string(), "27 % [-21, 75 %]");
+}

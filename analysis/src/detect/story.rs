@@ -49,14 +49,9 @@ impl Story {
         let verdict = if s.verdict == Verdict::ConditionsChanged { " — conditions changed rather than one fault" } else { "" };
         let what = suspect_name(graph, sus.fault, sus.mode);
         let assessment = match policy.assess(sus.fault, sus.mode.unwrap_or(Mode::Zero), None) {
-            Ok(a) => format!(
-                ", expected loss {:.0} % [{:.0}, {:.0} %] — {}{}",
-                100.0 * a.loss,
-                100.0 * a.interval[0],
-                100.0 * a.interval[1],
-                a.level_span(),
-                if sus.mode.is_none() { " (as if lost)" } else { "" }
-            ),
+            Ok(a) => {
+                format!(", expected loss {} — {}{}", a.loss_text(), a.level_span(), if sus.mode.is_none() { " (as if lost)" } else { "" })
+            }
             Err(e) => format!(" (no assessment: {e})"),
         };
         let onset = format!("onset ≈ step {}", sus.onset);
