@@ -44,15 +44,15 @@ pub fn check_ffmpeg(ffmpeg: &std::path::Path) -> Result<(), RenderError> {
 }
 
 /// What a clip needs before its episode runs: an ffmpeg that runs ([`check_ffmpeg`]) and a
-/// `size` [`Scene`] of `model` with `components` components (an OpenGL context).
+/// `size` [`Scene`] of `model`, the robot of `graph` (an OpenGL context).
 pub fn ready(
     model: &mujoco_rs::prelude::MjModel,
-    components: usize,
+    graph: &gnrel_models::RobotGraph,
     size: (u32, u32),
     ffmpeg: &std::path::Path,
 ) -> Result<Scene, RenderError> {
     check_ffmpeg(ffmpeg)?;
-    Scene::new(model, components, size.0, size.1)
+    Scene::new(model, graph, size.0, size.1)
 }
 
 /// A clip's file name, checked by its extension (`mp4` or `gif`, as `ext`).

@@ -1,5 +1,6 @@
 //! One robot state drawn by MuJoCo's offscreen renderer, its components tinted by their heat.
 use crate::RenderError;
+use gnrel_models::RobotGraph;
 use mujoco_rs::prelude::*;
 use mujoco_rs::renderer::MjRenderer;
 
@@ -39,8 +40,8 @@ pub struct Scene {
     renderer: MjRenderer,
     /// Each geom's colour as compiled.
     base: Vec<[f32; 4]>,
-    /// The component of each geom (component `c` is body `c + 1`: `gnrel_models::RobotGraph`),
-    /// none for the world's and for geoms of bodies past the components.
+    /// The component of each geom: its body's node's in the robot's graph (none for the
+    /// world's).
     component: Vec<Option<usize>>,
     components: usize,
     size: (u32, u32),
@@ -48,10 +49,10 @@ pub struct Scene {
 
 impl Scene {
     /// A `width × height` renderer of `model` (the robot's, as it runs: `Env::model`) with
-    /// `components` components, its camera tracking the robot's root body. Refused when no
+    /// `graph` (its components, by body), its camera tracking the robot's root body. Refused when no
     /// OpenGL context can be made ([`RenderError::NoGl`]) or the frame is larger than the
     /// model's offscreen buffer.
-    pub fn new(model: &MjModel, components: usize, width: u32, height: u32) -> Result<Self, RenderError> {
+    pub fn new(model: &MjModel, graph: &RobotGraph, width: u32, height: u32) -> Result<Self, RenderError> {
         let global = &model.vis().global;
         let (max_width, max_height) = (u32::try_from(global.offwidth).unwrap_or(0), u32::try_from(global.offheight).unwrap_or(0));
         if width == 0 || height == 0 || width > max_width || height > max_height {
@@ -77,9 +78,9 @@ impl Scene {
         let component = model
             .geom_bodyid()
             .iter()
-            .map(|&b| usize::try_from(b).ok().filter(|&b| (1..=components).contains(&b)).map(|b| b - 1))
+            .map(|&b| usize::try_from(b).ok().and_then(|b| graph.nodes.get(b)).and_then(|n| n.component))
             .collect();
-        Ok(Scene { model, renderer, base, component, components, size: (width, height) })
+        Ok(Scene { model, renderer, base, component, components: graph.components.len(), size: (width, height) })
     }
 
     /// Width and height of a frame.

@@ -12,9 +12,10 @@ fn differing(a: &[u8], b: &[u8]) -> usize {
 fn the_robot_is_drawn_in_the_colour_of_its_heat() {
     let robot = BuiltIn::HalfCheetah.robot();
     let model = gnrel_models::sim::load_robot(&robot).expect("model");
-    let components = RobotGraph::for_robot(&robot).expect("graph").components.len();
+    let graph = RobotGraph::for_robot(&robot).expect("graph");
+    let components = graph.components.len();
     let (w, h) = (160_u32, 120_u32);
-    let mut scene = Scene::new(&model, components, w, h).expect("an EGL context (scripts/setup.sh installs Mesa's)");
+    let mut scene = Scene::new(&model, &graph, w, h).expect("an EGL context (scripts/setup.sh installs Mesa's)");
     assert_eq!(scene.size(), (w, h));
     let qpos = model.qpos0().to_vec();
     let cold = scene.draw(&qpos, &vec![0.0; components]).expect("draw").to_vec();
@@ -43,10 +44,11 @@ fn the_robot_is_drawn_in_the_colour_of_its_heat() {
 fn a_state_or_size_that_does_not_fit_is_refused() {
     let robot = BuiltIn::HalfCheetah.robot();
     let model = gnrel_models::sim::load_robot(&robot).expect("model");
-    let components = RobotGraph::for_robot(&robot).expect("graph").components.len();
-    assert!(matches!(Scene::new(&model, components, 4000, 3000), Err(RenderError::TooLarge { .. })));
-    assert!(matches!(Scene::new(&model, components, 0, 100), Err(RenderError::TooLarge { .. })));
-    let mut scene = Scene::new(&model, components, 64, 48).expect("scene");
+    let graph = RobotGraph::for_robot(&robot).expect("graph");
+    let components = graph.components.len();
+    assert!(matches!(Scene::new(&model, &graph, 4000, 3000), Err(RenderError::TooLarge { .. })));
+    assert!(matches!(Scene::new(&model, &graph, 0, 100), Err(RenderError::TooLarge { .. })));
+    let mut scene = Scene::new(&model, &graph, 64, 48).expect("scene");
     let qpos = model.qpos0().to_vec();
     assert!(matches!(scene.draw(&qpos[1..], &vec![0.0; components]), Err(RenderError::State { .. })));
     assert!(matches!(scene.draw(&qpos, &[0.0]), Err(RenderError::State { .. })));

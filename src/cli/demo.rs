@@ -141,7 +141,7 @@ pub fn run(args: Args, given: Option<&Robot>) -> Result<()> {
     let mut env = FaultyEnv::new(Env::new(&robot, args.seed)?, fault, spread)?;
     // The renderer is made before the run: a machine without OpenGL or ffmpeg is refused first.
     let ffmpeg = args.ffmpeg.clone().unwrap_or_else(gnrel_render::default_ffmpeg);
-    let ready = || gnrel_render::ready(env.inner().model(), graph.components.len(), args.clip_size, &ffmpeg);
+    let ready = || gnrel_render::ready(env.inner().model(), &graph, args.clip_size, &ffmpeg);
     let mut scene = (mp4.is_some() || gif.is_some()).then(ready).transpose().map_err(|e| BadInput(e.to_string()))?;
     let names = graph.components.iter().map(|c| c.name.clone()).collect();
     let title = format!("{} · {}", robot.id(), file.path.file_name().map_or(name.clone(), |f| f.to_string_lossy().into()));
